@@ -1,0 +1,48 @@
+"""The ``inflarm`` command: a thin layer over the Python API.
+
+Exit codes: 0 solved, 1 the task is impossible or the solver failed (a status with the number
+that explains it), 2 bad input (one line naming the file and the key).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED
+from .errors import SolverFailure, TaskError
+
+COMMANDS = ("solve",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="inflarm",
+        description="Inverse statics of a two-link inflatable arm, as nonlinear programs.")
+    p.add_argument("--version", action="version", version=f"inflarm-opt {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(f".commands.{name}", __package__).register(sub)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except TaskError as e:
+        print(f"inflarm: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SolverFailure as e:
+        print(f"inflarm: {e.status}: {e}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("inflarm: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,189 @@
+"""Denavit-Hartenberg frames, forward kinematics and the geometric Jacobian.
+
+One code for numbers and symbols: every function takes joint angles as a numpy array or as a
+CasADi SX/MX column and returns the same kind. Standard (distal) DH,
+A_i = Rot_z(theta_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i) (MODEL.md).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from .robot import Robot
+
+#: 0-based indices of the motor and spring joints in the 7-joint flexible arm.
+MOTOR_JOINTS = (0, 1, 4)
+SPRING_JOINTS = (2, 3, 5, 6)
+
+
+class DHRow(NamedTuple):
+    a: float
+    alpha: float
+    d: float
+
+
+class _NumpyOps:
+    cos = staticmethod(np.cos)
+    sin = staticmethod(np.sin)
+    cross = staticmethod(np.cross)
+
+    @staticmethod
+    def matrix(rows):
+        return np.array(rows, dtype=float)
+
+    @staticmethod
+    def vstack(parts):
+        return np.concatenate([np.ravel(x) for x in parts])
+
+    @staticmethod
+    def hstack(cols):
+        return np.column_stack(cols)
+
+    @staticmethod
+    def eye(n):
+        return np.eye(n)
+
+    @staticmethod
+    def entry(q, i):
+        return q[i]
+
+
+class _CasadiOps:
+    cos = staticmethod(ca.cos)
+    sin = staticmethod(ca.sin)
+    cross = staticmethod(ca.cross)
+
+    @staticmethod
+    def matrix(rows):
+        return ca.vertcat(*[ca.horzcat(*r) for r in rows])
+
+    @staticmethod
+    def vstack(parts):
+        return ca.vertcat(*parts)
+
+    @staticmethod
+    def hstack(cols):
+        return ca.horzcat(*cols)
+
+    @staticmethod
+    def eye(n):
+        return ca.SX.eye(n)
+
+    @staticmethod
+    def entry(q, i):
+        return q[i]
+
+
+def _ops(q):
+    return _CasadiOps if isinstance(q, (ca.SX, ca.MX)) else _NumpyOps
+
+
+def flexible_dh(robot: Robot) -> tuple[DHRow, ...]:
+    """DH table of the 7-joint flexible arm (article Table 2)."""
+    rows = [DHRow(0.0, math.pi / 2, 0.0)]
+    for link in robot.links:
+        rows += [
+            DHRow(link.hinge_offset_m, -math.pi / 2, 0.0),  # motor
+            DHRow(0.0, math.pi / 2, 0.0),  # spring, out-of-plane bending
+            DHRow(link.tip_segment_m, 0.0, 0.0),  # spring, in-plane bending
+        ]
+    return tuple(rows)
+
+
+def rigid_dh(robot: Robot) -> tuple[DHRow, ...]:
+    """DH table of the 3-joint rigid arm (article Table 1)."""
+    l1, l2 = (link.length_m for link in robot.links)
+    return (DHRow(0.0, math.pi / 2, 0.0), DHRow(l1, 0.0, 0.0), DHRow(l2, 0.0, 0.0))
+
+
+def dh_transform(theta, row: DHRow, ops=_NumpyOps):
+    """Homogeneous transform A_i of one DH row (4x4)."""
+    ct, st = ops.cos(theta), ops.sin(theta)
+    ca_, sa = math.cos(row.alpha), math.sin(row.alpha)
+    return ops.matrix(
+        [
+            [ct, -st * ca_, st * sa, row.a * ct],
+            [st, ct * ca_, -ct * sa, row.a * st],
+            [0.0, sa, ca_, row.d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def frames(q, table):
+    """Frames T_0^0 ... T_0^n of the chain, in the base frame.
+
+    Parameters
+    ----------
+    q : (n,) array or CasADi column
+        Joint angles, rad.
+    table : sequence of DHRow, length n
+
+    Returns
+    -------
+    list of n + 1 (4, 4) transforms; the first is the identity.
+    """
+    ops = _ops(q)
+    T = [ops.eye(4)]
+    for i, row in enumerate(table):
+        T.append(T[-1] @ dh_transform(ops.entry(q, i), row, ops))
+    return T
+
+
+def forward_kinematics(q, table):
+    """End-effector position p_e (3,), metres."""
+    return frames(q, table)[-1][:3, 3]
+
+
+def geometric_jacobian(q, table):
+    """Geometric Jacobian (6, n) of revolute joints (article eq. 4): linear rows first."""
+    ops = _ops(q)
+    T = frames(q, table)
+    pe = T[-1][:3, 3]
+    cols = []
+    for i in range(len(table)):
+        z, p = T[i][:3, 2], T[i][:3, 3]
+        cols.append(ops.vstack([ops.cross(z, pe - p), z]))
+    return ops.hstack(cols)
+
+
+def assemble_joints(motor, spring):
+    """Full 7-vector q from motor angles (3) and spring angles (4)."""
+    if isinstance(motor, (ca.SX, ca.MX)) or isinstance(spring, (ca.SX, ca.MX)):
+        m, s = motor, spring
+        return ca.vertcat(m[0], m[1], s[0], s[1], m[2], s[2], s[3])
+    m, s = np.asarray(motor, float), np.asarray(spring, float)
+    return np.array([m[0], m[1], s[0], s[1], m[2], s[2], s[3]])
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def rigid_ik(robot: Robot, target) -> list[tuple[str, np.ndarray]]:
+    """All closed-form inverse-kinematics branches of the rigid arm.
+
+    Returns
+    -------
+    list of (name, motor angles (3,)) pairs, names "shoulder front/over, elbow up/down";
+    empty when the target is out of the rigid arm's reach.
+    """
+    x, y, z = (float(v) for v in target)
+    l1, l2 = (link.length_m for link in robot.links)
+    rho = math.hypot(x, y)
+    c3 = (rho**2 + z**2 - l1**2 - l2**2) / (2 * l1 * l2)
+    if abs(c3) > 1 + 1e-12:
+        return []
+    c3 = max(-1.0, min(1.0, c3))
+    yaw = math.atan2(y, x) if rho > 1e-12 else 0.0
+    out = []
+    for side, yaw_i, r in (("front", yaw, rho), ("over", yaw + math.pi, -rho)):
+        for elbow, sign in (("up", -1.0), ("down", 1.0)):
+            t3 = sign * math.acos(c3)
+            t2 = math.atan2(z, r) - math.atan2(l2 * math.sin(t3), l1 + l2 * math.cos(t3))
+            out.append((f"shoulder {side}, elbow {elbow}", np.array([_wrap(yaw_i), _wrap(t2), t3])))
+    return out

@@ -1,0 +1,65 @@
+"""Task files: YAML in, validated dataclasses out. Unknown keys are errors.
+
+A task file has two top-level keys: ``robot`` (optional) and ``task`` (with a ``kind``). Each
+kind registers its parser in :data:`KINDS` as (allowed keys, required keys, parser).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from ..robot import Robot
+from .fields import Section, load_yaml
+from .pose import POSE_KEYS, POSE_REQUIRED, PoseTask, parse_pose
+from .robot import load_robot_file, parse_robot, robot_to_dict
+
+KINDS = {
+    "pose": (POSE_KEYS, POSE_REQUIRED, parse_pose),
+}
+
+
+@dataclass(frozen=True)
+class Task:
+    """A parsed task file: the robot, the kind and its spec, and where it came from."""
+
+    robot: Robot
+    kind: str
+    spec: object
+    source: str
+
+
+def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
+    """Read and validate a task file.
+
+    Parameters
+    ----------
+    path : str or Path
+    robot_override : Robot, optional
+        Replaces the file's ``robot:`` block (the CLI's ``--robot``).
+    kinds : iterable of str, optional
+        The kinds the caller accepts; others are a TaskError on ``task.kind``.
+
+    Raises
+    ------
+    TaskError
+        With the file, the key path and the reason.
+    """
+    source = str(path)
+    top = Section(load_yaml(path), source, "", {"robot", "task"}, {"task"})
+    robot = parse_robot(top.data.get("robot"), source)
+    if robot_override is not None:
+        robot = robot_override
+    task = top.data["task"]
+    head = Section(task if isinstance(task, dict) else {}, source, "task",
+                   set(task) if isinstance(task, dict) else set(), {"kind"})
+    if not isinstance(task, dict):
+        raise top.error("task", "must be a mapping with a 'kind' key")
+    kind = head.string("kind", sorted(KINDS))
+    if kinds is not None and kind not in kinds:
+        raise head.error("kind", f"this command takes {' or '.join(kinds)} tasks, got {kind!r}")
+    allowed, required, parser = KINDS[kind]
+    spec = parser(Section(task, source, "task", allowed, required))
+    return Task(robot=robot, kind=kind, spec=spec, source=source)
+
+
+__all__ = ["KINDS", "PoseTask", "Section", "Task", "load_robot_file", "load_task", "load_yaml",
+           "parse_robot", "robot_to_dict"]
