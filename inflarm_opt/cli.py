@@ -8,13 +8,23 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import pkgutil
 import sys
 
 from . import __version__
 from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED
 from .errors import SolverFailure, TaskError
 
-COMMANDS = ("solve",)
+
+
+def _command_modules():
+    """Every module of :mod:`inflarm_opt.commands` that defines ``register``, by ORDER."""
+    from . import commands
+
+    mods = [importlib.import_module(f"{commands.__name__}.{m.name}")
+            for m in pkgutil.iter_modules(commands.__path__)]
+    return sorted((m for m in mods if hasattr(m, "register")),
+                  key=lambda m: (getattr(m, "ORDER", 100), m.__name__))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -23,8 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Inverse statics of a two-link inflatable arm, as nonlinear programs.")
     p.add_argument("--version", action="version", version=f"inflarm-opt {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(f".commands.{name}", __package__).register(sub)
+    for mod in _command_modules():
+        mod.register(sub)
     return p
 
 

@@ -9,6 +9,9 @@ from .common import EXIT_FAILED, EXIT_OK, add_task_arguments, deg, fmt_pressure,
     read_task, write_outputs
 
 
+ORDER = 10
+
+
 def register(sub):
     p = sub.add_parser("solve", help="motor angles and minimum pressure for one pose",
                        description="Solve a pose task: the motor angles that put the end"
@@ -61,7 +64,7 @@ def run(args) -> int:
         print(summary(r) if r.ok else failure_summary(r))
 
     def plot():
-        from ..plots import plot_pose
+        from ..plots.pose import plot_pose
         io.save_figure(plot_pose(r, task.robot), args.plot)
 
     write_outputs(args, r, r.ok, [plot] if args.plot else [])

@@ -1,20 +1,32 @@
 """Task files: YAML in, validated dataclasses out. Unknown keys are errors.
 
 A task file has two top-level keys: ``robot`` (optional) and ``task`` (with a ``kind``). Each
-kind registers its parser in :data:`KINDS` as (allowed keys, required keys, parser).
+module of this package that defines ``KIND = (name, allowed keys, required keys, parser)``
+registers a kind; :data:`KINDS` collects them.
 """
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 from dataclasses import dataclass
 from ..robot import Robot
 from .fields import Section, load_yaml
-from .pose import POSE_KEYS, POSE_REQUIRED, PoseTask, parse_pose
+from .pose import PoseTask
 from .robot import load_robot_file, parse_robot, robot_to_dict
 
-KINDS = {
-    "pose": (POSE_KEYS, POSE_REQUIRED, parse_pose),
-}
+
+def _discover() -> dict:
+    kinds = {}
+    for m in pkgutil.iter_modules(__path__):
+        mod = importlib.import_module(f"{__name__}.{m.name}")
+        if hasattr(mod, "KIND"):
+            name, allowed, required, parser = mod.KIND
+            kinds[name] = (allowed, required, parser)
+    return kinds
+
+
+KINDS = _discover()
 
 
 @dataclass(frozen=True)

@@ -1,17 +1,13 @@
-"""Figures from results. Each function takes results, accepts optional axes, returns the
-figure, and never calls ``show()``."""
+"""Pose figures: the arm in 3D, and the shared helpers to draw it."""
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg", force=False)
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from . import kinematics as kin  # noqa: E402
-from .nlp.forward import simulate  # noqa: E402
-from .robot import Robot  # noqa: E402
+from .. import kinematics as kin
+from ..nlp.forward import simulate
+from ..robot import Robot
 
 
 def joint_points(robot: Robot, q) -> np.ndarray:
@@ -26,7 +22,7 @@ def draw_arm(ax, robot: Robot, q, label=None, **style):
     return line
 
 
-def _equal_axes(ax, pts):
+def equal_axes(ax, pts):
     c = (pts.max(0) + pts.min(0)) / 2
     r = max((pts.max(0) - pts.min(0)).max() / 2, 0.1)
     ax.set_xlim(c[0] - r, c[0] + r)
@@ -37,7 +33,7 @@ def _equal_axes(ax, pts):
     ax.set_zlabel("z [m]")
 
 
-def _load_arrow(ax, at, load, scale):
+def load_arrow(ax, at, load, scale):
     f = np.asarray(load, float)
     n = np.linalg.norm(f)
     if n > 0:
@@ -75,12 +71,12 @@ def plot_pose(result, robot: Robot, axes=None):
             every.append(joint_points(robot, q))
         ee = joint_points(robot, configs[-1][0])[-1]
         ax.scatter(*target, marker="x", s=60, color="k", label="target")
-        _load_arrow(ax, ee, result.load_N, 0.15)
+        load_arrow(ax, ee, result.load_N, 0.15)
         err = np.linalg.norm(ee - target) * 1e3
         ax.set_title(f"{title}\nEE error {err:.1f} mm")
         ax.legend(loc="upper left", fontsize=7)
     for ax in axes:
-        _equal_axes(ax, np.vstack(every))
+        equal_axes(ax, np.vstack(every))
     fig.suptitle(y=1.04, t=f"min pressure {result.min_pressure_kPa:.2f} kPa,"
                  f" link moments {result.link_moments_Nm[0]:.2f} / {result.link_moments_Nm[1]:.2f} Nm")
     return fig
