@@ -1,0 +1,73 @@
+"""The solve command end to end: summary, JSON, plot, exit codes."""
+
+import json
+
+import pytest
+
+from inflarm_opt.cli import main
+
+from .conftest import PROBLEMS
+
+POSE = str(PROBLEMS / "paper_pose.yaml")
+JSON_FIELDS = ("status", "motor_angles_rad", "spring_angles_rad", "ee_position_m",
+               "rigid_motor_angles_rad", "link_moments_Nm", "min_pressure_kPa",
+               "recommended_pressure_kPa", "solver")
+
+
+def test_solve_writes_json_and_plot(tmp_path, capsys):
+    out, png = tmp_path / "r.json", tmp_path / "arm.png"
+    assert main(["solve", POSE, "--json", str(out), "--plot", str(png)]) == 0
+    text = capsys.readouterr().out
+    assert "status: solved" in text and "minimum pressure" in text
+    data = json.loads(out.read_text())
+    for key in JSON_FIELDS:
+        assert key in data
+    assert len(data["motor_angles_rad"]) == 3 and len(data["spring_angles_rad"]) == 4
+    assert len(data["link_moments_Nm"]) == 2
+    assert set(data["solver"]) >= {"name", "return_status", "iterations", "solve_time_s"}
+    assert data["recommended_pressure_kPa"] == 40.0
+    assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_json_to_stdout(capsys):
+    assert main(["solve", POSE, "--json", "-"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["status"] == "solved"
+
+
+def test_unknown_key_is_exit_2_with_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 1, 2]\n"
+                   "  targte: 1\n")
+    assert main(["solve", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "task.targte" in err and "unknown key" in err and str(bad) in err
+
+
+def test_robot_override_file(tmp_path, capsys):
+    robot = tmp_path / "robot.yaml"
+    robot.write_text("robot:\n  spring_stiffness_Nm_per_rad: 120.0\n")
+    out = tmp_path / "r.json"
+    assert main(["solve", POSE, "--robot", str(robot), "--json", str(out)]) == 0
+    soft = json.loads(out.read_text())
+    assert main(["solve", POSE, "--json", str(out)]) == 0
+    stiff = json.loads(out.read_text())
+    assert abs(soft["spring_angles_rad"][1]) > abs(stiff["spring_angles_rad"][1]) * 1.3
+
+
+def test_impossible_task_is_exit_1_and_leaves_outputs_untouched(tmp_path, capsys):
+    task = tmp_path / "heavy.yaml"
+    task.write_text("task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 40, -60]\n")
+    out = tmp_path / "r.json"
+    out.write_text("previous good result\n")
+    assert main(["solve", str(task), "--json", str(out)]) == 1
+    assert "pressure_exceeded" in capsys.readouterr().out
+    assert out.read_text() == "previous good result\n"
+
+
+@pytest.mark.parametrize("argv", [["solve"], ["nosuch", POSE]])
+def test_usage_errors_exit_2(argv):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2

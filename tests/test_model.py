@@ -1,0 +1,155 @@
+"""Tier (a) and (b): identities, hand-checked values, derivatives against finite differences."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from inflarm_opt import kinematics as kin
+from inflarm_opt import statics
+from inflarm_opt.link import (min_pressure_kPa, recommended_pressure_kPa,
+                              wrinkling_moment_kPa)
+from inflarm_opt.robot import Link, Robot
+
+ATOL_TABLE3_NM = 0.005  # Table 3 prints M_w to 0.01 Nm
+ATOL_KPA = 0.005
+ATOL_EXACT = 1e-12
+FD_STEP = 1e-6
+ATOL_FD = 1e-8
+
+
+def test_wrinkling_moment_matches_table3():
+    expected = {10: 4.11, 20: 8.21, 30: 12.32, 40: 16.42, 50: 20.53, 60: 24.63}
+    for p, mw in expected.items():
+        assert wrinkling_moment_kPa(p, 0.055) == pytest.approx(mw, abs=ATOL_TABLE3_NM)
+
+
+def test_article_peak_moment_gives_42_65_kPa_and_50_recommended():
+    p = min_pressure_kPa(17.51, 0.055)
+    assert p == pytest.approx(42.65, abs=ATOL_KPA)
+    assert recommended_pressure_kPa(p, [10, 20, 30, 40, 50, 60]) == 50
+    assert recommended_pressure_kPa(61.0, [10, 20, 30, 40, 50, 60]) is None
+
+
+def test_other_criteria_scale_as_documented():
+    onset = wrinkling_moment_kPa(40, 0.055, "onset")
+    collapse = wrinkling_moment_kPa(40, 0.055, "collapse")
+    assert onset == pytest.approx(math.pi / 2 * 40e3 * 0.055**3, rel=ATOL_EXACT)
+    assert collapse == pytest.approx(2 * onset, rel=ATOL_EXACT)
+
+
+def test_flexible_arm_at_zero_springs_is_the_rigid_arm(robot, rng):
+    for _ in range(20):
+        qm = rng.uniform(-math.pi, math.pi, 3)
+        q = kin.assemble_joints(qm, np.zeros(4))
+        pf = kin.forward_kinematics(q, kin.flexible_dh(robot))
+        pr = kin.forward_kinematics(qm, kin.rigid_dh(robot))
+        np.testing.assert_allclose(pf, pr, atol=ATOL_EXACT)
+        Jf = kin.geometric_jacobian(q, kin.flexible_dh(robot))
+        Jr = kin.geometric_jacobian(qm, kin.rigid_dh(robot))
+        np.testing.assert_allclose(Jf[:, list(kin.MOTOR_JOINTS)], Jr, atol=ATOL_EXACT)
+
+
+@pytest.mark.parametrize("q, expected", [
+    ([0, 0, 0, 0, 0, 0, 0], [1.2, 0, 0]),
+    ([0, math.pi / 2, 0, 0, 0, 0, 0], [0, 0, 1.2]),
+    ([math.pi / 2, 0, 0, 0, 0, 0, 0], [0, 1.2, 0]),
+    ([0, 0, 0, 0, math.pi / 2, 0, 0], [0.6, 0, 0.6]),
+    # in-plane spring of link 1 bent 90 deg: 30 mm along x, then 1.17 m straight up
+    ([0, 0, 0, math.pi / 2, 0, 0, 0], [0.03, 0, 1.17]),
+    # out-of-plane spring of link 1 bent 90 deg: the rest of the arm swings to +y
+    ([0, 0, math.pi / 2, 0, 0, 0, 0], [0.03, 1.17, 0]),
+    # in-plane spring of link 2: 0.63 m along x, then 0.57 m up
+    ([0, 0, 0, 0, 0, 0, math.pi / 2], [0.63, 0, 0.57]),
+])
+def test_forward_kinematics_hand_checked(robot, q, expected):
+    p = kin.forward_kinematics(np.array(q, float), kin.flexible_dh(robot))
+    np.testing.assert_allclose(p, expected, atol=ATOL_EXACT)
+
+
+def _skew_to_vec(S):
+    return np.array([S[2, 1], S[0, 2], S[1, 0]])
+
+
+@pytest.mark.parametrize("which", ["flexible", "rigid"])
+def test_jacobian_matches_finite_differences(robot, rng, which):
+    table = kin.flexible_dh(robot) if which == "flexible" else kin.rigid_dh(robot)
+    n = len(table)
+    for _ in range(10):
+        q = rng.uniform(-math.pi, math.pi, n)
+        J = kin.geometric_jacobian(q, table)
+        T0 = kin.frames(q, table)[-1]
+        for i in range(n):
+            dq = np.zeros(n)
+            dq[i] = FD_STEP
+            Tp, Tm = kin.frames(q + dq, table)[-1], kin.frames(q - dq, table)[-1]
+            dp = (Tp[:3, 3] - Tm[:3, 3]) / (2 * FD_STEP)
+            dR = (Tp[:3, :3] - Tm[:3, :3]) / (2 * FD_STEP)
+            omega = _skew_to_vec(dR @ T0[:3, :3].T)
+            np.testing.assert_allclose(J[:3, i], dp, atol=ATOL_FD)
+            np.testing.assert_allclose(J[3:, i], omega, atol=ATOL_FD)
+
+
+def test_numpy_and_casadi_give_the_same_model(robot, rng):
+    q_sym, f_sym = ca.SX.sym("q", 7), ca.SX.sym("f", 3)
+    table = kin.flexible_dh(robot)
+    fn = ca.Function("m", [q_sym, f_sym], [
+        kin.forward_kinematics(q_sym, table), kin.geometric_jacobian(q_sym, table),
+        statics.equilibrium_residual(robot, q_sym, f_sym),
+        statics.link_moments_squared(robot, q_sym)])
+    for _ in range(5):
+        q, f = rng.normal(size=7), rng.normal(size=3) * 20
+        out = [np.asarray(x) for x in fn(q, f)]
+        np.testing.assert_allclose(out[0].ravel(), kin.forward_kinematics(q, table), atol=1e-14)
+        np.testing.assert_allclose(out[1], kin.geometric_jacobian(q, table), atol=1e-14)
+        np.testing.assert_allclose(out[2].ravel(), statics.equilibrium_residual(robot, q, f),
+                                   atol=1e-12)
+        np.testing.assert_allclose(out[3].ravel(), statics.link_moments_squared(robot, q),
+                                   atol=1e-10)
+
+
+def test_load_torques_are_virtual_work_gradient(robot, rng):
+    """tau_i = d(f . p_e)/dq_i: the Jacobian transpose against finite differences."""
+    table = kin.flexible_dh(robot)
+    for _ in range(5):
+        q, f = rng.normal(size=7), rng.normal(size=3) * 10
+        tau = statics.load_torques(kin.geometric_jacobian(q, table), f)
+        for i in range(7):
+            dq = np.zeros(7)
+            dq[i] = FD_STEP
+            w = (f @ kin.forward_kinematics(q + dq, table)
+                 - f @ kin.forward_kinematics(q - dq, table)) / (2 * FD_STEP)
+            assert tau[i] == pytest.approx(w, abs=ATOL_FD * 10)
+
+
+def test_link_moments_and_required_pressure(robot):
+    q = kin.assemble_joints([0, 0, 0], [0.03, 0.04, 0.0, 0.01])
+    k = 172.71
+    m = statics.link_moments(robot, q)
+    np.testing.assert_allclose(m, [k * 0.05, k * 0.01], rtol=1e-12)
+    p = statics.required_pressure_kPa(robot, m, safety_factor=1.5)
+    assert p == pytest.approx(1.5 * 4 * k * 0.05 / (math.pi**2 * 0.055**3) / 1e3, rel=1e-12)
+
+
+def test_per_link_geometry_and_stiffness_are_used():
+    r = Robot(links=(Link(length_m=0.5, stiffness_Nm_per_rad=(100.0, 200.0)),
+                     Link(length_m=0.7, radius_m=0.05)))
+    assert r.stiffness_vector == (100.0, 200.0, 172.71, 172.71)
+    p = kin.forward_kinematics(np.zeros(7), kin.flexible_dh(r))
+    np.testing.assert_allclose(p, [1.2, 0, 0], atol=ATOL_EXACT)
+    q = kin.assemble_joints([0, 0, 0], [0.1, 0.1, 0.0, 0.0])
+    res = statics.equilibrium_residual(r, q, np.zeros(3))
+    np.testing.assert_allclose(res, [10.0, 20.0, 0, 0], atol=1e-12)
+
+
+def test_rigid_ik_branches_reach_the_target(robot, rng):
+    for _ in range(20):
+        qm = rng.uniform(-math.pi, math.pi, 3)
+        target = kin.forward_kinematics(qm, kin.rigid_dh(robot))
+        branches = kin.rigid_ik(robot, target)
+        assert len(branches) == 4
+        for _, sol in branches:
+            np.testing.assert_allclose(kin.forward_kinematics(sol, kin.rigid_dh(robot)), target,
+                                       atol=1e-10)
+    assert kin.rigid_ik(robot, [1.3, 0, 0]) == []

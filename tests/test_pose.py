@@ -1,0 +1,143 @@
+"""Tier (c): the pose NLP against the model, the forward simulator and its own limits."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from inflarm_opt import kinematics as kin
+from inflarm_opt import results as R
+from inflarm_opt import statics
+from inflarm_opt.errors import InfeasibleTask, TaskError
+from inflarm_opt.nlp.forward import simulate
+from inflarm_opt.nlp.pose import build_pose_nlp
+from inflarm_opt.robot import Link, Robot
+from inflarm_opt.solve import solve_pose
+from inflarm_opt.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M
+
+ARTICLE_LOAD_N = [0.0, 10.0, -15.0]
+ATOL_ROUNDTRIP_M = 1e-9
+RTOL_PRESSURE = 1e-9
+
+
+def random_reachable_targets(rng, n):
+    """Targets 0.35-1.05 m from the shoulder, any direction above the floor."""
+    out = []
+    while len(out) < n:
+        d = rng.normal(size=3)
+        d[2] = abs(d[2])
+        out.append(d / np.linalg.norm(d) * rng.uniform(0.35, 1.05))
+    return out
+
+
+def test_random_targets_and_loads_solve_verify_and_round_trip(robot, rng):
+    for target in random_reachable_targets(rng, 12):
+        load = rng.uniform(-12, 12, 3)
+        r = solve_pose(robot, target, load)
+        assert r.status == R.SOLVED, r.message
+        assert r.verification.position_error_m <= ATOL_POSITION_M
+        assert r.verification.equilibrium_residual_Nm <= ATOL_EQUILIBRIUM_NM
+        # Simulate the found motor angles forward under the load: the EE lands on target.
+        qk, q, ok = simulate(robot, r.motor_angles_rad, load)
+        assert ok
+        np.testing.assert_allclose(qk, r.spring_angles_rad, atol=1e-10)
+        np.testing.assert_allclose(kin.forward_kinematics(q, kin.flexible_dh(robot)), target,
+                                   atol=ATOL_ROUNDTRIP_M)
+        # min pressure is the formula applied to the answer's moments
+        expect = 4 * max(r.link_moments_Nm) / (math.pi**2 * 0.055**3) / 1e3
+        assert r.min_pressure_kPa == pytest.approx(expect, rel=RTOL_PRESSURE)
+        assert r.pressure_kPa == pytest.approx(max(expect, 10.0), rel=1e-7)
+
+
+def test_paper_load_pose_needs_the_pressure_its_moments_say(robot):
+    r = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    assert r.ok
+    # active wrinkling bound: the more loaded link sits exactly at M_w(p)
+    assert max(r.link_moments_Nm) == pytest.approx(max(r.wrinkling_moments_Nm), rel=1e-9)
+    assert r.recommended_pressure_kPa == min(p for p in robot.tested_pressures_kPa
+                                             if p >= r.min_pressure_kPa)
+    # compensation matters: the rigid IK angles miss the target under this load
+    assert r.rigid_error_m > 0.05
+    np.testing.assert_allclose(kin.forward_kinematics(r.rigid_motor_angles_rad,
+                                                      kin.rigid_dh(robot)), r.target_m, atol=1e-9)
+
+
+def test_branches_are_listed_and_the_lowest_pressure_wins(robot):
+    r = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    assert len(r.alternatives) >= 1
+    assert all(a.min_pressure_kPa >= r.min_pressure_kPa - 1e-6 for a in r.alternatives)
+    for a in r.alternatives:
+        assert np.max(np.abs(a.motor_angles_rad - r.motor_angles_rad)) > 1e-3
+
+
+def test_zero_load_is_the_rigid_arm(robot):
+    r = solve_pose(robot, [0.5, -0.3, 0.6], [0, 0, 0])
+    assert r.ok
+    np.testing.assert_allclose(r.spring_angles_rad, 0, atol=1e-12)
+    np.testing.assert_allclose(r.motor_angles_rad, r.rigid_motor_angles_rad, atol=1e-9)
+    assert r.pressure_kPa == pytest.approx(10.0)
+
+
+def test_safety_factor_scales_the_pressure_not_the_pose(robot):
+    a = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, 1.0)
+    b = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, 1.5)
+    assert b.min_pressure_kPa == pytest.approx(1.5 * a.min_pressure_kPa, rel=1e-9)
+    np.testing.assert_allclose(b.motor_angles_rad, a.motor_angles_rad, atol=1e-9)
+
+
+def test_overload_reports_the_pressure_it_needs(robot):
+    r = solve_pose(robot, [0.7, 0.4, 0.5], [0, 40, -60])
+    assert r.status == R.PRESSURE_EXCEEDED
+    assert r.min_pressure_kPa > 60
+    assert f"{r.min_pressure_kPa:.2f} kPa" in r.message and "60 kPa" in r.message
+    with pytest.raises(InfeasibleTask):
+        r.raise_for_status()
+
+
+def test_unreachable_target_reports_distance_and_reach(robot):
+    r = solve_pose(robot, [1.0, 0.8, 0.0], ARTICLE_LOAD_N)
+    assert r.status == R.UNREACHABLE
+    assert "1.2806 m" in r.message and "1.2000 m" in r.message
+    assert r.recommended_pressure_kPa is None
+
+
+def test_joint_limits_that_exclude_every_branch(robot):
+    limited = dataclasses.replace(robot, motor_limits_rad=((-0.1, 0.1), (-0.1, 0.1), (-0.1, 0.1)))
+    r = solve_pose(limited, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    assert r.status == R.JOINT_LIMITS, r.message
+
+
+def test_joint_limits_select_a_branch(robot):
+    free = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    # forbid an elbow above 0: only the elbow-down branches remain
+    limited = dataclasses.replace(robot, motor_limits_rad=((-4, 4), (-4, 4), (0.0, 3.0)))
+    r = solve_pose(limited, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    assert r.ok and r.motor_angles_rad[2] >= 0
+    assert r.min_pressure_kPa >= free.min_pressure_kPa - 1e-9
+
+
+def test_built_once_per_robot_shape(robot):
+    other_bounds = dataclasses.replace(robot, pressure_range_kPa=(5.0, 80.0))
+    assert build_pose_nlp(robot) is build_pose_nlp(other_bounds)
+    softer = Robot(links=(Link(stiffness_Nm_per_rad=(100.0, 100.0)), Link()))
+    assert build_pose_nlp(softer) is not build_pose_nlp(robot)
+
+
+def test_softer_link_deflects_more_and_still_verifies(robot):
+    softer = Robot(links=(Link(stiffness_Nm_per_rad=(80.0, 120.0)), Link()))
+    a = solve_pose(robot, [0.6, 0.2, 0.7], ARTICLE_LOAD_N)
+    b = solve_pose(softer, [0.6, 0.2, 0.7], ARTICLE_LOAD_N)
+    assert a.ok and b.ok
+    assert np.linalg.norm(b.spring_angles_rad[:2]) > np.linalg.norm(a.spring_angles_rad[:2])
+    np.testing.assert_allclose(statics.equilibrium_residual(softer, kin.assemble_joints(
+        b.motor_angles_rad, b.spring_angles_rad), ARTICLE_LOAD_N), 0, atol=1e-9)
+
+
+def test_bad_arguments_raise_task_errors(robot):
+    with pytest.raises(TaskError, match="target_m"):
+        solve_pose(robot, [0.7, 0.4], ARTICLE_LOAD_N)
+    with pytest.raises(TaskError, match="safety_factor"):
+        solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, 0.5)
+    with pytest.raises(TaskError, match="load_N"):
+        solve_pose(robot, [0.7, 0.4, 0.5], [0, float("nan"), 1])
