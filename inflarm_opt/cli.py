@@ -1,18 +1,20 @@
 """The ``inflarm`` command: a thin layer over the Python API.
 
 Exit codes: 0 solved, 1 the task is impossible or the solver failed (a status with the number
-that explains it), 2 bad input (one line naming the file and the key).
+that explains it), 2 bad input (one line naming the file and the key), 3 an internal error (a bug:
+one line; set INFLARM_DEBUG=1 for the traceback).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
 from . import __version__
-from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED
+from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL
 from .errors import SolverFailure, TaskError
 
 
@@ -52,6 +54,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("inflarm: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:  # last resort: a bug must not print a traceback at users
+        if os.environ.get("INFLARM_DEBUG"):
+            raise
+        print(f"inflarm: internal error: {type(e).__name__}: {e} (INFLARM_DEBUG=1 shows the"
+              " traceback; please report it)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ from ..tasks import load_robot_file, load_task
 EXIT_OK = 0
 EXIT_FAILED = 1  # the task is impossible or the solver failed: a status, not a crash
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3  # a bug, reported in one line
 
 
 def add_task_arguments(p, kinds):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import pkgutil
 from dataclasses import dataclass
+from ..errors import TaskError
 from ..robot import Robot
 from .fields import Section, load_yaml
 from .pose import PoseTask
@@ -61,13 +62,18 @@ def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
     if robot_override is not None:
         robot = robot_override
     task = top.data["task"]
-    head = Section(task if isinstance(task, dict) else {}, source, "task",
-                   set(task) if isinstance(task, dict) else set(), {"kind"})
     if not isinstance(task, dict):
         raise top.error("task", "must be a mapping with a 'kind' key")
-    kind = head.string("kind", sorted(KINDS))
+    if "kind" not in task:
+        raise top.error("task", "missing required key 'kind'"
+                                f" (one of: {', '.join(sorted(KINDS))})")
+    kind = task["kind"]
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise TaskError(f"unknown task kind {kind!r} (one of: {', '.join(sorted(KINDS))})",
+                        source, "task.kind")
     if kinds is not None and kind not in kinds:
-        raise head.error("kind", f"this command takes {' or '.join(kinds)} tasks, got {kind!r}")
+        raise TaskError(f"this command takes {' or '.join(kinds)} tasks, got {kind!r}",
+                        source, "task.kind")
     allowed, required, parser = KINDS[kind]
     spec = parser(Section(task, source, "task", allowed, required))
     return Task(robot=robot, kind=kind, spec=spec, source=source)
