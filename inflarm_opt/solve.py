@@ -20,7 +20,7 @@ from . import statics
 from .errors import TaskError
 from .link import recommended_pressure_kPa
 from .nlp.forward import simulate
-from .nlp.pose import P_INDEX, build_pose_nlp
+from .nlp.pose import DEFAULT_MAX_ITER, P_INDEX, build_pose_nlp
 from .robot import Robot
 from .verify import Verification, verify_pose
 
@@ -101,7 +101,7 @@ def _run(nlp, robot, seeds, target, load, sf, pressure_upper=None, check_range=T
 
 
 def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
-               initial_guess=None) -> R.PoseResult:
+               initial_guess=None, max_iter: int = DEFAULT_MAX_ITER) -> R.PoseResult:
     """Motor angles and minimum safe pressure that put the EE on ``target_m`` under ``load_N``.
 
     Parameters
@@ -111,6 +111,7 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     load_N : (3,) force the environment applies to the EE, N.
     safety_factor : float >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
     initial_guess : (7,) or (8,) optional warm start (joint angles, and pressure in kPa).
+    max_iter : IPOPT's iteration cap per branch solve.
 
     Returns
     -------
@@ -120,7 +121,7 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     if not (math.isfinite(safety_factor) and safety_factor >= 1):
         raise TaskError(f"must be a number >= 1, got {safety_factor!r}", key="safety_factor")
     t_build = time.perf_counter()
-    nlp = build_pose_nlp(robot)
+    nlp = build_pose_nlp(robot, max_iter)
     build_s = time.perf_counter() - t_build
     dist = float(np.linalg.norm(target))
     seeds = _seeds(robot, target, load, initial_guess)

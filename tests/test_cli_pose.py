@@ -71,3 +71,23 @@ def test_usage_errors_exit_2(argv):
     with pytest.raises(SystemExit) as e:
         main(argv)
     assert e.value.code == 2
+
+
+@pytest.mark.parametrize("target, load, status", [
+    ("[1.0, 0.8, 0.0]", "[0, 10, -15]", "unreachable"),
+    ("[0.7, 0.4, 0.5]", "[0, 40, -60]", "pressure_exceeded"),
+])
+def test_each_impossible_task_has_its_status(tmp_path, capsys, target, load, status):
+    task = tmp_path / "t.yaml"
+    task.write_text(f"task:\n  kind: pose\n  target_m: {target}\n  load_N: {load}\n")
+    assert main(["solve", str(task)]) == 1
+    out = capsys.readouterr().out
+    assert f"status: {status}" in out and "kPa" in out or "m from the shoulder" in out
+
+
+def test_joint_limits_status_via_cli(tmp_path, capsys):
+    task = tmp_path / "t.yaml"
+    task.write_text("robot:\n  motor_limits_deg: [[-5, 5], [-5, 5], [-5, 5]]\n"
+                    "task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 10, -15]\n")
+    assert main(["solve", str(task)]) == 1
+    assert "status: joint_limits" in capsys.readouterr().out

@@ -141,3 +141,11 @@ def test_bad_arguments_raise_task_errors(robot):
         solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, 0.5)
     with pytest.raises(TaskError, match="load_N"):
         solve_pose(robot, [0.7, 0.4, 0.5], [0, float("nan"), 1])
+
+
+def test_iteration_cap_gives_not_converged_with_residuals(robot):
+    r = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, max_iter=1)
+    assert r.status == R.NOT_CONVERGED
+    assert "Maximum_Iterations_Exceeded" in r.message and "position" in r.message
+    assert r.verification.position_error_m > 1e-9
+    assert r.recommended_pressure_kPa is None

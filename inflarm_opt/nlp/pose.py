@@ -25,6 +25,7 @@ from ..link import wrinkling_moment_kPa
 from ..robot import Robot
 from .common import IPOPT_OPTIONS, symbolic_arm
 
+DEFAULT_MAX_ITER = 200
 N_X = 8
 N_G = 9
 P_INDEX = 7
@@ -61,7 +62,7 @@ class PoseNLP:
 
 
 @functools.lru_cache(maxsize=16)
-def _build(shape: Robot) -> PoseNLP:
+def _build(shape: Robot, max_iter: int) -> PoseNLP:
     arm = symbolic_arm(shape)
     x = ca.SX.sym("x", N_X)
     par = ca.SX.sym("par", 7)
@@ -74,9 +75,13 @@ def _build(shape: Robot) -> PoseNLP:
     wrinkle = (sf**2 * arm.moments_sq(q) - mw**2) / scale
     g = ca.vertcat(arm.fk(q) - target, arm.residual(q, force), wrinkle)
     nlp = {"x": x, "p": par, "f": p, "g": g}
-    return PoseNLP(ca.nlpsol("pose", "ipopt", nlp, IPOPT_OPTIONS), shape)
+    opts = {**IPOPT_OPTIONS, "ipopt.max_iter": max_iter}
+    return PoseNLP(ca.nlpsol("pose", "ipopt", nlp, opts), shape)
 
 
-def build_pose_nlp(robot: Robot) -> PoseNLP:
-    """The pose NLP for ``robot``'s geometry and stiffness, built once and cached."""
-    return _build(robot.shape())
+def build_pose_nlp(robot: Robot, max_iter: int = DEFAULT_MAX_ITER) -> PoseNLP:
+    """The pose NLP for ``robot``'s geometry and stiffness, built once and cached.
+
+    ``max_iter`` caps IPOPT's iterations per solve (part of the cache key).
+    """
+    return _build(robot.shape(), int(max_iter))
