@@ -18,7 +18,6 @@ from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL
 from .errors import SolverFailure, TaskError
 
 
-
 def _command_modules():
     """Every module of :mod:`inflarm_opt.commands` that defines ``register``, by ORDER."""
     from . import commands

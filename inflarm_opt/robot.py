@@ -125,7 +125,7 @@ class Robot:
         """Largest distance from the shoulder axis to the end effector."""
         return self.links[0].length_m + self.links[1].length_m
 
-    def shape(self) -> "Robot":
+    def shape(self) -> Robot:
         """This robot with only what a built NLP depends on (geometry, stiffness, criterion).
 
         Pressure range, tested pressures and joint limits are solve-time bounds, so robots

@@ -8,8 +8,7 @@ import pytest
 
 from inflarm_opt import kinematics as kin
 from inflarm_opt import statics
-from inflarm_opt.link import (min_pressure_kPa, recommended_pressure_kPa,
-                              wrinkling_moment_kPa)
+from inflarm_opt.link import min_pressure_kPa, recommended_pressure_kPa, wrinkling_moment_kPa
 from inflarm_opt.robot import Link, Robot
 
 ATOL_TABLE3_NM = 0.005  # Table 3 prints M_w to 0.01 Nm

@@ -5,9 +5,16 @@ from __future__ import annotations
 from .. import io
 from ..results import PoseResult
 from ..solve import solve_pose
-from .common import EXIT_FAILED, EXIT_OK, add_task_arguments, deg, fmt_pressure, nums, \
-    read_task, write_outputs
-
+from .common import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_task_arguments,
+    deg,
+    fmt_pressure,
+    nums,
+    read_task,
+    write_outputs,
+)
 
 ORDER = 10
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib
 import pkgutil
 from dataclasses import dataclass
+
 from ..errors import TaskError
 from ..robot import Robot
 from .fields import Section, load_yaml
