@@ -1,0 +1,447 @@
+"""The article's iterative algorithms, on the same kinematics as the NLPs (the baseline).
+
+* **Fixed point** (article Fig. 5): start with q_k = 0; build J(q_m, q_k); take f_e from the
+  motor torques (tau_m = J_m^T f_e, 3x3, mu_e = 0) or the known load; q_k = J_k^T f_e / k;
+  repeat until q_k stops changing. :func:`estimate_fixed_point`, :func:`spring_fixed_point`.
+* **CLIK** (article Fig. 6, eqs. 8-9): q_m' = J_m^# (v_d + K e), J^# = J^T (J J^T)^-1 the right
+  pseudo-inverse of the full 6x7 Jacobian (``mode="6d"``, angular parts of v_d and e zero) or
+  of the 3x7 linear one (``mode="position"``), J_m^# its motor rows; explicit Euler steps; at
+  each step q_k by the fixed point (warm-started), then x_e by forward kinematics of the full q.
+  :func:`clik_pose`, :func:`clik_path`.
+
+Evaluations go through :mod:`inflarm_opt.kinematics` in numpy (``backend="casadi"`` evaluates
+the same expressions compiled by :func:`inflarm_opt.nlp.common.symbolic_arm`). A fixed point
+that does not converge and a CLIK that does not reach its target return that status; they are
+never reported as solutions.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from . import kinematics as kin
+from .results import jsonable
+from .robot import Robot
+
+CONVERGED, DIVERGED, MAX_ITERATIONS, SINGULAR = "converged", "diverged", "max_iterations", \
+    "singular"
+REACHED, NOT_REACHED, FIXED_POINT_FAILED = "reached", "not_reached", "fixed_point_failed"
+BACKENDS = ("numpy", "casadi")
+MODES = ("6d", "position")
+#: A linear system with a larger condition number than this is treated as singular.
+MAX_CONDITION = 1e12
+_M, _K = list(kin.MOTOR_JOINTS), list(kin.SPRING_JOINTS)
+
+
+def _check(ok, name, value, what):
+    if not ok:
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+
+
+def _wrap(a):
+    return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class FixedPointOptions:
+    """Settings of the spring fixed point (article Fig. 5).
+
+    tolerance_rad : stop when no spring angle changes by more than this in one pass (1e-12).
+    max_iterations : give up with status ``max_iterations`` after this many passes (500).
+    divergence_rad : a spring angle beyond this is status ``diverged`` (pi: hinge folded back).
+    backend : ``"numpy"`` (the model functions, default) or ``"casadi"`` (the same, compiled).
+    """
+
+    tolerance_rad: float = 1e-12
+    max_iterations: int = 500
+    divergence_rad: float = math.pi
+    backend: str = "numpy"
+
+    def __post_init__(self):
+        _check(self.tolerance_rad > 0, "tolerance_rad", self.tolerance_rad, "positive")
+        _check(int(self.max_iterations) >= 1, "max_iterations", self.max_iterations, ">= 1")
+        _check(self.divergence_rad > 0, "divergence_rad", self.divergence_rad, "positive")
+        _check(self.backend in BACKENDS, "backend", self.backend, f"one of {BACKENDS}")
+
+
+@dataclass(frozen=True)
+class CLIKOptions:
+    """Settings of the elastostatic CLIK (article Fig. 6, eqs. 8-9).
+
+    mode : ``"6d"`` (full 6x7 pseudo-inverse, the article's form) or ``"position"`` (3x7).
+    gain_per_s : K = gain I, or diag of 3 gains, 1/s (5: the 6-D loop needs K dt lambda < 2
+        for the largest eigenvalue lambda ~ 15-20 of its loop matrix; see the README).
+    dt_s : Euler time step, s (0.01).
+    position_tolerance_m : a target is reached when |x_d - x_e| is below this once the
+        reference holds on it (1e-6 m).
+    approach_time_s : time the reference takes from the start EE position to target 0 (0.5 s).
+    sample_time_s : time from one path sample to the next (0.05 s).
+    settle : hold the reference on each target until reached (True); False tracks the path in
+        fixed time and judges the error at each sample time.
+    max_steps : Euler steps allowed per target after the reference arrives (5000).
+    divergence_m : a tracking error above this stops the run, status ``diverged`` (0.5 m).
+    fixed_point : the inner :class:`FixedPointOptions` (warm-started from the previous step).
+    """
+
+    mode: str = "6d"
+    gain_per_s: float | tuple[float, float, float] = 5.0
+    dt_s: float = 0.01
+    position_tolerance_m: float = 1e-6
+    approach_time_s: float = 0.5
+    sample_time_s: float = 0.05
+    settle: bool = True
+    max_steps: int = 5000
+    divergence_m: float = 0.5
+    fixed_point: FixedPointOptions = field(default_factory=FixedPointOptions)
+
+    def __post_init__(self):
+        _check(self.mode in MODES, "mode", self.mode, f"one of {MODES}")
+        g = np.asarray(self.gain_per_s, float)
+        _check(g.shape in ((), (3,)) and bool(np.all(g > 0) and np.all(np.isfinite(g))),
+               "gain_per_s", self.gain_per_s, "a positive number or three")
+        for name in ("dt_s", "position_tolerance_m", "approach_time_s", "sample_time_s",
+                     "divergence_m"):
+            v = getattr(self, name)
+            _check(math.isfinite(v) and v > 0, name, v, "positive")
+        _check(int(self.max_steps) >= 1, "max_steps", self.max_steps, ">= 1")
+
+    @property
+    def gain_matrix(self) -> np.ndarray:
+        return np.diag(np.broadcast_to(np.asarray(self.gain_per_s, float), (3,)))
+
+
+class Evaluator:
+    """Jacobian (6x7) and EE position (3,) of one robot's flexible arm, with call counters."""
+
+    def __init__(self, robot: Robot, backend: str = "numpy"):
+        self.k = np.asarray(robot.stiffness_vector, float)
+        self.jacobian_evaluations = self.fk_evaluations = 0
+        if backend == "casadi":
+            from .nlp.common import symbolic_arm
+
+            arm = symbolic_arm(robot)
+            self._jac = lambda q: np.asarray(arm.jac(q))
+            self._fk = lambda q: np.asarray(arm.fk(q)).ravel()
+        else:
+            table = kin.flexible_dh(robot)
+            self._jac = lambda q: kin.geometric_jacobian(q, table)
+            self._fk = lambda q: kin.forward_kinematics(q, table)
+
+    def jacobian(self, q) -> np.ndarray:
+        self.jacobian_evaluations += 1
+        return self._jac(q)
+
+    def fk(self, q) -> np.ndarray:
+        self.fk_evaluations += 1
+        return self._fk(q)
+
+
+def _to_dict(obj, skip=()) -> dict:
+    return {f.name: jsonable(getattr(obj, f.name)) for f in fields(obj) if f.name not in skip}
+
+
+@dataclass(frozen=True)
+class FixedPointResult:
+    """One fixed point. Only ``status == "converged"`` is an answer.
+
+    Angles rad, force N, torques Nm; ``step_rad`` the last change of q_k; ``jacobian`` (6x7)
+    the last one built (at a q_k within ``step_rad`` of the answer; not serialized).
+    """
+
+    status: str
+    message: str
+    iterations: int
+    step_rad: float
+    motor_angles_rad: np.ndarray
+    spring_angles_rad: np.ndarray
+    load_N: np.ndarray
+    spring_torques_Nm: np.ndarray
+    jacobian_evaluations: int
+    wall_time_s: float
+    jacobian: np.ndarray = field(default=None, repr=False, compare=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == CONVERGED
+
+    @property
+    def joint_angles_rad(self) -> np.ndarray:
+        return kin.assemble_joints(self.motor_angles_rad, self.spring_angles_rad)
+
+    def to_dict(self) -> dict:
+        return {**_to_dict(self, ("jacobian",)), "ok": self.ok}
+
+
+_MESSAGES = {
+    CONVERGED: "converged in {it} iterations (last change {step:.1e} rad)",
+    DIVERGED: "diverged after {it} iterations: a spring angle left [-{lim:.3g}, {lim:.3g}] rad",
+    MAX_ITERATIONS: "did not converge in {it} iterations (last change {step:.1e} rad)",
+    SINGULAR: "J_m is singular at iteration {it}: the motor torques do not determine the load",
+}
+
+
+def _iterate(ev: Evaluator, qm, qk, load_of, opts: FixedPointOptions):
+    """q_k <- J_k(q_m, q_k)^T f / k with f = load_of(J) (None: singular).
+
+    Returns (status, iterations, step, q_k, f, J).
+    """
+    step, f, J = math.inf, np.full(3, np.nan), None
+    for it in range(1, int(opts.max_iterations) + 1):
+        J = ev.jacobian(kin.assemble_joints(qm, qk))
+        f = load_of(J)
+        if f is None:
+            return SINGULAR, it, step, qk, np.full(3, np.nan), J
+        new = J[:3, _K].T @ f / ev.k
+        step, qk = float(np.max(np.abs(new - qk))), new
+        if not (np.all(np.isfinite(qk)) and np.max(np.abs(qk)) <= opts.divergence_rad):
+            return DIVERGED, it, step, qk, f, J
+        if step <= opts.tolerance_rad:
+            return CONVERGED, it, step, qk, f, J
+    return MAX_ITERATIONS, int(opts.max_iterations), step, qk, f, J
+
+
+def _fixed_point(robot, qm, guess, load_of, opts, ev) -> FixedPointResult:
+    t0 = time.perf_counter()
+    opts = opts or FixedPointOptions()
+    ev = ev or Evaluator(robot, opts.backend)
+    n0 = ev.jacobian_evaluations
+    qm = np.asarray(qm, float).copy()
+    qk0 = np.zeros(4) if guess is None else np.asarray(guess, float).copy()
+    status, it, step, qk, f, J = _iterate(ev, qm, qk0, load_of, opts)
+    return FixedPointResult(
+        status=status, message=_MESSAGES[status].format(it=it, step=step,
+                                                        lim=opts.divergence_rad),
+        iterations=it, step_rad=step, motor_angles_rad=qm, spring_angles_rad=qk, load_N=f,
+        spring_torques_Nm=ev.k * qk, jacobian_evaluations=ev.jacobian_evaluations - n0,
+        wall_time_s=time.perf_counter() - t0, jacobian=J)
+
+
+def spring_fixed_point(robot: Robot, motor_angles_rad, load_N, options=None, *,
+                       spring_guess_rad=None, evaluator=None) -> FixedPointResult:
+    """Spring angles under a known EE load by the article's fixed point.
+
+    Parameters
+    ----------
+    motor_angles_rad : (3,) yaw, shoulder, elbow.
+    load_N : (3,) force the environment applies to the EE, N.
+    options : FixedPointOptions, optional.
+    spring_guess_rad : (4,) start (zeros by default, as in the article).
+    evaluator : Evaluator, optional, whose counters the run adds to.
+    """
+    f = np.asarray(load_N, float)
+    return _fixed_point(robot, motor_angles_rad, spring_guess_rad, lambda J: f, options,
+                        evaluator)
+
+
+def _load_from(tau_m):
+    def load_of(J):
+        A = J[:3, _M].T  # tau_m = J_m^T f with mu_e = 0: the linear rows only
+        if not np.all(np.isfinite(A)) or np.linalg.cond(A) > MAX_CONDITION:
+            return None
+        return np.linalg.solve(A, tau_m)
+    return load_of
+
+
+def estimate_fixed_point(robot: Robot, motor_angles_rad, motor_torques_Nm, options=None, *,
+                         spring_guess_rad=None, evaluator=None) -> FixedPointResult:
+    """Load and pose estimation (article Fig. 5) from motor angles and motor torques.
+
+    ``motor_torques_Nm`` (3,) are the load torques the motors hold, tau_m = J_m^T f_e
+    (MODEL.md's sign). Returns ``load_N`` = f_e, ``spring_angles_rad`` = q_k and
+    ``spring_torques_Nm`` = tau_k = k q_k.
+    """
+    tau = np.asarray(motor_torques_Nm, float)
+    return _fixed_point(robot, motor_angles_rad, spring_guess_rad, _load_from(tau), options,
+                        evaluator)
+
+
+def rigid_start(robot: Robot, point_m, near_rad=None):
+    """Rigid-IK motor angles (3,) at ``point_m``: the branch nearest ``near_rad`` (wrapped),
+    else the first ("shoulder front, elbow up"); None out of reach."""
+    branches = [qm for _, qm in kin.rigid_ik(robot, point_m)]
+    if not branches or near_rad is None or not np.all(np.isfinite(near_rad)):
+        return branches[0] if branches else None
+    return min(branches, key=lambda qm: float(np.max(np.abs(_wrap(qm - near_rad)))))
+
+
+@dataclass(frozen=True)
+class CLIKResult:
+    """One CLIK run over N targets (N = 1 for a pose). Only ``status == "reached"`` is an answer.
+
+    Per target, where the run left it (NaN rows after a failure): ``motor_angles_rad`` (N, 3),
+    ``spring_angles_rad`` (N, 4), ``ee_position_m`` (N, 3), ``position_error_m`` (N,) m.
+    Per Euler step (S): ``time_s``, ``error_m`` = |x_d(t) - x_e|, ``target_error_m`` =
+    |target - x_e|, ``motor_history_rad`` (S, 3), ``target_index``.
+    """
+
+    status: str
+    message: str
+    mode: str
+    targets_m: np.ndarray
+    load_N: np.ndarray
+    start_motor_angles_rad: np.ndarray
+    motor_angles_rad: np.ndarray
+    spring_angles_rad: np.ndarray
+    ee_position_m: np.ndarray
+    position_error_m: np.ndarray
+    steps: int
+    fixed_point_iterations: int
+    jacobian_evaluations: int
+    fk_evaluations: int
+    wall_time_s: float
+    time_s: np.ndarray
+    error_m: np.ndarray
+    target_error_m: np.ndarray
+    motor_history_rad: np.ndarray
+    target_index: np.ndarray
+
+    @property
+    def ok(self) -> bool:
+        return self.status == REACHED
+
+    def to_dict(self) -> dict:
+        return {**_to_dict(self), "ok": self.ok}
+
+
+class _Run:
+    """State of one CLIK run: q_m, the warm-start q_k, counters, the step history."""
+
+    def __init__(self, robot, load, opts: CLIKOptions, qm0):
+        self.robot, self.load, self.opts = robot, np.asarray(load, float), opts
+        self.ev = Evaluator(robot, opts.fixed_point.backend)
+        self.qm, self.qk = np.asarray(qm0, float).copy(), np.zeros(4)
+        self.cache, self.t, self.steps, self.fp_iterations = None, 0.0, 0, 0
+        self.hist = ([], [], [], [], [])  # time, error, target error, q_m, target index
+
+    def state(self):
+        """(fixed point, x_e) at the current q_m, evaluated once per q_m."""
+        if self.cache is None:
+            fp = spring_fixed_point(self.robot, self.qm, self.load, self.opts.fixed_point,
+                                    spring_guess_rad=self.qk, evaluator=self.ev)
+            self.fp_iterations += fp.iterations
+            self.qk = fp.spring_angles_rad if fp.ok else self.qk
+            self.cache = (fp, self.ev.fk(fp.joint_angles_rad) if fp.ok else np.full(3, np.nan))
+        return self.cache
+
+    def record(self, err, target_err, index):
+        for h, v in zip(self.hist, (self.t, err, target_err, self.qm.copy(), index)):
+            h.append(v)
+
+    def advance(self, J, v3) -> bool:
+        """One Euler step q_m += dt J_m^# v (eq. 9); False when J J^T is singular."""
+        Ju, v = (J, np.concatenate([v3, np.zeros(3)])) if self.opts.mode == "6d" else (J[:3], v3)
+        A = Ju @ Ju.T
+        if np.linalg.cond(A) > MAX_CONDITION:
+            return False
+        self.qm = self.qm + self.opts.dt_s * (Ju.T @ np.linalg.solve(A, v))[_M]
+        self.t, self.steps, self.cache = self.t + self.opts.dt_s, self.steps + 1, None
+        return True
+
+
+def _segment(run: _Run, index, start_x, target, duration):
+    """Reference from ``start_x`` to ``target`` in ``duration`` s, then held (settle).
+
+    Returns (status, message, fixed point, x_e) where the run leaves this target.
+    """
+    o, K = run.opts, run.opts.gain_matrix
+    delta, n_move = target - start_x, max(1, math.ceil(duration / o.dt_s - 1e-9))
+    for n in range(n_move + int(o.max_steps) + 1):
+        frac = min(n / n_move, 1.0)
+        fp, x = run.state()
+        if not fp.ok:
+            return FIXED_POINT_FAILED, f"target {index}: spring {fp.message}", fp, x
+        e = start_x + frac * delta - x
+        err = float(np.linalg.norm(e))
+        run.record(err, float(np.linalg.norm(target - x)), index)
+        if err > o.divergence_m:
+            return DIVERGED, (f"target {index}: diverged, tracking error {err:.3g} m >"
+                              f" {o.divergence_m:g} m at step {run.steps}"), fp, x
+        if frac >= 1.0 and (err <= o.position_tolerance_m or not o.settle):
+            ok = err <= o.position_tolerance_m
+            return (REACHED if ok else NOT_REACHED), f"target {index}: error {err:.2e} m", fp, x
+        v_d = delta / (n_move * o.dt_s) if frac < 1.0 else np.zeros(3)
+        if n < n_move + int(o.max_steps) and not run.advance(fp.jacobian, v_d + K @ e):
+            return NOT_REACHED, f"target {index}: J J^T is singular at step {run.steps}", fp, x
+    return NOT_REACHED, (f"target {index}: error {err:.2e} m > {o.position_tolerance_m:g} m"
+                         f" after {o.max_steps} steps holding on it"), fp, x
+
+
+def _result(run: _Run, targets, qm0, rows, status, message, t0) -> CLIKResult:
+    n = len(targets)
+    qm, qk, x = np.full((n, 3), np.nan), np.full((n, 4), np.nan), np.full((n, 3), np.nan)
+    for i, (fp, xi) in enumerate(rows):
+        m = fp.motor_angles_rad
+        qm[i] = _wrap(m) if run.robot.motor_limits_rad is None else m
+        qk[i], x[i] = fp.spring_angles_rad, xi
+    h = run.hist
+    return CLIKResult(
+        status=status, message=message, mode=run.opts.mode, targets_m=targets,
+        load_N=run.load, start_motor_angles_rad=np.asarray(qm0, float), motor_angles_rad=qm,
+        spring_angles_rad=qk, ee_position_m=x,
+        position_error_m=np.linalg.norm(x - targets, axis=1), steps=run.steps,
+        fixed_point_iterations=run.fp_iterations,
+        jacobian_evaluations=run.ev.jacobian_evaluations, fk_evaluations=run.ev.fk_evaluations,
+        wall_time_s=time.perf_counter() - t0, time_s=np.array(h[0]), error_m=np.array(h[1]),
+        target_error_m=np.array(h[2]), motor_history_rad=np.array(h[3]).reshape(-1, 3),
+        target_index=np.array(h[4], dtype=int))
+
+
+def clik_path(robot: Robot, targets_m, load_N, options=None, *, start_motor_angles_rad=None,
+              near_rad=None) -> CLIKResult:
+    """Elastostatic CLIK along sampled targets under a known constant load (article Fig. 6).
+
+    Starts from the rigid-IK motor angles at target 0 (the branch nearest ``near_rad``, e.g.
+    the NLP's answer) unless ``start_motor_angles_rad`` is given. The reference goes from the
+    loaded EE there to target 0 in ``approach_time_s``, then from each target to the next in
+    ``sample_time_s``, holding on each until it is reached when ``settle``.
+
+    Parameters
+    ----------
+    targets_m : (N, 3) EE targets, m.
+    load_N : (3,) EE force, N.
+    options : CLIKOptions, optional.
+    """
+    t0 = time.perf_counter()
+    opts = options or CLIKOptions()
+    targets = np.atleast_2d(np.asarray(targets_m, float))
+    if targets.ndim != 2 or targets.shape[1] != 3 or not np.all(np.isfinite(targets)):
+        raise ValueError("targets_m must be finite, of shape (N, 3)")
+    qm0 = (rigid_start(robot, targets[0], near_rad) if start_motor_angles_rad is None
+           else np.asarray(start_motor_angles_rad, float))
+    run = _Run(robot, load_N, opts, np.full(3, np.nan) if qm0 is None else qm0)
+    if qm0 is None:
+        return _result(run, targets, run.qm, [], NOT_REACHED,
+                       "target 0 is out of the rigid arm's reach: no start configuration", t0)
+    fp, prev = run.state()
+    if not fp.ok:
+        return _result(run, targets, qm0, [], FIXED_POINT_FAILED, f"start: spring {fp.message}",
+                       t0)
+    rows, first_failure = [], None
+    for i, target in enumerate(targets):
+        s, m, fp, x = _segment(run, i, prev, target,
+                               opts.approach_time_s if i == 0 else opts.sample_time_s)
+        if s in (FIXED_POINT_FAILED, DIVERGED) or (s != REACHED and opts.settle):
+            return _result(run, targets, qm0, rows + [(fp, x)] * (s == NOT_REACHED), s, m, t0)
+        rows.append((fp, x))
+        first_failure = first_failure or (None if s == REACHED else m)
+        prev = target
+    if first_failure:
+        return _result(run, targets, qm0, rows, NOT_REACHED, first_failure, t0)
+    return _result(run, targets, qm0, rows, REACHED,
+                   f"reached {len(targets)} target(s) to {opts.position_tolerance_m:g} m in"
+                   f" {run.steps} steps", t0)
+
+
+def clik_pose(robot: Robot, target_m, load_N, options=None, *, start_motor_angles_rad=None,
+              near_rad=None) -> CLIKResult:
+    """Elastostatic CLIK to one target: :func:`clik_path` with N = 1."""
+    return clik_path(robot, np.asarray(target_m, float).reshape(1, 3), load_N, options,
+                     start_motor_angles_rad=start_motor_angles_rad, near_rad=near_rad)
+
+
+__all__ = ["CLIKOptions", "CLIKResult", "Evaluator", "FixedPointOptions", "FixedPointResult",
+           "clik_path", "clik_pose", "estimate_fixed_point", "rigid_start", "spring_fixed_point"]
