@@ -74,14 +74,14 @@ def generate(seed: int = SEED):
 def csv_text(rows, seed: int = SEED) -> str:
     s = SETUP
     head = [
-        "# SYNTHETIC bench data -- NOT measurements. Made by scripts/make_bench_data.py,"
-        f" seed {seed}.",
-        f"# Cantilever test like the article's: probe at h = {s.probe_distance_m} m, hinge at"
-        f" l1 = {s.hinge_offset_m} m, r = {s.radius_m} m;",
-        "# v_UR swept up in 1 mm steps; torque law tau = k theta below M_w(p), then a smooth"
-        " saturation at M_max.",
-        f"# Noise: force N(0, {FORCE_NOISE_N:g} N), displacement N(0, {DISPLACEMENT_NOISE_M * 1e3:g}"
-        " mm).",
+        ("# SYNTHETIC bench data -- NOT measurements. Made by scripts/make_bench_data.py,"
+         f" seed {seed}."),
+        (f"# Cantilever test like the article's: probe at h = {s.probe_distance_m} m, hinge at"
+         f" l1 = {s.hinge_offset_m} m, r = {s.radius_m} m;"),
+        ("# v_UR swept up in 1 mm steps; torque law tau = k theta below M_w(p), then a smooth"
+         " saturation at M_max."),
+        (f"# Noise: force N(0, {FORCE_NOISE_N:g} N),"
+         f" displacement N(0, {DISPLACEMENT_NOISE_M * 1e3:g} mm)."),
         "# TRUE values (the article's Table 3): pressure_kPa, k_Nm_per_rad, M_max_Nm",
     ]
     head += [f"#   {p:g}, {k:g}, {'none (sweep stops at 0.9 M_w)' if m is None else f'{m:g}'}"

@@ -5,8 +5,13 @@ from __future__ import annotations
 import yaml
 
 from .. import io
-from ..characterize import (REFERENCE, Characterization, CharacterizationError, characterize,
-                            characterize_table)
+from ..characterize import (
+    REFERENCE,
+    Characterization,
+    CharacterizationError,
+    characterize,
+    characterize_table,
+)
 from ..errors import TaskError
 from ..tasks.characterize import CharacterizationSetup, load_setup
 from ..tasks.robot import robot_to_dict
@@ -65,11 +70,11 @@ def summary(c: Characterization) -> str:
     lo, hi = c.E_range_MPa
     lines += [
         f"k_bar = {c.k_bar_Nm_per_rad:.2f} Nm/rad{std}",
-        f"E = {lo:.1f}-{hi:.1f} MPa from k_bar: eq. 1 at x = l = h = {s.probe_distance_m:g} m,"
-        f" thin wall I = pi r^3 t (r = {s.radius_m:g} m, t = {s.wall_thickness_m:g} m),"
-        f" j = {s.shear_coefficient:g}, nu = {s.poisson_ratio:g}",
-        f"small angles: theta = v/(h - l1), tau = F (h - l1), h - l1 = {s.lever_arm_m:g} m;"
-        f" M_w: {s.wrinkling_criterion} criterion",
+        (f"E = {lo:.1f}-{hi:.1f} MPa from k_bar: eq. 1 at x = l = h = {s.probe_distance_m:g} m,"
+         f" thin wall I = pi r^3 t (r = {s.radius_m:g} m, t = {s.wall_thickness_m:g} m),"
+         f" j = {s.shear_coefficient:g}, nu = {s.poisson_ratio:g}"),
+        (f"small angles: theta = v/(h - l1), tau = F (h - l1), h - l1 = {s.lever_arm_m:g} m;"
+         f" M_w: {s.wrinkling_criterion} criterion"),
     ]
     return "\n".join(lines)
 
