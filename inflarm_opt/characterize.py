@@ -177,8 +177,8 @@ class PressureEntry:
     M_max_Nm: float | None
     M_w_Nm: float
     E_MPa: float
-    n_linear: int = 0
-    n_saturated: int = 0
+    n_linear: int | None = None  # points below / at or above M_w (None: no bench points)
+    n_saturated: int | None = None
     intercept_Nm: float = 0.0
     angle_rad: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     torque_Nm: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)

@@ -80,6 +80,7 @@ def test_k_bar_of_the_article(paper):
     assert paper.status == "reference"
     assert [e.M_w_Nm for e in paper.pressures] == pytest.approx(TABLE3_MW, abs=ATOL_ROUNDED_2DP)
     assert paper.pressures[-1].M_max_Nm is None  # Table 3: n/a at 60 kPa
+    assert paper.pressures[0].n_linear is None  # no bench points behind a published table
 
 
 @pytest.mark.parametrize("p_kPa", TABLE3_P_KPA)

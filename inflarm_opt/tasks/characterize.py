@@ -21,8 +21,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..characterize import FIT_ORIGIN, FITS, BenchSetup, TableRow, to_angle_torque
+from ..characterize import (
+    DEFAULT_POISSON_RATIO,
+    FIT_ORIGIN,
+    FITS,
+    BenchSetup,
+    TableRow,
+    to_angle_torque,
+)
 from ..errors import TaskError
+from ..link import SHEAR_COEFFICIENT_THIN_TUBE
 from ..robot import WRINKLING_COEFFICIENTS
 from .fields import Section, load_yaml
 
@@ -159,7 +167,7 @@ def _bench(sec: Section) -> BenchSetup:
     if not h > l1:
         raise sec.error("probe_distance_m", f"the probe ({h} m) must be beyond the hinge"
                                             f" (hinge_offset_m = {l1} m)")
-    nu = sec.number("poisson_ratio", 0.3, maximum=0.5)
+    nu = sec.number("poisson_ratio", DEFAULT_POISSON_RATIO, maximum=0.5)
     if not nu > -1:
         raise sec.error("poisson_ratio", f"must be above -1, got {nu}")
     if sec.has("fit") and sec.has("table"):
@@ -168,7 +176,9 @@ def _bench(sec: Section) -> BenchSetup:
         probe_distance_m=h, hinge_offset_m=l1,
         radius_m=sec.number("radius_m", positive=True),
         wall_thickness_m=sec.number("wall_thickness_m", positive=True),
-        poisson_ratio=nu, shear_coefficient=sec.number("shear_coefficient", 0.5, positive=True),
+        poisson_ratio=nu,
+        shear_coefficient=sec.number("shear_coefficient", SHEAR_COEFFICIENT_THIN_TUBE,
+                                     positive=True),
         wrinkling_criterion=sec.string("wrinkling_criterion", sorted(WRINKLING_COEFFICIENTS),
                                        "article"),
         fit=sec.string("fit", FITS, FIT_ORIGIN))
