@@ -281,7 +281,7 @@ class CLIKResult:
     status: str
     message: str
     mode: str
-    targets_m: np.ndarray
+    targets_m: np.ndarray  # (N, 3); load_N (N, 3)
     load_N: np.ndarray
     start_motor_angles_rad: np.ndarray
     motor_angles_rad: np.ndarray
@@ -311,11 +311,15 @@ class _Run:
     """State of one CLIK run: q_m, the warm-start q_k, counters, the step history."""
 
     def __init__(self, robot, load, opts: CLIKOptions, qm0):
-        self.robot, self.load, self.opts = robot, np.asarray(load, float), opts
+        self.robot, self.load, self.opts = robot, np.asarray(load, float)[0], opts
         self.ev = Evaluator(robot, opts.fixed_point.backend)
         self.qm, self.qk = np.asarray(qm0, float).copy(), np.zeros(4)
         self.cache, self.t, self.steps, self.fp_iterations = None, 0.0, 0, 0
         self.hist = ([], [], [], [], [])  # time, error, target error, q_m, target index
+
+    def set_load(self, load):
+        if not np.array_equal(load, self.load):
+            self.load, self.cache = np.asarray(load, float), None
 
     def state(self):
         """(fixed point, x_e) at the current q_m, evaluated once per q_m."""
@@ -370,7 +374,7 @@ def _segment(run: _Run, index, start_x, target, duration):
                          f" after {o.max_steps} steps holding on it"), fp, x
 
 
-def _result(run: _Run, targets, qm0, rows, status, message, t0) -> CLIKResult:
+def _result(run: _Run, targets, loads, qm0, rows, status, message, t0) -> CLIKResult:
     n = len(targets)
     qm, qk, x = np.full((n, 3), np.nan), np.full((n, 4), np.nan), np.full((n, 3), np.nan)
     for i, (fp, xi) in enumerate(rows):
@@ -380,7 +384,7 @@ def _result(run: _Run, targets, qm0, rows, status, message, t0) -> CLIKResult:
     h = run.hist
     return CLIKResult(
         status=status, message=message, mode=run.opts.mode, targets_m=targets,
-        load_N=run.load, start_motor_angles_rad=np.asarray(qm0, float), motor_angles_rad=qm,
+        load_N=np.asarray(loads, float), start_motor_angles_rad=np.asarray(qm0, float), motor_angles_rad=qm,
         spring_angles_rad=qk, ee_position_m=x,
         position_error_m=np.linalg.norm(x - targets, axis=1), steps=run.steps,
         fixed_point_iterations=run.fp_iterations,
@@ -402,7 +406,7 @@ def clik_path(robot: Robot, targets_m, load_N, options=None, *, start_motor_angl
     Parameters
     ----------
     targets_m : (N, 3) EE targets, m.
-    load_N : (3,) EE force, N.
+    load_N : (3,) EE force, N, or (N, 3) one per target.
     options : CLIKOptions, optional.
     """
     t0 = time.perf_counter()
@@ -410,30 +414,34 @@ def clik_path(robot: Robot, targets_m, load_N, options=None, *, start_motor_angl
     targets = np.atleast_2d(np.asarray(targets_m, float))
     if targets.ndim != 2 or targets.shape[1] != 3 or not np.all(np.isfinite(targets)):
         raise ValueError("targets_m must be finite, of shape (N, 3)")
+    loads = np.broadcast_to(np.asarray(load_N, float), targets.shape)
     qm0 = (rigid_start(robot, targets[0], near_rad) if start_motor_angles_rad is None
            else np.asarray(start_motor_angles_rad, float))
-    run = _Run(robot, load_N, opts, np.full(3, np.nan) if qm0 is None else qm0)
-    if qm0 is None:
-        return _result(run, targets, run.qm, [], NOT_REACHED,
-                       "target 0 is out of the rigid arm's reach: no start configuration", t0)
+    qm0 = np.full(3, np.nan) if qm0 is None else qm0
+    run = _Run(robot, loads, opts, qm0)
+
+    def done(rows, status, message):
+        return _result(run, targets, loads, qm0, rows, status, message, t0)
+
+    if not np.all(np.isfinite(qm0)):
+        return done([], NOT_REACHED, "target 0 is out of the rigid arm's reach: no start")
     fp, prev = run.state()
     if not fp.ok:
-        return _result(run, targets, qm0, [], FIXED_POINT_FAILED, f"start: spring {fp.message}",
-                       t0)
+        return done([], FIXED_POINT_FAILED, f"start: spring {fp.message}")
     rows, first_failure = [], None
     for i, target in enumerate(targets):
+        run.set_load(loads[i])
         s, m, fp, x = _segment(run, i, prev, target,
                                opts.approach_time_s if i == 0 else opts.sample_time_s)
         if s in (FIXED_POINT_FAILED, DIVERGED) or (s != REACHED and opts.settle):
-            return _result(run, targets, qm0, rows + [(fp, x)] * (s == NOT_REACHED), s, m, t0)
+            return done(rows + [(fp, x)] * (s == NOT_REACHED), s, m)
         rows.append((fp, x))
         first_failure = first_failure or (None if s == REACHED else m)
         prev = target
     if first_failure:
-        return _result(run, targets, qm0, rows, NOT_REACHED, first_failure, t0)
-    return _result(run, targets, qm0, rows, REACHED,
-                   f"reached {len(targets)} target(s) to {opts.position_tolerance_m:g} m in"
-                   f" {run.steps} steps", t0)
+        return done(rows, NOT_REACHED, first_failure)
+    return done(rows, REACHED, f"reached {len(targets)} target(s) to"
+                               f" {opts.position_tolerance_m:g} m in {run.steps} steps")
 
 
 def clik_pose(robot: Robot, target_m, load_N, options=None, *, start_motor_angles_rad=None,

@@ -1,0 +1,203 @@
+"""Run the NLP and the article's iterative baseline on the same task and compare them.
+
+Solver-layer glue: each ``compare_*`` function solves one task both ways and returns a
+:class:`Comparison` with one :class:`MethodSummary` per method, every figure re-evaluated in
+numpy on the shared model (:mod:`inflarm_opt.statics`), so that the two methods are judged by
+the same yardstick: motor angles, EE error against the target (or load error against the
+truth), spring-equilibrium residual, minimum safe pressure, wall time, iterations and
+Jacobian evaluations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from . import baseline as bl
+from . import kinematics as kin
+from . import statics
+from .results import jsonable
+from .robot import Robot
+
+#: Per-step arrays left out of the JSON (they are large; the plot uses them in memory).
+HISTORY_NOT_SERIALIZED = ("motor_history_rad", "target_index")
+
+
+@dataclass(frozen=True)
+class MethodSummary:
+    """One method's answer to a task, measured on the shared model.
+
+    ``motor_angles_rad`` (3,) or (N, 3); ``ee_error_m`` the largest |x_e - target| (None for
+    estimation); ``load_N`` (3,) or (N, 3) and ``load_error_N`` the largest |f - f_true|
+    (estimation, when the truth is known); ``equilibrium_residual_Nm`` the largest
+    |k q_k - J_k^T f|; ``min_pressure_kPa`` the lowest pressure keeping every link below M_w
+    (max over samples); ``wall_time_s`` without one-time solver builds; ``iterations`` IPOPT
+    iterations, or CLIK steps / fixed-point passes; ``jacobian_evaluations`` (baseline only).
+    """
+
+    method: str
+    status: str
+    ok: bool
+    message: str
+    motor_angles_rad: np.ndarray
+    ee_error_m: float | None
+    load_N: np.ndarray | None
+    load_error_N: float | None
+    equilibrium_residual_Nm: float
+    min_pressure_kPa: float
+    wall_time_s: float
+    iterations: int
+    inner_iterations: int | None = None
+    jacobian_evaluations: int | None = None
+
+    def to_dict(self) -> dict:
+        return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The NLP (``methods[0]``) against one or more baseline runs on one task.
+
+    ``agreement`` maps each baseline method to its largest wrapped motor-angle difference from
+    the NLP (rad) and, for estimation, its largest load difference (N). ``nlp_result`` and
+    ``baseline_results`` are the raw results (the CLIK's step history feeds the plot).
+    """
+
+    kind: str
+    methods: tuple[MethodSummary, ...]
+    agreement: dict
+    nlp_result: object = field(repr=False)
+    baseline_results: tuple = field(repr=False)
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def clik_tolerance_m(self) -> float | None:
+        return self.settings.get("position_tolerance_m")
+
+    @property
+    def nlp(self) -> MethodSummary:
+        return self.methods[0]
+
+    @property
+    def ok(self) -> bool:
+        """The comparison has a verified NLP answer to compare against."""
+        return self.nlp.ok
+
+    def to_dict(self) -> dict:
+        """JSON view; the baseline runs keep their error history, not their q_m history."""
+        runs = [{k: v for k, v in jsonable(r).items() if k not in HISTORY_NOT_SERIALIZED}
+                for r in self.baseline_results]
+        return {"kind": self.kind, "ok": self.ok, "settings": jsonable(self.settings),
+                "methods": [m.to_dict() for m in self.methods],
+                "agreement": jsonable(self.agreement), "baseline_runs": runs}
+
+
+def wrap_angle(a):
+    """Angles to [-pi, pi)."""
+    return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
+
+
+def _max_abs(v) -> float:
+    v = np.asarray(v, float)
+    return float(np.max(np.abs(v))) if v.size and np.all(np.isfinite(v)) else math.inf
+
+
+def measure(robot: Robot, motor_angles_rad, spring_angles_rad, load_N, targets_m=None,
+            safety_factor: float = 1.0) -> dict:
+    """Numpy figures of merit for N configurations (rows) under their loads.
+
+    Returns a dict with ``ee_error_m`` (None without targets), ``equilibrium_residual_Nm`` and
+    ``min_pressure_kPa`` (max over rows; inf when a row is missing).
+    """
+    qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
+    qk = np.atleast_2d(np.asarray(spring_angles_rad, float))
+    f = np.broadcast_to(np.asarray(load_N, float), qm.shape)
+    table = kin.flexible_dh(robot)
+    ee, res, pmin = [], [], []
+    for m, k, fi in zip(qm, qk, f):
+        if not (np.all(np.isfinite(m)) and np.all(np.isfinite(k)) and np.all(np.isfinite(fi))):
+            ee.append(np.full(3, np.nan)), res.append(math.inf), pmin.append(math.inf)
+            continue
+        q = kin.assemble_joints(m, k)
+        ee.append(kin.forward_kinematics(q, table))
+        res.append(_max_abs(statics.equilibrium_residual(robot, q, fi)))
+        pmin.append(statics.required_pressure_kPa(robot, statics.link_moments(robot, q),
+                                                  safety_factor))
+    err = None
+    if targets_m is not None:
+        d = np.linalg.norm(np.asarray(ee) - np.atleast_2d(np.asarray(targets_m, float)), axis=1)
+        err = float(np.max(d)) if np.all(np.isfinite(d)) else math.inf
+    return {"ee_error_m": err, "equilibrium_residual_Nm": max(res), "min_pressure_kPa": max(pmin)}
+
+
+def _angle_gap(a, b) -> float:
+    return _max_abs(wrap_angle(np.asarray(a, float) - np.asarray(b, float)))
+
+
+def _clik_summary(robot, c: bl.CLIKResult, sf, squeeze) -> MethodSummary:
+    m = measure(robot, c.motor_angles_rad, c.spring_angles_rad, c.load_N, c.targets_m, sf)
+    qm = c.motor_angles_rad[0] if squeeze else c.motor_angles_rad
+    return MethodSummary(
+        method=f"CLIK {c.mode}", status=c.status, ok=c.ok, message=c.message,
+        motor_angles_rad=qm, ee_error_m=m["ee_error_m"], load_N=None, load_error_N=None,
+        equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
+        min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=c.wall_time_s, iterations=c.steps,
+        inner_iterations=c.fixed_point_iterations, jacobian_evaluations=c.jacobian_evaluations)
+
+
+def _modes(modes):
+    modes = (modes,) if isinstance(modes, str) else tuple(modes)
+    bad = [m for m in modes if m not in bl.MODES]
+    if bad or not modes:
+        raise ValueError(f"CLIK modes must be among {bl.MODES}, got {modes!r}")
+    return modes
+
+
+def _settings(options: bl.CLIKOptions | None) -> dict:
+    o = options or bl.CLIKOptions()
+    out = {k: v for k, v in dataclasses.asdict(o).items() if k not in ("mode", "fixed_point")}
+    return {**out, "fixed_point": dataclasses.asdict(o.fixed_point)}
+
+
+def _options(options: bl.CLIKOptions | None, mode: str) -> bl.CLIKOptions:
+    return dataclasses.replace(options or bl.CLIKOptions(), mode=mode)
+
+
+def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
+                 clik_options: bl.CLIKOptions | None = None, modes=("6d",)) -> Comparison:
+    """The pose NLP (:func:`solve.solve_pose`) against the CLIK to the same target.
+
+    The CLIK starts from the rigid IK at the target on the branch nearest the NLP's answer
+    (the first branch when the NLP has none) and runs to ``clik_options.position_tolerance_m``.
+
+    Parameters
+    ----------
+    target_m, load_N : (3,) target (m) and EE force (N).
+    clik_options : CLIKOptions; its ``mode`` is replaced by each of ``modes``.
+    modes : CLIK forms to run, from ("6d", "position").
+    """
+    from .solve import solve_pose
+
+    t0 = time.perf_counter()
+    r = solve_pose(robot, target_m, load_N, safety_factor)
+    wall = time.perf_counter() - t0 - r.solver.build_time_s
+    m = measure(robot, r.motor_angles_rad, r.spring_angles_rad, r.load_N, r.target_m,
+                safety_factor)
+    nlp = MethodSummary(
+        method="NLP (IPOPT)", status=r.status, ok=r.ok, message=r.message,
+        motor_angles_rad=r.motor_angles_rad, ee_error_m=m["ee_error_m"], load_N=None,
+        load_error_N=None, equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
+        min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall,
+        iterations=r.solver.iterations, inner_iterations=r.solver.solves)
+    near = r.motor_angles_rad if r.ok else None
+    runs = tuple(bl.clik_pose(robot, r.target_m, r.load_N, _options(clik_options, mode),
+                              near_rad=near) for mode in _modes(modes))
+    rows = tuple(_clik_summary(robot, c, safety_factor, True) for c in runs)
+    agreement = {s.method: {"motor_angles_rad": _angle_gap(s.motor_angles_rad,
+                                                           r.motor_angles_rad)}
+                 for s in rows}
+    return Comparison("pose", (nlp,) + rows, agreement, r, runs, _settings(clik_options))
