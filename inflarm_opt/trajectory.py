@@ -1,0 +1,472 @@
+"""Turn the trajectory formulation into verified answers: guess, one solve, checks, statuses.
+
+The initial guess follows one inverse-kinematics branch along the whole path: the pose NLP at
+the first sample picks the branch (lowest pressure) and its compensation; every later sample
+takes the rigid branch nearest to the previous one, the first sample's compensation offset,
+two spring fixed-point steps and one Newton step of the motors on the position error
+(vectorized with the mapped CasADi model). Every sample of the answer is then re-checked by
+:func:`inflarm_opt.verify.verify_pose` with the shared pressure.
+
+The NLP is solved with the pressure's upper bound left open: the joint angles do not depend on
+it (the equalities fix them), so one solve gives either the answer or, for an overloaded path,
+the pressure it would need (status ``pressure_exceeded``, never ``solved``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import kinematics as kin
+from . import results as R
+from . import statics
+from .errors import TaskError
+from .link import recommended_pressure_kPa
+from .nlp.common import symbolic_arm
+from .nlp.trajectory import DEFAULT_SMOOTHNESS, build_trajectory_nlp, pack, unpack
+from .robot import Robot
+from .solve import solve_pose, wrap_angle
+from .verify import ATOL_BOUND, Verification, verify_pose
+
+#: A motor step between neighbours above this many times the median step (and above
+#: BRANCH_JUMP_MIN_RAD) is reported as a possible branch jump in the message.
+BRANCH_JUMP_FACTOR = 20.0
+BRANCH_JUMP_MIN_RAD = 0.2
+#: Rounds of (two spring fixed-point steps, one motor Newton step) in the initial guess.
+GUESS_ROUNDS = 2
+
+
+@dataclass(frozen=True)
+class TrajectoryVerification:
+    """Per-sample :class:`~inflarm_opt.verify.Verification` results and their worst values."""
+
+    samples: tuple[Verification, ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(v.ok for v in self.samples)
+
+    @property
+    def failed_samples(self) -> list[int]:
+        return [i for i, v in enumerate(self.samples) if not v.ok]
+
+    def worst(self, attr: str) -> float:
+        return max(getattr(v, attr) for v in self.samples)
+
+    def to_dict(self) -> dict:
+        return {
+            "ok": self.ok, "samples_checked": len(self.samples),
+            "failed_samples": self.failed_samples,
+            "max_position_error_m": R.jsonable(self.worst("position_error_m")),
+            "max_equilibrium_residual_Nm": R.jsonable(self.worst("equilibrium_residual_Nm")),
+            "max_wrinkling_excess_Nm": R.jsonable(self.worst("wrinkling_excess_Nm")),
+        }
+
+
+@dataclass(frozen=True)
+class TrajectoryResult:
+    """Answer to a trajectory task. Only ``status == "solved"`` is a verified answer.
+
+    Per-sample arrays have N rows: angles in rad, positions in m, moments and torques in Nm.
+    ``min_pressure_kPa`` is the continuous requirement s * M_peak / (c r^3) of the sample and
+    link that set it (``peak_sample``, 0-based; ``peak_link``, 1 or 2); ``pressure_kPa`` the
+    NLP's shared pressure (the requirement, or the lower end of the robot's range).
+    """
+
+    status: str
+    message: str
+    targets_m: np.ndarray
+    loads_N: np.ndarray
+    safety_factor: float
+    motor_angles_rad: np.ndarray
+    rigid_motor_angles_rad: np.ndarray
+    spring_angles_rad: np.ndarray
+    ee_position_m: np.ndarray
+    link_moments_Nm: np.ndarray
+    motor_torques_Nm: np.ndarray
+    min_pressure_kPa: float
+    pressure_kPa: float
+    recommended_pressure_kPa: float | None
+    peak_moment_Nm: float
+    peak_sample: int
+    peak_link: int
+    max_motor_step_rad: float
+    verification: TrajectoryVerification | None
+    solver: R.SolverInfo
+    timing_s: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == R.SOLVED
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.targets_m)
+
+    def sample_dict(self, i: int) -> dict:
+        ver = self.verification
+        return {
+            "index": i, "target_m": R.jsonable(self.targets_m[i]),
+            "load_N": R.jsonable(self.loads_N[i]),
+            "motor_angles_rad": R.jsonable(self.motor_angles_rad[i]),
+            "rigid_motor_angles_rad": R.jsonable(self.rigid_motor_angles_rad[i]),
+            "spring_angles_rad": R.jsonable(self.spring_angles_rad[i]),
+            "ee_position_m": R.jsonable(self.ee_position_m[i]),
+            "link_moments_Nm": R.jsonable(self.link_moments_Nm[i]),
+            "motor_torques_Nm": R.jsonable(self.motor_torques_Nm[i]),
+            "verified": bool(ver is not None and ver.samples[i].ok),
+        }
+
+    def to_dict(self) -> dict:
+        scalars = ("status", "message", "safety_factor", "min_pressure_kPa", "pressure_kPa",
+                   "recommended_pressure_kPa", "peak_moment_Nm", "peak_sample", "peak_link",
+                   "max_motor_step_rad", "verification", "solver", "timing_s")
+        out = {name: R.jsonable(getattr(self, name)) for name in scalars}
+        out["n_samples"] = self.n_samples
+        out["samples"] = [self.sample_dict(i) for i in range(self.n_samples)]
+        return out
+
+    def raise_for_status(self) -> TrajectoryResult:
+        """Return self when solved, else raise InfeasibleTask or SolverFailure."""
+        from .errors import InfeasibleTask, SolverFailure
+
+        if self.ok:
+            return self
+        cls = SolverFailure if self.status == R.NOT_CONVERGED else InfeasibleTask
+        raise cls(self.message, status=self.status, result=self)
+
+
+
+# ---------------------------------------------------------------------------- the guess
+
+
+@functools.lru_cache(maxsize=8)
+def _mapped(shape: Robot, samples: int):
+    """(fk, jac, residual, motor_torques, moments_sq) of the symbolic arm, mapped."""
+    arm = symbolic_arm(shape)
+    return tuple(fn.map(samples) for fn in (arm.fk, arm.jac, arm.residual, arm.motor_torques,
+                                            arm.moments_sq))
+
+
+def _spring_step(robot, maps, Q, loads):
+    """One fixed-point step k q_k <- J_k(q)^T f for every sample (Q is (7, N), in place)."""
+    res = np.asarray(maps[2](Q, loads.T))
+    Q[list(kin.SPRING_JOINTS), :] -= res / np.asarray(robot.stiffness_vector)[:, None]
+
+
+def _motor_step(maps, Q, targets, damping=1e-3):
+    """One damped Newton step of the motor angles on the EE position error (in place)."""
+    n = Q.shape[1]
+    err = np.asarray(maps[0](Q)).T - targets  # (N, 3)
+    J = np.asarray(maps[1](Q)).reshape(6, n, 7)[:3][:, :, list(kin.MOTOR_JOINTS)]
+    Jm = J.transpose(1, 0, 2)  # (N, 3, 3)
+    A = Jm @ Jm.transpose(0, 2, 1) + damping**2 * np.eye(3)
+    Q[list(kin.MOTOR_JOINTS), :] -= (Jm.transpose(0, 2, 1) @ np.linalg.solve(A, err[..., None]))[
+        ..., 0].T
+
+
+def _rigid_branches(robot, targets, start):
+    """Rigid IK motor angles (N, 3) along one branch: each sample the branch nearest to the
+    previous one, unwrapped so that the angles are continuous. None where unreachable."""
+    out, prev = [], np.asarray(start, float)
+    for t in targets:
+        branches = kin.rigid_ik(robot, t)
+        if not branches:
+            return None
+        qm = min((b for _, b in branches), key=lambda b: float(np.max(np.abs(wrap_angle(b - prev)))))
+        prev = prev + wrap_angle(qm - prev)
+        out.append(prev)
+    return np.array(out)
+
+
+def path_guess(robot: Robot, targets, loads, safety_factor=1.0):
+    """Decision vector (7N+1,) on one branch, and the pose result of the first sample."""
+    first = solve_pose(robot, targets[0], loads[0], safety_factor)
+    comp0 = first.motor_angles_rad
+    if not np.all(np.isfinite(comp0)):
+        comp0 = kin.rigid_ik(robot, targets[0])[0][1]
+    rigid = _rigid_branches(robot, targets, comp0)
+    n = len(targets)
+    Q = np.zeros((7, n))
+    Q[list(kin.MOTOR_JOINTS), :] = (rigid + (comp0 - rigid[0])).T
+    maps = _mapped(robot.shape(), n)
+    for _ in range(GUESS_ROUNDS):
+        _spring_step(robot, maps, Q, loads)
+        _spring_step(robot, maps, Q, loads)
+        _motor_step(maps, Q, targets)
+    moments = np.sqrt(np.asarray(maps[4](Q)).T)
+    p0 = statics.required_pressure_kPa(robot, moments.max(axis=0), safety_factor)
+    return pack(Q.T, max(p0, robot.pressure_range_kPa[0])), first
+
+
+# ---------------------------------------------------------------------------- solving
+
+
+def _path_arrays(targets_m, loads_N):
+    targets = np.asarray(targets_m, float)
+    if targets.ndim != 2 or targets.shape[1] != 3 or len(targets) < 2:
+        raise TaskError(f"must be an (N, 3) array with N >= 2, got shape {targets.shape}",
+                        key="targets_m")
+    loads = np.asarray(loads_N, float)
+    if loads.shape == (3,):
+        loads = np.tile(loads, (len(targets), 1))
+    if loads.shape != targets.shape:
+        raise TaskError(f"must be 3 numbers or one row of 3 per sample ({len(targets)}),"
+                        f" got shape {loads.shape}", key="loads_N")
+    for name, a in (("targets_m", targets), ("loads_N", loads)):
+        if not np.all(np.isfinite(a)):
+            raise TaskError("must be finite numbers", key=name)
+    return targets, loads
+
+
+def _whole_turns(robot: Robot, x):
+    """Shift each motor's path by whole turns: into the middle of its limits, or (without
+    limits) so that the first sample lies in [-pi, pi)."""
+    Q, p = unpack(x)
+    for j, col in enumerate(kin.MOTOR_JOINTS):
+        a = Q[:, col]
+        if robot.motor_limits_rad is None:
+            Q[:, col] = a + (wrap_angle(a[0]) - a[0])
+        else:
+            lo, hi = robot.motor_limits_rad[j]
+            turns = np.round((0.5 * (lo + hi) - 0.5 * (a.min() + a.max())) / (2 * math.pi))
+            Q[:, col] = a + 2 * math.pi * turns
+    return pack(Q, p)
+
+
+def _user_guess(guess, n):
+    g = np.asarray(guess, float)
+    if g.size == 7 * n:
+        return None, g.reshape(n, 7)
+    if g.size == 7 * n + 1:
+        return unpack(g)[1], unpack(g)[0]
+    raise TaskError(f"must be (N, 7) joint angles or a (7N+1,) vector for N = {n},"
+                    f" got {g.size} numbers", key="initial_guess")
+
+
+def _guess(robot, targets, loads, sf, initial_guess):
+    if initial_guess is None:
+        return path_guess(robot, targets, loads, sf)[0]
+    p, Q = _user_guess(initial_guess, len(targets))
+    if p is None:
+        m = np.array([statics.link_moments(robot, q) for q in Q]).max(axis=0)
+        p = statics.required_pressure_kPa(robot, m, sf)
+    return _whole_turns(robot, pack(Q, max(p, robot.pressure_range_kPa[0])))
+
+
+@dataclass(frozen=True)
+class _Run:
+    robot: Robot
+    x: np.ndarray
+    stats: dict
+    verification: TrajectoryVerification
+    wall_s: float
+
+    @property
+    def ok_but_pressure(self) -> bool:
+        """Every check passes except, possibly, the pressure's upper bound."""
+        return all(dataclasses.replace(v, pressure_in_range=True).ok
+                   for v in self.verification.samples)
+
+
+def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing) -> _Run:
+    t0 = time.perf_counter()
+    x, stats, _ = nlp.solve(x0, targets, loads, sf, nlp.bounds(robot, math.inf), smoothness)
+    wall = time.perf_counter() - t0
+    if robot.motor_limits_rad is None:
+        x = _whole_turns(robot, x)
+    t1 = time.perf_counter()
+    Q, p = unpack(x)
+    ver = TrajectoryVerification(tuple(verify_pose(robot, q, p, t, f, sf)
+                                       for q, t, f in zip(Q, targets, loads)))
+    timing["nlp"] = timing.get("nlp", 0.0) + wall
+    timing["verify"] = timing.get("verify", 0.0) + time.perf_counter() - t1
+    return _Run(robot, x, stats, ver, wall)
+
+
+def _without_limits(robot: Robot) -> Robot:
+    return dataclasses.replace(robot, motor_limits_rad=None)
+
+
+def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
+                     initial_guess=None, smoothness=DEFAULT_SMOOTHNESS) -> TrajectoryResult:
+    """Motor angles along a path and the lowest pressure that keeps both links unwrinkled.
+
+    Parameters
+    ----------
+    robot : Robot
+    targets_m : (N, 3) EE targets in the base frame, m (N >= 2).
+    loads_N : (3,) or (N, 3) force the environment applies to the EE at each sample, N.
+    safety_factor : float >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
+    initial_guess : optional (N, 7) joint angles (rad) or (7N+1,) decision vector; by
+        default :func:`path_guess` (one branch along the path).
+    smoothness : float >= 0, weight w of the smoothness term, kPa/rad^2.
+
+    Returns
+    -------
+    TrajectoryResult; ``status`` is "solved" only when every sample passed verification and
+    the pressure is inside the robot's range.
+    """
+    t_start = time.perf_counter()
+    targets, loads = _path_arrays(targets_m, loads_N)
+    if not (math.isfinite(safety_factor) and safety_factor >= 1):
+        raise TaskError(f"must be a number >= 1, got {safety_factor!r}", key="safety_factor")
+    if not (math.isfinite(smoothness) and smoothness >= 0):
+        raise TaskError(f"must be a number >= 0, got {smoothness!r}", key="smoothness")
+    nlp = build_trajectory_nlp(robot, len(targets))
+    timing = {"build": time.perf_counter() - t_start}
+    bad = _unreachable(robot, targets)
+    if bad is not None:
+        return _empty(robot, targets, loads, safety_factor, R.UNREACHABLE, bad, timing)
+    t0 = time.perf_counter()
+    x0 = _guess(robot, targets, loads, safety_factor, initial_guess)
+    timing["guess"] = time.perf_counter() - t0
+    runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing)]
+    if not runs[0].ok_but_pressure and robot.motor_limits_rad is not None:
+        runs.append(_run(nlp, _without_limits(robot), _whole_turns(_without_limits(robot), x0),
+                         targets, loads, safety_factor, smoothness, timing))
+    res = _finish(robot, targets, loads, safety_factor, runs, timing)
+    timing["total"] = time.perf_counter() - t_start
+    return res
+
+
+# ---------------------------------------------------------------------------- statuses
+
+
+def _unreachable(robot: Robot, targets):
+    """Message naming the first sample out of the rigid arm's reach, or None."""
+    far = [i for i, t in enumerate(targets) if not kin.rigid_ik(robot, t)]
+    if not far:
+        return None
+    i = far[0]
+    inner = abs(robot.links[0].length_m - robot.links[1].length_m)
+    return (f"sample {i} (target {np.array2string(targets[i], precision=4)} m) is"
+            f" {np.linalg.norm(targets[i]):.4f} m from the shoulder; the arm reaches"
+            f" {inner:.4f} to {robot.reach_m:.4f} m ({len(far)} of {len(targets)} samples"
+            " out of reach)")
+
+
+def _finish(robot, targets, loads, sf, runs, timing) -> TrajectoryResult:
+    run = runs[0]
+    hi = robot.pressure_range_kPa[1]
+    if run.ok_but_pressure:
+        p = unpack(run.x)[1]
+        if p <= hi + ATOL_BOUND:
+            return _result(robot, targets, loads, sf, R.SOLVED, None, run, runs, timing)
+        return _result(robot, targets, loads, sf, R.PRESSURE_EXCEEDED, "pressure", run, runs,
+                       timing)
+    if len(runs) > 1 and runs[1].ok_but_pressure:
+        return _result(robot, targets, loads, sf, R.JOINT_LIMITS, "limits", runs[1], runs,
+                       timing)
+    return _result(robot, targets, loads, sf, R.NOT_CONVERGED, "converge", run, runs, timing)
+
+
+def _message(status, why, robot, run, summary) -> str:
+    ver = run.verification
+    if status == R.SOLVED:
+        return (f"solved: all {len(ver.samples)} samples verified at the shared pressure"
+                f" {summary['pressure']:.2f} kPa{summary['jump']}")
+    where = f"sample {summary['sample']}, link {summary['link']}"
+    if why == "pressure":
+        return (f"the path needs {summary['min_pressure']:.2f} kPa (peak moment"
+                f" {summary['peak']:.2f} Nm at {where}) to keep both links below the wrinkling"
+                f" moment; the robot's maximum is {robot.pressure_range_kPa[1]:g} kPa")
+    if why == "limits":
+        qm = unpack(run.x)[0][:, list(kin.MOTOR_JOINTS)]
+        lim = np.array(robot.motor_limits_rad)
+        out = np.flatnonzero(np.any((qm < lim[:, 0] - ATOL_BOUND) | (qm > lim[:, 1] + ATOL_BOUND),
+                                    axis=1))
+        first = f", first at sample {out[0]}" if out.size else ""
+        return (f"the motor limits exclude the path: without them it solves, with {out.size}"
+                f" sample(s) outside the limits{first}")
+    i = int(np.argmax([max(v.position_error_m, v.equilibrium_residual_Nm)
+                       for v in ver.samples]))
+    v = ver.samples[i]
+    return (f"IPOPT did not converge ({run.stats.get('return_status')}); worst sample {i}:"
+            f" position error {v.position_error_m:.3g} m, equilibrium residual"
+            f" {v.equilibrium_residual_Nm:.3g} Nm ({len(ver.failed_samples)} samples fail)")
+
+
+def _peak(robot: Robot, moments, sf):
+    """(min pressure kPa, sample, link 1-based) of the sample and link that set the pressure."""
+    req = np.array([[statics.required_pressure_kPa(
+        robot, np.where(np.arange(2) == j, m, 0.0), sf) for j in range(2)] for m in moments])
+    i, j = np.unravel_index(int(np.argmax(req)), req.shape)
+    return float(req[i, j]), int(i), int(j) + 1
+
+
+def _rigid_nearest(robot: Robot, targets, motor):
+    """Per sample the rigid IK branch nearest to ``motor``, unwrapped next to it (N, 3)."""
+    out = np.full_like(motor, np.nan)
+    for i, (t, qm) in enumerate(zip(targets, motor)):
+        branches = [b for _, b in kin.rigid_ik(robot, t)]
+        if branches:
+            b = min(branches, key=lambda b: float(np.max(np.abs(wrap_angle(b - qm)))))
+            out[i] = qm + wrap_angle(b - qm)
+    return out
+
+
+def _jump(motor):
+    """(largest motor step between neighbours, rad; message suffix on a likely branch jump)."""
+    steps = np.max(np.abs(np.diff(motor, axis=0)), axis=1)
+    big = float(steps.max())
+    if big > max(BRANCH_JUMP_MIN_RAD, BRANCH_JUMP_FACTOR * float(np.median(steps))):
+        i = int(np.argmax(steps))
+        return big, (f"; warning: the motor angles jump by {big:.3f} rad between samples {i}"
+                     f" and {i + 1} (a change of branch?)")
+    return big, ""
+
+
+def _result(robot, targets, loads, sf, status, why, run, runs, timing) -> TrajectoryResult:
+    Q, p = unpack(run.x)
+    n = len(Q)
+    maps = _mapped(robot.shape(), n)
+    moments = np.array([statics.link_moments(robot, q) for q in Q])
+    pmin, i, j = _peak(robot, moments, sf)
+    motor = Q[:, list(kin.MOTOR_JOINTS)]
+    step, jump = _jump(motor)
+    summary = {"pressure": p, "min_pressure": pmin, "peak": moments[i, j - 1], "sample": i,
+               "link": j, "jump": jump}
+    lo = robot.pressure_range_kPa[0]
+    rec = recommended_pressure_kPa(max(pmin, lo), robot.tested_pressures_kPa)
+    return TrajectoryResult(
+        status=status, message=_message(status, why, robot, run, summary), targets_m=targets,
+        loads_N=loads, safety_factor=sf, motor_angles_rad=motor,
+        rigid_motor_angles_rad=_rigid_nearest(robot, targets, motor),
+        spring_angles_rad=Q[:, list(kin.SPRING_JOINTS)],
+        ee_position_m=np.asarray(maps[0](Q.T)).T, link_moments_Nm=moments,
+        motor_torques_Nm=np.asarray(maps[3](Q.T, loads.T)).T,
+        min_pressure_kPa=pmin, pressure_kPa=p,
+        recommended_pressure_kPa=rec if status == R.SOLVED else None,
+        peak_moment_Nm=float(moments[i, j - 1]), peak_sample=i, peak_link=j,
+        max_motor_step_rad=step, verification=run.verification,
+        solver=_solver_info(run, runs, timing), timing_s=timing,
+    )
+
+
+def _solver_info(run, runs, timing) -> R.SolverInfo:
+    return R.SolverInfo(
+        name="ipopt", return_status=str(run.stats.get("return_status", "unknown")),
+        iterations=int(run.stats.get("iter_count", -1)),
+        solve_time_s=float(sum(r.wall_s for r in runs)), build_time_s=timing.get("build", 0.0),
+        solves=len(runs),
+    )
+
+
+def _empty(robot, targets, loads, sf, status, message, timing) -> TrajectoryResult:
+    n = len(targets)
+    nan = np.full((n, 3), np.nan)
+    info = R.SolverInfo("ipopt", "not run", 0, 0.0, timing.get("build", 0.0), 0)
+    return TrajectoryResult(
+        status=status, message=message, targets_m=targets, loads_N=loads, safety_factor=sf,
+        motor_angles_rad=nan, rigid_motor_angles_rad=nan, spring_angles_rad=np.full((n, 4), np.nan),
+        ee_position_m=nan, link_moments_Nm=np.full((n, 2), np.nan), motor_torques_Nm=nan,
+        min_pressure_kPa=math.nan, pressure_kPa=math.nan, recommended_pressure_kPa=None,
+        peak_moment_Nm=math.nan, peak_sample=-1, peak_link=0, max_motor_step_rad=math.nan,
+        verification=None, solver=info, timing_s=timing,
+    )
