@@ -1,0 +1,248 @@
+"""The article's iterative baseline (fixed point, CLIK) against the NLPs on the same model."""
+
+import dataclasses
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+
+from inflarm_opt import baseline as bl
+from inflarm_opt import kinematics as kin
+from inflarm_opt import statics
+from inflarm_opt.cli import main
+from inflarm_opt.compare import compare_pose, wrap_angle
+from inflarm_opt.io import to_json
+from inflarm_opt.nlp.forward import simulate
+from inflarm_opt.robot import Link, Robot
+from inflarm_opt.solve import solve_pose
+from inflarm_opt.tasks import load_task
+
+from .conftest import PROBLEMS
+
+ARTICLE_LOAD_N = np.array([0.0, 10.0, -15.0])
+PAPER_TARGET_M = np.array([0.7, 0.4, 0.5])
+#: Agreement the issue asks for between a converged baseline and the NLP.
+ATOL_MOTOR_RAD = 1e-6
+ATOL_LOAD_N = 1e-6
+#: The fixed point's own accuracy at its 1e-12 rad stopping tolerance.
+ATOL_FIXED_POINT_RAD = 1e-10
+ATOL_FIXED_POINT_N = 1e-8
+#: CLIK runs in these tests stop at 1e-9 m so that motor angles are well inside 1e-6 rad.
+TIGHT = bl.CLIKOptions(position_tolerance_m=1e-9,
+                       fixed_point=bl.FixedPointOptions(backend="casadi"))
+FAST_POSITION = dataclasses.replace(TIGHT, mode="position", gain_per_s=50.0)
+#: A soft link (k = 10 Nm/rad) under the article's load: the fixed point stalls.
+SOFT = Robot(links=(Link(stiffness_Nm_per_rad=(10.0, 10.0)),) * 2)
+POSE_FILE = PROBLEMS / "paper_pose.yaml"
+
+HAS_TRAJECTORY = importlib.util.find_spec("inflarm_opt.trajectory") is not None
+HAS_ESTIMATION = importlib.util.find_spec("inflarm_opt.estimation") is not None
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return solve_pose(Robot(), PAPER_TARGET_M, ARTICLE_LOAD_N)
+
+
+# ----------------------------------------------------------------- the fixed point (Fig. 5)
+
+
+def test_spring_fixed_point_matches_newton_and_the_nlp(robot, paper):
+    fp = bl.spring_fixed_point(robot, paper.motor_angles_rad, ARTICLE_LOAD_N)
+    assert fp.status == bl.CONVERGED and fp.ok
+    assert fp.jacobian_evaluations == fp.iterations
+    qk, _, ok = simulate(robot, paper.motor_angles_rad, ARTICLE_LOAD_N)
+    assert ok
+    np.testing.assert_allclose(fp.spring_angles_rad, qk, atol=ATOL_FIXED_POINT_RAD)
+    np.testing.assert_allclose(fp.spring_angles_rad, paper.spring_angles_rad,
+                               atol=ATOL_FIXED_POINT_RAD)
+    np.testing.assert_allclose(fp.spring_torques_Nm, np.asarray(robot.stiffness_vector) * qk,
+                               atol=1e-8)
+
+
+def test_estimation_fixed_point_round_trips_simulated_loads(robot, rng):
+    """Simulate a load (Newton), read the motor torques, estimate the load back (Fig. 5)."""
+    for _ in range(8):
+        qm = rng.uniform([-np.pi, 0.3, -2.2], [np.pi, 1.4, -0.4])
+        load = rng.uniform(-15, 15, 3)
+        qk, q, ok = simulate(robot, qm, load)
+        assert ok
+        tau = statics.motor_load_torques(robot, q, load)
+        est = bl.estimate_fixed_point(robot, qm, tau)
+        assert est.status == bl.CONVERGED, est.message
+        np.testing.assert_allclose(est.load_N, load, atol=ATOL_FIXED_POINT_N)
+        np.testing.assert_allclose(est.spring_angles_rad, qk, atol=ATOL_FIXED_POINT_RAD)
+
+
+def test_both_backends_evaluate_the_same_model(robot, paper):
+    a = bl.spring_fixed_point(robot, paper.motor_angles_rad, ARTICLE_LOAD_N)
+    b = bl.spring_fixed_point(robot, paper.motor_angles_rad, ARTICLE_LOAD_N,
+                              bl.FixedPointOptions(backend="casadi"))
+    assert a.iterations == b.iterations
+    np.testing.assert_allclose(a.spring_angles_rad, b.spring_angles_rad, atol=1e-14)
+
+
+def test_soft_link_fixed_point_stalls_where_newton_and_the_nlp_solve(paper):
+    """k = 10 Nm/rad under the article's load: the iteration oscillates, Newton converges."""
+    qm = bl.rigid_start(SOFT, PAPER_TARGET_M)
+    fp = bl.spring_fixed_point(SOFT, qm, ARTICLE_LOAD_N)
+    assert fp.status == bl.MAX_ITERATIONS and not fp.ok
+    assert fp.step_rad > 0.1  # still jumping by tenths of a radian per pass
+    _, q, ok = simulate(SOFT, qm, ARTICLE_LOAD_N)
+    assert ok and np.max(np.abs(statics.equilibrium_residual(SOFT, q, ARTICLE_LOAD_N))) < 1e-9
+    # the estimation fixed point on the same equilibrium runs away
+    est = bl.estimate_fixed_point(SOFT, qm, statics.motor_load_torques(SOFT, q, ARTICLE_LOAD_N))
+    assert est.status == bl.DIVERGED and not est.ok
+    # the pose NLP answers the soft-arm task, the CLIK reports its inner failure
+    r = solve_pose(SOFT, PAPER_TARGET_M, ARTICLE_LOAD_N)
+    assert r.ok, r.message
+    c = bl.clik_pose(SOFT, PAPER_TARGET_M, ARTICLE_LOAD_N, TIGHT, near_rad=r.motor_angles_rad)
+    assert c.status == bl.FIXED_POINT_FAILED and not c.ok
+    assert "did not converge" in c.message
+
+
+def test_heavy_load_on_soft_link_diverges_and_the_nlp_says_why():
+    heavy = 2 * ARTICLE_LOAD_N
+    qm = bl.rigid_start(SOFT, PAPER_TARGET_M)
+    fp = bl.spring_fixed_point(SOFT, qm, heavy)
+    assert fp.status == bl.DIVERGED and "diverged" in fp.message
+    _, q, ok = simulate(SOFT, qm, heavy)  # the equilibrium exists: Newton finds it
+    assert ok and np.max(np.abs(statics.equilibrium_residual(SOFT, q, heavy))) < 1e-9
+    r = solve_pose(SOFT, PAPER_TARGET_M, heavy)
+    assert not r.ok and r.message  # a status with its reason, never a silent answer
+
+
+def test_singular_motor_jacobian_is_reported():
+    """Stretched arm (elbow 0): J_m^T loses rank, the torques cannot give the load."""
+    est = bl.estimate_fixed_point(Robot(), [0.0, 0.0, 0.0], [0.0, 1.0, 0.5])
+    assert est.status == bl.SINGULAR and not np.any(np.isfinite(est.load_N))
+
+
+# ----------------------------------------------------------------------- CLIK (Fig. 6)
+
+
+def test_clik_step_is_eq_9_with_the_right_pseudo_inverse(robot, paper):
+    """One Euler step equals dt * rows_m(pinv(J)) (v_d + K e) for both forms."""
+    q = kin.assemble_joints(paper.motor_angles_rad, paper.spring_angles_rad)
+    J = kin.geometric_jacobian(q, kin.flexible_dh(robot))
+    v = np.array([0.01, -0.02, 0.03])
+    for mode, Ju, v_full in (("6d", J, np.r_[v, 0, 0, 0]), ("position", J[:3], v)):
+        run = bl._Run(robot, ARTICLE_LOAD_N[None], bl.CLIKOptions(mode=mode, dt_s=0.01),
+                      paper.motor_angles_rad)
+        assert run.advance(J, v)
+        expect = paper.motor_angles_rad + 0.01 * (np.linalg.pinv(Ju) @ v_full)[[0, 1, 4]]
+        np.testing.assert_allclose(run.qm, expect, atol=1e-13)
+
+
+@pytest.mark.parametrize("mode", bl.MODES)
+def test_clik_converges_to_the_nlp_answer(robot, paper, mode):
+    opts = dataclasses.replace(TIGHT, mode=mode)
+    c = bl.clik_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, opts,
+                     near_rad=paper.motor_angles_rad)
+    assert c.status == bl.REACHED and c.ok, c.message
+    assert c.position_error_m[0] <= 1e-9 and c.error_m[-1] <= 1e-9
+    gap = np.max(np.abs(wrap_angle(c.motor_angles_rad[0] - paper.motor_angles_rad)))
+    assert gap <= ATOL_MOTOR_RAD
+    np.testing.assert_allclose(c.spring_angles_rad[0], paper.spring_angles_rad,
+                               atol=ATOL_MOTOR_RAD)
+    # starts from the rigid IK of the NLP's branch; counters are consistent
+    np.testing.assert_allclose(c.start_motor_angles_rad, paper.rigid_motor_angles_rad,
+                               atol=1e-12)
+    assert c.jacobian_evaluations == c.fixed_point_iterations >= c.steps
+    assert c.fk_evaluations == c.steps + 1 == len(c.time_s)
+
+
+def test_6d_form_runs_away_where_position_only_converges(robot):
+    """The article's 6-D form: motor rows of a 7-joint pseudo-inverse that also asks for zero
+    angular velocity. At this target its loop matrix has an eigenvalue with negative real part:
+    the run diverges at any gain, while the position-only form converges."""
+    target = [0.6, -0.3, 0.0]
+    r = solve_pose(robot, target, ARTICLE_LOAD_N)
+    six = bl.clik_pose(robot, target, ARTICLE_LOAD_N, TIGHT, near_rad=r.motor_angles_rad)
+    assert six.status == bl.DIVERGED and not six.ok
+    assert not np.any(np.isfinite(six.motor_angles_rad))  # no answer is reported
+    pos = bl.clik_pose(robot, target, ARTICLE_LOAD_N, FAST_POSITION,
+                       near_rad=r.motor_angles_rad)
+    assert pos.status == bl.REACHED, pos.message
+    assert np.max(np.abs(wrap_angle(pos.motor_angles_rad[0] - r.motor_angles_rad))) \
+        <= ATOL_MOTOR_RAD
+
+
+def test_clik_statuses(robot):
+    capped = dataclasses.replace(TIGHT, max_steps=5)
+    c = bl.clik_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, capped)
+    assert c.status == bl.NOT_REACHED and "after 5 steps" in c.message
+    assert c.position_error_m[0] > 1e-9  # where it stopped, flagged, not an answer
+    far = bl.clik_pose(robot, [2.0, 0.0, 0.0], ARTICLE_LOAD_N, TIGHT)
+    assert far.status == bl.NOT_REACHED and "reach" in far.message
+    with pytest.raises(ValueError):
+        bl.CLIKOptions(mode="4d")
+    with pytest.raises(ValueError):
+        bl.CLIKOptions(gain_per_s=-1.0)
+    with pytest.raises(ValueError):
+        bl.FixedPointOptions(max_iterations=0)
+
+
+def test_clik_path_settles_on_every_sample_and_tracking_lags(robot):
+    path = PAPER_TARGET_M + np.outer(np.linspace(0, 0.05, 4), [0.0, 1.0, 0.0])
+    c = bl.clik_path(robot, path, ARTICLE_LOAD_N, FAST_POSITION)
+    assert c.status == bl.REACHED and np.all(c.position_error_m <= 1e-9)
+    for i, t in enumerate(path):
+        r = solve_pose(robot, t, ARTICLE_LOAD_N, initial_guess=None)
+        assert np.max(np.abs(wrap_angle(c.motor_angles_rad[i] - r.motor_angles_rad))) \
+            <= ATOL_MOTOR_RAD
+    lag = bl.clik_path(robot, path, ARTICLE_LOAD_N, dataclasses.replace(FAST_POSITION,
+                                                                         settle=False))
+    assert lag.status == bl.NOT_REACHED and np.all(np.isfinite(lag.position_error_m))
+    assert np.max(lag.position_error_m) > 1e-6
+
+
+def test_results_serialize(robot, paper):
+    c = bl.clik_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, FAST_POSITION)
+    data = json.loads(to_json(c))
+    assert data["status"] == "reached" and len(data["error_m"]) == c.steps + 1
+    fp = json.loads(to_json(bl.spring_fixed_point(robot, paper.motor_angles_rad,
+                                                  ARTICLE_LOAD_N)))
+    assert fp["status"] == "converged" and "jacobian" not in fp
+
+
+# --------------------------------------------------------------------- compare, the CLI
+
+
+def test_compare_pose_measures_both_methods_on_the_model(robot):
+    task = load_task(POSE_FILE)
+    s = task.spec
+    c = compare_pose(task.robot, s.target_m, s.load_N, s.safety_factor, clik_options=TIGHT,
+                     modes=bl.MODES)
+    nlp, six, pos = c.methods
+    assert c.ok and nlp.ok and six.ok and pos.ok
+    for m in (six, pos):
+        assert c.agreement[m.method]["motor_angles_rad"] <= ATOL_MOTOR_RAD
+        assert m.ee_error_m <= 1e-9 and m.equilibrium_residual_Nm <= 1e-9
+        assert m.min_pressure_kPa == pytest.approx(nlp.min_pressure_kPa, rel=1e-5)
+        assert m.jacobian_evaluations > m.iterations > 0
+    assert nlp.ee_error_m <= 1e-9 and nlp.equilibrium_residual_Nm <= 1e-9
+
+
+def test_cli_compare_pose_writes_json_and_plot(tmp_path, capsys):
+    out, png = tmp_path / "c.json", tmp_path / "c.png"
+    assert main(["compare", str(POSE_FILE), "--backend", "casadi", "--json", str(out),
+                 "--plot", str(png)]) == 0
+    text = capsys.readouterr().out
+    assert "NLP (IPOPT)" in text and "CLIK 6d" in text and "CLIK position" in text
+    data = json.loads(out.read_text())
+    assert [m["method"] for m in data["methods"]] == ["NLP (IPOPT)", "CLIK 6d",
+                                                      "CLIK position"]
+    assert all(m["status"] in ("solved", "reached") for m in data["methods"])
+    assert data["settings"]["position_tolerance_m"] == 1e-6
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_compare_failed_nlp_exits_1_and_writes_nothing(tmp_path, capsys):
+    task = tmp_path / "far.yaml"
+    task.write_text("task:\n  kind: pose\n  target_m: [1.5, 0, 0]\n  load_N: [0, 0, -1]\n")
+    out = tmp_path / "c.json"
+    assert main(["compare", str(task), "--clik-mode", "position", "--json", str(out)]) == 1
+    assert "unreachable" in capsys.readouterr().out and not out.exists()
+    assert main(["compare", str(POSE_FILE), "--gain", "-2"]) == 2
