@@ -32,6 +32,8 @@ CONVERGED, DIVERGED, MAX_ITERATIONS, SINGULAR = "converged", "diverged", "max_it
 REACHED, NOT_REACHED, FIXED_POINT_FAILED = "reached", "not_reached", "fixed_point_failed"
 BACKENDS = ("numpy", "casadi")
 MODES = ("6d", "position")
+#: CLIK gain K (1/s) per mode when none is given (see :class:`CLIKOptions`).
+DEFAULT_GAIN_PER_S = {"6d": 5.0, "position": 50.0}
 #: A linear system with a larger condition number than this is treated as singular.
 MAX_CONDITION = 1e12
 _M, _K = list(kin.MOTOR_JOINTS), list(kin.SPRING_JOINTS)
@@ -73,8 +75,9 @@ class CLIKOptions:
     """Settings of the elastostatic CLIK (article Fig. 6, eqs. 8-9).
 
     mode : ``"6d"`` (full 6x7 pseudo-inverse, the article's form) or ``"position"`` (3x7).
-    gain_per_s : K = gain I, or diag of 3 gains, 1/s (5: the 6-D loop needs K dt lambda < 2
-        for the largest eigenvalue lambda ~ 15-20 of its loop matrix; see the README).
+    gain_per_s : K = gain I, or diag of 3 gains, 1/s; None takes :data:`DEFAULT_GAIN_PER_S`
+        of the mode (6-D: 5, as Euler needs K dt lambda < 2 for its loop matrix's largest
+        eigenvalue lambda ~ 15-20; position: 50, as its eigenvalues are ~0.1-0.6).
     dt_s : Euler time step, s (0.01).
     position_tolerance_m : a target is reached when |x_d - x_e| is below this once the
         reference holds on it (1e-6 m).
@@ -88,7 +91,7 @@ class CLIKOptions:
     """
 
     mode: str = "6d"
-    gain_per_s: float | tuple[float, float, float] = 5.0
+    gain_per_s: float | tuple[float, float, float] | None = None
     dt_s: float = 0.01
     position_tolerance_m: float = 1e-6
     approach_time_s: float = 0.5
@@ -100,7 +103,7 @@ class CLIKOptions:
 
     def __post_init__(self):
         _check(self.mode in MODES, "mode", self.mode, f"one of {MODES}")
-        g = np.asarray(self.gain_per_s, float)
+        g = np.asarray(self.gain, float)
         _check(g.shape in ((), (3,)) and bool(np.all(g > 0) and np.all(np.isfinite(g))),
                "gain_per_s", self.gain_per_s, "a positive number or three")
         for name in ("dt_s", "position_tolerance_m", "approach_time_s", "sample_time_s",
@@ -110,8 +113,13 @@ class CLIKOptions:
         _check(int(self.max_steps) >= 1, "max_steps", self.max_steps, ">= 1")
 
     @property
+    def gain(self):
+        """The gain in use: ``gain_per_s``, or the mode's default."""
+        return DEFAULT_GAIN_PER_S[self.mode] if self.gain_per_s is None else self.gain_per_s
+
+    @property
     def gain_matrix(self) -> np.ndarray:
-        return np.diag(np.broadcast_to(np.asarray(self.gain_per_s, float), (3,)))
+        return np.diag(np.broadcast_to(np.asarray(self.gain, float), (3,)))
 
 
 class Evaluator:

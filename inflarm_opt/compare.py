@@ -160,6 +160,7 @@ def _modes(modes):
 def _settings(options: bl.CLIKOptions | None) -> dict:
     o = options or bl.CLIKOptions()
     out = {k: v for k, v in dataclasses.asdict(o).items() if k not in ("mode", "fixed_point")}
+    out["gain_per_s"] = {m: _options(o, m).gain for m in bl.MODES}
     return {**out, "fixed_point": dataclasses.asdict(o.fixed_point)}
 
 
@@ -201,3 +202,51 @@ def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                                                            r.motor_angles_rad)}
                  for s in rows}
     return Comparison("pose", (nlp,) + rows, agreement, r, runs, _settings(clik_options))
+
+
+def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
+                       clik_options: bl.CLIKOptions | None = None, modes=("6d",)) -> Comparison:
+    """The trajectory NLP (one solve over all samples) against the CLIK along the same path.
+
+    The CLIK starts from the rigid IK at sample 0 on the branch nearest the NLP's first
+    sample, and holds on each sample until it is reached (``settle``), so both answers are
+    judged at every sample.
+
+    Parameters
+    ----------
+    targets_m : (N, 3) m; loads_N : (3,) or (N, 3) N.
+    clik_options : CLIKOptions; its ``mode`` is replaced by each of ``modes``.
+    """
+    from .trajectory import solve_trajectory
+
+    t0 = time.perf_counter()
+    r = solve_trajectory(robot, targets_m, loads_N, safety_factor)
+    wall = time.perf_counter() - t0 - r.timing_s.get("build", 0.0)
+    m = measure(robot, r.motor_angles_rad, r.spring_angles_rad, r.loads_N, r.targets_m,
+                safety_factor)
+    nlp = MethodSummary(
+        method="NLP (IPOPT)", status=r.status, ok=r.ok, message=r.message,
+        motor_angles_rad=r.motor_angles_rad, ee_error_m=m["ee_error_m"], load_N=None,
+        load_error_N=None, equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
+        min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall,
+        iterations=r.solver.iterations, inner_iterations=r.solver.solves)
+    near = r.motor_angles_rad[0] if r.ok else None
+    runs = tuple(bl.clik_path(robot, r.targets_m, r.loads_N, _options(clik_options, mode),
+                              near_rad=near) for mode in _modes(modes))
+    rows = tuple(_clik_summary(robot, c, safety_factor, False) for c in runs)
+    agreement = {s.method: {"motor_angles_rad": _angle_gap(s.motor_angles_rad,
+                                                           r.motor_angles_rad)}
+                 for s in rows}
+    return Comparison("trajectory", (nlp,) + rows, agreement, r, runs, _settings(clik_options))
+
+
+def compare_trajectory_task(task, *, clik_options: bl.CLIKOptions | None = None,
+                            modes=("6d",)) -> Comparison:
+    """:func:`compare_trajectory` on a parsed ``kind: trajectory`` task; a task that gives a
+    time step (``speed_m_per_s`` with ``dt_s``) sets the CLIK's time between samples."""
+    s = task.spec
+    opts = clik_options or bl.CLIKOptions()
+    if getattr(s, "dt_s", None):
+        opts = dataclasses.replace(opts, sample_time_s=float(s.dt_s))
+    return compare_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
+                              clik_options=opts, modes=modes)

@@ -30,8 +30,10 @@ def register(sub):
     p.add_argument("--clik-mode", choices=sorted(MODE_CHOICES), default="both",
                    help="CLIK form: the article's 6-D pseudo-inverse, position-only, or both"
                         " (default both)")
-    p.add_argument("--gain", type=float, default=d.gain_per_s, metavar="PER_S",
-                   help=f"CLIK gain K, 1/s (default {d.gain_per_s:g})")
+    p.add_argument("--gain", type=float, default=None, metavar="PER_S",
+                   help="CLIK gain K, 1/s (default: "
+                        + ", ".join(f"{v:g} for {k}" for k, v in bl.DEFAULT_GAIN_PER_S.items())
+                        + ")")
     p.add_argument("--dt", type=float, default=d.dt_s, metavar="S",
                    help=f"CLIK Euler time step, s (default {d.dt_s:g})")
     p.add_argument("--tolerance", type=float, default=d.position_tolerance_m, metavar="M",
@@ -55,10 +57,11 @@ def clik_options(args) -> bl.CLIKOptions:
         raise TaskError(str(e), source="command line") from None
 
 
-def _fmt(v, spec=".1e", none="-") -> str:
+def _fmt(v, spec=".1e") -> str:
+    """A number, "-" when the method has no such figure, "n/a" when it gave no answer."""
     if v is None:
-        return none
-    return "inf" if isinstance(v, float) and math.isinf(v) else format(v, spec)
+        return "-"
+    return "n/a" if isinstance(v, float) and not math.isfinite(v) else format(v, spec)
 
 
 def _angles(m: cmp.MethodSummary) -> str:
