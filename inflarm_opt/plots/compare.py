@@ -16,39 +16,57 @@ def _gap_to_nlp(run, nlp_motor) -> np.ndarray:
     return np.max(np.abs(d), axis=1)
 
 
-def plot_compare(comparison, axes=None):
-    """EE error and motor-angle gap to the NLP over CLIK time, one line per CLIK form.
+def _left_each_target(run):
+    """Step index at which the run left each target (the last step recorded for it)."""
+    idx = run.target_index
+    return np.flatnonzero(np.r_[idx[1:] != idx[:-1], True])
 
-    Top: |target - x_e(t)| of each CLIK run, with the NLP's (verified) EE error and the
-    CLIK tolerance. Bottom: max |q_m(t) - q_m^NLP| (rad). Estimation comparisons have no CLIK:
-    they are drawn by :func:`plot_estimate_compare`. ``axes``: two axes, optional.
+
+def _draw_run(axes, run, m, nlp_motor, per_sample: bool):
+    label = f"{m.method}: {m.status}, {m.wall_time_s * 1e3:.0f} ms wall"
+    err = run.error_m if per_sample else run.target_error_m
+    (line,) = axes[0].semilogy(run.time_s, np.maximum(err, FLOOR), label=label, lw=1)
+    if nlp_motor is None:
+        return
+    gap = np.maximum(_gap_to_nlp(run, nlp_motor), FLOOR)
+    if per_sample:
+        at = _left_each_target(run)
+        axes[1].semilogy(run.time_s[at], gap[at], ".", color=line.get_color(), label=m.method)
+    else:
+        axes[1].semilogy(run.time_s, gap, color=line.get_color(), label=m.method)
+
+
+def plot_compare(comparison, axes=None):
+    """CLIK error over CLIK time against the NLP's answer, one colour per CLIK form.
+
+    Pose: top |target - x_e(t)|, bottom max |q_m(t) - q_m^NLP| (rad). Trajectory: top the
+    tracking error |x_d(t) - x_e(t)|, bottom the motor-angle gap to the NLP's answer for each
+    sample when the CLIK leaves it (one dot per sample). Dashed: the NLP's verified EE error;
+    dotted: the CLIK tolerance. Estimation comparisons have no CLIK: see
+    :func:`plot_estimate_compare`. ``axes``: two axes, optional.
     """
     if comparison.kind == "estimate":
         return plot_estimate_compare(comparison, None if axes is None else axes[0])
     if axes is None:
         fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     fig = axes[0].figure
-    nlp = comparison.nlp
+    nlp, per_sample = comparison.nlp, comparison.kind == "trajectory"
     for run, m in zip(comparison.baseline_results, comparison.methods[1:]):
-        if run.time_s.size == 0:
-            continue
-        label = f"{m.method}: {m.status}, {m.wall_time_s * 1e3:.0f} ms wall"
-        axes[0].semilogy(run.time_s, np.maximum(run.target_error_m, FLOOR), label=label)
-        if nlp.ok:
-            axes[1].semilogy(run.time_s, np.maximum(_gap_to_nlp(run, nlp.motor_angles_rad),
-                                                    FLOOR), label=m.method)
+        if run.time_s.size:
+            _draw_run(axes, run, m, nlp.motor_angles_rad if nlp.ok else None, per_sample)
     if nlp.ok:
         axes[0].axhline(max(nlp.ee_error_m, FLOOR), color="k", ls="--",
                         label=f"NLP: {nlp.status}, {nlp.wall_time_s * 1e3:.0f} ms wall")
-    tol = getattr(comparison, "clik_tolerance_m", None)
-    if tol:
-        axes[0].axhline(tol, color="grey", ls=":", label=f"CLIK tolerance {tol:g} m")
-    axes[0].set_ylabel("EE distance to target [m]")
+    if comparison.clik_tolerance_m:
+        axes[0].axhline(comparison.clik_tolerance_m, color="grey", ls=":",
+                        label=f"CLIK tolerance {comparison.clik_tolerance_m:g} m")
+    axes[0].set_ylabel("CLIK tracking error [m]" if per_sample else "EE distance to target [m]")
     axes[1].set_ylabel("max |q_m - q_m(NLP)| [rad]")
-    axes[1].set_xlabel("CLIK time [s] (reference held on each target until reached)")
+    axes[1].set_xlabel("CLIK time [s]" + (" (held on each sample until reached)"
+                                           if per_sample else ""))
     axes[0].legend(fontsize=8, loc="upper right")
     if axes[1].lines:
-        axes[1].legend(fontsize=8)
+        axes[1].legend(fontsize=8, loc="upper right")
     axes[0].set_title(f"{comparison.kind} task: CLIK (article Fig. 6) against one NLP solve")
     return fig
 
