@@ -1,0 +1,593 @@
+"""Load and pose estimation from motor readings: verified, flagged answers (issue 4).
+
+For each reading (motor angles q_m, the motors' load torques tau_m, the pressure p) the square
+problem of :mod:`inflarm_opt.nlp.estimation` gives the EE load f_e and the spring angles q_k;
+from them come the arm's real EE position, the link moments and the margin to wrinkling.
+Each reading gets one status:
+
+* ``solved``: Newton converged, the answer passed the numpy re-check (|J_m^T f_e - tau_m| and
+  |k q_k - J_k^T f_e| below 1e-9 Nm), the load is observable and both link moments are within
+  M_w(p).
+* ``outside_validity``: as solved, but a link moment exceeds M_w(p): the fabric wrinkles and the
+  PRBM no longer describes the arm. The numbers are kept (the model's answer), flagged.
+* ``unobservable``: the 3x3 matrix A = J_m(q)^T that maps f_e to tau_m has a condition number
+  above ``max_condition_number``. Load, spring angles and everything derived from them are NaN
+  (JSON null); the condition number and the rigid EE position are kept.
+* ``not_converged``: observable, but Newton (in a log also restarted from the nearest answered
+  reading) found no verified root. Estimates are NaN.
+
+The condition number is taken at the solution (at q_k = 0 when there is none). Default limit
+:data:`MAX_CONDITION_NUMBER` = 100: a relative torque error e can become a relative load error
+of up to cond(A) * e, so at 100 a 1 % torque error may already be a 100 % load error. Near the
+stretched arm cond(A) ~ 5 / (elbow angle in rad): 100 flags elbow angles below ~3 degrees.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from . import kinematics as kin
+from . import results as R
+from . import statics
+from .errors import TaskError
+from .link import min_pressure_kPa
+from .nlp import estimation as nlp
+from .robot import Robot
+from .verify import ATOL_EQUILIBRIUM_NM
+
+SOLVED, NOT_CONVERGED = R.SOLVED, R.NOT_CONVERGED
+UNOBSERVABLE = "unobservable"
+OUTSIDE_VALIDITY = "outside_validity"
+#: Every status of a reading; the first two carry numbers.
+ESTIMATE_STATUSES = (SOLVED, OUTSIDE_VALIDITY, UNOBSERVABLE, NOT_CONVERGED)
+ANSWERED = (SOLVED, OUTSIDE_VALIDITY)
+MAX_CONDITION_NUMBER = 100.0
+ATOL_TORQUE_NM = 1e-9
+#: "numpy": each reading re-evaluated with statics.py in numpy (~0.2 ms per reading);
+#: "casadi": the same statics functions compiled by nlp.common.symbolic_arm, over the batch.
+VERIFY_MODES = ("numpy", "casadi")
+CHUNK = 1024
+#: Logs with more readings than this show a progress bar (on stderr) when asked to.
+PROGRESS_MIN_READINGS = 2 * CHUNK
+_M, _K = list(kin.MOTOR_JOINTS), list(kin.SPRING_JOINTS)
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """Sensor noise, 1 sigma: gives each answered reading a load standard deviation."""
+
+    torque_sigma_Nm: float
+    angle_sigma_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class EstimateBatch:
+    """Estimates of N readings as arrays, row i = reading i (units in the names)."""
+
+    status: np.ndarray
+    motor_angles_rad: np.ndarray
+    motor_torques_Nm: np.ndarray
+    pressure_kPa: np.ndarray
+    load_N: np.ndarray
+    load_std_N: np.ndarray
+    spring_angles_rad: np.ndarray
+    spring_torques_Nm: np.ndarray
+    ee_position_m: np.ndarray
+    rigid_ee_position_m: np.ndarray
+    link_moments_Nm: np.ndarray
+    wrinkling_moments_Nm: np.ndarray
+    wrinkling_margin_Nm: np.ndarray
+    min_pressure_kPa: np.ndarray
+    observable: np.ndarray
+    condition_number: np.ndarray
+    within_validity: np.ndarray
+    torque_residual_Nm: np.ndarray
+    equilibrium_residual_Nm: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def answered(self) -> np.ndarray:
+        return np.isin(self.status, ANSWERED)
+
+    def counts(self) -> dict:
+        return {s: int(np.sum(self.status == s)) for s in ESTIMATE_STATUSES}
+
+    def row(self, i: int) -> dict:
+        out = {f.name: getattr(self, f.name)[i] for f in fields(self)}
+        out["status"] = str(out["status"])
+        for k in ("observable", "within_validity"):
+            out[k] = bool(out[k])
+        return out
+
+
+def _message(r: dict, limit: float) -> str:
+    s = r["status"]
+    if s == UNOBSERVABLE:
+        return (f"condition number {r['condition_number']:.3g} > {limit:g}: the motor torques"
+                " do not determine the load here (arm nearly stretched or EE near the yaw axis)")
+    if s == NOT_CONVERGED:
+        return (f"Newton found no verified root (residuals {r['torque_residual_Nm']:.2g},"
+                f" {r['equilibrium_residual_Nm']:.2g} Nm)")
+    m, mw = float(np.max(r["link_moments_Nm"])), r["wrinkling_moments_Nm"]
+    if s == OUTSIDE_VALIDITY:
+        return (f"link moment {m:.2f} Nm exceeds M_w = {float(np.min(mw)):.2f} Nm: the fabric"
+                " wrinkles, the PRBM numbers are outside their validity")
+    return f"estimated and verified; margin to wrinkling {r['wrinkling_margin_Nm']:.2f} Nm"
+
+
+@dataclass(frozen=True)
+class EstimateResult:
+    """One reading's estimate. Only "solved" and "outside_validity" carry numbers (NaN
+    otherwise). Angles rad, positions m, forces N, torques and moments Nm, pressures kPa."""
+
+    status: str
+    message: str
+    motor_angles_rad: np.ndarray
+    motor_torques_Nm: np.ndarray
+    pressure_kPa: float
+    load_N: np.ndarray
+    load_std_N: np.ndarray
+    spring_angles_rad: np.ndarray
+    spring_torques_Nm: np.ndarray
+    ee_position_m: np.ndarray
+    rigid_ee_position_m: np.ndarray
+    link_moments_Nm: np.ndarray
+    wrinkling_moments_Nm: np.ndarray
+    wrinkling_margin_Nm: float
+    min_pressure_kPa: float
+    observable: bool
+    condition_number: float
+    within_validity: bool
+    torque_residual_Nm: float
+    equilibrium_residual_Nm: float
+    time_s: float | None = None
+    true_load_N: np.ndarray | None = None
+    solver: R.SolverInfo | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == SOLVED
+
+    @property
+    def ee_deflection_m(self) -> float:
+        """How far the loaded arm's EE is from where the rigid model puts it."""
+        return float(np.linalg.norm(self.ee_position_m - self.rigid_ee_position_m))
+
+    @property
+    def load_error_N(self) -> float | None:
+        if self.true_load_N is None:
+            return None
+        return float(np.linalg.norm(self.load_N - np.asarray(self.true_load_N)))
+
+    def to_dict(self) -> dict:
+        out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)}
+        out["within_validity"] = self.within_validity if self.status in ANSWERED else None
+        out["ee_deflection_m"] = R.jsonable(self.ee_deflection_m)
+        out["load_error_N"] = R.jsonable(self.load_error_N)
+        return out
+
+
+def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa):
+    qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
+    tau = np.atleast_2d(np.asarray(motor_torques_Nm, float))
+    for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise TaskError(f"must be (N, 3), got shape {a.shape}", key=name)
+        bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
+        if bad.size:
+            raise TaskError(f"reading {bad[0]} is not finite: {a[bad[0]]}", key=name)
+    if qm.shape != tau.shape:
+        raise TaskError(f"{qm.shape[0]} angle rows but {tau.shape[0]} torque rows",
+                        key="motor_torques_Nm")
+    p = np.broadcast_to(np.asarray(pressure_kPa, float), (qm.shape[0],)).copy() \
+        if np.ndim(pressure_kPa) == 0 or np.size(pressure_kPa) == qm.shape[0] else None
+    if p is None or not np.all(np.isfinite(p) & (p > 0)):
+        raise TaskError("must be a positive number (or one per reading)", key="pressure_kPa")
+    return qm, tau, p
+
+
+def _numpy_residuals(robot: Robot, qm, X, tau, idx):
+    """J_m^T f - tau_m (N, 3) and k q_k - J_k^T f (N, 4) of the readings ``idx`` (NaN for the
+    others), re-evaluated with statics.py in numpy."""
+    table = kin.flexible_dh(robot)
+    res = np.full((X.shape[1], 7), np.nan)
+    for i in idx:
+        q = kin.assemble_joints(qm[i], X[3:, i])
+        t = statics.load_torques(kin.geometric_jacobian(q, table), X[:3, i])
+        res[i] = np.concatenate([t[_M] - tau[i], statics.spring_torques(robot, q) - t[_K]])
+    return res[:, :3], res[:, 3:]
+
+
+def _condition(A):
+    s = np.linalg.svd(A, compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = s[:, 0] / s[:, -1]
+    return np.where(np.isfinite(c), c, np.inf)
+
+
+def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
+    """Outputs, condition numbers, residuals and a 'converged' mask of the iterates X."""
+    finite = np.all(np.isfinite(X), axis=0)
+    Xc = np.where(finite, X, 0.0)  # failed readings: condition number at the rigid arm
+    ee, rigid, A, msq, eq, tau_model = nlp.evaluate_batch(problem.outputs, Xc, qm.T)
+    n = qm.shape[0]
+    r_tau, r_eq = tau_model.T - tau, eq.T
+    if verify == "numpy":
+        r_tau, r_eq = _numpy_residuals(robot, qm, Xc, tau, np.flatnonzero(finite))
+    res = np.vstack([np.max(np.abs(r_tau), axis=1), np.max(np.abs(r_eq), axis=1)])
+    res[:, ~finite] = np.inf
+    conv = (res[0] <= torque_atol) & (res[1] <= ATOL_EQUILIBRIUM_NM)
+    cond = _condition(A.reshape(3, n, 3).transpose(1, 0, 2))
+    bad = np.flatnonzero(~conv)
+    if bad.size:  # no solution: the condition number of the rigid arm (q_k = 0)
+        A0 = nlp.evaluate_batch(problem.outputs, np.zeros((nlp.N_X, bad.size)), qm[bad].T)[2]
+        cond[bad] = _condition(A0.reshape(3, bad.size, 3).transpose(1, 0, 2))
+    return dict(ee=ee.T, rigid=rigid.T, moments=np.sqrt(msq.T), cond=cond, res=res, conv=conv,
+                r_tau=r_tau)
+
+
+def _retry(problem, qm, tau, X, conv):
+    """Restart unconverged readings from the nearest earlier (else later) converged one."""
+    bad = np.flatnonzero(~conv)
+    good = np.flatnonzero(conv)
+    if not bad.size or not good.size:
+        return None
+    pos = np.clip(np.searchsorted(good, bad) - 1, 0, good.size - 1)
+    x0 = X[:, good[pos]]
+    (Xb,) = nlp.evaluate_batch(problem.newton, x0, np.hstack([qm[bad], tau[bad]]).T)
+    return bad, Xb
+
+
+def _load_std(problem, qm, X, noise: NoiseModel, mask):
+    std = np.full((qm.shape[0], 3), np.nan)
+    idx = np.flatnonzero(mask)
+    if noise is None or not idx.size:
+        return std
+    S, T = nlp.evaluate_batch(problem.sensitivity, X[:, idx], qm[idx].T)
+    S = S.reshape(3, idx.size, 3).transpose(1, 0, 2)
+    T = T.reshape(3, idx.size, 3).transpose(1, 0, 2)
+    C = noise.torque_sigma_Nm**2 * np.eye(3) + noise.angle_sigma_rad**2 * T @ T.transpose(0, 2, 1)
+    Si = np.linalg.inv(S)
+    std[idx] = np.sqrt(np.einsum("nii->ni", Si @ C @ Si.transpose(0, 2, 1)))
+    return std
+
+
+def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise) -> EstimateBatch:
+    observable = ev["cond"] <= limit
+    moments = ev["moments"]
+    mw = statics.wrinkling_moments(robot, p).T
+    margin = np.min(mw - moments, axis=1)
+    valid = margin >= 0
+    status = np.select([~observable, ~ev["conv"], ~valid], [UNOBSERVABLE, NOT_CONVERGED,
+                       OUTSIDE_VALIDITY], SOLVED).astype(object)
+    ans = np.isin(status, ANSWERED)
+    blank = np.where(ans[:, None], 1.0, np.nan)
+    qk = X[3:].T * blank
+    pmin = np.max([min_pressure_kPa(moments[:, i], r, robot.wrinkling_criterion)
+                   for i, r in enumerate(robot.radii_m)], axis=0)
+    return EstimateBatch(
+        status=status, motor_angles_rad=qm, motor_torques_Nm=tau, pressure_kPa=p,
+        load_N=X[:3].T * blank, load_std_N=_load_std(problem, qm, X, noise, ans),
+        spring_angles_rad=qk, spring_torques_Nm=qk * np.asarray(robot.stiffness_vector),
+        ee_position_m=ev["ee"] * blank, rigid_ee_position_m=ev["rigid"],
+        link_moments_Nm=moments * blank, wrinkling_moments_Nm=mw,
+        wrinkling_margin_Nm=margin * blank[:, 0], min_pressure_kPa=pmin * blank[:, 0],
+        observable=observable, condition_number=ev["cond"], within_validity=valid & ans,
+        torque_residual_Nm=ev["res"][0], equilibrium_residual_Nm=ev["res"][1])
+
+
+def _progress(n, enabled):
+    if not (enabled and n > PROGRESS_MIN_READINGS):
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, unit="reading", desc="estimating", leave=False)
+
+
+def _solve_all(problem, robot, qm, tau, verify, progress):
+    """Newton over the readings in chunks of CHUNK, then one restart pass for failures."""
+    n = qm.shape[0]
+    X = np.empty((nlp.N_X, n))
+    evs = []
+    bar = _progress(n, progress)
+    for start in range(0, n, CHUNK):
+        sl = slice(start, min(start + CHUNK, n))
+        (X[:, sl],) = nlp.evaluate_batch(problem.solve, np.hstack([qm[sl], tau[sl]]).T)
+        evs.append(_evaluate(problem, robot, qm[sl], tau[sl], X[:, sl], verify, ATOL_TORQUE_NM))
+        if bar is not None:
+            bar.update(sl.stop - sl.start)
+    if bar is not None:
+        bar.close()
+    ev = {k: np.concatenate([e[k] for e in evs], axis=1 if k == "res" else 0) for k in evs[0]}
+    retry = _retry(problem, qm, tau, X, ev["conv"])
+    if retry is not None:
+        bad, Xb = retry
+        evb = _evaluate(problem, robot, qm[bad], tau[bad], Xb, verify, ATOL_TORQUE_NM)
+        better = evb["conv"]
+        X[:, bad[better]] = Xb[:, better]
+        for k in ev:
+            if k == "res":
+                ev[k][:, bad[better]] = evb[k][:, better]
+            else:
+                ev[k][bad[better]] = evb[k][better]
+    return X, ev
+
+
+def _check_options(limit, verify):
+    if not (isinstance(limit, (int, float)) and limit >= 1):
+        raise TaskError(f"must be a number >= 1, got {limit!r}", key="max_condition_number")
+    if verify not in VERIFY_MODES:
+        raise TaskError(f"must be one of {', '.join(VERIFY_MODES)}, got {verify!r}",
+                        key="verify")
+
+
+def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
+                   max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
+                   verify: str = "numpy", progress: bool = False):
+    """Estimate load and pose for N readings in batch (a few mapped CasADi calls).
+
+    Parameters
+    ----------
+    robot : Robot
+    motor_angles_rad, motor_torques_Nm : (N, 3) or (3,) arrays: q_m, rad, and tau_m, Nm.
+    pressure_kPa : float or (N,) array, the inflation pressure (sets M_w).
+    max_condition_number : readings with cond(J_m^T) above this are "unobservable".
+    noise : NoiseModel, optional; gives ``load_std_N`` (linearized: S^-1 C S^-T, S = dtau/df
+        along the equilibrium, C the torque covariance plus the angle noise mapped by dtau/dq_m).
+    verify : "numpy" or "casadi" (see :data:`VERIFY_MODES`).
+    progress : show a tqdm bar for logs of more than :data:`PROGRESS_MIN_READINGS` readings.
+
+    Returns
+    -------
+    (EstimateBatch, SolverInfo)
+
+    Raises
+    ------
+    TaskError
+        On malformed or non-finite readings or a non-positive pressure.
+    """
+    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
+    _check_options(max_condition_number, verify)
+    t0 = time.perf_counter()
+    problem = nlp.build_estimation(robot)
+    t1 = time.perf_counter()
+    X, ev = _solve_all(problem, robot, qm, tau, verify, progress)
+    batch = _assemble(problem, robot, qm, tau, p, X, ev, max_condition_number, noise)
+    n_conv = int(np.sum(ev["conv"]))
+    info = R.SolverInfo(name="casadi newton rootfinder (map)",
+                        return_status=f"{n_conv} of {len(batch)} converged", iterations=-1,
+                        solve_time_s=time.perf_counter() - t1, build_time_s=t1 - t0,
+                        solves=len(batch))
+    return batch, info
+
+
+def reading_result(batch: EstimateBatch, i: int, limit=MAX_CONDITION_NUMBER, **extra):
+    """Row ``i`` of a batch as an :class:`EstimateResult` (``extra``: time_s, true_load_N,
+    solver)."""
+    r = batch.row(i)
+    return EstimateResult(message=_message(r, limit), **r, **extra)
+
+
+def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
+             max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
+             true_load_N=None) -> EstimateResult:
+    """Estimate the EE load and the arm's pose from one motor reading.
+
+    ``motor_angles_rad`` (3,) rad, ``motor_torques_Nm`` (3,) the load torques the motors hold,
+    ``pressure_kPa`` the inflation pressure; ``true_load_N`` (optional) is carried along so the
+    result reports the load error. Verified in numpy; see the module docstring for statuses.
+    """
+    qm, tau = np.asarray(motor_angles_rad, float), np.asarray(motor_torques_Nm, float)
+    for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
+        if a.shape != (3,):
+            raise TaskError("must be three numbers", key=name)
+    batch, info = estimate_batch(robot, qm, tau, pressure_kPa,
+                                 max_condition_number=max_condition_number, noise=noise)
+    truth = None if true_load_N is None else np.asarray(true_load_N, float)
+    return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info)
+
+
+# ----------------------------------------------------------------------------- logs
+
+@dataclass(frozen=True)
+class EstimateLogResult:
+    """Estimates along a log. ``status`` is "solved" when at least one reading is solved, else
+    the most frequent reading status; each reading has its own (see :attr:`readings`)."""
+
+    status: str
+    message: str
+    times_s: np.ndarray
+    estimates: EstimateBatch
+    max_condition_number: float
+    verification: str
+    solver: R.SolverInfo
+    true_load_N: np.ndarray | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == SOLVED
+
+    def reading(self, i: int) -> EstimateResult:
+        truth = None if self.true_load_N is None else self.true_load_N[i]
+        return reading_result(self.estimates, i, self.max_condition_number,
+                              time_s=float(self.times_s[i]), true_load_N=truth)
+
+    @property
+    def readings(self) -> list[EstimateResult]:
+        return [self.reading(i) for i in range(len(self.estimates))]
+
+    def summary(self) -> dict:
+        """Counts per status and the worst case over the answered readings."""
+        e = self.estimates
+        a = e.answered
+        worst = (lambda v, f: float(f(v[a])) if a.any() else math.nan)
+        out = {"n_readings": len(e), "counts": e.counts(),
+               "required_pressure_kPa": worst(e.min_pressure_kPa, np.max),
+               "min_wrinkling_margin_Nm": worst(e.wrinkling_margin_Nm, np.min),
+               "max_link_moment_Nm": worst(np.max(e.link_moments_Nm, axis=1), np.max),
+               "max_ee_deflection_m": worst(np.linalg.norm(
+                   e.ee_position_m - e.rigid_ee_position_m, axis=1), np.max),
+               "max_condition_number": float(np.max(e.condition_number))}
+        if self.true_load_N is not None:
+            err = np.linalg.norm(e.load_N - self.true_load_N, axis=1)
+            out["load_error_rms_N"] = worst(err, lambda v: np.sqrt(np.mean(v**2)))
+            out["load_error_max_N"] = worst(err, np.max)
+        return out
+
+    def to_dict(self) -> dict:
+        return R.jsonable({"status": self.status, "message": self.message, **self.summary(),
+                           "max_condition_number_limit": self.max_condition_number,
+                           "verification": self.verification, "solver": self.solver,
+                           "readings": [r.to_dict() for r in self.readings]})
+
+
+def _log_status(batch: EstimateBatch):
+    counts = batch.counts()
+    text = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
+    if counts[SOLVED]:
+        return SOLVED, f"{len(batch)} readings: {text}"
+    return max(counts, key=counts.get), f"no reading solved ({text})"
+
+
+def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pressure_kPa,
+                 progress: bool = True, *, max_condition_number: float = MAX_CONDITION_NUMBER,
+                 noise=None, verify: str = "numpy", true_load_N=None) -> EstimateLogResult:
+    """Estimate a log of N readings in batch: times (N,) s, angles (N, 3) rad, torques (N, 3)
+    Nm, pressure kPa (scalar or (N,)); ``true_load_N`` (N, 3) optional. Options as
+    :func:`estimate_batch`; ``progress`` shows a bar for long logs."""
+    t = np.asarray(times_s, float).ravel()
+    if t.shape[0] != np.atleast_2d(motor_angles_rad).shape[0] or not np.all(np.isfinite(t)):
+        raise TaskError("must be N finite times, one per reading", key="times_s")
+    batch, info = estimate_batch(robot, motor_angles_rad, motor_torques_Nm, pressure_kPa,
+                                 max_condition_number=max_condition_number, noise=noise,
+                                 verify=verify, progress=progress)
+    truth = None
+    if true_load_N is not None:
+        truth = np.asarray(true_load_N, float)
+        if truth.shape != batch.load_N.shape:
+            raise TaskError(f"must be ({len(batch)}, 3), got {truth.shape}", key="true_load_N")
+    status, message = _log_status(batch)
+    return EstimateLogResult(status, message, t, batch, float(max_condition_number), verify,
+                             info, truth)
+
+
+# ----------------------------------------------------------------------------- least squares
+
+@dataclass(frozen=True)
+class SharedLoadResult:
+    """One load shared by n readings, by weighted least squares (:mod:`..nlp.estimation`).
+
+    ``load_std_N``: linearized standard deviation, from (M^T M)^-1 with M the stacked weighted
+    sensitivities [w S_1; ...; w S_n; w_0 I], S_i = dtau_m/df_e at reading i along the
+    equilibrium; ``condition_number`` is cond(M); ``chi2_per_dof`` the weighted misfit per
+    degree of freedom (about 1 when the sigmas are right); ``estimates`` the readings at the
+    shared load (their ``torque_residual_Nm`` is the misfit, not a solver error).
+    """
+
+    status: str
+    message: str
+    load_N: np.ndarray
+    load_std_N: np.ndarray
+    condition_number: float
+    observable: bool
+    chi2_per_dof: float
+    gradient_norm: float
+    estimates: EstimateBatch
+    solver: R.SolverInfo
+
+    @property
+    def ok(self) -> bool:
+        return self.status == SOLVED
+
+    def to_dict(self) -> dict:
+        out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
+               if f.name != "estimates"}
+        out["readings"] = [reading_result(self.estimates, i, math.inf).to_dict()
+                           for i in range(len(self.estimates))]
+        return out
+
+
+def _shared_guess(robot, qm, tau, p, prior):
+    batch, _ = estimate_batch(robot, qm, tau, p, verify="casadi")
+    a = batch.answered
+    f = np.median(batch.load_N[a], axis=0) if a.any() else prior
+    return np.concatenate([f, np.where(a[:, None], batch.spring_angles_rad, 0.0).ravel()])
+
+
+def _fisher(problem, qm, X, w, w0):
+    S, _ = nlp.evaluate_batch(problem.sensitivity, X, qm.T)
+    S = S.reshape(3, qm.shape[0], 3).transpose(1, 0, 2)
+    M = np.vstack([(w[:, None] * S).reshape(-1, 3), np.diag(w0)])
+    return S, M
+
+
+#: IPOPT's answer is accepted when the reduced gradient (N^-1 units after weighting) is below
+#: this relative to the largest term summed into it.
+RTOL_STATIONARITY = 1e-6
+
+
+def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
+                         torque_sigma_Nm=1.0, prior_load_N=None, prior_sigma_N=None,
+                         max_condition_number: float = MAX_CONDITION_NUMBER
+                         ) -> SharedLoadResult:
+    """One load for n readings (e.g. a payload held while the arm moves), least squares.
+
+    ``torque_sigma_Nm``: scalar or (3,) torque noise per motor (the weights 1/sigma);
+    ``prior_load_N`` (3,) with ``prior_sigma_N`` (scalar or (3,)): a Gaussian prior on the load.
+    Every reading's equilibrium is re-checked in numpy; the optimality of the load is checked
+    through the reduced gradient sum_i S_i^T w^2 r_i + w_0^2 (f - f_0).
+    """
+    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
+    w = 1.0 / np.broadcast_to(np.asarray(torque_sigma_Nm, float), (3,))
+    prior = np.zeros(3) if prior_load_N is None else np.asarray(prior_load_N, float)
+    w0 = np.zeros(3) if prior_sigma_N is None else \
+        1.0 / np.broadcast_to(np.asarray(prior_sigma_N, float), (3,))
+    if not (np.all(np.isfinite(w) & (w > 0)) and np.all(np.isfinite(w0)) and prior.shape == (3,)):
+        raise TaskError("sigmas must be positive numbers and the prior three numbers",
+                        key="torque_sigma_Nm")
+    n = qm.shape[0]
+    t0 = time.perf_counter()
+    problem, ls = nlp.build_estimation(robot), nlp.build_shared_load(robot, n)
+    t1 = time.perf_counter()
+    x, stats, obj = ls.solve(_shared_guess(robot, qm, tau, p, prior), qm, tau, w, prior, w0)
+    X = np.vstack([np.repeat(x[:3, None], n, axis=1), x[3:].reshape(n, 4).T])
+    ev = _evaluate(problem, robot, qm, tau, X, "numpy", math.inf)
+    batch = _assemble(problem, robot, qm, tau, p, X, ev, math.inf, None)
+    S, M = _fisher(problem, qm, X, w, w0)
+    terms = np.einsum("nji,nj->ni", S, w**2 * ev["r_tau"])
+    grad = terms.sum(axis=0) + w0**2 * (x[:3] - prior)
+    scale = float(np.max(np.abs(terms).sum(axis=0))) + float(np.max(np.abs(w0**2 * x[:3])))
+    gnorm = float(np.max(np.abs(grad)))
+    cond = float(_condition(M[None, :3 * n])[0])  # the data alone, without the prior
+    info_matrix = M.T @ M
+    std = np.sqrt(np.diag(np.linalg.inv(info_matrix))) \
+        if _condition(info_matrix[None])[0] < 1e15 else np.full(3, np.inf)
+    # accepted on our own checks: IPOPT often stops on "search direction too small" at 1e-12
+    converged = bool(np.all(ev["conv"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
+    dof = max(3 * n - 3 + int(np.count_nonzero(w0)), 1)
+    limit = math.inf if np.any(w0 > 0) else max_condition_number  # a prior always decides
+    status, msg = _shared_status(converged, cond, limit, batch, stats, gnorm)
+    load = x[:3] if status in ANSWERED else np.full(3, np.nan)
+    info = R.SolverInfo("ipopt", str(stats.get("return_status")), int(stats.get("iter_count", -1)),
+                        time.perf_counter() - t1, t1 - t0, 1)
+    return SharedLoadResult(status, msg, load, std, cond, cond <= max_condition_number,
+                            float(obj) / dof, gnorm, batch, info)
+
+
+def _shared_status(converged, cond, limit, batch, stats, gnorm):
+    if not cond <= limit:
+        return UNOBSERVABLE, f"condition number {cond:.3g} > {limit:g}: the readings do not" \
+            " determine the load"
+    if not converged:
+        return NOT_CONVERGED, f"IPOPT: {stats.get('return_status')}, reduced gradient" \
+            f" {gnorm:.2g}, {int(np.sum(batch.status == NOT_CONVERGED))} readings unverified"
+    n_out = int(np.sum(batch.status == OUTSIDE_VALIDITY))
+    if n_out:
+        return OUTSIDE_VALIDITY, f"{n_out} of {len(batch)} readings exceed M_w(p)"
+    return SOLVED, f"one load for {len(batch)} readings, verified"
