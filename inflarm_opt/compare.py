@@ -50,7 +50,7 @@ class MethodSummary:
     equilibrium_residual_Nm: float
     min_pressure_kPa: float
     wall_time_s: float
-    iterations: int
+    iterations: int | None
     inner_iterations: int | None = None
     jacobian_evaluations: int | None = None
 
@@ -250,3 +250,116 @@ def compare_trajectory_task(task, *, clik_options: bl.CLIKOptions | None = None,
         opts = dataclasses.replace(opts, sample_time_s=float(s.dt_s))
     return compare_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
                               clik_options=opts, modes=modes)
+
+
+def _common_load_error(load, truth, mask):
+    if truth is None or not mask.any():
+        return None
+    return float(np.max(np.linalg.norm(load[mask] - truth[mask], axis=1)))
+
+
+def _fixed_point_all(robot, qm, tau, opts: bl.FixedPointOptions):
+    """The article's estimation fixed point on every reading; (runs, wall s, evaluator)."""
+    ev = bl.Evaluator(robot, opts.backend)
+    t0 = time.perf_counter()
+    runs = [bl.estimate_fixed_point(robot, a, t, opts, evaluator=ev) for a, t in zip(qm, tau)]
+    return runs, time.perf_counter() - t0, ev
+
+
+def _status_of(statuses, good) -> tuple[str, str]:
+    """One status for N readings: ``good`` when all are, else the first other; and counts."""
+    values, counts = np.unique(np.asarray(statuses, dtype=str), return_counts=True)
+    text = ", ".join(f"{c} {v}" for v, c in zip(values, counts))
+    bad = [s for s in statuses if s != good]
+    return (good if not bad else str(bad[0])), f"{len(statuses)} reading(s): {text}"
+
+
+def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
+                     true_load_N=None, max_condition_number=None,
+                     fixed_point_options: bl.FixedPointOptions | None = None) -> Comparison:
+    """The estimation NLP (Newton on the square system, batched) against the fixed point.
+
+    Parameters
+    ----------
+    motor_angles_rad, motor_torques_Nm : (N, 3) or (3,) readings (rad; load torques, Nm).
+    pressure_kPa : float; true_load_N : optional (N, 3) or (3,) truth, N.
+
+    Errors and agreement are taken over the readings both methods answered (the NLP's
+    "solved"/"outside_validity", the fixed point's "converged").
+    """
+    from . import estimation as est
+
+    qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
+    tau = np.atleast_2d(np.asarray(motor_torques_Nm, float))
+    truth = None if true_load_N is None else np.broadcast_to(
+        np.asarray(true_load_N, float), qm.shape)
+    kw = {} if max_condition_number is None else {"max_condition_number": max_condition_number}
+    batch, info = est.estimate_batch(robot, qm, tau, pressure_kPa, **kw)
+    fopts = fixed_point_options or bl.FixedPointOptions()
+    runs, fp_wall, ev = _fixed_point_all(robot, qm, tau, fopts)
+    fp_load = np.array([r.load_N for r in runs])
+    fp_qk = np.array([r.spring_angles_rad for r in runs])
+    fp_ok = np.array([r.ok for r in runs])
+    both = batch.answered & fp_ok
+    rows = []
+    for name, status, msg, ok, load, qk, wall, its in (
+            ("NLP (Newton)", *_nlp_status(est, batch, kw), batch.load_N,
+             batch.spring_angles_rad, info.solve_time_s, None),
+            ("fixed point", *_status_of([r.status for r in runs], bl.CONVERGED),
+             bool(fp_ok.all()), fp_load, fp_qk, fp_wall, sum(r.iterations for r in runs))):
+        m = measure(robot, qm[both], qk[both], load[both], None) if both.any() else {
+            "equilibrium_residual_Nm": math.inf, "min_pressure_kPa": math.inf}
+        rows.append(MethodSummary(
+            method=name, status=status, ok=ok, message=msg, motor_angles_rad=_squeeze(qm),
+            ee_error_m=None, load_N=_squeeze(load),
+            load_error_N=_common_load_error(load, truth, both),
+            equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
+            min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall, iterations=its,
+            inner_iterations=None,
+            jacobian_evaluations=None if its is None else ev.jacobian_evaluations))
+    gap = {"load_N": _max_abs(batch.load_N[both] - fp_load[both]) if both.any() else math.inf,
+           "spring_angles_rad": _max_abs(batch.spring_angles_rad[both] - fp_qk[both])
+           if both.any() else math.inf, "readings_compared": int(both.sum())}
+    return Comparison("estimate", tuple(rows), {"fixed point": gap},
+                      _EstimateRaw(batch, truth), tuple(runs),
+                      {"fixed_point": dataclasses.asdict(fopts)})
+
+
+@dataclass(frozen=True)
+class _EstimateRaw:
+    """The NLP side of an estimate comparison: the batch of estimates and the truth."""
+
+    batch: object
+    true_load_N: np.ndarray | None
+
+    def to_dict(self) -> dict:
+        return {"status": jsonable(self.batch.status), "load_N": jsonable(self.batch.load_N)}
+
+
+def _squeeze(a):
+    a = np.asarray(a, float)
+    return a[0] if a.shape[0] == 1 else a
+
+
+def _nlp_status(est, batch, kw):
+    """(status, message, ok) of the batch: a single reading's own, or a log's summary."""
+    if len(batch) == 1:
+        r = est.reading_result(batch, 0, kw.get("max_condition_number",
+                                                est.MAX_CONDITION_NUMBER))
+        return r.status, r.message, r.ok
+    status, msg = _status_of(list(batch.status), est.SOLVED)
+    return ("solved" if batch.answered.any() else status), msg, bool(batch.answered.any())
+
+
+def compare_estimate_task(task, *, fixed_point_options=None) -> Comparison:
+    """:func:`compare_estimate` on a parsed ``kind: estimate`` task (one reading or a log)."""
+    from .errors import TaskError
+
+    s = task.spec
+    if s.shared_load:
+        raise TaskError("compare estimates each reading; the article's fixed point has no"
+                        " shared-load (least-squares) form", task.source, "task.shared_load")
+    return compare_estimate(task.robot, s.motor_angles_rad, s.motor_torques_Nm,
+                            s.pressure_kPa, true_load_N=s.true_load_N,
+                            max_condition_number=s.max_condition_number,
+                            fixed_point_options=fixed_point_options)

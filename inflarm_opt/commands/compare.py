@@ -78,8 +78,25 @@ def _row(m: cmp.MethodSummary) -> str:
     return (f"{m.method:<14} {m.status:<18} {_angles(m):<27} {_fmt(m.ee_error_m):>10}"
             f" {_fmt(m.load_error_N):>12} {_fmt(m.equilibrium_residual_Nm):>11}"
             f" {_fmt(m.min_pressure_kPa, '.3f'):>11} {m.wall_time_s * 1e3:>10.1f}"
-            f" {m.iterations:>7d} {_fmt(m.inner_iterations, 'd'):>7}"
+            f" {_fmt(m.iterations, 'd'):>7} {_fmt(m.inner_iterations, 'd'):>7}"
             f" {_fmt(m.jacobian_evaluations, 'd'):>9}")
+
+
+GAP_UNITS = {"motor_angles_rad": ("motor angles", "rad"), "load_N": ("loads", "N"),
+             "spring_angles_rad": ("spring angles", "rad")}
+
+
+def _gaps(gaps: dict) -> str:
+    parts = [f"{GAP_UNITS[k][0]} {_fmt(v)} {GAP_UNITS[k][1]}" for k, v in gaps.items()
+             if k in GAP_UNITS]
+    text = ", ".join(parts) + " apart"
+    if "readings_compared" in gaps:
+        text += f" (over the {gaps['readings_compared']} readings both answered)"
+    return text
+
+
+def _ratio(m, nlp) -> str:
+    return f"{m.wall_time_s / nlp.wall_time_s:.1f}x" if nlp.wall_time_s > 0 else "n/a x"
 
 
 def table(c: cmp.Comparison) -> str:
@@ -87,16 +104,11 @@ def table(c: cmp.Comparison) -> str:
     lines = [f"compare ({c.kind} task): NLP against the article's iterative baseline", HEADER]
     lines += [_row(m) for m in c.methods]
     for m in c.methods[1:]:
-        gaps = c.agreement.get(m.method, {})
-        parts = [f"motor angles {_fmt(gaps.get('motor_angles_rad'))} rad"]
-        if "load_N" in gaps:
-            parts.append(f"load {_fmt(gaps['load_N'])} N")
-        ratio = m.wall_time_s / c.nlp.wall_time_s if c.nlp.wall_time_s > 0 else math.nan
-        lines.append(f"{m.method} vs NLP: {', '.join(parts)} apart; {ratio:.1f}x the NLP's"
-                     " wall time")
+        lines.append(f"{m.method} vs NLP: {_gaps(c.agreement.get(m.method, {}))};"
+                     f" {_ratio(m, c.nlp)} the NLP's wall time")
     lines += [f"  {m.method}: {m.message}" for m in c.methods]
     lines.append("iters: IPOPT iterations (inner: branch solves) / CLIK Euler steps (inner:"
-                 " fixed-point passes) / fixed-point passes")
+                 " fixed-point passes) / fixed-point passes; wall times exclude solver builds")
     return "\n".join(lines)
 
 

@@ -46,7 +46,7 @@ def plot_compare(comparison, axes=None):
     :func:`plot_estimate_compare`. ``axes``: two axes, optional.
     """
     if comparison.kind == "estimate":
-        return plot_estimate_compare(comparison, None if axes is None else axes[0])
+        return plot_estimate_compare(comparison, axes)
     if axes is None:
         fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     fig = axes[0].figure
@@ -71,24 +71,32 @@ def plot_compare(comparison, axes=None):
     return fig
 
 
-def plot_estimate_compare(comparison, ax=None):
-    """Estimated load components of each method (and the truth when known), per reading."""
-    if ax is None:
-        fig, ax = plt.subplots(figsize=(8, 4))
-    fig = ax.figure
-    styles = ("-", "--", ":")
-    for m, ls in zip(comparison.methods, styles):
-        f = np.atleast_2d(np.asarray(m.load_N, float))
-        for j, c in enumerate("xyz"):
-            ax.plot(np.arange(f.shape[0]), f[:, j], ls=ls, marker="o", ms=3,
-                    color=f"C{j}", label=f"{m.method} f_{c}")
-    truth = getattr(comparison.nlp_result, "true_load_N", None)
-    if truth is not None:
-        t = np.atleast_2d(np.asarray(truth, float))
-        for j in range(3):
-            ax.plot(np.arange(t.shape[0]), t[:, j], "kx", ms=6)
-    ax.set_xlabel("reading")
-    ax.set_ylabel("estimated EE force [N]")
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title("load estimation: NLP against the article's fixed point (Fig. 5)")
+def plot_estimate_compare(comparison, axes=None):
+    """Estimated load per reading by each method (and the truth when known), and their gap.
+
+    Top: f_x, f_y, f_z of the NLP (solid), the fixed point (dashed) and the truth (thin black).
+    Readings the NLP flags (unobservable, not converged) are gaps in its lines. Bottom:
+    |f_fixed point - f_NLP| per reading. ``axes``: two axes, optional.
+    """
+    if axes is None:
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig = axes[0].figure
+    loads = [np.atleast_2d(np.asarray(m.load_N, float)) for m in comparison.methods]
+    x = np.arange(loads[0].shape[0])
+    marker = "o" if x.size <= 20 else None
+    truth = comparison.nlp_result.true_load_N
+    for j, c in enumerate("xyz"):
+        for m, f, ls in zip(comparison.methods, loads, ("-", "--")):
+            axes[0].plot(x, f[:, j], ls=ls, marker=marker, ms=4, lw=1, color=f"C{j}",
+                         label=f"{m.method} f_{c}")
+        if truth is not None:
+            axes[0].plot(x, np.atleast_2d(truth)[:, j], color="k", lw=0.6, marker=marker,
+                         ms=2, label="truth" if j == 0 else None)
+    gap = np.linalg.norm(loads[1] - loads[0], axis=1)
+    axes[1].semilogy(x, np.maximum(gap, FLOOR), marker=marker or ".", ms=3, lw=0.5)
+    axes[0].set_ylabel("estimated EE force [N]")
+    axes[1].set_ylabel("|f(fixed point) - f(NLP)| [N]")
+    axes[1].set_xlabel("reading")
+    axes[0].legend(fontsize=7, ncol=3, loc="upper right")
+    axes[0].set_title("load estimation: NLP against the article's fixed point (Fig. 5)")
     return fig
