@@ -2,9 +2,9 @@
 
 The initial guess follows one inverse-kinematics branch along the whole path: the pose NLP at
 the first sample picks the branch (lowest pressure) and its compensation; every later sample
-takes the rigid branch nearest to the previous one, the first sample's compensation offset,
-two spring fixed-point steps and one Newton step of the motors on the position error
-(vectorized with the mapped CasADi model). Every sample of the answer is then re-checked by
+takes the rigid branch nearest to the previous one plus the first sample's compensation
+offset, then :func:`inflarm_opt.nlp.trajectory.refine_guess` (spring fixed-point and motor
+Newton steps, vectorized). Every sample of the answer is then re-checked by
 :func:`inflarm_opt.verify.verify_pose` with the shared pressure.
 
 The NLP is solved with the pressure's upper bound left open: the joint angles do not depend on
@@ -15,7 +15,6 @@ the pressure it would need (status ``pressure_exceeded``, never ``solved``).
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -26,9 +25,15 @@ from . import kinematics as kin
 from . import results as R
 from . import statics
 from .errors import TaskError
-from .link import recommended_pressure_kPa
-from .nlp.common import symbolic_arm
-from .nlp.trajectory import DEFAULT_SMOOTHNESS, build_trajectory_nlp, pack, unpack
+from .link import min_pressure_kPa, recommended_pressure_kPa
+from .nlp.trajectory import (
+    DEFAULT_SMOOTHNESS,
+    build_trajectory_nlp,
+    evaluate,
+    pack,
+    refine_guess,
+    unpack,
+)
 from .robot import Robot
 from .solve import solve_pose, wrap_angle
 from .verify import ATOL_BOUND, Verification, verify_pose
@@ -141,33 +146,7 @@ class TrajectoryResult:
         raise cls(self.message, status=self.status, result=self)
 
 
-
 # ---------------------------------------------------------------------------- the guess
-
-
-@functools.lru_cache(maxsize=8)
-def _mapped(shape: Robot, samples: int):
-    """(fk, jac, residual, motor_torques, moments_sq) of the symbolic arm, mapped."""
-    arm = symbolic_arm(shape)
-    return tuple(fn.map(samples) for fn in (arm.fk, arm.jac, arm.residual, arm.motor_torques,
-                                            arm.moments_sq))
-
-
-def _spring_step(robot, maps, Q, loads):
-    """One fixed-point step k q_k <- J_k(q)^T f for every sample (Q is (7, N), in place)."""
-    res = np.asarray(maps[2](Q, loads.T))
-    Q[list(kin.SPRING_JOINTS), :] -= res / np.asarray(robot.stiffness_vector)[:, None]
-
-
-def _motor_step(maps, Q, targets, damping=1e-3):
-    """One damped Newton step of the motor angles on the EE position error (in place)."""
-    n = Q.shape[1]
-    err = np.asarray(maps[0](Q)).T - targets  # (N, 3)
-    J = np.asarray(maps[1](Q)).reshape(6, n, 7)[:3][:, :, list(kin.MOTOR_JOINTS)]
-    Jm = J.transpose(1, 0, 2)  # (N, 3, 3)
-    A = Jm @ Jm.transpose(0, 2, 1) + damping**2 * np.eye(3)
-    Q[list(kin.MOTOR_JOINTS), :] -= (Jm.transpose(0, 2, 1) @ np.linalg.solve(A, err[..., None]))[
-        ..., 0].T
 
 
 def _rigid_branches(robot, targets, start):
@@ -191,17 +170,11 @@ def path_guess(robot: Robot, targets, loads, safety_factor=1.0):
     if not np.all(np.isfinite(comp0)):
         comp0 = kin.rigid_ik(robot, targets[0])[0][1]
     rigid = _rigid_branches(robot, targets, comp0)
-    n = len(targets)
-    Q = np.zeros((7, n))
-    Q[list(kin.MOTOR_JOINTS), :] = (rigid + (comp0 - rigid[0])).T
-    maps = _mapped(robot.shape(), n)
-    for _ in range(GUESS_ROUNDS):
-        _spring_step(robot, maps, Q, loads)
-        _spring_step(robot, maps, Q, loads)
-        _motor_step(maps, Q, targets)
-    moments = np.sqrt(np.asarray(maps[4](Q)).T)
+    Q = np.zeros((len(targets), 7))
+    Q[:, list(kin.MOTOR_JOINTS)] = rigid + (comp0 - rigid[0])
+    Q, moments = refine_guess(robot, Q, targets, loads, GUESS_ROUNDS)
     p0 = statics.required_pressure_kPa(robot, moments.max(axis=0), safety_factor)
-    return pack(Q.T, max(p0, robot.pressure_range_kPa[0])), first
+    return pack(Q, max(p0, robot.pressure_range_kPa[0])), first
 
 
 # ---------------------------------------------------------------------------- solving
@@ -225,12 +198,14 @@ def _path_arrays(targets_m, loads_N):
 
 
 def _whole_turns(robot: Robot, x):
-    """Shift each motor's path by whole turns: into the middle of its limits, or (without
-    limits) so that the first sample lies in [-pi, pi)."""
+    """Shift motor angles by whole turns: without limits, unwrap each motor along the path
+    (no step above pi) with the first sample in [-pi, pi); with limits, move each motor's
+    whole path towards the middle of its limits."""
     Q, p = unpack(x)
     for j, col in enumerate(kin.MOTOR_JOINTS):
         a = Q[:, col]
         if robot.motor_limits_rad is None:
+            a = np.unwrap(a)
             Q[:, col] = a + (wrap_angle(a[0]) - a[0])
         else:
             lo, hi = robot.motor_limits_rad[j]
@@ -239,23 +214,19 @@ def _whole_turns(robot: Robot, x):
     return pack(Q, p)
 
 
-def _user_guess(guess, n):
-    g = np.asarray(guess, float)
-    if g.size == 7 * n:
-        return None, g.reshape(n, 7)
-    if g.size == 7 * n + 1:
-        return unpack(g)[1], unpack(g)[0]
-    raise TaskError(f"must be (N, 7) joint angles or a (7N+1,) vector for N = {n},"
-                    f" got {g.size} numbers", key="initial_guess")
-
-
 def _guess(robot, targets, loads, sf, initial_guess):
     if initial_guess is None:
         return path_guess(robot, targets, loads, sf)[0]
-    p, Q = _user_guess(initial_guess, len(targets))
-    if p is None:
+    g, n = np.asarray(initial_guess, float).ravel(), len(targets)
+    if g.size not in (7 * n, 7 * n + 1):
+        raise TaskError(f"must be (N, 7) joint angles or a (7N+1,) vector for N = {n},"
+                        f" got {g.size} numbers", key="initial_guess")
+    Q = g[: 7 * n].reshape(n, 7)
+    if g.size == 7 * n:
         m = np.array([statics.link_moments(robot, q) for q in Q]).max(axis=0)
         p = statics.required_pressure_kPa(robot, m, sf)
+    else:
+        p = g[-1]
     return _whole_turns(robot, pack(Q, max(p, robot.pressure_range_kPa[0])))
 
 
@@ -287,10 +258,6 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing) -> _Run:
     timing["nlp"] = timing.get("nlp", 0.0) + wall
     timing["verify"] = timing.get("verify", 0.0) + time.perf_counter() - t1
     return _Run(robot, x, stats, ver, wall)
-
-
-def _without_limits(robot: Robot) -> Robot:
-    return dataclasses.replace(robot, motor_limits_rad=None)
 
 
 def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
@@ -328,8 +295,9 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     timing["guess"] = time.perf_counter() - t0
     runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing)]
     if not runs[0].ok_but_pressure and robot.motor_limits_rad is not None:
-        runs.append(_run(nlp, _without_limits(robot), _whole_turns(_without_limits(robot), x0),
-                         targets, loads, safety_factor, smoothness, timing))
+        free = dataclasses.replace(robot, motor_limits_rad=None)
+        runs.append(_run(nlp, free, _whole_turns(free, x0), targets, loads, safety_factor,
+                         smoothness, timing))
     res = _finish(robot, targets, loads, safety_factor, runs, timing)
     timing["total"] = time.perf_counter() - t_start
     return res
@@ -352,31 +320,27 @@ def _unreachable(robot: Robot, targets):
 
 
 def _finish(robot, targets, loads, sf, runs, timing) -> TrajectoryResult:
-    run = runs[0]
-    hi = robot.pressure_range_kPa[1]
+    run, hi = runs[0], robot.pressure_range_kPa[1]
     if run.ok_but_pressure:
-        p = unpack(run.x)[1]
-        if p <= hi + ATOL_BOUND:
-            return _result(robot, targets, loads, sf, R.SOLVED, None, run, runs, timing)
-        return _result(robot, targets, loads, sf, R.PRESSURE_EXCEEDED, "pressure", run, runs,
-                       timing)
-    if len(runs) > 1 and runs[1].ok_but_pressure:
-        return _result(robot, targets, loads, sf, R.JOINT_LIMITS, "limits", runs[1], runs,
-                       timing)
-    return _result(robot, targets, loads, sf, R.NOT_CONVERGED, "converge", run, runs, timing)
+        status = R.SOLVED if unpack(run.x)[1] <= hi + ATOL_BOUND else R.PRESSURE_EXCEEDED
+    elif len(runs) > 1 and runs[1].ok_but_pressure:
+        status, run = R.JOINT_LIMITS, runs[1]
+    else:
+        status = R.NOT_CONVERGED
+    return _result(robot, targets, loads, sf, status, run, runs, timing)
 
 
-def _message(status, why, robot, run, summary) -> str:
+def _message(status, robot, run, summary) -> str:
     ver = run.verification
     if status == R.SOLVED:
         return (f"solved: all {len(ver.samples)} samples verified at the shared pressure"
                 f" {summary['pressure']:.2f} kPa{summary['jump']}")
     where = f"sample {summary['sample']}, link {summary['link']}"
-    if why == "pressure":
+    if status == R.PRESSURE_EXCEEDED:
         return (f"the path needs {summary['min_pressure']:.2f} kPa (peak moment"
                 f" {summary['peak']:.2f} Nm at {where}) to keep both links below the wrinkling"
                 f" moment; the robot's maximum is {robot.pressure_range_kPa[1]:g} kPa")
-    if why == "limits":
+    if status == R.JOINT_LIMITS:
         qm = unpack(run.x)[0][:, list(kin.MOTOR_JOINTS)]
         lim = np.array(robot.motor_limits_rad)
         out = np.flatnonzero(np.any((qm < lim[:, 0] - ATOL_BOUND) | (qm > lim[:, 1] + ATOL_BOUND),
@@ -394,8 +358,8 @@ def _message(status, why, robot, run, summary) -> str:
 
 def _peak(robot: Robot, moments, sf):
     """(min pressure kPa, sample, link 1-based) of the sample and link that set the pressure."""
-    req = np.array([[statics.required_pressure_kPa(
-        robot, np.where(np.arange(2) == j, m, 0.0), sf) for j in range(2)] for m in moments])
+    req = np.column_stack([min_pressure_kPa(moments[:, j], r, robot.wrinkling_criterion, sf)
+                           for j, r in enumerate(robot.radii_m)])
     i, j = np.unravel_index(int(np.argmax(req)), req.shape)
     return float(req[i, j]), int(i), int(j) + 1
 
@@ -422,11 +386,10 @@ def _jump(motor):
     return big, ""
 
 
-def _result(robot, targets, loads, sf, status, why, run, runs, timing) -> TrajectoryResult:
+def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryResult:
     Q, p = unpack(run.x)
-    n = len(Q)
-    maps = _mapped(robot.shape(), n)
     moments = np.array([statics.link_moments(robot, q) for q in Q])
+    ee, motor_torques = evaluate(robot, Q, loads)
     pmin, i, j = _peak(robot, moments, sf)
     motor = Q[:, list(kin.MOTOR_JOINTS)]
     step, jump = _jump(motor)
@@ -435,12 +398,11 @@ def _result(robot, targets, loads, sf, status, why, run, runs, timing) -> Trajec
     lo = robot.pressure_range_kPa[0]
     rec = recommended_pressure_kPa(max(pmin, lo), robot.tested_pressures_kPa)
     return TrajectoryResult(
-        status=status, message=_message(status, why, robot, run, summary), targets_m=targets,
+        status=status, message=_message(status, robot, run, summary), targets_m=targets,
         loads_N=loads, safety_factor=sf, motor_angles_rad=motor,
         rigid_motor_angles_rad=_rigid_nearest(robot, targets, motor),
         spring_angles_rad=Q[:, list(kin.SPRING_JOINTS)],
-        ee_position_m=np.asarray(maps[0](Q.T)).T, link_moments_Nm=moments,
-        motor_torques_Nm=np.asarray(maps[3](Q.T, loads.T)).T,
+        ee_position_m=ee, link_moments_Nm=moments, motor_torques_Nm=motor_torques,
         min_pressure_kPa=pmin, pressure_kPa=p,
         recommended_pressure_kPa=rec if status == R.SOLVED else None,
         peak_moment_Nm=float(moments[i, j - 1]), peak_sample=i, peak_link=j,

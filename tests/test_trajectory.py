@@ -1,0 +1,247 @@
+"""Issue 3: the trajectory NLP (one solve over all samples, one shared pressure)."""
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from inflarm_opt import kinematics as kin
+from inflarm_opt import results as R
+from inflarm_opt.cli import main
+from inflarm_opt.errors import InfeasibleTask, TaskError
+from inflarm_opt.nlp.forward import simulate
+from inflarm_opt.nlp.trajectory import build_trajectory_nlp, unpack
+from inflarm_opt.robot import Robot
+from inflarm_opt.solve import solve_pose, wrap_angle
+from inflarm_opt.tasks import load_task
+from inflarm_opt.tasks.trajectory import resample_polyline
+from inflarm_opt.trajectory import path_guess, solve_trajectory
+from inflarm_opt.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M, verify_pose
+
+from .conftest import PROBLEMS
+
+ARTICLE_LOAD_N = np.array([0.0, 10.0, -15.0])
+START_M, END_M = [0.9, -0.3, 0.3], [0.5, 0.6, 0.7]
+#: The issue's tolerances: motor angles against the pose NLP, and p_min against its formula.
+ATOL_MOTOR_RAD = 1e-6
+RTOL_PRESSURE = 1e-3
+#: Two solves of the same well-posed NLP (different Hessian, weight) agree to this.
+ATOL_SAME_ANSWER = 1e-9
+
+
+def line(n, start=START_M, end=END_M):
+    return np.linspace(start, end, n)
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    targets = line(15)
+    return targets, solve_trajectory(Robot(), targets, ARTICLE_LOAD_N)
+
+
+def test_every_sample_equals_the_pose_nlp(paper_run):
+    targets, r = paper_run
+    assert r.status == R.SOLVED, r.message
+    pose_pressures = []
+    for i, t in enumerate(targets):
+        pose = solve_pose(Robot(), t, ARTICLE_LOAD_N)
+        assert pose.ok, pose.message
+        branches = [pose.motor_angles_rad] + [a.motor_angles_rad for a in pose.alternatives]
+        gap = min(np.max(np.abs(wrap_angle(b - r.motor_angles_rad[i]))) for b in branches)
+        assert gap <= ATOL_MOTOR_RAD, (i, gap)
+        if np.max(np.abs(wrap_angle(pose.motor_angles_rad - r.motor_angles_rad[i]))) < 1e-6:
+            np.testing.assert_allclose(r.spring_angles_rad[i], pose.spring_angles_rad,
+                                       atol=ATOL_MOTOR_RAD)
+            pose_pressures.append(pose.min_pressure_kPa)
+    assert len(pose_pressures) == len(targets)  # the path stays on the poses' best branch
+    # the shared pressure is the largest of the per-sample requirements
+    assert r.min_pressure_kPa == pytest.approx(max(pose_pressures), rel=1e-9)
+
+
+@pytest.mark.parametrize("sf", [1.0, 1.25])
+def test_min_pressure_is_the_wrinkling_formula(sf):
+    r = solve_trajectory(Robot(), line(12), ARTICLE_LOAD_N, sf)
+    assert r.ok, r.message
+    radius = Robot().links[r.peak_link - 1].radius_m
+    formula_kPa = 4 * r.peak_moment_Nm * sf / (math.pi**2 * radius**3) / 1e3
+    assert r.min_pressure_kPa == pytest.approx(formula_kPa, rel=RTOL_PRESSURE)
+    assert r.peak_moment_Nm == pytest.approx(float(r.link_moments_Nm.max()), rel=1e-12)
+    assert r.link_moments_Nm[r.peak_sample, r.peak_link - 1] == r.peak_moment_Nm
+    assert r.pressure_kPa == pytest.approx(r.min_pressure_kPa, rel=1e-8)  # above 10 kPa
+    assert r.recommended_pressure_kPa == (50.0 if sf == 1.0 else 60.0)
+
+
+def test_every_sample_is_verified_and_reaches_its_target(paper_run):
+    targets, r = paper_run
+    assert r.verification.ok and len(r.verification.samples) == len(targets)
+    assert all(s["verified"] for s in r.to_dict()["samples"])
+    for i in range(0, len(targets), 4):
+        q = kin.assemble_joints(r.motor_angles_rad[i], r.spring_angles_rad[i])
+        v = verify_pose(Robot(), q, r.pressure_kPa, targets[i], ARTICLE_LOAD_N)
+        assert v.ok, v.failures()
+        # the independent forward simulator lands the commanded motors on the target
+        _, q_sim, ok = simulate(Robot(), r.motor_angles_rad[i], ARTICLE_LOAD_N)
+        assert ok
+        np.testing.assert_allclose(q_sim, q, atol=1e-9)
+    assert np.max(np.linalg.norm(r.ee_position_m - targets, axis=1)) <= ATOL_POSITION_M
+
+
+def test_rigid_angles_are_the_nearest_rigid_branch(paper_run):
+    targets, r = paper_run
+    for i in (0, len(targets) - 1):
+        rigid_fk = kin.forward_kinematics(r.rigid_motor_angles_rad[i], kin.rigid_dh(Robot()))
+        np.testing.assert_allclose(rigid_fk, targets[i], atol=1e-12)
+    gap = np.abs(r.motor_angles_rad - r.rigid_motor_angles_rad)
+    assert 0.01 < gap.max() < 0.2  # a few degrees of compensation, as in the article's Fig. 11
+
+
+@pytest.mark.parametrize("robot,load,needs_kPa", [
+    (Robot(pressure_range_kPa=(10.0, 30.0)), ARTICLE_LOAD_N, 42.66),
+    (Robot(), 3 * ARTICLE_LOAD_N, None),
+])
+def test_overloaded_path_is_pressure_exceeded(robot, load, needs_kPa):
+    r = solve_trajectory(robot, line(10), load)
+    assert r.status == R.PRESSURE_EXCEEDED and not r.ok
+    assert r.min_pressure_kPa > robot.pressure_range_kPa[1]
+    assert f"{r.min_pressure_kPa:.2f} kPa" in r.message
+    if needs_kPa is not None:
+        assert r.min_pressure_kPa == pytest.approx(needs_kPa, abs=0.01)
+    assert r.recommended_pressure_kPa is None
+    assert r.verification.ok is False  # the pressure is outside the robot's range
+    with pytest.raises(InfeasibleTask):
+        r.raise_for_status()
+
+
+def test_unreachable_sample_is_named():
+    r = solve_trajectory(Robot(), line(9, end=[1.5, 0.6, 0.7]), ARTICLE_LOAD_N)
+    assert r.status == R.UNREACHABLE
+    first = next(i for i, t in enumerate(line(9, end=[1.5, 0.6, 0.7]))
+                 if np.linalg.norm(t) > Robot().reach_m)
+    assert f"sample {first} " in r.message
+    json.dumps(r.to_dict(), allow_nan=False)
+
+
+def test_joint_limits_status():
+    robot = Robot(motor_limits_rad=((-3.0, 3.0), (-3.0, 3.0), (-0.5, 0.5)))
+    r = solve_trajectory(robot, line(8), ARTICLE_LOAD_N)
+    assert r.status == R.JOINT_LIMITS and "sample 0" in r.message
+
+
+def test_hessian_shortcut_and_smoothness_do_not_change_the_answer():
+    robot, targets = Robot(), line(10)
+    loads = np.tile(ARTICLE_LOAD_N, (10, 1))
+    x0, _ = path_guess(robot, targets, loads)
+    answers = []
+    for exact, w in ((False, 1e-2), (True, 1e-2), (False, 0.0), (False, 10.0)):
+        nlp = build_trajectory_nlp(robot, 10, exact_hessian=exact)
+        x, stats, _ = nlp.solve(x0, targets, loads, 1.0, nlp.bounds(robot), w)
+        assert stats["success"], stats["return_status"]
+        answers.append(unpack(x))
+    for Q, p in answers[1:]:
+        np.testing.assert_allclose(Q, answers[0][0], atol=ATOL_SAME_ANSWER)
+        assert p == pytest.approx(answers[0][1], abs=ATOL_SAME_ANSWER)
+
+
+def test_equilibrium_residuals_are_tight(paper_run):
+    _, r = paper_run
+    assert r.verification.worst("equilibrium_residual_Nm") <= ATOL_EQUILIBRIUM_NM
+
+
+# ------------------------------------------------------------------------ tasks and CLI
+
+
+def write_task(tmp_path, body: str):
+    p = tmp_path / "task.yaml"
+    p.write_text("task:\n  kind: trajectory\n" + "".join(f"  {ln}\n" for ln in body.splitlines()))
+    return p
+
+
+def test_polyline_is_resampled_by_arc_length(tmp_path):
+    pts = resample_polyline([[0, 0, 0], [1, 0, 0], [1, 0, 0], [1, 2, 0]], 7)
+    np.testing.assert_allclose(np.linalg.norm(np.diff(pts, axis=0), axis=1), 0.5, atol=1e-12)
+    task = load_task(write_task(tmp_path, "waypoints_m: [[0.9, -0.3, 0.3], [0.7, 0.2, 0.5],"
+                                "\n    [0.5, 0.6, 0.7]]\nspeed_m_per_s: 0.1\ndt_s: 0.05\n"
+                                "load_N: [0, 10, -15]"))
+    s = task.spec
+    steps = np.linalg.norm(np.diff(s.targets_m, axis=0), axis=1)
+    assert s.samples == math.ceil(s.length_m / 0.005) + 1
+    assert steps.max() <= 0.005
+    # equal arc-length steps: every chord but the one across the corner is a full step
+    np.testing.assert_allclose(np.sort(steps)[1:], s.length_m / (s.samples - 1), rtol=1e-9)
+    assert s.loads_N.shape == (s.samples, 3) and s.dt_s == 0.05
+
+
+@pytest.mark.parametrize("body,key", [
+    ("start_m: [0.9, -0.3, 0.3]\nsamples: 5\nload_N: [0, 10, -15]", "task.end_m"),
+    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nwaypoints_m: [[0, 0, 1], [0, 1, 0]]\n"
+      "samples: 5\nload_N: [0, 10, -15]"), "task.waypoints_m"),
+    ("waypoints_m: [[0.9, -0.3, 0.3], [0.5, 0.6]]\nsamples: 5\nload_N: [0, 0, 0]",
+     "task.waypoints_m[1]"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 1\nload_N: [0, 0, 0]",
+     "task.samples"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 2.5\nload_N: [0, 0, 0]",
+     "task.samples"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\ndt_s: 0.1\nload_N: [0, 0, 0]",
+     "task.dt_s"),
+    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nspeed_m_per_s: 0.1\n"
+      "load_N: [0, 0, 0]"), "task.dt_s"),
+    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 3\n"
+      "loads_N: [[0, 0, 0], [0, 0, 1]]"), "task.loads_N"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.9, -0.3, 0.3]\nsamples: 3\nload_N: [0, 0, 0]",
+     "task.end_m"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 3\nload: [0, 0, 0]",
+     "task.load"),
+])
+def test_bad_trajectory_keys_are_named(tmp_path, body, key):
+    with pytest.raises(TaskError) as e:
+        load_task(write_task(tmp_path, body))
+    assert e.value.key == key, str(e.value)
+
+
+def test_cli_bad_key_exit_code(tmp_path, capsys):
+    path = write_task(tmp_path, "start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 0\n"
+                                "load_N: [0, 0, 0]")
+    assert main(["trajectory", str(path)]) == 2
+    assert "task.samples" in capsys.readouterr().err
+
+
+def test_paper_trajectory_cli_outputs(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    table = tmp_path / "r.csv"
+    prefix = tmp_path / "fig"
+    code = main(["trajectory", str(PROBLEMS / "paper_trajectory.yaml"), "--json", str(out),
+                 "--csv", str(table), "--plot", str(prefix)])
+    assert code == 0, capsys.readouterr().err
+    assert "peak moment" in capsys.readouterr().out
+    d = json.loads(out.read_text())
+    for k in ("status", "min_pressure_kPa", "recommended_pressure_kPa", "peak_moment_Nm",
+              "peak_sample", "peak_link", "solver", "samples"):
+        assert k in d, k
+    assert d["status"] == "solved" and len(d["samples"]) == 101
+    for k in ("target_m", "motor_angles_rad", "rigid_motor_angles_rad", "spring_angles_rad",
+              "ee_position_m", "link_moments_Nm"):
+        assert k in d["samples"][0], k
+    # the article's example: 17.51 Nm on link 1, 42.65 kPa, 50 kPa the lowest tested cover
+    assert d["peak_moment_Nm"] == pytest.approx(17.51, abs=0.01) and d["peak_link"] == 1
+    assert d["min_pressure_kPa"] == pytest.approx(42.65, abs=0.02)
+    assert d["recommended_pressure_kPa"] == 50.0
+    rows = list(csv.reader(table.open()))
+    assert rows[0][:4] == ["sample", "target_x_m", "target_y_m", "target_z_m"]
+    assert len(rows[0]) == 16 and all(h.endswith(("_m", "_rad", "_Nm")) for h in rows[0][1:])
+    assert len(rows) == 102
+    np.testing.assert_allclose([float(v) for v in rows[-1][4:7]],
+                               d["samples"][-1]["motor_angles_rad"], rtol=1e-15)
+    for name in ("arm", "motors", "moments"):
+        assert (tmp_path / f"fig_{name}.png").stat().st_size > 10_000
+
+
+def test_failed_cli_run_writes_no_files(tmp_path):
+    task = tmp_path / "t.yaml"
+    body = (PROBLEMS / "paper_trajectory.yaml").read_text().split("task:")[1]
+    task.write_text("robot:\n  pressure_range_kPa: [10, 30]\ntask:" + body)
+    out = tmp_path / "r.json"
+    assert main(["trajectory", str(task), "--json", str(out), "--csv",
+                 str(tmp_path / "r.csv")]) == 1
+    assert not out.exists() and not (tmp_path / "r.csv").exists()
