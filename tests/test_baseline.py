@@ -1,7 +1,6 @@
 """The article's iterative baseline (fixed point, CLIK) against the NLPs on the same model."""
 
 import dataclasses
-import importlib.util
 import json
 
 import numpy as np
@@ -11,12 +10,15 @@ from inflarm_opt import baseline as bl
 from inflarm_opt import kinematics as kin
 from inflarm_opt import statics
 from inflarm_opt.cli import main
-from inflarm_opt.compare import compare_pose, wrap_angle
+from inflarm_opt.compare import compare_estimate, compare_pose, compare_trajectory, wrap_angle
+from inflarm_opt.estimation import estimate, estimate_batch
 from inflarm_opt.io import to_json
 from inflarm_opt.nlp.forward import simulate
 from inflarm_opt.robot import Link, Robot
 from inflarm_opt.solve import solve_pose
 from inflarm_opt.tasks import load_task
+from inflarm_opt.tasks.trajectory import resample_polyline
+from inflarm_opt.trajectory import solve_trajectory
 
 from .conftest import PROBLEMS
 
@@ -35,9 +37,8 @@ FAST_POSITION = dataclasses.replace(TIGHT, mode="position", gain_per_s=50.0)
 #: A soft link (k = 10 Nm/rad) under the article's load: the fixed point stalls.
 SOFT = Robot(links=(Link(stiffness_Nm_per_rad=(10.0, 10.0)),) * 2)
 POSE_FILE = PROBLEMS / "paper_pose.yaml"
-
-HAS_TRAJECTORY = importlib.util.find_spec("inflarm_opt.trajectory") is not None
-HAS_ESTIMATION = importlib.util.find_spec("inflarm_opt.estimation") is not None
+TRAJECTORY_FILE = PROBLEMS / "paper_trajectory.yaml"
+ESTIMATE_FILE = PROBLEMS / "paper_estimate.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -246,3 +247,85 @@ def test_cli_compare_failed_nlp_exits_1_and_writes_nothing(tmp_path, capsys):
     assert main(["compare", str(task), "--clik-mode", "position", "--json", str(out)]) == 1
     assert "unreachable" in capsys.readouterr().out and not out.exists()
     assert main(["compare", str(POSE_FILE), "--gain", "-2"]) == 2
+
+
+# ------------------------------------------------------------------- trajectory, estimation
+
+
+def test_clik_along_the_paper_path_agrees_with_the_trajectory_nlp():
+    task = load_task(TRAJECTORY_FILE)
+    targets = resample_polyline(task.spec.waypoints_m, 6)
+    load = task.spec.loads_N[0]
+    c = compare_trajectory(task.robot, targets, load, clik_options=TIGHT, modes=("position",))
+    nlp, pos = c.methods
+    assert nlp.ok and pos.ok, (nlp.message, pos.message)
+    assert c.agreement["CLIK position"]["motor_angles_rad"] <= ATOL_MOTOR_RAD
+    assert pos.ee_error_m <= 1e-9 and nlp.ee_error_m <= 1e-9
+    assert pos.min_pressure_kPa == pytest.approx(nlp.min_pressure_kPa, rel=1e-5)
+    # the NLP's own answer, sample by sample, is what the CLIK settled on
+    r = solve_trajectory(task.robot, targets, load)
+    np.testing.assert_allclose(wrap_angle(c.baseline_results[0].motor_angles_rad
+                                          - r.motor_angles_rad), 0, atol=ATOL_MOTOR_RAD)
+
+
+def test_estimation_nlp_and_fixed_point_agree_on_random_readings(robot, rng):
+    qm = rng.uniform([-np.pi, 0.3, -2.2], [np.pi, 1.3, -0.4], (20, 3))
+    loads = rng.uniform(-15, 15, (20, 3))
+    tau = np.array([statics.motor_load_torques(robot, simulate(robot, a, f)[1], f)
+                    for a, f in zip(qm, loads)])
+    batch, _ = estimate_batch(robot, qm, tau, 60.0)
+    assert batch.answered.all()
+    for i in range(20):
+        fp = bl.estimate_fixed_point(robot, qm[i], tau[i])
+        assert fp.ok
+        np.testing.assert_allclose(fp.load_N, batch.load_N[i], atol=ATOL_LOAD_N)
+        np.testing.assert_allclose(fp.load_N, loads[i], atol=ATOL_LOAD_N)
+        np.testing.assert_allclose(fp.spring_angles_rad, batch.spring_angles_rad[i],
+                                   atol=ATOL_MOTOR_RAD)
+
+
+def test_compare_estimate_on_the_shipped_reading():
+    task = load_task(ESTIMATE_FILE)
+    s = task.spec
+    c = compare_estimate(task.robot, s.motor_angles_rad, s.motor_torques_Nm, s.pressure_kPa,
+                         true_load_N=s.true_load_N)
+    nlp, fp = c.methods
+    assert nlp.ok and fp.ok and fp.status == bl.CONVERGED
+    assert c.agreement["fixed point"]["load_N"] <= ATOL_LOAD_N
+    assert nlp.load_error_N <= ATOL_LOAD_N and fp.load_error_N <= ATOL_LOAD_N
+    assert fp.jacobian_evaluations == fp.iterations > 0
+
+
+def test_soft_link_estimation_diverges_where_newton_estimates():
+    """k = 10 Nm/rad, spring angles up to 0.87 rad: the fixed point runs away, Newton does not.
+    (At the paper's pose target the soft arm has a second equilibrium with the same motor
+    readings, 11 N from the truth; there the NLP returns that verified root.)"""
+    qm = bl.rigid_start(SOFT, [0.8, 0.0, 0.3])
+    _, q, ok = simulate(SOFT, qm, ARTICLE_LOAD_N)
+    assert ok
+    tau = statics.motor_load_torques(SOFT, q, ARTICLE_LOAD_N)
+    r = estimate(SOFT, qm, tau, 60.0, true_load_N=ARTICLE_LOAD_N)
+    assert r.status in ("solved", "outside_validity"), r.message
+    assert r.load_error_N <= ATOL_LOAD_N
+    c = compare_estimate(SOFT, qm, tau, 60.0, true_load_N=ARTICLE_LOAD_N)
+    nlp, fp = c.methods
+    assert fp.status == bl.DIVERGED and not fp.ok and fp.load_error_N is None
+    assert nlp.status == r.status
+
+
+@pytest.mark.parametrize("path", [TRAJECTORY_FILE, ESTIMATE_FILE], ids=lambda p: p.name)
+def test_cli_compare_trajectory_and_estimate(path, tmp_path, capsys):
+    out, png = tmp_path / "c.json", tmp_path / "c.png"
+    assert main(["compare", str(path), "--clik-mode", "position", "--backend", "casadi",
+                 "--json", str(out), "--plot", str(png)]) == 0, capsys.readouterr().err
+    data = json.loads(out.read_text())
+    assert data["ok"] and data["methods"][0]["status"] == "solved"
+    assert data["methods"][1]["status"] in ("reached", "converged")
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_compare_rejects_shared_load(tmp_path):
+    task = tmp_path / "shared.yaml"
+    task.write_text(ESTIMATE_FILE.read_text().replace("  true_load_N: [0, 10, -15]",
+                                                      "  shared_load: true"))
+    assert main(["compare", str(task)]) == 2

@@ -1,0 +1,270 @@
+"""Benchmark: one NLP solve against the article's iterative algorithms, at equal accuracy.
+
+Three parts, each timed on this machine and reported as baseline time / NLP time:
+
+1. a single pose (problems/paper_pose.yaml): the pose NLP cold (all rigid-IK branches) and
+   warm-started (one IPOPT solve from a neighbouring target's answer, plus its numpy
+   verification) against the CLIK run until the EE is within 1e-6 m of the target;
+2. a 200-sample trajectory (problems/paper_trajectory.yaml's line, resampled): one trajectory
+   NLP against the CLIK along the path, holding on each sample until it is within 1e-6 m;
+3. 10,000 estimation readings (random poses and loads, torques from the Newton equilibrium):
+   the batch estimation against the article's fixed point, reading by reading.
+
+Solver builds are done before timing (they are cached per robot shape and reused). The
+baseline evaluates the model in numpy (its default) and, to be fair to it, also through the
+same expressions compiled by CasADi (``backend="casadi"``): the ratios are given for both.
+Accuracy columns show that the NLP's answers are at least as accurate as the baseline's.
+Writes scripts/bench_results.md. Parts whose NLP side is missing print "not available".
+
+    python scripts/bench.py [--quick] [--out PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from inflarm_opt import baseline as bl
+from inflarm_opt import kinematics as kin
+from inflarm_opt import statics
+from inflarm_opt.compare import wrap_angle
+from inflarm_opt.tasks import load_task
+
+PROBLEMS = ROOT / "problems"
+TOLERANCE_M = 1e-6
+BACKENDS = ("numpy", "casadi")
+ROWS = []  # (part, NLP, NLP s, baseline, baseline s, NLP accuracy, baseline accuracy)
+
+
+def machine() -> dict:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import casadi
+
+    return {"CPU": cpu, "cores": os.cpu_count(), "Python": platform.python_version(),
+            "casadi": casadi.__version__, "numpy": np.__version__,
+            "OS": f"{platform.system()} {platform.release()}"}
+
+
+def timed(fn, repeat):
+    """(median wall time s, last result) over ``repeat`` calls."""
+    times, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def add(part, nlp, t_nlp, base, t_base, acc_nlp, acc_base):
+    ROWS.append((part, nlp, t_nlp, base, t_base, acc_nlp, acc_base))
+    print(f"  {base:<40} {t_base * 1e3:10.1f} ms   vs {nlp:<27} {t_nlp * 1e3:9.2f} ms"
+          f"   ratio {t_base / t_nlp:8.1f}   (accuracy: baseline {acc_base}, NLP {acc_nlp})")
+
+
+#: Extra gains tried for the position-only CLIK, to give the baseline its best case (its
+#: loop eigenvalues are ~0.1-0.6, so Euler with dt = 0.01 s is stable up to K ~ 300 /s).
+TUNED_GAINS_PER_S = (100.0, 150.0, 200.0)
+
+
+def clik_options(mode, backend, gain=None):
+    return bl.CLIKOptions(mode=mode, gain_per_s=gain, position_tolerance_m=TOLERANCE_M,
+                          fixed_point=bl.FixedPointOptions(backend=backend))
+
+
+def clik_variants(quick):
+    """(label, mode, backend, gain): the defaults in both backends, then tuned gains."""
+    out = [(f"CLIK {m} ({b})", m, b, None) for m in bl.MODES for b in BACKENDS]
+    out += [(f"CLIK position ({b}, K = {g:g}/s)", "position", b, g)
+            for g in TUNED_GAINS_PER_S[:1 if quick else None] for b in BACKENDS]
+    return out
+
+
+# ------------------------------------------------------------------------ 1. single pose
+
+
+def _warm_solve(robot, target, load, x0):
+    from inflarm_opt.nlp.pose import build_pose_nlp
+    from inflarm_opt.verify import verify_pose
+
+    nlp = build_pose_nlp(robot)
+    x, stats, _ = nlp.solve(x0, target, load, 1.0, nlp.bounds(robot))
+    return x, stats, verify_pose(robot, x[:7], x[7], target, load)
+
+
+def bench_pose(quick):
+    from inflarm_opt.solve import solve_pose
+
+    print("1. single pose (problems/paper_pose.yaml)")
+    task = load_task(PROBLEMS / "paper_pose.yaml")
+    robot, s = task.robot, task.spec
+    target, load = np.asarray(s.target_m), np.asarray(s.load_N)
+    solve_pose(robot, target, load)  # build
+    t_cold, r = timed(lambda: solve_pose(robot, target, load), 5 if quick else 20)
+    assert r.ok, r.message
+    near = solve_pose(robot, target + [0.01, 0.0, 0.0], load)
+    x0 = np.append(kin.assemble_joints(near.motor_angles_rad, near.spring_angles_rad),
+                   near.pressure_kPa)
+    t_warm, (x, _, ver) = timed(lambda: _warm_solve(robot, target, load, x0),
+                                5 if quick else 20)
+    assert ver.ok and np.max(np.abs(wrap_angle(x[[0, 1, 4]] - r.motor_angles_rad))) < 1e-9
+    acc = f"{r.verification.position_error_m:.0e} m"
+    for label, mode, backend, gain in clik_variants(quick):
+        opts = clik_options(mode, backend, gain)
+        t, c = timed(lambda o=opts: bl.clik_pose(robot, target, load, o,
+                                                 near_rad=r.motor_angles_rad), 1 if quick else 3)
+        base = f"{label}: {c.status}, {c.steps} steps"
+        if not c.ok:
+            print(f"  {base}: {c.message}")
+            continue
+        acc_b = f"{c.position_error_m[0]:.0e} m"
+        add("single pose", "pose NLP, cold (4 branches)", t_cold, base, t, acc, acc_b)
+        add("single pose", "pose NLP, warm-started", t_warm, base, t, acc, acc_b)
+
+
+# -------------------------------------------------------------------------- 2. trajectory
+
+
+def bench_trajectory(quick):
+    print("2. trajectory, 200 samples (problems/paper_trajectory.yaml's line)")
+    try:
+        from inflarm_opt.tasks.trajectory import resample_polyline
+        from inflarm_opt.trajectory import solve_trajectory
+    except ImportError as e:
+        print(f"  not available ({e})")
+        return
+    task = load_task(PROBLEMS / "paper_trajectory.yaml")
+    robot, s = task.robot, task.spec
+    n = 40 if quick else 200
+    targets = resample_polyline(s.waypoints_m, n)
+    load = s.loads_N[0]
+    solve_trajectory(robot, targets, load)  # build for this sample count
+    t_nlp, r = timed(lambda: solve_trajectory(robot, targets, load), 1 if quick else 3)
+    assert r.ok, r.message
+    acc = f"{r.verification.worst('position_error_m'):.0e} m"
+    for label, mode, backend, gain in clik_variants(quick):
+        if mode == "6d" and backend == "numpy" and quick:
+            continue
+        t0 = time.perf_counter()
+        c = bl.clik_path(robot, targets, load, clik_options(mode, backend, gain),
+                         near_rad=r.motor_angles_rad[0])
+        t = time.perf_counter() - t0
+        base = f"{label}: {c.status}, {c.steps} steps"
+        if not c.ok:
+            print(f"  {base}: {c.message}")
+            continue
+        gap = np.max(np.abs(wrap_angle(c.motor_angles_rad - r.motor_angles_rad)))
+        add(f"trajectory, {n} samples", "trajectory NLP (one solve)", t_nlp, base, t, acc,
+            f"{np.max(c.position_error_m):.0e} m, {gap:.0e} rad from NLP")
+
+
+# -------------------------------------------------------------------------- 3. estimation
+
+
+def readings(robot, n, seed=20210311):
+    """n random readings: motor angles, load torques from the Newton equilibrium, true loads."""
+    from inflarm_opt.nlp.forward import simulate
+
+    rng = np.random.default_rng(seed)
+    qm = rng.uniform([-np.pi, 0.3, -2.2], [np.pi, 1.3, -0.4], (n, 3))
+    loads = rng.uniform(-15, 15, (n, 3))
+    tau = np.empty((n, 3))
+    for i in range(n):
+        _, q, ok = simulate(robot, qm[i], loads[i])
+        assert ok
+        tau[i] = statics.motor_load_torques(robot, q, loads[i])
+    return qm, tau, loads
+
+
+def bench_estimation(quick):
+    n = 1000 if quick else 10_000
+    print(f"3. estimation, {n} readings (random poses and loads)")
+    try:
+        from inflarm_opt.estimation import estimate_batch
+    except ImportError as e:
+        print(f"  not available ({e})")
+        return
+    task = load_task(PROBLEMS / "paper_pose.yaml")
+    robot = task.robot
+    qm, tau, truth = readings(robot, n)
+    p = 60.0
+    estimate_batch(robot, qm[:10], tau[:10], p)  # build
+    nlp_runs = {}
+    for verify in ("numpy", "casadi"):
+        t, (b, _) = timed(lambda v=verify: estimate_batch(robot, qm, tau, p, verify=v),
+                          1 if quick else 3)
+        err = np.max(np.linalg.norm(b.load_N - truth, axis=1)[b.answered])
+        nlp_runs[verify] = (t, f"{err:.0e} N ({int(b.answered.sum())}/{n} answered)")
+    for backend in BACKENDS:
+        opts = bl.FixedPointOptions(backend=backend)
+        t0 = time.perf_counter()
+        runs = [bl.estimate_fixed_point(robot, a, b, opts) for a, b in zip(qm, tau)]
+        t = time.perf_counter() - t0
+        ok = np.array([r.ok for r in runs])
+        f = np.array([r.load_N for r in runs])
+        err = np.max(np.linalg.norm(f - truth, axis=1)[ok])
+        base = f"fixed point ({backend})"
+        for verify, (t_nlp, acc) in nlp_runs.items():
+            add(f"estimation, {n} readings", f"batch NLP (verify {verify})", t_nlp, base, t,
+                acc, f"{err:.0e} N ({int(ok.sum())}/{n} converged)")
+
+
+# ------------------------------------------------------------------------------ report
+
+
+HEADNOTE = ("Made by `python scripts/bench.py`: median wall times, solver builds excluded;"
+            " CLIK to 1e-6 m (default gains unless a K is given), fixed point to 1e-12 rad;"
+            " numpy / casadi: how the baseline evaluates the same model.")
+TABLE_HEAD = ("| part | NLP | NLP time | baseline | baseline time | ratio (baseline / NLP) |"
+              " NLP accuracy | baseline accuracy |")
+
+
+def markdown(info) -> str:
+    lines = ["# Benchmark: NLP against the article's iterative baseline", "", HEADNOTE, "",
+             "Machine: " + ", ".join(f"{k} {v}" for k, v in info.items()), "", TABLE_HEAD,
+             "|---|---|---:|---|---:|---:|---|---|"]
+    for part, nlp, tn, base, tb, an, ab in ROWS:
+        lines.append(f"| {part} | {nlp} | {_ms(tn)} | {base} | {_ms(tb)} | **{tb / tn:.1f}x**"
+                     f" | {an} | {ab} |")
+    return "\n".join(lines) + "\n"
+
+
+def _ms(t) -> str:
+    return f"{t * 1e3:.1f} ms" if t < 10 else f"{t:.1f} s"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="smaller sizes (a smoke test)")
+    ap.add_argument("--out", default=str(Path(__file__).with_name("bench_results.md")))
+    args = ap.parse_args(argv)
+    info = machine()
+    print("machine:", ", ".join(f"{k} {v}" for k, v in info.items()))
+    for part in (bench_pose, bench_trajectory, bench_estimation):
+        part(args.quick)
+    text = markdown(info)
+    from inflarm_opt import io
+
+    io.write_text(args.out, text)
+    print(f"\nwrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
