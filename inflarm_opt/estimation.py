@@ -51,7 +51,7 @@ ATOL_TORQUE_NM = 1e-9
 #: "casadi": the same statics functions compiled by nlp.common.symbolic_arm, over the batch.
 VERIFY_MODES = ("numpy", "casadi")
 CHUNK = 1024
-#: Logs with more readings than this show a progress bar (on stderr) when asked to.
+#: Logs with more readings than this show a progress bar (on stderr, if it is a terminal).
 PROGRESS_MIN_READINGS = 2 * CHUNK
 _M, _K = list(kin.MOTOR_JOINTS), list(kin.SPRING_JOINTS)
 
@@ -287,7 +287,7 @@ def _progress(n, enabled):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=n, unit="reading", desc="estimating", leave=False)
+    return tqdm(total=n, unit="reading", desc="estimating", leave=False, disable=None)
 
 
 def _solve_all(problem, robot, qm, tau, verify, progress):

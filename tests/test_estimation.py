@@ -1,0 +1,316 @@
+"""Issue 4: load and pose estimation from motor readings.
+
+Round trips (simulate the arm forward, estimate back), the unobservable stretched arm, batch =
+per reading, the noisy synthetic log against its truth and its own error bars, the shared-load
+least squares, task files and CSV errors, and the shipped problems through the CLI.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from inflarm_opt import estimation as E
+from inflarm_opt import kinematics as kin
+from inflarm_opt import statics
+from inflarm_opt.cli import main
+from inflarm_opt.errors import TaskError
+from inflarm_opt.nlp.forward import simulate
+from inflarm_opt.tasks import load_task
+from inflarm_opt.tasks.estimate import LOG_COLUMNS
+
+from .conftest import PROBLEMS
+
+ATOL_LOAD_N = 1e-8
+ATOL_SPRING_RAD = 1e-10
+#: Normalized errors (estimate - truth) / load_std_N of the noisy log: their RMS is 1 when the
+#: reported standard deviations are right; with ~2800 readings its sampling spread is ~1.5 %.
+Z_RMS_RANGE = (0.9, 1.1)
+Z_MAX = 6.0
+ISSUE_FIELDS = {"status", "load_N", "spring_angles_rad", "spring_torques_Nm", "ee_position_m",
+                "rigid_ee_position_m", "link_moments_Nm", "wrinkling_margin_Nm",
+                "min_pressure_kPa", "observable", "condition_number", "within_validity"}
+HEADER = ",".join(LOG_COLUMNS)
+
+
+def forward(robot, qm, f):
+    """Spring angles and motor load torques of the arm at motor angles qm under load f."""
+    qk, q, ok = simulate(robot, qm, f)
+    assert ok
+    return qk, statics.motor_load_torques(robot, q, f)
+
+
+def random_readings(robot, rng, n):
+    """Observable poses (elbow bent, EE off the yaw axis) and loads up to 12 N."""
+    qm = np.column_stack([rng.uniform(-np.pi, np.pi, n), rng.uniform(-0.8, 1.2, n),
+                          rng.choice([-1, 1], n) * rng.uniform(0.4, 2.4, n)])
+    f = rng.normal(size=(n, 3))
+    f *= (rng.uniform(2.0, 12.0, n) / np.linalg.norm(f, axis=1))[:, None]
+    qk, tau = zip(*(forward(robot, a, b) for a, b in zip(qm, f)))
+    return qm, f, np.array(qk), np.array(tau)
+
+
+@pytest.fixture(scope="module")
+def readings():
+    from inflarm_opt.robot import prototype
+
+    robot = prototype()
+    return (robot, *random_readings(robot, np.random.default_rng(4), 40))
+
+
+def test_round_trip_recovers_load_and_spring_angles(readings):
+    robot, qm, f, qk, tau = readings
+    batch, info = E.estimate_batch(robot, qm, tau, 60.0)
+    assert list(batch.status) == [E.SOLVED] * len(qm)
+    assert np.max(np.abs(batch.load_N - f)) < ATOL_LOAD_N
+    assert np.max(np.abs(batch.spring_angles_rad - qk)) < ATOL_SPRING_RAD
+    assert np.max(batch.torque_residual_Nm) <= E.ATOL_TORQUE_NM
+    assert info.solves == len(qm) and info.build_time_s >= 0
+
+
+def test_derived_quantities_match_the_model(readings):
+    robot, qm, f, qk, tau = readings
+    batch, _ = E.estimate_batch(robot, qm[:5], tau[:5], 40.0)
+    for i in range(5):
+        q = kin.assemble_joints(qm[i], qk[i])
+        ee = kin.forward_kinematics(q, kin.flexible_dh(robot))
+        rigid = kin.forward_kinematics(qm[i], kin.rigid_dh(robot))
+        m = statics.link_moments(robot, q)
+        mw = statics.wrinkling_moments(robot, 40.0)
+        np.testing.assert_allclose(batch.ee_position_m[i], ee, atol=1e-9)
+        np.testing.assert_allclose(batch.rigid_ee_position_m[i], rigid, atol=1e-12)
+        np.testing.assert_allclose(batch.link_moments_Nm[i], m, atol=1e-8)
+        np.testing.assert_allclose(batch.spring_torques_Nm[i], statics.spring_torques(robot, q),
+                                   atol=1e-8)
+        assert batch.wrinkling_margin_Nm[i] == pytest.approx(np.min(mw - m), abs=1e-8)
+        assert batch.min_pressure_kPa[i] == pytest.approx(
+            statics.required_pressure_kPa(robot, m), rel=1e-9)
+        J = kin.geometric_jacobian(q, kin.flexible_dh(robot))
+        assert batch.condition_number[i] == pytest.approx(
+            np.linalg.cond(J[:3, list(kin.MOTOR_JOINTS)]), rel=1e-6)
+
+
+def test_batch_equals_single_readings_and_verifiers_agree(readings):
+    robot, qm, f, qk, tau = readings
+    batch, _ = E.estimate_batch(robot, qm[:6], tau[:6], 50.0)
+    fast, _ = E.estimate_batch(robot, qm[:6], tau[:6], 50.0, verify="casadi")
+    assert list(fast.status) == list(batch.status)
+    np.testing.assert_allclose(fast.torque_residual_Nm, batch.torque_residual_Nm, atol=1e-12)
+    for i in range(6):
+        one = E.estimate(robot, qm[i], tau[i], 50.0)
+        assert one.status == batch.status[i]
+        for name in ("load_N", "spring_angles_rad", "ee_position_m", "link_moments_Nm",
+                     "condition_number", "wrinkling_margin_Nm"):
+            np.testing.assert_allclose(getattr(one, name), getattr(batch, name)[i], atol=1e-12)
+
+
+def test_chunked_log_equals_per_reading(readings):
+    robot, qm, f, qk, tau = readings
+    idx = np.arange(E.CHUNK + 300) % 7  # several chunks and power-of-two remainders
+    log = E.estimate_log(robot, np.arange(idx.size) * 0.01, qm[idx], tau[idx], 50.0,
+                         progress=False, verify="casadi", true_load_N=f[idx])
+    assert len(log.readings) == idx.size and log.status == E.SOLVED
+    np.testing.assert_allclose(log.estimates.load_N, f[idx], atol=ATOL_LOAD_N)
+    assert log.summary()["load_error_max_N"] < ATOL_LOAD_N
+    r = log.reading(E.CHUNK + 5)
+    assert r.time_s == pytest.approx((E.CHUNK + 5) * 0.01)
+    np.testing.assert_allclose(r.load_N, f[idx[E.CHUNK + 5]], atol=ATOL_LOAD_N)
+
+
+@pytest.mark.parametrize("elbow_rad", [0.0, 1e-3, 1e-2])
+def test_stretched_arm_is_flagged_unobservable(robot, elbow_rad):
+    qm, f = np.array([0.4, 0.3, elbow_rad]), np.array([1.0, 2.0, -3.0])
+    _, tau = forward(robot, qm, f)
+    r = E.estimate(robot, qm, tau, 50.0)
+    assert r.status == E.UNOBSERVABLE and not r.observable
+    assert r.condition_number > E.MAX_CONDITION_NUMBER
+    assert np.all(np.isnan(r.load_N)) and np.all(np.isnan(r.spring_angles_rad))
+    d = r.to_dict()
+    assert d["load_N"] == [None] * 3 and d["within_validity"] is None
+    assert d["rigid_ee_position_m"] is not None
+
+
+def test_condition_number_near_stretched_arm_follows_five_over_elbow(robot):
+    """The documented rule of thumb behind the default limit: cond ~ 5 / elbow angle."""
+    for elbow in (0.01, 0.02):
+        r = E.estimate(robot, [0.4, 0.3, elbow], [0.0, 0.0, 0.0], 50.0,
+                       max_condition_number=1e9)
+        assert r.status == E.SOLVED
+        assert r.condition_number == pytest.approx(5.0 / elbow, rel=0.02)
+
+
+def test_overloaded_reading_is_outside_validity(robot):
+    qm, f = np.radians([30.0, 30.0, 60.0]), np.array([0.0, 10.0, -15.0])
+    _, tau = forward(robot, qm, f)
+    r = E.estimate(robot, qm, tau, 30.0, true_load_N=f)  # M_1 = 15.3 Nm > M_w(30 kPa) = 12.3
+    assert r.status == E.OUTSIDE_VALIDITY and not r.within_validity
+    assert r.load_error_N < ATOL_LOAD_N
+    mw = statics.wrinkling_moments(robot, 30.0)
+    assert mw[0] == pytest.approx(12.32, abs=0.01)  # article Table 3
+    assert r.link_moments_Nm[0] == pytest.approx(15.302, abs=1e-3)
+    assert r.wrinkling_margin_Nm == pytest.approx(mw[0] - r.link_moments_Nm[0], abs=1e-12)
+    assert r.min_pressure_kPa == pytest.approx(30.0 * r.link_moments_Nm[0] / mw[0], rel=1e-12)
+
+
+def test_bad_readings_raise_task_errors(robot):
+    with pytest.raises(TaskError, match="pressure_kPa"):
+        E.estimate(robot, [0, 0, 1], [0, 0, 0], 0.0)
+    with pytest.raises(TaskError, match="motor_torques_Nm"):
+        E.estimate_batch(robot, [[0, 0, 1]], [[0, np.nan, 0]], 50.0)
+    with pytest.raises(TaskError, match="verify"):
+        E.estimate_batch(robot, [[0, 0, 1]], [[0, 0, 0]], 50.0, verify="trust me")
+
+
+# ------------------------------------------------------------------------ the noisy log
+
+@pytest.fixture(scope="module")
+def noisy_log():
+    task = load_task(PROBLEMS / "paper_estimate_log.yaml")
+    s = task.spec
+    log = E.estimate_log(task.robot, s.times_s, s.motor_angles_rad, s.motor_torques_Nm,
+                         s.pressure_kPa, progress=False, verify="casadi",
+                         noise=E.NoiseModel(s.torque_sigma_Nm, s.angle_sigma_rad),
+                         true_load_N=s.true_load_N)
+    return task, log
+
+
+def test_noisy_log_estimates_match_truth_within_their_error_bars(noisy_log):
+    task, log = noisy_log
+    e = log.estimates
+    solved = e.status == E.SOLVED
+    assert solved.sum() > 0.9 * len(e)
+    z = (e.load_N[solved] - task.spec.true_load_N[solved]) / e.load_std_N[solved]
+    rms = np.sqrt(np.mean(z**2, axis=0))
+    assert np.all((rms > Z_RMS_RANGE[0]) & (rms < Z_RMS_RANGE[1])), rms
+    assert np.max(np.abs(z)) < Z_MAX
+    # the shipped log exercises the flags: the elbow straightens, the load peaks past M_w
+    counts = e.counts()
+    assert counts[E.UNOBSERVABLE] > 0 and counts[E.OUTSIDE_VALIDITY] > 0
+    assert np.all(e.condition_number[e.status == E.UNOBSERVABLE] > E.MAX_CONDITION_NUMBER)
+
+
+# ------------------------------------------------------------------------ least squares
+
+def test_shared_load_least_squares(robot, rng):
+    f = np.array([2.0, 8.0, -12.0])
+    n, sigma = 30, 0.05
+    qm = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-0.5, 1, n), rng.uniform(0.4, 2, n)])
+    tau = np.array([forward(robot, a, f)[1] for a in qm])
+    exact = E.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=sigma)
+    assert exact.status == E.SOLVED
+    np.testing.assert_allclose(exact.load_N, f, atol=1e-7)
+    noisy = E.estimate_shared_load(robot, qm, tau + rng.normal(0, sigma, tau.shape), 50.0,
+                                   torque_sigma_Nm=sigma)
+    assert noisy.status == E.SOLVED
+    assert np.all(np.abs(noisy.load_N - f) < 4 * noisy.load_std_N)
+    assert 0.4 < noisy.chi2_per_dof < 1.8
+
+
+def test_readings_unobservable_alone_are_observable_together(robot):
+    """Stretched-arm readings at different poses share one load: jointly determined."""
+    f = np.array([1.0, 2.0, -3.0])
+    qm = np.column_stack([np.linspace(-1.0, 1.0, 4), np.linspace(-0.3, 0.9, 4), np.zeros(4)])
+    tau = np.array([forward(robot, a, f)[1] for a in qm])
+    alone, _ = E.estimate_batch(robot, qm, tau, 50.0)
+    assert set(alone.status) == {E.UNOBSERVABLE}
+    together = E.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=0.01)
+    assert together.status == E.SOLVED and together.observable
+    np.testing.assert_allclose(together.load_N, f, atol=1e-6)
+
+
+# ------------------------------------------------------------------------ task files, CLI
+
+def write_task(tmp_path, body, csv_text=None):
+    if csv_text is not None:
+        (tmp_path / "log.csv").write_text(csv_text)
+    path = tmp_path / "task.yaml"
+    path.write_text("task:\n  kind: estimate\n  pressure_kPa: 50\n" + body)
+    return path
+
+
+CSV_FAULTS = [
+    ("bad header", "time,a,b,c,d,e,f\n0,1,2,3,4,5,6\n", "line 1", "bad header"),
+    ("no header", "# comment\n0,1,2,3,4,5,6\n", "line 2", "bad header"),
+    ("short row", f"{HEADER}\n0,10,20,30,1,2,3\n0.01,10,20,30,1,2\n", "line 3", "expected 7"),
+    ("not a number", f"# c\n{HEADER}\n0,10,20,30,1,2,3\n0.01,10,x,30,1,2,3\n", "line 4",
+     "shoulder_deg"),
+    ("not finite", f"{HEADER}\n0,10,20,30,1,nan,3\n", "line 2", "finite"),
+    ("time goes back", f"{HEADER}\n1,10,20,30,1,2,3\n0.5,10,20,30,1,2,3\n", "line 3", "back"),
+    ("empty", f"# only a comment\n{HEADER}\n", "log.csv", "no data"),
+]
+
+
+@pytest.mark.parametrize("name,text,where,what", CSV_FAULTS, ids=[c[0] for c in CSV_FAULTS])
+def test_csv_errors_name_file_and_line(tmp_path, capsys, name, text, where, what):
+    path = write_task(tmp_path, "  log_csv: log.csv\n", text)
+    with pytest.raises(TaskError, match=what) as err:
+        load_task(path)
+    assert "log.csv" in str(err.value) and where in str(err.value)
+    assert main(["estimate", str(path)]) == 2
+    assert where in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("body,key", [
+    ("  log_csv: log.csv\n  motor_angles_deg: [1, 2, 3]\n  motor_torques_Nm: [1, 2, 3]\n",
+     "task.log_csv"),
+    ("  motor_angles_deg: [1, 2, 3]\n", "task.motor_torques_Nm"),
+    ("  log_csv: log.csv\n  true_load_N: [0, 0, 1]\n", "task.true_load_N"),
+    ("  log_csv: missing.csv\n", "task.log_csv"),
+    ("  log_csv: log.csv\n  shared_load: yes please\n", "task.shared_load"),
+    ("  log_csv: log.csv\n  noise: {angle_sigma_deg: 0.1}\n", "task.noise.torque_sigma_Nm"),
+    ("  log_csv: log.csv\n  max_condition_number: 0.5\n", "task.max_condition_number"),
+])
+def test_task_errors_name_the_key(tmp_path, body, key):
+    path = write_task(tmp_path, body, f"{HEADER}\n0,10,20,30,1,2,3\n")
+    with pytest.raises(TaskError) as err:
+        load_task(path)
+    assert err.value.key == key
+
+
+def test_csv_comments_and_blank_lines_are_skipped(tmp_path):
+    text = f"# SYNTHETIC\n\n{HEADER}\n# mid comment\n0,10,20,30,1,2,3\n\n0.5,11,21,31,1,2,3\n"
+    spec = load_task(write_task(tmp_path, "  log_csv: log.csv\n", text)).spec
+    assert spec.is_log and spec.times_s.tolist() == [0.0, 0.5]
+    np.testing.assert_allclose(spec.motor_angles_rad[1], np.radians([11, 21, 31]))
+
+
+def test_shipped_single_reading_round_trips(tmp_path):
+    out = tmp_path / "r.json"
+    args = ["estimate", str(PROBLEMS / "paper_estimate.yaml"), "--json", str(out),
+            "--csv", str(tmp_path / "r.csv"), "--plot", str(tmp_path / "r.png")]
+    assert main(args) == 0
+    d = json.loads(out.read_text())
+    assert ISSUE_FIELDS <= set(d) and d["status"] == "solved"
+    assert d["load_error_N"] < 1e-9  # the file's torques carry 15 significant digits
+    assert (tmp_path / "r.png").stat().st_size > 0
+    assert len((tmp_path / "r.csv").read_text().splitlines()) == 2
+
+
+def test_shipped_log_runs_with_all_outputs(tmp_path):
+    out = tmp_path / "log.json"
+    args = ["estimate", str(PROBLEMS / "paper_estimate_log.yaml"), "--json", str(out),
+            "--csv", str(tmp_path / "log.csv"), "--plot", str(tmp_path / "log.png"),
+            "--verify", "casadi", "--no-progress"]
+    assert main(args) == 0
+    d = json.loads(out.read_text())
+    assert d["status"] == "solved" and d["n_readings"] == len(d["readings"]) == 3000
+    assert ISSUE_FIELDS <= set(d["readings"][0])
+    assert d["load_error_rms_N"] < 0.5
+    lines = (tmp_path / "log.csv").read_text().splitlines()
+    assert len(lines) == 3001 and lines[0].startswith("time_s,status,load_x_N")
+    assert (tmp_path / "log.png").stat().st_size > 0
+
+
+def test_shared_load_task_through_the_cli(tmp_path, robot):
+    f = np.array([0.0, 5.0, -8.0])
+    rows = []
+    for i, qm in enumerate(np.radians([[10, 20, 70], [40, 10, 90], [-30, 35, 50]])):
+        rows.append([i * 0.1, *np.degrees(qm), *forward(robot, qm, f)[1]])
+    text = HEADER + "\n" + "\n".join(",".join(f"{v:.15g}" for v in r) for r in rows) + "\n"
+    path = write_task(tmp_path, "  log_csv: log.csv\n  shared_load: true\n", text)
+    out = tmp_path / "s.json"
+    assert main(["estimate", str(path), "--json", str(out), "--plot",
+                 str(tmp_path / "s.png")]) == 0
+    d = json.loads(out.read_text())
+    np.testing.assert_allclose(d["load_N"], f, atol=1e-6)
+    assert len(d["readings"]) == 3
