@@ -73,6 +73,14 @@ class TrajectoryVerification:
         }
 
 
+#: (JSON key, TrajectoryResult attribute) of the per-sample entries.
+_PER_SAMPLE = (("target_m", "targets_m"), ("load_N", "loads_N"),
+               ("motor_angles_rad", "motor_angles_rad"),
+               ("rigid_motor_angles_rad", "rigid_motor_angles_rad"),
+               ("spring_angles_rad", "spring_angles_rad"), ("ee_position_m", "ee_position_m"),
+               ("link_moments_Nm", "link_moments_Nm"), ("motor_torques_Nm", "motor_torques_Nm"))
+
+
 @dataclass(frozen=True)
 class TrajectoryResult:
     """Answer to a trajectory task. Only ``status == "solved"`` is a verified answer.
@@ -114,18 +122,11 @@ class TrajectoryResult:
         return len(self.targets_m)
 
     def sample_dict(self, i: int) -> dict:
-        ver = self.verification
-        return {
-            "index": i, "target_m": R.jsonable(self.targets_m[i]),
-            "load_N": R.jsonable(self.loads_N[i]),
-            "motor_angles_rad": R.jsonable(self.motor_angles_rad[i]),
-            "rigid_motor_angles_rad": R.jsonable(self.rigid_motor_angles_rad[i]),
-            "spring_angles_rad": R.jsonable(self.spring_angles_rad[i]),
-            "ee_position_m": R.jsonable(self.ee_position_m[i]),
-            "link_moments_Nm": R.jsonable(self.link_moments_Nm[i]),
-            "motor_torques_Nm": R.jsonable(self.motor_torques_Nm[i]),
-            "verified": bool(ver is not None and ver.samples[i].ok),
-        }
+        """The JSON entry of sample ``i`` (0-based)."""
+        out = {"index": i}
+        out.update({key: R.jsonable(getattr(self, attr)[i]) for key, attr in _PER_SAMPLE})
+        out["verified"] = bool(self.verification is not None and self.verification.samples[i].ok)
+        return out
 
     def to_dict(self) -> dict:
         scalars = ("status", "message", "safety_factor", "min_pressure_kPa", "pressure_kPa",
@@ -382,7 +383,7 @@ def _jump(motor):
     if big > max(BRANCH_JUMP_MIN_RAD, BRANCH_JUMP_FACTOR * float(np.median(steps))):
         i = int(np.argmax(steps))
         return big, (f"; warning: the motor angles jump by {big:.3f} rad between samples {i}"
-                     f" and {i + 1} (a change of branch?)")
+                     f" and {i + 1} (a change of branch, or a pass near the base axis?)")
     return big, ""
 
 
