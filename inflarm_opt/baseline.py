@@ -12,7 +12,10 @@
 Evaluations go through :mod:`inflarm_opt.kinematics` in numpy (``backend="casadi"`` evaluates
 the same expressions compiled by :func:`inflarm_opt.nlp.common.symbolic_arm`). A fixed point
 that does not converge and a CLIK that does not reach its target return that status; they are
-never reported as solutions.
+never reported as solutions. Fixed-point statuses: converged, diverged (a spring angle beyond
+``divergence_rad`` or not finite), max_iterations, singular (J_m^T not invertible). CLIK
+statuses: reached, not_reached (step cap, singular J J^T, or out of reach), diverged (tracking
+error beyond ``divergence_m``), fixed_point_failed (the inner fixed point at some step).
 """
 
 from __future__ import annotations
@@ -42,6 +45,13 @@ _M, _K = list(kin.MOTOR_JOINTS), list(kin.SPRING_JOINTS)
 def _check(ok, name, value, what):
     if not ok:
         raise ValueError(f"{name} must be {what}, got {value!r}")
+
+
+def _finite(v, shape, name) -> np.ndarray:
+    a = np.array(v, dtype=float)
+    _check(a.shape == shape and bool(np.all(np.isfinite(a))), name, v,
+           f"{shape[0]} finite numbers")
+    return a
 
 
 def _wrap(a):
@@ -217,8 +227,8 @@ def _fixed_point(robot, qm, guess, load_of, opts, ev) -> FixedPointResult:
     opts = opts or FixedPointOptions()
     ev = ev or Evaluator(robot, opts.backend)
     n0 = ev.jacobian_evaluations
-    qm = np.asarray(qm, float).copy()
-    qk0 = np.zeros(4) if guess is None else np.asarray(guess, float).copy()
+    qm = _finite(qm, (3,), "motor_angles_rad")
+    qk0 = np.zeros(4) if guess is None else _finite(guess, (4,), "spring_guess_rad")
     status, it, step, qk, f, J = _iterate(ev, qm, qk0, load_of, opts)
     return FixedPointResult(
         status=status, message=_MESSAGES[status].format(it=it, step=step,
@@ -240,7 +250,7 @@ def spring_fixed_point(robot: Robot, motor_angles_rad, load_N, options=None, *,
     spring_guess_rad : (4,) start (zeros by default, as in the article).
     evaluator : Evaluator, optional, whose counters the run adds to.
     """
-    f = np.asarray(load_N, float)
+    f = _finite(load_N, (3,), "load_N")
     return _fixed_point(robot, motor_angles_rad, spring_guess_rad, lambda J: f, options,
                         evaluator)
 
@@ -262,7 +272,7 @@ def estimate_fixed_point(robot: Robot, motor_angles_rad, motor_torques_Nm, optio
     (MODEL.md's sign). Returns ``load_N`` = f_e, ``spring_angles_rad`` = q_k and
     ``spring_torques_Nm`` = tau_k = k q_k.
     """
-    tau = np.asarray(motor_torques_Nm, float)
+    tau = _finite(motor_torques_Nm, (3,), "motor_torques_Nm")
     return _fixed_point(robot, motor_angles_rad, spring_guess_rad, _load_from(tau), options,
                         evaluator)
 
@@ -347,9 +357,12 @@ class _Run:
         """One Euler step q_m += dt J_m^# v (eq. 9); False when J J^T is singular."""
         Ju, v = (J, np.concatenate([v3, np.zeros(3)])) if self.opts.mode == "6d" else (J[:3], v3)
         A = Ju @ Ju.T
-        if np.linalg.cond(A) > MAX_CONDITION:
+        if not np.all(np.isfinite(A)) or np.linalg.cond(A) > MAX_CONDITION:
             return False
-        self.qm = self.qm + self.opts.dt_s * (Ju.T @ np.linalg.solve(A, v))[_M]
+        qm = self.qm + self.opts.dt_s * (Ju.T @ np.linalg.solve(A, v))[_M]
+        if not np.all(np.isfinite(qm)):
+            return False
+        self.qm = qm
         self.t, self.steps, self.cache = self.t + self.opts.dt_s, self.steps + 1, None
         return True
 
@@ -377,7 +390,8 @@ def _segment(run: _Run, index, start_x, target, duration):
             return (REACHED if ok else NOT_REACHED), f"target {index}: error {err:.2e} m", fp, x
         v_d = delta / (n_move * o.dt_s) if frac < 1.0 else np.zeros(3)
         if n < n_move + int(o.max_steps) and not run.advance(fp.jacobian, v_d + K @ e):
-            return NOT_REACHED, f"target {index}: J J^T is singular at step {run.steps}", fp, x
+            return NOT_REACHED, (f"target {index}: J J^T is singular (or the step not finite)"
+                                 f" at step {run.steps}"), fp, x
     return NOT_REACHED, (f"target {index}: error {err:.2e} m > {o.position_tolerance_m:g} m"
                          f" after {o.max_steps} steps holding on it"), fp, x
 

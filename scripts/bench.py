@@ -22,6 +22,7 @@ Writes scripts/bench_results.md. Parts whose NLP side is missing print "not avai
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import statistics
@@ -78,21 +79,27 @@ def add(part, nlp, t_nlp, base, t_base, acc_nlp, acc_base):
           f"   ratio {t_base / t_nlp:8.1f}   (accuracy: baseline {acc_base}, NLP {acc_nlp})")
 
 
-#: Extra gains tried for the position-only CLIK, to give the baseline its best case (its
-#: loop eigenvalues are ~0.1-0.6, so Euler with dt = 0.01 s is stable up to K ~ 300 /s).
-TUNED_GAINS_PER_S = (100.0, 150.0, 200.0)
+#: The baseline at its best, found by hand on these tasks: position-only form, K dt = 2 (its
+#: loop eigenvalues are ~0.5, so each step removes most of the error, like a Newton step),
+#: the reference jumping to each target in one step, the inner fixed point to 1e-10 rad.
+TUNED = {"gain_per_s": 200.0, "jump": True, "tolerance_rad": 1e-10}
 
 
-def clik_options(mode, backend, gain=None):
-    return bl.CLIKOptions(mode=mode, gain_per_s=gain, position_tolerance_m=TOLERANCE_M,
-                          fixed_point=bl.FixedPointOptions(backend=backend))
+def clik_options(mode, backend, tuned=False):
+    fp = bl.FixedPointOptions(backend=backend,
+                              tolerance_rad=TUNED["tolerance_rad"] if tuned else 1e-12)
+    o = bl.CLIKOptions(mode=mode, position_tolerance_m=TOLERANCE_M, fixed_point=fp)
+    if tuned:
+        o = dataclasses.replace(o, gain_per_s=TUNED["gain_per_s"], approach_time_s=o.dt_s,
+                                sample_time_s=o.dt_s)
+    return o
 
 
-def clik_variants(quick):
-    """(label, mode, backend, gain): the defaults in both backends, then tuned gains."""
-    out = [(f"CLIK {m} ({b})", m, b, None) for m in bl.MODES for b in BACKENDS]
-    out += [(f"CLIK position ({b}, K = {g:g}/s)", "position", b, g)
-            for g in TUNED_GAINS_PER_S[:1 if quick else None] for b in BACKENDS]
+def clik_variants():
+    """(label, options): the defaults of both forms in both backends, then the tuned one."""
+    out = [(f"CLIK {m} ({b})", clik_options(m, b)) for m in bl.MODES for b in BACKENDS]
+    out += [(f"CLIK position ({b}, tuned)", clik_options("position", b, True))
+            for b in BACKENDS]
     return out
 
 
@@ -124,9 +131,17 @@ def bench_pose(quick):
     t_warm, (x, _, ver) = timed(lambda: _warm_solve(robot, target, load, x0),
                                 5 if quick else 20)
     assert ver.ok and np.max(np.abs(wrap_angle(x[[0, 1, 4]] - r.motor_angles_rad))) < 1e-9
+    qm = bl.rigid_start(robot, target, r.motor_angles_rad)
+    x_seed = np.append(kin.assemble_joints(qm, bl.spring_fixed_point(
+        robot, qm, load, bl.FixedPointOptions(max_iterations=1)).spring_angles_rad),
+        robot.pressure_range_kPa[0])
+    t_one, (x, _, ver) = timed(lambda: _warm_solve(robot, target, load, x_seed),
+                               5 if quick else 20)
+    assert ver.ok and np.max(np.abs(wrap_angle(x[[0, 1, 4]] - r.motor_angles_rad))) < 1e-9
+    nlps = (("pose NLP, cold (4 branches)", t_cold), ("pose NLP, 1 branch, rigid seed", t_one),
+            ("pose NLP, warm-started", t_warm))
     acc = f"{r.verification.position_error_m:.0e} m"
-    for label, mode, backend, gain in clik_variants(quick):
-        opts = clik_options(mode, backend, gain)
+    for label, opts in clik_variants():
         t, c = timed(lambda o=opts: bl.clik_pose(robot, target, load, o,
                                                  near_rad=r.motor_angles_rad), 1 if quick else 3)
         base = f"{label}: {c.status}, {c.steps} steps"
@@ -134,8 +149,8 @@ def bench_pose(quick):
             print(f"  {base}: {c.message}")
             continue
         acc_b = f"{c.position_error_m[0]:.0e} m"
-        add("single pose", "pose NLP, cold (4 branches)", t_cold, base, t, acc, acc_b)
-        add("single pose", "pose NLP, warm-started", t_warm, base, t, acc, acc_b)
+        for name, t_nlp in nlps:
+            add("single pose", name, t_nlp, base, t, acc, acc_b)
 
 
 # -------------------------------------------------------------------------- 2. trajectory
@@ -158,12 +173,11 @@ def bench_trajectory(quick):
     t_nlp, r = timed(lambda: solve_trajectory(robot, targets, load), 1 if quick else 3)
     assert r.ok, r.message
     acc = f"{r.verification.worst('position_error_m'):.0e} m"
-    for label, mode, backend, gain in clik_variants(quick):
-        if mode == "6d" and backend == "numpy" and quick:
+    for label, opts in clik_variants():
+        if quick and opts.mode == "6d" and opts.fixed_point.backend == "numpy":
             continue
         t0 = time.perf_counter()
-        c = bl.clik_path(robot, targets, load, clik_options(mode, backend, gain),
-                         near_rad=r.motor_angles_rad[0])
+        c = bl.clik_path(robot, targets, load, opts, near_rad=r.motor_angles_rad[0])
         t = time.perf_counter() - t0
         base = f"{label}: {c.status}, {c.steps} steps"
         if not c.ok:
@@ -229,8 +243,10 @@ def bench_estimation(quick):
 
 
 HEADNOTE = ("Made by `python scripts/bench.py`: median wall times, solver builds excluded;"
-            " CLIK to 1e-6 m (default gains unless a K is given), fixed point to 1e-12 rad;"
-            " numpy / casadi: how the baseline evaluates the same model.")
+            " CLIK to 1e-6 m, fixed point to 1e-12 rad; numpy / casadi: how the baseline"
+            " evaluates the same model (numpy functions, or the same expressions compiled by"
+            " CasADi); tuned: position-only CLIK with K = 200/s (K dt = 2), the reference"
+            " jumping to each target in one step, inner fixed point to 1e-10 rad.")
 TABLE_HEAD = ("| part | NLP | NLP time | baseline | baseline time | ratio (baseline / NLP) |"
               " NLP accuracy | baseline accuracy |")
 
