@@ -6,7 +6,8 @@ The path is the one of problems/paper_trajectory.yaml (a 1.06 m line under the a
 [0, 10, -15] N), sampled N times. For each N it reports
 
 - build: building the NLP (CasADi graph and IPOPT interface, once per sample count; cached);
-- nlp solve: the IPOPT call alone from the solver layer's initial guess, median of repeats;
+- nlp solve: the IPOPT call alone from the solver layer's initial guess, median (and best)
+  of repeats;
 - guess, verify: the rest of ``solve_trajectory`` (pose NLP at sample 0 and the vectorized
   predictor; numpy re-check of every sample with ``verify_pose``), medians;
 - end to end: ``solve_trajectory`` with the NLP already built, median.
@@ -33,13 +34,14 @@ START_M, END_M = [0.9, -0.3, 0.3], [0.5, 0.6, 0.7]
 LOAD_N = np.array([0.0, 10.0, -15.0])
 
 
-def _median_s(fn, repeats):
+def _timed(fn, repeats):
+    """(median s, best s, last output) of ``repeats`` calls."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+    return statistics.median(times), min(times), out
 
 
 def bench(n: int, repeats: int, exact: bool) -> dict:
@@ -50,28 +52,30 @@ def bench(n: int, repeats: int, exact: bool) -> dict:
     nlp = nlp_mod.build_trajectory_nlp(robot, n, exact_hessian=exact)
     build_s = time.perf_counter() - t0
     path_guess(robot, targets, loads)  # warm the pose NLP and the mapped functions
-    guess_s, (x0, _) = _median_s(lambda: path_guess(robot, targets, loads), repeats)
+    guess_s, _, (x0, _) = _timed(lambda: path_guess(robot, targets, loads), repeats)
     bounds = nlp.bounds(robot)
-    solve_s, (x, stats, _) = _median_s(lambda: nlp.solve(x0, targets, loads, 1.0, bounds),
-                                       repeats)
+    solve_s, best_s, (x, stats, _) = _timed(
+        lambda: nlp.solve(x0, targets, loads, 1.0, bounds), repeats)
     row = {"N": n, "hessian": "exact" if exact else "reduced", "build_s": build_s,
-           "guess_s": guess_s, "solve_s": solve_s, "iterations": stats["iter_count"],
+           "guess_s": guess_s, "solve_s": solve_s, "best_s": best_s, "iterations": stats["iter_count"],
            "status": stats["return_status"], "p_kPa": float(x[-1]), "verify_s": float("nan"),
            "total_s": float("nan")}
     if not exact:
-        total_s, r = _median_s(lambda: solve_trajectory(robot, targets, LOAD_N), repeats)
+        total_s, _, r = _timed(lambda: solve_trajectory(robot, targets, LOAD_N), repeats)
         row.update(total_s=total_s, verify_s=r.timing_s["verify"], status=r.status)
     return row
 
 
 def print_table(rows) -> None:
-    head = (f"{'N':>6} {'hessian':>8} {'build s':>8} {'nlp solve ms':>13} {'iter':>5}"
+    head = (f"{'N':>6} {'hessian':>8} {'build s':>8} {'nlp solve ms':>13} {'best ms':>8}"
+            f" {'iter':>5}"
             f" {'ms/sample':>10} {'guess ms':>9} {'verify ms':>10} {'end-to-end ms':>14}"
             f"  status, p")
     print(head)
     print("-" * len(head))
     for r in rows:
         print(f"{r['N']:>6} {r['hessian']:>8} {r['build_s']:8.2f} {r['solve_s'] * 1e3:13.1f}"
+              f" {r['best_s'] * 1e3:8.1f}"
               f" {r['iterations']:>5} {r['solve_s'] * 1e3 / r['N']:10.3f}"
               f" {r['guess_s'] * 1e3:9.1f} {r['verify_s'] * 1e3:10.1f}"
               f" {r['total_s'] * 1e3:14.1f}  {r['status']}, {r['p_kPa']:.6f} kPa")
