@@ -39,13 +39,15 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .. import kinematics as kin
 from ..link import wrinkling_moment_kPa
 from ..robot import Robot
 from .common import IPOPT_OPTIONS, symbolic_arm
 
 N_Q = 7
 G_PER_SAMPLE = 9
-MOTOR_ROWS = (0, 1, 4)
+MOTOR_ROWS = kin.MOTOR_JOINTS
+SPRING_ROWS = kin.SPRING_JOINTS
 #: Default smoothness weight w, kPa/rad^2 (see the module docstring).
 DEFAULT_SMOOTHNESS = 1e-2
 
@@ -165,3 +167,54 @@ def build_trajectory_nlp(robot: Robot, samples: int, exact_hessian: bool = False
     if int(samples) != samples or samples < 2:
         raise ValueError(f"a trajectory needs at least 2 samples, got {samples!r}")
     return _build(robot.shape(), int(samples), bool(exact_hessian))
+
+
+# ---------------------------------------------------------------- vectorized evaluations
+
+
+@functools.lru_cache(maxsize=8)
+def _mapped(shape: Robot, samples: int):
+    """(fk, jac, residual, motor_torques, moments_sq) of the symbolic arm, mapped."""
+    arm = symbolic_arm(shape)
+    return tuple(fn.map(samples) for fn in (arm.fk, arm.jac, arm.residual, arm.motor_torques,
+                                            arm.moments_sq))
+
+
+def _spring_step(robot: Robot, maps, Q, loads):
+    """One fixed-point step k q_k <- J_k(q)^T f for every sample (Q is (7, N), in place)."""
+    res = np.asarray(maps[2](Q, loads.T))
+    Q[list(SPRING_ROWS), :] -= res / np.asarray(robot.stiffness_vector)[:, None]
+
+
+def _motor_step(maps, Q, targets, damping=1e-3):
+    """One damped Newton step of the motor angles on the EE position error (in place)."""
+    n = Q.shape[1]
+    err = np.asarray(maps[0](Q)).T - targets  # (N, 3)
+    Jm = np.asarray(maps[1](Q)).reshape(6, n, 7)[:3][:, :, list(MOTOR_ROWS)].transpose(1, 0, 2)
+    JmT = Jm.transpose(0, 2, 1)
+    step = JmT @ np.linalg.solve(Jm @ JmT + damping**2 * np.eye(3), err[..., None])
+    Q[list(MOTOR_ROWS), :] -= step[..., 0].T
+
+
+def refine_guess(robot: Robot, q_rad, targets_m, loads_N, rounds: int = 2):
+    """Improve joint angles (N, 7) towards the per-sample equilibria, for an initial guess.
+
+    Each round takes two spring fixed-point steps (k q_k = J_k^T f, as the article's
+    algorithm) and one damped Newton step of the motors on the EE error, for all samples at
+    once with the mapped CasADi model. Returns (joint angles (N, 7), link moments (N, 2), Nm).
+    """
+    Q = np.array(q_rad, float).T
+    targets, loads = np.asarray(targets_m, float), np.asarray(loads_N, float)
+    maps = _mapped(robot.shape(), Q.shape[1])
+    for _ in range(rounds):
+        _spring_step(robot, maps, Q, loads)
+        _spring_step(robot, maps, Q, loads)
+        _motor_step(maps, Q, targets)
+    return Q.T, np.sqrt(np.asarray(maps[4](Q)).T)
+
+
+def evaluate(robot: Robot, q_rad, loads_N):
+    """EE positions (N, 3), m, and motor load torques J_m^T f (N, 3), Nm, of joint angles (N, 7)."""
+    Q = np.asarray(q_rad, float).T
+    maps = _mapped(robot.shape(), Q.shape[1])
+    return np.asarray(maps[0](Q)).T, np.asarray(maps[3](Q, np.asarray(loads_N, float).T)).T
