@@ -204,6 +204,11 @@ def _numpy_residuals(robot: Robot, qm, X, tau, idx):
     return res[:, :3], res[:, 3:]
 
 
+def _matrices(flat, n):
+    """(3, 3n) side-by-side blocks from a mapped Function -> (n, 3, 3)."""
+    return flat.reshape(3, n, 3).transpose(1, 0, 2)
+
+
 def _condition(A):
     s = np.linalg.svd(A, compute_uv=False)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -216,20 +221,19 @@ def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
     finite = np.all(np.isfinite(X), axis=0)
     Xc = np.where(finite, X, 0.0)  # failed readings: condition number at the rigid arm
     ee, rigid, A, msq, eq, tau_model = nlp.evaluate_batch(problem.outputs, Xc, qm.T)
-    n = qm.shape[0]
     r_tau, r_eq = tau_model.T - tau, eq.T
     if verify == "numpy":
         r_tau, r_eq = _numpy_residuals(robot, qm, Xc, tau, np.flatnonzero(finite))
-    res = np.vstack([np.max(np.abs(r_tau), axis=1), np.max(np.abs(r_eq), axis=1)])
-    res[:, ~finite] = np.inf
-    conv = (res[0] <= torque_atol) & (res[1] <= ATOL_EQUILIBRIUM_NM)
-    cond = _condition(A.reshape(3, n, 3).transpose(1, 0, 2))
+    res = np.column_stack([np.max(np.abs(r_tau), axis=1), np.max(np.abs(r_eq), axis=1)])
+    res[~finite] = np.inf
+    conv = (res[:, 0] <= torque_atol) & (res[:, 1] <= ATOL_EQUILIBRIUM_NM)
+    cond = _condition(_matrices(A, qm.shape[0]))
     bad = np.flatnonzero(~conv)
     if bad.size:  # no solution: the condition number of the rigid arm (q_k = 0)
         A0 = nlp.evaluate_batch(problem.outputs, np.zeros((nlp.N_X, bad.size)), qm[bad].T)[2]
-        cond[bad] = _condition(A0.reshape(3, bad.size, 3).transpose(1, 0, 2))
-    return dict(ee=ee.T, rigid=rigid.T, moments=np.sqrt(msq.T), cond=cond, res=res, conv=conv,
-                r_tau=r_tau)
+        cond[bad] = _condition(_matrices(A0, bad.size))
+    return {"ee": ee.T, "rigid": rigid.T, "moments": np.sqrt(msq.T), "cond": cond, "res": res,
+            "conv": conv, "r_tau": r_tau}
 
 
 def _retry(problem, qm, tau, X, conv):
@@ -250,8 +254,7 @@ def _load_std(problem, qm, X, noise: NoiseModel, mask):
     if noise is None or not idx.size:
         return std
     S, T = nlp.evaluate_batch(problem.sensitivity, X[:, idx], qm[idx].T)
-    S = S.reshape(3, idx.size, 3).transpose(1, 0, 2)
-    T = T.reshape(3, idx.size, 3).transpose(1, 0, 2)
+    S, T = _matrices(S, idx.size), _matrices(T, idx.size)
     C = noise.torque_sigma_Nm**2 * np.eye(3) + noise.angle_sigma_rad**2 * T @ T.transpose(0, 2, 1)
     Si = np.linalg.inv(S)
     std[idx] = np.sqrt(np.einsum("nii->ni", Si @ C @ Si.transpose(0, 2, 1)))
@@ -279,7 +282,7 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise) -> EstimateBatch:
         link_moments_Nm=moments * blank, wrinkling_moments_Nm=mw,
         wrinkling_margin_Nm=margin * blank[:, 0], min_pressure_kPa=pmin * blank[:, 0],
         observable=observable, condition_number=ev["cond"], within_validity=valid & ans,
-        torque_residual_Nm=ev["res"][0], equilibrium_residual_Nm=ev["res"][1])
+        torque_residual_Nm=ev["res"][:, 0], equilibrium_residual_Nm=ev["res"][:, 1])
 
 
 def _progress(n, enabled):
@@ -304,18 +307,15 @@ def _solve_all(problem, robot, qm, tau, verify, progress):
             bar.update(sl.stop - sl.start)
     if bar is not None:
         bar.close()
-    ev = {k: np.concatenate([e[k] for e in evs], axis=1 if k == "res" else 0) for k in evs[0]}
+    ev = {k: np.concatenate([e[k] for e in evs]) for k in evs[0]}
     retry = _retry(problem, qm, tau, X, ev["conv"])
     if retry is not None:
         bad, Xb = retry
         evb = _evaluate(problem, robot, qm[bad], tau[bad], Xb, verify, ATOL_TORQUE_NM)
-        better = evb["conv"]
-        X[:, bad[better]] = Xb[:, better]
-        for k in ev:
-            if k == "res":
-                ev[k][:, bad[better]] = evb[k][:, better]
-            else:
-                ev[k][bad[better]] = evb[k][better]
+        fixed = evb["conv"]
+        X[:, bad[fixed]] = Xb[:, fixed]
+        for k, v in ev.items():
+            v[bad[fixed]] = evb[k][fixed]
     return X, ev
 
 
@@ -520,11 +520,18 @@ def _shared_guess(robot, qm, tau, p, prior):
     return np.concatenate([f, np.where(a[:, None], batch.spring_angles_rad, 0.0).ravel()])
 
 
-def _fisher(problem, qm, X, w, w0):
-    S, _ = nlp.evaluate_batch(problem.sensitivity, X, qm.T)
-    S = S.reshape(3, qm.shape[0], 3).transpose(1, 0, 2)
-    M = np.vstack([(w[:, None] * S).reshape(-1, 3), np.diag(w0)])
-    return S, M
+def _shared_checks(problem, qm, X, w, w0, prior, r_tau):
+    """Reduced gradient (and its scale), cond of the data and load std of a shared load."""
+    n, f = qm.shape[0], X[:3, 0]
+    S = _matrices(nlp.evaluate_batch(problem.sensitivity, X, qm.T)[0], n)
+    terms = np.einsum("nji,nj->ni", S, w**2 * r_tau)
+    gnorm = float(np.max(np.abs(terms.sum(axis=0) + w0**2 * (f - prior))))
+    scale = float(np.max(np.abs(terms).sum(axis=0))) + float(np.max(np.abs(w0**2 * f)))
+    M = (w[:, None] * S).reshape(-1, 3)  # the weighted data rows, stacked
+    H = M.T @ M + np.diag(w0**2)
+    std = np.sqrt(np.diag(np.linalg.inv(H))) if _condition(H[None])[0] < 1e15 \
+        else np.full(3, np.inf)
+    return gnorm, scale, float(_condition(M[None])[0]), std
 
 
 #: IPOPT's answer is accepted when the reduced gradient (N^-1 units after weighting) is below
@@ -559,20 +566,12 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     X = np.vstack([np.repeat(x[:3, None], n, axis=1), x[3:].reshape(n, 4).T])
     ev = _evaluate(problem, robot, qm, tau, X, "numpy", math.inf)
     batch = _assemble(problem, robot, qm, tau, p, X, ev, math.inf, None)
-    S, M = _fisher(problem, qm, X, w, w0)
-    terms = np.einsum("nji,nj->ni", S, w**2 * ev["r_tau"])
-    grad = terms.sum(axis=0) + w0**2 * (x[:3] - prior)
-    scale = float(np.max(np.abs(terms).sum(axis=0))) + float(np.max(np.abs(w0**2 * x[:3])))
-    gnorm = float(np.max(np.abs(grad)))
-    cond = float(_condition(M[None, :3 * n])[0])  # the data alone, without the prior
-    info_matrix = M.T @ M
-    std = np.sqrt(np.diag(np.linalg.inv(info_matrix))) \
-        if _condition(info_matrix[None])[0] < 1e15 else np.full(3, np.inf)
+    gnorm, scale, cond, std = _shared_checks(problem, qm, X, w, w0, prior, ev["r_tau"])
     # accepted on our own checks: IPOPT often stops on "search direction too small" at 1e-12
     converged = bool(np.all(ev["conv"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
     dof = max(3 * n - 3 + int(np.count_nonzero(w0)), 1)
-    limit = math.inf if np.any(w0 > 0) else max_condition_number  # a prior always decides
-    status, msg = _shared_status(converged, cond, limit, batch, stats, gnorm)
+    status, msg = _shared_status(converged, cond, max_condition_number, bool(np.any(w0 > 0)),
+                                 batch, stats, gnorm)
     load = x[:3] if status in ANSWERED else np.full(3, np.nan)
     info = R.SolverInfo("ipopt", str(stats.get("return_status")), int(stats.get("iter_count", -1)),
                         time.perf_counter() - t1, t1 - t0, 1)
@@ -580,14 +579,16 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
                             float(obj) / dof, gnorm, batch, info)
 
 
-def _shared_status(converged, cond, limit, batch, stats, gnorm):
-    if not cond <= limit:
-        return UNOBSERVABLE, f"condition number {cond:.3g} > {limit:g}: the readings do not" \
-            " determine the load"
+def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm):
+    counts = batch.counts()
+    if not (has_prior or cond <= limit):
+        return UNOBSERVABLE, (f"condition number {cond:.3g} > {limit:g}: the readings do not"
+                              " determine the load")
     if not converged:
-        return NOT_CONVERGED, f"IPOPT: {stats.get('return_status')}, reduced gradient" \
-            f" {gnorm:.2g}, {int(np.sum(batch.status == NOT_CONVERGED))} readings unverified"
-    n_out = int(np.sum(batch.status == OUTSIDE_VALIDITY))
-    if n_out:
-        return OUTSIDE_VALIDITY, f"{n_out} of {len(batch)} readings exceed M_w(p)"
-    return SOLVED, f"one load for {len(batch)} readings, verified"
+        return NOT_CONVERGED, (f"IPOPT: {stats.get('return_status')}, reduced gradient"
+                               f" {gnorm:.2g}, {counts[NOT_CONVERGED]} readings unverified")
+    if counts[OUTSIDE_VALIDITY]:
+        return OUTSIDE_VALIDITY, f"{counts[OUTSIDE_VALIDITY]} of {len(batch)} readings exceed M_w"
+    data = "" if cond <= limit else \
+        f"; the data alone do not determine it (cond {cond:.3g}), the prior does"
+    return SOLVED, f"one load for {len(batch)} readings, verified{data}"

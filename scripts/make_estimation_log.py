@@ -77,15 +77,15 @@ def write_table(path, comments, columns, rows):
 def write_log(out: Path, robot, rng):
     t = np.arange(int(DURATION_S * RATE_HZ)) / RATE_HZ
     qm, f = motor_path(t), load_path(t)
-    qk, tau = simulate_log(robot, qm, f)
+    _, tau = simulate_log(robot, qm, f)
     qm_read = np.degrees(qm) + rng.normal(0.0, ANGLE_NOISE_DEG, qm.shape)
     tau_read = tau + rng.normal(0.0, TORQUE_NOISE_NM, tau.shape)
-    head = ["SYNTHETIC motor log made by scripts/make_estimation_log.py (seed"
-            f" {SEED}): not measured data.",
-            f"Prototype arm at {PRESSURE_KPA:g} kPa, {RATE_HZ:g} Hz; Gaussian noise sigma"
-            f" {ANGLE_NOISE_DEG} deg on the angles, {TORQUE_NOISE_NM} Nm on the torques.",
-            "Torques are the load torques the motors hold (J_m^T f_e); the true load is in"
-            " estimate_log_truth.csv."]
+    head = [("SYNTHETIC motor log made by scripts/make_estimation_log.py (seed"
+            f" {SEED}): not measured data."),
+            (f"Prototype arm at {PRESSURE_KPA:g} kPa, {RATE_HZ:g} Hz; Gaussian noise sigma"
+            f" {ANGLE_NOISE_DEG} deg on the angles, {TORQUE_NOISE_NM} Nm on the torques."),
+            ("Torques are the load torques the motors hold (J_m^T f_e); the true load is in"
+            " estimate_log_truth.csv.")]
     write_table(out / "estimate_log.csv", head, LOG_COLUMNS,
                 np.column_stack([t, qm_read, tau_read]))
     write_table(out / "estimate_log_truth.csv",

@@ -69,7 +69,7 @@ def test_round_trip_recovers_load_and_spring_angles(readings):
 
 
 def test_derived_quantities_match_the_model(readings):
-    robot, qm, f, qk, tau = readings
+    robot, qm, _, qk, tau = readings
     batch, _ = E.estimate_batch(robot, qm[:5], tau[:5], 40.0)
     for i in range(5):
         q = kin.assemble_joints(qm[i], qk[i])
@@ -91,7 +91,7 @@ def test_derived_quantities_match_the_model(readings):
 
 
 def test_batch_equals_single_readings_and_verifiers_agree(readings):
-    robot, qm, f, qk, tau = readings
+    robot, qm, _, _, tau = readings
     batch, _ = E.estimate_batch(robot, qm[:6], tau[:6], 50.0)
     fast, _ = E.estimate_batch(robot, qm[:6], tau[:6], 50.0, verify="casadi")
     assert list(fast.status) == list(batch.status)
@@ -105,7 +105,7 @@ def test_batch_equals_single_readings_and_verifiers_agree(readings):
 
 
 def test_chunked_log_equals_per_reading(readings):
-    robot, qm, f, qk, tau = readings
+    robot, qm, f, _, tau = readings
     idx = np.arange(E.CHUNK + 300) % 7  # several chunks and power-of-two remainders
     log = E.estimate_log(robot, np.arange(idx.size) * 0.01, qm[idx], tau[idx], 50.0,
                          progress=False, verify="casadi", true_load_N=f[idx])

@@ -89,14 +89,14 @@ def summary(r, robot) -> str:
         f"spring angles [deg]:    {deg(r.spring_angles_rad)}   (link 1 out/in, link 2 out/in)",
         f"spring torques [Nm]:    {nums(r.spring_torques_Nm)}",
         f"EE position [m]:        {nums(r.ee_position_m, precision=4)}   (flexible arm)",
-        f"rigid-model EE [m]:     {nums(r.rigid_ee_position_m, precision=4)}   (off by"
-        f" {r.ee_deflection_m * 1e3:.1f} mm)",
-        f"link moments [Nm]:      {nums(r.link_moments_Nm)}   (M_w: "
-        f"{nums(r.wrinkling_moments_Nm, precision=2)}; margin {r.wrinkling_margin_Nm:.2f} Nm)",
+        (f"rigid-model EE [m]:     {nums(r.rigid_ee_position_m, precision=4)}   (off by"
+        f" {r.ee_deflection_m * 1e3:.1f} mm)"),
+        (f"link moments [Nm]:      {nums(r.link_moments_Nm)}   (M_w: "
+        f"{nums(r.wrinkling_moments_Nm, precision=2)}; margin {r.wrinkling_margin_Nm:.2f} Nm)"),
         f"minimum pressure:       {r.min_pressure_kPa:.2f} kPa",
         f"observability:          condition number {r.condition_number:.3g}",
-        f"check: torque residual {r.torque_residual_Nm:.1e} Nm, equilibrium residual"
-        f" {r.equilibrium_residual_Nm:.1e} Nm",
+        (f"check: torque residual {r.torque_residual_Nm:.1e} Nm, equilibrium residual"
+        f" {r.equilibrium_residual_Nm:.1e} Nm"),
     ]
     return "\n".join(lines)
 
@@ -106,18 +106,18 @@ def log_summary(r) -> str:
     a = e.answered
     lines = [
         f"status: {r.status} ({r.message})",
-        f"log: {s['n_readings']} readings, {r.times_s[0]:g} to {r.times_s[-1]:g} s,"
-        f" pressure {nums(np.unique(e.pressure_kPa), precision=1).strip()} kPa",
+        (f"log: {s['n_readings']} readings, {r.times_s[0]:g} to {r.times_s[-1]:g} s,"
+        f" pressure {nums(np.unique(e.pressure_kPa), precision=1).strip()} kPa"),
     ]
     if a.any():
         f = e.load_N[a]
         lines += [
-            f"load [N]:               mean {nums(f.mean(0))}, largest |f|"
-            f" {np.linalg.norm(f, axis=1).max():.3f} N",
-            f"largest link moment:    {s['max_link_moment_Nm']:.3f} Nm; smallest margin to"
-            f" wrinkling {s['min_wrinkling_margin_Nm']:.3f} Nm",
-            f"required pressure:      {s['required_pressure_kPa']:.2f} kPa over the answered"
-            " readings",
+            (f"load [N]:               mean {nums(f.mean(0))}, largest |f|"
+            f" {np.linalg.norm(f, axis=1).max():.3f} N"),
+            (f"largest link moment:    {s['max_link_moment_Nm']:.3f} Nm; smallest margin to"
+            f" wrinkling {s['min_wrinkling_margin_Nm']:.3f} Nm"),
+            (f"required pressure:      {s['required_pressure_kPa']:.2f} kPa over the answered"
+            " readings"),
             f"EE off the rigid model: up to {s['max_ee_deflection_m'] * 1e3:.1f} mm",
         ]
     if "load_error_rms_N" in s:
@@ -137,10 +137,10 @@ def shared_summary(r) -> str:
     return "\n".join([
         f"status: {r.status} ({r.message})",
         f"shared load [N]:        {_load_line(r.load_N, r.load_std_N)}",
-        f"fit: chi^2 per dof {r.chi2_per_dof:.3f}, condition number {r.condition_number:.3g},"
-        f" reduced gradient {r.gradient_norm:.1e}",
-        f"solver: {r.solver.name} {r.solver.return_status}, {r.solver.iterations} iterations,"
-        f" {r.solver.solve_time_s:.2f} s",
+        (f"fit: chi^2 per dof {r.chi2_per_dof:.3f}, condition number {r.condition_number:.3g},"
+        f" reduced gradient {r.gradient_norm:.1e}"),
+        (f"solver: {r.solver.name} {r.solver.return_status}, {r.solver.iterations} iterations,"
+        f" {r.solver.solve_time_s:.2f} s"),
     ])
 
 
