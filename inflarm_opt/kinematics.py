@@ -27,21 +27,29 @@ class DHRow(NamedTuple):
 
 
 class _NumpyOps:
+    """numpy, batched: a leading shape (...) of joint vectors gives (..., 4, 4) frames."""
+
     cos = staticmethod(np.cos)
     sin = staticmethod(np.sin)
-    cross = staticmethod(np.cross)
+
+    @staticmethod
+    def cross(a, b):
+        return np.cross(a, b, axis=-1)
 
     @staticmethod
     def matrix(rows):
-        return np.array(rows, dtype=float)
+        flat = np.broadcast_arrays(*[np.asarray(x, float) for r in rows for x in r])
+        return np.stack(flat, axis=-1).reshape(flat[0].shape + (len(rows), len(rows[0])))
 
     @staticmethod
     def vstack(parts):
-        return np.concatenate([np.ravel(x) for x in parts])
+        lead = np.broadcast_shapes(*[np.shape(x)[:-1] for x in parts])
+        return np.concatenate([np.broadcast_to(x, lead + np.shape(x)[-1:]) for x in parts],
+                              axis=-1)
 
     @staticmethod
     def hstack(cols):
-        return np.column_stack(cols)
+        return np.stack(np.broadcast_arrays(*cols), axis=-1)
 
     @staticmethod
     def eye(n):
@@ -49,7 +57,15 @@ class _NumpyOps:
 
     @staticmethod
     def entry(q, i):
-        return q[i]
+        return q[..., i]
+
+    @staticmethod
+    def translation(T):
+        return T[..., :3, 3]
+
+    @staticmethod
+    def z_axis(T):
+        return T[..., :3, 2]
 
 
 class _CasadiOps:
@@ -77,9 +93,21 @@ class _CasadiOps:
     def entry(q, i):
         return q[i]
 
+    @staticmethod
+    def translation(T):
+        return T[:3, 3]
+
+    @staticmethod
+    def z_axis(T):
+        return T[:3, 2]
+
 
 def _ops(q):
     return _CasadiOps if isinstance(q, (ca.SX, ca.MX)) else _NumpyOps
+
+
+def _as_joints(q):
+    return q if isinstance(q, (ca.SX, ca.MX)) else np.asarray(q, float)
 
 
 def flexible_dh(robot: Robot) -> tuple[DHRow, ...]:
@@ -119,14 +147,15 @@ def frames(q, table):
 
     Parameters
     ----------
-    q : (n,) array or CasADi column
-        Joint angles, rad.
+    q : (..., n) array or CasADi column
+        Joint angles, rad; numpy input may carry leading batch dimensions.
     table : sequence of DHRow, length n
 
     Returns
     -------
-    list of n + 1 (4, 4) transforms; the first is the identity.
+    list of n + 1 (..., 4, 4) transforms; the first is the identity.
     """
+    q = _as_joints(q)
     ops = _ops(q)
     T = [ops.eye(4)]
     for i, row in enumerate(table):
@@ -135,29 +164,32 @@ def frames(q, table):
 
 
 def forward_kinematics(q, table):
-    """End-effector position p_e (3,), metres."""
-    return frames(q, table)[-1][:3, 3]
+    """End-effector position p_e (..., 3), metres."""
+    q = _as_joints(q)
+    return _ops(q).translation(frames(q, table)[-1])
 
 
 def geometric_jacobian(q, table):
-    """Geometric Jacobian (6, n) of revolute joints (article eq. 4): linear rows first."""
+    """Geometric Jacobian (..., 6, n) of revolute joints (article eq. 4): linear rows first."""
+    q = _as_joints(q)
     ops = _ops(q)
     T = frames(q, table)
-    pe = T[-1][:3, 3]
+    pe = ops.translation(T[-1])
     cols = []
     for i in range(len(table)):
-        z, p = T[i][:3, 2], T[i][:3, 3]
+        z, p = ops.z_axis(T[i]), ops.translation(T[i])
         cols.append(ops.vstack([ops.cross(z, pe - p), z]))
     return ops.hstack(cols)
 
 
 def assemble_joints(motor, spring):
-    """Full 7-vector q from motor angles (3) and spring angles (4)."""
+    """Full q (..., 7) from motor angles (..., 3) and spring angles (..., 4)."""
     if isinstance(motor, (ca.SX, ca.MX)) or isinstance(spring, (ca.SX, ca.MX)):
         m, s = motor, spring
         return ca.vertcat(m[0], m[1], s[0], s[1], m[2], s[2], s[3])
     m, s = np.asarray(motor, float), np.asarray(spring, float)
-    return np.array([m[0], m[1], s[0], s[1], m[2], s[2], s[3]])
+    parts = [m[..., 0], m[..., 1], s[..., 0], s[..., 1], m[..., 2], s[..., 2], s[..., 3]]
+    return np.stack(np.broadcast_arrays(*parts), axis=-1)
 
 
 def _wrap(angle: float) -> float:

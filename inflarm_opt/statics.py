@@ -16,16 +16,20 @@ from .robot import Robot
 
 
 def load_torques(J, force_N):
-    """Joint torques (n,) produced by an EE force with zero moment: J[:3]^T f."""
+    """Joint torques (..., n) produced by an EE force with zero moment: J[:3]^T f.
+
+    numpy inputs may be batched: J (..., 6, n), force (..., 3).
+    """
     if isinstance(J, (ca.SX, ca.MX)) or isinstance(force_N, (ca.SX, ca.MX)):
         return ca.mtimes(J[:3, :].T, force_N)
-    return np.asarray(J)[:3, :].T @ np.asarray(force_N, float)
+    J, f = np.asarray(J, float), np.asarray(force_N, float)
+    return np.einsum("...ij,...i->...j", J[..., :3, :], f)
 
 
 def _select(v, idx):
     if isinstance(v, (ca.SX, ca.MX)):
         return ca.vertcat(*[v[i] for i in idx])
-    return np.asarray(v)[list(idx)]
+    return np.asarray(v)[..., list(idx)]
 
 
 def spring_angles(q):
@@ -60,27 +64,33 @@ def motor_load_torques(robot: Robot, q, force_N):
 
 
 def link_moments_squared(robot: Robot, q):
-    """Squared bending moment at each link's hinge (2,), from the spring torques (smooth)."""
+    """Squared bending moment at each link's hinge (..., 2), from the spring torques (smooth)."""
     t = spring_torques(robot, q)
-    m1, m2 = t[0] ** 2 + t[1] ** 2, t[2] ** 2 + t[3] ** 2
-    return ca.vertcat(m1, m2) if isinstance(t, (ca.SX, ca.MX)) else np.array([m1, m2])
+    if isinstance(t, (ca.SX, ca.MX)):
+        return ca.vertcat(t[0] ** 2 + t[1] ** 2, t[2] ** 2 + t[3] ** 2)
+    return np.stack([t[..., 0] ** 2 + t[..., 1] ** 2, t[..., 2] ** 2 + t[..., 3] ** 2], axis=-1)
 
 
 def link_moments(robot: Robot, q) -> np.ndarray:
-    """Bending moment M = sqrt(tau_a^2 + tau_b^2) at each link's hinge (2,), Nm (numeric)."""
+    """Bending moment M = sqrt(tau_a^2 + tau_b^2) at each link's hinge (..., 2), Nm."""
     return np.sqrt(link_moments_squared(robot, np.asarray(q, float)))
 
 
 def wrinkling_moments(robot: Robot, pressure_kPa):
-    """M_w(p) of both links (2,), Nm."""
-    return np.array(
-        [wrinkling_moment_kPa(pressure_kPa, r, robot.wrinkling_criterion) for r in robot.radii_m]
-    )
+    """M_w(p) of both links, Nm: (2,) for one pressure in kPa, (2, N) for N pressures."""
+    p = np.asarray(pressure_kPa, float)
+    return np.array([wrinkling_moment_kPa(p, r, robot.wrinkling_criterion)
+                     for r in robot.radii_m])
 
 
-def required_pressure_kPa(robot: Robot, moments_Nm, safety_factor: float = 1.0) -> float:
-    """Lowest pressure at which every link's moment (times the safety factor) is below M_w."""
-    return max(
-        min_pressure_kPa(m, r, robot.wrinkling_criterion, safety_factor)
-        for m, r in zip(np.asarray(moments_Nm, float), robot.radii_m)
-    )
+def required_pressure_kPa(robot: Robot, moments_Nm, safety_factor=1.0):
+    """Lowest pressure at which every link's moment (times the safety factor) is below M_w.
+
+    moments_Nm (..., 2) -> kPa (...); a float for one pose.
+    """
+    m = np.asarray(moments_Nm, float)
+    per_link = np.stack([min_pressure_kPa(m[..., i], r, robot.wrinkling_criterion,
+                                          safety_factor)
+                         for i, r in enumerate(robot.radii_m)], axis=-1)
+    out = np.max(per_link, axis=-1)
+    return float(out) if out.ndim == 0 else out

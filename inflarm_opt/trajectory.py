@@ -36,7 +36,7 @@ from .nlp.trajectory import (
 )
 from .robot import Robot
 from .solve import solve_pose, wrap_angle
-from .verify import ATOL_BOUND, Verification, verify_pose
+from .verify import ATOL_BOUND, Verification, verify_poses
 
 #: A motor step between neighbours above this many times the median step (and above
 #: BRANCH_JUMP_MIN_RAD) is reported as a possible branch jump in the message.
@@ -254,8 +254,7 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing) -> _Run:
         x = _whole_turns(robot, x)
     t1 = time.perf_counter()
     Q, p = unpack(x)
-    ver = TrajectoryVerification(tuple(verify_pose(robot, q, p, t, f, sf)
-                                       for q, t, f in zip(Q, targets, loads)))
+    ver = TrajectoryVerification(tuple(verify_poses(robot, Q, p, targets, loads, sf)))
     timing["nlp"] = timing.get("nlp", 0.0) + wall
     timing["verify"] = timing.get("verify", 0.0) + time.perf_counter() - t1
     return _Run(robot, x, stats, ver, wall)

@@ -55,20 +55,39 @@ class Verification:
         return {**asdict(self), "ok": self.ok}
 
 
+def verify_poses(robot: Robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,
+                 check_pressure_range=True) -> list[Verification]:
+    """Check N answers at once (numpy, batched): one Verification per row.
+
+    Parameters
+    ----------
+    Q : (N, 7) joint angles, rad.
+    pressure_kPa : float or (N,) pressures.
+    targets_m, loads_N : (N, 3) (or (3,), shared by every row).
+    """
+    Q = np.atleast_2d(np.asarray(Q, float))
+    n = Q.shape[0]
+    targets = np.broadcast_to(np.asarray(targets_m, float), (n, 3))
+    loads = np.broadcast_to(np.asarray(loads_N, float), (n, 3))
+    p = np.broadcast_to(np.asarray(pressure_kPa, float), (n,))
+    table = kin.flexible_dh(robot)
+    pos_err = np.linalg.norm(kin.forward_kinematics(Q, table) - targets, axis=-1)
+    eq = np.max(np.abs(statics.equilibrium_residual(robot, Q, loads)), axis=-1)
+    mw = statics.wrinkling_moments(robot, p).T
+    excess = np.max(safety_factor * statics.link_moments(robot, Q) - mw, axis=-1)
+    lo, hi = robot.pressure_range_kPa
+    in_range = ((lo - ATOL_BOUND <= p) & (p <= hi + ATOL_BOUND)) | (not check_pressure_range)
+    limits_ok = np.ones(n, bool)
+    if robot.motor_limits_rad is not None:
+        qm = statics.motor_angles(Q)
+        for j, (a, b) in enumerate(robot.motor_limits_rad):
+            limits_ok &= (a - ATOL_BOUND <= qm[:, j]) & (qm[:, j] <= b + ATOL_BOUND)
+    return [Verification(float(pos_err[i]), float(eq[i]), float(excess[i]), bool(in_range[i]),
+                         bool(limits_ok[i])) for i in range(n)]
+
+
 def verify_pose(robot: Robot, q, pressure_kPa, target_m, load_N, safety_factor=1.0,
                 check_pressure_range=True) -> Verification:
     """Check a 7-joint answer against the model: reach, equilibrium, wrinkling, bounds."""
-    q = np.asarray(q, float)
-    table = kin.flexible_dh(robot)
-    pos_err = float(np.linalg.norm(kin.forward_kinematics(q, table) - np.asarray(target_m, float)))
-    eq = float(np.max(np.abs(statics.equilibrium_residual(robot, q, np.asarray(load_N, float)))))
-    moments = statics.link_moments(robot, q)
-    excess = float(np.max(safety_factor * moments - statics.wrinkling_moments(robot, pressure_kPa)))
-    lo, hi = robot.pressure_range_kPa
-    in_range = (lo - ATOL_BOUND <= pressure_kPa <= hi + ATOL_BOUND) or not check_pressure_range
-    limits_ok = True
-    if robot.motor_limits_rad is not None:
-        qm = statics.motor_angles(q)
-        limits_ok = all(a - ATOL_BOUND <= v <= b + ATOL_BOUND
-                        for v, (a, b) in zip(qm, robot.motor_limits_rad))
-    return Verification(pos_err, eq, excess, bool(in_range), bool(limits_ok))
+    return verify_poses(robot, np.asarray(q, float)[None, :], pressure_kPa, target_m, load_N,
+                        safety_factor, check_pressure_range)[0]

@@ -152,3 +152,18 @@ def test_rigid_ik_branches_reach_the_target(robot, rng):
             np.testing.assert_allclose(kin.forward_kinematics(sol, kin.rigid_dh(robot)), target,
                                        atol=1e-10)
     assert kin.rigid_ik(robot, [1.3, 0, 0]) == []
+
+
+def test_batched_numpy_model_equals_one_pose_at_a_time(robot, rng):
+    table = kin.flexible_dh(robot)
+    Q, F = rng.normal(size=(6, 7)), rng.normal(size=(6, 3)) * 10
+    P, J = kin.forward_kinematics(Q, table), kin.geometric_jacobian(Q, table)
+    res = statics.equilibrium_residual(robot, Q, F)
+    M = statics.link_moments(robot, Q)
+    assert P.shape == (6, 3) and J.shape == (6, 6, 7) and res.shape == (6, 4) and M.shape == (6, 2)
+    for i in range(6):
+        np.testing.assert_allclose(P[i], kin.forward_kinematics(Q[i], table), atol=1e-15)
+        np.testing.assert_allclose(J[i], kin.geometric_jacobian(Q[i], table), atol=1e-15)
+        np.testing.assert_allclose(res[i], statics.equilibrium_residual(robot, Q[i], F[i]),
+                                   atol=1e-13)
+        np.testing.assert_allclose(M[i], statics.link_moments(robot, Q[i]), atol=1e-13)
