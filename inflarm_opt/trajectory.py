@@ -388,7 +388,7 @@ def _jump(motor):
 
 def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryResult:
     Q, p = unpack(run.x)
-    moments = np.array([statics.link_moments(robot, q) for q in Q])
+    moments = statics.link_moments(robot, Q)
     ee, motor_torques = evaluate(robot, Q, loads)
     pmin, i, j = _peak(robot, moments, sf)
     motor = Q[:, list(kin.MOTOR_JOINTS)]
