@@ -47,13 +47,12 @@ ESTIMATE_STATUSES = (SOLVED, OUTSIDE_VALIDITY, UNOBSERVABLE, NOT_CONVERGED)
 ANSWERED = (SOLVED, OUTSIDE_VALIDITY)
 MAX_CONDITION_NUMBER = 100.0
 ATOL_TORQUE_NM = 1e-9
-#: "numpy": each reading re-evaluated with statics.py in numpy (~0.2 ms per reading);
+#: "numpy": every reading re-evaluated with statics.py in numpy (batched, the default);
 #: "casadi": the same statics functions compiled by nlp.common.symbolic_arm, over the batch.
 VERIFY_MODES = ("numpy", "casadi")
 CHUNK = 1024
 #: Logs with more readings than this show a progress bar (on stderr, if it is a terminal).
 PROGRESS_MIN_READINGS = 2 * CHUNK
-_M, _K = list(kin.MOTOR_JOINTS), list(kin.SPRING_JOINTS)
 
 
 @dataclass(frozen=True)
@@ -192,18 +191,6 @@ def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa):
     return qm, tau, p
 
 
-def _numpy_residuals(robot: Robot, qm, X, tau, idx):
-    """J_m^T f - tau_m (N, 3) and k q_k - J_k^T f (N, 4) of the readings ``idx`` (NaN for the
-    others), re-evaluated with statics.py in numpy."""
-    table = kin.flexible_dh(robot)
-    res = np.full((X.shape[1], 7), np.nan)
-    for i in idx:
-        q = kin.assemble_joints(qm[i], X[3:, i])
-        t = statics.load_torques(kin.geometric_jacobian(q, table), X[:3, i])
-        res[i] = np.concatenate([t[_M] - tau[i], statics.spring_torques(robot, q) - t[_K]])
-    return res[:, :3], res[:, 3:]
-
-
 def _matrices(flat, n):
     """(3, 3n) side-by-side blocks from a mapped Function -> (n, 3, 3)."""
     return flat.reshape(3, n, 3).transpose(1, 0, 2)
@@ -217,23 +204,29 @@ def _condition(A):
 
 
 def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
-    """Outputs, condition numbers, residuals and a 'converged' mask of the iterates X."""
+    """Model quantities (numpy, batched), residuals, condition numbers and a 'converged' mask
+    of the iterates X (7, N)."""
     finite = np.all(np.isfinite(X), axis=0)
-    Xc = np.where(finite, X, 0.0)  # failed readings: condition number at the rigid arm
-    ee, rigid, A, msq, eq, tau_model = nlp.evaluate_batch(problem.outputs, Xc, qm.T)
-    r_tau, r_eq = tau_model.T - tau, eq.T
-    if verify == "numpy":
-        r_tau, r_eq = _numpy_residuals(robot, qm, Xc, tau, np.flatnonzero(finite))
+    Xc = np.where(finite, X, 0.0)
+    q, f, table = kin.assemble_joints(qm, Xc[3:].T), Xc[:3].T, kin.flexible_dh(robot)
+    J = kin.geometric_jacobian(q, table)
+    if verify == "numpy":  # statics.py on the answer: J_m^T f - tau_m and k q_k - J_k^T f
+        t = statics.load_torques(J, f)
+        r_tau = t[:, list(kin.MOTOR_JOINTS)] - tau
+        r_eq = statics.spring_torques(robot, q) - t[:, list(kin.SPRING_JOINTS)]
+    else:
+        eq, tau_model = nlp.evaluate_batch(problem.check, Xc, qm.T)
+        r_tau, r_eq = tau_model.T - tau, eq.T
     res = np.column_stack([np.max(np.abs(r_tau), axis=1), np.max(np.abs(r_eq), axis=1)])
     res[~finite] = np.inf
     conv = (res[:, 0] <= torque_atol) & (res[:, 1] <= ATOL_EQUILIBRIUM_NM)
-    cond = _condition(_matrices(A, qm.shape[0]))
-    bad = np.flatnonzero(~conv)
-    if bad.size:  # no solution: the condition number of the rigid arm (q_k = 0)
-        A0 = nlp.evaluate_batch(problem.outputs, np.zeros((nlp.N_X, bad.size)), qm[bad].T)[2]
-        cond[bad] = _condition(_matrices(A0, bad.size))
-    return {"ee": ee.T, "rigid": rigid.T, "moments": np.sqrt(msq.T), "cond": cond, "res": res,
-            "conv": conv, "r_tau": r_tau}
+    if not conv.all():  # no solution: the condition number of the rigid arm (q_k = 0)
+        J[~conv] = kin.geometric_jacobian(kin.assemble_joints(qm[~conv], np.zeros(4)), table)
+    return {"ee": kin.forward_kinematics(q, table),
+            "rigid": kin.forward_kinematics(qm, kin.rigid_dh(robot)),
+            "moments": statics.link_moments(robot, q), "res": res, "conv": conv,
+            "cond": _condition(np.swapaxes(J[:, :3, list(kin.MOTOR_JOINTS)], 1, 2)),
+            "r_tau": r_tau}
 
 
 def _retry(problem, qm, tau, X, conv):
@@ -433,7 +426,7 @@ class EstimateLogResult:
                "max_link_moment_Nm": worst(np.max(e.link_moments_Nm, axis=1), np.max),
                "max_ee_deflection_m": worst(np.linalg.norm(
                    e.ee_position_m - e.rigid_ee_position_m, axis=1), np.max),
-               "max_condition_number": float(np.max(e.condition_number))}
+               "largest_condition_number": float(np.max(e.condition_number))}
         if self.true_load_N is not None:
             err = np.linalg.norm(e.load_N - self.true_load_N, axis=1)
             out["load_error_rms_N"] = worst(err, lambda v: np.sqrt(np.mean(v**2)))
@@ -442,7 +435,7 @@ class EstimateLogResult:
 
     def to_dict(self) -> dict:
         return R.jsonable({"status": self.status, "message": self.message, **self.summary(),
-                           "max_condition_number_limit": self.max_condition_number,
+                           "max_condition_number": self.max_condition_number,
                            "verification": self.verification, "solver": self.solver,
                            "readings": [r.to_dict() for r in self.readings]})
 

@@ -8,9 +8,10 @@ noise, so the estimates can also be checked against the truth. Printed (best of 
 build time apart):
 
 * Newton only: the mapped guess + rootfinder (nlp.estimation.evaluate_batch).
-* estimate_log, verify="casadi": all outputs and statuses, residuals re-evaluated by the
-  shared CasADi model functions over the batch.
-* estimate_log, verify="numpy" (the default): residuals re-evaluated per reading in numpy.
+* estimate_log, verify="numpy" (the default): everything a reading reports (EE positions,
+  moments, condition number, statuses) and the residuals re-evaluated by statics.py in numpy,
+  batched over the readings.
+* estimate_log, verify="casadi": the same, residuals from the shared CasADi model functions.
 * estimate() called once per reading (a Python loop), for the ratio.
 
 The issue's target is 20,000 readings per second on one core.
@@ -75,10 +76,9 @@ def main(argv=None) -> int:
     times = np.arange(n) * 0.01
     t_newton, (X,) = best(lambda: nlp.evaluate_batch(problem.solve, par))
     runs = {}
-    for verify in ("casadi", "numpy"):
+    for verify in ("numpy", "casadi"):
         runs[verify] = best(lambda v=verify: estimate_log(
-            robot, times, qm, tau, 50.0, progress=False, verify=v, true_load_N=f),
-            repeats=REPEATS if verify == "casadi" else 1)
+            robot, times, qm, tau, 50.0, progress=False, verify=v, true_load_N=f))
     m = min(LOOP_READINGS, n)
     t_loop, _ = best(lambda: [estimate(robot, qm[i], tau[i], 50.0) for i in range(m)], 1)
 
@@ -91,15 +91,15 @@ def main(argv=None) -> int:
     print(f"max load error on solved readings: {np.max(np.abs(e.load_N[ok] - f[ok])):.2e} N;"
           f" Newton alone (first pass, no restarts) right on {first.sum()} of {n}")
     rows = [("Newton only (mapped guess + rootfinder)", t_newton, n),
-            ("estimate_log, verify='casadi'", runs["casadi"][0], n),
             ("estimate_log, verify='numpy' (default)", runs["numpy"][0], n),
+            ("estimate_log, verify='casadi'", runs["casadi"][0], n),
             (f"estimate() per reading, Python loop ({m})", t_loop, m)]
     print(f"{'':44s} {'time [s]':>9s} {'readings/s':>11s} {'vs target':>9s}")
     for name, t, k in rows:
         rate = k / t
         print(f"{name:44s} {t:9.3f} {rate:11,.0f} {rate / TARGET_PER_S:8.2f}x")
-    print(f"batch (casadi verify) vs per-reading loop: "
-          f"{(n / runs['casadi'][0]) / (m / t_loop):.0f}x faster")
+    print(f"estimate_log (default) vs one estimate() call per reading: "
+          f"{(n / runs['numpy'][0]) / (m / t_loop):.0f}x the readings per second")
     return 0
 
 

@@ -46,8 +46,8 @@ def register(sub):
                    help="a log: load, link moments with M_w and observability over time;"
                         " one reading: the estimated arm and its link moments")
     p.add_argument("--verify", choices=VERIFY_MODES, default="numpy",
-                   help="re-check every answer with the model in numpy (default) or with the"
-                        " same model compiled by CasADi over the batch (faster for long logs)")
+                   help="re-check every answer with statics.py in numpy (default) or with the"
+                        " same model functions compiled by CasADi")
     p.add_argument("--no-progress", action="store_true", help="no progress bar for long logs")
     p.set_defaults(func=run)
 
@@ -133,15 +133,24 @@ def log_summary(r) -> str:
     return "\n".join(lines)
 
 
+#: A shared-load fit with a larger chi^2 per degree of freedom gets a warning line.
+CHI2_WARNING = 3.0
+
+
 def shared_summary(r) -> str:
-    return "\n".join([
+    lines = [
         f"status: {r.status} ({r.message})",
         f"shared load [N]:        {_load_line(r.load_N, r.load_std_N)}",
         (f"fit: chi^2 per dof {r.chi2_per_dof:.3f}, condition number {r.condition_number:.3g},"
-        f" reduced gradient {r.gradient_norm:.1e}"),
+         f" reduced gradient {r.gradient_norm:.1e}"),
         (f"solver: {r.solver.name} {r.solver.return_status}, {r.solver.iterations} iterations,"
-        f" {r.solver.solve_time_s:.2f} s"),
-    ])
+         f" {r.solver.solve_time_s:.2f} s"),
+    ]
+    if r.chi2_per_dof > CHI2_WARNING:
+        lines.append(f"warning: chi^2 per dof {r.chi2_per_dof:.3g} > {CHI2_WARNING:g}: the"
+                     " readings do not fit one load within the torque sigma (the load varies,"
+                     " or noise.torque_sigma_Nm is too small)")
+    return "\n".join(lines)
 
 
 def _one_row(r) -> EstimateBatch:

@@ -100,9 +100,8 @@ class EstimationProblem:
 
     residual(x, P) -> g (7); guess(P) -> x0 (7); newton(x0, P) -> x (7);
     solve(P) -> x (7): guess, then Newton;
-    outputs(x, q_m) -> (ee (3), rigid_ee (3), A (3x3) with tau_m = A f_e at this q,
-    moments_sq (2), equilibrium residual (4), motor torques J_m^T f_e (3)), the last two from
-    the shared :func:`~inflarm_opt.nlp.common.symbolic_arm`, not from ``residual``;
+    check(x, q_m) -> (equilibrium residual (4), motor torques J_m^T f_e (3)) from the shared
+    :func:`~inflarm_opt.nlp.common.symbolic_arm`, not from ``residual`` (``verify="casadi"``);
     sensitivity(x, q_m) -> (dtau_m/df_e, dtau_m/dq_m) (3x3 each) along the equilibrium.
     """
 
@@ -111,7 +110,7 @@ class EstimationProblem:
     guess: ca.Function
     newton: ca.Function
     solve: ca.Function
-    outputs: ca.Function
+    check: ca.Function
     sensitivity: ca.Function
 
 
@@ -127,14 +126,11 @@ def _build(shape: Robot) -> EstimationProblem:
                             "error_on_fail": False, "show_eval_warnings": False})
     solve = ca.Function("estimate", [par], [newton(guess(par), par)])
     q = kin.assemble_joints(qm, x[3:])
-    A = _columns(arm.jac(q), kin.MOTOR_JOINTS).T
-    outputs = ca.Function(
-        "estimation_outputs", [x, qm],
-        [arm.fk(q), arm.rigid_fk(qm), A, arm.moments_sq(q), arm.residual(q, x[:3]),
-         arm.motor_torques(q, x[:3])])
+    check = ca.Function("estimation_check", [x, qm],
+                        [arm.residual(q, x[:3]), arm.motor_torques(q, x[:3])])
     sensitivity = ca.Function("estimation_sensitivity", [x, qm],
                               list(_sensitivity_expr(shape, x, qm)))
-    return EstimationProblem(shape, residual, guess, newton, solve, outputs, sensitivity)
+    return EstimationProblem(shape, residual, guess, newton, solve, check, sensitivity)
 
 
 def build_estimation(robot: Robot) -> EstimationProblem:
