@@ -34,7 +34,6 @@ from . import kinematics as kin
 from . import results as R
 from . import statics
 from .errors import TaskError
-from .link import min_pressure_kPa
 from .nlp import estimation as nlp
 from .robot import Robot
 from .verify import ATOL_EQUILIBRIUM_NM
@@ -181,9 +180,9 @@ def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa):
         bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
         if bad.size:
             raise TaskError(f"reading {bad[0]} is not finite: {a[bad[0]]}", key=name)
-    if qm.shape != tau.shape:
-        raise TaskError(f"{qm.shape[0]} angle rows but {tau.shape[0]} torque rows",
-                        key="motor_torques_Nm")
+    if qm.shape != tau.shape or not qm.shape[0]:
+        raise TaskError(f"{qm.shape[0]} angle rows but {tau.shape[0]} torque rows (at least"
+                        " one reading)", key="motor_torques_Nm")
     p = np.broadcast_to(np.asarray(pressure_kPa, float), (qm.shape[0],)).copy() \
         if np.ndim(pressure_kPa) == 0 or np.size(pressure_kPa) == qm.shape[0] else None
     if p is None or not np.all(np.isfinite(p) & (p > 0)):
@@ -265,8 +264,7 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise) -> EstimateBatch:
     ans = np.isin(status, ANSWERED)
     blank = np.where(ans[:, None], 1.0, np.nan)
     qk = X[3:].T * blank
-    pmin = np.max([min_pressure_kPa(moments[:, i], r, robot.wrinkling_criterion)
-                   for i, r in enumerate(robot.radii_m)], axis=0)
+    pmin = statics.required_pressure_kPa(robot, moments)
     return EstimateBatch(
         status=status, motor_angles_rad=qm, motor_torques_Nm=tau, pressure_kPa=p,
         load_N=X[:3].T * blank, load_std_N=_load_std(problem, qm, X, noise, ans),
