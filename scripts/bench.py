@@ -173,6 +173,9 @@ def bench_trajectory(quick):
     t_nlp, r = timed(lambda: solve_trajectory(robot, targets, load), 1 if quick else 3)
     assert r.ok, r.message
     acc = f"{r.verification.worst('position_error_m'):.0e} m"
+    split = ", ".join(f"{k} {r.timing_s[k] * 1e3:.0f} ms" for k in ("guess", "nlp", "verify")
+                      if k in r.timing_s)
+    name = f"trajectory NLP, one solve ({split})" if split else "trajectory NLP, one solve"
     for label, opts in clik_variants():
         if quick and opts.mode == "6d" and opts.fixed_point.backend == "numpy":
             continue
@@ -184,7 +187,7 @@ def bench_trajectory(quick):
             print(f"  {base}: {c.message}")
             continue
         gap = np.max(np.abs(wrap_angle(c.motor_angles_rad - r.motor_angles_rad)))
-        add(f"trajectory, {n} samples", "trajectory NLP (one solve)", t_nlp, base, t, acc,
+        add(f"trajectory, {n} samples", name, t_nlp, base, t, acc,
             f"{np.max(c.position_error_m):.0e} m, {gap:.0e} rad from NLP")
 
 
