@@ -131,7 +131,8 @@ def rigid_dh(robot: Robot) -> tuple[DHRow, ...]:
 def dh_transform(theta, row: DHRow, ops=_NumpyOps):
     """Homogeneous transform A_i of one DH row (4x4)."""
     ct, st = ops.cos(theta), ops.sin(theta)
-    ca_, sa = math.cos(row.alpha), math.sin(row.alpha)
+    # exact zeros for alpha = 0, +-pi/2 keep the symbolic graphs small (cos(pi/2) is 6e-17)
+    ca_, sa = (round(v, 15) + 0.0 for v in (math.cos(row.alpha), math.sin(row.alpha)))
     return ops.matrix(
         [
             [ct, -st * ca_, st * sa, row.a * ct],
