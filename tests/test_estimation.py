@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from inflarm_opt import estimation as E
+from inflarm_opt import estimation_shared as ES
 from inflarm_opt import kinematics as kin
 from inflarm_opt import statics
 from inflarm_opt.cli import main
@@ -196,10 +197,10 @@ def test_shared_load_least_squares(robot, rng):
     n, sigma = 30, 0.05
     qm = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-0.5, 1, n), rng.uniform(0.4, 2, n)])
     tau = np.array([forward(robot, a, f)[1] for a in qm])
-    exact = E.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=sigma)
+    exact = ES.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=sigma)
     assert exact.status == E.SOLVED
     np.testing.assert_allclose(exact.load_N, f, atol=1e-7)
-    noisy = E.estimate_shared_load(robot, qm, tau + rng.normal(0, sigma, tau.shape), 50.0,
+    noisy = ES.estimate_shared_load(robot, qm, tau + rng.normal(0, sigma, tau.shape), 50.0,
                                    torque_sigma_Nm=sigma)
     assert noisy.status == E.SOLVED
     assert np.all(np.abs(noisy.load_N - f) < 4 * noisy.load_std_N)
@@ -213,7 +214,7 @@ def test_readings_unobservable_alone_are_observable_together(robot):
     tau = np.array([forward(robot, a, f)[1] for a in qm])
     alone, _ = E.estimate_batch(robot, qm, tau, 50.0)
     assert set(alone.status) == {E.UNOBSERVABLE}
-    together = E.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=0.01)
+    together = ES.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=0.01)
     assert together.status == E.SOLVED and together.observable
     np.testing.assert_allclose(together.load_N, f, atol=1e-6)
 

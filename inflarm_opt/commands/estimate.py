@@ -17,8 +17,8 @@ from ..estimation import (
     NoiseModel,
     estimate,
     estimate_log,
-    estimate_shared_load,
 )
+from ..estimation_shared import estimate_shared_load
 from .common import EXIT_FAILED, EXIT_OK, add_task_arguments, deg, nums, read_task, write_outputs
 
 ORDER = 30
