@@ -73,6 +73,21 @@ def timed(fn, repeat):
     return statistics.median(times), out
 
 
+def bracketed(nlp_runs, baseline, repeat):
+    """Time the NLP variants right before and right after one baseline run, so that both
+    sides see the same load on a shared machine.
+
+    ``nlp_runs``: {name: callable}. Returns ({name: mean of the two medians}, baseline s,
+    baseline result).
+    """
+    before = {k: timed(fn, repeat)[0] for k, fn in nlp_runs.items()}
+    t0 = time.perf_counter()
+    out = baseline()
+    t_base = time.perf_counter() - t0
+    after = {k: timed(fn, repeat)[0] for k, fn in nlp_runs.items()}
+    return {k: 0.5 * (before[k] + after[k]) for k in nlp_runs}, t_base, out
+
+
 def add(part, nlp, t_nlp, base, t_base, acc_nlp, acc_base):
     ROWS.append((part, nlp, t_nlp, base, t_base, acc_nlp, acc_base))
     print(f"  {base:<40} {t_base * 1e3:10.1f} ms   vs {nlp:<27} {t_nlp * 1e3:9.2f} ms"
@@ -123,33 +138,32 @@ def bench_pose(quick):
     robot, s = task.robot, task.spec
     target, load = np.asarray(s.target_m), np.asarray(s.load_N)
     solve_pose(robot, target, load)  # build
-    t_cold, r = timed(lambda: solve_pose(robot, target, load), 5 if quick else 20)
+    r = solve_pose(robot, target, load)
     assert r.ok, r.message
     near = solve_pose(robot, target + [0.01, 0.0, 0.0], load)
     x0 = np.append(kin.assemble_joints(near.motor_angles_rad, near.spring_angles_rad),
                    near.pressure_kPa)
-    t_warm, (x, _, ver) = timed(lambda: _warm_solve(robot, target, load, x0),
-                                5 if quick else 20)
+    x, _, ver = _warm_solve(robot, target, load, x0)
     assert ver.ok and np.max(np.abs(wrap_angle(x[[0, 1, 4]] - r.motor_angles_rad))) < 1e-9
     qm = bl.rigid_start(robot, target, r.motor_angles_rad)
     x_seed = np.append(kin.assemble_joints(qm, bl.spring_fixed_point(
         robot, qm, load, bl.FixedPointOptions(max_iterations=1)).spring_angles_rad),
         robot.pressure_range_kPa[0])
-    t_one, (x, _, ver) = timed(lambda: _warm_solve(robot, target, load, x_seed),
-                               5 if quick else 20)
+    x, _, ver = _warm_solve(robot, target, load, x_seed)
     assert ver.ok and np.max(np.abs(wrap_angle(x[[0, 1, 4]] - r.motor_angles_rad))) < 1e-9
-    nlps = (("pose NLP, cold (4 branches)", t_cold), ("pose NLP, 1 branch, rigid seed", t_one),
-            ("pose NLP, warm-started", t_warm))
+    nlps = {"pose NLP, cold (4 branches)": lambda: solve_pose(robot, target, load),
+            "pose NLP, 1 branch, rigid seed": lambda: _warm_solve(robot, target, load, x_seed),
+            "pose NLP, warm-started": lambda: _warm_solve(robot, target, load, x0)}
     acc = f"{r.verification.position_error_m:.0e} m"
     for label, opts in clik_variants():
-        t, c = timed(lambda o=opts: bl.clik_pose(robot, target, load, o,
-                                                 near_rad=r.motor_angles_rad), 1 if quick else 3)
+        t_nlps, t, c = bracketed(nlps, lambda o=opts: bl.clik_pose(
+            robot, target, load, o, near_rad=r.motor_angles_rad), 3 if quick else 10)
         base = f"{label}: {c.status}, {c.steps} steps"
         if not c.ok:
             print(f"  {base}: {c.message}")
             continue
         acc_b = f"{c.position_error_m[0]:.0e} m"
-        for name, t_nlp in nlps:
+        for name, t_nlp in t_nlps.items():
             add("single pose", name, t_nlp, base, t, acc, acc_b)
 
 
@@ -170,7 +184,7 @@ def bench_trajectory(quick):
     targets = resample_polyline(s.waypoints_m, n)
     load = s.loads_N[0]
     solve_trajectory(robot, targets, load)  # build for this sample count
-    t_nlp, r = timed(lambda: solve_trajectory(robot, targets, load), 1 if quick else 3)
+    r = solve_trajectory(robot, targets, load)
     assert r.ok, r.message
     acc = f"{r.verification.worst('position_error_m'):.0e} m"
     split = ", ".join(f"{k} {r.timing_s[k] * 1e3:.0f} ms" for k in ("guess", "nlp", "verify")
@@ -179,9 +193,11 @@ def bench_trajectory(quick):
     for label, opts in clik_variants():
         if quick and opts.mode == "6d" and opts.fixed_point.backend == "numpy":
             continue
-        t0 = time.perf_counter()
-        c = bl.clik_path(robot, targets, load, opts, near_rad=r.motor_angles_rad[0])
-        t = time.perf_counter() - t0
+        t_nlp, t, c = bracketed({name: lambda: solve_trajectory(robot, targets, load)},
+                                lambda o=opts: bl.clik_path(robot, targets, load, o,
+                                                            near_rad=r.motor_angles_rad[0]),
+                                3)
+        t_nlp = t_nlp[name]
         base = f"{label}: {c.status}, {c.steps} steps"
         if not c.ok:
             print(f"  {base}: {c.message}")
@@ -222,30 +238,30 @@ def bench_estimation(quick):
     qm, tau, truth = readings(robot, n)
     p = 60.0
     estimate_batch(robot, qm[:10], tau[:10], p)  # build
-    nlp_runs = {}
+    accs, nlps = {}, {}
     for verify in ("numpy", "casadi"):
-        t, (b, _) = timed(lambda v=verify: estimate_batch(robot, qm, tau, p, verify=v),
-                          1 if quick else 3)
+        b, _ = estimate_batch(robot, qm, tau, p, verify=verify)
         err = np.max(np.linalg.norm(b.load_N - truth, axis=1)[b.answered])
-        nlp_runs[verify] = (t, f"{err:.0e} N ({int(b.answered.sum())}/{n} answered)")
+        accs[verify] = f"{err:.0e} N ({int(b.answered.sum())}/{n} answered)"
+        nlps[verify] = lambda v=verify: estimate_batch(robot, qm, tau, p, verify=v)
     for backend in BACKENDS:
         opts = bl.FixedPointOptions(backend=backend)
-        t0 = time.perf_counter()
-        runs = [bl.estimate_fixed_point(robot, a, b, opts) for a, b in zip(qm, tau)]
-        t = time.perf_counter() - t0
+        t_nlps, t, runs = bracketed(nlps, lambda o=opts: [
+            bl.estimate_fixed_point(robot, a, b, o) for a, b in zip(qm, tau)], 1 if quick else 3)
         ok = np.array([r.ok for r in runs])
         f = np.array([r.load_N for r in runs])
         err = np.max(np.linalg.norm(f - truth, axis=1)[ok])
         base = f"fixed point ({backend})"
-        for verify, (t_nlp, acc) in nlp_runs.items():
+        for verify, t_nlp in t_nlps.items():
             add(f"estimation, {n} readings", f"batch NLP (verify {verify})", t_nlp, base, t,
-                acc, f"{err:.0e} N ({int(ok.sum())}/{n} converged)")
+                accs[verify], f"{err:.0e} N ({int(ok.sum())}/{n} converged)")
 
 
 # ------------------------------------------------------------------------------ report
 
 
-HEADNOTE = ("Made by `python scripts/bench.py`: median wall times, solver builds excluded;"
+HEADNOTE = ("Made by `python scripts/bench.py`: NLP times are medians taken just before and"
+            " just after each baseline run (the machine is shared), solver builds excluded;"
             " CLIK to 1e-6 m, fixed point to 1e-12 rad; numpy / casadi: how the baseline"
             " evaluates the same model (numpy functions, or the same expressions compiled by"
             " CasADi); tuned: position-only CLIK with K = 200/s (K dt = 2), the reference"
