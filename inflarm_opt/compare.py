@@ -119,14 +119,15 @@ def measure(robot: Robot, motor_angles_rad, spring_angles_rad, load_N, targets_m
     table = kin.flexible_dh(robot)
     ee, res, pmin = [], [], []
     for m, k, fi in zip(qm, qk, f):
-        if not (np.all(np.isfinite(m)) and np.all(np.isfinite(k)) and np.all(np.isfinite(fi))):
-            ee.append(np.full(3, np.nan)), res.append(math.inf), pmin.append(math.inf)
-            continue
-        q = kin.assemble_joints(m, k)
-        ee.append(kin.forward_kinematics(q, table))
-        res.append(_max_abs(statics.equilibrium_residual(robot, q, fi)))
-        pmin.append(statics.required_pressure_kPa(robot, statics.link_moments(robot, q),
-                                                  safety_factor))
+        row = (np.full(3, np.nan), math.inf, math.inf)  # a missing answer
+        if np.all(np.isfinite(m)) and np.all(np.isfinite(k)) and np.all(np.isfinite(fi)):
+            q = kin.assemble_joints(m, k)
+            row = (kin.forward_kinematics(q, table),
+                   _max_abs(statics.equilibrium_residual(robot, q, fi)),
+                   statics.required_pressure_kPa(robot, statics.link_moments(robot, q),
+                                                 safety_factor))
+        for out, v in zip((ee, res, pmin), row):
+            out.append(v)
     err = None
     if targets_m is not None:
         d = np.linalg.norm(np.asarray(ee) - np.atleast_2d(np.asarray(targets_m, float)), axis=1)

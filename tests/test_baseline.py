@@ -10,7 +10,13 @@ from inflarm_opt import baseline as bl
 from inflarm_opt import kinematics as kin
 from inflarm_opt import statics
 from inflarm_opt.cli import main
-from inflarm_opt.compare import compare_estimate, compare_pose, compare_trajectory, wrap_angle
+from inflarm_opt.compare import (
+    compare_estimate,
+    compare_estimate_task,
+    compare_pose,
+    compare_trajectory,
+    wrap_angle,
+)
 from inflarm_opt.estimation import estimate, estimate_batch
 from inflarm_opt.io import to_json
 from inflarm_opt.nlp.forward import simulate
@@ -252,7 +258,24 @@ def test_cli_compare_failed_nlp_exits_1_and_writes_nothing(tmp_path, capsys):
 # ------------------------------------------------------------------- trajectory, estimation
 
 
-def test_clik_along_the_paper_path_agrees_with_the_trajectory_nlp():
+#: Position-only CLIK at its fastest: K dt = 2, the reference jumping to each sample.
+JUMPING = dataclasses.replace(FAST_POSITION, gain_per_s=200.0, approach_time_s=0.01,
+                              sample_time_s=0.01)
+
+
+def test_clik_along_the_shipped_path_agrees_with_the_trajectory_nlp():
+    task = load_task(TRAJECTORY_FILE)
+    c = compare_trajectory(task.robot, task.spec.targets_m, task.spec.loads_N,
+                           clik_options=JUMPING, modes=("position",))
+    nlp, pos = c.methods
+    assert nlp.ok and pos.ok, (nlp.message, pos.message)
+    assert len(pos.motor_angles_rad) == task.spec.samples
+    assert c.agreement["CLIK position"]["motor_angles_rad"] <= ATOL_MOTOR_RAD
+    assert pos.ee_error_m <= 1e-9 and pos.min_pressure_kPa == pytest.approx(
+        nlp.min_pressure_kPa, rel=1e-5)
+
+
+def test_clik_on_a_resampled_path_agrees_with_the_trajectory_nlp():
     task = load_task(TRAJECTORY_FILE)
     targets = resample_polyline(task.spec.waypoints_m, 6)
     load = task.spec.loads_N[0]
@@ -294,6 +317,17 @@ def test_compare_estimate_on_the_shipped_reading():
     assert c.agreement["fixed point"]["load_N"] <= ATOL_LOAD_N
     assert nlp.load_error_N <= ATOL_LOAD_N and fp.load_error_N <= ATOL_LOAD_N
     assert fp.jacobian_evaluations == fp.iterations > 0
+
+
+def test_fixed_point_agrees_with_the_nlp_on_the_shipped_log():
+    task = load_task(PROBLEMS / "paper_estimate_log.yaml")
+    c = compare_estimate_task(task, fixed_point_options=bl.FixedPointOptions(backend="casadi"))
+    nlp, fp = c.methods
+    gap = c.agreement["fixed point"]
+    assert nlp.ok and gap["readings_compared"] >= 0.9 * len(task.spec.motor_angles_rad)
+    assert gap["load_N"] <= ATOL_LOAD_N and gap["spring_angles_rad"] <= ATOL_MOTOR_RAD
+    # noisy synthetic readings: both methods miss the truth by the same (noise) amount
+    assert fp.load_error_N == pytest.approx(nlp.load_error_N, abs=ATOL_LOAD_N)
 
 
 def test_soft_link_estimation_diverges_where_newton_estimates():
