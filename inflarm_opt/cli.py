@@ -12,6 +12,9 @@ import importlib
 import os
 import pkgutil
 import sys
+import warnings
+
+import numpy as np
 
 from . import __version__
 from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL
@@ -40,10 +43,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files; no screen needed
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return args.func(args)
     except TaskError as e:
         print(f"inflarm: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,6 +1,8 @@
-"""Atomic output: write to a temporary file beside the target, then rename over it.
+"""Atomic, all-or-nothing output.
 
-A run that fails leaves no partial file and never replaces a good one with garbage.
+Every file is written to a temporary file beside its target and renamed over it. Inside
+:func:`transaction`, the renames wait until every output of the command has been rendered: a run
+that fails half-way leaves no partial file and never replaces a good one with garbage.
 """
 
 from __future__ import annotations
@@ -14,23 +16,67 @@ import sys
 import tempfile
 from pathlib import Path
 
+from .errors import TaskError
 from .results import jsonable
+
+_PENDING: list[list[tuple[Path, Path]]] = []
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_output_path(path) -> Path:
+    """The output path, or a TaskError when it cannot be a file (a folder, a file as folder)."""
+    path = Path(path)
+    if path.is_dir():
+        raise TaskError("is a folder, not a file name", source=str(path))
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise TaskError(f"cannot create it: {parent} is a file", source=str(path))
+            if not os.access(parent, os.W_OK):
+                raise TaskError(f"cannot write into {parent}", source=str(path))
+            break
+    return path
 
 
 @contextlib.contextmanager
 def atomic_path(path):
-    """Yield a temporary path in ``path``'s folder; on success rename it to ``path``."""
-    path = Path(path)
+    """Yield a temporary path beside ``path``; it replaces ``path`` on success (at the end of
+    the enclosing :func:`transaction`, if any)."""
+    path = check_output_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())
     try:
         yield Path(tmp)
-        os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+    if _PENDING:
+        _PENDING[-1].append((Path(tmp), path))
+    else:
+        os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def transaction():
+    """Group writes: all of them land, or none does."""
+    _PENDING.append([])
+    try:
+        yield
+    except BaseException:
+        for tmp, _ in _PENDING.pop():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise
+    for tmp, path in _PENDING.pop():
+        os.replace(tmp, path)
 
 
 def write_text(path, text: str) -> None:
@@ -63,6 +109,10 @@ def write_csv(path, header, rows) -> None:
 
 def save_figure(fig, path) -> None:
     """``fig.savefig`` atomically; the format comes from the file's extension."""
-    fmt = Path(path).suffix.lstrip(".") or "png"
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    supported = fig.canvas.get_supported_filetypes()
+    if fmt not in supported:
+        raise TaskError(f"unsupported figure format '{fmt}' (use one of:"
+                        f" {', '.join(sorted(supported))})", source=str(path))
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt, dpi=120, bbox_inches="tight")

@@ -18,6 +18,7 @@ WRINKLING_COEFFICIENTS = {
 
 #: The article's prototype link (section 2 and Table 3).
 PROTOTYPE_STIFFNESS_NM_PER_RAD = 172.71
+PROTOTYPE_TESTED_PRESSURES_KPA = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
 
 
 @dataclass(frozen=True)
@@ -53,7 +54,8 @@ class Link:
                 raise ValueError(f"{name} must be a positive finite number, got {v!r}")
         if not self.hinge_offset_m < self.length_m:
             raise ValueError("hinge_offset_m must be inside the link (less than length_m)")
-        k = tuple(float(x) for x in self.stiffness_Nm_per_rad)
+        k = self.stiffness_Nm_per_rad
+        k = (k, k) if isinstance(k, (int, float)) else tuple(float(x) for x in k)
         if len(k) != 2 or not all(math.isfinite(x) and x > 0 for x in k):
             raise ValueError("stiffness_Nm_per_rad must be two positive finite numbers")
         object.__setattr__(self, "stiffness_Nm_per_rad", k)
@@ -73,9 +75,10 @@ class Robot:
     links : tuple of 2 Link
     pressure_range_kPa : (float, float)
         Admissible inflation gauge pressures.
-    tested_pressures_kPa : tuple of float
+    tested_pressures_kPa : tuple of float, or None
         Pressures at which the links were characterized; the recommended pressure is the lowest
-        of these that covers the requirement.
+        of these that covers the requirement. None: the article's 10, 20, ..., 60 kPa that lie
+        inside the pressure range.
     motor_limits_rad : tuple of 3 (lo, hi) pairs, or None
         Joint limits of the three motors (yaw, shoulder, elbow); None means unlimited.
     wrinkling_criterion : str
@@ -84,7 +87,7 @@ class Robot:
 
     links: tuple[Link, Link] = field(default_factory=lambda: (Link(), Link()))
     pressure_range_kPa: tuple[float, float] = (10.0, 60.0)
-    tested_pressures_kPa: tuple[float, ...] = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
+    tested_pressures_kPa: tuple[float, ...] | None = None
     motor_limits_rad: tuple[tuple[float, float], ...] | None = None
     wrinkling_criterion: str = "article"
 
@@ -95,7 +98,12 @@ class Robot:
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
             raise ValueError("pressure_range_kPa must be [low, high] with 0 <= low < high")
         object.__setattr__(self, "pressure_range_kPa", (lo, hi))
-        tested = tuple(sorted(float(x) for x in self.tested_pressures_kPa))
+        tested = self.tested_pressures_kPa
+        if tested is None:
+            tested = tuple(x for x in PROTOTYPE_TESTED_PRESSURES_KPA if lo <= x <= hi)
+        tested = tuple(sorted(float(x) for x in tested))
+        if not all(lo <= x <= hi for x in tested):
+            raise ValueError("tested_pressures_kPa must lie inside pressure_range_kPa")
         object.__setattr__(self, "tested_pressures_kPa", tested)
         if self.wrinkling_criterion not in WRINKLING_COEFFICIENTS:
             raise ValueError(

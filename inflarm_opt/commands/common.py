@@ -26,13 +26,18 @@ def read_task(args, kinds):
 
 
 def write_outputs(args, result, ok: bool, writers) -> None:
-    """Write --json and the other outputs; files only when ``ok`` (a failed run leaves
-    existing files untouched), JSON to stdout always."""
+    """Write --json and the other outputs, all or none (one :func:`io.transaction`).
+
+    Files are written only when ``ok``, so a failed run leaves existing files untouched; JSON
+    to stdout (``--json -``) is printed either way.
+    """
     if getattr(args, "json", None) == "-":
         io.write_json("-", result)
-    elif getattr(args, "json", None) and ok:
-        io.write_json(args.json, result)
-    if ok:
+    if not ok:
+        return
+    with io.transaction():
+        if getattr(args, "json", None) and args.json != "-":
+            io.write_json(args.json, result)
         for write in writers:
             write()
 

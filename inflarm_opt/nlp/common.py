@@ -17,6 +17,7 @@ IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
+    "show_eval_warnings": False,  # inf/nan trial points are IPOPT's to handle, not the user's
     "ipopt.tol": 1e-12,
     "ipopt.constr_viol_tol": 1e-12,
     "ipopt.acceptable_tol": 1e-9,

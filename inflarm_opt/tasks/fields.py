@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import yaml
@@ -10,24 +11,61 @@ import yaml
 from ..errors import TaskError
 
 MISSING = object()
+#: Numbers beyond this magnitude are refused: no quantity of this arm is near it, and the
+#: maths would overflow (r^3, the DH products) before it could say why.
+MAX_MAGNITUDE = 1e12
+#: YAML 1.2 floats: PyYAML (YAML 1.1) reads 5e-4 or 1e3 as strings.
+_FLOAT_12 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""", re.X)
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe loader with YAML 1.2 floats that refuses duplicate keys."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if not isinstance(key, (str, int, float, bool)):
+                continue  # unhashable keys are refused by the base class
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+_Loader.yaml_implicit_resolvers = {k: list(v) for k, v in
+                                   yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
 
 
 def load_yaml(path) -> dict:
     """Read a YAML mapping with the safe loader; TaskError on any problem."""
     path = Path(path)
+    if path.is_dir():
+        raise TaskError("is a folder, not a file", source=str(path))
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise TaskError("file not found", source=str(path)) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise TaskError(f"cannot read file ({e.__class__.__name__})", source=str(path)) from None
+    except UnicodeDecodeError:
+        raise TaskError("not a UTF-8 text file", source=str(path)) from None
+    except OSError as e:
+        raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
+                        source=str(path)) from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(e, "problem", None) or "invalid YAML"
         raise TaskError(f"YAML syntax error{where}: {problem}", source=str(path)) from None
+    except RecursionError:
+        raise TaskError("YAML nested too deeply", source=str(path)) from None
     if not isinstance(data, dict):
         raise TaskError("the file must hold a YAML mapping (key: value lines)", source=str(path))
     return data
@@ -59,9 +97,10 @@ class Section:
         self.data = data
         for key in data:
             if key not in allowed:
+                shown = key if isinstance(key, str) and key.isprintable() else repr(key)
                 raise TaskError(
-                    f"unknown key (allowed: {', '.join(sorted(allowed))})", source, self.key(key)
-                )
+                    f"unknown key (allowed: {', '.join(sorted(allowed))})", source,
+                    self.key(shown))
         for key in required:
             if key not in data:
                 raise TaskError("missing required key", source, self.key(key))
@@ -79,8 +118,15 @@ class Section:
     def _check_number(self, v, key, index, positive, minimum, maximum, integer):
         if not _is_number(v):
             raise self.error(key, f"must be a number, got {type(v).__name__} {v!r}", index)
-        if not math.isfinite(v):
-            raise self.error(key, f"must be finite, got {v}", index)
+        try:
+            f = float(v)
+        except OverflowError:
+            f = math.inf
+        if not math.isfinite(f):
+            raise self.error(key, f"must be finite, got {v if math.isnan(f) else 'inf'}", index)
+        if abs(f) > MAX_MAGNITUDE:
+            raise self.error(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude, got {f:g}",
+                             index)
         if integer and (float(v) != int(v)):
             raise self.error(key, f"must be a whole number, got {v}", index)
         if positive and not v > 0:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from ..errors import TaskError
 from ..robot import WRINKLING_COEFFICIENTS, Link, Robot
 from .fields import Section, load_yaml
 
@@ -45,7 +46,7 @@ def _link(sec: Section, names: dict, base: Link) -> Link:
     return Link(**kw)
 
 
-def parse_robot(data, source: str, path: str = "robot") -> Robot:
+def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
     """A Robot from a task file's ``robot:`` value (a mapping, or a path to a robot file).
 
     Omitted keys take the article's prototype values. Shorthand keys (``link_length_m``...)
@@ -54,7 +55,7 @@ def parse_robot(data, source: str, path: str = "robot") -> Robot:
     if data is None:
         return Robot()
     if isinstance(data, str):
-        return load_robot_file(Path(source).parent / data)
+        return load_robot_file(Path(source).parent / data, _seen + (source,))
     sec = Section(data, source, path, ROBOT_KEYS)
     shared = _link(sec, LINK_KEYS, Link())
     links = (shared, shared)
@@ -66,8 +67,12 @@ def parse_robot(data, source: str, path: str = "robot") -> Robot:
     if not prange[0] < prange[1]:
         raise sec.error("pressure_range_kPa", f"must be [low, high] with low < high, got"
                                               f" {list(prange)}")
-    tested = sec.vector("tested_pressures_kPa", None, (10.0, 20.0, 30.0, 40.0, 50.0, 60.0),
-                        positive=True)
+    tested = sec.vector("tested_pressures_kPa", None, None, positive=True)
+    outside = [] if tested is None else [p for p in tested
+                                         if not prange[0] <= p <= prange[1]]
+    if outside:
+        raise sec.error("tested_pressures_kPa", f"{outside} outside pressure_range_kPa"
+                                                f" {list(prange)}")
     limits = None
     if sec.has("motor_limits_deg"):
         rows = sec.data["motor_limits_deg"]
@@ -86,11 +91,14 @@ def parse_robot(data, source: str, path: str = "robot") -> Robot:
                  wrinkling_criterion=crit)
 
 
-def load_robot_file(path) -> Robot:
-    """A robot file: a YAML mapping with one key, ``robot:``."""
+def load_robot_file(path, _seen=()) -> Robot:
+    """A robot file: a YAML mapping with one key, ``robot:`` (a block, or a path to another)."""
+    if any(Path(path).resolve() == Path(s).resolve() for s in _seen):
+        raise TaskError("robot files refer to each other in a loop", source=str(path),
+                        key="robot")
     data = load_yaml(path)
     Section(data, str(path), "", {"robot"}, {"robot"})
-    return parse_robot(data["robot"], str(path))
+    return parse_robot(data["robot"], str(path), _seen=_seen + (str(path),))
 
 
 def robot_to_dict(robot: Robot) -> dict:
