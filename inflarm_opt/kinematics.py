@@ -34,21 +34,30 @@ class _NumpyOps:
 
     @staticmethod
     def cross(a, b):
+        if np.ndim(a) == 1 and np.ndim(b) == 1:  # np.cross is slow on two 3-vectors
+            return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                             a[0] * b[1] - a[1] * b[0]])
         return np.cross(a, b, axis=-1)
 
     @staticmethod
     def matrix(rows):
+        if all(np.ndim(x) == 0 for r in rows for x in r):  # one pose: the fast path
+            return np.array(rows, dtype=float)
         flat = np.broadcast_arrays(*[np.asarray(x, float) for r in rows for x in r])
         return np.stack(flat, axis=-1).reshape(flat[0].shape + (len(rows), len(rows[0])))
 
     @staticmethod
     def vstack(parts):
+        if all(np.ndim(x) == 1 for x in parts):
+            return np.concatenate(parts)
         lead = np.broadcast_shapes(*[np.shape(x)[:-1] for x in parts])
         return np.concatenate([np.broadcast_to(x, lead + np.shape(x)[-1:]) for x in parts],
                               axis=-1)
 
     @staticmethod
     def hstack(cols):
+        if all(np.ndim(x) == 1 for x in cols):
+            return np.column_stack(cols)
         return np.stack(np.broadcast_arrays(*cols), axis=-1)
 
     @staticmethod
