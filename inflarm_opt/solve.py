@@ -21,11 +21,14 @@ from .errors import TaskError
 from .link import recommended_pressure_kPa
 from .nlp.forward import simulate
 from .nlp.pose import DEFAULT_MAX_ITER, P_INDEX, build_pose_nlp
+from .nlp.reach import closest_distance_m
 from .robot import Robot
 from .verify import Verification, verify_pose
 
 #: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
 BRANCH_ATOL_RAD = 1e-6
+#: A target the loaded arm misses by more than this (at best) is unreachable, m.
+UNREACHABLE_UNDER_LOAD_M = 1e-6
 #: Upper pressure used to find what an overloaded task would need, kPa.
 RELAXED_PRESSURE_KPA = 1e7
 
@@ -217,6 +220,12 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s):
         msg = (f"the load needs {best.min_pressure_kPa:.2f} kPa to keep both links below the"
                f" wrinkling moment; the robot's maximum is {hi:g} kPa")
         return _failed(robot, target, load, sf, R.PRESSURE_EXCEEDED, msg, tried, build_s, best)
+    dist, _ = closest_distance_m(robot, target, load, [x0 for _, x0 in seeds])
+    if dist > UNREACHABLE_UNDER_LOAD_M:
+        msg = (f"the loaded arm gets no closer than {dist:.4g} m to the target (it is"
+               f" {np.linalg.norm(target):.4f} m from the shoulder; the unloaded arm reaches"
+               f" {robot.reach_m:.4f} m)")
+        return _failed(robot, target, load, sf, R.UNREACHABLE, msg, tried, build_s)
     if robot.motor_limits_rad is not None:
         free = dataclasses.replace(robot, motor_limits_rad=None)
         _, good = _run(nlp, free, seeds, target, load, sf, RELAXED_PRESSURE_KPA, False)

@@ -26,6 +26,7 @@ from . import results as R
 from . import statics
 from .errors import TaskError
 from .link import min_pressure_kPa, recommended_pressure_kPa
+from .nlp.reach import closest_distance_m
 from .nlp.trajectory import (
     DEFAULT_SMOOTHNESS,
     build_trajectory_nlp,
@@ -35,7 +36,7 @@ from .nlp.trajectory import (
     unpack,
 )
 from .robot import Robot
-from .solve import solve_pose, wrap_angle
+from .solve import UNREACHABLE_UNDER_LOAD_M, solve_pose, wrap_angle
 from .verify import ATOL_BOUND, Verification, verify_poses
 
 #: A motor step between neighbours above this many times the median step (and above
@@ -299,6 +300,10 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         runs.append(_run(nlp, free, _whole_turns(free, x0), targets, loads, safety_factor,
                          smoothness, timing))
     res = _finish(robot, targets, loads, safety_factor, runs, timing)
+    if res.status == R.NOT_CONVERGED:
+        far = _loaded_reach(robot, targets, loads, runs[0])
+        if far is not None:
+            res = _empty(robot, targets, loads, safety_factor, R.UNREACHABLE, far, timing)
     timing["total"] = time.perf_counter() - t_start
     return res
 
@@ -317,6 +322,25 @@ def _unreachable(robot: Robot, targets):
             f" {np.linalg.norm(targets[i]):.4f} m from the shoulder; the arm reaches"
             f" {inner:.4f} to {robot.reach_m:.4f} m ({len(far)} of {len(targets)} samples"
             " out of reach)")
+
+
+#: How many of the worst failed samples are checked for reach under the load.
+REACH_CHECKS = 5
+
+
+def _loaded_reach(robot: Robot, targets, loads, run):
+    """Message naming a failed sample that the loaded arm cannot reach, or None."""
+    ver = run.verification
+    Q, _ = unpack(run.x)
+    worst = sorted(ver.failed_samples, key=lambda i: -ver.samples[i].position_error_m)
+    for i in worst[:REACH_CHECKS]:
+        seeds = [Q[i]] + [kin.assemble_joints(qm, np.zeros(4))
+                          for _, qm in kin.rigid_ik(robot, targets[i])]
+        dist, _ = closest_distance_m(robot, targets[i], loads[i], seeds)
+        if dist > UNREACHABLE_UNDER_LOAD_M:
+            return (f"sample {i} (target {np.array2string(targets[i], precision=4)} m) is out"
+                    f" of reach under its load: the loaded arm gets no closer than {dist:.4g} m")
+    return None
 
 
 def _finish(robot, targets, loads, sf, runs, timing) -> TrajectoryResult:

@@ -149,3 +149,31 @@ def test_iteration_cap_gives_not_converged_with_residuals(robot):
     assert "Maximum_Iterations_Exceeded" in r.message and "position" in r.message
     assert r.verification.position_error_m > 1e-9
     assert r.recommended_pressure_kPa is None
+
+
+@pytest.mark.parametrize("target, load", [
+    ([1.2, 0, 0], ARTICLE_LOAD_N),            # at the rigid reach: the loaded arm cannot stretch
+    ([1.1999, 0, 0], ARTICLE_LOAD_N),
+    ([1.199, 0, 0], [0, 100, -150]),          # reachable unloaded, not under this load
+])
+def test_reach_under_load(robot, target, load):
+    r = solve_pose(robot, target, load)
+    assert r.status == R.UNREACHABLE, r.message
+    assert "no closer than" in r.message
+
+
+def test_reach_under_load_is_a_real_distance(robot):
+    from inflarm_opt.nlp.reach import closest_distance_m
+
+    seeds = [kin.assemble_joints(qm, np.zeros(4)) for _, qm in kin.rigid_ik(robot, [1.2, 0, 0])]
+    dist, q = closest_distance_m(robot, [1.2, 0, 0], ARTICLE_LOAD_N, seeds)
+    assert 1e-4 < dist < 1e-2
+    # the closest configuration is a true equilibrium, at the distance reported
+    assert np.max(np.abs(statics.equilibrium_residual(robot, q, ARTICLE_LOAD_N))) < 1e-9
+    ee = kin.forward_kinematics(q, kin.flexible_dh(robot))
+    assert np.linalg.norm(ee - [1.2, 0, 0]) == pytest.approx(dist, rel=1e-6)
+    # reachable targets are at distance zero
+    d0, _ = closest_distance_m(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N,
+                               [kin.assemble_joints(qm, np.zeros(4))
+                                for _, qm in kin.rigid_ik(robot, [0.7, 0.4, 0.5])])
+    assert d0 < 1e-9

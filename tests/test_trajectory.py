@@ -245,3 +245,16 @@ def test_failed_cli_run_writes_no_files(tmp_path):
     assert main(["trajectory", str(task), "--json", str(out), "--csv",
                  str(tmp_path / "r.csv")]) == 1
     assert not out.exists() and not (tmp_path / "r.csv").exists()
+
+
+def test_trajectory_ending_out_of_reach_under_load_is_unreachable():
+    import numpy as np
+
+    from inflarm_opt import results as R
+    from inflarm_opt.robot import prototype
+    from inflarm_opt.trajectory import solve_trajectory
+
+    targets = np.linspace([1.0, 0, 0.3], [1.2, 0, 0], 20)
+    r = solve_trajectory(prototype(), targets, [0, 10, -15])
+    assert r.status == R.UNREACHABLE
+    assert "sample 19" in r.message and "no closer than" in r.message
