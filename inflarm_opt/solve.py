@@ -48,6 +48,18 @@ def wrap_angle(a):
     return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
 
 
+def into_limits(motor_rad, limits):
+    """Motor angles shifted by whole turns into their limits where they fit (else nearest)."""
+    out = np.array(motor_rad, float)
+    if limits is None:
+        return out
+    for j, (lo, hi) in enumerate(limits):
+        cands = out[j] + 2 * math.pi * np.arange(-3, 4)
+        gap = np.maximum(lo - cands, 0) + np.maximum(cands - hi, 0)
+        out[j] = cands[np.lexsort((np.abs(cands - 0.5 * (lo + hi)), gap))[0]]
+    return out
+
+
 def _seeds(robot: Robot, target, load, initial_guess):
     """(branch name, x0) pairs: each rigid IK branch with one spring-deflection step."""
     lo = robot.pressure_range_kPa[0]
@@ -58,6 +70,7 @@ def _seeds(robot: Robot, target, load, initial_guess):
         seeds.append(("initial guess", x0))
     k = np.asarray(robot.stiffness_vector)
     for name, qm in kin.rigid_ik(robot, target):
+        qm = into_limits(qm, robot.motor_limits_rad)
         q = kin.assemble_joints(qm, np.zeros(4))
         J = kin.geometric_jacobian(q, kin.flexible_dh(robot))
         qk = statics.load_torques(J, load)[list(kin.SPRING_JOINTS)] / k
@@ -163,6 +176,7 @@ def _rigid_comparison(robot, target, load, motor):
         return np.full(3, np.nan), np.full(3, np.nan)
     qr = min((qm for _, qm in branches),
              key=lambda qm: float(np.max(np.abs(wrap_angle(qm - motor)))))
+    qr = motor + wrap_angle(qr - motor)  # the same turn as the answer, to compare them
     _, q, ok = simulate(robot, qr, load)
     ee = kin.forward_kinematics(q, kin.flexible_dh(robot)) if ok else np.full(3, np.nan)
     return qr, ee

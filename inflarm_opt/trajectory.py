@@ -218,7 +218,7 @@ def _whole_turns(robot: Robot, x):
 
 def _guess(robot, targets, loads, sf, initial_guess):
     if initial_guess is None:
-        return path_guess(robot, targets, loads, sf)[0]
+        return _whole_turns(robot, path_guess(robot, targets, loads, sf)[0])
     g, n = np.asarray(initial_guess, float).ravel(), len(targets)
     if g.size not in (7 * n, 7 * n + 1):
         raise TaskError(f"must be (N, 7) joint angles or a (7N+1,) vector for N = {n},"

@@ -177,3 +177,14 @@ def test_reach_under_load_is_a_real_distance(robot):
                                [kin.assemble_joints(qm, np.zeros(4))
                                 for _, qm in kin.rigid_ik(robot, [0.7, 0.4, 0.5])])
     assert d0 < 1e-9
+
+
+def test_motor_limits_not_centred_on_zero(robot):
+    """Limits [0, 360] deg on the yaw: the answer is found a whole turn up, not refused."""
+    limited = dataclasses.replace(
+        robot, motor_limits_rad=((0.0, 2 * math.pi), (-math.pi / 2, math.pi / 2),
+                                 (-2.6, 2.6)))
+    r = solve_pose(limited, [-0.7, -0.4, 0.5], ARTICLE_LOAD_N)
+    assert r.ok, r.message
+    assert 0 <= r.motor_angles_rad[0] <= 2 * math.pi
+    assert abs(r.motor_angles_rad[0] - r.rigid_motor_angles_rad[0]) < 0.2

@@ -258,3 +258,19 @@ def test_trajectory_ending_out_of_reach_under_load_is_unreachable():
     r = solve_trajectory(prototype(), targets, [0, 10, -15])
     assert r.status == R.UNREACHABLE
     assert "sample 19" in r.message and "no closer than" in r.message
+
+
+def test_trajectory_with_motor_limits_not_centred_on_zero():
+    import math
+
+    import numpy as np
+
+    from inflarm_opt import results as R
+    from inflarm_opt.robot import Robot
+    from inflarm_opt.trajectory import solve_trajectory
+
+    robot = Robot(motor_limits_rad=((0.0, 2 * math.pi), (-math.pi / 2, math.pi / 2), (-2.6, 2.6)))
+    r = solve_trajectory(robot, np.linspace([-0.7, -0.4, 0.5], [-0.6, -0.5, 0.4], 20),
+                         [0, 10, -15])
+    assert r.status == R.SOLVED, r.message
+    assert np.all((r.motor_angles_rad[:, 0] >= 0) & (r.motor_angles_rad[:, 0] <= 2 * math.pi))
