@@ -270,14 +270,18 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm) -
     """
     theta, tau = np.asarray(angle_rad, float), np.asarray(torque_Nm, float)
     M_w = setup.wrinkling_moment_Nm(pressure_kPa)
-    below = tau < M_w
+    below = np.abs(tau) < M_w  # the bench may push either way: the moment is |tau|
     try:
         line = fit_line(theta[below], tau[below], setup.fit == FIT_ORIGIN)
     except ValueError as err:
         raise CharacterizationError(
             f"{int(below.sum())} of {tau.size} points below M_w = {M_w:.4g} Nm: cannot fit"
             f" k ({err})", key=f"pressure {pressure_kPa:g} kPa") from None
-    above = tau[~below]
+    if not line.slope > 0:
+        raise CharacterizationError(
+            f"the fitted stiffness is {line.slope:.4g} Nm/rad: torque must grow with the angle"
+            " (check the signs of displacement and force)", key=f"pressure {pressure_kPa:g} kPa")
+    above = np.abs(tau[~below])
     return PressureEntry(
         pressure_kPa=float(pressure_kPa), k_Nm_per_rad=line.slope,
         sigma_k_Nm_per_rad=line.sigma_slope,

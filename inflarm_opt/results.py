@@ -88,6 +88,7 @@ class PoseResult:
     recommended_pressure_kPa: float | None
     rigid_motor_angles_rad: np.ndarray
     rigid_ee_position_under_load_m: np.ndarray
+    rigid_joint_angles_under_load_rad: np.ndarray
     branch: str
     alternatives: tuple[Alternative, ...]
     verification: object

@@ -171,15 +171,15 @@ def _solver_info(best: _Attempt, attempts, build_s) -> R.SolverInfo:
 
 
 def _rigid_comparison(robot, target, load, motor):
+    """Rigid IK branch nearest ``motor`` (3,), and the loaded arm's joints at it (7,)."""
     branches = kin.rigid_ik(robot, target)
     if not branches:
-        return np.full(3, np.nan), np.full(3, np.nan)
+        return np.full(3, np.nan), np.full(7, np.nan)
     qr = min((qm for _, qm in branches),
              key=lambda qm: float(np.max(np.abs(wrap_angle(qm - motor)))))
     qr = motor + wrap_angle(qr - motor)  # the same turn as the answer, to compare them
     _, q, ok = simulate(robot, qr, load)
-    ee = kin.forward_kinematics(q, kin.flexible_dh(robot)) if ok else np.full(3, np.nan)
-    return qr, ee
+    return qr, q if ok else np.full(7, np.nan)
 
 
 def _result(robot, target, load, sf, status, message, best: _Attempt, alternatives,
@@ -187,7 +187,8 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
     q, p = best.x[:7], float(best.x[P_INDEX])
     moments = statics.link_moments(robot, q)
     qm = statics.motor_angles(q)
-    qr, rigid_ee = _rigid_comparison(robot, target, load, qm)
+    qr, rigid_q = _rigid_comparison(robot, target, load, qm)
+    rigid_ee = kin.forward_kinematics(rigid_q, kin.flexible_dh(robot))
     lo = robot.pressure_range_kPa[0]
     rec = recommended_pressure_kPa(max(best.min_pressure_kPa, lo), robot.tested_pressures_kPa)
     return R.PoseResult(
@@ -200,6 +201,7 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
         min_pressure_kPa=best.min_pressure_kPa, pressure_kPa=p,
         recommended_pressure_kPa=rec if status == R.SOLVED else None,
         rigid_motor_angles_rad=qr, rigid_ee_position_under_load_m=rigid_ee,
+        rigid_joint_angles_under_load_rad=rigid_q,
         branch=best.branch,
         alternatives=tuple(R.Alternative(a.branch, statics.motor_angles(a.x[:7]),
                                          a.min_pressure_kPa) for a in alternatives),

@@ -6,7 +6,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from .. import kinematics as kin
-from ..nlp.forward import simulate
 from ..robot import Robot
 
 
@@ -55,7 +54,7 @@ def plot_pose(result, robot: Robot, axes=None):
     target = np.asarray(result.target_m)
     zero = np.zeros(4)
     qr = np.asarray(result.rigid_motor_angles_rad)
-    _, q_rigid_loaded, _ = simulate(robot, qr, result.load_N)
+    q_rigid_loaded = np.asarray(result.rigid_joint_angles_under_load_rad)
     q_comp = kin.assemble_joints(result.motor_angles_rad, result.spring_angles_rad)
     panels = (
         ("rigid IK (uncompensated)", [(kin.assemble_joints(qr, zero), "no load", "--", "grey"),

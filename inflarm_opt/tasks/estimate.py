@@ -164,6 +164,9 @@ def _reading_or_log(sec: Section) -> dict:
 
 def parse_estimate(sec: Section) -> EstimateTask:
     torque_sigma, angle_sigma = _noise(sec)
+    if _flag(sec, "shared_load") and not sec.has("log_csv"):
+        raise sec.error("shared_load", "needs a log_csv of readings: one reading alone has"
+                                       " no least-squares form")
     return EstimateTask(
         pressure_kPa=sec.number("pressure_kPa", positive=True),
         max_condition_number=sec.number("max_condition_number", MAX_CONDITION_NUMBER,
