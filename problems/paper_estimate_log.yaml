@@ -1,6 +1,6 @@
 # A SYNTHETIC motor log (3000 readings, 30 s at 100 Hz) of the article's prototype at 50 kPa
 # under a time-varying load around [0, 10, -15] N, with sensor noise; made by
-# scripts/make_estimation_log.py. The elbow nearly straightens twice (unobservable readings)
+# scripts/make_estimation_log.py. The elbow nearly straightens once (unobservable readings)
 # and the load's peaks exceed M_w(50 kPa) on link 1 for a while (outside validity).
 robot:
   link_length_m: 0.6
