@@ -15,9 +15,7 @@ skipped. Rows with the same pressure form one test.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -32,7 +30,7 @@ from ..characterize import (
 from ..errors import TaskError
 from ..link import SHEAR_COEFFICIENT_THIN_TUBE
 from ..robot import WRINKLING_COEFFICIENTS
-from .fields import Section, load_yaml
+from .fields import Section, load_yaml, read_csv
 
 HEADERS = {
     ("pressure_kPa", "displacement_m", "force_N"): "displacement_force",
@@ -72,18 +70,6 @@ class CharacterizationSetup:
     data_source: str  # the CSV path, or the set-up file for a table
 
 
-def _cell(text: str, source: str, line: int, column: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise TaskError(f"column {column}: not a number: {text.strip()!r}", source,
-                        f"line {line}") from None
-    if not math.isfinite(v):
-        raise TaskError(f"column {column}: must be finite, got {text.strip()}", source,
-                        f"line {line}")
-    return v
-
-
 def read_bench_csv(path, lever_arm_m: float) -> BenchData:
     """Read a bench CSV into angle/torque points (small-angle conversion for v_UR and F).
 
@@ -94,34 +80,11 @@ def read_bench_csv(path, lever_arm_m: float) -> BenchData:
         non-numeric or non-finite cells, non-positive pressures, no data rows.
     """
     source = str(path)
-    try:
-        lines = Path(path).read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as e:
-        raise TaskError(f"cannot read file ({e.__class__.__name__})", source) from None
-    header, rows = None, []
-    for n, raw in enumerate(lines, start=1):
-        text = raw.strip()
-        if not text or text.startswith("#"):
-            continue
-        cells = [c.strip() for c in text.split(",")]
-        if header is None:
-            if tuple(cells) not in HEADERS:
-                raise TaskError(f"bad header {text!r}; expected one of: "
-                                + " or ".join(",".join(h) for h in HEADERS), source, f"line {n}")
-            header = tuple(cells)
-            continue
-        if len(cells) != 3:
-            raise TaskError(f"row has {len(cells)} cell(s), expected 3 ({','.join(header)})",
-                            source, f"line {n}")
-        row = [_cell(c, source, n, name) for c, name in zip(cells, header)]
+    header, numbers, rows = read_csv(path, tuple(HEADERS))
+    for n, row in zip(numbers, rows):
         if not row[0] > 0:
             raise TaskError(f"column pressure_kPa: must be positive, got {row[0]:g}", source,
                             f"line {n}")
-        rows.append(row)
-    if header is None:
-        raise TaskError("no header line (and no data)", source)
-    if not rows:
-        raise TaskError("no data rows after the header", source)
     a = np.array(rows)
     kind = HEADERS[header]
     x, y = (to_angle_torque(a[:, 1], a[:, 2], lever_arm_m) if kind == "displacement_force"

@@ -35,7 +35,7 @@ import numpy as np
 
 from ..errors import TaskError
 from ..estimation import MAX_CONDITION_NUMBER
-from .fields import Section
+from .fields import Section, read_csv
 
 LOG_COLUMNS = ("time_s", "yaw_deg", "shoulder_deg", "elbow_deg",
                "yaw_torque_Nm", "shoulder_torque_Nm", "elbow_torque_Nm")
@@ -64,22 +64,6 @@ class EstimateTask:
         return self.times_s is not None
 
 
-def _cells(line: str) -> list[str]:
-    return [c.strip() for c in line.split(",")]
-
-
-def _number(cell, path, lineno, col, name):
-    try:
-        v = float(cell)
-    except ValueError:
-        raise TaskError(f"column {col + 1} ({name}): not a number: {cell!r}", str(path),
-                        f"line {lineno}") from None
-    if not math.isfinite(v):
-        raise TaskError(f"column {col + 1} ({name}): must be finite, got {cell!r}", str(path),
-                        f"line {lineno}")
-    return v
-
-
 def read_csv_table(path, columns) -> np.ndarray:
     """Rows of numbers under an exact header; '#' lines and blank lines are skipped.
 
@@ -88,30 +72,11 @@ def read_csv_table(path, columns) -> np.ndarray:
     TaskError
         Naming the file and the line (1-based, as an editor counts) of the first problem.
     """
-    path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as e:
-        raise TaskError(f"cannot read file ({e.__class__.__name__})", str(path)) from None
-    body = [(i + 1, ln) for i, ln in enumerate(lines) if ln.strip() and not ln.startswith("#")]
-    if not body:
-        raise TaskError(f"no header: the first line must be {','.join(columns)}", str(path))
-    lineno, head = body[0]
-    if tuple(_cells(head)) != tuple(columns):
-        raise TaskError(f"bad header {head.strip()!r}: expected {','.join(columns)}", str(path),
-                        f"line {lineno}")
-    if len(body) == 1:
-        raise TaskError("no data rows after the header", str(path))
-    rows = []
-    for lineno, ln in body[1:]:
-        cells = _cells(ln)
-        if len(cells) != len(columns):
-            raise TaskError(f"expected {len(columns)} values, got {len(cells)}", str(path),
-                            f"line {lineno}")
-        rows.append([_number(c, path, lineno, j, columns[j]) for j, c in enumerate(cells)])
-        if len(rows) > 1 and rows[-1][0] < rows[-2][0]:
-            raise TaskError(f"time_s goes back ({rows[-1][0]} after {rows[-2][0]})", str(path),
-                            f"line {lineno}")
+    _, numbers, rows = read_csv(path, (tuple(columns),))
+    for i in range(1, len(rows)):
+        if rows[i][0] < rows[i - 1][0]:
+            raise TaskError(f"time_s goes back ({rows[i][0]} after {rows[i - 1][0]})", str(path),
+                            f"line {numbers[i]}")
     return np.array(rows)
 
 

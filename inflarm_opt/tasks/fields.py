@@ -194,3 +194,64 @@ class Section:
         if not p.is_file():
             raise self.error(key, f"file not found: {p}")
         return p
+
+
+def _csv_number(text: str, source: str, line: int, column: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise TaskError(f"column {column}: not a number: {text!r}", source,
+                        f"line {line}") from None
+    if not math.isfinite(v) or abs(v) > MAX_MAGNITUDE:
+        raise TaskError(f"column {column}: must be finite and at most {MAX_MAGNITUDE:g} in"
+                        f" magnitude, got {text}", source, f"line {line}")
+    return v
+
+
+def read_csv(path, headers) -> tuple[tuple[str, ...], list[int], list[list[float]]]:
+    """A numeric CSV under one of the accepted ``headers`` (tuples of column names).
+
+    Lines that are blank or start with '#' (after spaces) are skipped; a UTF-8 byte-order mark
+    is allowed. Returns (header, line numbers, rows).
+
+    Raises
+    ------
+    TaskError
+        Naming the file and the line (1-based, as an editor counts) of the first problem:
+        unreadable file, bad header, short or long rows, non-numeric or non-finite cells.
+    """
+    source = str(path)
+    if Path(path).is_dir():
+        raise TaskError("is a folder, not a CSV file", source)
+    try:
+        lines = Path(path).read_text(encoding="utf-8-sig").splitlines()
+    except FileNotFoundError:
+        raise TaskError("file not found", source) from None
+    except UnicodeDecodeError:
+        raise TaskError("not a UTF-8 text file", source) from None
+    except OSError as e:
+        raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
+                        source) from None
+    header, numbers, rows = None, [], []
+    for n, raw in enumerate(lines, start=1):
+        text = raw.strip()
+        if not text or text.startswith("#"):
+            continue
+        cells = [c.strip() for c in text.split(",")]
+        if header is None:
+            if tuple(cells) not in headers:
+                raise TaskError(f"bad header {text!r}; expected "
+                                + " or ".join(",".join(h) for h in headers), source, f"line {n}")
+            header = tuple(cells)
+            continue
+        if len(cells) != len(header):
+            raise TaskError(f"row has {len(cells)} value(s), expected {len(header)}"
+                            f" ({','.join(header)})", source, f"line {n}")
+        rows.append([_csv_number(c, source, n, name) for c, name in zip(cells, header)])
+        numbers.append(n)
+    if header is None:
+        raise TaskError("no header line: expected " + " or ".join(",".join(h) for h in headers),
+                        source)
+    if not rows:
+        raise TaskError("no data rows after the header", source)
+    return header, numbers, rows
