@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .errors import TaskError
+
 #: M_w = c * p * r^3 for each named criterion (MODEL.md, "Wrinkling limit").
 WRINKLING_COEFFICIENTS = {
     "article": math.pi**2 / 4.0,  # Wielgosz et al., the article's eq. 3
@@ -51,13 +53,13 @@ class Link:
         for name in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+                raise TaskError(f"must be a positive finite number, got {v!r}", key=name)
         if not self.hinge_offset_m < self.length_m:
-            raise ValueError("hinge_offset_m must be inside the link (less than length_m)")
+            raise TaskError("must be inside the link (less than length_m)", key="hinge_offset_m")
         k = self.stiffness_Nm_per_rad
         k = (k, k) if isinstance(k, (int, float)) else tuple(float(x) for x in k)
         if len(k) != 2 or not all(math.isfinite(x) and x > 0 for x in k):
-            raise ValueError("stiffness_Nm_per_rad must be two positive finite numbers")
+            raise TaskError("must be two positive finite numbers", key="stiffness_Nm_per_rad")
         object.__setattr__(self, "stiffness_Nm_per_rad", k)
 
     @property
@@ -93,26 +95,27 @@ class Robot:
 
     def __post_init__(self):
         if len(self.links) != 2:
-            raise ValueError("the arm has exactly two links")
+            raise TaskError("the arm has exactly two links", key="links")
         lo, hi = (float(x) for x in self.pressure_range_kPa)
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
-            raise ValueError("pressure_range_kPa must be [low, high] with 0 <= low < high")
+            raise TaskError("must be [low, high] with 0 <= low < high", key="pressure_range_kPa")
         object.__setattr__(self, "pressure_range_kPa", (lo, hi))
         tested = self.tested_pressures_kPa
         if tested is None:
             tested = tuple(x for x in PROTOTYPE_TESTED_PRESSURES_KPA if lo <= x <= hi)
         tested = tuple(sorted(float(x) for x in tested))
+        if not all(math.isfinite(x) and x > 0 for x in tested):
+            raise TaskError("must be positive finite numbers", key="tested_pressures_kPa")
         if not all(lo <= x <= hi for x in tested):
-            raise ValueError("tested_pressures_kPa must lie inside pressure_range_kPa")
+            raise TaskError("must lie inside pressure_range_kPa", key="tested_pressures_kPa")
         object.__setattr__(self, "tested_pressures_kPa", tested)
         if self.wrinkling_criterion not in WRINKLING_COEFFICIENTS:
-            raise ValueError(
-                f"wrinkling_criterion must be one of {sorted(WRINKLING_COEFFICIENTS)}"
-            )
+            raise TaskError(f"must be one of {sorted(WRINKLING_COEFFICIENTS)}",
+                            key="wrinkling_criterion")
         if self.motor_limits_rad is not None:
             lims = tuple((float(a), float(b)) for a, b in self.motor_limits_rad)
             if len(lims) != 3 or any(not a < b for a, b in lims):
-                raise ValueError("motor_limits_rad must be three [low, high] pairs, low < high")
+                raise TaskError("must be three [low, high] pairs, low < high", key="motor_limits_rad")
             object.__setattr__(self, "motor_limits_rad", lims)
 
     @property

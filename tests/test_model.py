@@ -167,3 +167,16 @@ def test_batched_numpy_model_equals_one_pose_at_a_time(robot, rng):
         np.testing.assert_allclose(res[i], statics.equilibrium_residual(robot, Q[i], F[i]),
                                    atol=1e-13)
         np.testing.assert_allclose(M[i], statics.link_moments(robot, Q[i]), atol=1e-13)
+
+
+def test_robot_in_code_rejects_bad_values_with_the_key():
+    from inflarm_opt.errors import TaskError
+
+    with pytest.raises(TaskError, match="radius_m"):
+        Link(radius_m=-0.05)
+    with pytest.raises(TaskError, match="hinge_offset_m"):
+        Link(length_m=0.02)
+    with pytest.raises(TaskError, match="tested_pressures_kPa"):
+        Robot(pressure_range_kPa=(10.0, 30.0), tested_pressures_kPa=(20.0, 40.0))
+    assert Link(stiffness_Nm_per_rad=150.0).stiffness_Nm_per_rad == (150.0, 150.0)
+    assert Robot(pressure_range_kPa=(10.0, 30.0)).tested_pressures_kPa == (10.0, 20.0, 30.0)
