@@ -127,6 +127,9 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     load_N : (3,) force the environment applies to the EE, N.
     safety_factor : float >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
     initial_guess : (7,) or (8,) optional warm start (joint angles, and pressure in kPa).
+        Solved first; when its answer verifies it is returned alone (the branch of the guess,
+        no alternatives listed), as a controller re-solving nearby targets wants. Otherwise
+        every rigid IK branch is tried as without a guess.
     max_iter : IPOPT's iteration cap per branch solve.
 
     Returns
@@ -146,6 +149,10 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                        f"target is {dist:.4f} m from the shoulder; the arm reaches"
                        f" {abs(robot.links[0].length_m - robot.links[1].length_m):.4f}"
                        f" to {robot.reach_m:.4f} m", [], build_s)
+    if initial_guess is not None:  # warm start: stay on the guess's branch when it verifies
+        first, good = _run(nlp, robot, seeds[:1], target, load, safety_factor)
+        if good:
+            return _solved(robot, target, load, safety_factor, good, first, build_s)
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:
         return _solved(robot, target, load, safety_factor, _distinct(good), attempts, build_s)
