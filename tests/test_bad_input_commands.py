@@ -112,27 +112,12 @@ GOOD_BENCH = ["10,0.005,0.9", "10,0.01,1.8", "10,0.015,2.7",
               "20,0.005,0.9", "20,0.01,1.8", "20,0.015,2.7"]
 
 
-# --- known product faults (strict xfail: a fix turns them into failures to un-mark) ----------
-XF_POINTS_BIG_INT = ("tasks/trajectory._points calls math.isfinite on a 401-digit YAML int:"
-                     " OverflowError escapes as exit 3 'internal error'")
-XF_POINTS_CAP = ("tasks/trajectory._points skips fields.MAX_MAGNITUDE (1e12) that vector()"
-                 " applies: the row is accepted and the run ends with exit 1 (unreachable)")
-XF_POINTS_CAP_1E300 = ("tasks/trajectory._points skips fields.MAX_MAGNITUDE: the path length"
-                       " overflows and the message is 'targets_m: must be finite numbers'"
-                       " (exit 2 but neither the file nor task.waypoints_m named)")
-XF_FOLDER = ("tasks/fields.Section.file says 'file not found' for a path that is a folder"
-             " (exit 2, key named, but the reason is wrong; read_csv says 'is a folder')")
-XF_COMPARE_PRESSURE = ("compare does not check task.pressure_kPa against the robot's pressure"
-                       " range (estimate refuses 70 kPa with exit 2); compare answers, exit 0")
-
-
 # --- the battery -------------------------------------------------------------------------------
-def case(fault, command, files, where, *needles, xfail=None):
+def case(fault, command, files, where, *needles):
     """One broken input: ``files`` maps names to text (the first is the argument; None makes a
     folder); the message must name ``where`` (a file) and contain every needle."""
     p = (command, files, where, needles)
-    marks = () if xfail is None else pytest.mark.xfail(strict=True, reason=xfail)
-    return pytest.param(*p, id=f"{command}-{fault}", marks=marks)
+    return pytest.param(*p, id=f"{command}-{fault}")
 
 
 T, E, C, K = "trajectory", "estimate", "characterize", "compare"
@@ -164,12 +149,12 @@ BROKEN = [
     case("waypoint 1e400", T, {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [1e400, 0, 0]]")},
          TY, "task.waypoints_m[1]"),
     case("waypoint 1e300", T, {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [1e300, 0, 0]]")},
-         TY, "task.waypoints_m[1]", xfail=XF_POINTS_CAP_1E300),
+         TY, "task.waypoints_m[1]"),
     case("waypoint 1e13", T, {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [1e13, 0, 0]]")},
-         TY, "task.waypoints_m[1]", xfail=XF_POINTS_CAP),
+         TY, "task.waypoints_m[1]"),
     case("waypoint 400-digit int", T,
          {TY: traj_w(waypoints_m=f"[[0.9, -0.3, 0.3], [{HUGE_INT}, 0, 0]]")}, TY,
-         "task.waypoints_m[1]", xfail=XF_POINTS_BIG_INT),
+         "task.waypoints_m[1]"),
     case("start 1e400", T, {TY: traj(start_m="[1e400, 0, 0]")}, TY, "task.start_m[0]"),
     case("start 1e13", T, {TY: traj(start_m="[1e13, 0, 0]")}, TY, "task.start_m[0]"),
     # trajectory: the samples
@@ -203,10 +188,10 @@ BROKEN = [
     case("load 1e400", T, {TY: traj(load_N="[0, 1e400, -15]")}, TY, "task.load_N[1]"),
     case("loads_N 400-digit int", T,
          {TY: traj(load_N=None, loads_N=f"[[0, 10, -15], [0, {HUGE_INT}, -15], [0, 10, -15]]")},
-         TY, "task.loads_N[1]", xfail=XF_POINTS_BIG_INT),
+         TY, "task.loads_N[1]"),
     case("loads_N 1e13", T,
          {TY: traj(load_N=None, loads_N="[[0, 10, -15], [0, 1e13, -15], [0, 10, -15]]")}, TY,
-         "task.loads_N[1]", xfail=XF_POINTS_CAP),
+         "task.loads_N[1]"),
     case("load_N 1e13", T, {TY: traj(load_N="[0, 1e13, -15]")}, TY, "task.load_N[1]"),
     case("safety factor below 1", T, {TY: traj(safety_factor="0.5")}, TY, "task.safety_factor"),
     case("unknown key", T, {TY: traj(sampels="3")}, TY, "task.sampels"),
@@ -246,8 +231,7 @@ BROKEN = [
          "duplicate key 'pressure_kPa'"),
     # estimate: the log CSV
     case("log missing file", E, {TY: est_log()}, TY, "task.log_csv"),
-    case("log is a folder", E, {TY: est_log(), CSV: None}, TY, "task.log_csv", "folder",
-         xfail=XF_FOLDER),
+    case("log is a folder", E, {TY: est_log(), CSV: None}, TY, "task.log_csv", "folder"),
     case("log_csv not a string", E, {TY: est_log(log_csv="42")}, TY, "task.log_csv"),
     case("log bad header", E, {TY: est_log(), CSV: log(row(0), header="t,a,b,c,d,e,f\n")}, CSV,
          "line 2"),
@@ -348,7 +332,7 @@ BROKEN = [
     case("estimate shared load", K, {TY: est_log(shared_load="true"), CSV: log(row(0), row(1))},
          TY, "task.shared_load"),
     case("estimate pressure above range", K, {TY: est(pressure_kPa="70")}, TY,
-         "task.pressure_kPa", xfail=XF_COMPARE_PRESSURE),
+         "task.pressure_kPa"),
     case("pose target 1e400", K,
          {TY: block({"kind": "pose", "target_m": "[1e400, 0, 0]", "load_N": "[0, 0, 0]"})}, TY,
          "task.target_m[0]"),

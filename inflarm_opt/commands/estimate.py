@@ -11,7 +11,6 @@ from dataclasses import fields
 import numpy as np
 
 from .. import io
-from ..errors import TaskError
 from ..estimation import (
     VERIFY_MODES,
     EstimateBatch,
@@ -179,10 +178,6 @@ def _solve(task, args):
 def run(args) -> int:
     task = read_task(args, ["estimate"])
     s = task.spec
-    lo, hi = task.robot.pressure_range_kPa
-    if not lo <= s.pressure_kPa <= hi:
-        raise TaskError(f"{s.pressure_kPa:g} kPa is outside the robot's pressure range"
-                        f" [{lo:g}, {hi:g}] kPa", source=task.source, key="task.pressure_kPa")
     r = _solve(task, args)
     shared = s.shared_load
     batch = r.estimates if (shared or s.is_log) else None

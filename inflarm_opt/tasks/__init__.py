@@ -77,6 +77,9 @@ def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
                         source, "task.kind")
     allowed, required, parser = KINDS[kind]
     spec = parser(Section(task, source, "task", allowed, required))
+    misfit = spec.check_robot(robot) if hasattr(spec, "check_robot") else None
+    if misfit is not None:  # a task that the (possibly overridden) robot cannot run
+        raise TaskError(misfit[1], source, f"task.{misfit[0]}")
     return Task(robot=robot, kind=kind, spec=spec, source=source)
 
 

@@ -63,6 +63,14 @@ class EstimateTask:
     def is_log(self) -> bool:
         return self.times_s is not None
 
+    def check_robot(self, robot) -> tuple[str, str] | None:
+        """(key, reason) when the task does not fit the robot, else None."""
+        lo, hi = robot.pressure_range_kPa
+        if not lo <= self.pressure_kPa <= hi:
+            return "pressure_kPa", (f"{self.pressure_kPa:g} kPa is outside the robot's pressure"
+                                    f" range [{lo:g}, {hi:g}] kPa")
+        return None
+
 
 def read_csv_table(path, columns) -> np.ndarray:
     """Rows of numbers under an exact header; '#' lines and blank lines are skipped.

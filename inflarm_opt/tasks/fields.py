@@ -164,6 +164,20 @@ class Section:
         return tuple(self._check_number(x, key, i, positive, minimum, None, False)
                      for i, x in enumerate(v))
 
+    def rows(self, key, width, min_rows=1):
+        """A list of rows of ``width`` finite numbers (errors name ``key[i][j]``)."""
+        rows = self.data[key]
+        if not isinstance(rows, list) or len(rows) < min_rows:
+            raise self.error(key, f"must be a list of at least {min_rows} rows of {width}"
+                                  " numbers")
+        out = []
+        for i, row in enumerate(rows):
+            if not isinstance(row, list) or len(row) != width:
+                raise self.error(key, f"must be a list of {width} numbers, got {row!r}", i)
+            out.append([self._check_number(v, key, f"{i}][{j}", False, None, None, False)
+                        for j, v in enumerate(row)])
+        return out
+
     def string(self, key, choices=None, default=MISSING) -> str:
         if key not in self.data:
             if default is MISSING:
@@ -191,6 +205,8 @@ class Section:
         """A path relative to the task file's folder, which must exist."""
         rel = self.string(key)
         p = (Path(self.source).parent / rel) if not Path(rel).is_absolute() else Path(rel)
+        if p.is_dir():
+            raise self.error(key, f"is a folder, not a file: {p}")
         if not p.is_file():
             raise self.error(key, f"file not found: {p}")
         return p

@@ -64,16 +64,7 @@ def resample_polyline(waypoints, samples: int) -> np.ndarray:
 
 def _points(sec: Section, key: str) -> np.ndarray:
     """A list of [x, y, z] rows; errors name the row, e.g. ``task.waypoints_m[2]``."""
-    rows = sec.data[key]
-    if not isinstance(rows, list) or len(rows) < 2:
-        raise sec.error(key, "must be a list of at least two [x, y, z] rows")
-    for i, row in enumerate(rows):
-        if not isinstance(row, list) or len(row) != 3:
-            raise sec.error(key, f"must be a list of 3 numbers, got {row!r}", i)
-        for j, v in enumerate(row):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise sec.error(key, f"entry {j} must be a finite number, got {v!r}", i)
-    return np.array(rows, dtype=float)
+    return np.array(sec.rows(key, 3, min_rows=2), dtype=float)
 
 
 def _path(sec: Section) -> tuple[np.ndarray, str]:
