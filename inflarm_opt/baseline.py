@@ -54,10 +54,6 @@ def _finite(v, shape, name) -> np.ndarray:
     return a
 
 
-def _wrap(a):
-    return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
-
-
 @dataclass(frozen=True)
 class FixedPointOptions:
     """Settings of the spring fixed point (article Fig. 5).
@@ -283,7 +279,7 @@ def rigid_start(robot: Robot, point_m, near_rad=None):
     branches = [qm for _, qm in kin.rigid_ik(robot, point_m)]
     if not branches or near_rad is None or not np.all(np.isfinite(near_rad)):
         return branches[0] if branches else None
-    return min(branches, key=lambda qm: float(np.max(np.abs(_wrap(qm - near_rad)))))
+    return min(branches, key=lambda qm: float(np.max(np.abs(kin.wrap_angle(qm - near_rad)))))
 
 
 @dataclass(frozen=True)
@@ -401,7 +397,7 @@ def _result(run: _Run, targets, loads, qm0, rows, status, message, t0) -> CLIKRe
     qm, qk, x = np.full((n, 3), np.nan), np.full((n, 4), np.nan), np.full((n, 3), np.nan)
     for i, (fp, xi) in enumerate(rows):
         m = fp.motor_angles_rad
-        qm[i] = _wrap(m) if run.robot.motor_limits_rad is None else m
+        qm[i] = kin.wrap_angle(m) if run.robot.motor_limits_rad is None else m
         qk[i], x[i] = fp.spring_angles_rad, xi
     h = run.hist
     return CLIKResult(

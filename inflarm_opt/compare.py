@@ -20,6 +20,7 @@ import numpy as np
 from . import baseline as bl
 from . import kinematics as kin
 from . import statics
+from .kinematics import wrap_angle
 from .results import jsonable
 from .robot import Robot
 
@@ -94,11 +95,6 @@ class Comparison:
         return {"kind": self.kind, "ok": self.ok, "settings": jsonable(self.settings),
                 "methods": [m.to_dict() for m in self.methods],
                 "agreement": jsonable(self.agreement), "baseline_runs": runs}
-
-
-def wrap_angle(a):
-    """Angles to [-pi, pi)."""
-    return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
 
 
 def _max_abs(v) -> float:

@@ -13,9 +13,22 @@ import numpy as np
 
 from . import results as R
 from .errors import TaskError
-from .estimation import (ANSWERED, MAX_CONDITION_NUMBER, NOT_CONVERGED, OUTSIDE_VALIDITY,
-                         SOLVED, UNOBSERVABLE, EstimateBatch, _as_readings, _assemble,
-                         _condition, _evaluate, _matrices, estimate_batch, reading_result)
+from .estimation import (
+    ANSWERED,
+    MAX_CONDITION_NUMBER,
+    NOT_CONVERGED,
+    OUTSIDE_VALIDITY,
+    SOLVED,
+    UNOBSERVABLE,
+    EstimateBatch,
+    _as_readings,
+    _assemble,
+    _condition,
+    _evaluate,
+    _matrices,
+    estimate_batch,
+    reading_result,
+)
 from .nlp import estimation as nlp
 from .robot import Robot
 

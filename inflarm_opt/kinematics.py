@@ -202,8 +202,9 @@ def assemble_joints(motor, spring):
     return np.stack(np.broadcast_arrays(*parts), axis=-1)
 
 
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
+def wrap_angle(a):
+    """Angles to [-pi, pi) (floats or arrays)."""
+    return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
 
 
 def rigid_ik(robot: Robot, target) -> list[tuple[str, np.ndarray]]:
@@ -227,5 +228,5 @@ def rigid_ik(robot: Robot, target) -> list[tuple[str, np.ndarray]]:
         for elbow, sign in (("up", -1.0), ("down", 1.0)):
             t3 = sign * math.acos(c3)
             t2 = math.atan2(z, r) - math.atan2(l2 * math.sin(t3), l1 + l2 * math.cos(t3))
-            out.append((f"shoulder {side}, elbow {elbow}", np.array([_wrap(yaw_i), _wrap(t2), t3])))
+            out.append((f"shoulder {side}, elbow {elbow}", np.array([float(wrap_angle(yaw_i)), float(wrap_angle(t2)), t3])))
     return out

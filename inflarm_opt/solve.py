@@ -18,6 +18,7 @@ from . import kinematics as kin
 from . import results as R
 from . import statics
 from .errors import TaskError
+from .kinematics import wrap_angle
 from .link import recommended_pressure_kPa
 from .nlp.forward import simulate
 from .nlp.pose import DEFAULT_MAX_ITER, P_INDEX, build_pose_nlp
@@ -41,11 +42,6 @@ class _Attempt:
     verification: Verification
     min_pressure_kPa: float
     wall_s: float
-
-
-def wrap_angle(a):
-    """Angles to [-pi, pi)."""
-    return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
 
 
 def into_limits(motor_rad, limits):

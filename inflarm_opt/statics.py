@@ -26,7 +26,8 @@ def load_torques(J, force_N):
     return np.einsum("...ij,...i->...j", J[..., :3, :], f)
 
 
-def _select(v, idx):
+def select(v, idx):
+    """Entries ``idx`` of the last axis (numpy) or of a CasADi column."""
     if isinstance(v, (ca.SX, ca.MX)):
         return ca.vertcat(*[v[i] for i in idx])
     return np.asarray(v)[..., list(idx)]
@@ -34,12 +35,12 @@ def _select(v, idx):
 
 def spring_angles(q):
     """The four spring angles of a 7-vector q."""
-    return _select(q, kin.SPRING_JOINTS)
+    return select(q, kin.SPRING_JOINTS)
 
 
 def motor_angles(q):
     """The three motor angles of a 7-vector q."""
-    return _select(q, kin.MOTOR_JOINTS)
+    return select(q, kin.MOTOR_JOINTS)
 
 
 def spring_torques(robot: Robot, q):
@@ -54,13 +55,13 @@ def spring_torques(robot: Robot, q):
 def equilibrium_residual(robot: Robot, q, force_N):
     """k q_k - J_k(q)^T f_e (4,), Nm: zero when the springs balance the load."""
     J = kin.geometric_jacobian(q, kin.flexible_dh(robot))
-    return spring_torques(robot, q) - _select(load_torques(J, force_N), kin.SPRING_JOINTS)
+    return spring_torques(robot, q) - select(load_torques(J, force_N), kin.SPRING_JOINTS)
 
 
 def motor_load_torques(robot: Robot, q, force_N):
     """tau_m = J_m^T gamma_e (3,), Nm: the load torques that the motors hold."""
     J = kin.geometric_jacobian(q, kin.flexible_dh(robot))
-    return _select(load_torques(J, force_N), kin.MOTOR_JOINTS)
+    return select(load_torques(J, force_N), kin.MOTOR_JOINTS)
 
 
 def link_moments_squared(robot: Robot, q):

@@ -25,6 +25,7 @@ from . import kinematics as kin
 from . import results as R
 from . import statics
 from .errors import TaskError
+from .kinematics import wrap_angle
 from .link import min_pressure_kPa, recommended_pressure_kPa
 from .nlp.reach import closest_distance_m
 from .nlp.trajectory import (
@@ -36,7 +37,7 @@ from .nlp.trajectory import (
     unpack,
 )
 from .robot import Robot
-from .solve import UNREACHABLE_UNDER_LOAD_M, solve_pose, wrap_angle
+from .solve import UNREACHABLE_UNDER_LOAD_M, solve_pose
 from .verify import ATOL_BOUND, Verification, verify_poses
 
 #: A motor step between neighbours above this many times the median step (and above

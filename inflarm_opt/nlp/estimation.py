@@ -50,10 +50,6 @@ NEWTON_MAX_ITER = 30
 GUESS_REGULARIZATION_M2 = 1e-9
 
 
-def _pick(v, idx):
-    return ca.vertcat(*[v[i] for i in idx])
-
-
 def _columns(J, idx):
     return ca.horzcat(*[J[:3, i] for i in idx])
 
@@ -63,8 +59,8 @@ def _residual_expr(robot: Robot, x, par):
     q = kin.assemble_joints(par[:3], x[3:])
     J = kin.geometric_jacobian(q, kin.flexible_dh(robot))
     tau = statics.load_torques(J, x[:3])
-    return ca.vertcat(_pick(tau, kin.MOTOR_JOINTS) - par[3:],
-                      statics.spring_torques(robot, q) - _pick(tau, kin.SPRING_JOINTS))
+    return ca.vertcat(statics.select(tau, kin.MOTOR_JOINTS) - par[3:],
+                      statics.spring_torques(robot, q) - statics.select(tau, kin.SPRING_JOINTS))
 
 
 def _fixed_point_expr(robot: Robot, par, steps: int):
