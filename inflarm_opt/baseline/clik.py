@@ -1,79 +1,30 @@
-"""The article's iterative algorithms, on the same kinematics as the NLPs (the baseline).
-
-* **Fixed point** (article Fig. 5): start with q_k = 0; build J(q_m, q_k); take f_e from the
-  motor torques (tau_m = J_m^T f_e, 3x3, mu_e = 0) or the known load; q_k = J_k^T f_e / k;
-  repeat until q_k stops changing. :func:`estimate_fixed_point`, :func:`spring_fixed_point`.
-* **CLIK** (article Fig. 6, eqs. 8-9): q_m' = J_m^# (v_d + K e), J^# = J^T (J J^T)^-1 the right
-  pseudo-inverse of the full 6x7 Jacobian (``mode="6d"``, angular parts of v_d and e zero) or
-  of the 3x7 linear one (``mode="position"``), J_m^# its motor rows; explicit Euler steps; at
-  each step q_k by the fixed point (warm-started), then x_e by forward kinematics of the full q.
-  :func:`clik_pose`, :func:`clik_path`.
-
-Evaluations go through :mod:`inflarm_opt.kinematics` in numpy (``backend="casadi"`` evaluates
-the same expressions compiled by :func:`inflarm_opt.nlp.common.symbolic_arm`). A fixed point
-that does not converge and a CLIK that does not reach its target return that status; they are
-never reported as solutions. Fixed-point statuses: converged, diverged (a spring angle beyond
-``divergence_rad`` or not finite), max_iterations, singular (J_m^T not invertible). CLIK
-statuses: reached, not_reached (step cap, singular J J^T, or out of reach), diverged (tracking
-error beyond ``divergence_m``), fixed_point_failed (the inner fixed point at some step).
-"""
+"""The article's elastostatic CLIK (Fig. 6, eqs. 8-9), with the fixed point inside."""
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import kinematics as kin
-from .results import jsonable
-from .robot import Robot
-
-CONVERGED, DIVERGED, MAX_ITERATIONS, SINGULAR = "converged", "diverged", "max_iterations", \
-    "singular"
-REACHED, NOT_REACHED, FIXED_POINT_FAILED = "reached", "not_reached", "fixed_point_failed"
-BACKENDS = ("numpy", "casadi")
-MODES = ("6d", "position")
-#: CLIK gain K (1/s) per mode when none is given (see :class:`CLIKOptions`).
-DEFAULT_GAIN_PER_S = {"6d": 5.0, "position": 50.0}
-#: A linear system with a larger condition number than this is treated as singular.
-MAX_CONDITION = 1e12
-_M, _K = list(kin.MOTOR_JOINTS), list(kin.SPRING_JOINTS)
-
-
-def _check(ok, name, value, what):
-    if not ok:
-        raise ValueError(f"{name} must be {what}, got {value!r}")
-
-
-def _finite(v, shape, name) -> np.ndarray:
-    a = np.array(v, dtype=float)
-    _check(a.shape == shape and bool(np.all(np.isfinite(a))), name, v,
-           f"{shape[0]} finite numbers")
-    return a
-
-
-@dataclass(frozen=True)
-class FixedPointOptions:
-    """Settings of the spring fixed point (article Fig. 5).
-
-    tolerance_rad : stop when no spring angle changes by more than this in one pass (1e-12).
-    max_iterations : give up with status ``max_iterations`` after this many passes (500).
-    divergence_rad : a spring angle beyond this is status ``diverged`` (pi: hinge folded back).
-    backend : ``"numpy"`` (the model functions, default) or ``"casadi"`` (the same, compiled).
-    """
-
-    tolerance_rad: float = 1e-12
-    max_iterations: int = 500
-    divergence_rad: float = math.pi
-    backend: str = "numpy"
-
-    def __post_init__(self):
-        _check(self.tolerance_rad > 0, "tolerance_rad", self.tolerance_rad, "positive")
-        _check(int(self.max_iterations) >= 1, "max_iterations", self.max_iterations, ">= 1")
-        _check(self.divergence_rad > 0, "divergence_rad", self.divergence_rad, "positive")
-        _check(self.backend in BACKENDS, "backend", self.backend, f"one of {BACKENDS}")
+from .. import kinematics as kin
+from ..robot import Robot
+from .common import (
+    _M,
+    DEFAULT_GAIN_PER_S,
+    DIVERGED,
+    FIXED_POINT_FAILED,
+    MAX_CONDITION,
+    MODES,
+    NOT_REACHED,
+    REACHED,
+    Evaluator,
+    FixedPointOptions,
+    _check,
+    _to_dict,
+)
+from .fixed_point import FixedPointResult, estimate_fixed_point, spring_fixed_point
 
 
 @dataclass(frozen=True)
@@ -126,151 +77,6 @@ class CLIKOptions:
     @property
     def gain_matrix(self) -> np.ndarray:
         return np.diag(np.broadcast_to(np.asarray(self.gain, float), (3,)))
-
-
-class Evaluator:
-    """Jacobian (6x7) and EE position (3,) of one robot's flexible arm, with call counters."""
-
-    def __init__(self, robot: Robot, backend: str = "numpy"):
-        self.k = np.asarray(robot.stiffness_vector, float)
-        self.jacobian_evaluations = self.fk_evaluations = 0
-        if backend == "casadi":
-            from .nlp.common import symbolic_arm
-
-            arm = symbolic_arm(robot)
-            self._jac = lambda q: np.asarray(arm.jac(q))
-            self._fk = lambda q: np.asarray(arm.fk(q)).ravel()
-        else:
-            table = kin.flexible_dh(robot)
-            self._jac = lambda q: kin.geometric_jacobian(q, table)
-            self._fk = lambda q: kin.forward_kinematics(q, table)
-
-    def jacobian(self, q) -> np.ndarray:
-        self.jacobian_evaluations += 1
-        return self._jac(q)
-
-    def fk(self, q) -> np.ndarray:
-        self.fk_evaluations += 1
-        return self._fk(q)
-
-
-def _to_dict(obj, skip=()) -> dict:
-    return {f.name: jsonable(getattr(obj, f.name)) for f in fields(obj) if f.name not in skip}
-
-
-@dataclass(frozen=True)
-class FixedPointResult:
-    """One fixed point. Only ``status == "converged"`` is an answer.
-
-    Angles rad, force N, torques Nm; ``step_rad`` the last change of q_k; ``jacobian`` (6x7)
-    the last one built (at a q_k within ``step_rad`` of the answer; not serialized).
-    """
-
-    status: str
-    message: str
-    iterations: int
-    step_rad: float
-    motor_angles_rad: np.ndarray
-    spring_angles_rad: np.ndarray
-    load_N: np.ndarray
-    spring_torques_Nm: np.ndarray
-    jacobian_evaluations: int
-    wall_time_s: float
-    jacobian: np.ndarray = field(default=None, repr=False, compare=False)
-
-    @property
-    def ok(self) -> bool:
-        return self.status == CONVERGED
-
-    @property
-    def joint_angles_rad(self) -> np.ndarray:
-        return kin.assemble_joints(self.motor_angles_rad, self.spring_angles_rad)
-
-    def to_dict(self) -> dict:
-        return {**_to_dict(self, ("jacobian",)), "ok": self.ok}
-
-
-_MESSAGES = {
-    CONVERGED: "converged in {it} iterations (last change {step:.1e} rad)",
-    DIVERGED: "diverged after {it} iterations: a spring angle left [-{lim:.3g}, {lim:.3g}] rad",
-    MAX_ITERATIONS: "did not converge in {it} iterations (last change {step:.1e} rad)",
-    SINGULAR: "J_m is singular at iteration {it}: the motor torques do not determine the load",
-}
-
-
-def _iterate(ev: Evaluator, qm, qk, load_of, opts: FixedPointOptions):
-    """q_k <- J_k(q_m, q_k)^T f / k with f = load_of(J) (None: singular).
-
-    Returns (status, iterations, step, q_k, f, J).
-    """
-    step, f, J = math.inf, np.full(3, np.nan), None
-    for it in range(1, int(opts.max_iterations) + 1):
-        J = ev.jacobian(kin.assemble_joints(qm, qk))
-        f = load_of(J)
-        if f is None:
-            return SINGULAR, it, step, qk, np.full(3, np.nan), J
-        new = J[:3, _K].T @ f / ev.k
-        step, qk = float(np.max(np.abs(new - qk))), new
-        if not (np.all(np.isfinite(qk)) and np.max(np.abs(qk)) <= opts.divergence_rad):
-            return DIVERGED, it, step, qk, f, J
-        if step <= opts.tolerance_rad:
-            return CONVERGED, it, step, qk, f, J
-    return MAX_ITERATIONS, int(opts.max_iterations), step, qk, f, J
-
-
-def _fixed_point(robot, qm, guess, load_of, opts, ev) -> FixedPointResult:
-    t0 = time.perf_counter()
-    opts = opts or FixedPointOptions()
-    ev = ev or Evaluator(robot, opts.backend)
-    n0 = ev.jacobian_evaluations
-    qm = _finite(qm, (3,), "motor_angles_rad")
-    qk0 = np.zeros(4) if guess is None else _finite(guess, (4,), "spring_guess_rad")
-    status, it, step, qk, f, J = _iterate(ev, qm, qk0, load_of, opts)
-    return FixedPointResult(
-        status=status, message=_MESSAGES[status].format(it=it, step=step,
-                                                        lim=opts.divergence_rad),
-        iterations=it, step_rad=step, motor_angles_rad=qm, spring_angles_rad=qk, load_N=f,
-        spring_torques_Nm=ev.k * qk, jacobian_evaluations=ev.jacobian_evaluations - n0,
-        wall_time_s=time.perf_counter() - t0, jacobian=J)
-
-
-def spring_fixed_point(robot: Robot, motor_angles_rad, load_N, options=None, *,
-                       spring_guess_rad=None, evaluator=None) -> FixedPointResult:
-    """Spring angles under a known EE load by the article's fixed point.
-
-    Parameters
-    ----------
-    motor_angles_rad : (3,) yaw, shoulder, elbow.
-    load_N : (3,) force the environment applies to the EE, N.
-    options : FixedPointOptions, optional.
-    spring_guess_rad : (4,) start (zeros by default, as in the article).
-    evaluator : Evaluator, optional, whose counters the run adds to.
-    """
-    f = _finite(load_N, (3,), "load_N")
-    return _fixed_point(robot, motor_angles_rad, spring_guess_rad, lambda J: f, options,
-                        evaluator)
-
-
-def _load_from(tau_m):
-    def load_of(J):
-        A = J[:3, _M].T  # tau_m = J_m^T f with mu_e = 0: the linear rows only
-        if not np.all(np.isfinite(A)) or np.linalg.cond(A) > MAX_CONDITION:
-            return None
-        return np.linalg.solve(A, tau_m)
-    return load_of
-
-
-def estimate_fixed_point(robot: Robot, motor_angles_rad, motor_torques_Nm, options=None, *,
-                         spring_guess_rad=None, evaluator=None) -> FixedPointResult:
-    """Load and pose estimation (article Fig. 5) from motor angles and motor torques.
-
-    ``motor_torques_Nm`` (3,) are the load torques the motors hold, tau_m = J_m^T f_e
-    (MODEL.md's sign). Returns ``load_N`` = f_e, ``spring_angles_rad`` = q_k and
-    ``spring_torques_Nm`` = tau_k = k q_k.
-    """
-    tau = _finite(motor_torques_Nm, (3,), "motor_torques_Nm")
-    return _fixed_point(robot, motor_angles_rad, spring_guess_rad, _load_from(tau), options,
-                        evaluator)
 
 
 def rigid_start(robot: Robot, point_m, near_rad=None):
