@@ -73,16 +73,18 @@ def test_usage_errors_exit_2(argv):
     assert e.value.code == 2
 
 
-@pytest.mark.parametrize("target, load, status", [
-    ("[1.0, 0.8, 0.0]", "[0, 10, -15]", "unreachable"),
-    ("[0.7, 0.4, 0.5]", "[0, 40, -60]", "pressure_exceeded"),
+@pytest.mark.parametrize("target, load, status, number", [
+    ("[1.0, 0.8, 0.0]", "[0, 10, -15]", "unreachable", "1.2806 m from the shoulder"),
+    ("[1.2, 0.0, 0.0]", "[0, 10, -15]", "unreachable", "no closer than 0.0004464 m"),
+    ("[0.7, 0.4, 0.5]", "[0, 40, -60]", "pressure_exceeded", "the robot's maximum is 60 kPa"),
 ])
-def test_each_impossible_task_has_its_status(tmp_path, capsys, target, load, status):
+def test_each_impossible_task_has_its_status(tmp_path, capsys, target, load, status, number):
     task = tmp_path / "t.yaml"
     task.write_text(f"task:\n  kind: pose\n  target_m: {target}\n  load_N: {load}\n")
     assert main(["solve", str(task)]) == 1
     out = capsys.readouterr().out
-    assert f"status: {status}" in out and "kPa" in out or "m from the shoulder" in out
+    assert f"status: {status}" in out
+    assert number in out
 
 
 def test_joint_limits_status_via_cli(tmp_path, capsys):
@@ -91,3 +93,19 @@ def test_joint_limits_status_via_cli(tmp_path, capsys):
                     "task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 10, -15]\n")
     assert main(["solve", str(task)]) == 1
     assert "status: joint_limits" in capsys.readouterr().out
+
+
+def test_not_converged_is_exit_1_and_names_ipopt_status(tmp_path, capsys, monkeypatch):
+    """A solve that cannot converge (IPOPT capped at one iteration) is a status, not a crash."""
+    import functools
+
+    from inflarm_opt.commands import solve as cmd
+    from inflarm_opt.solve import solve_pose
+
+    monkeypatch.setattr(cmd, "solve_pose", functools.partial(solve_pose, max_iter=1))
+    out = tmp_path / "r.json"
+    out.write_text("previous\n")
+    assert main(["solve", POSE, "--json", str(out)]) == 1
+    text = capsys.readouterr().out
+    assert "status: not_converged" in text and "Maximum_Iterations_Exceeded" in text
+    assert out.read_text() == "previous\n"
