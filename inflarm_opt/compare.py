@@ -183,14 +183,7 @@ def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     t0 = time.perf_counter()
     r = solve_pose(robot, target_m, load_N, safety_factor)
     wall = time.perf_counter() - t0 - r.solver.build_time_s
-    m = measure(robot, r.motor_angles_rad, r.spring_angles_rad, r.load_N, r.target_m,
-                safety_factor)
-    nlp = MethodSummary(
-        method="NLP (IPOPT)", status=r.status, ok=r.ok, message=r.message,
-        motor_angles_rad=r.motor_angles_rad, ee_error_m=m["ee_error_m"], load_N=None,
-        load_error_N=None, equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
-        min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall,
-        iterations=r.solver.iterations, inner_iterations=r.solver.solves)
+    nlp = _nlp_summary(robot, r, r.load_N, r.target_m, safety_factor, wall)
     near = r.motor_angles_rad if r.ok else None
     runs = tuple(bl.clik_pose(robot, r.target_m, r.load_N, _options(clik_options, mode),
                               near_rad=near) for mode in _modes(modes))
@@ -199,6 +192,17 @@ def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                                                            r.motor_angles_rad)}
                  for s in rows}
     return Comparison("pose", (nlp,) + rows, agreement, r, runs, _settings(clik_options))
+
+
+def _nlp_summary(robot, r, loads, targets, safety_factor, wall) -> MethodSummary:
+    """The NLP's row of a pose or trajectory comparison, measured on the shared model."""
+    m = measure(robot, r.motor_angles_rad, r.spring_angles_rad, loads, targets, safety_factor)
+    return MethodSummary(
+        method="NLP (IPOPT)", status=r.status, ok=r.ok, message=r.message,
+        motor_angles_rad=r.motor_angles_rad, ee_error_m=m["ee_error_m"], load_N=None,
+        load_error_N=None, equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
+        min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall,
+        iterations=r.solver.iterations, inner_iterations=r.solver.solves)
 
 
 def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
@@ -219,14 +223,7 @@ def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 
     t0 = time.perf_counter()
     r = solve_trajectory(robot, targets_m, loads_N, safety_factor)
     wall = time.perf_counter() - t0 - r.timing_s.get("build", 0.0)
-    m = measure(robot, r.motor_angles_rad, r.spring_angles_rad, r.loads_N, r.targets_m,
-                safety_factor)
-    nlp = MethodSummary(
-        method="NLP (IPOPT)", status=r.status, ok=r.ok, message=r.message,
-        motor_angles_rad=r.motor_angles_rad, ee_error_m=m["ee_error_m"], load_N=None,
-        load_error_N=None, equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
-        min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall,
-        iterations=r.solver.iterations, inner_iterations=r.solver.solves)
+    nlp = _nlp_summary(robot, r, r.loads_N, r.targets_m, safety_factor, wall)
     near = r.motor_angles_rad[0] if r.ok else None
     runs = tuple(bl.clik_path(robot, r.targets_m, r.loads_N, _options(clik_options, mode),
                               near_rad=near) for mode in _modes(modes))

@@ -42,6 +42,11 @@ def write_outputs(args, result, ok: bool, writers) -> None:
             write()
 
 
+def failure_summary(result) -> str:
+    """Two lines for a result that is not solved: its status and the reason with its number."""
+    return f"status: {result.status}\n{result.message}"
+
+
 def deg(v, width=8, precision=3) -> str:
     return " ".join(f"{x:{width}.{precision}f}" for x in np.degrees(np.asarray(v, float)))
 

@@ -10,6 +10,7 @@ from .common import (
     EXIT_OK,
     add_task_arguments,
     deg,
+    failure_summary,
     fmt_pressure,
     nums,
     read_task,
@@ -57,10 +58,6 @@ def summary(r: PoseResult) -> str:
         lines.append(f"  other branch '{a.branch}': {deg(a.motor_angles_rad)} deg,"
                      f" {a.min_pressure_kPa:.2f} kPa")
     return "\n".join(lines)
-
-
-def failure_summary(r: PoseResult) -> str:
-    return f"status: {r.status}\n{r.message}"
 
 
 def run(args) -> int:

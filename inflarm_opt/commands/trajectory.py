@@ -11,6 +11,7 @@ from .common import (
     EXIT_OK,
     add_task_arguments,
     deg,
+    failure_summary,
     fmt_pressure,
     nums,
     read_task,
@@ -73,10 +74,6 @@ def summary(r: TrajectoryResult, task) -> str:
          f" {s.solve_time_s * 1e3:.1f} ms (build {t.get('build', 0) * 1e3:.0f} ms, guess"
          f" {t.get('guess', 0) * 1e3:.1f} ms, verify {t.get('verify', 0) * 1e3:.1f} ms)"),
     ])
-
-
-def failure_summary(r: TrajectoryResult) -> str:
-    return f"status: {r.status}\n{r.message}"
 
 
 def run(args) -> int:
