@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import io
-from ..trajectory import TrajectoryResult, solve_trajectory
+from ..results import TrajectoryResult
+from ..trajectory import solve_trajectory
 from .common import (
     EXIT_FAILED,
     EXIT_OK,
