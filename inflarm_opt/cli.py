@@ -8,6 +8,7 @@ one line; set INFLARM_DEBUG=1 for the traceback).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import pkgutil
@@ -59,6 +60,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("inflarm: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into `head` and the like: not an error of ours
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (let exit flush into nothing)
+        return 0
     except Exception as e:  # last resort: a bug must not print a traceback at users
         if os.environ.get("INFLARM_DEBUG"):
             raise

@@ -341,8 +341,8 @@ def _nlp_status(est, batch, kw):
         r = est.reading_result(batch, 0, kw.get("max_condition_number",
                                                 est.MAX_CONDITION_NUMBER))
         return r.status, r.message, r.ok
-    status, msg = _status_of(list(batch.status), est.SOLVED)
-    return ("solved" if batch.answered.any() else status), msg, bool(batch.answered.any())
+    status, msg = est.log_status(batch)
+    return status, msg, status == est.SOLVED
 
 
 def compare_estimate_task(task, *, fixed_point_options=None) -> Comparison:

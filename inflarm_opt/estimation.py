@@ -270,7 +270,8 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
     return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info)
 
 
-def _log_status(batch: EstimateBatch):
+def log_status(batch: EstimateBatch):
+    """(status, message) of a log: "solved" when at least one reading is solved."""
     counts = batch.counts()
     text = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
     if counts[SOLVED]:
@@ -295,6 +296,6 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
         truth = np.asarray(true_load_N, float)
         if truth.shape != batch.load_N.shape:
             raise TaskError(f"must be ({len(batch)}, 3), got {truth.shape}", key="true_load_N")
-    status, message = _log_status(batch)
+    status, message = log_status(batch)
     return EstimateLogResult(status, message, t, batch, float(max_condition_number), verify,
                              info, truth)

@@ -29,7 +29,7 @@ def jsonable(value):
     if isinstance(value, dict):
         return {k: jsonable(v) for k, v in value.items()}
     if hasattr(value, "to_dict"):
-        return value.to_dict()
+        return jsonable(value.to_dict())
     if isinstance(value, (np.floating, float)):
         v = float(value)
         return v if math.isfinite(v) else None

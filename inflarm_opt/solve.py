@@ -176,7 +176,7 @@ def _solver_info(best: _Attempt, attempts, build_s) -> R.SolverInfo:
 def _rigid_comparison(robot, target, load, motor):
     """Rigid IK branch nearest ``motor`` (3,), and the loaded arm's joints at it (7,)."""
     branches = kin.rigid_ik(robot, target)
-    if not branches:
+    if not branches or not np.all(np.isfinite(motor)):
         return np.full(3, np.nan), np.full(7, np.nan)
     qr = min((qm for _, qm in branches),
              key=lambda qm: float(np.max(np.abs(wrap_angle(qm - motor)))))
@@ -236,6 +236,9 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s):
     tried = attempts + relaxed
     if good:
         best = _distinct(good)[0]
+        # report the checks as they stand against the robot's real range
+        best = dataclasses.replace(best, verification=verify_pose(
+            robot, best.x[:7], best.x[P_INDEX], target, load, sf))
         msg = (f"the load needs {best.min_pressure_kPa:.2f} kPa to keep both links below the"
                f" wrinkling moment; the robot's maximum is {hi:g} kPa")
         return _failed(robot, target, load, sf, R.PRESSURE_EXCEEDED, msg, tried, build_s, best)

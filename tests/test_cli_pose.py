@@ -109,3 +109,22 @@ def test_not_converged_is_exit_1_and_names_ipopt_status(tmp_path, capsys, monkey
     text = capsys.readouterr().out
     assert "status: not_converged" in text and "Maximum_Iterations_Exceeded" in text
     assert out.read_text() == "previous\n"
+
+
+@pytest.mark.parametrize("target, load, status", [
+    ("[2.0, 0.0, 0.0]", "[0, 10, -15]", "unreachable"),
+    ("[1.1999, 0.0, 0.0]", "[0, 10, -15]", "unreachable"),
+    ("[0.7, 0.4, 0.5]", "[0, 100, -150]", "pressure_exceeded"),
+])
+def test_failure_json_to_stdout_is_valid(tmp_path, capsys, target, load, status):
+    task = tmp_path / "t.yaml"
+    task.write_text(f"task:\n  kind: pose\n  target_m: {target}\n  load_N: {load}\n")
+    assert main(["solve", str(task), "--json", "-"]) == 1
+    out = capsys.readouterr()
+    data = json.loads(out.out)
+    assert data["status"] == status and data["recommended_pressure_kPa"] is None
+    assert data["verification"]["ok"] is False
+    assert out.err == ""  # no solver warnings leak to the terminal
+    if status == "pressure_exceeded":
+        assert data["verification"]["pressure_in_range"] is False
+        assert data["min_pressure_kPa"] > 60

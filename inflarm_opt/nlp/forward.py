@@ -25,7 +25,8 @@ def _rootfinder(shape: Robot) -> ca.Function:
     q = kin.assemble_joints(par[:3], qk)
     g = ca.Function("g", [qk, par], [arm.residual(q, par[3:])])
     return ca.rootfinder(
-        "equilibrium", "newton", g, {"abstol": 1e-13, "max_iter": 60, "error_on_fail": False}
+        "equilibrium", "newton", g, {"abstol": 1e-13, "max_iter": 60, "error_on_fail": False,
+                      "show_eval_warnings": False}
     )
 
 
