@@ -18,6 +18,9 @@ from .robot import Robot
 #: 0-based indices of the motor and spring joints in the 7-joint flexible arm.
 MOTOR_JOINTS = (0, 1, 4)
 SPRING_JOINTS = (2, 3, 5, 6)
+#: Largest virtual-hinge angle the solvers consider: a link folded beyond 90 degrees is no
+#: longer an inflated beam, and with very soft springs such folds are spurious equilibria.
+SPRING_LIMIT_RAD = 1.5707963267948966
 
 
 class DHRow(NamedTuple):

@@ -16,8 +16,9 @@ UNREACHABLE = "unreachable"
 PRESSURE_EXCEEDED = "pressure_exceeded"
 JOINT_LIMITS = "joint_limits"
 NOT_CONVERGED = "not_converged"
+UNSTABLE = "unstable_equilibrium"
 #: Every status a solve can return; only SOLVED is an answer.
-STATUSES = (SOLVED, UNREACHABLE, PRESSURE_EXCEEDED, JOINT_LIMITS, NOT_CONVERGED)
+STATUSES = (SOLVED, UNREACHABLE, PRESSURE_EXCEEDED, JOINT_LIMITS, UNSTABLE, NOT_CONVERGED)
 
 
 def jsonable(value):

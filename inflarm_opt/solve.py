@@ -242,6 +242,15 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s):
         msg = (f"the load needs {best.min_pressure_kPa:.2f} kPa to keep both links below the"
                f" wrinkling moment; the robot's maximum is {hi:g} kPa")
         return _failed(robot, target, load, sf, R.PRESSURE_EXCEEDED, msg, tried, build_s, best)
+    unstable = [a for a in attempts + relaxed if not a.verification.stable
+                and dataclasses.replace(a.verification, stiffness_margin_Nm_per_rad=1.0,
+                                        pressure_in_range=True).ok]
+    if unstable:
+        best = max(unstable, key=lambda a: a.verification.stiffness_margin_Nm_per_rad)
+        msg = ("the springs are too soft for this load: every equilibrium found that reaches"
+               " the target is unstable (smallest stiffness eigenvalue"
+               f" {best.verification.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")
+        return _failed(robot, target, load, sf, R.UNSTABLE, msg, tried, build_s, best)
     dist, _ = closest_distance_m(robot, target, load, [x0 for _, x0 in seeds])
     if dist > UNREACHABLE_UNDER_LOAD_M:
         msg = (f"the loaded arm gets no closer than {dist:.4g} m to the target (it is"

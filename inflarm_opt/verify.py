@@ -6,6 +6,7 @@ Jacobian and the spring torques with numpy, not with the CasADi graph the solver
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -18,6 +19,7 @@ ATOL_POSITION_M = 1e-9
 ATOL_EQUILIBRIUM_NM = 1e-9
 ATOL_MOMENT_NM = 1e-9
 ATOL_BOUND = 1e-9
+FD_STEP_RAD = 1e-6
 
 
 @dataclass(frozen=True)
@@ -29,6 +31,7 @@ class Verification:
     wrinkling_excess_Nm: float
     pressure_in_range: bool
     within_motor_limits: bool
+    stiffness_margin_Nm_per_rad: float = math.nan
 
     def failures(self) -> list[str]:
         out = []
@@ -45,7 +48,15 @@ class Verification:
             out.append("pressure outside the robot's range")
         if not self.within_motor_limits:
             out.append("motor angle outside its limits")
+        if not self.stable:
+            out.append(f"unstable equilibrium (smallest eigenvalue of the springs' stiffness"
+                       f" under load {self.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")
         return out
+
+    @property
+    def stable(self) -> bool:
+        """The springs' equilibrium is a minimum of the potential (NaN: not checked)."""
+        return not self.stiffness_margin_Nm_per_rad <= 0
 
     @property
     def ok(self) -> bool:
@@ -82,8 +93,27 @@ def verify_poses(robot: Robot, Q, pressure_kPa, targets_m, loads_N, safety_facto
         qm = statics.motor_angles(Q)
         for j, (a, b) in enumerate(robot.motor_limits_rad):
             limits_ok &= (a - ATOL_BOUND <= qm[:, j]) & (qm[:, j] <= b + ATOL_BOUND)
+    margin = stiffness_margin(robot, Q, loads)
     return [Verification(float(pos_err[i]), float(eq[i]), float(excess[i]), bool(in_range[i]),
-                         bool(limits_ok[i])) for i in range(n)]
+                         bool(limits_ok[i]), float(margin[i])) for i in range(n)]
+
+
+def stiffness_margin(robot: Robot, Q, loads_N, step_rad=FD_STEP_RAD) -> np.ndarray:
+    """Smallest eigenvalue (N,) of H = d(k q_k - J_k^T f)/dq_k, Nm/rad, by central differences.
+
+    H is the Hessian of the potential 1/2 sum k q_k^2 - f . p_e over the spring angles: the
+    equilibrium is stable (what the arm would settle into) only when H is positive definite.
+    """
+    Q = np.atleast_2d(np.asarray(Q, float))
+    loads = np.broadcast_to(np.asarray(loads_N, float), (Q.shape[0], 3))
+    cols = []
+    for j in kin.SPRING_JOINTS:
+        d = np.zeros(7)
+        d[j] = step_rad
+        cols.append((statics.equilibrium_residual(robot, Q + d, loads)
+                     - statics.equilibrium_residual(robot, Q - d, loads)) / (2 * step_rad))
+    H = np.stack(cols, axis=-1)
+    return np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))[..., 0]
 
 
 def verify_pose(robot: Robot, q, pressure_kPa, target_m, load_N, safety_factor=1.0,

@@ -101,10 +101,27 @@ def test_soft_link_fixed_point_stalls_where_newton_and_the_nlp_solve(paper):
     # the estimation fixed point on the same equilibrium runs away
     est = bl.estimate_fixed_point(SOFT, qm, statics.motor_load_torques(SOFT, q, ARTICLE_LOAD_N))
     assert est.status == bl.DIVERGED and not est.ok
-    # the pose NLP answers the soft-arm task, the CLIK reports its inner failure
+    # the pose NLP finds only unstable equilibria on the target, and says so
     r = solve_pose(SOFT, PAPER_TARGET_M, ARTICLE_LOAD_N)
+    assert r.status == "unstable_equilibrium", r.message
+    assert r.verification.stiffness_margin_Nm_per_rad < 0
+
+
+def test_softer_link_fixed_point_stalls_where_the_nlp_solves_a_stable_pose():
+    """k = 20 Nm/rad: the article's loop stalls from the rigid start; the NLP's answer is a
+    stable equilibrium, on which the same loop then converges (a cross-check)."""
+    soft20 = Robot(links=(Link(stiffness_Nm_per_rad=20.0), Link(stiffness_Nm_per_rad=20.0)),
+                   pressure_range_kPa=(1.0, 1000.0))
+    fp = bl.spring_fixed_point(soft20, bl.rigid_start(soft20, PAPER_TARGET_M), ARTICLE_LOAD_N)
+    assert fp.status == bl.MAX_ITERATIONS and not fp.ok
+    r = solve_pose(soft20, PAPER_TARGET_M, ARTICLE_LOAD_N)
     assert r.ok, r.message
-    c = bl.clik_pose(SOFT, PAPER_TARGET_M, ARTICLE_LOAD_N, TIGHT, near_rad=r.motor_angles_rad)
+    assert r.verification.stiffness_margin_Nm_per_rad > 1.0
+    again = bl.spring_fixed_point(soft20, r.motor_angles_rad, ARTICLE_LOAD_N)
+    assert again.status == bl.CONVERGED
+    np.testing.assert_allclose(again.spring_angles_rad, r.spring_angles_rad, atol=1e-9)
+    # the CLIK's inner fixed point fails at its rigid start: a status, not an answer
+    c = bl.clik_pose(soft20, PAPER_TARGET_M, ARTICLE_LOAD_N, TIGHT, near_rad=r.motor_angles_rad)
     assert c.status == bl.FIXED_POINT_FAILED and not c.ok
     assert "did not converge" in c.message
 

@@ -180,3 +180,20 @@ def test_robot_in_code_rejects_bad_values_with_the_key():
         Robot(pressure_range_kPa=(10.0, 30.0), tested_pressures_kPa=(20.0, 40.0))
     assert Link(stiffness_Nm_per_rad=150.0).stiffness_Nm_per_rad == (150.0, 150.0)
     assert Robot(pressure_range_kPa=(10.0, 30.0)).tested_pressures_kPa == (10.0, 20.0, 30.0)
+
+
+def test_stiffness_margin_matches_the_exact_hessian(robot, rng):
+    """verify.stiffness_margin (central differences) against CasADi's exact Hessian of the
+    potential 1/2 sum k q_k^2 - f . p_e over the spring angles."""
+    from inflarm_opt.verify import stiffness_margin
+
+    q, f = ca.SX.sym("q", 7), ca.SX.sym("f", 3)
+    k = np.asarray(robot.stiffness_vector)
+    qk = ca.vertcat(*[q[i] for i in kin.SPRING_JOINTS])
+    potential = 0.5 * ca.sum1(k * qk**2) - ca.dot(f, kin.forward_kinematics(q, kin.flexible_dh(robot)))
+    H = ca.Function("H", [q, f], [ca.hessian(potential, qk)[0]])
+    Q, F = rng.normal(size=(5, 7)) * 0.3, rng.normal(size=(5, 3)) * 200
+    margins = stiffness_margin(robot, Q, F)
+    for i in range(5):
+        exact = np.linalg.eigvalsh(np.asarray(H(Q[i], F[i])))[0]
+        assert margins[i] == pytest.approx(exact, abs=1e-6)

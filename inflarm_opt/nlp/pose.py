@@ -5,7 +5,8 @@ Parameters        P = [target (3, m); load f_e (3, N); safety factor (1)].
 Constraints       fk(q) = target (3); k q_k - J_k(q)^T f_e = 0 (4);
                   (s M_i)^2 - M_w,i(p)^2 <= 0 for both links (2), scaled by M_w at 1 kPa.
 Objective         minimize p.
-Bounds            p in the robot's pressure range; motor angles in their limits.
+Bounds            p in the robot's pressure range; motor angles in their limits; spring
+                  angles within +-kinematics.SPRING_LIMIT_RAD (90 degrees).
 
 The seven equalities fix the seven joint angles locally (one isolated solution per
 inverse-kinematics branch), so no regularization is needed: the objective only sets p, which is
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .. import kinematics as kin
 from ..link import wrinkling_moment_kPa
 from ..robot import Robot
 from .common import IPOPT_OPTIONS, symbolic_arm
@@ -45,6 +47,8 @@ class PoseNLP:
         lo, hi = robot.pressure_range_kPa
         lbx[P_INDEX] = lo
         ubx[P_INDEX] = hi if pressure_upper_kPa is None else pressure_upper_kPa
+        lbx[list(kin.SPRING_JOINTS)] = -kin.SPRING_LIMIT_RAD
+        ubx[list(kin.SPRING_JOINTS)] = kin.SPRING_LIMIT_RAD
         if robot.motor_limits_rad is not None:
             for j, (a, b) in zip((0, 1, 4), robot.motor_limits_rad):
                 lbx[j], ubx[j] = a, b

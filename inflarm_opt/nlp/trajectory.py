@@ -93,8 +93,10 @@ class TrajectoryNLP:
         lo, hi = robot.pressure_range_kPa
         lbx[-1] = lo
         ubx[-1] = hi if pressure_upper_kPa is None else pressure_upper_kPa
+        lq, uq = lbx[:-1].reshape(n, N_Q), ubx[:-1].reshape(n, N_Q)  # views
+        lq[:, list(SPRING_ROWS)] = -kin.SPRING_LIMIT_RAD
+        uq[:, list(SPRING_ROWS)] = kin.SPRING_LIMIT_RAD
         if robot.motor_limits_rad is not None:
-            lq, uq = lbx[:-1].reshape(n, N_Q), ubx[:-1].reshape(n, N_Q)  # views
             for j, (a, b) in zip(MOTOR_ROWS, robot.motor_limits_rad):
                 lq[:, j], uq[:, j] = a, b
         per = np.r_[np.zeros(7), -np.inf, -np.inf]
