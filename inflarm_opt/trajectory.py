@@ -66,13 +66,20 @@ def _rigid_branches(robot, targets, start):
     return np.array(out)
 
 
-def path_guess(robot: Robot, targets, loads, safety_factor=1.0):
-    """Decision vector (7N+1,) on one branch, and the pose result of the first sample."""
-    first = solve_pose(robot, targets[0], loads[0], safety_factor)
-    comp0 = first.motor_angles_rad
+def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=None):
+    """Decision vector (7N+1,) on one branch, and the pose result of the first sample.
+
+    The branch is the one of ``start_motor_rad`` (compensated motor angles at sample 0), by
+    default the pose NLP's lowest-pressure answer at sample 0.
+    """
+    first = None
+    comp0 = start_motor_rad
+    if comp0 is None:
+        first = solve_pose(robot, targets[0], loads[0], safety_factor)
+        comp0 = first.motor_angles_rad
     if not np.all(np.isfinite(comp0)):
         comp0 = kin.rigid_ik(robot, targets[0])[0][1]
-    rigid = _rigid_branches(robot, targets, comp0)
+    rigid = _rigid_branches(robot, targets, np.asarray(comp0, float))
     Q = np.zeros((len(targets), 7))
     Q[:, list(kin.MOTOR_JOINTS)] = rigid + (comp0 - rigid[0])
     Q, moments = refine_guess(robot, Q, targets, loads, GUESS_ROUNDS)
@@ -117,9 +124,35 @@ def _whole_turns(robot: Robot, x):
     return pack(Q, p)
 
 
-def _guess(robot, targets, loads, sf, initial_guess):
+#: Branches at sample 0 whose pressures agree to this are mirrors ("over the top" against
+#: "in front": the same shape), so only the first is followed, kPa.
+MIRROR_TIE_KPA = 1e-7
+
+
+def _branch_starts(robot, targets, loads, sf):
+    """Compensated motor angles at sample 0 of each distinct branch, lowest pressure first."""
+    first = solve_pose(robot, targets[0], loads[0], sf)
+    starts, seen = [first.motor_angles_rad], [first.min_pressure_kPa]
+    if not first.ok:
+        return starts
+    for a in first.alternatives:
+        mirror = any(abs(a.min_pressure_kPa - p) <= MIRROR_TIE_KPA * max(1.0, p) for p in seen)
+        if mirror and robot.motor_limits_rad is None:
+            continue
+        starts.append(a.motor_angles_rad)
+        seen.append(a.min_pressure_kPa)
+    return starts
+
+
+def _guesses(robot, targets, loads, sf, initial_guess):
+    """Initial decision vectors: the user's, or one per distinct branch at sample 0."""
     if initial_guess is None:
-        return _whole_turns(robot, path_guess(robot, targets, loads, sf)[0])
+        return [_whole_turns(robot, path_guess(robot, targets, loads, sf, start)[0])
+                for start in _branch_starts(robot, targets, loads, sf)]
+    return [_guess(robot, targets, loads, sf, initial_guess)]
+
+
+def _guess(robot, targets, loads, sf, initial_guess):
     g, n = np.asarray(initial_guess, float).ravel(), len(targets)
     if g.size not in (7 * n, 7 * n + 1):
         raise TaskError(f"must be (N, 7) joint angles or a (7N+1,) vector for N = {n},"
@@ -173,7 +206,9 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     loads_N : (3,) or (N, 3) force the environment applies to the EE at each sample, N.
     safety_factor : float >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
     initial_guess : optional (N, 7) joint angles (rad) or (7N+1,) decision vector; by
-        default :func:`path_guess` (one branch along the path).
+        default one :func:`path_guess` per distinct IK branch at sample 0 (mirror branches
+        skipped when there are no motor limits), each solved, the lowest verified pressure
+        returned.
     smoothness : float >= 0, weight w of the smoothness term, kPa/rad^2.
 
     Returns
@@ -193,16 +228,21 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     if bad is not None:
         return _empty(robot, targets, loads, safety_factor, R.UNREACHABLE, bad, timing)
     t0 = time.perf_counter()
-    x0 = _guess(robot, targets, loads, safety_factor, initial_guess)
+    x0s = _guesses(robot, targets, loads, safety_factor, initial_guess)
     timing["guess"] = time.perf_counter() - t0
-    runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing)]
-    if not runs[0].ok_but_pressure and robot.motor_limits_rad is not None:
-        free = dataclasses.replace(robot, motor_limits_rad=None)
-        runs.append(_run(nlp, free, _whole_turns(free, x0), targets, loads, safety_factor,
-                         smoothness, timing))
-    res = _finish(robot, targets, loads, safety_factor, runs, timing)
+    runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing)
+            for x0 in x0s]
+    # the lowest verified pressure over the branches (a failed branch ranks last)
+    main = min(runs, key=lambda r: (not r.ok_but_pressure, unpack(r.x)[1]))
+    free = None
+    if not main.ok_but_pressure and robot.motor_limits_rad is not None:
+        unlimited = dataclasses.replace(robot, motor_limits_rad=None)
+        free = _run(nlp, unlimited, _whole_turns(unlimited, x0s[0]), targets, loads,
+                    safety_factor, smoothness, timing)
+    res = _finish(robot, targets, loads, safety_factor, main, free,
+                  runs + ([free] if free else []), timing)
     if res.status == R.NOT_CONVERGED:
-        far = _loaded_reach(robot, targets, loads, runs[0])
+        far = _loaded_reach(robot, targets, loads, main)
         if far is not None:
             res = _empty(robot, targets, loads, safety_factor, R.UNREACHABLE, far, timing)
     timing["total"] = time.perf_counter() - t_start
@@ -244,15 +284,25 @@ def _loaded_reach(robot: Robot, targets, loads, run):
     return None
 
 
-def _finish(robot, targets, loads, sf, runs, timing) -> TrajectoryResult:
-    run, hi = runs[0], robot.pressure_range_kPa[1]
+def _finish(robot, targets, loads, sf, main, free, runs, timing) -> TrajectoryResult:
+    """The status of the best branch's run (``free``: the same without motor limits)."""
+    run, hi = main, robot.pressure_range_kPa[1]
     if run.ok_but_pressure:
         status = R.SOLVED if unpack(run.x)[1] <= hi + ATOL_BOUND else R.PRESSURE_EXCEEDED
-    elif len(runs) > 1 and runs[1].ok_but_pressure:
-        status, run = R.JOINT_LIMITS, runs[1]
+    elif free is not None and free.ok_but_pressure:
+        status, run = R.JOINT_LIMITS, free
+    elif _only_unstable(run):
+        status = R.UNSTABLE
     else:
         status = R.NOT_CONVERGED
     return _result(robot, targets, loads, sf, status, run, runs, timing)
+
+
+def _only_unstable(run) -> bool:
+    """Every failed sample fails only the stability check (the springs are too soft)."""
+    fixed = [dataclasses.replace(v, stiffness_margin_Nm_per_rad=1.0, pressure_in_range=True)
+             for v in run.verification.samples]
+    return not all(v.stable for v in run.verification.samples) and all(v.ok for v in fixed)
 
 
 def _message(status, robot, run, summary) -> str:
@@ -273,6 +323,12 @@ def _message(status, robot, run, summary) -> str:
         first = f", first at sample {out[0]}" if out.size else ""
         return (f"the motor limits exclude the path: without them it solves, with {out.size}"
                 f" sample(s) outside the limits{first}")
+    if status == R.UNSTABLE:
+        bad = [i for i, v in enumerate(ver.samples) if not v.stable]
+        worst = min(v.stiffness_margin_Nm_per_rad for v in ver.samples)
+        return (f"the springs are too soft for this load: {len(bad)} sample(s) sit at unstable"
+                f" equilibria, first at sample {bad[0]} (smallest stiffness eigenvalue"
+                f" {worst:.3g} Nm/rad)")
     i = int(np.argmax([max(v.position_error_m, v.equilibrium_residual_Nm)
                        for v in ver.samples]))
     v = ver.samples[i]

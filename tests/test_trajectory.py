@@ -274,3 +274,55 @@ def test_trajectory_with_motor_limits_not_centred_on_zero():
                          [0, 10, -15])
     assert r.status == R.SOLVED, r.message
     assert np.all((r.motor_angles_rad[:, 0] >= 0) & (r.motor_angles_rad[:, 0] <= 2 * math.pi))
+
+
+def test_too_soft_springs_give_unstable_equilibrium_not_solved():
+    import numpy as np
+
+    from inflarm_opt import results as R
+    from inflarm_opt.robot import Link, Robot
+    from inflarm_opt.trajectory import solve_trajectory
+
+    soft = Robot(links=(Link(stiffness_Nm_per_rad=10.0), Link(stiffness_Nm_per_rad=10.0)),
+                 pressure_range_kPa=(1.0, 1000.0))
+    r = solve_trajectory(soft, np.linspace([0.7, 0.4, 0.5], [0.65, 0.45, 0.5], 5), [0, 10, -15])
+    assert r.status != R.SOLVED
+    assert r.status in (R.UNSTABLE, R.NOT_CONVERGED), r.message
+
+
+def test_every_branch_is_tried_and_the_lowest_pressure_wins():
+    """Elbow up is cheapest at sample 0 here, elbow down over the whole move."""
+    import numpy as np
+
+    from inflarm_opt.robot import prototype
+    from inflarm_opt.solve import solve_pose
+    from inflarm_opt.trajectory import solve_trajectory
+
+    robot = prototype()
+    targets = np.linspace([0.5, 0.5, 0.2], [0.2, 0.6, 0.9], 21)
+    r = solve_trajectory(robot, targets, [0, 10, -15])
+    assert r.ok and r.solver.solves >= 2
+    # the answer is the minimum over branches: no single-branch run does better
+    down = [a for a in solve_pose(robot, targets[0], [0, 10, -15]).alternatives
+            if "elbow down" in a.branch][0]
+    one = solve_trajectory(robot, targets, [0, 10, -15],
+                           initial_guess=path_guess(robot, targets, np.tile([0, 10, -15], (21, 1)),
+                                                    start_motor_rad=down.motor_angles_rad)[0])
+    assert r.min_pressure_kPa <= one.min_pressure_kPa + 1e-9
+    assert r.min_pressure_kPa == pytest.approx(43.2852, abs=1e-3)
+
+
+def test_motor_limits_that_exclude_only_one_branch_still_solve():
+    import math
+
+    import numpy as np
+
+    from inflarm_opt import results as R
+    from inflarm_opt.robot import Robot
+    from inflarm_opt.trajectory import solve_trajectory
+
+    robot = Robot(motor_limits_rad=((-math.pi, math.pi), (-math.pi / 2, math.radians(60)),
+                                    (-2.6, 2.6)))
+    r = solve_trajectory(robot, np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 21), [0, 10, -15])
+    assert r.status == R.SOLVED, r.message
+    assert np.all(r.motor_angles_rad[:, 1] <= math.radians(60) + 1e-9)
