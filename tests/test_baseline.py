@@ -380,3 +380,13 @@ def test_cli_compare_rejects_shared_load(tmp_path):
     task.write_text(ESTIMATE_FILE.read_text().replace("  true_load_N: [0, 10, -15]",
                                                       "  shared_load: true"))
     assert main(["compare", str(task)]) == 2
+
+
+def test_clik_answer_outside_the_motor_limits_is_not_reached():
+    """The CLIK does not enforce motor limits; an answer outside them is not reported as one."""
+    limited = Robot(motor_limits_rad=((-0.5, 0.5), (0.0, 1.05), (-1.6, 0.0)))
+    c = bl.clik_pose(limited, PAPER_TARGET_M, ARTICLE_LOAD_N, bl.CLIKOptions(mode="position"))
+    assert c.status == bl.OUTSIDE_LIMITS and not c.ok
+    assert "motor 2" in c.message
+    free = bl.clik_pose(Robot(), PAPER_TARGET_M, ARTICLE_LOAD_N, bl.CLIKOptions(mode="position"))
+    assert free.status == bl.REACHED

@@ -29,6 +29,7 @@ from .common import (
                      MAX_ITERATIONS,
                      MODES,
                      NOT_REACHED,
+                     OUTSIDE_LIMITS,
                      REACHED,
                      SINGULAR,
                      Evaluator,
@@ -37,7 +38,8 @@ from .common import (
 from .fixed_point import FixedPointResult, estimate_fixed_point, spring_fixed_point
 
 __all__ = ["BACKENDS", "CONVERGED", "DEFAULT_GAIN_PER_S", "DIVERGED", "FIXED_POINT_FAILED",
-           "MAX_CONDITION", "MAX_ITERATIONS", "MODES", "NOT_REACHED", "REACHED", "SINGULAR",
+           "MAX_CONDITION", "MAX_ITERATIONS", "MODES", "NOT_REACHED", "OUTSIDE_LIMITS", "REACHED",
+           "SINGULAR",
            "CLIKOptions", "CLIKResult", "Evaluator", "FixedPointOptions", "FixedPointResult",
            "_Run", "clik_path", "clik_pose", "estimate_fixed_point", "rigid_start",
            "spring_fixed_point"]

@@ -18,6 +18,7 @@ from .common import (
     MAX_CONDITION,
     MODES,
     NOT_REACHED,
+    OUTSIDE_LIMITS,
     REACHED,
     Evaluator,
     FixedPointOptions,
@@ -218,6 +219,20 @@ def _result(run: _Run, targets, loads, qm0, rows, status, message, t0) -> CLIKRe
         target_index=np.array(h[4], dtype=int))
 
 
+def _outside_limits(robot: Robot, motor_rows):
+    """Message naming the first target whose motor angles break the robot's limits (the CLIK
+    does not enforce them; whole turns are allowed), or None."""
+    if robot.motor_limits_rad is None:
+        return None
+    for i, qm in enumerate(motor_rows):
+        for j, (lo, hi) in enumerate(robot.motor_limits_rad):
+            turns = np.arange(-3, 4) * 2 * math.pi + qm[j]
+            if not np.any((turns >= lo - 1e-9) & (turns <= hi + 1e-9)):
+                return (f"target {i}: motor {j + 1} at {math.degrees(qm[j]):.2f} deg is outside"
+                        f" its limits [{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg")
+    return None
+
+
 def clik_path(robot: Robot, targets_m, load_N, options=None, *, start_motor_angles_rad=None,
               near_rad=None) -> CLIKResult:
     """Elastostatic CLIK along sampled targets under a known constant load (article Fig. 6).
@@ -264,6 +279,9 @@ def clik_path(robot: Robot, targets_m, load_N, options=None, *, start_motor_angl
         prev = target
     if first_failure:
         return done(rows, NOT_REACHED, first_failure)
+    outside = _outside_limits(robot, [fp.motor_angles_rad for fp, _ in rows])
+    if outside is not None:
+        return done(rows, OUTSIDE_LIMITS, outside)
     return done(rows, REACHED, f"reached {len(targets)} target(s) to"
                                f" {opts.position_tolerance_m:g} m in {run.steps} steps")
 

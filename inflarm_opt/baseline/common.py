@@ -14,6 +14,7 @@ from ..robot import Robot
 CONVERGED, DIVERGED, MAX_ITERATIONS, SINGULAR = "converged", "diverged", "max_iterations", \
     "singular"
 REACHED, NOT_REACHED, FIXED_POINT_FAILED = "reached", "not_reached", "fixed_point_failed"
+OUTSIDE_LIMITS = "outside_limits"
 BACKENDS = ("numpy", "casadi")
 MODES = ("6d", "position")
 #: CLIK gain K (1/s) per mode when none is given (see :class:`CLIKOptions`).
