@@ -1,8 +1,10 @@
 """Turn the pose formulation into verified answers: seeds, statuses, diagnosis.
 
-Every IPOPT answer is re-checked by :func:`inflarm_opt.verify.verify_pose` before it is called
-solved. When no branch verifies, the task is re-solved with one limit relaxed at a time to say
-why: the pressure it would need, the joint limits, or the solver's own failure.
+Every IPOPT answer is re-checked by :func:`inflarm_opt.verify.verify_pose` (reach, equilibrium,
+its stability, wrinkling, bounds) before it is called solved. When no branch verifies, the task
+is re-solved with one limit relaxed at a time to say why: the pressure it would need, an unstable
+equilibrium (springs too soft), how close the loaded arm gets (unreachable), the joint limits,
+or the solver's own failure.
 """
 
 from __future__ import annotations
@@ -62,6 +64,9 @@ def _seeds(robot: Robot, target, load, initial_guess):
     seeds = []
     if initial_guess is not None:
         g = np.asarray(initial_guess, float).ravel()
+        if g.size not in (7, 8) or not np.all(np.isfinite(g)):
+            raise TaskError(f"must be 7 joint angles (and optionally a pressure), got {g.size}"
+                            " numbers", key="initial_guess")
         x0 = np.append(g, lo) if g.size == 7 else g
         seeds.append(("initial guess", x0))
     k = np.asarray(robot.stiffness_vector)
