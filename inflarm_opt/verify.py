@@ -105,14 +105,13 @@ def stiffness_margin(robot: Robot, Q, loads_N, step_rad=FD_STEP_RAD) -> np.ndarr
     equilibrium is stable (what the arm would settle into) only when H is positive definite.
     """
     Q = np.atleast_2d(np.asarray(Q, float))
-    loads = np.broadcast_to(np.asarray(loads_N, float), (Q.shape[0], 3))
-    cols = []
-    for j in kin.SPRING_JOINTS:
-        d = np.zeros(7)
-        d[j] = step_rad
-        cols.append((statics.equilibrium_residual(robot, Q + d, loads)
-                     - statics.equilibrium_residual(robot, Q - d, loads)) / (2 * step_rad))
-    H = np.stack(cols, axis=-1)
+    n = Q.shape[0]
+    loads = np.broadcast_to(np.asarray(loads_N, float), (n, 3))
+    D = np.zeros((2, 4, 1, 7))  # (+/-, spring, 1, joint): all 8 perturbations in one call
+    for j, col in enumerate(kin.SPRING_JOINTS):
+        D[0, j, 0, col], D[1, j, 0, col] = step_rad, -step_rad
+    r = statics.equilibrium_residual(robot, Q[None, None] + D, loads[None, None])
+    H = np.moveaxis((r[0] - r[1]) / (2 * step_rad), 0, -1)  # (n, 4 residuals, 4 springs)
     return np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))[..., 0]
 
 
