@@ -82,8 +82,12 @@ def verify_poses(robot: Robot, Q, pressure_kPa, targets_m, loads_N, safety_facto
     loads = np.broadcast_to(np.asarray(loads_N, float), (n, 3))
     p = np.broadcast_to(np.asarray(pressure_kPa, float), (n,))
     table = kin.flexible_dh(robot)
-    pos_err = np.linalg.norm(kin.forward_kinematics(Q, table) - targets, axis=-1)
-    eq = np.max(np.abs(statics.equilibrium_residual(robot, Q, loads)), axis=-1)
+    # one pose takes the model's unbatched fast path; the results are reshaped to (n, ...)
+    Qe, fe = (Q[0], loads[0]) if n == 1 else (Q, loads)
+    ee = np.reshape(kin.forward_kinematics(Qe, table), (n, 3))
+    pos_err = np.linalg.norm(ee - targets, axis=-1)
+    res = np.reshape(statics.equilibrium_residual(robot, Qe, fe), (n, 4))
+    eq = np.max(np.abs(res), axis=-1)
     mw = statics.wrinkling_moments(robot, p).T
     excess = np.max(safety_factor * statics.link_moments(robot, Q) - mw, axis=-1)
     lo, hi = robot.pressure_range_kPa
