@@ -247,9 +247,8 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s):
         msg = (f"the load needs {best.min_pressure_kPa:.2f} kPa to keep both links below the"
                f" wrinkling moment; the robot's maximum is {hi:g} kPa")
         return _failed(robot, target, load, sf, R.PRESSURE_EXCEEDED, msg, tried, build_s, best)
-    unstable = [a for a in attempts + relaxed if not a.verification.stable
-                and dataclasses.replace(a.verification, stiffness_margin_Nm_per_rad=1.0,
-                                        pressure_in_range=True).ok]
+    unstable = [a for a in attempts + relaxed
+                if not a.verification.stable and a.verification.ok_but_stability()]
     if unstable:
         best = max(unstable, key=lambda a: a.verification.stiffness_margin_Nm_per_rad)
         msg = ("the springs are too soft for this load: every equilibrium found that reaches"

@@ -300,9 +300,8 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing) -> TrajectoryRe
 
 def _only_unstable(run) -> bool:
     """Every failed sample fails only the stability check (the springs are too soft)."""
-    fixed = [dataclasses.replace(v, stiffness_margin_Nm_per_rad=1.0, pressure_in_range=True)
-             for v in run.verification.samples]
-    return not all(v.stable for v in run.verification.samples) and all(v.ok for v in fixed)
+    samples = run.verification.samples
+    return not all(v.stable for v in samples) and all(v.ok_but_stability() for v in samples)
 
 
 def _message(status, robot, run, summary) -> str:

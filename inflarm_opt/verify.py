@@ -7,7 +7,7 @@ Jacobian and the spring torques with numpy, not with the CasADi graph the solver
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -61,6 +61,11 @@ class Verification:
     @property
     def ok(self) -> bool:
         return not self.failures()
+
+    def ok_but_stability(self) -> bool:
+        """Every check passes except stability (and, possibly, the pressure's upper bound):
+        the answer is an equilibrium on the target, only an unstable one."""
+        return replace(self, stiffness_margin_Nm_per_rad=math.nan, pressure_in_range=True).ok
 
     def to_dict(self) -> dict:
         return {**asdict(self), "ok": self.ok}
