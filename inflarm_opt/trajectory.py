@@ -159,7 +159,7 @@ def _guess(robot, targets, loads, sf, initial_guess):
                         f" got {g.size} numbers", key="initial_guess")
     Q = g[: 7 * n].reshape(n, 7)
     if g.size == 7 * n:
-        m = np.array([statics.link_moments(robot, q) for q in Q]).max(axis=0)
+        m = statics.link_moments(robot, Q).max(axis=0)
         p = statics.required_pressure_kPa(robot, m, sf)
     else:
         p = g[-1]
