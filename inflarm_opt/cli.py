@@ -11,25 +11,29 @@ import argparse
 import contextlib
 import importlib
 import os
-import pkgutil
 import sys
 import warnings
 
 import numpy as np
 
 from . import __version__
-from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL
-from .errors import SolverFailure, TaskError
+from .core.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL
+from .core.errors import SolverFailure, TaskError
+
+#: The job commands, in the order ``inflarm --help`` lists them: each job folder's ``cli``
+#: module defines ``register(subparsers)``, which sets ``func(args) -> int``. A new job adds
+#: its folder and one line here.
+COMMANDS = (
+    "inflarm_opt.pose.cli",
+    "inflarm_opt.trajectory.cli",
+    "inflarm_opt.estimation.cli",
+    "inflarm_opt.characterization.cli",
+    "inflarm_opt.compare.cli",
+)
 
 
 def _command_modules():
-    """Every module of :mod:`inflarm_opt.commands` that defines ``register``, by ORDER."""
-    from . import commands
-
-    mods = [importlib.import_module(f"{commands.__name__}.{m.name}")
-            for m in pkgutil.iter_modules(commands.__path__)]
-    return sorted((m for m in mods if hasattr(m, "register")),
-                  key=lambda m: (getattr(m, "ORDER", 100), m.__name__))
+    return [importlib.import_module(name) for name in COMMANDS]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -36,10 +36,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from inflarm_opt import baseline as bl
-from inflarm_opt import kinematics as kin
-from inflarm_opt import statics
-from inflarm_opt.compare import wrap_angle
-from inflarm_opt.tasks import load_task
+from inflarm_opt.compare.solve import wrap_angle
+from inflarm_opt.core.tasks import load_task
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model import statics
 
 PROBLEMS = ROOT / "problems"
 TOLERANCE_M = 1e-6
@@ -122,8 +122,8 @@ def clik_variants():
 
 
 def _warm_solve(robot, target, load, x0):
-    from inflarm_opt.nlp.pose import build_pose_nlp
-    from inflarm_opt.verify import verify_pose
+    from inflarm_opt.core.verify import verify_pose
+    from inflarm_opt.pose.problem import build_pose_nlp
 
     nlp = build_pose_nlp(robot)
     x, stats, _ = nlp.solve(x0, target, load, 1.0, nlp.bounds(robot))
@@ -131,7 +131,7 @@ def _warm_solve(robot, target, load, x0):
 
 
 def bench_pose(quick):
-    from inflarm_opt.solve import solve_pose
+    from inflarm_opt.pose.solve import solve_pose
 
     print("1. single pose (problems/paper_pose.yaml)")
     task = load_task(PROBLEMS / "paper_pose.yaml")
@@ -173,8 +173,8 @@ def bench_pose(quick):
 def bench_trajectory(quick):
     print("2. trajectory, 200 samples (problems/paper_trajectory.yaml's line)")
     try:
-        from inflarm_opt.tasks.trajectory import resample_polyline
-        from inflarm_opt.trajectory import solve_trajectory
+        from inflarm_opt.trajectory.solve import solve_trajectory
+        from inflarm_opt.trajectory.task import resample_polyline
     except ImportError as e:
         print(f"  not available ({e})")
         return
@@ -212,14 +212,14 @@ def bench_trajectory(quick):
 
 def readings(robot, n, seed=20210311):
     """n random readings: motor angles, load torques from the Newton equilibrium, true loads."""
-    from inflarm_opt.nlp.forward import simulate
+    from inflarm_opt.forward.problem import equilibrium
 
     rng = np.random.default_rng(seed)
     qm = rng.uniform([-np.pi, 0.3, -2.2], [np.pi, 1.3, -0.4], (n, 3))
     loads = rng.uniform(-15, 15, (n, 3))
     tau = np.empty((n, 3))
     for i in range(n):
-        _, q, ok = simulate(robot, qm[i], loads[i])
+        _, q, ok = equilibrium(robot, qm[i], loads[i])
         assert ok
         tau[i] = statics.motor_load_torques(robot, q, loads[i])
     return qm, tau, loads
@@ -229,7 +229,7 @@ def bench_estimation(quick):
     n = 1000 if quick else 10_000
     print(f"3. estimation, {n} readings (random poses and loads)")
     try:
-        from inflarm_opt.estimation import estimate_batch
+        from inflarm_opt.estimation.solve import estimate_batch
     except ImportError as e:
         print(f"  not available ({e})")
         return
@@ -294,7 +294,7 @@ def main(argv=None) -> int:
     for part in (bench_pose, bench_trajectory, bench_estimation):
         part(args.quick)
     text = markdown(info)
-    from inflarm_opt import io
+    from inflarm_opt.core import io
 
     io.write_text(args.out, text)
     print(f"\nwrote {args.out}")

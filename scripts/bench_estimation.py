@@ -3,7 +3,7 @@
     python scripts/bench_estimation.py [N_READINGS]
 
 Random observable poses (elbow bent 0.4-2.4 rad) and loads of 2-12 N; the motor torques come
-from the forward equilibrium (nlp.forward.simulate + statics.motor_load_torques), without
+from the forward equilibrium (forward.problem.equilibrium + statics.motor_load_torques), without
 noise, so the estimates can also be checked against the truth. Printed (best of REPEATS runs,
 build time apart):
 
@@ -29,11 +29,11 @@ import time
 
 import numpy as np
 
-from inflarm_opt import statics
-from inflarm_opt.estimation import SOLVED, estimate, estimate_log
-from inflarm_opt.nlp import estimation as nlp
-from inflarm_opt.nlp.forward import simulate
-from inflarm_opt.robot import prototype
+from inflarm_opt.estimation import problem as nlp
+from inflarm_opt.estimation.solve import SOLVED, estimate, estimate_log
+from inflarm_opt.forward.problem import equilibrium
+from inflarm_opt.model import statics
+from inflarm_opt.model.robot import prototype
 
 SEED = 4
 REPEATS = 3
@@ -48,7 +48,7 @@ def readings(robot, n, rng):
     f *= (rng.uniform(2.0, 12.0, n) / np.linalg.norm(f, axis=1))[:, None]
     tau = np.empty((n, 3))
     for i in range(n):
-        _, q, _ = simulate(robot, qm[i], f[i])
+        _, q, _ = equilibrium(robot, qm[i], f[i])
         tau[i] = statics.motor_load_torques(robot, q, f[i])
     return qm, f, tau
 

@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from inflarm_opt import kinematics as kin
-from inflarm_opt.nlp.pose import build_pose_nlp
-from inflarm_opt.robot import prototype
-from inflarm_opt.solve import solve_pose
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model.robot import prototype
+from inflarm_opt.pose.problem import build_pose_nlp
+from inflarm_opt.pose.solve import solve_pose
 
 
 def random_tasks(robot, n, seed=7):

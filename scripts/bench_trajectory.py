@@ -26,9 +26,9 @@ import time
 
 import numpy as np
 
-from inflarm_opt.nlp import trajectory as nlp_mod
-from inflarm_opt.robot import prototype
-from inflarm_opt.trajectory import path_guess, solve_trajectory
+from inflarm_opt.model.robot import prototype
+from inflarm_opt.trajectory import problem as nlp_mod
+from inflarm_opt.trajectory.solve import path_guess, solve_trajectory
 
 START_M, END_M = [0.9, -0.3, 0.3], [0.5, 0.6, 0.7]
 LOAD_N = np.array([0.0, 10.0, -15.0])

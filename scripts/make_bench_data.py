@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from inflarm_opt import io
-from inflarm_opt.characterize import BenchSetup, to_angle_torque, to_displacement_force
+from inflarm_opt.characterization.fit import BenchSetup, to_angle_torque, to_displacement_force
+from inflarm_opt.core import io
 
 SEED = 20210317
 SETUP = BenchSetup(probe_distance_m=0.5, hinge_offset_m=0.03, radius_m=0.055,

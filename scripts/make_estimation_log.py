@@ -4,7 +4,7 @@
 
 The prototype arm moves its motors along a smooth path while a known, time-varying force acts
 on its end effector (around the article's example load [0, 10, -15] N). At each sample the
-spring angles come from the forward equilibrium (:func:`inflarm_opt.nlp.forward.simulate`),
+spring angles come from the forward equilibrium (:func:`inflarm_opt.forward.problem.equilibrium`),
 the motor load torques from :func:`inflarm_opt.statics.motor_load_torques`; then Gaussian
 sensor noise is added to the angles (encoders) and the torques. Once the elbow nearly
 straightens (readings there are unobservable) and at the load's peaks link 1 may pass
@@ -21,10 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from inflarm_opt import io, statics
-from inflarm_opt.nlp.forward import simulate
-from inflarm_opt.robot import prototype
-from inflarm_opt.tasks.estimate import LOG_COLUMNS, TRUTH_COLUMNS
+from inflarm_opt.core import io
+from inflarm_opt.estimation.task import LOG_COLUMNS, TRUTH_COLUMNS
+from inflarm_opt.forward.problem import equilibrium
+from inflarm_opt.model import statics
+from inflarm_opt.model.robot import prototype
 
 SEED = 20210311
 RATE_HZ = 100.0
@@ -61,7 +62,7 @@ def simulate_log(robot, qm, f):
     qk_all, tau_all = np.empty((len(qm), 4)), np.empty((len(qm), 3))
     guess = np.zeros(4)
     for i, (a, load) in enumerate(zip(qm, f)):
-        qk, q, ok = simulate(robot, a, load, guess)
+        qk, q, ok = equilibrium(robot, a, load, guess)
         if not ok:
             raise RuntimeError(f"forward equilibrium failed at sample {i}")
         qk_all[i], tau_all[i], guess = qk, statics.motor_load_torques(robot, q, load), qk
@@ -96,7 +97,7 @@ def write_log(out: Path, robot, rng):
 
 def write_single(out: Path, robot):
     qm, f = np.radians(PAPER_MOTOR_DEG), np.array(PAPER_LOAD_N)
-    _, q, _ = simulate(robot, qm, f)
+    _, q, _ = equilibrium(robot, qm, f)
     tau = statics.motor_load_torques(robot, q, f)
     text = f"""# One SYNTHETIC reading: the torques the prototype's motors hold at motor angles
 # {list(PAPER_MOTOR_DEG)} deg under the article's example load {list(PAPER_LOAD_N)} N, from the

@@ -12,7 +12,7 @@ PROBLEMS = ROOT / "problems"
 
 @pytest.fixture
 def robot():
-    from inflarm_opt.robot import prototype
+    from inflarm_opt.model.robot import prototype
 
     return prototype()
 

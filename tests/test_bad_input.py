@@ -90,7 +90,7 @@ def test_missing_task_file(tmp_path, capsys):
 def test_wrong_kind_for_command(tmp_path, capsys):
     path = tmp_path / "t.yaml"
     path.write_text(GOOD_TASK)
-    from inflarm_opt.tasks import load_task
+    from inflarm_opt.core.tasks import load_task
 
     with pytest.raises(ValueError, match="task.kind"):
         load_task(path, kinds=["trajectory"])

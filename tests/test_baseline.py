@@ -7,24 +7,24 @@ import numpy as np
 import pytest
 
 from inflarm_opt import baseline as bl
-from inflarm_opt import kinematics as kin
-from inflarm_opt import statics
 from inflarm_opt.cli import main
-from inflarm_opt.compare import (
+from inflarm_opt.compare.solve import (
     compare_estimate,
     compare_estimate_task,
     compare_pose,
     compare_trajectory,
     wrap_angle,
 )
-from inflarm_opt.estimation import estimate, estimate_batch
-from inflarm_opt.io import to_json
-from inflarm_opt.nlp.forward import simulate
-from inflarm_opt.robot import Link, Robot
-from inflarm_opt.solve import solve_pose
-from inflarm_opt.tasks import load_task
-from inflarm_opt.tasks.trajectory import resample_polyline
-from inflarm_opt.trajectory import solve_trajectory
+from inflarm_opt.core.io import to_json
+from inflarm_opt.core.tasks import load_task
+from inflarm_opt.estimation.solve import estimate, estimate_batch
+from inflarm_opt.forward.problem import equilibrium
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model import statics
+from inflarm_opt.model.robot import Link, Robot
+from inflarm_opt.pose.solve import solve_pose
+from inflarm_opt.trajectory.solve import solve_trajectory
+from inflarm_opt.trajectory.task import resample_polyline
 
 from .conftest import PROBLEMS
 
@@ -59,7 +59,7 @@ def test_spring_fixed_point_matches_newton_and_the_nlp(robot, paper):
     fp = bl.spring_fixed_point(robot, paper.motor_angles_rad, ARTICLE_LOAD_N)
     assert fp.status == bl.CONVERGED and fp.ok
     assert fp.jacobian_evaluations == fp.iterations
-    qk, _, ok = simulate(robot, paper.motor_angles_rad, ARTICLE_LOAD_N)
+    qk, _, ok = equilibrium(robot, paper.motor_angles_rad, ARTICLE_LOAD_N)
     assert ok
     np.testing.assert_allclose(fp.spring_angles_rad, qk, atol=ATOL_FIXED_POINT_RAD)
     np.testing.assert_allclose(fp.spring_angles_rad, paper.spring_angles_rad,
@@ -73,7 +73,7 @@ def test_estimation_fixed_point_round_trips_simulated_loads(robot, rng):
     for _ in range(8):
         qm = rng.uniform([-np.pi, 0.3, -2.2], [np.pi, 1.4, -0.4])
         load = rng.uniform(-15, 15, 3)
-        qk, q, ok = simulate(robot, qm, load)
+        qk, q, ok = equilibrium(robot, qm, load)
         assert ok
         tau = statics.motor_load_torques(robot, q, load)
         est = bl.estimate_fixed_point(robot, qm, tau)
@@ -96,7 +96,7 @@ def test_soft_link_fixed_point_stalls_where_newton_and_the_nlp_solve(paper):
     fp = bl.spring_fixed_point(SOFT, qm, ARTICLE_LOAD_N)
     assert fp.status == bl.MAX_ITERATIONS and not fp.ok
     assert fp.step_rad > 0.1  # still jumping by tenths of a radian per pass
-    _, q, ok = simulate(SOFT, qm, ARTICLE_LOAD_N)
+    _, q, ok = equilibrium(SOFT, qm, ARTICLE_LOAD_N)
     assert ok and np.max(np.abs(statics.equilibrium_residual(SOFT, q, ARTICLE_LOAD_N))) < 1e-9
     # the estimation fixed point on the same equilibrium runs away
     est = bl.estimate_fixed_point(SOFT, qm, statics.motor_load_torques(SOFT, q, ARTICLE_LOAD_N))
@@ -131,7 +131,7 @@ def test_heavy_load_on_soft_link_diverges_and_the_nlp_says_why():
     qm = bl.rigid_start(SOFT, PAPER_TARGET_M)
     fp = bl.spring_fixed_point(SOFT, qm, heavy)
     assert fp.status == bl.DIVERGED and "diverged" in fp.message
-    _, q, ok = simulate(SOFT, qm, heavy)  # the equilibrium exists: Newton finds it
+    _, q, ok = equilibrium(SOFT, qm, heavy)  # the equilibrium exists: Newton finds it
     assert ok and np.max(np.abs(statics.equilibrium_residual(SOFT, q, heavy))) < 1e-9
     r = solve_pose(SOFT, PAPER_TARGET_M, heavy)
     assert not r.ok and r.message  # a status with its reason, never a silent answer
@@ -311,7 +311,7 @@ def test_clik_on_a_resampled_path_agrees_with_the_trajectory_nlp():
 def test_estimation_nlp_and_fixed_point_agree_on_random_readings(robot, rng):
     qm = rng.uniform([-np.pi, 0.3, -2.2], [np.pi, 1.3, -0.4], (20, 3))
     loads = rng.uniform(-15, 15, (20, 3))
-    tau = np.array([statics.motor_load_torques(robot, simulate(robot, a, f)[1], f)
+    tau = np.array([statics.motor_load_torques(robot, equilibrium(robot, a, f)[1], f)
                     for a, f in zip(qm, loads)])
     batch, _ = estimate_batch(robot, qm, tau, 60.0)
     assert batch.answered.all()
@@ -352,7 +352,7 @@ def test_soft_link_estimation_diverges_where_newton_estimates():
     (At the paper's pose target the soft arm has a second equilibrium with the same motor
     readings, 11 N from the truth; there the NLP returns that verified root.)"""
     qm = bl.rigid_start(SOFT, [0.8, 0.0, 0.3])
-    _, q, ok = simulate(SOFT, qm, ARTICLE_LOAD_N)
+    _, q, ok = equilibrium(SOFT, qm, ARTICLE_LOAD_N)
     assert ok
     tau = statics.motor_load_torques(SOFT, q, ARTICLE_LOAD_N)
     r = estimate(SOFT, qm, tau, 60.0, true_load_N=ARTICLE_LOAD_N)

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from inflarm_opt import link
-from inflarm_opt.characterize import (
+from inflarm_opt.characterization.cli import run_setup
+from inflarm_opt.characterization.fit import (
     BenchSetup,
     CharacterizationError,
     TableRow,
@@ -18,11 +18,11 @@ from inflarm_opt.characterize import (
     fit_line,
     to_angle_torque,
 )
+from inflarm_opt.characterization.task import load_setup
 from inflarm_opt.cli import main
-from inflarm_opt.commands.characterize import run_setup
-from inflarm_opt.errors import TaskError
-from inflarm_opt.tasks import load_robot_file
-from inflarm_opt.tasks.characterize import load_setup
+from inflarm_opt.core.errors import TaskError
+from inflarm_opt.core.tasks import load_robot_file
+from inflarm_opt.model import link
 
 from .conftest import PROBLEMS, ROOT
 

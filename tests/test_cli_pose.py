@@ -99,8 +99,8 @@ def test_not_converged_is_exit_1_and_names_ipopt_status(tmp_path, capsys, monkey
     """A solve that cannot converge (IPOPT capped at one iteration) is a status, not a crash."""
     import functools
 
-    from inflarm_opt.commands import solve as cmd
-    from inflarm_opt.solve import solve_pose
+    from inflarm_opt.pose import cli as cmd
+    from inflarm_opt.pose.solve import solve_pose
 
     monkeypatch.setattr(cmd, "solve_pose", functools.partial(solve_pose, max_iter=1))
     out = tmp_path / "r.json"

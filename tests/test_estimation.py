@@ -10,15 +10,15 @@ import json
 import numpy as np
 import pytest
 
-from inflarm_opt import estimation as E
-from inflarm_opt import estimation_shared as ES
-from inflarm_opt import kinematics as kin
-from inflarm_opt import statics
 from inflarm_opt.cli import main
-from inflarm_opt.errors import TaskError
-from inflarm_opt.nlp.forward import simulate
-from inflarm_opt.tasks import load_task
-from inflarm_opt.tasks.estimate import LOG_COLUMNS
+from inflarm_opt.core.errors import TaskError
+from inflarm_opt.core.tasks import load_task
+from inflarm_opt.estimation import shared as ES
+from inflarm_opt.estimation import solve as E
+from inflarm_opt.estimation.task import LOG_COLUMNS
+from inflarm_opt.forward.problem import equilibrium
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model import statics
 
 from .conftest import PROBLEMS
 
@@ -36,7 +36,7 @@ HEADER = ",".join(LOG_COLUMNS)
 
 def forward(robot, qm, f):
     """Spring angles and motor load torques of the arm at motor angles qm under load f."""
-    qk, q, ok = simulate(robot, qm, f)
+    qk, q, ok = equilibrium(robot, qm, f)
     assert ok
     return qk, statics.motor_load_torques(robot, q, f)
 
@@ -53,7 +53,7 @@ def random_readings(robot, rng, n):
 
 @pytest.fixture(scope="module")
 def readings():
-    from inflarm_opt.robot import prototype
+    from inflarm_opt.model.robot import prototype
 
     robot = prototype()
     return (robot, *random_readings(robot, np.random.default_rng(4), 40))

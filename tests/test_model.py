@@ -6,10 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from inflarm_opt import kinematics as kin
-from inflarm_opt import statics
-from inflarm_opt.link import min_pressure_kPa, recommended_pressure_kPa, wrinkling_moment_kPa
-from inflarm_opt.robot import Link, Robot
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model import statics
+from inflarm_opt.model.link import min_pressure_kPa, recommended_pressure_kPa, wrinkling_moment_kPa
+from inflarm_opt.model.robot import Link, Robot
 
 ATOL_TABLE3_NM = 0.005  # Table 3 prints M_w to 0.01 Nm
 ATOL_KPA = 0.005
@@ -170,7 +170,7 @@ def test_batched_numpy_model_equals_one_pose_at_a_time(robot, rng):
 
 
 def test_robot_in_code_rejects_bad_values_with_the_key():
-    from inflarm_opt.errors import TaskError
+    from inflarm_opt.core.errors import TaskError
 
     with pytest.raises(TaskError, match="radius_m"):
         Link(radius_m=-0.05)
@@ -185,7 +185,7 @@ def test_robot_in_code_rejects_bad_values_with_the_key():
 def test_stiffness_margin_matches_the_exact_hessian(robot, rng):
     """verify.stiffness_margin (central differences) against CasADi's exact Hessian of the
     potential 1/2 sum k q_k^2 - f . p_e over the spring angles."""
-    from inflarm_opt.verify import stiffness_margin
+    from inflarm_opt.core.verify import stiffness_margin
 
     q, f = ca.SX.sym("q", 7), ca.SX.sym("f", 3)
     k = np.asarray(robot.stiffness_vector)

@@ -6,15 +6,15 @@ import math
 import numpy as np
 import pytest
 
-from inflarm_opt import kinematics as kin
-from inflarm_opt import results as R
-from inflarm_opt import statics
-from inflarm_opt.errors import InfeasibleTask, TaskError
-from inflarm_opt.nlp.forward import simulate
-from inflarm_opt.nlp.pose import build_pose_nlp
-from inflarm_opt.robot import Link, Robot
-from inflarm_opt.solve import solve_pose
-from inflarm_opt.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M
+from inflarm_opt.core import results as R
+from inflarm_opt.core.errors import InfeasibleTask, TaskError
+from inflarm_opt.core.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M
+from inflarm_opt.forward.problem import equilibrium
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model import statics
+from inflarm_opt.model.robot import Link, Robot
+from inflarm_opt.pose.problem import build_pose_nlp
+from inflarm_opt.pose.solve import solve_pose
 
 ARTICLE_LOAD_N = [0.0, 10.0, -15.0]
 ATOL_ROUNDTRIP_M = 1e-9
@@ -39,7 +39,7 @@ def test_random_targets_and_loads_solve_verify_and_round_trip(robot, rng):
         assert r.verification.position_error_m <= ATOL_POSITION_M
         assert r.verification.equilibrium_residual_Nm <= ATOL_EQUILIBRIUM_NM
         # Simulate the found motor angles forward under the load: the EE lands on target.
-        qk, q, ok = simulate(robot, r.motor_angles_rad, load)
+        qk, q, ok = equilibrium(robot, r.motor_angles_rad, load)
         assert ok
         np.testing.assert_allclose(qk, r.spring_angles_rad, atol=1e-10)
         np.testing.assert_allclose(kin.forward_kinematics(q, kin.flexible_dh(robot)), target,
@@ -163,7 +163,7 @@ def test_reach_under_load(robot, target, load):
 
 
 def test_reach_under_load_is_a_real_distance(robot):
-    from inflarm_opt.nlp.reach import closest_distance_m
+    from inflarm_opt.pose.reach import closest_distance_m
 
     seeds = [kin.assemble_joints(qm, np.zeros(4)) for _, qm in kin.rigid_ik(robot, [1.2, 0, 0])]
     dist, q = closest_distance_m(robot, [1.2, 0, 0], ARTICLE_LOAD_N, seeds)

@@ -8,11 +8,11 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from inflarm_opt import kinematics as kin
 from inflarm_opt.cli import main
-from inflarm_opt.nlp.forward import simulate
-from inflarm_opt.robot import prototype
-from inflarm_opt.solve import solve_pose
+from inflarm_opt.forward.problem import equilibrium
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model.robot import prototype
+from inflarm_opt.pose.solve import solve_pose
 
 ROBOT = prototype()
 ATOL_ROUNDTRIP_M = 1e-9
@@ -30,7 +30,7 @@ def test_reachable_targets_solve_and_simulate_back(yaw, shoulder, elbow, fx, fy,
     r = solve_pose(ROBOT, target, load)
     assert r.ok, r.message
     assert r.verification.ok
-    _, q, ok = simulate(ROBOT, r.motor_angles_rad, load)
+    _, q, ok = equilibrium(ROBOT, r.motor_angles_rad, load)
     assert ok
     assert np.linalg.norm(kin.forward_kinematics(q, kin.flexible_dh(ROBOT)) - target) \
         <= ATOL_ROUNDTRIP_M

@@ -7,18 +7,18 @@ import math
 import numpy as np
 import pytest
 
-from inflarm_opt import kinematics as kin
-from inflarm_opt import results as R
 from inflarm_opt.cli import main
-from inflarm_opt.errors import InfeasibleTask, TaskError
-from inflarm_opt.nlp.forward import simulate
-from inflarm_opt.nlp.trajectory import build_trajectory_nlp, unpack
-from inflarm_opt.robot import Robot
-from inflarm_opt.solve import solve_pose, wrap_angle
-from inflarm_opt.tasks import load_task
-from inflarm_opt.tasks.trajectory import resample_polyline
-from inflarm_opt.trajectory import path_guess, solve_trajectory
-from inflarm_opt.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M, verify_pose
+from inflarm_opt.core import results as R
+from inflarm_opt.core.errors import InfeasibleTask, TaskError
+from inflarm_opt.core.tasks import load_task
+from inflarm_opt.core.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M, verify_pose
+from inflarm_opt.forward.problem import equilibrium
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model.robot import Robot
+from inflarm_opt.pose.solve import solve_pose, wrap_angle
+from inflarm_opt.trajectory.problem import build_trajectory_nlp, unpack
+from inflarm_opt.trajectory.solve import path_guess, solve_trajectory
+from inflarm_opt.trajectory.task import resample_polyline
 
 from .conftest import PROBLEMS
 
@@ -82,7 +82,7 @@ def test_every_sample_is_verified_and_reaches_its_target(paper_run):
         v = verify_pose(Robot(), q, r.pressure_kPa, targets[i], ARTICLE_LOAD_N)
         assert v.ok, v.failures()
         # the independent forward simulator lands the commanded motors on the target
-        _, q_sim, ok = simulate(Robot(), r.motor_angles_rad[i], ARTICLE_LOAD_N)
+        _, q_sim, ok = equilibrium(Robot(), r.motor_angles_rad[i], ARTICLE_LOAD_N)
         assert ok
         np.testing.assert_allclose(q_sim, q, atol=1e-9)
     assert np.max(np.linalg.norm(r.ee_position_m - targets, axis=1)) <= ATOL_POSITION_M
@@ -250,9 +250,9 @@ def test_failed_cli_run_writes_no_files(tmp_path):
 def test_trajectory_ending_out_of_reach_under_load_is_unreachable():
     import numpy as np
 
-    from inflarm_opt import results as R
-    from inflarm_opt.robot import prototype
-    from inflarm_opt.trajectory import solve_trajectory
+    from inflarm_opt.core import results as R
+    from inflarm_opt.model.robot import prototype
+    from inflarm_opt.trajectory.solve import solve_trajectory
 
     targets = np.linspace([1.0, 0, 0.3], [1.2, 0, 0], 20)
     r = solve_trajectory(prototype(), targets, [0, 10, -15])
@@ -265,9 +265,9 @@ def test_trajectory_with_motor_limits_not_centred_on_zero():
 
     import numpy as np
 
-    from inflarm_opt import results as R
-    from inflarm_opt.robot import Robot
-    from inflarm_opt.trajectory import solve_trajectory
+    from inflarm_opt.core import results as R
+    from inflarm_opt.model.robot import Robot
+    from inflarm_opt.trajectory.solve import solve_trajectory
 
     robot = Robot(motor_limits_rad=((0.0, 2 * math.pi), (-math.pi / 2, math.pi / 2), (-2.6, 2.6)))
     r = solve_trajectory(robot, np.linspace([-0.7, -0.4, 0.5], [-0.6, -0.5, 0.4], 20),
@@ -279,9 +279,9 @@ def test_trajectory_with_motor_limits_not_centred_on_zero():
 def test_too_soft_springs_give_unstable_equilibrium_not_solved():
     import numpy as np
 
-    from inflarm_opt import results as R
-    from inflarm_opt.robot import Link, Robot
-    from inflarm_opt.trajectory import solve_trajectory
+    from inflarm_opt.core import results as R
+    from inflarm_opt.model.robot import Link, Robot
+    from inflarm_opt.trajectory.solve import solve_trajectory
 
     soft = Robot(links=(Link(stiffness_Nm_per_rad=10.0), Link(stiffness_Nm_per_rad=10.0)),
                  pressure_range_kPa=(1.0, 1000.0))
@@ -294,9 +294,9 @@ def test_every_branch_is_tried_and_the_lowest_pressure_wins():
     """Elbow up is cheapest at sample 0 here, elbow down over the whole move."""
     import numpy as np
 
-    from inflarm_opt.robot import prototype
-    from inflarm_opt.solve import solve_pose
-    from inflarm_opt.trajectory import solve_trajectory
+    from inflarm_opt.model.robot import prototype
+    from inflarm_opt.pose.solve import solve_pose
+    from inflarm_opt.trajectory.solve import solve_trajectory
 
     robot = prototype()
     targets = np.linspace([0.5, 0.5, 0.2], [0.2, 0.6, 0.9], 21)
@@ -317,9 +317,9 @@ def test_motor_limits_that_exclude_only_one_branch_still_solve():
 
     import numpy as np
 
-    from inflarm_opt import results as R
-    from inflarm_opt.robot import Robot
-    from inflarm_opt.trajectory import solve_trajectory
+    from inflarm_opt.core import results as R
+    from inflarm_opt.model.robot import Robot
+    from inflarm_opt.trajectory.solve import solve_trajectory
 
     robot = Robot(motor_limits_rad=((-math.pi, math.pi), (-math.pi / 2, math.radians(60)),
                                     (-2.6, 2.6)))

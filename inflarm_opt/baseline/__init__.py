@@ -20,20 +20,20 @@ error beyond ``divergence_m``), fixed_point_failed (the inner fixed point at som
 
 from .clik import CLIKOptions, CLIKResult, _Run, clik_path, clik_pose, rigid_start
 from .common import (
-                     BACKENDS,
-                     CONVERGED,
-                     DEFAULT_GAIN_PER_S,
-                     DIVERGED,
-                     FIXED_POINT_FAILED,
-                     MAX_CONDITION,
-                     MAX_ITERATIONS,
-                     MODES,
-                     NOT_REACHED,
-                     OUTSIDE_LIMITS,
-                     REACHED,
-                     SINGULAR,
-                     Evaluator,
-                     FixedPointOptions,
+    BACKENDS,
+    CONVERGED,
+    DEFAULT_GAIN_PER_S,
+    DIVERGED,
+    FIXED_POINT_FAILED,
+    MAX_CONDITION,
+    MAX_ITERATIONS,
+    MODES,
+    NOT_REACHED,
+    OUTSIDE_LIMITS,
+    REACHED,
+    SINGULAR,
+    Evaluator,
+    FixedPointOptions,
 )
 from .fixed_point import FixedPointResult, estimate_fixed_point, spring_fixed_point
 

@@ -7,9 +7,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .. import kinematics as kin
-from ..results import jsonable
-from ..robot import Robot
+from ..core.results import jsonable
+from ..model import kinematics as kin
+from ..model.robot import Robot
 
 CONVERGED, DIVERGED, MAX_ITERATIONS, SINGULAR = "converged", "diverged", "max_iterations", \
     "singular"
@@ -65,7 +65,7 @@ class Evaluator:
         self.k = np.asarray(robot.stiffness_vector, float)
         self.jacobian_evaluations = self.fk_evaluations = 0
         if backend == "casadi":
-            from ..nlp.common import symbolic_arm
+            from ..core.nlp import symbolic_arm
 
             arm = symbolic_arm(robot)
             self._jac = lambda q: np.asarray(arm.jac(q))

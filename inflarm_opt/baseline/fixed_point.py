@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import kinematics as kin
-from ..robot import Robot
+from ..model import kinematics as kin
+from ..model.robot import Robot
 from .common import (
     _K,
     _M,

@@ -1,0 +1,109 @@
+"""``inflarm characterize SETUP.yaml``: bench points (or a published table) to Table 3."""
+
+from __future__ import annotations
+
+import yaml
+
+from ..core import io
+from ..core.cli import EXIT_OK, write_outputs
+from ..core.errors import TaskError
+from ..core.robot_file import robot_to_dict
+from .fit import (
+    REFERENCE,
+    Characterization,
+    CharacterizationError,
+    characterize,
+    characterize_table,
+)
+from .task import CharacterizationSetup, load_setup
+
+ORDER = 50
+
+
+def register(sub):
+    p = sub.add_parser(
+        "characterize", help="link stiffness, saturation torque and Young's modulus from bench"
+                             " data",
+        description="Characterize an inflatable link from cantilever bench data (or a"
+                    " published table): per-pressure stiffness k and sigma_k, saturation torque"
+                    " M_max, wrinkling moment M_w, the mean k_bar and the Young's modulus E(p).")
+    p.add_argument("setup", help="YAML set-up file (data_csv or table, and the bench geometry)")
+    p.add_argument("--json", metavar="PATH", help="write the result as JSON ('-' for stdout)")
+    p.add_argument("--plot", metavar="PATH.png", help="torque against angle per pressure"
+                                                      " (article Figure 9 style)")
+    p.add_argument("--robot", metavar="PATH.yaml", help="write a robot file whose links have"
+                                                        " the fitted k_bar")
+    p.set_defaults(func=run)
+
+
+def run_setup(setup: CharacterizationSetup) -> Characterization:
+    """Characterize a parsed set-up; data errors name the CSV (or the set-up file)."""
+    try:
+        if setup.table is not None:
+            return characterize_table(setup.bench, setup.table, setup.data_source,
+                                      setup.description)
+        d = setup.data
+        return characterize(setup.bench, d.pressure_kPa, d.angle_rad, d.torque_Nm,
+                            setup.data_source, setup.description)
+    except CharacterizationError as e:
+        raise TaskError(e.reason, setup.data_source, e.key) from None
+
+
+def _opt(v, fmt="8.2f") -> str:
+    return f"{'n/a':>8}" if v is None else f"{v:{fmt}}"
+
+
+def summary(c: Characterization) -> str:
+    s = c.setup
+    kind = ("reference values (no fit)" if c.status == REFERENCE
+            else f"fit through the {'origin' if s.fit == 'origin' else 'data (with intercept)'}")
+    lines = [f"source: {c.source} -- {kind}"]
+    if c.description:
+        lines.append(f"        {c.description}")
+    lines.append("  p [kPa]  k [Nm/rad]  sigma_k  M_max [Nm]  M_w [Nm]   E [MPa]  points"
+                 " (<M_w / >=M_w)")
+    for e in c.pressures:
+        pts = f"{e.n_linear:5d} / {e.n_saturated}" if c.status != REFERENCE else "    -"
+        lines.append(f"  {e.pressure_kPa:7.1f}  {e.k_Nm_per_rad:10.2f}  {e.sigma_k_Nm_per_rad:7.2f}"
+                     f"    {_opt(e.M_max_Nm)}  {e.M_w_Nm:8.2f}  {e.E_MPa:8.2f}  {pts}")
+    std = "" if c.k_std_Nm_per_rad is None else f" (std over pressures {c.k_std_Nm_per_rad:.2f})"
+    lo, hi = c.E_range_MPa
+    lines += [
+        f"k_bar = {c.k_bar_Nm_per_rad:.2f} Nm/rad{std}",
+        (f"E = {lo:.1f}-{hi:.1f} MPa from k_bar: eq. 1 at x = l = h = {s.probe_distance_m:g} m,"
+         f" thin wall I = pi r^3 t (r = {s.radius_m:g} m, t = {s.wall_thickness_m:g} m),"
+         f" j = {s.shear_coefficient:g}, nu = {s.poisson_ratio:g}"),
+        (f"small angles: theta = v/(h - l1), tau = F (h - l1), h - l1 = {s.lever_arm_m:g} m;"
+         f" M_w: {s.wrinkling_criterion} criterion"),
+    ]
+    return "\n".join(lines)
+
+
+def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
+    """A robot file (``robot:`` block) for ``--robot`` of the pose and other tasks."""
+    try:
+        robot = c.robot(setup.link_length_m, setup.pressure_range_kPa)
+    except ValueError as e:
+        raise TaskError(str(e), setup.source, "pressure_range_kPa") from None
+    head = (f"# Robot written by 'inflarm characterize {setup.source}'.\n"
+            f"# Both links: spring stiffness k_bar = {c.k_bar_Nm_per_rad:.6g} Nm/rad ({c.status}"
+            f" from {c.source}).\n")
+    return head + yaml.safe_dump({"robot": robot_to_dict(robot)}, sort_keys=False)
+
+
+def run(args) -> int:
+    setup = load_setup(args.setup)
+    c = run_setup(setup)
+    robot_text = robot_yaml(c, setup) if args.robot else None
+    if args.json != "-":
+        print(summary(c))
+
+    writers = []
+    if args.plot:  # drawn before anything is written: a failing plot leaves no output
+        from .plot import plot_characterization
+        fig = plot_characterization(c)
+        writers.append(lambda: io.save_figure(fig, args.plot))
+    if robot_text is not None:
+        writers.append(lambda: io.write_text(args.robot, robot_text))
+    write_outputs(args, c, True, writers)
+    return EXIT_OK

@@ -1,0 +1,347 @@
+"""Bench characterization of one link: points in, k, sigma_k, M_max, M_w and E out.
+
+The article's pipeline (sections 3-4, MODEL.md "Bench characterization"): a link clamped as a
+cantilever at constant pressure is pushed by a probe at h from the clamp. Small angles give
+theta = v/(h - l1) and tau = F (h - l1). Per pressure, a least-squares line of tau over theta
+on the points with tau < M_w(p) gives k and its standard error sigma_k; the mean torque of
+the points with tau >= M_w gives the saturation torque M_max. The mean stiffness k_bar over the
+pressures gives the fabric's Young's modulus E(p) through the inflatable-beam law (eq. 1).
+
+The fit goes through the origin by default: the test starts from the rest position, where
+angle and torque are both zero, so tau = k theta has no offset. ``fit="intercept"`` fits
+tau = k theta + tau_0 instead (for a rig with a force offset); sigma_k is then the slope's
+standard error with n - 2 degrees of freedom.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from ..core.errors import InfeasibleTask, TaskError
+from ..core.results import jsonable
+from ..model.link import (
+    SHEAR_COEFFICIENT_THIN_TUBE,
+    wrinkling_moment_kPa,
+    young_modulus_from_stiffness,
+)
+from ..model.robot import WRINKLING_COEFFICIENTS, Link, Robot
+
+#: The article gives no Poisson ratio for its PVC-coated fabric; this is the one we state.
+DEFAULT_POISSON_RATIO = 0.3
+FIT_ORIGIN, FIT_INTERCEPT = "origin", "intercept"
+FITS = (FIT_ORIGIN, FIT_INTERCEPT)
+#: Status strings of a characterization: from bench points, or from a published table.
+FITTED, REFERENCE = "fitted", "reference"
+
+
+class CharacterizationError(TaskError):
+    """The bench data cannot be characterized (too few points below M_w at a pressure...)."""
+
+
+@dataclass(frozen=True)
+class BenchSetup:
+    """Geometry and assumptions of the cantilever test.
+
+    Attributes
+    ----------
+    probe_distance_m : float
+        h, clamp to probe axis.
+    hinge_offset_m : float
+        l1, clamp to the PRBM hinge (where the first wrinkle forms).
+    radius_m, wall_thickness_m : float
+        Tube radius r and wall thickness t (thin wall: I = pi r^3 t, S = 2 pi r t).
+    poisson_ratio : float
+        nu, for G = E / (2 (1 + nu)) in eq. 1.
+    shear_coefficient : float
+        j of eq. 1 (0.5 for thin circular tubes).
+    wrinkling_criterion : str
+        A key of :data:`inflarm_opt.robot.WRINKLING_COEFFICIENTS`, for M_w(p).
+    fit : str
+        ``"origin"`` (tau = k theta) or ``"intercept"`` (tau = k theta + tau_0).
+    """
+
+    probe_distance_m: float = 0.5
+    hinge_offset_m: float = 0.03
+    radius_m: float = 0.055
+    wall_thickness_m: float = 0.0005
+    poisson_ratio: float = DEFAULT_POISSON_RATIO
+    shear_coefficient: float = SHEAR_COEFFICIENT_THIN_TUBE
+    wrinkling_criterion: str = "article"
+    fit: str = FIT_ORIGIN
+
+    def __post_init__(self):
+        for name in ("probe_distance_m", "hinge_offset_m", "radius_m", "wall_thickness_m",
+                     "shear_coefficient"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+        if not self.probe_distance_m > self.hinge_offset_m:
+            raise ValueError("probe_distance_m must be larger than hinge_offset_m")
+        if not -1 < self.poisson_ratio <= 0.5:
+            raise ValueError(f"poisson_ratio must be in (-1, 0.5], got {self.poisson_ratio}")
+        if self.wrinkling_criterion not in WRINKLING_COEFFICIENTS:
+            raise ValueError(f"wrinkling_criterion must be one of {sorted(WRINKLING_COEFFICIENTS)}")
+        if self.fit not in FITS:
+            raise ValueError(f"fit must be one of {FITS}, got {self.fit!r}")
+
+    @property
+    def lever_arm_m(self) -> float:
+        """h - l1: hinge to probe."""
+        return self.probe_distance_m - self.hinge_offset_m
+
+    def wrinkling_moment_Nm(self, pressure_kPa) -> float:
+        return float(wrinkling_moment_kPa(pressure_kPa, self.radius_m, self.wrinkling_criterion))
+
+    def young_modulus_MPa(self, stiffness_Nm_per_rad, pressure_kPa) -> float:
+        """E at which the eq.-1 beam shows ``stiffness_Nm_per_rad`` on this bench, MPa."""
+        return young_modulus_from_stiffness(
+            stiffness_Nm_per_rad, pressure_kPa * 1e3, self.radius_m, self.wall_thickness_m,
+            self.probe_distance_m, self.hinge_offset_m, self.poisson_ratio,
+            self.shear_coefficient) / 1e6
+
+    def assumptions(self) -> dict:
+        """What the numbers rest on, for the JSON output and the printed table."""
+        return {
+            "small_angle": "theta = v / (h - l1), tau = F (h - l1)",
+            "fit": ("tau = k theta (through the origin)" if self.fit == FIT_ORIGIN
+                    else "tau = k theta + tau_0 (with intercept)"),
+            "fit_points": "tau < M_w(p) for k; tau >= M_w(p) for M_max (their mean)",
+            "young_modulus": "E(p) such that eq. 1 with x = l = h gives"
+                             " (h - l1)^2 F / v(h) = k_bar",
+            "second_moment_of_area": "thin wall, I = pi r^3 t, S = 2 pi r t",
+            "probe_distance_m": self.probe_distance_m,
+            "hinge_offset_m": self.hinge_offset_m,
+            "radius_m": self.radius_m,
+            "wall_thickness_m": self.wall_thickness_m,
+            "poisson_ratio": self.poisson_ratio,
+            "shear_coefficient": self.shear_coefficient,
+            "wrinkling_criterion": self.wrinkling_criterion,
+        }
+
+
+def to_angle_torque(displacement_m, force_N, lever_arm_m):
+    """Small-angle bench relations: theta = v/(h - l1) [rad], tau = F (h - l1) [Nm]."""
+    return (np.asarray(displacement_m, float) / lever_arm_m,
+            np.asarray(force_N, float) * lever_arm_m)
+
+
+def to_displacement_force(angle_rad, torque_Nm, lever_arm_m):
+    """Inverse of :func:`to_angle_torque`: (v [m], F [N])."""
+    return (np.asarray(angle_rad, float) * lever_arm_m,
+            np.asarray(torque_Nm, float) / lever_arm_m)
+
+
+@dataclass(frozen=True)
+class LineFit:
+    """Least-squares line tau = slope theta + intercept, with the slope's standard error."""
+
+    slope: float
+    sigma_slope: float
+    intercept: float
+    n_points: int
+
+
+def fit_line(x, y, through_origin: bool = True) -> LineFit:
+    """Ordinary least squares of y over x; sigma_slope = s / sqrt(Sxx), s^2 = SSR / dof.
+
+    Raises
+    ------
+    ValueError
+        With fewer than 2 points (3 with an intercept), or when all x are equal.
+    """
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n, need = x.size, 2 if through_origin else 3
+    if n < need:
+        raise ValueError(f"{n} point(s), the fit needs at least {need}")
+    xc, yc = (x, y) if through_origin else (x - x.mean(), y - y.mean())
+    sxx = float(xc @ xc)
+    if not sxx > 0:
+        raise ValueError("all points have the same angle")
+    slope = float(xc @ yc) / sxx
+    intercept = 0.0 if through_origin else float(y.mean() - slope * x.mean())
+    r = y - slope * x - intercept
+    s2 = float(r @ r) / (n - (1 if through_origin else 2))
+    return LineFit(slope, math.sqrt(s2 / sxx), intercept, n)
+
+
+@dataclass(frozen=True)
+class PressureEntry:
+    """One pressure of a characterization (a row of the article's Table 3, plus E).
+
+    ``M_max_Nm`` is None when no point reached M_w. ``angle_rad``/``torque_Nm`` hold the
+    bench points (empty for a published table); they are left out of :meth:`to_dict`.
+    """
+
+    pressure_kPa: float
+    k_Nm_per_rad: float
+    sigma_k_Nm_per_rad: float
+    M_max_Nm: float | None
+    M_w_Nm: float
+    E_MPa: float
+    n_linear: int | None = None  # points below / at or above M_w (None: no bench points)
+    n_saturated: int | None = None
+    intercept_Nm: float = 0.0
+    angle_rad: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    torque_Nm: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+
+    def to_dict(self) -> dict:
+        skip = {"angle_rad", "torque_Nm"}
+        return {f.name: jsonable(getattr(self, f.name)) for f in fields(self) if f.name not in skip}
+
+
+@dataclass(frozen=True)
+class Characterization:
+    """Per-pressure results, k_bar and the assumptions behind E.
+
+    ``status`` is ``"fitted"`` (from bench points) or ``"reference"`` (a published table).
+    """
+
+    status: str
+    setup: BenchSetup
+    pressures: tuple[PressureEntry, ...]
+    k_bar_Nm_per_rad: float
+    k_std_Nm_per_rad: float | None
+    source: str = ""
+    description: str = ""
+
+    @property
+    def pressures_kPa(self) -> tuple[float, ...]:
+        return tuple(e.pressure_kPa for e in self.pressures)
+
+    @property
+    def E_range_MPa(self) -> tuple[float, float]:
+        E = [e.E_MPa for e in self.pressures]
+        return (min(E), max(E))
+
+    def to_dict(self) -> dict:
+        return {
+            "status": self.status, "source": self.source, "description": self.description,
+            "k_bar_Nm_per_rad": jsonable(self.k_bar_Nm_per_rad),
+            "k_std_Nm_per_rad": jsonable(self.k_std_Nm_per_rad),
+            "E_range_MPa": jsonable(self.E_range_MPa),
+            "pressures": [e.to_dict() for e in self.pressures],
+            "assumptions": self.setup.assumptions(),
+        }
+
+    def robot(self, link_length_m: float = 0.6, pressure_range_kPa=None,
+              motor_limits_rad=None) -> Robot:
+        """The arm with two links like the tested one, both springs at k_bar.
+
+        Geometry (r, t, l1) and the wrinkling criterion come from the bench set-up; the
+        tested pressures are the characterized ones; the pressure range defaults to their
+        span (a single pressure needs ``pressure_range_kPa``).
+        """
+        s, p = self.setup, self.pressures_kPa
+        if pressure_range_kPa is None:
+            if not min(p) < max(p):
+                raise ValueError("one characterized pressure: give pressure_range_kPa")
+            pressure_range_kPa = (min(p), max(p))
+        link = Link(length_m=link_length_m, hinge_offset_m=s.hinge_offset_m,
+                    radius_m=s.radius_m, wall_thickness_m=s.wall_thickness_m,
+                    stiffness_Nm_per_rad=(self.k_bar_Nm_per_rad, self.k_bar_Nm_per_rad))
+        return Robot(links=(link, link), pressure_range_kPa=tuple(pressure_range_kPa),
+                     tested_pressures_kPa=p, motor_limits_rad=motor_limits_rad,
+                     wrinkling_criterion=s.wrinkling_criterion)
+
+
+def _k_stats(k) -> tuple[float, float | None]:
+    k = np.asarray(k, float)
+    return float(k.mean()), (float(k.std(ddof=1)) if k.size > 1 else None)
+
+
+def _with_modulus(setup: BenchSetup, entries, k_bar: float):
+    """Fill E_MPa of every entry from k_bar; InfeasibleTask when eq. 1 cannot give k_bar."""
+    out = []
+    for e in entries:
+        try:
+            E = setup.young_modulus_MPa(k_bar, e.pressure_kPa)
+        except ValueError as err:
+            raise InfeasibleTask(str(err), status="no_young_modulus") from None
+        out.append(replace(e, E_MPa=E))
+    return tuple(out)
+
+
+def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm) -> PressureEntry:
+    """Table-3 row from the bench points of one pressure (E left NaN: it needs k_bar).
+
+    Raises
+    ------
+    CharacterizationError
+        When the points below M_w cannot give a line (key ``pressure <p> kPa``).
+    """
+    theta, tau = np.asarray(angle_rad, float), np.asarray(torque_Nm, float)
+    M_w = setup.wrinkling_moment_Nm(pressure_kPa)
+    below = np.abs(tau) < M_w  # the bench may push either way: the moment is |tau|
+    try:
+        line = fit_line(theta[below], tau[below], setup.fit == FIT_ORIGIN)
+    except ValueError as err:
+        raise CharacterizationError(
+            f"{int(below.sum())} of {tau.size} points below M_w = {M_w:.4g} Nm: cannot fit"
+            f" k ({err})", key=f"pressure {pressure_kPa:g} kPa") from None
+    if not line.slope > 0:
+        raise CharacterizationError(
+            f"the fitted stiffness is {line.slope:.4g} Nm/rad: torque must grow with the angle"
+            " (check the signs of displacement and force)", key=f"pressure {pressure_kPa:g} kPa")
+    above = np.abs(tau[~below])
+    return PressureEntry(
+        pressure_kPa=float(pressure_kPa), k_Nm_per_rad=line.slope,
+        sigma_k_Nm_per_rad=line.sigma_slope,
+        M_max_Nm=float(above.mean()) if above.size else None, M_w_Nm=M_w, E_MPa=math.nan,
+        n_linear=line.n_points, n_saturated=int(above.size), intercept_Nm=line.intercept,
+        angle_rad=theta, torque_Nm=tau)
+
+
+def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: str = "",
+                 description: str = "") -> Characterization:
+    """Characterize a link from bench points (any order; rows of equal pressure form a test).
+
+    Parameters
+    ----------
+    setup : BenchSetup
+    pressure_kPa, angle_rad, torque_Nm : array_like, shape (n,)
+        One bench point per entry (use :func:`to_angle_torque` for v_UR and F).
+
+    Raises
+    ------
+    CharacterizationError
+        Too few points below M_w at some pressure.
+    InfeasibleTask
+        No positive Young's modulus reproduces k_bar at some pressure.
+    """
+    p = np.asarray(pressure_kPa, float)
+    theta, tau = np.asarray(angle_rad, float), np.asarray(torque_Nm, float)
+    if not p.size:
+        raise CharacterizationError("no bench points")
+    entries = [fit_pressure(setup, pk, theta[p == pk], tau[p == pk]) for pk in np.unique(p)]
+    k_bar, k_std = _k_stats([e.k_Nm_per_rad for e in entries])
+    return Characterization(FITTED, setup, _with_modulus(setup, entries, k_bar), k_bar, k_std,
+                            source, description)
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """A published per-pressure result (k, sigma_k, M_max; optional published M_w)."""
+
+    pressure_kPa: float
+    k_Nm_per_rad: float
+    sigma_k_Nm_per_rad: float
+    M_max_Nm: float | None
+    M_w_Nm: float | None = None
+
+
+def characterize_table(setup: BenchSetup, rows, source: str = "",
+                       description: str = "") -> Characterization:
+    """k_bar, M_w(p) and E(p) from published per-pressure k (no fit: reference values)."""
+    if not rows:
+        raise CharacterizationError("empty table")
+    entries = [PressureEntry(
+        pressure_kPa=r.pressure_kPa, k_Nm_per_rad=r.k_Nm_per_rad,
+        sigma_k_Nm_per_rad=r.sigma_k_Nm_per_rad, M_max_Nm=r.M_max_Nm,
+        M_w_Nm=setup.wrinkling_moment_Nm(r.pressure_kPa), E_MPa=math.nan)
+        for r in sorted(rows, key=lambda r: r.pressure_kPa)]
+    k_bar, k_std = _k_stats([e.k_Nm_per_rad for e in entries])
+    return Characterization(REFERENCE, setup, _with_modulus(setup, entries, k_bar), k_bar, k_std,
+                            source, description)

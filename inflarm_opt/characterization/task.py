@@ -1,0 +1,178 @@
+"""Characterization set-up files: bench geometry plus bench points (CSV) or a published table.
+
+Not a task kind (it has no ``task:`` block); ``inflarm characterize`` reads it. Keys:
+
+- exactly one of ``data_csv`` (path relative to the YAML) and ``table`` (published values);
+- ``probe_distance_m`` (h), ``hinge_offset_m`` (l1), ``radius_m``, ``wall_thickness_m``;
+- optional ``poisson_ratio`` (0.3), ``shear_coefficient`` (j, 0.5), ``wrinkling_criterion``
+  (``article``), ``fit`` (``origin`` or ``intercept``, CSV only), ``link_length_m`` (0.6) and
+  ``pressure_range_kPa`` (span of the pressures) for the written robot, ``description``.
+
+The CSV has a header, ``pressure_kPa,displacement_m,force_N`` (probe displacement v_UR and
+force F) or ``pressure_kPa,angle_rad,torque_Nm``; blank lines and lines starting with ``#`` are
+skipped. Rows with the same pressure form one test.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.errors import TaskError
+from ..core.fields import Section, load_yaml, read_csv
+from ..model.link import SHEAR_COEFFICIENT_THIN_TUBE
+from ..model.robot import WRINKLING_COEFFICIENTS
+from .fit import DEFAULT_POISSON_RATIO, FIT_ORIGIN, FITS, BenchSetup, TableRow, to_angle_torque
+
+HEADERS = {
+    ("pressure_kPa", "displacement_m", "force_N"): "displacement_force",
+    ("pressure_kPa", "angle_rad", "torque_Nm"): "angle_torque",
+}
+SETUP_KEYS = {"data_csv", "table", "probe_distance_m", "hinge_offset_m", "radius_m",
+              "wall_thickness_m", "poisson_ratio", "shear_coefficient", "wrinkling_criterion",
+              "fit", "link_length_m", "pressure_range_kPa", "description"}
+SETUP_REQUIRED = {"probe_distance_m", "hinge_offset_m", "radius_m", "wall_thickness_m"}
+ROW_KEYS = {"pressure_kPa", "k_Nm_per_rad", "sigma_k_Nm_per_rad", "M_max_Nm", "M_w_Nm"}
+ROW_REQUIRED = {"pressure_kPa", "k_Nm_per_rad", "sigma_k_Nm_per_rad", "M_max_Nm"}
+#: A published M_w is rounded to 0.01 Nm; a larger gap means the set-up is not the article's.
+ATOL_PUBLISHED_MW_NM = 0.01
+
+
+@dataclass(frozen=True)
+class BenchData:
+    """Bench points as angle and torque, one entry per CSV row."""
+
+    pressure_kPa: np.ndarray
+    angle_rad: np.ndarray
+    torque_Nm: np.ndarray
+    columns: str  # "displacement_force" or "angle_torque": what the file held
+
+
+@dataclass(frozen=True)
+class CharacterizationSetup:
+    """A parsed set-up file: exactly one of ``data`` and ``table`` is set."""
+
+    bench: BenchSetup
+    data: BenchData | None
+    table: tuple[TableRow, ...] | None
+    link_length_m: float
+    pressure_range_kPa: tuple[float, float] | None
+    description: str
+    source: str
+    data_source: str  # the CSV path, or the set-up file for a table
+
+
+def read_bench_csv(path, lever_arm_m: float) -> BenchData:
+    """Read a bench CSV into angle/torque points (small-angle conversion for v_UR and F).
+
+    Raises
+    ------
+    TaskError
+        Naming the file and the line: unreadable file, bad header, short or long rows,
+        non-numeric or non-finite cells, non-positive pressures, no data rows.
+    """
+    source = str(path)
+    header, numbers, rows = read_csv(path, tuple(HEADERS))
+    for n, row in zip(numbers, rows):
+        if not row[0] > 0:
+            raise TaskError(f"column pressure_kPa: must be positive, got {row[0]:g}", source,
+                            f"line {n}")
+    a = np.array(rows)
+    kind = HEADERS[header]
+    x, y = (to_angle_torque(a[:, 1], a[:, 2], lever_arm_m) if kind == "displacement_force"
+            else (a[:, 1], a[:, 2]))
+    return BenchData(a[:, 0], x, y, kind)
+
+
+def _optional_number(sec: Section, key: str, **kw) -> float | None:
+    """A number, or None when the value is YAML null (a missing M_max: 'n/a')."""
+    return None if sec.data.get(key) is None else sec.number(key, **kw)
+
+
+def parse_table(sec: Section, bench: BenchSetup) -> tuple[TableRow, ...]:
+    """The ``table:`` list; a published ``M_w_Nm`` is checked against M_w(p) of the set-up."""
+    rows, seen = [], set()
+    for i, r in enumerate(sec.sections("table", ROW_KEYS, ROW_REQUIRED)):
+        if "M_max_Nm" not in r.data:
+            raise r.error("M_max_Nm", "missing required key (null when none)")
+        row = TableRow(
+            pressure_kPa=r.number("pressure_kPa", positive=True),
+            k_Nm_per_rad=r.number("k_Nm_per_rad", positive=True),
+            sigma_k_Nm_per_rad=r.number("sigma_k_Nm_per_rad", minimum=0),
+            M_max_Nm=_optional_number(r, "M_max_Nm", positive=True),
+            M_w_Nm=_optional_number(r, "M_w_Nm", positive=True))
+        if row.pressure_kPa in seen:
+            raise r.error("pressure_kPa", f"pressure {row.pressure_kPa:g} kPa appears twice")
+        seen.add(row.pressure_kPa)
+        if row.M_w_Nm is not None:
+            M_w = bench.wrinkling_moment_Nm(row.pressure_kPa)
+            if abs(M_w - row.M_w_Nm) > ATOL_PUBLISHED_MW_NM:
+                raise r.error("M_w_Nm", f"published {row.M_w_Nm:g} Nm but M_w(p) of this set-up"
+                                        f" is {M_w:.4f} Nm (check radius_m and"
+                                        " wrinkling_criterion)")
+        rows.append(row)
+    if not rows:
+        raise sec.error("table", "must list at least one pressure")
+    return tuple(rows)
+
+
+def _bench(sec: Section) -> BenchSetup:
+    h = sec.number("probe_distance_m", positive=True)
+    l1 = sec.number("hinge_offset_m", positive=True)
+    if not h > l1:
+        raise sec.error("probe_distance_m", f"the probe ({h} m) must be beyond the hinge"
+                                            f" (hinge_offset_m = {l1} m)")
+    nu = sec.number("poisson_ratio", DEFAULT_POISSON_RATIO, maximum=0.5)
+    if not nu > -1:
+        raise sec.error("poisson_ratio", f"must be above -1, got {nu}")
+    if sec.has("fit") and sec.has("table"):
+        raise sec.error("fit", "only applies to data_csv (a table has no points to fit)")
+    return BenchSetup(
+        probe_distance_m=h, hinge_offset_m=l1,
+        radius_m=sec.number("radius_m", positive=True),
+        wall_thickness_m=sec.number("wall_thickness_m", positive=True),
+        poisson_ratio=nu,
+        shear_coefficient=sec.number("shear_coefficient", SHEAR_COEFFICIENT_THIN_TUBE,
+                                     positive=True),
+        wrinkling_criterion=sec.string("wrinkling_criterion", sorted(WRINKLING_COEFFICIENTS),
+                                       "article"),
+        fit=sec.string("fit", FITS, FIT_ORIGIN))
+
+
+def _robot_keys(sec: Section, l1: float):
+    L = sec.number("link_length_m", 0.6, positive=True)
+    if not L > l1:
+        raise sec.error("link_length_m", f"must exceed hinge_offset_m ({l1} m), got {L}")
+    prange = sec.vector("pressure_range_kPa", 2, None, minimum=0)
+    if prange is not None and not prange[0] < prange[1]:
+        raise sec.error("pressure_range_kPa", f"must be [low, high] with low < high, got"
+                                              f" {list(prange)}")
+    return L, prange
+
+
+def load_setup(path) -> CharacterizationSetup:
+    """Read and validate a characterization set-up file (and its CSV).
+
+    Raises
+    ------
+    TaskError
+        With the file and the key path (or the CSV and its line).
+    """
+    source = str(path)
+    sec = Section(load_yaml(path), source, "", SETUP_KEYS, SETUP_REQUIRED)
+    if sec.has("data_csv") == sec.has("table"):
+        raise TaskError("give exactly one of data_csv (bench points) and table (published"
+                        " values)", source, "data_csv" if sec.has("data_csv") else None)
+    bench = _bench(sec)
+    L, prange = _robot_keys(sec, bench.hinge_offset_m)
+    data = table = None
+    if sec.has("data_csv"):
+        csv_path = sec.file("data_csv")
+        data, data_source = read_bench_csv(csv_path, bench.lever_arm_m), str(csv_path)
+    else:
+        table, data_source = parse_table(sec, bench), source
+    return CharacterizationSetup(
+        bench=bench, data=data, table=table, link_length_m=L, pressure_range_kPa=prange,
+        description=sec.string("description", default=""), source=source,
+        data_source=data_source)

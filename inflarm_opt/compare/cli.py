@@ -1,0 +1,137 @@
+"""``inflarm compare TASK.yaml``: the NLP against the article's iterative baseline."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import baseline as bl
+from ..core import io
+from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, deg, read_task, write_outputs
+from ..core.errors import TaskError
+from . import solve as cmp
+
+ORDER = 40
+KINDS = ["pose", "trajectory", "estimate"]
+MODE_CHOICES = {"6d": ("6d",), "position": ("position",), "both": ("6d", "position")}
+
+
+def register(sub):
+    p = sub.add_parser(
+        "compare", help="the NLP against the article's fixed point / CLIK on one task",
+        description="Solve a pose, trajectory or estimate task with the NLP and with the"
+                    " article's iterative algorithms (CLIK with an inner fixed point, or the"
+                    " load-estimation fixed point) and print both side by side.")
+    add_task_arguments(p, KINDS)
+    p.add_argument("--plot", metavar="PATH.png",
+                   help="CLIK error over time against the NLP's answer (pose, trajectory)")
+    d = bl.CLIKOptions()
+    p.add_argument("--clik-mode", choices=sorted(MODE_CHOICES), default="both",
+                   help="CLIK form: the article's 6-D pseudo-inverse, position-only, or both"
+                        " (default both)")
+    p.add_argument("--gain", type=float, default=None, metavar="PER_S",
+                   help="CLIK gain K, 1/s (default: "
+                        + ", ".join(f"{v:g} for {k}" for k, v in bl.DEFAULT_GAIN_PER_S.items())
+                        + ")")
+    p.add_argument("--dt", type=float, default=d.dt_s, metavar="S",
+                   help=f"CLIK Euler time step, s (default {d.dt_s:g})")
+    p.add_argument("--tolerance", type=float, default=d.position_tolerance_m, metavar="M",
+                   help=f"CLIK position tolerance, m (default {d.position_tolerance_m:g})")
+    p.add_argument("--max-steps", type=int, default=d.max_steps, metavar="N",
+                   help=f"CLIK steps allowed per target once reached by the reference"
+                        f" (default {d.max_steps})")
+    p.add_argument("--backend", choices=bl.BACKENDS, default="numpy",
+                   help="how the baseline evaluates the model: numpy (default) or the same"
+                        " expressions compiled by CasADi")
+    p.set_defaults(func=run)
+
+
+def clik_options(args) -> bl.CLIKOptions:
+    """CLIKOptions from the command line; TaskError naming the bad option."""
+    try:
+        return bl.CLIKOptions(gain_per_s=args.gain, dt_s=args.dt,
+                              position_tolerance_m=args.tolerance, max_steps=args.max_steps,
+                              fixed_point=bl.FixedPointOptions(backend=args.backend))
+    except ValueError as e:
+        raise TaskError(str(e), source="command line") from None
+
+
+def _fmt(v, spec=".1e") -> str:
+    """A number, "-" when the method has no such figure, "n/a" when it gave no answer."""
+    if v is None:
+        return "-"
+    return "n/a" if isinstance(v, float) and not math.isfinite(v) else format(v, spec)
+
+
+def _angles(m: cmp.MethodSummary) -> str:
+    a = np.asarray(m.motor_angles_rad, float)
+    return deg(a, 8, 3) if a.ndim == 1 else f"({a.shape[0]} samples, see --json)"
+
+
+HEADER = (f"{'method':<14} {'status':<18} {'motor angles [deg]':<27} {'EE err [m]':>10}"
+          f" {'load err [N]':>12} {'eq.res [Nm]':>11} {'p_min [kPa]':>11} {'wall [ms]':>10}"
+          f" {'iters':>7} {'inner':>7} {'Jacobians':>9}")
+
+
+def _row(m: cmp.MethodSummary) -> str:
+    return (f"{m.method:<14} {m.status:<18} {_angles(m):<27} {_fmt(m.ee_error_m):>10}"
+            f" {_fmt(m.load_error_N):>12} {_fmt(m.equilibrium_residual_Nm):>11}"
+            f" {_fmt(m.min_pressure_kPa, '.3f'):>11} {m.wall_time_s * 1e3:>10.1f}"
+            f" {_fmt(m.iterations, 'd'):>7} {_fmt(m.inner_iterations, 'd'):>7}"
+            f" {_fmt(m.jacobian_evaluations, 'd'):>9}")
+
+
+GAP_UNITS = {"motor_angles_rad": ("motor angles", "rad"), "load_N": ("loads", "N"),
+             "spring_angles_rad": ("spring angles", "rad")}
+
+
+def _gaps(gaps: dict) -> str:
+    parts = [f"{GAP_UNITS[k][0]} {_fmt(v)} {GAP_UNITS[k][1]}" for k, v in gaps.items()
+             if k in GAP_UNITS]
+    text = ", ".join(parts) + " apart"
+    if "readings_compared" in gaps:
+        text += f" (over the {gaps['readings_compared']} readings both answered)"
+    return text
+
+
+def _ratio(m, nlp) -> str:
+    return f"{m.wall_time_s / nlp.wall_time_s:.1f}x" if nlp.wall_time_s > 0 else "n/a x"
+
+
+def table(c: cmp.Comparison) -> str:
+    """The comparison as a fixed-width table, one line per method, then agreement and notes."""
+    lines = [f"compare ({c.kind} task): NLP against the article's iterative baseline", HEADER]
+    lines += [_row(m) for m in c.methods]
+    for m in c.methods[1:]:
+        lines.append(f"{m.method} vs NLP: {_gaps(c.agreement.get(m.method, {}))};"
+                     f" {_ratio(m, c.nlp)} the NLP's wall time")
+    lines += [f"  {m.method}: {m.message}" for m in c.methods]
+    lines.append("iters: IPOPT iterations (inner: branch solves) / CLIK Euler steps (inner:"
+                 " fixed-point passes) / fixed-point passes; wall times exclude solver builds")
+    return "\n".join(lines)
+
+
+def _run_kind(task, args) -> cmp.Comparison:
+    s, modes = task.spec, MODE_CHOICES[args.clik_mode]
+    if task.kind == "pose":
+        return cmp.compare_pose(task.robot, s.target_m, s.load_N, s.safety_factor,
+                                clik_options=clik_options(args), modes=modes)
+    if task.kind == "trajectory":
+        return cmp.compare_trajectory_task(task, clik_options=clik_options(args), modes=modes)
+    return cmp.compare_estimate_task(task, fixed_point_options=clik_options(args).fixed_point)
+
+
+def run(args) -> int:
+    task = read_task(args, KINDS)
+    c = _run_kind(task, args)
+    if args.json != "-":
+        print(table(c))
+
+    def plot():
+        from .plot import plot_compare
+
+        io.save_figure(plot_compare(c), args.plot)
+
+    write_outputs(args, c, c.ok, [plot] if args.plot else [])
+    return EXIT_OK if c.ok else EXIT_FAILED

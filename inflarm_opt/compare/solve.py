@@ -1,0 +1,359 @@
+"""Run the NLP and the article's iterative baseline on the same task and compare them.
+
+Solver-layer glue: each ``compare_*`` function solves one task both ways and returns a
+:class:`Comparison` with one :class:`MethodSummary` per method, every figure re-evaluated in
+numpy on the shared model (:mod:`inflarm_opt.statics`), so that the two methods are judged by
+the same yardstick: motor angles, EE error against the target (or load error against the
+truth), spring-equilibrium residual, minimum safe pressure, wall time, iterations and
+Jacobian evaluations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from .. import baseline as bl
+from ..core.results import jsonable
+from ..model import kinematics as kin
+from ..model import statics
+from ..model.kinematics import wrap_angle
+from ..model.robot import Robot
+
+#: Per-step arrays left out of the JSON (they are large; the plot uses them in memory).
+HISTORY_NOT_SERIALIZED = ("motor_history_rad", "target_index")
+
+
+@dataclass(frozen=True)
+class MethodSummary:
+    """One method's answer to a task, measured on the shared model.
+
+    ``motor_angles_rad`` (3,) or (N, 3); ``ee_error_m`` the largest |x_e - target| (None for
+    estimation); ``load_N`` (3,) or (N, 3) and ``load_error_N`` the largest |f - f_true|
+    (estimation, when the truth is known); ``equilibrium_residual_Nm`` the largest
+    |k q_k - J_k^T f|; ``min_pressure_kPa`` the lowest pressure keeping every link below M_w
+    (max over samples); ``wall_time_s`` without one-time solver builds; ``iterations`` IPOPT
+    iterations, or CLIK steps / fixed-point passes; ``jacobian_evaluations`` (baseline only).
+    """
+
+    method: str
+    status: str
+    ok: bool
+    message: str
+    motor_angles_rad: np.ndarray
+    ee_error_m: float | None
+    load_N: np.ndarray | None
+    load_error_N: float | None
+    equilibrium_residual_Nm: float
+    min_pressure_kPa: float
+    wall_time_s: float
+    iterations: int | None
+    inner_iterations: int | None = None
+    jacobian_evaluations: int | None = None
+
+    def to_dict(self) -> dict:
+        return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The NLP (``methods[0]``) against one or more baseline runs on one task.
+
+    ``agreement`` maps each baseline method to its largest wrapped motor-angle difference from
+    the NLP (rad) and, for estimation, its largest load difference (N). ``nlp_result`` and
+    ``baseline_results`` are the raw results (the CLIK's step history feeds the plot).
+    """
+
+    kind: str
+    methods: tuple[MethodSummary, ...]
+    agreement: dict
+    nlp_result: object = field(repr=False)
+    baseline_results: tuple = field(repr=False)
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def clik_tolerance_m(self) -> float | None:
+        return self.settings.get("position_tolerance_m")
+
+    @property
+    def nlp(self) -> MethodSummary:
+        return self.methods[0]
+
+    @property
+    def ok(self) -> bool:
+        """The comparison has a verified NLP answer to compare against."""
+        return self.nlp.ok
+
+    def to_dict(self) -> dict:
+        """JSON view; the baseline runs keep their error history, not their q_m history."""
+        runs = [{k: v for k, v in jsonable(r).items() if k not in HISTORY_NOT_SERIALIZED}
+                for r in self.baseline_results]
+        return {"kind": self.kind, "ok": self.ok, "settings": jsonable(self.settings),
+                "methods": [m.to_dict() for m in self.methods],
+                "agreement": jsonable(self.agreement), "baseline_runs": runs}
+
+
+def _max_abs(v) -> float:
+    v = np.asarray(v, float)
+    return float(np.max(np.abs(v))) if v.size and np.all(np.isfinite(v)) else math.inf
+
+
+def measure(robot: Robot, motor_angles_rad, spring_angles_rad, load_N, targets_m=None,
+            safety_factor: float = 1.0) -> dict:
+    """Numpy figures of merit for N configurations (rows) under their loads.
+
+    Returns a dict with ``ee_error_m`` (None without targets), ``equilibrium_residual_Nm`` and
+    ``min_pressure_kPa`` (max over rows; inf when a row is missing).
+    """
+    qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
+    qk = np.atleast_2d(np.asarray(spring_angles_rad, float))
+    f = np.broadcast_to(np.asarray(load_N, float), qm.shape)
+    table = kin.flexible_dh(robot)
+    ee, res, pmin = [], [], []
+    for m, k, fi in zip(qm, qk, f):
+        row = (np.full(3, np.nan), math.inf, math.inf)  # a missing answer
+        if np.all(np.isfinite(m)) and np.all(np.isfinite(k)) and np.all(np.isfinite(fi)):
+            q = kin.assemble_joints(m, k)
+            row = (kin.forward_kinematics(q, table),
+                   _max_abs(statics.equilibrium_residual(robot, q, fi)),
+                   statics.required_pressure_kPa(robot, statics.link_moments(robot, q),
+                                                 safety_factor))
+        for out, v in zip((ee, res, pmin), row):
+            out.append(v)
+    err = None
+    if targets_m is not None:
+        d = np.linalg.norm(np.asarray(ee) - np.atleast_2d(np.asarray(targets_m, float)), axis=1)
+        err = float(np.max(d)) if np.all(np.isfinite(d)) else math.inf
+    return {"ee_error_m": err, "equilibrium_residual_Nm": max(res), "min_pressure_kPa": max(pmin)}
+
+
+def _angle_gap(a, b) -> float:
+    return _max_abs(wrap_angle(np.asarray(a, float) - np.asarray(b, float)))
+
+
+def _clik_summary(robot, c: bl.CLIKResult, sf, squeeze) -> MethodSummary:
+    m = measure(robot, c.motor_angles_rad, c.spring_angles_rad, c.load_N, c.targets_m, sf)
+    qm = c.motor_angles_rad[0] if squeeze else c.motor_angles_rad
+    return MethodSummary(
+        method=f"CLIK {c.mode}", status=c.status, ok=c.ok, message=c.message,
+        motor_angles_rad=qm, ee_error_m=m["ee_error_m"], load_N=None, load_error_N=None,
+        equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
+        min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=c.wall_time_s, iterations=c.steps,
+        inner_iterations=c.fixed_point_iterations, jacobian_evaluations=c.jacobian_evaluations)
+
+
+def _modes(modes):
+    modes = (modes,) if isinstance(modes, str) else tuple(modes)
+    bad = [m for m in modes if m not in bl.MODES]
+    if bad or not modes:
+        raise ValueError(f"CLIK modes must be among {bl.MODES}, got {modes!r}")
+    return modes
+
+
+def _settings(options: bl.CLIKOptions | None) -> dict:
+    o = options or bl.CLIKOptions()
+    out = {k: v for k, v in dataclasses.asdict(o).items() if k not in ("mode", "fixed_point")}
+    out["gain_per_s"] = {m: _options(o, m).gain for m in bl.MODES}
+    return {**out, "fixed_point": dataclasses.asdict(o.fixed_point)}
+
+
+def _options(options: bl.CLIKOptions | None, mode: str) -> bl.CLIKOptions:
+    return dataclasses.replace(options or bl.CLIKOptions(), mode=mode)
+
+
+def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
+                 clik_options: bl.CLIKOptions | None = None, modes=("6d",)) -> Comparison:
+    """The pose NLP (:func:`solve.solve_pose`) against the CLIK to the same target.
+
+    The CLIK starts from the rigid IK at the target on the branch nearest the NLP's answer
+    (the first branch when the NLP has none) and runs to ``clik_options.position_tolerance_m``.
+
+    Parameters
+    ----------
+    target_m, load_N : (3,) target (m) and EE force (N).
+    clik_options : CLIKOptions; its ``mode`` is replaced by each of ``modes``.
+    modes : CLIK forms to run, from ("6d", "position").
+    """
+    from ..pose.solve import solve_pose
+
+    t0 = time.perf_counter()
+    r = solve_pose(robot, target_m, load_N, safety_factor)
+    wall = time.perf_counter() - t0 - r.solver.build_time_s
+    nlp = _nlp_summary(robot, r, r.load_N, r.target_m, safety_factor, wall)
+    near = r.motor_angles_rad if r.ok else None
+    runs = tuple(bl.clik_pose(robot, r.target_m, r.load_N, _options(clik_options, mode),
+                              near_rad=near) for mode in _modes(modes))
+    rows = tuple(_clik_summary(robot, c, safety_factor, True) for c in runs)
+    agreement = {s.method: {"motor_angles_rad": _angle_gap(s.motor_angles_rad,
+                                                           r.motor_angles_rad)}
+                 for s in rows}
+    return Comparison("pose", (nlp,) + rows, agreement, r, runs, _settings(clik_options))
+
+
+def _nlp_summary(robot, r, loads, targets, safety_factor, wall) -> MethodSummary:
+    """The NLP's row of a pose or trajectory comparison, measured on the shared model."""
+    m = measure(robot, r.motor_angles_rad, r.spring_angles_rad, loads, targets, safety_factor)
+    return MethodSummary(
+        method="NLP (IPOPT)", status=r.status, ok=r.ok, message=r.message,
+        motor_angles_rad=r.motor_angles_rad, ee_error_m=m["ee_error_m"], load_N=None,
+        load_error_N=None, equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
+        min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall,
+        iterations=r.solver.iterations, inner_iterations=r.solver.solves)
+
+
+def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
+                       clik_options: bl.CLIKOptions | None = None, modes=("6d",)) -> Comparison:
+    """The trajectory NLP (one solve over all samples) against the CLIK along the same path.
+
+    The CLIK starts from the rigid IK at sample 0 on the branch nearest the NLP's first
+    sample, and holds on each sample until it is reached (``settle``), so both answers are
+    judged at every sample.
+
+    Parameters
+    ----------
+    targets_m : (N, 3) m; loads_N : (3,) or (N, 3) N.
+    clik_options : CLIKOptions; its ``mode`` is replaced by each of ``modes``.
+    """
+    from ..trajectory.solve import solve_trajectory
+
+    t0 = time.perf_counter()
+    r = solve_trajectory(robot, targets_m, loads_N, safety_factor)
+    wall = time.perf_counter() - t0 - r.timing_s.get("build", 0.0)
+    nlp = _nlp_summary(robot, r, r.loads_N, r.targets_m, safety_factor, wall)
+    near = r.motor_angles_rad[0] if r.ok else None
+    runs = tuple(bl.clik_path(robot, r.targets_m, r.loads_N, _options(clik_options, mode),
+                              near_rad=near) for mode in _modes(modes))
+    rows = tuple(_clik_summary(robot, c, safety_factor, False) for c in runs)
+    agreement = {s.method: {"motor_angles_rad": _angle_gap(s.motor_angles_rad,
+                                                           r.motor_angles_rad)}
+                 for s in rows}
+    return Comparison("trajectory", (nlp,) + rows, agreement, r, runs, _settings(clik_options))
+
+
+def compare_trajectory_task(task, *, clik_options: bl.CLIKOptions | None = None,
+                            modes=("6d",)) -> Comparison:
+    """:func:`compare_trajectory` on a parsed ``kind: trajectory`` task; a task that gives a
+    time step (``speed_m_per_s`` with ``dt_s``) sets the CLIK's time between samples."""
+    s = task.spec
+    opts = clik_options or bl.CLIKOptions()
+    if getattr(s, "dt_s", None):
+        opts = dataclasses.replace(opts, sample_time_s=float(s.dt_s))
+    return compare_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
+                              clik_options=opts, modes=modes)
+
+
+def _common_load_error(load, truth, mask):
+    if truth is None or not mask.any():
+        return None
+    return float(np.max(np.linalg.norm(load[mask] - truth[mask], axis=1)))
+
+
+def _fixed_point_all(robot, qm, tau, opts: bl.FixedPointOptions):
+    """The article's estimation fixed point on every reading; (runs, wall s, evaluator)."""
+    ev = bl.Evaluator(robot, opts.backend)
+    t0 = time.perf_counter()
+    runs = [bl.estimate_fixed_point(robot, a, t, opts, evaluator=ev) for a, t in zip(qm, tau)]
+    return runs, time.perf_counter() - t0, ev
+
+
+def _status_of(statuses, good) -> tuple[str, str]:
+    """One status for N readings: ``good`` when all are, else the first other; and counts."""
+    values, counts = np.unique(np.asarray(statuses, dtype=str), return_counts=True)
+    text = ", ".join(f"{c} {v}" for v, c in zip(values, counts))
+    bad = [s for s in statuses if s != good]
+    return (good if not bad else str(bad[0])), f"{len(statuses)} reading(s): {text}"
+
+
+def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
+                     true_load_N=None, max_condition_number=None,
+                     fixed_point_options: bl.FixedPointOptions | None = None) -> Comparison:
+    """The estimation NLP (Newton on the square system, batched) against the fixed point.
+
+    Parameters
+    ----------
+    motor_angles_rad, motor_torques_Nm : (N, 3) or (3,) readings (rad; load torques, Nm).
+    pressure_kPa : float; true_load_N : optional (N, 3) or (3,) truth, N.
+
+    Errors and agreement are taken over the readings both methods answered (the NLP's
+    "solved"/"outside_validity", the fixed point's "converged").
+    """
+    from ..estimation import solve as est
+
+    qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
+    tau = np.atleast_2d(np.asarray(motor_torques_Nm, float))
+    truth = None if true_load_N is None else np.broadcast_to(
+        np.asarray(true_load_N, float), qm.shape)
+    kw = {} if max_condition_number is None else {"max_condition_number": max_condition_number}
+    batch, info = est.estimate_batch(robot, qm, tau, pressure_kPa, **kw)
+    fopts = fixed_point_options or bl.FixedPointOptions()
+    runs, fp_wall, ev = _fixed_point_all(robot, qm, tau, fopts)
+    fp_load = np.array([r.load_N for r in runs])
+    fp_qk = np.array([r.spring_angles_rad for r in runs])
+    fp_ok = np.array([r.ok for r in runs])
+    both = batch.answered & fp_ok
+    rows = []
+    for name, status, msg, ok, load, qk, wall, its in (
+            ("NLP (Newton)", *_nlp_status(est, batch, kw), batch.load_N,
+             batch.spring_angles_rad, info.solve_time_s, None),
+            ("fixed point", *_status_of([r.status for r in runs], bl.CONVERGED),
+             bool(fp_ok.all()), fp_load, fp_qk, fp_wall, sum(r.iterations for r in runs))):
+        m = measure(robot, qm[both], qk[both], load[both], None) if both.any() else {
+            "equilibrium_residual_Nm": math.inf, "min_pressure_kPa": math.inf}
+        rows.append(MethodSummary(
+            method=name, status=status, ok=ok, message=msg, motor_angles_rad=_squeeze(qm),
+            ee_error_m=None, load_N=_squeeze(load),
+            load_error_N=_common_load_error(load, truth, both),
+            equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
+            min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall, iterations=its,
+            inner_iterations=None,
+            jacobian_evaluations=None if its is None else ev.jacobian_evaluations))
+    gap = {"load_N": _max_abs(batch.load_N[both] - fp_load[both]) if both.any() else math.inf,
+           "spring_angles_rad": _max_abs(batch.spring_angles_rad[both] - fp_qk[both])
+           if both.any() else math.inf, "readings_compared": int(both.sum())}
+    return Comparison("estimate", tuple(rows), {"fixed point": gap},
+                      _EstimateRaw(batch, truth), tuple(runs),
+                      {"fixed_point": dataclasses.asdict(fopts)})
+
+
+@dataclass(frozen=True)
+class _EstimateRaw:
+    """The NLP side of an estimate comparison: the batch of estimates and the truth."""
+
+    batch: object
+    true_load_N: np.ndarray | None
+
+    def to_dict(self) -> dict:
+        return {"status": jsonable(self.batch.status), "load_N": jsonable(self.batch.load_N)}
+
+
+def _squeeze(a):
+    a = np.asarray(a, float)
+    return a[0] if a.shape[0] == 1 else a
+
+
+def _nlp_status(est, batch, kw):
+    """(status, message, ok) of the batch: a single reading's own, or a log's summary."""
+    if len(batch) == 1:
+        r = est.reading_result(batch, 0, kw.get("max_condition_number",
+                                                est.MAX_CONDITION_NUMBER))
+        return r.status, r.message, r.ok
+    status, msg = est.log_status(batch)
+    return status, msg, status == est.SOLVED
+
+
+def compare_estimate_task(task, *, fixed_point_options=None) -> Comparison:
+    """:func:`compare_estimate` on a parsed ``kind: estimate`` task (one reading or a log)."""
+    from ..core.errors import TaskError
+
+    s = task.spec
+    if s.shared_load:
+        raise TaskError("compare estimates each reading; the article's fixed point has no"
+                        " shared-load (least-squares) form", task.source, "task.shared_load")
+    return compare_estimate(task.robot, s.motor_angles_rad, s.motor_torques_Nm,
+                            s.pressure_kPa, true_load_N=s.true_load_N,
+                            max_condition_number=s.max_condition_number,
+                            fixed_point_options=fixed_point_options)

@@ -1,0 +1,63 @@
+"""Angle helpers every job shares: wrapping, whole turns, the nearest IK branch."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+TURN = 2 * math.pi
+
+
+def wrap_angle(a):
+    """Angles to [-pi, pi) (floats or arrays)."""
+    return (np.asarray(a, float) + math.pi) % TURN - math.pi
+
+
+def into_limits(motor_rad, limits):
+    """Motor angles (..., n) shifted by whole turns into their limits where they fit.
+
+    Where no shift fits, the one nearest to the limits; among fitting shifts, the one nearest
+    to the middle of the limits. ``limits`` None: unchanged.
+    """
+    out = np.array(motor_rad, float)
+    if limits is None:
+        return out
+    for j, (lo, hi) in enumerate(limits):
+        cands = out[..., j, None] + TURN * np.arange(-3, 4)
+        gap = np.maximum(lo - cands, 0) + np.maximum(cands - hi, 0)
+        key = gap * 1e6 + np.abs(cands - 0.5 * (lo + hi)) * (gap == 0)
+        out[..., j] = np.take_along_axis(cands, np.argmin(key, axis=-1)[..., None], -1)[..., 0]
+    return out
+
+
+def unwrap_path(motor_rad, limits=None):
+    """A path of motor angles (N, n) without jumps of whole turns.
+
+    Without limits each motor is unwrapped along the path (no step above pi), the first
+    sample in [-pi, pi); with limits each motor's whole path is moved by whole turns towards
+    the middle of its limits.
+    """
+    a = np.unwrap(np.asarray(motor_rad, float), axis=0)
+    if limits is None:
+        return a + (wrap_angle(a[0]) - a[0])
+    for j, (lo, hi) in enumerate(limits):
+        turns = np.round((0.5 * (lo + hi) - 0.5 * (a[:, j].min() + a[:, j].max())) / TURN)
+        a[:, j] += TURN * turns
+    return a
+
+
+def angle_gap(a, b) -> np.ndarray:
+    """Largest wrapped difference |a - b| over the last axis, rad."""
+    return np.max(np.abs(wrap_angle(np.asarray(a, float) - np.asarray(b, float))), axis=-1)
+
+
+def nearest_branch(branches, motor_rad):
+    """The branch (n,) of ``branches`` (k, n) nearest to ``motor_rad`` in wrapped angle,
+    shifted by whole turns next to it; None when there are no branches."""
+    branches = np.asarray(branches, float)
+    if branches.size == 0 or not np.all(np.isfinite(motor_rad)):
+        return None
+    m = np.asarray(motor_rad, float)
+    b = branches[int(np.argmin(angle_gap(branches, m)))]
+    return m + wrap_angle(b - m)

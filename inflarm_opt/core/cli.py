@@ -1,0 +1,59 @@
+"""What the subcommands share: robot override, output options, exit codes, formatting."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import io
+from .tasks import load_robot_file, load_task
+
+EXIT_OK = 0
+EXIT_FAILED = 1  # the task is impossible or the solver failed: a status, not a crash
+EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 3  # a bug, reported in one line
+
+
+def add_task_arguments(p, kinds):
+    p.add_argument("task", help=f"YAML task file ({' / '.join(kinds)})")
+    p.add_argument("--robot", metavar="ROBOT.yaml",
+                   help="robot file (a 'robot:' block) replacing the task's own")
+    p.add_argument("--json", metavar="PATH", help="write the result as JSON ('-' for stdout)")
+
+
+def read_task(args, kinds):
+    robot = load_robot_file(args.robot) if getattr(args, "robot", None) else None
+    return load_task(args.task, robot_override=robot, kinds=kinds)
+
+
+def write_outputs(args, result, ok: bool, writers) -> None:
+    """Write --json and the other outputs, all or none (one :func:`io.transaction`).
+
+    Files are written only when ``ok``, so a failed run leaves existing files untouched; JSON
+    to stdout (``--json -``) is printed either way.
+    """
+    if getattr(args, "json", None) == "-":
+        io.write_json("-", result)
+    if not ok:
+        return
+    with io.transaction():
+        if getattr(args, "json", None) and args.json != "-":
+            io.write_json(args.json, result)
+        for write in writers:
+            write()
+
+
+def failure_summary(result) -> str:
+    """Two lines for a result that is not solved: its status and the reason with its number."""
+    return f"status: {result.status}\n{result.message}"
+
+
+def deg(v, width=8, precision=3) -> str:
+    return " ".join(f"{x:{width}.{precision}f}" for x in np.degrees(np.asarray(v, float)))
+
+
+def nums(v, width=8, precision=3) -> str:
+    return " ".join(f"{x:{width}.{precision}f}" for x in np.asarray(v, float))
+
+
+def fmt_pressure(p) -> str:
+    return "none of the tested pressures" if p is None else f"{p:g} kPa"

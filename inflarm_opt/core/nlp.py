@@ -1,0 +1,126 @@
+"""What every formulation shares: solver options, the symbolic arm, a built-NLP wrapper.
+
+Every built function takes the robot's numbers as a parameter block named ``robot`` (the
+layout of :attr:`Structure.parameters <inflarm_opt.model.robot.Structure.parameters>`), so the
+build caches are keyed by the structure only: robots that differ in stiffness, lengths, radii,
+criterion, pressure range or limits share one build.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..model import kinematics as kin
+from ..model import statics
+from ..model.params import Layout, params_from_vector
+from ..model.robot import Structure
+
+#: IPOPT settings used by every NLP. The tight tolerances let answers pass the 1e-9 checks
+#: of :mod:`inflarm_opt.core.verify` without a separate polishing step.
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+    "show_eval_warnings": False,  # inf/nan trial points are IPOPT's to handle, not the user's
+    "ipopt.tol": 1e-12,
+    "ipopt.constr_viol_tol": 1e-12,
+    "ipopt.acceptable_tol": 1e-9,
+    "ipopt.max_iter": 200,
+}
+
+
+def robot_symbols(structure: Structure, kind=ca.SX):
+    """(parameter column, ArmParams viewing it) for building functions of ``structure``."""
+    v = kind.sym("robot", structure.parameters.size)
+    return v, params_from_vector(structure, v)
+
+
+def with_robot(structure: Structure, *blocks) -> Layout:
+    """A parameter layout: the problem's own blocks, then the robot's numbers."""
+    return Layout(*blocks, ("robot", structure.parameters.size))
+
+
+@dataclass(frozen=True)
+class SymbolicArm:
+    """CasADi functions of one structure's arm (SX, so that they expand); P = robot numbers.
+
+    fk(q, P) -> p_e; jac(q, P) -> J (6 x n); residual(q, f, P) -> k q_k - J_k^T f;
+    moments_sq(q, P) -> M^2 per hinge; motor_torques(q, f, P) -> J_m^T f;
+    spring_step(q, f, P) -> J_k^T f / k; rigid_fk(q_m, P) -> p_e of the rigid arm.
+    """
+
+    fk: ca.Function
+    jac: ca.Function
+    residual: ca.Function
+    moments_sq: ca.Function
+    motor_torques: ca.Function
+    spring_step: ca.Function
+    rigid_fk: ca.Function
+
+
+@functools.lru_cache(maxsize=8)
+def symbolic_arm(structure: Structure) -> SymbolicArm:
+    """The cached symbolic model of every robot with ``structure``."""
+    q, f = ca.SX.sym("q", structure.n_joints), ca.SX.sym("f", 3)
+    qr = ca.SX.sym("qr", structure.n_motors)
+    P, arm = robot_symbols(structure)
+    J = statics.jacobian(arm, q)
+
+    def fn(name, ins, out):
+        return ca.Function(name, ins, [ca.cse(out)])
+
+    return SymbolicArm(
+        fk=fn("fk", [q, P], statics.ee_position(arm, q)),
+        jac=fn("jacobian", [q, P], J),
+        residual=fn("residual", [q, f, P], statics.equilibrium_residual(arm, q, f, J)),
+        moments_sq=fn("moments_sq", [q, P], statics.link_moments_squared(arm, q)),
+        motor_torques=fn("motor_torques", [q, f, P], statics.motor_load_torques(arm, q, f, J)),
+        spring_step=fn("spring_step", [q, f, P], statics.spring_step(arm, q, f, J)),
+        rigid_fk=fn("rigid_fk", [qr, P], kin.forward_kinematics(qr, kin.rigid_dh(arm))),
+    )
+
+
+class BuiltNLP:
+    """An IPOPT NLP with named layouts for its variables and parameters.
+
+    Parameters
+    ----------
+    name : str
+    x : Layout of the decision variables.
+    p : Layout of the parameters (its last block ``robot`` takes ``robot.vector``).
+    f, g : CasADi expressions of the symbols ``xs`` and ``ps`` (objective, constraints).
+    xs, ps : the symbolic columns the expressions are written in.
+    options : nlpsol options (IPOPT's by default).
+    """
+
+    def __init__(self, name, x: Layout, p: Layout, f, g, xs, ps, options=None):
+        self.x, self.p = x, p
+        self.n_g = int(g.shape[0])
+        nlp = {"x": xs, "p": ps, "f": f, "g": g}
+        self.solver = ca.nlpsol(name, "ipopt", nlp, options or IPOPT_OPTIONS)
+
+    def bounds(self):
+        """(lbx, ubx): unbounded arrays to fill, by block name with :meth:`Layout.slice`."""
+        return np.full(self.x.size, -np.inf), np.full(self.x.size, np.inf)
+
+    def solve(self, x0, robot, lbx, ubx, lbg, ubg, **params):
+        """Run IPOPT with the robot's numbers and the named parameter blocks.
+
+        Returns
+        -------
+        x (n_x,), stats dict, g (n_g,), objective (float)
+        """
+        par = self.p.pack(robot=robot.vector, **params)
+        x0 = np.clip(np.asarray(x0, float).ravel(), lbx, ubx)
+        sol = self.solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        return (np.asarray(sol["x"]).ravel(), self.solver.stats(), np.asarray(sol["g"]).ravel(),
+                float(sol["f"]))
+
+
+def tile_robot(robot, n: int) -> np.ndarray:
+    """The robot's parameter column repeated for n mapped evaluations (size, n)."""
+    return np.repeat(robot.vector[:, None], n, axis=1)

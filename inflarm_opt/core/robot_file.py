@@ -1,0 +1,118 @@
+"""The ``robot:`` block of a task file: parse it into a Robot, or write a Robot back."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ..model.robot import WRINKLING_COEFFICIENTS, Link, Robot
+from .errors import TaskError
+from .fields import Section, load_yaml
+
+LINK_KEYS = {
+    "length_m": "link_length_m",
+    "hinge_offset_m": "hinge_offset_m",
+    "radius_m": "radius_m",
+    "wall_thickness_m": "wall_thickness_m",
+    "spring_stiffness_Nm_per_rad": "spring_stiffness_Nm_per_rad",
+}
+ROBOT_KEYS = set(LINK_KEYS.values()) | {
+    "links", "pressure_range_kPa", "tested_pressures_kPa", "motor_limits_deg",
+    "wrinkling_criterion",
+}
+
+
+def _stiffness(sec: Section, key: str, default):
+    v = sec.data.get(key)
+    if v is None and key not in sec.data:
+        return default
+    if isinstance(v, list):
+        return sec.vector(key, 2, positive=True)
+    k = sec.number(key, positive=True)
+    return (k, k)
+
+
+def _link(sec: Section, names: dict, base: Link) -> Link:
+    """A Link from ``sec``, where ``names`` maps Link fields to this section's keys."""
+    kw = {}
+    for attr in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
+        kw[attr] = sec.number(names[attr], getattr(base, attr), positive=True)
+    kw["stiffness_Nm_per_rad"] = _stiffness(
+        sec, names["spring_stiffness_Nm_per_rad"], base.stiffness_Nm_per_rad)
+    if not kw["hinge_offset_m"] < kw["length_m"]:
+        key = names["hinge_offset_m"] if sec.has(names["hinge_offset_m"]) else names["length_m"]
+        raise sec.error(key, f"hinge offset {kw['hinge_offset_m']} m must be inside the link"
+                             f" (less than its length {kw['length_m']} m)")
+    return Link(**kw)
+
+
+def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
+    """A Robot from a task file's ``robot:`` value (a mapping, or a path to a robot file).
+
+    Omitted keys take the article's prototype values. Shorthand keys (``link_length_m``...)
+    apply to both links; entries of ``links:`` override them per link.
+    """
+    if data is None:
+        return Robot()
+    if isinstance(data, str):
+        return load_robot_file(Path(source).parent / data, _seen + (source,))
+    sec = Section(data, source, path, ROBOT_KEYS)
+    shared = _link(sec, LINK_KEYS, Link())
+    links = (shared, shared)
+    if sec.has("links"):
+        per = {k: k for k in LINK_KEYS}
+        links = tuple(_link(s, per, shared)
+                      for s in sec.sections("links", set(LINK_KEYS), length=2))
+    prange = sec.vector("pressure_range_kPa", 2, (10.0, 60.0), minimum=0)
+    if not prange[0] < prange[1]:
+        raise sec.error("pressure_range_kPa", f"must be [low, high] with low < high, got"
+                                              f" {list(prange)}")
+    tested = sec.vector("tested_pressures_kPa", None, None, positive=True)
+    outside = [] if tested is None else [p for p in tested
+                                         if not prange[0] <= p <= prange[1]]
+    if outside:
+        raise sec.error("tested_pressures_kPa", f"{outside} outside pressure_range_kPa"
+                                                f" {list(prange)}")
+    limits = None
+    if sec.has("motor_limits_deg"):
+        rows = sec.data["motor_limits_deg"]
+        if not isinstance(rows, list) or len(rows) != 3:
+            raise sec.error("motor_limits_deg", "must be three [low, high] pairs in degrees")
+        limits = []
+        for i, row in enumerate(rows):
+            sub = Section({"pair": row}, source, sec.key("motor_limits_deg", i), {"pair"})
+            lo, hi = sub.vector("pair", 2)
+            if not lo < hi:
+                raise sec.error("motor_limits_deg", f"low must be below high, got {row}", i)
+            limits.append((math.radians(lo), math.radians(hi)))
+    crit = sec.string("wrinkling_criterion", sorted(WRINKLING_COEFFICIENTS), "article")
+    return Robot(links=links, pressure_range_kPa=prange, tested_pressures_kPa=tested,
+                 motor_limits_rad=None if limits is None else tuple(limits),
+                 wrinkling_criterion=crit)
+
+
+def load_robot_file(path, _seen=()) -> Robot:
+    """A robot file: a YAML mapping with one key, ``robot:`` (a block, or a path to another)."""
+    if any(Path(path).resolve() == Path(s).resolve() for s in _seen):
+        raise TaskError("robot files refer to each other in a loop", source=str(path),
+                        key="robot")
+    data = load_yaml(path)
+    Section(data, str(path), "", {"robot"}, {"robot"})
+    return parse_robot(data["robot"], str(path), _seen=_seen + (str(path),))
+
+
+def robot_to_dict(robot: Robot) -> dict:
+    """The ``robot:`` block that parses back to ``robot``."""
+    links = [
+        {"length_m": lk.length_m, "hinge_offset_m": lk.hinge_offset_m, "radius_m": lk.radius_m,
+         "wall_thickness_m": lk.wall_thickness_m,
+         "spring_stiffness_Nm_per_rad": list(lk.stiffness_Nm_per_rad)}
+        for lk in robot.links
+    ]
+    out = {"links": links, "pressure_range_kPa": list(robot.pressure_range_kPa),
+           "tested_pressures_kPa": list(robot.tested_pressures_kPa),
+           "wrinkling_criterion": robot.wrinkling_criterion}
+    if robot.motor_limits_rad is not None:
+        out["motor_limits_deg"] = [[math.degrees(a), math.degrees(b)]
+                                   for a, b in robot.motor_limits_rad]
+    return out

@@ -1,0 +1,77 @@
+"""One catalogue of statuses for every job, and the order in which a failure is named.
+
+A status is a :class:`Status` (a ``str``: it compares, prints and serializes as its value).
+Only :attr:`Status.SOLVED` is an answer for pose, trajectory and forward statics; estimation
+also answers with :attr:`Status.OUTSIDE_VALIDITY` (a model answer, flagged).
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+
+class Status(str, Enum):
+    """Every status a job returns, with what it means in :data:`MEANINGS`."""
+
+    SOLVED = "solved"
+    UNREACHABLE = "unreachable"
+    PRESSURE_EXCEEDED = "pressure_exceeded"
+    JOINT_LIMITS = "joint_limits"
+    UNSTABLE_EQUILIBRIUM = "unstable_equilibrium"
+    UNSTABLE = "unstable"
+    NOT_CONVERGED = "not_converged"
+    UNOBSERVABLE = "unobservable"
+    OUTSIDE_VALIDITY = "outside_validity"
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec) -> str:
+        return format(self.value, spec)
+
+
+MEANINGS = {
+    Status.SOLVED: "a verified answer: every check of the model passed",
+    Status.UNREACHABLE: "the target (or a sample) is out of the arm's reach, loaded or not",
+    Status.PRESSURE_EXCEEDED: "the load needs more pressure than the robot's maximum to keep"
+                              " the links below the wrinkling moment",
+    Status.JOINT_LIMITS: "the motor limits exclude every solution found",
+    Status.UNSTABLE_EQUILIBRIUM: "every equilibrium found on the target is unstable (the"
+                                 " springs are too soft for the load)",
+    Status.UNSTABLE: "the only equilibria consistent with the reading are unstable",
+    Status.NOT_CONVERGED: "the solver found no answer that passes the checks",
+    Status.UNOBSERVABLE: "the readings do not determine the load (ill-conditioned J_m^T)",
+    Status.OUTSIDE_VALIDITY: "an answer of the model, but a link moment exceeds M_w(p): the"
+                             " fabric wrinkles and the model no longer describes the arm",
+}
+
+#: Statuses that carry a model answer in estimation (the numbers are kept).
+ANSWERED = (Status.SOLVED, Status.OUTSIDE_VALIDITY)
+#: Statuses that say the task is impossible within the robot's limits (not a solver failure).
+INFEASIBLE = (Status.UNREACHABLE, Status.PRESSURE_EXCEEDED, Status.JOINT_LIMITS,
+              Status.UNSTABLE_EQUILIBRIUM, Status.UNSTABLE, Status.UNOBSERVABLE,
+              Status.OUTSIDE_VALIDITY)
+
+
+def diagnose(*, verified: bool, within_pressure: bool = True, needs_more_pressure: bool = False,
+             unstable_only: bool = False, unreachable: bool = False,
+             solves_without_limits: bool = False) -> Status:
+    """The one status ladder of the inverse jobs (pose and trajectory).
+
+    The checks are asked in this order: a verified answer inside the pressure range is
+    solved; one that only needs more pressure is pressure_exceeded; equilibria that fail
+    only the stability check are unstable_equilibrium; a target the loaded arm cannot get to
+    is unreachable; an answer that exists without the motor limits is joint_limits; anything
+    else is not_converged.
+    """
+    if verified:
+        return Status.SOLVED if within_pressure else Status.PRESSURE_EXCEEDED
+    if needs_more_pressure:
+        return Status.PRESSURE_EXCEEDED
+    if unstable_only:
+        return Status.UNSTABLE_EQUILIBRIUM
+    if unreachable:
+        return Status.UNREACHABLE
+    if solves_without_limits:
+        return Status.JOINT_LIMITS
+    return Status.NOT_CONVERGED

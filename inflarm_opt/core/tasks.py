@@ -1,0 +1,97 @@
+"""Task files: YAML in, validated dataclasses out. Unknown keys are errors.
+
+A task file has two top-level keys: ``robot`` (optional) and ``task`` (with a ``kind``). Each
+module of this package that defines ``KIND = (name, allowed keys, required keys, parser)``
+registers a kind; :func:`registered_kinds` collects them.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+from dataclasses import dataclass
+
+from ..model.robot import Robot
+from .errors import TaskError
+from .fields import Section, load_yaml
+from .robot_file import load_robot_file, parse_robot, robot_to_dict
+
+#: The modules that define task kinds: each job folder's ``task`` module has
+#: ``KIND = (name, allowed keys, required keys, parser)``. Imported by name so that this core
+#: module depends on no job (a new job adds one line).
+KIND_MODULES = (
+    "inflarm_opt.pose.task",
+    "inflarm_opt.trajectory.task",
+    "inflarm_opt.estimation.task",
+)
+
+
+def _discover() -> dict:
+    kinds = {}
+    for name in KIND_MODULES:
+        kind, allowed, required, parser = importlib.import_module(name).KIND
+        kinds[kind] = (allowed, required, parser)
+    return kinds
+
+
+@functools.lru_cache(maxsize=1)
+def registered_kinds() -> dict:
+    """{kind: (allowed keys, required keys, parser)} of every module in :data:`KIND_MODULES`."""
+    return _discover()
+
+
+@dataclass(frozen=True)
+class Task:
+    """A parsed task file: the robot, the kind and its spec, and where it came from."""
+
+    robot: Robot
+    kind: str
+    spec: object
+    source: str
+
+
+def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
+    """Read and validate a task file.
+
+    Parameters
+    ----------
+    path : str or Path
+    robot_override : Robot, optional
+        Replaces the file's ``robot:`` block (the CLI's ``--robot``).
+    kinds : iterable of str, optional
+        The kinds the caller accepts; others are a TaskError on ``task.kind``.
+
+    Raises
+    ------
+    TaskError
+        With the file, the key path and the reason.
+    """
+    source = str(path)
+    kinds_ = registered_kinds()
+    top = Section(load_yaml(path), source, "", {"robot", "task"}, {"task"})
+    robot = parse_robot(top.data.get("robot"), source)
+    if robot_override is not None:
+        robot = robot_override
+    task = top.data["task"]
+    if not isinstance(task, dict):
+        raise top.error("task", "must be a mapping with a 'kind' key")
+    if "kind" not in task:
+        raise top.error("task", "missing required key 'kind'"
+                                f" (one of: {', '.join(sorted(kinds_))})")
+    kind = task["kind"]
+    if not isinstance(kind, str) or kind not in kinds_:
+        raise TaskError(f"unknown task kind {kind!r} (one of: {', '.join(sorted(kinds_))})",
+                        source, "task.kind")
+    if kinds is not None and kind not in kinds:
+        raise TaskError(f"this command takes {' or '.join(kinds)} tasks, got {kind!r}",
+                        source, "task.kind")
+    allowed, required, parser = kinds_[kind]
+    spec = parser(Section(task, source, "task", allowed, required))
+    misfit = spec.check_robot(robot) if hasattr(spec, "check_robot") else None
+    if misfit is not None:  # a task that the (possibly overridden) robot cannot run
+        raise TaskError(misfit[1], source, f"task.{misfit[0]}")
+    return Task(robot=robot, kind=kind, spec=spec, source=source)
+
+
+__all__ = ["registered_kinds", "Section", "Task", "load_robot_file", "load_task", "load_yaml",
+           "parse_robot", "robot_to_dict"]

@@ -1,0 +1,187 @@
+"""Independent checks of every answer, in plain numpy on the model layer, for every job.
+
+Nothing is called solved before it passes these: they re-evaluate forward kinematics, the
+Jacobian and the spring torques with numpy (:mod:`inflarm_opt.model.statics`), not with the
+CasADi graph the solver used. One :class:`Verification` per answer (a pose, a trajectory sample,
+an estimation reading, a simulated equilibrium); checks that do not apply to a job are None.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from ..model import statics
+from ..model.robot import SPRING_LIMIT_RAD
+
+ATOL_POSITION_M = 1e-9
+ATOL_EQUILIBRIUM_NM = 1e-9
+ATOL_TORQUE_NM = 1e-9
+ATOL_MOMENT_NM = 1e-9
+ATOL_BOUND = 1e-9
+FD_STEP_RAD = statics.FD_STEP_RAD
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Residuals of one answer; ``ok`` when all are within tolerance.
+
+    Attributes
+    ----------
+    position_error_m : |p_e - target|, m (None: no target in this job).
+    equilibrium_residual_Nm : max |k q_k - J_k^T f_e|, Nm.
+    wrinkling_excess_Nm : max(s M - M_w(p)) over the links, Nm (None: not a bound here).
+    pressure_in_range, within_motor_limits : bound checks.
+    stiffness_margin_Nm_per_rad : smallest eigenvalue of the springs' stiffness under load
+        (NaN: not checked); the equilibrium is stable when it is positive.
+    max_spring_angle_rad : largest |q_k|; must be within +-90 deg (NaN: not checked).
+    torque_residual_Nm : max |J_m^T f_e - tau_m| (None: no measured torques in this job).
+    """
+
+    position_error_m: float | None
+    equilibrium_residual_Nm: float
+    wrinkling_excess_Nm: float | None
+    pressure_in_range: bool
+    within_motor_limits: bool
+    stiffness_margin_Nm_per_rad: float = math.nan
+    max_spring_angle_rad: float = math.nan
+    torque_residual_Nm: float | None = None
+
+    def failures(self) -> list[str]:
+        """One line per failed check."""
+        out = []
+        if self.position_error_m is not None and not self.position_error_m <= ATOL_POSITION_M:
+            out.append(f"position error {self.position_error_m:.3g} m > {ATOL_POSITION_M:g} m")
+        if not self.equilibrium_residual_Nm <= ATOL_EQUILIBRIUM_NM:
+            out.append(f"equilibrium residual {self.equilibrium_residual_Nm:.3g} Nm"
+                       f" > {ATOL_EQUILIBRIUM_NM:g} Nm")
+        if self.torque_residual_Nm is not None and not self.torque_residual_Nm <= ATOL_TORQUE_NM:
+            out.append(f"motor torque residual {self.torque_residual_Nm:.3g} Nm"
+                       f" > {ATOL_TORQUE_NM:g} Nm")
+        if self.wrinkling_excess_Nm is not None and not self.wrinkling_excess_Nm <= ATOL_MOMENT_NM:
+            out.append(f"link moment exceeds M_w/safety factor by {self.wrinkling_excess_Nm:.3g} Nm")
+        if not self.pressure_in_range:
+            out.append("pressure outside the robot's range")
+        if not self.within_motor_limits:
+            out.append("motor angle outside its limits")
+        if self.max_spring_angle_rad > SPRING_LIMIT_RAD + ATOL_BOUND:
+            out.append(f"a spring is bent {math.degrees(self.max_spring_angle_rad):.1f} deg,"
+                       " beyond +-90 deg (a folded link)")
+        if not self.stable:
+            out.append(f"unstable equilibrium (smallest eigenvalue of the springs' stiffness"
+                       f" under load {self.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")
+        return out
+
+    @property
+    def stable(self) -> bool:
+        """The springs' equilibrium is a minimum of the potential (NaN: not checked)."""
+        return not self.stiffness_margin_Nm_per_rad <= 0
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures()
+
+    def ok_but_stability(self) -> bool:
+        """Every check passes except stability (and, possibly, the pressure's upper bound):
+        the answer is an equilibrium, only an unstable one."""
+        return replace(self, stiffness_margin_Nm_per_rad=math.nan, pressure_in_range=True).ok
+
+    def ok_but_pressure(self) -> bool:
+        """Every check passes except, possibly, the pressure range."""
+        return replace(self, pressure_in_range=True).ok
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "ok": self.ok}
+
+
+def _rows(a, n, width):
+    return np.broadcast_to(np.asarray(a, float), (n, width))
+
+
+def _max_abs(r):
+    r = np.abs(r)
+    return np.where(np.all(np.isfinite(r), axis=-1), np.max(r, axis=-1), np.inf)
+
+
+def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
+                      safety_factor=1.0, check_pressure_range=True, motor_torques_Nm=None,
+                      check_motor_limits=True) -> list[Verification]:
+    """Check N answers at once (numpy, batched): one Verification per row.
+
+    Parameters
+    ----------
+    robot : Robot
+    Q : (N, n_joints) joint angles, rad.
+    loads_N : (N, 3) or (3,) EE loads, N.
+    targets_m : (N, 3) or (3,), optional; checks the EE position.
+    pressure_kPa : float or (N,), optional; checks the wrinkling bound and the range.
+    safety_factor : float >= 1, the wrinkling bound's factor.
+    check_pressure_range : bool; False accepts pressures beyond the robot's range.
+    motor_torques_Nm : (N, n_motors), optional; checks J_m^T f_e against the readings.
+    check_motor_limits : bool; check the robot's motor limits.
+
+    Returns
+    -------
+    list of N Verification
+    """
+    st = robot.structure
+    Q = np.atleast_2d(np.asarray(Q, float))
+    n = Q.shape[0]
+    loads = _rows(loads_N, n, 3)
+    finite = np.all(np.isfinite(Q), axis=-1) & np.all(np.isfinite(loads), axis=-1)
+    Qc = np.where(finite[:, None], Q, 0.0)
+    # one pose takes the model's unbatched fast path; the results are reshaped to (n, ...)
+    Qe, fe = (Qc[0], loads[0]) if n == 1 else (Qc, loads)
+    J = np.reshape(statics.jacobian(robot, Qe), (n, 6, st.n_joints))
+    eq = _max_abs(statics.equilibrium_residual(robot, Qc, loads, J))
+    pos = [None] * n
+    if targets_m is not None:
+        ee = np.reshape(statics.ee_position(robot, Qe), (n, 3))
+        pos = np.linalg.norm(ee - _rows(targets_m, n, 3), axis=-1).tolist()
+    torque = [None] * n
+    if motor_torques_Nm is not None:
+        tau = _rows(motor_torques_Nm, n, st.n_motors)
+        torque = _max_abs(statics.motor_torque_residual(robot, Qc, loads, tau, J)).tolist()
+    excess, in_range = [None] * n, np.ones(n, bool)
+    if pressure_kPa is not None:
+        p = np.broadcast_to(np.asarray(pressure_kPa, float), (n,))
+        mw = statics.wrinkling_moments(robot, p).T
+        excess = np.max(safety_factor * statics.link_moments(robot, Qc) - mw, axis=-1).tolist()
+        lo, hi = robot.pressure_range_kPa
+        in_range = ((lo - ATOL_BOUND <= p) & (p <= hi + ATOL_BOUND)) | (not check_pressure_range)
+    limits_ok = np.ones(n, bool)
+    if check_motor_limits and robot.motor_limits_rad is not None:
+        qm = Qc[:, list(st.motor_joints)]
+        for j, (a, b) in enumerate(robot.motor_limits_rad):
+            limits_ok &= (a - ATOL_BOUND <= qm[:, j]) & (qm[:, j] <= b + ATOL_BOUND)
+    margin = statics.stability_margin(robot, Qc, loads)
+    bent = np.max(np.abs(Qc[:, list(st.spring_joints)]), axis=-1)
+    eq, margin, bent = (np.where(finite, v, np.inf if v is not margin else np.nan)
+                        for v in (eq, margin, bent))
+    return [Verification(pos[i], float(eq[i]), excess[i], bool(in_range[i] and finite[i]),
+                         bool(limits_ok[i]), float(margin[i]), float(bent[i]), torque[i])
+            for i in range(n)]
+
+
+def verify_poses(robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,
+                 check_pressure_range=True) -> list[Verification]:
+    """Inverse-statics answers (pose, trajectory samples): every check, batched."""
+    return verify_equilibria(robot, Q, loads_N, targets_m=targets_m, pressure_kPa=pressure_kPa,
+                             safety_factor=safety_factor,
+                             check_pressure_range=check_pressure_range)
+
+
+def verify_pose(robot, q, pressure_kPa, target_m, load_N, safety_factor=1.0,
+                check_pressure_range=True) -> Verification:
+    """Check one answer against the model: reach, equilibrium, stability, wrinkling, bounds."""
+    return verify_poses(robot, np.asarray(q, float)[None, :], pressure_kPa, target_m, load_N,
+                        safety_factor, check_pressure_range)[0]
+
+
+def stiffness_margin(robot, Q, loads_N, step_rad=FD_STEP_RAD) -> np.ndarray:
+    """Smallest stiffness eigenvalue (N,) of answers Q (N, n_joints); see
+    :func:`inflarm_opt.model.statics.stability_margin`."""
+    Q = np.atleast_2d(np.asarray(Q, float))
+    return statics.stability_margin(robot, Q, _rows(loads_N, Q.shape[0], 3), step_rad)

@@ -1,0 +1,134 @@
+"""Estimation figures: one reading (the estimated arm, its link moments) and a log over time
+(load, link moments against M_w, observability)."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..model import kinematics as kin
+from ..model.robot import Robot
+from ..pose.plot import draw_arm, equal_axes, joint_points, load_arrow
+from .solve import ANSWERED, NOT_CONVERGED, OUTSIDE_VALIDITY, UNOBSERVABLE
+
+AXIS_COLORS = ("tab:blue", "tab:orange", "tab:green")
+FLAG_STYLE = {UNOBSERVABLE: ("grey", "unobservable"),
+              OUTSIDE_VALIDITY: ("tab:red", "outside validity (M > M_w)"),
+              NOT_CONVERGED: ("black", "not converged")}
+
+
+def _shade(ax, t, mask, color, label):
+    if np.any(mask):
+        ax.fill_between(t, 0, 1, where=mask, transform=ax.get_xaxis_transform(), color=color,
+                        alpha=0.18, lw=0, step="mid", label=label)
+
+
+def _legend(ax):
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0)
+
+
+def _shade_flags(ax, t, status, which):
+    for s in which:
+        _shade(ax, t, status == s, *FLAG_STYLE[s])
+
+
+def _load_panel(ax, t, batch, true_load_N, shared_load_N):
+    for k, (name, c) in enumerate(zip("xyz", AXIS_COLORS)):
+        f = batch.load_N[:, k]
+        ax.plot(t, f, color=c, lw=1, label=f"f_{name}")
+        std = batch.load_std_N[:, k]
+        if np.any(np.isfinite(std)):
+            ax.fill_between(t, f - 2 * std, f + 2 * std, color=c, alpha=0.25, lw=0)
+        if true_load_N is not None:
+            ax.plot(t, true_load_N[:, k], color=c, ls="--", lw=1)
+        if shared_load_N is not None and np.isfinite(shared_load_N[k]):
+            ax.axhline(shared_load_N[k], color=c, ls=":", lw=1.5)
+    notes = ["solid: estimate"]
+    notes += ["band: +/- 2 sigma"] if np.any(np.isfinite(batch.load_std_N)) else []
+    notes += ["dashed: truth"] if true_load_N is not None else []
+    notes += ["dotted: shared load"] if shared_load_N is not None else []
+    ax.set_ylabel("load [N]")
+    ax.set_title("estimated end-effector load (" + ", ".join(notes) + ")", fontsize=9)
+    _shade_flags(ax, t, batch.status, (UNOBSERVABLE, NOT_CONVERGED))
+    _legend(ax)
+
+
+def _moment_panel(ax, t, batch):
+    for i, c in enumerate(("tab:purple", "tab:brown")):
+        ax.plot(t, batch.link_moments_Nm[:, i], color=c, lw=1, label=f"M link {i + 1}")
+    mw = batch.wrinkling_moments_Nm
+    if np.allclose(mw[:, 0], mw[:, 1]):
+        ax.plot(t, mw[:, 0], color="tab:red", ls="--", lw=1.2, label="M_w(p)")
+    else:
+        for i in range(2):
+            ax.plot(t, mw[:, i], color="tab:red", ls=("--", ":")[i], label=f"M_w link {i + 1}")
+    ax.set_ylabel("moment [Nm]")
+    ax.set_ylim(bottom=0)
+    _shade_flags(ax, t, batch.status, (OUTSIDE_VALIDITY,))
+    _legend(ax)
+
+
+def _condition_panel(ax, t, batch, limit):
+    ax.semilogy(t, batch.condition_number, color="k", lw=1, label="cond(J_m^T)")
+    if limit is not None and np.isfinite(limit):
+        ax.axhline(limit, color="grey", ls="--", label=f"limit {limit:g}")
+    ax.set_ylabel("condition number")
+    _shade_flags(ax, t, batch.status, (UNOBSERVABLE,))
+    _legend(ax)
+
+
+def plot_estimate_log(times_s, batch, robot: Robot | None = None, *, true_load_N=None,
+                      shared_load_N=None, max_condition_number=None, axes=None):
+    """Load components, link moments with M_w(p), and the condition number over time.
+
+    Flagged readings are shaded: grey unobservable (load NaN), red outside validity, black not
+    converged. ``axes``: three axes sharing x. ``robot`` is accepted for a uniform signature.
+    """
+    if axes is None:
+        _, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True, layout="constrained",
+                               gridspec_kw={"height_ratios": [3, 2, 1.3]})
+    t = np.asarray(times_s, float)
+    _load_panel(axes[0], t, batch, None if true_load_N is None else np.asarray(true_load_N),
+                None if shared_load_N is None else np.asarray(shared_load_N))
+    _moment_panel(axes[1], t, batch)
+    _condition_panel(axes[2], t, batch, max_condition_number)
+    axes[-1].set_xlabel("time [s]")
+    counts = {s: int(np.sum(batch.status == s)) for s in FLAG_STYLE}
+    axes[0].figure.suptitle(f"{len(batch)} readings; " + ", ".join(
+        f"{v} {k}" for k, v in counts.items() if v) if any(counts.values()) else
+        f"{len(batch)} readings, all solved", fontsize=10)
+    return axes[0].figure
+
+
+def plot_estimate(result, robot: Robot, axes=None):
+    """One reading: the rigid model and the estimated (deflected) arm with the load arrow;
+    the link moments against M_w(p). ``axes``: a 3D axis and a 2D axis."""
+    if axes is None:
+        fig = plt.figure(figsize=(12, 5))
+        axes = (fig.add_subplot(1, 2, 1, projection="3d"), fig.add_subplot(1, 2, 2))
+        fig.subplots_adjust(wspace=0.35)
+    ax3, axb = axes
+    q0 = kin.assemble_joints(result.motor_angles_rad, np.zeros(4))
+    draw_arm(ax3, robot, q0, label="rigid model at q_m", ls="--", color="grey")
+    pts = [joint_points(robot, q0), np.zeros((1, 3))]
+    if result.status in ANSWERED:
+        q = kin.assemble_joints(result.motor_angles_rad, result.spring_angles_rad)
+        draw_arm(ax3, robot, q, label="estimated (deflected)", color="tab:blue")
+        pts.append(joint_points(robot, q))
+        load_arrow(ax3, result.ee_position_m, result.load_N, 0.15)
+    equal_axes(ax3, np.vstack(pts))
+    ax3.set_title(f"{result.status}: EE {result.ee_deflection_m * 1e3:.1f} mm off the rigid"
+                  " model" if result.status in ANSWERED else result.status, fontsize=9)
+    ax3.legend(loc="upper left", fontsize=7)
+    x = np.arange(2)
+    axb.bar(x, np.nan_to_num(result.link_moments_Nm), color=("tab:purple", "tab:brown"))
+    axb.scatter(x, result.wrinkling_moments_Nm, marker="_", s=900, color="tab:red",
+                label=f"M_w at {result.pressure_kPa:g} kPa")
+    axb.set_xticks(x, ["link 1", "link 2"])
+    axb.set_ylabel("bending moment [Nm]")
+    axb.set_ylim(0, 1.25 * np.nanmax(np.r_[result.link_moments_Nm, result.wrinkling_moments_Nm]))
+    axb.set_title(f"margin {result.wrinkling_margin_Nm:.2f} Nm, min pressure"
+                  f" {result.min_pressure_kPa:.1f} kPa, cond {result.condition_number:.3g}",
+                  fontsize=9)
+    axb.legend(fontsize=7, loc="upper right")
+    return axb.figure

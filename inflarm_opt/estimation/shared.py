@@ -1,0 +1,148 @@
+"""One load shared by many readings, by weighted least squares (a payload held while the arm
+moves). Split from :mod:`inflarm_opt.estimation`, whose per-reading machinery it reuses: readings
+that are unobservable one by one can determine the load together.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..core import results as R
+from ..core.errors import TaskError
+from ..model.robot import Robot
+from . import problem as nlp
+from .solve import (
+    ANSWERED,
+    MAX_CONDITION_NUMBER,
+    NOT_CONVERGED,
+    OUTSIDE_VALIDITY,
+    SOLVED,
+    UNOBSERVABLE,
+    EstimateBatch,
+    _as_readings,
+    _assemble,
+    _condition,
+    _evaluate,
+    _matrices,
+    estimate_batch,
+    reading_result,
+)
+
+
+@dataclass(frozen=True)
+class SharedLoadResult:
+    """One load shared by n readings, by weighted least squares (:mod:`..nlp.estimation`).
+
+    ``load_std_N``: linearized standard deviation, from (M^T M)^-1 with M the stacked weighted
+    sensitivities [w S_1; ...; w S_n; w_0 I], S_i = dtau_m/df_e at reading i along the
+    equilibrium; ``condition_number`` is cond(M); ``chi2_per_dof`` the weighted misfit per
+    degree of freedom (about 1 when the sigmas are right); ``estimates`` the readings at the
+    shared load (their ``torque_residual_Nm`` is the misfit, not a solver error).
+    """
+
+    status: str
+    message: str
+    load_N: np.ndarray
+    load_std_N: np.ndarray
+    condition_number: float
+    observable: bool
+    chi2_per_dof: float
+    gradient_norm: float
+    estimates: EstimateBatch
+    solver: R.SolverInfo
+
+    @property
+    def ok(self) -> bool:
+        return self.status == SOLVED
+
+    def to_dict(self) -> dict:
+        out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
+               if f.name != "estimates"}
+        out["readings"] = [reading_result(self.estimates, i, math.inf).to_dict()
+                           for i in range(len(self.estimates))]
+        return out
+
+
+def _shared_guess(robot, qm, tau, p, prior):
+    batch, _ = estimate_batch(robot, qm, tau, p, verify="casadi")
+    a = batch.answered
+    f = np.median(batch.load_N[a], axis=0) if a.any() else prior
+    return np.concatenate([f, np.where(a[:, None], batch.spring_angles_rad, 0.0).ravel()])
+
+
+def _shared_checks(problem, qm, X, w, w0, prior, r_tau):
+    """Reduced gradient (and its scale), cond of the data and load std of a shared load."""
+    n, f = qm.shape[0], X[:3, 0]
+    S = _matrices(nlp.evaluate_batch(problem.sensitivity, X, qm.T)[0], n)
+    terms = np.einsum("nji,nj->ni", S, w**2 * r_tau)
+    gnorm = float(np.max(np.abs(terms.sum(axis=0) + w0**2 * (f - prior))))
+    scale = float(np.max(np.abs(terms).sum(axis=0))) + float(np.max(np.abs(w0**2 * f)))
+    M = (w[:, None] * S).reshape(-1, 3)  # the weighted data rows, stacked
+    H = M.T @ M + np.diag(w0**2)
+    std = np.sqrt(np.diag(np.linalg.inv(H))) if _condition(H[None])[0] < 1e15 \
+        else np.full(3, np.inf)
+    return gnorm, scale, float(_condition(M[None])[0]), std
+
+
+#: IPOPT's answer is accepted when the reduced gradient (N^-1 units after weighting) is below
+#: this relative to the largest term summed into it.
+RTOL_STATIONARITY = 1e-6
+
+
+def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
+                         torque_sigma_Nm=1.0, prior_load_N=None, prior_sigma_N=None,
+                         max_condition_number: float = MAX_CONDITION_NUMBER
+                         ) -> SharedLoadResult:
+    """One load for n readings (e.g. a payload held while the arm moves), least squares.
+
+    ``torque_sigma_Nm``: scalar or (3,) torque noise per motor (the weights 1/sigma);
+    ``prior_load_N`` (3,) with ``prior_sigma_N`` (scalar or (3,)): a Gaussian prior on the load.
+    Every reading's equilibrium is re-checked in numpy; the optimality of the load is checked
+    through the reduced gradient sum_i S_i^T w^2 r_i + w_0^2 (f - f_0).
+    """
+    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
+    w = 1.0 / np.broadcast_to(np.asarray(torque_sigma_Nm, float), (3,))
+    prior = np.zeros(3) if prior_load_N is None else np.asarray(prior_load_N, float)
+    w0 = np.zeros(3) if prior_sigma_N is None else \
+        1.0 / np.broadcast_to(np.asarray(prior_sigma_N, float), (3,))
+    if not (np.all(np.isfinite(w) & (w > 0)) and np.all(np.isfinite(w0)) and prior.shape == (3,)):
+        raise TaskError("sigmas must be positive numbers and the prior three numbers",
+                        key="torque_sigma_Nm")
+    n = qm.shape[0]
+    t0 = time.perf_counter()
+    problem, ls = nlp.build_estimation(robot), nlp.build_shared_load(robot, n)
+    t1 = time.perf_counter()
+    x, stats, obj = ls.solve(_shared_guess(robot, qm, tau, p, prior), qm, tau, w, prior, w0)
+    X = np.vstack([np.repeat(x[:3, None], n, axis=1), x[3:].reshape(n, 4).T])
+    ev = _evaluate(problem, robot, qm, tau, X, "numpy", math.inf)
+    batch = _assemble(problem, robot, qm, tau, p, X, ev, math.inf, None)
+    gnorm, scale, cond, std = _shared_checks(problem, qm, X, w, w0, prior, ev["r_tau"])
+    # accepted on our own checks: IPOPT often stops on "search direction too small" at 1e-12
+    converged = bool(np.all(ev["conv"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
+    dof = max(3 * n - 3 + int(np.count_nonzero(w0)), 1)
+    status, msg = _shared_status(converged, cond, max_condition_number, bool(np.any(w0 > 0)),
+                                 batch, stats, gnorm)
+    load = x[:3] if status in ANSWERED else np.full(3, np.nan)
+    info = R.SolverInfo("ipopt", str(stats.get("return_status")), int(stats.get("iter_count", -1)),
+                        time.perf_counter() - t1, t1 - t0, 1)
+    return SharedLoadResult(status, msg, load, std, cond, cond <= max_condition_number,
+                            float(obj) / dof, gnorm, batch, info)
+
+
+def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm):
+    counts = batch.counts()
+    if not (has_prior or cond <= limit):
+        return UNOBSERVABLE, (f"condition number {cond:.3g} > {limit:g}: the readings do not"
+                              " determine the load")
+    if not converged:
+        return NOT_CONVERGED, (f"IPOPT: {stats.get('return_status')}, reduced gradient"
+                               f" {gnorm:.2g}, {counts[NOT_CONVERGED]} readings unverified")
+    if counts[OUTSIDE_VALIDITY]:
+        return OUTSIDE_VALIDITY, f"{counts[OUTSIDE_VALIDITY]} of {len(batch)} readings exceed M_w"
+    data = "" if cond <= limit else \
+        f"; the data alone do not determine it (cond {cond:.3g}), the prior does"
+    return SOLVED, f"one load for {len(batch)} readings, verified{data}"

@@ -1,0 +1,301 @@
+"""Load and pose estimation from motor readings: verified, flagged answers (issue 4).
+
+For each reading (motor angles q_m, the motors' load torques tau_m, the pressure p) the square
+problem of :mod:`inflarm_opt.nlp.estimation` gives the EE load f_e and the spring angles q_k;
+from them come the arm's real EE position, the link moments and the margin to wrinkling.
+Each reading gets one status:
+
+* ``solved``: Newton converged, the answer passed the numpy re-check (|J_m^T f_e - tau_m| and
+  |k q_k - J_k^T f_e| below 1e-9 Nm), the load is observable and both link moments are within
+  M_w(p).
+* ``outside_validity``: as solved, but a link moment exceeds M_w(p): the fabric wrinkles and the
+  PRBM no longer describes the arm. The numbers are kept (the model's answer), flagged.
+* ``unobservable``: the 3x3 matrix A = J_m(q)^T that maps f_e to tau_m has a condition number
+  above ``max_condition_number``. Load, spring angles and everything derived from them are NaN
+  (JSON null); the condition number and the rigid EE position are kept.
+* ``not_converged``: observable, but Newton (in a log also restarted from the nearest answered
+  reading) found no verified root. Estimates are NaN.
+
+The condition number is taken at the solution (at q_k = 0 when there is none). Default limit
+:data:`MAX_CONDITION_NUMBER` = 100: a relative torque error e can become a relative load error
+of up to cond(A) * e, so at 100 a 1 % torque error may already be a 100 % load error. Near the
+stretched arm cond(A) ~ 5 / (elbow angle in rad): 100 flags elbow angles below ~3 degrees.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..core import results as R
+from ..core.errors import TaskError
+from ..core.verify import ATOL_EQUILIBRIUM_NM
+from ..model import kinematics as kin
+from ..model import statics
+from ..model.robot import Robot
+from . import problem as nlp
+from .result import (
+    ANSWERED,
+    ESTIMATE_STATUSES,
+    MAX_CONDITION_NUMBER,
+    NOT_CONVERGED,
+    OUTSIDE_VALIDITY,
+    SOLVED,
+    UNOBSERVABLE,
+    EstimateBatch,
+    EstimateLogResult,
+    EstimateResult,
+    NoiseModel,
+    reading_result,
+)
+
+__all__ = ["ANSWERED", "ESTIMATE_STATUSES", "MAX_CONDITION_NUMBER", "NOT_CONVERGED",
+           "OUTSIDE_VALIDITY", "SOLVED", "UNOBSERVABLE", "VERIFY_MODES", "EstimateBatch",
+           "EstimateLogResult", "EstimateResult", "NoiseModel", "estimate", "estimate_batch",
+           "estimate_log", "reading_result"]
+
+ATOL_TORQUE_NM = 1e-9
+#: "numpy": every reading re-evaluated with statics.py in numpy (batched, the default);
+#: "casadi": the same statics functions compiled by nlp.common.symbolic_arm, over the batch.
+VERIFY_MODES = ("numpy", "casadi")
+CHUNK = 1024
+#: Logs with more readings than this show a progress bar (on stderr, if it is a terminal).
+PROGRESS_MIN_READINGS = 2 * CHUNK
+
+
+def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa):
+    qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
+    tau = np.atleast_2d(np.asarray(motor_torques_Nm, float))
+    for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise TaskError(f"must be (N, 3), got shape {a.shape}", key=name)
+        bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
+        if bad.size:
+            raise TaskError(f"reading {bad[0]} is not finite: {a[bad[0]]}", key=name)
+    if qm.shape != tau.shape or not qm.shape[0]:
+        raise TaskError(f"{qm.shape[0]} angle rows but {tau.shape[0]} torque rows (at least"
+                        " one reading)", key="motor_torques_Nm")
+    p = np.broadcast_to(np.asarray(pressure_kPa, float), (qm.shape[0],)).copy() \
+        if np.ndim(pressure_kPa) == 0 or np.size(pressure_kPa) == qm.shape[0] else None
+    if p is None or not np.all(np.isfinite(p) & (p > 0)):
+        raise TaskError("must be a positive number (or one per reading)", key="pressure_kPa")
+    return qm, tau, p
+
+
+def _matrices(flat, n):
+    """(3, 3n) side-by-side blocks from a mapped Function -> (n, 3, 3)."""
+    return flat.reshape(3, n, 3).transpose(1, 0, 2)
+
+
+def _condition(A):
+    s = np.linalg.svd(A, compute_uv=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = s[:, 0] / s[:, -1]
+    return np.where(np.isfinite(c), c, np.inf)
+
+
+def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
+    """Model quantities (numpy, batched), residuals, condition numbers and a 'converged' mask
+    of the iterates X (7, N)."""
+    finite = np.all(np.isfinite(X), axis=0)
+    Xc = np.where(finite, X, 0.0)
+    q, f, table = kin.assemble_joints(qm, Xc[3:].T), Xc[:3].T, kin.flexible_dh(robot)
+    J = kin.geometric_jacobian(q, table)
+    if verify == "numpy":  # statics.py on the answer: J_m^T f - tau_m and k q_k - J_k^T f
+        t = statics.load_torques(J, f)
+        r_tau = t[:, list(kin.MOTOR_JOINTS)] - tau
+        r_eq = statics.spring_torques(robot, q) - t[:, list(kin.SPRING_JOINTS)]
+    else:
+        eq, tau_model = nlp.evaluate_batch(problem.check, Xc, qm.T)
+        r_tau, r_eq = tau_model.T - tau, eq.T
+    res = np.column_stack([np.max(np.abs(r_tau), axis=1), np.max(np.abs(r_eq), axis=1)])
+    res[~finite] = np.inf
+    conv = (res[:, 0] <= torque_atol) & (res[:, 1] <= ATOL_EQUILIBRIUM_NM)
+    if not conv.all():  # no solution: the condition number of the rigid arm (q_k = 0)
+        J[~conv] = kin.geometric_jacobian(kin.assemble_joints(qm[~conv], np.zeros(4)), table)
+    return {"ee": kin.forward_kinematics(q, table),
+            "rigid": kin.forward_kinematics(qm, kin.rigid_dh(robot)),
+            "moments": statics.link_moments(robot, q), "res": res, "conv": conv,
+            "cond": _condition(np.swapaxes(J[:, :3, list(kin.MOTOR_JOINTS)], 1, 2)),
+            "r_tau": r_tau}
+
+
+def _retry(problem, qm, tau, X, conv):
+    """Restart unconverged readings from the nearest earlier (else later) converged one."""
+    bad = np.flatnonzero(~conv)
+    good = np.flatnonzero(conv)
+    if not bad.size or not good.size:
+        return None
+    pos = np.clip(np.searchsorted(good, bad) - 1, 0, good.size - 1)
+    x0 = X[:, good[pos]]
+    (Xb,) = nlp.evaluate_batch(problem.newton, x0, np.hstack([qm[bad], tau[bad]]).T)
+    return bad, Xb
+
+
+def _load_std(problem, qm, X, noise: NoiseModel, mask):
+    std = np.full((qm.shape[0], 3), np.nan)
+    idx = np.flatnonzero(mask)
+    if noise is None or not idx.size:
+        return std
+    S, T = nlp.evaluate_batch(problem.sensitivity, X[:, idx], qm[idx].T)
+    S, T = _matrices(S, idx.size), _matrices(T, idx.size)
+    C = noise.torque_sigma_Nm**2 * np.eye(3) + noise.angle_sigma_rad**2 * T @ T.transpose(0, 2, 1)
+    Si = np.linalg.inv(S)
+    std[idx] = np.sqrt(np.einsum("nii->ni", Si @ C @ Si.transpose(0, 2, 1)))
+    return std
+
+
+def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise) -> EstimateBatch:
+    observable = ev["cond"] <= limit
+    moments = ev["moments"]
+    mw = statics.wrinkling_moments(robot, p).T
+    margin = np.min(mw - moments, axis=1)
+    valid = margin >= 0
+    status = np.select([~observable, ~ev["conv"], ~valid], [UNOBSERVABLE, NOT_CONVERGED,
+                       OUTSIDE_VALIDITY], SOLVED).astype(object)
+    ans = np.isin(status, ANSWERED)
+    blank = np.where(ans[:, None], 1.0, np.nan)
+    qk = X[3:].T * blank
+    pmin = statics.required_pressure_kPa(robot, moments)
+    return EstimateBatch(
+        status=status, motor_angles_rad=qm, motor_torques_Nm=tau, pressure_kPa=p,
+        load_N=X[:3].T * blank, load_std_N=_load_std(problem, qm, X, noise, ans),
+        spring_angles_rad=qk, spring_torques_Nm=qk * np.asarray(robot.stiffness_vector),
+        ee_position_m=ev["ee"] * blank, rigid_ee_position_m=ev["rigid"],
+        link_moments_Nm=moments * blank, wrinkling_moments_Nm=mw,
+        wrinkling_margin_Nm=margin * blank[:, 0], min_pressure_kPa=pmin * blank[:, 0],
+        observable=observable, condition_number=ev["cond"], within_validity=valid & ans,
+        torque_residual_Nm=ev["res"][:, 0], equilibrium_residual_Nm=ev["res"][:, 1])
+
+
+def _progress(n, enabled):
+    if not (enabled and n > PROGRESS_MIN_READINGS):
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, unit="reading", desc="estimating", leave=False, disable=None)
+
+
+def _solve_all(problem, robot, qm, tau, verify, progress):
+    """Newton over the readings in chunks of CHUNK, then one restart pass for failures."""
+    n = qm.shape[0]
+    X = np.empty((nlp.N_X, n))
+    evs = []
+    bar = _progress(n, progress)
+    for start in range(0, n, CHUNK):
+        sl = slice(start, min(start + CHUNK, n))
+        (X[:, sl],) = nlp.evaluate_batch(problem.solve, np.hstack([qm[sl], tau[sl]]).T)
+        evs.append(_evaluate(problem, robot, qm[sl], tau[sl], X[:, sl], verify, ATOL_TORQUE_NM))
+        if bar is not None:
+            bar.update(sl.stop - sl.start)
+    if bar is not None:
+        bar.close()
+    ev = {k: np.concatenate([e[k] for e in evs]) for k in evs[0]}
+    retry = _retry(problem, qm, tau, X, ev["conv"])
+    if retry is not None:
+        bad, Xb = retry
+        evb = _evaluate(problem, robot, qm[bad], tau[bad], Xb, verify, ATOL_TORQUE_NM)
+        fixed = evb["conv"]
+        X[:, bad[fixed]] = Xb[:, fixed]
+        for k, v in ev.items():
+            v[bad[fixed]] = evb[k][fixed]
+    return X, ev
+
+
+def _check_options(limit, verify):
+    if not (isinstance(limit, (int, float)) and limit >= 1):
+        raise TaskError(f"must be a number >= 1, got {limit!r}", key="max_condition_number")
+    if verify not in VERIFY_MODES:
+        raise TaskError(f"must be one of {', '.join(VERIFY_MODES)}, got {verify!r}",
+                        key="verify")
+
+
+def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
+                   max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
+                   verify: str = "numpy", progress: bool = False):
+    """Estimate load and pose for N readings in batch (a few mapped CasADi calls).
+
+    Parameters
+    ----------
+    robot : Robot
+    motor_angles_rad, motor_torques_Nm : (N, 3) or (3,) arrays: q_m, rad, and tau_m, Nm.
+    pressure_kPa : float or (N,) array, the inflation pressure (sets M_w).
+    max_condition_number : readings with cond(J_m^T) above this are "unobservable".
+    noise : NoiseModel, optional; gives ``load_std_N`` (linearized: S^-1 C S^-T, S = dtau/df
+        along the equilibrium, C the torque covariance plus the angle noise mapped by dtau/dq_m).
+    verify : "numpy" or "casadi" (see :data:`VERIFY_MODES`).
+    progress : show a tqdm bar for logs of more than :data:`PROGRESS_MIN_READINGS` readings.
+
+    Returns
+    -------
+    (EstimateBatch, SolverInfo)
+
+    Raises
+    ------
+    TaskError
+        On malformed or non-finite readings or a non-positive pressure.
+    """
+    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
+    _check_options(max_condition_number, verify)
+    t0 = time.perf_counter()
+    problem = nlp.build_estimation(robot)
+    t1 = time.perf_counter()
+    X, ev = _solve_all(problem, robot, qm, tau, verify, progress)
+    batch = _assemble(problem, robot, qm, tau, p, X, ev, max_condition_number, noise)
+    n_conv = int(np.sum(ev["conv"]))
+    info = R.SolverInfo(name="casadi newton rootfinder (map)",
+                        return_status=f"{n_conv} of {len(batch)} converged", iterations=-1,
+                        solve_time_s=time.perf_counter() - t1, build_time_s=t1 - t0,
+                        solves=len(batch))
+    return batch, info
+
+
+def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
+             max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
+             true_load_N=None) -> EstimateResult:
+    """Estimate the EE load and the arm's pose from one motor reading.
+
+    ``motor_angles_rad`` (3,) rad, ``motor_torques_Nm`` (3,) the load torques the motors hold,
+    ``pressure_kPa`` the inflation pressure; ``true_load_N`` (optional) is carried along so the
+    result reports the load error. Verified in numpy; see the module docstring for statuses.
+    """
+    qm, tau = np.asarray(motor_angles_rad, float), np.asarray(motor_torques_Nm, float)
+    for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
+        if a.shape != (3,):
+            raise TaskError("must be three numbers", key=name)
+    batch, info = estimate_batch(robot, qm, tau, pressure_kPa,
+                                 max_condition_number=max_condition_number, noise=noise)
+    truth = None if true_load_N is None else np.asarray(true_load_N, float)
+    return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info)
+
+
+def log_status(batch: EstimateBatch):
+    """(status, message) of a log: "solved" when at least one reading is solved."""
+    counts = batch.counts()
+    text = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
+    if counts[SOLVED]:
+        return SOLVED, f"{len(batch)} readings: {text}"
+    return max(counts, key=counts.get), f"no reading solved ({text})"
+
+
+def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pressure_kPa,
+                 progress: bool = True, *, max_condition_number: float = MAX_CONDITION_NUMBER,
+                 noise=None, verify: str = "numpy", true_load_N=None) -> EstimateLogResult:
+    """Estimate a log of N readings in batch: times (N,) s, angles (N, 3) rad, torques (N, 3)
+    Nm, pressure kPa (scalar or (N,)); ``true_load_N`` (N, 3) optional. Options as
+    :func:`estimate_batch`; ``progress`` shows a bar for long logs."""
+    t = np.asarray(times_s, float).ravel()
+    if t.shape[0] != np.atleast_2d(motor_angles_rad).shape[0] or not np.all(np.isfinite(t)):
+        raise TaskError("must be N finite times, one per reading", key="times_s")
+    batch, info = estimate_batch(robot, motor_angles_rad, motor_torques_Nm, pressure_kPa,
+                                 max_condition_number=max_condition_number, noise=noise,
+                                 verify=verify, progress=progress)
+    truth = None
+    if true_load_N is not None:
+        truth = np.asarray(true_load_N, float)
+        if truth.shape != batch.load_N.shape:
+            raise TaskError(f"must be ({len(batch)}, 3), got {truth.shape}", key="true_load_N")
+    status, message = log_status(batch)
+    return EstimateLogResult(status, message, t, batch, float(max_condition_number), verify,
+                             info, truth)

@@ -1,0 +1,57 @@
+"""Forward statics: spring equilibrium for given motor angles and load (Newton rootfinder).
+
+This is the simulator the tests and the results use to check inverse answers: given q_m and
+f_e, solve k q_k = J_k(q_m, q_k)^T f_e for q_k. It is independent of the NLPs (a square
+Newton solve, not IPOPT) and of the article's fixed point (see :mod:`inflarm_opt.baseline`).
+Parameters: [motor angles; load; the robot's numbers], so one build serves every robot of a
+structure.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+from ..core.nlp import with_robot
+from ..model import statics
+from ..model.params import params_from_vector
+from ..model.robot import Robot, Structure
+
+
+def layout(structure: Structure):
+    """Parameter layout of the rootfinder."""
+    return with_robot(structure, ("motor", structure.n_motors), ("load", 3))
+
+
+@functools.lru_cache(maxsize=8)
+def _rootfinder(structure: Structure) -> ca.Function:
+    qk = ca.SX.sym("qk", structure.n_springs)
+    par = ca.SX.sym("par", layout(structure).size)
+    blk = layout(structure).unpack(par)
+    arm = params_from_vector(structure, blk["robot"])
+    q = structure.assemble(blk["motor"], qk)
+    g = ca.Function("g", [qk, par], [statics.equilibrium_residual(arm, q, blk["load"])])
+    return ca.rootfinder("equilibrium", "newton", g,
+                         {"abstol": 1e-13, "max_iter": 60, "error_on_fail": False,
+                          "show_eval_warnings": False})
+
+
+def equilibrium(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None):
+    """Spring angles at equilibrium and the full joint vector (Newton from ``spring_guess``).
+
+    Returns
+    -------
+    spring_angles (n_springs,), q (n_joints,), converged (bool): the residual is below 1e-9 Nm.
+    """
+    st = robot.structure
+    rf = _rootfinder(st)
+    qm = np.asarray(motor_angles_rad, float)
+    f = np.asarray(load_N, float)
+    guess = np.zeros(st.n_springs) if spring_guess_rad is None else \
+        np.asarray(spring_guess_rad, float)
+    qk = np.asarray(rf(guess, layout(st).pack(motor=qm, load=f, robot=robot.vector))).ravel()
+    q = st.assemble(qm, qk)
+    res = statics.equilibrium_residual(robot, q, f)
+    return qk, q, bool(np.all(np.isfinite(res)) and np.max(np.abs(res)) <= 1e-9)

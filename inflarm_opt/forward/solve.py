@@ -1,0 +1,101 @@
+"""Forward statics as a job: where the arm goes for given motor angles and load."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.errors import TaskError
+from ..core.results import Result
+from ..core.status import Status
+from ..core.verify import Verification, verify_equilibria
+from ..model import kinematics as kin
+from ..model import statics
+from ..model.robot import Robot
+from .problem import equilibrium
+
+
+@dataclass(frozen=True)
+class SimulationResult(Result):
+    """The loaded arm's equilibrium for given motor angles (forward statics).
+
+    Attributes
+    ----------
+    motor_angles_rad : (3,) the given motor angles, rad.
+    load_N : (3,) the given EE load, N.
+    spring_angles_rad : (n_springs,) spring angles at equilibrium, rad.
+    joint_angles_rad : (n_joints,) the full joint vector, rad.
+    ee_position_m : (3,) where the end effector is, m.
+    rigid_ee_position_m : (3,) where the rigid arm's end effector would be, m.
+    motor_torques_Nm : (3,) load torques the motors hold, J_m^T f_e, Nm.
+    link_moments_Nm : (n_links,) bending moment at each link's hinge, Nm.
+    verification : Verification of the equilibrium (residual, spring range, stability).
+    """
+
+    motor_angles_rad: np.ndarray
+    load_N: np.ndarray
+    spring_angles_rad: np.ndarray
+    joint_angles_rad: np.ndarray
+    ee_position_m: np.ndarray
+    rigid_ee_position_m: np.ndarray
+    motor_torques_Nm: np.ndarray
+    link_moments_Nm: np.ndarray
+    verification: Verification
+
+
+def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> SimulationResult:
+    """Spring equilibrium and end-effector position for given motor angles and EE load.
+
+    Newton's method on k q_k = J_k(q)^T f_e (a square system, not IPOPT), started at
+    ``spring_guess_rad`` (zeros by default), then the model's independent checks.
+
+    Parameters
+    ----------
+    robot : Robot
+    motor_angles_rad : (3,) array_like
+        Yaw, shoulder and elbow angles, rad.
+    load_N : (3,) array_like
+        Force the environment applies to the end effector, N.
+    spring_guess_rad : (n_springs,) array_like, optional
+        Newton's start, rad.
+
+    Returns
+    -------
+    SimulationResult
+        ``status`` "solved" when the equilibrium was found, is stable and every spring is
+        within +-90 deg; "unstable" for an equilibrium that is not stable; else "not_converged".
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> sim = ia.simulate(ia.Robot(), [0.5, 0.3, 1.2], [0, 10, -15])
+    >>> sim.status, sim.ee_position_m.round(3).tolist()
+    ('solved', [0.612, 0.36, 0.434])
+    """
+    st = robot.structure
+    qm = np.asarray(motor_angles_rad, float).ravel()
+    f = np.asarray(load_N, float).ravel()
+    for name, v in (("motor_angles_rad", qm), ("load_N", f)):
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise TaskError("must be three finite numbers", key=name)
+    if spring_guess_rad is not None:
+        g = np.asarray(spring_guess_rad, float).ravel()
+        if g.shape != (st.n_springs,) or not np.all(np.isfinite(g)):
+            raise TaskError(f"must be {st.n_springs} finite numbers", key="spring_guess_rad")
+    qk, q, _ = equilibrium(robot, qm, f, spring_guess_rad)
+    ver = verify_equilibria(robot, q[None], f[None])[0]
+    if ver.ok:
+        status, msg = Status.SOLVED, "equilibrium found, stable, springs within +-90 deg"
+    elif ver.ok_but_stability():
+        status, msg = Status.UNSTABLE, ("the only equilibrium found is unstable (smallest"
+                                        f" stiffness eigenvalue"
+                                        f" {ver.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")
+    else:
+        status, msg = Status.NOT_CONVERGED, "; ".join(ver.failures())
+    return SimulationResult(
+        status=status, message=msg, motor_angles_rad=qm, load_N=f, spring_angles_rad=qk,
+        joint_angles_rad=q, ee_position_m=kin.forward_kinematics(q, kin.flexible_dh(robot)),
+        rigid_ee_position_m=kin.forward_kinematics(qm, kin.rigid_dh(robot)),
+        motor_torques_Nm=statics.motor_load_torques(robot, q, f),
+        link_moments_Nm=statics.link_moments(robot, q), verification=ver)

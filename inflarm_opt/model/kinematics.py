@@ -1,0 +1,206 @@
+"""Denavit-Hartenberg frames, forward kinematics, the geometric Jacobian and rigid IK.
+
+One code for numbers and symbols: joint angles and the robot's numbers may be numpy arrays
+(joint vectors batched as (..., n)) or CasADi columns (SX, MX, DM), and every function returns
+the same kind (see :mod:`inflarm_opt.model.ops`). Standard (distal) DH,
+A_i = Rot_z(theta_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i) (docs/model.md).
+
+``arm`` is a :class:`~inflarm_opt.model.robot.Robot` (its numbers) or an
+:class:`~inflarm_opt.model.params.ArmParams` (numbers or symbols: a built function's
+parameters).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .ops import CasadiOps, NumpyOps, is_casadi, ops_for
+from .params import as_params
+from .robot import SPRING_LIMIT_RAD, Structure  # noqa: F401 (re-exported)
+
+__all__ = ["DHRow", "SPRING_LIMIT_RAD", "assemble_joints", "dh_transform", "flexible_dh",
+           "forward_kinematics", "frames", "geometric_jacobian", "rigid_dh", "rigid_ik",
+           "rigid_ik_branches", "BRANCH_NAMES"]
+
+
+class DHRow(NamedTuple):
+    """One DH row; ``a`` and ``d`` may be symbols, ``alpha`` is structure (a number)."""
+
+    a: object
+    alpha: float
+    d: object
+
+
+def _as_joints(q):
+    return q if is_casadi(q) else np.asarray(q, float)
+
+
+def flexible_dh(arm) -> tuple[DHRow, ...]:
+    """DH table of the flexible arm (the article's Table 2 for one hinge per link).
+
+    Per link: the motor row (a = first segment, alpha = -pi/2), then per hinge an
+    out-of-plane spring (a = 0, alpha = pi/2) and an in-plane spring (a = next segment,
+    alpha = -pi/2 before another hinge of the same link, 0 after the link's last one).
+    """
+    P = as_params(arm)
+    st = P.structure
+    rows = [DHRow(0.0, math.pi / 2, 0.0)]
+    for link in range(st.n_links):
+        seg = P.segments(link)
+        rows.append(DHRow(seg[0], -math.pi / 2, 0.0))  # motor
+        n = st.hinges_per_link[link]
+        for h in range(n):
+            rows.append(DHRow(0.0, math.pi / 2, 0.0))  # spring, out-of-plane bending
+            rows.append(DHRow(seg[h + 1], 0.0 if h == n - 1 else -math.pi / 2, 0.0))  # in-plane
+    return tuple(rows)
+
+
+def rigid_dh(arm) -> tuple[DHRow, ...]:
+    """DH table of the rigid arm (the article's Table 1): yaw, then one pitch per link."""
+    P = as_params(arm)
+    return (DHRow(0.0, math.pi / 2, 0.0),
+            *[DHRow(P.length[i], 0.0, 0.0) for i in range(P.structure.n_links)])
+
+
+def dh_transform(theta, row: DHRow, ops=NumpyOps):
+    """Homogeneous transform A_i of one DH row (4x4)."""
+    ct, st = ops.cos(theta), ops.sin(theta)
+    # exact zeros for alpha = 0, +-pi/2 keep the symbolic graphs small (cos(pi/2) is 6e-17)
+    ca_, sa = (round(v, 15) + 0.0 for v in (math.cos(row.alpha), math.sin(row.alpha)))
+    return ops.matrix(
+        [
+            [ct, -st * ca_, st * sa, row.a * ct],
+            [st, ct * ca_, -ct * sa, row.a * st],
+            [0.0, sa, ca_, row.d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def _ops_of(q, table):
+    if is_casadi(q) or any(is_casadi(r.a) or is_casadi(r.d) for r in table):
+        return CasadiOps
+    return NumpyOps
+
+
+def frames(q, table):
+    """Frames T_0^0 ... T_0^n of the chain, in the base frame.
+
+    Parameters
+    ----------
+    q : (..., n) array or CasADi column
+        Joint angles, rad; numpy input may carry leading batch dimensions.
+    table : sequence of DHRow, length n
+
+    Returns
+    -------
+    list of n + 1 (..., 4, 4) transforms; the first is the identity.
+    """
+    q = _as_joints(q)
+    ops = _ops_of(q, table)
+    T = [ops.eye(4)]
+    for i, row in enumerate(table):
+        T.append(T[-1] @ dh_transform(ops.entry(q, i), row, ops))
+    return T
+
+
+def forward_kinematics(q, table):
+    """End-effector position p_e (..., 3), metres."""
+    q = _as_joints(q)
+    return _ops_of(q, table).translation(frames(q, table)[-1])
+
+
+def geometric_jacobian(q, table):
+    """Geometric Jacobian (..., 6, n) of revolute joints (article eq. 4): linear rows first."""
+    q = _as_joints(q)
+    ops = _ops_of(q, table)
+    T = frames(q, table)
+    pe = ops.translation(T[-1])
+    cols = []
+    for i in range(len(table)):
+        z, p = ops.z_axis(T[i]), ops.translation(T[i])
+        cols.append(ops.vstack([ops.cross(z, pe - p), z]))
+    return ops.hstack(cols)
+
+
+def assemble_joints(motor, spring, structure: Structure | None = None):
+    """Full q from motor angles (..., n_motors) and spring angles (..., n_springs).
+
+    ``structure`` defaults to the article's (one hinge per link).
+    """
+    return (structure or Structure()).assemble(motor, spring)
+
+
+#: Names of the rigid arm's four closed-form IK branches, in :func:`rigid_ik_branches` order.
+BRANCH_NAMES = ("shoulder front, elbow up", "shoulder front, elbow down",
+                "shoulder over, elbow up", "shoulder over, elbow down")
+#: Targets this close to the base axis take yaw 0 (atan2 is undefined there), m.
+AXIS_TOLERANCE_M = 1e-12
+
+
+def _wrap(a, ops):
+    """Angles to [-pi, pi) with the given ops (numpy) or to (-pi, pi] (CasADi's atan2)."""
+    if ops is NumpyOps:
+        return (np.asarray(a, float) + math.pi) % (2 * math.pi) - math.pi
+    return ops.arctan2(ops.sin(a), ops.cos(a))
+
+
+def rigid_ik_branches(arm, target):
+    """The rigid arm's four closed-form IK branches, batched or symbolic.
+
+    Parameters
+    ----------
+    arm : Robot or ArmParams (numbers or CasADi symbols)
+    target : (..., 3) array or CasADi column, m
+
+    Returns
+    -------
+    motor : numpy (..., 4, 3) or a list of 4 CasADi columns (3,), rad, in
+        :data:`BRANCH_NAMES` order; the elbow cosine is clipped to [-1, 1], so a target out
+        of reach gets the stretched (or folded) arm pointing at it.
+    reachable : numpy bool (...) or a CasADi expression (1 where reachable)
+        Whether the target is within the rigid arm's reach (elbow cosine within 1e-12 of
+        [-1, 1]).
+    """
+    P = as_params(arm)
+    ops = ops_for(target, P.length)
+    l1, l2 = P.length[0], P.length[1]
+    x, y, z = (ops.entry(ops.asarray(target), i) for i in range(3))
+    rho = ops.sqrt(x * x + y * y)
+    c3 = (rho**2 + z**2 - l1**2 - l2**2) / (2 * l1 * l2)
+    if ops is NumpyOps:
+        reachable = np.abs(c3) <= 1 + 1e-12
+        c3 = np.clip(c3, -1.0, 1.0)
+        yaw = np.where(rho > AXIS_TOLERANCE_M, np.arctan2(y, x), 0.0)
+    else:
+        import casadi as ca
+
+        reachable = ca.fabs(c3) <= 1 + 1e-12
+        c3 = ca.fmin(ca.fmax(c3, -1.0), 1.0)
+        yaw = ca.if_else(rho > AXIS_TOLERANCE_M, ca.atan2(y, x), 0.0)
+    out = []
+    for yaw_i, r in ((yaw, rho), (yaw + math.pi, -rho)):
+        for sign in (-1.0, 1.0):  # elbow up, elbow down
+            t3 = sign * ops.arccos(c3)
+            t2 = ops.arctan2(z, r) - ops.arctan2(l2 * ops.sin(t3), l1 + l2 * ops.cos(t3))
+            out.append(ops.stack([_wrap(yaw_i, ops), _wrap(t2, ops), t3]))
+    if ops is NumpyOps:
+        return np.stack(out, axis=-2), reachable
+    return out, reachable
+
+
+def rigid_ik(arm, target) -> list[tuple[str, np.ndarray]]:
+    """All closed-form inverse-kinematics branches of the rigid arm for one target.
+
+    Returns
+    -------
+    list of (name, motor angles (3,)) pairs, names "shoulder front/over, elbow up/down";
+    empty when the target is out of the rigid arm's reach.
+    """
+    motor, ok = rigid_ik_branches(arm, np.asarray(target, float).ravel())
+    if not ok:
+        return []
+    return [(name, motor[i].copy()) for i, name in enumerate(BRANCH_NAMES)]

@@ -1,0 +1,185 @@
+"""One set of array operations for numpy (batched) and CasADi (SX, MX, DM).
+
+Every model function picks its ops from its inputs with :func:`ops_for`, so the same code
+evaluates numbers (numpy arrays with leading batch dimensions ``(..., n)``) and builds CasADi
+graphs (column vectors).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
+
+
+def is_casadi(*xs) -> bool:
+    """True when any of ``xs`` is a CasADi matrix (SX, MX or DM)."""
+    return any(isinstance(x, CASADI_TYPES) for x in xs)
+
+
+class NumpyOps:
+    """numpy, batched: the last axis is the vector, leading axes are a batch."""
+
+    cos = staticmethod(np.cos)
+    sin = staticmethod(np.sin)
+    sqrt = staticmethod(np.sqrt)
+    arctan2 = staticmethod(np.arctan2)
+    arccos = staticmethod(np.arccos)
+
+    @staticmethod
+    def asarray(x):
+        return np.asarray(x, float)
+
+    @staticmethod
+    def cross(a, b):
+        if np.ndim(a) == 1 and np.ndim(b) == 1:  # np.cross is slow on two 3-vectors
+            return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                             a[0] * b[1] - a[1] * b[0]])
+        return np.cross(a, b, axis=-1)
+
+    @staticmethod
+    def matrix(rows):
+        if all(np.ndim(x) == 0 for r in rows for x in r):  # one pose: the fast path
+            return np.array(rows, dtype=float)
+        flat = np.broadcast_arrays(*[np.asarray(x, float) for r in rows for x in r])
+        return np.stack(flat, axis=-1).reshape(flat[0].shape + (len(rows), len(rows[0])))
+
+    @staticmethod
+    def vstack(parts):
+        """Concatenate vectors along the last axis (broadcasting the batch)."""
+        parts = [np.asarray(x, float) for x in parts]
+        if all(x.ndim == 1 for x in parts):
+            return np.concatenate(parts)
+        parts = [x[..., None] if x.ndim == 0 else x for x in parts]
+        lead = np.broadcast_shapes(*[np.shape(x)[:-1] for x in parts])
+        return np.concatenate([np.broadcast_to(x, lead + np.shape(x)[-1:]) for x in parts],
+                              axis=-1)
+
+    @staticmethod
+    def stack(entries):
+        """A vector (..., n) from n scalars (or batches of them)."""
+        return np.stack(np.broadcast_arrays(*[np.asarray(x, float) for x in entries]), axis=-1)
+
+    @staticmethod
+    def hstack(cols):
+        if all(np.ndim(x) == 1 for x in cols):
+            return np.column_stack(cols)
+        return np.stack(np.broadcast_arrays(*cols), axis=-1)
+
+    @staticmethod
+    def eye(n):
+        return np.eye(n)
+
+    @staticmethod
+    def entry(q, i):
+        return q[..., i]
+
+    @staticmethod
+    def select(v, idx):
+        return np.asarray(v)[..., list(idx)]
+
+    @staticmethod
+    def translation(T):
+        return T[..., :3, 3]
+
+    @staticmethod
+    def z_axis(T):
+        return T[..., :3, 2]
+
+    @staticmethod
+    def rows(M, idx):
+        """Rows ``idx`` of matrices (..., m, n)."""
+        return M[..., list(idx), :]
+
+    @staticmethod
+    def cols(M, idx):
+        return M[..., :, list(idx)]
+
+    @staticmethod
+    def transpose(M):
+        return np.swapaxes(M, -1, -2)
+
+    @staticmethod
+    def matvec(M, v):
+        return np.einsum("...ij,...j->...i", M, v)
+
+    @staticmethod
+    def solve(A, b):
+        return np.linalg.solve(A, b[..., None])[..., 0]
+
+
+class CasadiOps:
+    """CasADi: column vectors and matrices (SX, MX or DM), no batch axis."""
+
+    cos = staticmethod(ca.cos)
+    sin = staticmethod(ca.sin)
+    sqrt = staticmethod(ca.sqrt)
+    arctan2 = staticmethod(ca.atan2)
+    arccos = staticmethod(ca.acos)
+    cross = staticmethod(ca.cross)
+
+    @staticmethod
+    def asarray(x):
+        return x
+
+    @staticmethod
+    def matrix(rows):
+        return ca.vertcat(*[ca.horzcat(*r) for r in rows])
+
+    @staticmethod
+    def vstack(parts):
+        return ca.vertcat(*parts)
+
+    @staticmethod
+    def stack(entries):
+        return ca.vertcat(*entries)
+
+    @staticmethod
+    def hstack(cols):
+        return ca.horzcat(*cols)
+
+    @staticmethod
+    def eye(n):
+        return ca.SX.eye(n)
+
+    @staticmethod
+    def entry(q, i):
+        return q[i]
+
+    @staticmethod
+    def select(v, idx):
+        return ca.vertcat(*[v[i] for i in idx])
+
+    @staticmethod
+    def translation(T):
+        return T[:3, 3]
+
+    @staticmethod
+    def z_axis(T):
+        return T[:3, 2]
+
+    @staticmethod
+    def rows(M, idx):
+        return ca.vertcat(*[M[i, :] for i in idx])
+
+    @staticmethod
+    def cols(M, idx):
+        return ca.horzcat(*[M[:, i] for i in idx])
+
+    @staticmethod
+    def transpose(M):
+        return M.T
+
+    @staticmethod
+    def matvec(M, v):
+        return ca.mtimes(M, v)
+
+    @staticmethod
+    def solve(A, b):
+        return ca.solve(A, b)
+
+
+def ops_for(*xs):
+    """:class:`CasadiOps` when any input is a CasADi matrix, else :class:`NumpyOps`."""
+    return CasadiOps if is_casadi(*xs) else NumpyOps

@@ -1,0 +1,282 @@
+"""The arm as data: link geometry, spring stiffness, pressure range, wrinkling criterion.
+
+Lengths are in metres, stiffness in Nm/rad, pressures in kPa (the unit users and the article
+use); the physics functions in :mod:`inflarm_opt.link` take pascals.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.errors import TaskError
+from .params import ArmParams, Layout, robot_layout
+
+#: M_w = c * p * r^3 for each named criterion (MODEL.md, "Wrinkling limit").
+WRINKLING_COEFFICIENTS = {
+    "article": math.pi**2 / 4.0,  # Wielgosz et al., the article's eq. 3
+    "onset": math.pi / 2.0,
+    "collapse": math.pi,
+}
+
+#: The article's prototype link (section 2 and Table 3).
+PROTOTYPE_STIFFNESS_NM_PER_RAD = 172.71
+PROTOTYPE_TESTED_PRESSURES_KPA = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
+
+
+#: Largest virtual-hinge angle the solvers consider and the checks accept: a link folded
+#: beyond 90 degrees is no longer an inflated beam, and with very soft springs such folds are
+#: spurious equilibria.
+SPRING_LIMIT_RAD = math.pi / 2
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What a built CasADi function depends on besides numbers: the arm's joint roles.
+
+    The arm is a base yaw motor, then per link a pitch motor followed by that link's virtual
+    hinges, each hinge two springs (out-of-plane, then in-plane bending). All indices are
+    0-based positions in the full joint vector q.
+
+    Attributes
+    ----------
+    hinges_per_link : tuple of int
+        Virtual hinges of each link (the article's model: one per link).
+
+    Examples
+    --------
+    >>> s = Structure((1, 1))
+    >>> s.n_joints, s.motor_joints, s.spring_joints
+    (7, (0, 1, 4), (2, 3, 5, 6))
+    """
+
+    hinges_per_link: tuple[int, ...] = (1, 1)
+
+    def __post_init__(self):
+        h = tuple(int(x) for x in self.hinges_per_link)
+        if not h or any(x < 1 for x in h):
+            raise TaskError("every link needs at least one hinge", key="hinges_per_link")
+        object.__setattr__(self, "hinges_per_link", h)
+
+    @property
+    def n_links(self) -> int:
+        return len(self.hinges_per_link)
+
+    @property
+    def n_hinges(self) -> int:
+        return sum(self.hinges_per_link)
+
+    @property
+    def n_springs(self) -> int:
+        return 2 * self.n_hinges
+
+    @property
+    def n_motors(self) -> int:
+        return 1 + self.n_links
+
+    @property
+    def n_joints(self) -> int:
+        return self.n_motors + self.n_springs
+
+    @functools.cached_property
+    def roles(self) -> tuple[tuple, ...]:
+        """Per joint: ("motor", motor index) or ("spring", link, hinge in link, plane)."""
+        out = [("motor", 0)]
+        for link, n in enumerate(self.hinges_per_link):
+            out.append(("motor", link + 1))
+            for h in range(n):
+                out += [("spring", link, h, "out-of-plane"), ("spring", link, h, "in-plane")]
+        return tuple(out)
+
+    @functools.cached_property
+    def motor_joints(self) -> tuple[int, ...]:
+        return tuple(i for i, r in enumerate(self.roles) if r[0] == "motor")
+
+    @functools.cached_property
+    def spring_joints(self) -> tuple[int, ...]:
+        return tuple(i for i, r in enumerate(self.roles) if r[0] == "spring")
+
+    @functools.cached_property
+    def spring_link(self) -> tuple[int, ...]:
+        """The link of each spring (in spring order)."""
+        return tuple(self.roles[i][1] for i in self.spring_joints)
+
+    def springs_of_link(self, link: int) -> tuple[int, ...]:
+        """Positions in the spring vector of one link's springs."""
+        return tuple(j for j, lk in enumerate(self.spring_link) if lk == link)
+
+    def hinges_of_link(self, link: int) -> tuple[int, ...]:
+        """Positions in the hinge vector of one link's hinges."""
+        start = sum(self.hinges_per_link[:link])
+        return tuple(range(start, start + self.hinges_per_link[link]))
+
+    def hinge_springs(self) -> tuple[tuple[int, int], ...]:
+        """(out-of-plane, in-plane) spring positions of each hinge, link by link."""
+        return tuple((2 * h, 2 * h + 1) for h in range(self.n_hinges))
+
+    @functools.cached_property
+    def parameters(self) -> Layout:
+        """The layout of a robot's numbers in every built function of this structure."""
+        return robot_layout(self)
+
+    def assemble(self, motor, spring):
+        """Full q (..., n_joints) from motor angles (..., n_motors) and springs (..., n_springs).
+
+        numpy (batched) or CasADi columns.
+        """
+        from .ops import is_casadi
+
+        order = []
+        mi = si = 0
+        for r in self.roles:
+            if r[0] == "motor":
+                order.append(("m", mi))
+                mi += 1
+            else:
+                order.append(("s", si))
+                si += 1
+        if is_casadi(motor, spring):
+            import casadi as ca
+
+            return ca.vertcat(*[motor[i] if w == "m" else spring[i] for w, i in order])
+        m, s = np.asarray(motor, float), np.asarray(spring, float)
+        parts = [m[..., i] if w == "m" else s[..., i] for w, i in order]
+        return np.stack(np.broadcast_arrays(*parts), axis=-1)
+
+
+
+@dataclass(frozen=True)
+class Link:
+    """One inflatable link as a pseudo-rigid body with a two-spring virtual hinge.
+
+    Attributes
+    ----------
+    length_m : float
+        L, joint axis to the next joint axis (or to the end effector).
+    hinge_offset_m : float
+        l1, the joint-to-hinge segment; the hinge-to-tip segment is L - l1.
+    radius_m, wall_thickness_m : float
+        Tube radius r and fabric wall thickness t.
+    stiffness_Nm_per_rad : tuple of 2 floats
+        (out-of-plane, in-plane) spring stiffness: the springs at DH joints (3, 4) of link 1
+        and (6, 7) of link 2.
+    """
+
+    length_m: float = 0.6
+    hinge_offset_m: float = 0.03
+    radius_m: float = 0.055
+    wall_thickness_m: float = 0.0005
+    stiffness_Nm_per_rad: tuple[float, float] = (
+        PROTOTYPE_STIFFNESS_NM_PER_RAD,
+        PROTOTYPE_STIFFNESS_NM_PER_RAD,
+    )
+
+    def __post_init__(self):
+        for name in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise TaskError(f"must be a positive finite number, got {v!r}", key=name)
+        if not self.hinge_offset_m < self.length_m:
+            raise TaskError("must be inside the link (less than length_m)", key="hinge_offset_m")
+        k = self.stiffness_Nm_per_rad
+        k = (k, k) if isinstance(k, (int, float)) else tuple(float(x) for x in k)
+        if len(k) != 2 or not all(math.isfinite(x) and x > 0 for x in k):
+            raise TaskError("must be two positive finite numbers", key="stiffness_Nm_per_rad")
+        object.__setattr__(self, "stiffness_Nm_per_rad", k)
+
+    @property
+    def tip_segment_m(self) -> float:
+        """l2 = L - l1."""
+        return self.length_m - self.hinge_offset_m
+
+
+@dataclass(frozen=True)
+class Robot:
+    """The two-link inflatable arm.
+
+    Attributes
+    ----------
+    links : tuple of 2 Link
+    pressure_range_kPa : (float, float)
+        Admissible inflation gauge pressures.
+    tested_pressures_kPa : tuple of float, or None
+        Pressures at which the links were characterized; the recommended pressure is the lowest
+        of these that covers the requirement. None: the article's 10, 20, ..., 60 kPa that lie
+        inside the pressure range.
+    motor_limits_rad : tuple of 3 (lo, hi) pairs, or None
+        Joint limits of the three motors (yaw, shoulder, elbow); None means unlimited.
+    wrinkling_criterion : str
+        A key of :data:`WRINKLING_COEFFICIENTS`.
+    """
+
+    links: tuple[Link, Link] = field(default_factory=lambda: (Link(), Link()))
+    pressure_range_kPa: tuple[float, float] = (10.0, 60.0)
+    tested_pressures_kPa: tuple[float, ...] | None = None
+    motor_limits_rad: tuple[tuple[float, float], ...] | None = None
+    wrinkling_criterion: str = "article"
+
+    def __post_init__(self):
+        if len(self.links) != 2:
+            raise TaskError("the arm has exactly two links", key="links")
+        lo, hi = (float(x) for x in self.pressure_range_kPa)
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+            raise TaskError("must be [low, high] with 0 <= low < high", key="pressure_range_kPa")
+        object.__setattr__(self, "pressure_range_kPa", (lo, hi))
+        tested = self.tested_pressures_kPa
+        if tested is None:
+            tested = tuple(x for x in PROTOTYPE_TESTED_PRESSURES_KPA if lo <= x <= hi)
+        tested = tuple(sorted(float(x) for x in tested))
+        if not all(math.isfinite(x) and x > 0 for x in tested):
+            raise TaskError("must be positive finite numbers", key="tested_pressures_kPa")
+        if not all(lo <= x <= hi for x in tested):
+            raise TaskError("must lie inside pressure_range_kPa", key="tested_pressures_kPa")
+        object.__setattr__(self, "tested_pressures_kPa", tested)
+        if self.wrinkling_criterion not in WRINKLING_COEFFICIENTS:
+            raise TaskError(f"must be one of {sorted(WRINKLING_COEFFICIENTS)}",
+                            key="wrinkling_criterion")
+        if self.motor_limits_rad is not None:
+            lims = tuple((float(a), float(b)) for a, b in self.motor_limits_rad)
+            if len(lims) != 3 or any(not a < b for a, b in lims):
+                raise TaskError("must be three [low, high] pairs, low < high", key="motor_limits_rad")
+            object.__setattr__(self, "motor_limits_rad", lims)
+
+    @property
+    def wrinkling_coefficient(self) -> float:
+        return WRINKLING_COEFFICIENTS[self.wrinkling_criterion]
+
+    @property
+    def structure(self) -> Structure:
+        """Joint roles and hinge counts: the key of every built solver."""
+        return Structure(tuple(1 for _ in self.links))
+
+    @functools.cached_property
+    def params(self) -> ArmParams:
+        """This robot's numbers as the model reads them (numpy arrays)."""
+        return ArmParams(self.structure, **self.structure.parameters.unpack(self.vector))
+
+    @functools.cached_property
+    def vector(self) -> np.ndarray:
+        """This robot's numbers as one flat parameter vector (``structure.parameters``)."""
+        return self.structure.parameters.pack(
+            k=[k for lk in self.links for k in lk.stiffness_Nm_per_rad],
+            length=[lk.length_m for lk in self.links],
+            hinge=[lk.hinge_offset_m for lk in self.links],
+            radius=[lk.radius_m for lk in self.links],
+            wrinkling=[self.wrinkling_coefficient])
+
+    @property
+    def radii_m(self) -> tuple[float, float]:
+        return (self.links[0].radius_m, self.links[1].radius_m)
+
+    @property
+    def reach_m(self) -> float:
+        """Largest distance from the shoulder axis to the end effector."""
+        return self.links[0].length_m + self.links[1].length_m
+
+
+def prototype() -> Robot:
+    """The article's prototype: two identical 0.6 m links, k = 172.71 Nm/rad, 10-60 kPa."""
+    return Robot()

@@ -1,1 +1,0 @@
-"""NLP formulations built from the model: built once per robot shape, re-solved many times."""

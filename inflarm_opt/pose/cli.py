@@ -1,0 +1,75 @@
+"""``inflarm solve TASK.yaml``: one pose."""
+
+from __future__ import annotations
+
+from ..core import io
+from ..core.cli import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_task_arguments,
+    deg,
+    failure_summary,
+    fmt_pressure,
+    nums,
+    read_task,
+    write_outputs,
+)
+from .result import PoseResult
+from .solve import solve_pose
+
+ORDER = 10
+
+
+def register(sub):
+    p = sub.add_parser("solve", help="motor angles and minimum pressure for one pose",
+                       description="Solve a pose task: the motor angles that put the end"
+                                   " effector on target under the load, and the minimum safe"
+                                   " inflation pressure.")
+    add_task_arguments(p, ["pose"])
+    p.add_argument("--plot", metavar="PATH.png",
+                   help="draw the rigid and compensated arms side by side")
+    p.set_defaults(func=run)
+
+
+def summary(r: PoseResult) -> str:
+    v = r.verification
+    lines = [
+        f"status: {r.status} ({r.message})",
+        f"target [m]:                  {nums(r.target_m, precision=4)}",
+        f"load [N]:                    {nums(r.load_N, precision=2)}",
+        f"motor angles [deg]:          {deg(r.motor_angles_rad)}   (yaw, shoulder, elbow)",
+        f"rigid-arm motor angles [deg]:{deg(r.rigid_motor_angles_rad)}",
+        f"  rigid angles under load miss the target by {r.rigid_error_m * 1e3:.2f} mm",
+        f"spring angles [deg]:         {deg(r.spring_angles_rad)}   (link 1 out/in, link 2"
+        " out/in)",
+        f"spring torques [Nm]:         {nums(r.spring_torques_Nm)}",
+        f"motor load torques [Nm]:     {nums(r.motor_torques_Nm)}",
+        f"link moments [Nm]:           {nums(r.link_moments_Nm)}   (M_w at {r.pressure_kPa:.2f}"
+        f" kPa: {nums(r.wrinkling_moments_Nm, precision=2)})",
+        f"minimum pressure:            {r.min_pressure_kPa:.2f} kPa"
+        f" (safety factor {r.safety_factor:g})",
+        f"recommended pressure:        {fmt_pressure(r.recommended_pressure_kPa)}",
+        f"check: position error {v.position_error_m:.1e} m, equilibrium residual"
+        f" {v.equilibrium_residual_Nm:.1e} Nm",
+        f"solver: {r.solver.name} {r.solver.return_status}, {r.solver.iterations} iterations,"
+        f" {r.solver.solves} branch solves in {r.solver.solve_time_s * 1e3:.1f} ms",
+    ]
+    for a in r.alternatives:
+        lines.append(f"  other branch '{a.branch}': {deg(a.motor_angles_rad)} deg,"
+                     f" {a.min_pressure_kPa:.2f} kPa")
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    task = read_task(args, ["pose"])
+    s = task.spec
+    r = solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor)
+    if args.json != "-":
+        print(summary(r) if r.ok else failure_summary(r))
+
+    def plot():
+        from .plot import plot_pose
+        io.save_figure(plot_pose(r, task.robot), args.plot)
+
+    write_outputs(args, r, r.ok, [plot] if args.plot else [])
+    return EXIT_OK if r.ok else EXIT_FAILED

@@ -1,0 +1,81 @@
+"""Pose figures: the arm in 3D, and the shared helpers to draw it."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..model import kinematics as kin
+from ..model.robot import Robot
+
+
+def joint_points(robot: Robot, q) -> np.ndarray:
+    """Origins of the flexible arm's frames (8, 3): base, joints, hinges, EE."""
+    return np.array([T[:3, 3] for T in kin.frames(np.asarray(q, float), kin.flexible_dh(robot))])
+
+
+def draw_arm(ax, robot: Robot, q, label=None, **style):
+    """Draw one configuration of the 7-joint arm on a 3D axis; returns the line."""
+    pts = joint_points(robot, q)
+    (line,) = ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], marker="o", ms=3, label=label, **style)
+    return line
+
+
+def equal_axes(ax, pts):
+    c = (pts.max(0) + pts.min(0)) / 2
+    r = max((pts.max(0) - pts.min(0)).max() / 2, 0.1)
+    ax.set_xlim(c[0] - r, c[0] + r)
+    ax.set_ylim(c[1] - r, c[1] + r)
+    ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+
+
+def load_arrow(ax, at, load, scale):
+    f = np.asarray(load, float)
+    n = np.linalg.norm(f)
+    if n > 0:
+        d = f / n * scale
+        ax.quiver(at[0], at[1], at[2], d[0], d[1], d[2], color="crimson",
+                  label=f"load {n:.1f} N")
+
+
+def plot_pose(result, robot: Robot, axes=None):
+    """Rigid and compensated configurations side by side, with the target and load arrow.
+
+    Left: the rigid-IK motor angles, drawn undeflected (dashed) and as the loaded arm lands.
+    Right: the NLP's compensated motor angles under the load. ``axes``: two 3D axes.
+    """
+    if axes is None:
+        fig = plt.figure(figsize=(11, 5))
+        axes = (fig.add_subplot(1, 2, 1, projection="3d"), fig.add_subplot(1, 2, 2, projection="3d"))
+    fig = axes[0].figure
+    target = np.asarray(result.target_m)
+    zero = np.zeros(4)
+    qr = np.asarray(result.rigid_motor_angles_rad)
+    q_rigid_loaded = np.asarray(result.rigid_joint_angles_under_load_rad)
+    q_comp = kin.assemble_joints(result.motor_angles_rad, result.spring_angles_rad)
+    panels = (
+        ("rigid IK (uncompensated)", [(kin.assemble_joints(qr, zero), "no load", "--", "grey"),
+                                      (q_rigid_loaded, "under load", "-", "tab:orange")]),
+        ("compensated (inflarm-opt)", [(kin.assemble_joints(result.motor_angles_rad, zero),
+                                        "commanded, no load", "--", "grey"),
+                                       (q_comp, "under load", "-", "tab:blue")]),
+    )
+    every = [target[None, :], np.zeros((1, 3))]
+    for ax, (title, configs) in zip(axes, panels):
+        for q, label, ls, color in configs:
+            draw_arm(ax, robot, q, label=label, ls=ls, color=color)
+            every.append(joint_points(robot, q))
+        ee = joint_points(robot, configs[-1][0])[-1]
+        ax.scatter(*target, marker="x", s=60, color="k", label="target")
+        load_arrow(ax, ee, result.load_N, 0.15)
+        err = np.linalg.norm(ee - target) * 1e3
+        ax.set_title(f"{title}\nEE error {err:.1f} mm")
+        ax.legend(loc="upper left", fontsize=7)
+    for ax in axes:
+        equal_axes(ax, np.vstack(every))
+    fig.suptitle(y=1.04, t=f"min pressure {result.min_pressure_kPa:.2f} kPa,"
+                 f" link moments {result.link_moments_Nm[0]:.2f} / {result.link_moments_Nm[1]:.2f} Nm")
+    return fig

@@ -1,0 +1,283 @@
+"""Turn the pose formulation into verified answers: seeds, statuses, diagnosis.
+
+Every IPOPT answer is re-checked by :func:`inflarm_opt.verify.verify_pose` (reach, equilibrium,
+its stability, wrinkling, bounds) before it is called solved. When no branch verifies, the task
+is re-solved with one limit relaxed at a time to say why: the pressure it would need, an unstable
+equilibrium (springs too soft), how close the loaded arm gets (unreachable), the joint limits,
+or the solver's own failure.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core import results as R
+from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
+from ..core.errors import TaskError
+from ..core.status import Status, diagnose
+from ..core.verify import Verification, verify_pose
+from ..forward.problem import equilibrium
+from ..model import kinematics as kin
+from ..model import statics
+from ..model.link import recommended_pressure_kPa
+from ..model.robot import Robot
+from .problem import DEFAULT_MAX_ITER, build_pose_nlp
+from .reach import closest_distance_m
+from .result import Alternative, PoseResult
+
+#: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
+BRANCH_ATOL_RAD = 1e-6
+#: A target the loaded arm misses by more than this (at best) is unreachable, m.
+UNREACHABLE_UNDER_LOAD_M = 1e-6
+#: Upper pressure used to find what an overloaded task would need, kPa.
+RELAXED_PRESSURE_KPA = 1e7
+
+
+@dataclass(frozen=True)
+class _Attempt:
+    branch: str
+    x: np.ndarray
+    stats: dict
+    verification: Verification
+    min_pressure_kPa: float
+    wall_s: float
+    structure: object = None
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.x[: self.structure.n_joints]
+
+    @property
+    def pressure_kPa(self) -> float:
+        return float(self.x[self.structure.n_joints])
+
+    @property
+    def motor(self) -> np.ndarray:
+        return statics.motor_angles(self.q, self.structure)
+
+
+def _seeds(robot: Robot, target, load, initial_guess):
+    """(branch name, x0) pairs: each rigid IK branch with one spring fixed-point step."""
+    st, lo = robot.structure, robot.pressure_range_kPa[0]
+    seeds = []
+    if initial_guess is not None:
+        g = np.asarray(initial_guess, float).ravel()
+        if g.size not in (st.n_joints, st.n_joints + 1) or not np.all(np.isfinite(g)):
+            raise TaskError(f"must be {st.n_joints} joint angles (and optionally a pressure),"
+                            f" got {g.size} numbers", key="initial_guess")
+        x0 = np.append(g, lo) if g.size == st.n_joints else g
+        seeds.append(("initial guess", x0))
+    for name, qm in kin.rigid_ik(robot, target):
+        q = st.assemble(into_limits(qm, robot.motor_limits_rad), np.zeros(st.n_springs))
+        qk = statics.spring_step(robot, q, load)
+        seeds.append((name, np.append(st.assemble(statics.motor_angles(q, st), qk), lo)))
+    return seeds
+
+
+def _attempt(nlp, robot, name, x0, target, load, sf, bounds, check_range=True) -> _Attempt:
+    t0 = time.perf_counter()
+    x, stats, _ = nlp.solve_pose(x0, robot, target, load, sf, bounds)
+    wall = time.perf_counter() - t0
+    q, p = nlp.split(x)
+    if robot.motor_limits_rad is None:  # same configuration, angles users can read
+        m = list(robot.structure.motor_joints)
+        q[m] = wrap_angle(q[m])
+        x = nlp.pack(q, p)
+    ver = verify_pose(robot, q, p, target, load, sf, check_pressure_range=check_range)
+    pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, q), sf)
+    return _Attempt(name, x, stats, ver, pmin, wall, robot.structure)
+
+
+#: Branches whose pressures agree to this are ties, kept in seed order (front branches first):
+#: the "over the top" branches mirror the front ones and often need the same pressure.
+PRESSURE_TIE_KPA = 1e-7
+
+
+def _distinct(attempts):
+    """Distinct answers, lowest pressure first (ties in seed order)."""
+    order = {id(a): i for i, a in enumerate(attempts)}
+    out = []
+    ranked = sorted(attempts, key=lambda a: (round(a.min_pressure_kPa / PRESSURE_TIE_KPA),
+                                             order[id(a)]))
+    for a in ranked:
+        if all(angle_gap(a.motor, b.motor) > BRANCH_ATOL_RAD for b in out):
+            out.append(a)
+    return out
+
+
+def _run(nlp, robot, seeds, target, load, sf, pressure_upper=None, check_range=True):
+    bounds = nlp.pose_bounds(robot, pressure_upper)
+    attempts = [_attempt(nlp, robot, n, x0, target, load, sf, bounds, check_range)
+                for n, x0 in seeds]
+    return attempts, [a for a in attempts if a.verification.ok]
+
+
+def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
+               initial_guess=None, max_iter: int = DEFAULT_MAX_ITER) -> PoseResult:
+    """Motor angles and minimum safe pressure that put the EE on ``target_m`` under ``load_N``.
+
+    Parameters
+    ----------
+    robot : Robot
+    target_m : (3,) EE target in the base frame, m.
+    load_N : (3,) force the environment applies to the EE, N.
+    safety_factor : float >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
+    initial_guess : (7,) or (8,) optional warm start (joint angles, and pressure in kPa).
+        Solved first; when its answer verifies it is returned alone (the branch of the guess,
+        no alternatives listed), as a controller re-solving nearby targets wants. Otherwise
+        every rigid IK branch is tried as without a guess.
+    max_iter : IPOPT's iteration cap per branch solve.
+
+    Returns
+    -------
+    PoseResult; ``status`` is "solved" only for an answer that passed verification.
+    """
+    target, load = _vector3(target_m, "target_m"), _vector3(load_N, "load_N")
+    if not (math.isfinite(safety_factor) and safety_factor >= 1):
+        raise TaskError(f"must be a number >= 1, got {safety_factor!r}", key="safety_factor")
+    t_build = time.perf_counter()
+    nlp = build_pose_nlp(robot, max_iter)
+    build_s = time.perf_counter() - t_build
+    dist = float(np.linalg.norm(target))
+    seeds = _seeds(robot, target, load, initial_guess)
+    if dist > robot.reach_m or not any(n != "initial guess" for n, _ in seeds):
+        return _failed(robot, target, load, safety_factor, Status.UNREACHABLE,
+                       f"target is {dist:.4f} m from the shoulder; the arm reaches"
+                       f" {abs(robot.links[0].length_m - robot.links[1].length_m):.4f}"
+                       f" to {robot.reach_m:.4f} m", [], build_s)
+    if initial_guess is not None:  # warm start: stay on the guess's branch when it verifies
+        first, good = _run(nlp, robot, seeds[:1], target, load, safety_factor)
+        if good:
+            return _solved(robot, target, load, safety_factor, good, first, build_s)
+    attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
+    if good:
+        return _solved(robot, target, load, safety_factor, _distinct(good), attempts, build_s)
+    return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, build_s)
+
+
+def _vector3(v, name):
+    a = np.asarray(v, float).ravel()
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise TaskError("must be three finite numbers", key=name)
+    return a
+
+
+def _solver_info(best: _Attempt, attempts, build_s) -> R.SolverInfo:
+    return R.SolverInfo(
+        name="ipopt",
+        return_status=str(best.stats.get("return_status", "unknown")),
+        iterations=int(best.stats.get("iter_count", -1)),
+        solve_time_s=float(sum(a.wall_s for a in attempts)),
+        build_time_s=build_s,
+        solves=len(attempts),
+    )
+
+
+def _rigid_comparison(robot, target, load, motor):
+    """Rigid IK branch nearest ``motor``, and the loaded arm's joints at it (n_joints,)."""
+    st = robot.structure
+    nan_m, nan_q = np.full(st.n_motors, np.nan), np.full(st.n_joints, np.nan)
+    qr = nearest_branch([qm for _, qm in kin.rigid_ik(robot, target)], motor)
+    if qr is None:
+        return nan_m, nan_q
+    _, q, ok = equilibrium(robot, qr, load)
+    return qr, q if ok else nan_q
+
+
+def _result(robot, target, load, sf, status, message, best: _Attempt, alternatives,
+            attempts, build_s) -> PoseResult:
+    st = robot.structure
+    q, p = best.q, best.pressure_kPa
+    moments = statics.link_moments(robot, q)
+    qm = statics.motor_angles(q, st)
+    qr, rigid_q = _rigid_comparison(robot, target, load, qm)
+    rigid_ee = kin.forward_kinematics(rigid_q, kin.flexible_dh(robot))
+    lo = robot.pressure_range_kPa[0]
+    rec = recommended_pressure_kPa(max(best.min_pressure_kPa, lo), robot.tested_pressures_kPa)
+    return PoseResult(
+        status=status, message=message, target_m=target, load_N=load, safety_factor=sf,
+        motor_angles_rad=qm, spring_angles_rad=statics.spring_angles(q, st),
+        ee_position_m=kin.forward_kinematics(q, kin.flexible_dh(robot)),
+        spring_torques_Nm=statics.spring_torques(robot, q),
+        motor_torques_Nm=statics.motor_load_torques(robot, q, load),
+        link_moments_Nm=moments, wrinkling_moments_Nm=statics.wrinkling_moments(robot, p),
+        min_pressure_kPa=best.min_pressure_kPa, pressure_kPa=p,
+        recommended_pressure_kPa=rec if status == Status.SOLVED else None,
+        rigid_motor_angles_rad=qr, rigid_ee_position_under_load_m=rigid_ee,
+        rigid_joint_angles_under_load_rad=rigid_q,
+        branch=best.branch,
+        alternatives=tuple(Alternative(a.branch, a.motor, a.min_pressure_kPa)
+                           for a in alternatives),
+        verification=best.verification, solver=_solver_info(best, attempts, build_s),
+    )
+
+
+def _solved(robot, target, load, sf, distinct, attempts, build_s):
+    best = distinct[0]
+    msg = (f"solved on branch '{best.branch}'; {len(distinct)} distinct branch(es) reach"
+           " the target")
+    return _result(robot, target, load, sf, Status.SOLVED, msg, best, distinct[1:], attempts, build_s)
+
+
+def _failed(robot, target, load, sf, status, message, attempts, build_s, best=None):
+    if best is None:
+        nan = np.full(robot.structure.n_joints + 1, np.nan)
+        stats = {"return_status": "not run", "iter_count": 0}
+        ver = Verification(math.inf, math.inf, math.inf, False, False)
+        best = _Attempt("none", nan, stats, ver, math.nan, 0.0, robot.structure)
+    res = _result(robot, target, load, sf, status, message, best, [], attempts or [best], build_s)
+    return dataclasses.replace(res, recommended_pressure_kPa=None)
+
+
+def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s):
+    """No branch verified: find which limit is to blame (:func:`~inflarm_opt.core.status.diagnose`
+    asks them in order; each is only computed when the ones before it do not apply)."""
+    hi = robot.pressure_range_kPa[1]
+    relaxed, good = _run(nlp, robot, seeds, target, load, sf, RELAXED_PRESSURE_KPA, False)
+    tried = attempts + relaxed
+    if good:
+        best = _distinct(good)[0]
+        # report the checks as they stand against the robot's real range
+        best = dataclasses.replace(best, verification=verify_pose(
+            robot, best.q, best.pressure_kPa, target, load, sf))
+        msg = (f"the load needs {best.min_pressure_kPa:.2f} kPa to keep both links below the"
+               f" wrinkling moment; the robot's maximum is {hi:g} kPa")
+        status = diagnose(verified=False, needs_more_pressure=True)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
+    unstable = [a for a in tried
+                if not a.verification.stable and a.verification.ok_but_stability()]
+    if unstable:
+        best = max(unstable, key=lambda a: a.verification.stiffness_margin_Nm_per_rad)
+        msg = ("the springs are too soft for this load: every equilibrium found that reaches"
+               " the target is unstable (smallest stiffness eigenvalue"
+               f" {best.verification.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")
+        status = diagnose(verified=False, unstable_only=True)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
+    dist, _ = closest_distance_m(robot, target, load, [x0 for _, x0 in seeds])
+    if dist > UNREACHABLE_UNDER_LOAD_M:
+        msg = (f"the loaded arm gets no closer than {dist:.4g} m to the target (it is"
+               f" {np.linalg.norm(target):.4f} m from the shoulder; the unloaded arm reaches"
+               f" {robot.reach_m:.4f} m)")
+        status = diagnose(verified=False, unreachable=True)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s)
+    if robot.motor_limits_rad is not None:
+        free = dataclasses.replace(robot, motor_limits_rad=None)
+        _, good = _run(nlp, free, seeds, target, load, sf, RELAXED_PRESSURE_KPA, False)
+        if good:
+            best = _distinct(good)[0]
+            qm = np.degrees(best.motor)
+            msg = ("the motor limits exclude every solution; without them the nearest needs"
+                   f" motor angles {np.array2string(qm, precision=2)} deg")
+            status = diagnose(verified=False, solves_without_limits=True)
+            return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
+    best = min(attempts, key=lambda a: max(a.verification.position_error_m,
+                                           a.verification.equilibrium_residual_Nm))
+    v = best.verification
+    msg = (f"IPOPT did not converge ({best.stats.get('return_status')}); best residuals:"
+           f" position {v.position_error_m:.3g} m, equilibrium {v.equilibrium_residual_Nm:.3g} Nm")
+    return _failed(robot, target, load, sf, diagnose(verified=False), msg, tried, build_s, best)

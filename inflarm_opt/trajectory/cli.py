@@ -1,0 +1,102 @@
+"""``inflarm trajectory TASK.yaml``: motor angles along a path and its minimum pressure."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core import io
+from ..core.cli import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_task_arguments,
+    deg,
+    failure_summary,
+    fmt_pressure,
+    nums,
+    read_task,
+    write_outputs,
+)
+from .result import TrajectoryResult
+from .solve import solve_trajectory
+
+ORDER = 20
+
+CSV_HEADER = (
+    "sample", "target_x_m", "target_y_m", "target_z_m",
+    "motor_yaw_rad", "motor_shoulder_rad", "motor_elbow_rad",
+    "rigid_yaw_rad", "rigid_shoulder_rad", "rigid_elbow_rad",
+    "spring_link1_out_rad", "spring_link1_in_rad", "spring_link2_out_rad", "spring_link2_in_rad",
+    "moment_link1_Nm", "moment_link2_Nm",
+)
+
+
+def register(sub):
+    p = sub.add_parser("trajectory", help="motor angles and minimum pressure along a path",
+                       description="Solve a trajectory task in one NLP: the motor angles that"
+                                   " keep the end effector on the sampled path under the load,"
+                                   " and the lowest pressure that keeps both links below the"
+                                   " wrinkling moment at every sample.")
+    add_task_arguments(p, ["trajectory"])
+    p.add_argument("--csv", metavar="PATH", help="write the joint trajectory, one row per sample")
+    p.add_argument("--plot", metavar="PREFIX",
+                   help="write PREFIX_arm.png, PREFIX_motors.png and PREFIX_moments.png")
+    p.set_defaults(func=run)
+
+
+def csv_rows(r: TrajectoryResult):
+    for i in range(r.n_samples):
+        yield [i, *map(float, r.targets_m[i]), *map(float, r.motor_angles_rad[i]),
+               *map(float, r.rigid_motor_angles_rad[i]), *map(float, r.spring_angles_rad[i]),
+               *map(float, r.link_moments_Nm[i])]
+
+
+def summary(r: TrajectoryResult, task) -> str:
+    v, s = r.verification, r.solver
+    load = r.loads_N[0] if np.all(r.loads_N == r.loads_N[0]) else None
+    comp = np.abs(r.motor_angles_rad - r.rigid_motor_angles_rad).max(axis=0)
+    t = r.timing_s
+    return "\n".join([
+        f"status: {r.status} ({r.message})",
+        (f"path: {len(task.waypoints_m)} points, {task.length_m:.4f} m, {r.n_samples} samples,"
+         f" from {nums(r.targets_m[0], precision=3)} to {nums(r.targets_m[-1], precision=3)} m"),
+        f"load [N]:                 {nums(load, precision=2) if load is not None else 'per sample'}",
+        (f"peak moment:              {r.peak_moment_Nm:.3f} Nm on link {r.peak_link} at sample"
+         f" {r.peak_sample} (target {nums(r.targets_m[r.peak_sample], precision=3)} m)"),
+        (f"minimum pressure:         {r.min_pressure_kPa:.2f} kPa (safety factor"
+         f" {r.safety_factor:g})"),
+        f"recommended pressure:     {fmt_pressure(r.recommended_pressure_kPa)}",
+        f"motor angles, first [deg]:{deg(r.motor_angles_rad[0])}   (yaw, shoulder, elbow)",
+        f"motor angles, last [deg]: {deg(r.motor_angles_rad[-1])}",
+        f"compensation, max [deg]:  {deg(comp)}   (compensated - rigid IK)",
+        f"largest motor step:       {np.degrees(r.max_motor_step_rad):.3f} deg between samples",
+        (f"check: {r.n_samples} samples, position error <= {v.worst('position_error_m'):.1e} m,"
+         f" equilibrium residual <= {v.worst('equilibrium_residual_Nm'):.1e} Nm"),
+        (f"solver: {s.name} {s.return_status}, {s.iterations} iterations,"
+         f" {s.solve_time_s * 1e3:.1f} ms (build {t.get('build', 0) * 1e3:.0f} ms, guess"
+         f" {t.get('guess', 0) * 1e3:.1f} ms, verify {t.get('verify', 0) * 1e3:.1f} ms)"),
+    ])
+
+
+def run(args) -> int:
+    task = read_task(args, ["trajectory"])
+    s = task.spec
+    r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor)
+    if args.json != "-":
+        print(summary(r, s) if r.ok else failure_summary(r))
+
+    def csv():
+        io.write_csv(args.csv, CSV_HEADER, csv_rows(r))
+
+    def plots():
+        import matplotlib.pyplot as plt
+
+        from . import plot as P
+        for name, fig in (("arm", P.plot_trajectory_arm(r, task.robot)),
+                          ("motors", P.plot_motor_angles(r)),
+                          ("moments", P.plot_link_moments(r, task.robot))):
+            io.save_figure(fig, f"{args.plot}_{name}.png")
+            plt.close(fig)
+
+    writers = ([csv] if args.csv else []) + ([plots] if args.plot else [])
+    write_outputs(args, r, r.ok, writers)
+    return EXIT_OK if r.ok else EXIT_FAILED

@@ -1,0 +1,101 @@
+"""Trajectory figures: the arm along the path (article Fig. 10), motor angles compensated and
+rigid (Fig. 11), link moments against the wrinkling moment."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ..model import kinematics as kin
+from ..model.robot import Robot
+from ..model.statics import wrinkling_moments
+from ..pose.plot import draw_arm, equal_axes, joint_points, load_arrow
+
+MOTOR_NAMES = ("yaw (joint 1)", "shoulder (joint 2)", "elbow (joint 5)")
+
+
+def _joints(result, i):
+    return kin.assemble_joints(result.motor_angles_rad[i], result.spring_angles_rad[i])
+
+
+def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
+    """The loaded arm at ``configurations`` samples spread along the path, with the targets.
+
+    Colours run from the first sample (light) to the last (dark); the commanded pose without
+    load is drawn dashed for the first and last samples.
+    """
+    if ax is None:
+        fig = plt.figure(figsize=(7, 6))
+        ax = fig.add_subplot(projection="3d")
+    n = result.n_samples
+    picks = np.unique(np.linspace(0, n - 1, min(configurations, n)).round().astype(int))
+    colors = plt.cm.Blues(np.linspace(0.35, 1.0, len(picks)))
+    every = [np.asarray(result.targets_m), np.zeros((1, 3))]
+    for i, c in zip(picks, colors):
+        q = _joints(result, i)
+        draw_arm(ax, robot, q, color=c, label=f"sample {i}" if i in (picks[0], picks[-1]) else None)
+        every.append(joint_points(robot, q))
+    for i in (picks[0], picks[-1]):
+        q0 = kin.assemble_joints(result.motor_angles_rad[i], np.zeros(4))
+        draw_arm(ax, robot, q0, color="grey", ls="--", lw=0.8,
+                 label="commanded, no load" if i == picks[0] else None)
+    t = np.asarray(result.targets_m)
+    ax.plot(t[:, 0], t[:, 1], t[:, 2], "k:", lw=1.5, label="planned path")
+    ee = np.asarray(result.ee_position_m)
+    ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], color="tab:orange", lw=1, label="EE under load")
+    load_arrow(ax, t[-1], result.loads_N[-1], 0.15)
+    equal_axes(ax, np.vstack(every))
+    ax.set_title(f"compensated configurations along the path ({n} samples)")
+    ax.legend(loc="upper left", fontsize=7)
+    return ax.figure
+
+
+def plot_motor_angles(result, axes=None):
+    """Each motor's angle against the sample: compensated (solid) and rigid IK (dashed), deg."""
+    if axes is None:
+        _, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    s = np.arange(result.n_samples)
+    for k, ax in enumerate(axes):
+        ax.plot(s, np.degrees(result.motor_angles_rad[:, k]), color="tab:blue",
+                label="compensated (flexible links)")
+        ax.plot(s, np.degrees(result.rigid_motor_angles_rad[:, k]), color="tab:orange",
+                ls="--", label="rigid-link IK")
+        ax.set_ylabel(f"{MOTOR_NAMES[k]} [deg]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("sample")
+    axes[0].set_title("motor angles along the path")
+    return axes[0].figure
+
+
+def plot_link_moments(result, robot: Robot, ax=None):
+    """Both links' hinge moments against the sample, with M_w at the minimum and the
+    recommended pressures (divided by the safety factor, so that a curve below a line is safe)."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4))
+    s = np.arange(result.n_samples)
+    for j in range(2):
+        ax.plot(s, result.link_moments_Nm[:, j], label=f"link {j + 1}")
+    sf = result.safety_factor
+    lines = [("minimum", result.min_pressure_kPa, ":"),
+             ("recommended", result.recommended_pressure_kPa, "--")]
+    same_radius = robot.radii_m[0] == robot.radii_m[1]
+    levels = []
+    for name, p, ls in lines:
+        if p is None or not np.isfinite(p):
+            continue
+        mw = wrinkling_moments(robot, p) / sf
+        for j in range(1 if same_radius else 2):
+            levels.append(float(mw[j]))
+            who = "" if same_radius else f" link {j + 1}"
+            ax.axhline(mw[j], color="k", ls=ls, lw=1,
+                       label=f"M_w{who} at {name} {p:.2f} kPa" + (f" / {sf:g}" if sf != 1 else ""))
+    ax.plot(result.peak_sample, result.peak_moment_Nm, "rv",
+            label=f"peak {result.peak_moment_Nm:.2f} Nm (link {result.peak_link})")
+    ax.set_ylim(0, 1.35 * max([float(np.nanmax(result.link_moments_Nm))] + levels))
+    ax.set_xlabel("sample")
+    ax.set_ylabel("moment at the hinge [Nm]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", ncols=2)
+    ax.set_title("link moments along the path")
+    return ax.figure

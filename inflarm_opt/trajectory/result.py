@@ -1,0 +1,96 @@
+"""The trajectory job's result: per-sample angles, moments and one shared pressure."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.results import Result, SolverInfo, jsonable
+from ..core.verify import Verification
+
+
+@dataclass(frozen=True)
+class TrajectoryVerification:
+    """Per-sample :class:`~inflarm_opt.verify.Verification` results and their worst values."""
+
+    samples: tuple[Verification, ...]
+
+    @property
+    def ok(self) -> bool:
+        return all(v.ok for v in self.samples)
+
+    @property
+    def failed_samples(self) -> list[int]:
+        return [i for i, v in enumerate(self.samples) if not v.ok]
+
+    def worst(self, attr: str) -> float:
+        return max(getattr(v, attr) for v in self.samples)
+
+    def to_dict(self) -> dict:
+        return {
+            "ok": self.ok, "samples_checked": len(self.samples),
+            "failed_samples": self.failed_samples,
+            "max_position_error_m": jsonable(self.worst("position_error_m")),
+            "max_equilibrium_residual_Nm": jsonable(self.worst("equilibrium_residual_Nm")),
+            "max_wrinkling_excess_Nm": jsonable(self.worst("wrinkling_excess_Nm")),
+        }
+
+
+#: (JSON key, TrajectoryResult attribute) of the per-sample entries.
+_PER_SAMPLE = (("target_m", "targets_m"), ("load_N", "loads_N"),
+               ("motor_angles_rad", "motor_angles_rad"),
+               ("rigid_motor_angles_rad", "rigid_motor_angles_rad"),
+               ("spring_angles_rad", "spring_angles_rad"), ("ee_position_m", "ee_position_m"),
+               ("link_moments_Nm", "link_moments_Nm"), ("motor_torques_Nm", "motor_torques_Nm"))
+
+
+@dataclass(frozen=True)
+class TrajectoryResult(Result):
+    """Answer to a trajectory task. Only ``status == "solved"`` is a verified answer.
+
+    Per-sample arrays have N rows: angles in rad, positions in m, moments and torques in Nm.
+    ``min_pressure_kPa`` is the continuous requirement s * M_peak / (c r^3) of the sample and
+    link that set it (``peak_sample``, 0-based; ``peak_link``, 1 or 2); ``pressure_kPa`` the
+    NLP's shared pressure (the requirement, or the lower end of the robot's range).
+    """
+
+    targets_m: np.ndarray
+    loads_N: np.ndarray
+    safety_factor: float
+    motor_angles_rad: np.ndarray
+    rigid_motor_angles_rad: np.ndarray
+    spring_angles_rad: np.ndarray
+    ee_position_m: np.ndarray
+    link_moments_Nm: np.ndarray
+    motor_torques_Nm: np.ndarray
+    min_pressure_kPa: float
+    pressure_kPa: float
+    recommended_pressure_kPa: float | None
+    peak_moment_Nm: float
+    peak_sample: int
+    peak_link: int
+    max_motor_step_rad: float
+    verification: TrajectoryVerification | None
+    solver: SolverInfo
+    timing_s: dict = field(default_factory=dict)
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.targets_m)
+
+    def sample_dict(self, i: int) -> dict:
+        """The JSON entry of sample ``i`` (0-based)."""
+        out = {"index": i}
+        out.update({key: jsonable(getattr(self, attr)[i]) for key, attr in _PER_SAMPLE})
+        out["verified"] = bool(self.verification is not None and self.verification.samples[i].ok)
+        return out
+
+    def to_dict(self) -> dict:
+        scalars = ("status", "message", "safety_factor", "min_pressure_kPa", "pressure_kPa",
+                   "recommended_pressure_kPa", "peak_moment_Nm", "peak_sample", "peak_link",
+                   "max_motor_step_rad", "verification", "solver", "timing_s")
+        out = {name: jsonable(getattr(self, name)) for name in scalars}
+        out["n_samples"] = self.n_samples
+        out["samples"] = [self.sample_dict(i) for i in range(self.n_samples)]
+        return out

@@ -1,0 +1,407 @@
+"""Turn the trajectory formulation into verified answers: guess, one solve, checks, statuses.
+
+The initial guess follows one inverse-kinematics branch along the whole path: the pose NLP at
+the first sample picks the branch (lowest pressure) and its compensation; every later sample
+takes the rigid branch nearest to the previous one plus the first sample's compensation
+offset, then :func:`inflarm_opt.nlp.trajectory.refine_guess` (spring fixed-point and motor
+Newton steps, vectorized). Every sample of the answer is then re-checked by
+:func:`inflarm_opt.verify.verify_pose` with the shared pressure.
+
+The NLP is solved with the pressure's upper bound left open: the joint angles do not depend on
+it (the equalities fix them), so one solve gives either the answer or, for an overloaded path,
+the pressure it would need (status ``pressure_exceeded``, never ``solved``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core import results as R
+from ..core.angles import nearest_branch, unwrap_path
+from ..core.errors import TaskError
+from ..core.status import Status, diagnose
+from ..core.verify import ATOL_BOUND, verify_poses
+from ..model import kinematics as kin
+from ..model import statics
+from ..model.link import recommended_pressure_kPa
+from ..model.robot import Robot
+from ..pose.reach import closest_distance_m
+from ..pose.solve import UNREACHABLE_UNDER_LOAD_M, solve_pose
+from .problem import DEFAULT_SMOOTHNESS, build_trajectory_nlp, evaluate, pack, refine_guess, unpack
+from .result import TrajectoryResult, TrajectoryVerification
+
+#: A motor step between neighbours above this many times the median step (and above
+#: BRANCH_JUMP_MIN_RAD) is reported as a possible branch jump in the message.
+BRANCH_JUMP_FACTOR = 20.0
+BRANCH_JUMP_MIN_RAD = 0.2
+#: Rounds of (two spring fixed-point steps, one motor Newton step) in the initial guess.
+GUESS_ROUNDS = 2
+
+
+# ---------------------------------------------------------------------------- the guess
+
+
+def _rigid_branches(robot, targets, start):
+    """Rigid IK motor angles (N, 3) along one branch: each sample the branch nearest to the
+    previous one, unwrapped so that the angles are continuous. None where unreachable."""
+    branches, ok = kin.rigid_ik_branches(robot, targets)
+    if not ok.all():
+        return None
+    out, prev = [], np.asarray(start, float)
+    for b in branches:
+        prev = nearest_branch(b, prev)
+        out.append(prev)
+    return np.array(out)
+
+
+def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=None):
+    """Decision vector (7N+1,) on one branch, and the pose result of the first sample.
+
+    The branch is the one of ``start_motor_rad`` (compensated motor angles at sample 0), by
+    default the pose NLP's lowest-pressure answer at sample 0.
+    """
+    first = None
+    comp0 = start_motor_rad
+    if comp0 is None:
+        first = solve_pose(robot, targets[0], loads[0], safety_factor)
+        comp0 = first.motor_angles_rad
+    if not np.all(np.isfinite(comp0)):
+        comp0 = kin.rigid_ik(robot, targets[0])[0][1]
+    rigid = _rigid_branches(robot, targets, np.asarray(comp0, float))
+    st = robot.structure
+    Q = np.zeros((len(targets), st.n_joints))
+    Q[:, list(st.motor_joints)] = rigid + (comp0 - rigid[0])
+    Q, moments = refine_guess(robot, Q, targets, loads, GUESS_ROUNDS)
+    p0 = statics.required_pressure_kPa(robot, moments.max(axis=0), safety_factor)
+    return pack(Q, max(p0, robot.pressure_range_kPa[0])), first
+
+
+# ---------------------------------------------------------------------------- solving
+
+
+def _path_arrays(targets_m, loads_N):
+    targets = np.asarray(targets_m, float)
+    if targets.ndim != 2 or targets.shape[1] != 3 or len(targets) < 2:
+        raise TaskError(f"must be an (N, 3) array with N >= 2, got shape {targets.shape}",
+                        key="targets_m")
+    loads = np.asarray(loads_N, float)
+    if loads.shape == (3,):
+        loads = np.tile(loads, (len(targets), 1))
+    if loads.shape != targets.shape:
+        raise TaskError(f"must be 3 numbers or one row of 3 per sample ({len(targets)}),"
+                        f" got shape {loads.shape}", key="loads_N")
+    for name, a in (("targets_m", targets), ("loads_N", loads)):
+        if not np.all(np.isfinite(a)):
+            raise TaskError("must be finite numbers", key=name)
+    return targets, loads
+
+
+def _whole_turns(robot: Robot, x):
+    """Motor angles shifted by whole turns along the path (:func:`~inflarm_opt.core.angles.
+    unwrap_path`): unwrapped, or moved towards the middle of the motor limits."""
+    st = robot.structure
+    Q, p = unpack(x, st)
+    m = list(st.motor_joints)
+    Q[:, m] = unwrap_path(Q[:, m], robot.motor_limits_rad)
+    return pack(Q, p)
+
+
+#: Branches at sample 0 whose pressures agree to this are mirrors ("over the top" against
+#: "in front": the same shape), so only the first is followed, kPa.
+MIRROR_TIE_KPA = 1e-7
+
+
+def _branch_starts(robot, targets, loads, sf):
+    """Compensated motor angles at sample 0 of each distinct branch, lowest pressure first."""
+    first = solve_pose(robot, targets[0], loads[0], sf)
+    starts, seen = [first.motor_angles_rad], [first.min_pressure_kPa]
+    if not first.ok:
+        return starts
+    for a in first.alternatives:
+        mirror = any(abs(a.min_pressure_kPa - p) <= MIRROR_TIE_KPA * max(1.0, p) for p in seen)
+        if mirror and robot.motor_limits_rad is None:
+            continue
+        starts.append(a.motor_angles_rad)
+        seen.append(a.min_pressure_kPa)
+    return starts
+
+
+def _guesses(robot, targets, loads, sf, initial_guess):
+    """Initial decision vectors: the user's, or one per distinct branch at sample 0."""
+    if initial_guess is None:
+        return [_whole_turns(robot, path_guess(robot, targets, loads, sf, start)[0])
+                for start in _branch_starts(robot, targets, loads, sf)]
+    return [_guess(robot, targets, loads, sf, initial_guess)]
+
+
+def _guess(robot, targets, loads, sf, initial_guess):
+    g, n = np.asarray(initial_guess, float).ravel(), len(targets)
+    nj = robot.structure.n_joints
+    if g.size not in (nj * n, nj * n + 1):
+        raise TaskError(f"must be (N, {nj}) joint angles or a ({nj}N+1,) vector for N = {n},"
+                        f" got {g.size} numbers", key="initial_guess")
+    Q = g[: nj * n].reshape(n, nj)
+    if g.size == nj * n:
+        m = statics.link_moments(robot, Q).max(axis=0)
+        p = statics.required_pressure_kPa(robot, m, sf)
+    else:
+        p = g[-1]
+    return _whole_turns(robot, pack(Q, max(p, robot.pressure_range_kPa[0])))
+
+
+@dataclass(frozen=True)
+class _Run:
+    robot: Robot
+    x: np.ndarray
+    stats: dict
+    verification: TrajectoryVerification
+    wall_s: float
+
+    @property
+    def ok_but_pressure(self) -> bool:
+        """Every check passes except, possibly, the pressure's upper bound."""
+        return all(v.ok_but_pressure() for v in self.verification.samples)
+
+
+def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing) -> _Run:
+    t0 = time.perf_counter()
+    x, stats, _ = nlp.solve(x0, robot, targets, loads, sf, nlp.bounds(robot, math.inf),
+                            smoothness)
+    wall = time.perf_counter() - t0
+    if robot.motor_limits_rad is None:
+        x = _whole_turns(robot, x)
+    t1 = time.perf_counter()
+    Q, p = unpack(x, robot.structure)
+    ver = TrajectoryVerification(tuple(verify_poses(robot, Q, p, targets, loads, sf)))
+    timing["nlp"] = timing.get("nlp", 0.0) + wall
+    timing["verify"] = timing.get("verify", 0.0) + time.perf_counter() - t1
+    return _Run(robot, x, stats, ver, wall)
+
+
+def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
+                     initial_guess=None, smoothness=DEFAULT_SMOOTHNESS) -> TrajectoryResult:
+    """Motor angles along a path and the lowest pressure that keeps both links unwrinkled.
+
+    Parameters
+    ----------
+    robot : Robot
+    targets_m : (N, 3) EE targets in the base frame, m (N >= 2).
+    loads_N : (3,) or (N, 3) force the environment applies to the EE at each sample, N.
+    safety_factor : float >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
+    initial_guess : optional (N, n_joints) joint angles (rad) or (n_joints N + 1,) vector; by
+        default one :func:`path_guess` per distinct IK branch at sample 0 (mirror branches
+        skipped when there are no motor limits), each solved, the lowest verified pressure
+        returned.
+    smoothness : float >= 0, weight w of the smoothness term, kPa/rad^2.
+
+    Returns
+    -------
+    TrajectoryResult; ``status`` is "solved" only when every sample passed verification and
+    the pressure is inside the robot's range.
+    """
+    t_start = time.perf_counter()
+    targets, loads = _path_arrays(targets_m, loads_N)
+    if not (math.isfinite(safety_factor) and safety_factor >= 1):
+        raise TaskError(f"must be a number >= 1, got {safety_factor!r}", key="safety_factor")
+    if not (math.isfinite(smoothness) and smoothness >= 0):
+        raise TaskError(f"must be a number >= 0, got {smoothness!r}", key="smoothness")
+    nlp = build_trajectory_nlp(robot, len(targets))
+    timing = {"build": time.perf_counter() - t_start}
+    bad = _unreachable(robot, targets)
+    if bad is not None:
+        return _empty(robot, targets, loads, safety_factor, Status.UNREACHABLE, bad, timing)
+    t0 = time.perf_counter()
+    x0s = _guesses(robot, targets, loads, safety_factor, initial_guess)
+    timing["guess"] = time.perf_counter() - t0
+    runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing)
+            for x0 in x0s]
+    # the lowest verified pressure over the branches (a failed branch ranks last)
+    main = min(runs, key=lambda r: (not r.ok_but_pressure, unpack(r.x, robot.structure)[1]))
+    free = None
+    if not main.ok_but_pressure and robot.motor_limits_rad is not None:
+        unlimited = dataclasses.replace(robot, motor_limits_rad=None)
+        free = _run(nlp, unlimited, _whole_turns(unlimited, x0s[0]), targets, loads,
+                    safety_factor, smoothness, timing)
+    res = _finish(robot, targets, loads, safety_factor, main, free,
+                  runs + ([free] if free else []), timing)
+    timing["total"] = time.perf_counter() - t_start
+    return res
+
+
+# ---------------------------------------------------------------------------- statuses
+
+
+def _unreachable(robot: Robot, targets):
+    """Message naming the first sample out of the rigid arm's reach, or None."""
+    _, ok = kin.rigid_ik_branches(robot, targets)
+    far = np.flatnonzero(~ok)
+    if not far.size:
+        return None
+    i = int(far[0])
+    inner = abs(robot.links[0].length_m - robot.links[1].length_m)
+    return (f"sample {i} (target {np.array2string(targets[i], precision=4)} m) is"
+            f" {np.linalg.norm(targets[i]):.4f} m from the shoulder; the arm reaches"
+            f" {inner:.4f} to {robot.reach_m:.4f} m ({far.size} of {len(targets)} samples"
+            " out of reach)")
+
+
+#: How many of the worst failed samples are checked for reach under the load.
+REACH_CHECKS = 5
+
+
+def _loaded_reach(robot: Robot, targets, loads, run):
+    """Message naming a failed sample that the loaded arm cannot reach, or None."""
+    ver = run.verification
+    Q, _ = unpack(run.x, robot.structure)
+    worst = sorted(ver.failed_samples, key=lambda i: -ver.samples[i].position_error_m)
+    st = robot.structure
+    for i in worst[:REACH_CHECKS]:
+        seeds = [Q[i]] + [st.assemble(qm, np.zeros(st.n_springs))
+                          for _, qm in kin.rigid_ik(robot, targets[i])]
+        dist, _ = closest_distance_m(robot, targets[i], loads[i], seeds)
+        if dist > UNREACHABLE_UNDER_LOAD_M:
+            return (f"sample {i} (target {np.array2string(targets[i], precision=4)} m) is out"
+                    f" of reach under its load: the loaded arm gets no closer than {dist:.4g} m")
+    return None
+
+
+def _finish(robot, targets, loads, sf, main, free, runs, timing) -> TrajectoryResult:
+    """The status of the best branch's run (``free``: the same without motor limits), by the
+    shared ladder :func:`~inflarm_opt.core.status.diagnose`; reach under load is checked only
+    when nothing else explains the failure."""
+    hi = robot.pressure_range_kPa[1]
+    run = main
+    verified = run.ok_but_pressure
+    free_ok = free is not None and free.ok_but_pressure
+    status = diagnose(verified=verified,
+                      within_pressure=unpack(run.x, robot.structure)[1] <= hi + ATOL_BOUND,
+                      unstable_only=not verified and _only_unstable(run),
+                      solves_without_limits=free_ok)
+    if status == Status.JOINT_LIMITS:
+        run = free
+    res = _result(robot, targets, loads, sf, status, run, runs, timing)
+    if status == Status.NOT_CONVERGED:
+        far = _loaded_reach(robot, targets, loads, main)
+        if far is not None:
+            res = _empty(robot, targets, loads, sf, Status.UNREACHABLE, far, timing)
+    return res
+
+
+def _only_unstable(run) -> bool:
+    """Every failed sample fails only the stability check (the springs are too soft)."""
+    samples = run.verification.samples
+    return not all(v.stable for v in samples) and all(v.ok_but_stability() for v in samples)
+
+
+def _message(status, robot, run, summary) -> str:
+    ver = run.verification
+    if status == Status.SOLVED:
+        return (f"solved: all {len(ver.samples)} samples verified at the shared pressure"
+                f" {summary['pressure']:.2f} kPa{summary['jump']}")
+    where = f"sample {summary['sample']}, link {summary['link']}"
+    if status == Status.PRESSURE_EXCEEDED:
+        return (f"the path needs {summary['min_pressure']:.2f} kPa (peak moment"
+                f" {summary['peak']:.2f} Nm at {where}) to keep both links below the wrinkling"
+                f" moment; the robot's maximum is {robot.pressure_range_kPa[1]:g} kPa")
+    if status == Status.JOINT_LIMITS:
+        qm = unpack(run.x, robot.structure)[0][:, list(robot.structure.motor_joints)]
+        lim = np.array(robot.motor_limits_rad)
+        out = np.flatnonzero(np.any((qm < lim[:, 0] - ATOL_BOUND) | (qm > lim[:, 1] + ATOL_BOUND),
+                                    axis=1))
+        first = f", first at sample {out[0]}" if out.size else ""
+        return (f"the motor limits exclude the path: without them it solves, with {out.size}"
+                f" sample(s) outside the limits{first}")
+    if status == Status.UNSTABLE_EQUILIBRIUM:
+        bad = [i for i, v in enumerate(ver.samples) if not v.stable]
+        worst = min(v.stiffness_margin_Nm_per_rad for v in ver.samples)
+        return (f"the springs are too soft for this load: {len(bad)} sample(s) sit at unstable"
+                f" equilibria, first at sample {bad[0]} (smallest stiffness eigenvalue"
+                f" {worst:.3g} Nm/rad)")
+    i = int(np.argmax([max(v.position_error_m, v.equilibrium_residual_Nm)
+                       for v in ver.samples]))
+    v = ver.samples[i]
+    return (f"IPOPT did not converge ({run.stats.get('return_status')}); worst sample {i}:"
+            f" position error {v.position_error_m:.3g} m, equilibrium residual"
+            f" {v.equilibrium_residual_Nm:.3g} Nm ({len(ver.failed_samples)} samples fail)")
+
+
+def _peak(robot: Robot, moments, sf):
+    """(min pressure kPa, sample, link 1-based) of the sample and link that set the pressure."""
+    req = statics.required_pressure_per_link_kPa(robot, moments, sf)
+    i, j = np.unravel_index(int(np.argmax(req)), req.shape)
+    return float(req[i, j]), int(i), int(j) + 1
+
+
+def _rigid_nearest(robot: Robot, targets, motor):
+    """Per sample the rigid IK branch nearest to ``motor``, unwrapped next to it (N, 3)."""
+    branches, ok = kin.rigid_ik_branches(robot, targets)
+    out = np.full_like(motor, np.nan)
+    for i in np.flatnonzero(ok):
+        b = nearest_branch(branches[i], motor[i])
+        if b is not None:
+            out[i] = b
+    return out
+
+
+def _jump(motor):
+    """(largest motor step between neighbours, rad; message suffix on a likely branch jump)."""
+    steps = np.max(np.abs(np.diff(motor, axis=0)), axis=1)
+    big = float(steps.max())
+    if big > max(BRANCH_JUMP_MIN_RAD, BRANCH_JUMP_FACTOR * float(np.median(steps))):
+        i = int(np.argmax(steps))
+        return big, (f"; warning: the motor angles jump by {big:.3f} rad between samples {i}"
+                     f" and {i + 1} (a change of branch, or a pass near the base axis?)")
+    return big, ""
+
+
+def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryResult:
+    Q, p = unpack(run.x, robot.structure)
+    moments = statics.link_moments(robot, Q)
+    ee, motor_torques = evaluate(robot, Q, loads)
+    pmin, i, j = _peak(robot, moments, sf)
+    motor = Q[:, list(robot.structure.motor_joints)]
+    step, jump = _jump(motor)
+    summary = {"pressure": p, "min_pressure": pmin, "peak": moments[i, j - 1], "sample": i,
+               "link": j, "jump": jump}
+    lo = robot.pressure_range_kPa[0]
+    rec = recommended_pressure_kPa(max(pmin, lo), robot.tested_pressures_kPa)
+    return TrajectoryResult(
+        status=status, message=_message(status, robot, run, summary), targets_m=targets,
+        loads_N=loads, safety_factor=sf, motor_angles_rad=motor,
+        rigid_motor_angles_rad=_rigid_nearest(robot, targets, motor),
+        spring_angles_rad=Q[:, list(robot.structure.spring_joints)],
+        ee_position_m=ee, link_moments_Nm=moments, motor_torques_Nm=motor_torques,
+        min_pressure_kPa=pmin, pressure_kPa=p,
+        recommended_pressure_kPa=rec if status == Status.SOLVED else None,
+        peak_moment_Nm=float(moments[i, j - 1]), peak_sample=i, peak_link=j,
+        max_motor_step_rad=step, verification=run.verification,
+        solver=_solver_info(run, runs, timing), timing_s=timing,
+    )
+
+
+def _solver_info(run, runs, timing) -> R.SolverInfo:
+    return R.SolverInfo(
+        name="ipopt", return_status=str(run.stats.get("return_status", "unknown")),
+        iterations=int(run.stats.get("iter_count", -1)),
+        solve_time_s=float(sum(r.wall_s for r in runs)), build_time_s=timing.get("build", 0.0),
+        solves=len(runs),
+    )
+
+
+def _empty(robot, targets, loads, sf, status, message, timing) -> TrajectoryResult:
+    n = len(targets)
+    nan = np.full((n, 3), np.nan)
+    info = R.SolverInfo("ipopt", "not run", 0, 0.0, timing.get("build", 0.0), 0)
+    return TrajectoryResult(
+        status=status, message=message, targets_m=targets, loads_N=loads, safety_factor=sf,
+        motor_angles_rad=nan, rigid_motor_angles_rad=nan, spring_angles_rad=np.full((n, robot.structure.n_springs), np.nan),
+        ee_position_m=nan, link_moments_Nm=np.full((n, 2), np.nan), motor_torques_Nm=nan,
+        min_pressure_kPa=math.nan, pressure_kPa=math.nan, recommended_pressure_kPa=None,
+        peak_moment_Nm=math.nan, peak_sample=-1, peak_link=0, max_motor_step_rad=math.nan,
+        verification=None, solver=info, timing_s=timing,
+    )
