@@ -1,4 +1,37 @@
-"""inflarm-opt: optimization-based inverse statics for a two-link inflatable robot arm."""
+"""inflarm-opt: optimization-based inverse statics for a two-link inflatable robot arm.
 
-__version__ = "0.1.0"
+The public face: ``import inflarm_opt as ia``, then
 
+* the robot: :class:`Robot`, :class:`Link`, :func:`load_robot`, :func:`prototype`;
+* task files: :func:`load_task`;
+* the jobs: :func:`solve_pose`, :func:`solve_trajectory`, :func:`estimate`,
+  :func:`estimate_log`, :func:`estimate_shared_load`, :func:`simulate`, :func:`characterize`,
+  :func:`compare`;
+* the vocabulary: :class:`Status`, :class:`Result`, :class:`TaskError`,
+  :class:`InfeasibleTask`, :class:`SolverFailure`.
+
+The model (``inflarm_opt.model``) and the shared core (``inflarm_opt.core``) are horizontal;
+each job lives in its own folder (``pose``, ``trajectory``, ``estimation``, ``forward``,
+``characterization``, ``baseline``, ``compare``). See docs/model.md for the physics.
+"""
+
+__version__ = "0.2.0"
+
+from .characterization.fit import characterize
+from .compare.solve import compare
+from .core.errors import InfeasibleTask, SolverFailure, TaskError
+from .core.results import Result
+from .core.robot_file import load_robot_file as load_robot
+from .core.status import Status
+from .core.tasks import load_task
+from .estimation.shared import estimate_shared_load
+from .estimation.solve import estimate, estimate_log
+from .forward.solve import simulate
+from .model.robot import Link, Robot, Structure, prototype
+from .pose.solve import solve_pose
+from .trajectory.solve import solve_trajectory
+
+__all__ = ["InfeasibleTask", "Link", "Result", "Robot", "SolverFailure", "Status", "Structure",
+           "TaskError", "characterize", "compare", "estimate", "estimate_log",
+           "estimate_shared_load", "load_robot", "load_task", "prototype", "simulate",
+           "solve_pose", "solve_trajectory", "__version__"]

@@ -126,7 +126,7 @@ def _warm_solve(robot, target, load, x0):
     from inflarm_opt.pose.problem import build_pose_nlp
 
     nlp = build_pose_nlp(robot)
-    x, stats, _ = nlp.solve(x0, target, load, 1.0, nlp.bounds(robot))
+    x, stats, _ = nlp.solve_pose(x0, robot, target, load, 1.0, nlp.pose_bounds(robot))
     return x, stats, verify_pose(robot, x[:7], x[7], target, load)
 
 

@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     problem = nlp.build_estimation(robot)
     build = time.perf_counter() - t0
-    par = np.hstack([qm, tau]).T
+    par = problem.parameters(robot, qm, tau)
     nlp.evaluate_batch(problem.solve, par[:, :1])  # first call outside the timing
     times = np.arange(n) * 0.01
     t_newton, (X,) = best(lambda: nlp.evaluate_batch(problem.solve, par))

@@ -55,7 +55,7 @@ def bench(n: int, repeats: int, exact: bool) -> dict:
     guess_s, _, (x0, _) = _timed(lambda: path_guess(robot, targets, loads), repeats)
     bounds = nlp.bounds(robot)
     solve_s, best_s, (x, stats, _) = _timed(
-        lambda: nlp.solve(x0, targets, loads, 1.0, bounds), repeats)
+        lambda: nlp.solve(x0, robot, targets, loads, 1.0, bounds), repeats)
     row = {"N": n, "hessian": "exact" if exact else "reduced", "build_s": build_s,
            "guess_s": guess_s, "solve_s": solve_s, "best_s": best_s, "iterations": stats["iter_count"],
            "status": stats["return_status"], "p_kPa": float(x[-1]), "verify_s": float("nan"),

@@ -64,7 +64,7 @@ def test_spring_fixed_point_matches_newton_and_the_nlp(robot, paper):
     np.testing.assert_allclose(fp.spring_angles_rad, qk, atol=ATOL_FIXED_POINT_RAD)
     np.testing.assert_allclose(fp.spring_angles_rad, paper.spring_angles_rad,
                                atol=ATOL_FIXED_POINT_RAD)
-    np.testing.assert_allclose(fp.spring_torques_Nm, np.asarray(robot.stiffness_vector) * qk,
+    np.testing.assert_allclose(fp.spring_torques_Nm, robot.params.k * qk,
                                atol=1e-8)
 
 

@@ -245,7 +245,7 @@ def test_robot_file_solves_the_paper_pose(synthetic, tmp_path):
     assert main(["characterize", str(SYNTHETIC), "--robot", str(robot_path)]) == 0
     robot = load_robot_file(robot_path)
     k_bar = synthetic.k_bar_Nm_per_rad
-    assert robot.stiffness_vector == pytest.approx((k_bar,) * 4, rel=1e-15)
+    assert robot.params.k == pytest.approx((k_bar,) * 4, rel=1e-15)
     assert robot.tested_pressures_kPa == synthetic.pressures_kPa
     assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--robot", str(robot_path),
                  "--json", str(out)]) == 0

@@ -88,7 +88,7 @@ def test_derived_quantities_match_the_model(readings):
             statics.required_pressure_kPa(robot, m), rel=1e-9)
         J = kin.geometric_jacobian(q, kin.flexible_dh(robot))
         assert batch.condition_number[i] == pytest.approx(
-            np.linalg.cond(J[:3, list(kin.MOTOR_JOINTS)]), rel=1e-6)
+            np.linalg.cond(J[:3, list(kin.Structure().motor_joints)]), rel=1e-6)
 
 
 def test_batch_equals_single_readings_and_verifiers_agree(readings):

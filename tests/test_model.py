@@ -47,7 +47,7 @@ def test_flexible_arm_at_zero_springs_is_the_rigid_arm(robot, rng):
         np.testing.assert_allclose(pf, pr, atol=ATOL_EXACT)
         Jf = kin.geometric_jacobian(q, kin.flexible_dh(robot))
         Jr = kin.geometric_jacobian(qm, kin.rigid_dh(robot))
-        np.testing.assert_allclose(Jf[:, list(kin.MOTOR_JOINTS)], Jr, atol=ATOL_EXACT)
+        np.testing.assert_allclose(Jf[:, list(kin.Structure().motor_joints)], Jr, atol=ATOL_EXACT)
 
 
 @pytest.mark.parametrize("q, expected", [
@@ -134,7 +134,7 @@ def test_link_moments_and_required_pressure(robot):
 def test_per_link_geometry_and_stiffness_are_used():
     r = Robot(links=(Link(length_m=0.5, stiffness_Nm_per_rad=(100.0, 200.0)),
                      Link(length_m=0.7, radius_m=0.05)))
-    assert r.stiffness_vector == (100.0, 200.0, 172.71, 172.71)
+    assert tuple(r.params.k) == (100.0, 200.0, 172.71, 172.71)
     p = kin.forward_kinematics(np.zeros(7), kin.flexible_dh(r))
     np.testing.assert_allclose(p, [1.2, 0, 0], atol=ATOL_EXACT)
     q = kin.assemble_joints([0, 0, 0], [0.1, 0.1, 0.0, 0.0])
@@ -188,8 +188,8 @@ def test_stiffness_margin_matches_the_exact_hessian(robot, rng):
     from inflarm_opt.core.verify import stiffness_margin
 
     q, f = ca.SX.sym("q", 7), ca.SX.sym("f", 3)
-    k = np.asarray(robot.stiffness_vector)
-    qk = ca.vertcat(*[q[i] for i in kin.SPRING_JOINTS])
+    k = robot.params.k
+    qk = ca.vertcat(*[q[i] for i in kin.Structure().spring_joints])
     potential = 0.5 * ca.sum1(k * qk**2) - ca.dot(f, kin.forward_kinematics(q, kin.flexible_dh(robot)))
     H = ca.Function("H", [q, f], [ca.hessian(potential, qk)[0]])
     Q, F = rng.normal(size=(5, 7)) * 0.3, rng.normal(size=(5, 3)) * 200

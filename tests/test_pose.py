@@ -117,11 +117,13 @@ def test_joint_limits_select_a_branch(robot):
     assert r.min_pressure_kPa >= free.min_pressure_kPa - 1e-9
 
 
-def test_built_once_per_robot_shape(robot):
+def test_built_once_per_robot_structure(robot):
+    """The robot's numbers are parameters: bounds, stiffness and geometry share one build."""
     other_bounds = dataclasses.replace(robot, pressure_range_kPa=(5.0, 80.0))
     assert build_pose_nlp(robot) is build_pose_nlp(other_bounds)
-    softer = Robot(links=(Link(stiffness_Nm_per_rad=(100.0, 100.0)), Link()))
-    assert build_pose_nlp(softer) is not build_pose_nlp(robot)
+    softer = Robot(links=(Link(stiffness_Nm_per_rad=(100.0, 100.0)), Link(length_m=0.5)))
+    assert build_pose_nlp(softer) is build_pose_nlp(robot)
+    assert build_pose_nlp(robot, max_iter=50) is not build_pose_nlp(robot)
 
 
 def test_softer_link_deflects_more_and_still_verifies(robot):

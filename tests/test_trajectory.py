@@ -136,7 +136,7 @@ def test_hessian_shortcut_and_smoothness_do_not_change_the_answer():
     answers = []
     for exact, w in ((False, 1e-2), (True, 1e-2), (False, 0.0), (False, 10.0)):
         nlp = build_trajectory_nlp(robot, 10, exact_hessian=exact)
-        x, stats, _ = nlp.solve(x0, targets, loads, 1.0, nlp.bounds(robot), w)
+        x, stats, _ = nlp.solve(x0, robot, targets, loads, 1.0, nlp.bounds(robot), w)
         assert stats["success"], stats["return_status"]
         answers.append(unpack(x))
     for Q, p in answers[1:]:

@@ -8,10 +8,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.angles import angle_gap, wrap_angle
+from ..core.results import Result
 from ..model import kinematics as kin
 from ..model.robot import Robot
 from .common import (
-    _M,
     DEFAULT_GAIN_PER_S,
     DIVERGED,
     FIXED_POINT_FAILED,
@@ -86,11 +87,11 @@ def rigid_start(robot: Robot, point_m, near_rad=None):
     branches = [qm for _, qm in kin.rigid_ik(robot, point_m)]
     if not branches or near_rad is None or not np.all(np.isfinite(near_rad)):
         return branches[0] if branches else None
-    return min(branches, key=lambda qm: float(np.max(np.abs(kin.wrap_angle(qm - near_rad)))))
+    return branches[int(np.argmin(angle_gap(branches, near_rad)))]
 
 
 @dataclass(frozen=True)
-class CLIKResult:
+class CLIKResult(Result):
     """One CLIK run over N targets (N = 1 for a pose). Only ``status == "reached"`` is an answer.
 
     Per target, where the run left it (NaN rows after a failure): ``motor_angles_rad`` (N, 3),
@@ -99,8 +100,6 @@ class CLIKResult:
     |target - x_e|, ``motor_history_rad`` (S, 3), ``target_index``.
     """
 
-    status: str
-    message: str
     mode: str
     targets_m: np.ndarray  # (N, 3); load_N (N, 3)
     load_N: np.ndarray
@@ -134,7 +133,8 @@ class _Run:
     def __init__(self, robot, load, opts: CLIKOptions, qm0):
         self.robot, self.load, self.opts = robot, np.asarray(load, float)[0], opts
         self.ev = Evaluator(robot, opts.fixed_point.backend)
-        self.qm, self.qk = np.asarray(qm0, float).copy(), np.zeros(4)
+        self.qm = np.asarray(qm0, float).copy()
+        self.qk = np.zeros(robot.structure.n_springs)
         self.cache, self.t, self.steps, self.fp_iterations = None, 0.0, 0, 0
         self.hist = ([], [], [], [], [])  # time, error, target error, q_m, target index
 
@@ -162,7 +162,8 @@ class _Run:
         A = Ju @ Ju.T
         if not np.all(np.isfinite(A)) or np.linalg.cond(A) > MAX_CONDITION:
             return False
-        qm = self.qm + self.opts.dt_s * (Ju.T @ np.linalg.solve(A, v))[_M]
+        m = list(self.robot.structure.motor_joints)
+        qm = self.qm + self.opts.dt_s * (Ju.T @ np.linalg.solve(A, v))[m]
         if not np.all(np.isfinite(qm)):
             return False
         self.qm = qm
@@ -201,10 +202,11 @@ def _segment(run: _Run, index, start_x, target, duration):
 
 def _result(run: _Run, targets, loads, qm0, rows, status, message, t0) -> CLIKResult:
     n = len(targets)
-    qm, qk, x = np.full((n, 3), np.nan), np.full((n, 4), np.nan), np.full((n, 3), np.nan)
+    ns = run.robot.structure.n_springs
+    qm, qk, x = np.full((n, 3), np.nan), np.full((n, ns), np.nan), np.full((n, 3), np.nan)
     for i, (fp, xi) in enumerate(rows):
         m = fp.motor_angles_rad
-        qm[i] = kin.wrap_angle(m) if run.robot.motor_limits_rad is None else m
+        qm[i] = wrap_angle(m) if run.robot.motor_limits_rad is None else m
         qk[i], x[i] = fp.spring_angles_rad, xi
     h = run.hist
     return CLIKResult(

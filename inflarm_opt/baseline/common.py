@@ -21,7 +21,6 @@ MODES = ("6d", "position")
 DEFAULT_GAIN_PER_S = {"6d": 5.0, "position": 50.0}
 #: A linear system with a larger condition number than this is treated as singular.
 MAX_CONDITION = 1e12
-_M, _K = list(kin.MOTOR_JOINTS), list(kin.SPRING_JOINTS)
 
 
 def _check(ok, name, value, what):
@@ -62,14 +61,14 @@ class Evaluator:
     """Jacobian (6x7) and EE position (3,) of one robot's flexible arm, with call counters."""
 
     def __init__(self, robot: Robot, backend: str = "numpy"):
-        self.k = np.asarray(robot.stiffness_vector, float)
+        self.robot, self.structure = robot, robot.structure
         self.jacobian_evaluations = self.fk_evaluations = 0
         if backend == "casadi":
             from ..core.nlp import symbolic_arm
 
-            arm = symbolic_arm(robot)
-            self._jac = lambda q: np.asarray(arm.jac(q))
-            self._fk = lambda q: np.asarray(arm.fk(q)).ravel()
+            arm, P = symbolic_arm(robot.structure), robot.vector
+            self._jac = lambda q: np.asarray(arm.jac(q, P))
+            self._fk = lambda q: np.asarray(arm.fk(q, P)).ravel()
         else:
             table = kin.flexible_dh(robot)
             self._jac = lambda q: kin.geometric_jacobian(q, table)

@@ -8,11 +8,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.results import Result
 from ..model import kinematics as kin
+from ..model import statics
 from ..model.robot import Robot
 from .common import (
-    _K,
-    _M,
     CONVERGED,
     DIVERGED,
     MAX_CONDITION,
@@ -26,15 +26,13 @@ from .common import (
 
 
 @dataclass(frozen=True)
-class FixedPointResult:
+class FixedPointResult(Result):
     """One fixed point. Only ``status == "converged"`` is an answer.
 
     Angles rad, force N, torques Nm; ``step_rad`` the last change of q_k; ``jacobian`` (6x7)
     the last one built (at a q_k within ``step_rad`` of the answer; not serialized).
     """
 
-    status: str
-    message: str
     iterations: int
     step_rad: float
     motor_angles_rad: np.ndarray
@@ -44,6 +42,7 @@ class FixedPointResult:
     jacobian_evaluations: int
     wall_time_s: float
     jacobian: np.ndarray = field(default=None, repr=False, compare=False)
+    structure: object = field(default=None, repr=False, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -51,10 +50,10 @@ class FixedPointResult:
 
     @property
     def joint_angles_rad(self) -> np.ndarray:
-        return kin.assemble_joints(self.motor_angles_rad, self.spring_angles_rad)
+        return kin.assemble_joints(self.motor_angles_rad, self.spring_angles_rad, self.structure)
 
     def to_dict(self) -> dict:
-        return {**_to_dict(self, ("jacobian",)), "ok": self.ok}
+        return {**_to_dict(self, ("jacobian", "structure")), "ok": self.ok}
 
 
 _MESSAGES = {
@@ -66,17 +65,18 @@ _MESSAGES = {
 
 
 def _iterate(ev: Evaluator, qm, qk, load_of, opts: FixedPointOptions):
-    """q_k <- J_k(q_m, q_k)^T f / k with f = load_of(J) (None: singular).
+    """q_k <- statics.spring_step(q) with f = load_of(q, J) (None: singular).
 
     Returns (status, iterations, step, q_k, f, J).
     """
     step, f, J = math.inf, np.full(3, np.nan), None
     for it in range(1, int(opts.max_iterations) + 1):
-        J = ev.jacobian(kin.assemble_joints(qm, qk))
-        f = load_of(J)
+        q = ev.structure.assemble(qm, qk)
+        J = ev.jacobian(q)
+        f = load_of(q, J)
         if f is None:
             return SINGULAR, it, step, qk, np.full(3, np.nan), J
-        new = J[:3, _K].T @ f / ev.k
+        new = statics.spring_step(ev.robot, q, f, J)
         step, qk = float(np.max(np.abs(new - qk))), new
         if not (np.all(np.isfinite(qk)) and np.max(np.abs(qk)) <= opts.divergence_rad):
             return DIVERGED, it, step, qk, f, J
@@ -91,14 +91,16 @@ def _fixed_point(robot, qm, guess, load_of, opts, ev) -> FixedPointResult:
     ev = ev or Evaluator(robot, opts.backend)
     n0 = ev.jacobian_evaluations
     qm = _finite(qm, (3,), "motor_angles_rad")
-    qk0 = np.zeros(4) if guess is None else _finite(guess, (4,), "spring_guess_rad")
+    ns = ev.structure.n_springs
+    qk0 = np.zeros(ns) if guess is None else _finite(guess, (ns,), "spring_guess_rad")
     status, it, step, qk, f, J = _iterate(ev, qm, qk0, load_of, opts)
     return FixedPointResult(
         status=status, message=_MESSAGES[status].format(it=it, step=step,
                                                         lim=opts.divergence_rad),
         iterations=it, step_rad=step, motor_angles_rad=qm, spring_angles_rad=qk, load_N=f,
-        spring_torques_Nm=ev.k * qk, jacobian_evaluations=ev.jacobian_evaluations - n0,
-        wall_time_s=time.perf_counter() - t0, jacobian=J)
+        spring_torques_Nm=statics.spring_torques(robot, ev.structure.assemble(qm, qk)), jacobian_evaluations=ev.jacobian_evaluations - n0,
+        wall_time_s=time.perf_counter() - t0, jacobian=J,
+        structure=ev.structure)
 
 
 def spring_fixed_point(robot: Robot, motor_angles_rad, load_N, options=None, *,
@@ -114,16 +116,16 @@ def spring_fixed_point(robot: Robot, motor_angles_rad, load_N, options=None, *,
     evaluator : Evaluator, optional, whose counters the run adds to.
     """
     f = _finite(load_N, (3,), "load_N")
-    return _fixed_point(robot, motor_angles_rad, spring_guess_rad, lambda J: f, options,
+    return _fixed_point(robot, motor_angles_rad, spring_guess_rad, lambda q, J: f, options,
                         evaluator)
 
 
-def _load_from(tau_m):
-    def load_of(J):
-        A = J[:3, _M].T  # tau_m = J_m^T f with mu_e = 0: the linear rows only
+def _load_from(robot, tau_m):
+    def load_of(q, J):
+        A = J[:3, list(robot.structure.motor_joints)].T  # tau_m = J_m^T f (mu_e = 0)
         if not np.all(np.isfinite(A)) or np.linalg.cond(A) > MAX_CONDITION:
             return None
-        return np.linalg.solve(A, tau_m)
+        return statics.load_from_motor_torques(robot, q, tau_m, J)
     return load_of
 
 
@@ -136,7 +138,7 @@ def estimate_fixed_point(robot: Robot, motor_angles_rad, motor_torques_Nm, optio
     ``spring_torques_Nm`` = tau_k = k q_k.
     """
     tau = _finite(motor_torques_Nm, (3,), "motor_torques_Nm")
-    return _fixed_point(robot, motor_angles_rad, spring_guess_rad, _load_from(tau), options,
+    return _fixed_point(robot, motor_angles_rad, spring_guess_rad, _load_from(robot, tau), options,
                         evaluator)
 
 

@@ -113,13 +113,7 @@ def table(c: cmp.Comparison) -> str:
 
 
 def _run_kind(task, args) -> cmp.Comparison:
-    s, modes = task.spec, MODE_CHOICES[args.clik_mode]
-    if task.kind == "pose":
-        return cmp.compare_pose(task.robot, s.target_m, s.load_N, s.safety_factor,
-                                clik_options=clik_options(args), modes=modes)
-    if task.kind == "trajectory":
-        return cmp.compare_trajectory_task(task, clik_options=clik_options(args), modes=modes)
-    return cmp.compare_estimate_task(task, fixed_point_options=clik_options(args).fixed_point)
+    return cmp.compare(task, clik_options=clik_options(args), modes=MODE_CHOICES[args.clik_mode])
 
 
 def run(args) -> int:

@@ -18,10 +18,11 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .. import baseline as bl
+from ..core.angles import wrap_angle
+from ..core.errors import TaskError
 from ..core.results import jsonable
 from ..model import kinematics as kin
 from ..model import statics
-from ..model.kinematics import wrap_angle
 from ..model.robot import Robot
 
 #: Per-step arrays left out of the JSON (they are large; the plot uses them in memory).
@@ -117,7 +118,7 @@ def measure(robot: Robot, motor_angles_rad, spring_angles_rad, load_N, targets_m
     for m, k, fi in zip(qm, qk, f):
         row = (np.full(3, np.nan), math.inf, math.inf)  # a missing answer
         if np.all(np.isfinite(m)) and np.all(np.isfinite(k)) and np.all(np.isfinite(fi)):
-            q = kin.assemble_joints(m, k)
+            q = robot.structure.assemble(m, k)
             row = (kin.forward_kinematics(q, table),
                    _max_abs(statics.equilibrium_residual(robot, q, fi)),
                    statics.required_pressure_kPa(robot, statics.link_moments(robot, q),
@@ -357,3 +358,41 @@ def compare_estimate_task(task, *, fixed_point_options=None) -> Comparison:
                             s.pressure_kPa, true_load_N=s.true_load_N,
                             max_condition_number=s.max_condition_number,
                             fixed_point_options=fixed_point_options)
+
+
+
+def compare(task, *, clik_options: bl.CLIKOptions | None = None, modes=("6d",)) -> Comparison:
+    """The NLP against the article's iterative algorithm on a loaded task file.
+
+    Parameters
+    ----------
+    task : Task
+        From :func:`inflarm_opt.load_task`, of kind pose, trajectory or estimate.
+    clik_options : CLIKOptions, optional
+        Settings of the CLIK (pose, trajectory) and of its fixed point (estimate).
+    modes : tuple of str
+        CLIK forms to run, from ("6d", "position").
+
+    Returns
+    -------
+    Comparison
+        ``methods[0]`` is the NLP, the others the baseline runs; ``agreement`` their gaps.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> c = ia.compare(ia.load_task("problems/paper_pose.yaml"))
+    >>> [m.method for m in c.methods]
+    ['NLP (IPOPT)', 'CLIK 6d']
+    """
+    if task.kind == "pose":
+        s = task.spec
+        return compare_pose(task.robot, s.target_m, s.load_N, s.safety_factor,
+                            clik_options=clik_options, modes=modes)
+    if task.kind == "trajectory":
+        return compare_trajectory_task(task, clik_options=clik_options, modes=modes)
+    if task.kind == "estimate":
+        fp = (clik_options or bl.CLIKOptions()).fixed_point
+        return compare_estimate_task(task, fixed_point_options=fp)
+    raise TaskError(f"compare takes pose, trajectory or estimate tasks, got {task.kind!r}",
+                    task.source, "task.kind")

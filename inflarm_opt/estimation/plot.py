@@ -6,9 +6,9 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..core.draw import draw_arm, equal_axes, joint_points, load_arrow
 from ..model import kinematics as kin
 from ..model.robot import Robot
-from ..pose.plot import draw_arm, equal_axes, joint_points, load_arrow
 from .solve import ANSWERED, NOT_CONVERGED, OUTSIDE_VALIDITY, UNOBSERVABLE
 
 AXIS_COLORS = ("tab:blue", "tab:orange", "tab:green")
@@ -108,7 +108,7 @@ def plot_estimate(result, robot: Robot, axes=None):
         axes = (fig.add_subplot(1, 2, 1, projection="3d"), fig.add_subplot(1, 2, 2))
         fig.subplots_adjust(wspace=0.35)
     ax3, axb = axes
-    q0 = kin.assemble_joints(result.motor_angles_rad, np.zeros(4))
+    q0 = kin.assemble_joints(result.motor_angles_rad, np.zeros(robot.structure.n_springs))
     draw_arm(ax3, robot, q0, label="rigid model at q_m", ls="--", color="grey")
     pts = [joint_points(robot, q0), np.zeros((1, 3))]
     if result.status in ANSWERED:

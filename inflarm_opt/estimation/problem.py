@@ -2,14 +2,15 @@
 
 Square form (one reading, exactly as many equations as unknowns)::
 
-    unknowns    x = [f_e (3, N); q_k (4, rad)]
-    parameters  P = [q_m (3, rad); tau_m (3, Nm)]
+    unknowns    x = [f_e (3, N); q_k (n_springs, rad)]
+    parameters  P = [q_m (3, rad); tau_m (3, Nm); the robot's numbers]
     equations   J_m(q)^T f_e - tau_m = 0          (3, the motors' load torques)
-                k q_k - J_k(q)^T f_e = 0          (4, spring equilibrium)
+                k q_k - J_k(q)^T f_e = 0          (one per spring: equilibrium)
     with q = (q_m, q_k) and mu_e = 0 (MODEL.md).
 
 It is solved by CasADi's Newton rootfinder started from the article's fixed point
-(:data:`FIXED_POINT_STEPS` steps, written symbolically so the guess costs one function call).
+(:data:`FIXED_POINT_STEPS` steps of :func:`~inflarm_opt.model.statics.spring_step`, written
+symbolically so the guess costs one function call).
 :func:`mapped` gives the same Functions over n readings (``Function.map``), so a log is a few
 calls, not one Python call per reading.
 
@@ -32,13 +33,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..core.nlp import IPOPT_OPTIONS, symbolic_arm
-from ..model import kinematics as kin
+from ..core.nlp import IPOPT_OPTIONS, symbolic_arm, with_robot
 from ..model import statics
-from ..model.robot import Robot
+from ..model.params import Layout, params_from_vector
+from ..model.robot import Robot, Structure
 
-N_X = 7
-N_PAR = 6
 #: Fixed-point steps of the article's loop used as Newton's initial guess: two steps put the
 #: guess close enough that Newton needs about three iterations (measured, scripts/).
 FIXED_POINT_STEPS = 2
@@ -50,39 +49,52 @@ NEWTON_MAX_ITER = 30
 GUESS_REGULARIZATION_M2 = 1e-9
 
 
-def _columns(J, idx):
-    return ca.horzcat(*[J[:3, i] for i in idx])
+def unknowns(structure: Structure) -> Layout:
+    """Layout of the unknowns x = [f_e; q_k]."""
+    return Layout(("load", 3), ("springs", structure.n_springs))
 
 
-def _residual_expr(robot: Robot, x, par):
-    """g(x; P) (7,) from one Jacobian evaluation (statics.load_torques)."""
-    q = kin.assemble_joints(par[:3], x[3:])
-    J = kin.geometric_jacobian(q, kin.flexible_dh(robot))
-    tau = statics.load_torques(J, x[:3])
-    return ca.vertcat(statics.select(tau, kin.MOTOR_JOINTS) - par[3:],
-                      statics.spring_torques(robot, q) - statics.select(tau, kin.SPRING_JOINTS))
+def layout(structure: Structure) -> Layout:
+    """Layout of the parameters P = [q_m; tau_m; robot]."""
+    return with_robot(structure, ("motor", structure.n_motors), ("torques", structure.n_motors))
 
 
-def _fixed_point_expr(robot: Robot, par, steps: int):
-    """The article's loop (Fig. 5) unrolled: q_k = 0; f = J_m^-T tau_m; q_k = J_k^T f / k."""
-    k = np.asarray(robot.stiffness_vector)
-    qk = ca.SX.zeros(4)
-    f = ca.SX.zeros(3)
+def n_unknowns(structure: Structure) -> int:
+    return unknowns(structure).size
+
+
+def _residual_expr(structure, x, par):
+    """g(x; P) from one Jacobian evaluation: motor-torque and equilibrium residuals."""
+    xb, pb = unknowns(structure).unpack(x), layout(structure).unpack(par)
+    arm = params_from_vector(structure, pb["robot"])
+    q = structure.assemble(pb["motor"], xb["springs"])
+    J = statics.jacobian(arm, q)
+    f = xb["load"]
+    return ca.vertcat(statics.motor_torque_residual(arm, q, f, pb["torques"], J),
+                      statics.equilibrium_residual(arm, q, f, J))
+
+
+def _fixed_point_expr(structure, par, steps: int):
+    """The article's loop (Fig. 5) unrolled: q_k = 0; f from tau_m; q_k = spring_step."""
+    pb = layout(structure).unpack(par)
+    arm = params_from_vector(structure, pb["robot"])
+    qk, f = ca.SX.zeros(structure.n_springs), ca.SX.zeros(3)
     for _ in range(steps):
-        J = kin.geometric_jacobian(kin.assemble_joints(par[:3], qk), kin.flexible_dh(robot))
-        A = _columns(J, kin.MOTOR_JOINTS).T  # tau_m = A f
-        f = ca.solve(ca.mtimes(A.T, A) + GUESS_REGULARIZATION_M2 * ca.SX.eye(3),
-                     ca.mtimes(A.T, par[3:]))
-        qk = ca.mtimes(_columns(J, kin.SPRING_JOINTS).T, f) / k
+        q = structure.assemble(pb["motor"], qk)
+        J = statics.jacobian(arm, q)
+        f = statics.load_from_motor_torques(arm, q, pb["torques"], J, GUESS_REGULARIZATION_M2)
+        qk = statics.spring_step(arm, q, f, J)
     return ca.vertcat(f, qk)
 
 
-def _sensitivity_expr(robot: Robot, x, qm):
+def _sensitivity_expr(structure, x, qm, P):
     """(dtau_m/df_e, dtau_m/dq_m) along the equilibrium manifold (implicit function theorem)."""
-    f, qk = x[:3], x[3:]
-    q = kin.assemble_joints(qm, qk)
-    tau = statics.motor_load_torques(robot, q, f)
-    eq = statics.equilibrium_residual(robot, q, f)
+    xb = unknowns(structure).unpack(x)
+    f, qk = xb["load"], xb["springs"]
+    arm = params_from_vector(structure, P)
+    q = structure.assemble(qm, qk)
+    tau = statics.motor_load_torques(arm, q, f)
+    eq = statics.equilibrium_residual(arm, q, f)
     solve = ca.solve(ca.jacobian(eq, qk), ca.horzcat(ca.jacobian(eq, f), ca.jacobian(eq, qm)))
     dqk_df, dqk_dqm = solve[:, :3], solve[:, 3:]
     t_qk = ca.jacobian(tau, qk)
@@ -92,16 +104,16 @@ def _sensitivity_expr(robot: Robot, x, qm):
 
 @dataclass(frozen=True)
 class EstimationProblem:
-    """The built square problem of one robot shape (all CasADi SX Functions, one reading).
+    """The built square problem of one robot structure (CasADi SX Functions, one reading).
 
-    residual(x, P) -> g (7); guess(P) -> x0 (7); newton(x0, P) -> x (7);
-    solve(P) -> x (7): guess, then Newton;
-    check(x, q_m) -> (equilibrium residual (4), motor torques J_m^T f_e (3)) from the shared
-    :func:`~inflarm_opt.nlp.common.symbolic_arm`, not from ``residual`` (``verify="casadi"``);
-    sensitivity(x, q_m) -> (dtau_m/df_e, dtau_m/dq_m) (3x3 each) along the equilibrium.
+    residual(x, P) -> g; guess(P) -> x0; newton(x0, P) -> x; solve(P) -> x: guess, then Newton;
+    check(x, q_m, robot) -> (equilibrium residual, motor torques J_m^T f_e) from the shared
+    :func:`~inflarm_opt.core.nlp.symbolic_arm`, not from ``residual`` (``verify="casadi"``);
+    sensitivity(x, q_m, robot) -> (dtau_m/df_e, dtau_m/dq_m) along the equilibrium.
+    P is :func:`layout`'s [q_m; tau_m; robot].
     """
 
-    shape: Robot
+    structure: Structure
     residual: ca.Function
     guess: ca.Function
     newton: ca.Function
@@ -109,29 +121,40 @@ class EstimationProblem:
     check: ca.Function
     sensitivity: ca.Function
 
+    def parameters(self, robot: Robot, motor_angles_rad, motor_torques_Nm) -> np.ndarray:
+        """P columns (size, N) for N readings (N, 3) of ``robot``."""
+        qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
+        tau = np.atleast_2d(np.asarray(motor_torques_Nm, float))
+        R = np.repeat(robot.vector[None, :], qm.shape[0], axis=0)
+        return np.hstack([qm, tau, R]).T
 
-@functools.lru_cache(maxsize=16)
-def _build(shape: Robot) -> EstimationProblem:
-    arm = symbolic_arm(shape)
-    x, par, qm = ca.SX.sym("x", N_X), ca.SX.sym("par", N_PAR), ca.SX.sym("qm", 3)
-    residual = ca.Function("estimation_residual", [x, par], [ca.cse(_residual_expr(shape, x, par))])
+
+@functools.lru_cache(maxsize=8)
+def _build(structure: Structure) -> EstimationProblem:
+    arm = symbolic_arm(structure)
+    nx, lay = n_unknowns(structure), layout(structure)
+    x, par = ca.SX.sym("x", nx), ca.SX.sym("par", lay.size)
+    qm, P = ca.SX.sym("qm", structure.n_motors), ca.SX.sym("robot", structure.parameters.size)
+    residual = ca.Function("estimation_residual", [x, par],
+                           [ca.cse(_residual_expr(structure, x, par))])
     guess = ca.Function("estimation_guess", [par],
-                        [ca.cse(_fixed_point_expr(shape, par, FIXED_POINT_STEPS))])
+                        [ca.cse(_fixed_point_expr(structure, par, FIXED_POINT_STEPS))])
     newton = ca.rootfinder("estimation_newton", "newton", residual,
                            {"abstol": NEWTON_ABSTOL_NM, "max_iter": NEWTON_MAX_ITER,
                             "error_on_fail": False, "show_eval_warnings": False})
     solve = ca.Function("estimate", [par], [newton(guess(par), par)])
-    q = kin.assemble_joints(qm, x[3:])
-    check = ca.Function("estimation_check", [x, qm],
-                        [arm.residual(q, x[:3]), arm.motor_torques(q, x[:3])])
-    sensitivity = ca.Function("estimation_sensitivity", [x, qm],
-                              list(_sensitivity_expr(shape, x, qm)))
-    return EstimationProblem(shape, residual, guess, newton, solve, check, sensitivity)
+    xb = unknowns(structure).unpack(x)
+    q = structure.assemble(qm, xb["springs"])
+    check = ca.Function("estimation_check", [x, qm, P],
+                        [arm.residual(q, xb["load"], P), arm.motor_torques(q, xb["load"], P)])
+    sensitivity = ca.Function("estimation_sensitivity", [x, qm, P],
+                              list(_sensitivity_expr(structure, x, qm, P)))
+    return EstimationProblem(structure, residual, guess, newton, solve, check, sensitivity)
 
 
 def build_estimation(robot: Robot) -> EstimationProblem:
-    """The square estimation problem for ``robot``'s geometry and stiffness, built once."""
-    return _build(robot.shape())
+    """The square estimation problem for ``robot``'s structure, built once."""
+    return _build(robot.structure)
 
 
 @functools.lru_cache(maxsize=64)
@@ -185,39 +208,46 @@ def chunk_sizes(n: int, chunk: int = 1024) -> list[int]:
 class SharedLoadNLP:
     """The least-squares NLP for n readings sharing one load (see the module docstring).
 
-    x = [f_e (3); q_k of reading 1 (4); ...]; p = [q_m (3n, column-major); tau_m (3n);
-    w (3); f_0 (3); w_0 (3)]; g = the 4n equilibrium residuals (= 0).
+    x = [f_e (3); q_k of reading 1; ...]; p = [q_m (3n, column-major); tau_m (3n);
+    w (3); f_0 (3); w_0 (3); robot]; g = the equilibrium residuals of every reading (= 0).
     """
 
     solver: ca.Function
     n: int
+    structure: Structure
 
-    def solve(self, x0, motor_angles_rad, motor_torques_Nm, weights, prior_N, prior_weights):
-        """Run IPOPT; arrays are (n, 3). Returns (x (3 + 4n,), stats dict, objective)."""
+    def solve(self, x0, robot, motor_angles_rad, motor_torques_Nm, weights, prior_N,
+              prior_weights):
+        """Run IPOPT; arrays are (n, 3). Returns (x (3 + n_springs n,), stats, objective)."""
         par = np.concatenate([np.ravel(motor_angles_rad), np.ravel(motor_torques_Nm),
-                              weights, prior_N, prior_weights])
-        zeros = np.zeros(4 * self.n)
+                              weights, prior_N, prior_weights, robot.vector])
+        zeros = np.zeros(self.structure.n_springs * self.n)
         sol = self.solver(x0=x0, p=par, lbg=zeros, ubg=zeros)
         return np.asarray(sol["x"]).ravel(), self.solver.stats(), float(sol["f"])
 
 
 @functools.lru_cache(maxsize=8)
-def _build_shared(shape: Robot, n: int) -> SharedLoadNLP:
-    arm = symbolic_arm(shape)
+def _build_shared(structure: Structure, n: int) -> SharedLoadNLP:
+    arm = symbolic_arm(structure)
+    nm, ns, npar = structure.n_motors, structure.n_springs, structure.parameters.size
     qm, qk, f, tau, w = (ca.SX.sym(s, m) for s, m in
-                         (("qm", 3), ("qk", 4), ("f", 3), ("tau", 3), ("w", 3)))
-    q = kin.assemble_joints(qm, qk)
-    one = ca.Function("ls_reading", [qm, qk, f, tau, w],
-                      [w * (arm.motor_torques(q, f) - tau), arm.residual(q, f)])
-    F, QK = ca.MX.sym("f", 3), ca.MX.sym("qk", 4, n)
-    QM, TAU = ca.MX.sym("qm", 3, n), ca.MX.sym("tau", 3, n)
-    W, F0, W0 = ca.MX.sym("w", 3), ca.MX.sym("f0", 3), ca.MX.sym("w0", 3)
-    R, E = one.map(n, "serial")(QM, QK, ca.repmat(F, 1, n), TAU, ca.repmat(W, 1, n))
-    nlp = {"x": ca.vertcat(F, ca.vec(QK)), "p": ca.vertcat(ca.vec(QM), ca.vec(TAU), W, F0, W0),
+                         (("qm", nm), ("qk", ns), ("f", 3), ("tau", nm), ("w", nm)))
+    P = ca.SX.sym("robot", npar)
+    q = structure.assemble(qm, qk)
+    one = ca.Function("ls_reading", [qm, qk, f, tau, w, P],
+                      [w * (arm.motor_torques(q, f, P) - tau), arm.residual(q, f, P)])
+    F, QK = ca.MX.sym("f", 3), ca.MX.sym("qk", ns, n)
+    QM, TAU = ca.MX.sym("qm", nm, n), ca.MX.sym("tau", nm, n)
+    W, F0, W0 = ca.MX.sym("w", nm), ca.MX.sym("f0", 3), ca.MX.sym("w0", 3)
+    RP = ca.MX.sym("robot", npar)
+    R, E = one.map(n, "serial")(QM, QK, ca.repmat(F, 1, n), TAU, ca.repmat(W, 1, n),
+                                ca.repmat(RP, 1, n))
+    nlp = {"x": ca.vertcat(F, ca.vec(QK)),
+           "p": ca.vertcat(ca.vec(QM), ca.vec(TAU), W, F0, W0, RP),
            "f": ca.sumsqr(R) + ca.sumsqr(W0 * (F - F0)), "g": ca.vec(E)}
-    return SharedLoadNLP(ca.nlpsol("shared_load", "ipopt", nlp, IPOPT_OPTIONS), n)
+    return SharedLoadNLP(ca.nlpsol("shared_load", "ipopt", nlp, IPOPT_OPTIONS), n, structure)
 
 
 def build_shared_load(robot: Robot, n: int) -> SharedLoadNLP:
     """The least-squares NLP for ``n`` readings of ``robot`` sharing one load, built once."""
-    return _build_shared(robot.shape(), int(n))
+    return _build_shared(robot.structure, int(n))

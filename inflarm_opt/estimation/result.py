@@ -9,13 +9,15 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..core import results as R
+from ..core.results import Result
+from ..core.status import ANSWERED, Status
 
-SOLVED, NOT_CONVERGED = R.SOLVED, R.NOT_CONVERGED
-UNOBSERVABLE = "unobservable"
-OUTSIDE_VALIDITY = "outside_validity"
+SOLVED, NOT_CONVERGED = Status.SOLVED, Status.NOT_CONVERGED
+UNOBSERVABLE = Status.UNOBSERVABLE
+OUTSIDE_VALIDITY = Status.OUTSIDE_VALIDITY
+UNSTABLE = Status.UNSTABLE
 #: Every status of a reading; the first two carry numbers.
-ESTIMATE_STATUSES = (SOLVED, OUTSIDE_VALIDITY, UNOBSERVABLE, NOT_CONVERGED)
-ANSWERED = (SOLVED, OUTSIDE_VALIDITY)
+ESTIMATE_STATUSES = (SOLVED, OUTSIDE_VALIDITY, UNOBSERVABLE, UNSTABLE, NOT_CONVERGED)
 MAX_CONDITION_NUMBER = 100.0
 
 
@@ -50,6 +52,7 @@ class EstimateBatch:
     within_validity: np.ndarray
     torque_residual_Nm: np.ndarray
     equilibrium_residual_Nm: np.ndarray
+    stiffness_margin_Nm_per_rad: np.ndarray
 
     def __len__(self) -> int:
         return len(self.status)
@@ -74,6 +77,10 @@ def _message(r: dict, limit: float) -> str:
     if s == UNOBSERVABLE:
         return (f"condition number {r['condition_number']:.3g} > {limit:g}: the motor torques"
                 " do not determine the load here (arm nearly stretched or EE near the yaw axis)")
+    if s == UNSTABLE:
+        return ("the only equilibria found that explain the reading are unstable (smallest"
+                f" stiffness eigenvalue {r['stiffness_margin_Nm_per_rad']:.3g} Nm/rad): the arm"
+                " could not rest there, so no load is reported")
     if s == NOT_CONVERGED:
         return (f"Newton found no verified root (residuals {r['torque_residual_Nm']:.2g},"
                 f" {r['equilibrium_residual_Nm']:.2g} Nm)")
@@ -85,12 +92,10 @@ def _message(r: dict, limit: float) -> str:
 
 
 @dataclass(frozen=True)
-class EstimateResult:
+class EstimateResult(Result):
     """One reading's estimate. Only "solved" and "outside_validity" carry numbers (NaN
     otherwise). Angles rad, positions m, forces N, torques and moments Nm, pressures kPa."""
 
-    status: str
-    message: str
     motor_angles_rad: np.ndarray
     motor_torques_Nm: np.ndarray
     pressure_kPa: float
@@ -109,13 +114,10 @@ class EstimateResult:
     within_validity: bool
     torque_residual_Nm: float
     equilibrium_residual_Nm: float
+    stiffness_margin_Nm_per_rad: float
     time_s: float | None = None
     true_load_N: np.ndarray | None = None
     solver: R.SolverInfo | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.status == SOLVED
 
     @property
     def ee_deflection_m(self) -> float:
@@ -146,22 +148,16 @@ def reading_result(batch: EstimateBatch, i: int, limit=MAX_CONDITION_NUMBER, **e
 # ----------------------------------------------------------------------------- logs
 
 @dataclass(frozen=True)
-class EstimateLogResult:
+class EstimateLogResult(Result):
     """Estimates along a log. ``status`` is "solved" when at least one reading is solved, else
     the most frequent reading status; each reading has its own (see :attr:`readings`)."""
 
-    status: str
-    message: str
     times_s: np.ndarray
     estimates: EstimateBatch
     max_condition_number: float
     verification: str
     solver: R.SolverInfo
     true_load_N: np.ndarray | None = None
-
-    @property
-    def ok(self) -> bool:
-        return self.status == SOLVED
 
     def reading(self, i: int) -> EstimateResult:
         truth = None if self.true_load_N is None else self.true_load_N[i]

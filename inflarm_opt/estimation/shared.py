@@ -13,6 +13,8 @@ import numpy as np
 
 from ..core import results as R
 from ..core.errors import TaskError
+from ..core.nlp import tile_robot
+from ..core.results import Result
 from ..model.robot import Robot
 from . import problem as nlp
 from .solve import (
@@ -22,6 +24,7 @@ from .solve import (
     OUTSIDE_VALIDITY,
     SOLVED,
     UNOBSERVABLE,
+    UNSTABLE,
     EstimateBatch,
     _as_readings,
     _assemble,
@@ -34,7 +37,7 @@ from .solve import (
 
 
 @dataclass(frozen=True)
-class SharedLoadResult:
+class SharedLoadResult(Result):
     """One load shared by n readings, by weighted least squares (:mod:`..nlp.estimation`).
 
     ``load_std_N``: linearized standard deviation, from (M^T M)^-1 with M the stacked weighted
@@ -44,8 +47,6 @@ class SharedLoadResult:
     shared load (their ``torque_residual_Nm`` is the misfit, not a solver error).
     """
 
-    status: str
-    message: str
     load_N: np.ndarray
     load_std_N: np.ndarray
     condition_number: float
@@ -54,10 +55,6 @@ class SharedLoadResult:
     gradient_norm: float
     estimates: EstimateBatch
     solver: R.SolverInfo
-
-    @property
-    def ok(self) -> bool:
-        return self.status == SOLVED
 
     def to_dict(self) -> dict:
         out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
@@ -74,10 +71,10 @@ def _shared_guess(robot, qm, tau, p, prior):
     return np.concatenate([f, np.where(a[:, None], batch.spring_angles_rad, 0.0).ravel()])
 
 
-def _shared_checks(problem, qm, X, w, w0, prior, r_tau):
+def _shared_checks(problem, robot, qm, X, w, w0, prior, r_tau):
     """Reduced gradient (and its scale), cond of the data and load std of a shared load."""
     n, f = qm.shape[0], X[:3, 0]
-    S = _matrices(nlp.evaluate_batch(problem.sensitivity, X, qm.T)[0], n)
+    S = _matrices(nlp.evaluate_batch(problem.sensitivity, X, qm.T, tile_robot(robot, n))[0], n)
     terms = np.einsum("nji,nj->ni", S, w**2 * r_tau)
     gnorm = float(np.max(np.abs(terms.sum(axis=0) + w0**2 * (f - prior))))
     scale = float(np.max(np.abs(terms).sum(axis=0))) + float(np.max(np.abs(w0**2 * f)))
@@ -116,13 +113,15 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     t0 = time.perf_counter()
     problem, ls = nlp.build_estimation(robot), nlp.build_shared_load(robot, n)
     t1 = time.perf_counter()
-    x, stats, obj = ls.solve(_shared_guess(robot, qm, tau, p, prior), qm, tau, w, prior, w0)
-    X = np.vstack([np.repeat(x[:3, None], n, axis=1), x[3:].reshape(n, 4).T])
+    x, stats, obj = ls.solve(_shared_guess(robot, qm, tau, p, prior), robot, qm, tau, w, prior,
+                             w0)
+    ns = robot.structure.n_springs
+    X = np.vstack([np.repeat(x[:3, None], n, axis=1), x[3:].reshape(n, ns).T])
     ev = _evaluate(problem, robot, qm, tau, X, "numpy", math.inf)
     batch = _assemble(problem, robot, qm, tau, p, X, ev, math.inf, None)
-    gnorm, scale, cond, std = _shared_checks(problem, qm, X, w, w0, prior, ev["r_tau"])
+    gnorm, scale, cond, std = _shared_checks(problem, robot, qm, X, w, w0, prior, ev["r_tau"])
     # accepted on our own checks: IPOPT often stops on "search direction too small" at 1e-12
-    converged = bool(np.all(ev["conv"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
+    converged = bool(np.all(ev["eq"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
     dof = max(3 * n - 3 + int(np.count_nonzero(w0)), 1)
     status, msg = _shared_status(converged, cond, max_condition_number, bool(np.any(w0 > 0)),
                                  batch, stats, gnorm)
@@ -141,6 +140,11 @@ def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm):
     if not converged:
         return NOT_CONVERGED, (f"IPOPT: {stats.get('return_status')}, reduced gradient"
                                f" {gnorm:.2g}, {counts[NOT_CONVERGED]} readings unverified")
+    if counts[UNSTABLE] or counts[NOT_CONVERGED]:
+        worst = float(np.nanmin(batch.stiffness_margin_Nm_per_rad))
+        return UNSTABLE, (f"{counts[UNSTABLE] + counts[NOT_CONVERGED]} of {len(batch)} readings"
+                          " sit at unstable (or folded) equilibria under the shared load"
+                          f" (smallest stiffness eigenvalue {worst:.3g} Nm/rad)")
     if counts[OUTSIDE_VALIDITY]:
         return OUTSIDE_VALIDITY, f"{counts[OUTSIDE_VALIDITY]} of {len(batch)} readings exceed M_w"
     data = "" if cond <= limit else \

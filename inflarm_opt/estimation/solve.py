@@ -13,6 +13,10 @@ Each reading gets one status:
 * ``unobservable``: the 3x3 matrix A = J_m(q)^T that maps f_e to tau_m has a condition number
   above ``max_condition_number``. Load, spring angles and everything derived from them are NaN
   (JSON null); the condition number and the rigid EE position are kept.
+* ``unstable``: observable, and Newton found equilibria that explain the reading, but only
+  unstable ones (the springs' stiffness under load has a negative eigenvalue): the arm cannot
+  rest there, so no load is reported. In a log the reading is first restarted from the nearest
+  answered one. Answers are also refused when a spring is bent beyond +-90 deg.
 * ``not_converged``: observable, but Newton (in a log also restarted from the nearest answered
   reading) found no verified root. Estimates are NaN.
 
@@ -30,10 +34,12 @@ import numpy as np
 
 from ..core import results as R
 from ..core.errors import TaskError
-from ..core.verify import ATOL_EQUILIBRIUM_NM
+from ..core.nlp import tile_robot
+from ..core.status import Status
+from ..core.verify import ATOL_BOUND, ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM, verify_equilibria
 from ..model import kinematics as kin
 from ..model import statics
-from ..model.robot import Robot
+from ..model.robot import SPRING_LIMIT_RAD, Robot
 from . import problem as nlp
 from .result import (
     ANSWERED,
@@ -43,6 +49,7 @@ from .result import (
     OUTSIDE_VALIDITY,
     SOLVED,
     UNOBSERVABLE,
+    UNSTABLE,
     EstimateBatch,
     EstimateLogResult,
     EstimateResult,
@@ -51,11 +58,10 @@ from .result import (
 )
 
 __all__ = ["ANSWERED", "ESTIMATE_STATUSES", "MAX_CONDITION_NUMBER", "NOT_CONVERGED",
-           "OUTSIDE_VALIDITY", "SOLVED", "UNOBSERVABLE", "VERIFY_MODES", "EstimateBatch",
+           "OUTSIDE_VALIDITY", "SOLVED", "UNOBSERVABLE", "UNSTABLE", "VERIFY_MODES", "EstimateBatch",
            "EstimateLogResult", "EstimateResult", "NoiseModel", "estimate", "estimate_batch",
            "estimate_log", "reading_result"]
 
-ATOL_TORQUE_NM = 1e-9
 #: "numpy": every reading re-evaluated with statics.py in numpy (batched, the default);
 #: "casadi": the same statics functions compiled by nlp.common.symbolic_arm, over the batch.
 VERIFY_MODES = ("numpy", "casadi")
@@ -96,49 +102,58 @@ def _condition(A):
 
 
 def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
-    """Model quantities (numpy, batched), residuals, condition numbers and a 'converged' mask
-    of the iterates X (7, N)."""
+    """Model quantities (numpy, batched), residuals, condition numbers, stability and masks of
+    the iterates X (n_unknowns, N): ``eq`` (an equilibrium that explains the torques) and
+    ``conv`` (an admissible answer: also stable, every spring within +-90 deg)."""
+    st = robot.structure
     finite = np.all(np.isfinite(X), axis=0)
     Xc = np.where(finite, X, 0.0)
-    q, f, table = kin.assemble_joints(qm, Xc[3:].T), Xc[:3].T, kin.flexible_dh(robot)
-    J = kin.geometric_jacobian(q, table)
-    if verify == "numpy":  # statics.py on the answer: J_m^T f - tau_m and k q_k - J_k^T f
-        t = statics.load_torques(J, f)
-        r_tau = t[:, list(kin.MOTOR_JOINTS)] - tau
-        r_eq = statics.spring_torques(robot, q) - t[:, list(kin.SPRING_JOINTS)]
-    else:
-        eq, tau_model = nlp.evaluate_batch(problem.check, Xc, qm.T)
+    q, f = st.assemble(qm, Xc[3:].T), Xc[:3].T
+    J = statics.jacobian(robot, q)
+    if verify == "numpy":  # the model in numpy on the answer: the shared verification
+        ver = verify_equilibria(robot, q, f, motor_torques_Nm=tau, check_motor_limits=False)
+        res = np.array([[v.torque_residual_Nm, v.equilibrium_residual_Nm] for v in ver])
+        margin = np.array([v.stiffness_margin_Nm_per_rad for v in ver])
+        r_tau = statics.motor_torque_residual(robot, q, f, tau, J)
+    else:  # the same statics, compiled by core.nlp.symbolic_arm, over the batch
+        eq, tau_model = nlp.evaluate_batch(problem.check, Xc, qm.T, tile_robot(robot, len(qm)))
         r_tau, r_eq = tau_model.T - tau, eq.T
-    res = np.column_stack([np.max(np.abs(r_tau), axis=1), np.max(np.abs(r_eq), axis=1)])
+        res = np.column_stack([np.max(np.abs(r_tau), axis=1), np.max(np.abs(r_eq), axis=1)])
+        margin = statics.stability_margin(robot, q, f)
     res[~finite] = np.inf
-    conv = (res[:, 0] <= torque_atol) & (res[:, 1] <= ATOL_EQUILIBRIUM_NM)
-    if not conv.all():  # no solution: the condition number of the rigid arm (q_k = 0)
-        J[~conv] = kin.geometric_jacobian(kin.assemble_joints(qm[~conv], np.zeros(4)), table)
-    return {"ee": kin.forward_kinematics(q, table),
+    bent = np.max(np.abs(Xc[3:]), axis=0) > SPRING_LIMIT_RAD + ATOL_BOUND
+    eq = finite & (res[:, 0] <= torque_atol) & (res[:, 1] <= ATOL_EQUILIBRIUM_NM)
+    conv = eq & ~bent & (margin > 0)
+    if not conv.all():  # no answer: the condition number of the rigid arm (q_k = 0)
+        J[~conv] = statics.jacobian(robot, st.assemble(qm[~conv], np.zeros(st.n_springs)))
+    return {"ee": statics.ee_position(robot, q),
             "rigid": kin.forward_kinematics(qm, kin.rigid_dh(robot)),
-            "moments": statics.link_moments(robot, q), "res": res, "conv": conv,
-            "cond": _condition(np.swapaxes(J[:, :3, list(kin.MOTOR_JOINTS)], 1, 2)),
+            "moments": statics.link_moments(robot, q), "res": res, "conv": conv, "eq": eq,
+            "unstable": eq & ~bent & ~(margin > 0), "margin": np.where(finite, margin, np.nan),
+            "cond": _condition(np.swapaxes(J[:, :3, list(st.motor_joints)], 1, 2)),
             "r_tau": r_tau}
 
 
-def _retry(problem, qm, tau, X, conv):
-    """Restart unconverged readings from the nearest earlier (else later) converged one."""
+def _retry(problem, robot, qm, tau, X, conv):
+    """Restart readings without an admissible answer from the nearest earlier (else later)
+    answered reading."""
     bad = np.flatnonzero(~conv)
     good = np.flatnonzero(conv)
     if not bad.size or not good.size:
         return None
     pos = np.clip(np.searchsorted(good, bad) - 1, 0, good.size - 1)
     x0 = X[:, good[pos]]
-    (Xb,) = nlp.evaluate_batch(problem.newton, x0, np.hstack([qm[bad], tau[bad]]).T)
+    (Xb,) = nlp.evaluate_batch(problem.newton, x0, problem.parameters(robot, qm[bad], tau[bad]))
     return bad, Xb
 
 
-def _load_std(problem, qm, X, noise: NoiseModel, mask):
+def _load_std(problem, robot, qm, X, noise: NoiseModel, mask):
     std = np.full((qm.shape[0], 3), np.nan)
     idx = np.flatnonzero(mask)
     if noise is None or not idx.size:
         return std
-    S, T = nlp.evaluate_batch(problem.sensitivity, X[:, idx], qm[idx].T)
+    S, T = nlp.evaluate_batch(problem.sensitivity, X[:, idx], qm[idx].T,
+                              tile_robot(robot, idx.size))
     S, T = _matrices(S, idx.size), _matrices(T, idx.size)
     C = noise.torque_sigma_Nm**2 * np.eye(3) + noise.angle_sigma_rad**2 * T @ T.transpose(0, 2, 1)
     Si = np.linalg.inv(S)
@@ -152,21 +167,25 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise) -> EstimateBatch:
     mw = statics.wrinkling_moments(robot, p).T
     margin = np.min(mw - moments, axis=1)
     valid = margin >= 0
-    status = np.select([~observable, ~ev["conv"], ~valid], [UNOBSERVABLE, NOT_CONVERGED,
-                       OUTSIDE_VALIDITY], SOLVED).astype(object)
+    status = np.select([~observable, ev["unstable"], ~ev["conv"], ~valid],
+                       [UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, OUTSIDE_VALIDITY],
+                       SOLVED).astype(object)
+    status = np.array([Status(v) for v in status], dtype=object)
     ans = np.isin(status, ANSWERED)
     blank = np.where(ans[:, None], 1.0, np.nan)
     qk = X[3:].T * blank
     pmin = statics.required_pressure_kPa(robot, moments)
     return EstimateBatch(
         status=status, motor_angles_rad=qm, motor_torques_Nm=tau, pressure_kPa=p,
-        load_N=X[:3].T * blank, load_std_N=_load_std(problem, qm, X, noise, ans),
-        spring_angles_rad=qk, spring_torques_Nm=qk * np.asarray(robot.stiffness_vector),
+        load_N=X[:3].T * blank, load_std_N=_load_std(problem, robot, qm, X, noise, ans),
+        spring_angles_rad=qk,
+        spring_torques_Nm=statics.spring_torques(robot, robot.structure.assemble(qm, qk)),
         ee_position_m=ev["ee"] * blank, rigid_ee_position_m=ev["rigid"],
         link_moments_Nm=moments * blank, wrinkling_moments_Nm=mw,
         wrinkling_margin_Nm=margin * blank[:, 0], min_pressure_kPa=pmin * blank[:, 0],
         observable=observable, condition_number=ev["cond"], within_validity=valid & ans,
-        torque_residual_Nm=ev["res"][:, 0], equilibrium_residual_Nm=ev["res"][:, 1])
+        torque_residual_Nm=ev["res"][:, 0], equilibrium_residual_Nm=ev["res"][:, 1],
+        stiffness_margin_Nm_per_rad=ev["margin"])
 
 
 def _progress(n, enabled):
@@ -180,19 +199,20 @@ def _progress(n, enabled):
 def _solve_all(problem, robot, qm, tau, verify, progress):
     """Newton over the readings in chunks of CHUNK, then one restart pass for failures."""
     n = qm.shape[0]
-    X = np.empty((nlp.N_X, n))
+    X = np.empty((nlp.n_unknowns(robot.structure), n))
     evs = []
     bar = _progress(n, progress)
     for start in range(0, n, CHUNK):
         sl = slice(start, min(start + CHUNK, n))
-        (X[:, sl],) = nlp.evaluate_batch(problem.solve, np.hstack([qm[sl], tau[sl]]).T)
+        (X[:, sl],) = nlp.evaluate_batch(problem.solve,
+                                         problem.parameters(robot, qm[sl], tau[sl]))
         evs.append(_evaluate(problem, robot, qm[sl], tau[sl], X[:, sl], verify, ATOL_TORQUE_NM))
         if bar is not None:
             bar.update(sl.stop - sl.start)
     if bar is not None:
         bar.close()
     ev = {k: np.concatenate([e[k] for e in evs]) for k in evs[0]}
-    retry = _retry(problem, qm, tau, X, ev["conv"])
+    retry = _retry(problem, robot, qm, tau, X, ev["conv"])
     if retry is not None:
         bad, Xb = retry
         evb = _evaluate(problem, robot, qm[bad], tau[bad], Xb, verify, ATOL_TORQUE_NM)

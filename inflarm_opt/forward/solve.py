@@ -71,7 +71,7 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> S
     >>> import inflarm_opt as ia
     >>> sim = ia.simulate(ia.Robot(), [0.5, 0.3, 1.2], [0, 10, -15])
     >>> sim.status, sim.ee_position_m.round(3).tolist()
-    ('solved', [0.612, 0.36, 0.434])
+    ('solved', [0.577, 0.376, 0.725])
     """
     st = robot.structure
     qm = np.asarray(motor_angles_rad, float).ravel()

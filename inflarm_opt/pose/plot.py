@@ -1,44 +1,13 @@
-"""Pose figures: the arm in 3D, and the shared helpers to draw it."""
+"""Pose figures: the arm in 3D, rigid against compensated, with and without the load."""
 
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..core.draw import draw_arm, equal_axes, joint_points, load_arrow
 from ..model import kinematics as kin
 from ..model.robot import Robot
-
-
-def joint_points(robot: Robot, q) -> np.ndarray:
-    """Origins of the flexible arm's frames (8, 3): base, joints, hinges, EE."""
-    return np.array([T[:3, 3] for T in kin.frames(np.asarray(q, float), kin.flexible_dh(robot))])
-
-
-def draw_arm(ax, robot: Robot, q, label=None, **style):
-    """Draw one configuration of the 7-joint arm on a 3D axis; returns the line."""
-    pts = joint_points(robot, q)
-    (line,) = ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], marker="o", ms=3, label=label, **style)
-    return line
-
-
-def equal_axes(ax, pts):
-    c = (pts.max(0) + pts.min(0)) / 2
-    r = max((pts.max(0) - pts.min(0)).max() / 2, 0.1)
-    ax.set_xlim(c[0] - r, c[0] + r)
-    ax.set_ylim(c[1] - r, c[1] + r)
-    ax.set_zlim(c[2] - r, c[2] + r)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
-
-
-def load_arrow(ax, at, load, scale):
-    f = np.asarray(load, float)
-    n = np.linalg.norm(f)
-    if n > 0:
-        d = f / n * scale
-        ax.quiver(at[0], at[1], at[2], d[0], d[1], d[2], color="crimson",
-                  label=f"load {n:.1f} N")
 
 
 def plot_pose(result, robot: Robot, axes=None):
@@ -52,7 +21,7 @@ def plot_pose(result, robot: Robot, axes=None):
         axes = (fig.add_subplot(1, 2, 1, projection="3d"), fig.add_subplot(1, 2, 2, projection="3d"))
     fig = axes[0].figure
     target = np.asarray(result.target_m)
-    zero = np.zeros(4)
+    zero = np.zeros(robot.structure.n_springs)
     qr = np.asarray(result.rigid_motor_angles_rad)
     q_rigid_loaded = np.asarray(result.rigid_joint_angles_under_load_rad)
     q_comp = kin.assemble_joints(result.motor_angles_rad, result.spring_angles_rad)

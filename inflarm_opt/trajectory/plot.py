@@ -6,10 +6,10 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..core.draw import draw_arm, equal_axes, joint_points, load_arrow
 from ..model import kinematics as kin
 from ..model.robot import Robot
 from ..model.statics import wrinkling_moments
-from ..pose.plot import draw_arm, equal_axes, joint_points, load_arrow
 
 MOTOR_NAMES = ("yaw (joint 1)", "shoulder (joint 2)", "elbow (joint 5)")
 
@@ -36,7 +36,7 @@ def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
         draw_arm(ax, robot, q, color=c, label=f"sample {i}" if i in (picks[0], picks[-1]) else None)
         every.append(joint_points(robot, q))
     for i in (picks[0], picks[-1]):
-        q0 = kin.assemble_joints(result.motor_angles_rad[i], np.zeros(4))
+        q0 = kin.assemble_joints(result.motor_angles_rad[i], np.zeros(robot.structure.n_springs))
         draw_arm(ax, robot, q0, color="grey", ls="--", lw=0.8,
                  label="commanded, no load" if i == picks[0] else None)
     t = np.asarray(result.targets_m)
