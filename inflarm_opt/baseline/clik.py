@@ -8,8 +8,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.angles import angle_gap, wrap_angle
+from ..core.angles import angle_gap, into_limits, wrap_angle
 from ..core.results import Result
+from ..core.verify import ATOL_BOUND
 from ..model import kinematics as kin
 from ..model.robot import Robot
 from .common import (
@@ -95,7 +96,7 @@ class CLIKResult(Result):
     """One CLIK run over N targets (N = 1 for a pose). Only ``status == "reached"`` is an answer.
 
     Per target, where the run left it (NaN rows after a failure): ``motor_angles_rad`` (N, 3),
-    ``spring_angles_rad`` (N, 4), ``ee_position_m`` (N, 3), ``position_error_m`` (N,) m.
+    ``spring_angles_rad`` (N, n_springs), ``ee_position_m`` (N, 3), ``position_error_m`` (N,) m.
     Per Euler step (S): ``time_s``, ``error_m`` = |x_d(t) - x_e|, ``target_error_m`` =
     |target - x_e|, ``motor_history_rad`` (S, 3), ``target_index``.
     """
@@ -227,9 +228,9 @@ def _outside_limits(robot: Robot, motor_rows):
     if robot.motor_limits_rad is None:
         return None
     for i, qm in enumerate(motor_rows):
+        shifted = into_limits(qm, robot.motor_limits_rad)
         for j, (lo, hi) in enumerate(robot.motor_limits_rad):
-            turns = np.arange(-3, 4) * 2 * math.pi + qm[j]
-            if not np.any((turns >= lo - 1e-9) & (turns <= hi + 1e-9)):
+            if not lo - ATOL_BOUND <= shifted[j] <= hi + ATOL_BOUND:
                 return (f"target {i}: motor {j + 1} at {math.degrees(qm[j]):.2f} deg is outside"
                         f" its limits [{math.degrees(lo):.1f}, {math.degrees(hi):.1f}] deg")
     return None

@@ -112,7 +112,7 @@ def spring_fixed_point(robot: Robot, motor_angles_rad, load_N, options=None, *,
     motor_angles_rad : (3,) yaw, shoulder, elbow.
     load_N : (3,) force the environment applies to the EE, N.
     options : FixedPointOptions, optional.
-    spring_guess_rad : (4,) start (zeros by default, as in the article).
+    spring_guess_rad : (n_springs,) start (zeros by default, as in the article).
     evaluator : Evaluator, optional, whose counters the run adds to.
     """
     f = _finite(load_N, (3,), "load_N")
@@ -134,7 +134,7 @@ def estimate_fixed_point(robot: Robot, motor_angles_rad, motor_torques_Nm, optio
     """Load and pose estimation (article Fig. 5) from motor angles and motor torques.
 
     ``motor_torques_Nm`` (3,) are the load torques the motors hold, tau_m = J_m^T f_e
-    (MODEL.md's sign). Returns ``load_N`` = f_e, ``spring_angles_rad`` = q_k and
+    (docs/model.md's sign). Returns ``load_N`` = f_e, ``spring_angles_rad`` = q_k and
     ``spring_torques_Nm`` = tau_k = k q_k.
     """
     tau = _finite(motor_torques_Nm, (3,), "motor_torques_Nm")

@@ -26,7 +26,7 @@ def into_limits(motor_rad, limits):
     for j, (lo, hi) in enumerate(limits):
         cands = out[..., j, None] + TURN * np.arange(-3, 4)
         gap = np.maximum(lo - cands, 0) + np.maximum(cands - hi, 0)
-        key = gap * 1e6 + np.abs(cands - 0.5 * (lo + hi)) * (gap == 0)
+        key = np.where(gap > 0, 1e9 + gap, np.abs(cands - 0.5 * (lo + hi)))  # fits first
         out[..., j] = np.take_along_axis(cands, np.argmin(key, axis=-1)[..., None], -1)[..., 0]
     return out
 

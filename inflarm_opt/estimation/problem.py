@@ -6,7 +6,7 @@ Square form (one reading, exactly as many equations as unknowns)::
     parameters  P = [q_m (3, rad); tau_m (3, Nm); the robot's numbers]
     equations   J_m(q)^T f_e - tau_m = 0          (3, the motors' load torques)
                 k q_k - J_k(q)^T f_e = 0          (one per spring: equilibrium)
-    with q = (q_m, q_k) and mu_e = 0 (MODEL.md).
+    with q = (q_m, q_k) and mu_e = 0 (docs/model.md).
 
 It is solved by CasADi's Newton rootfinder started from the article's fixed point
 (:data:`FIXED_POINT_STEPS` steps of :func:`~inflarm_opt.model.statics.spring_step`, written
@@ -19,7 +19,7 @@ the model and holds exactly, the torques are the noisy data::
 
     min   sum_i || w * (J_m(q^i)^T f_e - tau_m^i) ||^2 + || w_0 * (f_e - f_0) ||^2
     s.t.  k q_k^i - J_k(q^i)^T f_e = 0,  i = 1..n
-    over  f_e (3), q_k^1 .. q_k^n (4 each)
+    over  f_e (3), q_k^1 .. q_k^n (n_springs each)
 
 with w = 1 / sigma_tau per motor and an optional prior f_0 with weights w_0 = 1 / sigma_f
 (w_0 = 0: no prior). It is an IPOPT NLP, built once per (robot shape, n).

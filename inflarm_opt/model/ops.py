@@ -141,7 +141,7 @@ class CasadiOps:
 
     @staticmethod
     def eye(n):
-        return ca.SX.eye(n)
+        return ca.DM.eye(n)
 
     @staticmethod
     def entry(q, i):

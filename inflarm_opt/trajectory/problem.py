@@ -3,10 +3,10 @@
 Decision variables x = [q_0; q_1; ...; q_{N-1} (n joint angles each, rad); p (kPa)].
 Parameters        P = [targets (3N, m); loads f_e (3N, N); safety factor s; smoothness w;
                        the robot's numbers].
-Constraints       per sample i, in this order (9 per sample):
-                  fk(q_i) = target_i (3); k q_k,i - J_k(q_i)^T f_e,i = 0 (4);
-                  ((s M_ij)^2 - M_w,j(p)^2) / M_w,j(1 kPa)^2 <= 0 for links j = 1, 2 (2),
-                  the scaled squared form of :mod:`inflarm_opt.nlp.pose`.
+Constraints       per sample i, in this order (3 + n_springs + n_hinges per sample):
+                  fk(q_i) = target_i (3); k q_k,i - J_k(q_i)^T f_e,i = 0 (one per spring);
+                  ((s M_ih)^2 - M_w(p)^2) / M_w(1 kPa)^2 <= 0 per hinge h, the scaled squared
+                  form of :func:`inflarm_opt.model.statics.wrinkling_constraint`.
 Objective         p + w (N - 1) sum_i |q_m,i+1 - q_m,i|^2 (motor angles only).
 Bounds            p in the robot's pressure range; motor angles in their limits; spring
                   angles within +-90 degrees.
