@@ -33,6 +33,8 @@ from .reference import (
     ARTICLE_N_JOINTS,
     ARTICLE_SPRING_JOINTS,
     ATOL_EXACT,
+    ATOL_FD,
+    FD_STEP,
     PAPER_TARGET_M,
     PROBLEMS,
     ROOT,
@@ -244,6 +246,33 @@ def test_spring_angles_differentiate_with_respect_to_k(robot):
         fd[:, j] = (vals[0] - vals[1]) / (2 * K_STEP)
     np.testing.assert_allclose(exact, fd, atol=ATOL_SENSITIVITY)
     assert np.all(np.diag(exact) * np.sign(qk) < 0)  # a stiffer spring bends less
+
+
+@pytest.mark.tier2
+def test_closed_form_stiffness_matrix_matches_differences_and_casadi(robot, rng):
+    """The verification's H (closed form over the frames) against central differences of the
+    equilibrium residual and against CasADi's exact Jacobian, on a multi-hinge arm too."""
+    for arm in (robot, _multi_hinge_params()):
+        st = arm.structure if hasattr(arm, "structure") else arm.structure
+        Q = rng.uniform(-1.2, 1.2, (20, st.n_joints))
+        F = rng.uniform(-30, 30, (20, 3))
+        H = statics.stiffness_matrix(arm, Q, F)
+        fd = np.zeros_like(H)
+        for j, col in enumerate(st.spring_joints):
+            d = np.zeros(st.n_joints)
+            d[col] = FD_STEP
+            fd[:, :, j] = (statics.equilibrium_residual(arm, Q + d, F)
+                           - statics.equilibrium_residual(arm, Q - d, F)) / (2 * FD_STEP)
+        np.testing.assert_allclose(H, fd, atol=ATOL_FD * 10)
+        qs, fs = ca.SX.sym("q", st.n_joints), ca.SX.sym("f", 3)
+        P, sym = robot_symbols(st)
+        exact = ca.Function("H", [qs, fs, P], [statics.stiffness_matrix(sym, qs, fs)])
+        vec = arm.vector if hasattr(arm, "vector") else st.parameters.pack(
+            k=arm.k, length=arm.length, hinge=arm.hinge, radius=arm.radius,
+            wrinkling=arm.wrinkling)
+        for i in range(3):
+            np.testing.assert_allclose(H[i], np.asarray(exact(Q[i], F[i], vec)), atol=1e-10)
+        np.testing.assert_allclose(H, np.swapaxes(H, -1, -2), atol=1e-10)  # a Hessian
 
 
 # --- (c) tier 3: one build for a sweep, one verification for every job ----------------------

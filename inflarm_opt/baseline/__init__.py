@@ -9,8 +9,8 @@
   each step q_k by the fixed point (warm-started), then x_e by forward kinematics of the full q.
   :func:`clik_pose`, :func:`clik_path`.
 
-Evaluations go through :mod:`inflarm_opt.kinematics` in numpy (``backend="casadi"`` evaluates
-the same expressions compiled by :func:`inflarm_opt.nlp.common.symbolic_arm`). A fixed point
+Evaluations go through :mod:`inflarm_opt.model.kinematics` in numpy (``backend="casadi"`` evaluates
+the same expressions compiled by :func:`inflarm_opt.core.nlp.symbolic_arm`). A fixed point
 that does not converge and a CLIK that does not reach its target return that status; they are
 never reported as solutions. Fixed-point statuses: converged, diverged (a spring angle beyond
 ``divergence_rad`` or not finite), max_iterations, singular (J_m^T not invertible). CLIK

@@ -1,6 +1,6 @@
 """Bench characterization of one link: points in, k, sigma_k, M_max, M_w and E out.
 
-The article's pipeline (sections 3-4, MODEL.md "Bench characterization"): a link clamped as a
+The article's pipeline (sections 3-4; docs/model.md, section 7): a link clamped as a
 cantilever at constant pressure is pushed by a probe at h from the clamp. Small angles give
 theta = v/(h - l1) and tau = F (h - l1). Per pressure, a least-squares line of tau over theta
 on the points with tau < M_w(p) gives k and its standard error sigma_k; the mean torque of
@@ -58,7 +58,7 @@ class BenchSetup:
     shear_coefficient : float
         j of eq. 1 (0.5 for thin circular tubes).
     wrinkling_criterion : str
-        A key of :data:`inflarm_opt.robot.WRINKLING_COEFFICIENTS`, for M_w(p).
+        A key of :data:`inflarm_opt.model.robot.WRINKLING_COEFFICIENTS`, for M_w(p).
     fit : str
         ``"origin"`` (tau = k theta) or ``"intercept"`` (tau = k theta + tau_0).
     """
@@ -296,20 +296,66 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm) -
 
 def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: str = "",
                  description: str = "") -> Characterization:
-    """Characterize a link from bench points (any order; rows of equal pressure form a test).
+    """Characterize a link from bench points: k, sigma_k, M_max, M_w and E per pressure.
+
+    The points may come in any order; the rows of equal pressure form one test. Per pressure
+    a least-squares line of torque over angle on the points below M_w(p) gives k and its
+    standard error sigma_k, the mean torque of the points at or above M_w(p) the saturation
+    torque M_max; the mean k_bar over the pressures gives the fabric's Young's modulus E(p).
 
     Parameters
     ----------
     setup : BenchSetup
-    pressure_kPa, angle_rad, torque_Nm : array_like, shape (n,)
-        One bench point per entry (use :func:`to_angle_torque` for v_UR and F).
+        Geometry and assumptions of the cantilever test
+        (``inflarm_opt.characterization.fit.BenchSetup``: lengths in m).
+    pressure_kPa : (n,) array_like
+        Inflation gauge pressure of each bench point, kPa.
+    angle_rad : (n,) array_like
+        Hinge angle theta of each point, rad (small angles: v / (h - l1); use
+        :func:`to_angle_torque` for the probe's displacement v in m and force F in N).
+    torque_Nm : (n,) array_like
+        Torque tau at the hinge of each point, Nm (F (h - l1)).
+    source : str, default ""
+        Where the points come from (a file name), carried into the result.
+    description : str, default ""
+        Free text carried into the result.
+
+    Returns
+    -------
+    Characterization
+        ``status`` "fitted"; ``pressures`` one :class:`PressureEntry` per pressure
+        (``k_Nm_per_rad``, ``sigma_k_Nm_per_rad`` Nm/rad, ``M_max_Nm`` Nm or None when no point
+        reached M_w, ``M_w_Nm`` Nm, ``E_MPa`` MPa), ``k_bar_Nm_per_rad`` and its standard
+        deviation ``k_std_Nm_per_rad`` over the pressures (Nm/rad; None for one pressure);
+        ``robot()`` builds an arm with such links.
 
     Raises
     ------
     CharacterizationError
-        Too few points below M_w at some pressure.
+        No points, or too few points below M_w at some pressure (a :class:`TaskError`).
     InfeasibleTask
         No positive Young's modulus reproduces k_bar at some pressure.
+
+    Examples
+    --------
+    Synthetic points: k = 180 Nm/rad at 20 kPa, 170 Nm/rad at 40 kPa, and one point at
+    20 kPa above M_w(20 kPa) = 8.21 Nm.
+
+    >>> import numpy as np
+    >>> import inflarm_opt as ia
+    >>> from inflarm_opt.characterization.fit import BenchSetup
+    >>> theta = np.linspace(0.005, 0.03, 6)                               # rad
+    >>> angle = np.concatenate([theta, [0.06], theta])
+    >>> torque = np.concatenate([180 * theta, [9.0], 170 * theta])        # Nm
+    >>> pressure = np.repeat([20.0, 40.0], [7, 6])                        # kPa
+    >>> c = ia.characterize(BenchSetup(), pressure, angle, torque)
+    >>> c.status, round(c.k_bar_Nm_per_rad, 2)
+    ('fitted', 175.0)
+    >>> [(e.pressure_kPa, round(e.k_Nm_per_rad, 2), e.M_max_Nm, round(e.M_w_Nm, 2))
+    ...  for e in c.pressures]
+    [(20.0, 180.0, 9.0, 8.21), (40.0, 170.0, None, 16.42)]
+    >>> [round(e.E_MPa, 1) for e in c.pressures]
+    [136.7, 135.3]
     """
     p = np.asarray(pressure_kPa, float)
     theta, tau = np.asarray(angle_rad, float), np.asarray(torque_Nm, float)

@@ -35,7 +35,7 @@ def plot_characterization(c, ax=None):
 
     Parameters
     ----------
-    c : inflarm_opt.characterize.Characterization
+    c : inflarm_opt.characterization.fit.Characterization
     ax : matplotlib Axes, optional
 
     Returns

@@ -2,7 +2,7 @@
 
 Solver-layer glue: each ``compare_*`` function solves one task both ways and returns a
 :class:`Comparison` with one :class:`MethodSummary` per method, every figure re-evaluated in
-numpy on the shared model (:mod:`inflarm_opt.statics`), so that the two methods are judged by
+numpy on the shared model (:mod:`inflarm_opt.model.statics`), so that the two methods are judged by
 the same yardstick: motor angles, EE error against the target (or load error against the
 truth), spring-equilibrium residual, minimum safe pressure, wall time, iterations and
 Jacobian evaluations.
@@ -364,26 +364,46 @@ def compare_estimate_task(task, *, fixed_point_options=None) -> Comparison:
 def compare(task, *, clik_options: bl.CLIKOptions | None = None, modes=("6d",)) -> Comparison:
     """The NLP against the article's iterative algorithm on a loaded task file.
 
+    Pose and trajectory tasks run the elastostatic CLIK, estimate tasks the estimation fixed
+    point; both answers are re-measured on the same numpy model.
+
     Parameters
     ----------
     task : Task
         From :func:`inflarm_opt.load_task`, of kind pose, trajectory or estimate.
     clik_options : CLIKOptions, optional
-        Settings of the CLIK (pose, trajectory) and of its fixed point (estimate).
-    modes : tuple of str
-        CLIK forms to run, from ("6d", "position").
+        Settings of the CLIK (pose, trajectory) and of its fixed point (estimate)
+        (``inflarm_opt.baseline.CLIKOptions``: gains in 1/s, time steps in s, tolerances in
+        m); its ``mode`` is replaced by each of ``modes``.
+    modes : tuple of str, default ("6d",)
+        CLIK forms to run, from ("6d", "position"); ignored for estimate tasks.
 
     Returns
     -------
     Comparison
-        ``methods[0]`` is the NLP, the others the baseline runs; ``agreement`` their gaps.
+        ``methods[0]`` is the NLP, the others the baseline runs, each a ``MethodSummary``
+        (``ee_error_m`` m, ``load_error_N`` N, ``equilibrium_residual_Nm`` Nm,
+        ``min_pressure_kPa`` kPa, ``wall_time_s`` s, iterations); ``agreement`` their gaps
+        to the NLP (motor angles, rad; loads, N).
+
+    Raises
+    ------
+    TaskError
+        A task of another kind, or a shared-load estimate (the fixed point has no such form).
 
     Examples
     --------
     >>> import inflarm_opt as ia
-    >>> c = ia.compare(ia.load_task("problems/paper_pose.yaml"))
-    >>> [m.method for m in c.methods]
-    ['NLP (IPOPT)', 'CLIK 6d']
+    >>> c = ia.compare(ia.load_task("problems/paper_pose.yaml"), modes=("position",))
+    >>> [(m.method, str(m.status)) for m in c.methods]
+    [('NLP (IPOPT)', 'solved'), ('CLIK position', 'reached')]
+    >>> c.agreement["CLIK position"]["motor_angles_rad"] < 1e-5   # rad
+    True
+    >>> c = ia.compare(ia.load_task("problems/paper_estimate.yaml"))
+    >>> [(m.method, str(m.status)) for m in c.methods]
+    [('NLP (Newton)', 'solved'), ('fixed point', 'converged')]
+    >>> c.agreement["fixed point"]["load_N"] < 1e-9   # N
+    True
     """
     if task.kind == "pose":
         s = task.spec

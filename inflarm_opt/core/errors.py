@@ -8,7 +8,10 @@ class InflarmError(Exception):
 
 
 class TaskError(InflarmError, ValueError):
-    """A task file or argument is wrong.
+    """A task file or argument is wrong (a ``ValueError``).
+
+    Raised on bad input by every job, with the file and key that name the culprit;
+    ``str(error)`` is ``"source: key: message"`` (the parts that are known).
 
     Parameters
     ----------
@@ -17,7 +20,23 @@ class TaskError(InflarmError, ValueError):
     source : str, optional
         The file (or other origin) the value came from.
     key : str, optional
-        The key path inside it, e.g. ``task.load_N[2]``.
+        The key path inside it, e.g. ``task.load_N[2]``, or the argument's name.
+
+    Attributes
+    ----------
+    source, key : str or None
+        As given.
+    reason : str
+        The message alone, without source and key.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> try:
+    ...     ia.solve_pose(ia.prototype(), [0.7, 0.4], [0, 10, -15])
+    ... except ia.TaskError as e:
+    ...     print(e.key, "|", e.reason, "|", isinstance(e, ValueError))
+    target_m | must be three finite numbers | True
     """
 
     def __init__(self, message: str, source: str | None = None, key: str | None = None):
@@ -32,7 +51,37 @@ class TaskError(InflarmError, ValueError):
 
 
 class SolverFailure(InflarmError, RuntimeError):
-    """The solver could not produce a verified answer."""
+    """The solver could not produce a verified answer (a ``RuntimeError``).
+
+    Raised by ``result.raise_for_status()`` for a result that is not solved;
+    :class:`InfeasibleTask` is the subclass for a task that is impossible within the robot's
+    limits, so ``except SolverFailure`` catches both.
+
+    Parameters
+    ----------
+    message : str
+        The result's message: what failed, with its numbers.
+    status : str, default "not_converged"
+        The result's status value.
+    result : Result, optional
+        The result that failed, for its numbers.
+
+    Attributes
+    ----------
+    status : str
+        As given.
+    result : Result or None
+        As given.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> try:
+    ...     ia.Result("not_converged", "IPOPT gave up").raise_for_status()
+    ... except ia.SolverFailure as e:
+    ...     print(e.status, "|", e, "|", isinstance(e, ia.InfeasibleTask))
+    not_converged | IPOPT gave up | False
+    """
 
     def __init__(self, message: str, status: str = "not_converged", result=None):
         self.status = status
@@ -41,4 +90,36 @@ class SolverFailure(InflarmError, RuntimeError):
 
 
 class InfeasibleTask(SolverFailure):
-    """The task has no solution within the robot's limits (reach, pressure, joint limits)."""
+    """The task has no solution within the robot's limits (reach, pressure, joint limits).
+
+    A :class:`SolverFailure` whose status is one of the infeasible ones: "unreachable",
+    "pressure_exceeded", "joint_limits", "unstable_equilibrium", "unstable", "unobservable"
+    or "outside_validity".
+
+    Parameters
+    ----------
+    message : str
+        The result's message: which limit is to blame, with its numbers.
+    status : str, default "not_converged"
+        The result's status value (the default is inherited from :class:`SolverFailure`;
+        ``raise_for_status`` always passes the real one).
+    result : Result, optional
+        The result that failed, for its numbers.
+
+    Attributes
+    ----------
+    status : str
+        As given.
+    result : Result or None
+        As given.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> r = ia.solve_pose(ia.prototype(), [1.3, 0, 0], [0, 10, -15])   # 1.3 m: too far
+    >>> try:
+    ...     r.raise_for_status()
+    ... except ia.InfeasibleTask as e:
+    ...     print(e.status, "|", e.result is r, "|", e)
+    unreachable | True | target is 1.3000 m from the shoulder; the arm reaches 0.0000 to 1.2000 m
+    """

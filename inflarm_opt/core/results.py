@@ -61,15 +61,33 @@ def raise_for_status(result):
 
 @dataclass(frozen=True)
 class Result:
-    """Base of every job's result: ``status``, ``message``, ``ok``, ``raise_for_status``,
-    ``to_dict``.
+    """Base of every job's result: ``status``, ``message``, ``ok``, ``raise_for_status``.
+
+    A frozen dataclass; each job's result (``PoseResult``, ``TrajectoryResult``,
+    ``EstimateResult``, ...) adds its numbers, with the unit in each field's name (``_m``,
+    ``_N``, ``_Nm``, ``_rad``, ``_kPa``). ``to_dict()`` gives every field JSON-ready (arrays
+    as lists, NaN and inf as None) and ``ok``.
 
     Attributes
     ----------
     status : Status (or its string value)
-        What happened; only the job's answer statuses are answers (``ok``).
+        What happened; only "solved" is an answer (``ok``).
     message : str
         One sentence with the numbers that explain the status.
+    ok : bool
+        True for a verified answer (a read-only property).
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> r = ia.Result("solved", "done")
+    >>> r.ok, r.raise_for_status() is r, r.to_dict()
+    (True, True, {'status': 'solved', 'message': 'done', 'ok': True})
+    >>> try:
+    ...     ia.Result("unreachable", "target too far").raise_for_status()
+    ... except ia.InfeasibleTask as e:
+    ...     print(e.status, "|", e)
+    unreachable | target too far
     """
 
     status: str

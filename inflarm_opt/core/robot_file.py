@@ -92,7 +92,41 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
 
 
 def load_robot_file(path, _seen=()) -> Robot:
-    """A robot file: a YAML mapping with one key, ``robot:`` (a block, or a path to another)."""
+    """Read a robot file: a YAML mapping with one key, ``robot:``.
+
+    The ``robot:`` value is a block like a task file's (omitted keys take the article's
+    prototype values; lengths in m, stiffness in Nm/rad, pressures in kPa, motor limits in
+    degrees) or the path of another robot file, relative to this one.
+
+    Parameters
+    ----------
+    path : str or Path
+        The YAML file.
+
+    Returns
+    -------
+    Robot
+        The arm the file describes.
+
+    Raises
+    ------
+    TaskError
+        With the file, the key path and the reason (an unknown key, a bad value, robot files
+        that refer to each other in a loop).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> import inflarm_opt as ia
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = pathlib.Path(tmp) / "arm.yaml"
+    ...     _ = path.write_text("robot: {link_length_m: 0.5, pressure_range_kPa: [10, 40]}")
+    ...     robot = ia.load_robot(path)
+    >>> robot.reach_m, robot.pressure_range_kPa, robot.tested_pressures_kPa
+    (1.0, (10.0, 40.0), (10.0, 20.0, 30.0, 40.0))
+    >>> robot.links[0].stiffness_Nm_per_rad   # not in the file: the prototype's, Nm/rad
+    (172.71, 172.71)
+    """
     if any(Path(path).resolve() == Path(s).resolve() for s in _seen):
         raise TaskError("robot files refer to each other in a loop", source=str(path),
                         key="robot")

@@ -11,7 +11,47 @@ from enum import Enum
 
 
 class Status(str, Enum):
-    """Every status a job returns, with what it means in :data:`MEANINGS`."""
+    """Every status a job returns, with what it means in :data:`MEANINGS`.
+
+    A ``str`` enum: a status compares, prints and serializes as its value. Only ``SOLVED``
+    is an answer for pose, trajectory and forward statics; estimation also answers with
+    ``OUTSIDE_VALIDITY`` (a model answer, flagged).
+
+    Attributes
+    ----------
+    SOLVED : str
+        "solved": a verified answer, every check of the model passed.
+    UNREACHABLE : str
+        "unreachable": the target (or a sample) is out of the arm's reach, loaded or not.
+    PRESSURE_EXCEEDED : str
+        "pressure_exceeded": keeping the links below the wrinkling moment needs more than the
+        robot's maximum pressure.
+    JOINT_LIMITS : str
+        "joint_limits": the motor limits exclude every solution found.
+    UNSTABLE_EQUILIBRIUM : str
+        "unstable_equilibrium": every equilibrium found on the target is unstable (pose,
+        trajectory: the springs are too soft for the load).
+    UNSTABLE : str
+        "unstable": the only equilibria consistent with the reading (estimation) or the motor
+        angles (forward statics) are unstable.
+    NOT_CONVERGED : str
+        "not_converged": the solver found no answer that passes the checks.
+    UNOBSERVABLE : str
+        "unobservable": the readings do not determine the load (ill-conditioned J_m^T).
+    OUTSIDE_VALIDITY : str
+        "outside_validity": a model answer, but a link moment exceeds M_w(p).
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> ia.Status("solved") is ia.Status.SOLVED, ia.Status.SOLVED == "solved"
+    (True, True)
+    >>> print(ia.Status.PRESSURE_EXCEEDED, f"[{ia.Status.SOLVED:>8}]")
+    pressure_exceeded [  solved]
+    >>> from inflarm_opt.core.status import MEANINGS
+    >>> MEANINGS[ia.Status.UNOBSERVABLE]
+    'the readings do not determine the load (ill-conditioned J_m^T)'
+    """
 
     SOLVED = "solved"
     UNREACHABLE = "unreachable"

@@ -51,20 +51,44 @@ class Task:
 
 
 def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
-    """Read and validate a task file.
+    """Read and validate a task file: the robot, the task's kind and its parsed spec.
+
+    A task file is YAML with a ``task:`` mapping (its ``kind`` one of pose, trajectory,
+    estimate) and an optional ``robot:`` block or robot-file path (omitted: the article's
+    prototype). Unknown keys are errors. Values keep the units in their key names (m, N, kPa,
+    rad; degrees where the key says ``_deg``, converted to rad in the spec).
 
     Parameters
     ----------
     path : str or Path
+        The YAML task file.
     robot_override : Robot, optional
         Replaces the file's ``robot:`` block (the CLI's ``--robot``).
     kinds : iterable of str, optional
         The kinds the caller accepts; others are a TaskError on ``task.kind``.
 
+    Returns
+    -------
+    Task
+        ``robot`` (a :class:`Robot`), ``kind`` (str), ``spec`` (the kind's dataclass, e.g.
+        ``target_m``, ``load_N`` and ``safety_factor`` of a pose) and ``source`` (the path).
+
     Raises
     ------
     TaskError
         With the file, the key path and the reason.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> task = ia.load_task("problems/paper_pose.yaml")
+    >>> task.kind, task.spec.target_m, task.spec.load_N, task.robot.reach_m
+    ('pose', (0.7, 0.4, 0.5), (0.0, 10.0, -15.0), 1.2)
+    >>> try:
+    ...     ia.load_task("problems/paper_pose.yaml", kinds=("trajectory",))
+    ... except ia.TaskError as e:
+    ...     print(e.key, "|", e.reason)
+    task.kind | this command takes trajectory tasks, got 'pose'
     """
     source = str(path)
     kinds_ = registered_kinds()

@@ -21,7 +21,6 @@ ATOL_EQUILIBRIUM_NM = 1e-9
 ATOL_TORQUE_NM = 1e-9
 ATOL_MOMENT_NM = 1e-9
 ATOL_BOUND = 1e-9
-FD_STEP_RAD = statics.FD_STEP_RAD
 
 
 @dataclass(frozen=True)
@@ -107,7 +106,7 @@ def _max_abs(r):
 
 def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
                       safety_factor=1.0, check_pressure_range=True, motor_torques_Nm=None,
-                      check_motor_limits=True) -> list[Verification]:
+                      check_motor_limits=True, jacobian=None) -> list[Verification]:
     """Check N answers at once (numpy, batched): one Verification per row.
 
     Parameters
@@ -121,6 +120,7 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     check_pressure_range : bool; False accepts pressures beyond the robot's range.
     motor_torques_Nm : (N, n_motors), optional; checks J_m^T f_e against the readings.
     check_motor_limits : bool; check the robot's motor limits.
+    jacobian : (N, 6, n_joints), optional; the Jacobians at Q when the caller has them.
 
     Returns
     -------
@@ -134,7 +134,8 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     Qc = np.where(finite[:, None], Q, 0.0)
     # one pose takes the model's unbatched fast path; the results are reshaped to (n, ...)
     Qe, fe = (Qc[0], loads[0]) if n == 1 else (Qc, loads)
-    J = np.reshape(statics.jacobian(robot, Qe), (n, 6, st.n_joints))
+    J = statics.jacobian(robot, Qe) if jacobian is None else jacobian
+    J = np.reshape(J, (n, 6, st.n_joints))
     eq = _max_abs(statics.equilibrium_residual(robot, Qc, loads, J))
     pos = [None] * n
     if targets_m is not None:
@@ -180,8 +181,8 @@ def verify_pose(robot, q, pressure_kPa, target_m, load_N, safety_factor=1.0,
                         safety_factor, check_pressure_range)[0]
 
 
-def stiffness_margin(robot, Q, loads_N, step_rad=FD_STEP_RAD) -> np.ndarray:
+def stiffness_margin(robot, Q, loads_N) -> np.ndarray:
     """Smallest stiffness eigenvalue (N,) of answers Q (N, n_joints); see
     :func:`inflarm_opt.model.statics.stability_margin`."""
     Q = np.atleast_2d(np.asarray(Q, float))
-    return statics.stability_margin(robot, Q, _rows(loads_N, Q.shape[0], 3), step_rad)
+    return statics.stability_margin(robot, Q, _rows(loads_N, Q.shape[0], 3))

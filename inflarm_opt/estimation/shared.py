@@ -94,12 +94,62 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
                          torque_sigma_Nm=1.0, prior_load_N=None, prior_sigma_N=None,
                          max_condition_number: float = MAX_CONDITION_NUMBER
                          ) -> SharedLoadResult:
-    """One load for n readings (e.g. a payload held while the arm moves), least squares.
+    """One end-effector load shared by n readings (a payload held while the arm moves).
 
-    ``torque_sigma_Nm``: scalar or (3,) torque noise per motor (the weights 1/sigma);
-    ``prior_load_N`` (3,) with ``prior_sigma_N`` (scalar or (3,)): a Gaussian prior on the load.
-    Every reading's equilibrium is re-checked in numpy; the optimality of the load is checked
+    Weighted least squares with IPOPT over the load and every reading's spring angles:
+    readings that are unobservable one by one can determine the load together. Every
+    reading's equilibrium is re-checked in numpy; the optimality of the load is checked
     through the reduced gradient sum_i S_i^T w^2 r_i + w_0^2 (f - f_0).
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm (geometry, spring stiffness, wrinkling criterion).
+    motor_angles_rad : (n, 3) array_like
+        Measured yaw, shoulder and elbow angles per reading, rad.
+    motor_torques_Nm : (n, 3) array_like
+        Load torques the three motors hold per reading, Nm.
+    pressure_kPa : float or (n,) array_like
+        Inflation gauge pressure, one for all readings or one per reading, kPa.
+    torque_sigma_Nm : float or (3,) array_like, default 1.0
+        Torque noise per motor, 1 sigma, Nm; the residuals are weighted by 1/sigma.
+    prior_load_N : (3,) array_like, optional
+        Mean of a Gaussian prior on the load, N (zero when only ``prior_sigma_N`` is given;
+        without ``prior_sigma_N`` it has no effect).
+    prior_sigma_N : float or (3,) array_like, optional
+        Standard deviation of that prior, N; None: no prior.
+    max_condition_number : float, default 100
+        Dimensionless limit on the condition number of the stacked weighted sensitivities;
+        above it (and without a prior) the status is "unobservable".
+
+    Returns
+    -------
+    SharedLoadResult
+        ``load_N`` (3,) N (NaN unless answered), ``load_std_N`` (3,) its linearized standard
+        deviation, N; ``condition_number``, ``chi2_per_dof`` (the weighted misfit per degree
+        of freedom, about 1 when the sigmas are right), and ``estimates``, the readings at the
+        shared load.
+
+    Raises
+    ------
+    TaskError
+        Malformed or non-finite readings, a non-positive pressure, non-positive sigmas or a
+        prior that is not three numbers.
+
+    Examples
+    --------
+    Three readings of a 10 N / -15 N payload, made with :func:`simulate` (no noise):
+
+    >>> import numpy as np
+    >>> import inflarm_opt as ia
+    >>> robot = ia.prototype()
+    >>> motor = [[0.5, 0.3, 1.2], [0.2, 0.6, 1.0], [-0.3, 0.4, 1.5]]   # rad
+    >>> torques = [ia.simulate(robot, q, [0, 10, -15]).motor_torques_Nm for q in motor]
+    >>> r = ia.estimate_shared_load(robot, motor, torques, 50, torque_sigma_Nm=0.02)
+    >>> print(r.status, r.message)
+    solved one load for 3 readings, verified
+    >>> np.allclose(r.load_N, [0, 10, -15]), r.load_std_N.round(3).tolist()
+    (True, [0.016, 0.021, 0.031])
     """
     qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
     w = 1.0 / np.broadcast_to(np.asarray(torque_sigma_Nm, float), (3,))

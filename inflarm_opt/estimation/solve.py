@@ -1,7 +1,7 @@
 """Load and pose estimation from motor readings: verified, flagged answers (issue 4).
 
 For each reading (motor angles q_m, the motors' load torques tau_m, the pressure p) the square
-problem of :mod:`inflarm_opt.nlp.estimation` gives the EE load f_e and the spring angles q_k;
+problem of :mod:`inflarm_opt.estimation.problem` gives the EE load f_e and the spring angles q_k;
 from them come the arm's real EE position, the link moments and the margin to wrinkling.
 Each reading gets one status:
 
@@ -111,7 +111,8 @@ def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
     q, f = st.assemble(qm, Xc[3:].T), Xc[:3].T
     J = statics.jacobian(robot, q)
     if verify == "numpy":  # the model in numpy on the answer: the shared verification
-        ver = verify_equilibria(robot, q, f, motor_torques_Nm=tau, check_motor_limits=False)
+        ver = verify_equilibria(robot, q, f, motor_torques_Nm=tau, check_motor_limits=False,
+                                jacobian=J)
         res = np.array([[v.torque_residual_Nm, v.equilibrium_residual_Nm] for v in ver])
         margin = np.array([v.stiffness_margin_Nm_per_rad for v in ver])
         r_tau = statics.motor_torque_residual(robot, q, f, tau, J)
@@ -274,11 +275,63 @@ def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kP
 def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
              max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
              true_load_N=None) -> EstimateResult:
-    """Estimate the EE load and the arm's pose from one motor reading.
+    """Estimate the end-effector load and the arm's pose from one motor reading.
 
-    ``motor_angles_rad`` (3,) rad, ``motor_torques_Nm`` (3,) the load torques the motors hold,
-    ``pressure_kPa`` the inflation pressure; ``true_load_N`` (optional) is carried along so the
-    result reports the load error. Verified in numpy; see the module docstring for statuses.
+    Newton on the square system J_m^T f_e = tau_m, k q_k = J_k^T f_e (the load and the
+    spring angles), then the model's checks in numpy; see the module docstring for the
+    statuses.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm (geometry, spring stiffness, wrinkling criterion).
+    motor_angles_rad : (3,) array_like
+        Measured yaw, shoulder and elbow angles, rad.
+    motor_torques_Nm : (3,) array_like
+        Load torques the three motors hold (what their torque sensors read as load), Nm.
+    pressure_kPa : float
+        Inflation gauge pressure, kPa; sets the wrinkling moment M_w(p).
+    max_condition_number : float, default 100
+        Dimensionless limit on cond(J_m^T); a reading above it is "unobservable".
+    noise : NoiseModel, optional
+        Sensor noise, 1 sigma (``inflarm_opt.estimation.solve.NoiseModel``: torques in Nm,
+        angles in rad); gives ``load_std_N``, the linearized load standard deviation, N.
+    true_load_N : (3,) array_like, optional
+        The true load, N, when known (synthetic data): carried along so that the result
+        reports ``load_error_N``.
+
+    Returns
+    -------
+    EstimateResult
+        ``status`` "solved" or "outside_validity" (a link moment above M_w(p)) carry numbers:
+        ``load_N`` (3,) N, ``spring_angles_rad`` rad, ``ee_position_m`` (3,) m,
+        ``link_moments_Nm`` Nm, ``wrinkling_margin_Nm`` Nm; for "unobservable", "unstable" and
+        "not_converged" they are NaN.
+
+    Raises
+    ------
+    TaskError
+        Angles or torques that are not three finite numbers, or a non-positive pressure.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import inflarm_opt as ia
+    >>> task = ia.load_task("problems/paper_estimate.yaml")   # a synthetic reading
+    >>> s = task.spec
+    >>> r = ia.estimate(task.robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], 50,
+    ...                 true_load_N=s.true_load_N)
+    >>> print(r.status, r.message)
+    solved estimated and verified; margin to wrinkling 5.22 Nm
+    >>> np.allclose(r.load_N, [0, 10, -15]), r.load_error_N < 1e-9
+    (True, True)
+    >>> r.ee_position_m.round(3).tolist(), round(float(r.condition_number), 2)
+    ([0.486, 0.35, 0.858], 4.52)
+
+    The same reading at 20 kPa: the model answers, but link 1 would wrinkle.
+
+    >>> print(ia.estimate(task.robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], 20).status)
+    outside_validity
     """
     qm, tau = np.asarray(motor_angles_rad, float), np.asarray(motor_torques_Nm, float)
     for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
@@ -302,9 +355,67 @@ def log_status(batch: EstimateBatch):
 def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pressure_kPa,
                  progress: bool = True, *, max_condition_number: float = MAX_CONDITION_NUMBER,
                  noise=None, verify: str = "numpy", true_load_N=None) -> EstimateLogResult:
-    """Estimate a log of N readings in batch: times (N,) s, angles (N, 3) rad, torques (N, 3)
-    Nm, pressure kPa (scalar or (N,)); ``true_load_N`` (N, 3) optional. Options as
-    :func:`estimate_batch`; ``progress`` shows a bar for long logs."""
+    """Estimate the end-effector load and the arm's pose along a log of N readings, in batch.
+
+    Each reading is estimated as by :func:`estimate` (a few mapped CasADi calls for the whole
+    log); a reading without an admissible answer is restarted once from the nearest answered
+    one.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm (geometry, spring stiffness, wrinkling criterion).
+    times_s : (N,) array_like
+        Time of each reading, s.
+    motor_angles_rad : (N, 3) array_like
+        Measured yaw, shoulder and elbow angles per reading, rad.
+    motor_torques_Nm : (N, 3) array_like
+        Load torques the three motors hold per reading, Nm.
+    pressure_kPa : float or (N,) array_like
+        Inflation gauge pressure, one for the log or one per reading, kPa.
+    progress : bool, default True
+        Show a tqdm progress bar (on stderr, if it is a terminal) for logs of more than
+        :data:`PROGRESS_MIN_READINGS` readings.
+    max_condition_number : float, default 100
+        Dimensionless limit on cond(J_m^T); readings above it are "unobservable".
+    noise : NoiseModel, optional
+        Sensor noise, 1 sigma (``inflarm_opt.estimation.solve.NoiseModel``: torques in Nm,
+        angles in rad); gives each answered reading a linearized ``load_std_N``, N.
+    verify : {"numpy", "casadi"}, default "numpy"
+        How the answers are re-checked (see :data:`VERIFY_MODES`).
+    true_load_N : (N, 3) array_like, optional
+        The true load per reading, N, when known: the summary reports the load error.
+
+    Returns
+    -------
+    EstimateLogResult
+        ``status`` "solved" when at least one reading is solved, else the most frequent
+        reading status; ``estimates`` holds every reading as arrays (units in the field
+        names), ``reading(i)`` one as an :class:`EstimateResult`, ``summary()`` the counts
+        and the worst cases.
+
+    Raises
+    ------
+    TaskError
+        Times, readings or truth of mismatched lengths, non-finite values or a non-positive
+        pressure.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> task = ia.load_task("problems/paper_estimate_log.yaml")   # synthetic, 3000 readings
+    >>> s = task.spec
+    >>> log = ia.estimate_log(task.robot, s.times_s, s.motor_angles_rad, s.motor_torques_Nm,
+    ...                       s.pressure_kPa, progress=False, true_load_N=s.true_load_N)
+    >>> print(log.status, log.message)
+    solved 3000 readings: 2860 solved, 101 outside_validity, 39 unobservable
+    >>> summary = log.summary()
+    >>> round(summary["required_pressure_kPa"], 2), round(summary["load_error_rms_N"], 3)
+    (50.36, 0.147)
+    >>> r = log.reading(0)
+    >>> print(r.status, r.time_s, r.load_N.round(2).tolist())
+    solved 0.0 [-0.03, 12.52, -10.51]
+    """
     t = np.asarray(times_s, float).ravel()
     if t.shape[0] != np.atleast_2d(motor_angles_rad).shape[0] or not np.all(np.isfinite(t)):
         raise TaskError("must be N finite times, one per reading", key="times_s")

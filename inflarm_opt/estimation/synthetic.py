@@ -5,7 +5,7 @@
 The prototype arm moves its motors along a smooth path while a known, time-varying force acts
 on its end effector (around the article's example load [0, 10, -15] N). At each sample the
 spring angles come from the forward equilibrium (:func:`inflarm_opt.forward.problem.equilibrium`),
-the motor load torques from :func:`inflarm_opt.statics.motor_load_torques`; then Gaussian
+the motor load torques from :func:`inflarm_opt.model.statics.motor_load_torques`; then Gaussian
 sensor noise is added to the angles (encoders) and the torques. Once the elbow nearly
 straightens (readings there are unobservable) and at the load's peaks link 1 may pass
 M_w(50 kPa) (outside validity): the log exercises the statuses.

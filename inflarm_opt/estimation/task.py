@@ -152,5 +152,5 @@ ESTIMATE_KEYS = {"kind", "motor_angles_deg", "motor_torques_Nm", "pressure_kPa",
                  "true_load_N", "truth_csv", "max_condition_number", "noise", "shared_load"}
 ESTIMATE_REQUIRED = {"kind", "pressure_kPa"}
 
-#: Registration read by :mod:`inflarm_opt.tasks`: (kind, allowed keys, required keys, parser).
+#: Registration read by :mod:`inflarm_opt.core.tasks`: (kind, allowed keys, required keys, parser).
 KIND = ("estimate", ESTIMATE_KEYS, ESTIMATE_REQUIRED, parse_estimate)

@@ -53,25 +53,36 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> S
     Parameters
     ----------
     robot : Robot
+        The arm (geometry and spring stiffness).
     motor_angles_rad : (3,) array_like
         Yaw, shoulder and elbow angles, rad.
     load_N : (3,) array_like
-        Force the environment applies to the end effector, N.
+        Force the environment applies to the end effector, in the base frame, N.
     spring_guess_rad : (n_springs,) array_like, optional
-        Newton's start, rad.
+        Newton's start: the spring angles (4 for the two-link arm, in the order of
+        ``robot.structure``), rad; zeros by default.
 
     Returns
     -------
     SimulationResult
         ``status`` "solved" when the equilibrium was found, is stable and every spring is
         within +-90 deg; "unstable" for an equilibrium that is not stable; else "not_converged".
+        ``ee_position_m`` (3,) m, ``spring_angles_rad`` rad, ``motor_torques_Nm`` (3,) Nm (the
+        load torques the motors hold) and ``link_moments_Nm`` Nm.
+
+    Raises
+    ------
+    TaskError
+        Motor angles, load or spring guess of the wrong size or not finite.
 
     Examples
     --------
     >>> import inflarm_opt as ia
     >>> sim = ia.simulate(ia.Robot(), [0.5, 0.3, 1.2], [0, 10, -15])
-    >>> sim.status, sim.ee_position_m.round(3).tolist()
-    ('solved', [0.577, 0.376, 0.725])
+    >>> print(sim.status, sim.ee_position_m.round(3).tolist())
+    solved [0.577, 0.376, 0.725]
+    >>> sim.rigid_ee_position_m.round(3).tolist(), sim.motor_torques_Nm.round(2).tolist()
+    ([0.54, 0.295, 0.776], [5.77, -13.77, -4.58])
     """
     st = robot.structure
     qm = np.asarray(motor_angles_rad, float).ravel()

@@ -46,23 +46,32 @@ def flexible_dh(arm) -> tuple[DHRow, ...]:
     alpha = -pi/2 before another hinge of the same link, 0 after the link's last one).
     """
     P = as_params(arm)
+    cached = P.__dict__.get("_flexible_dh")
+    if cached is not None:
+        return cached
     st = P.structure
     rows = [DHRow(0.0, math.pi / 2, 0.0)]
     for link in range(st.n_links):
         seg = P.segments(link)
+        if not P.casadi:
+            seg = [float(x) for x in seg]
         rows.append(DHRow(seg[0], -math.pi / 2, 0.0))  # motor
         n = st.hinges_per_link[link]
         for h in range(n):
             rows.append(DHRow(0.0, math.pi / 2, 0.0))  # spring, out-of-plane bending
             rows.append(DHRow(seg[h + 1], 0.0 if h == n - 1 else -math.pi / 2, 0.0))  # in-plane
-    return tuple(rows)
+    rows = tuple(rows)
+    if not P.casadi:  # numbers: one table per robot, kept on its (immutable) parameters
+        object.__setattr__(P, "_flexible_dh", rows)
+    return rows
 
 
 def rigid_dh(arm) -> tuple[DHRow, ...]:
     """DH table of the rigid arm (the article's Table 1): yaw, then one pitch per link."""
     P = as_params(arm)
+    num = (lambda x: x) if P.casadi else float
     return (DHRow(0.0, math.pi / 2, 0.0),
-            *[DHRow(P.length[i], 0.0, 0.0) for i in range(P.structure.n_links)])
+            *[DHRow(num(P.length[i]), 0.0, 0.0) for i in range(P.structure.n_links)])
 
 
 def dh_transform(theta, row: DHRow, ops=NumpyOps):
@@ -70,6 +79,9 @@ def dh_transform(theta, row: DHRow, ops=NumpyOps):
     ct, st = ops.cos(theta), ops.sin(theta)
     # exact zeros for alpha = 0, +-pi/2 keep the symbolic graphs small (cos(pi/2) is 6e-17)
     ca_, sa = (round(v, 15) + 0.0 for v in (math.cos(row.alpha), math.sin(row.alpha)))
+    if ops is NumpyOps and np.ndim(theta) == 0 and isinstance(row.a, float):  # one pose
+        return np.array([[ct, -st * ca_, st * sa, row.a * ct], [st, ct * ca_, -ct * sa, row.a * st],
+                         [0.0, sa, ca_, row.d], [0.0, 0.0, 0.0, 1.0]])
     return ops.matrix(
         [
             [ct, -st * ca_, st * sa, row.a * ct],

@@ -1,7 +1,7 @@
 """The arm as data: link geometry, spring stiffness, pressure range, wrinkling criterion.
 
 Lengths are in metres, stiffness in Nm/rad, pressures in kPa (the unit users and the article
-use); the physics functions in :mod:`inflarm_opt.link` take pascals.
+use); the physics functions in :mod:`inflarm_opt.model.link` take pascals.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 from ..core.errors import TaskError
 from .params import ArmParams, Layout, robot_layout
 
-#: M_w = c * p * r^3 for each named criterion (MODEL.md, "Wrinkling limit").
+#: M_w = c * p * r^3 for each named criterion (docs/model.md, section 6).
 WRINKLING_COEFFICIENTS = {
     "article": math.pi**2 / 4.0,  # Wielgosz et al., the article's eq. 3
     "onset": math.pi / 2.0,
@@ -43,14 +43,17 @@ class Structure:
 
     Attributes
     ----------
-    hinges_per_link : tuple of int
-        Virtual hinges of each link (the article's model: one per link).
+    hinges_per_link : tuple of int, default (1, 1)
+        Virtual hinges of each link, a count (the article's model: one per link).
 
     Examples
     --------
-    >>> s = Structure((1, 1))
+    >>> import inflarm_opt as ia
+    >>> s = ia.Structure((1, 1))          # the same as ia.Robot().structure
     >>> s.n_joints, s.motor_joints, s.spring_joints
     (7, (0, 1, 4), (2, 3, 5, 6))
+    >>> s.assemble([0.1, 0.2, 0.3], [0.0, 0.0, 0.0, 0.0]).tolist()   # motors, springs -> q
+    [0.1, 0.2, 0.0, 0.0, 0.3, 0.0, 0.0]
     """
 
     hinges_per_link: tuple[int, ...] = (1, 1)
@@ -152,17 +155,32 @@ class Structure:
 class Link:
     """One inflatable link as a pseudo-rigid body with a two-spring virtual hinge.
 
+    The defaults are the article's prototype link. Invalid values raise :class:`TaskError`
+    (with the field as ``key``).
+
     Attributes
     ----------
-    length_m : float
-        L, joint axis to the next joint axis (or to the end effector).
-    hinge_offset_m : float
-        l1, the joint-to-hinge segment; the hinge-to-tip segment is L - l1.
-    radius_m, wall_thickness_m : float
-        Tube radius r and fabric wall thickness t.
-    stiffness_Nm_per_rad : tuple of 2 floats
-        (out-of-plane, in-plane) spring stiffness: the springs at DH joints (3, 4) of link 1
-        and (6, 7) of link 2.
+    length_m : float, default 0.6
+        L, joint axis to the next joint axis (or to the end effector), m.
+    hinge_offset_m : float, default 0.03
+        l1, the joint-to-hinge segment, m (0 < l1 < L); the hinge-to-tip segment is L - l1.
+    radius_m, wall_thickness_m : float, default 0.055 and 0.0005
+        Tube radius r and fabric wall thickness t, m.
+    stiffness_Nm_per_rad : float or tuple of 2 floats, default (172.71, 172.71)
+        (out-of-plane, in-plane) spring stiffness, Nm/rad (one number: both): the springs at
+        DH joints (3, 4) of link 1 and (6, 7) of link 2.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> link = ia.Link(length_m=0.5, stiffness_Nm_per_rad=(170.0, 175.0))
+    >>> link.tip_segment_m, link.stiffness_Nm_per_rad   # m, Nm/rad
+    (0.47, (170.0, 175.0))
+    >>> try:
+    ...     ia.Link(hinge_offset_m=0.7)
+    ... except ia.TaskError as e:
+    ...     print(e.key, "|", e.reason)
+    hinge_offset_m | must be inside the link (less than length_m)
     """
 
     length_m: float = 0.6
@@ -195,21 +213,36 @@ class Link:
 
 @dataclass(frozen=True)
 class Robot:
-    """The two-link inflatable arm.
+    """The two-link inflatable arm: its links, pressure range, motor limits, wrinkling law.
+
+    The defaults are the article's prototype (:func:`prototype`). Invalid values raise
+    :class:`TaskError` (with the field as ``key``). Solvers are built once per geometry and
+    stiffness; robots that differ only in pressures or motor limits share them.
 
     Attributes
     ----------
-    links : tuple of 2 Link
-    pressure_range_kPa : (float, float)
-        Admissible inflation gauge pressures.
+    links : tuple of 2 Link, default (Link(), Link())
+        Shoulder-to-elbow link, then elbow-to-end-effector link.
+    pressure_range_kPa : (float, float), default (10.0, 60.0)
+        Admissible inflation gauge pressures (low, high), kPa.
     tested_pressures_kPa : tuple of float, or None
-        Pressures at which the links were characterized; the recommended pressure is the lowest
-        of these that covers the requirement. None: the article's 10, 20, ..., 60 kPa that lie
-        inside the pressure range.
+        Pressures at which the links were characterized, kPa; the recommended pressure is the
+        lowest of these that covers the requirement. None: the article's 10, 20, ..., 60 kPa
+        that lie inside the pressure range.
     motor_limits_rad : tuple of 3 (lo, hi) pairs, or None
-        Joint limits of the three motors (yaw, shoulder, elbow); None means unlimited.
-    wrinkling_criterion : str
-        A key of :data:`WRINKLING_COEFFICIENTS`.
+        Joint limits of the three motors (yaw, shoulder, elbow), rad; None means unlimited.
+    wrinkling_criterion : str, default "article"
+        A key of :data:`WRINKLING_COEFFICIENTS` ("article", "onset", "collapse"): M_w(p) =
+        c p r^3, in Nm for p in Pa and r in m.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> robot = ia.Robot(links=(ia.Link(), ia.Link(length_m=0.5)), pressure_range_kPa=(5, 35))
+    >>> robot.reach_m, robot.pressure_range_kPa, robot.tested_pressures_kPa   # m, kPa, kPa
+    (1.1, (5.0, 35.0), (10.0, 20.0, 30.0))
+    >>> robot.structure.n_joints   # 3 motors and 2 springs per link
+    7
     """
 
     links: tuple[Link, Link] = field(default_factory=lambda: (Link(), Link()))
@@ -278,5 +311,22 @@ class Robot:
 
 
 def prototype() -> Robot:
-    """The article's prototype: two identical 0.6 m links, k = 172.71 Nm/rad, 10-60 kPa."""
+    """The article's prototype arm: two identical 0.6 m links, k = 172.71 Nm/rad, 10-60 kPa.
+
+    Returns
+    -------
+    Robot
+        ``Robot()``: links of length 0.6 m, hinge offset 0.03 m, radius 0.055 m, wall
+        0.0005 m, both springs 172.71 Nm/rad; pressures 10 to 60 kPa, tested at 10, 20, ...,
+        60 kPa; no motor limits; the article's wrinkling criterion.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> robot = ia.prototype()
+    >>> robot == ia.Robot(), robot.reach_m, robot.pressure_range_kPa   # m, kPa
+    (True, 1.2, (10.0, 60.0))
+    >>> robot.links[0].stiffness_Nm_per_rad   # Nm/rad
+    (172.71, 172.71)
+    """
     return Robot()

@@ -23,9 +23,6 @@ from .link import min_pressure_kPa, wrinkling_moment_kPa
 from .ops import is_casadi, ops_for
 from .params import as_params
 
-#: Central-difference step of the numeric stiffness matrix, rad.
-FD_STEP_RAD = 1e-6
-
 
 def select(v, idx):
     """Entries ``idx`` of the last axis (numpy) or of a CasADi column."""
@@ -196,13 +193,14 @@ def required_pressure_per_link_kPa(arm, moments_Nm, safety_factor=1.0):
                     axis=-1)
 
 
-def stiffness_matrix(arm, q, force_N, step_rad=FD_STEP_RAD):
+def stiffness_matrix(arm, q, force_N):
     """H = d(k q_k - J_k^T f_e)/dq_k (..., n_springs, n_springs), Nm/rad.
 
     H is the Hessian of the potential 1/2 sum k q_k^2 - f . p_e over the spring angles. On
-    numbers it is taken by central differences of :func:`equilibrium_residual` (all
-    perturbations in one batched call), independent of CasADi's derivatives; for a CasADi
-    symbol q it is the exact Jacobian.
+    numbers it is the closed form of a revolute chain, from one pass over the frames: for
+    joints i <= j, d^2 p_e / dq_i dq_j = z_i x (z_j x (p_e - p_j)) (z, p: the joints' axes and
+    origins), so H_ij = k_i delta_ij - f . (z_i x (z_j x (p_e - p_j))); independent of
+    CasADi's derivatives. For a CasADi symbol q it is CasADi's exact Jacobian.
     """
     P = as_params(arm)
     st = P.structure
@@ -210,21 +208,25 @@ def stiffness_matrix(arm, q, force_N, step_rad=FD_STEP_RAD):
         r = equilibrium_residual(P, q, force_N)
         return ca.jacobian(r, q)[:, list(st.spring_joints)]
     Q = np.asarray(q, float)
-    lead = Q.shape[:-1]
-    loads = np.broadcast_to(np.asarray(force_N, float), lead + (3,))
+    f = np.asarray(force_N, float)
+    T = kin.frames(Q, kin.flexible_dh(P))
+    pe = T[-1][..., :3, 3]
+    z = np.stack([T[j][..., :3, 2] for j in st.spring_joints], axis=-2)  # (..., n, 3)
+    arm_ = pe[..., None, :] - np.stack([T[j][..., :3, 3] for j in st.spring_joints], axis=-2)
+    zj_x = np.cross(z, arm_)  # z_j x (p_e - p_j), (..., n, 3)
+    # second[i, j] = z_i x (z_j x (p_e - p_j)) for the earlier joint i, the later j
+    second = np.cross(z[..., :, None, :], zj_x[..., None, :, :])  # (..., n, n, 3)
     n = st.n_springs
-    D = np.zeros((2, n) + (1,) * len(lead) + (st.n_joints,))  # (+/-, spring, ..., joint)
-    for j, col in enumerate(st.spring_joints):
-        D[(0, j) + (0,) * len(lead) + (col,)] = step_rad
-        D[(1, j) + (0,) * len(lead) + (col,)] = -step_rad
-    r = equilibrium_residual(P, Q[None, None] + D, loads[None, None])
-    return np.moveaxis((r[0] - r[1]) / (2 * step_rad), 0, -1)  # (..., residual, spring)
+    later = np.triu(np.ones((n, n), bool))  # i <= j: i is the earlier joint
+    sym = np.where(later[..., None], second, np.swapaxes(second, -2, -3))
+    fdot = np.einsum("...ijk,...k->...ij", sym, np.broadcast_to(f, pe.shape))
+    return np.asarray(P.k) * np.eye(n) - fdot
 
 
-def stability_margin(arm, q, force_N, step_rad=FD_STEP_RAD) -> np.ndarray:
+def stability_margin(arm, q, force_N) -> np.ndarray:
     """Smallest eigenvalue (...) of the symmetrized stiffness matrix under load, Nm/rad.
 
     The equilibrium is stable (what the arm settles into) only when it is positive.
     """
-    H = stiffness_matrix(arm, q, force_N, step_rad)
+    H = stiffness_matrix(arm, q, force_N)
     return np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))[..., 0]

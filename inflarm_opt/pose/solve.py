@@ -1,6 +1,6 @@
 """Turn the pose formulation into verified answers: seeds, statuses, diagnosis.
 
-Every IPOPT answer is re-checked by :func:`inflarm_opt.verify.verify_pose` (reach, equilibrium,
+Every IPOPT answer is re-checked by :func:`inflarm_opt.core.verify.verify_pose` (reach, equilibrium,
 its stability, wrinkling, bounds) before it is called solved. When no branch verifies, the task
 is re-solved with one limit relaxed at a time to say why: the pressure it would need, an unstable
 equilibrium (springs too soft), how close the loaded arm gets (unreachable), the joint limits,
@@ -61,17 +61,22 @@ class _Attempt:
         return statics.motor_angles(self.q, self.structure)
 
 
-def _seeds(robot: Robot, target, load, initial_guess):
+def _guess_seed(robot: Robot, initial_guess):
+    """[("initial guess", x0)] from a user's guess (joint angles, optionally a pressure)."""
+    if initial_guess is None:
+        return []
+    st, lo = robot.structure, robot.pressure_range_kPa[0]
+    g = np.asarray(initial_guess, float).ravel()
+    if g.size not in (st.n_joints, st.n_joints + 1) or not np.all(np.isfinite(g)):
+        raise TaskError(f"must be {st.n_joints} joint angles (and optionally a pressure),"
+                        f" got {g.size} numbers", key="initial_guess")
+    return [("initial guess", np.append(g, lo) if g.size == st.n_joints else g)]
+
+
+def _branch_seeds(robot: Robot, target, load):
     """(branch name, x0) pairs: each rigid IK branch with one spring fixed-point step."""
     st, lo = robot.structure, robot.pressure_range_kPa[0]
     seeds = []
-    if initial_guess is not None:
-        g = np.asarray(initial_guess, float).ravel()
-        if g.size not in (st.n_joints, st.n_joints + 1) or not np.all(np.isfinite(g)):
-            raise TaskError(f"must be {st.n_joints} joint angles (and optionally a pressure),"
-                            f" got {g.size} numbers", key="initial_guess")
-        x0 = np.append(g, lo) if g.size == st.n_joints else g
-        seeds.append(("initial guess", x0))
     for name, qm in kin.rigid_ik(robot, target):
         q = st.assemble(into_limits(qm, robot.motor_limits_rad), np.zeros(st.n_springs))
         qk = statics.spring_step(robot, q, load)
@@ -121,21 +126,65 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                initial_guess=None, max_iter: int = DEFAULT_MAX_ITER) -> PoseResult:
     """Motor angles and minimum safe pressure that put the EE on ``target_m`` under ``load_N``.
 
+    Every rigid inverse-kinematics branch seeds one IPOPT solve; each answer is re-checked
+    (reach, equilibrium, stability, wrinkling, bounds) and the lowest-pressure verified branch
+    is returned, the other distinct ones in ``alternatives``. When none verifies, the status
+    says which limit is to blame.
+
     Parameters
     ----------
     robot : Robot
-    target_m : (3,) EE target in the base frame, m.
-    load_N : (3,) force the environment applies to the EE, N.
-    safety_factor : float >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
-    initial_guess : (7,) or (8,) optional warm start (joint angles, and pressure in kPa).
-        Solved first; when its answer verifies it is returned alone (the branch of the guess,
-        no alternatives listed), as a controller re-solving nearby targets wants. Otherwise
-        every rigid IK branch is tried as without a guess.
-    max_iter : IPOPT's iteration cap per branch solve.
+        The arm (geometry, spring stiffness, pressure range, motor limits).
+    target_m : (3,) array_like
+        End-effector target in the base frame, m.
+    load_N : (3,) array_like
+        Force the environment applies to the end effector, in the base frame, N.
+    safety_factor : float, default 1.0
+        Dimensionless, >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
+    initial_guess : (7,) or (8,) array_like, optional
+        Warm start: the full joint vector q in the order of ``robot.structure`` (motor and
+        spring angles interleaved, rad; e.g. ``robot.structure.assemble(motor, spring)``),
+        optionally followed by a pressure, kPa. Solved first; when its answer verifies it is
+        returned alone (branch ``"initial guess"``, no alternatives), as a controller
+        re-solving nearby targets wants. Otherwise every rigid IK branch is tried as without
+        a guess.
+    max_iter : int, default 200
+        IPOPT's iteration cap per branch solve (a count, no unit).
 
     Returns
     -------
-    PoseResult; ``status`` is "solved" only for an answer that passed verification.
+    PoseResult
+        ``status`` is "solved" only for an answer that passed verification; then
+        ``motor_angles_rad`` (3,) rad, ``min_pressure_kPa`` (the lowest pressure keeping both
+        links below M_w, kPa), ``recommended_pressure_kPa`` (the lowest tested pressure that
+        covers it, kPa), ``ee_position_m`` (3,) m and the rest of the model's numbers.
+
+    Raises
+    ------
+    TaskError
+        A target or load that is not three finite numbers, a safety factor below 1, or a
+        malformed ``initial_guess``.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> task = ia.load_task("problems/paper_pose.yaml")
+    >>> r = ia.solve_pose(task.robot, [0.7, 0.4, 0.5], [0, 10, -15])
+    >>> print(r.status, r.branch)
+    solved shoulder front, elbow up
+    >>> r.motor_angles_rad.round(3).tolist(), round(r.min_pressure_kPa, 2)
+    ([0.466, 1.291, -1.269], 37.36)
+    >>> r.recommended_pressure_kPa, r.ee_position_m.round(3).tolist()
+    (40.0, [0.7, 0.4, 0.5])
+
+    A warm start from the previous answer stays on its branch:
+
+    >>> q = task.robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    >>> near = ia.solve_pose(task.robot, [0.71, 0.4, 0.5], [0, 10, -15], initial_guess=q)
+    >>> print(near.status, near.branch)
+    solved initial guess
+    >>> near.motor_angles_rad.round(3).tolist()
+    [0.459, 1.277, -1.249]
     """
     target, load = _vector3(target_m, "target_m"), _vector3(load_N, "load_N")
     if not (math.isfinite(safety_factor) and safety_factor >= 1):
@@ -144,16 +193,17 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     nlp = build_pose_nlp(robot, max_iter)
     build_s = time.perf_counter() - t_build
     dist = float(np.linalg.norm(target))
-    seeds = _seeds(robot, target, load, initial_guess)
-    if dist > robot.reach_m or not any(n != "initial guess" for n, _ in seeds):
+    guess = _guess_seed(robot, initial_guess)
+    if dist > robot.reach_m or not kin.rigid_ik_branches(robot, target)[1]:
         return _failed(robot, target, load, safety_factor, Status.UNREACHABLE,
                        f"target is {dist:.4f} m from the shoulder; the arm reaches"
                        f" {abs(robot.links[0].length_m - robot.links[1].length_m):.4f}"
                        f" to {robot.reach_m:.4f} m", [], build_s)
-    if initial_guess is not None:  # warm start: stay on the guess's branch when it verifies
-        first, good = _run(nlp, robot, seeds[:1], target, load, safety_factor)
+    if guess:  # warm start: stay on the guess's branch when it verifies
+        first, good = _run(nlp, robot, guess, target, load, safety_factor)
         if good:
             return _solved(robot, target, load, safety_factor, good, first, build_s)
+    seeds = guess + _branch_seeds(robot, target, load)
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:
         return _solved(robot, target, load, safety_factor, _distinct(good), attempts, build_s)

@@ -25,5 +25,5 @@ def parse_pose(sec: Section) -> PoseTask:
 POSE_KEYS = {"kind", "target_m", "load_N", "safety_factor"}
 POSE_REQUIRED = {"kind", "target_m", "load_N"}
 
-#: Registration read by :mod:`inflarm_opt.tasks`: (kind, allowed keys, required keys, parser).
+#: Registration read by :mod:`inflarm_opt.core.tasks`: (kind, allowed keys, required keys, parser).
 KIND = ("pose", POSE_KEYS, POSE_REQUIRED, parse_pose)

@@ -12,7 +12,7 @@ from ..core.verify import Verification
 
 @dataclass(frozen=True)
 class TrajectoryVerification:
-    """Per-sample :class:`~inflarm_opt.verify.Verification` results and their worst values."""
+    """Per-sample :class:`~inflarm_opt.core.verify.Verification` results and their worst values."""
 
     samples: tuple[Verification, ...]
 

@@ -3,9 +3,9 @@
 The initial guess follows one inverse-kinematics branch along the whole path: the pose NLP at
 the first sample picks the branch (lowest pressure) and its compensation; every later sample
 takes the rigid branch nearest to the previous one plus the first sample's compensation
-offset, then :func:`inflarm_opt.nlp.trajectory.refine_guess` (spring fixed-point and motor
+offset, then :func:`inflarm_opt.trajectory.problem.refine_guess` (spring fixed-point and motor
 Newton steps, vectorized). Every sample of the answer is then re-checked by
-:func:`inflarm_opt.verify.verify_pose` with the shared pressure.
+:func:`inflarm_opt.core.verify.verify_pose` with the shared pressure.
 
 The NLP is solved with the pressure's upper bound left open: the joint angles do not depend on
 it (the equalities fix them), so one solve gives either the answer or, for an overloaded path,
@@ -187,22 +187,58 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
                      initial_guess=None, smoothness=DEFAULT_SMOOTHNESS) -> TrajectoryResult:
     """Motor angles along a path and the lowest pressure that keeps both links unwrinkled.
 
+    One NLP over all samples with a single shared pressure, seeded by one guess per distinct
+    IK branch at sample 0; every sample of the answer is re-checked.
+
     Parameters
     ----------
     robot : Robot
-    targets_m : (N, 3) EE targets in the base frame, m (N >= 2).
-    loads_N : (3,) or (N, 3) force the environment applies to the EE at each sample, N.
-    safety_factor : float >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
-    initial_guess : optional (N, n_joints) joint angles (rad) or (n_joints N + 1,) vector; by
-        default one :func:`path_guess` per distinct IK branch at sample 0 (mirror branches
-        skipped when there are no motor limits), each solved, the lowest verified pressure
-        returned.
-    smoothness : float >= 0, weight w of the smoothness term, kPa/rad^2.
+        The arm (geometry, spring stiffness, pressure range, motor limits).
+    targets_m : (N, 3) array_like
+        End-effector targets in the base frame, one row per sample (N >= 2), m.
+    loads_N : (3,) or (N, 3) array_like
+        Force the environment applies to the end effector: one for the whole path or one row
+        per sample, N.
+    safety_factor : float, default 1.0
+        Dimensionless, >= 1; each link must hold ``safety_factor * M <= M_w(p)``.
+    initial_guess : (N, 7) or (7 N + 1,) array_like, optional
+        Joint angles per sample in the order of ``robot.structure`` (rad), or the flat
+        decision vector with the shared pressure (kPa) last. By default one
+        :func:`~inflarm_opt.trajectory.solve.path_guess` per distinct IK branch at sample 0
+        (mirror branches skipped when there are no motor limits), each solved, the lowest
+        verified pressure returned.
+    smoothness : float, default 0.01
+        Weight w >= 0 of the smoothness term ``w (N - 1) sum |q_m,i+1 - q_m,i|^2`` added to the
+        pressure in the objective, kPa/rad^2. It steers the iterates away from branch jumps,
+        not the answer.
 
     Returns
     -------
-    TrajectoryResult; ``status`` is "solved" only when every sample passed verification and
-    the pressure is inside the robot's range.
+    TrajectoryResult
+        ``status`` is "solved" only when every sample passed verification and the pressure is
+        inside the robot's range; then ``motor_angles_rad`` (N, 3) rad, ``pressure_kPa`` (the
+        shared minimum, kPa), ``recommended_pressure_kPa`` (kPa), ``peak_moment_Nm`` with its
+        ``peak_sample`` (0-based) and ``peak_link`` (1-based). An overloaded path is
+        "pressure_exceeded", with the pressure it would need.
+
+    Raises
+    ------
+    TaskError
+        Malformed targets or loads, a safety factor below 1, a negative smoothness or a
+        malformed ``initial_guess``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import inflarm_opt as ia
+    >>> path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 11)   # m
+    >>> r = ia.solve_trajectory(ia.prototype(), path, [0, 10, -15])
+    >>> print(r.status, round(r.pressure_kPa, 2), r.recommended_pressure_kPa)
+    solved 42.66 50.0
+    >>> r.motor_angles_rad.shape, round(r.peak_moment_Nm, 2), r.peak_sample, r.peak_link
+    ((11, 3), 17.51, 10, 1)
+    >>> print(ia.solve_trajectory(ia.prototype(), path, [0, 10, -25]).message)
+    the path needs 60.44 kPa (peak moment 24.81 Nm at sample 10, link 1) to keep both links ...
     """
     t_start = time.perf_counter()
     targets, loads = _path_arrays(targets_m, loads_N)

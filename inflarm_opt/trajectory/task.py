@@ -131,5 +131,5 @@ def parse_trajectory(sec: Section) -> TrajectoryTask:
 TRAJECTORY_KEYS = {"kind", "start_m", "end_m", "waypoints_m", "samples", "speed_m_per_s", "dt_s",
                    "load_N", "loads_N", "safety_factor"}
 
-#: Registration read by :mod:`inflarm_opt.tasks`: (kind, allowed keys, required keys, parser).
+#: Registration read by :mod:`inflarm_opt.core.tasks`: (kind, allowed keys, required keys, parser).
 KIND = ("trajectory", TRAJECTORY_KEYS, {"kind"}, parse_trajectory)
