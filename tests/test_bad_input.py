@@ -1,24 +1,111 @@
-"""Issue 7 battery: broken task files give exit code 2 and one line naming the key."""
+"""The bad-input battery (issue 7): every command's broken task files, set-up files, CSVs and
+arguments, in one place.
 
+A broken input gives exit code 2 and ONE line on stderr naming the file and the key path (or
+the CSV and its line), no traceback, and leaves every pre-existing output file untouched; the
+Python functions behind the commands raise a TaskError naming the key. Sections by command:
+the robot, solve, trajectory, estimate, characterize, compare, then the table over the
+commands' CLI cases (BROKEN), accepted edge inputs (YAML 1.2 scientific notation, a byte-order
+mark), impossible output paths (all or nothing), and usage errors.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
 import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
+from inflarm_opt.characterization.cli import run_setup
+from inflarm_opt.characterization.fit import BenchSetup, CharacterizationError, characterize
+from inflarm_opt.characterization.task import load_setup
 from inflarm_opt.cli import main
+from inflarm_opt.core.errors import TaskError
+from inflarm_opt.core.tasks import load_robot_file, load_task
+from inflarm_opt.estimation import solve as est_solve
+from inflarm_opt.estimation.task import LOG_COLUMNS
+from inflarm_opt.model.robot import Link, Robot
+from inflarm_opt.pose.solve import solve_pose
 
+from .reference import (
+    ARTICLE_LOAD_N,
+    CHARACTERIZE_SETUP_YAML,
+    CHARACTERIZE_TABLE_HEAD,
+    PAPER_CHARACTERIZATION_FILE,
+    PAPER_ESTIMATE_FILE,
+    PAPER_POSE_FILE,
+    PAPER_TARGET_M,
+    TABLE3,
+    write_estimate_task,
+    write_trajectory_task,
+)
+
+pytestmark = pytest.mark.bad_input
+
+UNTOUCHED = "untouched\n"
+HUGE_INT = "1" + "0" * 400  # a YAML int with 401 digits: beyond any float
+
+#: Output options per command, as (option, value); a trajectory --plot is a prefix.
+OUTPUTS = {
+    "trajectory": [("--json", "out.json"), ("--csv", "out.csv"), ("--plot", "plot")],
+    "estimate": [("--json", "out.json"), ("--csv", "out.csv"), ("--plot", "plot.png")],
+    "characterize": [("--json", "out.json"), ("--plot", "plot.png"),
+                     ("--robot", "robot_out.yaml")],
+    "compare": [("--json", "out.json"), ("--plot", "plot.png")],
+}
+PLOT_FILES = {"trajectory": ["plot_arm.png", "plot_motors.png", "plot_moments.png"]}
+
+
+def block(fields: dict, name: str = "task") -> str:
+    """A YAML mapping ``name:`` with one ``key: value`` line per field (None: left out)."""
+    return f"{name}:\n" + "".join(f"  {k}: {v}\n" for k, v in fields.items() if v is not None)
+
+
+def case(fault, command, files, where, *needles):
+    """One broken input: ``files`` maps names to text (the first is the argument; None makes a
+    folder); the message must name ``where`` (a file) and contain every needle."""
+    p = (command, files, where, needles)
+    return pytest.param(*p, id=f"{command}-{fault}")
+
+
+T, E, C, K = "trajectory", "estimate", "characterize", "compare"
+TY, SY, CSV, BCSV = "task.yaml", "setup.yaml", "log.csv", "bench.csv"
+
+
+# --- the robot in code (a task file's robot block: SOLVE_BROKEN) --------------------------------
+def test_robot_in_code_rejects_bad_values_with_the_key():
+    with pytest.raises(TaskError, match="radius_m"):
+        Link(radius_m=-0.05)
+    with pytest.raises(TaskError, match="hinge_offset_m"):
+        Link(length_m=0.02)
+    with pytest.raises(TaskError, match="tested_pressures_kPa"):
+        Robot(pressure_range_kPa=(10.0, 30.0), tested_pressures_kPa=(20.0, 40.0))
+    assert Link(stiffness_Nm_per_rad=150.0).stiffness_Nm_per_rad == (150.0, 150.0)
+    assert Robot(pressure_range_kPa=(10.0, 30.0)).tested_pressures_kPa == (10.0, 20.0, 30.0)
+
+
+# --- solve -------------------------------------------------------------------------------------
 GOOD_TASK = "task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 10, -15]\n"
 
 
-def robot(block: str) -> str:
-    return "robot:\n" + "".join(f"  {line}\n" for line in block.splitlines()) + GOOD_TASK
+def robot_block(lines: str) -> str:
+    """A task file with GOOD_TASK and a ``robot:`` block of ``lines``."""
+    return "robot:\n" + "".join(f"  {line}\n" for line in lines.splitlines()) + GOOD_TASK
 
 
-def pose(**fields) -> str:
+def pose_task(**fields) -> str:
+    """The paper's pose task with ``fields`` replaced (None: left out)."""
     base = {"kind": "pose", "target_m": "[0.7, 0.4, 0.5]", "load_N": "[0, 10, -15]"}
     base.update(fields)
     return "task:\n" + "".join(f"  {k}: {v}\n" for k, v in base.items() if v is not None)
 
 
 #: (fault, file text, text the one-line message must contain)
-BROKEN = [
+SOLVE_BROKEN = [
     ("yaml syntax", "task:\n  kind: pose\n  target_m: [0.7, 0.4\n", "line"),
     ("yaml tab indent", "task:\n\tkind: pose\n", "YAML syntax error"),
     ("not a mapping", "- 1\n- 2\n", "YAML mapping"),
@@ -27,45 +114,46 @@ BROKEN = [
     ("missing task", "robot: {}\n", "task"),
     ("task not mapping", "task: pose\n", "task"),
     ("missing kind", "task:\n  target_m: [0.7, 0.4, 0.5]\n", "kind"),
-    ("unknown kind", pose(kind="dance"), "task.kind"),
-    ("unknown task key", pose(targte="[1, 2, 3]"), "task.targte"),
-    ("missing target", pose(target_m=None), "task.target_m"),
-    ("missing load", pose(load_N=None), "task.load_N"),
-    ("short target", pose(target_m="[0.7, 0.4]"), "task.target_m"),
-    ("long load", pose(load_N="[0, 1, 2, 3]"), "task.load_N"),
-    ("target not list", pose(target_m="0.7"), "task.target_m"),
-    ("string in vector", pose(load_N="[0, ten, -15]"), "task.load_N[1]"),
-    ("nan in vector", pose(load_N="[0, 10, .nan]"), "task.load_N[2]"),
-    ("inf in vector", pose(target_m="[.inf, 0, 0]"), "task.target_m[0]"),
-    ("bool as number", pose(safety_factor="true"), "task.safety_factor"),
-    ("safety factor below 1", pose(safety_factor="0.5"), "task.safety_factor"),
-    ("unknown robot key", robot("link_lenght_m: 0.6"), "robot.link_lenght_m"),
-    ("negative length", robot("link_length_m: -0.6"), "robot.link_length_m"),
-    ("zero radius", robot("radius_m: 0"), "robot.radius_m"),
-    ("zero thickness", robot("wall_thickness_m: 0.0"), "robot.wall_thickness_m"),
-    ("negative stiffness", robot("spring_stiffness_Nm_per_rad: -5"),
+    ("unknown kind", pose_task(kind="dance"), "task.kind"),
+    ("unknown task key", pose_task(targte="[1, 2, 3]"), "task.targte"),
+    ("missing target", pose_task(target_m=None), "task.target_m"),
+    ("missing load", pose_task(load_N=None), "task.load_N"),
+    ("short target", pose_task(target_m="[0.7, 0.4]"), "task.target_m"),
+    ("long load", pose_task(load_N="[0, 1, 2, 3]"), "task.load_N"),
+    ("target not list", pose_task(target_m="0.7"), "task.target_m"),
+    ("string in vector", pose_task(load_N="[0, ten, -15]"), "task.load_N[1]"),
+    ("nan in vector", pose_task(load_N="[0, 10, .nan]"), "task.load_N[2]"),
+    ("inf in vector", pose_task(target_m="[.inf, 0, 0]"), "task.target_m[0]"),
+    ("bool as number", pose_task(safety_factor="true"), "task.safety_factor"),
+    ("safety factor below 1", pose_task(safety_factor="0.5"), "task.safety_factor"),
+    ("unknown robot key", robot_block("link_lenght_m: 0.6"), "robot.link_lenght_m"),
+    ("negative length", robot_block("link_length_m: -0.6"), "robot.link_length_m"),
+    ("zero radius", robot_block("radius_m: 0"), "robot.radius_m"),
+    ("zero thickness", robot_block("wall_thickness_m: 0.0"), "robot.wall_thickness_m"),
+    ("negative stiffness", robot_block("spring_stiffness_Nm_per_rad: -5"),
      "robot.spring_stiffness_Nm_per_rad"),
-    ("stiffness vector of 3", robot("spring_stiffness_Nm_per_rad: [1, 2, 3]"),
+    ("stiffness vector of 3", robot_block("spring_stiffness_Nm_per_rad: [1, 2, 3]"),
      "robot.spring_stiffness_Nm_per_rad"),
-    ("hinge outside link", robot("hinge_offset_m: 0.7"), "robot.hinge_offset_m"),
-    ("inverted pressure range", robot("pressure_range_kPa: [60, 10]"),
+    ("hinge outside link", robot_block("hinge_offset_m: 0.7"), "robot.hinge_offset_m"),
+    ("inverted pressure range", robot_block("pressure_range_kPa: [60, 10]"),
      "robot.pressure_range_kPa"),
-    ("negative pressure range", robot("pressure_range_kPa: [-10, 60]"),
+    ("negative pressure range", robot_block("pressure_range_kPa: [-10, 60]"),
      "robot.pressure_range_kPa[0]"),
-    ("bad criterion", robot("wrinkling_criterion: folded"), "robot.wrinkling_criterion"),
-    ("one link only", robot("links:\n  - {length_m: 0.6}"), "robot.links"),
-    ("unknown link key", robot("links:\n  - {length_m: 0.6}\n  - {colour: red}"),
+    ("bad criterion", robot_block("wrinkling_criterion: folded"), "robot.wrinkling_criterion"),
+    ("one link only", robot_block("links:\n  - {length_m: 0.6}"), "robot.links"),
+    ("unknown link key", robot_block("links:\n  - {length_m: 0.6}\n  - {colour: red}"),
      "robot.links[1].colour"),
-    ("per-link hinge outside", robot("links:\n  - {length_m: 0.02}\n  - {}"),
+    ("per-link hinge outside", robot_block("links:\n  - {length_m: 0.02}\n  - {}"),
      "robot.links[0]"),
-    ("motor limits inverted", robot("motor_limits_deg: [[-90, 90], [90, -90], [-90, 90]]"),
+    ("motor limits inverted", robot_block("motor_limits_deg: [[-90, 90], [90, -90], [-90, 90]]"),
      "robot.motor_limits_deg[1]"),
-    ("motor limits short", robot("motor_limits_deg: [[-90, 90]]"), "robot.motor_limits_deg"),
+    ("motor limits short", robot_block("motor_limits_deg: [[-90, 90]]"), "robot.motor_limits_deg"),
     ("robot file missing", "robot: nosuch_robot.yaml\n" + GOOD_TASK, "nosuch_robot.yaml"),
 ]
 
 
-@pytest.mark.parametrize("fault, text, needle", BROKEN, ids=[b[0] for b in BROKEN])
+@pytest.mark.parametrize("fault, text, needle", SOLVE_BROKEN,
+                         ids=[b[0] for b in SOLVE_BROKEN])
 def test_broken_task_file(tmp_path, capsys, fault, text, needle):
     path = tmp_path / "task.yaml"
     path.write_text(text)
@@ -90,7 +178,692 @@ def test_missing_task_file(tmp_path, capsys):
 def test_wrong_kind_for_command(tmp_path, capsys):
     path = tmp_path / "t.yaml"
     path.write_text(GOOD_TASK)
-    from inflarm_opt.core.tasks import load_task
-
     with pytest.raises(ValueError, match="task.kind"):
         load_task(path, kinds=["trajectory"])
+
+
+def test_unknown_key_is_exit_2_with_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 1, 2]\n"
+                   "  targte: 1\n")
+    assert main(["solve", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "task.targte" in err and "unknown key" in err and str(bad) in err
+
+
+def test_solve_pose_bad_arguments_raise_task_errors(robot):
+    with pytest.raises(TaskError, match="target_m"):
+        solve_pose(robot, PAPER_TARGET_M[:2], ARTICLE_LOAD_N)
+    with pytest.raises(TaskError, match="safety_factor"):
+        solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, 0.5)
+    with pytest.raises(TaskError, match="load_N"):
+        solve_pose(robot, PAPER_TARGET_M, [0, float("nan"), 1])
+
+
+scalars = st.one_of(st.none(), st.booleans(), st.integers(-5, 5),
+                    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=6))
+junk = st.recursive(
+    scalars,
+    lambda kids: st.one_of(st.lists(kids, max_size=4),
+                           st.dictionaries(st.sampled_from(
+                               ["task", "robot", "kind", "pose", "target_m", "load_N",
+                                "links", "radius_m", "safety_factor", "x"]), kids, max_size=4)),
+    max_leaves=12,
+)
+
+
+@settings(max_examples=150, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(doc=junk)
+def test_junk_yaml_never_tracebacks(tmp_path, capsys, doc):
+    path = tmp_path / "junk.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    code = main(["solve", str(path)])
+    out = capsys.readouterr()
+    assert code in (0, 1, 2), out.err
+    assert "Traceback" not in out.err + out.out
+    if code == 2:
+        assert len(out.err.strip().splitlines()) == 1
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(text=st.text(max_size=80))
+def test_junk_text_never_tracebacks(tmp_path, capsys, text):
+    path = tmp_path / "junk.yaml"
+    path.write_text(text, encoding="utf-8")
+    code = main(["solve", str(path)])
+    out = capsys.readouterr()
+    assert code == 2, out
+    assert len(out.err.strip().splitlines()) == 1
+
+
+# --- trajectory --------------------------------------------------------------------------------
+#: A short line in the prototype's workspace; 3 samples keep the solve fast.
+TRAJ = {"kind": "trajectory", "start_m": "[0.9, -0.3, 0.3]", "end_m": "[0.85, -0.2, 0.35]",
+        "samples": "3", "load_N": "[0, 10, -15]"}
+
+
+def traj(**fields) -> str:
+    return block({**TRAJ, **fields})
+
+
+WAYPOINTS = {"start_m": None, "end_m": None,
+             "waypoints_m": "[[0.9, -0.3, 0.3], [0.88, -0.25, 0.32], [0.85, -0.2, 0.35]]"}
+
+
+def traj_w(**fields) -> str:
+    return traj(**{**WAYPOINTS, **fields})
+
+
+TRAJECTORY_BROKEN = [
+    # trajectory: the path
+    case("line and waypoints", T, {TY: traj(waypoints_m=WAYPOINTS["waypoints_m"])}, TY,
+         "task.waypoints_m"),
+    case("no path", T, {TY: traj(start_m=None, end_m=None)}, TY, "task.start_m"),
+    case("start without end", T, {TY: traj(end_m=None)}, TY, "task.end_m"),
+    case("waypoint of 2 numbers", T,
+         {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [0.88, -0.25], [0.85, -0.2, 0.35]]")}, TY,
+         "task.waypoints_m[1]"),
+    case("waypoint with a string", T,
+         {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [0.88, x, 0.32]]")}, TY,
+         "task.waypoints_m[1]"),
+    case("waypoint with a bool", T,
+         {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [0.88, true, 0.32]]")}, TY,
+         "task.waypoints_m[1]"),
+    case("one waypoint", T, {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3]]")}, TY,
+         "task.waypoints_m"),
+    case("waypoints not a list", T, {TY: traj_w(waypoints_m="0.9")}, TY, "task.waypoints_m"),
+    case("start of 2 numbers", T, {TY: traj(start_m="[0.9, -0.3]")}, TY, "task.start_m"),
+    case("zero-length line", T, {TY: traj(end_m=TRAJ["start_m"])}, TY, "task.end_m"),
+    case("zero-length waypoints", T,
+         {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [0.9, -0.3, 0.3]]")}, TY,
+         "task.waypoints_m"),
+    case("waypoint 1e400", T, {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [1e400, 0, 0]]")},
+         TY, "task.waypoints_m[1]"),
+    case("waypoint 1e300", T, {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [1e300, 0, 0]]")},
+         TY, "task.waypoints_m[1]"),
+    case("waypoint 1e13", T, {TY: traj_w(waypoints_m="[[0.9, -0.3, 0.3], [1e13, 0, 0]]")},
+         TY, "task.waypoints_m[1]"),
+    case("waypoint 400-digit int", T,
+         {TY: traj_w(waypoints_m=f"[[0.9, -0.3, 0.3], [{HUGE_INT}, 0, 0]]")}, TY,
+         "task.waypoints_m[1]"),
+    case("start 1e400", T, {TY: traj(start_m="[1e400, 0, 0]")}, TY, "task.start_m[0]"),
+    case("start 1e13", T, {TY: traj(start_m="[1e13, 0, 0]")}, TY, "task.start_m[0]"),
+    # trajectory: the samples
+    case("samples 1", T, {TY: traj(samples="1")}, TY, "task.samples"),
+    case("samples 2.5", T, {TY: traj(samples="2.5")}, TY, "task.samples"),
+    case("samples a string", T, {TY: traj(samples="ten")}, TY, "task.samples"),
+    case("samples too many", T, {TY: traj(samples="5001")}, TY, "task.samples"),
+    case("samples 400-digit int", T, {TY: traj(samples=HUGE_INT)}, TY, "task.samples"),
+    case("no samples", T, {TY: traj(samples=None)}, TY, "task.samples"),
+    case("samples and speed", T, {TY: traj(speed_m_per_s="0.1", dt_s="0.1")}, TY,
+         "task.speed_m_per_s"),
+    case("speed without dt", T, {TY: traj(samples=None, speed_m_per_s="0.1")}, TY, "task.dt_s"),
+    case("dt without speed", T, {TY: traj(samples=None, dt_s="0.1")}, TY, "task.dt_s"),
+    case("speed*dt tiny", T, {TY: traj(samples=None, speed_m_per_s="1e-9", dt_s="1e-9")}, TY,
+         "task.dt_s"),
+    case("speed negative", T, {TY: traj(samples=None, speed_m_per_s="-0.1", dt_s="0.1")}, TY,
+         "task.speed_m_per_s"),
+    # trajectory: the loads
+    case("loads_N wrong count", T,
+         {TY: traj(load_N=None, loads_N="[[0, 10, -15], [0, 10, -15]]")}, TY, "task.loads_N"),
+    case("loads_N row with NaN", T,
+         {TY: traj(load_N=None, loads_N="[[0, 10, -15], [0, .nan, -15], [0, 10, -15]]")}, TY,
+         "task.loads_N[1]"),
+    case("loads_N row of 2", T,
+         {TY: traj(load_N=None, loads_N="[[0, 10, -15], [0, 10, -15], [0, 10]]")}, TY,
+         "task.loads_N[2]"),
+    case("loads_N not a list", T, {TY: traj(load_N=None, loads_N="5")}, TY, "task.loads_N"),
+    case("load_N and loads_N", T,
+         {TY: traj(loads_N="[[0, 10, -15], [0, 10, -15], [0, 10, -15]]")}, TY, "task.loads_N"),
+    case("no load", T, {TY: traj(load_N=None)}, TY, "task.load_N"),
+    case("load 1e400", T, {TY: traj(load_N="[0, 1e400, -15]")}, TY, "task.load_N[1]"),
+    case("loads_N 400-digit int", T,
+         {TY: traj(load_N=None, loads_N=f"[[0, 10, -15], [0, {HUGE_INT}, -15], [0, 10, -15]]")},
+         TY, "task.loads_N[1]"),
+    case("loads_N 1e13", T,
+         {TY: traj(load_N=None, loads_N="[[0, 10, -15], [0, 1e13, -15], [0, 10, -15]]")}, TY,
+         "task.loads_N[1]"),
+    case("load_N 1e13", T, {TY: traj(load_N="[0, 1e13, -15]")}, TY, "task.load_N[1]"),
+    case("safety factor below 1", T, {TY: traj(safety_factor="0.5")}, TY, "task.safety_factor"),
+    case("unknown key", T, {TY: traj(sampels="3")}, TY, "task.sampels"),
+    case("duplicate key", T, {TY: traj() + "  samples: 4\n"}, TY, "duplicate key 'samples'"),
+]
+
+
+TRAJECTORY_BAD_KEYS = [
+    ("start_m: [0.9, -0.3, 0.3]\nsamples: 5\nload_N: [0, 10, -15]", "task.end_m"),
+    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nwaypoints_m: [[0, 0, 1], [0, 1, 0]]\n"
+      "samples: 5\nload_N: [0, 10, -15]"), "task.waypoints_m"),
+    ("waypoints_m: [[0.9, -0.3, 0.3], [0.5, 0.6]]\nsamples: 5\nload_N: [0, 0, 0]",
+     "task.waypoints_m[1]"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 1\nload_N: [0, 0, 0]",
+     "task.samples"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 2.5\nload_N: [0, 0, 0]",
+     "task.samples"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\ndt_s: 0.1\nload_N: [0, 0, 0]",
+     "task.dt_s"),
+    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nspeed_m_per_s: 0.1\n"
+      "load_N: [0, 0, 0]"), "task.dt_s"),
+    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 3\n"
+      "loads_N: [[0, 0, 0], [0, 0, 1]]"), "task.loads_N"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.9, -0.3, 0.3]\nsamples: 3\nload_N: [0, 0, 0]",
+     "task.end_m"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 3\nload: [0, 0, 0]",
+     "task.load"),
+]
+
+
+@pytest.mark.parametrize("body,key", TRAJECTORY_BAD_KEYS)
+def test_bad_trajectory_keys_are_named(tmp_path, body, key):
+    with pytest.raises(TaskError) as e:
+        load_task(write_trajectory_task(tmp_path, body))
+    assert e.value.key == key, str(e.value)
+
+
+def test_trajectory_cli_bad_key_exit_code(tmp_path, capsys):
+    path = write_trajectory_task(tmp_path, "start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\n"
+                                           "samples: 0\nload_N: [0, 0, 0]")
+    assert main(["trajectory", str(path)]) == 2
+    assert "task.samples" in capsys.readouterr().err
+
+
+# --- estimate ----------------------------------------------------------------------------------
+#: problems/paper_estimate.yaml's reading (prototype robot: pressure range 10-60 kPa).
+EST = {"kind": "estimate", "motor_angles_deg": "[30, 30, 60]",
+       "motor_torques_Nm": "[4.85697854140054, -13.2265728655638, -4.05023147326452]",
+       "pressure_kPa": "50"}
+LOG_HEADER = "time_s,yaw_deg,shoulder_deg,elbow_deg,yaw_torque_Nm,shoulder_torque_Nm," \
+             "elbow_torque_Nm\n"
+LOG_ROW = "30,30,60,4.85697854140054,-13.2265728655638,-4.05023147326452"
+
+
+def est(**fields) -> str:
+    return block({**EST, **fields})
+
+
+def est_log(**fields) -> str:
+    return est(**{"motor_angles_deg": None, "motor_torques_Nm": None, "log_csv": "log.csv",
+                  **fields})
+
+
+def log(*rows: str, header: str = LOG_HEADER) -> str:
+    """A log CSV: a comment line (line 1), the header (line 2), then ``rows`` (lines 3...)."""
+    return "# synthetic\n" + header + "".join(r + "\n" for r in rows)
+
+
+def row(t) -> str:
+    return f"{t},{LOG_ROW}"
+
+
+ESTIMATE_BROKEN = [
+    # estimate: one reading
+    case("angles of 2 numbers", E, {TY: est(motor_angles_deg="[30, 30]")}, TY,
+         "task.motor_angles_deg"),
+    case("torque a string", E, {TY: est(motor_torques_Nm="[4.8, heavy, -4.0]")}, TY,
+         "task.motor_torques_Nm[1]"),
+    case("torques missing", E, {TY: est(motor_torques_Nm=None)}, TY, "task.motor_torques_Nm"),
+    case("reading and log", E, {TY: est(log_csv=CSV), CSV: log(row(0))}, TY, "task.log_csv"),
+    case("neither reading nor log", E,
+         {TY: est(motor_angles_deg=None, motor_torques_Nm=None)}, TY, "task.log_csv"),
+    case("missing pressure", E, {TY: est(pressure_kPa=None)}, TY, "task.pressure_kPa"),
+    case("pressure above range", E, {TY: est(pressure_kPa="70")}, TY, "task.pressure_kPa"),
+    case("pressure below range", E, {TY: est(pressure_kPa="5")}, TY, "task.pressure_kPa"),
+    case("pressure negative", E, {TY: est(pressure_kPa="-50")}, TY, "task.pressure_kPa"),
+    case("pressure 1e400", E, {TY: est(pressure_kPa="1e400")}, TY, "task.pressure_kPa"),
+    case("torque 400-digit int", E, {TY: est(motor_torques_Nm=f"[{HUGE_INT}, 0, 0]")}, TY,
+         "task.motor_torques_Nm[0]"),
+    case("shared_load one reading", E, {TY: est(shared_load="true")}, TY, "task.shared_load"),
+    case("shared_load not a bool", E, {TY: est_log(shared_load="yes please"), CSV: log(row(0))},
+         TY, "task.shared_load"),
+    case("condition number below 1", E, {TY: est(max_condition_number="0.5")}, TY,
+         "task.max_condition_number"),
+    case("noise unknown key", E, {TY: est(noise="{torque_sigma_Nm: 0.02, sigma: 1}")}, TY,
+         "task.noise.sigma"),
+    case("noise without torque sigma", E, {TY: est(noise="{angle_sigma_deg: 0.01}")}, TY,
+         "task.noise.torque_sigma_Nm"),
+    case("noise negative sigma", E, {TY: est(noise="{torque_sigma_Nm: -0.02}")}, TY,
+         "task.noise.torque_sigma_Nm"),
+    case("truth_csv for one reading", E, {TY: est(truth_csv="truth.csv")}, TY, "task.truth_csv"),
+    case("true_load_N with a log", E, {TY: est_log(true_load_N="[0, 10, -15]"), CSV: log(row(0))},
+         TY, "task.true_load_N"),
+    case("unknown key", E, {TY: est(presure_kPa="50")}, TY, "task.presure_kPa"),
+    case("duplicate key", E, {TY: est() + "  pressure_kPa: 40\n"}, TY,
+         "duplicate key 'pressure_kPa'"),
+    # estimate: the log CSV
+    case("log missing file", E, {TY: est_log()}, TY, "task.log_csv"),
+    case("log is a folder", E, {TY: est_log(), CSV: None}, TY, "task.log_csv", "folder"),
+    case("log_csv not a string", E, {TY: est_log(log_csv="42")}, TY, "task.log_csv"),
+    case("log bad header", E, {TY: est_log(), CSV: log(row(0), header="t,a,b,c,d,e,f\n")}, CSV,
+         "line 2"),
+    case("log short row", E, {TY: est_log(), CSV: log(row(0), "0.01,30,30,60,1,2")}, CSV,
+         "line 4"),
+    case("log long row", E, {TY: est_log(), CSV: log(row(0), row(0.01) + ",7")}, CSV, "line 4"),
+    case("log non-numeric cell", E, {TY: est_log(), CSV: log(row(0), row(0.01), "0.02,30,abc,"
+                                                             "60,1,2,3")}, CSV, "line 5"),
+    case("log nan cell", E, {TY: est_log(), CSV: log(row(0), "0.01,30,30,60,nan,2,3")}, CSV,
+         "line 4"),
+    case("log inf cell", E, {TY: est_log(), CSV: log("0,30,30,60,1,inf,3")}, CSV, "line 3"),
+    case("log 1e300 cell", E, {TY: est_log(), CSV: log(row(0), "0.01,30,30,60,1,1e300,3")}, CSV,
+         "line 4"),
+    case("log 1e400 cell", E, {TY: est_log(), CSV: log("0,30,30,60,1,1e400,3")}, CSV, "line 3"),
+    case("log times decreasing", E, {TY: est_log(), CSV: log(row(0), row(0.02), row(0.01))},
+         CSV, "line 5"),
+    case("log empty", E, {TY: est_log(), CSV: ""}, CSV, "header"),
+    case("log header only", E, {TY: est_log(), CSV: log()}, CSV, "no data"),
+    case("log not UTF-8", E, {TY: est_log(), CSV: b"\xff\xfe\x00t\x00i"}, CSV, "UTF-8"),
+    case("truth rows do not match", E,
+         {TY: est_log(truth_csv="truth.csv"), CSV: log(row(0), row(0.01)),
+          "truth.csv": "time_s,load_x_N,load_y_N,load_z_N\n0,0,10,-15\n"}, TY, "task.truth_csv"),
+    case("truth short row", E,
+         {TY: est_log(truth_csv="truth.csv"), CSV: log(row(0)),
+          "truth.csv": "time_s,load_x_N,load_y_N,load_z_N\n0,0,10\n"}, "truth.csv", "line 2"),
+]
+
+#: The log's header line, from the package's column list (LOG_HEADER spells it out).
+HEADER = ",".join(LOG_COLUMNS)
+
+
+ESTIMATE_CSV_FAULTS = [
+    ("bad header", "time,a,b,c,d,e,f\n0,1,2,3,4,5,6\n", "line 1", "bad header"),
+    ("no header", "# comment\n0,1,2,3,4,5,6\n", "line 2", "bad header"),
+    ("short row", f"{HEADER}\n0,10,20,30,1,2,3\n0.01,10,20,30,1,2\n", "line 3", "expected 7"),
+    ("not a number", f"# c\n{HEADER}\n0,10,20,30,1,2,3\n0.01,10,x,30,1,2,3\n", "line 4",
+     "shoulder_deg"),
+    ("not finite", f"{HEADER}\n0,10,20,30,1,nan,3\n", "line 2", "finite"),
+    ("time goes back", f"{HEADER}\n1,10,20,30,1,2,3\n0.5,10,20,30,1,2,3\n", "line 3", "back"),
+    ("empty", f"# only a comment\n{HEADER}\n", "log.csv", "no data"),
+]
+
+
+@pytest.mark.parametrize("name,text,where,what", ESTIMATE_CSV_FAULTS,
+                         ids=[c[0] for c in ESTIMATE_CSV_FAULTS])
+def test_estimate_csv_errors_name_file_and_line(tmp_path, capsys, name, text, where, what):
+    path = write_estimate_task(tmp_path, "  log_csv: log.csv\n", text)
+    with pytest.raises(TaskError, match=what) as err:
+        load_task(path)
+    assert "log.csv" in str(err.value) and where in str(err.value)
+    assert main(["estimate", str(path)]) == 2
+    assert where in capsys.readouterr().err
+
+
+ESTIMATE_BAD_KEYS = [
+    ("  log_csv: log.csv\n  motor_angles_deg: [1, 2, 3]\n  motor_torques_Nm: [1, 2, 3]\n",
+     "task.log_csv"),
+    ("  motor_angles_deg: [1, 2, 3]\n", "task.motor_torques_Nm"),
+    ("  log_csv: log.csv\n  true_load_N: [0, 0, 1]\n", "task.true_load_N"),
+    ("  log_csv: missing.csv\n", "task.log_csv"),
+    ("  log_csv: log.csv\n  shared_load: yes please\n", "task.shared_load"),
+    ("  log_csv: log.csv\n  noise: {angle_sigma_deg: 0.1}\n", "task.noise.torque_sigma_Nm"),
+    ("  log_csv: log.csv\n  max_condition_number: 0.5\n", "task.max_condition_number"),
+]
+
+
+@pytest.mark.parametrize("body,key", ESTIMATE_BAD_KEYS)
+def test_estimate_task_errors_name_the_key(tmp_path, body, key):
+    path = write_estimate_task(tmp_path, body, f"{HEADER}\n0,10,20,30,1,2,3\n")
+    with pytest.raises(TaskError) as err:
+        load_task(path)
+    assert err.value.key == key
+
+
+def test_bad_readings_raise_task_errors(robot):
+    with pytest.raises(TaskError, match="pressure_kPa"):
+        est_solve.estimate(robot, [0, 0, 1], [0, 0, 0], 0.0)
+    with pytest.raises(TaskError, match="motor_torques_Nm"):
+        est_solve.estimate_batch(robot, [[0, 0, 1]], [[0, np.nan, 0]], 50.0)
+    with pytest.raises(TaskError, match="verify"):
+        est_solve.estimate_batch(robot, [[0, 0, 1]], [[0, 0, 0]], 50.0, verify="trust me")
+
+
+# --- characterize ------------------------------------------------------------------------------
+SETUP = {"probe_distance_m": "0.5", "hinge_offset_m": "0.03", "radius_m": "0.055",
+         "wall_thickness_m": "0.0005", "data_csv": "bench.csv"}
+
+
+def table3_row(p_kPa, **fields) -> str:
+    """One ``table:`` entry of the set-up file: Table 3's row at ``p_kPa`` as the article prints
+    it; a field given replaces the article's value, None leaves the key out."""
+    k, sigma_k, m_max, _ = TABLE3[p_kPa]
+    entry = {"pressure_kPa": p_kPa, "k_Nm_per_rad": f"{k:.2f}",
+             "sigma_k_Nm_per_rad": f"{sigma_k:.2f}", "M_max_Nm": f"{m_max:.2f}", **fields}
+    return "\n  - {" + ", ".join(f"{key}: {v}" for key, v in entry.items() if v is not None) + "}"
+
+
+TABLE = table3_row(10) + table3_row(20)
+BENCH_HEADER = "pressure_kPa,angle_rad,torque_Nm\n"
+
+
+def setup(**fields) -> str:
+    """A set-up file: top-level keys (no ``task:`` block)."""
+    f = {**SETUP, **fields}
+    return "".join(f"{k}: {v}\n" for k, v in f.items() if v is not None)
+
+
+def table_setup(table=TABLE, **fields) -> str:
+    return setup(data_csv=None, table=table, **fields)
+
+
+def bench(*rows: str, header: str = BENCH_HEADER) -> str:
+    """A bench CSV: a comment (line 1), the header (line 2), then ``rows`` (lines 3...)."""
+    return "# synthetic\n" + header + "".join(r + "\n" for r in rows)
+
+
+#: Two pressures, k = 180 Nm/rad, all points below M_w (4.1 Nm at 10 kPa, 8.2 at 20 kPa).
+GOOD_BENCH = ["10,0.005,0.9", "10,0.01,1.8", "10,0.015,2.7",
+              "20,0.005,0.9", "20,0.01,1.8", "20,0.015,2.7"]
+
+
+CHARACTERIZE_BROKEN = [
+    # characterize: the set-up
+    case("neither data_csv nor table", C, {SY: setup(data_csv=None)}, SY, "data_csv"),
+    case("data_csv and table", C, {SY: setup(table=TABLE), BCSV: bench(*GOOD_BENCH)}, SY,
+         "data_csv"),
+    case("unknown key", C, {SY: setup(probe_distanse_m="0.5")}, SY, "probe_distanse_m"),
+    case("a task file", C, {SY: traj()}, SY, "task"),
+    case("missing radius", C, {SY: setup(radius_m=None), BCSV: bench(*GOOD_BENCH)}, SY,
+         "radius_m"),
+    case("negative probe distance", C, {SY: setup(probe_distance_m="-0.5")}, SY,
+         "probe_distance_m"),
+    case("hinge at the probe", C, {SY: setup(hinge_offset_m="0.5")}, SY, "probe_distance_m"),
+    case("hinge beyond the probe", C, {SY: setup(hinge_offset_m="0.6")}, SY, "probe_distance_m"),
+    case("poisson ratio above 0.5", C, {SY: setup(poisson_ratio="0.6")}, SY, "poisson_ratio"),
+    case("poisson ratio -1", C, {SY: setup(poisson_ratio="-1")}, SY, "poisson_ratio"),
+    case("zero wall thickness", C, {SY: setup(wall_thickness_m="0")}, SY, "wall_thickness_m"),
+    case("radius 1e400", C, {SY: setup(radius_m="1e400")}, SY, "radius_m"),
+    case("probe 400-digit int", C, {SY: setup(probe_distance_m=HUGE_INT)}, SY,
+         "probe_distance_m"),
+    case("unknown fit", C, {SY: setup(fit="spline"), BCSV: bench(*GOOD_BENCH)}, SY, "fit"),
+    case("fit with a table", C, {SY: table_setup(fit="origin")}, SY, "fit"),
+    case("bad criterion", C, {SY: setup(wrinkling_criterion="folded")}, SY,
+         "wrinkling_criterion"),
+    case("link shorter than hinge", C, {SY: setup(link_length_m="0.02")}, SY, "link_length_m"),
+    case("pressure range inverted", C, {SY: setup(pressure_range_kPa="[60, 10]")}, SY,
+         "pressure_range_kPa"),
+    case("duplicate key", C, {SY: setup() + "radius_m: 0.05\n"}, SY, "duplicate key 'radius_m'"),
+    case("data_csv missing file", C, {SY: setup()}, SY, "data_csv"),
+    # characterize: the table
+    case("table entry missing k", C, {SY: table_setup(
+        table=table3_row(10) + table3_row(20, k_Nm_per_rad=None))}, SY, "table[1].k_Nm_per_rad"),
+    case("table negative k", C, {SY: table_setup(
+        table=table3_row(10, k_Nm_per_rad=-TABLE3[10][0]))}, SY, "table[0].k_Nm_per_rad"),
+    case("table pressure twice", C, {SY: table_setup(
+        table=TABLE.replace("pressure_kPa: 20", "pressure_kPa: 10"))}, SY,
+        "table[1].pressure_kPa"),
+    case("table wrong M_w", C, {SY: table_setup(
+        table=TABLE.replace("M_max_Nm: 4.99", "M_max_Nm: 4.99, M_w_Nm: 5.5"))}, SY,
+        "table[0].M_w_Nm"),
+    case("table unknown key", C, {SY: table_setup(
+        table=TABLE.replace("M_max_Nm: 4.99", "M_max_Nm: 4.99, E_MPa: 3"))}, SY,
+        "table[0].E_MPa"),
+    case("table empty", C, {SY: table_setup(table="[]")}, SY, "table"),
+    case("table not a list", C, {SY: table_setup(table="182.56")}, SY, "table"),
+    # characterize: the bench CSV
+    case("bench bad header", C, {SY: setup(), BCSV: bench(*GOOD_BENCH, header="p,x,y\n")}, BCSV,
+         "line 2"),
+    case("bench short row", C, {SY: setup(), BCSV: bench(*GOOD_BENCH[:2], "10,0.015")}, BCSV,
+         "line 5"),
+    case("bench non-numeric cell", C, {SY: setup(), BCSV: bench("10,0.005,0.9", "10,abc,1.8")},
+         BCSV, "line 4"),
+    case("bench 1e300 cell", C, {SY: setup(), BCSV: bench(*GOOD_BENCH, "20,1e300,1")}, BCSV,
+         "line 9"),
+    case("bench nan cell", C, {SY: setup(), BCSV: bench("10,0.005,nan")}, BCSV, "line 3"),
+    case("bench zero pressure", C, {SY: setup(), BCSV: bench(*GOOD_BENCH, "0,0.01,1.8")}, BCSV,
+         "line 9"),
+    case("bench header only", C, {SY: setup(), BCSV: bench()}, BCSV, "no data"),
+    case("bench comments only", C, {SY: setup(), BCSV: "# nothing\n\n"}, BCSV, "header"),
+    case("bench one point below M_w", C,
+         {SY: setup(), BCSV: bench("10,0.005,0.9", "10,0.05,9.0", *GOOD_BENCH[3:])}, BCSV,
+         "pressure 10 kPa"),
+    case("bench negative k", C,
+         {SY: setup(), BCSV: bench("10,0.005,-0.9", "10,0.01,-1.8", *GOOD_BENCH[3:])}, BCSV,
+         "pressure 10 kPa"),
+]
+
+#: CHARACTERIZE_BAD_SETUPS's good set-up (bench geometry, data in d.csv), its table form and CSV.
+GOOD = CHARACTERIZE_SETUP_YAML
+TABLE_HEAD = CHARACTERIZE_TABLE_HEAD
+GOOD_CSV = "pressure_kPa,displacement_m,force_N\n" + "".join(
+    f"10,{v:.4f},{v / 0.47 * 180 / 0.47:.5f}\n" for v in (0.0, 0.002, 0.004, 0.006))
+
+CHARACTERIZE_BAD_SETUPS = [
+    ("unknown key", GOOD + "colour: red\n", GOOD_CSV, "colour"),
+    ("missing radius", GOOD.replace("radius_m: 0.055\n", ""), GOOD_CSV, "radius_m"),
+    ("both sources", GOOD + "table: []\n", GOOD_CSV, "data_csv"),
+    ("no source", GOOD.replace("data_csv: d.csv\n", ""), GOOD_CSV, "exactly one"),
+    ("missing csv", GOOD.replace("d.csv", "nope.csv"), GOOD_CSV, "data_csv"),
+    ("probe inside hinge", GOOD.replace("0.5\n", "0.02\n"), GOOD_CSV, "probe_distance_m"),
+    ("poisson", GOOD + "poisson_ratio: 0.7\n", GOOD_CSV, "poisson_ratio"),
+    ("fit choice", GOOD + "fit: quadratic\n", GOOD_CSV, "fit"),
+    ("bad header", GOOD, "pressure,v,F\n10,0,0\n", "d.csv: line 1"),
+    ("short row", GOOD, "# c\npressure_kPa,displacement_m,force_N\n10,0.001\n", "line 3"),
+    ("not a number", GOOD, GOOD_CSV + "10,abc,1\n", "line 6"),
+    ("not finite", GOOD, GOOD_CSV + "10,nan,1\n", "line 6"),
+    ("bad pressure", GOOD, GOOD_CSV + "-5,0.001,1\n", "line 6"),
+    ("no rows", GOOD, "# only a comment\npressure_kPa,angle_rad,torque_Nm\n", "no data rows"),
+    ("few points", GOOD, "pressure_kPa,angle_rad,torque_Nm\n10,0.01,1.8\n10,0.1,8\n",
+     "d.csv: pressure 10 kPa"),
+]
+CHARACTERIZE_BAD_SETUPS += [
+    ("table no M_max", TABLE_HEAD + "  - {pressure_kPa: 10, k_Nm_per_rad: 180,"
+     " sigma_k_Nm_per_rad: 1}\n", "", "table[0].M_max_Nm"),
+    ("table M_w mismatch", TABLE_HEAD.replace("0.055", "0.06") + "  - {pressure_kPa: 10,"
+     " k_Nm_per_rad: 180, sigma_k_Nm_per_rad: 1, M_max_Nm: 5, M_w_Nm: 4.11}\n", "",
+     "table[0].M_w_Nm"),
+    ("table fit", TABLE_HEAD.replace("table:", "fit: origin\ntable:") + "  - {pressure_kPa: 10,"
+     " k_Nm_per_rad: 180, sigma_k_Nm_per_rad: 1, M_max_Nm: null}\n", "", "fit"),
+    ("table unknown", TABLE_HEAD + "  - {pressure_kPa: 10, k: 180, sigma_k_Nm_per_rad: 1,"
+     " M_max_Nm: null}\n", "", "table[0].k"),
+]
+
+
+@pytest.mark.parametrize("name, setup, csv, where", CHARACTERIZE_BAD_SETUPS,
+                         ids=[b[0] for b in CHARACTERIZE_BAD_SETUPS])
+def test_bad_setup_names_the_key_or_row(name, setup, csv, where, tmp_path, capsys):
+    (tmp_path / "s.yaml").write_text(setup)
+    (tmp_path / "d.csv").write_text(csv)
+    with pytest.raises(TaskError) as err:
+        run_setup(load_setup(tmp_path / "s.yaml"))
+    assert where in str(err.value)
+    out = tmp_path / "out.json"
+    assert main(["characterize", str(tmp_path / "s.yaml"), "--json", str(out)]) == 2
+    assert where in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_good_setup_of_the_battery_is_good(tmp_path):
+    (tmp_path / "s.yaml").write_text(GOOD)
+    (tmp_path / "d.csv").write_text(GOOD_CSV)
+    c = run_setup(load_setup(tmp_path / "s.yaml"))
+    assert c.pressures[0].k_Nm_per_rad == pytest.approx(180, rel=1e-4)
+
+
+def test_single_pressure_robot_needs_a_range(tmp_path):
+    (tmp_path / "s.yaml").write_text(TABLE_HEAD + "  - {pressure_kPa: 40, k_Nm_per_rad: 170,"
+                                                  " sigma_k_Nm_per_rad: 1, M_max_Nm: null}\n")
+    robot = tmp_path / "r.yaml"
+    assert main(["characterize", str(tmp_path / "s.yaml"), "--robot", str(robot)]) == 2
+    assert not robot.exists()
+    text = (tmp_path / "s.yaml").read_text() + "pressure_range_kPa: [20, 60]\n"
+    (tmp_path / "s.yaml").write_text(text)
+    assert main(["characterize", str(tmp_path / "s.yaml"), "--robot", str(robot)]) == 0
+    assert load_robot_file(robot).pressure_range_kPa == (20.0, 60.0)
+
+
+def test_too_few_points_below_wrinkling():
+    with pytest.raises(CharacterizationError, match="below M_w") as err:
+        characterize(BenchSetup(), [10.0, 10.0], [0.01, 0.1], [1.0, 8.0])
+    assert err.value.key == "pressure 10 kPa"
+
+
+# --- compare -----------------------------------------------------------------------------------
+COMPARE_BROKEN = [
+    case("a characterization set-up", K,
+         {TY: PAPER_CHARACTERIZATION_FILE.read_text()}, TY, "description"),
+    case("unknown kind", K, {TY: block({"kind": "characterize"})}, TY, "task.kind"),
+    case("trajectory samples 1", K, {TY: traj(samples="1")}, TY, "task.samples"),
+    case("estimate log bad row", K, {TY: est_log(), CSV: log(row(0), "0.01,30")}, CSV, "line 4"),
+    case("estimate shared load", K, {TY: est_log(shared_load="true"), CSV: log(row(0), row(1))},
+         TY, "task.shared_load"),
+    case("estimate pressure above range", K, {TY: est(pressure_kPa="70")}, TY,
+         "task.pressure_kPa"),
+    case("pose target 1e400", K,
+         {TY: block({"kind": "pose", "target_m": "[1e400, 0, 0]", "load_N": "[0, 0, 0]"})}, TY,
+         "task.target_m[0]"),
+    case("duplicate key", K, {TY: traj() + "  load_N: [0, 0, 0]\n"}, TY,
+         "duplicate key 'load_N'"),
+]
+
+
+def test_cli_compare_rejects_shared_load(tmp_path):
+    task = tmp_path / "shared.yaml"
+    task.write_text(PAPER_ESTIMATE_FILE.read_text().replace("  true_load_N: [0, 10, -15]",
+                                                            "  shared_load: true"))
+    assert main(["compare", str(task)]) == 2
+
+
+# --- trajectory, estimate, characterize, compare: the CLI tables above, one test -----------------
+BROKEN = TRAJECTORY_BROKEN + ESTIMATE_BROKEN + CHARACTERIZE_BROKEN + COMPARE_BROKEN
+
+
+def _write(tmp_path: Path, files: dict) -> Path:
+    for name, content in files.items():
+        p = tmp_path / name
+        if content is None:
+            p.mkdir()
+        elif isinstance(content, bytes):
+            p.write_bytes(content)
+        else:
+            p.write_text(content, encoding="utf-8")
+    return tmp_path / next(iter(files))
+
+
+def _snapshot(tmp_path: Path) -> dict:
+    return {p.name: (p.read_bytes() if p.is_file() else None) for p in tmp_path.iterdir()}
+
+
+def _outputs(tmp_path: Path, command: str) -> list[str]:
+    """Pre-create every output of ``command`` with UNTOUCHED; the options that name them."""
+    argv = []
+    for option, name in OUTPUTS[command]:
+        argv += [option, str(tmp_path / name)]
+        for f in PLOT_FILES.get(command, []) if option == "--plot" else [name]:
+            (tmp_path / f).write_text(UNTOUCHED)
+    return argv
+
+
+def _run(capsys, argv):
+    code = main(argv)
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+@pytest.mark.parametrize("command, files, where, needles", BROKEN)
+def test_broken_input(tmp_path, capsys, command, files, where, needles):
+    arg = _write(tmp_path, files)
+    argv = [command, str(arg), *_outputs(tmp_path, command)]
+    before = _snapshot(tmp_path)
+    code, out, err = _run(capsys, argv)
+    assert "Traceback" not in out + err
+    assert code == 2, (code, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert str(tmp_path / where) in lines[0], err
+    rest = lines[0].replace(str(tmp_path), "")  # needles must not match the folder's name
+    for needle in needles:
+        assert needle in rest, err
+    assert _snapshot(tmp_path) == before  # outputs untouched, no stray temporary files
+
+
+def test_battery_size():
+    """At least 40 distinct faults over the four commands, each command covered."""
+    assert len(BROKEN) >= 40
+    assert {p.values[0] for p in BROKEN} == {T, E, C, K}
+
+
+# --- accepted input: YAML 1.2 scientific notation is a number -----------------------------------
+ACCEPTED = [
+    pytest.param(T, {TY: traj(load_N="[0, 1e1, -1.5e1]", safety_factor="1e0")},
+                 lambda d: (d["status"], d["samples"][1]["load_N"], d["safety_factor"]),
+                 ("solved", [0.0, 10.0, -15.0], 1.0), id="trajectory"),
+    pytest.param(E, {TY: est(pressure_kPa="5e1", max_condition_number="1E2")},
+                 lambda d: (d["status"], d["pressure_kPa"]), ("solved", 50.0), id="estimate"),
+    pytest.param(C, {SY: setup(wall_thickness_m="5e-4", hinge_offset_m="3e-2"),
+                     BCSV: bench(*GOOD_BENCH)},
+                 lambda d: (d["status"], d["assumptions"]["wall_thickness_m"],
+                            d["assumptions"]["hinge_offset_m"], round(d["k_bar_Nm_per_rad"], 9)),
+                 ("fitted", 5e-4, 0.03, 180.0), id="characterize"),
+    pytest.param(K, {TY: est(pressure_kPa="5e1")}, lambda d: (d["kind"], d["ok"]),
+                 ("estimate", True), id="compare"),
+]
+
+
+@pytest.mark.parametrize("command, files, pick, expected", ACCEPTED)
+def test_scientific_notation_accepted(tmp_path, capsys, command, files, pick, expected):
+    """``5e-4`` is a YAML 1.2 float (YAML 1.1 would make it a string and refuse it)."""
+    arg = _write(tmp_path, files)
+    code, out, err = _run(capsys, [command, str(arg), "--json", str(tmp_path / "out.json")])
+    assert "Traceback" not in out + err
+    assert code == 0, (out, err)
+    assert pick(json.loads((tmp_path / "out.json").read_text())) == expected
+
+
+BOM = "\ufeff"
+
+
+@pytest.mark.parametrize("command, files", [
+    pytest.param(E, {TY: est_log(), CSV: BOM + LOG_HEADER + row(0) + "\n"}, id="estimate-log"),
+    pytest.param(C, {SY: setup(), BCSV: BOM + BENCH_HEADER + "\n".join(GOOD_BENCH) + "\n"},
+                 id="characterize-bench"),
+    pytest.param(E, {TY: BOM + est()}, id="estimate-task-yaml"),
+])
+def test_bom_prefixed_file_accepted(tmp_path, capsys, command, files):
+    """Spreadsheets save UTF-8 with a byte-order mark: the header must still be recognized."""
+    arg = _write(tmp_path, files)
+    code, out, err = _run(capsys, [command, str(arg), "--json", str(tmp_path / "out.json"),
+                                   "--no-progress"] if command == E else
+                          [command, str(arg), "--json", str(tmp_path / "out.json")])
+    assert "Traceback" not in out + err
+    assert code == 0, (out, err)
+    assert json.loads((tmp_path / "out.json").read_text())["status"] in ("solved", "fitted")
+
+
+# --- impossible outputs: all or nothing -----------------------------------------------------------
+#: (id, command, files, output options with {blocker} for a path under a regular file)
+IMPOSSIBLE_OUTPUT = [
+    pytest.param(T, {TY: traj()}, ["--plot", "{blocker}/plot"], id="trajectory-plot-under-file"),
+    pytest.param(T, {TY: traj()}, ["--csv", "{blocker}/out.csv"], id="trajectory-csv-under-file"),
+    pytest.param(E, {TY: est()}, ["--plot", "{tmp}/plot.xyz"], id="estimate-plot-xyz"),
+    pytest.param(E, {TY: est()}, ["--csv", "{blocker}/out.csv"], id="estimate-csv-under-file"),
+    pytest.param(C, {SY: table_setup()}, ["--plot", "{tmp}/plot.xyz"], id="characterize-plot-xyz"),
+    pytest.param(C, {SY: table_setup()}, ["--robot", "{blocker}/robot.yaml"],
+                 id="characterize-robot-under-file"),
+]
+
+
+@pytest.mark.parametrize("command, files, extra", IMPOSSIBLE_OUTPUT)
+def test_impossible_output_leaves_json(tmp_path, capsys, command, files, extra):
+    arg = _write(tmp_path, files)
+    blocker = tmp_path / "blocker"
+    blocker.write_text("a regular file\n")
+    (tmp_path / "out.json").write_text(UNTOUCHED)
+    extra = [e.format(blocker=blocker, tmp=tmp_path) for e in extra]
+    before = _snapshot(tmp_path)
+    code, out, err = _run(capsys, [command, str(arg), "--json", str(tmp_path / "out.json"),
+                                   *extra])
+    assert "Traceback" not in out + err
+    assert code == 2, (code, out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert extra[1] in lines[0], err  # the message names the output path
+    assert _snapshot(tmp_path) == before
+
+
+# --- usage -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("argv", [["solve"], ["nosuch", str(PAPER_POSE_FILE)]])
+def test_usage_errors_exit_2(argv):
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2

@@ -21,18 +21,27 @@ from inflarm_opt.estimation.solve import estimate, estimate_batch
 from inflarm_opt.forward.problem import equilibrium
 from inflarm_opt.model import kinematics as kin
 from inflarm_opt.model import statics
-from inflarm_opt.model.robot import Link, Robot
+from inflarm_opt.model.robot import Robot
 from inflarm_opt.pose.solve import solve_pose
 from inflarm_opt.trajectory.solve import solve_trajectory
 from inflarm_opt.trajectory.task import resample_polyline
 
-from .conftest import PROBLEMS
+from .reference import (
+    ARTICLE_LOAD_N,
+    ATOL_BASELINE_LOAD_N,
+    ATOL_MOTOR_RAD,
+    PAPER_ESTIMATE_FILE,
+    PAPER_ESTIMATE_LOG_FILE,
+    PAPER_POSE_FILE,
+    PAPER_TARGET_M,
+    PAPER_TRAJECTORY_FILE,
+    WIDE_PRESSURE_RANGE_KPA,
+    equilibrium_reading,
+    robot_with_k,
+)
 
-ARTICLE_LOAD_N = np.array([0.0, 10.0, -15.0])
-PAPER_TARGET_M = np.array([0.7, 0.4, 0.5])
-#: Agreement the issue asks for between a converged baseline and the NLP.
-ATOL_MOTOR_RAD = 1e-6
-ATOL_LOAD_N = 1e-6
+pytestmark = pytest.mark.tier3
+
 #: The fixed point's own accuracy at its 1e-12 rad stopping tolerance.
 ATOL_FIXED_POINT_RAD = 1e-10
 ATOL_FIXED_POINT_N = 1e-8
@@ -41,10 +50,7 @@ TIGHT = bl.CLIKOptions(position_tolerance_m=1e-9,
                        fixed_point=bl.FixedPointOptions(backend="casadi"))
 FAST_POSITION = dataclasses.replace(TIGHT, mode="position", gain_per_s=50.0)
 #: A soft link (k = 10 Nm/rad) under the article's load: the fixed point stalls.
-SOFT = Robot(links=(Link(stiffness_Nm_per_rad=(10.0, 10.0)),) * 2)
-POSE_FILE = PROBLEMS / "paper_pose.yaml"
-TRAJECTORY_FILE = PROBLEMS / "paper_trajectory.yaml"
-ESTIMATE_FILE = PROBLEMS / "paper_estimate.yaml"
+SOFT = robot_with_k(10.0)
 
 
 @pytest.fixture(scope="module")
@@ -73,9 +79,7 @@ def test_estimation_fixed_point_round_trips_simulated_loads(robot, rng):
     for _ in range(8):
         qm = rng.uniform([-np.pi, 0.3, -2.2], [np.pi, 1.4, -0.4])
         load = rng.uniform(-15, 15, 3)
-        qk, q, ok = equilibrium(robot, qm, load)
-        assert ok
-        tau = statics.motor_load_torques(robot, q, load)
+        qk, tau = equilibrium_reading(robot, qm, load)
         est = bl.estimate_fixed_point(robot, qm, tau)
         assert est.status == bl.CONVERGED, est.message
         np.testing.assert_allclose(est.load_N, load, atol=ATOL_FIXED_POINT_N)
@@ -110,8 +114,7 @@ def test_soft_link_fixed_point_stalls_where_newton_and_the_nlp_solve(paper):
 def test_softer_link_fixed_point_stalls_where_the_nlp_solves_a_stable_pose():
     """k = 20 Nm/rad: the article's loop stalls from the rigid start; the NLP's answer is a
     stable equilibrium, on which the same loop then converges (a cross-check)."""
-    soft20 = Robot(links=(Link(stiffness_Nm_per_rad=20.0), Link(stiffness_Nm_per_rad=20.0)),
-                   pressure_range_kPa=(1.0, 1000.0))
+    soft20 = robot_with_k(20.0, pressure_range_kPa=WIDE_PRESSURE_RANGE_KPA)
     fp = bl.spring_fixed_point(soft20, bl.rigid_start(soft20, PAPER_TARGET_M), ARTICLE_LOAD_N)
     assert fp.status == bl.MAX_ITERATIONS and not fp.ok
     r = solve_pose(soft20, PAPER_TARGET_M, ARTICLE_LOAD_N)
@@ -146,6 +149,7 @@ def test_singular_motor_jacobian_is_reported():
 # ----------------------------------------------------------------------- CLIK (Fig. 6)
 
 
+@pytest.mark.tier1
 def test_clik_step_is_eq_9_with_the_right_pseudo_inverse(robot, paper):
     """One Euler step equals dt * rows_m(pinv(J)) (v_d + K e) for both forms."""
     q = kin.assemble_joints(paper.motor_angles_rad, paper.spring_angles_rad)
@@ -235,7 +239,7 @@ def test_results_serialize(robot, paper):
 
 
 def test_compare_pose_measures_both_methods_on_the_model(robot):
-    task = load_task(POSE_FILE)
+    task = load_task(PAPER_POSE_FILE)
     s = task.spec
     c = compare_pose(task.robot, s.target_m, s.load_N, s.safety_factor, clik_options=TIGHT,
                      modes=bl.MODES)
@@ -251,7 +255,7 @@ def test_compare_pose_measures_both_methods_on_the_model(robot):
 
 def test_cli_compare_pose_writes_json_and_plot(tmp_path, capsys):
     out, png = tmp_path / "c.json", tmp_path / "c.png"
-    assert main(["compare", str(POSE_FILE), "--backend", "casadi", "--json", str(out),
+    assert main(["compare", str(PAPER_POSE_FILE), "--backend", "casadi", "--json", str(out),
                  "--plot", str(png)]) == 0
     text = capsys.readouterr().out
     assert "NLP (IPOPT)" in text and "CLIK 6d" in text and "CLIK position" in text
@@ -269,7 +273,7 @@ def test_cli_compare_failed_nlp_exits_1_and_writes_nothing(tmp_path, capsys):
     out = tmp_path / "c.json"
     assert main(["compare", str(task), "--clik-mode", "position", "--json", str(out)]) == 1
     assert "unreachable" in capsys.readouterr().out and not out.exists()
-    assert main(["compare", str(POSE_FILE), "--gain", "-2"]) == 2
+    assert main(["compare", str(PAPER_POSE_FILE), "--gain", "-2"]) == 2
 
 
 # ------------------------------------------------------------------- trajectory, estimation
@@ -281,7 +285,7 @@ JUMPING = dataclasses.replace(FAST_POSITION, gain_per_s=200.0, approach_time_s=0
 
 
 def test_clik_along_the_shipped_path_agrees_with_the_trajectory_nlp():
-    task = load_task(TRAJECTORY_FILE)
+    task = load_task(PAPER_TRAJECTORY_FILE)
     c = compare_trajectory(task.robot, task.spec.targets_m, task.spec.loads_N,
                            clik_options=JUMPING, modes=("position",))
     nlp, pos = c.methods
@@ -293,7 +297,7 @@ def test_clik_along_the_shipped_path_agrees_with_the_trajectory_nlp():
 
 
 def test_clik_on_a_resampled_path_agrees_with_the_trajectory_nlp():
-    task = load_task(TRAJECTORY_FILE)
+    task = load_task(PAPER_TRAJECTORY_FILE)
     targets = resample_polyline(task.spec.waypoints_m, 6)
     load = task.spec.loads_N[0]
     c = compare_trajectory(task.robot, targets, load, clik_options=TIGHT, modes=("position",))
@@ -318,33 +322,34 @@ def test_estimation_nlp_and_fixed_point_agree_on_random_readings(robot, rng):
     for i in range(20):
         fp = bl.estimate_fixed_point(robot, qm[i], tau[i])
         assert fp.ok
-        np.testing.assert_allclose(fp.load_N, batch.load_N[i], atol=ATOL_LOAD_N)
-        np.testing.assert_allclose(fp.load_N, loads[i], atol=ATOL_LOAD_N)
+        np.testing.assert_allclose(fp.load_N, batch.load_N[i], atol=ATOL_BASELINE_LOAD_N)
+        np.testing.assert_allclose(fp.load_N, loads[i], atol=ATOL_BASELINE_LOAD_N)
         np.testing.assert_allclose(fp.spring_angles_rad, batch.spring_angles_rad[i],
                                    atol=ATOL_MOTOR_RAD)
 
 
 def test_compare_estimate_on_the_shipped_reading():
-    task = load_task(ESTIMATE_FILE)
+    task = load_task(PAPER_ESTIMATE_FILE)
     s = task.spec
     c = compare_estimate(task.robot, s.motor_angles_rad, s.motor_torques_Nm, s.pressure_kPa,
                          true_load_N=s.true_load_N)
     nlp, fp = c.methods
     assert nlp.ok and fp.ok and fp.status == bl.CONVERGED
-    assert c.agreement["fixed point"]["load_N"] <= ATOL_LOAD_N
-    assert nlp.load_error_N <= ATOL_LOAD_N and fp.load_error_N <= ATOL_LOAD_N
+    assert c.agreement["fixed point"]["load_N"] <= ATOL_BASELINE_LOAD_N
+    assert nlp.load_error_N <= ATOL_BASELINE_LOAD_N and fp.load_error_N <= ATOL_BASELINE_LOAD_N
     assert fp.jacobian_evaluations == fp.iterations > 0
 
 
+@pytest.mark.slow
 def test_fixed_point_agrees_with_the_nlp_on_the_shipped_log():
-    task = load_task(PROBLEMS / "paper_estimate_log.yaml")
+    task = load_task(PAPER_ESTIMATE_LOG_FILE)
     c = compare_estimate_task(task, fixed_point_options=bl.FixedPointOptions(backend="casadi"))
     nlp, fp = c.methods
     gap = c.agreement["fixed point"]
     assert nlp.ok and gap["readings_compared"] >= 0.9 * len(task.spec.motor_angles_rad)
-    assert gap["load_N"] <= ATOL_LOAD_N and gap["spring_angles_rad"] <= ATOL_MOTOR_RAD
+    assert gap["load_N"] <= ATOL_BASELINE_LOAD_N and gap["spring_angles_rad"] <= ATOL_MOTOR_RAD
     # noisy synthetic readings: both methods miss the truth by the same (noise) amount
-    assert fp.load_error_N == pytest.approx(nlp.load_error_N, abs=ATOL_LOAD_N)
+    assert fp.load_error_N == pytest.approx(nlp.load_error_N, abs=ATOL_BASELINE_LOAD_N)
 
 
 def test_soft_link_estimation_diverges_where_newton_estimates():
@@ -352,19 +357,18 @@ def test_soft_link_estimation_diverges_where_newton_estimates():
     (At the paper's pose target the soft arm has a second equilibrium with the same motor
     readings, 11 N from the truth; there the NLP returns that verified root.)"""
     qm = bl.rigid_start(SOFT, [0.8, 0.0, 0.3])
-    _, q, ok = equilibrium(SOFT, qm, ARTICLE_LOAD_N)
-    assert ok
-    tau = statics.motor_load_torques(SOFT, q, ARTICLE_LOAD_N)
+    _, tau = equilibrium_reading(SOFT, qm, ARTICLE_LOAD_N)
     r = estimate(SOFT, qm, tau, 60.0, true_load_N=ARTICLE_LOAD_N)
     assert r.status in ("solved", "outside_validity"), r.message
-    assert r.load_error_N <= ATOL_LOAD_N
+    assert r.load_error_N <= ATOL_BASELINE_LOAD_N
     c = compare_estimate(SOFT, qm, tau, 60.0, true_load_N=ARTICLE_LOAD_N)
     nlp, fp = c.methods
     assert fp.status == bl.DIVERGED and not fp.ok and fp.load_error_N is None
     assert nlp.status == r.status
 
 
-@pytest.mark.parametrize("path", [TRAJECTORY_FILE, ESTIMATE_FILE], ids=lambda p: p.name)
+@pytest.mark.parametrize("path", [pytest.param(PAPER_TRAJECTORY_FILE, marks=pytest.mark.slow),
+                                  PAPER_ESTIMATE_FILE], ids=lambda p: p.name)
 def test_cli_compare_trajectory_and_estimate(path, tmp_path, capsys):
     out, png = tmp_path / "c.json", tmp_path / "c.png"
     assert main(["compare", str(path), "--clik-mode", "position", "--backend", "casadi",
@@ -373,13 +377,6 @@ def test_cli_compare_trajectory_and_estimate(path, tmp_path, capsys):
     assert data["ok"] and data["methods"][0]["status"] == "solved"
     assert data["methods"][1]["status"] in ("reached", "converged")
     assert png.read_bytes()[:4] == b"\x89PNG"
-
-
-def test_cli_compare_rejects_shared_load(tmp_path):
-    task = tmp_path / "shared.yaml"
-    task.write_text(ESTIMATE_FILE.read_text().replace("  true_load_N: [0, 10, -15]",
-                                                      "  shared_load: true"))
-    assert main(["compare", str(task)]) == 2
 
 
 def test_clik_answer_outside_the_motor_limits_is_not_reached():

@@ -1,17 +1,17 @@
 """Link characterization (issue 6): Table 3 identities, the beam law inverted, the fit on
-synthetic bench data with known truth, set-up file errors, the CLI and its robot file."""
+synthetic bench data with known truth, the CLI and its robot file (set-up file errors:
+test_bad_input.py)."""
 
-import importlib.util
 import json
 import math
 
 import numpy as np
 import pytest
 
+from inflarm_opt.characterization import synthetic as GEN
 from inflarm_opt.characterization.cli import run_setup
 from inflarm_opt.characterization.fit import (
     BenchSetup,
-    CharacterizationError,
     TableRow,
     characterize,
     characterize_table,
@@ -20,40 +20,38 @@ from inflarm_opt.characterization.fit import (
 )
 from inflarm_opt.characterization.task import load_setup
 from inflarm_opt.cli import main
-from inflarm_opt.core.errors import TaskError
 from inflarm_opt.core.tasks import load_robot_file
 from inflarm_opt.model import link
 
-from .conftest import PROBLEMS, ROOT
+from .reference import (
+    ARTICLE_BENCH_GEOMETRY,
+    ARTICLE_E_MPA,
+    ARTICLE_K_BAR,
+    ARTICLE_LINK,
+    ARTICLE_PROBE_DISTANCE_M,
+    ATOL_ROUNDED_2DP,
+    ATOL_TABLE3_NM,
+    BENCH_SYNTHETIC_CSV,
+    BENCH_SYNTHETIC_FILE,
+    CHARACTERIZE_TABLE_HEAD,
+    PAPER_CHARACTERIZATION_FILE,
+    PAPER_POSE_FILE,
+    TABLE3_K,
+    TABLE3_M_W,
+    TABLE3_PRESSURES_KPA,
+)
 
-# article Table 3 (Troise et al. 2021)
-TABLE3_P_KPA = (10, 20, 30, 40, 50, 60)
-TABLE3_K = (182.56, 187.30, 155.89, 174.42, 169.44, 166.66)
-TABLE3_MW = (4.11, 8.21, 12.32, 16.42, 20.53, 24.63)
-ARTICLE_K_BAR = 172.71
-ARTICLE_E_MPA = (136.0, 140.0)
-ATOL_ROUNDED_2DP = 0.005  # half a unit of the table's last digit
+pytestmark = pytest.mark.tier1
+
 RTOL_E_ARTICLE = 0.05
 RTOL_K_SYNTHETIC = RTOL_MMAX_SYNTHETIC = 0.02
 SIGMA_BOUND = 3.0  # a single estimate lies within 3 reported sigma_k (p ~ 0.997)
 RTOL_ROUND_TRIP = 1e-12
 RTOL_STIFFNESS_IN_EFFECT = 1e-9
 
-SYNTHETIC = PROBLEMS / "bench_synthetic.yaml"
-PAPER = PROBLEMS / "paper_characterization.yaml"
-GEOMETRY = {"radius_m": 0.055, "wall_thickness_m": 0.0005, "probe_distance_m": 0.5,
-                "hinge_offset_m": 0.03}
-
-
-def _generator():
-    spec = importlib.util.spec_from_file_location("make_bench_data",
-                                                  ROOT / "scripts" / "make_bench_data.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-GEN = _generator()
+SYNTHETIC = BENCH_SYNTHETIC_FILE
+PAPER = PAPER_CHARACTERIZATION_FILE
+GEOMETRY = ARTICLE_BENCH_GEOMETRY
 
 
 @pytest.fixture(scope="module")
@@ -70,20 +68,20 @@ def paper():
 
 def test_wrinkling_moment_reproduces_table3():
     s = BenchSetup()
-    for p, M_w in zip(TABLE3_P_KPA, TABLE3_MW):
-        assert s.wrinkling_moment_Nm(p) == pytest.approx(M_w, abs=ATOL_ROUNDED_2DP)
+    for p, M_w in zip(TABLE3_PRESSURES_KPA, TABLE3_M_W):
+        assert s.wrinkling_moment_Nm(p) == pytest.approx(M_w, abs=ATOL_TABLE3_NM)
 
 
 def test_k_bar_of_the_article(paper):
     assert paper.k_bar_Nm_per_rad == pytest.approx(ARTICLE_K_BAR, abs=ATOL_ROUNDED_2DP)
     assert paper.k_bar_Nm_per_rad == pytest.approx(np.mean(TABLE3_K), rel=1e-15)
     assert paper.status == "reference"
-    assert [e.M_w_Nm for e in paper.pressures] == pytest.approx(TABLE3_MW, abs=ATOL_ROUNDED_2DP)
+    assert [e.M_w_Nm for e in paper.pressures] == pytest.approx(TABLE3_M_W, abs=ATOL_TABLE3_NM)
     assert paper.pressures[-1].M_max_Nm is None  # Table 3: n/a at 60 kPa
     assert paper.pressures[0].n_linear is None  # no bench points behind a published table
 
 
-@pytest.mark.parametrize("p_kPa", TABLE3_P_KPA)
+@pytest.mark.parametrize("p_kPa", TABLE3_PRESSURES_KPA)
 def test_young_modulus_within_5pc_of_article(paper, p_kPa):
     lo, hi = ARTICLE_E_MPA[0] * (1 - RTOL_E_ARTICLE), ARTICLE_E_MPA[1] * (1 + RTOL_E_ARTICLE)
     E = next(e.E_MPa for e in paper.pressures if e.pressure_kPa == p_kPa)
@@ -102,7 +100,8 @@ def test_young_modulus_inverts_the_beam_law():
 
 def test_young_modulus_hand_value_without_pressure():
     # p = 0: v/F = h^3/(3 E I) + h/(j G S), so E = (h^3/(3I) + 2 (1 + nu) h/(j S)) / c
-    r, t, h, l1, nu = 0.055, 0.0005, 0.5, 0.03, 0.3
+    r, t, l1 = (ARTICLE_LINK[k] for k in ("radius_m", "wall_thickness_m", "hinge_offset_m"))
+    h, nu = ARTICLE_PROBE_DISTANCE_M, 0.3
     c = (h - l1) ** 2 / ARTICLE_K_BAR
     E = (h**3 / (3 * math.pi * r**3 * t) + 2 * (1 + nu) * h / (0.5 * 2 * math.pi * r * t)) / c
     assert link.young_modulus_from_stiffness(ARTICLE_K_BAR, 0.0, poisson_ratio=nu,
@@ -121,6 +120,7 @@ def test_small_angle_relations():
 
 # --- (b) the regression ---------------------------------------------------------------------
 
+@pytest.mark.tier3
 def test_fit_line_matches_numpy(rng):
     x = np.linspace(0, 0.1, 30)
     y = 170 * x + 0.2 + rng.normal(0, 0.05, x.size)
@@ -144,11 +144,12 @@ def test_fit_line_exact_and_too_few_points():
 # --- (c) synthetic bench data with known truth -----------------------------------------------
 
 def test_shipped_synthetic_file_is_the_generator_output():
-    text = (PROBLEMS / "bench_synthetic.csv").read_text()
+    text = BENCH_SYNTHETIC_CSV.read_text()
     assert text.startswith("# SYNTHETIC")
     assert text == GEN.csv_text(GEN.generate())
 
 
+@pytest.mark.tier3
 def test_fit_recovers_the_known_stiffness_and_saturation(synthetic):
     assert synthetic.status == "fitted"
     assert synthetic.pressures_kPa == tuple(GEN.TRUTH)
@@ -164,6 +165,7 @@ def test_fit_recovers_the_known_stiffness_and_saturation(synthetic):
         np.mean([e.k_Nm_per_rad for e in synthetic.pressures]), rel=1e-15)
 
 
+@pytest.mark.tier3
 def test_sigma_k_is_calibrated():
     """Over repeated synthetic tests, about 68% of the fits lie within 1 sigma_k of the truth."""
     z = []
@@ -178,6 +180,7 @@ def test_sigma_k_is_calibrated():
     assert np.std(z) == pytest.approx(1.0, abs=0.1)
 
 
+@pytest.mark.tier3
 def test_angle_torque_csv_gives_the_same_result(synthetic, tmp_path):
     rows = ["pressure_kPa,angle_rad,torque_Nm"]
     for e in synthetic.pressures:
@@ -201,12 +204,6 @@ def test_fit_with_intercept_finds_a_force_offset():
     assert e.intercept_Nm == pytest.approx(0.3, rel=1e-9)
 
 
-def test_too_few_points_below_wrinkling():
-    with pytest.raises(CharacterizationError, match="below M_w") as err:
-        characterize(BenchSetup(), [10.0, 10.0], [0.01, 0.1], [1.0, 8.0])
-    assert err.value.key == "pressure 10 kPa"
-
-
 def test_table_characterization_without_points():
     rows = [TableRow(10.0, 180.0, 2.0, 5.0), TableRow(30.0, 170.0, 3.0, None)]
     c = characterize_table(BenchSetup(), rows)
@@ -216,6 +213,7 @@ def test_table_characterization_without_points():
 
 # --- the CLI and the robot file -------------------------------------------------------------
 
+@pytest.mark.tier3
 def test_cli_json_and_plot(tmp_path, capsys):
     out, png = tmp_path / "c.json", tmp_path / "c.png"
     assert main(["characterize", str(SYNTHETIC), "--json", str(out), "--plot", str(png)]) == 0
@@ -233,6 +231,7 @@ def test_cli_json_and_plot(tmp_path, capsys):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.tier3
 def test_cli_json_to_stdout_for_the_paper_table(capsys):
     assert main(["characterize", str(PAPER), "--json", "-"]) == 0
     d = json.loads(capsys.readouterr().out)
@@ -240,6 +239,7 @@ def test_cli_json_to_stdout_for_the_paper_table(capsys):
     assert d["k_bar_Nm_per_rad"] == pytest.approx(ARTICLE_K_BAR, abs=ATOL_ROUNDED_2DP)
 
 
+@pytest.mark.tier3
 def test_robot_file_solves_the_paper_pose(synthetic, tmp_path):
     robot_path, out = tmp_path / "robot.yaml", tmp_path / "pose.json"
     assert main(["characterize", str(SYNTHETIC), "--robot", str(robot_path)]) == 0
@@ -247,7 +247,7 @@ def test_robot_file_solves_the_paper_pose(synthetic, tmp_path):
     k_bar = synthetic.k_bar_Nm_per_rad
     assert robot.params.k == pytest.approx((k_bar,) * 4, rel=1e-15)
     assert robot.tested_pressures_kPa == synthetic.pressures_kPa
-    assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--robot", str(robot_path),
+    assert main(["solve", str(PAPER_POSE_FILE), "--robot", str(robot_path),
                  "--json", str(out)]) == 0
     d = json.loads(out.read_text())
     q, tau = np.array(d["spring_angles_rad"]), np.array(d["spring_torques_Nm"])
@@ -255,85 +255,12 @@ def test_robot_file_solves_the_paper_pose(synthetic, tmp_path):
     assert tau / q == pytest.approx(np.full(4, k_bar), rel=RTOL_STIFFNESS_IN_EFFECT)
 
 
-# --- bad set-up files -----------------------------------------------------------------------
-
-GOOD = """\
-data_csv: d.csv
-probe_distance_m: 0.5
-hinge_offset_m: 0.03
-radius_m: 0.055
-wall_thickness_m: 0.0005
-"""
-GOOD_CSV = "pressure_kPa,displacement_m,force_N\n" + "".join(
-    f"10,{v:.4f},{v / 0.47 * 180 / 0.47:.5f}\n" for v in (0.0, 0.002, 0.004, 0.006))
-
-BAD_SETUPS = [
-    ("unknown key", GOOD + "colour: red\n", GOOD_CSV, "colour"),
-    ("missing radius", GOOD.replace("radius_m: 0.055\n", ""), GOOD_CSV, "radius_m"),
-    ("both sources", GOOD + "table: []\n", GOOD_CSV, "data_csv"),
-    ("no source", GOOD.replace("data_csv: d.csv\n", ""), GOOD_CSV, "exactly one"),
-    ("missing csv", GOOD.replace("d.csv", "nope.csv"), GOOD_CSV, "data_csv"),
-    ("probe inside hinge", GOOD.replace("0.5\n", "0.02\n"), GOOD_CSV, "probe_distance_m"),
-    ("poisson", GOOD + "poisson_ratio: 0.7\n", GOOD_CSV, "poisson_ratio"),
-    ("fit choice", GOOD + "fit: quadratic\n", GOOD_CSV, "fit"),
-    ("bad header", GOOD, "pressure,v,F\n10,0,0\n", "d.csv: line 1"),
-    ("short row", GOOD, "# c\npressure_kPa,displacement_m,force_N\n10,0.001\n", "line 3"),
-    ("not a number", GOOD, GOOD_CSV + "10,abc,1\n", "line 6"),
-    ("not finite", GOOD, GOOD_CSV + "10,nan,1\n", "line 6"),
-    ("bad pressure", GOOD, GOOD_CSV + "-5,0.001,1\n", "line 6"),
-    ("no rows", GOOD, "# only a comment\npressure_kPa,angle_rad,torque_Nm\n", "no data rows"),
-    ("few points", GOOD, "pressure_kPa,angle_rad,torque_Nm\n10,0.01,1.8\n10,0.1,8\n",
-     "d.csv: pressure 10 kPa"),
-]
-TABLE = GOOD.replace("data_csv: d.csv\n", "") + "table:\n"
-BAD_SETUPS += [
-    ("table no M_max", TABLE + "  - {pressure_kPa: 10, k_Nm_per_rad: 180, sigma_k_Nm_per_rad: 1}\n",
-     "", "table[0].M_max_Nm"),
-    ("table M_w mismatch", TABLE.replace("0.055", "0.06") + "  - {pressure_kPa: 10, k_Nm_per_rad:"
-     " 180, sigma_k_Nm_per_rad: 1, M_max_Nm: 5, M_w_Nm: 4.11}\n", "", "table[0].M_w_Nm"),
-    ("table fit", TABLE.replace("table:", "fit: origin\ntable:") + "  - {pressure_kPa: 10,"
-     " k_Nm_per_rad: 180, sigma_k_Nm_per_rad: 1, M_max_Nm: null}\n", "", "fit"),
-    ("table unknown", TABLE + "  - {pressure_kPa: 10, k: 180, sigma_k_Nm_per_rad: 1,"
-     " M_max_Nm: null}\n", "", "table[0].k"),
-]
-
-
-@pytest.mark.parametrize("name, setup, csv, where", BAD_SETUPS, ids=[b[0] for b in BAD_SETUPS])
-def test_bad_setup_names_the_key_or_row(name, setup, csv, where, tmp_path, capsys):
-    (tmp_path / "s.yaml").write_text(setup)
-    (tmp_path / "d.csv").write_text(csv)
-    with pytest.raises(TaskError) as err:
-        run_setup(load_setup(tmp_path / "s.yaml"))
-    assert where in str(err.value)
-    out = tmp_path / "out.json"
-    assert main(["characterize", str(tmp_path / "s.yaml"), "--json", str(out)]) == 2
-    assert where in capsys.readouterr().err
-    assert not out.exists()
-
-
-def test_good_setup_of_the_battery_is_good(tmp_path):
-    (tmp_path / "s.yaml").write_text(GOOD)
-    (tmp_path / "d.csv").write_text(GOOD_CSV)
-    c = run_setup(load_setup(tmp_path / "s.yaml"))
-    assert c.pressures[0].k_Nm_per_rad == pytest.approx(180, rel=1e-4)
-
-
+@pytest.mark.tier3
 def test_no_modulus_is_a_failed_status(tmp_path, capsys):
-    (tmp_path / "s.yaml").write_text(TABLE + "  - {pressure_kPa: 60, k_Nm_per_rad: 1,"
-                                             " sigma_k_Nm_per_rad: 0.1, M_max_Nm: null}\n")
+    (tmp_path / "s.yaml").write_text(CHARACTERIZE_TABLE_HEAD
+                                     + "  - {pressure_kPa: 60, k_Nm_per_rad: 1,"
+                                       " sigma_k_Nm_per_rad: 0.1, M_max_Nm: null}\n")
     out = tmp_path / "out.json"
     assert main(["characterize", str(tmp_path / "s.yaml"), "--json", str(out)]) == 1
     assert "no_young_modulus" in capsys.readouterr().err
     assert not out.exists()
-
-
-def test_single_pressure_robot_needs_a_range(tmp_path):
-    (tmp_path / "s.yaml").write_text(TABLE + "  - {pressure_kPa: 40, k_Nm_per_rad: 170,"
-                                             " sigma_k_Nm_per_rad: 1, M_max_Nm: null}\n")
-    robot = tmp_path / "r.yaml"
-    assert main(["characterize", str(tmp_path / "s.yaml"), "--robot", str(robot)]) == 2
-    assert not robot.exists()
-    text = (tmp_path / "s.yaml").read_text() + "pressure_range_kPa: [20, 60]\n"
-    (tmp_path / "s.yaml").write_text(text)
-    assert main(["characterize", str(tmp_path / "s.yaml"), "--robot", str(robot)]) == 0
-    assert load_robot_file(robot).pressure_range_kPa == (20.0, 60.0)

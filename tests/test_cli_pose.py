@@ -1,4 +1,5 @@
-"""The solve command end to end: summary, JSON, plot, exit codes."""
+"""The solve command end to end: summary, JSON, plot, exit codes (its bad input:
+test_bad_input.py)."""
 
 import json
 
@@ -6,9 +7,11 @@ import pytest
 
 from inflarm_opt.cli import main
 
-from .conftest import PROBLEMS
+from .reference import PAPER_POSE_FILE
 
-POSE = str(PROBLEMS / "paper_pose.yaml")
+pytestmark = pytest.mark.tier3
+
+POSE = str(PAPER_POSE_FILE)
 JSON_FIELDS = ("status", "motor_angles_rad", "spring_angles_rad", "ee_position_m",
                "rigid_motor_angles_rad", "link_moments_Nm", "min_pressure_kPa",
                "recommended_pressure_kPa", "solver")
@@ -35,16 +38,6 @@ def test_json_to_stdout(capsys):
     assert data["status"] == "solved"
 
 
-def test_unknown_key_is_exit_2_with_one_line(tmp_path, capsys):
-    bad = tmp_path / "bad.yaml"
-    bad.write_text("task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 1, 2]\n"
-                   "  targte: 1\n")
-    assert main(["solve", str(bad)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1
-    assert "task.targte" in err and "unknown key" in err and str(bad) in err
-
-
 def test_robot_override_file(tmp_path, capsys):
     robot = tmp_path / "robot.yaml"
     robot.write_text("robot:\n  spring_stiffness_Nm_per_rad: 120.0\n")
@@ -64,13 +57,6 @@ def test_impossible_task_is_exit_1_and_leaves_outputs_untouched(tmp_path, capsys
     assert main(["solve", str(task), "--json", str(out)]) == 1
     assert "pressure_exceeded" in capsys.readouterr().out
     assert out.read_text() == "previous good result\n"
-
-
-@pytest.mark.parametrize("argv", [["solve"], ["nosuch", POSE]])
-def test_usage_errors_exit_2(argv):
-    with pytest.raises(SystemExit) as e:
-        main(argv)
-    assert e.value.code == 2
 
 
 @pytest.mark.parametrize("target, load, status, number", [

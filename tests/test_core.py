@@ -188,6 +188,7 @@ def test_status_catalogue():
 @pytest.mark.tier1
 def test_every_result_type_derives_from_result():
     from inflarm_opt.baseline import CLIKResult, FixedPointResult
+    from inflarm_opt.characterization.result import Characterization
     from inflarm_opt.estimation.result import EstimateLogResult, EstimateResult
     from inflarm_opt.estimation.shared import SharedLoadResult
     from inflarm_opt.forward.solve import SimulationResult
@@ -195,7 +196,8 @@ def test_every_result_type_derives_from_result():
     from inflarm_opt.trajectory.result import TrajectoryResult
 
     for cls in (PoseResult, TrajectoryResult, EstimateResult, EstimateLogResult,
-                SharedLoadResult, SimulationResult, FixedPointResult, CLIKResult):
+                SharedLoadResult, SimulationResult, FixedPointResult, CLIKResult,
+                Characterization):
         assert issubclass(cls, Result), cls
         assert hasattr(cls, "raise_for_status") and hasattr(cls, "to_dict")
 
@@ -403,6 +405,7 @@ def test_python_m_inflarm_opt_runs_a_task(tmp_path):
     assert json.loads(out.stdout)["status"] == "solved"
 
 
+@pytest.mark.tier1
 def test_symbolic_arm_is_keyed_by_structure():
     assert symbolic_arm(ia.Robot().structure) is symbolic_arm(robot_with_k(50.0).structure)
     assert isinstance(ia.Robot().params, ArmParams)

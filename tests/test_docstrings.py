@@ -20,7 +20,10 @@ import pytest
 
 import inflarm_opt
 
-from .conftest import ROOT
+from .reference import ROOT
+
+#: The public face's docstrings are a contract checked like the CLI's behaviour.
+pytestmark = pytest.mark.tier3
 
 NAMES = sorted(n for n in inflarm_opt.__all__ if n != "__version__")
 FUNCTIONS = [n for n in NAMES if not inspect.isclass(getattr(inflarm_opt, n))]

@@ -2,7 +2,8 @@
 
 Round trips (simulate the arm forward, estimate back), the unobservable stretched arm, batch =
 per reading, the noisy synthetic log against its truth and its own error bars, the shared-load
-least squares, task files and CSV errors, and the shipped problems through the CLI.
+least squares, task files, and the shipped problems through the CLI. (Bad task files, CSV
+errors and bad readings: test_bad_input.py.)
 """
 
 import json
@@ -11,19 +12,26 @@ import numpy as np
 import pytest
 
 from inflarm_opt.cli import main
-from inflarm_opt.core.errors import TaskError
 from inflarm_opt.core.tasks import load_task
 from inflarm_opt.estimation import shared as ES
 from inflarm_opt.estimation import solve as E
 from inflarm_opt.estimation.task import LOG_COLUMNS
-from inflarm_opt.forward.problem import equilibrium
 from inflarm_opt.model import kinematics as kin
 from inflarm_opt.model import statics
 
-from .conftest import PROBLEMS
+from .reference import (
+    ARTICLE_LOAD_N,
+    ATOL_LOAD_N,
+    ATOL_SPRING_RAD,
+    PAPER_ESTIMATE_FILE,
+    PAPER_ESTIMATE_LOG_FILE,
+    TABLE3,
+    equilibrium_reading,
+    write_estimate_task,
+)
 
-ATOL_LOAD_N = 1e-8
-ATOL_SPRING_RAD = 1e-10
+pytestmark = pytest.mark.tier3
+
 #: Normalized errors (estimate - truth) / load_std_N of the noisy log: their RMS is 1 when the
 #: reported standard deviations are right; with ~2800 readings its sampling spread is ~1.5 %.
 Z_RMS_RANGE = (0.9, 1.1)
@@ -34,20 +42,13 @@ ISSUE_FIELDS = {"status", "load_N", "spring_angles_rad", "spring_torques_Nm", "e
 HEADER = ",".join(LOG_COLUMNS)
 
 
-def forward(robot, qm, f):
-    """Spring angles and motor load torques of the arm at motor angles qm under load f."""
-    qk, q, ok = equilibrium(robot, qm, f)
-    assert ok
-    return qk, statics.motor_load_torques(robot, q, f)
-
-
 def random_readings(robot, rng, n):
     """Observable poses (elbow bent, EE off the yaw axis) and loads up to 12 N."""
     qm = np.column_stack([rng.uniform(-np.pi, np.pi, n), rng.uniform(-0.8, 1.2, n),
                           rng.choice([-1, 1], n) * rng.uniform(0.4, 2.4, n)])
     f = rng.normal(size=(n, 3))
     f *= (rng.uniform(2.0, 12.0, n) / np.linalg.norm(f, axis=1))[:, None]
-    qk, tau = zip(*(forward(robot, a, b) for a, b in zip(qm, f)))
+    qk, tau = zip(*(equilibrium_reading(robot, a, b) for a, b in zip(qm, f)))
     return qm, f, np.array(qk), np.array(tau)
 
 
@@ -121,7 +122,7 @@ def test_chunked_log_equals_per_reading(readings):
 @pytest.mark.parametrize("elbow_rad", [0.0, 1e-3, 1e-2])
 def test_stretched_arm_is_flagged_unobservable(robot, elbow_rad):
     qm, f = np.array([0.4, 0.3, elbow_rad]), np.array([1.0, 2.0, -3.0])
-    _, tau = forward(robot, qm, f)
+    _, tau = equilibrium_reading(robot, qm, f)
     r = E.estimate(robot, qm, tau, 50.0)
     assert r.status == E.UNOBSERVABLE and not r.observable
     assert r.condition_number > E.MAX_CONDITION_NUMBER
@@ -141,32 +142,23 @@ def test_condition_number_near_stretched_arm_follows_five_over_elbow(robot):
 
 
 def test_overloaded_reading_is_outside_validity(robot):
-    qm, f = np.radians([30.0, 30.0, 60.0]), np.array([0.0, 10.0, -15.0])
-    _, tau = forward(robot, qm, f)
+    qm, f = np.radians([30.0, 30.0, 60.0]), ARTICLE_LOAD_N
+    _, tau = equilibrium_reading(robot, qm, f)
     r = E.estimate(robot, qm, tau, 30.0, true_load_N=f)  # M_1 = 15.3 Nm > M_w(30 kPa) = 12.3
     assert r.status == E.OUTSIDE_VALIDITY and not r.within_validity
     assert r.load_error_N < ATOL_LOAD_N
     mw = statics.wrinkling_moments(robot, 30.0)
-    assert mw[0] == pytest.approx(12.32, abs=0.01)  # article Table 3
+    assert mw[0] == pytest.approx(TABLE3[30][3], abs=0.01)  # article Table 3
     assert r.link_moments_Nm[0] == pytest.approx(15.302, abs=1e-3)
     assert r.wrinkling_margin_Nm == pytest.approx(mw[0] - r.link_moments_Nm[0], abs=1e-12)
     assert r.min_pressure_kPa == pytest.approx(30.0 * r.link_moments_Nm[0] / mw[0], rel=1e-12)
-
-
-def test_bad_readings_raise_task_errors(robot):
-    with pytest.raises(TaskError, match="pressure_kPa"):
-        E.estimate(robot, [0, 0, 1], [0, 0, 0], 0.0)
-    with pytest.raises(TaskError, match="motor_torques_Nm"):
-        E.estimate_batch(robot, [[0, 0, 1]], [[0, np.nan, 0]], 50.0)
-    with pytest.raises(TaskError, match="verify"):
-        E.estimate_batch(robot, [[0, 0, 1]], [[0, 0, 0]], 50.0, verify="trust me")
 
 
 # ------------------------------------------------------------------------ the noisy log
 
 @pytest.fixture(scope="module")
 def noisy_log():
-    task = load_task(PROBLEMS / "paper_estimate_log.yaml")
+    task = load_task(PAPER_ESTIMATE_LOG_FILE)
     s = task.spec
     log = E.estimate_log(task.robot, s.times_s, s.motor_angles_rad, s.motor_torques_Nm,
                          s.pressure_kPa, progress=False, verify="casadi",
@@ -196,7 +188,7 @@ def test_shared_load_least_squares(robot, rng):
     f = np.array([2.0, 8.0, -12.0])
     n, sigma = 30, 0.05
     qm = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-0.5, 1, n), rng.uniform(0.4, 2, n)])
-    tau = np.array([forward(robot, a, f)[1] for a in qm])
+    tau = np.array([equilibrium_reading(robot, a, f)[1] for a in qm])
     exact = ES.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=sigma)
     assert exact.status == E.SOLVED
     np.testing.assert_allclose(exact.load_N, f, atol=1e-7)
@@ -211,7 +203,7 @@ def test_readings_unobservable_alone_are_observable_together(robot):
     """Stretched-arm readings at different poses share one load: jointly determined."""
     f = np.array([1.0, 2.0, -3.0])
     qm = np.column_stack([np.linspace(-1.0, 1.0, 4), np.linspace(-0.3, 0.9, 4), np.zeros(4)])
-    tau = np.array([forward(robot, a, f)[1] for a in qm])
+    tau = np.array([equilibrium_reading(robot, a, f)[1] for a in qm])
     alone, _ = E.estimate_batch(robot, qm, tau, 50.0)
     assert set(alone.status) == {E.UNOBSERVABLE}
     together = ES.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=0.01)
@@ -221,63 +213,17 @@ def test_readings_unobservable_alone_are_observable_together(robot):
 
 # ------------------------------------------------------------------------ task files, CLI
 
-def write_task(tmp_path, body, csv_text=None):
-    if csv_text is not None:
-        (tmp_path / "log.csv").write_text(csv_text)
-    path = tmp_path / "task.yaml"
-    path.write_text("task:\n  kind: estimate\n  pressure_kPa: 50\n" + body)
-    return path
-
-
-CSV_FAULTS = [
-    ("bad header", "time,a,b,c,d,e,f\n0,1,2,3,4,5,6\n", "line 1", "bad header"),
-    ("no header", "# comment\n0,1,2,3,4,5,6\n", "line 2", "bad header"),
-    ("short row", f"{HEADER}\n0,10,20,30,1,2,3\n0.01,10,20,30,1,2\n", "line 3", "expected 7"),
-    ("not a number", f"# c\n{HEADER}\n0,10,20,30,1,2,3\n0.01,10,x,30,1,2,3\n", "line 4",
-     "shoulder_deg"),
-    ("not finite", f"{HEADER}\n0,10,20,30,1,nan,3\n", "line 2", "finite"),
-    ("time goes back", f"{HEADER}\n1,10,20,30,1,2,3\n0.5,10,20,30,1,2,3\n", "line 3", "back"),
-    ("empty", f"# only a comment\n{HEADER}\n", "log.csv", "no data"),
-]
-
-
-@pytest.mark.parametrize("name,text,where,what", CSV_FAULTS, ids=[c[0] for c in CSV_FAULTS])
-def test_csv_errors_name_file_and_line(tmp_path, capsys, name, text, where, what):
-    path = write_task(tmp_path, "  log_csv: log.csv\n", text)
-    with pytest.raises(TaskError, match=what) as err:
-        load_task(path)
-    assert "log.csv" in str(err.value) and where in str(err.value)
-    assert main(["estimate", str(path)]) == 2
-    assert where in capsys.readouterr().err
-
-
-@pytest.mark.parametrize("body,key", [
-    ("  log_csv: log.csv\n  motor_angles_deg: [1, 2, 3]\n  motor_torques_Nm: [1, 2, 3]\n",
-     "task.log_csv"),
-    ("  motor_angles_deg: [1, 2, 3]\n", "task.motor_torques_Nm"),
-    ("  log_csv: log.csv\n  true_load_N: [0, 0, 1]\n", "task.true_load_N"),
-    ("  log_csv: missing.csv\n", "task.log_csv"),
-    ("  log_csv: log.csv\n  shared_load: yes please\n", "task.shared_load"),
-    ("  log_csv: log.csv\n  noise: {angle_sigma_deg: 0.1}\n", "task.noise.torque_sigma_Nm"),
-    ("  log_csv: log.csv\n  max_condition_number: 0.5\n", "task.max_condition_number"),
-])
-def test_task_errors_name_the_key(tmp_path, body, key):
-    path = write_task(tmp_path, body, f"{HEADER}\n0,10,20,30,1,2,3\n")
-    with pytest.raises(TaskError) as err:
-        load_task(path)
-    assert err.value.key == key
-
-
+@pytest.mark.tier1
 def test_csv_comments_and_blank_lines_are_skipped(tmp_path):
     text = f"# SYNTHETIC\n\n{HEADER}\n# mid comment\n0,10,20,30,1,2,3\n\n0.5,11,21,31,1,2,3\n"
-    spec = load_task(write_task(tmp_path, "  log_csv: log.csv\n", text)).spec
+    spec = load_task(write_estimate_task(tmp_path, "  log_csv: log.csv\n", text)).spec
     assert spec.is_log and spec.times_s.tolist() == [0.0, 0.5]
     np.testing.assert_allclose(spec.motor_angles_rad[1], np.radians([11, 21, 31]))
 
 
 def test_shipped_single_reading_round_trips(tmp_path):
     out = tmp_path / "r.json"
-    args = ["estimate", str(PROBLEMS / "paper_estimate.yaml"), "--json", str(out),
+    args = ["estimate", str(PAPER_ESTIMATE_FILE), "--json", str(out),
             "--csv", str(tmp_path / "r.csv"), "--plot", str(tmp_path / "r.png")]
     assert main(args) == 0
     d = json.loads(out.read_text())
@@ -289,7 +235,7 @@ def test_shipped_single_reading_round_trips(tmp_path):
 
 def test_shipped_log_runs_with_all_outputs(tmp_path):
     out = tmp_path / "log.json"
-    args = ["estimate", str(PROBLEMS / "paper_estimate_log.yaml"), "--json", str(out),
+    args = ["estimate", str(PAPER_ESTIMATE_LOG_FILE), "--json", str(out),
             "--csv", str(tmp_path / "log.csv"), "--plot", str(tmp_path / "log.png"),
             "--verify", "casadi", "--no-progress"]
     assert main(args) == 0
@@ -306,9 +252,9 @@ def test_shared_load_task_through_the_cli(tmp_path, robot):
     f = np.array([0.0, 5.0, -8.0])
     rows = []
     for i, qm in enumerate(np.radians([[10, 20, 70], [40, 10, 90], [-30, 35, 50]])):
-        rows.append([i * 0.1, *np.degrees(qm), *forward(robot, qm, f)[1]])
+        rows.append([i * 0.1, *np.degrees(qm), *equilibrium_reading(robot, qm, f)[1]])
     text = HEADER + "\n" + "\n".join(",".join(f"{v:.15g}" for v in r) for r in rows) + "\n"
-    path = write_task(tmp_path, "  log_csv: log.csv\n  shared_load: true\n", text)
+    path = write_estimate_task(tmp_path, "  log_csv: log.csv\n  shared_load: true\n", text)
     out = tmp_path / "s.json"
     assert main(["estimate", str(path), "--json", str(out), "--plot",
                  str(tmp_path / "s.png")]) == 0

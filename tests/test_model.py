@@ -1,4 +1,4 @@
-"""Tier (a) and (b): identities, hand-checked values, derivatives against finite differences."""
+"""Tier 1 and tier 2: identities, hand-checked values, derivatives against finite differences."""
 
 import math
 
@@ -11,30 +11,40 @@ from inflarm_opt.model import statics
 from inflarm_opt.model.link import min_pressure_kPa, recommended_pressure_kPa, wrinkling_moment_kPa
 from inflarm_opt.model.robot import Link, Robot
 
-ATOL_TABLE3_NM = 0.005  # Table 3 prints M_w to 0.01 Nm
-ATOL_KPA = 0.005
-ATOL_EXACT = 1e-12
-FD_STEP = 1e-6
-ATOL_FD = 1e-8
+from .reference import (
+    ARTICLE_K_BAR,
+    ARTICLE_PEAK_MOMENT_NM,
+    ARTICLE_PEAK_PRESSURE_KPA,
+    ARTICLE_RADIUS_M,
+    ARTICLE_RECOMMENDED_KPA,
+    ATOL_EXACT,
+    ATOL_FD,
+    ATOL_KPA,
+    ATOL_TABLE3_NM,
+    FD_STEP,
+    TABLE3,
+    TABLE3_PRESSURES_KPA,
+)
+
+pytestmark = pytest.mark.tier1
 
 
 def test_wrinkling_moment_matches_table3():
-    expected = {10: 4.11, 20: 8.21, 30: 12.32, 40: 16.42, 50: 20.53, 60: 24.63}
-    for p, mw in expected.items():
-        assert wrinkling_moment_kPa(p, 0.055) == pytest.approx(mw, abs=ATOL_TABLE3_NM)
+    for p, (_, _, _, mw) in TABLE3.items():
+        assert wrinkling_moment_kPa(p, ARTICLE_RADIUS_M) == pytest.approx(mw, abs=ATOL_TABLE3_NM)
 
 
 def test_article_peak_moment_gives_42_65_kPa_and_50_recommended():
-    p = min_pressure_kPa(17.51, 0.055)
-    assert p == pytest.approx(42.65, abs=ATOL_KPA)
-    assert recommended_pressure_kPa(p, [10, 20, 30, 40, 50, 60]) == 50
-    assert recommended_pressure_kPa(61.0, [10, 20, 30, 40, 50, 60]) is None
+    p = min_pressure_kPa(ARTICLE_PEAK_MOMENT_NM, ARTICLE_RADIUS_M)
+    assert p == pytest.approx(ARTICLE_PEAK_PRESSURE_KPA, abs=ATOL_KPA)
+    assert recommended_pressure_kPa(p, TABLE3_PRESSURES_KPA) == ARTICLE_RECOMMENDED_KPA
+    assert recommended_pressure_kPa(61.0, TABLE3_PRESSURES_KPA) is None
 
 
 def test_other_criteria_scale_as_documented():
-    onset = wrinkling_moment_kPa(40, 0.055, "onset")
-    collapse = wrinkling_moment_kPa(40, 0.055, "collapse")
-    assert onset == pytest.approx(math.pi / 2 * 40e3 * 0.055**3, rel=ATOL_EXACT)
+    onset = wrinkling_moment_kPa(40, ARTICLE_RADIUS_M, "onset")
+    collapse = wrinkling_moment_kPa(40, ARTICLE_RADIUS_M, "collapse")
+    assert onset == pytest.approx(math.pi / 2 * 40e3 * ARTICLE_RADIUS_M**3, rel=ATOL_EXACT)
     assert collapse == pytest.approx(2 * onset, rel=ATOL_EXACT)
 
 
@@ -71,6 +81,7 @@ def _skew_to_vec(S):
     return np.array([S[2, 1], S[0, 2], S[1, 0]])
 
 
+@pytest.mark.tier2
 @pytest.mark.parametrize("which", ["flexible", "rigid"])
 def test_jacobian_matches_finite_differences(robot, rng, which):
     table = kin.flexible_dh(robot) if which == "flexible" else kin.rigid_dh(robot)
@@ -108,6 +119,7 @@ def test_numpy_and_casadi_give_the_same_model(robot, rng):
                                    atol=1e-10)
 
 
+@pytest.mark.tier2
 def test_load_torques_are_virtual_work_gradient(robot, rng):
     """tau_i = d(f . p_e)/dq_i: the Jacobian transpose against finite differences."""
     table = kin.flexible_dh(robot)
@@ -124,17 +136,18 @@ def test_load_torques_are_virtual_work_gradient(robot, rng):
 
 def test_link_moments_and_required_pressure(robot):
     q = kin.assemble_joints([0, 0, 0], [0.03, 0.04, 0.0, 0.01])
-    k = 172.71
+    k = ARTICLE_K_BAR
     m = statics.link_moments(robot, q)
     np.testing.assert_allclose(m, [k * 0.05, k * 0.01], rtol=1e-12)
     p = statics.required_pressure_kPa(robot, m, safety_factor=1.5)
-    assert p == pytest.approx(1.5 * 4 * k * 0.05 / (math.pi**2 * 0.055**3) / 1e3, rel=1e-12)
+    assert p == pytest.approx(1.5 * 4 * k * 0.05 / (math.pi**2 * ARTICLE_RADIUS_M**3) / 1e3,
+                              rel=1e-12)
 
 
 def test_per_link_geometry_and_stiffness_are_used():
     r = Robot(links=(Link(length_m=0.5, stiffness_Nm_per_rad=(100.0, 200.0)),
                      Link(length_m=0.7, radius_m=0.05)))
-    assert tuple(r.params.k) == (100.0, 200.0, 172.71, 172.71)
+    assert tuple(r.params.k) == (100.0, 200.0, ARTICLE_K_BAR, ARTICLE_K_BAR)
     p = kin.forward_kinematics(np.zeros(7), kin.flexible_dh(r))
     np.testing.assert_allclose(p, [1.2, 0, 0], atol=ATOL_EXACT)
     q = kin.assemble_joints([0, 0, 0], [0.1, 0.1, 0.0, 0.0])
@@ -169,19 +182,7 @@ def test_batched_numpy_model_equals_one_pose_at_a_time(robot, rng):
         np.testing.assert_allclose(M[i], statics.link_moments(robot, Q[i]), atol=1e-13)
 
 
-def test_robot_in_code_rejects_bad_values_with_the_key():
-    from inflarm_opt.core.errors import TaskError
-
-    with pytest.raises(TaskError, match="radius_m"):
-        Link(radius_m=-0.05)
-    with pytest.raises(TaskError, match="hinge_offset_m"):
-        Link(length_m=0.02)
-    with pytest.raises(TaskError, match="tested_pressures_kPa"):
-        Robot(pressure_range_kPa=(10.0, 30.0), tested_pressures_kPa=(20.0, 40.0))
-    assert Link(stiffness_Nm_per_rad=150.0).stiffness_Nm_per_rad == (150.0, 150.0)
-    assert Robot(pressure_range_kPa=(10.0, 30.0)).tested_pressures_kPa == (10.0, 20.0, 30.0)
-
-
+@pytest.mark.tier2
 def test_stiffness_margin_matches_the_exact_hessian(robot, rng):
     """verify.stiffness_margin (central differences) against CasADi's exact Hessian of the
     potential 1/2 sum k q_k^2 - f . p_e over the spring angles."""

@@ -1,4 +1,4 @@
-"""Tier (c): the pose NLP against the model, the forward simulator and its own limits."""
+"""Tier 3: the pose NLP against the model, the forward simulator and its own limits."""
 
 import dataclasses
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from inflarm_opt.core import results as R
-from inflarm_opt.core.errors import InfeasibleTask, TaskError
+from inflarm_opt.core.errors import InfeasibleTask
 from inflarm_opt.core.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M
 from inflarm_opt.forward.problem import equilibrium
 from inflarm_opt.model import kinematics as kin
@@ -16,9 +16,17 @@ from inflarm_opt.model.robot import Link, Robot
 from inflarm_opt.pose.problem import build_pose_nlp
 from inflarm_opt.pose.solve import solve_pose
 
-ARTICLE_LOAD_N = [0.0, 10.0, -15.0]
-ATOL_ROUNDTRIP_M = 1e-9
-RTOL_PRESSURE = 1e-9
+from .reference import (
+    ARTICLE_LOAD_N,
+    ARTICLE_RADIUS_M,
+    ATOL_ROUNDTRIP_M,
+    ATOL_SPRING_RAD,
+    PAPER_TARGET_M,
+)
+
+pytestmark = pytest.mark.tier3
+
+RTOL_PRESSURE = 1e-9  # min pressure: the formula on the answer's own moments
 
 
 def random_reachable_targets(rng, n):
@@ -41,17 +49,17 @@ def test_random_targets_and_loads_solve_verify_and_round_trip(robot, rng):
         # Simulate the found motor angles forward under the load: the EE lands on target.
         qk, q, ok = equilibrium(robot, r.motor_angles_rad, load)
         assert ok
-        np.testing.assert_allclose(qk, r.spring_angles_rad, atol=1e-10)
+        np.testing.assert_allclose(qk, r.spring_angles_rad, atol=ATOL_SPRING_RAD)
         np.testing.assert_allclose(kin.forward_kinematics(q, kin.flexible_dh(robot)), target,
                                    atol=ATOL_ROUNDTRIP_M)
         # min pressure is the formula applied to the answer's moments
-        expect = 4 * max(r.link_moments_Nm) / (math.pi**2 * 0.055**3) / 1e3
+        expect = 4 * max(r.link_moments_Nm) / (math.pi**2 * ARTICLE_RADIUS_M**3) / 1e3
         assert r.min_pressure_kPa == pytest.approx(expect, rel=RTOL_PRESSURE)
         assert r.pressure_kPa == pytest.approx(max(expect, 10.0), rel=1e-7)
 
 
 def test_paper_load_pose_needs_the_pressure_its_moments_say(robot):
-    r = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    r = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
     assert r.ok
     # active wrinkling bound: the more loaded link sits exactly at M_w(p)
     assert max(r.link_moments_Nm) == pytest.approx(max(r.wrinkling_moments_Nm), rel=1e-9)
@@ -64,7 +72,7 @@ def test_paper_load_pose_needs_the_pressure_its_moments_say(robot):
 
 
 def test_branches_are_listed_and_the_lowest_pressure_wins(robot):
-    r = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    r = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
     assert len(r.alternatives) >= 1
     assert all(a.min_pressure_kPa >= r.min_pressure_kPa - 1e-6 for a in r.alternatives)
     for a in r.alternatives:
@@ -80,14 +88,14 @@ def test_zero_load_is_the_rigid_arm(robot):
 
 
 def test_safety_factor_scales_the_pressure_not_the_pose(robot):
-    a = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, 1.0)
-    b = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, 1.5)
+    a = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, 1.0)
+    b = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, 1.5)
     assert b.min_pressure_kPa == pytest.approx(1.5 * a.min_pressure_kPa, rel=1e-9)
     np.testing.assert_allclose(b.motor_angles_rad, a.motor_angles_rad, atol=1e-9)
 
 
 def test_overload_reports_the_pressure_it_needs(robot):
-    r = solve_pose(robot, [0.7, 0.4, 0.5], [0, 40, -60])
+    r = solve_pose(robot, PAPER_TARGET_M, [0, 40, -60])
     assert r.status == R.PRESSURE_EXCEEDED
     assert r.min_pressure_kPa > 60
     assert f"{r.min_pressure_kPa:.2f} kPa" in r.message and "60 kPa" in r.message
@@ -104,15 +112,15 @@ def test_unreachable_target_reports_distance_and_reach(robot):
 
 def test_joint_limits_that_exclude_every_branch(robot):
     limited = dataclasses.replace(robot, motor_limits_rad=((-0.1, 0.1), (-0.1, 0.1), (-0.1, 0.1)))
-    r = solve_pose(limited, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    r = solve_pose(limited, PAPER_TARGET_M, ARTICLE_LOAD_N)
     assert r.status == R.JOINT_LIMITS, r.message
 
 
 def test_joint_limits_select_a_branch(robot):
-    free = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    free = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
     # forbid an elbow above 0: only the elbow-down branches remain
     limited = dataclasses.replace(robot, motor_limits_rad=((-4, 4), (-4, 4), (0.0, 3.0)))
-    r = solve_pose(limited, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    r = solve_pose(limited, PAPER_TARGET_M, ARTICLE_LOAD_N)
     assert r.ok and r.motor_angles_rad[2] >= 0
     assert r.min_pressure_kPa >= free.min_pressure_kPa - 1e-9
 
@@ -136,17 +144,8 @@ def test_softer_link_deflects_more_and_still_verifies(robot):
         b.motor_angles_rad, b.spring_angles_rad), ARTICLE_LOAD_N), 0, atol=1e-9)
 
 
-def test_bad_arguments_raise_task_errors(robot):
-    with pytest.raises(TaskError, match="target_m"):
-        solve_pose(robot, [0.7, 0.4], ARTICLE_LOAD_N)
-    with pytest.raises(TaskError, match="safety_factor"):
-        solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, 0.5)
-    with pytest.raises(TaskError, match="load_N"):
-        solve_pose(robot, [0.7, 0.4, 0.5], [0, float("nan"), 1])
-
-
 def test_iteration_cap_gives_not_converged_with_residuals(robot):
-    r = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N, max_iter=1)
+    r = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, max_iter=1)
     assert r.status == R.NOT_CONVERGED
     assert "Maximum_Iterations_Exceeded" in r.message and "position" in r.message
     assert r.verification.position_error_m > 1e-9
@@ -175,9 +174,9 @@ def test_reach_under_load_is_a_real_distance(robot):
     ee = kin.forward_kinematics(q, kin.flexible_dh(robot))
     assert np.linalg.norm(ee - [1.2, 0, 0]) == pytest.approx(dist, rel=1e-6)
     # reachable targets are at distance zero
-    d0, _ = closest_distance_m(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N,
+    d0, _ = closest_distance_m(robot, PAPER_TARGET_M, ARTICLE_LOAD_N,
                                [kin.assemble_joints(qm, np.zeros(4))
-                                for _, qm in kin.rigid_ik(robot, [0.7, 0.4, 0.5])])
+                                for _, qm in kin.rigid_ik(robot, PAPER_TARGET_M)])
     assert d0 < 1e-9
 
 
@@ -193,10 +192,10 @@ def test_motor_limits_not_centred_on_zero(robot):
 
 
 def test_warm_start_stays_on_the_guess_branch(robot):
-    cold = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    cold = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
     other = cold.alternatives[1]  # a branch that is not the cheapest
     guess = np.append(other.motor_angles_rad, np.zeros(4))
-    warm = solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N,
+    warm = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N,
                       initial_guess=kin.assemble_joints(other.motor_angles_rad, np.zeros(4)))
     assert guess.size == 7 and warm.ok and warm.solver.solves == 1
     assert warm.branch == "initial guess" and warm.alternatives == ()

@@ -7,7 +7,9 @@ import yaml
 
 from inflarm_opt.cli import main
 
-from .conftest import PROBLEMS
+from .reference import PAPER_POSE_FILE, PROBLEMS
+
+pytestmark = pytest.mark.tier3
 
 COMMAND_OF_KIND = {"pose": "solve", "trajectory": "trajectory", "estimate": "estimate"}
 
@@ -17,7 +19,7 @@ def command_for(path):
     if "task" in data:
         return [COMMAND_OF_KIND[data["task"]["kind"]], str(path)]
     if set(data) == {"robot"}:
-        return ["solve", str(PROBLEMS / "paper_pose.yaml"), "--robot", str(path)]
+        return ["solve", str(PAPER_POSE_FILE), "--robot", str(path)]
     return ["characterize", str(path)]
 
 

@@ -4,7 +4,9 @@ import re
 
 import pytest
 
-from .conftest import ROOT
+from .reference import ROOT
+
+pytestmark = pytest.mark.tier3
 
 BLOCKS = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
 

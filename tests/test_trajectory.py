@@ -1,4 +1,5 @@
-"""Issue 3: the trajectory NLP (one solve over all samples, one shared pressure)."""
+"""Issue 3: the trajectory NLP (one solve over all samples, one shared pressure). (Bad
+trajectory task files: test_bad_input.py.)"""
 
 import csv
 import json
@@ -9,23 +10,34 @@ import pytest
 
 from inflarm_opt.cli import main
 from inflarm_opt.core import results as R
-from inflarm_opt.core.errors import InfeasibleTask, TaskError
+from inflarm_opt.core.errors import InfeasibleTask
 from inflarm_opt.core.tasks import load_task
 from inflarm_opt.core.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M, verify_pose
 from inflarm_opt.forward.problem import equilibrium
 from inflarm_opt.model import kinematics as kin
-from inflarm_opt.model.robot import Robot
+from inflarm_opt.model.robot import Robot, prototype
 from inflarm_opt.pose.solve import solve_pose, wrap_angle
 from inflarm_opt.trajectory.problem import build_trajectory_nlp, unpack
 from inflarm_opt.trajectory.solve import path_guess, solve_trajectory
 from inflarm_opt.trajectory.task import resample_polyline
 
-from .conftest import PROBLEMS
+from .reference import (
+    ARTICLE_LOAD_N,
+    ARTICLE_PEAK_MOMENT_NM,
+    ARTICLE_PEAK_PRESSURE_KPA,
+    ARTICLE_RECOMMENDED_KPA,
+    ATOL_MOTOR_RAD,
+    PAPER_TARGET_M,
+    PAPER_TRAJECTORY_FILE,
+    WIDE_PRESSURE_RANGE_KPA,
+    robot_with_k,
+    write_trajectory_task,
+)
 
-ARTICLE_LOAD_N = np.array([0.0, 10.0, -15.0])
+pytestmark = pytest.mark.tier3
+
 START_M, END_M = [0.9, -0.3, 0.3], [0.5, 0.6, 0.7]
-#: The issue's tolerances: motor angles against the pose NLP, and p_min against its formula.
-ATOL_MOTOR_RAD = 1e-6
+#: The issue's tolerance for p_min against its formula (motor angles: ATOL_MOTOR_RAD).
 RTOL_PRESSURE = 1e-3
 #: Two solves of the same well-posed NLP (different Hessian, weight) agree to this.
 ATOL_SAME_ANSWER = 1e-9
@@ -152,18 +164,13 @@ def test_equilibrium_residuals_are_tight(paper_run):
 # ------------------------------------------------------------------------ tasks and CLI
 
 
-def write_task(tmp_path, body: str):
-    p = tmp_path / "task.yaml"
-    p.write_text("task:\n  kind: trajectory\n" + "".join(f"  {ln}\n" for ln in body.splitlines()))
-    return p
-
-
+@pytest.mark.tier1
 def test_polyline_is_resampled_by_arc_length(tmp_path):
     pts = resample_polyline([[0, 0, 0], [1, 0, 0], [1, 0, 0], [1, 2, 0]], 7)
     np.testing.assert_allclose(np.linalg.norm(np.diff(pts, axis=0), axis=1), 0.5, atol=1e-12)
-    task = load_task(write_task(tmp_path, "waypoints_m: [[0.9, -0.3, 0.3], [0.7, 0.2, 0.5],"
-                                "\n    [0.5, 0.6, 0.7]]\nspeed_m_per_s: 0.1\ndt_s: 0.05\n"
-                                "load_N: [0, 10, -15]"))
+    task = load_task(write_trajectory_task(tmp_path, "waypoints_m: [[0.9, -0.3, 0.3], "
+                                           "[0.7, 0.2, 0.5],\n    [0.5, 0.6, 0.7]]\n"
+                                           "speed_m_per_s: 0.1\ndt_s: 0.05\nload_N: [0, 10, -15]"))
     s = task.spec
     steps = np.linalg.norm(np.diff(s.targets_m, axis=0), axis=1)
     assert s.samples == math.ceil(s.length_m / 0.005) + 1
@@ -173,45 +180,11 @@ def test_polyline_is_resampled_by_arc_length(tmp_path):
     assert s.loads_N.shape == (s.samples, 3) and s.dt_s == 0.05
 
 
-@pytest.mark.parametrize("body,key", [
-    ("start_m: [0.9, -0.3, 0.3]\nsamples: 5\nload_N: [0, 10, -15]", "task.end_m"),
-    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nwaypoints_m: [[0, 0, 1], [0, 1, 0]]\n"
-      "samples: 5\nload_N: [0, 10, -15]"), "task.waypoints_m"),
-    ("waypoints_m: [[0.9, -0.3, 0.3], [0.5, 0.6]]\nsamples: 5\nload_N: [0, 0, 0]",
-     "task.waypoints_m[1]"),
-    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 1\nload_N: [0, 0, 0]",
-     "task.samples"),
-    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 2.5\nload_N: [0, 0, 0]",
-     "task.samples"),
-    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\ndt_s: 0.1\nload_N: [0, 0, 0]",
-     "task.dt_s"),
-    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nspeed_m_per_s: 0.1\n"
-      "load_N: [0, 0, 0]"), "task.dt_s"),
-    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 3\n"
-      "loads_N: [[0, 0, 0], [0, 0, 1]]"), "task.loads_N"),
-    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.9, -0.3, 0.3]\nsamples: 3\nload_N: [0, 0, 0]",
-     "task.end_m"),
-    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 3\nload: [0, 0, 0]",
-     "task.load"),
-])
-def test_bad_trajectory_keys_are_named(tmp_path, body, key):
-    with pytest.raises(TaskError) as e:
-        load_task(write_task(tmp_path, body))
-    assert e.value.key == key, str(e.value)
-
-
-def test_cli_bad_key_exit_code(tmp_path, capsys):
-    path = write_task(tmp_path, "start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 0\n"
-                                "load_N: [0, 0, 0]")
-    assert main(["trajectory", str(path)]) == 2
-    assert "task.samples" in capsys.readouterr().err
-
-
 def test_paper_trajectory_cli_outputs(tmp_path, capsys):
     out = tmp_path / "r.json"
     table = tmp_path / "r.csv"
     prefix = tmp_path / "fig"
-    code = main(["trajectory", str(PROBLEMS / "paper_trajectory.yaml"), "--json", str(out),
+    code = main(["trajectory", str(PAPER_TRAJECTORY_FILE), "--json", str(out),
                  "--csv", str(table), "--plot", str(prefix)])
     assert code == 0, capsys.readouterr().err
     assert "peak moment" in capsys.readouterr().out
@@ -224,9 +197,10 @@ def test_paper_trajectory_cli_outputs(tmp_path, capsys):
               "ee_position_m", "link_moments_Nm"):
         assert k in d["samples"][0], k
     # the article's example: 17.51 Nm on link 1, 42.65 kPa, 50 kPa the lowest tested cover
-    assert d["peak_moment_Nm"] == pytest.approx(17.51, abs=0.01) and d["peak_link"] == 1
-    assert d["min_pressure_kPa"] == pytest.approx(42.65, abs=0.02)
-    assert d["recommended_pressure_kPa"] == 50.0
+    assert d["peak_moment_Nm"] == pytest.approx(ARTICLE_PEAK_MOMENT_NM, abs=0.01)
+    assert d["peak_link"] == 1
+    assert d["min_pressure_kPa"] == pytest.approx(ARTICLE_PEAK_PRESSURE_KPA, abs=0.02)
+    assert d["recommended_pressure_kPa"] == ARTICLE_RECOMMENDED_KPA
     rows = list(csv.reader(table.open()))
     assert rows[0][:4] == ["sample", "target_x_m", "target_y_m", "target_z_m"]
     assert len(rows[0]) == 16 and all(h.endswith(("_m", "_rad", "_Nm")) for h in rows[0][1:])
@@ -239,7 +213,7 @@ def test_paper_trajectory_cli_outputs(tmp_path, capsys):
 
 def test_failed_cli_run_writes_no_files(tmp_path):
     task = tmp_path / "t.yaml"
-    body = (PROBLEMS / "paper_trajectory.yaml").read_text().split("task:")[1]
+    body = PAPER_TRAJECTORY_FILE.read_text().split("task:")[1]
     task.write_text("robot:\n  pressure_range_kPa: [10, 30]\ntask:" + body)
     out = tmp_path / "r.json"
     assert main(["trajectory", str(task), "--json", str(out), "--csv",
@@ -248,81 +222,47 @@ def test_failed_cli_run_writes_no_files(tmp_path):
 
 
 def test_trajectory_ending_out_of_reach_under_load_is_unreachable():
-    import numpy as np
-
-    from inflarm_opt.core import results as R
-    from inflarm_opt.model.robot import prototype
-    from inflarm_opt.trajectory.solve import solve_trajectory
-
     targets = np.linspace([1.0, 0, 0.3], [1.2, 0, 0], 20)
-    r = solve_trajectory(prototype(), targets, [0, 10, -15])
+    r = solve_trajectory(prototype(), targets, ARTICLE_LOAD_N)
     assert r.status == R.UNREACHABLE
     assert "sample 19" in r.message and "no closer than" in r.message
 
 
 def test_trajectory_with_motor_limits_not_centred_on_zero():
-    import math
-
-    import numpy as np
-
-    from inflarm_opt.core import results as R
-    from inflarm_opt.model.robot import Robot
-    from inflarm_opt.trajectory.solve import solve_trajectory
-
     robot = Robot(motor_limits_rad=((0.0, 2 * math.pi), (-math.pi / 2, math.pi / 2), (-2.6, 2.6)))
     r = solve_trajectory(robot, np.linspace([-0.7, -0.4, 0.5], [-0.6, -0.5, 0.4], 20),
-                         [0, 10, -15])
+                         ARTICLE_LOAD_N)
     assert r.status == R.SOLVED, r.message
     assert np.all((r.motor_angles_rad[:, 0] >= 0) & (r.motor_angles_rad[:, 0] <= 2 * math.pi))
 
 
 def test_too_soft_springs_give_unstable_equilibrium_not_solved():
-    import numpy as np
-
-    from inflarm_opt.core import results as R
-    from inflarm_opt.model.robot import Link, Robot
-    from inflarm_opt.trajectory.solve import solve_trajectory
-
-    soft = Robot(links=(Link(stiffness_Nm_per_rad=10.0), Link(stiffness_Nm_per_rad=10.0)),
-                 pressure_range_kPa=(1.0, 1000.0))
-    r = solve_trajectory(soft, np.linspace([0.7, 0.4, 0.5], [0.65, 0.45, 0.5], 5), [0, 10, -15])
+    soft = robot_with_k(10.0, pressure_range_kPa=WIDE_PRESSURE_RANGE_KPA)
+    r = solve_trajectory(soft, np.linspace(PAPER_TARGET_M, [0.65, 0.45, 0.5], 5), ARTICLE_LOAD_N)
     assert r.status != R.SOLVED
     assert r.status in (R.UNSTABLE, R.NOT_CONVERGED), r.message
 
 
 def test_every_branch_is_tried_and_the_lowest_pressure_wins():
     """Elbow up is cheapest at sample 0 here, elbow down over the whole move."""
-    import numpy as np
-
-    from inflarm_opt.model.robot import prototype
-    from inflarm_opt.pose.solve import solve_pose
-    from inflarm_opt.trajectory.solve import solve_trajectory
-
     robot = prototype()
     targets = np.linspace([0.5, 0.5, 0.2], [0.2, 0.6, 0.9], 21)
-    r = solve_trajectory(robot, targets, [0, 10, -15])
+    r = solve_trajectory(robot, targets, ARTICLE_LOAD_N)
     assert r.ok and r.solver.solves >= 2
     # the answer is the minimum over branches: no single-branch run does better
-    down = [a for a in solve_pose(robot, targets[0], [0, 10, -15]).alternatives
+    down = [a for a in solve_pose(robot, targets[0], ARTICLE_LOAD_N).alternatives
             if "elbow down" in a.branch][0]
-    one = solve_trajectory(robot, targets, [0, 10, -15],
-                           initial_guess=path_guess(robot, targets, np.tile([0, 10, -15], (21, 1)),
+    loads = np.tile(ARTICLE_LOAD_N, (21, 1))
+    one = solve_trajectory(robot, targets, ARTICLE_LOAD_N,
+                           initial_guess=path_guess(robot, targets, loads,
                                                     start_motor_rad=down.motor_angles_rad)[0])
     assert r.min_pressure_kPa <= one.min_pressure_kPa + 1e-9
     assert r.min_pressure_kPa == pytest.approx(43.2852, abs=1e-3)
 
 
 def test_motor_limits_that_exclude_only_one_branch_still_solve():
-    import math
-
-    import numpy as np
-
-    from inflarm_opt.core import results as R
-    from inflarm_opt.model.robot import Robot
-    from inflarm_opt.trajectory.solve import solve_trajectory
-
     robot = Robot(motor_limits_rad=((-math.pi, math.pi), (-math.pi / 2, math.radians(60)),
                                     (-2.6, 2.6)))
-    r = solve_trajectory(robot, np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 21), [0, 10, -15])
+    r = solve_trajectory(robot, np.linspace(START_M, END_M, 21), ARTICLE_LOAD_N)
     assert r.status == R.SOLVED, r.message
     assert np.all(r.motor_angles_rad[:, 1] <= math.radians(60) + 1e-9)

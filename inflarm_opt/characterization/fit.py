@@ -16,25 +16,26 @@ standard error with n - 2 degrees of freedom.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..core.errors import InfeasibleTask, TaskError
-from ..core.results import jsonable
+from ..core.status import Status
 from ..model.link import (
     SHEAR_COEFFICIENT_THIN_TUBE,
     wrinkling_moment_kPa,
     young_modulus_from_stiffness,
 )
-from ..model.robot import WRINKLING_COEFFICIENTS, Link, Robot
+from ..model.robot import WRINKLING_COEFFICIENTS
+from .result import Characterization, PressureEntry
 
 #: The article gives no Poisson ratio for its PVC-coated fabric; this is the one we state.
 DEFAULT_POISSON_RATIO = 0.3
 FIT_ORIGIN, FIT_INTERCEPT = "origin", "intercept"
 FITS = (FIT_ORIGIN, FIT_INTERCEPT)
 #: Status strings of a characterization: from bench points, or from a published table.
-FITTED, REFERENCE = "fitted", "reference"
+FITTED, REFERENCE = Status.FITTED, Status.REFERENCE
 
 
 class CharacterizationError(TaskError):
@@ -167,84 +168,10 @@ def fit_line(x, y, through_origin: bool = True) -> LineFit:
     return LineFit(slope, math.sqrt(s2 / sxx), intercept, n)
 
 
-@dataclass(frozen=True)
-class PressureEntry:
-    """One pressure of a characterization (a row of the article's Table 3, plus E).
-
-    ``M_max_Nm`` is None when no point reached M_w. ``angle_rad``/``torque_Nm`` hold the
-    bench points (empty for a published table); they are left out of :meth:`to_dict`.
-    """
-
-    pressure_kPa: float
-    k_Nm_per_rad: float
-    sigma_k_Nm_per_rad: float
-    M_max_Nm: float | None
-    M_w_Nm: float
-    E_MPa: float
-    n_linear: int | None = None  # points below / at or above M_w (None: no bench points)
-    n_saturated: int | None = None
-    intercept_Nm: float = 0.0
-    angle_rad: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
-    torque_Nm: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
-
-    def to_dict(self) -> dict:
-        skip = {"angle_rad", "torque_Nm"}
-        return {f.name: jsonable(getattr(self, f.name)) for f in fields(self) if f.name not in skip}
-
-
-@dataclass(frozen=True)
-class Characterization:
-    """Per-pressure results, k_bar and the assumptions behind E.
-
-    ``status`` is ``"fitted"`` (from bench points) or ``"reference"`` (a published table).
-    """
-
-    status: str
-    setup: BenchSetup
-    pressures: tuple[PressureEntry, ...]
-    k_bar_Nm_per_rad: float
-    k_std_Nm_per_rad: float | None
-    source: str = ""
-    description: str = ""
-
-    @property
-    def pressures_kPa(self) -> tuple[float, ...]:
-        return tuple(e.pressure_kPa for e in self.pressures)
-
-    @property
-    def E_range_MPa(self) -> tuple[float, float]:
-        E = [e.E_MPa for e in self.pressures]
-        return (min(E), max(E))
-
-    def to_dict(self) -> dict:
-        return {
-            "status": self.status, "source": self.source, "description": self.description,
-            "k_bar_Nm_per_rad": jsonable(self.k_bar_Nm_per_rad),
-            "k_std_Nm_per_rad": jsonable(self.k_std_Nm_per_rad),
-            "E_range_MPa": jsonable(self.E_range_MPa),
-            "pressures": [e.to_dict() for e in self.pressures],
-            "assumptions": self.setup.assumptions(),
-        }
-
-    def robot(self, link_length_m: float = 0.6, pressure_range_kPa=None,
-              motor_limits_rad=None) -> Robot:
-        """The arm with two links like the tested one, both springs at k_bar.
-
-        Geometry (r, t, l1) and the wrinkling criterion come from the bench set-up; the
-        tested pressures are the characterized ones; the pressure range defaults to their
-        span (a single pressure needs ``pressure_range_kPa``).
-        """
-        s, p = self.setup, self.pressures_kPa
-        if pressure_range_kPa is None:
-            if not min(p) < max(p):
-                raise ValueError("one characterized pressure: give pressure_range_kPa")
-            pressure_range_kPa = (min(p), max(p))
-        link = Link(length_m=link_length_m, hinge_offset_m=s.hinge_offset_m,
-                    radius_m=s.radius_m, wall_thickness_m=s.wall_thickness_m,
-                    stiffness_Nm_per_rad=(self.k_bar_Nm_per_rad, self.k_bar_Nm_per_rad))
-        return Robot(links=(link, link), pressure_range_kPa=tuple(pressure_range_kPa),
-                     tested_pressures_kPa=p, motor_limits_rad=motor_limits_rad,
-                     wrinkling_criterion=s.wrinkling_criterion)
+def _message(status, entries, k_bar) -> str:
+    what = "fitted to bench points" if status == FITTED else "from a published table"
+    return (f"k_bar = {k_bar:.2f} Nm/rad {what} at {len(entries)} pressure(s),"
+            f" {min(e.pressure_kPa for e in entries):g}-{max(e.pressure_kPa for e in entries):g} kPa")
 
 
 def _k_stats(k) -> tuple[float, float | None]:
@@ -259,7 +186,7 @@ def _with_modulus(setup: BenchSetup, entries, k_bar: float):
         try:
             E = setup.young_modulus_MPa(k_bar, e.pressure_kPa)
         except ValueError as err:
-            raise InfeasibleTask(str(err), status="no_young_modulus") from None
+            raise InfeasibleTask(str(err), status=str(Status.NO_YOUNG_MODULUS)) from None
         out.append(replace(e, E_MPa=E))
     return tuple(out)
 
@@ -349,8 +276,8 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     >>> torque = np.concatenate([180 * theta, [9.0], 170 * theta])        # Nm
     >>> pressure = np.repeat([20.0, 40.0], [7, 6])                        # kPa
     >>> c = ia.characterize(BenchSetup(), pressure, angle, torque)
-    >>> c.status, round(c.k_bar_Nm_per_rad, 2)
-    ('fitted', 175.0)
+    >>> print(c.status, round(c.k_bar_Nm_per_rad, 2))
+    fitted 175.0
     >>> [(e.pressure_kPa, round(e.k_Nm_per_rad, 2), e.M_max_Nm, round(e.M_w_Nm, 2))
     ...  for e in c.pressures]
     [(20.0, 180.0, 9.0, 8.21), (40.0, 170.0, None, 16.42)]
@@ -363,7 +290,8 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
         raise CharacterizationError("no bench points")
     entries = [fit_pressure(setup, pk, theta[p == pk], tau[p == pk]) for pk in np.unique(p)]
     k_bar, k_std = _k_stats([e.k_Nm_per_rad for e in entries])
-    return Characterization(FITTED, setup, _with_modulus(setup, entries, k_bar), k_bar, k_std,
+    return Characterization(FITTED, _message(FITTED, entries, k_bar), setup,
+                            _with_modulus(setup, entries, k_bar), k_bar, k_std,
                             source, description)
 
 
@@ -389,5 +317,6 @@ def characterize_table(setup: BenchSetup, rows, source: str = "",
         M_w_Nm=setup.wrinkling_moment_Nm(r.pressure_kPa), E_MPa=math.nan)
         for r in sorted(rows, key=lambda r: r.pressure_kPa)]
     k_bar, k_std = _k_stats([e.k_Nm_per_rad for e in entries])
-    return Characterization(REFERENCE, setup, _with_modulus(setup, entries, k_bar), k_bar, k_std,
+    return Characterization(REFERENCE, _message(REFERENCE, entries, k_bar), setup,
+                            _with_modulus(setup, entries, k_bar), k_bar, k_std,
                             source, description)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from ..core.status import Status
+
 
 def _angle_end(c) -> float:
     """Right end of the angle axis: the last bench point, or past every model knee."""
@@ -56,7 +58,7 @@ def plot_characterization(c, ax=None):
     ax.set_ylim(bottom=0)
     ax.set_xlabel("angle theta [rad]")
     ax.set_ylabel("torque tau [Nm]")
-    what = "reference values" if c.status == "reference" else "bench data and linear model"
+    what = "reference values" if c.status == Status.REFERENCE else "bench data and linear model"
     ax.set_title(f"Link characterization ({what}), k_bar = {c.k_bar_Nm_per_rad:.2f} Nm/rad")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))

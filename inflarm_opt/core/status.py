@@ -62,6 +62,9 @@ class Status(str, Enum):
     NOT_CONVERGED = "not_converged"
     UNOBSERVABLE = "unobservable"
     OUTSIDE_VALIDITY = "outside_validity"
+    FITTED = "fitted"
+    REFERENCE = "reference"
+    NO_YOUNG_MODULUS = "no_young_modulus"
 
     def __str__(self) -> str:
         return self.value
@@ -83,6 +86,10 @@ MEANINGS = {
     Status.UNOBSERVABLE: "the readings do not determine the load (ill-conditioned J_m^T)",
     Status.OUTSIDE_VALIDITY: "an answer of the model, but a link moment exceeds M_w(p): the"
                              " fabric wrinkles and the model no longer describes the arm",
+    Status.FITTED: "characterization: k, sigma_k, M_max and E fitted to bench points",
+    Status.REFERENCE: "characterization: a published table taken as it is (no fit)",
+    Status.NO_YOUNG_MODULUS: "characterization: no positive Young's modulus reproduces k_bar"
+                             " at some pressure (the pressure alone is stiffer)",
 }
 
 #: Statuses that carry a model answer in estimation (the numbers are kept).
@@ -90,7 +97,7 @@ ANSWERED = (Status.SOLVED, Status.OUTSIDE_VALIDITY)
 #: Statuses that say the task is impossible within the robot's limits (not a solver failure).
 INFEASIBLE = (Status.UNREACHABLE, Status.PRESSURE_EXCEEDED, Status.JOINT_LIMITS,
               Status.UNSTABLE_EQUILIBRIUM, Status.UNSTABLE, Status.UNOBSERVABLE,
-              Status.OUTSIDE_VALIDITY)
+              Status.OUTSIDE_VALIDITY, Status.NO_YOUNG_MODULUS)
 
 
 def diagnose(*, verified: bool, within_pressure: bool = True, needs_more_pressure: bool = False,

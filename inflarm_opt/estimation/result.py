@@ -66,7 +66,7 @@ class EstimateBatch:
 
     def row(self, i: int) -> dict:
         out = {f.name: getattr(self, f.name)[i] for f in fields(self)}
-        out["status"] = str(out["status"])
+        out["status"] = Status(out["status"])
         for k in ("observable", "within_validity"):
             out[k] = bool(out[k])
         return out

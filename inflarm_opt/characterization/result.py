@@ -1,0 +1,99 @@
+"""The characterization's result: one entry per pressure (Table 3's row, plus E), k_bar."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..core.results import Result, jsonable
+from ..core.status import Status
+from ..model.robot import Link, Robot
+
+if TYPE_CHECKING:
+    from .fit import BenchSetup
+
+
+@dataclass(frozen=True)
+class PressureEntry:
+    """One pressure of a characterization (a row of the article's Table 3, plus E).
+
+    ``M_max_Nm`` is None when no point reached M_w. ``angle_rad``/``torque_Nm`` hold the
+    bench points (empty for a published table); they are left out of :meth:`to_dict`.
+    """
+
+    pressure_kPa: float
+    k_Nm_per_rad: float
+    sigma_k_Nm_per_rad: float
+    M_max_Nm: float | None
+    M_w_Nm: float
+    E_MPa: float
+    n_linear: int | None = None  # points below / at or above M_w (None: no bench points)
+    n_saturated: int | None = None
+    intercept_Nm: float = 0.0
+    angle_rad: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    torque_Nm: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+
+    def to_dict(self) -> dict:
+        skip = {"angle_rad", "torque_Nm"}
+        return {f.name: jsonable(getattr(self, f.name)) for f in fields(self) if f.name not in skip}
+
+
+@dataclass(frozen=True)
+class Characterization(Result):
+    """Per-pressure results, k_bar and the assumptions behind E.
+
+    ``status`` is ``"fitted"`` (from bench points) or ``"reference"`` (a published table);
+    both are answers (``ok``).
+    """
+
+    setup: BenchSetup
+    pressures: tuple[PressureEntry, ...]
+    k_bar_Nm_per_rad: float
+    k_std_Nm_per_rad: float | None
+    source: str = ""
+    description: str = ""
+
+    @property
+    def pressures_kPa(self) -> tuple[float, ...]:
+        return tuple(e.pressure_kPa for e in self.pressures)
+
+    @property
+    def E_range_MPa(self) -> tuple[float, float]:
+        E = [e.E_MPa for e in self.pressures]
+        return (min(E), max(E))
+
+    @property
+    def ok(self) -> bool:
+        return self.status in (Status.FITTED, Status.REFERENCE)
+
+    def to_dict(self) -> dict:
+        return {
+            "status": jsonable(self.status), "message": self.message, "source": self.source, "description": self.description,
+            "k_bar_Nm_per_rad": jsonable(self.k_bar_Nm_per_rad),
+            "k_std_Nm_per_rad": jsonable(self.k_std_Nm_per_rad),
+            "E_range_MPa": jsonable(self.E_range_MPa),
+            "pressures": [e.to_dict() for e in self.pressures],
+            "assumptions": self.setup.assumptions(),
+        }
+
+    def robot(self, link_length_m: float = 0.6, pressure_range_kPa=None,
+              motor_limits_rad=None) -> Robot:
+        """The arm with two links like the tested one, both springs at k_bar.
+
+        Geometry (r, t, l1) and the wrinkling criterion come from the bench set-up; the
+        tested pressures are the characterized ones; the pressure range defaults to their
+        span (a single pressure needs ``pressure_range_kPa``).
+        """
+        s, p = self.setup, self.pressures_kPa
+        if pressure_range_kPa is None:
+            if not min(p) < max(p):
+                raise ValueError("one characterized pressure: give pressure_range_kPa")
+            pressure_range_kPa = (min(p), max(p))
+        link = Link(length_m=link_length_m, hinge_offset_m=s.hinge_offset_m,
+                    radius_m=s.radius_m, wall_thickness_m=s.wall_thickness_m,
+                    stiffness_Nm_per_rad=(self.k_bar_Nm_per_rad, self.k_bar_Nm_per_rad))
+        return Robot(links=(link, link), pressure_range_kPa=tuple(pressure_range_kPa),
+                     tested_pressures_kPa=p, motor_limits_rad=motor_limits_rad,
+                     wrinkling_criterion=s.wrinkling_criterion)
