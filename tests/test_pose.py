@@ -194,10 +194,9 @@ def test_motor_limits_not_centred_on_zero(robot):
 def test_warm_start_stays_on_the_guess_branch(robot):
     cold = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
     other = cold.alternatives[1]  # a branch that is not the cheapest
-    guess = np.append(other.motor_angles_rad, np.zeros(4))
-    warm = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N,
-                      initial_guess=kin.assemble_joints(other.motor_angles_rad, np.zeros(4)))
-    assert guess.size == 7 and warm.ok and warm.solver.solves == 1
+    guess = kin.assemble_joints(other.motor_angles_rad, np.zeros(4))
+    warm = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, initial_guess=guess)
+    assert warm.ok and warm.solver.solves == 1
     assert warm.branch == "initial guess" and warm.alternatives == ()
     np.testing.assert_allclose(warm.motor_angles_rad, other.motor_angles_rad, atol=1e-9)
     assert warm.min_pressure_kPa == pytest.approx(other.min_pressure_kPa, rel=1e-9)

@@ -28,5 +28,5 @@ def test_shipped_problem_runs(path, tmp_path, capsys):
     out = tmp_path / "result.json"
     assert main(command_for(path) + ["--json", str(out)]) == 0, capsys.readouterr().err
     data = json.loads(out.read_text())
-    status = data.get("status", "solved")
-    assert status in ("solved", "ok", "fitted", "reference"), status
+    status = data["status"]
+    assert status in ("solved", "fitted", "reference"), status

@@ -9,12 +9,13 @@ import numpy as np
 from ..core.draw import draw_arm, equal_axes, joint_points, load_arrow
 from ..model import kinematics as kin
 from ..model.robot import Robot
-from .solve import ANSWERED, NOT_CONVERGED, OUTSIDE_VALIDITY, UNOBSERVABLE
+from .solve import ANSWERED, NOT_CONVERGED, OUTSIDE_VALIDITY, UNOBSERVABLE, UNSTABLE
 
 AXIS_COLORS = ("tab:blue", "tab:orange", "tab:green")
 FLAG_STYLE = {UNOBSERVABLE: ("grey", "unobservable"),
               OUTSIDE_VALIDITY: ("tab:red", "outside validity (M > M_w)"),
-              NOT_CONVERGED: ("black", "not converged")}
+              NOT_CONVERGED: ("black", "not converged"),
+              UNSTABLE: ("tab:purple", "unstable (no stable rest explains it)")}
 
 
 def _shade(ax, t, mask, color, label):
@@ -49,7 +50,7 @@ def _load_panel(ax, t, batch, true_load_N, shared_load_N):
     notes += ["dotted: shared load"] if shared_load_N is not None else []
     ax.set_ylabel("load [N]")
     ax.set_title("estimated end-effector load (" + ", ".join(notes) + ")", fontsize=9)
-    _shade_flags(ax, t, batch.status, (UNOBSERVABLE, NOT_CONVERGED))
+    _shade_flags(ax, t, batch.status, (UNOBSERVABLE, UNSTABLE, NOT_CONVERGED))
     _legend(ax)
 
 
