@@ -56,11 +56,14 @@ def test_layout_packs_and_unpacks_by_name():
     assert lay.size == 9 and v.tolist() == [1, 2, 3, 4, 5, 6, 1.5, 7, 8]
     b = lay.unpack(v)
     assert b["load"].tolist() == [4, 5, 6] and b["robot"].tolist() == [7, 8]
+    cols = lay.pack_columns(2, target=[[1, 2, 3], [4, 5, 6]], load=[0, 0, 1], safety_factor=1,
+                            robot=[7, 8])
+    assert cols.shape == (9, 2) and cols[:, 1].tolist() == [4, 5, 6, 0, 0, 1, 1, 7, 8]
     sym = lay.unpack(ca.SX.sym("p", 9))
     assert sym["target"].shape == (3, 1)
-    with pytest.raises(ValueError, match="load"):
+    with pytest.raises(ia.TaskError, match="load"):
         lay.pack(target=[1, 2, 3], load=[4, 5], safety_factor=1, robot=[7, 8])
-    with pytest.raises(ValueError, match="unknown"):
+    with pytest.raises(ia.TaskError, match="unknown"):
         lay.pack(target=[1, 2, 3], load=[4, 5, 6], safety_factor=1, robot=[7, 8], extra=1)
 
 
@@ -214,6 +217,8 @@ def test_the_physics_is_written_once():
         assert [p.name for p in where] == ["statics.py"], (name, where)
     for banned in ("stiffness_vector", "MOTOR_JOINTS", "SPRING_JOINTS", "robot.shape()"):
         assert not [p for p, s in src.items() if banned in s], banned
+    bare = [p.name for p, s in src.items() if re.search(r"raise (ValueError|TypeError)\(", s)]
+    assert not bare, f"bad input must raise TaskError: {bare}"
     outside_model = {p: s for p, s in src.items() if "model" not in p.parts}
     assert not [p for p, s in outside_model.items() if "(0, 1, 4)" in s or "(2, 3, 5, 6)" in s]
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..core.angles import angle_gap, into_limits, wrap_angle
+from ..core.errors import TaskError
 from ..core.results import Result
 from ..core.verify import ATOL_BOUND
 from ..model import kinematics as kin
@@ -255,7 +256,7 @@ def clik_path(robot: Robot, targets_m, load_N, options=None, *, start_motor_angl
     opts = options or CLIKOptions()
     targets = np.atleast_2d(np.asarray(targets_m, float))
     if targets.ndim != 2 or targets.shape[1] != 3 or not np.all(np.isfinite(targets)):
-        raise ValueError("targets_m must be finite, of shape (N, 3)")
+        raise TaskError("targets_m must be finite, of shape (N, 3)")
     loads = np.broadcast_to(np.asarray(load_N, float), targets.shape)
     qm0 = (rigid_start(robot, targets[0], near_rad) if start_motor_angles_rad is None
            else np.asarray(start_motor_angles_rad, float))

@@ -7,6 +7,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..core.errors import TaskError
 from ..core.results import jsonable
 from ..model import kinematics as kin
 from ..model.robot import Robot
@@ -25,7 +26,7 @@ MAX_CONDITION = 1e12
 
 def _check(ok, name, value, what):
     if not ok:
-        raise ValueError(f"{name} must be {what}, got {value!r}")
+        raise TaskError(f"{name} must be {what}, got {value!r}")
 
 
 def _finite(v, shape, name) -> np.ndarray:

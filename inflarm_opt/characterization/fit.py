@@ -78,15 +78,15 @@ class BenchSetup:
                      "shear_coefficient"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+                raise TaskError(f"{name} must be a positive finite number, got {v!r}")
         if not self.probe_distance_m > self.hinge_offset_m:
-            raise ValueError("probe_distance_m must be larger than hinge_offset_m")
+            raise TaskError("probe_distance_m must be larger than hinge_offset_m")
         if not -1 < self.poisson_ratio <= 0.5:
-            raise ValueError(f"poisson_ratio must be in (-1, 0.5], got {self.poisson_ratio}")
+            raise TaskError(f"poisson_ratio must be in (-1, 0.5], got {self.poisson_ratio}")
         if self.wrinkling_criterion not in WRINKLING_COEFFICIENTS:
-            raise ValueError(f"wrinkling_criterion must be one of {sorted(WRINKLING_COEFFICIENTS)}")
+            raise TaskError(f"wrinkling_criterion must be one of {sorted(WRINKLING_COEFFICIENTS)}")
         if self.fit not in FITS:
-            raise ValueError(f"fit must be one of {FITS}, got {self.fit!r}")
+            raise TaskError(f"fit must be one of {FITS}, got {self.fit!r}")
 
     @property
     def lever_arm_m(self) -> float:
@@ -156,11 +156,11 @@ def fit_line(x, y, through_origin: bool = True) -> LineFit:
     x, y = np.asarray(x, float), np.asarray(y, float)
     n, need = x.size, 2 if through_origin else 3
     if n < need:
-        raise ValueError(f"{n} point(s), the fit needs at least {need}")
+        raise TaskError(f"{n} point(s), the fit needs at least {need}")
     xc, yc = (x, y) if through_origin else (x - x.mean(), y - y.mean())
     sxx = float(xc @ xc)
     if not sxx > 0:
-        raise ValueError("all points have the same angle")
+        raise TaskError("all points have the same angle")
     slope = float(xc @ yc) / sxx
     intercept = 0.0 if through_origin else float(y.mean() - slope * x.mean())
     r = y - slope * x - intercept

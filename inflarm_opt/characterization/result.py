@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..core.errors import TaskError
 from ..core.results import Result, jsonable
 from ..core.status import Status
 from ..model.robot import Link, Robot
@@ -89,7 +90,7 @@ class Characterization(Result):
         s, p = self.setup, self.pressures_kPa
         if pressure_range_kPa is None:
             if not min(p) < max(p):
-                raise ValueError("one characterized pressure: give pressure_range_kPa")
+                raise TaskError("one characterized pressure: give pressure_range_kPa")
             pressure_range_kPa = (min(p), max(p))
         link = Link(length_m=link_length_m, hinge_offset_m=s.hinge_offset_m,
                     radius_m=s.radius_m, wall_thickness_m=s.wall_thickness_m,

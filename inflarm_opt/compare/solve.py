@@ -151,7 +151,7 @@ def _modes(modes):
     modes = (modes,) if isinstance(modes, str) else tuple(modes)
     bad = [m for m in modes if m not in bl.MODES]
     if bad or not modes:
-        raise ValueError(f"CLIK modes must be among {bl.MODES}, got {modes!r}")
+        raise TaskError(f"CLIK modes must be among {bl.MODES}, got {modes!r}")
     return modes
 
 

@@ -124,9 +124,8 @@ class EstimationProblem:
     def parameters(self, robot: Robot, motor_angles_rad, motor_torques_Nm) -> np.ndarray:
         """P columns (size, N) for N readings (N, 3) of ``robot``."""
         qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
-        tau = np.atleast_2d(np.asarray(motor_torques_Nm, float))
-        R = np.repeat(robot.vector[None, :], qm.shape[0], axis=0)
-        return np.hstack([qm, tau, R]).T
+        return layout(self.structure).pack_columns(
+            qm.shape[0], motor=qm, torques=np.atleast_2d(motor_torques_Nm), robot=robot.vector)
 
 
 @functools.lru_cache(maxsize=8)
@@ -219,11 +218,20 @@ class SharedLoadNLP:
     def solve(self, x0, robot, motor_angles_rad, motor_torques_Nm, weights, prior_N,
               prior_weights):
         """Run IPOPT; arrays are (n, 3). Returns (x (3 + n_springs n,), stats, objective)."""
-        par = np.concatenate([np.ravel(motor_angles_rad), np.ravel(motor_torques_Nm),
-                              weights, prior_N, prior_weights, robot.vector])
+        par = shared_layout(self.structure, self.n).pack(
+            motors=np.asarray(motor_angles_rad, float), torques=np.asarray(motor_torques_Nm, float),
+            weights=weights, prior=prior_N, prior_weights=prior_weights, robot=robot.vector)
         zeros = np.zeros(self.structure.n_springs * self.n)
         sol = self.solver(x0=x0, p=par, lbg=zeros, ubg=zeros)
         return np.asarray(sol["x"]).ravel(), self.solver.stats(), float(sol["f"])
+
+
+def shared_layout(structure: Structure, n: int) -> Layout:
+    """Parameters of the shared-load NLP: q_m and tau_m of n readings (column-major, reading
+    by reading), the weights, the prior and its weights, the robot's numbers."""
+    nm = structure.n_motors
+    return with_robot(structure, ("motors", nm * n), ("torques", nm * n), ("weights", nm),
+                      ("prior", 3), ("prior_weights", 3))
 
 
 @functools.lru_cache(maxsize=8)
@@ -237,13 +245,12 @@ def _build_shared(structure: Structure, n: int) -> SharedLoadNLP:
     one = ca.Function("ls_reading", [qm, qk, f, tau, w, P],
                       [w * (arm.motor_torques(q, f, P) - tau), arm.residual(q, f, P)])
     F, QK = ca.MX.sym("f", 3), ca.MX.sym("qk", ns, n)
-    QM, TAU = ca.MX.sym("qm", nm, n), ca.MX.sym("tau", nm, n)
-    W, F0, W0 = ca.MX.sym("w", nm), ca.MX.sym("f0", 3), ca.MX.sym("w0", 3)
-    RP = ca.MX.sym("robot", npar)
+    par, b = shared_layout(structure, n).sym("par", ca.MX)
+    QM, TAU = ca.reshape(b["motors"], nm, n), ca.reshape(b["torques"], nm, n)
+    W, F0, W0 = b["weights"], b["prior"], b["prior_weights"]
     R, E = one.map(n, "serial")(QM, QK, ca.repmat(F, 1, n), TAU, ca.repmat(W, 1, n),
-                                ca.repmat(RP, 1, n))
-    nlp = {"x": ca.vertcat(F, ca.vec(QK)),
-           "p": ca.vertcat(ca.vec(QM), ca.vec(TAU), W, F0, W0, RP),
+                                ca.repmat(b["robot"], 1, n))
+    nlp = {"x": ca.vertcat(F, ca.vec(QK)), "p": par,
            "f": ca.sumsqr(R) + ca.sumsqr(W0 * (F - F0)), "g": ca.vec(E)}
     return SharedLoadNLP(ca.nlpsol("shared_load", "ipopt", nlp, IPOPT_OPTIONS), n, structure)
 

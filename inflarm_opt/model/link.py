@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+from ..core.errors import TaskError
 from .robot import WRINKLING_COEFFICIENTS
 
 #: Thin circular tubes (docs/model.md, eq. 1).
@@ -115,19 +116,19 @@ def young_modulus_from_stiffness(
                     ("wall_thickness_m", wall_thickness_m), ("probe_distance_m", h),
                     ("hinge_offset_m", l1), ("shear_coefficient", j)):
         if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+            raise TaskError(f"{name} must be a positive finite number, got {v!r}")
     if not (math.isfinite(pressure_Pa) and pressure_Pa >= 0):
-        raise ValueError(f"pressure_Pa must be a finite gauge pressure >= 0, got {pressure_Pa!r}")
+        raise TaskError(f"pressure_Pa must be a finite gauge pressure >= 0, got {pressure_Pa!r}")
     if not h > l1:
-        raise ValueError(f"the probe ({h} m) must be beyond the hinge ({l1} m)")
+        raise TaskError(f"the probe ({h} m) must be beyond the hinge ({l1} m)")
     if not -1 < nu <= 0.5:
-        raise ValueError(f"poisson_ratio must be in (-1, 0.5], got {nu!r}")
+        raise TaskError(f"poisson_ratio must be in (-1, 0.5], got {nu!r}")
     P, S, I_ = beam_area_terms(pressure_Pa, radius_m, wall_thickness_m)
     c = (h - l1) ** 2 / stiffness_Nm_per_rad
     a, A, b, B, g = h**3 / (3 * I_), P / S, h, P, j * S / (2 * (1 + nu))
     qa, qb, qc = c * g, c * (B + A * g) - a * g - b, c * A * B - a * B - b * A
     if not qc < 0 and P > 0:
-        raise ValueError(
+        raise TaskError(
             f"no positive Young's modulus gives k = {stiffness_Nm_per_rad:g} Nm/rad at"
             f" {pressure_Pa / 1e3:g} kPa: the pressure alone makes the beam stiffer"
             f" ({(h - l1) ** 2 / (a / A + b / B):.4g} Nm/rad at E -> 0)")

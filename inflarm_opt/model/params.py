@@ -14,6 +14,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..core.errors import TaskError
 from .ops import is_casadi
 
 
@@ -38,7 +39,7 @@ class Layout:
         self.blocks = tuple((str(n), int(s)) for n, s in blocks)
         names = [n for n, _ in self.blocks]
         if len(set(names)) != len(names):
-            raise ValueError(f"duplicate block names in {names}")
+            raise TaskError(f"duplicate block names in {names}")
         self._slices, start = {}, 0
         for name, size in self.blocks:
             self._slices[name] = slice(start, start + size)
@@ -62,11 +63,11 @@ class Layout:
         """{name: block} of a flat vector: numpy (..., size) or a CasADi column (size, 1)."""
         if is_casadi(v):
             if v.shape[0] != self.size:
-                raise ValueError(f"expected {self.size} entries, got {v.shape[0]}")
+                raise TaskError(f"expected {self.size} entries, got {v.shape[0]}")
             return {n: v[sl] for n, sl in self._slices.items()}
         v = np.asarray(v, float)
         if v.shape[-1] != self.size:
-            raise ValueError(f"expected {self.size} entries, got {v.shape[-1]}")
+            raise TaskError(f"expected {self.size} entries, got {v.shape[-1]}")
         return {n: v[..., sl] for n, sl in self._slices.items()}
 
     def pack(self, **values) -> np.ndarray:
@@ -74,14 +75,27 @@ class Layout:
         missing = set(self.names) - set(values)
         extra = set(values) - set(self.names)
         if missing or extra:
-            raise ValueError(f"blocks missing {sorted(missing)}, unknown {sorted(extra)}")
+            raise TaskError(f"blocks missing {sorted(missing)}, unknown {sorted(extra)}")
         out = np.empty(self.size)
         for name, sl in self._slices.items():
             a = np.asarray(values[name], float).ravel()
             if a.size != sl.stop - sl.start:
-                raise ValueError(f"block {name!r} needs {sl.stop - sl.start} numbers, got"
+                raise TaskError(f"block {name!r} needs {sl.stop - sl.start} numbers, got"
                                  f" {a.size}")
             out[sl] = a
+        return out
+
+    def pack_columns(self, n: int, **values) -> np.ndarray:
+        """(size, n): one column per item; each value is shared (one block) or (n, block)."""
+        out = np.empty((self.size, int(n)))
+        missing = set(self.names) ^ set(values)
+        if missing:
+            raise TaskError(f"blocks missing or unknown: {sorted(missing)}")
+        for name, sl in self._slices.items():
+            a = np.asarray(values[name], float)
+            width = sl.stop - sl.start
+            a = a.reshape(1, width) if a.size == width and a.ndim <= 1 else a.reshape(-1, width)
+            out[sl] = np.broadcast_to(a, (int(n), width)).T
         return out
 
     def sym(self, name: str, kind=ca.SX):

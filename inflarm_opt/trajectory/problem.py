@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..core.errors import TaskError
 from ..core.nlp import IPOPT_OPTIONS, symbolic_arm, tile_robot, with_robot
 from ..model import statics
 from ..model.params import params_from_vector
@@ -177,7 +178,7 @@ def _build(structure: Structure, samples: int, exact_hessian: bool) -> Trajector
 def build_trajectory_nlp(robot: Robot, samples: int, exact_hessian: bool = False) -> TrajectoryNLP:
     """The trajectory NLP for ``robot``'s structure and ``samples`` samples, built once."""
     if int(samples) != samples or samples < 2:
-        raise ValueError(f"a trajectory needs at least 2 samples, got {samples!r}")
+        raise TaskError(f"a trajectory needs at least 2 samples, got {samples!r}")
     return _build(robot.structure, int(samples), bool(exact_hessian))
 
 
