@@ -27,8 +27,8 @@ COMMANDS = (
     "inflarm_opt.pose.cli",
     "inflarm_opt.trajectory.cli",
     "inflarm_opt.estimation.cli",
-    "inflarm_opt.characterization.cli",
     "inflarm_opt.compare.cli",
+    "inflarm_opt.characterization.cli",
 )
 
 

@@ -867,3 +867,62 @@ def test_usage_errors_exit_2(argv):
     with pytest.raises(SystemExit) as e:
         main(argv)
     assert e.value.code == 2
+
+
+# --- the Python API: every public entry point refuses bad input with a TaskError -------------
+
+def _api_cases():
+    import inflarm_opt as ia
+    from inflarm_opt.characterization.fit import BenchSetup
+
+    r = ia.Robot()
+    q3, f3 = [0.5, 0.3, 1.2], [0, 10, -15]
+    return [
+        ("robot pressure range of 3", lambda: ia.Robot(pressure_range_kPa=(1, 2, 3)),
+         "pressure_range_kPa"),
+        ("robot limits of 3 numbers", lambda: ia.Robot(motor_limits_rad=((0, 1, 2), (0, 1), (0, 1))),
+         "motor_limits_rad"),
+        ("robot tested pressure text", lambda: ia.Robot(tested_pressures_kPa=("a",)),
+         "tested_pressures_kPa"),
+        ("robot link not a Link", lambda: ia.Robot(links=(ia.Link(), "x")), "links"),
+        ("robot criterion not text", lambda: ia.Robot(wrinkling_criterion=["article"]),
+         "wrinkling_criterion"),
+        ("link stiffness text", lambda: ia.Link(stiffness_Nm_per_rad="ab"), "stiffness_Nm_per_rad"),
+        ("link length text", lambda: ia.Link(length_m="a"), "length_m"),
+        ("pose target text", lambda: ia.solve_pose(r, ["a", 0, 0], f3), "target_m"),
+        ("pose max_iter text", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3, max_iter="x"),
+         "max_iter"),
+        ("pose safety factor text", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3, "x"),
+         "safety_factor"),
+        ("pose guess of nan", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3, initial_guess=[np.nan] * 7),
+         "initial_guess"),
+        ("pose robot not a Robot", lambda: ia.solve_pose("robot", [0.7, 0.4, 0.5], f3), "robot"),
+        ("trajectory safety factor text",
+         lambda: ia.solve_trajectory(r, [[0.9, -0.3, 0.3], [0.8, -0.2, 0.4]], f3, "x"),
+         "safety_factor"),
+        ("trajectory targets text", lambda: ia.solve_trajectory(r, [["a"] * 3] * 2, f3), "targets_m"),
+        ("simulate angles text", lambda: ia.simulate(r, ["a", 0, 0], f3), "motor_angles_rad"),
+        ("estimate pressure text", lambda: ia.estimate(r, q3, [1, 2, 3], "x"), "pressure_kPa"),
+        ("estimate truth of 2", lambda: ia.estimate(r, q3, [1, 2, 3], 50, true_load_N=[1, 2]),
+         "true_load_N"),
+        ("shared sigma of 2", lambda: ia.estimate_shared_load(r, [q3] * 2, [[1, 2, 3]] * 2, 50,
+                                                              torque_sigma_Nm=[1, 2]),
+         "torque_sigma_Nm"),
+        ("shared negative prior sigma", lambda: ia.estimate_shared_load(
+            r, [q3] * 2, [[1, 2, 3]] * 2, 50, prior_load_N=[0, 0, 0], prior_sigma_N=-1),
+         "prior_sigma_N"),
+        ("characterize lengths differ", lambda: ia.characterize(
+            BenchSetup(), [20] * 3, [0.01, 0.02], [1, 2]), "angles"),
+        ("characterize nan angle", lambda: ia.characterize(
+            BenchSetup(), [20] * 3, [0.01, np.nan, 0.03], [1, 2, 3]), "angle_rad"),
+    ]
+
+
+@pytest.mark.parametrize("case", range(len(_api_cases())),
+                         ids=[c[0] for c in _api_cases()])
+def test_python_api_refuses_bad_input_with_task_error(case):
+    import inflarm_opt as ia
+
+    _, call, fragment = _api_cases()[case]
+    with pytest.raises(ia.TaskError, match=fragment):
+        call()

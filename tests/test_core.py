@@ -386,6 +386,28 @@ def test_no_solved_reading_is_unstable_or_folded_in_a_soft_random_log():
 
 
 @pytest.mark.tier3
+def test_readings_made_at_stable_rest_are_never_called_unstable():
+    """Readings simulated at stable equilibria of soft arms: a stable root exists for each, so
+    the restarts (nearest reading, rigid-arm load, reversed step, mirrored springs) must not
+    settle for an unstable one; a reading that only has an unstable root found is rare enough
+    that none of these 300 may be one."""
+    rng = np.random.default_rng(11)
+    for k in (20.0, 30.0):
+        soft = robot_with_k(k)
+        qms, taus = [], []
+        while len(qms) < 150:
+            qm = np.array([rng.uniform(-3, 3), rng.uniform(-1.2, 1.2), rng.uniform(0.4, 2.6)])
+            sim = ia.simulate(soft, qm, rng.uniform(-15, 15, 3))
+            if sim.ok:
+                qms.append(qm)
+                taus.append(sim.motor_torques_Nm)
+        e = ia.estimate_log(soft, np.arange(150) * 0.01, np.array(qms), np.array(taus), 60.0,
+                            progress=False).estimates
+        assert not np.any(e.status == Status.UNSTABLE), k
+        assert np.sum(e.answered) >= 140
+
+
+@pytest.mark.tier3
 def test_shared_load_fit_passes_the_same_checks(robot):
     rng = np.random.default_rng(2)
     qm = np.column_stack([rng.uniform(-1, 1, 6), rng.uniform(-0.5, 0.5, 6),

@@ -17,8 +17,6 @@ from .fit import (
 )
 from .task import CharacterizationSetup, load_setup
 
-ORDER = 50
-
 
 def register(sub):
     p = sub.add_parser(

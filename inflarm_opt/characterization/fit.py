@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.errors import InfeasibleTask, TaskError
+from ..core.errors import InfeasibleTask, TaskError, as_floats
 from ..core.status import Status
 from ..model.link import (
     SHEAR_COEFFICIENT_THIN_TUBE,
@@ -284,10 +284,14 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     >>> [round(e.E_MPa, 1) for e in c.pressures]
     [136.7, 135.3]
     """
-    p = np.asarray(pressure_kPa, float)
-    theta, tau = np.asarray(angle_rad, float), np.asarray(torque_Nm, float)
+    p = as_floats(pressure_kPa, "pressure_kPa").ravel()
+    theta = as_floats(angle_rad, "angle_rad").ravel()
+    tau = as_floats(torque_Nm, "torque_Nm").ravel()
     if not p.size:
         raise CharacterizationError("no bench points")
+    if not p.size == theta.size == tau.size:
+        raise CharacterizationError(f"{p.size} pressures, {theta.size} angles and {tau.size}"
+                                    " torques: one of each per bench point")
     entries = [fit_pressure(setup, pk, theta[p == pk], tau[p == pk]) for pk in np.unique(p)]
     k_bar, k_std = _k_stats([e.k_Nm_per_rad for e in entries])
     return Characterization(FITTED, _message(FITTED, entries, k_bar), setup,

@@ -12,7 +12,6 @@ from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, deg, read_task,
 from ..core.errors import TaskError
 from . import solve as cmp
 
-ORDER = 40
 KINDS = ["pose", "trajectory", "estimate"]
 MODE_CHOICES = {"6d": ("6d",), "position": ("position",), "both": ("6d", "position")}
 

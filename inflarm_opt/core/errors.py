@@ -123,3 +123,45 @@ class InfeasibleTask(SolverFailure):
     ...     print(e.status, "|", e.result is r, "|", e)
     unreachable | True | target is 1.3000 m from the shoulder; the arm reaches 0.0000 to 1.2000 m
     """
+
+
+def as_floats(value, key: str, shape=None, *, finite: bool = True):
+    """``value`` as a float numpy array, or a TaskError naming ``key``.
+
+    ``shape``: the required shape (a tuple; None accepts any). ``finite``: refuse NaN and inf.
+    """
+    import numpy as np
+
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TaskError(f"must be numbers, got {_short(value)}", key=key) from None
+    if shape is not None and a.shape != tuple(shape):
+        raise TaskError(f"must have shape {tuple(shape)}, got {a.shape}", key=key)
+    if finite and not np.all(np.isfinite(a)):
+        raise TaskError("must be finite numbers", key=key)
+    return a
+
+
+def as_float(value, key: str, *, minimum=None, above=None) -> float:
+    """``value`` as one finite float (>= ``minimum``, > ``above``), or a TaskError."""
+    import math
+
+    if isinstance(value, bool):
+        raise TaskError(f"must be a number, got {value!r}", key=key)
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise TaskError(f"must be a number, got {_short(value)}", key=key) from None
+    if not math.isfinite(v):
+        raise TaskError(f"must be a finite number, got {v!r}", key=key)
+    if minimum is not None and not v >= minimum:
+        raise TaskError(f"must be a number >= {minimum:g}, got {v!r}", key=key)
+    if above is not None and not v > above:
+        raise TaskError(f"must be a number > {above:g}, got {v!r}", key=key)
+    return v
+
+
+def _short(value, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."

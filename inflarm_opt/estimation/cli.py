@@ -23,8 +23,6 @@ from ..core.cli import (
 from .shared import estimate_shared_load
 from .solve import VERIFY_MODES, EstimateBatch, NoiseModel, estimate, estimate_log
 
-ORDER = 30
-
 _XYZ, _SPRINGS = ("x", "y", "z"), ("link1_out", "link1_in", "link2_out", "link2_in")
 CSV_HEADER = (
     "time_s", "status", *(f"load_{a}_N" for a in _XYZ), *(f"load_std_{a}_N" for a in _XYZ),

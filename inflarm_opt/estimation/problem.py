@@ -36,7 +36,7 @@ import numpy as np
 from ..core.nlp import IPOPT_OPTIONS, symbolic_arm, with_robot
 from ..model import statics
 from ..model.params import Layout, params_from_vector
-from ..model.robot import Robot, Structure
+from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
 
 #: Fixed-point steps of the article's loop used as Newton's initial guess: two steps put the
 #: guess close enough that Newton needs about three iterations (measured, scripts/).
@@ -222,7 +222,10 @@ class SharedLoadNLP:
             motors=np.asarray(motor_angles_rad, float), torques=np.asarray(motor_torques_Nm, float),
             weights=weights, prior=prior_N, prior_weights=prior_weights, robot=robot.vector)
         zeros = np.zeros(self.structure.n_springs * self.n)
-        sol = self.solver(x0=x0, p=par, lbg=zeros, ubg=zeros)
+        # springs within +-90 deg: the admissible equilibria (the checks refuse any other), and
+        # a bound that keeps IPOPT's path away from folded arms on hard data
+        ub = np.concatenate([np.full(3, np.inf), np.full(zeros.size, SPRING_LIMIT_RAD)])
+        sol = self.solver(x0=np.clip(x0, -ub, ub), p=par, lbx=-ub, ubx=ub, lbg=zeros, ubg=zeros)
         return np.asarray(sol["x"]).ravel(), self.solver.stats(), float(sol["f"])
 
 

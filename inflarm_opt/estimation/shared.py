@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..core import results as R
-from ..core.errors import TaskError
+from ..core.errors import TaskError, as_floats
 from ..core.nlp import tile_robot
 from ..core.results import Result
 from ..model.robot import Robot
@@ -31,7 +31,7 @@ from .solve import (
     _condition,
     _evaluate,
     _matrices,
-    estimate_batch,
+    _solve_all,
     reading_result,
 )
 
@@ -64,11 +64,21 @@ class SharedLoadResult(Result):
         return out
 
 
-def _shared_guess(robot, qm, tau, p, prior):
-    batch, _ = estimate_batch(robot, qm, tau, p, verify="casadi")
-    a = batch.answered
-    f = np.median(batch.load_N[a], axis=0) if a.any() else prior
-    return np.concatenate([f, np.where(a[:, None], batch.spring_angles_rad, 0.0).ravel()])
+def _per_axis(sigma, key):
+    """A sigma: one positive number or three, as (3,)."""
+    a = as_floats(sigma, key)
+    if a.shape not in ((), (1,), (3,)) or not np.all(a > 0):
+        raise TaskError("must be one positive number or three", key=key)
+    return np.broadcast_to(a.ravel() if a.ndim else a, (3,)).astype(float)
+
+
+def _shared_guess(problem, robot, qm, tau, prior):
+    """The median of the per-reading loads and each reading's own springs, from every root
+    the per-reading solve found (an unstable root is a start here, never an answer)."""
+    X, ev = _solve_all(problem, robot, qm, tau, "casadi", False)
+    a = ev["eq"]
+    f = np.median(X[:3, a], axis=1) if a.any() else prior
+    return np.concatenate([f, np.where(a[None, :], X[3:], 0.0).T.ravel()])
 
 
 def _shared_checks(problem, robot, qm, X, w, w0, prior, r_tau):
@@ -152,19 +162,17 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     (True, [0.016, 0.021, 0.031])
     """
     qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
-    w = 1.0 / np.broadcast_to(np.asarray(torque_sigma_Nm, float), (3,))
-    prior = np.zeros(3) if prior_load_N is None else np.asarray(prior_load_N, float)
+    w = 1.0 / _per_axis(torque_sigma_Nm, "torque_sigma_Nm")
+    prior = np.zeros(3) if prior_load_N is None else as_floats(prior_load_N, "prior_load_N",
+                                                                (3,))
     w0 = np.zeros(3) if prior_sigma_N is None else \
-        1.0 / np.broadcast_to(np.asarray(prior_sigma_N, float), (3,))
-    if not (np.all(np.isfinite(w) & (w > 0)) and np.all(np.isfinite(w0)) and prior.shape == (3,)):
-        raise TaskError("sigmas must be positive numbers and the prior three numbers",
-                        key="torque_sigma_Nm")
+        1.0 / _per_axis(prior_sigma_N, "prior_sigma_N")
     n = qm.shape[0]
     t0 = time.perf_counter()
     problem, ls = nlp.build_estimation(robot), nlp.build_shared_load(robot, n)
     t1 = time.perf_counter()
-    x, stats, obj = ls.solve(_shared_guess(robot, qm, tau, p, prior), robot, qm, tau, w, prior,
-                             w0)
+    x, stats, obj = ls.solve(_shared_guess(problem, robot, qm, tau, prior), robot, qm, tau, w,
+                             prior, w0)
     ns = robot.structure.n_springs
     X = np.vstack([np.repeat(x[:3, None], n, axis=1), x[3:].reshape(n, ns).T])
     ev = _evaluate(problem, robot, qm, tau, X, "numpy", math.inf)
@@ -174,7 +182,7 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     converged = bool(np.all(ev["eq"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
     dof = max(3 * n - 3 + int(np.count_nonzero(w0)), 1)
     status, msg = _shared_status(converged, cond, max_condition_number, bool(np.any(w0 > 0)),
-                                 batch, stats, gnorm)
+                                 batch, stats, gnorm, bool(np.all(ev["eq"])))
     load = x[:3] if status in ANSWERED else np.full(3, np.nan)
     info = R.SolverInfo("ipopt", str(stats.get("return_status")), int(stats.get("iter_count", -1)),
                         time.perf_counter() - t1, t1 - t0, 1)
@@ -182,9 +190,11 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
                             float(obj) / dof, gnorm, batch, info)
 
 
-def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm):
+def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm, feasible):
+    """The fit's status: the condition number is only judged at an iterate where every
+    reading is an equilibrium (else the fit did not converge)."""
     counts = batch.counts()
-    if not (has_prior or cond <= limit):
+    if feasible and not (has_prior or cond <= limit):
         return UNOBSERVABLE, (f"condition number {cond:.3g} > {limit:g}: the readings do not"
                               " determine the load")
     if not converged:

@@ -33,7 +33,7 @@ import time
 import numpy as np
 
 from ..core import results as R
-from ..core.errors import TaskError
+from ..core.errors import TaskError, as_floats
 from ..core.nlp import tile_robot
 from ..core.status import Status
 from ..core.verify import ATOL_BOUND, ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM, verify_equilibria
@@ -71,8 +71,8 @@ PROGRESS_MIN_READINGS = 2 * CHUNK
 
 
 def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa):
-    qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
-    tau = np.atleast_2d(np.asarray(motor_torques_Nm, float))
+    qm = np.atleast_2d(as_floats(motor_angles_rad, "motor_angles_rad", finite=False))
+    tau = np.atleast_2d(as_floats(motor_torques_Nm, "motor_torques_Nm", finite=False))
     for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
         if a.ndim != 2 or a.shape[1] != 3:
             raise TaskError(f"must be (N, 3), got shape {a.shape}", key=name)
@@ -82,8 +82,9 @@ def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa):
     if qm.shape != tau.shape or not qm.shape[0]:
         raise TaskError(f"{qm.shape[0]} angle rows but {tau.shape[0]} torque rows (at least"
                         " one reading)", key="motor_torques_Nm")
-    p = np.broadcast_to(np.asarray(pressure_kPa, float), (qm.shape[0],)).copy() \
-        if np.ndim(pressure_kPa) == 0 or np.size(pressure_kPa) == qm.shape[0] else None
+    pk = as_floats(pressure_kPa, "pressure_kPa", finite=False)
+    p = np.broadcast_to(pk, (qm.shape[0],)).copy() \
+        if pk.ndim == 0 or pk.size == qm.shape[0] else None
     if p is None or not np.all(np.isfinite(p) & (p > 0)):
         raise TaskError("must be a positive number (or one per reading)", key="pressure_kPa")
     return qm, tau, p
@@ -125,27 +126,68 @@ def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
     bent = np.max(np.abs(Xc[3:]), axis=0) > SPRING_LIMIT_RAD + ATOL_BOUND
     eq = finite & (res[:, 0] <= torque_atol) & (res[:, 1] <= ATOL_EQUILIBRIUM_NM)
     conv = eq & ~bent & (margin > 0)
-    if not conv.all():  # no answer: the condition number of the rigid arm (q_k = 0)
-        J[~conv] = statics.jacobian(robot, st.assemble(qm[~conv], np.zeros(st.n_springs)))
+    if not eq.all():  # no equilibrium at all: the condition number of the rigid arm (q_k = 0)
+        J[~eq] = statics.jacobian(robot, st.assemble(qm[~eq], np.zeros(st.n_springs)))
     return {"ee": statics.ee_position(robot, q),
             "rigid": kin.forward_kinematics(qm, kin.rigid_dh(robot)),
             "moments": statics.link_moments(robot, q), "res": res, "conv": conv, "eq": eq,
-            "unstable": eq & ~bent & ~(margin > 0), "margin": np.where(finite, margin, np.nan),
+            "unstable": eq & ~bent & ~(margin > 0), "margin": np.where(eq, margin, np.nan),
             "cond": _condition(np.swapaxes(J[:, :3, list(st.motor_joints)], 1, 2)),
             "r_tau": r_tau}
 
 
-def _retry(problem, robot, qm, tau, X, conv):
-    """Restart readings without an admissible answer from the nearest earlier (else later)
-    answered reading."""
-    bad = np.flatnonzero(~conv)
-    good = np.flatnonzero(conv)
+def _nearest_answered(problem, robot, qm, tau, X, conv):
+    """Starts for the readings without an admissible answer: the nearest earlier (else later)
+    answered reading's solution. None when there is none."""
+    bad, good = np.flatnonzero(~conv), np.flatnonzero(conv)
     if not bad.size or not good.size:
         return None
     pos = np.clip(np.searchsorted(good, bad) - 1, 0, good.size - 1)
-    x0 = X[:, good[pos]]
-    (Xb,) = nlp.evaluate_batch(problem.newton, x0, problem.parameters(robot, qm[bad], tau[bad]))
-    return bad, Xb
+    return X[:, good[pos]]
+
+
+def _rigid_load_start(problem, robot, qm, tau, X, conv, sign=0.0):
+    """Starts [f_0; sign * spring_step(q_0, f_0)] with f_0 the load that explains the torques
+    on the rigid arm (q_k = 0): sign 0 is the undeflected arm, -1 the first step reversed."""
+    st = robot.structure
+    bad = np.flatnonzero(~conv)
+    q0 = st.assemble(qm[bad], np.zeros((bad.size, st.n_springs)))
+    f0 = statics.load_from_motor_torques(robot, q0, tau[bad],
+                                         ridge_m2=nlp.GUESS_REGULARIZATION_M2)
+    return np.vstack([f0.T, sign * statics.spring_step(robot, q0, f0).T])
+
+
+def _flipped(problem, robot, qm, tau, X, conv):
+    """Starts with the springs of the root found mirrored (q_k -> -q_k), the same load."""
+    x0 = X[:, ~conv].copy()
+    x0[3:] *= -1
+    return np.where(np.isfinite(x0), x0, 0.0)
+
+
+#: The restarts tried, in order, for readings whose root is not admissible (no root, an
+#: unstable or a folded one): the nearest answered reading (a log's continuity), then the
+#: rigid arm's load undeflected, the first fixed-point step reversed, and the root mirrored.
+RESTARTS = (_nearest_answered, _rigid_load_start,
+            lambda *a: _rigid_load_start(*a, sign=-1.0), _flipped)
+
+
+def _restart(problem, robot, qm, tau, X, ev, verify):
+    """Newton from each of :data:`RESTARTS` for the readings still without an admissible
+    answer (in place). A stable root replaces anything; an unstable one replaces no root."""
+    for start in RESTARTS:
+        bad = np.flatnonzero(~ev["conv"])
+        if not bad.size:
+            return
+        x0 = start(problem, robot, qm, tau, X, ev["conv"])
+        if x0 is None:
+            continue
+        (Xb,) = nlp.evaluate_batch(problem.newton, x0, problem.parameters(robot, qm[bad],
+                                                                          tau[bad]))
+        evb = _evaluate(problem, robot, qm[bad], tau[bad], Xb, verify, ATOL_TORQUE_NM)
+        take = evb["conv"] | (evb["unstable"] & ~ev["eq"][bad])
+        X[:, bad[take]] = Xb[:, take]
+        for k, v in ev.items():
+            v[bad[take]] = evb[k][take]
 
 
 def _load_std(problem, robot, qm, X, noise: NoiseModel, mask):
@@ -198,7 +240,7 @@ def _progress(n, enabled):
 
 
 def _solve_all(problem, robot, qm, tau, verify, progress):
-    """Newton over the readings in chunks of CHUNK, then one restart pass for failures."""
+    """Newton over the readings in chunks of CHUNK, then the restarts for failures."""
     n = qm.shape[0]
     X = np.empty((nlp.n_unknowns(robot.structure), n))
     evs = []
@@ -213,14 +255,7 @@ def _solve_all(problem, robot, qm, tau, verify, progress):
     if bar is not None:
         bar.close()
     ev = {k: np.concatenate([e[k] for e in evs]) for k in evs[0]}
-    retry = _retry(problem, robot, qm, tau, X, ev["conv"])
-    if retry is not None:
-        bad, Xb = retry
-        evb = _evaluate(problem, robot, qm[bad], tau[bad], Xb, verify, ATOL_TORQUE_NM)
-        fixed = evb["conv"]
-        X[:, bad[fixed]] = Xb[:, fixed]
-        for k, v in ev.items():
-            v[bad[fixed]] = evb[k][fixed]
+    _restart(problem, robot, qm, tau, X, ev, verify)
     return X, ev
 
 
@@ -333,13 +368,14 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
     >>> print(ia.estimate(task.robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], 20).status)
     outside_validity
     """
-    qm, tau = np.asarray(motor_angles_rad, float), np.asarray(motor_torques_Nm, float)
+    qm = as_floats(motor_angles_rad, "motor_angles_rad", finite=False)
+    tau = as_floats(motor_torques_Nm, "motor_torques_Nm", finite=False)
     for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
         if a.shape != (3,):
             raise TaskError("must be three numbers", key=name)
     batch, info = estimate_batch(robot, qm, tau, pressure_kPa,
                                  max_condition_number=max_condition_number, noise=noise)
-    truth = None if true_load_N is None else np.asarray(true_load_N, float)
+    truth = None if true_load_N is None else as_floats(true_load_N, "true_load_N", (3,))
     return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info)
 
 
@@ -416,7 +452,7 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     >>> print(r.status, r.time_s, r.load_N.round(2).tolist())
     solved 0.0 [-0.03, 12.52, -10.51]
     """
-    t = np.asarray(times_s, float).ravel()
+    t = as_floats(times_s, "times_s", finite=False).ravel()
     if t.shape[0] != np.atleast_2d(motor_angles_rad).shape[0] or not np.all(np.isfinite(t)):
         raise TaskError("must be N finite times, one per reading", key="times_s")
     batch, info = estimate_batch(robot, motor_angles_rad, motor_torques_Nm, pressure_kPa,
@@ -424,7 +460,7 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
                                  verify=verify, progress=progress)
     truth = None
     if true_load_N is not None:
-        truth = np.asarray(true_load_N, float)
+        truth = as_floats(true_load_N, "true_load_N", finite=False)
         if truth.shape != batch.load_N.shape:
             raise TaskError(f"must be ({len(batch)}, 3), got {truth.shape}", key="true_load_N")
     status, message = log_status(batch)

@@ -58,9 +58,10 @@ def load_path(t):
 
 
 def simulate_log(robot, qm, f):
-    """Spring angles (N, 4) and motor load torques (N, 3), warm-starting each sample."""
-    qk_all, tau_all = np.empty((len(qm), 4)), np.empty((len(qm), 3))
-    guess = np.zeros(4)
+    """Spring angles (N, n_springs) and motor load torques (N, 3), warm-starting each sample."""
+    ns = robot.structure.n_springs
+    qk_all, tau_all = np.empty((len(qm), ns)), np.empty((len(qm), 3))
+    guess = np.zeros(ns)
     for i, (a, load) in enumerate(zip(qm, f)):
         qk, q, ok = equilibrium(robot, a, load, guess)
         if not ok:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.errors import TaskError
+from ..core.errors import TaskError, as_floats
 from ..core.results import Result
 from ..core.status import Status
 from ..core.verify import Verification, verify_equilibria
@@ -85,13 +85,13 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> S
     ([0.54, 0.295, 0.776], [5.77, -13.77, -4.58])
     """
     st = robot.structure
-    qm = np.asarray(motor_angles_rad, float).ravel()
-    f = np.asarray(load_N, float).ravel()
+    qm = as_floats(motor_angles_rad, "motor_angles_rad", finite=False).ravel()
+    f = as_floats(load_N, "load_N", finite=False).ravel()
     for name, v in (("motor_angles_rad", qm), ("load_N", f)):
         if v.shape != (3,) or not np.all(np.isfinite(v)):
             raise TaskError("must be three finite numbers", key=name)
     if spring_guess_rad is not None:
-        g = np.asarray(spring_guess_rad, float).ravel()
+        g = as_floats(spring_guess_rad, "spring_guess_rad", finite=False).ravel()
         if g.shape != (st.n_springs,) or not np.all(np.isfinite(g)):
             raise TaskError(f"must be {st.n_springs} finite numbers", key="spring_guess_rad")
     qk, q, _ = equilibrium(robot, qm, f, spring_guess_rad)

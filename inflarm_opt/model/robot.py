@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.errors import TaskError
+from ..core.errors import TaskError, as_floats
 from .params import ArmParams, Layout, robot_layout
 
 #: M_w = c * p * r^3 for each named criterion (docs/model.md, section 6).
@@ -195,15 +195,17 @@ class Link:
     def __post_init__(self):
         for name in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
             v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                    math.isfinite(v) and v > 0):
                 raise TaskError(f"must be a positive finite number, got {v!r}", key=name)
+            object.__setattr__(self, name, float(v))
         if not self.hinge_offset_m < self.length_m:
             raise TaskError("must be inside the link (less than length_m)", key="hinge_offset_m")
         k = self.stiffness_Nm_per_rad
-        k = (k, k) if isinstance(k, (int, float)) else tuple(float(x) for x in k)
-        if len(k) != 2 or not all(math.isfinite(x) and x > 0 for x in k):
+        k = as_floats((k, k) if isinstance(k, (int, float)) else k, "stiffness_Nm_per_rad")
+        if k.shape != (2,) or not all(x > 0 for x in k):
             raise TaskError("must be two positive finite numbers", key="stiffness_Nm_per_rad")
-        object.__setattr__(self, "stiffness_Nm_per_rad", k)
+        object.__setattr__(self, "stiffness_Nm_per_rad", tuple(float(x) for x in k))
 
     @property
     def tip_segment_m(self) -> float:
@@ -252,27 +254,37 @@ class Robot:
     wrinkling_criterion: str = "article"
 
     def __post_init__(self):
-        if len(self.links) != 2:
-            raise TaskError("the arm has exactly two links", key="links")
-        lo, hi = (float(x) for x in self.pressure_range_kPa)
+        links = tuple(self.links) if isinstance(self.links, (list, tuple)) else ()
+        if len(links) != 2 or not all(isinstance(lk, Link) for lk in links):
+            raise TaskError("the arm has exactly two links (two Link objects)", key="links")
+        object.__setattr__(self, "links", links)
+        pr = as_floats(self.pressure_range_kPa, "pressure_range_kPa", finite=False)
+        if pr.shape != (2,):
+            raise TaskError("must be [low, high] with 0 <= low < high", key="pressure_range_kPa")
+        lo, hi = (float(x) for x in pr)
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
             raise TaskError("must be [low, high] with 0 <= low < high", key="pressure_range_kPa")
         object.__setattr__(self, "pressure_range_kPa", (lo, hi))
         tested = self.tested_pressures_kPa
         if tested is None:
             tested = tuple(x for x in PROTOTYPE_TESTED_PRESSURES_KPA if lo <= x <= hi)
-        tested = tuple(sorted(float(x) for x in tested))
+        tested = tuple(sorted(float(x) for x in as_floats(tested, "tested_pressures_kPa",
+                                                          finite=False).ravel()))
         if not all(math.isfinite(x) and x > 0 for x in tested):
             raise TaskError("must be positive finite numbers", key="tested_pressures_kPa")
         if not all(lo <= x <= hi for x in tested):
             raise TaskError("must lie inside pressure_range_kPa", key="tested_pressures_kPa")
         object.__setattr__(self, "tested_pressures_kPa", tested)
-        if self.wrinkling_criterion not in WRINKLING_COEFFICIENTS:
+        if not isinstance(self.wrinkling_criterion, str) or \
+                self.wrinkling_criterion not in WRINKLING_COEFFICIENTS:
             raise TaskError(f"must be one of {sorted(WRINKLING_COEFFICIENTS)}",
                             key="wrinkling_criterion")
         if self.motor_limits_rad is not None:
-            lims = tuple((float(a), float(b)) for a, b in self.motor_limits_rad)
-            if len(lims) != 3 or any(not a < b for a, b in lims):
+            arr = as_floats(self.motor_limits_rad, "motor_limits_rad")
+            if arr.shape != (3, 2):
+                raise TaskError("must be three [low, high] pairs, low < high", key="motor_limits_rad")
+            lims = tuple((float(a), float(b)) for a, b in arr)
+            if any(not a < b for a, b in lims):
                 raise TaskError("must be three [low, high] pairs, low < high", key="motor_limits_rad")
             object.__setattr__(self, "motor_limits_rad", lims)
 

@@ -17,8 +17,6 @@ from ..core.cli import (
 from .result import PoseResult
 from .solve import solve_pose
 
-ORDER = 10
-
 
 def register(sub):
     p = sub.add_parser("solve", help="motor angles and minimum pressure for one pose",

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
-from ..core.errors import TaskError
+from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose
 from ..core.verify import Verification, verify_pose
 from ..forward.problem import equilibrium
@@ -66,8 +66,8 @@ def _guess_seed(robot: Robot, initial_guess):
     if initial_guess is None:
         return []
     st, lo = robot.structure, robot.pressure_range_kPa[0]
-    g = np.asarray(initial_guess, float).ravel()
-    if g.size not in (st.n_joints, st.n_joints + 1) or not np.all(np.isfinite(g)):
+    g = as_floats(initial_guess, "initial_guess").ravel()
+    if g.size not in (st.n_joints, st.n_joints + 1):
         raise TaskError(f"must be {st.n_joints} joint angles (and optionally a pressure),"
                         f" got {g.size} numbers", key="initial_guess")
     return [("initial guess", np.append(g, lo) if g.size == st.n_joints else g)]
@@ -186,9 +186,12 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     >>> near.motor_angles_rad.round(3).tolist()
     [0.459, 1.277, -1.249]
     """
+    if not isinstance(robot, Robot):
+        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
     target, load = _vector3(target_m, "target_m"), _vector3(load_N, "load_N")
-    if not (math.isfinite(safety_factor) and safety_factor >= 1):
-        raise TaskError(f"must be a number >= 1, got {safety_factor!r}", key="safety_factor")
+    safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise TaskError(f"must be a whole number >= 1, got {max_iter!r}", key="max_iter")
     t_build = time.perf_counter()
     nlp = build_pose_nlp(robot, max_iter)
     build_s = time.perf_counter() - t_build
@@ -211,7 +214,7 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
 
 
 def _vector3(v, name):
-    a = np.asarray(v, float).ravel()
+    a = as_floats(v, name, finite=False).ravel()
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise TaskError("must be three finite numbers", key=name)
     return a

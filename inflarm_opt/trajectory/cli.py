@@ -19,8 +19,6 @@ from ..core.cli import (
 from .result import TrajectoryResult
 from .solve import solve_trajectory
 
-ORDER = 20
-
 CSV_HEADER = (
     "sample", "target_x_m", "target_y_m", "target_z_m",
     "motor_yaw_rad", "motor_shoulder_rad", "motor_elbow_rad",

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import nearest_branch, unwrap_path
-from ..core.errors import TaskError
+from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose
 from ..core.verify import ATOL_BOUND, verify_poses
 from ..model import kinematics as kin
@@ -85,11 +85,11 @@ def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=
 
 
 def _path_arrays(targets_m, loads_N):
-    targets = np.asarray(targets_m, float)
+    targets = as_floats(targets_m, "targets_m", finite=False)
     if targets.ndim != 2 or targets.shape[1] != 3 or len(targets) < 2:
         raise TaskError(f"must be an (N, 3) array with N >= 2, got shape {targets.shape}",
                         key="targets_m")
-    loads = np.asarray(loads_N, float)
+    loads = as_floats(loads_N, "loads_N", finite=False)
     if loads.shape == (3,):
         loads = np.tile(loads, (len(targets), 1))
     if loads.shape != targets.shape:
@@ -140,7 +140,7 @@ def _guesses(robot, targets, loads, sf, initial_guess):
 
 
 def _guess(robot, targets, loads, sf, initial_guess):
-    g, n = np.asarray(initial_guess, float).ravel(), len(targets)
+    g, n = as_floats(initial_guess, "initial_guess").ravel(), len(targets)
     nj = robot.structure.n_joints
     if g.size not in (nj * n, nj * n + 1):
         raise TaskError(f"must be (N, {nj}) joint angles or a ({nj}N+1,) vector for N = {n},"
@@ -242,10 +242,10 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     """
     t_start = time.perf_counter()
     targets, loads = _path_arrays(targets_m, loads_N)
-    if not (math.isfinite(safety_factor) and safety_factor >= 1):
-        raise TaskError(f"must be a number >= 1, got {safety_factor!r}", key="safety_factor")
-    if not (math.isfinite(smoothness) and smoothness >= 0):
-        raise TaskError(f"must be a number >= 0, got {smoothness!r}", key="smoothness")
+    if not isinstance(robot, Robot):
+        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
+    smoothness = as_float(smoothness, "smoothness", minimum=0.0)
     nlp = build_trajectory_nlp(robot, len(targets))
     timing = {"build": time.perf_counter() - t_start}
     bad = _unreachable(robot, targets)
