@@ -85,9 +85,12 @@ def test_not_converged_is_exit_1_and_names_ipopt_status(tmp_path, capsys, monkey
     """A solve that cannot converge (IPOPT capped at one iteration) is a status, not a crash."""
     import functools
 
+    import inflarm_opt.pose.solve as pose_solve
     from inflarm_opt.pose import cli as cmd
     from inflarm_opt.pose.solve import solve_pose
 
+    # a search that finds nothing, and the IPOPT fallback capped at one iteration
+    monkeypatch.setattr(pose_solve, "search", lambda *a, **k: ([], [], 0))
     monkeypatch.setattr(cmd, "solve_pose", functools.partial(solve_pose, max_iter=1))
     out = tmp_path / "r.json"
     out.write_text("previous\n")

@@ -144,7 +144,19 @@ def test_softer_link_deflects_more_and_still_verifies(robot):
         b.motor_angles_rad, b.spring_angles_rad), ARTICLE_LOAD_N), 0, atol=1e-9)
 
 
-def test_iteration_cap_gives_not_converged_with_residuals(robot):
+def test_iteration_cap_only_limits_the_polish_of_a_found_answer(robot):
+    """The global search's Newton answer stands even when IPOPT may not iterate."""
+    r = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, max_iter=1)
+    assert r.ok and r.verification.ok
+    assert r.min_pressure_kPa == pytest.approx(solve_pose(robot, PAPER_TARGET_M,
+                                                          ARTICLE_LOAD_N).min_pressure_kPa)
+
+
+def test_iteration_cap_gives_not_converged_with_residuals(robot, monkeypatch):
+    """With a search that finds nothing, the IPOPT fallback capped at one iteration fails."""
+    import inflarm_opt.pose.solve as pose_solve
+
+    monkeypatch.setattr(pose_solve, "search", lambda *a, **k: ([], [], 0))
     r = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, max_iter=1)
     assert r.status == R.NOT_CONVERGED
     assert "Maximum_Iterations_Exceeded" in r.message and "position" in r.message

@@ -61,3 +61,19 @@ def nearest_branch(branches, motor_rad):
     m = np.asarray(motor_rad, float)
     b = branches[int(np.argmin(angle_gap(branches, m)))]
     return m + wrap_angle(b - m)
+
+
+def halton(n: int, dims: int) -> np.ndarray:
+    """The first n points (n, dims) of the Halton sequence in [0, 1)^dims (bases 2, 3, 5...):
+    a deterministic, evenly spread seed set."""
+    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29][:dims]
+    out = np.zeros((int(n), dims))
+    for d, base in enumerate(primes):
+        for i in range(int(n)):
+            f, x, k = 1.0, 0.0, i + 1
+            while k:
+                f /= base
+                x += f * (k % base)
+                k //= base
+            out[i, d] = x
+    return out

@@ -124,3 +124,50 @@ class BuiltNLP:
 def tile_robot(robot, n: int) -> np.ndarray:
     """The robot's parameter column repeated for n mapped evaluations (size, n)."""
     return np.repeat(robot.vector[:, None], n, axis=1)
+
+
+# ---------------------------------------------------------------- batched evaluations
+
+@functools.lru_cache(maxsize=64)
+def _mapped(fn: ca.Function, n: int) -> ca.Function:
+    return fn.map(n, "serial")
+
+
+def mapped(fn: ca.Function, n: int) -> ca.Function:
+    """``fn`` over n readings side by side (columns), built once per (fn, n)."""
+    return _mapped(fn, int(n))
+
+
+def evaluate_batch(fn: ca.Function, *args, chunk: int = 1024):
+    """Evaluate a one-reading Function on column-stacked inputs (each (rows, N)).
+
+    The readings go through maps of ``chunk`` columns and, for the rest, of power-of-two sizes,
+    so at most a dozen mapped Functions exist per ``fn`` whatever N is.
+
+    Returns
+    -------
+    list of numpy arrays, one per output: (rows, cols * N), reading i in columns
+    ``cols * i`` to ``cols * (i + 1)`` (a column vector output is (rows, N)).
+    """
+    n = args[0].shape[1]
+    outs, start = [], 0
+    for size in chunk_sizes(n, chunk):
+        res = mapped(fn, size)(*[a[:, start:start + size] for a in args])
+        res = res if isinstance(res, (list, tuple)) else [res]
+        outs.append([np.asarray(r) for r in res])
+        start += size
+    return [np.hstack([o[i] for o in outs]) for i in range(fn.n_out())]
+
+
+def chunk_sizes(n: int, chunk: int = 1024) -> list[int]:
+    """n as full chunks and then descending powers of two (1024 -> [1024], 1500 -> [1024, 256,
+    128, 64, 16, 8, 4])."""
+    sizes = [chunk] * (n // chunk)
+    rest = n % chunk
+    bit = 1 << max(rest.bit_length() - 1, 0)
+    while rest:
+        if rest >= bit:
+            sizes.append(bit)
+            rest -= bit
+        bit >>= 1
+    return sizes

@@ -20,7 +20,7 @@ from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose
-from ..core.verify import Verification, verify_pose
+from ..core.verify import ATOL_BOUND, Verification, verify_pose
 from ..forward.problem import equilibrium
 from ..model import kinematics as kin
 from ..model import statics
@@ -29,6 +29,7 @@ from ..model.robot import Robot
 from .problem import DEFAULT_MAX_ITER, build_pose_nlp
 from .reach import closest_distance_m
 from .result import Alternative, PoseResult
+from .search import DEFAULT_EXTRA_SEEDS, search
 
 #: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
 BRANCH_ATOL_RAD = 1e-6
@@ -123,13 +124,17 @@ def _run(nlp, robot, seeds, target, load, sf, pressure_upper=None, check_range=T
 
 
 def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
-               initial_guess=None, max_iter: int = DEFAULT_MAX_ITER) -> PoseResult:
+               initial_guess=None, max_iter: int = DEFAULT_MAX_ITER,
+               extra_seeds: int = DEFAULT_EXTRA_SEEDS) -> PoseResult:
     """Motor angles and minimum safe pressure that put the EE on ``target_m`` under ``load_N``.
 
-    Every rigid inverse-kinematics branch seeds one IPOPT solve; each answer is re-checked
-    (reach, equilibrium, stability, wrinkling, bounds) and the lowest-pressure verified branch
-    is returned, the other distinct ones in ``alternatives``. When none verifies, the status
-    says which limit is to blame.
+    A global search (:mod:`inflarm_opt.pose.search`: Newton on the square system from the
+    rigid branches, a load continuation, a yaw sweep, quasi-random seeds and every solution's
+    mirror, in a few batched calls) finds the distinct stable equilibria on the target; each
+    is re-checked (reach, equilibrium, stability, wrinkling, bounds), the lowest-pressure one
+    is polished by the pose NLP (IPOPT) and returned, every other in ``alternatives``. When the
+    search finds none, every rigid branch seeds an IPOPT solve; when nothing verifies, the
+    status says which limit is to blame, after an answer without that limit was found.
 
     Parameters
     ----------
@@ -150,6 +155,10 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
         a guess.
     max_iter : int, default 200
         IPOPT's iteration cap per branch solve (a count, no unit).
+    extra_seeds : int, default 16
+        Quasi-random Newton starts of the global search beyond the rigid branches and the
+        yaw sweep (a count; 0 keeps only the structured seeds). See
+        :mod:`inflarm_opt.pose.search`.
 
     Returns
     -------
@@ -192,6 +201,9 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise TaskError(f"must be a whole number >= 1, got {max_iter!r}", key="max_iter")
+    if isinstance(extra_seeds, bool) or not isinstance(extra_seeds, (int, np.integer)) or \
+            extra_seeds < 0:
+        raise TaskError(f"must be a whole number >= 0, got {extra_seeds!r}", key="extra_seeds")
     t_build = time.perf_counter()
     nlp = build_pose_nlp(robot, max_iter)
     build_s = time.perf_counter() - t_build
@@ -206,11 +218,46 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
         first, good = _run(nlp, robot, guess, target, load, safety_factor)
         if good:
             return _solved(robot, target, load, safety_factor, good, first, build_s)
+    t0 = time.perf_counter()
+    stable, unstable, n_starts = search(robot, target, load, int(extra_seeds))
+    found = [_candidate_attempt(robot, c, target, load, safety_factor) for c in stable]
+    search_s = time.perf_counter() - t0
+    good = [a for a in found if a.verification.ok]
+    if good:
+        distinct = _distinct(good)
+        best = _polish(nlp, robot, distinct[0], target, load, safety_factor)
+        return _solved(robot, target, load, safety_factor, [best] + distinct[1:],
+                       [best] + found, build_s, n_starts, search_s)
     seeds = guess + _branch_seeds(robot, target, load)
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:
         return _solved(robot, target, load, safety_factor, _distinct(good), attempts, build_s)
-    return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, build_s)
+    searched = found + [_candidate_attempt(robot, c, target, load, safety_factor)
+                        for c in unstable]
+    return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, build_s,
+                     searched)
+
+
+def _candidate_attempt(robot, c, target, load, sf) -> _Attempt:
+    """A search candidate as an attempt: its minimum pressure (not clipped to the range) and
+    the verification at the pressure it would run at (the range's lower end at least)."""
+    st = robot.structure
+    pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, c.q), sf)
+    p = max(pmin, robot.pressure_range_kPa[0])
+    ver = verify_pose(robot, c.q, p, target, load, sf)
+    stats = {"return_status": "newton (global search)", "iter_count": 0}
+    return _Attempt(c.label, np.append(c.q, p), stats, ver, pmin, 0.0, st)
+
+
+def _polish(nlp, robot, best: _Attempt, target, load, sf) -> _Attempt:
+    """The pose NLP started on the search's best answer: its IPOPT answer when it verifies on
+    the same configuration, else the search's own (already verified)."""
+    bounds = nlp.pose_bounds(robot)
+    a = _attempt(nlp, robot, best.branch, best.x, target, load, sf, bounds)
+    if a.stats.get("success") and a.verification.ok and \
+            angle_gap(a.motor, best.motor) <= BRANCH_ATOL_RAD:
+        return dataclasses.replace(a, min_pressure_kPa=best.min_pressure_kPa)
+    return best
 
 
 def _vector3(v, name):
@@ -270,10 +317,14 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
     )
 
 
-def _solved(robot, target, load, sf, distinct, attempts, build_s):
+def _solved(robot, target, load, sf, distinct, attempts, build_s, n_starts=None,
+            search_s=0.0):
     best = distinct[0]
     msg = (f"solved on branch '{best.branch}'; {len(distinct)} distinct branch(es) reach"
            " the target")
+    if n_starts is not None:
+        msg += (f" (every stable equilibrium the global search found: {n_starts} Newton"
+                f" starts in {search_s * 1e3:.1f} ms)")
     return _result(robot, target, load, sf, Status.SOLVED, msg, best, distinct[1:], attempts, build_s)
 
 
@@ -287,29 +338,52 @@ def _failed(robot, target, load, sf, status, message, attempts, build_s, best=No
     return dataclasses.replace(res, recommended_pressure_kPa=None)
 
 
-def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s):
-    """No branch verified: find which limit is to blame (:func:`~inflarm_opt.core.status.diagnose`
-    asks them in order; each is only computed when the ones before it do not apply)."""
-    hi = robot.pressure_range_kPa[1]
+def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=()):
+    """No answer verified: find which limit is to blame, each only after an answer without
+    that limit was found (:func:`~inflarm_opt.core.status.diagnose` asks them in order).
+
+    ``searched``: the global search's equilibria (stable and unstable) as attempts.
+    """
+    lo, hi = robot.pressure_range_kPa
     relaxed, good = _run(nlp, robot, seeds, target, load, sf, RELAXED_PRESSURE_KPA, False)
     tried = attempts + relaxed
-    if good:
-        best = _distinct(good)[0]
-        # report the checks as they stand against the robot's real range
+    over = [a for a in list(searched) + good
+            if a.verification.ok_but_pressure() and a.min_pressure_kPa > hi + ATOL_BOUND]
+    if over:  # confirmed: the equilibrium exists, only its pressure is above the range
+        best = min(over, key=lambda a: a.min_pressure_kPa)
         best = dataclasses.replace(best, verification=verify_pose(
             robot, best.q, best.pressure_kPa, target, load, sf))
         msg = (f"the load needs {best.min_pressure_kPa:.2f} kPa to keep both links below the"
                f" wrinkling moment; the robot's maximum is {hi:g} kPa")
         status = diagnose(verified=False, needs_more_pressure=True)
         return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
-    unstable = [a for a in tried
+    in_range = [a for a in good if a.min_pressure_kPa <= hi + ATOL_BOUND]
+    for a in in_range:  # the relaxed solve found an answer the robot can run after all
+        q, p = a.q, max(a.min_pressure_kPa, lo)
+        ver = verify_pose(robot, q, p, target, load, sf)
+        if ver.ok:
+            fixed = dataclasses.replace(a, x=np.append(q, p), verification=ver)
+            return _solved(robot, target, load, sf, [fixed], tried, build_s)
+    stable_found = any(a.verification.stable and a.verification.position_error_m is not None
+                       and a.verification.position_error_m <= 1e-9 for a in searched)
+    limited = [a for a in searched if a.verification.stable and not
+               a.verification.within_motor_limits and dataclasses.replace(
+                   a.verification, within_motor_limits=True).ok_but_pressure()]
+    unstable = [a for a in list(tried) + list(searched)
                 if not a.verification.stable and a.verification.ok_but_stability()]
-    if unstable:
+    if unstable and not stable_found:
         best = max(unstable, key=lambda a: a.verification.stiffness_margin_Nm_per_rad)
         msg = ("the springs are too soft for this load: every equilibrium found that reaches"
                " the target is unstable (smallest stiffness eigenvalue"
                f" {best.verification.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")
         status = diagnose(verified=False, unstable_only=True)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
+    if limited:  # confirmed: stable equilibria exist, none with a whole-turn shift into limits
+        best = min(limited, key=lambda a: a.min_pressure_kPa)
+        qm = np.degrees(best.motor)
+        msg = ("the motor limits exclude every solution; without them the nearest needs"
+               f" motor angles {np.array2string(qm, precision=2)} deg")
+        status = diagnose(verified=False, solves_without_limits=True)
         return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
     dist, _ = closest_distance_m(robot, target, load, [x0 for _, x0 in seeds])
     if dist > UNREACHABLE_UNDER_LOAD_M:

@@ -1,0 +1,241 @@
+"""The global search of a pose: every stable equilibrium on the target that the seeds reach.
+
+With three motors the pose is a square system in the joint angles q (n_joints unknowns):
+
+    fk(q) - target = 0                          (3)
+    k q_k - J_k(q)^T f_e = 0                    (one per spring)
+
+and the pressure does not enter it (one stiffness per spring), so every solution has its own
+minimum pressure in closed form from its link moments. The search solves the system by Newton
+from a deterministic seed set, in a few batched CasADi calls (a rootfinder mapped over the
+seeds), and keeps the distinct admissible solutions:
+
+* the rigid arm's inverse-kinematics branches (up to 4), undeflected and after one fixed-point
+  step of the springs (:func:`~inflarm_opt.model.statics.spring_step`);
+* continuation in the load along each branch: the load grown in :data:`CONTINUATION_STEPS`
+  steps from zero, each solve starting from the last;
+* a sweep of :data:`YAW_SWEEP` yaw angles, at each the planar IK of the target's projection
+  onto that vertical plane, elbow up and down, undeflected and after one spring step (the
+  seeds near the yaw axis, where bending lets many yaws reach the target);
+* ``extra_seeds`` quasi-random motor-angle triples (a Halton sequence over whole turns),
+  undeflected (default :data:`DEFAULT_EXTRA_SEEDS`);
+* the mirror image of every solution (yaw + pi, shoulder pi - angle, the rest negated), which
+  is an equilibrium of the same pressure, polished by Newton.
+
+A solution is kept when Newton converged (residuals below 1e-10), every spring is within
++-90 deg and the equilibrium is stable; two solutions are the same when their joint angles
+agree to :data:`SAME_SOLUTION_RAD` (motor angles modulo whole turns). One search is
+:func:`seed_count` Newton starts in 7 batched calls; ``scripts/bench_pose.py`` times it against
+the local solve.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..core.angles import TURN, halton, into_limits, wrap_angle
+from ..core.nlp import evaluate_batch, with_robot
+from ..model import kinematics as kin
+from ..model import statics
+from ..model.params import params_from_vector
+from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
+
+#: Quasi-random seeds beyond the rigid branches and the yaw sweep, by default.
+DEFAULT_EXTRA_SEEDS = 16
+#: Yaw angles of the sweep: at each, the planar two-link IK of the target's projection onto
+#: that vertical plane, elbow up and down (the seeds that find equilibria near the yaw axis,
+#: where out-of-plane bending lets many yaws reach the target).
+YAW_SWEEP = 8
+#: Load fractions of the continuation from the unloaded arm.
+CONTINUATION_STEPS = (0.25, 0.5, 0.75, 1.0)
+#: Newton's tolerance (Nm and m) and iteration cap of the square system.
+NEWTON_ABSTOL = 1e-12
+NEWTON_MAX_ITER = 25
+#: A converged seed must have residuals below this (the verification re-checks to 1e-9).
+CONVERGED_RESIDUAL = 1e-10
+#: Two solutions closer than this (rad, motor angles wrapped) are the same equilibrium.
+SAME_SOLUTION_RAD = 1e-6
+
+
+def layout(structure: Structure):
+    return with_robot(structure, ("target", 3), ("load", 3))
+
+
+@functools.lru_cache(maxsize=8)
+def _rootfinder(structure: Structure) -> ca.Function:
+    q = ca.SX.sym("q", structure.n_joints)
+    par = ca.SX.sym("par", layout(structure).size)
+    b = layout(structure).unpack(par)
+    arm = params_from_vector(structure, b["robot"])
+    g = ca.vertcat(statics.ee_position(arm, q) - b["target"],
+                   statics.equilibrium_residual(arm, q, b["load"]))
+    return ca.rootfinder("pose_square", "newton", ca.Function("g", [q, par], [ca.cse(g)]),
+                         {"abstol": NEWTON_ABSTOL, "max_iter": NEWTON_MAX_ITER,
+                          "error_on_fail": False, "show_eval_warnings": False})
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One distinct admissible equilibrium on the target.
+
+    ``label`` names the seed that found it first (a rigid branch, its continuation, or
+    ``search #i``); ``q`` the joint angles (motor angles shifted by whole turns into the motor
+    limits where they fit); ``margin`` the smallest stiffness eigenvalue, Nm/rad.
+    """
+
+    label: str
+    q: np.ndarray
+    margin: float
+
+
+def _newton(robot, Q0, target, load):
+    """Newton from each row of Q0 (M, n_joints); returns (Q (M, n), residual max (M,))."""
+    st = robot.structure
+    rf = _rootfinder(st)
+    M = Q0.shape[0]
+    par = layout(st).pack_columns(M, target=target, load=np.atleast_2d(load), robot=robot.vector)
+    (X,) = evaluate_batch(rf, np.asarray(Q0, float).T, par)
+    Q = X.T
+    ok = np.all(np.isfinite(Q), axis=1)
+    Qc = np.where(ok[:, None], Q, 0.0)
+    r_pos = np.linalg.norm(statics.ee_position(robot, Qc) - target, axis=-1)
+    r_eq = np.max(np.abs(statics.equilibrium_residual(robot, Qc, load)), axis=-1)
+    res = np.where(ok, np.maximum(r_pos, r_eq), np.inf)
+    return Qc, res
+
+
+def _yaw_sweep(robot: Robot, target):
+    """(labels, motor angles (2 YAW_SWEEP, 3)): planar IK in YAW_SWEEP vertical planes."""
+    P = robot.params
+    l1, l2 = float(P.length[0]), float(P.length[1])
+    x, y, z = (float(v) for v in target)
+    out, labels = [], []
+    for i in range(YAW_SWEEP):
+        yaw = -math.pi + TURN * i / YAW_SWEEP
+        r = x * math.cos(yaw) + y * math.sin(yaw)  # the target projected onto that plane
+        c3 = float(np.clip((r * r + z * z - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0))
+        for sign, name in ((-1.0, "up"), (1.0, "down")):
+            t3 = sign * math.acos(c3)
+            t2 = math.atan2(z, r) - math.atan2(l2 * math.sin(t3), l1 + l2 * math.cos(t3))
+            out.append((yaw, t2, t3))
+            labels.append(f"yaw sweep {math.degrees(yaw):.0f} deg, elbow {name}")
+    return labels, np.array(out)
+
+
+def _seeds(robot: Robot, target, load, extra_seeds: int):
+    """(labels, joint vectors (M, n)) of the direct seeds (not the continuation): the rigid
+    branches and the yaw sweep, each undeflected and after one spring step, then the extra
+    quasi-random motor angles undeflected."""
+    st = robot.structure
+    branches, reachable = kin.rigid_ik_branches(robot, target)
+    motors, labels = [], []
+    if reachable:
+        motors += list(branches)
+        labels += [f"{n} (direct)" for n in kin.BRANCH_NAMES]
+    sweep_labels, sweep = _yaw_sweep(robot, target)
+    motors += list(sweep)
+    labels += sweep_labels
+    if extra_seeds:
+        h = halton(int(extra_seeds), 3)
+        motors += list((h - 0.5) * TURN)
+        labels += [f"search #{i}" for i in range(int(extra_seeds))]
+    if not motors:
+        return [], np.zeros((0, st.n_joints))
+    qm = np.array(motors)
+    Q0 = st.assemble(qm, np.zeros((len(qm), st.n_springs)))
+    nb = (4 if reachable else 0) + len(sweep)  # these also start deflected by one spring step
+    Q1 = st.assemble(qm[:nb], statics.spring_step(robot, Q0[:nb], load))
+    Q1[:, list(st.spring_joints)] = np.clip(Q1[:, list(st.spring_joints)], -SPRING_LIMIT_RAD,
+                                            SPRING_LIMIT_RAD)
+    deflected = [f"{lb} (deflected start)" for lb in labels[:nb]]
+    return labels[:nb] + deflected + labels[nb:], np.vstack([Q0[:nb], Q1, Q0[nb:]])
+
+
+def mirror(structure: Structure, Q):
+    """The arm's mirror image of joint vectors (..., n): yaw + pi, shoulder pi - angle, every
+    other joint negated. It puts the end effector at the same point with the same link
+    moments, so an equilibrium's mirror is an equilibrium of the same pressure (checked)."""
+    M = -np.array(Q, float)
+    m = list(structure.motor_joints)
+    M[..., m[0]] = Q[..., m[0]] + math.pi
+    M[..., m[1]] = math.pi - Q[..., m[1]]
+    return M
+
+
+def _continuation(robot: Robot, target, load):
+    """(labels, Q (4, n), residuals) along each rigid branch with the load grown from zero."""
+    st = robot.structure
+    branches, reachable = kin.rigid_ik_branches(robot, target)
+    if not reachable:
+        return [], np.zeros((0, st.n_joints)), np.zeros(0)
+    Q = st.assemble(branches, np.zeros((len(branches), st.n_springs)))
+    res = np.zeros(len(Q))
+    for s in CONTINUATION_STEPS:
+        Q, res = _newton(robot, Q, target, s * np.asarray(load, float))
+    return list(kin.BRANCH_NAMES), Q, res
+
+
+def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEEDS):
+    """Every distinct admissible equilibrium on the target the seeds reach.
+
+    Returns
+    -------
+    (stable, unstable, n_seeds): lists of :class:`Candidate` in seed order (the rigid
+    branches first), the stable ones and the converged ones that fail only stability, and
+    the number of Newton starts.
+    """
+    st = robot.structure
+    target, load = np.asarray(target_m, float), np.asarray(load_N, float)
+    labels, Q0 = _seeds(robot, target, load, extra_seeds)
+    c_labels, Qc, res_c = _continuation(robot, target, load)
+    Qd, res_d = _newton(robot, Q0, target, load) if len(Q0) else (Q0, np.zeros(0))
+    # rigid branches first (their continuation, then the direct seeds), then the search
+    order_labels = c_labels + labels
+    Q = np.vstack([Qc, Qd]) if len(Qc) else Qd
+    res = np.concatenate([res_c, res_d])
+    # every solution's mirror image, polished by one Newton call (checked like the rest)
+    Qm, res_m = _newton(robot, mirror(st, Q), target, load)
+    order_labels = order_labels + [f"{lb}, mirrored" for lb in order_labels]
+    Q, res = np.vstack([Q, Qm]), np.concatenate([res, res_m])
+    conv = res <= CONVERGED_RESIDUAL
+    springs = Q[:, list(st.spring_joints)]
+    conv &= np.max(np.abs(springs), axis=1) <= SPRING_LIMIT_RAD
+    stable, unstable = [], []
+    starts = len(Q) + len(Qc) * (len(CONTINUATION_STEPS) - 1)
+    if not conv.any():
+        return stable, unstable, starts
+    idx = np.flatnonzero(conv)
+    Qk = Q[idx]
+    m = list(st.motor_joints)
+    Qk[:, m] = into_limits(wrap_angle(Qk[:, m]), robot.motor_limits_rad)
+    margin = statics.stability_margin(robot, Qk, load)
+    kept: list[np.ndarray] = []
+    for j, i in enumerate(idx):
+        q = Qk[j]
+        if any(_same(q, p, m) for p in kept):
+            continue
+        kept.append(q)
+        c = Candidate(order_labels[i], q, float(margin[j]))
+        (stable if margin[j] > 0 else unstable).append(c)
+    return stable, unstable, starts
+
+
+def _same(a, b, motor_cols) -> bool:
+    d = np.abs(a - b)
+    d[motor_cols] = np.abs(wrap_angle(a[motor_cols] - b[motor_cols]))
+    return bool(np.max(d) <= SAME_SOLUTION_RAD)
+
+
+def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int:
+    """Newton starts of one search: the continuation steps and two starts per branch, one per
+    extra seed."""
+    direct = branches * 2 + 4 * YAW_SWEEP + int(extra_seeds)
+    return branches * len(CONTINUATION_STEPS) + 2 * (direct + branches)
+
+
+__all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "search", "seed_count"]
