@@ -234,8 +234,8 @@ def _same(a, b, motor_cols) -> bool:
 def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int:
     """Newton starts of one search: the continuation steps and two starts per branch, one per
     extra seed."""
-    direct = branches * 2 + 4 * YAW_SWEEP + int(extra_seeds)
-    return branches * len(CONTINUATION_STEPS) + 2 * (direct + branches)
+    direct = 2 * (branches + 2 * YAW_SWEEP) + int(extra_seeds)
+    return branches * len(CONTINUATION_STEPS) + direct + (branches + direct)  # + mirrors
 
 
 __all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "search", "seed_count"]

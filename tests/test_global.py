@@ -1,0 +1,164 @@
+"""Global answers (issue 11): the pose solver against an independent multi-start search.
+
+The reference search is written here, in numpy, with none of the solver's code but the model
+functions it checks against: random starts over whole turns and bent springs, Newton steps with
+a central-difference Jacobian, then the same admissibility (springs within +-90 deg, stable).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import inflarm_opt as ia
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model import statics
+from inflarm_opt.pose.search import search, seed_count
+
+from .reference import robot_with_k
+
+pytestmark = pytest.mark.tier3
+
+#: The solver's minimum pressure may exceed the reference search's by at most this, relative.
+RTOL_GLOBAL_PRESSURE = 1e-3
+#: Two equilibria are the same when their joint angles agree to this (motor angles wrapped).
+ATOL_SAME_RAD = 1e-5
+REFERENCE_STARTS = 200
+N_TASKS = 200
+
+#: The issue's example: the old seeds found 41.07 kPa; a stable equilibrium needs 34.56 kPa.
+NEAR_AXIS_TARGET = [0.0652063684960563, 0.03933210433456061, 1.008354843382868]
+NEAR_AXIS_LOAD = [11.526134301602216, 7.007807304939751, 3.83902472711713]
+NEAR_AXIS_SAFETY = 1.3100106326764211
+
+
+def _residual(robot, Q, target, load):
+    return np.concatenate([statics.ee_position(robot, Q) - target,
+                           statics.equilibrium_residual(robot, Q, load)], axis=-1)
+
+
+def reference_search(robot, target, load, n=REFERENCE_STARTS, seed=0, iters=25, h=1e-7):
+    """Distinct stable admissible equilibria on the target from n random starts (numpy)."""
+    st = robot.structure
+    rng = np.random.default_rng(seed)
+    Q = np.zeros((n, st.n_joints))
+    Q[:, list(st.motor_joints)] = rng.uniform(-np.pi, np.pi, (n, st.n_motors))
+    Q[:, list(st.spring_joints)] = rng.uniform(-0.6, 0.6, (n, st.n_springs))
+    E = np.eye(st.n_joints) * h
+    for _ in range(iters):
+        F = _residual(robot, Q, target, load)
+        live = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) > 1e-13)
+        if not live.any():
+            break
+        # every +-h perturbation of every joint in one batched evaluation
+        D = np.concatenate([E, -E])[:, None, :]  # (2n, 1, n)
+        R = _residual(robot, Q[None] + D, target, load)  # (2n, M, n)
+        J = np.moveaxis((R[: st.n_joints] - R[st.n_joints:]) / (2 * h), 0, -1)
+        ok = live & np.all(np.isfinite(J), axis=(1, 2)) & (np.abs(np.linalg.det(J)) > 1e-14)
+        step = np.zeros_like(Q)
+        step[ok] = np.linalg.solve(J[ok], F[ok][..., None])[..., 0]
+        Q = Q - np.clip(step, -0.5, 0.5)
+    F = _residual(robot, Q, target, load)
+    good = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) < 1e-9)
+    good &= np.max(np.abs(Q[:, list(st.spring_joints)]), axis=1) <= np.pi / 2
+    Q = Q[good]
+    if len(Q):
+        Q = Q[statics.stability_margin(robot, Q, load) > 0]
+    out = []
+    for q in Q:
+        if not any(_same(robot, q, p) for p in out):
+            out.append(q)
+    return out
+
+
+def _same(robot, a, b) -> bool:
+    st = robot.structure
+    m, k = list(st.motor_joints), list(st.spring_joints)
+    dm = (a[m] - b[m] + np.pi) % (2 * np.pi) - np.pi
+    return bool(max(np.max(np.abs(dm)), np.max(np.abs(a[k] - b[k]))) < ATOL_SAME_RAD)
+
+
+def _pressure(robot, q, sf=1.0):
+    return statics.required_pressure_kPa(robot, statics.link_moments(robot, q), sf)
+
+
+def _random_tasks(n, seed=2026):
+    """(robot, target, load): the article's robot and soft springs (10-60 Nm/rad); a third of
+    the targets within 0.1 m of the yaw axis, a third within 2 % of full reach."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        k = 172.71 if len(out) % 2 else float(rng.uniform(10, 60))
+        robot = robot_with_k(k)
+        kind = len(out) % 3
+        if kind == 0:
+            rho, th = rng.uniform(0, 0.1), rng.uniform(-np.pi, np.pi)
+            target = np.array([rho * np.cos(th), rho * np.sin(th), rng.uniform(-1.0, 1.0)])
+        elif kind == 1:
+            u = rng.normal(size=3)
+            target = rng.uniform(0.98, 1.0) * robot.reach_m * u / np.linalg.norm(u)
+        else:
+            qm = np.array([rng.uniform(-3, 3), rng.uniform(-1.4, 1.4), rng.uniform(0.2, 2.8)])
+            target = kin.forward_kinematics(qm, kin.rigid_dh(robot))
+        if kin.rigid_ik(robot, target):
+            out.append((robot, target, rng.uniform(-12, 12, 3)))
+    return out
+
+
+@pytest.mark.slow
+def test_pose_finds_the_global_minimum_and_every_stable_equilibrium():
+    tasks = _random_tasks(N_TASKS)
+    misses, worse, solved = [], [], 0
+    for i, (robot, target, load) in enumerate(tasks):
+        ref = reference_search(robot, target, load, seed=i)
+        r = ia.solve_pose(robot, target, load)
+        if not ref:
+            continue
+        p_ref = min(_pressure(robot, q) for q in ref)
+        if p_ref > robot.pressure_range_kPa[1]:
+            worse += [i] if r.ok else []  # nothing the robot can run: not solved
+            continue
+        assert r.ok, (i, r.status, r.message)
+        solved += 1
+        assert r.min_pressure_kPa <= p_ref * (1 + RTOL_GLOBAL_PRESSURE) + 1e-9, \
+            (i, r.min_pressure_kPa, p_ref)
+        # every stable equilibrium the reference finds is listed (answer or alternative)
+        listed = [np.asarray(r.motor_angles_rad)] + [np.asarray(a.motor_angles_rad)
+                                                       for a in r.alternatives]
+        m = list(robot.structure.motor_joints)
+        for q in ref:
+            if not any(np.max(np.abs((q[m] - p + np.pi) % (2 * np.pi) - np.pi)) < ATOL_SAME_RAD
+                       for p in listed):
+                misses.append((i, np.degrees(q).round(2).tolist()))
+    assert not misses, misses[:5]
+    assert not worse
+    assert solved >= N_TASKS // 2
+
+
+def test_the_issue_example_needs_34_56_kPa():
+    r = ia.solve_pose(ia.Robot(), NEAR_AXIS_TARGET, NEAR_AXIS_LOAD, NEAR_AXIS_SAFETY)
+    assert r.ok
+    assert r.min_pressure_kPa == pytest.approx(34.56, abs=0.005)
+    assert r.recommended_pressure_kPa == 40.0
+    # the old answer, 41.07 kPa on the rigid branch, is still listed among the alternatives
+    assert any(a.min_pressure_kPa == pytest.approx(41.07, abs=0.005) for a in r.alternatives)
+    assert all(a.min_pressure_kPa >= r.min_pressure_kPa - 1e-9 for a in r.alternatives)
+
+
+def test_mirror_images_are_equilibria_of_the_same_pressure(robot):
+    from inflarm_opt.pose.search import mirror
+
+    stable, _, _ = search(robot, [0.7, 0.4, 0.5], [0, 10, -15])
+    for c in stable:
+        m = mirror(robot.structure, c.q)
+        np.testing.assert_allclose(statics.ee_position(robot, m), [0.7, 0.4, 0.5], atol=1e-12)
+        np.testing.assert_allclose(statics.equilibrium_residual(robot, m, [0, 10, -15]), 0,
+                                   atol=1e-10)
+        assert _pressure(robot, m) == pytest.approx(_pressure(robot, c.q), rel=1e-12)
+
+
+def test_search_cost_is_its_seed_count(robot):
+    _, _, starts = search(robot, [0.7, 0.4, 0.5], [0, 10, -15])
+    assert starts == seed_count()
+    _, _, fewer = search(robot, [0.7, 0.4, 0.5], [0, 10, -15], extra_seeds=0)
+    assert fewer == seed_count(0) < starts
