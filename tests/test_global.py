@@ -162,3 +162,61 @@ def test_search_cost_is_its_seed_count(robot):
     assert starts == seed_count()
     _, _, fewer = search(robot, [0.7, 0.4, 0.5], [0, 10, -15], extra_seeds=0)
     assert fewer == seed_count(0) < starts
+
+
+# --- trajectories: continuous motion only ------------------------------------------------------
+
+SOFT_AXIS_PATH = (32.6, [0.023, -0.102, 1.073], [-0.118, -0.028, 0.68], [-1.55, -4.74, -3.8])
+
+
+def _soft_axis_case():
+    k, a, b, f = SOFT_AXIS_PATH
+    robot = robot_with_k(k, pressure_range_kPa=(1.0, 200.0), tested_pressures_kPa=(10.0,))
+    return robot, np.linspace(a, b, 15), np.array(f)
+
+
+def test_soft_path_near_the_axis_is_solved_on_one_continuous_branch():
+    """A soft-spring path past the yaw axis whose one-solve answer jumps ~180 deg of yaw
+    between two samples: retried from per-sample answers continued along the path, it is
+    solved with every motor step within the limit."""
+    robot, path, load = _soft_axis_case()
+    r = ia.solve_trajectory(robot, path, load)
+    limit = r.timing_s["max_motor_step_rad"]
+    assert r.ok, r.message
+    assert r.max_motor_step_rad <= limit
+    steps = np.max(np.abs(np.diff(r.motor_angles_rad, axis=0)), axis=1)
+    assert np.max(steps) == pytest.approx(r.max_motor_step_rad)
+    assert r.verification.ok
+
+
+def test_a_tight_step_limit_makes_the_path_discontinuous_naming_the_sample():
+    robot, path, load = _soft_axis_case()
+    r = ia.solve_trajectory(robot, path, load, max_motor_step_rad=np.radians(0.5))
+    assert r.status == ia.Status.DISCONTINUOUS and not r.ok
+    assert "between samples" in r.message and "limit 0.5 deg" in r.message
+    assert r.recommended_pressure_kPa is None
+
+
+def test_no_solved_path_steps_beyond_its_limit():
+    rng = np.random.default_rng(4)
+    for _ in range(6):
+        robot = robot_with_k(rng.uniform(10, 40), pressure_range_kPa=(1.0, 200.0),
+                             tested_pressures_kPa=(10.0,))
+        a, b = rng.uniform(-0.3, 0.3, (2, 3)) + [0, 0, 0.9]
+        r = ia.solve_trajectory(robot, np.linspace(a, b, 12), rng.uniform(-8, 8, 3))
+        if r.ok:
+            assert r.max_motor_step_rad <= r.timing_s["max_motor_step_rad"] + 1e-12
+
+
+def test_trajectory_task_takes_max_motor_step_deg(tmp_path, capsys):
+    from inflarm_opt.cli import main
+
+    robot, path, load = _soft_axis_case()
+    task = tmp_path / "t.yaml"
+    task.write_text(
+        "robot: {spring_stiffness_Nm_per_rad: 32.6, pressure_range_kPa: [1, 200],"
+        " tested_pressures_kPa: [10]}\n"
+        f"task: {{kind: trajectory, start_m: {path[0].tolist()}, end_m: {path[-1].tolist()},"
+        f" samples: 15, load_N: {load.tolist()}, max_motor_step_deg: 0.5}}\n")
+    assert main(["trajectory", str(task)]) == 1
+    assert "status: discontinuous" in capsys.readouterr().out

@@ -207,7 +207,8 @@ def _nlp_summary(robot, r, loads, targets, safety_factor, wall) -> MethodSummary
 
 
 def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
-                       clik_options: bl.CLIKOptions | None = None, modes=("6d",)) -> Comparison:
+                       clik_options: bl.CLIKOptions | None = None, modes=("6d",),
+                       max_motor_step_rad=None) -> Comparison:
     """The trajectory NLP (one solve over all samples) against the CLIK along the same path.
 
     The CLIK starts from the rigid IK at sample 0 on the branch nearest the NLP's first
@@ -222,7 +223,8 @@ def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 
     from ..trajectory.solve import solve_trajectory
 
     t0 = time.perf_counter()
-    r = solve_trajectory(robot, targets_m, loads_N, safety_factor)
+    r = solve_trajectory(robot, targets_m, loads_N, safety_factor,
+                         max_motor_step_rad=max_motor_step_rad)
     wall = time.perf_counter() - t0 - r.timing_s.get("build", 0.0)
     nlp = _nlp_summary(robot, r, r.loads_N, r.targets_m, safety_factor, wall)
     near = r.motor_angles_rad[0] if r.ok else None
@@ -243,8 +245,10 @@ def compare_trajectory_task(task, *, clik_options: bl.CLIKOptions | None = None,
     opts = clik_options or bl.CLIKOptions()
     if getattr(s, "dt_s", None):
         opts = dataclasses.replace(opts, sample_time_s=float(s.dt_s))
+    step = getattr(s, "max_motor_step_deg", None)
     return compare_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
-                              clik_options=opts, modes=modes)
+                              clik_options=opts, modes=modes,
+                              max_motor_step_rad=None if step is None else math.radians(step))
 
 
 def _common_load_error(load, truth, mask):

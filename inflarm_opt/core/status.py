@@ -60,6 +60,7 @@ class Status(str, Enum):
     UNSTABLE_EQUILIBRIUM = "unstable_equilibrium"
     UNSTABLE = "unstable"
     NOT_CONVERGED = "not_converged"
+    DISCONTINUOUS = "discontinuous"
     UNOBSERVABLE = "unobservable"
     OUTSIDE_VALIDITY = "outside_validity"
     FITTED = "fitted"
@@ -83,6 +84,8 @@ MEANINGS = {
                                  " springs are too soft for the load)",
     Status.UNSTABLE: "the only equilibria consistent with the reading are unstable",
     Status.NOT_CONVERGED: "the solver found no answer that passes the checks",
+    Status.DISCONTINUOUS: "a trajectory's answers are verified sample by sample, but no"
+                          " continuous motion joins them (a motor step above the limit)",
     Status.UNOBSERVABLE: "the readings do not determine the load (ill-conditioned J_m^T)",
     Status.OUTSIDE_VALIDITY: "an answer of the model, but a link moment exceeds M_w(p): the"
                              " fabric wrinkles and the model no longer describes the arm",
@@ -97,7 +100,7 @@ ANSWERED = (Status.SOLVED, Status.OUTSIDE_VALIDITY)
 #: Statuses that say the task is impossible within the robot's limits (not a solver failure).
 INFEASIBLE = (Status.UNREACHABLE, Status.PRESSURE_EXCEEDED, Status.JOINT_LIMITS,
               Status.UNSTABLE_EQUILIBRIUM, Status.UNSTABLE, Status.UNOBSERVABLE,
-              Status.OUTSIDE_VALIDITY, Status.NO_YOUNG_MODULUS)
+              Status.OUTSIDE_VALIDITY, Status.NO_YOUNG_MODULUS, Status.DISCONTINUOUS)
 
 
 def diagnose(*, verified: bool, within_pressure: bool = True, needs_more_pressure: bool = False,

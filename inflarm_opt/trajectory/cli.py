@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..core import io
@@ -78,7 +80,9 @@ def summary(r: TrajectoryResult, task) -> str:
 def run(args) -> int:
     task = read_task(args, ["trajectory"])
     s = task.spec
-    r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor)
+    limit = None if s.max_motor_step_deg is None else math.radians(s.max_motor_step_deg)
+    r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
+                         max_motor_step_rad=limit)
     if args.json != "-":
         print(summary(r, s) if r.ok else failure_summary(r))
 

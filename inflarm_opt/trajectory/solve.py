@@ -131,6 +131,31 @@ def _branch_starts(robot, targets, loads, sf):
     return starts
 
 
+#: Upper pressure of the continuation's pose solves, kPa (the path's pressure is the NLP's).
+CONTINUATION_PRESSURE_KPA = 1e7
+
+
+def continued_guess(robot, targets, loads, sf, start_motor_rad):
+    """Joint angles (N, n) continued sample by sample from ``start_motor_rad`` at sample 0:
+    each sample's pose warm-started from the previous answer (it stays on that branch when it
+    verifies). Returns (decision vector or None, the sample where the branch was lost or -1).
+    """
+    st = robot.structure
+    lo = robot.pressure_range_kPa[0]
+    wide = dataclasses.replace(robot, pressure_range_kPa=(lo, CONTINUATION_PRESSURE_KPA))
+    q = st.assemble(np.asarray(start_motor_rad, float), np.zeros(st.n_springs))
+    Q = []
+    for i, (t, f) in enumerate(zip(targets, loads)):
+        r = solve_pose(wide, t, f, sf, initial_guess=q)
+        if not (r.ok and r.branch == "initial guess"):
+            return None, i
+        q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
+        Q.append(q)
+    Q = np.array(Q)
+    pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, Q).max(axis=0), sf)
+    return _whole_turns(robot, pack(Q, max(pmin, lo))), -1
+
+
 def _guesses(robot, targets, loads, sf, initial_guess):
     """Initial decision vectors: the user's, or one per distinct branch at sample 0."""
     if initial_guess is None:
@@ -161,11 +186,18 @@ class _Run:
     stats: dict
     verification: TrajectoryVerification
     wall_s: float
+    min_pressure_kPa: float = math.nan
+    max_step_rad: float = math.nan
+    step_sample: int = -1
 
     @property
     def ok_but_pressure(self) -> bool:
         """Every check passes except, possibly, the pressure's upper bound."""
         return all(v.ok_but_pressure() for v in self.verification.samples)
+
+    def continuous(self, limit_rad: float) -> bool:
+        """No motor moves more than ``limit_rad`` between neighbouring samples."""
+        return self.max_step_rad <= limit_rad
 
 
 def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing) -> _Run:
@@ -178,13 +210,40 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing) -> _Run:
     t1 = time.perf_counter()
     Q, p = unpack(x, robot.structure)
     ver = TrajectoryVerification(tuple(verify_poses(robot, Q, p, targets, loads, sf)))
+    # the unclipped minimum pressure (the NLP's p stops at the range's lower end)
+    pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, Q).max(axis=0), sf)
+    steps = motor_steps(robot, Q)
+    i = int(np.argmax(steps)) if steps.size else -1
     timing["nlp"] = timing.get("nlp", 0.0) + wall
     timing["verify"] = timing.get("verify", 0.0) + time.perf_counter() - t1
-    return _Run(robot, x, stats, ver, wall)
+    return _Run(robot, x, stats, ver, wall, float(pmin),
+                float(steps[i]) if steps.size else 0.0, i)
+
+
+def motor_steps(robot: Robot, Q) -> np.ndarray:
+    """Largest motor step (N - 1,) between neighbouring samples of joint angles (N, n), rad."""
+    qm = np.asarray(Q)[:, list(robot.structure.motor_joints)]
+    return np.max(np.abs(np.diff(qm, axis=0)), axis=1)
+
+
+#: The default step limit is this many times the rigid arm's largest motor step along one
+#: branch of the same path, and at least MIN_STEP_LIMIT_DEG.
+STEP_LIMIT_FACTOR = 3.0
+MIN_STEP_LIMIT_DEG = 15.0
+
+
+def default_step_limit_rad(robot: Robot, targets) -> float:
+    """The default ``max_motor_step``: 3x the rigid arm's largest step along its branch nearest
+    to "shoulder front, elbow up" (continued sample to sample), at least 15 deg."""
+    branches = kin.rigid_ik(robot, targets[0])
+    rigid = _rigid_branches(robot, targets, branches[0][1]) if branches else None
+    base = float(np.max(np.abs(np.diff(rigid, axis=0)))) if rigid is not None else 0.0
+    return max(math.radians(MIN_STEP_LIMIT_DEG), STEP_LIMIT_FACTOR * base)
 
 
 def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
-                     initial_guess=None, smoothness=DEFAULT_SMOOTHNESS) -> TrajectoryResult:
+                     initial_guess=None, smoothness=DEFAULT_SMOOTHNESS,
+                     max_motor_step_rad=None) -> TrajectoryResult:
     """Motor angles along a path and the lowest pressure that keeps both links unwrinkled.
 
     One NLP over all samples with a single shared pressure, seeded by one guess per distinct
@@ -211,6 +270,11 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         Weight w >= 0 of the smoothness term ``w (N - 1) sum |q_m,i+1 - q_m,i|^2`` added to the
         pressure in the objective, kPa/rad^2. It steers the iterates away from branch jumps,
         not the answer.
+    max_motor_step_rad : float, optional
+        Continuity limit, rad: a path is solved only when no motor moves more than this
+        between neighbouring samples (else ``discontinuous``). Default
+        :func:`default_step_limit_rad`: 3 times the rigid arm's largest step along one branch
+        of the same path, at least 15 deg.
 
     Returns
     -------
@@ -256,15 +320,32 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     timing["guess"] = time.perf_counter() - t0
     runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing)
             for x0 in x0s]
-    # the lowest verified pressure over the branches (a failed branch ranks last)
-    main = min(runs, key=lambda r: (not r.ok_but_pressure, unpack(r.x, robot.structure)[1]))
+    limit = default_step_limit_rad(robot, targets) if max_motor_step_rad is None else \
+        as_float(max_motor_step_rad, "max_motor_step_rad", above=0.0)
+    timing["max_motor_step_rad"] = limit
+    def rank(r):  # continuous verified branches first, then the lowest unclipped pressure
+        return (not r.ok_but_pressure, not r.continuous(limit), r.min_pressure_kPa)
+
+    main = min(runs, key=rank)
+    if initial_guess is None and not (main.ok_but_pressure and main.continuous(limit)):
+        # retry from per-sample answers continued along the path, from each branch at sample 0
+        t0 = time.perf_counter()
+        for start in _branch_starts(robot, targets, loads, safety_factor):
+            if not np.all(np.isfinite(start)):
+                continue
+            x0, _ = continued_guess(robot, targets, loads, safety_factor, start)
+            if x0 is not None:
+                runs.append(_run(nlp, robot, x0, targets, loads, safety_factor, smoothness,
+                                 timing))
+        timing["continuation"] = time.perf_counter() - t0
+        main = min(runs, key=rank)
     free = None
     if not main.ok_but_pressure and robot.motor_limits_rad is not None:
         unlimited = dataclasses.replace(robot, motor_limits_rad=None)
         free = _run(nlp, unlimited, _whole_turns(unlimited, x0s[0]), targets, loads,
                     safety_factor, smoothness, timing)
     res = _finish(robot, targets, loads, safety_factor, main, free,
-                  runs + ([free] if free else []), timing)
+                  runs + ([free] if free else []), timing, limit)
     timing["total"] = time.perf_counter() - t_start
     return res
 
@@ -306,7 +387,7 @@ def _loaded_reach(robot: Robot, targets, loads, run):
     return None
 
 
-def _finish(robot, targets, loads, sf, main, free, runs, timing) -> TrajectoryResult:
+def _finish(robot, targets, loads, sf, main, free, runs, timing, limit) -> TrajectoryResult:
     """The status of the best branch's run (``free``: the same without motor limits), by the
     shared ladder :func:`~inflarm_opt.core.status.diagnose`; reach under load is checked only
     when nothing else explains the failure."""
@@ -318,6 +399,8 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing) -> TrajectoryRe
                       within_pressure=unpack(run.x, robot.structure)[1] <= hi + ATOL_BOUND,
                       unstable_only=not verified and _only_unstable(run),
                       solves_without_limits=free_ok)
+    if status == Status.SOLVED and not run.continuous(limit):
+        status = Status.DISCONTINUOUS
     if status == Status.JOINT_LIMITS:
         run = free
     res = _result(robot, targets, loads, sf, status, run, runs, timing)
@@ -340,6 +423,12 @@ def _message(status, robot, run, summary) -> str:
         return (f"solved: all {len(ver.samples)} samples verified at the shared pressure"
                 f" {summary['pressure']:.2f} kPa{summary['jump']}")
     where = f"sample {summary['sample']}, link {summary['link']}"
+    if status == Status.DISCONTINUOUS:
+        i = run.step_sample
+        return (f"no continuous motion: every sample verifies at {summary['pressure']:.2f} kPa,"
+                f" but the motors jump by {math.degrees(run.max_step_rad):.1f} deg between"
+                f" samples {i} and {i + 1} (limit {math.degrees(summary['limit']):.1f} deg,"
+                " max_motor_step_deg): the branch is lost there")
     if status == Status.PRESSURE_EXCEEDED:
         return (f"the path needs {summary['min_pressure']:.2f} kPa (peak moment"
                 f" {summary['peak']:.2f} Nm at {where}) to keep both links below the wrinkling"
@@ -403,7 +492,7 @@ def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryR
     motor = Q[:, list(robot.structure.motor_joints)]
     step, jump = _jump(motor)
     summary = {"pressure": p, "min_pressure": pmin, "peak": moments[i, j - 1], "sample": i,
-               "link": j, "jump": jump}
+               "link": j, "jump": jump, "limit": timing.get("max_motor_step_rad", math.inf)}
     lo = robot.pressure_range_kPa[0]
     rec = recommended_pressure_kPa(max(pmin, lo), robot.tested_pressures_kPa)
     return TrajectoryResult(

@@ -37,6 +37,7 @@ class TrajectoryTask:
     waypoints_m: np.ndarray
     safety_factor: float = 1.0
     dt_s: float | None = None
+    max_motor_step_deg: float | None = None
 
     @property
     def samples(self) -> int:
@@ -125,11 +126,13 @@ def parse_trajectory(sec: Section) -> TrajectoryTask:
         waypoints_m=waypoints,
         safety_factor=sec.number("safety_factor", 1.0, minimum=1.0),
         dt_s=dt,
+        max_motor_step_deg=(sec.number("max_motor_step_deg", positive=True, maximum=360.0)
+                            if sec.has("max_motor_step_deg") else None),
     )
 
 
 TRAJECTORY_KEYS = {"kind", "start_m", "end_m", "waypoints_m", "samples", "speed_m_per_s", "dt_s",
-                   "load_N", "loads_N", "safety_factor"}
+                   "load_N", "loads_N", "safety_factor", "max_motor_step_deg"}
 
 #: Registration read by :mod:`inflarm_opt.core.tasks`: (kind, allowed keys, required keys, parser).
 KIND = ("trajectory", TRAJECTORY_KEYS, {"kind"}, parse_trajectory)
