@@ -334,6 +334,12 @@ TRAJECTORY_BROKEN = [
 
 
 TRAJECTORY_BAD_KEYS = [
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 5\nload_N: [0, 0, 0]\n"
+     "max_motor_step_deg: -1", "task.max_motor_step_deg"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 5\nload_N: [0, 0, 0]\n"
+     "max_motor_step_deg: 400", "task.max_motor_step_deg"),
+    ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 5\nload_N: [0, 0, 0]\n"
+     "max_motor_step_deg: big", "task.max_motor_step_deg"),
     ("start_m: [0.9, -0.3, 0.3]\nsamples: 5\nload_N: [0, 10, -15]", "task.end_m"),
     (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nwaypoints_m: [[0, 0, 1], [0, 1, 0]]\n"
       "samples: 5\nload_N: [0, 10, -15]"), "task.waypoints_m"),

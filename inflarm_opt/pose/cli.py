@@ -50,7 +50,7 @@ def summary(r: PoseResult) -> str:
         f"check: position error {v.position_error_m:.1e} m, equilibrium residual"
         f" {v.equilibrium_residual_Nm:.1e} Nm",
         f"solver: {r.solver.name} {r.solver.return_status}, {r.solver.iterations} iterations,"
-        f" {r.solver.solves} branch solves in {r.solver.solve_time_s * 1e3:.1f} ms",
+        f" {r.solver.solves} solves in {r.solver.solve_time_s * 1e3:.1f} ms",
     ]
     for a in r.alternatives:
         lines.append(f"  other branch '{a.branch}': {deg(a.motor_angles_rad)} deg,"

@@ -267,14 +267,18 @@ def _vector3(v, name):
     return a
 
 
-def _solver_info(best: _Attempt, attempts, build_s) -> R.SolverInfo:
+def _solver_info(best: _Attempt, attempts, build_s, search=None) -> R.SolverInfo:
+    """IPOPT's report on the answer; after a global search (``search``: (Newton starts,
+    seconds)) the solves and the time include the search's."""
+    starts, search_s = search if search is not None else (0, 0.0)
+    ipopt = [a for a in attempts if "search" not in str(a.stats.get("return_status"))]
     return R.SolverInfo(
-        name="ipopt",
+        name="newton search + ipopt" if search is not None else "ipopt",
         return_status=str(best.stats.get("return_status", "unknown")),
         iterations=int(best.stats.get("iter_count", -1)),
-        solve_time_s=float(sum(a.wall_s for a in attempts)),
+        solve_time_s=float(sum(a.wall_s for a in ipopt)) + search_s,
         build_time_s=build_s,
-        solves=len(attempts),
+        solves=len(ipopt) + starts,
     )
 
 
@@ -290,7 +294,7 @@ def _rigid_comparison(robot, target, load, motor):
 
 
 def _result(robot, target, load, sf, status, message, best: _Attempt, alternatives,
-            attempts, build_s) -> PoseResult:
+            attempts, build_s, search=None) -> PoseResult:
     st = robot.structure
     q, p = best.q, best.pressure_kPa
     moments = statics.link_moments(robot, q)
@@ -313,7 +317,7 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
         branch=best.branch,
         alternatives=tuple(Alternative(a.branch, a.motor, a.min_pressure_kPa)
                            for a in alternatives),
-        verification=best.verification, solver=_solver_info(best, attempts, build_s),
+        verification=best.verification, solver=_solver_info(best, attempts, build_s, search),
     )
 
 
@@ -322,10 +326,13 @@ def _solved(robot, target, load, sf, distinct, attempts, build_s, n_starts=None,
     best = distinct[0]
     msg = (f"solved on branch '{best.branch}'; {len(distinct)} distinct branch(es) reach"
            " the target")
+    search = None
     if n_starts is not None:
-        msg += (f" (every stable equilibrium the global search found: {n_starts} Newton"
-                f" starts in {search_s * 1e3:.1f} ms)")
-    return _result(robot, target, load, sf, Status.SOLVED, msg, best, distinct[1:], attempts, build_s)
+        msg = (f"solved on branch '{best.branch}', the lowest pressure of {len(distinct)}"
+               f" distinct stable equilibria found on the target ({n_starts} Newton starts)")
+        search = (n_starts, search_s)
+    return _result(robot, target, load, sf, Status.SOLVED, msg, best, distinct[1:], attempts,
+                   build_s, search)
 
 
 def _failed(robot, target, load, sf, status, message, attempts, build_s, best=None):
