@@ -220,3 +220,78 @@ def test_trajectory_task_takes_max_motor_step_deg(tmp_path, capsys):
         f" samples: 15, load_N: {load.tolist()}, max_motor_step_deg: 0.5}}\n")
     assert main(["trajectory", str(task)]) == 1
     assert "status: discontinuous" in capsys.readouterr().out
+
+
+# --- estimation: ambiguity named -----------------------------------------------------------------
+
+#: A load recovered from noise-free torques: 1e-9 N per unit of the reading's condition number.
+ATOL_LOAD_PER_COND_N = 1e-9
+
+
+@pytest.fixture(scope="module")
+def random_readings():
+    """600 readings simulated at stable rest on the article's robot (random angles and loads)."""
+    rng = np.random.default_rng(1)
+    robot, n = ia.Robot(), 600
+    qm = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-1.2, 1.2, n),
+                          rng.uniform(0.3, 2.8, n)])
+    loads = rng.uniform(-20, 20, (n, 3))
+    sims = [ia.simulate(robot, a, f) for a, f in zip(qm, loads)]
+    assert all(s.ok for s in sims)
+    tau = np.array([s.motor_torques_Nm for s in sims])
+    log = ia.estimate_log(robot, np.arange(n) * 0.01, qm, tau, 60.0, progress=False)
+    return robot, qm, tau, loads, log
+
+
+def test_ambiguous_readings_list_every_candidate(random_readings):
+    robot, qm, tau, loads, log = random_readings
+    e = log.estimates
+    amb = np.flatnonzero(e.status == ia.Status.AMBIGUOUS)
+    assert amb.size >= 3, "the random set has readings with two stable roots within M_w"
+    assert log.summary()["counts"][ia.Status.AMBIGUOUS] == amb.size
+    for i in amb:
+        cands = e.candidates[i]
+        assert len(cands) >= 2
+        mw = statics.wrinkling_moments(robot, 60.0)
+        for c in cands:  # each candidate explains the same torques, at a stable rest
+            q = robot.structure.assemble(qm[i], c["spring_angles_rad"])
+            np.testing.assert_allclose(statics.motor_load_torques(robot, q, c["load_N"]), tau[i],
+                                       atol=1e-9)
+            np.testing.assert_allclose(statics.equilibrium_residual(robot, q, c["load_N"]), 0,
+                                       atol=1e-9)
+            assert statics.stability_margin(robot, q, c["load_N"]) > 0
+            assert np.all(statics.link_moments(robot, q) <= mw + 1e-9)
+        loads_found = np.array([c["load_N"] for c in cands])
+        assert np.min(np.linalg.norm(loads_found - loads[i], axis=1)) < 1e-6  # truth listed
+        assert len({tuple(np.round(x, 6)) for x in loads_found}) == len(cands)  # distinct
+    r = log.reading(int(amb[0]))
+    assert not r.ok and len(r.to_dict()["candidates"]) == len(e.candidates[amb[0]])
+
+
+def test_unambiguous_readings_recover_the_load(random_readings):
+    robot, qm, tau, loads, log = random_readings
+    e = log.estimates
+    solved = e.status == ia.Status.SOLVED
+    assert solved.sum() >= 500
+    err = np.linalg.norm(e.load_N[solved] - loads[solved], axis=1)
+    assert np.all(err <= ATOL_LOAD_PER_COND_N * np.maximum(1.0, e.condition_number[solved]))
+    assert all(len(c) == 1 for c in e.candidates[solved])
+
+
+def test_a_single_ambiguous_reading_is_not_solved(random_readings):
+    robot, qm, tau, loads, log = random_readings
+    i = int(np.flatnonzero(log.estimates.status == ia.Status.AMBIGUOUS)[0])
+    r = ia.estimate(robot, qm[i], tau[i], 60.0)
+    assert r.status == ia.Status.AMBIGUOUS and "stable equilibria" in r.message
+    off = ia.estimate(robot, qm[i], tau[i], 60.0, ambiguity_seeds=0)
+    assert off.status == ia.Status.SOLVED  # the local solve alone cannot tell
+
+
+def test_ambiguous_log_rows_carry_their_candidates_in_the_csv(random_readings, tmp_path):
+    from inflarm_opt.estimation.cli import CSV_HEADER, csv_rows
+
+    robot, qm, tau, loads, log = random_readings
+    rows = list(csv_rows(log.estimates, log.times_s))
+    col = CSV_HEADER.index("n_candidates")
+    amb = np.flatnonzero(log.estimates.status == ia.Status.AMBIGUOUS)
+    assert all(rows[i][col] >= 2 and rows[i][col + 1].startswith("[{") for i in amb)

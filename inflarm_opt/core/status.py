@@ -63,6 +63,7 @@ class Status(str, Enum):
     DISCONTINUOUS = "discontinuous"
     UNOBSERVABLE = "unobservable"
     OUTSIDE_VALIDITY = "outside_validity"
+    AMBIGUOUS = "ambiguous"
     FITTED = "fitted"
     REFERENCE = "reference"
     NO_YOUNG_MODULUS = "no_young_modulus"
@@ -89,6 +90,8 @@ MEANINGS = {
     Status.UNOBSERVABLE: "the readings do not determine the load (ill-conditioned J_m^T)",
     Status.OUTSIDE_VALIDITY: "an answer of the model, but a link moment exceeds M_w(p): the"
                              " fabric wrinkles and the model no longer describes the arm",
+    Status.AMBIGUOUS: "estimation: more than one stable equilibrium within M_w(p) explains the"
+                       " same reading; every candidate is listed",
     Status.FITTED: "characterization: k, sigma_k, M_max and E fitted to bench points",
     Status.REFERENCE: "characterization: a published table taken as it is (no fit)",
     Status.NO_YOUNG_MODULUS: "characterization: no positive Young's modulus reproduces k_bar"
@@ -96,11 +99,12 @@ MEANINGS = {
 }
 
 #: Statuses that carry a model answer in estimation (the numbers are kept).
-ANSWERED = (Status.SOLVED, Status.OUTSIDE_VALIDITY)
+ANSWERED = (Status.SOLVED, Status.OUTSIDE_VALIDITY, Status.AMBIGUOUS)
 #: Statuses that say the task is impossible within the robot's limits (not a solver failure).
 INFEASIBLE = (Status.UNREACHABLE, Status.PRESSURE_EXCEEDED, Status.JOINT_LIMITS,
               Status.UNSTABLE_EQUILIBRIUM, Status.UNSTABLE, Status.UNOBSERVABLE,
-              Status.OUTSIDE_VALIDITY, Status.NO_YOUNG_MODULUS, Status.DISCONTINUOUS)
+              Status.OUTSIDE_VALIDITY, Status.NO_YOUNG_MODULUS, Status.DISCONTINUOUS,
+              Status.AMBIGUOUS)
 
 
 def diagnose(*, verified: bool, within_pressure: bool = True, needs_more_pressure: bool = False,

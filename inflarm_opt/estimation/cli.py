@@ -6,6 +6,7 @@ Exit code 0 when the reading (one reading) or at least one reading of the log is
 
 from __future__ import annotations
 
+import json
 from dataclasses import fields
 
 import numpy as np
@@ -30,8 +31,18 @@ CSV_HEADER = (
     *(f"ee_{a}_m" for a in _XYZ), *(f"rigid_ee_{a}_m" for a in _XYZ), "ee_deflection_m",
     "moment_link1_Nm", "moment_link2_Nm", "wrinkling_margin_Nm", "min_pressure_kPa",
     "observable", "condition_number", "within_validity", "torque_residual_Nm",
-    "equilibrium_residual_Nm",
+    "equilibrium_residual_Nm", "stiffness_margin_Nm_per_rad", "n_candidates", "candidates",
 )
+
+
+def _candidates_cell(cands) -> str:
+    """Every stable root within M_w(p) of a reading, as compact JSON (load N, springs rad, EE m)."""
+    if not cands:
+        return ""
+    return json.dumps([{"load_N": [round(float(v), 9) for v in c["load_N"]],
+                        "spring_angles_rad": [round(float(v), 9) for v in c["spring_angles_rad"]],
+                        "ee_position_m": [round(float(v), 9) for v in c["ee_position_m"]]}
+                       for c in cands], separators=(",", ":"))
 
 
 def register(sub):
@@ -63,8 +74,10 @@ def csv_rows(batch, times_s=None):
         batch.equilibrium_residual_Nm]).tolist()
     for i, row in enumerate(num):
         t = "" if times_s is None else float(times_s[i])
+        cands = () if batch.candidates is None else batch.candidates[i]
         yield [t, str(batch.status[i]), *row[:-5], int(row[-5]), row[-4], int(row[-3]),
-               *row[-2:]]
+               *row[-2:], float(batch.stiffness_margin_Nm_per_rad[i]), len(cands),
+               _candidates_cell(cands)]
 
 
 def _load_line(load, std):

@@ -44,6 +44,9 @@ FIXED_POINT_STEPS = 2
 #: Newton stops when every equation is below this (Nm); the solver layer re-checks in numpy.
 NEWTON_ABSTOL_NM = 1e-12
 NEWTON_MAX_ITER = 30
+#: Iteration cap of the ambiguity search's Newton from quasi-random starts: a start that has
+#: not converged by then is abandoned (the converged ones need 4-8).
+SEARCH_MAX_ITER = 12
 #: Ridge term of the guess's 3x3 solve, m^2 (A^T A is ~0.1-1 m^2): keeps the guess finite when
 #: the rigid arm is singular although the deflected one is not (stretched arm, transverse load).
 GUESS_REGULARIZATION_M2 = 1e-9
@@ -118,6 +121,7 @@ class EstimationProblem:
     guess: ca.Function
     newton: ca.Function
     solve: ca.Function
+    newton_search: ca.Function
     check: ca.Function
     sensitivity: ca.Function
 
@@ -142,13 +146,17 @@ def _build(structure: Structure) -> EstimationProblem:
                            {"abstol": NEWTON_ABSTOL_NM, "max_iter": NEWTON_MAX_ITER,
                             "error_on_fail": False, "show_eval_warnings": False})
     solve = ca.Function("estimate", [par], [newton(guess(par), par)])
+    newton_search = ca.rootfinder("estimation_search", "newton", residual,
+                                  {"abstol": NEWTON_ABSTOL_NM, "max_iter": SEARCH_MAX_ITER,
+                                   "error_on_fail": False, "show_eval_warnings": False})
     xb = unknowns(structure).unpack(x)
     q = structure.assemble(qm, xb["springs"])
     check = ca.Function("estimation_check", [x, qm, P],
                         [arm.residual(q, xb["load"], P), arm.motor_torques(q, xb["load"], P)])
     sensitivity = ca.Function("estimation_sensitivity", [x, qm, P],
                               list(_sensitivity_expr(structure, x, qm, P)))
-    return EstimationProblem(structure, residual, guess, newton, solve, check, sensitivity)
+    return EstimationProblem(structure, residual, guess, newton, solve, newton_search, check,
+                             sensitivity)
 
 
 def build_estimation(robot: Robot) -> EstimationProblem:

@@ -16,8 +16,10 @@ SOLVED, NOT_CONVERGED = Status.SOLVED, Status.NOT_CONVERGED
 UNOBSERVABLE = Status.UNOBSERVABLE
 OUTSIDE_VALIDITY = Status.OUTSIDE_VALIDITY
 UNSTABLE = Status.UNSTABLE
-#: Every status of a reading; the first two carry numbers.
-ESTIMATE_STATUSES = (SOLVED, OUTSIDE_VALIDITY, UNOBSERVABLE, UNSTABLE, NOT_CONVERGED)
+AMBIGUOUS = Status.AMBIGUOUS
+#: Every status of a reading; solved, outside_validity and ambiguous carry numbers.
+ESTIMATE_STATUSES = (SOLVED, OUTSIDE_VALIDITY, AMBIGUOUS, UNOBSERVABLE, UNSTABLE,
+                     NOT_CONVERGED)
 MAX_CONDITION_NUMBER = 100.0
 
 
@@ -53,6 +55,10 @@ class EstimateBatch:
     torque_residual_Nm: np.ndarray
     equilibrium_residual_Nm: np.ndarray
     stiffness_margin_Nm_per_rad: np.ndarray
+    #: Per reading, every stable root within M_w(p) the ambiguity search found (a tuple of
+    #: dicts with load_N, spring_angles_rad, ee_position_m, link_moments_Nm); empty when it
+    #: was not searched.
+    candidates: np.ndarray = None
 
     def __len__(self) -> int:
         return len(self.status)
@@ -65,7 +71,9 @@ class EstimateBatch:
         return {s: int(np.sum(self.status == s)) for s in ESTIMATE_STATUSES}
 
     def row(self, i: int) -> dict:
-        out = {f.name: getattr(self, f.name)[i] for f in fields(self)}
+        out = {f.name: getattr(self, f.name)[i] for f in fields(self)
+               if getattr(self, f.name) is not None}
+        out["candidates"] = () if self.candidates is None else tuple(self.candidates[i])
         out["status"] = Status(out["status"])
         for k in ("observable", "within_validity"):
             out[k] = bool(out[k])
@@ -77,6 +85,13 @@ def _message(r: dict, limit: float) -> str:
     if s == UNOBSERVABLE:
         return (f"condition number {r['condition_number']:.3g} > {limit:g}: the motor torques"
                 " do not determine the load here (arm nearly stretched or EE near the yaw axis)")
+    if s == AMBIGUOUS:
+        loads = "; ".join(np.array2string(np.asarray(c["load_N"]), precision=2)
+                          for c in r["candidates"])
+        return (f"{len(r['candidates'])} stable equilibria within M_w(p) explain the same"
+                f" reading (loads {loads} N): the reading does not determine the load; the one"
+                " reported is the first (in a log, the one continuous with the previous"
+                " answered reading)")
     if s == UNSTABLE:
         return ("the only equilibria found that explain the reading are unstable (smallest"
                 f" stiffness eigenvalue {r['stiffness_margin_Nm_per_rad']:.3g} Nm/rad): the arm"
@@ -115,6 +130,7 @@ class EstimateResult(Result):
     torque_residual_Nm: float
     equilibrium_residual_Nm: float
     stiffness_margin_Nm_per_rad: float
+    candidates: tuple = ()
     time_s: float | None = None
     true_load_N: np.ndarray | None = None
     solver: R.SolverInfo | None = None

@@ -33,6 +33,7 @@ import time
 import numpy as np
 
 from ..core import results as R
+from ..core.angles import halton
 from ..core.errors import TaskError, as_floats
 from ..core.nlp import tile_robot
 from ..core.status import Status
@@ -42,6 +43,7 @@ from ..model import statics
 from ..model.robot import SPRING_LIMIT_RAD, Robot
 from . import problem as nlp
 from .result import (
+    AMBIGUOUS,
     ANSWERED,
     ESTIMATE_STATUSES,
     MAX_CONDITION_NUMBER,
@@ -204,14 +206,16 @@ def _load_std(problem, robot, qm, X, noise: NoiseModel, mask):
     return std
 
 
-def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise) -> EstimateBatch:
+def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> EstimateBatch:
     observable = ev["cond"] <= limit
     moments = ev["moments"]
     mw = statics.wrinkling_moments(robot, p).T
     margin = np.min(mw - moments, axis=1)
     valid = margin >= 0
-    status = np.select([~observable, ev["unstable"], ~ev["conv"], ~valid],
-                       [UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, OUTSIDE_VALIDITY],
+    ambiguous = np.zeros(len(qm), bool) if cands is None else \
+        np.array([len(c) > 1 for c in cands], bool)
+    status = np.select([~observable, ev["unstable"], ~ev["conv"], ambiguous, ~valid],
+                       [UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, AMBIGUOUS, OUTSIDE_VALIDITY],
                        SOLVED).astype(object)
     status = np.array([Status(v) for v in status], dtype=object)
     ans = np.isin(status, ANSWERED)
@@ -228,7 +232,7 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise) -> EstimateBatch:
         wrinkling_margin_Nm=margin * blank[:, 0], min_pressure_kPa=pmin * blank[:, 0],
         observable=observable, condition_number=ev["cond"], within_validity=valid & ans,
         torque_residual_Nm=ev["res"][:, 0], equilibrium_residual_Nm=ev["res"][:, 1],
-        stiffness_margin_Nm_per_rad=ev["margin"])
+        stiffness_margin_Nm_per_rad=ev["margin"], candidates=cands)
 
 
 def _progress(n, enabled):
@@ -259,6 +263,86 @@ def _solve_all(problem, robot, qm, tau, verify, progress):
     return X, ev
 
 
+#: Quasi-random spring-angle starts per answered reading of the ambiguity search.
+AMBIGUITY_SEEDS = 8
+#: Two roots of one reading closer than this (rad, N) are the same.
+SAME_ROOT = 1e-6
+
+
+def _check_seeds(seeds) -> int:
+    if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)) or seeds < 0:
+        raise TaskError(f"must be a whole number >= 0, got {seeds!r}", key="ambiguity_seeds")
+    return int(seeds)
+
+
+def _candidate(x, ee, moments) -> dict:
+    return {"load_N": x[:3].copy(), "spring_angles_rad": x[3:].copy(),
+            "ee_position_m": np.asarray(ee, float).copy(),
+            "link_moments_Nm": np.asarray(moments, float).copy()}
+
+
+def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify):
+    """Every stable root within M_w(p) of each answered reading (in place for a log: the
+    reported root becomes the one continuous with the previous answered reading).
+
+    Newton from ``seeds`` quasi-random spring-angle starts per answered reading (a Halton set
+    over +-0.8 x 90 deg, the load from the torques at those angles), batched; the roots that
+    pass the checks and stay within M_w(p), deduplicated, are the candidates (the first is the
+    reported answer). Returns an object array of candidate lists, one per reading.
+    """
+    st = robot.structure
+    n = qm.shape[0]
+    cands = np.empty(n, dtype=object)
+    for i in range(n):
+        cands[i] = []
+    idx = np.flatnonzero(ev["conv"])
+    if not idx.size:
+        return cands
+    mw = statics.wrinkling_moments(robot, p).T
+    primary_ok = np.all(ev["moments"] <= mw, axis=1)
+    for i in idx[primary_ok[idx]]:
+        cands[i].append(_candidate(X[:, i], ev["ee"][i], ev["moments"][i]))
+    if not seeds:
+        return cands
+    H = (halton(seeds, st.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
+    rep = np.tile(idx, seeds)
+    QK = np.repeat(H, idx.size, axis=0)
+    q0 = st.assemble(qm[rep], QK)
+    f0 = statics.load_from_motor_torques(robot, q0, tau[rep],
+                                         ridge_m2=nlp.GUESS_REGULARIZATION_M2)
+    (Xs,) = nlp.evaluate_batch(problem.newton_search, np.vstack([f0.T, QK.T]),
+                               problem.parameters(robot, qm[rep], tau[rep]))
+    evs = _evaluate(problem, robot, qm[rep], tau[rep], Xs, verify, ATOL_TORQUE_NM)
+    ok = evs["conv"] & np.all(evs["moments"] <= mw[rep], axis=1)
+    for j in np.flatnonzero(ok):
+        i, x = rep[j], Xs[:, j]
+        if all(np.max(np.abs(x - c_x)) > SAME_ROOT for c_x in
+               (np.concatenate([c["load_N"], c["spring_angles_rad"]]) for c in cands[i])):
+            cands[i].append(_candidate(x, evs["ee"][j], evs["moments"][j]))
+    if n > 1:
+        _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify)
+    return cands
+
+
+def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify):
+    """In a log, an ambiguous reading reports the candidate nearest (in spring angles) to the
+    previous answered reading's answer (its candidates reordered; X and ev updated)."""
+    prev = None
+    for i in range(len(cands)):
+        c = cands[i]
+        if len(c) > 1 and prev is not None:
+            k = int(np.argmin([np.max(np.abs(x["spring_angles_rad"] - prev)) for x in c]))
+            if k:
+                c.insert(0, c.pop(k))
+                X[:, i] = np.concatenate([c[0]["load_N"], c[0]["spring_angles_rad"]])
+                one = _evaluate(problem, robot, qm[i:i + 1], tau[i:i + 1], X[:, i:i + 1],
+                                verify, ATOL_TORQUE_NM)
+                for key, v in ev.items():
+                    v[i] = one[key][0]
+        if ev["conv"][i]:
+            prev = X[3:, i]
+
+
 def _check_options(limit, verify):
     if not (isinstance(limit, (int, float)) and limit >= 1):
         raise TaskError(f"must be a number >= 1, got {limit!r}", key="max_condition_number")
@@ -269,7 +353,8 @@ def _check_options(limit, verify):
 
 def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
                    max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
-                   verify: str = "numpy", progress: bool = False):
+                   verify: str = "numpy", progress: bool = False,
+                   ambiguity_seeds: int = AMBIGUITY_SEEDS):
     """Estimate load and pose for N readings in batch (a few mapped CasADi calls).
 
     Parameters
@@ -282,6 +367,8 @@ def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kP
         along the equilibrium, C the torque covariance plus the angle noise mapped by dtau/dq_m).
     verify : "numpy" or "casadi" (see :data:`VERIFY_MODES`).
     progress : show a tqdm bar for logs of more than :data:`PROGRESS_MIN_READINGS` readings.
+    ambiguity_seeds : int, starts per answered reading of the search for other stable roots
+        within M_w(p) (:data:`AMBIGUITY_SEEDS`; 0: no search).
 
     Returns
     -------
@@ -298,7 +385,9 @@ def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kP
     problem = nlp.build_estimation(robot)
     t1 = time.perf_counter()
     X, ev = _solve_all(problem, robot, qm, tau, verify, progress)
-    batch = _assemble(problem, robot, qm, tau, p, X, ev, max_condition_number, noise)
+    seeds = _check_seeds(ambiguity_seeds)
+    cands = _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify)
+    batch = _assemble(problem, robot, qm, tau, p, X, ev, max_condition_number, noise, cands)
     n_conv = int(np.sum(ev["conv"]))
     info = R.SolverInfo(name="casadi newton rootfinder (map)",
                         return_status=f"{n_conv} of {len(batch)} converged", iterations=-1,
@@ -309,7 +398,7 @@ def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kP
 
 def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
              max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
-             true_load_N=None) -> EstimateResult:
+             true_load_N=None, ambiguity_seeds: int = AMBIGUITY_SEEDS) -> EstimateResult:
     """Estimate the end-effector load and the arm's pose from one motor reading.
 
     Newton on the square system J_m^T f_e = tau_m, k q_k = J_k^T f_e (the load and the
@@ -334,6 +423,10 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
     true_load_N : (3,) array_like, optional
         The true load, N, when known (synthetic data): carried along so that the result
         reports ``load_error_N``.
+    ambiguity_seeds : int, default 8
+        Quasi-random Newton starts per answered reading of the search for other stable
+        roots within M_w(p) (a count; 0 turns the search off). A reading with more than one
+        is ``ambiguous`` and lists every candidate.
 
     Returns
     -------
@@ -374,7 +467,8 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
         if a.shape != (3,):
             raise TaskError("must be three numbers", key=name)
     batch, info = estimate_batch(robot, qm, tau, pressure_kPa,
-                                 max_condition_number=max_condition_number, noise=noise)
+                                 max_condition_number=max_condition_number, noise=noise,
+                                 ambiguity_seeds=ambiguity_seeds)
     truth = None if true_load_N is None else as_floats(true_load_N, "true_load_N", (3,))
     return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info)
 
@@ -390,7 +484,8 @@ def log_status(batch: EstimateBatch):
 
 def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pressure_kPa,
                  progress: bool = True, *, max_condition_number: float = MAX_CONDITION_NUMBER,
-                 noise=None, verify: str = "numpy", true_load_N=None) -> EstimateLogResult:
+                 noise=None, verify: str = "numpy", true_load_N=None,
+                 ambiguity_seeds: int = AMBIGUITY_SEEDS) -> EstimateLogResult:
     """Estimate the end-effector load and the arm's pose along a log of N readings, in batch.
 
     Each reading is estimated as by :func:`estimate` (a few mapped CasADi calls for the whole
@@ -421,6 +516,11 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
         How the answers are re-checked (see :data:`VERIFY_MODES`).
     true_load_N : (N, 3) array_like, optional
         The true load per reading, N, when known: the summary reports the load error.
+    ambiguity_seeds : int, default 8
+        Quasi-random Newton starts per answered reading of the search for other stable
+        roots within M_w(p) (a count; 0 turns the search off). A reading with more than one
+        is ``ambiguous``: every candidate is listed, the one reported is the candidate
+        continuous with the previous answered reading.
 
     Returns
     -------
@@ -457,7 +557,8 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
         raise TaskError("must be N finite times, one per reading", key="times_s")
     batch, info = estimate_batch(robot, motor_angles_rad, motor_torques_Nm, pressure_kPa,
                                  max_condition_number=max_condition_number, noise=noise,
-                                 verify=verify, progress=progress)
+                                 verify=verify, progress=progress,
+                                 ambiguity_seeds=ambiguity_seeds)
     truth = None
     if true_load_N is not None:
         truth = as_floats(true_load_N, "true_load_N", finite=False)
