@@ -79,6 +79,8 @@ def main(argv=None) -> int:
     for verify in ("numpy", "casadi"):
         runs[verify] = best(lambda v=verify: estimate_log(
             robot, times, qm, tau, 50.0, progress=False, verify=v, true_load_N=f))
+    runs["local"] = best(lambda: estimate_log(robot, times, qm, tau, 50.0, progress=False,
+                                              true_load_N=f, ambiguity_seeds=0))
     m = min(LOOP_READINGS, n)
     t_loop, _ = best(lambda: [estimate(robot, qm[i], tau[i], 50.0) for i in range(m)], 1)
 
@@ -93,11 +95,14 @@ def main(argv=None) -> int:
     rows = [("Newton only (mapped guess + rootfinder)", t_newton, n),
             ("estimate_log, verify='numpy' (default)", runs["numpy"][0], n),
             ("estimate_log, verify='casadi'", runs["casadi"][0], n),
+            ("estimate_log, no ambiguity search (local)", runs["local"][0], n),
             (f"estimate() per reading, Python loop ({m})", t_loop, m)]
     print(f"{'':44s} {'time [s]':>9s} {'readings/s':>11s} {'vs target':>9s}")
     for name, t, k in rows:
         rate = k / t
         print(f"{name:44s} {t:9.3f} {rate:11,.0f} {rate / TARGET_PER_S:8.2f}x")
+    print(f"ambiguity search: {runs['numpy'][0] / runs['local'][0]:.1f}x the local solve's time;"
+          f" {int(np.sum(e.status == 'ambiguous'))} ambiguous readings named")
     print(f"estimate_log (default) vs one estimate() call per reading: "
           f"{(n / runs['numpy'][0]) / (m / t_loop):.0f}x the readings per second")
     return 0

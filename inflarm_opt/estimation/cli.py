@@ -168,7 +168,11 @@ def shared_summary(r) -> str:
 
 def _one_row(r) -> EstimateBatch:
     """A single reading's result as a batch of one (for the CSV)."""
-    return EstimateBatch(**{f.name: np.asarray([getattr(r, f.name)]) for f in fields(EstimateBatch)})
+    cands = np.empty(1, dtype=object)
+    cands[0] = list(r.candidates)
+    return EstimateBatch(**{f.name: np.asarray([getattr(r, f.name)])
+                            for f in fields(EstimateBatch) if f.name != "candidates"},
+                         candidates=cands)
 
 
 def _solve(task, args):
@@ -176,16 +180,17 @@ def _solve(task, args):
     noise = None if s.torque_sigma_Nm is None else NoiseModel(s.torque_sigma_Nm,
                                                                 s.angle_sigma_rad)
     opts = {"max_condition_number": s.max_condition_number}
+    search = {"ambiguity_seeds": s.ambiguity_seeds}
     if s.shared_load:
         sigma = 1.0 if s.torque_sigma_Nm is None else s.torque_sigma_Nm
         return estimate_shared_load(robot, s.motor_angles_rad, s.motor_torques_Nm,
                                     s.pressure_kPa, torque_sigma_Nm=sigma, **opts)
     if not s.is_log:
         return estimate(robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
-                        noise=noise, true_load_N=s.true_load_N, **opts)
+                        noise=noise, true_load_N=s.true_load_N, **opts, **search)
     return estimate_log(robot, s.times_s, s.motor_angles_rad, s.motor_torques_Nm,
                         s.pressure_kPa, progress=not args.no_progress, noise=noise,
-                        verify=args.verify, true_load_N=s.true_load_N, **opts)
+                        verify=args.verify, true_load_N=s.true_load_N, **opts, **search)
 
 
 def run(args) -> int:

@@ -17,7 +17,8 @@ A log (``log_csv`` relative to the task file; ``pressure_kPa`` applies to every 
       pressure_kPa: 50
       truth_csv: estimate_log_truth.csv   # optional: time_s and the true load per reading
 
-Optional for both: ``max_condition_number`` (observability limit, default 100),
+Optional for both: ``ambiguity_seeds`` (starts per reading of the search for other stable
+roots, default 8; 0: off), ``max_condition_number`` (observability limit, default 100),
 ``noise: {torque_sigma_Nm, angle_sigma_deg}`` (gives each estimate a standard deviation),
 ``shared_load: true`` (one load for all readings, by least squares).
 
@@ -35,7 +36,7 @@ import numpy as np
 
 from ..core.errors import TaskError
 from ..core.fields import Section, read_csv
-from .solve import MAX_CONDITION_NUMBER
+from .solve import AMBIGUITY_SEEDS, MAX_CONDITION_NUMBER
 
 LOG_COLUMNS = ("time_s", "yaw_deg", "shoulder_deg", "elbow_deg",
                "yaw_torque_Nm", "shoulder_torque_Nm", "elbow_torque_Nm")
@@ -58,6 +59,7 @@ class EstimateTask:
     angle_sigma_rad: float = 0.0
     shared_load: bool = False
     log_csv: Path | None = None
+    ambiguity_seeds: int = AMBIGUITY_SEEDS
 
     @property
     def is_log(self) -> bool:
@@ -145,11 +147,15 @@ def parse_estimate(sec: Section) -> EstimateTask:
         max_condition_number=sec.number("max_condition_number", MAX_CONDITION_NUMBER,
                                         minimum=1.0),
         torque_sigma_Nm=torque_sigma, angle_sigma_rad=angle_sigma,
-        shared_load=_flag(sec, "shared_load"), **_reading_or_log(sec))
+        shared_load=_flag(sec, "shared_load"),
+        ambiguity_seeds=int(sec.number("ambiguity_seeds", AMBIGUITY_SEEDS, minimum=0,
+                                       maximum=1000, integer=True)),
+        **_reading_or_log(sec))
 
 
 ESTIMATE_KEYS = {"kind", "motor_angles_deg", "motor_torques_Nm", "pressure_kPa", "log_csv",
-                 "true_load_N", "truth_csv", "max_condition_number", "noise", "shared_load"}
+                 "true_load_N", "truth_csv", "max_condition_number", "noise", "shared_load",
+                 "ambiguity_seeds"}
 ESTIMATE_REQUIRED = {"kind", "pressure_kPa"}
 
 #: Registration read by :mod:`inflarm_opt.core.tasks`: (kind, allowed keys, required keys, parser).
