@@ -295,3 +295,81 @@ def test_ambiguous_log_rows_carry_their_candidates_in_the_csv(random_readings, t
     col = CSV_HEADER.index("n_candidates")
     amb = np.flatnonzero(log.estimates.status == ia.Status.AMBIGUOUS)
     assert all(rows[i][col] >= 2 and rows[i][col + 1].startswith("[{") for i in amb)
+
+
+# --- no solvable task called impossible ----------------------------------------------------------
+
+N_FUZZ = 500
+FUZZ_REFERENCE_STARTS = 48
+
+
+def _random_robot(rng):
+    def link():
+        L = float(rng.uniform(0.3, 0.8))
+        k = tuple(float(x) for x in rng.uniform(20, 300, 2))
+        return ia.Link(length_m=L, hinge_offset_m=float(rng.uniform(0.02, 0.3) * L),
+                       radius_m=float(rng.uniform(0.03, 0.08)), stiffness_Nm_per_rad=k)
+    lo = float(rng.uniform(0, 20))
+    hi = lo + float(rng.uniform(5, 100))
+    limits = None
+    if rng.random() < 0.5:  # off-centre limits, e.g. a yaw of 0-300 deg
+        limits = []
+        for _ in range(3):
+            a = float(rng.uniform(-2 * np.pi, np.pi))
+            limits.append((a, a + float(rng.uniform(np.pi / 2, 2 * np.pi))))
+    return ia.Robot(links=(link(), link()), pressure_range_kPa=(lo, hi),
+                    tested_pressures_kPa=(hi,), motor_limits_rad=limits,
+                    wrinkling_criterion=str(rng.choice(["article", "onset", "collapse"])))
+
+
+def _runnable(robot, q, target, load):
+    """An independent check: q is an answer the robot can run (within its pressure range)."""
+    from inflarm_opt.core.angles import into_limits
+
+    st = robot.structure
+    q = q.copy()
+    m = list(st.motor_joints)
+    q[m] = into_limits(q[m], robot.motor_limits_rad)
+    if robot.motor_limits_rad is not None and any(
+            not lo - 1e-9 <= a <= hi + 1e-9 for a, (lo, hi) in zip(q[m], robot.motor_limits_rad)):
+        return False
+    return _pressure(robot, q) <= robot.pressure_range_kPa[1]
+
+
+@pytest.mark.slow
+def test_failure_statuses_are_confirmed_and_no_solvable_task_is_called_impossible():
+    import dataclasses
+
+    rng = np.random.default_rng(7)
+    seen, problems = {}, []
+    for i in range(N_FUZZ):
+        robot = _random_robot(rng)
+        lim = robot.motor_limits_rad
+        qm = np.array([rng.uniform(a, b) for a, b in lim]) if lim else \
+            rng.uniform([-np.pi, -1.4, 0.2], [np.pi, 1.4, 2.8])
+        target = kin.forward_kinematics(qm, kin.rigid_dh(robot))
+        load = rng.uniform(-15, 15, 3)
+        r = ia.solve_pose(robot, target, load)
+        seen[str(r.status)] = seen.get(str(r.status), 0) + 1
+        if r.ok:
+            continue
+        wide = dataclasses.replace(robot, pressure_range_kPa=(robot.pressure_range_kPa[0], 1e6),
+                                   tested_pressures_kPa=(1e6,), motor_limits_rad=None)
+        ref = reference_search(wide, target, load, n=FUZZ_REFERENCE_STARTS, seed=i)
+        if any(_runnable(robot, q, target, load) for q in ref):
+            problems.append((i, str(r.status), "a runnable answer exists"))
+            continue
+        free = ia.solve_pose(wide, target, load)
+        if r.status == ia.Status.PRESSURE_EXCEEDED:  # the same limits, any pressure
+            more = ia.solve_pose(dataclasses.replace(wide, motor_limits_rad=lim), target, load)
+            ok = more.ok and more.min_pressure_kPa > robot.pressure_range_kPa[1] - 1e-9
+        elif r.status == ia.Status.JOINT_LIMITS:
+            ok = free.ok and lim is not None
+        elif r.status == ia.Status.UNSTABLE_EQUILIBRIUM:
+            ok = not search(robot, target, load)[0]
+        else:  # unreachable or not converged: no stable equilibrium on the target at all
+            ok = not free.ok
+        if not ok:
+            problems.append((i, str(r.status), free.status, free.message[:80]))
+    assert not problems, problems[:5]
+    assert seen.get("solved", 0) >= N_FUZZ // 3, seen
