@@ -207,7 +207,10 @@ def _load_std(problem, robot, qm, X, noise: NoiseModel, mask):
 
 
 def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> EstimateBatch:
-    observable = ev["cond"] <= limit
+    # judged at the root found; with no root at all (a Newton failure) the reading is
+    # not_converged, unless even the rigid arm there is singular (cond > 10^6: no restart can
+    # make those torques determine a load)
+    observable = (ev["cond"] <= limit) | (~ev["eq"] & (ev["cond"] <= SINGULAR_CONDITION))
     moments = ev["moments"]
     mw = statics.wrinkling_moments(robot, p).T
     margin = np.min(mw - moments, axis=1)
@@ -263,6 +266,8 @@ def _solve_all(problem, robot, qm, tau, verify, progress):
     return X, ev
 
 
+#: Without a root, a reading is unobservable only when the rigid arm's J_m^T is this singular.
+SINGULAR_CONDITION = 1e6
 #: Quasi-random spring-angle starts per answered reading of the ambiguity search.
 AMBIGUITY_SEEDS = 8
 #: Two roots of one reading closer than this (rad, N) are the same.
