@@ -932,3 +932,125 @@ def test_python_api_refuses_bad_input_with_task_error(case):
     _, call, fragment = _api_cases()[case]
     with pytest.raises(ia.TaskError, match=fragment):
         call()
+
+
+# --- hardening (issue 12): bounded inputs, non-regular files, YAML 1.2, honest numbers ---------
+
+POSE_TASK = "task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 10, -15]\n"
+#: A message about a bad file is one line of bounded size, whatever the file holds.
+MAX_MESSAGE_CHARS = 1200
+
+
+def _refused(capsys, argv, *needles, tmp_path=None):
+    """Exit 2, one bounded line naming what is wrong, no traceback, nothing written."""
+    before = _snapshot(tmp_path) if tmp_path is not None else None
+    code, out, err = _run(capsys, argv)
+    assert code == 2, (code, out[-300:], err[-300:])
+    assert "Traceback" not in out + err and len(err) < MAX_MESSAGE_CHARS and err.count("\n") == 1
+    for n in needles:
+        assert n in err, err
+    if tmp_path is not None:
+        assert _snapshot(tmp_path) == before
+    return err
+
+
+def test_yaml_aliases_are_refused_before_they_expand(tmp_path, capsys):
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n"
+        for p, c in zip("abcdefgh", "bcdefghi")) + "task:\n  kind: *i\n"
+    path = tmp_path / "bomb.yaml"
+    path.write_text(bomb)
+    assert len(bomb) < 600
+    _refused(capsys, ["solve", str(path)], "aliases", tmp_path=tmp_path)
+
+
+def test_a_huge_value_is_echoed_in_at_most_80_characters(tmp_path, capsys):
+    path = tmp_path / "big.yaml"
+    path.write_text("task:\n  kind: pose\n  target_m: [" + "x" * 200_000 + ", 0, 0]\n"
+                    "  load_N: [0, 0, 0]\n")
+    err = _refused(capsys, ["solve", str(path)], "target_m")
+    assert "..." in err and len(err) < 400
+
+
+def test_task_files_have_a_size_limit(tmp_path, capsys):
+    from inflarm_opt.core.fields import MAX_YAML_BYTES
+
+    path = tmp_path / "long.yaml"
+    path.write_text(POSE_TASK + "#" * (MAX_YAML_BYTES + 10) + "\n")
+    _refused(capsys, ["solve", str(path)], "at most", f"{MAX_YAML_BYTES:,}")
+
+
+@pytest.mark.parametrize("device", ["/dev/zero", "/dev/null"])
+def test_devices_are_not_task_files(capsys, device):
+    _refused(capsys, ["solve", device], "character device")
+
+
+def test_devices_are_not_robot_files(tmp_path, capsys):
+    task = tmp_path / "t.yaml"
+    task.write_text(POSE_TASK)
+    _refused(capsys, ["solve", str(task), "--robot", "/dev/zero"], "character device")
+
+
+def test_a_fifo_is_refused_without_blocking(tmp_path, capsys):
+    import os
+
+    fifo = tmp_path / "pipe.yaml"
+    os.mkfifo(fifo)
+    _refused(capsys, ["solve", str(fifo)], "FIFO")
+    task = tmp_path / "e.yaml"
+    task.write_text("task:\n  kind: estimate\n  log_csv: pipe.yaml\n  pressure_kPa: 50\n")
+    _refused(capsys, ["estimate", str(task)], "FIFO", "log_csv")
+
+
+def test_a_device_as_log_csv_says_what_it_is(tmp_path, capsys):
+    task = tmp_path / "e.yaml"
+    task.write_text("task:\n  kind: estimate\n  log_csv: /dev/null\n  pressure_kPa: 50\n")
+    _refused(capsys, ["estimate", str(task)], "character device", "log_csv")
+
+
+@pytest.mark.parametrize("text, what", [
+    ("samples: 010", None),            # YAML 1.2: decimal 10 (YAML 1.1 read octal 8)
+    ("samples: 1:30", "samples"),      # YAML 1.2: a string (1.1: base 60, 90)
+    ("samples: 1_0", "samples"),       # YAML 1.2: a string (1.1: 10)
+    ("samples: 0o12", None),           # YAML 1.2 octal: 10
+])
+def test_numbers_follow_the_yaml_1_2_core_schema(tmp_path, capsys, text, what):
+    from inflarm_opt.core.tasks import load_task
+
+    path = tmp_path / "t.yaml"
+    path.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
+                    f"  end_m: [0.8, -0.2, 0.4]\n  load_N: [0, 0, 0]\n  {text}\n")
+    if what is None:
+        assert load_task(path).spec.samples == 10
+    else:
+        with pytest.raises(TaskError, match=what):
+            load_task(path)
+
+
+def test_yaml_1_1_booleans_are_strings(tmp_path):
+    from inflarm_opt.core.fields import load_yaml
+
+    path = tmp_path / "b.yaml"
+    path.write_text("a: yes\nb: on\nc: true\nd: False\n")
+    assert load_yaml(path) == {"a": "yes", "b": "on", "c": True, "d": False}
+
+
+@pytest.mark.parametrize("cell", ["1_0", "\u0661\u0662", "4.8\u00a0", "0x10"])
+def test_csv_numbers_are_plain_ascii_decimals(tmp_path, capsys, cell):
+    path = write_estimate_task(tmp_path, "  log_csv: log.csv\n",
+                               LOG_HEADER + f"0,30,30,60,{cell},-13.2,-4.05\n")
+    with pytest.raises(TaskError, match="line 2.*not a plain decimal number"):
+        load_task(path)
+
+
+def test_vertical_tab_and_line_separator_do_not_split_csv_lines(tmp_path):
+    path = write_estimate_task(
+        tmp_path, "  log_csv: log.csv\n",
+        LOG_HEADER + f"0,{LOG_ROW}\n" + "1,30,30,60,4.8\v5,-13.2,-4.05\n"
+        + f"2,{LOG_ROW}\u2028\n")
+    with pytest.raises(TaskError, match="line 3"):
+        load_task(path)
+
+
+def test_a_nul_byte_in_a_path_is_bad_input(capsys):
+    _refused(capsys, ["solve", "task\x00.yaml"], "NUL")

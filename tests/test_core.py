@@ -437,3 +437,24 @@ def test_symbolic_arm_is_keyed_by_structure():
     assert symbolic_arm(ia.Robot().structure) is symbolic_arm(robot_with_k(50.0).structure)
     assert isinstance(ia.Robot().params, ArmParams)
     assert Path(ia.__file__).parent.name == "inflarm_opt"
+
+
+@pytest.mark.tier1
+def test_a_pressure_over_the_limit_reads_as_over_it():
+    from inflarm_opt.core.status import over_limit_kPa
+
+    assert over_limit_kPa(60.004, 60.0) == "60.004"
+    assert over_limit_kPa(60.0000001, 60.0) == "60.000000100"
+    assert over_limit_kPa(75.123, 60.0) == "75.12"
+
+
+@pytest.mark.tier3
+def test_reported_pressures_stay_inside_the_range(robot):
+    rng = np.random.default_rng(8)
+    for target, load in [(PAPER_TARGET_M, ARTICLE_LOAD_N)] + [
+            (kin.forward_kinematics(q, kin.rigid_dh(robot)), rng.uniform(-3, 3, 3))
+            for q in rng.uniform([-3, -1, 0.5], [3, 1, 2.5], (6, 3))]:
+        r = ia.solve_pose(robot, target, load)
+        assert r.ok
+        lo, hi = robot.pressure_range_kPa
+        assert lo <= r.pressure_kPa <= hi

@@ -45,9 +45,14 @@ class TaskError(InflarmError, ValueError):
         self.reason = message
         super().__init__(self._format())
 
+    #: Longest source, key and reason in a message: a crafted value cannot make a huge line.
+    MAX_PART = 300
+
     def _format(self) -> str:
-        where = ": ".join(x for x in (self.source, self.key) if x)
-        return f"{where}: {self.reason}" if where else self.reason
+        parts = [_cap(x, self.MAX_PART) for x in (self.source, self.key) if x]
+        where = ": ".join(parts)
+        reason = _cap(self.reason, self.MAX_PART)
+        return f"{where}: {reason}" if where else reason
 
 
 class SolverFailure(InflarmError, RuntimeError):
@@ -163,5 +168,13 @@ def as_float(value, key: str, *, minimum=None, above=None) -> float:
 
 
 def _short(value, limit: int = 80) -> str:
+    """``repr(value)``, at most ``limit`` characters (an ellipsis marks a cut)."""
+    if isinstance(value, (list, tuple, dict)) and len(value) > limit:
+        return f"<{type(value).__name__} of {len(value)} items>"
     text = repr(value)
+    return _cap(text, limit)
+
+
+def _cap(text, limit: int) -> str:
+    text = str(text)
     return text if len(text) <= limit else text[: limit - 3] + "..."

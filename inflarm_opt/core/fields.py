@@ -3,27 +3,98 @@
 from __future__ import annotations
 
 import math
+import os
 import re
+import stat
 from pathlib import Path
 
 import yaml
 
-from .errors import TaskError
+from .errors import TaskError, _short
 
 MISSING = object()
 #: Numbers beyond this magnitude are refused: no quantity of this arm is near it, and the
 #: maths would overflow (r^3, the DH products) before it could say why.
 MAX_MAGNITUDE = 1e12
-#: YAML 1.2 floats: PyYAML (YAML 1.1) reads 5e-4 or 1e3 as strings.
-_FLOAT_12 = re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-    |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+#: Largest task or robot file, bytes: a task file is a few hundred bytes; the cap keeps a
+#: crafted file from exhausting the machine before it is refused.
+MAX_YAML_BYTES = 1 << 20
+#: Largest CSV (bench data, motor log), bytes: a 5-million-row log is about 600 MB.
+MAX_CSV_BYTES = 2 << 30
+#: Largest list in a task file (a path's waypoints, tested pressures, per-sample loads).
+MAX_LIST = 10_000
+#: YAML 1.2 core schema scalars (PyYAML implements YAML 1.1, where 010 is octal 8, 1:30 is
+#: base 60, 1_0 is 10, yes/no/on/off are booleans and 5e-4 is a string).
+_INT_12 = re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$")
+_FLOAT_12 = re.compile(r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?
     |[-+]?\.(?:inf|Inf|INF)
     |\.(?:nan|NaN|NAN))$""", re.X)
+_BOOL_12 = re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$")
+#: CSV numbers: plain ASCII decimal or scientific notation.
+_CSV_NUMBER = re.compile(r"^[-+]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+                         r"|nan|NaN|NAN|inf|Inf|INF|infinity|Infinity)$", re.ASCII)
+
+_KINDS_OF_FILE = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device"),
+                  (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                  (stat.S_ISSOCK, "a socket"))
+
+
+def read_text_file(path, kind: str, max_bytes: int) -> str:
+    """The UTF-8 text of a regular file of at most ``max_bytes``; TaskError otherwise.
+
+    Devices, FIFOs and sockets are refused before they are opened (they could block or never
+    end); the size is checked before the file is read.
+    """
+    source = str(path)
+    if "\x00" in source:
+        raise TaskError("the path contains a NUL byte", source=source.replace("\x00", "\\0"))
+    try:
+        st = os.stat(source)
+    except FileNotFoundError:
+        raise TaskError("file not found", source=source) from None
+    except OSError as e:
+        raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
+                        source=source) from None
+    for test, what in _KINDS_OF_FILE:
+        if test(st.st_mode):
+            raise TaskError(f"is {what}, not a regular {kind} file", source=source)
+    if st.st_size > max_bytes:
+        raise TaskError(f"is {st.st_size:,} bytes; a {kind} file may have at most"
+                        f" {max_bytes:,} bytes", source=source)
+    try:
+        with open(source, "rb") as f:
+            data = f.read(max_bytes + 1)
+    except OSError as e:
+        raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
+                        source=source) from None
+    if len(data) > max_bytes:
+        raise TaskError(f"has more than {max_bytes:,} bytes (the limit for a {kind} file)",
+                        source=source)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise TaskError("not a UTF-8 text file", source=source) from None
+
+
+def _construct_int_12(loader, node):
+    text = loader.construct_scalar(node)
+    if text.startswith("0o"):
+        return int(text[2:], 8)
+    if text.startswith("0x"):
+        return int(text[2:], 16)
+    return int(text, 10)
 
 
 class _Loader(yaml.SafeLoader):
-    """Safe loader with YAML 1.2 floats that refuses duplicate keys."""
+    """Safe loader with the YAML 1.2 core schema that refuses duplicate keys and aliases."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(
+                None, None, "YAML aliases (*name) are not allowed in task files",
+                event.start_mark)
+        return super().compose_node(parent, index)
 
     def construct_mapping(self, node, deep=False):
         seen = set()
@@ -33,30 +104,25 @@ class _Loader(yaml.SafeLoader):
                 continue  # unhashable keys are refused by the base class
             if key in seen:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", key_node.start_mark)
+                    None, None, f"duplicate key {_short(key)}", key_node.start_mark)
             seen.add(key)
         return super().construct_mapping(node, deep)
 
 
-_Loader.yaml_implicit_resolvers = {k: list(v) for k, v in
-                                   yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_YAML11 = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:bool")
+_Loader.yaml_implicit_resolvers = {
+    k: [(tag, rx) for tag, rx in v if tag not in _YAML11]
+    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+_Loader.add_implicit_resolver("tag:yaml.org,2002:bool", _BOOL_12, list("tTfF"))
+_Loader.add_implicit_resolver("tag:yaml.org,2002:int", _INT_12, list("-+0123456789"))
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+_Loader.add_constructor("tag:yaml.org,2002:int", _construct_int_12)
 
 
 def load_yaml(path) -> dict:
     """Read a YAML mapping with the safe loader; TaskError on any problem."""
     path = Path(path)
-    if path.is_dir():
-        raise TaskError("is a folder, not a file", source=str(path))
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise TaskError("file not found", source=str(path)) from None
-    except UnicodeDecodeError:
-        raise TaskError("not a UTF-8 text file", source=str(path)) from None
-    except OSError as e:
-        raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
-                        source=str(path)) from None
+    text = read_text_file(path, "YAML", MAX_YAML_BYTES)
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError as e:
@@ -117,7 +183,7 @@ class Section:
 
     def _check_number(self, v, key, index, positive, minimum, maximum, integer):
         if not _is_number(v):
-            raise self.error(key, f"must be a number, got {type(v).__name__} {v!r}", index)
+            raise self.error(key, f"must be a number, got {type(v).__name__} {_short(v)}", index)
         try:
             f = float(v)
         except OverflowError:
@@ -173,7 +239,7 @@ class Section:
         out = []
         for i, row in enumerate(rows):
             if not isinstance(row, list) or len(row) != width:
-                raise self.error(key, f"must be a list of {width} numbers, got {row!r}", i)
+                raise self.error(key, f"must be a list of {width} numbers, got {_short(row)}", i)
             out.append([self._check_number(v, key, f"{i}][{j}", False, None, None, False)
                         for j, v in enumerate(row)])
         return out
@@ -187,7 +253,7 @@ class Section:
         if not isinstance(v, str):
             raise self.error(key, f"must be a string, got {type(v).__name__}")
         if choices is not None and v not in choices:
-            raise self.error(key, f"must be one of {', '.join(choices)}, got {v!r}")
+            raise self.error(key, f"must be one of {', '.join(choices)}, got {_short(v)}")
         return v
 
     def section(self, key, allowed, required=()) -> Section:
@@ -205,19 +271,25 @@ class Section:
         """A path relative to the task file's folder, which must exist."""
         rel = self.string(key)
         p = (Path(self.source).parent / rel) if not Path(rel).is_absolute() else Path(rel)
-        if p.is_dir():
+        try:
+            mode = os.stat(p).st_mode
+        except (FileNotFoundError, NotADirectoryError):
+            raise self.error(key, f"file not found: {p}") from None
+        except (OSError, ValueError) as e:
+            raise self.error(key, f"cannot read {p}: {e}") from None
+        if stat.S_ISDIR(mode):
             raise self.error(key, f"is a folder, not a file: {p}")
-        if not p.is_file():
-            raise self.error(key, f"file not found: {p}")
+        for test, what in _KINDS_OF_FILE:
+            if test(mode):
+                raise self.error(key, f"is {what}, not a regular file: {p}")
         return p
 
 
 def _csv_number(text: str, source: str, line: int, column: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise TaskError(f"column {column}: not a number: {text!r}", source,
-                        f"line {line}") from None
+    if not _CSV_NUMBER.match(text):
+        raise TaskError(f"column {column}: not a plain decimal number: {_short(text)}", source,
+                        f"line {line}")
+    v = float(text)
     if not math.isfinite(v) or abs(v) > MAX_MAGNITUDE:
         raise TaskError(f"column {column}: must be finite and at most {MAX_MAGNITUDE:g} in"
                         f" magnitude, got {text}", source, f"line {line}")
@@ -237,26 +309,19 @@ def read_csv(path, headers) -> tuple[tuple[str, ...], list[int], list[list[float
         unreadable file, bad header, short or long rows, non-numeric or non-finite cells.
     """
     source = str(path)
-    if Path(path).is_dir():
-        raise TaskError("is a folder, not a CSV file", source)
-    try:
-        lines = Path(path).read_text(encoding="utf-8-sig").splitlines()
-    except FileNotFoundError:
-        raise TaskError("file not found", source) from None
-    except UnicodeDecodeError:
-        raise TaskError("not a UTF-8 text file", source) from None
-    except OSError as e:
-        raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
-                        source) from None
+    # lines end at \n (and \r\n) only: \v, \f or U+2028 inside a line are its content,
+    # so line numbers stay the ones an editor shows
+    lines = [ln[:-1] if ln.endswith("\r") else ln
+             for ln in read_text_file(path, "CSV", MAX_CSV_BYTES).split("\n")]
     header, numbers, rows = None, [], []
     for n, raw in enumerate(lines, start=1):
-        text = raw.strip()
+        text = raw.strip(" \t")
         if not text or text.startswith("#"):
             continue
-        cells = [c.strip() for c in text.split(",")]
+        cells = [c.strip(" \t") for c in text.split(",")]
         if header is None:
             if tuple(cells) not in headers:
-                raise TaskError(f"bad header {text!r}; expected "
+                raise TaskError(f"bad header {_short(text)}; expected "
                                 + " or ".join(",".join(h) for h in headers), source, f"line {n}")
             header = tuple(cells)
             continue

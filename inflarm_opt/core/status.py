@@ -129,3 +129,13 @@ def diagnose(*, verified: bool, within_pressure: bool = True, needs_more_pressur
     if solves_without_limits:
         return Status.JOINT_LIMITS
     return Status.NOT_CONVERGED
+
+
+def over_limit_kPa(required_kPa: float, limit_kPa: float) -> str:
+    """A required pressure above a limit, with enough digits that it reads as above it
+    (60.004 kPa against 60 kPa, not "60.00")."""
+    for digits in (2, 3, 4, 6, 9):
+        text = f"{required_kPa:.{digits}f}"
+        if float(text) > limit_kPa:
+            return text
+    return f"{required_kPa!r}"

@@ -19,7 +19,7 @@ import numpy as np
 from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
 from ..core.errors import TaskError, as_float, as_floats
-from ..core.status import Status, diagnose
+from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, Verification, verify_pose
 from ..forward.problem import equilibrium
 from ..model import kinematics as kin
@@ -297,6 +297,9 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
             attempts, build_s, search=None) -> PoseResult:
     st = robot.structure
     q, p = best.q, best.pressure_kPa
+    lo, hi = robot.pressure_range_kPa
+    if lo - ATOL_BOUND <= p <= hi + ATOL_BOUND:  # IPOPT may stop a hair outside its bound
+        p = min(max(p, lo), hi)
     moments = statics.link_moments(robot, q)
     qm = statics.motor_angles(q, st)
     qr, rigid_q = _rigid_comparison(robot, target, load, qm)
@@ -360,7 +363,8 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
         best = min(over, key=lambda a: a.min_pressure_kPa)
         best = dataclasses.replace(best, verification=verify_pose(
             robot, best.q, best.pressure_kPa, target, load, sf))
-        msg = (f"the load needs {best.min_pressure_kPa:.2f} kPa to keep both links below the"
+        msg = (f"the load needs {over_limit_kPa(best.min_pressure_kPa, hi)} kPa to keep both"
+               " links below the"
                f" wrinkling moment; the robot's maximum is {hi:g} kPa")
         status = diagnose(verified=False, needs_more_pressure=True)
         return _failed(robot, target, load, sf, status, msg, tried, build_s, best)

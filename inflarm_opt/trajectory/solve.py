@@ -24,7 +24,7 @@ import numpy as np
 from ..core import results as R
 from ..core.angles import nearest_branch, unwrap_path
 from ..core.errors import TaskError, as_float, as_floats
-from ..core.status import Status, diagnose
+from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, verify_poses
 from ..model import kinematics as kin
 from ..model import statics
@@ -430,7 +430,8 @@ def _message(status, robot, run, summary) -> str:
                 f" samples {i} and {i + 1} (limit {math.degrees(summary['limit']):.1f} deg,"
                 " max_motor_step_deg): the branch is lost there")
     if status == Status.PRESSURE_EXCEEDED:
-        return (f"the path needs {summary['min_pressure']:.2f} kPa (peak moment"
+        need = over_limit_kPa(summary["min_pressure"], robot.pressure_range_kPa[1])
+        return (f"the path needs {need} kPa (peak moment"
                 f" {summary['peak']:.2f} Nm at {where}) to keep both links below the wrinkling"
                 f" moment; the robot's maximum is {robot.pressure_range_kPa[1]:g} kPa")
     if status == Status.JOINT_LIMITS:
@@ -486,6 +487,9 @@ def _jump(motor):
 
 def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryResult:
     Q, p = unpack(run.x, robot.structure)
+    lo, hi = robot.pressure_range_kPa
+    if lo - ATOL_BOUND <= p <= hi + ATOL_BOUND:  # IPOPT may stop a hair outside its bound
+        p = min(max(p, lo), hi)
     moments = statics.link_moments(robot, Q)
     ee, motor_torques = evaluate(robot, Q, loads)
     pmin, i, j = _peak(robot, moments, sf)
