@@ -1054,3 +1054,56 @@ def test_vertical_tab_and_line_separator_do_not_split_csv_lines(tmp_path):
 
 def test_a_nul_byte_in_a_path_is_bad_input(capsys):
     _refused(capsys, ["solve", "task\x00.yaml"], "NUL")
+
+
+# --- outputs that never destroy data ----------------------------------------------------------
+
+def _pose_task(tmp_path):
+    task = tmp_path / "task.yaml"
+    task.write_text(POSE_TASK)
+    return task
+
+
+@pytest.mark.parametrize("outputs, needle", [
+    (lambda d: ["--json", str(d / "task.yaml")], "would overwrite the task file"),
+    (lambda d: ["--json", str(d / "x.png"), "--plot", str(d / "x.png")],
+     "would overwrite the --json output"),
+    (lambda d: ["--json", str(d / "missing" / "r.json")], "does not exist"),
+    (lambda d: ["--json", str(d)], "is a folder"),
+    (lambda d: ["--plot", str(d / "fig.xyz")], "unsupported figure format"),
+])
+def test_bad_output_paths_are_refused_before_any_work(tmp_path, capsys, outputs, needle):
+    task = _pose_task(tmp_path)
+    _refused(capsys, ["solve", str(task), *outputs(tmp_path)], needle, tmp_path=tmp_path)
+    assert not (tmp_path / "missing").exists()  # no folder created
+
+
+def test_an_estimate_csv_cannot_replace_the_log_it_reads(tmp_path, capsys):
+    path = write_estimate_task(tmp_path, "  log_csv: log.csv\n", LOG_HEADER + f"0,{LOG_ROW}\n")
+    _refused(capsys, ["estimate", str(path), "--csv", str(tmp_path / "log.csv")],
+             "would overwrite the task's log_csv", tmp_path=tmp_path)
+
+
+def test_trajectory_plot_names_are_checked_against_the_csv(tmp_path, capsys):
+    task = tmp_path / "t.yaml"
+    task.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
+                    "  end_m: [0.8, -0.2, 0.4]\n  samples: 3\n  load_N: [0, 0, 0]\n")
+    _refused(capsys, ["trajectory", str(task), "--plot", str(tmp_path / "p"),
+                      "--csv", str(tmp_path / "p_arm.png")], "would overwrite", tmp_path=tmp_path)
+
+
+def test_writing_through_a_link_keeps_the_link_and_the_mode(tmp_path, capsys):
+    import os
+    import stat
+
+    task = _pose_task(tmp_path)
+    target = tmp_path / "real.json"
+    target.write_text("old\n")
+    os.chmod(target, 0o640)
+    link = tmp_path / "link.json"
+    link.symlink_to(target)
+    assert main(["solve", str(task), "--json", str(link)]) == 0
+    capsys.readouterr()
+    assert link.is_symlink() and '"status": "solved"' in target.read_text()
+    assert stat.S_IMODE(os.stat(target).st_mode) == 0o640
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left

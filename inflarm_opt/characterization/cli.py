@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import yaml
 
 from ..core import io
@@ -91,6 +93,11 @@ def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
 
 def run(args) -> int:
     setup = load_setup(args.setup)
+    inputs = [("the set-up file", args.setup)] + [
+        ("the set-up's data_csv", v) for k, v in vars(setup).items()
+        if k.endswith("_source") and isinstance(v, str) and v and os.path.exists(v)]
+    io.check_outputs([("--json", args.json, False), ("--plot", args.plot, True),
+                      ("--robot", args.robot, False)], inputs)
     c = run_setup(setup)
     robot_text = robot_yaml(c, setup) if args.robot else None
     if args.json != "-":

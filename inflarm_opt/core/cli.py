@@ -20,9 +20,21 @@ def add_task_arguments(p, kinds):
     p.add_argument("--json", metavar="PATH", help="write the result as JSON ('-' for stdout)")
 
 
-def read_task(args, kinds):
+def read_task(args, kinds, plots=None):
+    """The task of ``args`` (with ``--robot``), after checking every output path against
+    each other and against the inputs (exit 2 before any work). ``plots``: the figure paths
+    ``--plot`` writes (default: the path itself)."""
     robot = load_robot_file(args.robot) if getattr(args, "robot", None) else None
-    return load_task(args.task, robot_override=robot, kinds=kinds)
+    task = load_task(args.task, robot_override=robot, kinds=kinds)
+    inputs = [("the task file", args.task), ("the --robot file", getattr(args, "robot", None))]
+    inputs += [(f"the task's {k}", v) for k, v in vars(task.spec).items()
+               if k.endswith("_csv") and v is not None]
+    plot = getattr(args, "plot", None)
+    figures = plots if plots is not None else ([plot] if plot else [])
+    io.check_outputs([("--json", getattr(args, "json", None), False),
+                      ("--csv", getattr(args, "csv", None), False)]
+                     + [("--plot", f, True) for f in figures], inputs)
+    return task
 
 
 def write_outputs(args, result, ok: bool, writers) -> None:

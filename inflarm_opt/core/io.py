@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import os
+import stat
 import sys
 import tempfile
 from pathlib import Path
@@ -28,30 +29,90 @@ def _umask() -> int:
     return mask
 
 
-def check_output_path(path) -> Path:
-    """The output path, or a TaskError when it cannot be a file (a folder, a file as folder)."""
-    path = Path(path)
+def _figure_formats() -> tuple[str, ...]:
+    """The formats matplotlib's Agg canvas writes (its own list; no figure is drawn)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    return tuple(sorted(FigureCanvasAgg(Figure()).get_supported_filetypes()))
+
+
+def is_stream(path) -> bool:
+    """``-``, or an existing target that is not a regular file (``/dev/stdout``, a pipe):
+    written to directly, never replaced."""
+    if str(path) == "-":
+        return True
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return False
+    return not stat.S_ISREG(st.st_mode) and not stat.S_ISDIR(st.st_mode)
+
+
+def check_output_path(path, *, figure: bool = False) -> Path:
+    """The output path, or a TaskError when it cannot be written: a folder, a missing or
+    unwritable parent folder (none is created), an unwritable file, an unknown figure format."""
+    text = str(path)
+    if "\x00" in text:
+        raise TaskError("the path contains a NUL byte", source=text.replace("\x00", "\\0"))
+    if is_stream(text):
+        return Path(text)
+    path = Path(text)
     if path.is_dir():
-        raise TaskError("is a folder, not a file name", source=str(path))
-    for parent in path.parents:
-        if parent.exists():
-            if not parent.is_dir():
-                raise TaskError(f"cannot create it: {parent} is a file", source=str(path))
-            if not os.access(parent, os.W_OK):
-                raise TaskError(f"cannot write into {parent}", source=str(path))
-            break
+        raise TaskError("is a folder, not a file name", source=text)
+    target = Path(os.path.realpath(path))  # write through a link, into its target's folder
+    parent = target.parent
+    if not parent.exists():
+        raise TaskError(f"the folder {parent} does not exist (it is not created)", source=text)
+    if not parent.is_dir():
+        raise TaskError(f"cannot create it: {parent} is a file", source=text)
+    if not os.access(parent, os.W_OK):
+        raise TaskError(f"cannot write into {parent}", source=text)
+    if target.exists() and not os.access(target, os.W_OK):
+        raise TaskError("the file exists and is not writable", source=text)
+    if figure:
+        fmt = path.suffix.lstrip(".").lower() or "png"
+        formats = _figure_formats()
+        if fmt not in formats:
+            raise TaskError(f"unsupported figure format '{fmt}' (use one of:"
+                            f" {', '.join(formats)})", source=text)
     return path
+
+
+def check_outputs(outputs, inputs=()) -> None:
+    """Before any work: every output writable (see :func:`check_output_path`), no two outputs
+    the same file, and no output one of the inputs (after resolving links).
+
+    ``outputs``: (option, path, is_figure) triples (path None: not asked for); ``inputs``:
+    (what, path) pairs.
+    """
+    seen = {}
+    for what, path in inputs:
+        if path is not None and not is_stream(path):
+            seen[os.path.realpath(path)] = what
+    for option, path, figure in outputs:
+        if path is None or is_stream(path):
+            continue
+        check_output_path(path, figure=figure)
+        real = os.path.realpath(path)
+        if real in seen:
+            raise TaskError(f"{option} would overwrite {seen[real]}", source=str(path))
+        seen[real] = f"the {option} output"
 
 
 @contextlib.contextmanager
 def atomic_path(path):
-    """Yield a temporary path beside ``path``; it replaces ``path`` on success (at the end of
-    the enclosing :func:`transaction`, if any)."""
-    path = check_output_path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """Yield a temporary path beside ``path``'s target (links are written through); it
+    replaces the target on success (at the end of the enclosing :func:`transaction`, if any),
+    keeping the mode of the file it replaces."""
+    path = Path(os.path.realpath(check_output_path(path)))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
-    os.chmod(tmp, 0o666 & ~_umask())
+    try:
+        mode = stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        mode = 0o666 & ~_umask()
+    os.chmod(tmp, mode)
     try:
         yield Path(tmp)
     except BaseException:
@@ -80,9 +141,14 @@ def transaction():
 
 
 def write_text(path, text: str) -> None:
-    """Write ``text`` atomically; ``-`` means stdout."""
+    """Write ``text`` atomically; ``-`` means stdout, and a stream target (``/dev/stdout``, a
+    pipe) is written to directly."""
     if str(path) == "-":
         sys.stdout.write(text)
+        return
+    if is_stream(path):
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text)
         return
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")

@@ -78,7 +78,9 @@ def summary(r: TrajectoryResult, task) -> str:
 
 
 def run(args) -> int:
-    task = read_task(args, ["trajectory"])
+    task = read_task(args, ["trajectory"], plots=[f"{args.plot}_{n}.png" for n in
+                                                  ("arm", "motors", "moments")]
+                     if args.plot else [])
     s = task.spec
     limit = None if s.max_motor_step_deg is None else math.radians(s.max_motor_step_deg)
     r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
