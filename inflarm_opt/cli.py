@@ -17,6 +17,7 @@ import warnings
 import numpy as np
 
 from . import __version__
+from .core import signals
 from .core.cli import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL
 from .core.errors import SolverFailure, TaskError
 
@@ -52,9 +53,14 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        with np.errstate(all="ignore"), warnings.catch_warnings():
+        with signals.honoured(), np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            return args.func(args)
+            code = args.func(args)
+            signals.check()  # a signal a solver swallowed still stops the run
+            return code
+    except signals.Interrupted as e:
+        print(f"inflarm: interrupted ({e}): nothing written", file=sys.stderr)
+        return e.exit_code
     except TaskError as e:
         print(f"inflarm: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import io
+from . import io, signals
 from .tasks import load_robot_file, load_task
 
 EXIT_OK = 0
@@ -43,6 +43,7 @@ def write_outputs(args, result, ok: bool, writers) -> None:
     Files are written only when ``ok``, so a failed run leaves existing files untouched; JSON
     to stdout (``--json -``) is printed either way.
     """
+    signals.check()  # a signal during the solve (swallowed by a solver) writes nothing
     if getattr(args, "json", None) == "-":
         io.write_json("-", result)
     if not ok:

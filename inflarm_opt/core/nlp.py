@@ -18,6 +18,7 @@ from ..model import kinematics as kin
 from ..model import statics
 from ..model.params import Layout, params_from_vector
 from ..model.robot import Structure
+from . import signals
 
 #: IPOPT settings used by every NLP. The tight tolerances let answers pass the 1e-9 checks
 #: of :mod:`inflarm_opt.core.verify` without a separate polishing step.
@@ -117,6 +118,7 @@ class BuiltNLP:
         par = self.p.pack(robot=robot.vector, **params)
         x0 = np.clip(np.asarray(x0, float).ravel(), lbx, ubx)
         sol = self.solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        signals.check()
         return (np.asarray(sol["x"]).ravel(), self.solver.stats(), np.asarray(sol["g"]).ravel(),
                 float(sol["f"]))
 
@@ -153,6 +155,7 @@ def evaluate_batch(fn: ca.Function, *args, chunk: int = 1024):
     outs, start = [], 0
     for size in chunk_sizes(n, chunk):
         res = mapped(fn, size)(*[a[:, start:start + size] for a in args])
+        signals.check()
         res = res if isinstance(res, (list, tuple)) else [res]
         outs.append([np.asarray(r) for r in res])
         start += size

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..core import signals
 from ..core.nlp import IPOPT_OPTIONS, chunk_sizes, evaluate_batch, mapped, symbolic_arm, with_robot  # noqa: F401
 from ..model import statics
 from ..model.params import Layout, params_from_vector
@@ -190,6 +191,7 @@ class SharedLoadNLP:
         # a bound that keeps IPOPT's path away from folded arms on hard data
         ub = np.concatenate([np.full(3, np.inf), np.full(zeros.size, SPRING_LIMIT_RAD)])
         sol = self.solver(x0=np.clip(x0, -ub, ub), p=par, lbx=-ub, ubx=ub, lbg=zeros, ubg=zeros)
+        signals.check()
         return np.asarray(sol["x"]).ravel(), self.solver.stats(), float(sol["f"])
 
 

@@ -14,6 +14,7 @@ import functools
 import casadi as ca
 import numpy as np
 
+from ..core import signals
 from ..core.nlp import with_robot
 from ..model import statics
 from ..model.params import params_from_vector
@@ -52,6 +53,7 @@ def equilibrium(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None):
     guess = np.zeros(st.n_springs) if spring_guess_rad is None else \
         np.asarray(spring_guess_rad, float)
     qk = np.asarray(rf(guess, layout(st).pack(motor=qm, load=f, robot=robot.vector))).ravel()
+    signals.check()
     q = st.assemble(qm, qk)
     res = statics.equilibrium_residual(robot, q, f)
     return qk, q, bool(np.all(np.isfinite(res)) and np.max(np.abs(res)) <= 1e-9)

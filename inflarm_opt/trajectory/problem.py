@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..core import signals
 from ..core.errors import TaskError
 from ..core.nlp import IPOPT_OPTIONS, symbolic_arm, tile_robot, with_robot
 from ..model import statics
@@ -124,6 +125,7 @@ class TrajectoryNLP:
             safety_factor=safety_factor, smoothness=smoothness, robot=robot.vector)
         x0 = np.clip(np.asarray(x0, float).ravel(), lbx, ubx)
         sol = self.solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        signals.check()
         return np.asarray(sol["x"]).ravel(), self.solver.stats(), np.asarray(sol["g"]).ravel()
 
 

@@ -1,0 +1,53 @@
+"""SIGINT and SIGTERM stop a run at any point, with exit 130 / 143 and nothing written.
+
+CasADi catches a KeyboardInterrupt raised while IPOPT or a rootfinder runs (it ends that solve
+and the run would go on with a different answer), so the handler also records the signal, and
+every solver call checks it on return (:func:`check`): the run stops there instead.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+
+_RECEIVED: list[int] = []
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was stopped by a signal; ``exit_code`` is 128 + its number."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signum
+
+
+def _handler(signum, frame):
+    _RECEIVED.append(signum)
+    raise Interrupted(signum)
+
+
+def check() -> None:
+    """Raise :class:`Interrupted` when a signal arrived (also one a solver swallowed)."""
+    if _RECEIVED:
+        raise Interrupted(_RECEIVED[0])
+
+
+@contextlib.contextmanager
+def honoured():
+    """SIGINT and SIGTERM raise :class:`Interrupted` inside the block (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _RECEIVED.clear()
+    old = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        _RECEIVED.clear()

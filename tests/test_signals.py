@@ -1,0 +1,97 @@
+"""SIGINT and SIGTERM stop a run at any point: exit 130 / 143, nothing written, old outputs kept,
+no temporary files (issue 12)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from inflarm_opt.cli import main
+from inflarm_opt.core import nlp, signals
+
+from .reference import PROBLEMS
+
+pytestmark = pytest.mark.tier3
+
+
+def _leftovers(folder):
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_a_solve_stops_the_run(tmp_path, capsys, monkeypatch, signum, code):
+    out = tmp_path / "r.json"
+    out.write_text("old\n")
+    solve = nlp.BuiltNLP.solve
+
+    def interrupted(self, *a, **k):
+        os.kill(os.getpid(), signum)  # arrives in the middle of the solver layer
+        return solve(self, *a, **k)
+
+    monkeypatch.setattr(nlp.BuiltNLP, "solve", interrupted)
+    assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--json", str(out)]) == code
+    assert "interrupted" in capsys.readouterr().err
+    assert out.read_text() == "old\n" and not _leftovers(tmp_path)
+
+
+def test_a_signal_a_solver_swallows_still_stops_the_run(tmp_path, capsys, monkeypatch):
+    """CasADi catches the KeyboardInterrupt inside IPOPT and returns; the recorded signal is
+    honoured on return, so the run does not go on with another answer."""
+    out = tmp_path / "r.json"
+    out.write_text("old\n")
+    solve = nlp.BuiltNLP.solve
+
+    def swallowed(self, *a, **k):
+        signals._RECEIVED.append(signal.SIGINT)  # what the handler records before raising
+        return solve(self, *a, **k)
+
+    monkeypatch.setattr(nlp.BuiltNLP, "solve", swallowed)
+    assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--json", str(out)]) == 130
+    assert out.read_text() == "old\n" and not _leftovers(tmp_path)
+
+
+def test_sigterm_while_writing_leaves_old_outputs_and_no_temporary_files(tmp_path, capsys,
+                                                                        monkeypatch):
+    from inflarm_opt.core import io
+
+    js, csv = tmp_path / "t.json", tmp_path / "t.csv"
+    js.write_text("old json\n")
+    csv.write_text("old csv\n")
+    write_csv = io.write_csv
+
+    def killed(*a, **k):  # the JSON's temporary file exists already
+        assert _leftovers(tmp_path)
+        os.kill(os.getpid(), signal.SIGTERM)
+        return write_csv(*a, **k)
+
+    monkeypatch.setattr(io, "write_csv", killed)
+    task = tmp_path / "p.yaml"
+    task.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
+                    "  end_m: [0.8, -0.2, 0.4]\n  samples: 4\n  load_N: [0, 10, -15]\n")
+    code = main(["trajectory", str(task), "--json", str(js), "--csv", str(csv)])
+    assert code == 143
+    assert js.read_text() == "old json\n" and csv.read_text() == "old csv\n"
+    assert not _leftovers(tmp_path)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_real_signal_to_a_long_run(tmp_path, signum, code):
+    task = tmp_path / "long.yaml"
+    task.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
+                    "  end_m: [0.5, 0.6, 0.7]\n  samples: 5000\n  load_N: [0, 10, -15]\n")
+    out = tmp_path / "out.json"
+    out.write_text("old\n")
+    p = subprocess.Popen([sys.executable, "-m", "inflarm_opt", "trajectory", str(task),
+                          "--json", str(out)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    p.send_signal(signum)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == code, err
+    assert out.read_text() == "old\n" and not _leftovers(tmp_path)
