@@ -1107,3 +1107,40 @@ def test_writing_through_a_link_keeps_the_link_and_the_mode(tmp_path, capsys):
     assert link.is_symlink() and '"status": "solved"' in target.read_text()
     assert stat.S_IMODE(os.stat(target).st_mode) == 0o640
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_a_full_disk_is_named_with_the_path_and_leaves_nothing(tmp_path, capsys, monkeypatch):
+    import errno
+
+    task = _pose_task(tmp_path)
+    out = tmp_path / "r.json"
+    out.write_text("old\n")
+
+    def full(self, *a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_text", full)
+    code, _, err = _run(capsys, ["solve", str(task), "--json", str(out)])
+    monkeypatch.undo()
+    assert code == 2 and "No space left on device" in err and str(out) in err
+    assert out.read_text() == "old\n"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("radius_m", "1e-300", "must be between"), ("link_length_m", "1e-300", "hinge offset"),
+    ("link_length_m", "1000", "must be between"),
+    ("spring_stiffness_Nm_per_rad", "1e-300", "must be between"),
+    ("wall_thickness_m", "5", "must be between")])
+def test_implausible_robot_numbers_are_refused_with_their_bounds(tmp_path, capsys, key, value,
+                                                                 needle):
+    task = tmp_path / "t.yaml"
+    task.write_text(f"robot:\n  {key}: {value}\n" + POSE_TASK)
+    _refused(capsys, ["solve", str(task)], f"robot.{key}", needle)
+
+
+def test_a_bad_motor_limit_row_is_named_by_its_index(tmp_path, capsys):
+    task = tmp_path / "t.yaml"
+    task.write_text("robot:\n  motor_limits_deg: [[0, 1, 2], [0, 90], [0, 90]]\n" + POSE_TASK)
+    err = _refused(capsys, ["solve", str(task)], "robot.motor_limits_deg[0]")
+    assert ".pair" not in err

@@ -122,7 +122,12 @@ def atomic_path(path):
     if _PENDING:
         _PENDING[-1].append((Path(tmp), path))
     else:
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except OSError as e:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
 
 @contextlib.contextmanager
@@ -136,8 +141,15 @@ def transaction():
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
         raise
-    for tmp, path in _PENDING.pop():
-        os.replace(tmp, path)
+    pending = _PENDING.pop()
+    try:
+        for tmp, path in pending:
+            os.replace(tmp, path)
+    except OSError as e:
+        for tmp, _ in pending:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
 
 def write_text(path, text: str) -> None:
@@ -151,7 +163,10 @@ def write_text(path, text: str) -> None:
             f.write(text)
         return
     with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        try:
+            tmp.write_text(text, encoding="utf-8")
+        except OSError as e:  # a full disk, a quota: the environment, named with the path
+            raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
 
 def to_json(obj) -> str:
@@ -181,4 +196,7 @@ def save_figure(fig, path) -> None:
         raise TaskError(f"unsupported figure format '{fmt}' (use one of:"
                         f" {', '.join(sorted(supported))})", source=str(path))
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt, dpi=120, bbox_inches="tight")
+        try:
+            fig.savefig(tmp, format=fmt, dpi=120, bbox_inches="tight")
+        except OSError as e:
+            raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None

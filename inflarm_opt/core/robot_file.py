@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 from ..model.robot import WRINKLING_COEFFICIENTS, Link, Robot
-from .errors import TaskError
+from .errors import TaskError, _short
 from .fields import Section, load_yaml
 
 LINK_KEYS = {
@@ -43,7 +43,12 @@ def _link(sec: Section, names: dict, base: Link) -> Link:
         key = names["hinge_offset_m"] if sec.has(names["hinge_offset_m"]) else names["length_m"]
         raise sec.error(key, f"hinge offset {kw['hinge_offset_m']} m must be inside the link"
                              f" (less than its length {kw['length_m']} m)")
-    return Link(**kw)
+    try:
+        return Link(**kw)
+    except TaskError as e:  # name the file and the key the value came from
+        key = names["spring_stiffness_Nm_per_rad"] if e.key == "stiffness_Nm_per_rad" else \
+            names.get(e.key, e.key)
+        raise sec.error(key, e.reason) from None
 
 
 def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
@@ -80,8 +85,14 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
             raise sec.error("motor_limits_deg", "must be three [low, high] pairs in degrees")
         limits = []
         for i, row in enumerate(rows):
-            sub = Section({"pair": row}, source, sec.key("motor_limits_deg", i), {"pair"})
-            lo, hi = sub.vector("pair", 2)
+            ok = isinstance(row, list) and len(row) == 2 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                and abs(v) <= 3600 for v in row)
+            if not ok:
+                raise sec.error("motor_limits_deg", "must be a [low, high] pair of finite"
+                                f" numbers in degrees (at most 3600 in magnitude), got"
+                                f" {_short(row)}", i)
+            lo, hi = (float(v) for v in row)
             if not lo < hi:
                 raise sec.error("motor_limits_deg", f"low must be below high, got {row}", i)
             limits.append((math.radians(lo), math.radians(hi)))

@@ -27,6 +27,17 @@ PROTOTYPE_STIFFNESS_NM_PER_RAD = 172.71
 PROTOTYPE_TESTED_PRESSURES_KPA = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
 
 
+#: Physically plausible bounds of a link's numbers (an inflatable arm of any size one might
+#: build, far beyond the article's): anything outside is refused before it reaches a solver.
+LINK_BOUNDS = {
+    "length_m": (1e-3, 100.0),
+    "hinge_offset_m": (1e-5, 100.0),
+    "radius_m": (1e-3, 10.0),
+    "wall_thickness_m": (1e-6, 0.1),
+}
+STIFFNESS_BOUNDS_NM_PER_RAD = (1e-3, 1e7)
+PRESSURE_BOUNDS_KPA = (0.0, 1e7)
+
 #: Largest virtual-hinge angle the solvers consider and the checks accept: a link folded
 #: beyond 90 degrees is no longer an inflated beam, and with very soft springs such folds are
 #: spurious equilibria.
@@ -198,6 +209,9 @@ class Link:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                     math.isfinite(v) and v > 0):
                 raise TaskError(f"must be a positive finite number, got {v!r}", key=name)
+            lo, hi = LINK_BOUNDS[name]
+            if not lo <= v <= hi:
+                raise TaskError(f"must be between {lo:g} and {hi:g} m, got {v:g}", key=name)
             object.__setattr__(self, name, float(v))
         if not self.hinge_offset_m < self.length_m:
             raise TaskError("must be inside the link (less than length_m)", key="hinge_offset_m")
@@ -205,6 +219,10 @@ class Link:
         k = as_floats((k, k) if isinstance(k, (int, float)) else k, "stiffness_Nm_per_rad")
         if k.shape != (2,) or not all(x > 0 for x in k):
             raise TaskError("must be two positive finite numbers", key="stiffness_Nm_per_rad")
+        lo, hi = STIFFNESS_BOUNDS_NM_PER_RAD
+        if not all(lo <= x <= hi for x in k):
+            raise TaskError(f"must be between {lo:g} and {hi:g} Nm/rad, got {k.tolist()}",
+                            key="stiffness_Nm_per_rad")
         object.__setattr__(self, "stiffness_Nm_per_rad", tuple(float(x) for x in k))
 
     @property
@@ -264,6 +282,9 @@ class Robot:
         lo, hi = (float(x) for x in pr)
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
             raise TaskError("must be [low, high] with 0 <= low < high", key="pressure_range_kPa")
+        if hi > PRESSURE_BOUNDS_KPA[1]:
+            raise TaskError(f"must stay below {PRESSURE_BOUNDS_KPA[1]:g} kPa, got {hi:g}",
+                            key="pressure_range_kPa")
         object.__setattr__(self, "pressure_range_kPa", (lo, hi))
         tested = self.tested_pressures_kPa
         if tested is None:

@@ -400,7 +400,9 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
     if dist > UNREACHABLE_UNDER_LOAD_M:
         msg = (f"the loaded arm gets no closer than {dist:.4g} m to the target (it is"
                f" {np.linalg.norm(target):.4f} m from the shoulder; the unloaded arm reaches"
-               f" {robot.reach_m:.4f} m)")
+               f" {robot.reach_m:.4f} m)") if math.isfinite(dist) else (
+            f"under a load of {np.linalg.norm(load):.4g} N the arm has no equilibrium that"
+            " reaches near the target (no least-distance solve converged)")
         status = diagnose(verified=False, unreachable=True)
         return _failed(robot, target, load, sf, status, msg, tried, build_s)
     if robot.motor_limits_rad is not None:

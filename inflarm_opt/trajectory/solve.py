@@ -382,8 +382,10 @@ def _loaded_reach(robot: Robot, targets, loads, run):
                           for _, qm in kin.rigid_ik(robot, targets[i])]
         dist, _ = closest_distance_m(robot, targets[i], loads[i], seeds)
         if dist > UNREACHABLE_UNDER_LOAD_M:
+            near = f"gets no closer than {dist:.4g} m" if math.isfinite(dist) else \
+                "has no equilibrium near it (no least-distance solve converged)"
             return (f"sample {i} (target {np.array2string(targets[i], precision=4)} m) is out"
-                    f" of reach under its load: the loaded arm gets no closer than {dist:.4g} m")
+                    f" of reach under its load: the loaded arm {near}")
     return None
 
 
