@@ -261,3 +261,18 @@ def test_shared_load_task_through_the_cli(tmp_path, robot):
     d = json.loads(out.read_text())
     np.testing.assert_allclose(d["load_N"], f, atol=1e-6)
     assert len(d["readings"]) == 3
+
+
+def test_a_huge_log_lists_the_first_readings_in_its_json(monkeypatch):
+    from inflarm_opt.estimation.result import EstimateLogResult
+
+    task = load_task(PAPER_ESTIMATE_LOG_FILE)
+    s = task.spec
+    log = E.estimate_log(task.robot, s.times_s[:50], s.motor_angles_rad[:50],
+                         s.motor_torques_Nm[:50], s.pressure_kPa, progress=False,
+                         ambiguity_seeds=0)
+    monkeypatch.setattr(EstimateLogResult, "MAX_JSON_READINGS", 20)
+    d = log.to_dict()
+    assert d["readings_listed"] == 20 and len(d["readings"]) == 20
+    assert d["n_readings"] == 50 and sum(d["counts"].values()) == 50
+    assert len(log.to_dict(all_readings=True)["readings"]) == 50

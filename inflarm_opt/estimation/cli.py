@@ -60,6 +60,9 @@ def register(sub):
                    help="re-check every answer with statics.py in numpy (default) or with the"
                         " same model functions compiled by CasADi")
     p.add_argument("--no-progress", action="store_true", help="no progress bar for long logs")
+    p.add_argument("--all-readings", action="store_true",
+                   help="list every reading of a log in the JSON (default: the first 10,000;"
+                        " the summary always covers all)")
     p.set_defaults(func=run)
 
 
@@ -222,5 +225,11 @@ def run(args) -> int:
         plt.close(fig)
 
     writers = ([csv] if args.csv else []) + ([plot] if args.plot else [])
-    write_outputs(args, r, r.ok, writers)
+    shown = r
+    if getattr(args, "all_readings", False) and hasattr(r, "MAX_JSON_READINGS"):
+        class _All:  # the log with every reading in its JSON
+            def to_dict(self):
+                return r.to_dict(all_readings=True)
+        shown = _All()
+    write_outputs(args, shown, r.ok, writers)
     return EXIT_OK if r.ok else EXIT_FAILED

@@ -202,10 +202,17 @@ class EstimateLogResult(Result):
             out["load_error_max_N"] = worst(err, np.max)
         return out
 
-    def to_dict(self) -> dict:
+    #: Per-reading entries in the JSON of a log, at most (the summary covers every reading;
+    #: ``to_dict(all_readings=True)`` or ``inflarm estimate --all-readings`` lists them all).
+    MAX_JSON_READINGS = 10_000
+
+    def to_dict(self, all_readings: bool = False) -> dict:
+        n = len(self.estimates)
+        shown = n if all_readings else min(n, self.MAX_JSON_READINGS)
         return R.jsonable({"status": self.status, "message": self.message, **self.summary(),
                            "max_condition_number": self.max_condition_number,
                            "verification": self.verification, "solver": self.solver,
-                           "readings": [r.to_dict() for r in self.readings]})
+                           "readings_listed": shown,
+                           "readings": [self.reading(i).to_dict() for i in range(shown)]})
 
 
