@@ -275,7 +275,7 @@ def test_unambiguous_readings_recover_the_load(random_readings):
     assert solved.sum() >= 500
     err = np.linalg.norm(e.load_N[solved] - loads[solved], axis=1)
     assert np.all(err <= ATOL_LOAD_PER_COND_N * np.maximum(1.0, e.condition_number[solved]))
-    assert all(len(c) == 1 for c in e.candidates[solved])
+    assert all(len(c) == 0 for c in e.candidates[solved])  # listed only when ambiguous
 
 
 def test_a_single_ambiguous_reading_is_not_solved(random_readings):

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import io
 import json
 import os
 import stat
@@ -178,14 +177,29 @@ def write_json(path, obj) -> None:
     write_text(path, to_json(obj))
 
 
-def write_csv(path, header, rows) -> None:
-    """Write a header line and rows atomically (numbers with full precision)."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
+def _csv_lines(f, header, rows):
+    w = csv.writer(f, lineterminator="\n")
     w.writerow(header)
     for row in rows:
         w.writerow([repr(float(v)) if isinstance(v, float) else v for v in row])
-    write_text(path, buf.getvalue())
+
+
+def write_csv(path, header, rows) -> None:
+    """Write a header line and rows atomically (numbers with full precision), streamed: the
+    rows (an iterable) go to the temporary file one by one, never all in memory."""
+    if str(path) == "-":
+        _csv_lines(sys.stdout, header, rows)
+        return
+    if is_stream(path):
+        with open(path, "w", encoding="utf-8", newline="") as f:
+            _csv_lines(f, header, rows)
+        return
+    with atomic_path(path) as tmp:
+        try:
+            with open(tmp, "w", encoding="utf-8", newline="") as f:
+                _csv_lines(f, header, rows)
+        except OSError as e:
+            raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
 
 def save_figure(fig, path) -> None:

@@ -66,20 +66,32 @@ def register(sub):
     p.set_defaults(func=run)
 
 
+#: Readings turned into CSV rows at a time (the rows are generated, never all held at once).
+CSV_CHUNK = 10_000
+
+
 def csv_rows(batch, times_s=None):
-    """One list per reading, in :data:`CSV_HEADER` order."""
-    defl = np.linalg.norm(batch.ee_position_m - batch.rigid_ee_position_m, axis=1)
+    """One list per reading, in :data:`CSV_HEADER` order (generated chunk by chunk)."""
+    for start in range(0, len(batch), CSV_CHUNK):
+        yield from _csv_chunk(batch, times_s, start, min(start + CSV_CHUNK, len(batch)))
+
+
+def _csv_chunk(batch, times_s, a, b):
+    sl = slice(a, b)
+    defl = np.linalg.norm(batch.ee_position_m[sl] - batch.rigid_ee_position_m[sl], axis=1)
     num = np.column_stack([
-        batch.load_N, batch.load_std_N, batch.spring_angles_rad, batch.spring_torques_Nm,
-        batch.ee_position_m, batch.rigid_ee_position_m, defl, batch.link_moments_Nm,
-        batch.wrinkling_margin_Nm, batch.min_pressure_kPa, batch.observable.astype(float),
-        batch.condition_number, batch.within_validity.astype(float), batch.torque_residual_Nm,
-        batch.equilibrium_residual_Nm]).tolist()
-    for i, row in enumerate(num):
+        batch.load_N[sl], batch.load_std_N[sl], batch.spring_angles_rad[sl],
+        batch.spring_torques_Nm[sl], batch.ee_position_m[sl], batch.rigid_ee_position_m[sl],
+        defl, batch.link_moments_Nm[sl], batch.wrinkling_margin_Nm[sl],
+        batch.min_pressure_kPa[sl], batch.observable[sl].astype(float),
+        batch.condition_number[sl], batch.within_validity[sl].astype(float),
+        batch.torque_residual_Nm[sl], batch.equilibrium_residual_Nm[sl]]).tolist()
+    for i, row in enumerate(num, start=a):
         t = "" if times_s is None else float(times_s[i])
         cands = () if batch.candidates is None else batch.candidates[i]
+        n_roots = len(cands) if cands else int(batch.status[i] == "solved")
         yield [t, str(batch.status[i]), *row[:-5], int(row[-5]), row[-4], int(row[-3]),
-               *row[-2:], float(batch.stiffness_margin_Nm_per_rad[i]), len(cands),
+               *row[-2:], float(batch.stiffness_margin_Nm_per_rad[i]), n_roots,
                _candidates_cell(cands)]
 
 

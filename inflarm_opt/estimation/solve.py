@@ -293,7 +293,8 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify):
     Newton from ``seeds`` quasi-random spring-angle starts per answered reading (a Halton set
     over +-0.8 x 90 deg, the load from the torques at those angles), batched; the roots that
     pass the checks and stay within M_w(p), deduplicated, are the candidates (the first is the
-    reported answer). Returns an object array of candidate lists, one per reading.
+    reported answer). Returns an object array of candidate lists, one per reading: empty
+    unless the reading is ambiguous (two or more candidates).
     """
     st = robot.structure
     n = qm.shape[0]
@@ -305,8 +306,6 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify):
         return cands
     mw = statics.wrinkling_moments(robot, p).T
     primary_ok = np.all(ev["moments"] <= mw, axis=1)
-    for i in idx[primary_ok[idx]]:
-        cands[i].append(_candidate(X[:, i], ev["ee"][i], ev["moments"][i]))
     if not seeds:
         return cands
     H = (halton(seeds, st.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
@@ -319,11 +318,19 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify):
                                problem.parameters(robot, qm[rep], tau[rep]))
     evs = _evaluate(problem, robot, qm[rep], tau[rep], Xs, verify, ATOL_TORQUE_NM)
     ok = evs["conv"] & np.all(evs["moments"] <= mw[rep], axis=1)
-    for j in np.flatnonzero(ok):
+    # a root counts when it differs from the reading's own answer (when that is within M_w)
+    # and from the roots kept so far; the answer itself is listed only once there is another
+    other = ok & ~(primary_ok[rep] & (np.max(np.abs(Xs - X[:, rep]), axis=0) <= SAME_ROOT))
+    for j in np.flatnonzero(other):
         i, x = rep[j], Xs[:, j]
-        if all(np.max(np.abs(x - c_x)) > SAME_ROOT for c_x in
-               (np.concatenate([c["load_N"], c["spring_angles_rad"]]) for c in cands[i])):
+        if all(np.max(np.abs(x - np.concatenate([c["load_N"], c["spring_angles_rad"]])))
+               > SAME_ROOT for c in cands[i]):
+            if not cands[i] and primary_ok[i]:
+                cands[i].append(_candidate(X[:, i], ev["ee"][i], ev["moments"][i]))
             cands[i].append(_candidate(x, evs["ee"][j], evs["moments"][j]))
+    for i in idx:  # one root within M_w alone is no ambiguity: nothing to list
+        if len(cands[i]) < 2:
+            cands[i] = []
     if n > 1:
         _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify)
     return cands
