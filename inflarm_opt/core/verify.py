@@ -159,8 +159,9 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
             limits_ok &= (a - ATOL_BOUND <= qm[:, j]) & (qm[:, j] <= b + ATOL_BOUND)
     margin = statics.stability_margin(robot, Qc, loads)
     bent = np.max(np.abs(Qc[:, list(st.spring_joints)]), axis=-1)
-    eq, margin, bent = (np.where(finite, v, np.inf if v is not margin else np.nan)
-                        for v in (eq, margin, bent))
+    # a non-finite answer fails the residual and range checks; its stability is unknown
+    eq, bent = np.where(finite, eq, np.inf), np.where(finite, bent, np.inf)
+    margin = np.where(finite, margin, np.nan)
     return [Verification(pos[i], float(eq[i]), excess[i], bool(in_range[i] and finite[i]),
                          bool(limits_ok[i]), float(margin[i]), float(bent[i]), torque[i])
             for i in range(n)]

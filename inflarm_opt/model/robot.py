@@ -313,9 +313,10 @@ class Robot:
     def wrinkling_coefficient(self) -> float:
         return WRINKLING_COEFFICIENTS[self.wrinkling_criterion]
 
-    @property
+    @functools.cached_property
     def structure(self) -> Structure:
-        """Joint roles and hinge counts: the key of every built solver."""
+        """Joint roles and hinge counts: the key of every built solver (built once per robot,
+        as its role indices are read on every model call)."""
         return Structure(tuple(1 for _ in self.links))
 
     @functools.cached_property

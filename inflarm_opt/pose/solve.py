@@ -20,7 +20,7 @@ from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
-from ..core.verify import ATOL_BOUND, Verification, verify_pose
+from ..core.verify import ATOL_BOUND, Verification, verify_pose, verify_poses
 from ..forward.problem import equilibrium
 from ..model import kinematics as kin
 from ..model import statics
@@ -220,7 +220,7 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
             return _solved(robot, target, load, safety_factor, good, first, build_s)
     t0 = time.perf_counter()
     stable, unstable, n_starts = search(robot, target, load, int(extra_seeds))
-    found = [_candidate_attempt(robot, c, target, load, safety_factor) for c in stable]
+    found = _candidate_attempts(robot, stable, target, load, safety_factor)
     search_s = time.perf_counter() - t0
     good = [a for a in found if a.verification.ok]
     if good:
@@ -232,21 +232,25 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:
         return _solved(robot, target, load, safety_factor, _distinct(good), attempts, build_s)
-    searched = found + [_candidate_attempt(robot, c, target, load, safety_factor)
-                        for c in unstable]
+    searched = found + _candidate_attempts(robot, unstable, target, load, safety_factor)
     return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, build_s,
                      searched)
 
 
-def _candidate_attempt(robot, c, target, load, sf) -> _Attempt:
-    """A search candidate as an attempt: its minimum pressure (not clipped to the range) and
-    the verification at the pressure it would run at (the range's lower end at least)."""
+def _candidate_attempts(robot, cands, target, load, sf) -> list[_Attempt]:
+    """Search candidates as attempts: each one's minimum pressure (not clipped to the range)
+    and its verification at the pressure it would run at (the range's lower end at least),
+    all checked in one batched call."""
+    if not cands:
+        return []
     st = robot.structure
-    pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, c.q), sf)
-    p = max(pmin, robot.pressure_range_kPa[0])
-    ver = verify_pose(robot, c.q, p, target, load, sf)
+    Q = np.array([c.q for c in cands])
+    pmin = np.atleast_1d(statics.required_pressure_kPa(robot, statics.link_moments(robot, Q), sf))
+    p = np.maximum(pmin, robot.pressure_range_kPa[0])
+    vers = verify_poses(robot, Q, p, target, load, sf)
     stats = {"return_status": "newton (global search)", "iter_count": 0}
-    return _Attempt(c.label, np.append(c.q, p), stats, ver, pmin, 0.0, st)
+    return [_Attempt(c.label, np.append(c.q, pi), stats, v, float(pm), 0.0, st)
+            for c, pi, v, pm in zip(cands, p, vers, pmin)]
 
 
 def _polish(nlp, robot, best: _Attempt, target, load, sf) -> _Attempt:

@@ -156,11 +156,12 @@ def continued_guess(robot, targets, loads, sf, start_motor_rad):
     return _whole_turns(robot, pack(Q, max(pmin, lo))), -1
 
 
-def _guesses(robot, targets, loads, sf, initial_guess):
-    """Initial decision vectors: the user's, or one per distinct branch at sample 0."""
+def _guesses(robot, targets, loads, sf, initial_guess, starts):
+    """Initial decision vectors: the user's, or one per distinct branch at sample 0
+    (``starts``, from :func:`_branch_starts`)."""
     if initial_guess is None:
         return [_whole_turns(robot, path_guess(robot, targets, loads, sf, start)[0])
-                for start in _branch_starts(robot, targets, loads, sf)]
+                for start in starts]
     return [_guess(robot, targets, loads, sf, initial_guess)]
 
 
@@ -316,7 +317,9 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     if bad is not None:
         return _empty(robot, targets, loads, safety_factor, Status.UNREACHABLE, bad, timing)
     t0 = time.perf_counter()
-    x0s = _guesses(robot, targets, loads, safety_factor, initial_guess)
+    starts = _branch_starts(robot, targets, loads, safety_factor) if initial_guess is None \
+        else []
+    x0s = _guesses(robot, targets, loads, safety_factor, initial_guess, starts)
     timing["guess"] = time.perf_counter() - t0
     runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing)
             for x0 in x0s]
@@ -330,7 +333,7 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     if initial_guess is None and not (main.ok_but_pressure and main.continuous(limit)):
         # retry from per-sample answers continued along the path, from each branch at sample 0
         t0 = time.perf_counter()
-        for start in _branch_starts(robot, targets, loads, safety_factor):
+        for start in starts:  # the pose search at sample 0 already ran: reuse its branches
             if not np.all(np.isfinite(start)):
                 continue
             x0, _ = continued_guess(robot, targets, loads, safety_factor, start)
