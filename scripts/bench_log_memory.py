@@ -1,17 +1,17 @@
 """Peak memory of ``inflarm estimate`` on a long motor log, with ``--csv``.
 
 The log is the shipped 3000-reading log (problems/estimate_log.csv) repeated, 30 s later each
-time, to N rows (default 1,000,000; the issue's case is 5,000,000). The estimate runs in a
-child process (the local solve: ``ambiguity_seeds: 0``); its peak resident set size comes from
-``getrusage(RUSAGE_CHILDREN)``.
+time, to N rows (default 1,000,000; the issue's case is 5,000,000). Each estimate runs in its
+own child process (the local solve: ``ambiguity_seeds: 0``), which reports its own peak
+resident set size (``getrusage(RUSAGE_SELF)``, scripts/_rss_child.py).
 
-    python scripts/bench_log_memory.py [--rows 5000000] [--keep DIR]
+    python scripts/bench_log_memory.py --rows 100000 1000000 5000000 [--outputs csv json plot]
+        [--plot rss.png] [--keep DIR]
 """
 
 from __future__ import annotations
 
 import argparse
-import resource
 import subprocess
 import sys
 import tempfile
@@ -39,26 +39,69 @@ def write_log(path: Path, rows: int) -> int:
     return path.stat().st_size
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rows", type=int, default=1_000_000)
-    ap.add_argument("--keep", help="folder to keep the log and the output in")
-    args = ap.parse_args(argv)
-    folder = Path(args.keep or tempfile.mkdtemp())
-    size = write_log(folder / "log.csv", args.rows)
+def run_one(folder: Path, rows: int, outputs: list[str]) -> dict:
+    """Write an N-row log, estimate it in a child process; its peak RSS and wall time."""
+    size = write_log(folder / "log.csv", rows)
     (folder / "task.yaml").write_text("task:\n  kind: estimate\n  log_csv: log.csv\n"
                                       "  pressure_kPa: 50\n  ambiguity_seeds: 0\n")
+    argv = [sys.executable, str(Path(__file__).with_name("_rss_child.py")), "-m",
+            "inflarm_opt", "estimate", str(folder / "task.yaml"), "--no-progress"]
+    for opt in outputs:
+        argv += [f"--{opt}", str(folder / f"out.{ 'png' if opt == 'plot' else opt}")]
     t0 = time.perf_counter()
-    run = subprocess.run([sys.executable, "-m", "inflarm_opt", "estimate",
-                          str(folder / "task.yaml"), "--no-progress", "--csv",
-                          str(folder / "out.csv")], capture_output=True, text=True)
+    run = subprocess.run(argv, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    print(f"log: {args.rows:,} rows, {size / 1e6:.0f} MB; exit {run.returncode}:"
-          f" {run.stdout.splitlines()[0] if run.stdout else run.stderr.strip()}")
-    print(f"peak RSS with --csv: {peak_mb:,.0f} MB ({peak_mb * 1e6 / args.rows:.0f} bytes per"
-          f" row); wall {wall:.1f} s; output {(folder / 'out.csv').stat().st_size / 1e6:.0f} MB")
-    return run.returncode
+    if run.returncode != 0:
+        raise SystemExit(f"exit {run.returncode}: {run.stderr.strip()[-500:]}")
+    peak_mb = float(run.stderr.strip().splitlines()[-1].split()[-1]) / 1024
+    out = folder / "out.csv"
+    return {"rows": rows, "log_MB": size / 1e6, "peak_MB": peak_mb, "wall_s": wall,
+            "csv_MB": out.stat().st_size / 1e6 if out.exists() else 0.0,
+            "status": run.stdout.splitlines()[0]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rows", type=int, nargs="+", default=[1_000_000],
+                    help="log lengths to run (e.g. 100000 1000000 5000000)")
+    ap.add_argument("--outputs", nargs="*", default=["csv"], choices=["csv", "json", "plot"],
+                    help="outputs of each run (default: --csv)")
+    ap.add_argument("--keep", help="folder to keep the last log and its outputs in")
+    ap.add_argument("--plot", metavar="PNG", help="peak RSS against log length")
+    args = ap.parse_args(argv)
+    folder = Path(args.keep or tempfile.mkdtemp())
+    folder.mkdir(parents=True, exist_ok=True)
+    rows = []
+    print(f"outputs: {', '.join('--' + o for o in args.outputs) or 'none'}")
+    print(f"{'rows':>10} {'log MB':>8} {'peak RSS MB':>12} {'bytes/row':>10} {'wall s':>8}"
+          f" {'CSV MB':>8}")
+    for n in args.rows:
+        r = run_one(folder, n, args.outputs)
+        rows.append(r)
+        print(f"{n:>10,} {r['log_MB']:>8.0f} {r['peak_MB']:>12,.0f}"
+              f" {r['peak_MB'] * 1e6 / n:>10.0f} {r['wall_s']:>8.1f} {r['csv_MB']:>8.0f}",
+              flush=True)
+    print(f"last run: {rows[-1]['status']}")
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
+        ax.plot([r["rows"] for r in rows], [r["peak_MB"] for r in rows], "o-",
+                label="peak RSS (" + ", ".join("--" + o for o in args.outputs) + ")")
+        ax.plot([r["rows"] for r in rows], [r["log_MB"] for r in rows], "s--", color="grey",
+                label="log file size")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("readings in the log")
+        ax.set_ylabel("MB")
+        ax.set_title("inflarm estimate on a long log: memory stays bounded", fontsize=10)
+        ax.legend(fontsize=8)
+        fig.savefig(args.plot, dpi=120)
+        print(f"wrote {args.plot}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ from inflarm_opt.characterization.fit import BenchSetup, CharacterizationError, 
 from inflarm_opt.characterization.task import load_setup
 from inflarm_opt.cli import main
 from inflarm_opt.core.errors import TaskError
+from inflarm_opt.core.fields import MAX_LIST, MAX_YAML_BYTES, bytes_read
 from inflarm_opt.core.tasks import load_robot_file, load_task
 from inflarm_opt.estimation import solve as est_solve
 from inflarm_opt.estimation.task import LOG_COLUMNS
@@ -941,10 +942,19 @@ POSE_TASK = "task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 10,
 MAX_MESSAGE_CHARS = 1200
 
 
-def _refused(capsys, argv, *needles, tmp_path=None):
-    """Exit 2, one bounded line naming what is wrong, no traceback, nothing written."""
+#: Bytes a refusal may read (counted by inflarm_opt.core.fields, not timed): a task file and
+#: a robot file at their size limit.
+MAX_READ_BYTES = 2 * (MAX_YAML_BYTES + 1)
+
+
+def _refused(capsys, argv, *needles, tmp_path=None, max_read=MAX_READ_BYTES):
+    """Exit 2, one bounded line naming what is wrong, no traceback, nothing written, at most
+    ``max_read`` bytes of input read (a bounded cost, whatever the file holds)."""
     before = _snapshot(tmp_path) if tmp_path is not None else None
+    read = bytes_read()
     code, out, err = _run(capsys, argv)
+    read = bytes_read() - read
+    assert read <= max_read, f"read {read:,} bytes to refuse it"
     assert code == 2, (code, out[-300:], err[-300:])
     assert "Traceback" not in out + err and len(err) < MAX_MESSAGE_CHARS and err.count("\n") == 1
     for n in needles:
@@ -973,7 +983,6 @@ def test_a_huge_value_is_echoed_in_at_most_80_characters(tmp_path, capsys):
 
 
 def test_task_files_have_a_size_limit(tmp_path, capsys):
-    from inflarm_opt.core.fields import MAX_YAML_BYTES
 
     path = tmp_path / "long.yaml"
     path.write_text(POSE_TASK + "#" * (MAX_YAML_BYTES + 10) + "\n")
@@ -1144,3 +1153,52 @@ def test_a_bad_motor_limit_row_is_named_by_its_index(tmp_path, capsys):
     task.write_text("robot:\n  motor_limits_deg: [[0, 1, 2], [0, 90], [0, 90]]\n" + POSE_TASK)
     err = _refused(capsys, ["solve", str(task)], "robot.motor_limits_deg[0]")
     assert ".pair" not in err
+
+
+def test_a_long_chain_of_robot_files_is_named_where_it_goes_too_far(tmp_path, capsys):
+    """2,000 robot files, each naming the next: refused at the file that names one too many
+    (not 'nested too deeply' somewhere), after reading only the files of the chain's limit."""
+    from inflarm_opt.core.robot_file import MAX_ROBOT_CHAIN
+
+    for i in range(2000):
+        (tmp_path / f"r{i}.yaml").write_text(f"robot: r{i + 1}.yaml\n")
+    (tmp_path / "r2000.yaml").write_text("robot: {link_length_m: 0.6}\n")
+    task = tmp_path / "t.yaml"
+    task.write_text("robot: r0.yaml\n" + POSE_TASK)
+    last = tmp_path / f"r{MAX_ROBOT_CHAIN - 1}.yaml"
+    err = _refused(capsys, ["solve", str(task)], str(last), f"more than {MAX_ROBOT_CHAIN}",
+                   tmp_path=tmp_path, max_read=2 * MAX_ROBOT_CHAIN * 40)
+    assert f"r{MAX_ROBOT_CHAIN}.yaml" in err
+    (tmp_path / f"r{MAX_ROBOT_CHAIN - 1}.yaml").write_text("robot: {link_length_m: 0.6}\n")
+    assert load_task(task).robot.links[0].length_m == 0.6  # the longest chain allowed
+
+
+@pytest.mark.parametrize("n", [MAX_LIST + 1, 100_000])
+def test_a_list_longer_than_the_limit_is_refused_by_its_length(tmp_path, capsys, n):
+    """Counted, not converted: the message gives the length and the limit."""
+    task = tmp_path / "t.yaml"
+    task.write_text("robot:\n  tested_pressures_kPa: [" + ", ".join(["20"] * n) + "]\n"
+                    + POSE_TASK)
+    _refused(capsys, ["solve", str(task)], "robot.tested_pressures_kPa", f"{n:,} entries",
+             f"at most {MAX_LIST:,}", tmp_path=tmp_path)
+
+
+def test_an_enormous_load_is_unreachable_in_words_not_inf():
+    r = solve_pose(Robot(), [0.7, 0.4, 0.5], [0, 0, -1e12])
+    assert r.status == "unreachable" and "inf" not in r.message
+    assert "no equilibrium" in r.message and "1e+12 N" in r.message
+
+
+@pytest.mark.parametrize("load", [[0, 0, -0.5], [0, 0.1, 0], [0, 0, 0], [0, 3, -4]])
+def test_reported_pressures_never_leave_the_range(load):
+    """The NLP may land a hair below the range's floor (9.999999999999126 for [10, 60]); the
+    reported pressure is clipped into it, for a pose and a path alike."""
+    import inflarm_opt as ia
+
+    robot = Robot()
+    lo, hi = robot.pressure_range_kPa
+    r = solve_pose(robot, [0.7, 0.4, 0.5], load)
+    assert r.status == "solved" and lo <= r.pressure_kPa <= hi
+    path = np.linspace([0.9, -0.3, 0.3], [0.8, -0.2, 0.4], 6)
+    t = ia.solve_trajectory(robot, path, np.tile(load, (6, 1)))
+    assert t.status == "solved" and lo <= t.pressure_kPa <= hi

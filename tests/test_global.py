@@ -288,13 +288,21 @@ def test_a_single_ambiguous_reading_is_not_solved(random_readings):
 
 
 def test_ambiguous_log_rows_carry_their_candidates_in_the_csv(random_readings, tmp_path):
-    from inflarm_opt.estimation.cli import CSV_HEADER, csv_rows
+    import csv
+    import json
+
+    from inflarm_opt.estimation.cli import CSV_HEADER, csv_lines
 
     robot, qm, tau, loads, log = random_readings
-    rows = list(csv_rows(log.estimates, log.times_s))
+    rows = list(csv.reader(csv_lines(log.estimates, log.times_s)))
+    assert all(len(r) == len(CSV_HEADER) for r in rows)
     col = CSV_HEADER.index("n_candidates")
     amb = np.flatnonzero(log.estimates.status == ia.Status.AMBIGUOUS)
-    assert all(rows[i][col] >= 2 and rows[i][col + 1].startswith("[{") for i in amb)
+    assert amb.size
+    for i in amb:
+        cands = json.loads(rows[i][col + 1])
+        assert int(rows[i][col]) == len(cands) >= 2
+        np.testing.assert_allclose(cands[0]["load_N"], log.estimates.load_N[i], atol=1e-8)
 
 
 # --- no solvable task called impossible ----------------------------------------------------------

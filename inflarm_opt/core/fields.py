@@ -6,8 +6,10 @@ import math
 import os
 import re
 import stat
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from .errors import TaskError, _short
@@ -39,12 +41,20 @@ _KINDS_OF_FILE = ((stat.S_ISDIR, "a folder"), (stat.S_ISCHR, "a character device
                   (stat.S_ISSOCK, "a socket"))
 
 
-def read_text_file(path, kind: str, max_bytes: int) -> str:
-    """The UTF-8 text of a regular file of at most ``max_bytes``; TaskError otherwise.
+#: Bytes read from input files since the process started (a fault test counts them: a refused
+#: file must cost at most its limit, never the whole device).
+_BYTES_READ = [0]
 
-    Devices, FIFOs and sockets are refused before they are opened (they could block or never
-    end); the size is checked before the file is read.
-    """
+
+def bytes_read() -> int:
+    """Bytes read from task, robot and CSV files so far in this process."""
+    return _BYTES_READ[0]
+
+
+def _check_regular(path, kind: str, max_bytes: int) -> str:
+    """``path`` as a string when it is a regular file of at most ``max_bytes``; TaskError
+    otherwise. Devices, FIFOs and sockets are refused before they are opened (they could
+    block or never end)."""
     source = str(path)
     if "\x00" in source:
         raise TaskError("the path contains a NUL byte", source=source.replace("\x00", "\\0"))
@@ -61,15 +71,30 @@ def read_text_file(path, kind: str, max_bytes: int) -> str:
     if st.st_size > max_bytes:
         raise TaskError(f"is {st.st_size:,} bytes; a {kind} file may have at most"
                         f" {max_bytes:,} bytes", source=source)
+    return source
+
+
+def _too_big(source, kind, max_bytes) -> TaskError:
+    return TaskError(f"has more than {max_bytes:,} bytes (the limit for a {kind} file)",
+                     source=source)
+
+
+def read_text_file(path, kind: str, max_bytes: int) -> str:
+    """The UTF-8 text of a regular file of at most ``max_bytes``; TaskError otherwise.
+
+    The size is checked before the file is read, and at most ``max_bytes + 1`` bytes are read
+    (a file that grows while it is read is refused too).
+    """
+    source = _check_regular(path, kind, max_bytes)
     try:
         with open(source, "rb") as f:
             data = f.read(max_bytes + 1)
     except OSError as e:
         raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
                         source=source) from None
+    _BYTES_READ[0] += len(data)
     if len(data) > max_bytes:
-        raise TaskError(f"has more than {max_bytes:,} bytes (the limit for a {kind} file)",
-                        source=source)
+        raise _too_big(source, kind, max_bytes)
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError:
@@ -224,7 +249,10 @@ class Section:
             n = f"{length} numbers" if length else "a list of numbers"
             raise self.error(key, f"must be a list of {n}, got {type(v).__name__}")
         if length is not None and len(v) != length:
-            raise self.error(key, f"must have {length} entries, got {len(v)}")
+            raise self.error(key, f"must have {length} entries, got {len(v):,}")
+        if len(v) > MAX_LIST:
+            raise self.error(key, f"has {len(v):,} entries; a list may have at most"
+                                  f" {MAX_LIST:,}")
         if len(v) < min_length:
             raise self.error(key, f"must have at least {min_length} entries, got {len(v)}")
         return tuple(self._check_number(x, key, i, positive, minimum, None, False)
@@ -236,6 +264,9 @@ class Section:
         if not isinstance(rows, list) or len(rows) < min_rows:
             raise self.error(key, f"must be a list of at least {min_rows} rows of {width}"
                                   " numbers")
+        if len(rows) > MAX_LIST:
+            raise self.error(key, f"has {len(rows):,} rows; a list may have at most"
+                                  f" {MAX_LIST:,}")
         out = []
         for i, row in enumerate(rows):
             if not isinstance(row, list) or len(row) != width:
@@ -264,6 +295,9 @@ class Section:
         if not isinstance(v, list) or (length is not None and len(v) != length):
             n = f"{length} " if length else ""
             raise self.error(key, f"must be a list of {n}mappings")
+        if len(v) > MAX_LIST:
+            raise self.error(key, f"has {len(v):,} entries; a list may have at most"
+                                  f" {MAX_LIST:,}")
         return [Section(item, self.source, self.key(key, i), allowed, required)
                 for i, item in enumerate(v)]
 
@@ -296,43 +330,127 @@ def _csv_number(text: str, source: str, line: int, column: str) -> float:
     return v
 
 
-def read_csv(path, headers) -> tuple[tuple[str, ...], list[int], list[list[float]]]:
-    """A numeric CSV under one of the accepted ``headers`` (tuples of column names).
+#: Data rows per chunk of :func:`iter_csv`.
+CSV_CHUNK_ROWS = 65_536
+_CELL = (rb"[ \t]*[-+]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+         rb"|nan|NaN|NAN|inf|Inf|INF|infinity|Infinity)[ \t]*")
 
-    Lines that are blank or start with '#' (after spaces) are skipped; a UTF-8 byte-order mark
-    is allowed. Returns (header, line numbers, rows).
+
+@dataclass(frozen=True)
+class CsvChunk:
+    """Consecutive data rows of a numeric CSV: ``values`` (rows, columns) and the 1-based
+    line number of each row (as an editor counts)."""
+
+    header: tuple
+    lines: np.ndarray
+    values: np.ndarray
+
+
+def _row_error(text: bytes, header, source, n) -> TaskError:
+    """The precise message for a data line the fast pattern refused."""
+    try:
+        line = text.decode("utf-8")
+    except UnicodeDecodeError:
+        return TaskError("not UTF-8 text", source, f"line {n}")
+    cells = [c.strip(" \t") for c in line.split(",")]
+    if len(cells) != len(header):
+        return TaskError(f"row has {len(cells)} value(s), expected {len(header)}"
+                         f" ({','.join(header)})", source, f"line {n}")
+    for c, name in zip(cells, header):
+        _csv_number(c, source, n, name)
+    return TaskError("not a row of plain decimal numbers", source, f"line {n}")
+
+
+def _values(rows: list, numbers: list, header, source) -> np.ndarray:
+    flat = np.fromiter(map(float, b",".join(rows).split(b",")), float,
+                       count=len(rows) * len(header))
+    values = flat.reshape(len(rows), len(header))
+    bad = ~(np.abs(values) <= MAX_MAGNITUDE)  # also NaN
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        _csv_number(rows[i].decode().split(",")[j].strip(" \t"), source, numbers[i], header[j])
+    return values
+
+
+def iter_csv(path, headers, chunk_rows: int = CSV_CHUNK_ROWS):
+    """The data rows of a numeric CSV under one of the accepted ``headers`` (tuples of
+    column names), :class:`CsvChunk` by chunk of at most ``chunk_rows`` rows: a log of any
+    length is read in bounded memory.
+
+    Lines end at \\n (and \\r\\n) only: \\v, \\f or U+2028 inside a line are its content, so
+    line numbers stay the ones an editor shows. Lines that are blank or start with '#' (after
+    spaces) are skipped; a UTF-8 byte-order mark is allowed. Cells are plain ASCII decimal or
+    scientific numbers, finite and at most :data:`MAX_MAGNITUDE` in magnitude.
 
     Raises
     ------
     TaskError
-        Naming the file and the line (1-based, as an editor counts) of the first problem:
-        unreadable file, bad header, short or long rows, non-numeric or non-finite cells.
+        Naming the file and the line of the first problem (the chunks before it have been
+        yielded): unreadable file, bad header, short or long rows, non-numeric or non-finite
+        cells, no header, no data rows.
     """
-    source = str(path)
-    # lines end at \n (and \r\n) only: \v, \f or U+2028 inside a line are its content,
-    # so line numbers stay the ones an editor shows
-    lines = [ln[:-1] if ln.endswith("\r") else ln
-             for ln in read_text_file(path, "CSV", MAX_CSV_BYTES).split("\n")]
-    header, numbers, rows = None, [], []
-    for n, raw in enumerate(lines, start=1):
-        text = raw.strip(" \t")
-        if not text or text.startswith("#"):
-            continue
-        cells = [c.strip(" \t") for c in text.split(",")]
-        if header is None:
-            if tuple(cells) not in headers:
-                raise TaskError(f"bad header {_short(text)}; expected "
+    source = _check_regular(path, "CSV", MAX_CSV_BYTES)
+    header, row_rx, rows, numbers, total, any_rows = None, None, [], [], 0, False
+    try:
+        f = open(source, "rb")  # noqa: SIM115 (closed below; a generator)
+    except OSError as e:
+        raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
+                        source=source) from None
+    with f:
+        for n, raw in enumerate(f, start=1):  # binary lines end at b"\n" only
+            total += len(raw)
+            _BYTES_READ[0] += len(raw)
+            if total > MAX_CSV_BYTES:
+                raise _too_big(source, "CSV", MAX_CSV_BYTES)
+            if n == 1 and raw.startswith(b"\xef\xbb\xbf"):
+                raw = raw[3:]
+            text = raw.rstrip(b"\n")
+            if text.endswith(b"\r"):
+                text = text[:-1]
+            text = text.strip(b" \t")
+            if not text or text.startswith(b"#"):
+                continue
+            if header is not None and row_rx.match(text):
+                rows.append(text)
+                numbers.append(n)
+                if len(rows) == chunk_rows:
+                    yield CsvChunk(header, np.array(numbers), _values(rows, numbers, header,
+                                                                      source))
+                    any_rows, rows, numbers = True, [], []
+                continue
+            if header is not None:
+                raise _row_error(text, header, source, n)
+            try:
+                cells = tuple(c.strip(" \t") for c in text.decode("utf-8").split(","))
+            except UnicodeDecodeError:
+                raise TaskError("not UTF-8 text", source, f"line {n}") from None
+            if cells not in headers:
+                raise TaskError(f"bad header {_short(text.decode())}; expected "
                                 + " or ".join(",".join(h) for h in headers), source, f"line {n}")
-            header = tuple(cells)
-            continue
-        if len(cells) != len(header):
-            raise TaskError(f"row has {len(cells)} value(s), expected {len(header)}"
-                            f" ({','.join(header)})", source, f"line {n}")
-        rows.append([_csv_number(c, source, n, name) for c, name in zip(cells, header)])
-        numbers.append(n)
+            header = cells
+            row_rx = re.compile(_CELL + b"(?:," + _CELL + b")" + f"{{{len(header) - 1}}}".encode()
+                                + rb"\Z")
     if header is None:
         raise TaskError("no header line: expected " + " or ".join(",".join(h) for h in headers),
                         source)
-    if not rows:
+    if rows:
+        yield CsvChunk(header, np.array(numbers), _values(rows, numbers, header, source))
+    elif not any_rows:
         raise TaskError("no data rows after the header", source)
+
+
+def read_csv(path, headers) -> tuple[tuple[str, ...], list[int], list[list[float]]]:
+    """A whole numeric CSV (see :func:`iter_csv` for the rules): (header, line numbers,
+    rows).
+
+    Raises
+    ------
+    TaskError
+        Naming the file and the line (1-based, as an editor counts) of the first problem.
+    """
+    header, numbers, rows = None, [], []
+    for chunk in iter_csv(path, headers):
+        header = chunk.header
+        numbers.extend(chunk.lines.tolist())
+        rows.extend(chunk.values.tolist())
     return header, numbers, rows

@@ -99,11 +99,9 @@ def check_outputs(outputs, inputs=()) -> None:
         seen[real] = f"the {option} output"
 
 
-@contextlib.contextmanager
-def atomic_path(path):
-    """Yield a temporary path beside ``path``'s target (links are written through); it
-    replaces the target on success (at the end of the enclosing :func:`transaction`, if any),
-    keeping the mode of the file it replaces."""
+def _temp_beside(path) -> tuple[Path, Path]:
+    """A new temporary file beside ``path``'s target (links are written through) with the
+    mode of the file it will replace: (temporary, target)."""
     path = Path(os.path.realpath(check_output_path(path)))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     os.close(fd)
@@ -112,21 +110,111 @@ def atomic_path(path):
     except FileNotFoundError:
         mode = 0o666 & ~_umask()
     os.chmod(tmp, mode)
+    return Path(tmp), path
+
+
+def _land(tmp: Path, path: Path) -> None:
+    """Rename ``tmp`` over ``path`` now, or at the end of the enclosing transaction."""
+    if _PENDING:
+        _PENDING[-1].append((tmp, path))
+        return
     try:
-        yield Path(tmp)
+        os.replace(tmp, path)
+    except OSError as e:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path``'s target (links are written through); it
+    replaces the target on success (at the end of the enclosing :func:`transaction`, if any),
+    keeping the mode of the file it replaces."""
+    tmp, path = _temp_beside(path)
+    try:
+        yield tmp
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
-    if _PENDING:
-        _PENDING[-1].append((Path(tmp), path))
-    else:
+    _land(tmp, path)
+
+
+class Spool:
+    """An output written while the job runs (a long log's rows), in bounded memory.
+
+    The text goes to a temporary file (beside the target; for ``-`` or a stream target, in
+    the system's temporary folder); :meth:`commit` puts it in place (renamed over a regular
+    file at the end of the enclosing :func:`transaction`, copied to a stream) and leaving the
+    ``with`` block without a commit (a failed run, a signal) removes it: nothing partial is
+    ever seen. ``path=None``: an anonymous scratch file, read back with :meth:`chunks`.
+    """
+
+    def __init__(self, path=None):
+        self.path, self.stream, self.target = path, path is not None and is_stream(path), None
+        if path is None or self.stream:
+            fd, tmp = tempfile.mkstemp(prefix=".inflarm-", suffix=".part")
+            os.close(fd)
+            self.tmp = Path(tmp)
+        else:
+            self.tmp, self.target = _temp_beside(path)
+        self.file = open(self.tmp, "w", encoding="utf-8", newline="")  # noqa: SIM115
+        self.done = False
+
+    def _fault(self, e: OSError) -> TaskError:
+        return TaskError(f"cannot write: {e.strerror or e}",
+                         source=str(self.path if self.path is not None else self.tmp))
+
+    def write(self, text: str) -> None:
         try:
-            os.replace(tmp, path)
+            self.file.write(text)
+        except OSError as e:  # a full disk: the environment, named with the path
+            raise self._fault(e) from None
+
+    def chunks(self, size: int = 1 << 20):
+        """The text written so far, block by block."""
+        try:
+            if not self.file.closed:
+                self.file.flush()
         except OSError as e:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
-            raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
+            raise self._fault(e) from None
+        with open(self.tmp, encoding="utf-8", newline="") as f:
+            while block := f.read(size):
+                yield block
+
+    def commit(self) -> None:
+        try:
+            self.file.close()
+        except OSError as e:
+            raise self._fault(e) from None
+        self.done = True
+        if self.target is not None:
+            _land(self.tmp, self.target)
+            return
+        try:
+            if self.path == "-":
+                for block in self.chunks():
+                    sys.stdout.write(block)
+            else:
+                with open(self.path, "w", encoding="utf-8", newline="") as out:
+                    for block in self.chunks():
+                        out.write(block)
+        finally:
+            self.discard()
+
+    def discard(self) -> None:
+        self.file.close()
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.tmp)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if not self.done or exc[0] is not None:
+            self.discard()
+        return False
 
 
 @contextlib.contextmanager
@@ -173,8 +261,33 @@ def to_json(obj) -> str:
 
 
 def write_json(path, obj) -> None:
-    """Serialize ``obj`` (results with ``to_dict``, arrays, dicts) and write it atomically."""
+    """Serialize ``obj`` (results with ``to_dict``, arrays, dicts) and write it atomically;
+    an object with ``json_chunks()`` is written piece by piece (a log's every reading)."""
+    if hasattr(obj, "json_chunks"):
+        write_text_chunks(path, obj.json_chunks())
+        return
     write_text(path, to_json(obj))
+
+
+def write_text_chunks(path, chunks) -> None:
+    """Write the strings of ``chunks`` one after the other, atomically (as :func:`write_text`),
+    never holding them all."""
+    if str(path) == "-":
+        for c in chunks:
+            sys.stdout.write(c)
+        return
+    if is_stream(path):
+        with open(path, "w", encoding="utf-8") as f:
+            for c in chunks:
+                f.write(c)
+        return
+    with atomic_path(path) as tmp:
+        try:
+            with open(tmp, "w", encoding="utf-8") as f:
+                for c in chunks:
+                    f.write(c)
+        except OSError as e:
+            raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
 
 def _csv_lines(f, header, rows):

@@ -16,6 +16,8 @@ LINK_KEYS = {
     "wall_thickness_m": "wall_thickness_m",
     "spring_stiffness_Nm_per_rad": "spring_stiffness_Nm_per_rad",
 }
+#: Longest chain of robot files naming one another (task -> robot file -> robot file...).
+MAX_ROBOT_CHAIN = 16
 ROBOT_KEYS = set(LINK_KEYS.values()) | {
     "links", "pressure_range_kPa", "tested_pressures_kPa", "motor_limits_deg",
     "wrinkling_criterion",
@@ -60,6 +62,10 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
     if data is None:
         return Robot()
     if isinstance(data, str):
+        if len(set(_seen) | {source}) > MAX_ROBOT_CHAIN:  # the files so far, this one too
+            raise TaskError(f"refers to {_short(data)}: a chain of more than {MAX_ROBOT_CHAIN}"
+                            " robot files (a file that names another, which names another...)",
+                            source, path)
         return load_robot_file(Path(source).parent / data, _seen + (source,))
     sec = Section(data, source, path, ROBOT_KEYS)
     shared = _link(sec, LINK_KEYS, Link())

@@ -6,7 +6,10 @@ Exit code 0 when the reading (one reading) or at least one reading of the log is
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import json
+import textwrap
 from dataclasses import fields
 
 import numpy as np
@@ -21,8 +24,10 @@ from ..core.cli import (
     read_task,
     write_outputs,
 )
+from ..core.results import jsonable
+from .result import EstimateLogResult, reading_result
 from .shared import estimate_shared_load
-from .solve import VERIFY_MODES, EstimateBatch, NoiseModel, estimate, estimate_log
+from .solve import VERIFY_MODES, EstimateBatch, NoiseModel, estimate, estimate_log_chunks
 
 _XYZ, _SPRINGS = ("x", "y", "z"), ("link1_out", "link1_in", "link2_out", "link2_in")
 CSV_HEADER = (
@@ -66,12 +71,18 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-#: Readings turned into CSV rows at a time (the rows are generated, never all held at once).
+#: Readings turned into CSV lines at a time (the lines are generated, never all held at once).
 CSV_CHUNK = 10_000
 
 
-def csv_rows(batch, times_s=None):
-    """One list per reading, in :data:`CSV_HEADER` order (generated chunk by chunk)."""
+def _cell(text: str) -> str:
+    """A CSV cell, quoted when it holds a comma or a quote (as the csv module does)."""
+    return '"' + text.replace('"', '""') + '"' if ("," in text or '"' in text) else text
+
+
+def csv_lines(batch, times_s=None):
+    """One CSV line per reading (with its newline), in :data:`CSV_HEADER` order; floats with
+    full precision (``repr``), generated chunk by chunk."""
     for start in range(0, len(batch), CSV_CHUNK):
         yield from _csv_chunk(batch, times_s, start, min(start + CSV_CHUNK, len(batch)))
 
@@ -83,16 +94,19 @@ def _csv_chunk(batch, times_s, a, b):
         batch.load_N[sl], batch.load_std_N[sl], batch.spring_angles_rad[sl],
         batch.spring_torques_Nm[sl], batch.ee_position_m[sl], batch.rigid_ee_position_m[sl],
         defl, batch.link_moments_Nm[sl], batch.wrinkling_margin_Nm[sl],
-        batch.min_pressure_kPa[sl], batch.observable[sl].astype(float),
-        batch.condition_number[sl], batch.within_validity[sl].astype(float),
-        batch.torque_residual_Nm[sl], batch.equilibrium_residual_Nm[sl]]).tolist()
-    for i, row in enumerate(num, start=a):
-        t = "" if times_s is None else float(times_s[i])
+        batch.min_pressure_kPa[sl]]).tolist()
+    obs, valid = batch.observable[sl].tolist(), batch.within_validity[sl].tolist()
+    cond, res_t = batch.condition_number[sl].tolist(), batch.torque_residual_Nm[sl].tolist()
+    res_e = batch.equilibrium_residual_Nm[sl].tolist()
+    stiff = batch.stiffness_margin_Nm_per_rad[sl].tolist()
+    for j, row in enumerate(num):
+        i = a + j
+        t = "" if times_s is None else repr(float(times_s[i]))
         cands = () if batch.candidates is None else batch.candidates[i]
         n_roots = len(cands) if cands else int(batch.status[i] == "solved")
-        yield [t, str(batch.status[i]), *row[:-5], int(row[-5]), row[-4], int(row[-3]),
-               *row[-2:], float(batch.stiffness_margin_Nm_per_rad[i]), n_roots,
-               _candidates_cell(cands)]
+        yield ",".join([t, str(batch.status[i]), *map(repr, row), str(int(obs[j])),
+                        repr(cond[j]), str(int(valid[j])), repr(res_t[j]), repr(res_e[j]),
+                        repr(stiff[j]), str(n_roots), _cell(_candidates_cell(cands))]) + "\n"
 
 
 def _load_line(load, std):
@@ -129,19 +143,23 @@ def summary(r, robot) -> str:
     return "\n".join(lines)
 
 
+def _pressures(t) -> str:
+    if t.pressures is None:
+        return f"{t.pressure_range[0]:.1f} to {t.pressure_range[1]:.1f}"
+    return nums(sorted(t.pressures), precision=1).strip()
+
+
 def log_summary(r) -> str:
-    s, e, info = r.summary(), r.estimates, r.solver
-    a = e.answered
+    s, t, info = r.summary(), r.totals, r.solver
     lines = [
         f"status: {r.status} ({r.message})",
-        (f"log: {s['n_readings']} readings, {r.times_s[0]:g} to {r.times_s[-1]:g} s,"
-        f" pressure {nums(np.unique(e.pressure_kPa), precision=1).strip()} kPa"),
+        (f"log: {s['n_readings']} readings, {t.first_time_s:g} to {t.last_time_s:g} s,"
+        f" pressure {_pressures(t)} kPa"),
     ]
-    if a.any():
-        f = e.load_N[a]
+    if t.n_answered:
         lines += [
-            (f"load [N]:               mean {nums(f.mean(0))}, largest |f|"
-            f" {np.linalg.norm(f, axis=1).max():.3f} N"),
+            (f"load [N]:               mean {nums(t.mean_load_N)}, largest |f|"
+            f" {t.max_load_N:.3f} N"),
             (f"largest link moment:    {s['max_link_moment_Nm']:.3f} Nm; smallest margin to"
             f" wrinkling {s['min_wrinkling_margin_Nm']:.3f} Nm"),
             (f"required pressure:      {s['required_pressure_kPa']:.2f} kPa over the answered"
@@ -151,11 +169,14 @@ def log_summary(r) -> str:
     if "load_error_rms_N" in s:
         lines.append(f"load error vs truth:    rms {s['load_error_rms_N']:.4f} N, max"
                      f" {s['load_error_max_N']:.4f} N (answered readings)")
-    res = e.torque_residual_Nm[a], e.equilibrium_residual_Nm[a]
-    if a.any():
-        lines.append(f"check ({r.verification}): torque residual <= {res[0].max():.1e} Nm,"
-                     f" equilibrium residual <= {res[1].max():.1e} Nm")
-    rate = len(e) / info.solve_time_s if info.solve_time_s > 0 else float("inf")
+    if t.n_answered:
+        lines.append(f"check ({r.verification}): torque residual <="
+                     f" {t.max_torque_residual_Nm:.1e} Nm, equilibrium residual <="
+                     f" {t.max_equilibrium_residual_Nm:.1e} Nm")
+    if len(r.estimates) < t.n:
+        lines.append(f"kept: the first {len(r.estimates):,} readings (JSON); the summary and"
+                     " the CSV cover all")
+    rate = t.n / info.solve_time_s if info.solve_time_s > 0 else float("inf")
     lines.append(f"solver: {info.name}, {info.return_status}; build {info.build_time_s:.2f} s,"
                  f" solve {info.solve_time_s:.2f} s ({rate:,.0f} readings/s)")
     return "\n".join(lines)
@@ -190,37 +211,116 @@ def _one_row(r) -> EstimateBatch:
                          candidates=cands)
 
 
+def _noise(s):
+    return None if s.torque_sigma_Nm is None else NoiseModel(s.torque_sigma_Nm,
+                                                             s.angle_sigma_rad)
+
+
 def _solve(task, args):
     s, robot = task.spec, task.robot
-    noise = None if s.torque_sigma_Nm is None else NoiseModel(s.torque_sigma_Nm,
-                                                                s.angle_sigma_rad)
     opts = {"max_condition_number": s.max_condition_number}
-    search = {"ambiguity_seeds": s.ambiguity_seeds}
     if s.shared_load:
         sigma = 1.0 if s.torque_sigma_Nm is None else s.torque_sigma_Nm
         return estimate_shared_load(robot, s.motor_angles_rad, s.motor_torques_Nm,
                                     s.pressure_kPa, torque_sigma_Nm=sigma, **opts)
-    if not s.is_log:
-        return estimate(robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
-                        noise=noise, true_load_N=s.true_load_N, **opts, **search)
-    return estimate_log(robot, s.times_s, s.motor_angles_rad, s.motor_torques_Nm,
-                        s.pressure_kPa, progress=not args.no_progress, noise=noise,
-                        verify=args.verify, true_load_N=s.true_load_N, **opts, **search)
+    return estimate(robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
+                    noise=_noise(s), true_load_N=s.true_load_N, ambiguity_seeds=s.ambiguity_seeds,
+                    **opts)
+
+
+def _entry(batch, i, limit, times, truth) -> str:
+    """Reading i of a chunk as it appears in the JSON's readings list (indented)."""
+    d = reading_result(batch, i, limit, time_s=float(times[i]),
+                       true_load_N=None if truth is None else truth[i]).to_dict()
+    return textwrap.indent(json.dumps(jsonable(d), indent=2, allow_nan=False), "    ")
+
+
+class _AllReadings:
+    """A log's JSON with every reading, spliced from a scratch spool (bounded memory)."""
+
+    def __init__(self, result, spool):
+        self.result, self.spool = result, spool
+
+    def json_chunks(self):
+        head = {**self.result.head_dict(), "readings_listed": self.result.n_readings,
+                "readings": []}
+        text = io.to_json(head)
+        tail = "[]\n}\n"
+        assert text.endswith(tail)
+        yield text[:-len(tail)] + "[\n"
+        yield from self.spool.chunks()
+        yield "\n  ]\n}\n"
+
+
+def _run_log(args, task) -> int:
+    """A log, read from its file and solved chunk by chunk: the CSV rows (and with
+    --all-readings the JSON entries) go to temporary files as they come; memory stays
+    bounded whatever the log's length."""
+    s = task.spec
+    limit = s.max_condition_number
+    with contextlib.ExitStack() as stack:
+        csv_out = stack.enter_context(io.Spool(args.csv)) if args.csv else None
+        every = args.json is not None and args.all_readings
+        json_rows = stack.enter_context(io.Spool()) if every else None
+        if csv_out is not None:
+            csv_out.write(",".join(CSV_HEADER) + "\n")
+        first = [True]
+
+        def on_chunk(times, batch, truth):
+            if csv_out is not None:
+                for start in range(0, len(batch), CSV_CHUNK):
+                    csv_out.write("".join(_csv_chunk(batch, times, start,
+                                                     min(start + CSV_CHUNK, len(batch)))))
+            if json_rows is not None:
+                for i in range(len(batch)):
+                    json_rows.write(("" if first[0] else ",\n")
+                                    + _entry(batch, i, limit, times, truth))
+                    first[0] = False
+
+        r = estimate_log_chunks(task.robot, s.readings.chunks(), s.pressure_kPa,
+                                n_readings=s.n_readings, on_chunk=on_chunk,
+                                keep=EstimateLogResult.MAX_JSON_READINGS,
+                                progress=not args.no_progress, max_condition_number=limit,
+                                noise=_noise(s), verify=args.verify,
+                                ambiguity_seeds=s.ambiguity_seeds,
+                                with_truth=s.truth_csv is not None)
+        if args.json != "-":
+            print(log_summary(r))
+
+        def plot():
+            import matplotlib.pyplot as plt
+
+            from . import plot as P
+            sm = r.sample
+            t, batch, truth = (r.times_s, r.estimates, r.true_load_N) if sm is None else \
+                (sm.times_s, sm.estimates, sm.true_load_N)
+            note = None if sm is None else (f"one reading in {sm.stride:,} of"
+                                            f" {r.n_readings:,} shown")
+            fig = P.plot_estimate_log(t, batch, task.robot, true_load_N=truth,
+                                      max_condition_number=limit, note=note)
+            io.save_figure(fig, args.plot)
+            plt.close(fig)
+
+        writers = ([csv_out.commit] if csv_out is not None else []) + \
+            ([plot] if args.plot else [])
+        write_outputs(args, _AllReadings(r, json_rows) if every else r, r.ok, writers)
+    return EXIT_OK if r.ok else EXIT_FAILED
 
 
 def run(args) -> int:
     task = read_task(args, ["estimate"])
     s = task.spec
+    if s.is_log and not s.shared_load:
+        return _run_log(args, task)
     r = _solve(task, args)
     shared = s.shared_load
-    batch = r.estimates if (shared or s.is_log) else None
+    batch = r.estimates if shared else None
     if args.json != "-":
-        print(shared_summary(r) if shared else log_summary(r) if s.is_log
-              else summary(r, task.robot))
+        print(shared_summary(r) if shared else summary(r, task.robot))
 
     def csv():
-        rows = csv_rows(batch, s.times_s) if batch is not None else csv_rows(_one_row(r))
-        io.write_csv(args.csv, CSV_HEADER, rows)
+        lines = csv_lines(batch, s.times_s) if batch is not None else csv_lines(_one_row(r))
+        io.write_text_chunks(args.csv, itertools.chain([",".join(CSV_HEADER) + "\n"], lines))
 
     def plot():
         import matplotlib.pyplot as plt
@@ -229,19 +329,11 @@ def run(args) -> int:
         if batch is None:
             fig = P.plot_estimate(r, task.robot)
         else:
-            fig = P.plot_estimate_log(s.times_s if s.is_log else np.arange(len(batch)), batch,
-                                      task.robot, true_load_N=s.true_load_N if s.is_log else None,
-                                      shared_load_N=r.load_N if shared else None,
+            fig = P.plot_estimate_log(s.times_s, batch, task.robot, shared_load_N=r.load_N,
                                       max_condition_number=s.max_condition_number)
         io.save_figure(fig, args.plot)
         plt.close(fig)
 
     writers = ([csv] if args.csv else []) + ([plot] if args.plot else [])
-    shown = r
-    if getattr(args, "all_readings", False) and hasattr(r, "MAX_JSON_READINGS"):
-        class _All:  # the log with every reading in its JSON
-            def to_dict(self):
-                return r.to_dict(all_readings=True)
-        shown = _All()
-    write_outputs(args, shown, r.ok, writers)
+    write_outputs(args, r, r.ok, writers)
     return EXIT_OK if r.ok else EXIT_FAILED

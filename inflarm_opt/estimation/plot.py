@@ -79,11 +79,12 @@ def _condition_panel(ax, t, batch, limit):
 
 
 def plot_estimate_log(times_s, batch, robot: Robot | None = None, *, true_load_N=None,
-                      shared_load_N=None, max_condition_number=None, axes=None):
+                      shared_load_N=None, max_condition_number=None, axes=None, note=None):
     """Load components, link moments with M_w(p), and the condition number over time.
 
     Flagged readings are shaded: grey unobservable (load NaN), red outside validity, black not
     converged. ``axes``: three axes sharing x. ``robot`` is accepted for a uniform signature.
+    ``note``: added to the title (e.g. which readings of a long log are shown).
     """
     if axes is None:
         _, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True, layout="constrained",
@@ -95,9 +96,10 @@ def plot_estimate_log(times_s, batch, robot: Robot | None = None, *, true_load_N
     _condition_panel(axes[2], t, batch, max_condition_number)
     axes[-1].set_xlabel("time [s]")
     counts = {s: int(np.sum(batch.status == s)) for s in FLAG_STYLE}
-    axes[0].figure.suptitle(f"{len(batch)} readings; " + ", ".join(
-        f"{v} {k}" for k, v in counts.items() if v) if any(counts.values()) else
-        f"{len(batch)} readings, all solved", fontsize=10)
+    title = f"{len(batch)} readings; " + ", ".join(
+        f"{v} {k}" for k, v in counts.items() if v) if any(counts.values()) else \
+        f"{len(batch)} readings, all solved"
+    axes[0].figure.suptitle(title if note is None else f"{title} ({note})", fontsize=10)
     return axes[0].figure
 
 

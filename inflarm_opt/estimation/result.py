@@ -70,6 +70,20 @@ class EstimateBatch:
     def counts(self) -> dict:
         return {s: int(np.sum(self.status == s)) for s in ESTIMATE_STATUSES}
 
+    def take(self, idx) -> EstimateBatch:
+        """The readings ``idx`` (a slice or indices) as a batch."""
+        return EstimateBatch(**{f.name: None if getattr(self, f.name) is None
+                                else getattr(self, f.name)[idx] for f in fields(self)})
+
+    @staticmethod
+    def concat(batches) -> EstimateBatch:
+        batches = list(batches)
+        if len(batches) == 1:
+            return batches[0]
+        return EstimateBatch(**{f.name: None if getattr(batches[0], f.name) is None
+                                else np.concatenate([getattr(b, f.name) for b in batches])
+                                for f in fields(EstimateBatch)})
+
     def row(self, i: int) -> dict:
         out = {f.name: getattr(self, f.name)[i] for f in fields(self)
                if getattr(self, f.name) is not None}
@@ -163,10 +177,117 @@ def reading_result(batch: EstimateBatch, i: int, limit=MAX_CONDITION_NUMBER, **e
 
 # ----------------------------------------------------------------------------- logs
 
+#: Distinct pressures a log's totals list (more: only the lowest and the highest).
+MAX_PRESSURES_LISTED = 16
+
+
+class LogTotals:
+    """Counts and worst cases over every reading of a log, added chunk by chunk (a log of
+    any length in bounded memory); :meth:`summary` is the log's summary."""
+
+    def __init__(self, with_truth: bool = False):
+        self.n, self.n_answered = 0, 0
+        self.counts = {s: 0 for s in ESTIMATE_STATUSES}
+        self.first_time_s = self.last_time_s = math.nan
+        self.pressures: set = set()
+        self.pressure_range = (math.inf, -math.inf)
+        self.load_sum = np.zeros(3)
+        nan = math.nan
+        self.max_load_N = self.required_pressure_kPa = self.max_link_moment_Nm = nan
+        self.min_wrinkling_margin_Nm = self.max_ee_deflection_m = nan
+        self.max_torque_residual_Nm = self.max_equilibrium_residual_Nm = nan
+        self.largest_condition_number = -math.inf
+        self.with_truth = with_truth
+        self.err_sq, self.err_max = 0.0, nan
+
+    @staticmethod
+    def _worse(old, values, f):
+        if not values.size:
+            return old
+        v = float(f(values))
+        return v if math.isnan(old) else float(f([old, v]))
+
+    def add(self, batch: EstimateBatch, times_s=None, true_load_N=None) -> None:
+        e = batch
+        if not len(e):
+            return
+        if times_s is not None and len(times_s):
+            if math.isnan(self.first_time_s):
+                self.first_time_s = float(times_s[0])
+            self.last_time_s = float(times_s[-1])
+        self.n += len(e)
+        for k, v in e.counts().items():
+            self.counts[k] += v
+        p = np.unique(e.pressure_kPa)
+        self.pressure_range = (min(self.pressure_range[0], float(p[0])),
+                               max(self.pressure_range[1], float(p[-1])))
+        if self.pressures is not None:
+            self.pressures.update(float(x) for x in p)
+            if len(self.pressures) > MAX_PRESSURES_LISTED:
+                self.pressures = None
+        a = e.answered
+        self.largest_condition_number = max(self.largest_condition_number,
+                                            float(np.max(e.condition_number)))
+        if not a.any():
+            return
+        self.n_answered += int(a.sum())
+        f = e.load_N[a]
+        self.load_sum += f.sum(axis=0)
+        w = self._worse
+        self.max_load_N = w(self.max_load_N, np.linalg.norm(f, axis=1), np.max)
+        self.required_pressure_kPa = w(self.required_pressure_kPa, e.min_pressure_kPa[a], np.max)
+        self.min_wrinkling_margin_Nm = w(self.min_wrinkling_margin_Nm,
+                                         e.wrinkling_margin_Nm[a], np.min)
+        self.max_link_moment_Nm = w(self.max_link_moment_Nm, e.link_moments_Nm[a], np.max)
+        self.max_ee_deflection_m = w(self.max_ee_deflection_m, np.linalg.norm(
+            e.ee_position_m[a] - e.rigid_ee_position_m[a], axis=1), np.max)
+        self.max_torque_residual_Nm = w(self.max_torque_residual_Nm, e.torque_residual_Nm[a],
+                                        np.max)
+        self.max_equilibrium_residual_Nm = w(self.max_equilibrium_residual_Nm,
+                                             e.equilibrium_residual_Nm[a], np.max)
+        if true_load_N is not None:
+            err = np.linalg.norm(f - np.asarray(true_load_N)[a], axis=1)
+            self.err_sq += float(np.sum(err**2))
+            self.err_max = w(self.err_max, err, np.max)
+
+    @property
+    def mean_load_N(self) -> np.ndarray:
+        return self.load_sum / self.n_answered if self.n_answered else np.full(3, math.nan)
+
+    def summary(self) -> dict:
+        out = {"n_readings": self.n, "counts": dict(self.counts),
+               "required_pressure_kPa": self.required_pressure_kPa,
+               "min_wrinkling_margin_Nm": self.min_wrinkling_margin_Nm,
+               "max_link_moment_Nm": self.max_link_moment_Nm,
+               "max_ee_deflection_m": self.max_ee_deflection_m,
+               "largest_condition_number": self.largest_condition_number}
+        if self.with_truth:
+            out["load_error_rms_N"] = (math.sqrt(self.err_sq / self.n_answered)
+                                       if self.n_answered else math.nan)
+            out["load_error_max_N"] = self.err_max
+        return out
+
+
+@dataclass(frozen=True)
+class LogSample:
+    """Every ``stride``-th reading of a log (times, estimates, truth): what a figure of a
+    log too long to keep shows."""
+
+    stride: int
+    times_s: np.ndarray
+    estimates: EstimateBatch
+    true_load_N: np.ndarray | None = None
+
+
 @dataclass(frozen=True)
 class EstimateLogResult(Result):
     """Estimates along a log. ``status`` is "solved" when at least one reading is solved, else
-    the most frequent reading status; each reading has its own (see :attr:`readings`)."""
+    the most frequent reading status; each reading has its own (see :attr:`readings`).
+
+    ``estimates`` holds every reading, or for a log solved from its file in chunks
+    (:func:`inflarm_opt.estimation.solve.estimate_log_file`) the first ``keep``; ``totals``
+    covers every reading either way, and ``sample`` (a :class:`LogSample`) is what a figure
+    of a long log shows."""
 
     times_s: np.ndarray
     estimates: EstimateBatch
@@ -174,45 +295,50 @@ class EstimateLogResult(Result):
     verification: str
     solver: R.SolverInfo
     true_load_N: np.ndarray | None = None
+    totals: LogTotals | None = None
+    sample: LogSample | None = None
+
+    def __post_init__(self):
+        if self.totals is None:
+            t = LogTotals(self.true_load_N is not None)
+            t.add(self.estimates, self.times_s, self.true_load_N)
+            object.__setattr__(self, "totals", t)
+
+    @property
+    def n_readings(self) -> int:
+        """Readings in the log (``len(estimates)`` when all are kept)."""
+        return self.totals.n
 
     def reading(self, i: int) -> EstimateResult:
+        if not 0 <= i < len(self.estimates):
+            raise IndexError(f"reading {i} is not kept: {len(self.estimates)} of the log's"
+                             f" {self.n_readings} readings are")
         truth = None if self.true_load_N is None else self.true_load_N[i]
         return reading_result(self.estimates, i, self.max_condition_number,
                               time_s=float(self.times_s[i]), true_load_N=truth)
 
     @property
     def readings(self) -> list[EstimateResult]:
+        """The kept readings (all of them, unless the log was solved from its file)."""
         return [self.reading(i) for i in range(len(self.estimates))]
 
     def summary(self) -> dict:
-        """Counts per status and the worst case over the answered readings."""
-        e = self.estimates
-        a = e.answered
-        worst = (lambda v, f: float(f(v[a])) if a.any() else math.nan)
-        out = {"n_readings": len(e), "counts": e.counts(),
-               "required_pressure_kPa": worst(e.min_pressure_kPa, np.max),
-               "min_wrinkling_margin_Nm": worst(e.wrinkling_margin_Nm, np.min),
-               "max_link_moment_Nm": worst(np.max(e.link_moments_Nm, axis=1), np.max),
-               "max_ee_deflection_m": worst(np.linalg.norm(
-                   e.ee_position_m - e.rigid_ee_position_m, axis=1), np.max),
-               "largest_condition_number": float(np.max(e.condition_number))}
-        if self.true_load_N is not None:
-            err = np.linalg.norm(e.load_N - self.true_load_N, axis=1)
-            out["load_error_rms_N"] = worst(err, lambda v: np.sqrt(np.mean(v**2)))
-            out["load_error_max_N"] = worst(err, np.max)
-        return out
+        """Counts per status and the worst case over the answered readings (of every reading,
+        kept or not)."""
+        return self.totals.summary()
 
     #: Per-reading entries in the JSON of a log, at most (the summary covers every reading;
     #: ``to_dict(all_readings=True)`` or ``inflarm estimate --all-readings`` lists them all).
     MAX_JSON_READINGS = 10_000
 
+    def head_dict(self) -> dict:
+        """Everything of :meth:`to_dict` but the readings."""
+        return {"status": self.status, "message": self.message, **self.summary(),
+                "max_condition_number": self.max_condition_number,
+                "verification": self.verification, "solver": self.solver}
+
     def to_dict(self, all_readings: bool = False) -> dict:
         n = len(self.estimates)
         shown = n if all_readings else min(n, self.MAX_JSON_READINGS)
-        return R.jsonable({"status": self.status, "message": self.message, **self.summary(),
-                           "max_condition_number": self.max_condition_number,
-                           "verification": self.verification, "solver": self.solver,
-                           "readings_listed": shown,
+        return R.jsonable({**self.head_dict(), "readings_listed": shown,
                            "readings": [self.reading(i).to_dict() for i in range(shown)]})
-
-

@@ -75,7 +75,7 @@ def _per_axis(sigma, key):
 def _shared_guess(problem, robot, qm, tau, prior):
     """The median of the per-reading loads and each reading's own springs, from every root
     the per-reading solve found (an unstable root is a start here, never an answer)."""
-    X, ev = _solve_all(problem, robot, qm, tau, "casadi", False)
+    X, ev, _ = _solve_all(problem, robot, qm, tau, "casadi")
     a = ev["eq"]
     f = np.median(X[:3, a], axis=1) if a.any() else prior
     return np.concatenate([f, np.where(a[None, :], X[3:], 0.0).T.ravel()])

@@ -29,6 +29,7 @@ stretched arm cond(A) ~ 5 / (elbow angle in rad): 100 flags elbow angles below ~
 from __future__ import annotations
 
 import time
+from functools import partial
 
 import numpy as np
 
@@ -55,6 +56,8 @@ from .result import (
     EstimateBatch,
     EstimateLogResult,
     EstimateResult,
+    LogSample,
+    LogTotals,
     NoiseModel,
     reading_result,
 )
@@ -62,7 +65,7 @@ from .result import (
 __all__ = ["ANSWERED", "ESTIMATE_STATUSES", "MAX_CONDITION_NUMBER", "NOT_CONVERGED",
            "OUTSIDE_VALIDITY", "SOLVED", "UNOBSERVABLE", "UNSTABLE", "VERIFY_MODES", "EstimateBatch",
            "EstimateLogResult", "EstimateResult", "NoiseModel", "estimate", "estimate_batch",
-           "estimate_log", "reading_result"]
+           "estimate_log", "estimate_log_chunks", "reading_result"]
 
 #: "numpy": every reading re-evaluated with statics.py in numpy (batched, the default);
 #: "casadi": the same statics functions compiled by nlp.common.symbolic_arm, over the batch.
@@ -138,17 +141,21 @@ def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
             "r_tau": r_tau}
 
 
-def _nearest_answered(problem, robot, qm, tau, X, conv):
+def _nearest_answered(problem, robot, qm, tau, X, conv, before=None):
     """Starts for the readings without an admissible answer: the nearest earlier (else later)
-    answered reading's solution. None when there is none."""
+    answered reading's solution; ``before`` is the last one of the log's previous chunk.
+    None when there is none."""
     bad, good = np.flatnonzero(~conv), np.flatnonzero(conv)
-    if not bad.size or not good.size:
+    if not bad.size or not (good.size or before is not None):
         return None
+    cols = X[:, good]
+    if before is not None:  # the earlier answer, as if at index -1
+        cols, good = np.column_stack([before, cols]), np.concatenate([[-1], good])
     pos = np.clip(np.searchsorted(good, bad) - 1, 0, good.size - 1)
-    return X[:, good[pos]]
+    return cols[:, pos]
 
 
-def _rigid_load_start(problem, robot, qm, tau, X, conv, sign=0.0):
+def _rigid_load_start(problem, robot, qm, tau, X, conv, before=None, sign=0.0):
     """Starts [f_0; sign * spring_step(q_0, f_0)] with f_0 the load that explains the torques
     on the rigid arm (q_k = 0): sign 0 is the undeflected arm, -1 the first step reversed."""
     st = robot.structure
@@ -159,7 +166,7 @@ def _rigid_load_start(problem, robot, qm, tau, X, conv, sign=0.0):
     return np.vstack([f0.T, sign * statics.spring_step(robot, q0, f0).T])
 
 
-def _flipped(problem, robot, qm, tau, X, conv):
+def _flipped(problem, robot, qm, tau, X, conv, before=None):
     """Starts with the springs of the root found mirrored (q_k -> -q_k), the same load."""
     x0 = X[:, ~conv].copy()
     x0[3:] *= -1
@@ -169,18 +176,19 @@ def _flipped(problem, robot, qm, tau, X, conv):
 #: The restarts tried, in order, for readings whose root is not admissible (no root, an
 #: unstable or a folded one): the nearest answered reading (a log's continuity), then the
 #: rigid arm's load undeflected, the first fixed-point step reversed, and the root mirrored.
-RESTARTS = (_nearest_answered, _rigid_load_start,
-            lambda *a: _rigid_load_start(*a, sign=-1.0), _flipped)
+RESTARTS = (_nearest_answered, _rigid_load_start, partial(_rigid_load_start, sign=-1.0),
+            _flipped)
 
 
-def _restart(problem, robot, qm, tau, X, ev, verify):
+def _restart(problem, robot, qm, tau, X, ev, verify, before=None):
     """Newton from each of :data:`RESTARTS` for the readings still without an admissible
-    answer (in place). A stable root replaces anything; an unstable one replaces no root."""
+    answer (in place). A stable root replaces anything; an unstable one replaces no root.
+    ``before``: the last answered reading of the log's previous chunk."""
     for start in RESTARTS:
         bad = np.flatnonzero(~ev["conv"])
         if not bad.size:
             return
-        x0 = start(problem, robot, qm, tau, X, ev["conv"])
+        x0 = start(problem, robot, qm, tau, X, ev["conv"], before=before)
         if x0 is None:
             continue
         (Xb,) = nlp.evaluate_batch(problem.newton, x0, problem.parameters(robot, qm[bad],
@@ -246,12 +254,14 @@ def _progress(n, enabled):
     return tqdm(total=n, unit="reading", desc="estimating", leave=False, disable=None)
 
 
-def _solve_all(problem, robot, qm, tau, verify, progress):
-    """Newton over the readings in chunks of CHUNK, then the restarts for failures."""
+def _solve_all(problem, robot, qm, tau, verify, bar=None, before=None):
+    """Newton over the readings in slices of CHUNK, then the restarts for failures.
+
+    Returns X, the evaluation, and the last reading answered by the first pass (else
+    ``before``): the next chunk's ``before``."""
     n = qm.shape[0]
     X = np.empty((nlp.n_unknowns(robot.structure), n))
     evs = []
-    bar = _progress(n, progress)
     for start in range(0, n, CHUNK):
         sl = slice(start, min(start + CHUNK, n))
         (X[:, sl],) = nlp.evaluate_batch(problem.solve,
@@ -259,11 +269,11 @@ def _solve_all(problem, robot, qm, tau, verify, progress):
         evs.append(_evaluate(problem, robot, qm[sl], tau[sl], X[:, sl], verify, ATOL_TORQUE_NM))
         if bar is not None:
             bar.update(sl.stop - sl.start)
-    if bar is not None:
-        bar.close()
     ev = {k: np.concatenate([e[k] for e in evs]) for k in evs[0]}
-    _restart(problem, robot, qm, tau, X, ev, verify)
-    return X, ev
+    good = np.flatnonzero(ev["conv"])
+    last = X[:, good[-1]].copy() if good.size else before
+    _restart(problem, robot, qm, tau, X, ev, verify, before)
+    return X, ev, last
 
 
 #: Without a root, a reading is unobservable only when the rigid arm's J_m^T is this singular.
@@ -286,15 +296,16 @@ def _candidate(x, ee, moments) -> dict:
             "link_moments_Nm": np.asarray(moments, float).copy()}
 
 
-def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify):
+def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
     """Every stable root within M_w(p) of each answered reading (in place for a log: the
     reported root becomes the one continuous with the previous answered reading).
 
     Newton from ``seeds`` quasi-random spring-angle starts per answered reading (a Halton set
     over +-0.8 x 90 deg, the load from the torques at those angles), batched; the roots that
     pass the checks and stay within M_w(p), deduplicated, are the candidates (the first is the
-    reported answer). Returns an object array of candidate lists, one per reading: empty
-    unless the reading is ambiguous (two or more candidates).
+    reported answer). Returns an object array of candidate lists, one per reading (empty
+    unless the reading is ambiguous: two or more candidates), and the spring angles of the
+    last answered reading (``prev``: the previous chunk's).
     """
     st = robot.structure
     n = qm.shape[0]
@@ -303,11 +314,11 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify):
         cands[i] = []
     idx = np.flatnonzero(ev["conv"])
     if not idx.size:
-        return cands
+        return cands, prev
     mw = statics.wrinkling_moments(robot, p).T
     primary_ok = np.all(ev["moments"] <= mw, axis=1)
     if not seeds:
-        return cands
+        return cands, X[3:, idx[-1]].copy()
     H = (halton(seeds, st.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
     rep = np.tile(idx, seeds)
     QK = np.repeat(H, idx.size, axis=0)
@@ -331,15 +342,14 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify):
     for i in idx:  # one root within M_w alone is no ambiguity: nothing to list
         if len(cands[i]) < 2:
             cands[i] = []
-    if n > 1:
-        _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify)
-    return cands
+    return cands, _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev)
 
 
-def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify):
+def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev=None):
     """In a log, an ambiguous reading reports the candidate nearest (in spring angles) to the
-    previous answered reading's answer (its candidates reordered; X and ev updated)."""
-    prev = None
+    previous answered reading's answer (its candidates reordered; X and ev updated); ``prev``
+    is the last answered reading of the previous chunk. Returns the last answered spring
+    angles."""
     for i in range(len(cands)):
         c = cands[i]
         if len(c) > 1 and prev is not None:
@@ -352,7 +362,8 @@ def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify):
                 for key, v in ev.items():
                     v[i] = one[key][0]
         if ev["conv"][i]:
-            prev = X[3:, i]
+            prev = X[3:, i].copy()
+    return prev
 
 
 def _check_options(limit, verify):
@@ -392,20 +403,49 @@ def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kP
         On malformed or non-finite readings or a non-positive pressure.
     """
     qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
-    _check_options(max_condition_number, verify)
-    t0 = time.perf_counter()
-    problem = nlp.build_estimation(robot)
-    t1 = time.perf_counter()
-    X, ev = _solve_all(problem, robot, qm, tau, verify, progress)
-    seeds = _check_seeds(ambiguity_seeds)
-    cands = _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify)
-    batch = _assemble(problem, robot, qm, tau, p, X, ev, max_condition_number, noise, cands)
-    n_conv = int(np.sum(ev["conv"]))
-    info = R.SolverInfo(name="casadi newton rootfinder (map)",
-                        return_status=f"{n_conv} of {len(batch)} converged", iterations=-1,
-                        solve_time_s=time.perf_counter() - t1, build_time_s=t1 - t0,
-                        solves=len(batch))
-    return batch, info
+    est = _Estimator(robot, max_condition_number, noise, verify, ambiguity_seeds)
+    bar = _progress(len(qm), progress)
+    try:
+        batch = est(qm, tau, p, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    return batch, est.info()
+
+
+class _Estimator:
+    """Estimates chunks of readings in order, carrying a log's continuity from one chunk to
+    the next (the last answered reading: the restart of a failed reading, the choice among
+    an ambiguous reading's candidates), so that a log solved in chunks gets the answers it
+    would get whole."""
+
+    def __init__(self, robot, limit, noise, verify, seeds):
+        _check_options(limit, verify)
+        self.seeds = _check_seeds(seeds)
+        self.robot, self.limit, self.noise, self.verify = robot, limit, noise, verify
+        t0 = time.perf_counter()
+        self.problem = nlp.build_estimation(robot)
+        self.build_time_s, self.solve_time_s = time.perf_counter() - t0, 0.0
+        self.before = self.prev = None
+        self.n = self.n_conv = 0
+
+    def __call__(self, qm, tau, p, bar=None) -> EstimateBatch:
+        t0 = time.perf_counter()
+        problem, robot, verify = self.problem, self.robot, self.verify
+        X, ev, self.before = _solve_all(problem, robot, qm, tau, verify, bar, self.before)
+        cands, self.prev = _ambiguity(problem, robot, qm, tau, p, X, ev, self.seeds, verify,
+                                      self.prev)
+        batch = _assemble(problem, robot, qm, tau, p, X, ev, self.limit, self.noise, cands)
+        self.n += len(batch)
+        self.n_conv += int(np.sum(ev["conv"]))
+        self.solve_time_s += time.perf_counter() - t0
+        return batch
+
+    def info(self) -> R.SolverInfo:
+        return R.SolverInfo(name="casadi newton rootfinder (map)",
+                            return_status=f"{self.n_conv} of {self.n} converged", iterations=-1,
+                            solve_time_s=self.solve_time_s, build_time_s=self.build_time_s,
+                            solves=self.n)
 
 
 def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
@@ -485,12 +525,14 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
     return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info)
 
 
-def log_status(batch: EstimateBatch):
-    """(status, message) of a log: "solved" when at least one reading is solved."""
-    counts = batch.counts()
+def log_status(totals):
+    """(status, message) of a log (its :class:`LogTotals` or an :class:`EstimateBatch`):
+    "solved" when at least one reading is solved."""
+    counts = totals.counts() if callable(totals.counts) else totals.counts
+    n = sum(counts.values())
     text = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
     if counts[SOLVED]:
-        return SOLVED, f"{len(batch)} readings: {text}"
+        return SOLVED, f"{n} readings: {text}"
     return max(counts, key=counts.get), f"no reading solved ({text})"
 
 
@@ -564,18 +606,129 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     >>> print(r.status, r.time_s, r.load_N.round(2).tolist())
     solved 0.0 [-0.03, 12.52, -10.51]
     """
+    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
     t = as_floats(times_s, "times_s", finite=False).ravel()
-    if t.shape[0] != np.atleast_2d(motor_angles_rad).shape[0] or not np.all(np.isfinite(t)):
+    if t.shape[0] != qm.shape[0] or not np.all(np.isfinite(t)):
         raise TaskError("must be N finite times, one per reading", key="times_s")
-    batch, info = estimate_batch(robot, motor_angles_rad, motor_torques_Nm, pressure_kPa,
-                                 max_condition_number=max_condition_number, noise=noise,
-                                 verify=verify, progress=progress,
-                                 ambiguity_seeds=ambiguity_seeds)
     truth = None
     if true_load_N is not None:
         truth = as_floats(true_load_N, "true_load_N", finite=False)
-        if truth.shape != batch.load_N.shape:
-            raise TaskError(f"must be ({len(batch)}, 3), got {truth.shape}", key="true_load_N")
-    status, message = log_status(batch)
+        if truth.shape != qm.shape:
+            raise TaskError(f"must be ({len(qm)}, 3), got {truth.shape}", key="true_load_N")
+    chunks = ((t[a:a + LOG_CHUNK], qm[a:a + LOG_CHUNK], tau[a:a + LOG_CHUNK],
+               None if truth is None else truth[a:a + LOG_CHUNK])
+              for a in range(0, len(qm), LOG_CHUNK))
+    return estimate_log_chunks(robot, chunks, p, n_readings=len(qm), keep=None,
+                               progress=progress, max_condition_number=max_condition_number,
+                               noise=noise, verify=verify, ambiguity_seeds=ambiguity_seeds,
+                               with_truth=truth is not None)
+
+
+#: Readings estimated at a time along a log (in memory or read from its file).
+LOG_CHUNK = 65_536
+#: Readings at most in the figure of a log too long to keep (every k-th, k a power of 2).
+PLOT_READINGS = 20_000
+
+
+class _Sampler:
+    """Every ``stride``-th reading of a stream, at most ``limit`` of them (the stride doubles
+    when the sample fills up): a figure of a log of any length."""
+
+    def __init__(self, limit):
+        self.limit, self.stride, self.parts, self.n = limit, 1, [], 0
+
+    def add(self, times, batch, truth):
+        idx = np.flatnonzero((np.arange(self.n, self.n + len(batch)) % self.stride) == 0)
+        self.n += len(batch)
+        self.parts.append((times[idx], batch.take(idx), None if truth is None else truth[idx]))
+        while sum(len(p[0]) for p in self.parts) > self.limit:
+            whole = self._joined()
+            keep = slice(0, None, 2)  # the kept indices are multiples of stride, from 0
+            self.parts = [(whole[0][keep], whole[1].take(keep),
+                           None if whole[2] is None else whole[2][keep])]
+            self.stride *= 2
+
+    def _joined(self):
+        t = np.concatenate([p[0] for p in self.parts])
+        b = EstimateBatch.concat(p[1] for p in self.parts)
+        tr = None if self.parts[0][2] is None else np.concatenate([p[2] for p in self.parts])
+        return t, b, tr
+
+    def sample(self) -> LogSample:
+        t, b, tr = self._joined()
+        return LogSample(self.stride, t, b, tr)
+
+
+def estimate_log_chunks(robot: Robot, chunks, pressure_kPa, *, n_readings: int | None = None,
+                        keep: int | None = None,
+                        on_chunk=None, progress: bool = True,
+                        max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
+                        verify: str = "numpy", ambiguity_seeds: int = AMBIGUITY_SEEDS,
+                        with_truth: bool = False) -> EstimateLogResult:
+    """Estimate a log given chunk by chunk, in bounded memory: the engine of
+    :func:`estimate_log` and of ``inflarm estimate`` on a log file.
+
+    Parameters
+    ----------
+    robot : Robot
+    chunks : iterable of (times_s, motor_angles_rad, motor_torques_Nm, true_load_N or None)
+        Consecutive readings, (m,), (m, 3), (m, 3) and (m, 3) arrays (s, rad, Nm, N), e.g.
+        :meth:`inflarm_opt.estimation.task.Readings.chunks`.
+    pressure_kPa : float or (N,) array_like
+        The inflation pressure, kPa, for the log or per reading.
+    n_readings : int, optional
+        The log's length, for the progress bar.
+    keep : int, optional
+        Readings whose estimates the result keeps (``estimates``, the JSON; ``inflarm
+        estimate`` keeps ``EstimateLogResult.MAX_JSON_READINGS``); None: all.
+        The summary (``totals``) covers every reading either way, and a log longer than
+        ``keep`` gets a ``sample`` of at most :data:`PLOT_READINGS` for its figure.
+    on_chunk : callable, optional
+        Called as ``on_chunk(times_s, batch, true_load_N)`` after each chunk (a CSV writer).
+    progress, max_condition_number, noise, verify, ambiguity_seeds
+        As for :func:`estimate_log`.
+    with_truth : bool
+        The chunks carry the true load: the summary reports the load error.
+
+    Returns
+    -------
+    EstimateLogResult
+
+    Raises
+    ------
+    TaskError
+        Malformed or non-finite readings, a non-positive pressure.
+    """
+    est = _Estimator(robot, max_condition_number, noise, verify, ambiguity_seeds)
+    totals = LogTotals(with_truth)
+    kept, sampler, offset = [], _Sampler(PLOT_READINGS), 0
+    bar = _progress(n_readings or 0, progress)
+    pk = np.asarray(pressure_kPa, float)
+    try:
+        for times, qm, tau, truth in chunks:
+            m = len(qm)
+            p_chunk = pk if pk.ndim == 0 else pk[offset:offset + m]
+            qm, tau, p = _as_readings(qm, tau, p_chunk)
+            batch = est(qm, tau, p, bar)
+            totals.add(batch, times, truth)
+            if on_chunk is not None:
+                on_chunk(times, batch, truth)
+            room = m if keep is None else max(0, min(m, keep - offset))
+            if room:
+                kept.append((times[:room], batch.take(slice(0, room)),
+                             None if truth is None else truth[:room]))
+            if keep is not None:
+                sampler.add(times, batch, truth)
+            offset += m
+    finally:
+        if bar is not None:
+            bar.close()
+    if not kept:
+        raise TaskError("no readings", key="motor_angles_rad")
+    t = np.concatenate([k[0] for k in kept])
+    batch = EstimateBatch.concat(k[1] for k in kept)
+    truth = None if kept[0][2] is None else np.concatenate([k[2] for k in kept])
+    status, message = log_status(totals)
+    sample = sampler.sample() if keep is not None and totals.n > keep else None
     return EstimateLogResult(status, message, t, batch, float(max_condition_number), verify,
-                             info, truth)
+                             est.info(), truth, totals, sample)

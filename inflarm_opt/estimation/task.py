@@ -35,35 +35,166 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import TaskError
-from ..core.fields import Section, read_csv
+from ..core.fields import Section, iter_csv
+from . import solve
 from .solve import AMBIGUITY_SEEDS, MAX_CONDITION_NUMBER
 
 LOG_COLUMNS = ("time_s", "yaw_deg", "shoulder_deg", "elbow_deg",
-               "yaw_torque_Nm", "shoulder_torque_Nm", "elbow_torque_Nm")
+                "yaw_torque_Nm", "shoulder_torque_Nm", "elbow_torque_Nm")
 TRUTH_COLUMNS = ("time_s", "load_x_N", "load_y_N", "load_z_N")
 #: Truth and log rows belong together when their times agree to this, s.
 TIME_MATCH_S = 1e-6
+#: A log of at most this many readings is kept in memory when the task is read; a longer one
+#: is checked then and read again chunk by chunk when it is solved (bounded memory).
+IN_MEMORY_READINGS = 100_000
+
+
+@dataclass(frozen=True, eq=False)
+class Readings:
+    """The readings of a task: times (None for one reading), motor angles (N, 3) rad, motor
+    torques (N, 3) Nm and the true load (N, 3) N or None, held in memory or (a long log)
+    read again from ``log_csv`` and ``truth_csv`` in chunks of at most
+    :data:`solve.LOG_CHUNK`."""
+
+    n: int
+    arrays: tuple | None = None
+    log_csv: Path | None = None
+    truth_csv: Path | None = None
+    first_time_s: float | None = None
+    last_time_s: float | None = None
+
+    def chunks(self, size: int | None = None):
+        """(times_s, motor_angles_rad, motor_torques_Nm, true_load_N or None) per chunk of
+        ``size`` readings (default :data:`solve.LOG_CHUNK`)."""
+        size = size or solve.LOG_CHUNK
+        if self.arrays is not None:
+            t, qm, tau, truth = self.arrays
+            for a in range(0, self.n, size):
+                sl = slice(a, a + size)
+                yield (None if t is None else t[sl], qm[sl], tau[sl],
+                       None if truth is None else truth[sl])
+            return
+        for t, qm, tau, truth in _scan(self.log_csv, self.truth_csv, size):
+            yield t, qm, tau, truth
+
+    def all(self) -> tuple:
+        """Every reading in memory (a long log is read whole: 80 bytes per reading)."""
+        if self.arrays is not None:
+            return self.arrays
+        parts = list(self.chunks())
+        cat = [None if parts[0][k] is None else np.concatenate([p[k] for p in parts])
+               for k in range(4)]
+        return tuple(cat)
+
+
+def _scan(log_csv, truth_csv, size):
+    """The log (and its truth) in chunks, checked: times never go back, truth rows match."""
+    from itertools import zip_longest
+
+    logs = iter_csv(log_csv, (LOG_COLUMNS,), size)
+    truths = iter_csv(truth_csv, (TRUTH_COLUMNS,), size) if truth_csv is not None else ()
+    last, n_log, n_truth, bad_time = None, 0, 0, None
+    for log, truth in zip_longest(logs, truths):
+        if log is not None:
+            v = log.values
+            t = v[:, 0]
+            prev = np.concatenate([[t[0] if last is None else last], t[:-1]])
+            back = np.flatnonzero(t < prev)
+            if back.size:
+                i = back[0]
+                raise TaskError(f"time_s goes back ({t[i]!r} after {prev[i]!r})",
+                                str(log_csv), f"line {log.lines[i]}")
+            last, n_log = float(t[-1]), n_log + len(t)
+        if truth_csv is None:
+            yield t, np.radians(v[:, 1:4]), v[:, 4:7], None
+            continue
+        if truth is not None:
+            n_truth += len(truth.values)
+        if log is None or truth is None or len(truth.values) != len(t):
+            continue  # a count mismatch: named once both files are read
+        off = np.abs(truth.values[:, 0] - t) > TIME_MATCH_S
+        if off.any() and bad_time is None:
+            i = int(np.flatnonzero(off)[0])
+            bad_time = (truth.lines[i], truth.values[i, 0], n_log - len(t) + i, t[i])
+        if bad_time is None:
+            yield t, np.radians(v[:, 1:4]), v[:, 4:7], truth.values[:, 1:]
+    if truth_csv is not None and n_truth != n_log:
+        raise TaskError(f"{n_truth} rows whose times do not match the log's {n_log} readings",
+                        str(truth_csv))
+    if bad_time is not None:
+        line, tt, i, tl = bad_time
+        raise TaskError(f"time_s {tt!r} does not match the log's reading {i} at"
+                        f" {tl!r} s", str(truth_csv), f"line {line}")
+
+
+def read_log(log_csv, truth_csv=None, keep: int | None = None) -> Readings:
+    """Check a whole log (and its truth) chunk by chunk; keep it in memory when it has at
+    most ``keep`` readings (default :data:`IN_MEMORY_READINGS`).
+
+    Raises
+    ------
+    TaskError
+        Naming the file and the line (1-based, as an editor counts) of the first problem.
+    """
+    keep = IN_MEMORY_READINGS if keep is None else keep
+    parts, n, first, last = [], 0, None, None
+    for chunk in _scan(log_csv, truth_csv, solve.LOG_CHUNK):
+        n += len(chunk[0])
+        first = float(chunk[0][0]) if first is None else first
+        last = float(chunk[0][-1])
+        if parts is not None:
+            parts.append(chunk)
+            if n > keep:
+                parts = None
+    arrays = None
+    if parts is not None:
+        arrays = tuple(None if parts[0][k] is None else np.concatenate([p[k] for p in parts])
+                       for k in range(4))
+    return Readings(n, arrays, Path(log_csv), None if truth_csv is None else Path(truth_csv),
+                    first, last)
 
 
 @dataclass(frozen=True)
 class EstimateTask:
-    """A parsed estimate task; a single reading is a log of one row with ``times_s=None``."""
+    """A parsed estimate task: one reading, or a log (``times_s`` not None) whose readings
+    are in memory or, for a long log, read from ``log_csv`` chunk by chunk
+    (:meth:`Readings.chunks`)."""
 
     pressure_kPa: float
-    motor_angles_rad: np.ndarray
-    motor_torques_Nm: np.ndarray
-    times_s: np.ndarray | None = None
-    true_load_N: np.ndarray | None = None
+    readings: Readings
     max_condition_number: float = MAX_CONDITION_NUMBER
     torque_sigma_Nm: float | None = None
     angle_sigma_rad: float = 0.0
     shared_load: bool = False
     log_csv: Path | None = None
+    truth_csv: Path | None = None
     ambiguity_seeds: int = AMBIGUITY_SEEDS
 
     @property
     def is_log(self) -> bool:
-        return self.times_s is not None
+        return self.log_csv is not None
+
+    @property
+    def n_readings(self) -> int:
+        return self.readings.n
+
+    # the whole arrays (a long log is read whole on first use)
+    @property
+    def times_s(self) -> np.ndarray | None:
+        return self.readings.all()[0]
+
+    @property
+    def motor_angles_rad(self) -> np.ndarray:
+        return self.readings.all()[1]
+
+    @property
+    def motor_torques_Nm(self) -> np.ndarray:
+        return self.readings.all()[2]
+
+    @property
+    def true_load_N(self) -> np.ndarray | None:
+        t = self.readings.all()[3]
+        return t[0] if t is not None and not self.is_log else t
 
     def check_robot(self, robot) -> tuple[str, str] | None:
         """(key, reason) when the task does not fit the robot, else None."""
@@ -72,22 +203,6 @@ class EstimateTask:
             return "pressure_kPa", (f"{self.pressure_kPa:g} kPa is outside the robot's pressure"
                                     f" range [{lo:g}, {hi:g}] kPa")
         return None
-
-
-def read_csv_table(path, columns) -> np.ndarray:
-    """Rows of numbers under an exact header; '#' lines and blank lines are skipped.
-
-    Raises
-    ------
-    TaskError
-        Naming the file and the line (1-based, as an editor counts) of the first problem.
-    """
-    _, numbers, rows = read_csv(path, (tuple(columns),))
-    for i in range(1, len(rows)):
-        if rows[i][0] < rows[i - 1][0]:
-            raise TaskError(f"time_s goes back ({rows[i][0]} after {rows[i - 1][0]})", str(path),
-                            f"line {numbers[i]}")
-    return np.array(rows)
 
 
 def _flag(sec: Section, key, default=False) -> bool:
@@ -105,17 +220,6 @@ def _noise(sec: Section):
             math.radians(sub.number("angle_sigma_deg", 0.0, minimum=0.0)))
 
 
-def _truth(sec: Section, times):
-    if not sec.has("truth_csv"):
-        return None
-    path = sec.file("truth_csv")
-    table = read_csv_table(path, TRUTH_COLUMNS)
-    if table.shape[0] != times.size or np.max(np.abs(table[:, 0] - times)) > TIME_MATCH_S:
-        raise sec.error("truth_csv", f"{table.shape[0]} rows whose times do not match the"
-                        f" log's {times.size} readings")
-    return table[:, 1:]
-
-
 def _reading_or_log(sec: Section) -> dict:
     single = sec.has("motor_angles_deg") or sec.has("motor_torques_Nm")
     if single == sec.has("log_csv"):
@@ -126,15 +230,21 @@ def _reading_or_log(sec: Section) -> dict:
             if sec.has(key):
                 raise sec.error(key, "only for a log (log_csv)")
         truth = sec.vector("true_load_N", 3, None)
-        return {"motor_angles_rad": np.radians([sec.vector("motor_angles_deg", 3)]),
-                "motor_torques_Nm": np.array([sec.vector("motor_torques_Nm", 3)]),
-                "true_load_N": None if truth is None else np.array(truth)}
+        arrays = (None, np.radians([sec.vector("motor_angles_deg", 3)]),
+                  np.array([sec.vector("motor_torques_Nm", 3)]),
+                  None if truth is None else np.array([truth]))
+        return {"readings": Readings(1, arrays)}
     if sec.has("true_load_N"):
         raise sec.error("true_load_N", "only for one reading; a log takes truth_csv")
     path = sec.file("log_csv")
-    table = read_csv_table(path, LOG_COLUMNS)
-    return {"motor_angles_rad": np.radians(table[:, 1:4]), "motor_torques_Nm": table[:, 4:7],
-            "times_s": table[:, 0], "true_load_N": _truth(sec, table[:, 0]), "log_csv": path}
+    truth = sec.file("truth_csv") if sec.has("truth_csv") else None
+    try:
+        readings = read_log(path, truth)
+    except TaskError as e:
+        if truth is not None and e.source == str(truth) and e.key is None:
+            raise sec.error("truth_csv", e.reason) from None
+        raise
+    return {"readings": readings, "log_csv": path, "truth_csv": truth}
 
 
 def parse_estimate(sec: Section) -> EstimateTask:
