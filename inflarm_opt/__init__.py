@@ -5,8 +5,8 @@ The public face: ``import inflarm_opt as ia``, then
 * the robot: :class:`Robot`, :class:`Link`, :func:`load_robot`, :func:`prototype`;
 * task files: :func:`load_task`;
 * the jobs: :func:`solve_pose`, :func:`solve_trajectory`, :func:`estimate`,
-  :func:`estimate_log`, :func:`estimate_shared_load`, :func:`simulate`, :func:`characterize`,
-  :func:`compare`;
+  :func:`estimate_log`, :func:`estimate_log_chunks`, :func:`estimate_shared_load`,
+  :func:`simulate`, :func:`characterize`, :func:`compare`;
 * the vocabulary: :class:`Status`, :class:`Result`, :class:`TaskError`,
   :class:`InfeasibleTask`, :class:`SolverFailure`.
 
@@ -25,7 +25,7 @@ from .core.robot_file import load_robot_file as load_robot
 from .core.status import Status
 from .core.tasks import load_task
 from .estimation.shared import estimate_shared_load
-from .estimation.solve import estimate, estimate_log
+from .estimation.solve import estimate, estimate_log, estimate_log_chunks
 from .forward.solve import simulate
 from .model.robot import Link, Robot, Structure, prototype
 from .pose.solve import solve_pose
@@ -33,5 +33,5 @@ from .trajectory.solve import solve_trajectory
 
 __all__ = ["InfeasibleTask", "Link", "Result", "Robot", "SolverFailure", "Status", "Structure",
            "TaskError", "characterize", "compare", "estimate", "estimate_log",
-           "estimate_shared_load", "load_robot", "load_task", "prototype", "simulate",
+           "estimate_log_chunks", "estimate_shared_load", "load_robot", "load_task", "prototype", "simulate",
            "solve_pose", "solve_trajectory", "__version__"]

@@ -665,12 +665,15 @@ def estimate_log_chunks(robot: Robot, chunks, pressure_kPa, *, n_readings: int |
                         max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
                         verify: str = "numpy", ambiguity_seeds: int = AMBIGUITY_SEEDS,
                         with_truth: bool = False) -> EstimateLogResult:
-    """Estimate a log given chunk by chunk, in bounded memory: the engine of
-    :func:`estimate_log` and of ``inflarm estimate`` on a log file.
+    """Estimate a log given chunk by chunk, in bounded memory.
+
+    The engine of :func:`estimate_log` and of ``inflarm estimate`` on a log file: each chunk
+    is estimated as by :func:`estimate_log`, the last answered reading carried to the next.
 
     Parameters
     ----------
     robot : Robot
+        The arm.
     chunks : iterable of (times_s, motor_angles_rad, motor_torques_Nm, true_load_N or None)
         Consecutive readings, (m,), (m, 3), (m, 3) and (m, 3) arrays (s, rad, Nm, N), e.g.
         :meth:`inflarm_opt.estimation.task.Readings.chunks`.
@@ -685,19 +688,41 @@ def estimate_log_chunks(robot: Robot, chunks, pressure_kPa, *, n_readings: int |
         ``keep`` gets a ``sample`` of at most :data:`PLOT_READINGS` for its figure.
     on_chunk : callable, optional
         Called as ``on_chunk(times_s, batch, true_load_N)`` after each chunk (a CSV writer).
-    progress, max_condition_number, noise, verify, ambiguity_seeds
-        As for :func:`estimate_log`.
-    with_truth : bool
+    progress : bool, default True
+        Show a tqdm progress bar for long logs (as :func:`estimate_log`).
+    max_condition_number : float, default 100
+        Dimensionless limit on cond(J_m^T); readings above it are "unobservable".
+    noise : NoiseModel, optional
+        Sensor noise, 1 sigma: gives each answered reading ``load_std_N``, N.
+    verify : {"numpy", "casadi"}, default "numpy"
+        How the answers are re-checked.
+    ambiguity_seeds : int, default 8
+        Starts per answered reading of the search for other stable roots (0: off).
+    with_truth : bool, default False
         The chunks carry the true load: the summary reports the load error.
 
     Returns
     -------
     EstimateLogResult
+        As :func:`estimate_log`'s, with ``estimates`` the first ``keep`` readings,
+        ``n_readings`` and ``summary()`` over all of them, and ``sample`` for a figure.
 
     Raises
     ------
     TaskError
         Malformed or non-finite readings, a non-positive pressure.
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> task = ia.load_task("problems/paper_estimate_log.yaml")   # synthetic, 3000 readings
+    >>> s = task.spec
+    >>> log = ia.estimate_log_chunks(task.robot, s.readings.chunks(500), s.pressure_kPa,
+    ...                              keep=100, progress=False, with_truth=True)
+    >>> log.n_readings, len(log.estimates), log.summary()["counts"]["solved"]
+    (3000, 100, 2860)
+    >>> log.sample.stride, len(log.sample.times_s)   # every reading fits a figure
+    (1, 3000)
     """
     est = _Estimator(robot, max_condition_number, noise, verify, ambiguity_seeds)
     totals = LogTotals(with_truth)
