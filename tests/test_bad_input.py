@@ -772,9 +772,13 @@ def test_broken_input(tmp_path, capsys, command, files, where, needles):
     arg = _write(tmp_path, files)
     argv = [command, str(arg), *_outputs(tmp_path, command)]
     before = _snapshot(tmp_path)
+    inputs = sum(p.stat().st_size for p in tmp_path.rglob("*") if p.is_file())
+    read = bytes_read()
     code, out, err = _run(capsys, argv)
+    read = bytes_read() - read
     assert "Traceback" not in out + err
     assert code == 2, (code, out, err)
+    assert read <= 2 * inputs, f"read {read:,} bytes of {inputs:,} to refuse it"
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     assert str(tmp_path / where) in lines[0], err
