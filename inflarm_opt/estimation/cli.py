@@ -294,8 +294,8 @@ def _run_log(args, task) -> int:
             sm = r.sample
             t, batch, truth = (r.times_s, r.estimates, r.true_load_N) if sm is None else \
                 (sm.times_s, sm.estimates, sm.true_load_N)
-            note = None if sm is None else (f"one reading in {sm.stride:,} of"
-                                            f" {r.n_readings:,} shown")
+            note = None if sm is None else (
+                f"one in {sm.stride:,}; the whole log: {r.message}")
             fig = P.plot_estimate_log(t, batch, task.robot, true_load_N=truth,
                                       max_condition_number=limit, note=note)
             io.save_figure(fig, args.plot)

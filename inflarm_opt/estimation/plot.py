@@ -99,7 +99,9 @@ def plot_estimate_log(times_s, batch, robot: Robot | None = None, *, true_load_N
     title = f"{len(batch)} readings; " + ", ".join(
         f"{v} {k}" for k, v in counts.items() if v) if any(counts.values()) else \
         f"{len(batch)} readings, all solved"
-    axes[0].figure.suptitle(title if note is None else f"{title} ({note})", fontsize=10)
+    if note is not None:
+        title = f"{len(batch):,} readings shown ({note})"
+    axes[0].figure.suptitle(title, fontsize=10)
     return axes[0].figure
 
 
