@@ -34,6 +34,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+# compiled functions are built before anything is timed (the cache keeps them for next time)
+os.environ.setdefault("INFLARM_COMPILE", "wait")
 
 from inflarm_opt import baseline as bl
 from inflarm_opt.compare.solve import wrap_angle
@@ -151,7 +153,16 @@ def bench_pose(quick):
         robot.pressure_range_kPa[0])
     x, _, ver = _warm_solve(robot, target, load, x_seed)
     assert ver.ok and np.max(np.abs(wrap_angle(x[[0, 1, 4]] - r.motor_angles_rad))) < 1e-9
-    nlps = {"pose NLP, cold (4 branches)": lambda: solve_pose(robot, target, load),
+    q_near = x0[:7]
+    warm = solve_pose(robot, target, load, initial_guess=q_near)
+    assert warm.ok and warm.solver.name.startswith("newton")
+    assert np.max(np.abs(wrap_angle(warm.motor_angles_rad - r.motor_angles_rad))) < 1e-9
+    fast = f"compiled Newton ({warm.solver.name.split('(')[1].rstrip(')')})"
+    nlps = {f"pose, warm, {fast}, end to end": lambda: solve_pose(robot, target, load,
+                                                                  initial_guess=q_near),
+            f"pose, cold, global search, {fast}": lambda: solve_pose(robot, target, load),
+            "pose, cold, global search + IPOPT": lambda: solve_pose(robot, target, load,
+                                                                    method="nlp"),
             "pose NLP, 1 branch, rigid seed": lambda: _warm_solve(robot, target, load, x_seed),
             "pose NLP, warm-started": lambda: _warm_solve(robot, target, load, x0)}
     acc = f"{r.verification.position_error_m:.0e} m"
@@ -253,7 +264,8 @@ def bench_estimation(quick):
         err = np.max(np.linalg.norm(f - truth, axis=1)[ok])
         base = f"fixed point ({backend})"
         for verify, t_nlp in t_nlps.items():
-            add(f"estimation, {n} readings", f"batch NLP (verify {verify})", t_nlp, base, t,
+            add(f"estimation, {n} readings", f"batch Newton, verify {verify}"
+                f" ({n / t_nlp:,.0f} readings/s)", t_nlp, base, t,
                 accs[verify], f"{err:.0e} N ({int(ok.sum())}/{n} converged)")
 
 

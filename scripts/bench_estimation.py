@@ -7,7 +7,7 @@ from the forward equilibrium (forward.problem.equilibrium + statics.motor_load_t
 noise, so the estimates can also be checked against the truth. Printed (best of REPEATS runs,
 build time apart):
 
-* Newton only: the mapped guess + rootfinder (nlp.estimation.evaluate_batch).
+* Newton only: the guess and the compiled Newton steps, batched (problem.solve).
 * estimate_log, verify="numpy" (the default): everything a reading reports (EE positions,
   moments, condition number, statuses) and the residuals re-evaluated by statics.py in numpy,
   batched over the readings.
@@ -72,9 +72,9 @@ def main(argv=None) -> int:
     problem = nlp.build_estimation(robot)
     build = time.perf_counter() - t0
     par = problem.parameters(robot, qm, tau)
-    nlp.evaluate_batch(problem.solve, par[:, :1])  # first call outside the timing
+    problem.solve(par[:, :1])  # first call outside the timing
     times = np.arange(n) * 0.01
-    t_newton, (X,) = best(lambda: nlp.evaluate_batch(problem.solve, par))
+    t_newton, X = best(lambda: problem.solve(par))
     runs = {}
     for verify in ("numpy", "casadi"):
         runs[verify] = best(lambda v=verify: estimate_log(
@@ -92,7 +92,7 @@ def main(argv=None) -> int:
     first = np.all(np.abs(X[:3].T - f) < 1e-6, axis=1)
     print(f"max load error on solved readings: {np.max(np.abs(e.load_N[ok] - f[ok])):.2e} N;"
           f" Newton alone (first pass, no restarts) right on {first.sum()} of {n}")
-    rows = [("Newton only (mapped guess + rootfinder)", t_newton, n),
+    rows = [(f"Newton only (guess + Newton steps, {problem.path})", t_newton, n),
             ("estimate_log, verify='numpy' (default)", runs["numpy"][0], n),
             ("estimate_log, verify='casadi'", runs["casadi"][0], n),
             ("estimate_log, no ambiguity search (local)", runs["local"][0], n),

@@ -60,7 +60,7 @@ def main(argv=None) -> int:
         guess = np.append(kin.assemble_joints(r.motor_angles_rad, r.spring_angles_rad),
                           r.pressure_kPa)
         t = time.perf_counter()
-        w = solve_pose(robot, np.asarray(target) + 0.002, load, initial_guess=guess)
+        solve_pose(robot, np.asarray(target) + 0.002, load, initial_guess=guess)
         warm.append(time.perf_counter() - t)
     med_c, med_w = statistics.median(cold), statistics.median(warm)
     print(f"pose NLP, {args.targets} random targets and loads; build {build * 1e3:.0f} ms (once)")

@@ -34,6 +34,26 @@ def test_a_signal_during_a_solve_stops_the_run(tmp_path, capsys, monkeypatch, si
         return solve(self, *a, **k)
 
     monkeypatch.setattr(nlp.BuiltNLP, "solve", interrupted)
+    assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--method", "nlp", "--json",
+                 str(out)]) == code
+    assert "interrupted" in capsys.readouterr().err
+    assert out.read_text() == "old\n" and not _leftovers(tmp_path)
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_during_the_compiled_newton_path_stops_the_run(tmp_path, capsys, monkeypatch,
+                                                                signum, code):
+    from inflarm_opt.pose import search
+
+    out = tmp_path / "r.json"
+    out.write_text("old\n")
+    newton = search.newton
+
+    def interrupted(*a, **k):
+        os.kill(os.getpid(), signum)
+        return newton(*a, **k)
+
+    monkeypatch.setattr(search, "newton", interrupted)
     assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--json", str(out)]) == code
     assert "interrupted" in capsys.readouterr().err
     assert out.read_text() == "old\n" and not _leftovers(tmp_path)
@@ -51,7 +71,8 @@ def test_a_signal_a_solver_swallows_still_stops_the_run(tmp_path, capsys, monkey
         return solve(self, *a, **k)
 
     monkeypatch.setattr(nlp.BuiltNLP, "solve", swallowed)
-    assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--json", str(out)]) == 130
+    assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--method", "nlp", "--json",
+                 str(out)]) == 130
     assert out.read_text() == "old\n" and not _leftovers(tmp_path)
 
 
@@ -88,7 +109,7 @@ def test_a_real_signal_to_a_long_run(tmp_path, signum, code):
     out = tmp_path / "out.json"
     out.write_text("old\n")
     p = subprocess.Popen([sys.executable, "-m", "inflarm_opt", "trajectory", str(task),
-                          "--json", str(out)], stdout=subprocess.DEVNULL,
+                          "--method", "nlp", "--json", str(out)], stdout=subprocess.DEVNULL,
                          stderr=subprocess.PIPE, text=True)
     time.sleep(3.0)
     p.send_signal(signum)

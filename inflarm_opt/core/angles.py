@@ -63,6 +63,32 @@ def nearest_branch(branches, motor_rad):
     return m + wrap_angle(b - m)
 
 
+def follow_branch(branches, start_rad) -> np.ndarray:
+    """Along a path of branch sets (N, k, n): per sample the branch nearest (in wrapped angle)
+    to the previous sample's choice, shifted by whole turns next to it (N, n); the first is
+    the one nearest to ``start_rad``. The sample-by-sample form of :func:`nearest_branch`."""
+    B = np.asarray(branches, float)
+    out = np.empty((B.shape[0], B.shape[2]))
+    prev = np.asarray(start_rad, float)
+    for i in range(B.shape[0]):
+        d = (B[i] - prev + math.pi) % TURN - math.pi
+        prev = prev + d[int(np.argmin(np.abs(d).max(axis=1)))]
+        out[i] = prev
+    return out
+
+
+def nearest_branches(branches, motor_rad) -> np.ndarray:
+    """Per sample (N, k, n) the branch nearest to ``motor_rad[i]`` (N, n), shifted by whole
+    turns next to it (N, n); NaN where ``motor_rad`` is not finite. :func:`nearest_branch`,
+    batched."""
+    B, M = np.asarray(branches, float), np.asarray(motor_rad, float)
+    d = (B - M[:, None, :] + math.pi) % TURN - math.pi
+    j = np.argmin(np.abs(d).max(axis=2), axis=1)
+    out = M + d[np.arange(len(M)), j]
+    out[~np.all(np.isfinite(M), axis=1)] = np.nan
+    return out
+
+
 def halton(n: int, dims: int) -> np.ndarray:
     """The first n points (n, dims) of the Halton sequence in [0, 1)^dims (bases 2, 3, 5...):
     a deterministic, evenly spread seed set."""

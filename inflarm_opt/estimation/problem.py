@@ -8,9 +8,12 @@ Square form (one reading, exactly as many equations as unknowns)::
                 k q_k - J_k(q)^T f_e = 0          (one per spring: equilibrium)
     with q = (q_m, q_k) and mu_e = 0 (docs/model.md).
 
-It is solved by CasADi's Newton rootfinder started from the article's fixed point
-(:data:`FIXED_POINT_STEPS` steps of :func:`~inflarm_opt.model.statics.spring_step`, written
-symbolically so the guess costs one function call).
+It is solved by Newton started from the article's fixed point (:data:`FIXED_POINT_STEPS`
+steps of :func:`~inflarm_opt.model.statics.spring_step`, written symbolically so the guess
+costs one function call): :data:`NEWTON_STEPS` steps written out in one Function with the
+guess inside it, compiled to C by :mod:`inflarm_opt.core.compiled` (in-process until the
+library is built, or without a compiler); a reading not converged after them gets more
+rounds (:data:`NEWTON_ROUNDS`).
 :func:`mapped` gives the same Functions over n readings (``Function.map``), so a log is a few
 calls, not one Python call per reading.
 
@@ -34,6 +37,7 @@ import casadi as ca
 import numpy as np
 
 from ..core import signals
+from ..core.compiled import Compiled, compiled, newton_steps
 from ..core.nlp import IPOPT_OPTIONS, chunk_sizes, evaluate_batch, mapped, symbolic_arm, with_robot  # noqa: F401
 from ..model import statics
 from ..model.params import Layout, params_from_vector
@@ -42,12 +46,16 @@ from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
 #: Fixed-point steps of the article's loop used as Newton's initial guess: two steps put the
 #: guess close enough that Newton needs about three iterations (measured, scripts/).
 FIXED_POINT_STEPS = 2
-#: Newton stops when every equation is below this (Nm); the solver layer re-checks in numpy.
+#: A reading goes on with another round of Newton steps while an equation is above this (Nm);
+#: the solver layer re-checks in numpy.
 NEWTON_ABSTOL_NM = 1e-12
-NEWTON_MAX_ITER = 30
-#: Iteration cap of the ambiguity search's Newton from quasi-random starts: a start that has
-#: not converged by then is abandoned (the converged ones need 4-8).
-SEARCH_MAX_ITER = 12
+#: Newton steps per round (the guess needs about three), and the rounds of a solve and of a
+#: restart (32 steps at most, as the old rootfinder's 30 iterations).
+NEWTON_STEPS = 8
+NEWTON_ROUNDS = 4
+#: Rounds of the ambiguity search's Newton from quasi-random starts: a start that has not
+#: converged by then is abandoned (the converged ones need 4-8 steps).
+SEARCH_ROUNDS = 2
 #: Ridge term of the guess's 3x3 solve, m^2 (A^T A is ~0.1-1 m^2): keeps the guess finite when
 #: the rigid arm is singular although the deflected one is not (stretched arm, transverse load).
 GUESS_REGULARIZATION_M2 = 1e-9
@@ -110,7 +118,9 @@ def _sensitivity_expr(structure, x, qm, P):
 class EstimationProblem:
     """The built square problem of one robot structure (CasADi SX Functions, one reading).
 
-    residual(x, P) -> g; guess(P) -> x0; newton(x0, P) -> x; solve(P) -> x: guess, then Newton;
+    residual(x, P) -> g; guess(P) -> x0; steps(x0, P) -> (x, max |g|) and first(P) -> (x,
+    max |g|): :data:`NEWTON_STEPS` Newton steps (from x0, from the guess), compiled;
+    :meth:`solve` and :meth:`newton` run them over column-stacked readings;
     check(x, q_m, robot) -> (equilibrium residual, motor torques J_m^T f_e) from the shared
     :func:`~inflarm_opt.core.nlp.symbolic_arm`, not from ``residual`` (``verify="casadi"``);
     sensitivity(x, q_m, robot) -> (dtau_m/df_e, dtau_m/dq_m) along the equilibrium.
@@ -120,11 +130,35 @@ class EstimationProblem:
     structure: Structure
     residual: ca.Function
     guess: ca.Function
-    newton: ca.Function
-    solve: ca.Function
-    newton_search: ca.Function
+    steps: Compiled
+    first: Compiled
     check: ca.Function
     sensitivity: ca.Function
+
+    def _rounds(self, X, r, P, rounds):
+        """More rounds of steps for the columns still above the tolerance (in place)."""
+        for _ in range(rounds - 1):
+            more = np.flatnonzero(np.isfinite(r) & (r > NEWTON_ABSTOL_NM))
+            if not more.size:
+                break
+            Xm, rm = evaluate_batch(self.steps.function, X[:, more], P[:, more])
+            X[:, more], r[more] = Xm, rm.ravel()
+        return X
+
+    def solve(self, P) -> np.ndarray:
+        """x (n_unknowns, N) of N readings (P columns): the guess, then Newton."""
+        X, r = evaluate_batch(self.first.function, P)
+        return self._rounds(X, r.ravel(), P, NEWTON_ROUNDS)
+
+    def newton(self, X0, P, rounds: int = NEWTON_ROUNDS) -> np.ndarray:
+        """x (n_unknowns, N) by Newton from X0 (n_unknowns, N)."""
+        X, r = evaluate_batch(self.steps.function, np.asarray(X0, float), P)
+        return self._rounds(X, r.ravel(), P, rounds)
+
+    @property
+    def path(self) -> str:
+        """"compiled C" or "in-process": how the Newton steps run now."""
+        return self.steps.path
 
     def parameters(self, robot: Robot, motor_angles_rad, motor_torques_Nm) -> np.ndarray:
         """P columns (size, N) for N readings (N, 3) of ``robot``."""
@@ -143,21 +177,15 @@ def _build(structure: Structure) -> EstimationProblem:
                            [ca.cse(_residual_expr(structure, x, par))])
     guess = ca.Function("estimation_guess", [par],
                         [ca.cse(_fixed_point_expr(structure, par, FIXED_POINT_STEPS))])
-    newton = ca.rootfinder("estimation_newton", "newton", residual,
-                           {"abstol": NEWTON_ABSTOL_NM, "max_iter": NEWTON_MAX_ITER,
-                            "error_on_fail": False, "show_eval_warnings": False})
-    solve = ca.Function("estimate", [par], [newton(guess(par), par)])
-    newton_search = ca.rootfinder("estimation_search", "newton", residual,
-                                  {"abstol": NEWTON_ABSTOL_NM, "max_iter": SEARCH_MAX_ITER,
-                                   "error_on_fail": False, "show_eval_warnings": False})
+    steps = compiled(newton_steps("estimation_newton", residual, NEWTON_STEPS))
+    first = compiled(newton_steps("estimate", residual, NEWTON_STEPS, guess=guess))
     xb = unknowns(structure).unpack(x)
     q = structure.assemble(qm, xb["springs"])
     check = ca.Function("estimation_check", [x, qm, P],
                         [arm.residual(q, xb["load"], P), arm.motor_torques(q, xb["load"], P)])
     sensitivity = ca.Function("estimation_sensitivity", [x, qm, P],
                               list(_sensitivity_expr(structure, x, qm, P)))
-    return EstimationProblem(structure, residual, guess, newton, solve, newton_search, check,
-                             sensitivity)
+    return EstimationProblem(structure, residual, guess, steps, first, check, sensitivity)
 
 
 def build_estimation(robot: Robot) -> EstimationProblem:

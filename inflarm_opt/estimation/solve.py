@@ -191,8 +191,7 @@ def _restart(problem, robot, qm, tau, X, ev, verify, before=None):
         x0 = start(problem, robot, qm, tau, X, ev["conv"], before=before)
         if x0 is None:
             continue
-        (Xb,) = nlp.evaluate_batch(problem.newton, x0, problem.parameters(robot, qm[bad],
-                                                                          tau[bad]))
+        Xb = problem.newton(x0, problem.parameters(robot, qm[bad], tau[bad]))
         evb = _evaluate(problem, robot, qm[bad], tau[bad], Xb, verify, ATOL_TORQUE_NM)
         take = evb["conv"] | (evb["unstable"] & ~ev["eq"][bad])
         X[:, bad[take]] = Xb[:, take]
@@ -264,8 +263,7 @@ def _solve_all(problem, robot, qm, tau, verify, bar=None, before=None):
     evs = []
     for start in range(0, n, CHUNK):
         sl = slice(start, min(start + CHUNK, n))
-        (X[:, sl],) = nlp.evaluate_batch(problem.solve,
-                                         problem.parameters(robot, qm[sl], tau[sl]))
+        X[:, sl] = problem.solve(problem.parameters(robot, qm[sl], tau[sl]))
         evs.append(_evaluate(problem, robot, qm[sl], tau[sl], X[:, sl], verify, ATOL_TORQUE_NM))
         if bar is not None:
             bar.update(sl.stop - sl.start)
@@ -325,8 +323,8 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
     q0 = st.assemble(qm[rep], QK)
     f0 = statics.load_from_motor_torques(robot, q0, tau[rep],
                                          ridge_m2=nlp.GUESS_REGULARIZATION_M2)
-    (Xs,) = nlp.evaluate_batch(problem.newton_search, np.vstack([f0.T, QK.T]),
-                               problem.parameters(robot, qm[rep], tau[rep]))
+    Xs = problem.newton(np.vstack([f0.T, QK.T]), problem.parameters(robot, qm[rep], tau[rep]),
+                        nlp.SEARCH_ROUNDS)
     evs = _evaluate(problem, robot, qm[rep], tau[rep], Xs, verify, ATOL_TORQUE_NM)
     ok = evs["conv"] & np.all(evs["moments"] <= mw[rep], axis=1)
     # a root counts when it differs from the reading's own answer (when that is within M_w)
@@ -442,7 +440,7 @@ class _Estimator:
         return batch
 
     def info(self) -> R.SolverInfo:
-        return R.SolverInfo(name="casadi newton rootfinder (map)",
+        return R.SolverInfo(name=f"newton, batched ({self.problem.path})",
                             return_status=f"{self.n_conv} of {self.n} converged", iterations=-1,
                             solve_time_s=self.solve_time_s, build_time_s=self.build_time_s,
                             solves=self.n)

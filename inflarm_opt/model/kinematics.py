@@ -82,6 +82,13 @@ def dh_transform(theta, row: DHRow, ops=NumpyOps):
     if ops is NumpyOps and np.ndim(theta) == 0 and isinstance(row.a, float):  # one pose
         return np.array([[ct, -st * ca_, st * sa, row.a * ct], [st, ct * ca_, -ct * sa, row.a * st],
                          [0.0, sa, ca_, row.d], [0.0, 0.0, 0.0, 1.0]])
+    if ops is NumpyOps:  # a batch: fill one array (the same entries as below)
+        shape = np.broadcast_shapes(np.shape(ct), np.shape(row.a), np.shape(row.d))
+        A = np.zeros(shape + (4, 4))
+        A[..., 0, 0], A[..., 0, 1], A[..., 0, 2], A[..., 0, 3] = ct, -st * ca_, st * sa, row.a * ct
+        A[..., 1, 0], A[..., 1, 1], A[..., 1, 2], A[..., 1, 3] = st, ct * ca_, -ct * sa, row.a * st
+        A[..., 2, 1], A[..., 2, 2], A[..., 2, 3], A[..., 3, 3] = sa, ca_, row.d, 1.0
+        return A
     return ops.matrix(
         [
             [ct, -st * ca_, st * sa, row.a * ct],
@@ -113,10 +120,30 @@ def frames(q, table):
     """
     q = _as_joints(q)
     ops = _ops_of(q, table)
+    key = _frames_key(q, table) if ops is NumpyOps else None
+    if key is not None and key in _FRAMES:
+        return [t.copy() for t in _FRAMES[key]]
     T = [ops.eye(4)]
     for i, row in enumerate(table):
         T.append(T[-1] @ dh_transform(ops.entry(q, i), row, ops))
+    if key is not None:
+        if len(_FRAMES) >= FRAMES_CACHE:
+            _FRAMES.pop(next(iter(_FRAMES)))
+        _FRAMES[key] = [t.copy() for t in T]
     return T
+
+
+#: numpy chains remembered (the checks and the result of one answer evaluate the same q a
+#: dozen times); keyed by the joint values and the DH numbers, so never stale.
+FRAMES_CACHE = 16
+_FRAMES: dict = {}
+
+
+def _frames_key(q, table):
+    """A key of small numpy chains with plain-number DH rows, else None (not cached)."""
+    if q.size > 64 or not all(isinstance(r.a, float) and isinstance(r.d, float) for r in table):
+        return None
+    return (q.shape, q.tobytes(), tuple(table))
 
 
 def forward_kinematics(q, table):

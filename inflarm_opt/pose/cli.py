@@ -26,6 +26,10 @@ def register(sub):
     add_task_arguments(p, ["pose"])
     p.add_argument("--plot", metavar="PATH.png",
                    help="draw the rigid and compensated arms side by side")
+    p.add_argument("--method", choices=("auto", "nlp"), default="auto",
+                   help="auto (default): Newton on the square system, compiled, IPOPT only"
+                        " where that does not verify; nlp: IPOPT for every answer (the"
+                        " reference path)")
     p.set_defaults(func=run)
 
 
@@ -61,7 +65,7 @@ def summary(r: PoseResult) -> str:
 def run(args) -> int:
     task = read_task(args, ["pose"])
     s = task.spec
-    r = solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor)
+    r = solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor, method=args.method)
     if args.json != "-":
         print(summary(r) if r.ok else failure_summary(r))
 

@@ -7,8 +7,9 @@ With three motors the pose is a square system in the joint angles q (n_joints un
 
 and the pressure does not enter it (one stiffness per spring), so every solution has its own
 minimum pressure in closed form from its link moments. The search solves the system by Newton
-from a deterministic seed set, in a few batched CasADi calls (a rootfinder mapped over the
-seeds), and keeps the distinct admissible solutions:
+from a deterministic seed set, in a few batched calls (:data:`NEWTON_STEPS` Newton steps
+written out in one Function, compiled to C by :mod:`inflarm_opt.core.compiled`, mapped over
+the seeds), and keeps the distinct admissible solutions:
 
 * the rigid arm's inverse-kinematics branches (up to 4), undeflected and after one fixed-point
   step of the springs (:func:`~inflarm_opt.model.statics.spring_step`);
@@ -39,6 +40,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.angles import TURN, halton, into_limits, wrap_angle
+from ..core.compiled import Compiled, compiled, newton_steps
 from ..core.nlp import evaluate_batch, with_robot
 from ..model import kinematics as kin
 from ..model import statics
@@ -53,9 +55,8 @@ DEFAULT_EXTRA_SEEDS = 16
 YAW_SWEEP = 8
 #: Load fractions of the continuation from the unloaded arm.
 CONTINUATION_STEPS = (0.25, 0.5, 0.75, 1.0)
-#: Newton's tolerance (Nm and m) and iteration cap of the square system.
+#: A seed whose residual (Nm and m) is above this after a round of Newton steps goes on.
 NEWTON_ABSTOL = 1e-12
-NEWTON_MAX_ITER = 25
 #: A converged seed must have residuals below this (the verification re-checks to 1e-9).
 CONVERGED_RESIDUAL = 1e-10
 #: Two solutions closer than this (rad, motor angles wrapped) are the same equilibrium.
@@ -66,17 +67,37 @@ def layout(structure: Structure):
     return with_robot(structure, ("target", 3), ("load", 3))
 
 
-@functools.lru_cache(maxsize=8)
-def _rootfinder(structure: Structure) -> ca.Function:
+#: Newton steps written out in one compiled Function; a seed not converged after them gets
+#: another round, up to :data:`NEWTON_ROUNDS` (24 steps, as the old rootfinder's 25).
+NEWTON_STEPS = 8
+NEWTON_ROUNDS = 3
+
+
+def _residual(structure: Structure) -> ca.Function:
     q = ca.SX.sym("q", structure.n_joints)
     par = ca.SX.sym("par", layout(structure).size)
     b = layout(structure).unpack(par)
     arm = params_from_vector(structure, b["robot"])
     g = ca.vertcat(statics.ee_position(arm, q) - b["target"],
                    statics.equilibrium_residual(arm, q, b["load"]))
-    return ca.rootfinder("pose_square", "newton", ca.Function("g", [q, par], [ca.cse(g)]),
-                         {"abstol": NEWTON_ABSTOL, "max_iter": NEWTON_MAX_ITER,
-                          "error_on_fail": False, "show_eval_warnings": False})
+    return ca.Function("pose_residual", [q, par], [ca.cse(g)])
+
+
+def newton_source(structure: Structure) -> ca.Function:
+    """(q0, par) -> (q, max |residual|) after :data:`NEWTON_STEPS` Newton steps on the pose's
+    square system (SX); par is :func:`layout`'s."""
+    return newton_steps("pose_newton", _residual(structure), NEWTON_STEPS)
+
+
+@functools.lru_cache(maxsize=8)
+def newton_function(structure: Structure) -> Compiled:
+    """:func:`newton_source`, compiled (:mod:`inflarm_opt.core.compiled`)."""
+    return compiled(newton_source(structure))
+
+
+def newton_path(structure: Structure) -> str:
+    """"compiled C" or "in-process": how the pose's Newton steps run now."""
+    return newton_function(structure).path
 
 
 @dataclass(frozen=True)
@@ -93,13 +114,22 @@ class Candidate:
     margin: float
 
 
-def _newton(robot, Q0, target, load):
-    """Newton from each row of Q0 (M, n_joints); returns (Q (M, n), residual max (M,))."""
+def newton(robot, Q0, target, load):
+    """Newton from each row of Q0 (M, n_joints), batched; the seeds not converged after a
+    round of :data:`NEWTON_STEPS` go on, up to :data:`NEWTON_ROUNDS` rounds. Returns
+    (Q (M, n), residual max (M,)), the residual re-evaluated in numpy (inf: no answer)."""
     st = robot.structure
-    rf = _rootfinder(st)
+    fn = newton_function(st).function
     M = Q0.shape[0]
     par = layout(st).pack_columns(M, target=target, load=np.atleast_2d(load), robot=robot.vector)
-    (X,) = evaluate_batch(rf, np.asarray(Q0, float).T, par)
+    X, r = evaluate_batch(fn, np.asarray(Q0, float).T, par)
+    r = r.ravel()
+    for _ in range(NEWTON_ROUNDS - 1):
+        more = np.flatnonzero(np.isfinite(r) & (r > NEWTON_ABSTOL))
+        if not more.size:
+            break
+        Xm, rm = evaluate_batch(fn, X[:, more], par[:, more])
+        X[:, more], r[more] = Xm, rm.ravel()
     Q = X.T
     ok = np.all(np.isfinite(Q), axis=1)
     Qc = np.where(ok[:, None], Q, 0.0)
@@ -176,7 +206,7 @@ def _continuation(robot: Robot, target, load):
     Q = st.assemble(branches, np.zeros((len(branches), st.n_springs)))
     res = np.zeros(len(Q))
     for s in CONTINUATION_STEPS:
-        Q, res = _newton(robot, Q, target, s * np.asarray(load, float))
+        Q, res = newton(robot, Q, target, s * np.asarray(load, float))
     return list(kin.BRANCH_NAMES), Q, res
 
 
@@ -193,13 +223,13 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
     target, load = np.asarray(target_m, float), np.asarray(load_N, float)
     labels, Q0 = _seeds(robot, target, load, extra_seeds)
     c_labels, Qc, res_c = _continuation(robot, target, load)
-    Qd, res_d = _newton(robot, Q0, target, load) if len(Q0) else (Q0, np.zeros(0))
+    Qd, res_d = newton(robot, Q0, target, load) if len(Q0) else (Q0, np.zeros(0))
     # rigid branches first (their continuation, then the direct seeds), then the search
     order_labels = c_labels + labels
     Q = np.vstack([Qc, Qd]) if len(Qc) else Qd
     res = np.concatenate([res_c, res_d])
     # every solution's mirror image, polished by one Newton call (checked like the rest)
-    Qm, res_m = _newton(robot, mirror(st, Q), target, load)
+    Qm, res_m = newton(robot, mirror(st, Q), target, load)
     order_labels = order_labels + [f"{lb}, mirrored" for lb in order_labels]
     Q, res = np.vstack([Q, Qm]), np.concatenate([res, res_m])
     conv = res <= CONVERGED_RESIDUAL
@@ -238,4 +268,5 @@ def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int
     return branches * len(CONTINUATION_STEPS) + direct + (branches + direct)  # + mirrors
 
 
-__all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "search", "seed_count"]
+__all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "newton", "newton_function", "newton_path",
+           "search", "seed_count"]

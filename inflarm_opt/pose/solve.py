@@ -123,9 +123,14 @@ def _run(nlp, robot, seeds, target, load, sf, pressure_upper=None, check_range=T
     return attempts, [a for a in attempts if a.verification.ok]
 
 
+#: How solve_pose may answer: "auto" (the square system by Newton, IPOPT only where that does
+#: not verify) or "nlp" (every answer from the pose NLP, IPOPT: the reference path).
+METHODS = ("auto", "nlp")
+
+
 def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                initial_guess=None, max_iter: int = DEFAULT_MAX_ITER,
-               extra_seeds: int = DEFAULT_EXTRA_SEEDS) -> PoseResult:
+               extra_seeds: int = DEFAULT_EXTRA_SEEDS, method: str = "auto") -> PoseResult:
     """Motor angles and minimum safe pressure that put the EE on ``target_m`` under ``load_N``.
 
     A global search (:mod:`inflarm_opt.pose.search`: Newton on the square system from the
@@ -159,6 +164,13 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
         Quasi-random Newton starts of the global search beyond the rigid branches and the
         yaw sweep (a count; 0 keeps only the structured seeds). See
         :mod:`inflarm_opt.pose.search`.
+    method : {"auto", "nlp"}, default "auto"
+        "auto": the pose is a square system (the pressure does not enter the equilibrium), so
+        its answers come from Newton (compiled, :mod:`inflarm_opt.core.compiled`) with the
+        minimum pressure in closed form, verified like every answer; IPOPT only runs where
+        that does not verify (a motor limit or the pressure range active, no stable root
+        found). "nlp": every answer from the pose NLP (IPOPT), the reference path.
+        ``solver.name`` says which produced the answer.
 
     Returns
     -------
@@ -204,6 +216,8 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     if isinstance(extra_seeds, bool) or not isinstance(extra_seeds, (int, np.integer)) or \
             extra_seeds < 0:
         raise TaskError(f"must be a whole number >= 0, got {extra_seeds!r}", key="extra_seeds")
+    if method not in METHODS:
+        raise TaskError(f"must be one of {', '.join(METHODS)}, got {method!r}", key="method")
     t_build = time.perf_counter()
     nlp = build_pose_nlp(robot, max_iter)
     build_s = time.perf_counter() - t_build
@@ -214,6 +228,10 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                        f"target is {dist:.4f} m from the shoulder; the arm reaches"
                        f" {abs(robot.links[0].length_m - robot.links[1].length_m):.4f}"
                        f" to {robot.reach_m:.4f} m", [], build_s)
+    if guess and method == "auto":  # warm start by Newton: its root when it verifies
+        fast = _newton_attempt(robot, guess[0][1], target, load, safety_factor)
+        if fast.verification.ok:
+            return _solved(robot, target, load, safety_factor, [fast], [fast], build_s)
     if guess:  # warm start: stay on the guess's branch when it verifies
         first, good = _run(nlp, robot, guess, target, load, safety_factor)
         if good:
@@ -225,7 +243,8 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     good = [a for a in found if a.verification.ok]
     if good:
         distinct = _distinct(good)
-        best = _polish(nlp, robot, distinct[0], target, load, safety_factor)
+        best = distinct[0] if method == "auto" else \
+            _polish(nlp, robot, distinct[0], target, load, safety_factor)
         return _solved(robot, target, load, safety_factor, [best] + distinct[1:],
                        [best] + found, build_s, n_starts, search_s)
     seeds = guess + _branch_seeds(robot, target, load)
@@ -235,6 +254,28 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     searched = found + _candidate_attempts(robot, unstable, target, load, safety_factor)
     return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, build_s,
                      searched)
+
+
+NEWTON_STATUS = "newton"
+
+
+def _newton_attempt(robot, x0, target, load, sf) -> _Attempt:
+    """Newton on the square system from a warm start (its joint angles), the pressure in
+    closed form (the range's lower end at least), verified."""
+    from .search import newton
+
+    st = robot.structure
+    t0 = time.perf_counter()
+    Q, res = newton(robot, np.asarray(x0, float)[None, : st.n_joints], target, load)
+    q = Q[0]
+    m = list(st.motor_joints)
+    q[m] = into_limits(wrap_angle(q[m]), robot.motor_limits_rad)
+    pmin = float(statics.required_pressure_kPa(robot, statics.link_moments(robot, q), sf))
+    p = max(pmin, robot.pressure_range_kPa[0])
+    ver = verify_pose(robot, q, p, target, load, sf)
+    stats = {"return_status": NEWTON_STATUS, "iter_count": 0}
+    return _Attempt("initial guess", np.append(q, p), stats, ver, pmin,
+                    time.perf_counter() - t0, st)
 
 
 def _candidate_attempts(robot, cands, target, load, sf) -> list[_Attempt]:
@@ -248,7 +289,7 @@ def _candidate_attempts(robot, cands, target, load, sf) -> list[_Attempt]:
     pmin = np.atleast_1d(statics.required_pressure_kPa(robot, statics.link_moments(robot, Q), sf))
     p = np.maximum(pmin, robot.pressure_range_kPa[0])
     vers = verify_poses(robot, Q, p, target, load, sf)
-    stats = {"return_status": "newton (global search)", "iter_count": 0}
+    stats = {"return_status": SEARCH_STATUS, "iter_count": 0}
     return [_Attempt(c.label, np.append(c.q, pi), stats, v, float(pm), 0.0, st)
             for c, pi, v, pm in zip(cands, p, vers, pmin)]
 
@@ -271,13 +312,29 @@ def _vector3(v, name):
     return a
 
 
-def _solver_info(best: _Attempt, attempts, build_s, search=None) -> R.SolverInfo:
-    """IPOPT's report on the answer; after a global search (``search``: (Newton starts,
-    seconds)) the solves and the time include the search's."""
+SEARCH_STATUS = "newton (global search)"
+
+
+def _solver_info(best: _Attempt, attempts, build_s, search=None, robot=None) -> R.SolverInfo:
+    """The report on the answer: which path produced it (Newton, compiled or in-process;
+    IPOPT), the solves and the time (with a global search's: ``search`` = (Newton starts,
+    seconds))."""
+    from .search import newton_path
+
     starts, search_s = search if search is not None else (0, 0.0)
-    ipopt = [a for a in attempts if "search" not in str(a.stats.get("return_status"))]
+    ipopt = [a for a in attempts  # the solves with their own wall time (IPOPT, warm Newton)
+             if a.stats.get("return_status") != SEARCH_STATUS]
+    by_newton = best.stats.get("return_status") in (SEARCH_STATUS, NEWTON_STATUS)
+    path = f" ({newton_path(robot.structure)})" if robot is not None and (
+        by_newton or search is not None) else ""
+    if best.stats.get("return_status") == NEWTON_STATUS:
+        name = f"newton{path}"
+    elif search is not None:
+        name = f"newton search{path}" + ("" if by_newton else " + ipopt")
+    else:
+        name = "ipopt"
     return R.SolverInfo(
-        name="newton search + ipopt" if search is not None else "ipopt",
+        name=name,
         return_status=str(best.stats.get("return_status", "unknown")),
         iterations=int(best.stats.get("iter_count", -1)),
         solve_time_s=float(sum(a.wall_s for a in ipopt)) + search_s,
@@ -324,7 +381,8 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
         branch=best.branch,
         alternatives=tuple(Alternative(a.branch, a.motor, a.min_pressure_kPa)
                            for a in alternatives),
-        verification=best.verification, solver=_solver_info(best, attempts, build_s, search),
+        verification=best.verification,
+        solver=_solver_info(best, attempts, build_s, search, robot),
     )
 
 

@@ -40,6 +40,10 @@ def register(sub):
     p.add_argument("--csv", metavar="PATH", help="write the joint trajectory, one row per sample")
     p.add_argument("--plot", metavar="PREFIX",
                    help="write PREFIX_arm.png, PREFIX_motors.png and PREFIX_moments.png")
+    p.add_argument("--method", choices=("auto", "nlp"), default="auto",
+                   help="auto (default): Newton on the square system, compiled, IPOPT only"
+                        " where that does not verify; nlp: IPOPT for every answer (the"
+                        " reference path)")
     p.set_defaults(func=run)
 
 
@@ -84,7 +88,7 @@ def run(args) -> int:
     s = task.spec
     limit = None if s.max_motor_step_deg is None else math.radians(s.max_motor_step_deg)
     r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
-                         max_motor_step_rad=limit)
+                         max_motor_step_rad=limit, method=args.method)
     if args.json != "-":
         print(summary(r, s) if r.ok else failure_summary(r))
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import results as R
-from ..core.angles import nearest_branch, unwrap_path
+from ..core.angles import follow_branch, nearest_branches, unwrap_path
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, verify_poses
@@ -52,11 +52,7 @@ def _rigid_branches(robot, targets, start):
     branches, ok = kin.rigid_ik_branches(robot, targets)
     if not ok.all():
         return None
-    out, prev = [], np.asarray(start, float)
-    for b in branches:
-        prev = nearest_branch(b, prev)
-        out.append(prev)
-    return np.array(out)
+    return follow_branch(branches, start)
 
 
 def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=None):
@@ -201,10 +197,39 @@ class _Run:
         return self.max_step_rad <= limit_rad
 
 
-def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing) -> _Run:
+NEWTON_STATUS = "newton"
+#: A sample's Newton root counts when its residual (m and Nm) is below this.
+NEWTON_CONVERGED = 1e-10
+
+
+def _newton_path(robot, x0, targets, loads, sf):
+    """The path by Newton, sample by sample in one batched call, from the guess ``x0``: each
+    sample is a square system (the pressure does not enter the equilibrium), the shared
+    pressure the closed-form minimum over the path (the range's lower end at least). None
+    when a sample does not converge or leaves the motor limits (then IPOPT solves it)."""
+    from ..pose.search import newton
+
+    st = robot.structure
+    Q0, _ = unpack(x0, st)
+    Q, res = newton(robot, Q0, targets, loads)
+    if not np.all(res <= NEWTON_CONVERGED):
+        return None
+    if robot.motor_limits_rad is not None:
+        qm, lim = Q[:, list(st.motor_joints)], np.array(robot.motor_limits_rad)
+        if np.any((qm < lim[:, 0] - ATOL_BOUND) | (qm > lim[:, 1] + ATOL_BOUND)):
+            return None
+    pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, Q).max(axis=0), sf)
+    return pack(Q, max(float(pmin), robot.pressure_range_kPa[0]))
+
+
+def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") -> _Run:
     t0 = time.perf_counter()
-    x, stats, _ = nlp.solve(x0, robot, targets, loads, sf, nlp.bounds(robot, math.inf),
-                            smoothness)
+    x = _newton_path(robot, x0, targets, loads, sf) if method == "auto" else None
+    if x is not None:
+        stats = {"return_status": NEWTON_STATUS, "iter_count": 0, "success": True}
+    else:
+        x, stats, _ = nlp.solve(x0, robot, targets, loads, sf, nlp.bounds(robot, math.inf),
+                                smoothness)
     wall = time.perf_counter() - t0
     if robot.motor_limits_rad is None:
         x = _whole_turns(robot, x)
@@ -242,9 +267,13 @@ def default_step_limit_rad(robot: Robot, targets) -> float:
     return max(math.radians(MIN_STEP_LIMIT_DEG), STEP_LIMIT_FACTOR * base)
 
 
+#: How solve_trajectory may answer (as :data:`inflarm_opt.pose.solve.METHODS`).
+METHODS = ("auto", "nlp")
+
+
 def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
                      initial_guess=None, smoothness=DEFAULT_SMOOTHNESS,
-                     max_motor_step_rad=None) -> TrajectoryResult:
+                     max_motor_step_rad=None, method: str = "auto") -> TrajectoryResult:
     """Motor angles along a path and the lowest pressure that keeps both links unwrinkled.
 
     One NLP over all samples with a single shared pressure, seeded by one guess per distinct
@@ -276,6 +305,12 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         between neighbouring samples (else ``discontinuous``). Default
         :func:`default_step_limit_rad`: 3 times the rigid arm's largest step along one branch
         of the same path, at least 15 deg.
+    method : {"auto", "nlp"}, default "auto"
+        "auto": each sample is a square system, so each guess is solved by Newton over all
+        samples in one batched (compiled) call with the shared pressure in closed form,
+        verified like every answer; the trajectory NLP (IPOPT) runs only where that does not
+        converge or leaves the motor limits. "nlp": every run by IPOPT (the reference path).
+        ``solver.name`` says which produced the answer.
 
     Returns
     -------
@@ -311,6 +346,8 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
     smoothness = as_float(smoothness, "smoothness", minimum=0.0)
+    if method not in METHODS:
+        raise TaskError(f"must be one of {', '.join(METHODS)}, got {method!r}", key="method")
     nlp = build_trajectory_nlp(robot, len(targets))
     timing = {"build": time.perf_counter() - t_start}
     bad = _unreachable(robot, targets)
@@ -321,7 +358,7 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         else []
     x0s = _guesses(robot, targets, loads, safety_factor, initial_guess, starts)
     timing["guess"] = time.perf_counter() - t0
-    runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing)
+    runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing, method)
             for x0 in x0s]
     limit = default_step_limit_rad(robot, targets) if max_motor_step_rad is None else \
         as_float(max_motor_step_rad, "max_motor_step_rad", above=0.0)
@@ -339,7 +376,7 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
             x0, _ = continued_guess(robot, targets, loads, safety_factor, start)
             if x0 is not None:
                 runs.append(_run(nlp, robot, x0, targets, loads, safety_factor, smoothness,
-                                 timing))
+                                 timing, method))
         timing["continuation"] = time.perf_counter() - t0
         main = min(runs, key=rank)
     free = None
@@ -471,11 +508,8 @@ def _peak(robot: Robot, moments, sf):
 def _rigid_nearest(robot: Robot, targets, motor):
     """Per sample the rigid IK branch nearest to ``motor``, unwrapped next to it (N, 3)."""
     branches, ok = kin.rigid_ik_branches(robot, targets)
-    out = np.full_like(motor, np.nan)
-    for i in np.flatnonzero(ok):
-        b = nearest_branch(branches[i], motor[i])
-        if b is not None:
-            out[i] = b
+    out = nearest_branches(branches, motor)
+    out[~ok] = np.nan
     return out
 
 
@@ -519,8 +553,12 @@ def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryR
 
 
 def _solver_info(run, runs, timing) -> R.SolverInfo:
+    from ..pose.search import newton_path
+
+    status = run.stats.get("return_status", "unknown")
+    name = f"newton ({newton_path(run.robot.structure)})" if status == NEWTON_STATUS else "ipopt"
     return R.SolverInfo(
-        name="ipopt", return_status=str(run.stats.get("return_status", "unknown")),
+        name=name, return_status=str(status),
         iterations=int(run.stats.get("iter_count", -1)),
         solve_time_s=float(sum(r.wall_s for r in runs)), build_time_s=timing.get("build", 0.0),
         solves=len(runs),

@@ -1,0 +1,241 @@
+"""Compiled square solves: Newton unrolled in SX, generated as C, built once per machine.
+
+The square systems of this model (a pose: 3 position equations and one equilibrium per spring
+in the joint angles; a reading: the motor torques and the equilibrium in the load and the
+springs) are solved by a fixed number of undamped Newton steps written out symbolically
+(:func:`newton_steps`), so that one CasADi Function holds the guess and the whole solve.
+
+:func:`compiled` turns such a Function into C with CasADi's code generator, compiles it with
+the system C compiler into a cache folder and loads it with ``casadi.external``:
+
+* the cache folder is ``$INFLARM_CACHE_DIR``, else ``$XDG_CACHE_HOME/inflarm-opt``, else
+  ``~/.cache/inflarm-opt``; a build is keyed by the generated C (the Function's structure: the
+  robot's numbers are inputs, so one build serves every robot of a structure), the CasADi
+  version, the compiler and its flags;
+* ``$INFLARM_COMPILE`` chooses when: ``background`` (the default) starts the build in a
+  thread and answers with CasADi's in-process evaluation until the library is ready (a short
+  job never waits on a first compile; the next call, or the next run, uses the library);
+  ``wait`` builds before answering (benchmarks, batch jobs, ``inflarm export``); ``off``
+  never compiles;
+* no compiler (``$CC``, else ``gcc``, else ``cc``) or a failed build: CasADi's in-process
+  evaluation, with a one-line notice on stderr (once per process), never an error.
+
+:func:`path_of` says which path a Function runs on ("compiled C" or "in-process"); results
+report it in their solver info.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+from pathlib import Path
+
+import casadi as ca
+
+#: Flags of the build: -O1 compiles the unrolled Newton steps 2-3x faster than -O2 and runs
+#: them as fast (measured on the pose system: 8 steps, 15,760 instructions).
+CFLAGS = ("-O1", "-shared", "-fPIC")
+#: What INFLARM_COMPILE may say.
+MODES = ("background", "wait", "off")
+
+_LOCK = threading.Lock()
+_BUILT: dict[str, ca.Function] = {}  # key -> loaded external
+_BUILDING: dict[str, threading.Thread] = {}
+_NOTICED: set[str] = set()
+_COMPILED_NAMES: set[int] = set()  # id() of the externals we loaded
+
+
+def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Function | None = None):
+    """A Function ``(x0, p) -> (x, r)`` of ``steps`` undamped Newton steps on ``residual(x, p)
+    = 0`` written out in SX, ``r`` the largest |residual| at ``x``; with ``guess`` (a Function
+    ``p -> x0``) the Function is ``p -> (x, r)``, the guess inside it.
+
+    A singular Jacobian gives non-finite numbers (the caller's checks refuse them)."""
+    nx = residual.size1_in(0)
+    x0 = ca.SX.sym("x0", nx)
+    p = ca.SX.sym("p", residual.size1_in(1))
+    xs = ca.SX.sym("x", nx)
+    g = residual(xs, p)
+    step = ca.Function("step", [xs, p], [xs - ca.solve(ca.jacobian(g, xs), g)])
+    start = guess(p) if guess is not None else x0
+    x = start
+    for _ in range(int(steps)):
+        x = step(x, p)
+    r = ca.norm_inf(residual(x, p))
+    inputs = [p] if guess is not None else [x0, p]
+    return ca.Function(name, inputs, [x, r], {"cse": True})
+
+
+def mode() -> str:
+    m = os.environ.get("INFLARM_COMPILE", "background").strip().lower() or "background"
+    return m if m in MODES else "background"
+
+
+def cache_dir() -> Path:
+    """Where compiled libraries are kept (see the module docstring)."""
+    env = os.environ.get("INFLARM_CACHE_DIR")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "inflarm-opt"
+
+
+def compiler() -> str | None:
+    """The C compiler to use, or None: ``$CC``, else gcc, else cc, found on PATH."""
+    for cc in (os.environ.get("CC"), "gcc", "cc"):
+        if cc and shutil.which(cc):
+            return shutil.which(cc)
+    return None
+
+
+def _compiler_id(cc: str) -> str:
+    try:
+        out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+        return out.stdout.splitlines()[0] if out.stdout else cc
+    except (OSError, subprocess.SubprocessError):
+        return cc
+
+
+def _notice(kind: str, text: str) -> None:
+    if kind not in _NOTICED:
+        _NOTICED.add(kind)
+        print(f"inflarm: note: {text}", file=sys.stderr)
+
+
+def _source(fn: ca.Function) -> str:
+    cg = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
+    cg.add(fn)
+    return cg.dump()
+
+
+def _key(fn: ca.Function, cc: str) -> tuple[str, str]:
+    src = _source(fn)
+    h = hashlib.sha256("\n".join([src, ca.__version__, _compiler_id(cc), " ".join(CFLAGS)])
+                       .encode()).hexdigest()[:20]
+    return f"{fn.name()}-{h}", src
+
+
+def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
+    """Compile ``src`` into ``folder/key.so`` (atomically: a temporary name, then a rename)."""
+    target = folder / f"{key}.so"
+    if target.exists():
+        return target
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+            c = Path(tmp) / f"{key}.c"
+            c.write_text(src)
+            so = Path(tmp) / f"{key}.so"
+            run = subprocess.run([cc, *CFLAGS, str(c), "-o", str(so), "-lm"],
+                                 capture_output=True, text=True, timeout=600)
+            if run.returncode != 0:
+                _notice("build", f"compiling {key} failed ({run.stderr.strip()[:200]});"
+                                 " using CasADi's in-process evaluation")
+                return None
+            os.replace(so, target)
+        return target
+    except (OSError, subprocess.SubprocessError) as e:
+        _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
+        return None
+
+
+def _load(key: str, fn: ca.Function, so: Path) -> ca.Function:
+    ext = ca.external(fn.name(), str(so))
+    with _LOCK:
+        _BUILT[key] = ext
+        _COMPILED_NAMES.add(id(ext))
+    return ext
+
+
+class Compiled:
+    """A Function that runs as compiled C once its library is built, in-process until then.
+
+    ``function`` is the best one available now; :meth:`wait` blocks until the build (if any)
+    has finished. Call it like a ``casadi.Function`` (``compiled(x0, p)``), or pass
+    ``function`` to :func:`~inflarm_opt.core.nlp.evaluate_batch`.
+    """
+
+    def __init__(self, fn: ca.Function, how: str | None = None):
+        self.source_function = fn
+        self.key = None
+        self._ext = None
+        how = how or mode()
+        cc = compiler() if how != "off" else None
+        if how == "off":
+            return
+        if cc is None:
+            _notice("compiler", "no C compiler found (gcc or $CC); solving with CasADi's"
+                                " in-process evaluation")
+            return
+        self.key, src = _key(fn, cc)
+        folder = cache_dir()
+        so = folder / f"{self.key}.so"
+        with _LOCK:
+            if self.key in _BUILT:
+                self._ext = _BUILT[self.key]
+                return
+        if so.exists():
+            self._ext = _load(self.key, fn, so)
+            return
+        if how == "wait":
+            built = _build(self.key, src, cc, folder)
+            if built is not None:
+                self._ext = _load(self.key, fn, built)
+            return
+        with _LOCK:
+            thread = _BUILDING.get(self.key)
+            if thread is None:
+                thread = threading.Thread(target=_build, args=(self.key, src, cc, folder),
+                                          daemon=True, name=f"inflarm-cc-{self.key}")
+                _BUILDING[self.key] = thread
+                thread.start()
+        self._thread = thread
+
+    @property
+    def function(self) -> ca.Function:
+        if self._ext is None and self.key is not None:
+            with _LOCK:
+                ext = _BUILT.get(self.key)
+            if ext is None:
+                so = cache_dir() / f"{self.key}.so"
+                thread = _BUILDING.get(self.key)
+                if so.exists() and (thread is None or not thread.is_alive()):
+                    ext = _load(self.key, self.source_function, so)
+            self._ext = ext
+        return self._ext if self._ext is not None else self.source_function
+
+    def wait(self) -> Compiled:
+        """Block until a background build has finished (then :attr:`function` is compiled)."""
+        thread = _BUILDING.get(self.key) if self.key is not None else None
+        if thread is not None:
+            thread.join()
+        return self
+
+    @property
+    def path(self) -> str:
+        """"compiled C" or "in-process" (CasADi's own evaluation)."""
+        return path_of(self.function)
+
+    def __call__(self, *args):
+        return self.function(*args)
+
+
+def compiled(fn: ca.Function, how: str | None = None) -> Compiled:
+    """``fn`` as a :class:`Compiled` (``how``: one of :data:`MODES`, default
+    ``$INFLARM_COMPILE``)."""
+    return Compiled(fn, how)
+
+
+def path_of(fn) -> str:
+    """"compiled C" for a Function loaded from a built library, else "in-process"."""
+    fn = fn.function if isinstance(fn, Compiled) else fn
+    return "compiled C" if id(fn) in _COMPILED_NAMES else "in-process"
+
+
+__all__ = ["CFLAGS", "Compiled", "MODES", "cache_dir", "compiled", "compiler", "mode",
+           "newton_steps", "path_of"]

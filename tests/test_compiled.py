@@ -1,0 +1,155 @@
+"""Compiled square solves (issue 13): Newton written out in SX, generated as C, built once into
+a cache, in-process when there is no compiler; the fast pose path against the IPOPT path."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import inflarm_opt as ia
+from inflarm_opt.core import compiled as C
+from inflarm_opt.pose import search
+
+from .reference import ARTICLE_LOAD_N, PAPER_POSE_FILE, PAPER_TARGET_M, random_pose_tasks
+
+pytestmark = pytest.mark.tier2
+
+#: The fast path and the IPOPT path agree to this (rad; kPa for the pressures).
+SAME_ANSWER = 1e-9
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    """A fresh cache folder, notices shown again, no library loaded from an earlier test."""
+    monkeypatch.setenv("INFLARM_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(C, "_BUILT", {})
+    monkeypatch.setattr(C, "_BUILDING", {})
+    monkeypatch.setattr(C, "_NOTICED", set())
+    return tmp_path / "cache"
+
+
+def _square_root():
+    """x^2 - p = 0 (two unknowns): Newton from x0 = p gives sqrt(p)."""
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 2)
+    return ca.Function("sqr", [x, p], [x * x - p])
+
+
+def test_newton_steps_solve_a_square_system():
+    f = C.newton_steps("sqrt_newton", _square_root(), 8)
+    x, r = f([2.0, 9.0], [2.0, 9.0])
+    np.testing.assert_allclose(np.asarray(x).ravel(), [np.sqrt(2), 3.0], rtol=0, atol=1e-14)
+    assert float(r) < 1e-14
+    guess = ca.Function("g", [ca.SX.sym("p", 2)], [ca.SX.ones(2)])
+    g = C.newton_steps("sqrt_guess", _square_root(), 8, guess=guess)
+    x2, _ = g([4.0, 16.0])
+    np.testing.assert_allclose(np.asarray(x2).ravel(), [2.0, 4.0], atol=1e-12)
+    x3, r3 = C.newton_steps("one_step", _square_root(), 1)([1.0, 1.0], [4.0, 4.0])
+    np.testing.assert_allclose(np.asarray(x3).ravel(), [2.5, 2.5])  # x - (x^2 - p) / 2x
+    assert float(r3) == pytest.approx(2.25)
+
+
+def test_a_build_is_cached_keyed_and_equal_to_the_in_process_function(cache, monkeypatch):
+    fn = search.newton_source(ia.Robot().structure)
+    built = C.compiled(fn, "wait")
+    assert built.path == "compiled C" and len(list(cache.glob("pose_newton-*.so"))) == 1
+    robot = ia.Robot()
+    rng = np.random.default_rng(3)
+    Q0 = robot.structure.assemble(rng.uniform(-1, 1, (64, 3)), np.zeros((64, 4)))
+    par = search.layout(robot.structure).pack_columns(
+        64, target=PAPER_TARGET_M, load=np.atleast_2d(ARTICLE_LOAD_N), robot=robot.vector)
+    a = ia.core.nlp.evaluate_batch(built.function, Q0.T, par)
+    b = ia.core.nlp.evaluate_batch(fn, Q0.T, par)
+    ok = np.isfinite(a[1]).ravel() & (a[1].ravel() < 1e-9)
+    assert ok.sum() > 10
+    np.testing.assert_allclose(a[0][:, ok], b[0][:, ok], rtol=0, atol=1e-12)
+    # the next process (here: a new object, nothing built) loads the library
+    monkeypatch.setattr(C, "_BUILT", {})
+    monkeypatch.setattr(C, "_build", lambda *a: pytest.fail("built twice"))
+    assert C.compiled(fn, "wait").path == "compiled C"
+    # another structure is another key
+    other = search.newton_source(ia.Structure((2, 1)))
+    assert C._key(other, C.compiler())[0] != C._key(fn, C.compiler())[0]
+
+
+def test_background_mode_answers_in_process_until_the_library_is_ready(cache):
+    fn = C.newton_steps("bg_newton", _square_root(), 4)
+    c = C.compiled(fn, "background")
+    first = c.path  # the build runs in a thread: in-process now (or, on a fast machine, C)
+    assert first in ("in-process", "compiled C")
+    assert c.wait().path == "compiled C"
+    np.testing.assert_allclose(np.asarray(c([3.0, 3.0], [9.0, 9.0])[0]).ravel(), 3.0,
+                               atol=1e-6)
+
+
+def test_no_compiler_is_a_notice_and_the_same_answers(cache, monkeypatch, capsys):
+    """The compiler hidden: in-process evaluation, one line on stderr, no error, no build."""
+    monkeypatch.setattr(C, "compiler", lambda: None)
+    fn = C.newton_steps("hidden_newton", _square_root(), 6)
+    c = C.compiled(fn, "wait")
+    C.compiled(fn, "wait")
+    err = capsys.readouterr().err
+    assert c.path == "in-process" and err.count("no C compiler") == 1 and err.count("\n") == 1
+    assert not cache.exists()
+    search.newton_function.cache_clear()
+    try:
+        r = ia.solve_pose(ia.Robot(), PAPER_TARGET_M, ARTICLE_LOAD_N)
+    finally:
+        search.newton_function.cache_clear()
+    assert r.ok and "in-process" in r.solver.name
+    assert r.min_pressure_kPa == pytest.approx(37.3604, abs=1e-4)
+
+
+def test_a_failing_compiler_is_a_notice_not_an_error(cache, monkeypatch, capsys):
+    monkeypatch.setenv("CC", "false")
+    fn = C.newton_steps("broken_newton", _square_root(), 3)
+    c = C.compiled(fn, "wait")
+    assert c.path == "in-process" and "failed" in capsys.readouterr().err
+    assert not list(cache.glob("*.so"))
+
+
+def test_compiling_can_be_switched_off(cache, monkeypatch):
+    monkeypatch.setenv("INFLARM_COMPILE", "off")
+    assert C.mode() == "off"
+    assert C.compiled(C.newton_steps("off_newton", _square_root(), 3)).path == "in-process"
+    assert not cache.exists()
+
+
+def _same(a, b):
+    assert a.status == b.status, (a.message, b.message)
+    if not a.ok:
+        return
+    np.testing.assert_allclose(a.motor_angles_rad, b.motor_angles_rad, rtol=0, atol=SAME_ANSWER)
+    np.testing.assert_allclose(a.spring_angles_rad, b.spring_angles_rad, rtol=0,
+                               atol=SAME_ANSWER)
+    assert abs(a.min_pressure_kPa - b.min_pressure_kPa) <= SAME_ANSWER
+    assert a.pressure_kPa == pytest.approx(b.pressure_kPa, abs=SAME_ANSWER)
+
+
+def test_the_fast_path_gives_the_ipopt_paths_answers_on_the_shipped_pose():
+    task = ia.load_task(PAPER_POSE_FILE)
+    s = task.spec
+    fast = ia.solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor)
+    ref = ia.solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor, method="nlp")
+    _same(fast, ref)
+    assert "ipopt" not in fast.solver.name and "ipopt" in ref.solver.name
+    q = task.robot.structure.assemble(fast.motor_angles_rad, fast.spring_angles_rad)
+    near = np.asarray(s.target_m) + [0.01, 0, 0]
+    warm = ia.solve_pose(task.robot, near, s.load_N, initial_guess=q)
+    warm_ref = ia.solve_pose(task.robot, near, s.load_N, initial_guess=q, method="nlp")
+    _same(warm, warm_ref)
+    assert warm.solver.name.startswith("newton (") and warm_ref.solver.name == "ipopt"
+
+
+@pytest.mark.tier3
+def test_the_fast_path_gives_the_ipopt_paths_answers_on_200_random_tasks():
+    robot = ia.Robot()
+    rng = np.random.default_rng(13)
+    for target, load in random_pose_tasks(robot, rng, 200, load_scale_N=10.0):
+        _same(ia.solve_pose(robot, target, load), ia.solve_pose(robot, target, load,
+                                                                method="nlp"))
+
+
+def test_an_unknown_method_is_bad_input():
+    with pytest.raises(ia.TaskError, match="method"):
+        ia.solve_pose(ia.Robot(), PAPER_TARGET_M, ARTICLE_LOAD_N, method="fast")
