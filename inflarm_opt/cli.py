@@ -30,6 +30,7 @@ COMMANDS = (
     "inflarm_opt.estimation.cli",
     "inflarm_opt.compare.cli",
     "inflarm_opt.characterization.cli",
+    "inflarm_opt.export.cli",
 )
 
 

@@ -167,18 +167,26 @@ class EstimationProblem:
             qm.shape[0], motor=qm, torques=np.atleast_2d(motor_torques_Nm), robot=robot.vector)
 
 
-@functools.lru_cache(maxsize=8)
-def _build(structure: Structure) -> EstimationProblem:
-    arm = symbolic_arm(structure)
+def newton_sources(structure: Structure):
+    """(residual, guess, steps, first) of the square problem, SX Functions (not compiled):
+    steps(x0, P) -> (x, max |g|) and first(P) -> (x, max |g|), the guess inside the latter."""
     nx, lay = n_unknowns(structure), layout(structure)
     x, par = ca.SX.sym("x", nx), ca.SX.sym("par", lay.size)
-    qm, P = ca.SX.sym("qm", structure.n_motors), ca.SX.sym("robot", structure.parameters.size)
     residual = ca.Function("estimation_residual", [x, par],
                            [ca.cse(_residual_expr(structure, x, par))])
     guess = ca.Function("estimation_guess", [par],
                         [ca.cse(_fixed_point_expr(structure, par, FIXED_POINT_STEPS))])
-    steps = compiled(newton_steps("estimation_newton", residual, NEWTON_STEPS))
-    first = compiled(newton_steps("estimate", residual, NEWTON_STEPS, guess=guess))
+    return (residual, guess, newton_steps("estimation_newton", residual, NEWTON_STEPS),
+            newton_steps("estimate", residual, NEWTON_STEPS, guess=guess))
+
+
+@functools.lru_cache(maxsize=8)
+def _build(structure: Structure) -> EstimationProblem:
+    arm = symbolic_arm(structure)
+    x = ca.SX.sym("x", n_unknowns(structure))
+    qm, P = ca.SX.sym("qm", structure.n_motors), ca.SX.sym("robot", structure.parameters.size)
+    residual, guess, steps_fn, first_fn = newton_sources(structure)
+    steps, first = compiled(steps_fn), compiled(first_fn)
     xb = unknowns(structure).unpack(x)
     q = structure.assemble(qm, xb["springs"])
     check = ca.Function("estimation_check", [x, qm, P],

@@ -1,0 +1,77 @@
+"""``inflarm export ROBOT_OR_TASK.yaml --out DIR``: C code of the estimation and the pose
+solve for a controller (see :mod:`inflarm_opt.export.generate`)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+from ..core.cli import EXIT_FAILED, EXIT_OK
+from ..core.errors import TaskError
+from ..core.fields import load_yaml
+from ..core.tasks import load_robot_file, load_task
+
+
+def register(sub):
+    p = sub.add_parser("export", help="C code of the estimation and the pose solve",
+                       description="Write C sources, a header with the robot's numbers as a"
+                                   " struct, a Makefile and a test program with golden data"
+                                   " for the estimation and the pose solve of the robot of a"
+                                   " robot file or a task file. The code builds with a C"
+                                   " compiler alone (no CasADi, no Python).")
+    p.add_argument("source", metavar="ROBOT_OR_TASK.yaml",
+                   help="a robot file (robot: block) or a task file (its robot)")
+    p.add_argument("--out", metavar="DIR", required=True,
+                   help="folder to write into (created if missing; its parent must exist)")
+    p.add_argument("--readings", type=int, default=400, metavar="N",
+                   help="golden estimation readings to write (default 400)")
+    p.add_argument("--build", action="store_true",
+                   help="then run `make test` there with the system C compiler")
+    p.set_defaults(func=run)
+
+
+def _robot(path):
+    data = load_yaml(path)
+    if "task" in data:
+        return load_task(path).robot
+    return load_robot_file(path)
+
+
+def _out_dir(text) -> Path:
+    if "\x00" in text:
+        raise TaskError("the path contains a NUL byte", source=text.replace("\x00", "\\0"))
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise TaskError("is a file, not a folder", source=text)
+    if not out.parent.exists():
+        raise TaskError(f"the folder {out.parent} does not exist (it is not created)",
+                        source=text)
+    if not os.access(out if out.exists() else out.parent, os.W_OK):
+        raise TaskError("cannot write there", source=text)
+    return out
+
+
+def run(args) -> int:
+    from .generate import export
+
+    out = _out_dir(args.out)
+    if not 10 <= args.readings <= 10_000:
+        raise TaskError(f"must be between 10 and 10,000, got {args.readings}", key="--readings")
+    robot = _robot(args.source)
+    out.mkdir(exist_ok=True)
+    files = export(robot, out, golden_readings=args.readings)
+    print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))
+    if not args.build:
+        print(f"build and check: make -C {out} test")
+        return EXIT_OK
+    if shutil.which("make") is None or shutil.which(os.environ.get("CC", "cc")) is None:
+        print("no make or C compiler found: not built")
+        return EXIT_FAILED
+    run = subprocess.run(["make", "-C", str(out), "test"], capture_output=True, text=True)
+    lines = [ln for ln in run.stdout.splitlines() if not ln.startswith(("make", "cc ", "ar "))]
+    print("\n".join(lines[-6:]))
+    if run.returncode != 0:
+        print(run.stderr.strip()[-2000:])
+    return EXIT_OK if run.returncode == 0 else EXIT_FAILED

@@ -1,0 +1,250 @@
+"""C code for a controller: the estimation and the pose solve of one robot structure.
+
+:func:`export` writes a folder that builds with a C compiler alone (no CasADi, no Python):
+
+* ``inflarm_model.c`` / ``.h``: CasADi-generated functions of the model (the same statics as
+  every job: :mod:`inflarm_opt.model.statics`) — Newton steps on the estimation's and the
+  pose's square systems with their guesses inside, and the quantities the checks need;
+* ``inflarm.c`` / ``inflarm.h``: the controller's API — the robot's numbers as a struct
+  (``inflarm_robot``, defaults from the exported robot), one reading and a batch of readings
+  to load, spring angles, EE position, link moments, minimum pressure and a status code; the
+  pose (target, load, optional warm start) to motor angles, spring angles, minimum pressure
+  and a status code; every answer checked (residuals, springs within +-90 deg, stability from
+  the eigenvalues of the springs' stiffness under load, the condition number of J_m^T);
+* ``test_inflarm.c``, ``golden_estimate.csv``, ``golden_pose.csv``: a test program that runs
+  both on inputs and outputs the Python side computed, and reports the largest difference
+  and the readings per second;
+* ``Makefile`` (``make test``) and ``README.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from ..core import io
+from ..core.compiled import newton_steps
+from ..model import kinematics as kin
+from ..model import link as link_model
+from ..model import statics
+from ..model.params import params_from_vector, robot_layout
+from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
+from . import c_sources
+
+#: Newton steps per round in the exported code and the rounds at most (as the Python jobs).
+STEPS, ROUNDS = 8, 4
+#: The exported checks' tolerances (as inflarm_opt.core.verify).
+RESIDUAL_TOL = 1e-9
+#: C status codes, in the order the checks are asked (as the Python estimation's statuses).
+STATUS_CODES = {"solved": 0, "outside_validity": 1, "unstable": 2, "not_converged": 3,
+                "unobservable": 4}
+
+
+def _link_values(structure: Structure, arm, msq):
+    """Per link: the largest hinge moment (Nm), symbolic."""
+    out = []
+    for i in range(structure.n_links):
+        hs = list(structure.hinges_of_link(i))
+        m = msq[hs[0]]
+        for h in hs[1:]:
+            m = ca.fmax(m, msq[h])
+        out.append(ca.sqrt(m))
+    return ca.vertcat(*out)
+
+
+def _min_pressures(structure, arm, moments):
+    return ca.vertcat(*[link_model.min_pressure_kPa(moments[i], arm.radius[i],
+                                                    arm.wrinkling_coefficient)
+                        for i in range(structure.n_links)])
+
+
+def model_functions(structure: Structure) -> list[ca.Function]:
+    """The CasADi Functions the export generates as C (names ``inflarm_gen_*``)."""
+    from ..estimation import problem as est
+    from ..pose import search
+
+    ns, nj = structure.n_springs, structure.n_joints
+    # estimation: par = [q_m; tau_m; robot]
+    _, _, e_steps, e_first = est.newton_sources(structure)
+    x = ca.SX.sym("x", est.n_unknowns(structure))
+    par = ca.SX.sym("par", est.layout(structure).size)
+    pk = ca.SX.sym("p_kPa")
+    pb = est.layout(structure).unpack(par)
+    arm = params_from_vector(structure, pb["robot"])
+    xb = est.unknowns(structure).unpack(x)
+    q = structure.assemble(pb["motor"], xb["springs"])
+    f = xb["load"]
+    J = statics.jacobian(arm, q)
+    moments = _link_values(structure, arm, statics.link_moments_squared(arm, q))
+    mw = ca.vertcat(*[statics.wrinkling_moment(arm, pk, i) for i in range(structure.n_links)])
+    qk = xb["springs"]
+    H = ca.jacobian(statics.equilibrium_residual(arm, q, f, J), qk)
+    A = ca.horzcat(*[J[:3, m] for m in structure.motor_joints]).T  # J_m^T (3 x 3)
+    q0 = structure.assemble(pb["motor"], ca.SX.zeros(ns))
+    J0 = statics.jacobian(arm, q0)
+    A0 = ca.horzcat(*[J0[:3, m] for m in structure.motor_joints]).T
+    e_out = ca.Function(
+        "inflarm_gen_estimate_outputs", [x, par, pk],
+        [statics.ee_position(arm, q), kin.forward_kinematics(pb["motor"], kin.rigid_dh(arm)),
+         moments, mw, _min_pressures(structure, arm, moments), 0.5 * (H + H.T), A, A0,
+         statics.motor_torque_residual(arm, q, f, pb["torques"], J),
+         statics.equilibrium_residual(arm, q, f, J), statics.spring_torques(arm, q)],
+        {"cse": True})
+    # pose: par = [target; load; robot]
+    lay = search.layout(structure)
+    pp = ca.SX.sym("par", lay.size)
+    b = lay.unpack(pp)
+    parm = params_from_vector(structure, b["robot"])
+    branches, _ = kin.rigid_ik_branches(parm, b["target"])
+    qr = structure.assemble(branches[0], ca.SX.zeros(ns))
+    guess = ca.Function("pose_guess", [pp], [structure.assemble(
+        branches[0], statics.spring_step(parm, qr, b["load"]))])
+    residual = search._residual(structure)
+    p_first = newton_steps("inflarm_gen_pose_first", residual, STEPS, guess=guess)
+    p_steps = newton_steps("inflarm_gen_pose_steps", residual, STEPS)
+    qs = ca.SX.sym("q", nj)
+    Jp = statics.jacobian(parm, qs)
+    pm = _link_values(structure, parm, statics.link_moments_squared(parm, qs))
+    Hp = ca.jacobian(statics.equilibrium_residual(parm, qs, b["load"], Jp),
+                     ca.vertcat(*[qs[k] for k in structure.spring_joints]))
+    p_out = ca.Function(
+        "inflarm_gen_pose_outputs", [qs, pp],
+        [statics.ee_position(parm, qs), pm, _min_pressures(structure, parm, pm),
+         0.5 * (Hp + Hp.T), statics.equilibrium_residual(parm, qs, b["load"], Jp)],
+        {"cse": True})
+    rename = [ca.Function("inflarm_gen_estimate_first", [par], e_first(par)),
+              ca.Function("inflarm_gen_estimate_steps", [x, par], e_steps(x, par))]
+    return [_dense(f) for f in (*rename, e_out, p_first, p_steps, p_out)]
+
+
+def _dense(fn: ca.Function) -> ca.Function:
+    """``fn`` with every input and output dense: generated C stores only the structural
+    nonzeros, and the hand-written C reads full column-major arrays."""
+    ins = [ca.SX.sym(fn.name_in(i), fn.size1_in(i), fn.size2_in(i)) for i in range(fn.n_in())]
+    outs = [ca.densify(o) for o in fn(*ins)]
+    return ca.Function(fn.name(), ins, outs, {"cse": True})
+
+
+def _golden_estimate(robot: Robot, n: int, seed: int):
+    """Inputs and the Python answers: readings of the shipped kind (random poses and loads,
+    torques from the equilibrium), plus a stretched arm (unobservable)."""
+    from ..estimation.solve import estimate_batch
+    from ..forward.problem import equilibrium
+
+    rng = np.random.default_rng(seed)
+    qm = np.column_stack([rng.uniform(-math.pi, math.pi, n), rng.uniform(-1.2, 1.2, n),
+                          rng.uniform(0.4, 2.4, n) * rng.choice([-1, 1], n)])
+    loads = rng.uniform(-12, 12, (n, 3))
+    tau = np.empty((n, 3))
+    for i in range(n):
+        _, q, ok = equilibrium(robot, qm[i], loads[i])
+        tau[i] = statics.motor_load_torques(robot, q, loads[i]) if ok else np.nan
+    keep = np.all(np.isfinite(tau), axis=1)
+    qm, tau = qm[keep], tau[keep]
+    qm = np.vstack([qm, [[0.3, 0.4, 0.0], [0.1, 0.2, 1e-4]]])  # stretched: unobservable
+    tau = np.vstack([tau, [[0.5, -3.0, -1.0], [0.2, -2.0, -0.5]]])
+    p = float(np.mean(robot.pressure_range_kPa))
+    batch, _ = estimate_batch(robot, qm, tau, p, ambiguity_seeds=0)
+    return qm, tau, p, batch
+
+
+def _golden_pose(robot: Robot, n: int, seed: int):
+    """Targets along a random smooth path, each warm-started from the previous answer (the
+    controller's case), and the Python answers."""
+    from ..pose.solve import solve_pose
+
+    rng = np.random.default_rng(seed)
+    q0 = np.array([0.4, 0.9, 1.2])
+    path = q0 + np.cumsum(rng.uniform(-0.02, 0.02, (n, 3)), axis=0)
+    targets = kin.forward_kinematics(path, kin.rigid_dh(robot))
+    load = np.array([0.0, 4.0, -6.0])
+    first = solve_pose(robot, targets[0], load)
+    st = robot.structure
+    q = st.assemble(first.motor_angles_rad, first.spring_angles_rad)
+    rows = []
+    for t in targets:
+        r = solve_pose(robot, t, load, initial_guess=q)
+        if r.ok:
+            rows.append((t, load, q, r))
+            q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    return rows
+
+
+def _fmt(v) -> str:
+    return repr(float(v))
+
+
+def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: int = 100,
+           seed: int = 20261216) -> list[Path]:
+    """Write the C sources, header, Makefile, test program and golden data into ``out_dir``
+    (it must exist). Returns the files written."""
+    st = robot.structure
+    out = Path(out_dir)
+    fns = model_functions(st)
+    cg = ca.CodeGenerator("inflarm_model.c", {"with_header": False})
+    for fn in fns:
+        cg.add(fn)
+    written = []
+    model_c = cg.dump()
+    header_h = _generated_header(fns)
+    lay = robot_layout(st)
+    fields = {name: robot.vector[lay.slice(name)] for name, _ in lay.blocks}
+    files = {
+        "inflarm_model.c": model_c,
+        "inflarm_model.h": header_h,
+        "inflarm.h": c_sources.api_header(st, lay),
+        "inflarm.c": c_sources.api_source(st, lay, STEPS, ROUNDS, RESIDUAL_TOL,
+                                          SPRING_LIMIT_RAD, STATUS_CODES, fields),
+        "test_inflarm.c": c_sources.test_source(st),
+        "Makefile": c_sources.MAKEFILE,
+        "README.md": c_sources.readme(st, STATUS_CODES),
+    }
+    qm, tau, p, batch = _golden_estimate(robot, golden_readings, seed)
+    lines = ["q1,q2,q3,tau1,tau2,tau3,p_kPa,status," + ",".join(
+        [f"f{i}" for i in range(3)] + [f"qk{i}" for i in range(st.n_springs)]
+        + [f"ee{i}" for i in range(3)] + ["min_pressure_kPa", "condition_number"])]
+    for i in range(len(batch)):
+        code = STATUS_CODES[str(batch.status[i])]
+        answered = code in (0, 1)
+        vals = [*qm[i], *tau[i], p, code,
+                *(batch.load_N[i] if answered else np.zeros(3)),
+                *(batch.spring_angles_rad[i] if answered else np.zeros(st.n_springs)),
+                *(batch.ee_position_m[i] if answered else np.zeros(3)),
+                batch.min_pressure_kPa[i] if answered else 0.0, batch.condition_number[i]]
+        lines.append(",".join(_fmt(v) if not isinstance(v, (int, np.integer)) else str(v)
+                              for v in vals))
+    files["golden_estimate.csv"] = "\n".join(lines) + "\n"
+    lines = ["t1,t2,t3,f1,f2,f3," + ",".join(f"w{i}" for i in range(st.n_joints))
+             + ",status," + ",".join(f"qm{i}" for i in range(3))
+             + "," + ",".join(f"qk{i}" for i in range(st.n_springs)) + ",min_pressure_kPa"]
+    for t, f, q, r in _golden_pose(robot, golden_poses, seed):
+        lines.append(",".join(_fmt(v) for v in [*t, *f, *q]) + ",0," + ",".join(
+            _fmt(v) for v in [*r.motor_angles_rad, *r.spring_angles_rad, r.min_pressure_kPa]))
+    files["golden_pose.csv"] = "\n".join(lines) + "\n"
+    with io.transaction():
+        for name, text in files.items():
+            io.write_text(out / name, text)
+            written.append(out / name)
+    return written
+
+
+def _generated_header(fns) -> str:
+    """Declarations of the generated functions (CasADi's calling convention)."""
+    lines = ["/* Generated by inflarm export: the model's functions (CasADi code generation). */",
+             "#ifndef INFLARM_MODEL_H", "#define INFLARM_MODEL_H", "#ifndef casadi_real",
+             "#define casadi_real double", "#endif", "#ifndef casadi_int",
+             "#define casadi_int long long int", "#endif", ""]
+    for fn in fns:
+        n = fn.name()
+        lines += [f"int {n}(const casadi_real** arg, casadi_real** res, casadi_int* iw,"
+                  " casadi_real* w, int mem);",
+                  f"int {n}_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw,"
+                  " casadi_int *sz_w);"]
+    lines += ["", "#endif", ""]
+    return "\n".join(lines)
+
+
+__all__ = ["STATUS_CODES", "export", "model_functions"]

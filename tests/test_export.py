@@ -1,0 +1,93 @@
+"""`inflarm export` (issue 13): C code that builds with a compiler alone and agrees with the
+Python package on golden data it wrote."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+
+import pytest
+
+from inflarm_opt.cli import main
+
+from .reference import PAPER_POSE_FILE
+
+pytestmark = pytest.mark.tier3
+
+#: The exported code agrees with the Python answers to this (N, rad, m, kPa).
+AGREEMENT = 1e-9
+
+needs_cc = pytest.mark.skipif(shutil.which("make") is None or shutil.which("cc") is None,
+                              reason="no make or C compiler")
+
+
+def _make_test(folder):
+    run = subprocess.run(["make", "-C", str(folder), "test"], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    return run.stdout
+
+
+def _differences(out):
+    return [float(v) for v in re.findall(r"largest difference (\S+)", out)]
+
+
+@needs_cc
+@pytest.mark.slow
+def test_the_exported_code_builds_and_agrees_with_python(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["export", str(PAPER_POSE_FILE), "--out", str(out), "--readings", "200"]) == 0
+    capsys.readouterr()
+    names = {p.name for p in out.iterdir()}
+    assert {"inflarm.h", "inflarm.c", "inflarm_model.c", "Makefile", "test_inflarm.c",
+            "golden_estimate.csv", "golden_pose.csv", "README.md"} <= names
+    sources = "".join((out / n).read_text() for n in ("inflarm.c", "inflarm_model.c",
+                                                       "inflarm.h"))
+    assert "casadi.h" not in sources and "Python.h" not in sources  # plain C, libm only
+    text = _make_test(out)
+    diffs = _differences(text)
+    assert len(diffs) == 2 and max(diffs) <= AGREEMENT, text
+    assert re.search(r"estimation: \d+ readings \((\d+) answered\)", text)
+    assert int(re.search(r"\((\d+) answered\)", text).group(1)) >= 150
+    assert re.search(r"speed: [\d.]+ readings/s", text) and "\nOK\n" in text
+    # the golden data is the Python side's: a changed answer is caught
+    golden = out / "golden_pose.csv"
+    lines = golden.read_text().splitlines()
+    cells = lines[1].split(",")
+    cells[-1] = repr(float(cells[-1]) + 1e-6)  # the minimum pressure, off by 1e-6 kPa
+    golden.write_text("\n".join([lines[0], ",".join(cells), *lines[2:]]) + "\n")
+    run = subprocess.run([str(out / "test_inflarm"), "golden_estimate.csv", "golden_pose.csv"],
+                         cwd=out, capture_output=True, text=True)
+    assert run.returncode == 1 and "pose 0" in run.stderr
+
+
+@needs_cc
+@pytest.mark.slow
+def test_another_robot_exports_its_own_numbers(tmp_path, capsys):
+    robot = tmp_path / "soft.yaml"
+    robot.write_text("robot:\n  links:\n    - {length_m: 0.5, spring_stiffness_Nm_per_rad: [90,"
+                     " 120]}\n    - {length_m: 0.45, radius_m: 0.05}\n")
+    out = tmp_path / "c"
+    assert main(["export", str(robot), "--out", str(out), "--readings", "60"]) == 0
+    capsys.readouterr()
+    header = (out / "inflarm.c").read_text()
+    assert "robot->k[0] = 90.0;" in header and "robot->length[1] = 0.45;" in header
+    assert max(_differences(_make_test(out))) <= AGREEMENT
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("kind", ["file", "missing parent"])
+def test_a_bad_export_folder_is_refused(tmp_path, capsys, kind):
+    target = tmp_path / "x"
+    if kind == "file":
+        target.write_text("keep\n")
+    else:
+        target = tmp_path / "missing" / "x"
+    code = main(["export", str(PAPER_POSE_FILE), "--out", str(target)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and str(target) in err
+    if kind == "file":
+        assert target.read_text() == "keep\n"
+    else:
+        assert not (tmp_path / "missing").exists()
