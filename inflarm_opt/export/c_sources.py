@@ -262,10 +262,10 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
     double rtau[3], req[INFLARM_N_SPRINGS];
     {{
         const double *in[3] = {{xc, par, &pressure_kPa}};
-        double *res[11] = {{out->ee_position_m, out->rigid_ee_position_m, out->link_moments_Nm,
-                           out->wrinkling_moments_Nm, minp, H, A, A0, rtau, req,
+        double *res[10] = {{out->ee_position_m, out->rigid_ee_position_m, out->link_moments_Nm,
+                           out->wrinkling_moments_Nm, minp, H, A, rtau, req,
                            out->spring_torques_Nm}};
-        call(inflarm_gen_estimate_outputs, inflarm_gen_estimate_outputs_work, 3, in, 11, res);
+        call(inflarm_gen_estimate_outputs, inflarm_gen_estimate_outputs_work, 3, in, 10, res);
     }}
     memcpy(out->load_N, xc, 3 * sizeof(double));
     memcpy(out->spring_angles_rad, xc + 3, INFLARM_N_SPRINGS * sizeof(double));
@@ -274,6 +274,12 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
     int eq = finite && out->torque_residual_Nm <= TOL && out->equilibrium_residual_Nm <= TOL;
     int bent = max_abs(INFLARM_N_SPRINGS, xc + 3) > SPRING_LIMIT + TOL;
     out->stiffness_margin_Nm_per_rad = eq ? min_eigenvalue(INFLARM_N_SPRINGS, H) : NAN;
+    if (!eq) {{  /* no root: the condition number of the rigid arm (q_k = 0) */
+        const double *in[1] = {{par}};
+        double *res[1] = {{A0}};
+        call(inflarm_gen_estimate_rigid_jacobian, inflarm_gen_estimate_rigid_jacobian_work, 1,
+             in, 1, res);
+    }}
     out->condition_number = condition_number(eq ? A : A0);
     int stable = eq && out->stiffness_margin_Nm_per_rad > 0.0;
     int observable = out->condition_number <= max_condition_number ||

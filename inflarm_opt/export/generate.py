@@ -35,7 +35,7 @@ from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
 from . import c_sources
 
 #: Newton steps per round in the exported code and the rounds at most (as the Python jobs).
-STEPS, ROUNDS = 8, 4
+STEPS, ROUNDS = 4, 8
 #: The exported checks' tolerances (as inflarm_opt.core.verify).
 RESIDUAL_TOL = 1e-9
 #: C status codes, in the order the checks are asked (as the Python estimation's statuses).
@@ -89,10 +89,11 @@ def model_functions(structure: Structure) -> list[ca.Function]:
     e_out = ca.Function(
         "inflarm_gen_estimate_outputs", [x, par, pk],
         [statics.ee_position(arm, q), kin.forward_kinematics(pb["motor"], kin.rigid_dh(arm)),
-         moments, mw, _min_pressures(structure, arm, moments), 0.5 * (H + H.T), A, A0,
+         moments, mw, _min_pressures(structure, arm, moments), 0.5 * (H + H.T), A,
          statics.motor_torque_residual(arm, q, f, pb["torques"], J),
          statics.equilibrium_residual(arm, q, f, J), statics.spring_torques(arm, q)],
         {"cse": True})
+    e_rigid = ca.Function("inflarm_gen_estimate_rigid_jacobian", [par], [A0])
     # pose: par = [target; load; robot]
     lay = search.layout(structure)
     pp = ca.SX.sym("par", lay.size)
@@ -117,14 +118,15 @@ def model_functions(structure: Structure) -> list[ca.Function]:
         {"cse": True})
     rename = [ca.Function("inflarm_gen_estimate_first", [par], e_first(par)),
               ca.Function("inflarm_gen_estimate_steps", [x, par], e_steps(x, par))]
-    return [_dense(f) for f in (*rename, e_out, p_first, p_steps, p_out)]
+    return [_dense(f) for f in (*rename, e_out, e_rigid, p_first, p_steps, p_out)]
 
 
 def _dense(fn: ca.Function) -> ca.Function:
     """``fn`` with every input and output dense: generated C stores only the structural
     nonzeros, and the hand-written C reads full column-major arrays."""
     ins = [ca.SX.sym(fn.name_in(i), fn.size1_in(i), fn.size2_in(i)) for i in range(fn.n_in())]
-    outs = [ca.densify(o) for o in fn(*ins)]
+    res = fn(*ins)
+    outs = [ca.densify(o) for o in (res if isinstance(res, (list, tuple)) else [res])]
     return ca.Function(fn.name(), ins, outs, {"cse": True})
 
 

@@ -36,7 +36,10 @@ class NumpyOps:
         if np.ndim(a) == 1 and np.ndim(b) == 1:  # np.cross is slow on two 3-vectors
             return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                              a[0] * b[1] - a[1] * b[0]])
-        return np.cross(a, b, axis=-1)
+        a, b = np.asarray(a, float), np.asarray(b, float)  # batched: the components, as above
+        a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+        b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+        return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
     @staticmethod
     def matrix(rows):

@@ -247,7 +247,7 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
     kept: list[np.ndarray] = []
     for j, i in enumerate(idx):
         q = Qk[j]
-        if any(_same(q, p, m) for p in kept):
+        if kept and _same_any(q, np.array(kept), m):
             continue
         kept.append(q)
         c = Candidate(order_labels[i], q, float(margin[j]))
@@ -255,10 +255,11 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
     return stable, unstable, starts
 
 
-def _same(a, b, motor_cols) -> bool:
-    d = np.abs(a - b)
-    d[motor_cols] = np.abs(wrap_angle(a[motor_cols] - b[motor_cols]))
-    return bool(np.max(d) <= SAME_SOLUTION_RAD)
+def _same_any(a, B, motor_cols) -> bool:
+    """Whether joint vector ``a`` is one of the rows of ``B`` (motor angles modulo turns)."""
+    d = np.abs(B - a)
+    d[:, motor_cols] = np.abs(wrap_angle(B[:, motor_cols] - a[motor_cols]))
+    return bool(np.any(np.max(d, axis=1) <= SAME_SOLUTION_RAD))
 
 
 def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int:
