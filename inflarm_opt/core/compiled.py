@@ -50,18 +50,33 @@ _NOTICED: set[str] = set()
 _COMPILED_NAMES: set[int] = set()  # id() of the externals we loaded
 
 
+#: Step lengths a Newton step tries, longest first (a backtracking line search written out:
+#: the longest that lowers |g|^2 by the Armijo fraction is taken, else the shortest).
+STEP_LENGTHS = (1.0, 0.5, 0.25, 0.125, 0.0625)
+ARMIJO = 1e-4
+
+
 def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Function | None = None):
-    """A Function ``(x0, p) -> (x, r)`` of ``steps`` undamped Newton steps on ``residual(x, p)
-    = 0`` written out in SX, ``r`` the largest |residual| at ``x``; with ``guess`` (a Function
+    """A Function ``(x0, p) -> (x, r)`` of ``steps`` Newton steps on ``residual(x, p) = 0``
+    written out in SX, ``r`` the largest |residual| at ``x``; with ``guess`` (a Function
     ``p -> x0``) the Function is ``p -> (x, r)``, the guess inside it.
 
-    A singular Jacobian gives non-finite numbers (the caller's checks refuse them)."""
+    Each step is damped like CasADi's own Newton rootfinder: of the lengths
+    :data:`STEP_LENGTHS` the longest that lowers |g|^2 by the Armijo fraction (undamped Newton
+    diverges from the undeflected arm on soft springs under a large load). A singular
+    Jacobian gives non-finite numbers (the caller's checks refuse them)."""
     nx = residual.size1_in(0)
     x0 = ca.SX.sym("x0", nx)
     p = ca.SX.sym("p", residual.size1_in(1))
     xs = ca.SX.sym("x", nx)
     g = residual(xs, p)
-    step = ca.Function("step", [xs, p], [xs - ca.solve(ca.jacobian(g, xs), g)])
+    d = ca.solve(ca.jacobian(g, xs), g)
+    n0 = ca.sumsqr(g)
+    x_next = xs - STEP_LENGTHS[-1] * d
+    for a in reversed(STEP_LENGTHS[:-1]):  # the longest acceptable length is set last
+        xa = xs - a * d
+        x_next = ca.if_else(ca.sumsqr(residual(xa, p)) < (1 - ARMIJO * a) * n0, xa, x_next)
+    step = ca.Function("step", [xs, p], [x_next])
     start = guess(p) if guess is not None else x0
     x = start
     for _ in range(int(steps)):

@@ -1,8 +1,9 @@
-"""Forward statics: spring equilibrium for given motor angles and load (Newton rootfinder).
+"""Forward statics: spring equilibrium for given motor angles and load (Newton, compiled).
 
 This is the simulator the tests and the results use to check inverse answers: given q_m and
 f_e, solve k q_k = J_k(q_m, q_k)^T f_e for q_k. It is independent of the NLPs (a square
-Newton solve, not IPOPT) and of the article's fixed point (see :mod:`inflarm_opt.baseline`).
+Newton solve, not IPOPT: :data:`NEWTON_STEPS` steps written out and compiled, in rounds) and
+of the article's fixed point (see :mod:`inflarm_opt.baseline`).
 Parameters: [motor angles; load; the robot's numbers], so one build serves every robot of a
 structure.
 """
@@ -10,11 +11,13 @@ structure.
 from __future__ import annotations
 
 import functools
+import math
 
 import casadi as ca
 import numpy as np
 
 from ..core import signals
+from ..core.compiled import Compiled, compiled, newton_steps
 from ..core.nlp import with_robot
 from ..model import statics
 from ..model.params import params_from_vector
@@ -26,17 +29,25 @@ def layout(structure: Structure):
     return with_robot(structure, ("motor", structure.n_motors), ("load", 3))
 
 
-@functools.lru_cache(maxsize=8)
-def _rootfinder(structure: Structure) -> ca.Function:
+#: Newton steps per round (compiled, :mod:`inflarm_opt.core.compiled`) and the rounds at most
+#: (64 steps: soft springs under a large load need more than the pose's 24).
+NEWTON_STEPS, NEWTON_ROUNDS = 8, 8
+#: Newton goes on while the residual is above this, Nm.
+NEWTON_ABSTOL_NM = 1e-13
+
+
+def _residual(structure: Structure) -> ca.Function:
     qk = ca.SX.sym("qk", structure.n_springs)
     par = ca.SX.sym("par", layout(structure).size)
     blk = layout(structure).unpack(par)
     arm = params_from_vector(structure, blk["robot"])
     q = structure.assemble(blk["motor"], qk)
-    g = ca.Function("g", [qk, par], [statics.equilibrium_residual(arm, q, blk["load"])])
-    return ca.rootfinder("equilibrium", "newton", g,
-                         {"abstol": 1e-13, "max_iter": 60, "error_on_fail": False,
-                          "show_eval_warnings": False})
+    return ca.Function("g", [qk, par], [statics.equilibrium_residual(arm, q, blk["load"])])
+
+
+@functools.lru_cache(maxsize=8)
+def _newton(structure: Structure) -> Compiled:
+    return compiled(newton_steps("forward_newton", _residual(structure), NEWTON_STEPS))
 
 
 def equilibrium(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None):
@@ -47,13 +58,19 @@ def equilibrium(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None):
     spring_angles (n_springs,), q (n_joints,), converged (bool): the residual is below 1e-9 Nm.
     """
     st = robot.structure
-    rf = _rootfinder(st)
+    fn = _newton(st).function
     qm = np.asarray(motor_angles_rad, float)
     f = np.asarray(load_N, float)
     guess = np.zeros(st.n_springs) if spring_guess_rad is None else \
         np.asarray(spring_guess_rad, float)
-    qk = np.asarray(rf(guess, layout(st).pack(motor=qm, load=f, robot=robot.vector))).ravel()
-    signals.check()
+    par = layout(st).pack(motor=qm, load=f, robot=robot.vector)
+    qk, r = guess, math.inf
+    for _ in range(NEWTON_ROUNDS):
+        out = fn(qk, par)
+        qk, r = np.asarray(out[0]).ravel(), float(out[1])
+        signals.check()
+        if not (math.isfinite(r) and r > NEWTON_ABSTOL_NM):
+            break
     q = st.assemble(qm, qk)
     res = statics.equilibrium_residual(robot, q, f)
     return qk, q, bool(np.all(np.isfinite(res)) and np.max(np.abs(res)) <= 1e-9)

@@ -127,9 +127,7 @@ def frames(q, table):
     for i, row in enumerate(table):
         T.append(T[-1] @ dh_transform(ops.entry(q, i), row, ops))
     if key is not None:
-        if len(_FRAMES) >= FRAMES_CACHE:
-            _FRAMES.pop(next(iter(_FRAMES)))
-        _FRAMES[key] = [t.copy() for t in T]
+        _remember(key, [t.copy() for t in T])
     return T
 
 
@@ -156,13 +154,31 @@ def geometric_jacobian(q, table):
     """Geometric Jacobian (..., 6, n) of revolute joints (article eq. 4): linear rows first."""
     q = _as_joints(q)
     ops = _ops_of(q, table)
+    key = ("J",) + _frames_key(q, table) if ops is NumpyOps and _frames_key(q, table) else None
+    if key is not None and key in _FRAMES:
+        return _FRAMES[key].copy()
     T = frames(q, table)
+    if ops is NumpyOps:  # every column at once: z_i x (p_e - p_i) over i
+        Ts = np.stack(np.broadcast_arrays(*T[:-1]), axis=-3)  # (..., n, 4, 4)
+        z, p = Ts[..., :3, 2], Ts[..., :3, 3]
+        pe = T[-1][..., None, :3, 3]
+        J = np.concatenate([NumpyOps.cross(z, pe - p), z], axis=-1)  # (..., n, 6)
+        J = np.swapaxes(J, -1, -2)
+        if key is not None:
+            _remember(key, J.copy())
+        return J
     pe = ops.translation(T[-1])
     cols = []
     for i in range(len(table)):
         z, p = ops.z_axis(T[i]), ops.translation(T[i])
         cols.append(ops.vstack([ops.cross(z, pe - p), z]))
     return ops.hstack(cols)
+
+
+def _remember(key, value):
+    if len(_FRAMES) >= FRAMES_CACHE:
+        _FRAMES.pop(next(iter(_FRAMES)))
+    _FRAMES[key] = value
 
 
 def assemble_joints(motor, spring, structure: Structure | None = None):
