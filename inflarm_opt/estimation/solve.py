@@ -325,18 +325,25 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
                                          ridge_m2=nlp.GUESS_REGULARIZATION_M2)
     Xs = problem.newton(np.vstack([f0.T, QK.T]), problem.parameters(robot, qm[rep], tau[rep]),
                         nlp.SEARCH_ROUNDS)
-    evs = _evaluate(problem, robot, qm[rep], tau[rep], Xs, verify, ATOL_TORQUE_NM)
-    ok = evs["conv"] & np.all(evs["moments"] <= mw[rep], axis=1)
-    # a root counts when it differs from the reading's own answer (when that is within M_w)
-    # and from the roots kept so far; the answer itself is listed only once there is another
-    other = ok & ~(primary_ok[rep] & (np.max(np.abs(Xs - X[:, rep]), axis=0) <= SAME_ROOT))
-    for j in np.flatnonzero(other):
+    # a root counts when it differs from the reading's own answer and from the roots kept so
+    # far (a seed back on the answer has its moments: no second root within M_w either way);
+    # only the other finite roots with springs within +-90 deg are checked (most seeds come
+    # back to the answer), and the answer is listed only once there is another
+    fresh = np.flatnonzero(np.all(np.isfinite(Xs), axis=0)
+                           & (np.max(np.abs(Xs - X[:, rep]), axis=0) > SAME_ROOT)
+                           & (np.max(np.abs(Xs[3:]), axis=0) <= SPRING_LIMIT_RAD + ATOL_BOUND))
+    evs = _evaluate(problem, robot, qm[rep[fresh]], tau[rep[fresh]], Xs[:, fresh], verify,
+                    ATOL_TORQUE_NM) if fresh.size else None
+    ok = np.zeros(0, bool) if evs is None else \
+        evs["conv"] & np.all(evs["moments"] <= mw[rep[fresh]], axis=1)
+    for jj in np.flatnonzero(ok):
+        j = fresh[jj]
         i, x = rep[j], Xs[:, j]
         if all(np.max(np.abs(x - np.concatenate([c["load_N"], c["spring_angles_rad"]])))
                > SAME_ROOT for c in cands[i]):
             if not cands[i] and primary_ok[i]:
                 cands[i].append(_candidate(X[:, i], ev["ee"][i], ev["moments"][i]))
-            cands[i].append(_candidate(x, evs["ee"][j], evs["moments"][j]))
+            cands[i].append(_candidate(x, evs["ee"][jj], evs["moments"][jj]))
     for i in idx:  # one root within M_w alone is no ambiguity: nothing to list
         if len(cands[i]) < 2:
             cands[i] = []
