@@ -55,11 +55,14 @@ def _rigid_branches(robot, targets, start):
     return follow_branch(branches, start)
 
 
-def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=None):
+def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=None,
+               rounds: int = GUESS_ROUNDS):
     """Decision vector (7N+1,) on one branch, and the pose result of the first sample.
 
     The branch is the one of ``start_motor_rad`` (compensated motor angles at sample 0), by
-    default the pose NLP's lowest-pressure answer at sample 0.
+    default the pose NLP's lowest-pressure answer at sample 0. ``rounds``: of
+    :func:`~inflarm_opt.trajectory.problem.refine_guess` (0: the rigid branch with the
+    compensation offset, enough for Newton; IPOPT gets the refined guess).
     """
     first = None
     comp0 = start_motor_rad
@@ -72,7 +75,7 @@ def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=
     st = robot.structure
     Q = np.zeros((len(targets), st.n_joints))
     Q[:, list(st.motor_joints)] = rigid + (comp0 - rigid[0])
-    Q, moments = refine_guess(robot, Q, targets, loads, GUESS_ROUNDS)
+    Q, moments = refine_guess(robot, Q, targets, loads, rounds)
     p0 = statics.required_pressure_kPa(robot, moments.max(axis=0), safety_factor)
     return pack(Q, max(p0, robot.pressure_range_kPa[0])), first
 
@@ -152,11 +155,11 @@ def continued_guess(robot, targets, loads, sf, start_motor_rad):
     return _whole_turns(robot, pack(Q, max(pmin, lo))), -1
 
 
-def _guesses(robot, targets, loads, sf, initial_guess, starts):
+def _guesses(robot, targets, loads, sf, initial_guess, starts, rounds=GUESS_ROUNDS):
     """Initial decision vectors: the user's, or one per distinct branch at sample 0
     (``starts``, from :func:`_branch_starts`)."""
     if initial_guess is None:
-        return [_whole_turns(robot, path_guess(robot, targets, loads, sf, start)[0])
+        return [_whole_turns(robot, path_guess(robot, targets, loads, sf, start, rounds)[0])
                 for start in starts]
     return [_guess(robot, targets, loads, sf, initial_guess)]
 
@@ -228,6 +231,10 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") 
     if x is not None:
         stats = {"return_status": NEWTON_STATUS, "iter_count": 0, "success": True}
     else:
+        if method == "auto":  # IPOPT from the refined guess (Newton's was the rigid branch)
+            Q0, p0 = unpack(x0, robot.structure)
+            Q0, _ = refine_guess(robot, Q0, targets, loads, GUESS_ROUNDS)
+            x0 = pack(Q0, p0)
         x, stats, _ = nlp.solve(x0, robot, targets, loads, sf, nlp.bounds(robot, math.inf),
                                 smoothness)
     wall = time.perf_counter() - t0
@@ -356,7 +363,8 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     t0 = time.perf_counter()
     starts = _branch_starts(robot, targets, loads, safety_factor) if initial_guess is None \
         else []
-    x0s = _guesses(robot, targets, loads, safety_factor, initial_guess, starts)
+    x0s = _guesses(robot, targets, loads, safety_factor, initial_guess, starts,
+                   0 if method == "auto" else GUESS_ROUNDS)
     timing["guess"] = time.perf_counter() - t0
     runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing, method)
             for x0 in x0s]
