@@ -153,3 +153,33 @@ def test_the_fast_path_gives_the_ipopt_paths_answers_on_200_random_tasks():
 def test_an_unknown_method_is_bad_input():
     with pytest.raises(ia.TaskError, match="method"):
         ia.solve_pose(ia.Robot(), PAPER_TARGET_M, ARTICLE_LOAD_N, method="fast")
+
+
+@pytest.mark.tier3
+def test_a_build_outlives_the_short_run_that_started_it(tmp_path):
+    """A run shorter than the compile exits at once; the compiler, in its own session, still
+    lands the library, and nothing half-built is left in the cache."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    if C.compiler() is None:
+        pytest.skip("no C compiler")
+    cache = tmp_path / "cache"
+    code = ("import casadi as ca\nfrom inflarm_opt.core import compiled as C\n"
+            "x, p = ca.SX.sym('x', 2), ca.SX.sym('p', 2)\n"
+            "f = C.newton_steps('outlive_newton', ca.Function('g', [x, p], [x * x - p]), 6)\n"
+            "print(C.compiled(f, 'background').path)\n")
+    env = {**os.environ, "INFLARM_CACHE_DIR": str(cache)}
+    run = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0 and run.stdout.strip() == "in-process", run.stderr
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(cache.glob("outlive_newton-*.so")):
+        time.sleep(0.2)
+    assert len(list(cache.glob("outlive_newton-*.so"))) == 1
+    deadline = time.time() + 30
+    while time.time() < deadline and list(cache.glob(".build-*")):
+        time.sleep(0.2)
+    assert not list(cache.glob(".build-*"))

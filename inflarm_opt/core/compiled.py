@@ -26,13 +26,16 @@ report it in their solver info.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import sys
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -135,28 +138,48 @@ def _key(fn: ca.Function, cc: str) -> tuple[str, str]:
     return f"{fn.name()}-{h}", src
 
 
+#: A build folder older than this (s) is debris of a build that was killed: removed.
+STALE_BUILD_S = 3600
+
+
+def _sweep(folder: Path) -> None:
+    now = time.time()
+    for d in folder.glob(".build-*"):
+        with contextlib.suppress(OSError):
+            if now - d.stat().st_mtime > STALE_BUILD_S:
+                shutil.rmtree(d, ignore_errors=True)
+
+
 def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
-    """Compile ``src`` into ``folder/key.so`` (atomically: a temporary name, then a rename)."""
+    """Compile ``src`` into ``folder/key.so``.
+
+    The compiler runs in its own session, writes into a private build folder and renames the
+    library into place when done, so a build outlives the short run that started it (the next
+    run finds the library) and a half-written library is never seen.
+    """
     target = folder / f"{key}.so"
     if target.exists():
         return target
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
-            c = Path(tmp) / f"{key}.c"
-            c.write_text(src)
-            so = Path(tmp) / f"{key}.so"
-            run = subprocess.run([cc, *CFLAGS, str(c), "-o", str(so), "-lm"],
-                                 capture_output=True, text=True, timeout=600)
-            if run.returncode != 0:
-                _notice("build", f"compiling {key} failed ({run.stderr.strip()[:200]});"
-                                 " using CasADi's in-process evaluation")
-                return None
-            os.replace(so, target)
-        return target
+        _sweep(folder)
+        tmp = Path(tempfile.mkdtemp(dir=folder, prefix=".build-"))
+        c, so = tmp / f"{key}.c", tmp / f"{key}.so"
+        c.write_text(src)
+        cmd = " ".join(shlex.quote(a) for a in [cc, *CFLAGS, str(c), "-o", str(so), "-lm"])
+        script = (f"{cmd} && mv -f {shlex.quote(str(so))} {shlex.quote(str(target))};"
+                  f" status=$?; rm -rf {shlex.quote(str(tmp))}; exit $status")
+        proc = subprocess.Popen(["/bin/sh", "-c", script], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE, text=True, start_new_session=True)
+        _, err = proc.communicate(timeout=600)
     except (OSError, subprocess.SubprocessError) as e:
         _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
         return None
+    if proc.returncode != 0 or not target.exists():
+        _notice("build", f"compiling {key} failed ({(err or '').strip()[:200]}); using"
+                         " CasADi's in-process evaluation")
+        return None
+    return target
 
 
 def _load(key: str, fn: ca.Function, so: Path) -> ca.Function:
