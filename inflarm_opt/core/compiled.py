@@ -150,16 +150,16 @@ def _sweep(folder: Path) -> None:
                 shutil.rmtree(d, ignore_errors=True)
 
 
-def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
-    """Compile ``src`` into ``folder/key.so``.
+def _spawn(key: str, src: str, cc: str, folder: Path):
+    """Start compiling ``src`` into ``folder/key.so``; the compiler process, or None when it
+    could not start (a notice says why).
 
     The compiler runs in its own session, writes into a private build folder and renames the
     library into place when done, so a build outlives the short run that started it (the next
-    run finds the library) and a half-written library is never seen.
+    run finds the library) and a half-written library is never seen. It is started before
+    this returns: a run that exits at once has still launched it.
     """
     target = folder / f"{key}.so"
-    if target.exists():
-        return target
     try:
         folder.mkdir(parents=True, exist_ok=True)
         _sweep(folder)
@@ -167,10 +167,24 @@ def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
         c, so = tmp / f"{key}.c", tmp / f"{key}.so"
         c.write_text(src)
         cmd = " ".join(shlex.quote(a) for a in [cc, *CFLAGS, str(c), "-o", str(so), "-lm"])
-        script = (f"{cmd} && mv -f {shlex.quote(str(so))} {shlex.quote(str(target))};"
-                  f" status=$?; rm -rf {shlex.quote(str(tmp))}; exit $status")
-        proc = subprocess.Popen(["/bin/sh", "-c", script], stdout=subprocess.DEVNULL,
-                                stderr=subprocess.PIPE, text=True, start_new_session=True)
+        script = (f"{cmd} 2> {shlex.quote(str(tmp / 'errors'))} && mv -f {shlex.quote(str(so))}"
+                  f" {shlex.quote(str(target))}; status=$?; [ $status -ne 0 ] &&"
+                  f" cat {shlex.quote(str(tmp / 'errors'))} >&2; rm -rf {shlex.quote(str(tmp))};"
+                  " exit $status")
+        return subprocess.Popen(["/bin/sh", "-c", script], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+    except (OSError, subprocess.SubprocessError) as e:
+        _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
+        return None
+
+
+def _finish(proc, key: str, folder: Path) -> Path | None:
+    """Wait for a build of :func:`_spawn`; the library, or None (with a notice)."""
+    target = folder / f"{key}.so"
+    if proc is None:
+        return None
+    try:
         _, err = proc.communicate(timeout=600)
     except (OSError, subprocess.SubprocessError) as e:
         _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
@@ -180,6 +194,14 @@ def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
                          " CasADi's in-process evaluation")
         return None
     return target
+
+
+def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
+    """Compile now: :func:`_spawn`, then :func:`_finish`."""
+    target = folder / f"{key}.so"
+    if target.exists():
+        return target
+    return _finish(_spawn(key, src, cc, folder), key, folder)
 
 
 def _load(key: str, fn: ca.Function, so: Path) -> ca.Function:
@@ -227,8 +249,9 @@ class Compiled:
             return
         with _LOCK:
             thread = _BUILDING.get(self.key)
-            if thread is None:
-                thread = threading.Thread(target=_build, args=(self.key, src, cc, folder),
+            if thread is None:  # the compiler starts now; a thread only waits for it
+                proc = _spawn(self.key, src, cc, folder)
+                thread = threading.Thread(target=_finish, args=(proc, self.key, folder),
                                           daemon=True, name=f"inflarm-cc-{self.key}")
                 _BUILDING[self.key] = thread
                 thread.start()

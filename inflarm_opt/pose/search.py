@@ -114,22 +114,27 @@ class Candidate:
     margin: float
 
 
-def newton(robot, Q0, target, load):
+def newton(robot, Q0, target, load, steps_out=None):
     """Newton from each row of Q0 (M, n_joints), batched; the seeds not converged after a
     round of :data:`NEWTON_STEPS` go on, up to :data:`NEWTON_ROUNDS` rounds. Returns
-    (Q (M, n), residual max (M,)), the residual re-evaluated in numpy (inf: no answer)."""
+    (Q (M, n), residual max (M,)), the residual re-evaluated in numpy (inf: no answer);
+    ``steps_out`` (an (M,) int array), when given, receives the Newton steps each seed took."""
     st = robot.structure
     fn = newton_function(st).function
     M = Q0.shape[0]
     par = layout(st).pack_columns(M, target=target, load=np.atleast_2d(load), robot=robot.vector)
     X, r = evaluate_batch(fn, np.asarray(Q0, float).T, par)
     r = r.ravel()
+    steps = np.full(M, NEWTON_STEPS)
     for _ in range(NEWTON_ROUNDS - 1):
         more = np.flatnonzero(np.isfinite(r) & (r > NEWTON_ABSTOL))
         if not more.size:
             break
         Xm, rm = evaluate_batch(fn, X[:, more], par[:, more])
         X[:, more], r[more] = Xm, rm.ravel()
+        steps[more] += NEWTON_STEPS
+    if steps_out is not None:
+        steps_out[...] = steps
     Q = X.T
     ok = np.all(np.isfinite(Q), axis=1)
     Qc = np.where(ok[:, None], Q, 0.0)

@@ -29,7 +29,7 @@ from ..model.robot import Robot
 from .problem import DEFAULT_MAX_ITER, build_pose_nlp
 from .reach import closest_distance_m
 from .result import Alternative, PoseResult
-from .search import DEFAULT_EXTRA_SEEDS, search
+from .search import DEFAULT_EXTRA_SEEDS, NEWTON_STEPS, search
 
 #: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
 BRANCH_ATOL_RAD = 1e-6
@@ -266,14 +266,15 @@ def _newton_attempt(robot, x0, target, load, sf) -> _Attempt:
 
     st = robot.structure
     t0 = time.perf_counter()
-    Q, res = newton(robot, np.asarray(x0, float)[None, : st.n_joints], target, load)
+    steps = np.zeros(1, int)
+    Q, res = newton(robot, np.asarray(x0, float)[None, : st.n_joints], target, load, steps)
     q = Q[0]
     m = list(st.motor_joints)
     q[m] = into_limits(wrap_angle(q[m]), robot.motor_limits_rad)
     pmin = float(statics.required_pressure_kPa(robot, statics.link_moments(robot, q), sf))
     p = max(pmin, robot.pressure_range_kPa[0])
     ver = verify_pose(robot, q, p, target, load, sf)
-    stats = {"return_status": NEWTON_STATUS, "iter_count": 0}
+    stats = {"return_status": NEWTON_STATUS, "iter_count": int(steps[0])}  # Newton steps
     return _Attempt("initial guess", np.append(q, p), stats, ver, pmin,
                     time.perf_counter() - t0, st)
 
@@ -289,7 +290,7 @@ def _candidate_attempts(robot, cands, target, load, sf) -> list[_Attempt]:
     pmin = np.atleast_1d(statics.required_pressure_kPa(robot, statics.link_moments(robot, Q), sf))
     p = np.maximum(pmin, robot.pressure_range_kPa[0])
     vers = verify_poses(robot, Q, p, target, load, sf)
-    stats = {"return_status": SEARCH_STATUS, "iter_count": 0}
+    stats = {"return_status": SEARCH_STATUS, "iter_count": NEWTON_STEPS}  # a round at least
     return [_Attempt(c.label, np.append(c.q, pi), stats, v, float(pm), 0.0, st)
             for c, pi, v, pm in zip(cands, p, vers, pmin)]
 

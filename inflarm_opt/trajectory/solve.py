@@ -214,22 +214,23 @@ def _newton_path(robot, x0, targets, loads, sf):
 
     st = robot.structure
     Q0, _ = unpack(x0, st)
-    Q, res = newton(robot, Q0, targets, loads)
+    steps = np.zeros(len(Q0), int)
+    Q, res = newton(robot, Q0, targets, loads, steps)
     if not np.all(res <= NEWTON_CONVERGED):
-        return None
+        return None, 0
     if robot.motor_limits_rad is not None:
         qm, lim = Q[:, list(st.motor_joints)], np.array(robot.motor_limits_rad)
         if np.any((qm < lim[:, 0] - ATOL_BOUND) | (qm > lim[:, 1] + ATOL_BOUND)):
-            return None
+            return None, 0
     pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, Q).max(axis=0), sf)
-    return pack(Q, max(float(pmin), robot.pressure_range_kPa[0]))
+    return pack(Q, max(float(pmin), robot.pressure_range_kPa[0])), int(steps.max())
 
 
 def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") -> _Run:
     t0 = time.perf_counter()
-    x = _newton_path(robot, x0, targets, loads, sf) if method == "auto" else None
-    if x is not None:
-        stats = {"return_status": NEWTON_STATUS, "iter_count": 0, "success": True}
+    x, steps = _newton_path(robot, x0, targets, loads, sf) if method == "auto" else (None, 0)
+    if x is not None:  # iterations: the Newton steps of the slowest sample
+        stats = {"return_status": NEWTON_STATUS, "iter_count": steps, "success": True}
     else:
         if method == "auto":  # IPOPT from the refined guess (Newton's was the rigid branch)
             Q0, p0 = unpack(x0, robot.structure)
