@@ -10,7 +10,8 @@ The path is the one of problems/paper_trajectory.yaml (a 1.06 m line under the a
   of repeats;
 - guess, verify: the rest of ``solve_trajectory`` (pose NLP at sample 0 and the vectorized
   predictor; numpy re-check of every sample with ``verify_pose``), medians;
-- end to end: ``solve_trajectory`` with the NLP already built, median.
+- end to end: ``solve_trajectory(..., method="nlp")`` with the NLP already built, median;
+  newton e2e: the default ``method="auto"`` (every sample by the compiled Newton steps).
 
 and the growth ratios of the solve time between consecutive sizes against the ratio of sample
 counts (1.0 per unit of that ratio is linear). ``--exact-hessian`` adds the same measurements
@@ -60,9 +61,13 @@ def bench(n: int, repeats: int, exact: bool) -> dict:
            "guess_s": guess_s, "solve_s": solve_s, "best_s": best_s, "iterations": stats["iter_count"],
            "status": stats["return_status"], "p_kPa": float(x[-1]), "verify_s": float("nan"),
            "total_s": float("nan")}
+    row["newton_s"] = float("nan")
     if not exact:
-        total_s, _, r = _timed(lambda: solve_trajectory(robot, targets, LOAD_N), repeats)
+        total_s, _, r = _timed(lambda: solve_trajectory(robot, targets, LOAD_N, method="nlp"),
+                               repeats)
         row.update(total_s=total_s, verify_s=r.timing_s["verify"], status=r.status)
+        solve_trajectory(robot, targets, LOAD_N)  # the compiled Newton path, built
+        row["newton_s"], _, _ = _timed(lambda: solve_trajectory(robot, targets, LOAD_N), repeats)
     return row
 
 
@@ -70,7 +75,7 @@ def print_table(rows) -> None:
     head = (f"{'N':>6} {'hessian':>8} {'build s':>8} {'nlp solve ms':>13} {'best ms':>8}"
             f" {'iter':>5}"
             f" {'ms/sample':>10} {'guess ms':>9} {'verify ms':>10} {'end-to-end ms':>14}"
-            f"  status, p")
+            f" {'newton e2e ms':>14}  status, p")
     print(head)
     print("-" * len(head))
     for r in rows:
@@ -78,7 +83,8 @@ def print_table(rows) -> None:
               f" {r['best_s'] * 1e3:8.1f}"
               f" {r['iterations']:>5} {r['solve_s'] * 1e3 / r['N']:10.3f}"
               f" {r['guess_s'] * 1e3:9.1f} {r['verify_s'] * 1e3:10.1f}"
-              f" {r['total_s'] * 1e3:14.1f}  {r['status']}, {r['p_kPa']:.6f} kPa")
+              f" {r['total_s'] * 1e3:14.1f} {r['newton_s'] * 1e3:14.1f}  {r['status']},"
+              f" {r['p_kPa']:.6f} kPa")
 
 
 def print_growth(rows) -> None:

@@ -27,6 +27,7 @@ report it in their solver info.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import os
 import shlex
@@ -111,6 +112,7 @@ def compiler() -> str | None:
     return None
 
 
+@functools.lru_cache(maxsize=8)
 def _compiler_id(cc: str) -> str:
     try:
         out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
@@ -204,24 +206,49 @@ def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
     return _finish(_spawn(key, src, cc, folder), key, folder)
 
 
-def _load(key: str, fn: ca.Function, so: Path) -> ca.Function:
-    ext = ca.external(fn.name(), str(so))
+def _load(key: str, name: str, so: Path) -> ca.Function:
+    ext = ca.external(name, str(so))
     with _LOCK:
         _BUILT[key] = ext
         _COMPILED_NAMES.add(id(ext))
     return ext
 
 
+@functools.lru_cache(maxsize=1)
+def _package_digest() -> str:
+    """A digest of the package's source: a recipe's key changes whenever the code that builds
+    its Function could have."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()
+
+
+def _recipe_key(name: str, recipe, cc: str) -> str:
+    h = hashlib.sha256("\n".join([repr(recipe), _package_digest(), ca.__version__,
+                                   _compiler_id(cc), " ".join(CFLAGS)]).encode()).hexdigest()
+    return f"{name}-{h[:20]}"
+
+
 class Compiled:
     """A Function that runs as compiled C once its library is built, in-process until then.
+
+    Give it the Function (its key is a digest of the generated C), or a ``factory`` that
+    builds it with its ``name`` and a ``recipe`` (a repr-stable description, e.g. the name
+    and the structure: the key is a digest of it and of the package's source), so that a run
+    that finds the library never builds the SX graph at all.
 
     ``function`` is the best one available now; :meth:`wait` blocks until the build (if any)
     has finished. Call it like a ``casadi.Function`` (``compiled(x0, p)``), or pass
     ``function`` to :func:`~inflarm_opt.core.nlp.evaluate_batch`.
     """
 
-    def __init__(self, fn: ca.Function, how: str | None = None):
-        self.source_function = fn
+    def __init__(self, fn: ca.Function | None = None, how: str | None = None, *, factory=None,
+                 name: str | None = None, recipe=None):
+        self._fn, self._factory = fn, factory
+        self.name = fn.name() if fn is not None else name
         self.key = None
         self._ext = None
         how = how or mode()
@@ -232,7 +259,10 @@ class Compiled:
             _notice("compiler", "no C compiler found (gcc or $CC); solving with CasADi's"
                                 " in-process evaluation")
             return
-        self.key, src = _key(fn, cc)
+        if fn is not None:
+            self.key, src = _key(fn, cc)
+        else:
+            self.key, src = _recipe_key(self.name, recipe, cc), None
         folder = cache_dir()
         so = folder / f"{self.key}.so"
         with _LOCK:
@@ -240,12 +270,13 @@ class Compiled:
                 self._ext = _BUILT[self.key]
                 return
         if so.exists():
-            self._ext = _load(self.key, fn, so)
+            self._ext = _load(self.key, self.name, so)
             return
+        src = src if src is not None else _source(self.source_function)
         if how == "wait":
             built = _build(self.key, src, cc, folder)
             if built is not None:
-                self._ext = _load(self.key, fn, built)
+                self._ext = _load(self.key, self.name, built)
             return
         with _LOCK:
             thread = _BUILDING.get(self.key)
@@ -258,6 +289,13 @@ class Compiled:
         self._thread = thread
 
     @property
+    def source_function(self) -> ca.Function:
+        """The SX Function (built on first use when made from a factory)."""
+        if self._fn is None:
+            self._fn = self._factory()
+        return self._fn
+
+    @property
     def function(self) -> ca.Function:
         if self._ext is None and self.key is not None:
             with _LOCK:
@@ -266,7 +304,7 @@ class Compiled:
                 so = cache_dir() / f"{self.key}.so"
                 thread = _BUILDING.get(self.key)
                 if so.exists() and (thread is None or not thread.is_alive()):
-                    ext = _load(self.key, self.source_function, so)
+                    ext = _load(self.key, self.name, so)
             self._ext = ext
         return self._ext if self._ext is not None else self.source_function
 
@@ -286,10 +324,11 @@ class Compiled:
         return self.function(*args)
 
 
-def compiled(fn: ca.Function, how: str | None = None) -> Compiled:
-    """``fn`` as a :class:`Compiled` (``how``: one of :data:`MODES`, default
-    ``$INFLARM_COMPILE``)."""
-    return Compiled(fn, how)
+def compiled(fn: ca.Function | None = None, how: str | None = None, *, factory=None,
+             name: str | None = None, recipe=None) -> Compiled:
+    """``fn`` (or ``factory`` with its ``name`` and ``recipe``) as a :class:`Compiled`
+    (``how``: one of :data:`MODES`, default ``$INFLARM_COMPILE``)."""
+    return Compiled(fn, how, factory=factory, name=name, recipe=recipe)
 
 
 def path_of(fn) -> str:

@@ -170,14 +170,22 @@ class EstimationProblem:
 def newton_sources(structure: Structure):
     """(residual, guess, steps, first) of the square problem, SX Functions (not compiled):
     steps(x0, P) -> (x, max |g|) and first(P) -> (x, max |g|), the guess inside the latter."""
-    nx, lay = n_unknowns(structure), layout(structure)
-    x, par = ca.SX.sym("x", nx), ca.SX.sym("par", lay.size)
-    residual = ca.Function("estimation_residual", [x, par],
-                           [ca.cse(_residual_expr(structure, x, par))])
-    guess = ca.Function("estimation_guess", [par],
-                        [ca.cse(_fixed_point_expr(structure, par, FIXED_POINT_STEPS))])
+    residual, guess = _residual_function(structure), _guess_function(structure)
     return (residual, guess, newton_steps("estimation_newton", residual, NEWTON_STEPS),
             newton_steps("estimate", residual, NEWTON_STEPS, guess=guess))
+
+
+def _residual_function(structure: Structure) -> ca.Function:
+    x = ca.SX.sym("x", n_unknowns(structure))
+    par = ca.SX.sym("par", layout(structure).size)
+    return ca.Function("estimation_residual", [x, par],
+                       [ca.cse(_residual_expr(structure, x, par))])
+
+
+def _guess_function(structure: Structure) -> ca.Function:
+    par = ca.SX.sym("par", layout(structure).size)
+    return ca.Function("estimation_guess", [par],
+                       [ca.cse(_fixed_point_expr(structure, par, FIXED_POINT_STEPS))])
 
 
 @functools.lru_cache(maxsize=8)
@@ -185,8 +193,12 @@ def _build(structure: Structure) -> EstimationProblem:
     arm = symbolic_arm(structure)
     x = ca.SX.sym("x", n_unknowns(structure))
     qm, P = ca.SX.sym("qm", structure.n_motors), ca.SX.sym("robot", structure.parameters.size)
-    residual, guess, steps_fn, first_fn = newton_sources(structure)
-    steps, first = compiled(steps_fn), compiled(first_fn)
+    residual = _residual_function(structure)
+    guess = _guess_function(structure)
+    steps = compiled(factory=lambda: newton_sources(structure)[2], name="estimation_newton",
+                     recipe=("estimation_newton", structure, NEWTON_STEPS))
+    first = compiled(factory=lambda: newton_sources(structure)[3], name="estimate",
+                     recipe=("estimate", structure, NEWTON_STEPS, FIXED_POINT_STEPS))
     xb = unknowns(structure).unpack(x)
     q = structure.assemble(qm, xb["springs"])
     check = ca.Function("estimation_check", [x, qm, P],

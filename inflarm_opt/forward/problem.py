@@ -47,7 +47,9 @@ def _residual(structure: Structure) -> ca.Function:
 
 @functools.lru_cache(maxsize=8)
 def _newton(structure: Structure) -> Compiled:
-    return compiled(newton_steps("forward_newton", _residual(structure), NEWTON_STEPS))
+    return compiled(factory=lambda: newton_steps("forward_newton", _residual(structure),
+                                                 NEWTON_STEPS),
+                    name="forward_newton", recipe=("forward_newton", structure, NEWTON_STEPS))
 
 
 def equilibrium(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None):

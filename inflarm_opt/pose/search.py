@@ -91,8 +91,10 @@ def newton_source(structure: Structure) -> ca.Function:
 
 @functools.lru_cache(maxsize=8)
 def newton_function(structure: Structure) -> Compiled:
-    """:func:`newton_source`, compiled (:mod:`inflarm_opt.core.compiled`)."""
-    return compiled(newton_source(structure))
+    """:func:`newton_source`, compiled (:mod:`inflarm_opt.core.compiled`; a run that finds
+    the library does not build the SX graph)."""
+    return compiled(factory=lambda: newton_source(structure), name="pose_newton",
+                    recipe=("pose_newton", structure, NEWTON_STEPS))
 
 
 def newton_path(structure: Structure) -> str:
