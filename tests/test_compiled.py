@@ -183,3 +183,24 @@ def test_a_build_outlives_the_short_run_that_started_it(tmp_path):
     while time.time() < deadline and list(cache.glob(".build-*")):
         time.sleep(0.2)
     assert not list(cache.glob(".build-*"))
+
+
+def test_the_fast_path_gives_the_ipopt_paths_answers_on_the_shipped_trajectory():
+    from inflarm_opt.trajectory.task import resample_polyline
+
+    from .reference import PAPER_TRAJECTORY_FILE
+
+    task = ia.load_task(PAPER_TRAJECTORY_FILE)
+    s = task.spec
+    for targets, loads in ((s.targets_m, s.loads_N),
+                           (resample_polyline(s.waypoints_m, 60), s.loads_N[0])):
+        fast = ia.solve_trajectory(task.robot, targets, loads, s.safety_factor)
+        ref = ia.solve_trajectory(task.robot, targets, loads, s.safety_factor, method="nlp")
+        assert fast.ok and ref.ok
+        assert fast.solver.name.startswith("newton (") and ref.solver.name == "ipopt"
+        np.testing.assert_allclose(fast.motor_angles_rad, ref.motor_angles_rad, rtol=0,
+                                   atol=SAME_ANSWER)
+        np.testing.assert_allclose(fast.spring_angles_rad, ref.spring_angles_rad, rtol=0,
+                                   atol=SAME_ANSWER)
+        assert abs(fast.pressure_kPa - ref.pressure_kPa) <= SAME_ANSWER
+        assert abs(fast.min_pressure_kPa - ref.min_pressure_kPa) <= SAME_ANSWER
