@@ -25,7 +25,7 @@ from ..model.robot import Robot, Structure
 
 
 def layout(structure: Structure):
-    """Parameter layout of the rootfinder."""
+    """Parameter layout of the Newton steps: [motor angles; load; robot]."""
     return with_robot(structure, ("motor", structure.n_motors), ("load", 3))
 
 
