@@ -254,6 +254,23 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") 
                 float(steps[i]) if steps.size else 0.0, i)
 
 
+class _LazyNLP:
+    """The trajectory NLP, built on first use (the Newton path may never need it: at 5,000
+    samples the build alone takes seconds); the build's time goes to ``timing["build"]``."""
+
+    def __init__(self, build, timing):
+        self._build, self._timing, self._nlp = build, timing, None
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        if self._nlp is None:
+            t0 = time.perf_counter()
+            self._nlp = self._build()
+            self._timing["build"] += time.perf_counter() - t0
+        return getattr(self._nlp, name)
+
+
 def motor_steps(robot: Robot, Q) -> np.ndarray:
     """Largest motor step (N - 1,) between neighbouring samples of joint angles (N, n), rad."""
     qm = np.asarray(Q)[:, list(robot.structure.motor_joints)]
@@ -356,8 +373,8 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     smoothness = as_float(smoothness, "smoothness", minimum=0.0)
     if method not in METHODS:
         raise TaskError(f"must be one of {', '.join(METHODS)}, got {method!r}", key="method")
-    nlp = build_trajectory_nlp(robot, len(targets))
-    timing = {"build": time.perf_counter() - t_start}
+    timing = {"build": 0.0}
+    nlp = _LazyNLP(lambda: build_trajectory_nlp(robot, len(targets)), timing)
     bad = _unreachable(robot, targets)
     if bad is not None:
         return _empty(robot, targets, loads, safety_factor, Status.UNREACHABLE, bad, timing)
