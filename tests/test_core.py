@@ -287,9 +287,12 @@ def test_closed_form_stiffness_matrix_matches_differences_and_casadi(robot, rng)
 
 @pytest.mark.tier3
 def test_a_stiffness_sweep_builds_each_formulation_once():
+    from inflarm_opt.pose import search
+
     pose_problem._build.cache_clear()
     traj_problem._build.cache_clear()
     est_problem._build.cache_clear()
+    search.newton_function.cache_clear()
     path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 20)
     angles_seen = []
     for k in (120.0, 150.0, 172.71, 200.0, 220.0):
@@ -298,6 +301,7 @@ def test_a_stiffness_sweep_builds_each_formulation_once():
         assert pose.ok and pose.verification.ok
         angles_seen.append(pose.spring_angles_rad)
         assert ia.solve_trajectory(robot, path, ARTICLE_LOAD_N).ok
+        assert ia.solve_trajectory(robot, path, ARTICLE_LOAD_N, method="nlp").ok  # the NLP
         tau, _ = statics.motor_load_torques(robot, fwd.equilibrium(robot, pose.motor_angles_rad,
                                                                    ARTICLE_LOAD_N)[1],
                                             ARTICLE_LOAD_N), None
@@ -306,6 +310,7 @@ def test_a_stiffness_sweep_builds_each_formulation_once():
     assert pose_problem._build.cache_info().misses == 1
     assert traj_problem._build.cache_info().misses == 1
     assert est_problem._build.cache_info().misses == 1
+    assert search.newton_function.cache_info().misses == 1  # the compiled Newton steps too
     # the answers do change with k: the spring angles scale roughly as 1/k
     norms = [np.linalg.norm(a) for a in angles_seen]
     assert all(a > b for a, b in zip(norms, norms[1:]))

@@ -251,22 +251,24 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
     m = list(st.motor_joints)
     Qk[:, m] = into_limits(wrap_angle(Qk[:, m]), robot.motor_limits_rad)
     margin = statics.stability_margin(robot, Qk, load)
-    kept: list[np.ndarray] = []
+    close = _close_pairs(Qk, m)
+    kept_mask = np.zeros(len(idx), bool)
     for j, i in enumerate(idx):
-        q = Qk[j]
-        if kept and _same_any(q, np.array(kept), m):
+        if (close[j] & kept_mask).any():  # the same as one kept before (seed order)
             continue
-        kept.append(q)
+        kept_mask[j] = True
+        q = Qk[j]
         c = Candidate(order_labels[i], q, float(margin[j]))
         (stable if margin[j] > 0 else unstable).append(c)
     return stable, unstable, starts
 
 
-def _same_any(a, B, motor_cols) -> bool:
-    """Whether joint vector ``a`` is one of the rows of ``B`` (motor angles modulo turns)."""
-    d = np.abs(B - a)
-    d[:, motor_cols] = np.abs(wrap_angle(B[:, motor_cols] - a[motor_cols]))
-    return bool(np.any(np.max(d, axis=1) <= SAME_SOLUTION_RAD))
+def _close_pairs(Q, motor_cols) -> np.ndarray:
+    """(M, M) bool: joint vectors i and j are the same solution (motor angles modulo turns,
+    within :data:`SAME_SOLUTION_RAD`)."""
+    d = np.abs(Q[:, None, :] - Q[None, :, :])
+    d[..., motor_cols] = np.abs(wrap_angle(Q[:, None, motor_cols] - Q[None, :, motor_cols]))
+    return np.max(d, axis=2) <= SAME_SOLUTION_RAD
 
 
 def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int:
