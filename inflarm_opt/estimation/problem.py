@@ -167,8 +167,10 @@ class EstimationProblem:
             qm.shape[0], motor=qm, torques=np.atleast_2d(motor_torques_Nm), robot=robot.vector)
 
 
+@functools.lru_cache(maxsize=8)
 def newton_sources(structure: Structure):
-    """(residual, guess, steps, first) of the square problem, SX Functions (not compiled):
+    """(residual, guess, steps, first) of the square problem, SX Functions (not compiled),
+    built once per structure (both compiled Functions' factories ask for them):
     steps(x0, P) -> (x, max |g|) and first(P) -> (x, max |g|), the guess inside the latter."""
     residual, guess = _residual_function(structure), _guess_function(structure)
     return (residual, guess, newton_steps("estimation_newton", residual, NEWTON_STEPS),

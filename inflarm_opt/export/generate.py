@@ -103,7 +103,7 @@ def model_functions(structure: Structure) -> list[ca.Function]:
     qr = structure.assemble(branches[0], ca.SX.zeros(ns))
     guess = ca.Function("pose_guess", [pp], [structure.assemble(
         branches[0], statics.spring_step(parm, qr, b["load"]))])
-    residual = search._residual(structure)
+    residual = search.residual_function(structure)
     p_first = newton_steps("inflarm_gen_pose_first", residual, STEPS, guess=guess)
     p_steps = newton_steps("inflarm_gen_pose_steps", residual, STEPS)
     qs = ca.SX.sym("q", nj)

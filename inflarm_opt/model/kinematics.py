@@ -154,7 +154,8 @@ def geometric_jacobian(q, table):
     """Geometric Jacobian (..., 6, n) of revolute joints (article eq. 4): linear rows first."""
     q = _as_joints(q)
     ops = _ops_of(q, table)
-    key = ("J",) + _frames_key(q, table) if ops is NumpyOps and _frames_key(q, table) else None
+    base = _frames_key(q, table) if ops is NumpyOps else None
+    key = None if base is None else ("J",) + base
     if key is not None and key in _FRAMES:
         return _FRAMES[key].copy()
     T = frames(q, table)

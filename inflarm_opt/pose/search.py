@@ -73,7 +73,8 @@ NEWTON_STEPS = 8
 NEWTON_ROUNDS = 3
 
 
-def _residual(structure: Structure) -> ca.Function:
+def residual_function(structure: Structure) -> ca.Function:
+    """The pose's square system g(q; par) = [p_e(q) - target; k q_k - J_k^T f] (SX)."""
     q = ca.SX.sym("q", structure.n_joints)
     par = ca.SX.sym("par", layout(structure).size)
     b = layout(structure).unpack(par)
@@ -86,7 +87,7 @@ def _residual(structure: Structure) -> ca.Function:
 def newton_source(structure: Structure) -> ca.Function:
     """(q0, par) -> (q, max |residual|) after :data:`NEWTON_STEPS` Newton steps on the pose's
     square system (SX); par is :func:`layout`'s."""
-    return newton_steps("pose_newton", _residual(structure), NEWTON_STEPS)
+    return newton_steps("pose_newton", residual_function(structure), NEWTON_STEPS)
 
 
 @functools.lru_cache(maxsize=8)
