@@ -2,7 +2,7 @@
 
 The square systems of this model (a pose: 3 position equations and one equilibrium per spring
 in the joint angles; a reading: the motor torques and the equilibrium in the load and the
-springs) are solved by a fixed number of undamped Newton steps written out symbolically
+springs) are solved by a fixed number of damped Newton steps written out symbolically
 (:func:`newton_steps`), so that one CasADi Function holds the guess and the whole solve.
 
 :func:`compiled` turns such a Function into C with CasADi's code generator, compiles it with
@@ -54,40 +54,67 @@ _NOTICED: set[str] = set()
 _COMPILED_NAMES: set[int] = set()  # id() of the externals we loaded
 
 
-#: Step lengths a Newton step tries, longest first (a backtracking line search written out:
-#: the longest that lowers |g|^2 by the Armijo fraction is taken, else the shortest).
+#: Step lengths a Newton step tries, longest first (a backtracking line search: the longest
+#: that lowers |g|^2 by the Armijo fraction is taken, else the shortest).
 STEP_LENGTHS = (1.0, 0.5, 0.25, 0.125, 0.0625)
 ARMIJO = 1e-4
+#: A Newton step is skipped once max |g| is at or below this: a converged column costs one
+#: comparison per remaining step (the callers' goals are 1e-12 and above).
+CONVERGED = 1e-13
 
 
 def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Function | None = None):
-    """A Function ``(x0, p) -> (x, r)`` of ``steps`` Newton steps on ``residual(x, p) = 0``
-    written out in SX, ``r`` the largest |residual| at ``x``; with ``guess`` (a Function
-    ``p -> x0``) the Function is ``p -> (x, r)``, the guess inside it.
+    """A Function ``(x0, p) -> (x, r)`` of up to ``steps`` Newton steps on ``residual(x, p) =
+    0``, ``r`` the largest |residual| at ``x``; with ``guess`` (a Function ``p -> x0``) the
+    Function is ``p -> (x, r)``, the guess inside it.
 
     Each step is damped like CasADi's own Newton rootfinder: of the lengths
     :data:`STEP_LENGTHS` the longest that lowers |g|^2 by the Armijo fraction (undamped Newton
-    diverges from the undeflected arm on soft springs under a large load). A singular
-    Jacobian gives non-finite numbers (the caller's checks refuse them)."""
-    nx = residual.size1_in(0)
-    x0 = ca.SX.sym("x0", nx)
-    p = ca.SX.sym("p", residual.size1_in(1))
-    xs = ca.SX.sym("x", nx)
-    g = residual(xs, p)
-    d = ca.solve(ca.jacobian(g, xs), g)
-    n0 = ca.sumsqr(g)
-    x_next = xs - STEP_LENGTHS[-1] * d
-    for a in reversed(STEP_LENGTHS[:-1]):  # the longest acceptable length is set last
-        xa = xs - a * d
-        x_next = ca.if_else(ca.sumsqr(residual(xa, p)) < (1 - ARMIJO * a) * n0, xa, x_next)
-    step = ca.Function("step", [xs, p], [x_next])
+    diverges from the undeflected arm on soft springs under a large load). The steps are
+    written out as an MX Function of conditional calls into SX pieces (the Newton direction
+    from the Jacobian, and one trial step): a length is only evaluated when the longer ones
+    were refused, and the steps after convergence (max |g| <= :data:`CONVERGED`) are skipped,
+    so a warm start that converges in two steps costs two, and the generated C is small
+    (compiles in under a second). A singular Jacobian gives non-finite numbers (the caller's
+    checks refuse them; a non-finite column takes no further steps)."""
+    nx, npar = residual.size1_in(0), residual.size1_in(1)
+    xs, ps, ds = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("d", nx)
+    g = residual(xs, ps)
+    direction = ca.Function(f"{name}_direction", [xs, ps],
+                            [ca.solve(ca.jacobian(g, xs), g), ca.sumsqr(g)], {"cse": True})
+    a = ca.SX.sym("a")
+    ga = residual(xs - a * ds, ps)
+    trial = ca.Function(f"{name}_trial", [xs, ds, ps, a],
+                        [xs - a * ds, ca.sumsqr(ga), ca.norm_inf(ga)], {"cse": True})
+
+    def mx(*sizes):
+        return [ca.MX.sym(f"i{k}", n) for k, n in enumerate(sizes)]
+
+    # the line search, shortest length first: level k tries STEP_LENGTHS[k] and, refused,
+    # calls level k + 1; every level has the signature (x, d, p, n0, x_in, r_in)
+    level = None
+    for k in reversed(range(len(STEP_LENGTHS))):
+        x, d, p, n0, xi, ri = mx(nx, nx, npar, 1, nx, 1)
+        xa, na, ra = trial(x, d, p, STEP_LENGTHS[k])
+        if level is None:
+            out = [xa, ra]
+        else:
+            take = ca.Function(f"{name}_take", [x, d, p, n0, xi, ri], [xi, ri])
+            pick = ca.Function.if_else(f"{name}_length{k}", take, level)
+            out = pick(na < (1 - ARMIJO * STEP_LENGTHS[k]) * n0, x, d, p, n0, xa, ra)
+        level = ca.Function(f"{name}_search{k}", [x, d, p, n0, xi, ri], out)
+    x, p, r = mx(nx, npar, 1)
+    d, n0 = direction(x, p)
+    step = ca.Function(f"{name}_step", [x, p, r], level(x, d, p, n0, x, r))
+    keep = ca.Function(f"{name}_keep", [x, p, r], [x, r])
+    maybe = ca.Function.if_else(f"{name}_maybe", step, keep)
+    x0, p = mx(nx, npar)
     start = guess(p) if guess is not None else x0
-    x = start
+    x, r = start, ca.norm_inf(residual(start, p))
     for _ in range(int(steps)):
-        x = step(x, p)
-    r = ca.norm_inf(residual(x, p))
+        x, r = maybe(r > CONVERGED, x, p, r)
     inputs = [p] if guess is not None else [x0, p]
-    return ca.Function(name, inputs, [x, r], {"cse": True})
+    return ca.Function(name, inputs, [x, r])
 
 
 def mode() -> str:
@@ -338,4 +365,4 @@ def path_of(fn) -> str:
 
 
 __all__ = ["CFLAGS", "Compiled", "MODES", "cache_dir", "compiled", "compiler", "mode",
-           "newton_steps", "path_of"]
+           "CONVERGED", "newton_steps", "path_of"]

@@ -140,11 +140,45 @@ def mapped(fn: ca.Function, n: int) -> ca.Function:
     return _mapped(fn, int(n))
 
 
+class _Buffered:
+    """A Function called through CasADi's FunctionBuffer: preallocated column-major inputs and
+    outputs, so a call costs about a microsecond beyond the work (a call with numpy arrays
+    converts them, about 0.1 ms). Only for Functions whose inputs and outputs are all dense."""
+
+    def __init__(self, fn: ca.Function):
+        self.buffer, self.trigger = fn.buffer()
+        self.ins = [np.zeros(fn.size_in(i), order="F") for i in range(fn.n_in())]
+        self.outs = [np.zeros(fn.size_out(i), order="F") for i in range(fn.n_out())]
+        for i, a in enumerate(self.ins):
+            self.buffer.set_arg(i, memoryview(a.reshape(-1, order="F")))
+        for i, a in enumerate(self.outs):
+            self.buffer.set_res(i, memoryview(a.reshape(-1, order="F")))
+
+    def __call__(self, *args):
+        for a, v in zip(self.ins, args):
+            a[...] = v
+        self.trigger()
+        return [o.copy() for o in self.outs]
+
+
+def _dense(fn: ca.Function) -> bool:
+    return all(fn.sparsity_in(i).is_dense() for i in range(fn.n_in())) and \
+        all(fn.sparsity_out(i).is_dense() for i in range(fn.n_out()))
+
+
+@functools.lru_cache(maxsize=64)
+def _buffered(fn: ca.Function, n: int):
+    """The mapped Function of (fn, n) as a :class:`_Buffered` (None: a sparse input or output)."""
+    m = _mapped(fn, n)
+    return _Buffered(m) if _dense(m) else None
+
+
 def evaluate_batch(fn: ca.Function, *args, chunk: int = 1024):
     """Evaluate a one-reading Function on column-stacked inputs (each (rows, N)).
 
     The readings go through maps of ``chunk`` columns and, for the rest, of power-of-two sizes,
-    so at most a dozen mapped Functions exist per ``fn`` whatever N is.
+    so at most a dozen mapped Functions exist per ``fn`` whatever N is; each is called through
+    a FunctionBuffer (:class:`_Buffered`) when its inputs and outputs are dense.
 
     Returns
     -------
@@ -154,11 +188,18 @@ def evaluate_batch(fn: ca.Function, *args, chunk: int = 1024):
     n = args[0].shape[1]
     outs, start = [], 0
     for size in chunk_sizes(n, chunk):
-        res = mapped(fn, size)(*[a[:, start:start + size] for a in args])
+        part = [a[:, start:start + size] for a in args]
+        call = _buffered(fn, size)
+        if call is not None:
+            res = call(*part)
+        else:
+            res = mapped(fn, size)(*part)
+            res = [np.asarray(r) for r in (res if isinstance(res, (list, tuple)) else [res])]
         signals.check()
-        res = res if isinstance(res, (list, tuple)) else [res]
-        outs.append([np.asarray(r) for r in res])
+        outs.append(res)
         start += size
+    if len(outs) == 1:
+        return outs[0]
     return [np.hstack([o[i] for o in outs]) for i in range(fn.n_out())]
 
 

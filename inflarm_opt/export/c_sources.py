@@ -114,7 +114,6 @@ def _pack(lay) -> str:
 
 
 def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields) -> str:
-    ns, nj, nl = st.n_springs, st.n_joints, st.n_links
     np_ = lay.size
     motors = ", ".join(str(m) for m in st.motor_joints)
     springs = ", ".join(str(s) for s in st.spring_joints)

@@ -116,18 +116,20 @@ def model_functions(structure: Structure) -> list[ca.Function]:
         [statics.ee_position(parm, qs), pm, _min_pressures(structure, parm, pm),
          0.5 * (Hp + Hp.T), statics.equilibrium_residual(parm, qs, b["load"], Jp)],
         {"cse": True})
-    rename = [ca.Function("inflarm_gen_estimate_first", [par], e_first(par)),
-              ca.Function("inflarm_gen_estimate_steps", [x, par], e_steps(x, par))]
-    return [_dense(f) for f in (*rename, e_out, e_rigid, p_first, p_steps, p_out)]
+    rename = [_dense(e_first, "inflarm_gen_estimate_first"),
+              _dense(e_steps, "inflarm_gen_estimate_steps")]
+    return rename + [_dense(f) for f in (e_out, e_rigid, p_first, p_steps, p_out)]
 
 
-def _dense(fn: ca.Function) -> ca.Function:
-    """``fn`` with every input and output dense: generated C stores only the structural
-    nonzeros, and the hand-written C reads full column-major arrays."""
-    ins = [ca.SX.sym(fn.name_in(i), fn.size1_in(i), fn.size2_in(i)) for i in range(fn.n_in())]
+def _dense(fn: ca.Function, name: str | None = None) -> ca.Function:
+    """``fn`` (renamed ``name``) with every input and output dense: generated C stores only
+    the structural nonzeros, and the hand-written C reads full column-major arrays."""
+    sym = ca.MX.sym if fn.is_a("MXFunction") else ca.SX.sym
+    ins = [sym(fn.name_in(i), fn.size1_in(i), fn.size2_in(i)) for i in range(fn.n_in())]
     res = fn(*ins)
     outs = [ca.densify(o) for o in (res if isinstance(res, (list, tuple)) else [res])]
-    return ca.Function(fn.name(), ins, outs, {"cse": True})
+    opts = {} if fn.is_a("MXFunction") else {"cse": True}
+    return ca.Function(name or fn.name(), ins, outs, opts)
 
 
 def _golden_estimate(robot: Robot, n: int, seed: int):
