@@ -132,14 +132,13 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     loads = _rows(loads_N, n, 3)
     finite = np.all(np.isfinite(Q), axis=-1) & np.all(np.isfinite(loads), axis=-1)
     Qc = np.where(finite[:, None], Q, 0.0)
-    # one pose takes the model's unbatched fast path; the results are reshaped to (n, ...)
-    Qe, fe = (Qc[0], loads[0]) if n == 1 else (Qc, loads)
-    J = statics.jacobian(robot, Qe) if jacobian is None else jacobian
+    # every model function sees the same (n, n_joints) array: one frames pass, cached
+    J = statics.jacobian(robot, Qc) if jacobian is None else jacobian
     J = np.reshape(J, (n, 6, st.n_joints))
     eq = _max_abs(statics.equilibrium_residual(robot, Qc, loads, J))
     pos = [None] * n
     if targets_m is not None:
-        ee = np.reshape(statics.ee_position(robot, Qe), (n, 3))
+        ee = statics.ee_position(robot, Qc)
         pos = np.linalg.norm(ee - _rows(targets_m, n, 3), axis=-1).tolist()
     torque = [None] * n
     if motor_torques_Nm is not None:

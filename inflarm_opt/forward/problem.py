@@ -16,9 +16,8 @@ import math
 import casadi as ca
 import numpy as np
 
-from ..core import signals
 from ..core.compiled import Compiled, compiled, newton_steps
-from ..core.nlp import with_robot
+from ..core.nlp import evaluate_batch, with_robot
 from ..model import statics
 from ..model.params import params_from_vector
 from ..model.robot import Robot, Structure
@@ -68,9 +67,8 @@ def equilibrium(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None):
     par = layout(st).pack(motor=qm, load=f, robot=robot.vector)
     qk, r = guess, math.inf
     for _ in range(NEWTON_ROUNDS):
-        out = fn(qk, par)
-        qk, r = np.asarray(out[0]).ravel(), float(out[1])
-        signals.check()
+        out = evaluate_batch(fn, qk[:, None], par[:, None])
+        qk, r = out[0][:, 0], float(out[1][0, 0])
         if not (math.isfinite(r) and r > NEWTON_ABSTOL_NM):
             break
     q = st.assemble(qm, qk)

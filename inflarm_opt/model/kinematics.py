@@ -12,6 +12,7 @@ parameters).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -100,8 +101,13 @@ def dh_transform(theta, row: DHRow, ops=NumpyOps):
 
 
 def _ops_of(q, table):
-    if is_casadi(q) or any(is_casadi(r.a) or is_casadi(r.d) for r in table):
+    if is_casadi(q):
         return CasadiOps
+    if _table_constants(table) is not None:  # plain numbers (the common case, cached)
+        return NumpyOps
+    for r in table:
+        if is_casadi(r.a, r.d):
+            return CasadiOps
     return NumpyOps
 
 
@@ -120,15 +126,59 @@ def frames(q, table):
     """
     q = _as_joints(q)
     ops = _ops_of(q, table)
-    key = _frames_key(q, table) if ops is NumpyOps else None
-    if key is not None and key in _FRAMES:
-        return [t.copy() for t in _FRAMES[key]]
+    if ops is NumpyOps:
+        T = frame_array(q, table)
+        return [T[..., i, :, :] for i in range(len(table) + 1)]
     T = [ops.eye(4)]
     for i, row in enumerate(table):
         T.append(T[-1] @ dh_transform(ops.entry(q, i), row, ops))
-    if key is not None:
-        _remember(key, [t.copy() for t in T])
     return T
+
+
+def frame_array(q, table) -> np.ndarray:
+    """Frames T_0^0 ... T_0^n as one numpy array (..., n + 1, 4, 4) (numbers only; a fresh
+    copy the caller may change)."""
+    q = np.asarray(q, float)
+    key = _frames_key(q, table)
+    if key is not None and key in _FRAMES:
+        return _FRAMES[key].copy()
+    consts = _table_constants(table)
+    if consts is None:  # DH numbers that are arrays (a batch of robots): row by row
+        T = [np.eye(4)]
+        for i, row in enumerate(table):
+            T.append(T[-1] @ dh_transform(q[..., i], row, NumpyOps))
+        T = np.stack(np.broadcast_arrays(*T), axis=-3)
+    else:  # A_i = Rot_z(theta_i) C_i with C_i = Trans_z(d) Trans_x(a) Rot_x(alpha), constant
+        C = consts
+        c, s = np.cos(q)[..., None], np.sin(q)[..., None]
+        A = np.empty(q.shape + (4, 4))
+        A[..., 0, :] = c * C[:, 0, :] - s * C[:, 1, :]
+        A[..., 1, :] = s * C[:, 0, :] + c * C[:, 1, :]
+        A[..., 2:, :] = C[:, 2:, :]
+        n = len(table)
+        T = np.empty(q.shape[:-1] + (n + 1, 4, 4))
+        T[..., 0, :, :] = np.eye(4)
+        for i in range(n):
+            np.matmul(T[..., i, :, :], A[..., i, :, :], out=T[..., i + 1, :, :])
+    if key is not None:
+        _remember(key, T.copy())
+    return T
+
+
+def _table_constants(table):
+    """C_i = Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i) (n, 4, 4) of a table of plain numbers
+    (so that A_i = Rot_z(theta_i) C_i), else None."""
+    for r in table:
+        if type(r.a) is not float or type(r.d) is not float:
+            return None
+    return _constants(tuple(table))
+
+
+@functools.lru_cache(maxsize=64)
+def _constants(table):
+    C = np.stack([dh_transform(0.0, r) for r in table])  # theta = 0: C_i itself
+    C.setflags(write=False)
+    return C
 
 
 #: numpy chains remembered (the checks and the result of one answer evaluate the same q a
@@ -139,7 +189,7 @@ _FRAMES: dict = {}
 
 def _frames_key(q, table):
     """A key of small numpy chains with plain-number DH rows, else None (not cached)."""
-    if q.size > 64 or not all(isinstance(r.a, float) and isinstance(r.d, float) for r in table):
+    if q.size > 64 or _table_constants(table) is None:
         return None
     return (q.shape, q.tobytes(), tuple(table))
 
@@ -147,27 +197,29 @@ def _frames_key(q, table):
 def forward_kinematics(q, table):
     """End-effector position p_e (..., 3), metres."""
     q = _as_joints(q)
-    return _ops_of(q, table).translation(frames(q, table)[-1])
+    if _ops_of(q, table) is NumpyOps:
+        return frame_array(q, table)[..., -1, :3, 3]
+    return CasadiOps.translation(frames(q, table)[-1])
 
 
 def geometric_jacobian(q, table):
     """Geometric Jacobian (..., 6, n) of revolute joints (article eq. 4): linear rows first."""
     q = _as_joints(q)
     ops = _ops_of(q, table)
-    base = _frames_key(q, table) if ops is NumpyOps else None
-    key = None if base is None else ("J",) + base
-    if key is not None and key in _FRAMES:
-        return _FRAMES[key].copy()
-    T = frames(q, table)
     if ops is NumpyOps:  # every column at once: z_i x (p_e - p_i) over i
-        Ts = np.stack(np.broadcast_arrays(*T[:-1]), axis=-3)  # (..., n, 4, 4)
-        z, p = Ts[..., :3, 2], Ts[..., :3, 3]
-        pe = T[-1][..., None, :3, 3]
-        J = np.concatenate([NumpyOps.cross(z, pe - p), z], axis=-1)  # (..., n, 6)
-        J = np.swapaxes(J, -1, -2)
+        q = np.asarray(q, float)
+        base = _frames_key(q, table)
+        key = None if base is None else ("J",) + base
+        if key is not None and key in _FRAMES:
+            return _FRAMES[key].copy()
+        T = frame_array(q, table)
+        z, p = T[..., :-1, :3, 2], T[..., :-1, :3, 3]  # (..., n, 3)
+        pe = T[..., -1:, :3, 3]
+        J = np.swapaxes(np.concatenate([NumpyOps.cross(z, pe - p), z], axis=-1), -1, -2)
         if key is not None:
             _remember(key, J.copy())
         return J
+    T = frames(q, table)
     pe = ops.translation(T[-1])
     cols = []
     for i in range(len(table)):

@@ -15,7 +15,10 @@ CASADI_TYPES = (ca.SX, ca.MX, ca.DM)
 
 def is_casadi(*xs) -> bool:
     """True when any of ``xs`` is a CasADi matrix (SX, MX or DM)."""
-    return any(isinstance(x, CASADI_TYPES) for x in xs)
+    for x in xs:  # a loop, not any(): this runs thousands of times per answer checked
+        if isinstance(x, CASADI_TYPES):
+            return True
+    return False
 
 
 class NumpyOps:

@@ -122,7 +122,8 @@ def link_moments_squared(arm, q):
     pairs = P.structure.hinge_springs()
     if is_casadi(t):
         return ca.vertcat(*[t[a] ** 2 + t[b] ** 2 for a, b in pairs])
-    return np.stack([t[..., a] ** 2 + t[..., b] ** 2 for a, b in pairs], axis=-1)
+    a, b = np.array(pairs).T
+    return t[..., a] ** 2 + t[..., b] ** 2
 
 
 def hinge_moments(arm, q):
@@ -135,6 +136,8 @@ def link_moments(arm, q) -> np.ndarray:
     P = as_params(arm)
     m = hinge_moments(P, q)
     st = P.structure
+    if st.n_hinges == st.n_links:  # one hinge per link: its moment
+        return m
     return np.stack([m[..., list(st.hinges_of_link(i))].max(axis=-1)
                      for i in range(st.n_links)], axis=-1)
 
@@ -209,18 +212,18 @@ def stiffness_matrix(arm, q, force_N):
         return ca.jacobian(r, q)[:, list(st.spring_joints)]
     Q = np.asarray(q, float)
     f = np.asarray(force_N, float)
-    T = kin.frames(Q, kin.flexible_dh(P))
-    pe = T[-1][..., :3, 3]
-    z = np.stack([T[j][..., :3, 2] for j in st.spring_joints], axis=-2)  # (..., n, 3)
-    arm_ = pe[..., None, :] - np.stack([T[j][..., :3, 3] for j in st.spring_joints], axis=-2)
-    zj_x = np.cross(z, arm_)  # z_j x (p_e - p_j), (..., n, 3)
-    # second[i, j] = z_i x (z_j x (p_e - p_j)) for the earlier joint i, the later j
-    second = np.cross(z[..., :, None, :], zj_x[..., None, :, :])  # (..., n, n, 3)
+    T = kin.frame_array(Q, kin.flexible_dh(P))
+    Ts = T[..., list(st.spring_joints), :, :]
+    z = Ts[..., :3, 2]  # (..., n, 3) the springs' axes
+    r = T[..., -1:, :3, 3] - Ts[..., :3, 3]  # p_e - p_j
+    # f . (z_i x (z_j x r_j)) = (f . z_j)(z_i . r_j) - (f . r_j)(z_i . z_j), i the earlier
+    fb = np.broadcast_to(f, T.shape[:-3] + (3,))[..., :, None]
+    fz, fr = (z @ fb)[..., 0], (r @ fb)[..., 0]  # (..., n)
+    zr, zz = z @ np.swapaxes(r, -1, -2), z @ np.swapaxes(z, -1, -2)  # [i, j]
+    S = fz[..., None, :] * zr - fr[..., None, :] * zz
     n = st.n_springs
     later = np.triu(np.ones((n, n), bool))  # i <= j: i is the earlier joint
-    sym = np.where(later[..., None], second, np.swapaxes(second, -2, -3))
-    fdot = np.einsum("...ijk,...k->...ij", sym, np.broadcast_to(f, pe.shape))
-    return np.asarray(P.k) * np.eye(n) - fdot
+    return np.asarray(P.k) * np.eye(n) - np.where(later, S, np.swapaxes(S, -1, -2))
 
 
 def stability_margin(arm, q, force_N) -> np.ndarray:
