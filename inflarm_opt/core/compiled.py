@@ -66,7 +66,9 @@ CONVERGED = 1e-13
 def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Function | None = None):
     """A Function ``(x0, p) -> (x, r)`` of up to ``steps`` Newton steps on ``residual(x, p) =
     0``, ``r`` the largest |residual| at ``x``; with ``guess`` (a Function ``p -> x0``) the
-    Function is ``p -> (x, r)``, the guess inside it.
+    Function is ``p -> (x, r)``, the guess inside it; a ``guess`` of two inputs
+    ``(x0, p) -> start`` completes or corrects the given start (the Function stays
+    ``(x0, p) -> (x, r)``).
 
     Each step is damped like CasADi's own Newton rootfinder: of the lengths
     :data:`STEP_LENGTHS` the longest that lowers |g|^2 by the Armijo fraction (undamped Newton
@@ -109,11 +111,12 @@ def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Functio
     keep = ca.Function(f"{name}_keep", [x, p, r], [x, r])
     maybe = ca.Function.if_else(f"{name}_maybe", step, keep)
     x0, p = mx(nx, npar)
-    start = guess(p) if guess is not None else x0
+    own = guess is not None and guess.n_in() == 1  # the guess replaces x0 as an input
+    start = x0 if guess is None else guess(p) if own else guess(x0, p)
     x, r = start, ca.norm_inf(residual(start, p))
     for _ in range(int(steps)):
         x, r = maybe(r > CONVERGED, x, p, r)
-    inputs = [p] if guess is not None else [x0, p]
+    inputs = [p] if own else [x0, p]
     return ca.Function(name, inputs, [x, r])
 
 

@@ -126,6 +126,28 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     -------
     list of N Verification
     """
+    c = equilibrium_checks(robot, Q, loads_N, targets_m=targets_m, pressure_kPa=pressure_kPa,
+                           safety_factor=safety_factor,
+                           check_pressure_range=check_pressure_range,
+                           motor_torques_Nm=motor_torques_Nm,
+                           check_motor_limits=check_motor_limits, jacobian=jacobian)
+    n = len(c["equilibrium_residual_Nm"])
+    none = [None] * n
+    cols = [none if c[k] is None else c[k].tolist() for k in
+            ("position_error_m", "wrinkling_excess_Nm", "torque_residual_Nm")]
+    return [Verification(pos, eq, ex, inr, lim, mar, bent, tq) for pos, eq, ex, inr, lim, mar,
+            bent, tq in zip(cols[0], c["equilibrium_residual_Nm"].tolist(), cols[1],
+                            c["pressure_in_range"].tolist(), c["within_motor_limits"].tolist(),
+                            c["stiffness_margin_Nm_per_rad"].tolist(),
+                            c["max_spring_angle_rad"].tolist(), cols[2])]
+
+
+def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
+                       safety_factor=1.0, check_pressure_range=True, motor_torques_Nm=None,
+                       check_motor_limits=True, jacobian=None) -> dict:
+    """:func:`verify_equilibria`'s numbers as arrays (N,), keyed by the
+    :class:`Verification` field names (None: not checked), for batches too large for one
+    object per answer (an estimation log)."""
     st = robot.structure
     Q = np.atleast_2d(np.asarray(Q, float))
     n = Q.shape[0]
@@ -136,19 +158,19 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     J = statics.jacobian(robot, Qc) if jacobian is None else jacobian
     J = np.reshape(J, (n, 6, st.n_joints))
     eq = _max_abs(statics.equilibrium_residual(robot, Qc, loads, J))
-    pos = [None] * n
+    pos = None
     if targets_m is not None:
         ee = statics.ee_position(robot, Qc)
-        pos = np.linalg.norm(ee - _rows(targets_m, n, 3), axis=-1).tolist()
-    torque = [None] * n
+        pos = np.linalg.norm(ee - _rows(targets_m, n, 3), axis=-1)
+    torque = None
     if motor_torques_Nm is not None:
         tau = _rows(motor_torques_Nm, n, st.n_motors)
-        torque = _max_abs(statics.motor_torque_residual(robot, Qc, loads, tau, J)).tolist()
-    excess, in_range = [None] * n, np.ones(n, bool)
+        torque = _max_abs(statics.motor_torque_residual(robot, Qc, loads, tau, J))
+    excess, in_range = None, np.ones(n, bool)
     if pressure_kPa is not None:
         p = np.broadcast_to(np.asarray(pressure_kPa, float), (n,))
         mw = statics.wrinkling_moments(robot, p).T
-        excess = np.max(safety_factor * statics.link_moments(robot, Qc) - mw, axis=-1).tolist()
+        excess = np.max(safety_factor * statics.link_moments(robot, Qc) - mw, axis=-1)
         lo, hi = robot.pressure_range_kPa
         in_range = ((lo - ATOL_BOUND <= p) & (p <= hi + ATOL_BOUND)) | (not check_pressure_range)
     limits_ok = np.ones(n, bool)
@@ -159,11 +181,11 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     margin = statics.stability_margin(robot, Qc, loads)
     bent = np.max(np.abs(Qc[:, list(st.spring_joints)]), axis=-1)
     # a non-finite answer fails the residual and range checks; its stability is unknown
-    eq, bent = np.where(finite, eq, np.inf), np.where(finite, bent, np.inf)
-    margin = np.where(finite, margin, np.nan)
-    return [Verification(pos[i], float(eq[i]), excess[i], bool(in_range[i] and finite[i]),
-                         bool(limits_ok[i]), float(margin[i]), float(bent[i]), torque[i])
-            for i in range(n)]
+    return {"position_error_m": pos, "equilibrium_residual_Nm": np.where(finite, eq, np.inf),
+            "wrinkling_excess_Nm": excess, "pressure_in_range": in_range & finite,
+            "within_motor_limits": limits_ok,
+            "stiffness_margin_Nm_per_rad": np.where(finite, margin, np.nan),
+            "max_spring_angle_rad": np.where(finite, bent, np.inf), "torque_residual_Nm": torque}
 
 
 def verify_poses(robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,

@@ -118,9 +118,11 @@ def _sensitivity_expr(structure, x, qm, P):
 class EstimationProblem:
     """The built square problem of one robot structure (CasADi SX Functions, one reading).
 
-    residual(x, P) -> g; guess(P) -> x0; steps(x0, P) -> (x, max |g|) and first(P) -> (x,
-    max |g|): :data:`NEWTON_STEPS` Newton steps (from x0, from the guess), compiled;
-    :meth:`solve` and :meth:`newton` run them over column-stacked readings;
+    residual(x, P) -> g; guess(P) -> x0; steps(x0, P) -> (x, max |g|), first(P) -> (x,
+    max |g|) and seeded(x0, P) -> (x, max |g|): :data:`NEWTON_STEPS` Newton steps (from x0,
+    from the guess, from x0's spring angles with the load from the torques), compiled;
+    :meth:`solve`, :meth:`newton` and :meth:`from_springs` run them over column-stacked
+    readings;
     check(x, q_m, robot) -> (equilibrium residual, motor torques J_m^T f_e) from the shared
     :func:`~inflarm_opt.core.nlp.symbolic_arm`, not from ``residual`` (``verify="casadi"``);
     sensitivity(x, q_m, robot) -> (dtau_m/df_e, dtau_m/dq_m) along the equilibrium.
@@ -134,6 +136,7 @@ class EstimationProblem:
     first: Compiled
     check: ca.Function
     sensitivity: ca.Function
+    seeded: Compiled
 
     def _rounds(self, X, r, P, rounds):
         """More rounds of steps for the columns still above the tolerance (in place)."""
@@ -155,6 +158,13 @@ class EstimationProblem:
         X, r = evaluate_batch(self.steps.function, np.asarray(X0, float), P)
         return self._rounds(X, r.ravel(), P, rounds)
 
+    def from_springs(self, QK, P, rounds: int = NEWTON_ROUNDS) -> np.ndarray:
+        """x (n_unknowns, N) by Newton from spring angles QK (n_springs, N), each start's
+        load the one that explains the torques there."""
+        X0 = np.vstack([np.zeros((3, QK.shape[1])), QK])
+        X, r = evaluate_batch(self.seeded.function, X0, P)
+        return self._rounds(X, r.ravel(), P, rounds)
+
     @property
     def path(self) -> str:
         """"compiled C" or "in-process": how the Newton steps run now."""
@@ -169,12 +179,28 @@ class EstimationProblem:
 
 @functools.lru_cache(maxsize=8)
 def newton_sources(structure: Structure):
-    """(residual, guess, steps, first) of the square problem, SX Functions (not compiled),
-    built once per structure (both compiled Functions' factories ask for them):
-    steps(x0, P) -> (x, max |g|) and first(P) -> (x, max |g|), the guess inside the latter."""
+    """(residual, guess, steps, first, seeded) of the square problem, CasADi Functions (not
+    compiled), built once per structure (the compiled Functions' factories ask for them):
+    steps(x0, P) -> (x, max |g|), first(P) -> (x, max |g|) with the guess inside, and
+    seeded(x0, P) -> (x, max |g|) from x0's spring angles with the load that explains the
+    torques there (the ambiguity search's starts)."""
     residual, guess = _residual_function(structure), _guess_function(structure)
     return (residual, guess, newton_steps("estimation_newton", residual, NEWTON_STEPS),
-            newton_steps("estimate", residual, NEWTON_STEPS, guess=guess))
+            newton_steps("estimate", residual, NEWTON_STEPS, guess=guess),
+            newton_steps("estimation_seeded", residual, NEWTON_STEPS,
+                         guess=_seed_start_function(structure)))
+
+
+def _seed_start_function(structure: Structure) -> ca.Function:
+    """(x0, P) -> [f_0; q_k0]: x0's spring angles, the load from the torques at them."""
+    x = ca.SX.sym("x", n_unknowns(structure))
+    par = ca.SX.sym("par", layout(structure).size)
+    pb = layout(structure).unpack(par)
+    arm = params_from_vector(structure, pb["robot"])
+    qk = unknowns(structure).unpack(x)["springs"]
+    q = structure.assemble(pb["motor"], qk)
+    f = statics.load_from_motor_torques(arm, q, pb["torques"], None, GUESS_REGULARIZATION_M2)
+    return ca.Function("estimation_seed_start", [x, par], [ca.cse(ca.vertcat(f, qk))])
 
 
 def _residual_function(structure: Structure) -> ca.Function:
@@ -201,13 +227,16 @@ def _build(structure: Structure) -> EstimationProblem:
                      recipe=("estimation_newton", structure, NEWTON_STEPS))
     first = compiled(factory=lambda: newton_sources(structure)[3], name="estimate",
                      recipe=("estimate", structure, NEWTON_STEPS, FIXED_POINT_STEPS))
+    seeded = compiled(factory=lambda: newton_sources(structure)[4], name="estimation_seeded",
+                      recipe=("estimation_seeded", structure, NEWTON_STEPS))
     xb = unknowns(structure).unpack(x)
     q = structure.assemble(qm, xb["springs"])
     check = ca.Function("estimation_check", [x, qm, P],
                         [arm.residual(q, xb["load"], P), arm.motor_torques(q, xb["load"], P)])
     sensitivity = ca.Function("estimation_sensitivity", [x, qm, P],
                               list(_sensitivity_expr(structure, x, qm, P)))
-    return EstimationProblem(structure, residual, guess, steps, first, check, sensitivity)
+    return EstimationProblem(structure, residual, guess, steps, first, check, sensitivity,
+                             seeded)
 
 
 def build_estimation(robot: Robot) -> EstimationProblem:

@@ -38,7 +38,7 @@ from ..core.angles import halton
 from ..core.errors import TaskError, as_floats
 from ..core.nlp import tile_robot
 from ..core.status import Status
-from ..core.verify import ATOL_BOUND, ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM, verify_equilibria
+from ..core.verify import ATOL_BOUND, ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM, equilibrium_checks
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.robot import SPRING_LIMIT_RAD, Robot
@@ -117,10 +117,10 @@ def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
     q, f = st.assemble(qm, Xc[3:].T), Xc[:3].T
     J = statics.jacobian(robot, q)
     if verify == "numpy":  # the model in numpy on the answer: the shared verification
-        ver = verify_equilibria(robot, q, f, motor_torques_Nm=tau, check_motor_limits=False,
-                                jacobian=J)
-        res = np.array([[v.torque_residual_Nm, v.equilibrium_residual_Nm] for v in ver])
-        margin = np.array([v.stiffness_margin_Nm_per_rad for v in ver])
+        ver = equilibrium_checks(robot, q, f, motor_torques_Nm=tau, check_motor_limits=False,
+                                 jacobian=J)
+        res = np.column_stack([ver["torque_residual_Nm"], ver["equilibrium_residual_Nm"]])
+        margin = ver["stiffness_margin_Nm_per_rad"]
         r_tau = statics.motor_torque_residual(robot, q, f, tau, J)
     else:  # the same statics, compiled by core.nlp.symbolic_arm, over the batch
         eq, tau_model = nlp.evaluate_batch(problem.check, Xc, qm.T, tile_robot(robot, len(qm)))
@@ -224,10 +224,10 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
     valid = margin >= 0
     ambiguous = np.zeros(len(qm), bool) if cands is None else \
         np.array([len(c) > 1 for c in cands], bool)
-    status = np.select([~observable, ev["unstable"], ~ev["conv"], ambiguous, ~valid],
-                       [UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, AMBIGUOUS, OUTSIDE_VALIDITY],
-                       SOLVED).astype(object)
-    status = np.array([Status(v) for v in status], dtype=object)
+    order = np.array([Status(v) for v in (UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, AMBIGUOUS,
+                                          OUTSIDE_VALIDITY, SOLVED)], dtype=object)
+    status = order[np.select([~observable, ev["unstable"], ~ev["conv"], ambiguous, ~valid],
+                             np.arange(5), 5)]
     ans = np.isin(status, ANSWERED)
     blank = np.where(ans[:, None], 1.0, np.nan)
     qk = X[3:].T * blank
@@ -320,11 +320,8 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
     H = (halton(seeds, st.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
     rep = np.tile(idx, seeds)
     QK = np.repeat(H, idx.size, axis=0)
-    q0 = st.assemble(qm[rep], QK)
-    f0 = statics.load_from_motor_torques(robot, q0, tau[rep],
-                                         ridge_m2=nlp.GUESS_REGULARIZATION_M2)
-    Xs = problem.newton(np.vstack([f0.T, QK.T]), problem.parameters(robot, qm[rep], tau[rep]),
-                        nlp.SEARCH_ROUNDS)
+    Xs = problem.from_springs(QK.T, problem.parameters(robot, qm[rep], tau[rep]),
+                              nlp.SEARCH_ROUNDS)
     # a root counts when it differs from the reading's own answer and from the roots kept so
     # far (a seed back on the answer has its moments: no second root within M_w either way);
     # only the other finite roots with springs within +-90 deg are checked (most seeds come

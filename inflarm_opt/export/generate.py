@@ -68,7 +68,7 @@ def model_functions(structure: Structure) -> list[ca.Function]:
 
     ns, nj = structure.n_springs, structure.n_joints
     # estimation: par = [q_m; tau_m; robot]
-    _, _, e_steps, e_first = est.newton_sources(structure)
+    _, _, e_steps, e_first, _ = est.newton_sources(structure)
     x = ca.SX.sym("x", est.n_unknowns(structure))
     par = ca.SX.sym("par", est.layout(structure).size)
     pk = ca.SX.sym("p_kPa")

@@ -149,19 +149,41 @@ def frame_array(q, table) -> np.ndarray:
             T.append(T[-1] @ dh_transform(q[..., i], row, NumpyOps))
         T = np.stack(np.broadcast_arrays(*T), axis=-3)
     else:  # A_i = Rot_z(theta_i) C_i with C_i = Trans_z(d) Trans_x(a) Rot_x(alpha), constant
-        C = consts
-        c, s = np.cos(q)[..., None], np.sin(q)[..., None]
+        T = _chain(q, consts)
+    if key is not None:
+        _remember(key, T.copy())
+    return T
+
+
+#: Up to this many chains, the link transforms are filled and multiplied one by one (fewer
+#: numpy calls); beyond, each step is two column updates and one (4N x 4) @ C_i product.
+SMALL_BATCH = 16
+
+
+def _chain(q, C):
+    lead, n = q.shape[:-1], q.shape[-1]
+    c, s = np.cos(q), np.sin(q)
+    T = np.empty(lead + (n + 1, 4, 4))
+    if q.size <= SMALL_BATCH * n:
+        c, s = c[..., None], s[..., None]
         A = np.empty(q.shape + (4, 4))
         A[..., 0, :] = c * C[:, 0, :] - s * C[:, 1, :]
         A[..., 1, :] = s * C[:, 0, :] + c * C[:, 1, :]
         A[..., 2:, :] = C[:, 2:, :]
-        n = len(table)
-        T = np.empty(q.shape[:-1] + (n + 1, 4, 4))
         T[..., 0, :, :] = np.eye(4)
         for i in range(n):
             np.matmul(T[..., i, :, :], A[..., i, :, :], out=T[..., i + 1, :, :])
-    if key is not None:
-        _remember(key, T.copy())
+        return T
+    cur = np.empty(lead + (4, 4))  # T_i Rot_z mixes two columns; then one product
+    cur[...] = np.eye(4)
+    T[..., 0, :, :] = cur
+    for i in range(n):
+        ci, si = c[..., i, None], s[..., i, None]
+        x, y = cur[..., :, 0].copy(), cur[..., :, 1]
+        cur[..., :, 0] = ci * x + si * y
+        cur[..., :, 1] = ci * y - si * x
+        cur = (cur.reshape(-1, 4) @ C[i]).reshape(cur.shape)
+        T[..., i + 1, :, :] = cur
     return T
 
 
@@ -187,9 +209,14 @@ FRAMES_CACHE = 16
 _FRAMES: dict = {}
 
 
+#: Joint arrays up to this many numbers are cached (a chunk of 1,024 readings: the frames of
+#: one chunk, about 1 MB, serve its Jacobian, EE and stiffness checks).
+CACHE_MAX_NUMBERS = 8192
+
+
 def _frames_key(q, table):
-    """A key of small numpy chains with plain-number DH rows, else None (not cached)."""
-    if q.size > 64 or _table_constants(table) is None:
+    """A key of numpy chains with plain-number DH rows, else None (not cached)."""
+    if q.size > CACHE_MAX_NUMBERS or _table_constants(table) is None:
         return None
     return (q.shape, q.tobytes(), tuple(table))
 
