@@ -69,10 +69,18 @@ def follow_branch(branches, start_rad) -> np.ndarray:
     the one nearest to ``start_rad``. The sample-by-sample form of :func:`nearest_branch`."""
     B = np.asarray(branches, float)
     out = np.empty((B.shape[0], B.shape[2]))
-    prev = np.asarray(start_rad, float)
-    for i in range(B.shape[0]):
-        d = (B[i] - prev + math.pi) % TURN - math.pi
-        prev = prev + d[int(np.argmin(np.abs(d).max(axis=1)))]
+    prev = [float(v) for v in np.asarray(start_rad, float)]
+    pi = math.pi
+    for i, sample in enumerate(B.tolist()):  # sequential: plain floats beat tiny arrays here
+        best, step = math.inf, None
+        for b in sample:
+            d = [(x - p + pi) % TURN - pi for x, p in zip(b, prev)]
+            gap = max(abs(v) for v in d)
+            if gap < best:  # the first of equals, as argmin
+                best, step = gap, d
+        if step is None:  # non-finite branches: argmin's choice, the first
+            step = [(x - p + pi) % TURN - pi for x, p in zip(sample[0], prev)]
+        prev = [p + v for p, v in zip(prev, step)]
         out[i] = prev
     return out
 

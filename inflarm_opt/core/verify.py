@@ -9,7 +9,7 @@ an estimation reading, a simulated equilibrium); checks that do not apply to a j
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -50,6 +50,10 @@ class Verification:
 
     def failures(self) -> list[str]:
         """One line per failed check."""
+        return self._failures(True, True)
+
+    def _failures(self, pressure: bool, stability: bool) -> list[str]:
+        """:meth:`failures`, the pressure range and the stability checks only when asked."""
         out = []
         if self.position_error_m is not None and not self.position_error_m <= ATOL_POSITION_M:
             out.append(f"position error {self.position_error_m:.3g} m > {ATOL_POSITION_M:g} m")
@@ -61,14 +65,14 @@ class Verification:
                        f" > {ATOL_TORQUE_NM:g} Nm")
         if self.wrinkling_excess_Nm is not None and not self.wrinkling_excess_Nm <= ATOL_MOMENT_NM:
             out.append(f"link moment exceeds M_w/safety factor by {self.wrinkling_excess_Nm:.3g} Nm")
-        if not self.pressure_in_range:
+        if pressure and not self.pressure_in_range:
             out.append("pressure outside the robot's range")
         if not self.within_motor_limits:
             out.append("motor angle outside its limits")
         if self.max_spring_angle_rad > SPRING_LIMIT_RAD + ATOL_BOUND:
             out.append(f"a spring is bent {math.degrees(self.max_spring_angle_rad):.1f} deg,"
                        " beyond +-90 deg (a folded link)")
-        if not self.stable:
+        if stability and not self.stable:
             out.append(f"unstable equilibrium (smallest eigenvalue of the springs' stiffness"
                        f" under load {self.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")
         return out
@@ -85,11 +89,11 @@ class Verification:
     def ok_but_stability(self) -> bool:
         """Every check passes except stability (and, possibly, the pressure's upper bound):
         the answer is an equilibrium, only an unstable one."""
-        return replace(self, stiffness_margin_Nm_per_rad=math.nan, pressure_in_range=True).ok
+        return not self._failures(False, False)
 
     def ok_but_pressure(self) -> bool:
         """Every check passes except, possibly, the pressure range."""
-        return replace(self, pressure_in_range=True).ok
+        return not self._failures(False, True)
 
     def to_dict(self) -> dict:
         return {**asdict(self), "ok": self.ok}

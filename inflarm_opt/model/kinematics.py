@@ -190,10 +190,21 @@ def _chain(q, C):
 def _table_constants(table):
     """C_i = Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i) (n, 4, 4) of a table of plain numbers
     (so that A_i = Rot_z(theta_i) C_i), else None."""
+    hit = _BY_ID.get(id(table))
+    if hit is not None and hit[0] is table:  # the robot's own (immutable) table, seen before
+        return hit[1]
     for r in table:
         if type(r.a) is not float or type(r.d) is not float:
             return None
-    return _constants(tuple(table))
+    C = _constants(tuple(table))
+    if isinstance(table, tuple):
+        if len(_BY_ID) >= 64:
+            _BY_ID.clear()
+        _BY_ID[id(table)] = (table, C)
+    return C
+
+
+_BY_ID: dict = {}  # id(table) -> (table, C): the table is kept, so its id is not reused
 
 
 @functools.lru_cache(maxsize=64)
@@ -302,6 +313,8 @@ def rigid_ik_branches(arm, target):
     """
     P = as_params(arm)
     ops = ops_for(target, P.length)
+    if ops is NumpyOps:
+        return _rigid_ik_numpy(P, np.asarray(target, float))
     l1, l2 = P.length[0], P.length[1]
     x, y, z = (ops.entry(ops.asarray(target), i) for i in range(3))
     rho = ops.sqrt(x * x + y * y)
@@ -325,6 +338,27 @@ def rigid_ik_branches(arm, target):
     if ops is NumpyOps:
         return np.stack(out, axis=-2), reachable
     return out, reachable
+
+
+#: The four branches as (yaw offset, sign of the radius, elbow sign): the expressions of
+#: :func:`rigid_ik_branches`, evaluated for all four at once on numbers.
+_BRANCH_YAW = np.array([0.0, 0.0, math.pi, math.pi])
+_BRANCH_RHO = np.array([1.0, 1.0, -1.0, -1.0])
+_BRANCH_ELBOW = np.array([-1.0, 1.0, -1.0, 1.0])
+
+
+def _rigid_ik_numpy(P, target):
+    """:func:`rigid_ik_branches` on numbers, the four branches side by side."""
+    l1, l2 = float(P.length[0]), float(P.length[1])
+    x, y, z = target[..., 0, None], target[..., 1, None], target[..., 2, None]
+    rho = np.sqrt(x * x + y * y)
+    c3 = (rho**2 + z**2 - l1**2 - l2**2) / (2 * l1 * l2)
+    reachable = np.abs(c3[..., 0]) <= 1 + 1e-12
+    yaw = np.where(rho > AXIS_TOLERANCE_M, np.arctan2(y, x), 0.0) + _BRANCH_YAW
+    t3 = _BRANCH_ELBOW * np.arccos(np.clip(c3, -1.0, 1.0))
+    t2 = np.arctan2(z, _BRANCH_RHO * rho) - np.arctan2(l2 * np.sin(t3), l1 + l2 * np.cos(t3))
+    motor = np.stack([_wrap(yaw, NumpyOps), _wrap(t2, NumpyOps), t3], axis=-1)
+    return motor, reachable
 
 
 def rigid_ik(arm, target) -> list[tuple[str, np.ndarray]]:

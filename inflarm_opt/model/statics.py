@@ -15,6 +15,8 @@ moment and the minimum pressure, the springs' stiffness under load and the stabi
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
@@ -217,13 +219,19 @@ def stiffness_matrix(arm, q, force_N):
     z = Ts[..., :3, 2]  # (..., n, 3) the springs' axes
     r = T[..., -1:, :3, 3] - Ts[..., :3, 3]  # p_e - p_j
     # f . (z_i x (z_j x r_j)) = (f . z_j)(z_i . r_j) - (f . r_j)(z_i . z_j), i the earlier
-    fb = np.broadcast_to(f, T.shape[:-3] + (3,))[..., :, None]
-    fz, fr = (z @ fb)[..., 0], (r @ fb)[..., 0]  # (..., n)
+    if f.ndim == 1:
+        fz, fr = z @ f, r @ f  # (..., n)
+    else:
+        fz, fr = (z @ f[..., :, None])[..., 0], (r @ f[..., :, None])[..., 0]
     zr, zz = z @ np.swapaxes(r, -1, -2), z @ np.swapaxes(z, -1, -2)  # [i, j]
     S = fz[..., None, :] * zr - fr[..., None, :] * zz
-    n = st.n_springs
-    later = np.triu(np.ones((n, n), bool))  # i <= j: i is the earlier joint
-    return np.asarray(P.k) * np.eye(n) - np.where(later, S, np.swapaxes(S, -1, -2))
+    later, eye = _upper(st.n_springs)  # i <= j: i is the earlier joint
+    return np.asarray(P.k) * eye - np.where(later, S, np.swapaxes(S, -1, -2))
+
+
+@functools.lru_cache(maxsize=8)
+def _upper(n: int):
+    return np.triu(np.ones((n, n), bool)), np.eye(n)
 
 
 def stability_margin(arm, q, force_N) -> np.ndarray:

@@ -120,8 +120,9 @@ class Candidate:
 def newton(robot, Q0, target, load, steps_out=None):
     """Newton from each row of Q0 (M, n_joints), batched; the seeds not converged after a
     round of :data:`NEWTON_STEPS` go on, up to :data:`NEWTON_ROUNDS` rounds. Returns
-    (Q (M, n), residual max (M,)), the residual re-evaluated in numpy (inf: no answer);
-    ``steps_out`` (an (M,) int array), when given, receives the Newton steps each seed took."""
+    (Q (M, n), residual max (M,)), the residual the compiled steps end on (inf: no answer;
+    the callers' numpy verification re-checks every answer they keep); ``steps_out`` (an (M,)
+    int array), when given, receives the Newton steps each seed took."""
     st = robot.structure
     fn = newton_function(st).function
     M = Q0.shape[0]
@@ -139,12 +140,8 @@ def newton(robot, Q0, target, load, steps_out=None):
     if steps_out is not None:
         steps_out[...] = steps
     Q = X.T
-    ok = np.all(np.isfinite(Q), axis=1)
-    Qc = np.where(ok[:, None], Q, 0.0)
-    r_pos = np.linalg.norm(statics.ee_position(robot, Qc) - target, axis=-1)
-    r_eq = np.max(np.abs(statics.equilibrium_residual(robot, Qc, load)), axis=-1)
-    res = np.where(ok, np.maximum(r_pos, r_eq), np.inf)
-    return Qc, res
+    ok = np.all(np.isfinite(Q), axis=1) & np.isfinite(r)
+    return np.where(ok[:, None], Q, 0.0), np.where(ok, r, np.inf)
 
 
 def _yaw_sweep(robot: Robot, target):
