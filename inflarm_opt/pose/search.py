@@ -248,6 +248,10 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
     Qk = Q[idx]
     m = list(st.motor_joints)
     Qk[:, m] = into_limits(wrap_angle(Qk[:, m]), robot.motor_limits_rad)
+    # most seeds land on the same few roots to round-off: the first of each group of rows
+    # equal to 1e-9 stands for it (in seed order), then the pairwise closeness decides
+    first = np.sort(np.unique(np.round(Qk / EXACT_GROUP_RAD), axis=0, return_index=True)[1])
+    Qk, idx = Qk[first], idx[first]
     margin = statics.stability_margin(robot, Qk, load)
     close = _close_pairs(Qk, m)
     kept_mask = np.zeros(len(idx), bool)
@@ -259,6 +263,10 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
         c = Candidate(order_labels[i], q, float(margin[j]))
         (stable if margin[j] > 0 else unstable).append(c)
     return stable, unstable, starts
+
+
+#: Converged rows equal to this (rad) are one root before the closeness test.
+EXACT_GROUP_RAD = 1e-9
 
 
 def _close_pairs(Q, motor_cols) -> np.ndarray:
