@@ -66,22 +66,29 @@ def nearest_branch(branches, motor_rad):
 def follow_branch(branches, start_rad) -> np.ndarray:
     """Along a path of branch sets (N, k, n): per sample the branch nearest (in wrapped angle)
     to the previous sample's choice, shifted by whole turns next to it (N, n); the first is
-    the one nearest to ``start_rad``. The sample-by-sample form of :func:`nearest_branch`."""
+    the one nearest to ``start_rad``. The sample-by-sample form of :func:`nearest_branch`.
+
+    Vectorized by runs: once a branch is chosen, the path is taken to stay on it (its angles
+    unwrapped), and one batched test finds the first sample where another branch is nearer
+    to the previous sample; the run ends there and a new one starts (the same choices as the
+    sample-by-sample loop, to round-off)."""
     B = np.asarray(branches, float)
-    out = np.empty((B.shape[0], B.shape[2]))
-    prev = [float(v) for v in np.asarray(start_rad, float)]
-    pi = math.pi
-    for i, sample in enumerate(B.tolist()):  # sequential: plain floats beat tiny arrays here
-        best, step = math.inf, None
-        for b in sample:
-            d = [(x - p + pi) % TURN - pi for x, p in zip(b, prev)]
-            gap = max(abs(v) for v in d)
-            if gap < best:  # the first of equals, as argmin
-                best, step = gap, d
-        if step is None:  # non-finite branches: argmin's choice, the first
-            step = [(x - p + pi) % TURN - pi for x, p in zip(sample[0], prev)]
-        prev = [p + v for p, v in zip(prev, step)]
-        out[i] = prev
+    N, n = B.shape[0], B.shape[2]
+    out = np.empty((N, n))
+    prev = np.asarray(start_rad, float)
+    i = 0
+    while i < N:
+        d = (B[i] - prev + math.pi) % TURN - math.pi
+        j = int(np.argmin(np.abs(d).max(axis=1)))
+        steps = (np.diff(B[i:, j], axis=0) + math.pi) % TURN - math.pi
+        path = prev + d[j] + np.concatenate([np.zeros((1, n)), np.cumsum(steps, axis=0)])
+        path = B[i:, j] + TURN * np.round((path - B[i:, j]) / TURN)  # whole turns exactly
+        D = (B[i + 1:] - path[:-1, None, :] + math.pi) % TURN - math.pi
+        gaps = np.abs(D).max(axis=2)  # (samples, k)
+        off = np.flatnonzero(np.argmin(gaps, axis=1) != j)
+        stop = N if not off.size else i + 1 + int(off[0])
+        out[i:stop] = path[:stop - i]
+        prev, i = out[stop - 1], stop
     return out
 
 
