@@ -130,20 +130,11 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     -------
     list of N Verification
     """
-    c = equilibrium_checks(robot, Q, loads_N, targets_m=targets_m, pressure_kPa=pressure_kPa,
-                           safety_factor=safety_factor,
-                           check_pressure_range=check_pressure_range,
-                           motor_torques_Nm=motor_torques_Nm,
-                           check_motor_limits=check_motor_limits, jacobian=jacobian)
-    n = len(c["equilibrium_residual_Nm"])
-    none = [None] * n
-    cols = [none if c[k] is None else c[k].tolist() for k in
-            ("position_error_m", "wrinkling_excess_Nm", "torque_residual_Nm")]
-    return [Verification(pos, eq, ex, inr, lim, mar, bent, tq) for pos, eq, ex, inr, lim, mar,
-            bent, tq in zip(cols[0], c["equilibrium_residual_Nm"].tolist(), cols[1],
-                            c["pressure_in_range"].tolist(), c["within_motor_limits"].tolist(),
-                            c["stiffness_margin_Nm_per_rad"].tolist(),
-                            c["max_spring_angle_rad"].tolist(), cols[2])]
+    return verifications(equilibrium_checks(
+        robot, Q, loads_N, targets_m=targets_m, pressure_kPa=pressure_kPa,
+        safety_factor=safety_factor, check_pressure_range=check_pressure_range,
+        motor_torques_Nm=motor_torques_Nm, check_motor_limits=check_motor_limits,
+        jacobian=jacobian))
 
 
 def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
@@ -190,6 +181,46 @@ def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
             "within_motor_limits": limits_ok,
             "stiffness_margin_Nm_per_rad": np.where(finite, margin, np.nan),
             "max_spring_angle_rad": np.where(finite, bent, np.inf), "torque_residual_Nm": torque}
+
+
+def passed(checks: dict, pressure: bool = True, stability: bool = True) -> np.ndarray:
+    """(N,) bool: which answers of :func:`equilibrium_checks` pass, the same rules as
+    :meth:`Verification.failures` (``pressure`` / ``stability`` False: those checks are
+    ignored, as :meth:`Verification.ok_but_pressure` / ``ok_but_stability``)."""
+    ok = checks["equilibrium_residual_Nm"] <= ATOL_EQUILIBRIUM_NM
+    for key, tol in (("position_error_m", ATOL_POSITION_M), ("torque_residual_Nm",
+                     ATOL_TORQUE_NM), ("wrinkling_excess_Nm", ATOL_MOMENT_NM)):
+        if checks[key] is not None:
+            ok &= checks[key] <= tol
+    if pressure:
+        ok &= checks["pressure_in_range"]
+    ok &= checks["within_motor_limits"]
+    ok &= ~(checks["max_spring_angle_rad"] > SPRING_LIMIT_RAD + ATOL_BOUND)
+    if stability:
+        ok &= ~(checks["stiffness_margin_Nm_per_rad"] <= 0)
+    return ok
+
+
+def verifications(checks: dict) -> list[Verification]:
+    """One :class:`Verification` per answer of :func:`equilibrium_checks`."""
+    c = checks
+    n = len(c["equilibrium_residual_Nm"])
+    none = [None] * n
+    cols = [none if c[k] is None else c[k].tolist() for k in
+            ("position_error_m", "wrinkling_excess_Nm", "torque_residual_Nm")]
+    return [Verification(pos, eq, ex, inr, lim, mar, bent, tq) for pos, eq, ex, inr, lim, mar,
+            bent, tq in zip(cols[0], c["equilibrium_residual_Nm"].tolist(), cols[1],
+                            c["pressure_in_range"].tolist(), c["within_motor_limits"].tolist(),
+                            c["stiffness_margin_Nm_per_rad"].tolist(),
+                            c["max_spring_angle_rad"].tolist(), cols[2])]
+
+
+def pose_checks(robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,
+                check_pressure_range=True) -> dict:
+    """:func:`verify_poses` as arrays (:func:`equilibrium_checks`)."""
+    return equilibrium_checks(robot, Q, loads_N, targets_m=targets_m, pressure_kPa=pressure_kPa,
+                              safety_factor=safety_factor,
+                              check_pressure_range=check_pressure_range)
 
 
 def verify_poses(robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,

@@ -232,9 +232,8 @@ def refine_guess(robot: Robot, q_rad, targets_m, loads_N, rounds: int = 2):
 
 
 def evaluate(robot: Robot, q_rad, loads_N):
-    """EE positions (N, 3), m, and motor load torques J_m^T f (N, 3), Nm, of joints (N, n)."""
-    Q = np.asarray(q_rad, float).T
-    maps = _mapped(robot.structure, Q.shape[1])
-    P = tile_robot(robot, Q.shape[1])
-    return (np.asarray(maps[0](Q, P)).T,
-            np.asarray(maps[3](Q, np.asarray(loads_N, float).T, P)).T)
+    """EE positions (N, 3), m, and motor load torques J_m^T f (N, 3), Nm, of joints (N, n)
+    (the model in numpy, one frames pass)."""
+    Q = np.asarray(q_rad, float)
+    J = statics.jacobian(robot, Q)
+    return statics.ee_position(robot, Q), statics.motor_load_torques(robot, Q, loads_N, J)

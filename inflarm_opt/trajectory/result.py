@@ -2,34 +2,50 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..core.results import Result, SolverInfo, jsonable
-from ..core.verify import Verification
+from ..core.verify import Verification, passed, verifications
 
 
 @dataclass(frozen=True)
 class TrajectoryVerification:
-    """Per-sample :class:`~inflarm_opt.core.verify.Verification` results and their worst values."""
+    """Every sample's checks (:func:`~inflarm_opt.core.verify.equilibrium_checks`, arrays) and
+    their worst values; ``samples`` gives one :class:`~inflarm_opt.core.verify.Verification`
+    per sample (built on first use)."""
 
-    samples: tuple[Verification, ...]
+    checks: dict
+
+    @functools.cached_property
+    def samples(self) -> tuple[Verification, ...]:
+        return tuple(verifications(self.checks))
+
+    @functools.cached_property
+    def passed(self) -> np.ndarray:
+        """(N,) bool: the samples that pass every check."""
+        return passed(self.checks)
 
     @property
     def ok(self) -> bool:
-        return all(v.ok for v in self.samples)
+        return bool(self.passed.all())
 
     @property
     def failed_samples(self) -> list[int]:
-        return [i for i, v in enumerate(self.samples) if not v.ok]
+        return np.flatnonzero(~self.passed).tolist()
+
+    def ok_but_pressure(self) -> bool:
+        """Every sample passes every check except, possibly, the pressure range."""
+        return bool(passed(self.checks, pressure=False).all())
 
     def worst(self, attr: str) -> float:
-        return max(getattr(v, attr) for v in self.samples)
+        return float(np.max(self.checks[attr]))
 
     def to_dict(self) -> dict:
         return {
-            "ok": self.ok, "samples_checked": len(self.samples),
+            "ok": self.ok, "samples_checked": len(self.checks["equilibrium_residual_Nm"]),
             "failed_samples": self.failed_samples,
             "max_position_error_m": jsonable(self.worst("position_error_m")),
             "max_equilibrium_residual_Nm": jsonable(self.worst("equilibrium_residual_Nm")),
@@ -83,7 +99,7 @@ class TrajectoryResult(Result):
         """The JSON entry of sample ``i`` (0-based)."""
         out = {"index": i}
         out.update({key: jsonable(getattr(self, attr)[i]) for key, attr in _PER_SAMPLE})
-        out["verified"] = bool(self.verification is not None and self.verification.samples[i].ok)
+        out["verified"] = bool(self.verification is not None and self.verification.passed[i])
         return out
 
     def to_dict(self) -> dict:

@@ -15,6 +15,7 @@ the pressure it would need (status ``pressure_exceeded``, never ``solved``).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ from ..core import results as R
 from ..core.angles import follow_branch, nearest_branches, unwrap_path
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
-from ..core.verify import ATOL_BOUND, verify_poses
+from ..core.verify import ATOL_BOUND, pose_checks
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.link import recommended_pressure_kPa
@@ -190,10 +191,10 @@ class _Run:
     max_step_rad: float = math.nan
     step_sample: int = -1
 
-    @property
+    @functools.cached_property
     def ok_but_pressure(self) -> bool:
         """Every check passes except, possibly, the pressure's upper bound."""
-        return all(v.ok_but_pressure() for v in self.verification.samples)
+        return self.verification.ok_but_pressure()
 
     def continuous(self, limit_rad: float) -> bool:
         """No motor moves more than ``limit_rad`` between neighbouring samples."""
@@ -243,7 +244,7 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") 
         x = _whole_turns(robot, x)
     t1 = time.perf_counter()
     Q, p = unpack(x, robot.structure)
-    ver = TrajectoryVerification(tuple(verify_poses(robot, Q, p, targets, loads, sf)))
+    ver = TrajectoryVerification(pose_checks(robot, Q, p, targets, loads, sf))
     # the unclipped minimum pressure (the NLP's p stops at the range's lower end)
     pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, Q).max(axis=0), sf)
     steps = motor_steps(robot, Q)
@@ -488,7 +489,7 @@ def _only_unstable(run) -> bool:
 def _message(status, robot, run, summary) -> str:
     ver = run.verification
     if status == Status.SOLVED:
-        return (f"solved: all {len(ver.samples)} samples verified at the shared pressure"
+        return (f"solved: all {len(ver.passed)} samples verified at the shared pressure"
                 f" {summary['pressure']:.2f} kPa{summary['jump']}")
     where = f"sample {summary['sample']}, link {summary['link']}"
     if status == Status.DISCONTINUOUS:
