@@ -148,7 +148,8 @@ def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     n = Q.shape[0]
     loads = _rows(loads_N, n, 3)
     finite = np.all(np.isfinite(Q), axis=-1) & np.all(np.isfinite(loads), axis=-1)
-    Qc = np.where(finite[:, None], Q, 0.0)
+    every = bool(finite.all())
+    Qc = Q if every else np.where(finite[:, None], Q, 0.0)
     # every model function sees the same (n, n_joints) array: one frames pass, cached
     J = statics.jacobian(robot, Qc) if jacobian is None else jacobian
     J = np.reshape(J, (n, 6, st.n_joints))
@@ -175,12 +176,13 @@ def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
             limits_ok &= (a - ATOL_BOUND <= qm[:, j]) & (qm[:, j] <= b + ATOL_BOUND)
     margin = statics.stability_margin(robot, Qc, loads)
     bent = np.max(np.abs(Qc[:, list(st.spring_joints)]), axis=-1)
-    # a non-finite answer fails the residual and range checks; its stability is unknown
-    return {"position_error_m": pos, "equilibrium_residual_Nm": np.where(finite, eq, np.inf),
-            "wrinkling_excess_Nm": excess, "pressure_in_range": in_range & finite,
-            "within_motor_limits": limits_ok,
-            "stiffness_margin_Nm_per_rad": np.where(finite, margin, np.nan),
-            "max_spring_angle_rad": np.where(finite, bent, np.inf), "torque_residual_Nm": torque}
+    if not every:  # a non-finite answer fails the residual and range checks; its stability
+        eq, bent = np.where(finite, eq, np.inf), np.where(finite, bent, np.inf)  # is unknown
+        margin, in_range = np.where(finite, margin, np.nan), in_range & finite
+    return {"position_error_m": pos, "equilibrium_residual_Nm": eq,
+            "wrinkling_excess_Nm": excess, "pressure_in_range": in_range,
+            "within_motor_limits": limits_ok, "stiffness_margin_Nm_per_rad": margin,
+            "max_spring_angle_rad": bent, "torque_residual_Nm": torque}
 
 
 def passed(checks: dict, pressure: bool = True, stability: bool = True) -> np.ndarray:

@@ -193,9 +193,8 @@ def required_pressure_per_link_kPa(arm, moments_Nm, safety_factor=1.0):
     """Per link, the lowest pressure with safety_factor * M <= M_w(p), kPa (..., n_links)."""
     P = as_params(arm)
     m = np.asarray(moments_Nm, float)
-    return np.stack([min_pressure_kPa(m[..., i], P.radius[i], P.wrinkling_coefficient,
-                                      safety_factor) for i in range(P.structure.n_links)],
-                    axis=-1)
+    return min_pressure_kPa(m, np.asarray(P.radius, float), P.wrinkling_coefficient,
+                            safety_factor)  # the links side by side on the last axis
 
 
 def stiffness_matrix(arm, q, force_N):

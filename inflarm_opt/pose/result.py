@@ -42,9 +42,7 @@ class PoseResult(Result):
     min_pressure_kPa: float
     pressure_kPa: float
     recommended_pressure_kPa: float | None
-    rigid_motor_angles_rad: np.ndarray
-    rigid_ee_position_under_load_m: np.ndarray
-    rigid_joint_angles_under_load_rad: np.ndarray
+    rigid: RigidComparison
     branch: str
     alternatives: tuple[Alternative, ...]
     verification: object
@@ -52,12 +50,54 @@ class PoseResult(Result):
     extra: dict = field(default_factory=dict)
 
     @property
+    def rigid_motor_angles_rad(self) -> np.ndarray:
+        """The rigid arm's IK branch nearest to the answer (uncompensated), rad (3,)."""
+        return self.rigid.values[0]
+
+    @property
+    def rigid_joint_angles_under_load_rad(self) -> np.ndarray:
+        """Where the loaded arm settles at the rigid motor angles (n_joints,), rad."""
+        return self.rigid.values[1]
+
+    @property
+    def rigid_ee_position_under_load_m(self) -> np.ndarray:
+        """Its EE position (3,), m."""
+        return self.rigid.values[2]
+
+    @property
     def rigid_error_m(self) -> float:
         """How far the uncompensated (rigid-IK) motor angles put the EE from the target."""
         return float(np.linalg.norm(self.rigid_ee_position_under_load_m - self.target_m))
 
     def to_dict(self) -> dict:
-        out = {f.name: jsonable(getattr(self, f.name)) for f in fields(self) if f.name != "extra"}
+        out = {}
+        for f in fields(self):
+            if f.name == "rigid":
+                for name in RIGID_KEYS:
+                    out[name] = jsonable(getattr(self, name))
+            elif f.name != "extra":
+                out[f.name] = jsonable(getattr(self, f.name))
         out["rigid_error_m"] = jsonable(self.rigid_error_m)
         out.update(jsonable(self.extra))
         return out
+
+
+RIGID_KEYS = ("rigid_motor_angles_rad", "rigid_ee_position_under_load_m",
+              "rigid_joint_angles_under_load_rad")
+
+
+class RigidComparison:
+    """What the uncompensated arm would do, computed when first asked for (a summary, the
+    JSON, a figure; not for a controller's warm re-solve): ``values`` = (rigid motor angles
+    (3,), the loaded arm's joints there (n_joints,), its EE position (3,)), from ``compute``
+    (a function of no arguments), or the arrays given."""
+
+    def __init__(self, compute=None, values=None):
+        self._compute, self._values = compute, values
+
+    @property
+    def values(self):
+        if self._values is None:
+            self._values = tuple(np.asarray(v, float) for v in self._compute())
+            self._compute = None
+        return self._values

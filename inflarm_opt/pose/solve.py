@@ -28,7 +28,7 @@ from ..model.link import recommended_pressure_kPa
 from ..model.robot import Robot
 from .problem import DEFAULT_MAX_ITER, build_pose_nlp
 from .reach import closest_distance_m
-from .result import Alternative, PoseResult
+from .result import Alternative, PoseResult, RigidComparison
 from .search import DEFAULT_EXTRA_SEEDS, NEWTON_STEPS, search
 
 #: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
@@ -364,8 +364,11 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
         p = min(max(p, lo), hi)
     moments = statics.link_moments(robot, q)
     qm = statics.motor_angles(q, st)
-    qr, rigid_q = _rigid_comparison(robot, target, load, qm)
-    rigid_ee = kin.forward_kinematics(rigid_q, kin.flexible_dh(robot))
+
+    def rigid():
+        qr, rigid_q = _rigid_comparison(robot, target, load, qm)
+        return qr, rigid_q, kin.forward_kinematics(rigid_q, kin.flexible_dh(robot))
+
     lo = robot.pressure_range_kPa[0]
     rec = recommended_pressure_kPa(max(best.min_pressure_kPa, lo), robot.tested_pressures_kPa)
     return PoseResult(
@@ -377,8 +380,7 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
         link_moments_Nm=moments, wrinkling_moments_Nm=statics.wrinkling_moments(robot, p),
         min_pressure_kPa=best.min_pressure_kPa, pressure_kPa=p,
         recommended_pressure_kPa=rec if status == Status.SOLVED else None,
-        rigid_motor_angles_rad=qr, rigid_ee_position_under_load_m=rigid_ee,
-        rigid_joint_angles_under_load_rad=rigid_q,
+        rigid=RigidComparison(rigid),
         branch=best.branch,
         alternatives=tuple(Alternative(a.branch, a.motor, a.min_pressure_kPa)
                            for a in alternatives),
