@@ -8,7 +8,11 @@ Three parts, each timed on this machine and reported as baseline time / NLP time
 2. a 200-sample trajectory (problems/paper_trajectory.yaml's line, resampled): one trajectory
    NLP against the CLIK along the path, holding on each sample until it is within 1e-6 m;
 3. 10,000 estimation readings (random poses and loads, torques from the Newton equilibrium):
-   the batch estimation against the article's fixed point, reading by reading.
+   the batch estimation, with and without the ambiguity search, against the article's fixed
+   point, reading by reading; the shipped 3,000-reading log and 100,000 synthetic readings end
+   to end, as readings/s against the fixed point's rate in the same run;
+4. the exported C (``inflarm export``, its own test program on the golden data): readings/s
+   and warm poses/s against the Python side and the fixed point.
 
 Solver builds are done before timing (they are cached per robot shape and reused). The
 baseline evaluates the model in numpy (its default) and, to be fair to it, also through the
@@ -221,7 +225,7 @@ def bench_trajectory(quick):
 # -------------------------------------------------------------------------- 3. estimation
 
 
-def readings(robot, n, seed=20210311):
+def readings(robot, n, seed=20210311):  # noqa: D103
     """n random readings: motor angles, load torques from the Newton equilibrium, true loads."""
     from inflarm_opt.forward.problem import equilibrium
 
@@ -250,11 +254,15 @@ def bench_estimation(quick):
     p = 60.0
     estimate_batch(robot, qm[:10], tau[:10], p)  # build
     accs, nlps = {}, {}
-    for verify in ("numpy", "casadi"):
-        b, _ = estimate_batch(robot, qm, tau, p, verify=verify)
-        err = np.max(np.linalg.norm(b.load_N - truth, axis=1)[b.answered])
-        accs[verify] = f"{err:.0e} N ({int(b.answered.sum())}/{n} answered)"
-        nlps[verify] = lambda v=verify: estimate_batch(robot, qm, tau, p, verify=v)
+    for seeds in (8, 0):
+        for verify in ("numpy", "casadi"):
+            b, _ = estimate_batch(robot, qm, tau, p, verify=verify, ambiguity_seeds=seeds)
+            err = np.max(np.linalg.norm(b.load_N - truth, axis=1)[b.answered])
+            search = "ambiguity search (8 starts)" if seeds else "no ambiguity search"
+            key = f"batch Newton, {search}, verify {verify}"
+            accs[key] = f"{err:.0e} N ({int(b.answered.sum())}/{n} answered)"
+            nlps[key] = lambda v=verify, s=seeds: estimate_batch(robot, qm, tau, p, verify=v,
+                                                                 ambiguity_seeds=s)
     for backend in BACKENDS:
         opts = bl.FixedPointOptions(backend=backend)
         t_nlps, t, runs = bracketed(nlps, lambda o=opts: [
@@ -263,10 +271,115 @@ def bench_estimation(quick):
         f = np.array([r.load_N for r in runs])
         err = np.max(np.linalg.norm(f - truth, axis=1)[ok])
         base = f"fixed point ({backend})"
-        for verify, t_nlp in t_nlps.items():
-            add(f"estimation, {n} readings", f"batch Newton, verify {verify}"
-                f" ({n / t_nlp:,.0f} readings/s)", t_nlp, base, t,
-                accs[verify], f"{err:.0e} N ({int(ok.sum())}/{n} converged)")
+        for key, t_nlp in t_nlps.items():
+            add(f"estimation, {n} readings", f"{key} ({n / t_nlp:,.0f} readings/s)", t_nlp,
+                base, t, accs[key], f"{err:.0e} N ({int(ok.sum())}/{n} converged)")
+    bench_estimation_logs(quick, robot)
+
+
+#: Readings of the baseline timed for the rate rows (the fixed point at ~2 ms a reading).
+BASELINE_READINGS = 2000
+
+
+def _baseline_rate(robot, qm, tau):
+    """Fixed point (casadi backend, its faster) readings/s on the first readings, and the
+    count."""
+    m = min(BASELINE_READINGS, len(qm))
+    opts = bl.FixedPointOptions(backend="casadi")
+    t0 = time.perf_counter()
+    for a, b in zip(qm[:m], tau[:m]):
+        bl.estimate_fixed_point(robot, a, b, opts)
+    return m / (time.perf_counter() - t0), m
+
+
+def bench_estimation_logs(quick, robot):
+    """The shipped 3,000-reading log and 100,000 synthetic readings, end to end with the
+    checks, as readings/s against the fixed point's rate in the same run."""
+    from inflarm_opt.estimation.solve import estimate_batch, estimate_log
+
+    from inflarm_opt.estimation.solve import NoiseModel
+
+    log = load_task(PROBLEMS / "paper_estimate_log.yaml")
+    s = log.spec
+    times, qm, tau = s.times_s, s.motor_angles_rad, s.motor_torques_Nm
+    noise = NoiseModel(s.torque_sigma_Nm, s.angle_sigma_rad) if s.torque_sigma_Nm else None
+    for seeds in (8, 0):
+        label = "ambiguity search (8 starts)" if seeds else "no ambiguity search"
+        run = lambda k=seeds: estimate_log(log.robot, times, qm, tau, s.pressure_kPa,  # noqa: E731
+                                           progress=False, noise=noise, ambiguity_seeds=k)
+        run()
+        t, r = timed(run, 1 if quick else 3)
+        rate_b, m = _baseline_rate(log.robot, qm, tau)
+        rate = len(qm) / t
+        add(f"estimation, shipped log ({len(qm)} readings)", f"estimate_log, {label}"
+            f" ({rate:,.0f} readings/s)", 1 / rate, f"fixed point (casadi), first {m}"
+            f" readings ({rate_b:,.0f} readings/s)", 1 / rate_b,
+            f"{int(r.estimates.answered.sum())}/{len(qm)} answered", "per reading")
+    n = 10_000 if quick else 100_000
+    qm, tau, truth = readings(robot, n, seed=7)
+    for seeds in (8, 0):
+        label = "ambiguity search (8 starts)" if seeds else "no ambiguity search"
+        t, (b, _) = timed(lambda k=seeds: estimate_batch(robot, qm, tau, 60.0,
+                                                         ambiguity_seeds=k), 1)
+        rate_b, m = _baseline_rate(robot, qm, tau)
+        err = np.max(np.linalg.norm(b.load_N - truth, axis=1)[b.answered])
+        rate = n / t
+        add(f"estimation, {n:,} synthetic readings", f"batch Newton, {label}"
+            f" ({rate:,.0f} readings/s)", 1 / rate, f"fixed point (casadi), first {m}"
+            f" readings ({rate_b:,.0f} readings/s)", 1 / rate_b,
+            f"{err:.0e} N ({int(b.answered.sum())}/{n} answered)", "per reading")
+
+
+# --------------------------------------------------------------------- 4. the exported C
+
+
+def bench_export(quick):
+    """The exported C (inflarm export): built with the system compiler, its own test program
+    on the golden data; its readings/s and warm poses/s against the Python batch (no
+    ambiguity search: the C has none) and the fixed point, in the same run."""
+    import re
+    import shutil
+    import subprocess
+    import tempfile
+
+    from inflarm_opt.estimation.solve import estimate_batch
+    from inflarm_opt.export.generate import export
+
+    print("4. the exported C (inflarm export, make test)")
+    if shutil.which(os.environ.get("CC", "cc")) is None or shutil.which("make") is None:
+        print("  not available (no C compiler or make)")
+        return
+    robot = load_task(PROBLEMS / "paper_pose.yaml").robot
+    with tempfile.TemporaryDirectory() as d:
+        export(robot, d)
+        out = subprocess.run(["make", "-s", "-C", d, "test"], capture_output=True, text=True)
+    if out.returncode != 0:
+        print(f"  make test failed: {out.stdout[-300:]} {out.stderr[-300:]}")
+        return
+    rate_c = float(re.search(r"speed: (\d+) readings/s", out.stdout).group(1))
+    poses_c = float(re.search(r"speed: (\d+) warm poses/s", out.stdout).group(1))
+    diff = re.findall(r"largest difference ([0-9.e+-]+)", out.stdout)
+    n = 2000 if quick else 20_000
+    qm, tau, _ = readings(robot, n, seed=11)
+    estimate_batch(robot, qm[:10], tau[:10], 60.0)
+    t, _ = timed(lambda: estimate_batch(robot, qm, tau, 60.0, ambiguity_seeds=0), 3)
+    rate_b, m = _baseline_rate(robot, qm, tau)
+    acc = f"agrees with Python to {max(float(x) for x in diff):.0e}"
+    add("exported C, estimation", f"inflarm_estimate, one core ({rate_c:,.0f} readings/s)",
+        1 / rate_c, f"Python batch Newton, no ambiguity search ({n / t:,.0f} readings/s)", t / n,
+        acc, "the Python side")
+    add("exported C, estimation", f"inflarm_estimate, one core ({rate_c:,.0f} readings/s)",
+        1 / rate_c, f"fixed point (casadi), first {m} readings ({rate_b:,.0f} readings/s)",
+        1 / rate_b, acc, "per reading")
+    from inflarm_opt.pose.solve import solve_pose
+
+    task = load_task(PROBLEMS / "paper_pose.yaml")
+    target, load = np.asarray(task.spec.target_m), np.asarray(task.spec.load_N)
+    r = solve_pose(robot, target, load)
+    q = kin.assemble_joints(r.motor_angles_rad, r.spring_angles_rad)
+    t_py, _ = timed(lambda: solve_pose(robot, target + [0.01, 0, 0], load, initial_guess=q), 50)
+    add("exported C, pose", f"inflarm_pose, warm, one core ({poses_c:,.0f} poses/s)",
+        1 / poses_c, "Python solve_pose, warm, end to end", t_py, acc, "verified")
 
 
 # ------------------------------------------------------------------------------ report
@@ -303,7 +416,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     info = machine()
     print("machine:", ", ".join(f"{k} {v}" for k, v in info.items()))
-    for part in (bench_pose, bench_trajectory, bench_estimation):
+    for part in (bench_pose, bench_trajectory, bench_estimation, bench_export):
         part(args.quick)
     text = markdown(info)
     from inflarm_opt.core import io
