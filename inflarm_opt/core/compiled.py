@@ -74,16 +74,19 @@ def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Functio
     :data:`STEP_LENGTHS` the longest that lowers |g|^2 by the Armijo fraction (undamped Newton
     diverges from the undeflected arm on soft springs under a large load). The steps are
     written out as an MX Function of conditional calls into SX pieces (the Newton direction
-    from the Jacobian, and one trial step): a length is only evaluated when the longer ones
-    were refused, and the steps after convergence (max |g| <= :data:`CONVERGED`) are skipped,
-    so a warm start that converges in two steps costs two, and the generated C is small
+    with the full step's trial, and one trial step of a shorter length): a shorter length is
+    only evaluated when the longer ones were refused, and the steps after convergence
+    (max |g| <= :data:`CONVERGED`) are skipped, so a warm start that converges in two steps costs two, and the generated C is small
     (compiles in under a second). A singular Jacobian gives non-finite numbers (the caller's
     checks refuse them; a non-finite column takes no further steps)."""
     nx, npar = residual.size1_in(0), residual.size1_in(1)
     xs, ps, ds = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("d", nx)
     g = residual(xs, ps)
-    direction = ca.Function(f"{name}_direction", [xs, ps],
-                            [ca.solve(ca.jacobian(g, xs), g), ca.sumsqr(g)], {"cse": True})
+    d = ca.solve(ca.jacobian(g, xs), g)
+    g1 = residual(xs - d, ps)
+    # the Newton direction and the full step's trial in one piece (the usual case)
+    full = ca.Function(f"{name}_full", [xs, ps],
+                       [d, ca.sumsqr(g), xs - d, ca.sumsqr(g1), ca.norm_inf(g1)], {"cse": True})
     a = ca.SX.sym("a")
     ga = residual(xs - a * ds, ps)
     trial = ca.Function(f"{name}_trial", [xs, ds, ps, a],
@@ -92,22 +95,24 @@ def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Functio
     def mx(*sizes):
         return [ca.MX.sym(f"i{k}", n) for k, n in enumerate(sizes)]
 
-    # the line search, shortest length first: level k tries STEP_LENGTHS[k] and, refused,
+    def pick(k, level, x, d, p, n0, xa, na, ra):
+        """(xa, ra) when length k lowers |g|^2 enough, else ``level`` (the shorter ones)."""
+        syms = mx(nx, nx, npar, 1, nx, 1)
+        take = ca.Function(f"{name}_take", syms, syms[-2:])
+        switch = ca.Function.if_else(f"{name}_length{k}", take, level)
+        return switch(na < (1 - ARMIJO * STEP_LENGTHS[k]) * n0, x, d, p, n0, xa, ra)
+
+    # the backtracking, shortest length first: level k tries STEP_LENGTHS[k] and, refused,
     # calls level k + 1; every level has the signature (x, d, p, n0, x_in, r_in)
     level = None
-    for k in reversed(range(len(STEP_LENGTHS))):
+    for k in reversed(range(1, len(STEP_LENGTHS))):
         x, d, p, n0, xi, ri = mx(nx, nx, npar, 1, nx, 1)
         xa, na, ra = trial(x, d, p, STEP_LENGTHS[k])
-        if level is None:
-            out = [xa, ra]
-        else:
-            take = ca.Function(f"{name}_take", [x, d, p, n0, xi, ri], [xi, ri])
-            pick = ca.Function.if_else(f"{name}_length{k}", take, level)
-            out = pick(na < (1 - ARMIJO * STEP_LENGTHS[k]) * n0, x, d, p, n0, xa, ra)
+        out = [xa, ra] if level is None else pick(k, level, x, d, p, n0, xa, na, ra)
         level = ca.Function(f"{name}_search{k}", [x, d, p, n0, xi, ri], out)
     x, p, r = mx(nx, npar, 1)
-    d, n0 = direction(x, p)
-    step = ca.Function(f"{name}_step", [x, p, r], level(x, d, p, n0, x, r))
+    d, n0, x1, n1, r1 = full(x, p)
+    step = ca.Function(f"{name}_step", [x, p, r], pick(0, level, x, d, p, n0, x1, n1, r1))
     keep = ca.Function(f"{name}_keep", [x, p, r], [x, r])
     maybe = ca.Function.if_else(f"{name}_maybe", step, keep)
     x0, p = mx(nx, npar)

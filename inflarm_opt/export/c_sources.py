@@ -168,7 +168,7 @@ static void sym_eigenvalues(int n, const double *m, double *ev) {{
             diag += a[p * n + p] * a[p * n + p];
             for (int q = p + 1; q < n; ++q) off += a[p * n + q] * a[p * n + q];
         }}
-        if (off <= 1e-32 * (diag > 0 ? diag : 1.0)) break;
+        if (off <= 1e-26 * (diag > 0 ? diag : 1.0)) break;  /* eigenvalues to 1e-13 |A| */
         for (int p = 0; p < n; ++p)
             for (int q = p + 1; q < n; ++q) {{
                 double apq = a[p * n + q];
