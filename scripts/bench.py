@@ -202,9 +202,10 @@ def bench_trajectory(quick):
     r = solve_trajectory(robot, targets, load)
     assert r.ok, r.message
     acc = f"{r.verification.worst('position_error_m'):.0e} m"
-    split = ", ".join(f"{k} {r.timing_s[k] * 1e3:.0f} ms" for k in ("guess", "nlp", "verify")
-                      if k in r.timing_s)
-    name = f"trajectory NLP, one solve ({split})" if split else "trajectory NLP, one solve"
+    split = ", ".join(f"{'solve' if k == 'nlp' else k} {r.timing_s[k] * 1e3:.0f} ms"
+                      for k in ("guess", "nlp", "verify") if k in r.timing_s)
+    path = r.solver.name
+    name = f"trajectory, {path}, end to end" + (f" ({split})" if split else "")
     for label, opts in clik_variants():
         if quick and opts.mode == "6d" and opts.fixed_point.backend == "numpy":
             continue
@@ -406,6 +407,8 @@ def markdown(info) -> str:
 
 
 def _ms(t) -> str:
+    if t < 1e-3:
+        return f"{t * 1e6:.1f} us"
     return f"{t * 1e3:.1f} ms" if t < 10 else f"{t:.1f} s"
 
 

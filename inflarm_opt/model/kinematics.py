@@ -315,28 +315,21 @@ def rigid_ik_branches(arm, target):
     ops = ops_for(target, P.length)
     if ops is NumpyOps:
         return _rigid_ik_numpy(P, np.asarray(target, float))
+    import casadi as ca
+
     l1, l2 = P.length[0], P.length[1]
     x, y, z = (ops.entry(ops.asarray(target), i) for i in range(3))
     rho = ops.sqrt(x * x + y * y)
     c3 = (rho**2 + z**2 - l1**2 - l2**2) / (2 * l1 * l2)
-    if ops is NumpyOps:
-        reachable = np.abs(c3) <= 1 + 1e-12
-        c3 = np.clip(c3, -1.0, 1.0)
-        yaw = np.where(rho > AXIS_TOLERANCE_M, np.arctan2(y, x), 0.0)
-    else:
-        import casadi as ca
-
-        reachable = ca.fabs(c3) <= 1 + 1e-12
-        c3 = ca.fmin(ca.fmax(c3, -1.0), 1.0)
-        yaw = ca.if_else(rho > AXIS_TOLERANCE_M, ca.atan2(y, x), 0.0)
+    reachable = ca.fabs(c3) <= 1 + REACH_SLACK
+    c3 = ca.fmin(ca.fmax(c3, -1.0), 1.0)
+    yaw = ca.if_else(rho > AXIS_TOLERANCE_M, ca.atan2(y, x), 0.0)
     out = []
     for yaw_i, r in ((yaw, rho), (yaw + math.pi, -rho)):
         for sign in (-1.0, 1.0):  # elbow up, elbow down
             t3 = sign * ops.arccos(c3)
             t2 = ops.arctan2(z, r) - ops.arctan2(l2 * ops.sin(t3), l1 + l2 * ops.cos(t3))
             out.append(ops.stack([_wrap(yaw_i, ops), _wrap(t2, ops), t3]))
-    if ops is NumpyOps:
-        return np.stack(out, axis=-2), reachable
     return out, reachable
 
 
@@ -347,13 +340,30 @@ _BRANCH_RHO = np.array([1.0, 1.0, -1.0, -1.0])
 _BRANCH_ELBOW = np.array([-1.0, 1.0, -1.0, 1.0])
 
 
+def _elbow_cosine(P, x, y, z):
+    """(rho, cos of the rigid elbow angle) of targets (numbers): the law of cosines."""
+    l1, l2 = float(P.length[0]), float(P.length[1])
+    rho = np.sqrt(x * x + y * y)
+    return rho, (rho**2 + z**2 - l1**2 - l2**2) / (2 * l1 * l2)
+
+
+#: The elbow cosine may exceed 1 in magnitude by this (round-off) and still be reachable.
+REACH_SLACK = 1e-12
+
+
+def rigid_reachable(arm, target) -> bool:
+    """Whether one target (3,) is within the rigid arm's reach (as :func:`rigid_ik_branches`
+    decides it), without the branches."""
+    x, y, z = (float(v) for v in np.asarray(target, float).ravel())
+    return bool(abs(_elbow_cosine(as_params(arm), x, y, z)[1]) <= 1 + REACH_SLACK)
+
+
 def _rigid_ik_numpy(P, target):
     """:func:`rigid_ik_branches` on numbers, the four branches side by side."""
     l1, l2 = float(P.length[0]), float(P.length[1])
     x, y, z = target[..., 0, None], target[..., 1, None], target[..., 2, None]
-    rho = np.sqrt(x * x + y * y)
-    c3 = (rho**2 + z**2 - l1**2 - l2**2) / (2 * l1 * l2)
-    reachable = np.abs(c3[..., 0]) <= 1 + 1e-12
+    rho, c3 = _elbow_cosine(P, x, y, z)
+    reachable = np.abs(c3[..., 0]) <= 1 + REACH_SLACK
     yaw = np.where(rho > AXIS_TOLERANCE_M, np.arctan2(y, x), 0.0) + _BRANCH_YAW
     t3 = _BRANCH_ELBOW * np.arccos(np.clip(c3, -1.0, 1.0))
     t2 = np.arctan2(z, _BRANCH_RHO * rho) - np.arctan2(l2 * np.sin(t3), l1 + l2 * np.cos(t3))

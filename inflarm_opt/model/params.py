@@ -87,6 +87,8 @@ class Layout:
 
     def pack_columns(self, n: int, **values) -> np.ndarray:
         """(size, n): one column per item; each value is shared (one block) or (n, block)."""
+        if int(n) == 1:  # one column: the flat vector (fewer numpy calls, the same checks)
+            return self.pack(**values)[:, None]
         out = np.empty((self.size, int(n)))
         missing = set(self.names) ^ set(values)
         if missing:

@@ -223,7 +223,7 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     build_s = time.perf_counter() - t_build
     dist = float(np.linalg.norm(target))
     guess = _guess_seed(robot, initial_guess)
-    if dist > robot.reach_m or not kin.rigid_ik_branches(robot, target)[1]:
+    if dist > robot.reach_m or not kin.rigid_reachable(robot, target):
         return _failed(robot, target, load, safety_factor, Status.UNREACHABLE,
                        f"target is {dist:.4f} m from the shoulder; the arm reaches"
                        f" {abs(robot.links[0].length_m - robot.links[1].length_m):.4f}"
