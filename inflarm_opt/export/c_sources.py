@@ -158,37 +158,87 @@ static int call(gen_fn f, gen_work work, int n_in, const double **in, int n_out,
     return f(arg, res, iw, w, 0);
 }}
 
-/* Eigenvalues of a symmetric n x n matrix (n <= 8), by cyclic Jacobi rotations. */
+/* Eigenvalues of a symmetric n x n matrix (n <= 8): Householder reduction to tridiagonal form,
+ * then the implicit QL iteration (the classic tred2 / tqli pair, without eigenvectors);
+ * accurate to round-off of the matrix's norm. */
 static void sym_eigenvalues(int n, const double *m, double *ev) {{
-    double a[64];
-    memcpy(a, m, sizeof(double) * n * n);
-    for (int sweep = 0; sweep < 60; ++sweep) {{
-        double off = 0.0, diag = 0.0;
-        for (int p = 0; p < n; ++p) {{
-            diag += a[p * n + p] * a[p * n + p];
-            for (int q = p + 1; q < n; ++q) off += a[p * n + q] * a[p * n + q];
-        }}
-        if (off <= 1e-26 * (diag > 0 ? diag : 1.0)) break;  /* eigenvalues to 1e-13 |A| */
-        for (int p = 0; p < n; ++p)
-            for (int q = p + 1; q < n; ++q) {{
-                double apq = a[p * n + q];
-                if (fabs(apq) < 1e-300) continue;
-                double theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
-                double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
-                for (int k = 0; k < n; ++k) {{
-                    double akp = a[k * n + p], akq = a[k * n + q];
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
+    double a[8][8], e[8], *d = ev;
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) a[i][j] = m[i * n + j];
+    for (int i = n - 1; i > 0; --i) {{
+        int l = i - 1;
+        double h = 0.0, scale = 0.0;
+        if (l > 0) {{
+            for (int k = 0; k <= l; ++k) scale += fabs(a[i][k]);
+            if (scale == 0.0) {{
+                e[i] = a[i][l];
+            }} else {{
+                for (int k = 0; k <= l; ++k) {{
+                    a[i][k] /= scale;
+                    h += a[i][k] * a[i][k];
                 }}
-                for (int k = 0; k < n; ++k) {{
-                    double apk = a[p * n + k], aqk = a[q * n + k];
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
+                double f = a[i][l], g = f >= 0.0 ? -sqrt(h) : sqrt(h);
+                e[i] = scale * g;
+                h -= f * g;
+                a[i][l] = f - g;
+                f = 0.0;
+                for (int j = 0; j <= l; ++j) {{
+                    g = 0.0;
+                    for (int k = 0; k <= j; ++k) g += a[j][k] * a[i][k];
+                    for (int k = j + 1; k <= l; ++k) g += a[k][j] * a[i][k];
+                    e[j] = g / h;
+                    f += e[j] * a[i][j];
+                }}
+                double hh = f / (h + h);
+                for (int j = 0; j <= l; ++j) {{
+                    f = a[i][j];
+                    e[j] = g = e[j] - hh * f;
+                    for (int k = 0; k <= j; ++k) a[j][k] -= f * e[k] + g * a[i][k];
                 }}
             }}
+        }} else {{
+            e[i] = a[i][l];
+        }}
     }}
-    for (int i = 0; i < n; ++i) ev[i] = a[i * n + i];
+    for (int i = 0; i < n; ++i) d[i] = a[i][i];
+    for (int i = 1; i < n; ++i) e[i - 1] = e[i];
+    e[n - 1] = 0.0;
+    for (int l = 0; l < n; ++l) {{
+        int iter = 0, mm;
+        do {{
+            for (mm = l; mm < n - 1; ++mm) {{
+                double dd = fabs(d[mm]) + fabs(d[mm + 1]);
+                if (fabs(e[mm]) + dd == dd) break;
+            }}
+            if (mm != l) {{
+                if (iter++ == 60) break;
+                double g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+                double r = sqrt(g * g + 1.0);
+                g = d[mm] - d[l] + e[l] / (g + (g >= 0.0 ? fabs(r) : -fabs(r)));
+                double s = 1.0, c = 1.0, p = 0.0;
+                int i;
+                for (i = mm - 1; i >= l; --i) {{
+                    double f = s * e[i], b = c * e[i];
+                    e[i + 1] = r = sqrt(f * f + g * g);  /* no overflow at these sizes */
+                    if (r == 0.0) {{
+                        d[i + 1] -= p;
+                        e[mm] = 0.0;
+                        break;
+                    }}
+                    s = f / r;
+                    c = g / r;
+                    g = d[i + 1] - p;
+                    r = (d[i] - g) * s + 2.0 * c * b;
+                    d[i + 1] = g + (p = s * r);
+                    g = c * r - b;
+                }}
+                if (r == 0.0 && i >= l) continue;
+                d[l] -= p;
+                e[l] = g;
+                e[mm] = 0.0;
+            }}
+        }} while (mm != l);
+    }}
 }}
 
 static double min_eigenvalue(int n, const double *m) {{
@@ -441,13 +491,17 @@ int main(int argc, char **argv) {{
         }}
         if (s > 1) continue;
         ++answered;
-        double got[3 + {ns} + 3 + 1], *want = g + 8;
+        double got[3 + {ns} + 3 + 3], *want = g + 8;
         memcpy(got, r.load_N, 3 * sizeof(double));
         memcpy(got + 3, r.spring_angles_rad, {ns} * sizeof(double));
         memcpy(got + 3 + {ns}, r.ee_position_m, 3 * sizeof(double));
         got[3 + {ns} + 3] = r.min_pressure_kPa;
-        for (int k = 0; k < 3 + {ns} + 3 + 1; ++k) {{
-            double d = fabs(got[k] - want[k]);
+        got[3 + {ns} + 4] = r.condition_number;
+        got[3 + {ns} + 5] = r.stiffness_margin_Nm_per_rad;
+        for (int k = 0; k < 3 + {ns} + 3 + 3; ++k) {{
+            /* the condition number and the stiffness margin relative to their size */
+            double scale = k > 3 + {ns} + 3 && fabs(want[k]) > 1.0 ? fabs(want[k]) : 1.0;
+            double d = fabs(got[k] - want[k]) / scale;
             worst = d > worst ? d : worst;
             if (!(d <= tol)) {{
                 fprintf(stderr, "reading %d value %d: %.17g, expected %.17g\\n", i, k, got[k],

@@ -209,7 +209,8 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
     qm, tau, p, batch = _golden_estimate(robot, golden_readings, seed)
     lines = ["q1,q2,q3,tau1,tau2,tau3,p_kPa,status," + ",".join(
         [f"f{i}" for i in range(3)] + [f"qk{i}" for i in range(st.n_springs)]
-        + [f"ee{i}" for i in range(3)] + ["min_pressure_kPa", "condition_number"])]
+        + [f"ee{i}" for i in range(3)] + ["min_pressure_kPa", "condition_number",
+                                            "stiffness_margin_Nm_per_rad"])]
     for i in range(len(batch)):
         code = STATUS_CODES[str(batch.status[i])]
         answered = code in (0, 1)
@@ -217,7 +218,8 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
                 *(batch.load_N[i] if answered else np.zeros(3)),
                 *(batch.spring_angles_rad[i] if answered else np.zeros(st.n_springs)),
                 *(batch.ee_position_m[i] if answered else np.zeros(3)),
-                batch.min_pressure_kPa[i] if answered else 0.0, batch.condition_number[i]]
+                batch.min_pressure_kPa[i] if answered else 0.0, batch.condition_number[i],
+                batch.stiffness_margin_Nm_per_rad[i] if answered else 0.0]
         lines.append(",".join(_fmt(v) if not isinstance(v, (int, np.integer)) else str(v)
                               for v in vals))
     files["golden_estimate.csv"] = "\n".join(lines) + "\n"
