@@ -218,24 +218,22 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
         raise TaskError(f"must be a whole number >= 0, got {extra_seeds!r}", key="extra_seeds")
     if method not in METHODS:
         raise TaskError(f"must be one of {', '.join(METHODS)}, got {method!r}", key="method")
-    t_build = time.perf_counter()
-    nlp = build_pose_nlp(robot, max_iter)
-    build_s = time.perf_counter() - t_build
+    nlp = _LazyNLP(robot, max_iter)  # built only when IPOPT runs
     dist = float(np.linalg.norm(target))
     guess = _guess_seed(robot, initial_guess)
     if dist > robot.reach_m or not kin.rigid_reachable(robot, target):
         return _failed(robot, target, load, safety_factor, Status.UNREACHABLE,
                        f"target is {dist:.4f} m from the shoulder; the arm reaches"
                        f" {abs(robot.links[0].length_m - robot.links[1].length_m):.4f}"
-                       f" to {robot.reach_m:.4f} m", [], build_s)
+                       f" to {robot.reach_m:.4f} m", [], nlp.build_s)
     if guess and method == "auto":  # warm start by Newton: its root when it verifies
         fast = _newton_attempt(robot, guess[0][1], target, load, safety_factor)
         if fast.verification.ok:
-            return _solved(robot, target, load, safety_factor, [fast], [fast], build_s)
+            return _solved(robot, target, load, safety_factor, [fast], [fast], nlp.build_s)
     if guess:  # warm start: stay on the guess's branch when it verifies
         first, good = _run(nlp, robot, guess, target, load, safety_factor)
         if good:
-            return _solved(robot, target, load, safety_factor, good, first, build_s)
+            return _solved(robot, target, load, safety_factor, good, first, nlp.build_s)
     t0 = time.perf_counter()
     stable, unstable, n_starts = search(robot, target, load, int(extra_seeds))
     found = _candidate_attempts(robot, stable, target, load, safety_factor)
@@ -246,14 +244,30 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
         best = distinct[0] if method == "auto" else \
             _polish(nlp, robot, distinct[0], target, load, safety_factor)
         return _solved(robot, target, load, safety_factor, [best] + distinct[1:],
-                       [best] + found, build_s, n_starts, search_s)
+                       [best] + found, nlp.build_s, n_starts, search_s)
     seeds = guess + _branch_seeds(robot, target, load)
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:
-        return _solved(robot, target, load, safety_factor, _distinct(good), attempts, build_s)
+        return _solved(robot, target, load, safety_factor, _distinct(good), attempts, nlp.build_s)
     searched = found + _candidate_attempts(robot, unstable, target, load, safety_factor)
-    return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, build_s,
+    return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, nlp.build_s,
                      searched)
+
+
+class _LazyNLP:
+    """The pose NLP, built on first use (a warm or searched answer by Newton never needs it:
+    the build is about 20 ms in a fresh process); ``build_s`` is the time it took, 0 if not
+    built."""
+
+    def __init__(self, robot, max_iter):
+        self._robot, self._max_iter, self._nlp, self.build_s = robot, max_iter, None, 0.0
+
+    def __getattr__(self, name):
+        if self._nlp is None:
+            t0 = time.perf_counter()
+            self._nlp = build_pose_nlp(self._robot, self._max_iter)
+            self.build_s = time.perf_counter() - t0
+        return getattr(self._nlp, name)
 
 
 NEWTON_STATUS = "newton"
