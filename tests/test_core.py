@@ -300,6 +300,7 @@ def test_a_stiffness_sweep_builds_each_formulation_once():
         pose = ia.solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
         assert pose.ok and pose.verification.ok
         angles_seen.append(pose.spring_angles_rad)
+        assert ia.solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N, method="nlp").ok  # the NLP
         assert ia.solve_trajectory(robot, path, ARTICLE_LOAD_N).ok
         assert ia.solve_trajectory(robot, path, ARTICLE_LOAD_N, method="nlp").ok  # the NLP
         tau, _ = statics.motor_load_torques(robot, fwd.equilibrium(robot, pose.motor_angles_rad,
