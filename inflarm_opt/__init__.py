@@ -4,14 +4,14 @@ The public face: ``import inflarm_opt as ia``, then
 
 * the robot: :class:`Robot`, :class:`Link`, :func:`load_robot`, :func:`prototype`;
 * task files: :func:`load_task`;
-* the jobs: :func:`solve_pose`, :func:`solve_trajectory`, :func:`estimate`,
+* the jobs: :func:`solve_pose`, :func:`solve_payload`, :func:`solve_trajectory`, :func:`estimate`,
   :func:`estimate_log`, :func:`estimate_log_chunks`, :func:`estimate_shared_load`,
   :func:`simulate`, :func:`characterize`, :func:`compare`;
 * the vocabulary: :class:`Status`, :class:`Result`, :class:`TaskError`,
   :class:`InfeasibleTask`, :class:`SolverFailure`.
 
 The model (``inflarm_opt.model``) and the shared core (``inflarm_opt.core``) are horizontal;
-each job lives in its own folder (``pose``, ``trajectory``, ``estimation``, ``forward``,
+each job lives in its own folder (``pose``, ``payload``, ``trajectory``, ``estimation``, ``forward``,
 ``characterization``, ``baseline``, ``compare``). See docs/model.md for the physics.
 """
 
@@ -28,10 +28,11 @@ from .estimation.shared import estimate_shared_load
 from .estimation.solve import estimate, estimate_log, estimate_log_chunks
 from .forward.solve import simulate
 from .model.robot import Link, Robot, Structure, prototype
+from .payload.solve import solve_payload
 from .pose.solve import solve_pose
 from .trajectory.solve import solve_trajectory
 
 __all__ = ["InfeasibleTask", "Link", "Result", "Robot", "SolverFailure", "Status", "Structure",
            "TaskError", "characterize", "compare", "estimate", "estimate_log",
            "estimate_log_chunks", "estimate_shared_load", "load_robot", "load_task", "prototype", "simulate",
-           "solve_pose", "solve_trajectory", "__version__"]
+           "solve_payload", "solve_pose", "solve_trajectory", "__version__"]

@@ -26,6 +26,7 @@ from .core.errors import SolverFailure, TaskError
 #: its folder and one line here.
 COMMANDS = (
     "inflarm_opt.pose.cli",
+    "inflarm_opt.payload.cli",
     "inflarm_opt.trajectory.cli",
     "inflarm_opt.estimation.cli",
     "inflarm_opt.compare.cli",

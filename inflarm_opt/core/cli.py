@@ -60,12 +60,16 @@ def failure_summary(result) -> str:
     return f"status: {result.status}\n{result.message}"
 
 
+def _num(x, width, precision) -> str:
+    return f"{round(float(x), precision) + 0.0:{width}.{precision}f}"  # no "-0.000"
+
+
 def deg(v, width=8, precision=3) -> str:
-    return " ".join(f"{x:{width}.{precision}f}" for x in np.degrees(np.asarray(v, float)))
+    return " ".join(_num(x, width, precision) for x in np.degrees(np.asarray(v, float)))
 
 
 def nums(v, width=8, precision=3) -> str:
-    return " ".join(f"{x:{width}.{precision}f}" for x in np.asarray(v, float))
+    return " ".join(_num(x, width, precision) for x in np.asarray(v, float))
 
 
 def fmt_pressure(p) -> str:

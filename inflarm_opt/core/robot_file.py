@@ -20,7 +20,7 @@ LINK_KEYS = {
 MAX_ROBOT_CHAIN = 16
 ROBOT_KEYS = set(LINK_KEYS.values()) | {
     "links", "pressure_range_kPa", "tested_pressures_kPa", "motor_limits_deg",
-    "wrinkling_criterion",
+    "wrinkling_criterion", "motor_torque_limits_Nm",
 }
 
 
@@ -103,9 +103,11 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
                 raise sec.error("motor_limits_deg", f"low must be below high, got {row}", i)
             limits.append((math.radians(lo), math.radians(hi)))
     crit = sec.string("wrinkling_criterion", sorted(WRINKLING_COEFFICIENTS), "article")
+    torques = sec.vector("motor_torque_limits_Nm", 3, None, positive=True)
     return Robot(links=links, pressure_range_kPa=prange, tested_pressures_kPa=tested,
                  motor_limits_rad=None if limits is None else tuple(limits),
-                 wrinkling_criterion=crit)
+                 wrinkling_criterion=crit,
+                 motor_torque_limits_Nm=None if torques is None else tuple(torques))
 
 
 def load_robot_file(path, _seen=()) -> Robot:
@@ -166,4 +168,6 @@ def robot_to_dict(robot: Robot) -> dict:
     if robot.motor_limits_rad is not None:
         out["motor_limits_deg"] = [[math.degrees(a), math.degrees(b)]
                                    for a, b in robot.motor_limits_rad]
+    if robot.motor_torque_limits_Nm is not None:
+        out["motor_torque_limits_Nm"] = list(robot.motor_torque_limits_Nm)
     return out

@@ -40,6 +40,8 @@ class Status(str, Enum):
         "unobservable": the readings do not determine the load (ill-conditioned J_m^T).
     OUTSIDE_VALIDITY : str
         "outside_validity": a model answer, but a link moment exceeds M_w(p).
+    TORQUE_LIMIT : str
+        "torque_limit": a motor's load torque exceeds its limit (``motor_torque_limits_Nm``).
 
     Examples
     --------
@@ -67,6 +69,7 @@ class Status(str, Enum):
     FITTED = "fitted"
     REFERENCE = "reference"
     NO_YOUNG_MODULUS = "no_young_modulus"
+    TORQUE_LIMIT = "torque_limit"
 
     def __str__(self) -> str:
         return self.value
@@ -96,25 +99,28 @@ MEANINGS = {
     Status.REFERENCE: "characterization: a published table taken as it is (no fit)",
     Status.NO_YOUNG_MODULUS: "characterization: no positive Young's modulus reproduces k_bar"
                              " at some pressure (the pressure alone is stiffer)",
+    Status.TORQUE_LIMIT: "a motor's load torque exceeds its limit (motor_torque_limits_Nm):"
+                         " the motors cannot hold that load there",
 }
 
 #: Statuses that carry a model answer in estimation (the numbers are kept).
-ANSWERED = (Status.SOLVED, Status.OUTSIDE_VALIDITY, Status.AMBIGUOUS)
+ANSWERED = (Status.SOLVED, Status.OUTSIDE_VALIDITY, Status.AMBIGUOUS, Status.TORQUE_LIMIT)
 #: Statuses that say the task is impossible within the robot's limits (not a solver failure).
 INFEASIBLE = (Status.UNREACHABLE, Status.PRESSURE_EXCEEDED, Status.JOINT_LIMITS,
               Status.UNSTABLE_EQUILIBRIUM, Status.UNSTABLE, Status.UNOBSERVABLE,
               Status.OUTSIDE_VALIDITY, Status.NO_YOUNG_MODULUS, Status.DISCONTINUOUS,
-              Status.AMBIGUOUS)
+              Status.AMBIGUOUS, Status.TORQUE_LIMIT)
 
 
 def diagnose(*, verified: bool, within_pressure: bool = True, needs_more_pressure: bool = False,
-             unstable_only: bool = False, unreachable: bool = False,
-             solves_without_limits: bool = False) -> Status:
+             needs_more_torque: bool = False, unstable_only: bool = False,
+             unreachable: bool = False, solves_without_limits: bool = False) -> Status:
     """The one status ladder of the inverse jobs (pose and trajectory).
 
     The checks are asked in this order: a verified answer inside the pressure range is
-    solved; one that only needs more pressure is pressure_exceeded; equilibria that fail
-    only the stability check are unstable_equilibrium; a target the loaded arm cannot get to
+    solved; one that only needs more pressure is pressure_exceeded; one that only needs more
+    motor torque than a motor's limit is torque_limit; equilibria that fail only the
+    stability check are unstable_equilibrium; a target the loaded arm cannot get to
     is unreachable; an answer that exists without the motor limits is joint_limits; anything
     else is not_converged.
     """
@@ -122,6 +128,8 @@ def diagnose(*, verified: bool, within_pressure: bool = True, needs_more_pressur
         return Status.SOLVED if within_pressure else Status.PRESSURE_EXCEEDED
     if needs_more_pressure:
         return Status.PRESSURE_EXCEEDED
+    if needs_more_torque:
+        return Status.TORQUE_LIMIT
     if unstable_only:
         return Status.UNSTABLE_EQUILIBRIUM
     if unreachable:

@@ -23,6 +23,7 @@ KIND_MODULES = (
     "inflarm_opt.pose.task",
     "inflarm_opt.trajectory.task",
     "inflarm_opt.estimation.task",
+    "inflarm_opt.payload.task",
 )
 
 

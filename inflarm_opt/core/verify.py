@@ -37,6 +37,8 @@ class Verification:
         (NaN: not checked); the equilibrium is stable when it is positive.
     max_spring_angle_rad : largest |q_k|; must be within +-90 deg (NaN: not checked).
     torque_residual_Nm : max |J_m^T f_e - tau_m| (None: no measured torques in this job).
+    torque_excess_Nm : max over the motors of |J_m^T f_e| - limit, Nm (None: the robot has no
+        ``motor_torque_limits_Nm``); the motors hold the load when it is <= 0.
     """
 
     position_error_m: float | None
@@ -47,14 +49,20 @@ class Verification:
     stiffness_margin_Nm_per_rad: float = math.nan
     max_spring_angle_rad: float = math.nan
     torque_residual_Nm: float | None = None
+    torque_excess_Nm: float | None = None
 
     def failures(self) -> list[str]:
         """One line per failed check."""
         return self._failures(True, True)
 
-    def _failures(self, pressure: bool, stability: bool) -> list[str]:
-        """:meth:`failures`, the pressure range and the stability checks only when asked."""
+    def _failures(self, pressure: bool, stability: bool, torque: bool = True) -> list[str]:
+        """:meth:`failures`; the pressure range, the stability and the motor-torque limit
+        checks only when asked."""
         out = []
+        if torque and self.torque_excess_Nm is not None and \
+                not self.torque_excess_Nm <= ATOL_TORQUE_NM:
+            out.append(f"a motor's load torque exceeds its limit by {self.torque_excess_Nm:.3g}"
+                       " Nm")
         if self.position_error_m is not None and not self.position_error_m <= ATOL_POSITION_M:
             out.append(f"position error {self.position_error_m:.3g} m > {ATOL_POSITION_M:g} m")
         if not self.equilibrium_residual_Nm <= ATOL_EQUILIBRIUM_NM:
@@ -94,6 +102,11 @@ class Verification:
     def ok_but_pressure(self) -> bool:
         """Every check passes except, possibly, the pressure range."""
         return not self._failures(False, True)
+
+    def ok_but_torque(self) -> bool:
+        """Every check passes except, possibly, the motors' torque limits (and the pressure's
+        upper bound)."""
+        return not self._failures(False, True, False)
 
     def to_dict(self) -> dict:
         return {**asdict(self), "ok": self.ok}
@@ -176,23 +189,35 @@ def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
             limits_ok &= (a - ATOL_BOUND <= qm[:, j]) & (qm[:, j] <= b + ATOL_BOUND)
     margin = statics.stability_margin(robot, Qc, loads)
     bent = np.max(np.abs(Qc[:, list(st.spring_joints)]), axis=-1)
+    torque_excess = None
+    if robot.motor_torque_limits_Nm is not None:
+        held = np.abs(statics.motor_load_torques(robot, Qc, loads, J))
+        torque_excess = np.max(held - np.asarray(robot.motor_torque_limits_Nm), axis=-1)
+        if not every:
+            torque_excess = np.where(finite, torque_excess, np.inf)
     if not every:  # a non-finite answer fails the residual and range checks; its stability
         eq, bent = np.where(finite, eq, np.inf), np.where(finite, bent, np.inf)  # is unknown
         margin, in_range = np.where(finite, margin, np.nan), in_range & finite
     return {"position_error_m": pos, "equilibrium_residual_Nm": eq,
             "wrinkling_excess_Nm": excess, "pressure_in_range": in_range,
             "within_motor_limits": limits_ok, "stiffness_margin_Nm_per_rad": margin,
-            "max_spring_angle_rad": bent, "torque_residual_Nm": torque}
+            "max_spring_angle_rad": bent, "torque_residual_Nm": torque,
+            "torque_excess_Nm": torque_excess}
 
 
-def passed(checks: dict, pressure: bool = True, stability: bool = True) -> np.ndarray:
+def passed(checks: dict, pressure: bool = True, stability: bool = True,
+           torque: bool = True) -> np.ndarray:
     """(N,) bool: which answers of :func:`equilibrium_checks` pass, the same rules as
-    :meth:`Verification.failures` (``pressure`` / ``stability`` False: those checks are
-    ignored, as :meth:`Verification.ok_but_pressure` / ``ok_but_stability``)."""
+    :meth:`Verification.failures` (``pressure`` / ``stability`` / ``torque`` False: those
+    checks are ignored, as :meth:`Verification.ok_but_pressure` / ``ok_but_stability`` /
+    ``ok_but_torque``)."""
     ok = checks["equilibrium_residual_Nm"] <= ATOL_EQUILIBRIUM_NM
-    for key, tol in (("position_error_m", ATOL_POSITION_M), ("torque_residual_Nm",
-                     ATOL_TORQUE_NM), ("wrinkling_excess_Nm", ATOL_MOMENT_NM)):
-        if checks[key] is not None:
+    keys = [("position_error_m", ATOL_POSITION_M), ("torque_residual_Nm", ATOL_TORQUE_NM),
+            ("wrinkling_excess_Nm", ATOL_MOMENT_NM)]
+    if torque:
+        keys.append(("torque_excess_Nm", ATOL_TORQUE_NM))
+    for key, tol in keys:
+        if checks.get(key) is not None:
             ok &= checks[key] <= tol
     if pressure:
         ok &= checks["pressure_in_range"]
@@ -208,13 +233,15 @@ def verifications(checks: dict) -> list[Verification]:
     c = checks
     n = len(c["equilibrium_residual_Nm"])
     none = [None] * n
-    cols = [none if c[k] is None else c[k].tolist() for k in
-            ("position_error_m", "wrinkling_excess_Nm", "torque_residual_Nm")]
-    return [Verification(pos, eq, ex, inr, lim, mar, bent, tq) for pos, eq, ex, inr, lim, mar,
-            bent, tq in zip(cols[0], c["equilibrium_residual_Nm"].tolist(), cols[1],
-                            c["pressure_in_range"].tolist(), c["within_motor_limits"].tolist(),
-                            c["stiffness_margin_Nm_per_rad"].tolist(),
-                            c["max_spring_angle_rad"].tolist(), cols[2])]
+    cols = [none if c.get(k) is None else c[k].tolist() for k in
+            ("position_error_m", "wrinkling_excess_Nm", "torque_residual_Nm",
+             "torque_excess_Nm")]
+    return [Verification(pos, eq, ex, inr, lim, mar, bent, tq, tx) for pos, eq, ex, inr, lim,
+            mar, bent, tq, tx in zip(cols[0], c["equilibrium_residual_Nm"].tolist(), cols[1],
+                                     c["pressure_in_range"].tolist(),
+                                     c["within_motor_limits"].tolist(),
+                                     c["stiffness_margin_Nm_per_rad"].tolist(),
+                                     c["max_spring_angle_rad"].tolist(), cols[2], cols[3])]
 
 
 def pose_checks(robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,

@@ -17,9 +17,10 @@ UNOBSERVABLE = Status.UNOBSERVABLE
 OUTSIDE_VALIDITY = Status.OUTSIDE_VALIDITY
 UNSTABLE = Status.UNSTABLE
 AMBIGUOUS = Status.AMBIGUOUS
-#: Every status of a reading; solved, outside_validity and ambiguous carry numbers.
+TORQUE_LIMIT = Status.TORQUE_LIMIT
+#: Every status of a reading; solved, outside_validity, ambiguous and torque_limit carry numbers.
 ESTIMATE_STATUSES = (SOLVED, OUTSIDE_VALIDITY, AMBIGUOUS, UNOBSERVABLE, UNSTABLE,
-                     NOT_CONVERGED)
+                     NOT_CONVERGED, TORQUE_LIMIT)
 MAX_CONDITION_NUMBER = 100.0
 
 
@@ -113,6 +114,10 @@ def _message(r: dict, limit: float) -> str:
     if s == NOT_CONVERGED:
         return (f"Newton found no verified root (residuals {r['torque_residual_Nm']:.2g},"
                 f" {r['equilibrium_residual_Nm']:.2g} Nm)")
+    if s == TORQUE_LIMIT:
+        return ("a measured motor torque exceeds the motor's limit (motor_torque_limits_Nm):"
+                " the numbers are the model's, but the motors could not hold this load (check"
+                " the torque sensors and the limits)")
     m, mw = float(np.max(r["link_moments_Nm"])), r["wrinkling_moments_Nm"]
     if s == OUTSIDE_VALIDITY:
         return (f"link moment {m:.2f} Nm exceeds M_w = {float(np.min(mw)):.2f} Nm: the fabric"

@@ -19,6 +19,9 @@ Each reading gets one status:
   answered one. Answers are also refused when a spring is bent beyond +-90 deg.
 * ``not_converged``: observable, but Newton (in a log also restarted from the nearest answered
   reading) found no verified root. Estimates are NaN.
+* ``torque_limit``: with ``motor_torque_limits_Nm`` in the robot, a measured torque exceeds
+  its motor's limit: the numbers are kept (the model's answer), flagged (a sensor or the
+  limits are wrong, or the motor was overloaded).
 
 The condition number is taken at the solution (at q_k = 0 when there is none). Default limit
 :data:`MAX_CONDITION_NUMBER` = 100: a relative torque error e can become a relative load error
@@ -51,6 +54,7 @@ from .result import (
     NOT_CONVERGED,
     OUTSIDE_VALIDITY,
     SOLVED,
+    TORQUE_LIMIT,
     UNOBSERVABLE,
     UNSTABLE,
     EstimateBatch,
@@ -224,10 +228,14 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
     valid = margin >= 0
     ambiguous = np.zeros(len(qm), bool) if cands is None else \
         np.array([len(c) > 1 for c in cands], bool)
-    order = np.array([Status(v) for v in (UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, AMBIGUOUS,
-                                          OUTSIDE_VALIDITY, SOLVED)], dtype=object)
-    status = order[np.select([~observable, ev["unstable"], ~ev["conv"], ambiguous, ~valid],
-                             np.arange(5), 5)]
+    over = np.zeros(len(qm), bool)  # the readings' torques above a motor's limit
+    if robot.motor_torque_limits_Nm is not None:
+        over = np.any(np.abs(tau) > np.asarray(robot.motor_torque_limits_Nm) + ATOL_TORQUE_NM,
+                      axis=1)
+    order = np.array([Status(v) for v in (UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, TORQUE_LIMIT,
+                                          AMBIGUOUS, OUTSIDE_VALIDITY, SOLVED)], dtype=object)
+    status = order[np.select([~observable, ev["unstable"], ~ev["conv"], over, ambiguous,
+                              ~valid], np.arange(6), 6)]
     ans = np.isin(status, ANSWERED)
     blank = np.where(ans[:, None], 1.0, np.nan)
     qk = X[3:].T * blank

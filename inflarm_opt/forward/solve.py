@@ -98,6 +98,10 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> S
     ver = verify_equilibria(robot, q[None], f[None])[0]
     if ver.ok:
         status, msg = Status.SOLVED, "equilibrium found, stable, springs within +-90 deg"
+    elif ver.ok_but_torque() and not ver.ok_but_pressure():
+        from ..pose.solve import torque_message
+
+        status, msg = Status.TORQUE_LIMIT, torque_message(robot, q, f, "the equilibrium")
     elif ver.ok_but_stability():
         status, msg = Status.UNSTABLE, ("the only equilibrium found is unstable (smallest"
                                         f" stiffness eigenvalue"

@@ -251,6 +251,9 @@ class Robot:
         that lie inside the pressure range.
     motor_limits_rad : tuple of 3 (lo, hi) pairs, or None
         Joint limits of the three motors (yaw, shoulder, elbow), rad; None means unlimited.
+    motor_torque_limits_Nm : tuple of 3 positive floats, or None
+        The largest load torque each motor (yaw, shoulder, elbow) can hold, Nm (|tau_m| <=
+        limit); None means unlimited. Every job checks it (status ``torque_limit``).
     wrinkling_criterion : str, default "article"
         A key of :data:`WRINKLING_COEFFICIENTS` ("article", "onset", "collapse"): M_w(p) =
         c p r^3, in Nm for p in Pa and r in m.
@@ -270,6 +273,7 @@ class Robot:
     tested_pressures_kPa: tuple[float, ...] | None = None
     motor_limits_rad: tuple[tuple[float, float], ...] | None = None
     wrinkling_criterion: str = "article"
+    motor_torque_limits_Nm: tuple[float, float, float] | None = None
 
     def __post_init__(self):
         links = tuple(self.links) if isinstance(self.links, (list, tuple)) else ()
@@ -308,6 +312,12 @@ class Robot:
             if any(not a < b for a, b in lims):
                 raise TaskError("must be three [low, high] pairs, low < high", key="motor_limits_rad")
             object.__setattr__(self, "motor_limits_rad", lims)
+        if self.motor_torque_limits_Nm is not None:
+            t = as_floats(self.motor_torque_limits_Nm, "motor_torque_limits_Nm", finite=False)
+            if t.shape != (3,) or not np.all(np.isfinite(t) & (t > 0)):
+                raise TaskError("must be three positive finite torques [yaw, shoulder, elbow]"
+                                " in Nm", key="motor_torque_limits_Nm")
+            object.__setattr__(self, "motor_torque_limits_Nm", tuple(float(v) for v in t))
 
     @property
     def wrinkling_coefficient(self) -> float:

@@ -320,6 +320,19 @@ def _polish(nlp, robot, best: _Attempt, target, load, sf) -> _Attempt:
     return best
 
 
+MOTOR_NAMES = ("yaw", "shoulder", "elbow")
+
+
+def torque_message(robot, q, load, what: str) -> str:
+    """"the motors cannot hold the load: <what> needs 12.3 Nm at the shoulder motor (limit
+    10 Nm)": the motor furthest over its limit at joints ``q``."""
+    tau = np.abs(statics.motor_load_torques(robot, np.asarray(q, float), load))
+    lim = np.asarray(robot.motor_torque_limits_Nm)
+    i = int(np.argmax(tau - lim))
+    return (f"the motors cannot hold the load: {what} needs {tau[i]:.4g} Nm at the"
+            f" {MOTOR_NAMES[i]} motor (limit {lim[i]:g} Nm, motor_torque_limits_Nm)")
+
+
 def _vector3(v, name):
     a = as_floats(v, name, finite=False).ravel()
     if a.shape != (3,) or not np.all(np.isfinite(a)):
@@ -454,6 +467,13 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
         if ver.ok:
             fixed = dataclasses.replace(a, x=np.append(q, p), verification=ver)
             return _solved(robot, target, load, sf, [fixed], tried, build_s)
+    held = [a for a in list(searched) + list(tried)
+            if a.verification.ok_but_torque() and not a.verification.ok_but_pressure()]
+    if held:  # confirmed: equilibria exist, but a motor cannot hold the load at any of them
+        best = min(held, key=lambda a: a.verification.torque_excess_Nm)
+        msg = torque_message(robot, best.q, load, "every equilibrium found on the target")
+        status = diagnose(verified=False, needs_more_torque=True)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
     stable_found = any(a.verification.stable and a.verification.position_error_m is not None
                        and a.verification.position_error_m <= 1e-9 for a in searched)
     limited = [a for a in searched if a.verification.stable and not

@@ -40,6 +40,11 @@ class TrajectoryVerification:
         """Every sample passes every check except, possibly, the pressure range."""
         return bool(passed(self.checks, pressure=False).all())
 
+    def ok_but_torque(self) -> bool:
+        """Every sample passes every check except, possibly, the motors' torque limits and
+        the pressure range."""
+        return bool(passed(self.checks, pressure=False, torque=False).all())
+
     def worst(self, attr: str) -> float:
         return float(np.max(self.checks[attr]))
 

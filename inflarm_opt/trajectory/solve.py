@@ -26,13 +26,13 @@ from ..core import results as R
 from ..core.angles import follow_branch, nearest_branches, unwrap_path
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
-from ..core.verify import ATOL_BOUND, pose_checks
+from ..core.verify import ATOL_BOUND, ATOL_TORQUE_NM, pose_checks
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.link import recommended_pressure_kPa
 from ..model.robot import Robot
 from ..pose.reach import closest_distance_m
-from ..pose.solve import UNREACHABLE_UNDER_LOAD_M, solve_pose
+from ..pose.solve import UNREACHABLE_UNDER_LOAD_M, solve_pose, torque_message
 from .problem import DEFAULT_SMOOTHNESS, build_trajectory_nlp, evaluate, pack, refine_guess, unpack
 from .result import TrajectoryResult, TrajectoryVerification
 
@@ -464,8 +464,11 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing, limit) -> Traje
     run = main
     verified = run.ok_but_pressure
     free_ok = free is not None and free.ok_but_pressure
+    torque = not verified and robot.motor_torque_limits_Nm is not None and \
+        run.verification.ok_but_torque()
     status = diagnose(verified=verified,
                       within_pressure=unpack(run.x, robot.structure)[1] <= hi + ATOL_BOUND,
+                      needs_more_torque=torque,
                       unstable_only=not verified and _only_unstable(run),
                       solves_without_limits=free_ok)
     if status == Status.SOLVED and not run.continuous(limit):
@@ -511,6 +514,12 @@ def _message(status, robot, run, summary) -> str:
         first = f", first at sample {out[0]}" if out.size else ""
         return (f"the motor limits exclude the path: without them it solves, with {out.size}"
                 f" sample(s) outside the limits{first}")
+    if status == Status.TORQUE_LIMIT:
+        ex = np.asarray(ver.checks["torque_excess_Nm"])
+        i = int(np.argmax(ex))
+        Q, _ = unpack(run.x, robot.structure)
+        return torque_message(robot, Q[i], summary["loads"][i], f"sample {i} of the path") + \
+            f"; {int(np.sum(ex > ATOL_TORQUE_NM))} of {len(ex)} samples are over a limit"
     if status == Status.UNSTABLE_EQUILIBRIUM:
         bad = [i for i, v in enumerate(ver.samples) if not v.stable]
         worst = min(v.stiffness_margin_Nm_per_rad for v in ver.samples)
@@ -562,7 +571,8 @@ def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryR
     motor = Q[:, list(robot.structure.motor_joints)]
     step, jump = _jump(motor)
     summary = {"pressure": p, "min_pressure": pmin, "peak": moments[i, j - 1], "sample": i,
-               "link": j, "jump": jump, "limit": timing.get("max_motor_step_rad", math.inf)}
+               "link": j, "jump": jump, "limit": timing.get("max_motor_step_rad", math.inf),
+               "loads": loads}
     lo = robot.pressure_range_kPa[0]
     rec = recommended_pressure_kPa(max(pmin, lo), robot.tested_pressures_kPa)
     return TrajectoryResult(

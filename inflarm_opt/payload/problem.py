@@ -1,0 +1,99 @@
+"""The maximum-payload NLP: the largest load along a direction that the arm holds on a target.
+
+Decision variables x = [q (joint angles, rad); s (payload, N)].
+Parameters        P = [target (3, m); preload f_0 (3, N); direction d (3, unit); pressure p
+                  (kPa); safety factor; the robot's numbers].
+Objective         maximize s.
+Constraints       fk(q) = target (3);
+                  k q_k - J_k(q)^T (f_0 + s d) = 0 (one per spring);
+                  ((sf M_h)^2 - M_w(p)^2) / M_w(1 kPa)^2 <= 0 per hinge (the wrinkling bound
+                  at the given pressure);
+                  |J_m(q)^T (f_0 + s d)| <= the motor torque limits (when the robot has them);
+                  the leading principal minors of the springs' stiffness under load, each
+                  divided by k_mean^i, >= :data:`STABILITY_MINOR` (a stable equilibrium: the
+                  stiffness positive definite, with a margin that the numpy check sees).
+Bounds            s >= 0; motor angles in their limits; spring angles within +-90 deg.
+
+The equalities fix the seven angles for a given s (one solution per IK branch), so s is the
+only freedom: IPOPT moves along the branch until a bound becomes active, or until the branch
+folds (the equalities lose rank: the target leaves the loaded arm's reach).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+from ..core.nlp import BuiltNLP, with_robot
+from ..model import statics
+from ..model.params import Layout, params_from_vector
+from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
+
+#: Each leading principal minor of H / k_mean must stay above this (so lambda_min(H) stays
+#: above ~1e-6 k_mean: a stability-limited payload is active to 1e-6 relative).
+STABILITY_MINOR = 1e-6
+
+
+class PayloadNLP(BuiltNLP):
+    """A built payload NLP (one per robot structure)."""
+
+    def __init__(self, structure: Structure):
+        self.structure = structure
+        ns = structure.n_springs
+        x = Layout(("q", structure.n_joints), ("s", 1))
+        p = with_robot(structure, ("target", 3), ("preload", 3), ("direction", 3),
+                       ("pressure", 1), ("safety_factor", 1))
+        xs, ps = ca.SX.sym("x", x.size), ca.SX.sym("par", p.size)
+        xb, pb = x.unpack(xs), p.unpack(ps)
+        arm = params_from_vector(structure, pb["robot"])
+        q, s = xb["q"], xb["s"]
+        f = pb["preload"] + s * pb["direction"]
+        J = statics.jacobian(arm, q)
+        H = statics.stiffness_matrix(arm, q, f)
+        Hs = 0.5 * (H + H.T)
+        kbar = ca.sum1(arm.k) / ns
+        minors = ca.vertcat(*[ca.det(Hs[:i, :i]) / kbar**i for i in range(1, ns + 1)])
+        g = ca.vertcat(statics.ee_position(arm, q) - pb["target"],
+                       statics.equilibrium_residual(arm, q, f, J),
+                       statics.wrinkling_constraint(arm, q, pb["pressure"], pb["safety_factor"]),
+                       statics.motor_load_torques(arm, q, f, J), minors)
+        self.n_eq = 3 + ns
+        self.n_wrinkle = structure.n_hinges
+        self.n_minors = ns
+        super().__init__("payload", x, p, -s, ca.cse(g), xs, ps)
+
+    def payload_bounds(self, robot: Robot):
+        """(lbx, ubx, lbg, ubg): s >= 0, the robot's motor limits, springs within +-90 deg,
+        its torque limits (unbounded without), the equalities and the minors' margin."""
+        st = self.structure
+        lbx, ubx = self.bounds()
+        iq, is_ = self.x.slice("q").start, self.x.slice("s").start
+        lbx[is_] = 0.0
+        springs = [iq + j for j in st.spring_joints]
+        lbx[springs], ubx[springs] = -SPRING_LIMIT_RAD, SPRING_LIMIT_RAD
+        if robot.motor_limits_rad is not None:
+            for j, (a, b) in zip(st.motor_joints, robot.motor_limits_rad):
+                lbx[iq + j], ubx[iq + j] = a, b
+        lim = np.full(3, np.inf) if robot.motor_torque_limits_Nm is None else \
+            np.asarray(robot.motor_torque_limits_Nm, float)
+        lbg = np.concatenate([np.zeros(self.n_eq), np.full(self.n_wrinkle, -np.inf), -lim,
+                              np.full(self.n_minors, STABILITY_MINOR)])
+        ubg = np.concatenate([np.zeros(self.n_eq), np.zeros(self.n_wrinkle), lim,
+                              np.full(self.n_minors, np.inf)])
+        return lbx, ubx, lbg, ubg
+
+    def solve_payload(self, x0, robot, target_m, preload_N, direction, pressure_kPa,
+                      safety_factor):
+        """Run IPOPT from x0 = [q; s]; returns (x, stats)."""
+        x, stats, _, _ = self.solve(x0, robot, *self.payload_bounds(robot), target=target_m,
+                                    preload=preload_N, direction=direction,
+                                    pressure=pressure_kPa, safety_factor=safety_factor)
+        return x, stats
+
+
+@functools.lru_cache(maxsize=8)
+def build_payload_nlp(structure: Structure) -> PayloadNLP:
+    """The payload NLP of a robot structure, built once (the robot's numbers are parameters)."""
+    return PayloadNLP(structure)

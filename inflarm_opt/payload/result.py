@@ -1,0 +1,46 @@
+"""The payload job's result: the largest payload, the limit that sets it, the pose there."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.results import Result, SolverInfo
+
+
+@dataclass(frozen=True)
+class PayloadResult(Result):
+    """The largest load ``s d`` (on top of the preload) the arm holds on the target at the
+    given pressure. Only ``status == "solved"`` is a verified answer.
+
+    ``payload_N`` is s, N (``payload_kg`` s / g for a vertical direction, else None);
+    ``active_limit`` names what stops it: "wrinkling link 1" / "wrinkling link 2" (a link
+    moment at M_w(p) / safety factor), "torque yaw" / "torque shoulder" / "torque elbow" (a
+    motor at its limit), "stability" (the springs' stiffness under load at its margin) or
+    "reach" (no bound active: the branch folds, the loaded arm can no longer stay on the
+    target). ``slack`` gives every limit's relative slack at the answer (0: active);
+    ``maximal`` says that a pose search at 1 % more payload finds no answer at that pressure.
+    Angles in rad, positions in m, torques and moments in Nm, pressures in kPa.
+    """
+
+    target_m: np.ndarray
+    direction: np.ndarray
+    preload_N: np.ndarray
+    pressure_kPa: float
+    safety_factor: float
+    payload_N: float
+    payload_kg: float | None
+    active_limit: str
+    slack: dict
+    load_N: np.ndarray
+    motor_angles_rad: np.ndarray
+    spring_angles_rad: np.ndarray
+    ee_position_m: np.ndarray
+    motor_torques_Nm: np.ndarray
+    link_moments_Nm: np.ndarray
+    wrinkling_moments_Nm: np.ndarray
+    branch: str
+    maximal: bool
+    verification: object
+    solver: SolverInfo

@@ -1,0 +1,171 @@
+"""The maximum payload at a target: the payload NLP from every branch, verified, its limit named.
+
+For each distinct stable branch of the pose at the preload (the pose job's global search),
+the payload NLP (:mod:`inflarm_opt.payload.problem`) pushes the payload s along the direction
+until a limit stops it; each answer is re-checked in numpy (reach, equilibrium under the total
+load, wrinkling at the pressure, the motor torque and joint limits, stability); the largest
+verified s is returned. Its limit is the one with the smallest relative slack; a pose search at
+1 % more payload must then find no answer at that pressure (``maximal``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from ..core import results as R
+from ..core.errors import TaskError, as_float, as_floats
+from ..core.status import Status
+from ..core.verify import Verification, verify_pose
+from ..forward.problem import equilibrium
+from ..model import kinematics as kin
+from ..model import statics
+from ..model.robot import Robot
+from ..pose.solve import MOTOR_NAMES, solve_pose
+from .problem import STABILITY_MINOR, build_payload_nlp
+from .result import PayloadResult
+
+#: Standard gravity, m/s^2: a vertical payload in kg.
+G = 9.80665
+#: A limit whose relative slack is below this is active.
+ACTIVE_SLACK = 1e-6
+#: The payload beyond the answer that a pose search must find infeasible (1 %).
+BEYOND = 1.01
+
+
+def _vec3(v, name):
+    a = as_floats(v, name, finite=False).ravel()
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise TaskError("must be three finite numbers", key=name)
+    return a
+
+
+def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=(0, 0, 0),
+                  pressure_kPa=None, safety_factor: float = 1.0) -> PayloadResult:
+    """The largest payload along ``direction`` the arm holds on ``target_m``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The arm (its motor limits and ``motor_torque_limits_Nm`` are limits of the payload).
+    target_m : (3,) array_like
+        End-effector target in the base frame, m.
+    direction : (3,) array_like, default straight down
+        The payload's direction (scaled to unit length).
+    preload_N : (3,) array_like, default zero
+        A fixed load on top of which the payload comes, N.
+    pressure_kPa : float, optional
+        The operating pressure (default: the robot's maximum), kPa.
+    safety_factor : float, default 1.0
+        Each link must hold ``safety_factor * M <= M_w(p)``.
+
+    Returns
+    -------
+    PayloadResult
+        ``payload_N`` (and ``payload_kg`` for a vertical direction), the ``active_limit``,
+        the pose at the maximum, the verification; a status other than "solved" when even
+        the preload cannot be held (the pose job's status, e.g. "pressure_exceeded").
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> r = ia.solve_payload(ia.Robot(), [0.7, 0.4, 0.5])
+    >>> print(r.status, r.active_limit, round(r.payload_N, 2), round(r.payload_kg, 3))
+    solved wrinkling link 1 31.73 3.236
+    """
+    if not isinstance(robot, Robot):
+        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    target, f0 = _vec3(target_m, "target_m"), _vec3(preload_N, "preload_N")
+    d = _vec3(direction, "direction")
+    if not np.linalg.norm(d) > 0:
+        raise TaskError("must be a nonzero direction", key="direction")
+    d = d / np.linalg.norm(d)
+    sf = as_float(safety_factor, "safety_factor", minimum=1.0)
+    lo, hi = robot.pressure_range_kPa
+    p = hi if pressure_kPa is None else as_float(pressure_kPa, "pressure_kPa", above=0.0)
+    if not lo <= p <= hi:
+        raise TaskError(f"{p:g} kPa is outside the robot's pressure range [{lo:g}, {hi:g}] kPa",
+                        key="pressure_kPa")
+    t0 = time.perf_counter()
+    at = robot if p >= hi else dataclasses.replace(  # the arm run at no more than p
+        robot, pressure_range_kPa=(lo, p),
+        tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p))
+    base = solve_pose(at, target, f0, sf)
+    if not base.ok:  # the preload alone cannot be held at this pressure
+        return _failed(robot, target, d, f0, p, sf, base.status,
+                       f"the preload cannot be held at {p:g} kPa: {base.message}", t0)
+    nlp = build_payload_nlp(robot.structure)
+    starts = [(base.branch, robot.structure.assemble(base.motor_angles_rad,
+                                                     base.spring_angles_rad))]
+    for a in base.alternatives:
+        starts.append((a.branch, equilibrium(robot, a.motor_angles_rad, f0)[1]))
+    best, stats_all = None, []
+    for name, q0 in starts:
+        x, stats = nlp.solve_payload(np.append(q0, 0.0), robot, target, f0, d, p, sf)
+        stats_all.append(stats)
+        q, s = x[:-1], float(x[-1])
+        ver = verify_pose(robot, q, p, target, f0 + s * d, sf)
+        if ver.ok and (best is None or s > best[1]):
+            best = (name, s, q, ver, stats)
+    wall = time.perf_counter() - t0
+    if best is None:
+        return _failed(robot, target, d, f0, p, sf, Status.NOT_CONVERGED,
+                       f"no payload NLP answer verified from {len(starts)} branch(es)", t0)
+    name, s, q, ver, stats = best
+    slack = _slack(robot, q, f0 + s * d, p, sf, ver)
+    active = min(slack, key=slack.get) if slack and min(slack.values()) <= ACTIVE_SLACK \
+        else "reach"
+    beyond = solve_pose(at, target, f0 + BEYOND * max(s, 1e-9) * d, sf)
+    maximal = not beyond.ok
+    vertical = abs(abs(d[2]) - 1.0) <= 1e-12
+    msg = (f"the arm holds {s:.4g} N along {np.array2string(d, precision=3)} on the target at"
+           f" {p:g} kPa (branch '{name}'), limited by {active}")
+    if not maximal:
+        msg += (f"; warning: a pose search at {BEYOND:g}x finds an answer on branch"
+                f" '{beyond.branch}' (the maximum may be larger there)")
+    info = R.SolverInfo("ipopt", str(stats.get("return_status", "unknown")),
+                        int(stats.get("iter_count", -1)), wall, 0.0, len(starts))
+    return PayloadResult(
+        status=Status.SOLVED, message=msg, target_m=target, direction=d, preload_N=f0,
+        pressure_kPa=p, safety_factor=sf, payload_N=s, payload_kg=s / G if vertical else None,
+        active_limit=active, slack=slack, load_N=f0 + s * d,
+        motor_angles_rad=statics.motor_angles(q, robot.structure),
+        spring_angles_rad=statics.spring_angles(q, robot.structure),
+        ee_position_m=kin.forward_kinematics(q, kin.flexible_dh(robot)),
+        motor_torques_Nm=statics.motor_load_torques(robot, q, f0 + s * d),
+        link_moments_Nm=statics.link_moments(robot, q),
+        wrinkling_moments_Nm=statics.wrinkling_moments(robot, p), branch=name,
+        maximal=maximal, verification=ver, solver=info)
+
+
+def _slack(robot, q, f, p, sf, ver) -> dict:
+    """Every limit's relative slack at the answer: wrinkling per link, torque per motor (with
+    limits), stability (the smallest stiffness eigenvalue over k_mean)."""
+    mw = statics.wrinkling_moments(robot, p) / sf
+    m = statics.link_moments(robot, q)
+    out = {f"wrinkling link {i + 1}": float((mw[i] - m[i]) / mw[i]) for i in range(len(m))}
+    if robot.motor_torque_limits_Nm is not None:
+        tau = np.abs(statics.motor_load_torques(robot, q, f))
+        for i, lim in enumerate(robot.motor_torque_limits_Nm):
+            out[f"torque {MOTOR_NAMES[i]}"] = float((lim - tau[i]) / lim)
+    kbar = float(np.mean(robot.params.k))
+    out["stability"] = float(ver.stiffness_margin_Nm_per_rad / kbar - STABILITY_MINOR)
+    return out
+
+
+def _failed(robot, target, d, f0, p, sf, status, msg, t0) -> PayloadResult:
+    nan3 = np.full(3, np.nan)
+    ns = robot.structure.n_springs
+    ver = Verification(math.inf, math.inf, math.inf, False, False)
+    info = R.SolverInfo("ipopt", "not run", 0, time.perf_counter() - t0, 0.0, 0)
+    return PayloadResult(
+        status=status, message=msg, target_m=target, direction=d, preload_N=f0,
+        pressure_kPa=p, safety_factor=sf, payload_N=math.nan, payload_kg=None,
+        active_limit="none", slack={}, load_N=nan3, motor_angles_rad=nan3,
+        spring_angles_rad=np.full(ns, np.nan), ee_position_m=nan3, motor_torques_Nm=nan3,
+        link_moments_Nm=np.full(2, np.nan),
+        wrinkling_moments_Nm=statics.wrinkling_moments(robot, p), branch="none",
+        maximal=False, verification=ver, solver=info)
