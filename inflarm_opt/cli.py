@@ -27,6 +27,7 @@ from .core.errors import SolverFailure, TaskError
 COMMANDS = (
     "inflarm_opt.pose.cli",
     "inflarm_opt.payload.cli",
+    "inflarm_opt.capability.cli",
     "inflarm_opt.trajectory.cli",
     "inflarm_opt.estimation.cli",
     "inflarm_opt.compare.cli",

@@ -24,6 +24,7 @@ KIND_MODULES = (
     "inflarm_opt.trajectory.task",
     "inflarm_opt.estimation.task",
     "inflarm_opt.payload.task",
+    "inflarm_opt.capability.task",
 )
 
 

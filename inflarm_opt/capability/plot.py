@@ -1,0 +1,87 @@
+"""Map figures: heat maps of the minimum pressure (or the maximum payload) on grid slices."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.status import Status
+
+#: z slices drawn one per panel up to this many; beyond, three orthogonal mid slices.
+MAX_Z_PANELS = 4
+
+
+def _slices(r):
+    """(title, horizontal axis, vertical axis, index) per panel: the grid's plane when one
+    axis is a single value, z slices of a 3D grid (up to :data:`MAX_Z_PANELS`), else three
+    orthogonal mid slices."""
+    nx, ny, nz = r.shape
+    names = [a for a, n in zip("xyz", r.shape) if n > 1]
+    if len(names) <= 2:
+        h, v = (names + [a for a in "xyz" if a not in names])[:2] if len(names) == 2 else \
+            ((names[0], next(a for a in "xyz" if a != names[0])) if names else ("x", "y"))
+        fixed = [a for a in "xyz" if a not in (h, v)][0]
+        value = {"x": r.x_m, "y": r.y_m, "z": r.z_m}[fixed][0]
+        ix = tuple(slice(None) if a in (h, v) else 0 for a in "xyz")
+        return [(f"{fixed} = {value:.3g} m", h, v, ix)]
+    if nz <= MAX_Z_PANELS:
+        return [(f"z = {r.z_m[k]:.3g} m", "x", "y", (slice(None), slice(None), k))
+                for k in range(nz)]
+    i, j, k = nx // 2, ny // 2, nz // 2
+    return [(f"z = {r.z_m[k]:.3g} m", "x", "y", (slice(None), slice(None), k)),
+            (f"y = {r.y_m[j]:.3g} m", "x", "z", (slice(None), j, slice(None))),
+            (f"x = {r.x_m[i]:.3g} m", "y", "z", (i, slice(None), slice(None)))]
+
+
+def plot_map(r, robot):
+    """One heat map per slice: the quantity (colour, with its unit), contour lines at the
+    robot's tested pressures (min_pressure maps), the reach boundary (dashed: where points stop
+    having an answer), equal axes."""
+    import matplotlib.pyplot as plt
+
+    panels = _slices(r)
+    axes = {"x": r.x_m, "y": r.y_m, "z": r.z_m}
+    pressure = r.quantity == "min_pressure"
+    st = r.point_status
+    if pressure:
+        shown = (st == Status.SOLVED.value) | (st == Status.PRESSURE_EXCEEDED.value)
+        values, label, cmap = np.where(shown, r.pressure_kPa, np.nan), "minimum pressure [kPa]", \
+            "viridis"
+    else:
+        shown = st == Status.SOLVED.value
+        values, label, cmap = np.where(shown, r.payload_N, np.nan), "maximum payload [N]", \
+            "magma"
+    finite = values[np.isfinite(values)]
+    # robust colour limits: the 1st to 99th percentile (beyond them the colours saturate)
+    vmin, vmax = (float(np.percentile(finite, 1)), float(np.percentile(finite, 99))) \
+        if finite.size else (0.0, 1.0)
+    if not vmax > vmin:
+        vmin, vmax = vmin - 0.5, vmax + 0.5
+    fig, axs = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.6), squeeze=False)
+    for ax, (title, h, v, ix) in zip(axs[0], panels):
+        H, V = axes[h], axes[v]
+        img = values[ix]
+        if "xyz".index(h) < "xyz".index(v):
+            img = img.T  # rows: the vertical axis
+        mesh = ax.pcolormesh(H, V, img, shading="nearest", cmap=cmap, vmin=vmin, vmax=vmax)
+        if len(H) > 1 and len(V) > 1:
+            if pressure:
+                levels = [p for p in robot.tested_pressures_kPa if vmin < p < vmax]
+                if levels and np.isfinite(img).sum() > 3:
+                    cs = ax.contour(H, V, img, levels=levels, colors="white", linewidths=0.8)
+                    ax.clabel(cs, fmt="%g kPa", fontsize=7)
+            mask = shown[ix].astype(float)
+            mask = mask.T if "xyz".index(h) < "xyz".index(v) else mask
+            if 0 < mask.mean() < 1:
+                ax.contour(H, V, mask, levels=[0.5], colors="black", linestyles="--",
+                           linewidths=1.0)
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"{h} [m]")
+        ax.set_ylabel(f"{v} [m]")
+        ax.set_title(title)
+        fig.colorbar(mesh, ax=ax, label=label, shrink=0.85, extend="both")
+    what = (f"load {np.array2string(r.load_N, precision=1)} N" if pressure else
+            f"preload {np.array2string(r.load_N, precision=1)} N")
+    fig.suptitle(f"{label.split(' [')[0]} over the workspace ({what}, safety factor"
+                 f" {r.safety_factor:g}); dashed: where answers stop")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,126 @@
+"""Capability maps: the pose or the payload job at every point of a grid, in chunks, on local
+processes.
+
+Each point is answered by the same job a single task would run (:func:`~inflarm_opt.pose.solve.
+solve_pose` with its global search, or :func:`~inflarm_opt.payload.solve.solve_payload`), so
+a map's value at a point is that job's verified answer there. The points go in chunks of
+:data:`CHUNK` to ``workers`` local processes (:mod:`concurrent.futures`, forked where the
+system can), with a progress bar on stderr.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import multiprocessing
+import os
+import time
+
+import numpy as np
+
+from ..core.errors import TaskError
+from ..core.status import Status
+from ..model.link import recommended_pressure_kPa
+from ..model.robot import Robot
+from .result import MapResult
+from .task import MapTask
+
+#: Points per chunk (one task of a worker).
+CHUNK = 32
+#: Maps with more points than this show a progress bar (on stderr, if it is a terminal).
+PROGRESS_MIN_POINTS = 200
+
+
+def _point(robot: Robot, spec: MapTask, target) -> tuple:
+    """(status, min or operating pressure kPa, recommended kPa, payload N, active limit,
+    branch, motor angles (3,)) of one point."""
+    if spec.quantity == "min_pressure":
+        from ..pose.solve import solve_pose
+
+        r = solve_pose(robot, target, spec.load_N, spec.safety_factor)
+        rec = r.recommended_pressure_kPa
+        return (str(r.status), r.min_pressure_kPa, math.nan if rec is None else rec, math.nan,
+                "", r.branch if r.ok else "", np.asarray(r.motor_angles_rad, float))
+    from ..payload.solve import solve_payload
+
+    r = solve_payload(robot, target, spec.payload_direction, spec.load_N, spec.pressure_kPa,
+                      spec.safety_factor)
+    rec = recommended_pressure_kPa(r.pressure_kPa, robot.tested_pressures_kPa)
+    return (str(r.status), r.pressure_kPa, math.nan if rec is None else rec, r.payload_N,
+            r.active_limit if r.ok else "", r.branch if r.ok else "",
+            np.asarray(r.motor_angles_rad, float))
+
+
+def _chunk(robot: Robot, spec: MapTask, targets) -> list:
+    """The records of one chunk of points (run in a worker)."""
+    with np.errstate(all="ignore"):
+        return [_point(robot, spec, t) for t in targets]
+
+
+def default_workers() -> int:
+    """All cores (``os.cpu_count``)."""
+    return max(1, os.cpu_count() or 1)
+
+
+def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1,
+              progress: bool = False) -> MapResult:
+    """The map of ``spec.quantity`` over ``spec``'s grid.
+
+    Parameters
+    ----------
+    robot : Robot
+    spec : MapTask
+        The grid (start, stop, count per axis, m), the quantity ("min_pressure": the pose
+        job's minimum pressure under ``load_N``; "max_payload": the payload job's maximum
+        along ``payload_direction`` on top of ``load_N`` at ``pressure_kPa``) and the safety
+        factor.
+    workers : int, default 1
+        Local processes (1: in this process).
+    progress : bool
+        A tqdm bar on stderr for maps of more than :data:`PROGRESS_MIN_POINTS` points.
+
+    Returns
+    -------
+    MapResult
+        Per-point arrays on the grid (shape ``spec.shape``) and a summary.
+    """
+    if not isinstance(robot, Robot):
+        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise TaskError(f"must be a whole number >= 1, got {workers!r}", key="workers")
+    points = spec.points()
+    chunks = [points[i:i + CHUNK] for i in range(0, len(points), CHUNK)]
+    bar = None
+    if progress and len(points) > PROGRESS_MIN_POINTS:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(points), unit="point", desc="map", leave=False, disable=None)
+    t0 = time.perf_counter()
+    out = [None] * len(chunks)
+    try:
+        if workers == 1:
+            for i, c in enumerate(chunks):
+                out[i] = _chunk(robot, spec, c)
+                if bar is not None:
+                    bar.update(len(c))
+        else:
+            # fork where there is one (no re-import of the caller's script, as spawn would);
+            # the workers only read the robot and the task
+            methods = multiprocessing.get_all_start_methods()
+            ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+            with cf.ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx) as pool:
+                futures = {pool.submit(_chunk, robot, spec, c): i for i, c in enumerate(chunks)}
+                for f in cf.as_completed(futures):
+                    i = futures[f]
+                    out[i] = f.result()
+                    if bar is not None:
+                        bar.update(len(chunks[i]))
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - t0
+    records = [r for c in out for r in c]
+    return MapResult.from_records(spec, records, wall, int(workers))
+
+
+__all__ = ["CHUNK", "default_workers", "solve_map", "Status"]

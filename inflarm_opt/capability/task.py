@@ -1,0 +1,79 @@
+"""``kind: map``: the minimum pressure or the maximum payload at every point of a grid."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.fields import Section
+from ..payload.task import DOWN, unit
+
+QUANTITIES = ("min_pressure", "max_payload")
+AXES = ("x_m", "y_m", "z_m")
+#: The largest grid a map task may ask for (points).
+MAX_POINTS = 2_000_000
+
+
+@dataclass(frozen=True)
+class MapTask:
+    """A grid (start, stop, count per axis, m) and what to map at every point."""
+
+    quantity: str
+    axes: tuple[tuple[float, float, int], ...]
+    load_N: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    payload_direction: tuple[float, float, float] = DOWN
+    pressure_kPa: float | None = None
+    safety_factor: float = 1.0
+
+    def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The grid's x, y and z values, m."""
+        return tuple(np.linspace(a, b, n) for a, b, n in self.axes)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return tuple(n for _, _, n in self.axes)
+
+    def points(self) -> np.ndarray:
+        """Every grid point (n_points, 3), x slowest, z fastest (C order of the shape)."""
+        xs, ys, zs = self.grid()
+        X, Y, Z = np.meshgrid(xs, ys, zs, indexing="ij")
+        return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+
+
+def _axis(sec: Section, key: str):
+    v = sec.data.get(key)
+    if not isinstance(v, list) or len(v) != 3:
+        raise sec.error(key, "must be [start, stop, count] (m, m, a whole number >= 1)")
+    start = sec._check_number(v[0], key, 0, False, None, None, False)
+    stop = sec._check_number(v[1], key, 1, False, None, None, False)
+    count = sec._check_number(v[2], key, 2, False, 1, MAX_POINTS, True)
+    if count == 1 and start != stop:
+        raise sec.error(key, f"one point needs start == stop, got {start:g} and {stop:g}")
+    return float(start), float(stop), int(count)
+
+
+def parse_map(sec: Section) -> MapTask:
+    quantity = sec.string("quantity", QUANTITIES, "min_pressure")
+    g = sec.section("grid", set(AXES), set(AXES))
+    axes = tuple(_axis(g, k) for k in AXES)
+    n = int(np.prod([c for _, _, c in axes]))
+    if n > MAX_POINTS:
+        raise sec.error("grid", f"has {n:,} points; a map may have at most {MAX_POINTS:,}")
+    payload = quantity == "max_payload"
+    for key in ("payload_direction", "pressure_kPa"):
+        if key in sec.data and not payload:
+            raise sec.error(key, "only for quantity: max_payload")
+    return MapTask(
+        quantity=quantity, axes=axes, load_N=sec.vector("load_N", 3, (0.0, 0.0, 0.0)),
+        payload_direction=unit(sec, "payload_direction", DOWN),
+        pressure_kPa=sec.number("pressure_kPa", None, positive=True),
+        safety_factor=sec.number("safety_factor", 1.0, minimum=1.0))
+
+
+MAP_KEYS = {"kind", "quantity", "grid", "load_N", "payload_direction", "pressure_kPa",
+            "safety_factor"}
+MAP_REQUIRED = {"kind", "grid"}
+
+#: Registration read by :mod:`inflarm_opt.core.tasks`: (kind, allowed keys, required keys, parser).
+KIND = ("map", MAP_KEYS, MAP_REQUIRED, parse_map)

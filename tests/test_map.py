@@ -1,0 +1,133 @@
+"""Capability maps (issue 14, item 3 and the local part of item 5): every point the pose's or
+the payload's own answer, the same on one worker or two, the outputs, the bad grids."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import inflarm_opt as ia
+from inflarm_opt.capability.solve import solve_map
+from inflarm_opt.capability.task import MapTask
+
+from .reference import ARTICLE_LOAD_N, PROBLEMS
+
+pytestmark = pytest.mark.tier3
+
+
+@pytest.fixture(scope="module")
+def pressure_map():
+    spec = MapTask("min_pressure", ((-1.0, 1.0, 9), (-1.0, 1.0, 9), (0.0, 0.8, 3)),
+                   tuple(ARTICLE_LOAD_N))
+    return spec, solve_map(ia.Robot(), spec)
+
+
+def test_map_values_equal_single_pose_answers_at_50_random_points(pressure_map):
+    spec, r = pressure_map
+    rng = np.random.default_rng(5)
+    idx = [tuple(int(rng.integers(n)) for n in spec.shape) for _ in range(50)]
+    for ix in idx:
+        single = ia.solve_pose(ia.Robot(), r.point(ix), ARTICLE_LOAD_N)
+        assert r.point_status[ix] == single.status
+        if single.ok:
+            assert abs(r.pressure_kPa[ix] - single.min_pressure_kPa) <= 1e-9
+            np.testing.assert_allclose(r.motor_angles_rad[ix], single.motor_angles_rad,
+                                       atol=1e-9)
+            assert r.branch[ix] == single.branch
+            assert r.recommended_pressure_kPa[ix] == single.recommended_pressure_kPa
+    assert {"solved", "unreachable"} <= set(r.summary()["counts"])
+
+
+def test_two_workers_give_the_same_arrays(pressure_map):
+    spec, r1 = pressure_map
+    r2 = solve_map(ia.Robot(), spec, workers=2)
+    for name in ("point_status", "active_limit", "branch"):
+        assert (getattr(r1, name) == getattr(r2, name)).all()
+    for name in ("pressure_kPa", "recommended_pressure_kPa", "motor_angles_rad"):
+        np.testing.assert_array_equal(getattr(r1, name), getattr(r2, name))
+    assert r2.workers == 2
+
+
+def test_the_summary_counts_every_point_and_names_the_hardest(pressure_map):
+    spec, r = pressure_map
+    s = r.summary()
+    assert sum(s["counts"].values()) == 9 * 9 * 3 == s["points"]
+    lo, hi = s["min_pressure_kPa"]
+    solved = r.pressure_kPa[r.solved]
+    assert lo == pytest.approx(solved.min()) and hi >= solved.max() - 1e-12
+    h = s["hardest_point"]
+    assert h["min_pressure_kPa"] == pytest.approx(hi)
+
+
+@pytest.mark.slow
+def test_payload_map_values_equal_single_payload_answers():
+    robot = ia.Robot(motor_torque_limits_Nm=(40.0, 25.0, 12.0))
+    spec = MapTask("max_payload", ((0.3, 0.9, 3), (0.0, 0.0, 1), (-0.2, 0.6, 3)),
+                   pressure_kPa=50.0)
+    r = solve_map(robot, spec, workers=2)
+    for ix in np.ndindex(*spec.shape):
+        single = ia.solve_payload(robot, r.point(ix), pressure_kPa=50.0)
+        assert r.point_status[ix] == single.status
+        if single.ok:
+            assert r.payload_N[ix] == pytest.approx(single.payload_N, rel=1e-9)
+            assert r.active_limit[ix] == single.active_limit
+    assert r.summary()["payload_N"][0] > 0
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "inflarm_opt", "map", *map(str, args)],
+                          capture_output=True, text=True)
+
+
+def test_the_command_writes_npz_csv_json_and_the_figure(tmp_path):
+    task = tmp_path / "m.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.3, 0.9, 4], y_m: [-0.3, 0.3, 3],"
+                    " z_m: [0.5, 0.5, 1]}, load_N: [0, 10, -15]}\n")
+    out = _cli(task, "--workers", 1, "--npz", tmp_path / "m.npz", "--csv", tmp_path / "m.csv",
+               "--json", tmp_path / "m.json", "--plot", tmp_path / "m.png", "--no-progress")
+    assert out.returncode == 0, out.stderr
+    z = np.load(tmp_path / "m.npz")
+    assert z["status"].shape == (4, 3, 1) and z["motor_angles_rad"].shape == (4, 3, 1, 3)
+    np.testing.assert_allclose(z["x_m"], np.linspace(0.3, 0.9, 4))
+    rows = (tmp_path / "m.csv").read_text().splitlines()
+    assert len(rows) == 1 + 12 and rows[0].startswith("ix,iy,iz,x_m,y_m,z_m,status")
+    data = json.loads((tmp_path / "m.json").read_text())
+    assert data["summary"]["points"] == 12 and data["status"] == "solved"
+    assert (tmp_path / "m.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("grid, key", [
+    ("{x_m: [0.3, 0.9, 0], y_m: [0, 0, 1], z_m: [0.5, 0.5, 1]}", "task.grid.x_m"),
+    ("{x_m: [0.3, 0.9, 2.5], y_m: [0, 0, 1], z_m: [0.5, 0.5, 1]}", "task.grid.x_m"),
+    ("{x_m: [0.3, 0.9, 3], y_m: [0, 1, 1], z_m: [0.5, 0.5, 1]}", "task.grid.y_m"),
+    ("{x_m: [0.3, 0.9, 3], y_m: [0, 0, 1]}", "task.grid"),
+    ("{x_m: [0.3, 0.9, 3], y_m: [0, 0, 1], z_m: [0.5, 0.5, 1], w_m: [0, 0, 1]}", "task.grid"),
+    ("{x_m: [0.3, 0.9, 2000], y_m: [0, 1, 2000], z_m: [0.5, 0.6, 2]}", "task.grid"),
+])
+def test_bad_grids_name_the_key(tmp_path, grid, key):
+    task = tmp_path / "m.yaml"
+    task.write_text(f"task: {{kind: map, grid: {grid}}}\n")
+    out = _cli(task)
+    assert out.returncode == 2 and key in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_payload_keys_need_a_payload_map(tmp_path):
+    task = tmp_path / "m.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.5, 0.5, 1], y_m: [0, 0, 1],"
+                    " z_m: [0.5, 0.5, 1]}, payload_direction: [0, 0, -1]}\n")
+    out = _cli(task)
+    assert out.returncode == 2 and "task.payload_direction" in out.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["map_pressure.yaml", "map_payload.yaml"])
+def test_the_shipped_maps_solve(tmp_path, name):
+    out = _cli(PROBLEMS / name, "--json", "-", "--workers", 2, "--no-progress")
+    assert out.returncode == 0, out.stderr
+    s = json.loads(out.stdout)["summary"]
+    assert s["counts"]["solved"] > 0.6 * s["points"]
