@@ -131,3 +131,70 @@ def test_the_shipped_maps_solve(tmp_path, name):
     assert out.returncode == 0, out.stderr
     s = json.loads(out.stdout)["summary"]
     assert s["counts"]["solved"] > 0.6 * s["points"]
+
+
+# --- a Dask distributed cluster ------------------------------------------------------------------
+
+distributed = pytest.importorskip("distributed")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    import logging
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None,
+                                  silence_logs=logging.CRITICAL) as c:
+        yield c
+
+
+@pytest.mark.slow
+def test_a_dask_cluster_gives_the_local_arrays(cluster, tmp_path):
+    task = tmp_path / "m.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.3, 0.9, 5], y_m: [-0.4, 0.4, 4],"
+                    " z_m: [0.5, 0.5, 1]}, load_N: [0, 10, -15]}\n")
+    local = _cli(task, "--workers", 1, "--npz", tmp_path / "local.npz", "--no-progress")
+    dask = _cli(task, "--scheduler", cluster.scheduler_address, "--npz", tmp_path / "dask.npz",
+                "--no-progress")
+    assert local.returncode == 0 and dask.returncode == 0, dask.stderr
+    a, b = np.load(tmp_path / "local.npz"), np.load(tmp_path / "dask.npz")
+    for k in a.files:
+        np.testing.assert_array_equal(a[k], b[k])
+
+
+@pytest.mark.slow
+def test_a_lost_worker_is_recomputed_and_the_map_is_whole(cluster):
+    import os
+    import signal
+    import threading
+    import time
+
+    spec = MapTask("min_pressure", ((-0.9, 0.9, 12), (-0.9, 0.9, 12), (0.4, 0.4, 1)),
+                   tuple(ARTICLE_LOAD_N))
+    reference = solve_map(ia.Robot(), spec)
+    client = distributed.Client(cluster.scheduler_address)
+    pids = client.run(os.getpid)
+    victim = sorted(pids.values())[0]
+
+    def kill():  # once the map is under way
+        time.sleep(0.6)
+        os.kill(victim, signal.SIGKILL)
+
+    t = threading.Thread(target=kill)
+    t.start()
+    r = solve_map(ia.Robot(), spec, scheduler=client)
+    t.join()
+    client.close()
+    assert victim not in distributed.Client(cluster.scheduler_address).run(os.getpid).values()
+    assert (r.point_status == reference.point_status).all()
+    np.testing.assert_array_equal(r.pressure_kPa, reference.pressure_kPa)
+    np.testing.assert_array_equal(r.motor_angles_rad, reference.motor_angles_rad)
+
+
+def test_an_unreachable_scheduler_is_bad_input(tmp_path):
+    task = tmp_path / "m.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.5, 0.5, 1], y_m: [0, 0, 1],"
+                    " z_m: [0.5, 0.5, 1]}}\n")
+    out = _cli(task, "--scheduler", "tcp://127.0.0.1:9", "--no-progress")
+    assert out.returncode == 2 and "--scheduler" in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1

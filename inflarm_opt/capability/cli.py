@@ -21,6 +21,9 @@ def register(sub):
     p.add_argument("--plot", metavar="PATH.png", help="heat maps of the quantity on the slices")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="local processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the chunks on a Dask distributed cluster (tcp://host:8786;"
+                        " pip install 'inflarm-opt[distributed]')")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -52,7 +55,8 @@ def run(args) -> int:
     task = read_task(args, ["map"])
     io.check_outputs([("--npz", args.npz, False)], [("the task file", args.task)])
     workers = args.workers or default_workers()
-    r = solve_map(task.robot, task.spec, workers=workers, progress=not args.no_progress)
+    r = solve_map(task.robot, task.spec, workers=workers, progress=not args.no_progress,
+                  scheduler=args.scheduler)
     if args.json != "-":
         print(summary_text(r))
 

@@ -27,6 +27,8 @@ from .task import MapTask
 
 #: Points per chunk (one task of a worker).
 CHUNK = 32
+#: How long to try to reach a Dask scheduler before the address is an error.
+SCHEDULER_TIMEOUT = "10s"
 #: Maps with more points than this show a progress bar (on stderr, if it is a terminal).
 PROGRESS_MIN_POINTS = 200
 
@@ -62,8 +64,8 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
-def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1,
-              progress: bool = False) -> MapResult:
+def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool = False,
+              scheduler=None) -> MapResult:
     """The map of ``spec.quantity`` over ``spec``'s grid.
 
     Parameters
@@ -78,6 +80,10 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1,
         Local processes (1: in this process).
     progress : bool
         A tqdm bar on stderr for maps of more than :data:`PROGRESS_MIN_POINTS` points.
+    scheduler : str or distributed.Client, optional
+        A Dask distributed scheduler's address (``tcp://host:8786``) or a Client: the chunks
+        run on its workers instead (``pip install 'inflarm-opt[distributed]'``); Dask
+        recomputes the chunks of a worker it loses. ``workers`` is then ignored.
 
     Returns
     -------
@@ -98,7 +104,9 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1,
     t0 = time.perf_counter()
     out = [None] * len(chunks)
     try:
-        if workers == 1:
+        if scheduler is not None:
+            workers = _on_dask(scheduler, robot, spec, chunks, out, bar)
+        elif workers == 1:
             for i, c in enumerate(chunks):
                 out[i] = _chunk(robot, spec, c)
                 if bar is not None:
@@ -121,6 +129,36 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1,
     wall = time.perf_counter() - t0
     records = [r for c in out for r in c]
     return MapResult.from_records(spec, records, wall, int(workers))
+
+
+def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
+    """Run the chunks on a Dask distributed cluster (in place into ``out``); the number of its
+    workers."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise TaskError("needs Dask's distributed scheduler: pip install"
+                        " 'inflarm-opt[distributed]'", key="--scheduler") from None
+    own = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler, timeout=SCHEDULER_TIMEOUT) if own else scheduler
+    except (OSError, TimeoutError) as e:
+        raise TaskError(f"cannot reach the scheduler at {scheduler}: {e}",
+                        key="--scheduler") from None
+    try:
+        r_, s_ = client.scatter(robot, broadcast=True), client.scatter(spec, broadcast=True)
+        futures = [client.submit(_chunk, r_, s_, c, key=f"inflarm-map-chunk-{i}-{id(out)}",
+                                 pure=False, retries=2) for i, c in enumerate(chunks)]
+        index = {f.key: i for i, f in enumerate(futures)}
+        for f in as_completed(futures):
+            i = index[f.key]
+            out[i] = f.result()
+            if bar is not None:
+                bar.update(len(chunks[i]))
+        return max(1, len(client.scheduler_info().get("workers", {})))
+    finally:
+        if own:
+            client.close()
 
 
 __all__ = ["CHUNK", "default_workers", "solve_map", "Status"]
