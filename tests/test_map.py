@@ -169,23 +169,27 @@ def test_a_lost_worker_is_recomputed_and_the_map_is_whole(cluster):
     import threading
     import time
 
-    spec = MapTask("min_pressure", ((-0.9, 0.9, 12), (-0.9, 0.9, 12), (0.4, 0.4, 1)),
+    spec = MapTask("min_pressure", ((-0.9, 0.9, 16), (-0.9, 0.9, 16), (0.4, 0.4, 1)),
                    tuple(ARTICLE_LOAD_N))
     reference = solve_map(ia.Robot(), spec)
     client = distributed.Client(cluster.scheduler_address)
-    pids = client.run(os.getpid)
-    victim = sorted(pids.values())[0]
+    victim = sorted(client.run(os.getpid).values())[0]
+    killed = []
 
     def kill():  # once the map is under way
-        time.sleep(0.6)
+        time.sleep(0.4)
         os.kill(victim, signal.SIGKILL)
+        killed.append(time.perf_counter())
 
     t = threading.Thread(target=kill)
     t.start()
-    r = solve_map(ia.Robot(), spec, scheduler=client)
-    t.join()
-    client.close()
-    assert victim not in distributed.Client(cluster.scheduler_address).run(os.getpid).values()
+    try:
+        r = solve_map(ia.Robot(), spec, scheduler=client)
+        done = time.perf_counter()
+    finally:
+        t.join()
+        client.close()
+    assert killed and killed[0] < done, "the worker was killed while the map ran"
     assert (r.point_status == reference.point_status).all()
     np.testing.assert_array_equal(r.pressure_kPa, reference.pressure_kPa)
     np.testing.assert_array_equal(r.motor_angles_rad, reference.motor_angles_rad)
