@@ -202,3 +202,50 @@ def test_an_unreachable_scheduler_is_bad_input(tmp_path):
     out = _cli(task, "--scheduler", "tcp://127.0.0.1:9", "--no-progress")
     assert out.returncode == 2 and "--scheduler" in out.stderr, out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+# --- design sweeps --------------------------------------------------------------------------------
+
+
+def test_a_sweep_is_one_map_per_value_and_names_the_first_that_holds(tmp_path):
+    from inflarm_opt.capability.solve import solve_sweep, sweep_summary, swept_robot
+
+    spec = MapTask("min_pressure", ((0.2, 1.0, 4), (0.0, 0.0, 1), (0.0, 0.8, 3)), (0, 0, -30),
+                   sweep=("radius_m", (0.045, 0.055, 0.065)))
+    runs = solve_sweep(ia.Robot(), spec)
+    out = sweep_summary(spec, runs)
+    for (v, r), row in zip(runs, out["values"]):
+        alone = solve_map(swept_robot(ia.Robot(), "radius_m", v), spec)
+        assert (alone.point_status == r.point_status).all() and row["value"] == v
+        np.testing.assert_array_equal(alone.pressure_kPa, r.pressure_kPa)
+        assert swept_robot(ia.Robot(), "radius_m", v).links[1].radius_m == v
+    held = [v for v, r in runs if not (r.point_status == "pressure_exceeded").any()
+            and r.solved.any()]
+    assert out["first_value_holding_everywhere"] == held[0]
+    needs = [row["min_pressure_kPa"][1] for row in out["values"]]
+    assert needs == sorted(needs, reverse=True)  # thicker links need less pressure
+    task = tmp_path / "s.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.4, 0.8, 2], y_m: [0, 0, 1],"
+                    " z_m: [0.3, 0.3, 1]}, load_N: [0, 0, -20],"
+                    " sweep: {spring_stiffness_Nm_per_rad: [100, 200, 2]}}\n")
+    res = _cli(task, "--workers", 1, "--json", "-", "--no-progress")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["parameter"] == "spring_stiffness_Nm_per_rad" and len(data["values"]) == 2
+    assert _cli(task, "--npz", tmp_path / "x.npz").returncode == 2
+
+
+@pytest.mark.parametrize("sweep, words", [
+    ("{radius_m: [0.04, 0.07, 3], link_length_m: [0.5, 0.6, 2]}", "exactly one"),
+    ("{mass_kg: [1, 2, 2]}", "mass_kg"),
+    ("{radius_m: [0.04, 0.07]}", "start, stop, count"),
+    ("{radius_m: [-0.04, 0.07, 3]}", "positive"),
+    ("{hinge_offset_m: [0.3, 0.9, 3]}", "does not make a robot"),
+])
+def test_bad_sweeps_name_the_key(tmp_path, sweep, words):
+    task = tmp_path / "s.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.5, 0.5, 1], y_m: [0, 0, 1],"
+                    f" z_m: [0.5, 0.5, 1]}}, sweep: {sweep}}}\n")
+    out = _cli(task, "--workers", 1, "--no-progress")
+    assert out.returncode == 2 and "task.sweep" in out.stderr and words in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1

@@ -7,7 +7,7 @@ import numpy as np
 from ..core import io
 from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, read_task, write_outputs
 from .result import CSV_HEADER, MapResult
-from .solve import default_workers, solve_map
+from .solve import default_workers, solve_map, solve_sweep, sweep_summary
 
 
 def register(sub):
@@ -55,6 +55,8 @@ def run(args) -> int:
     task = read_task(args, ["map"])
     io.check_outputs([("--npz", args.npz, False)], [("the task file", args.task)])
     workers = args.workers or default_workers()
+    if task.spec.sweep is not None:
+        return _run_sweep(args, task, workers)
     r = solve_map(task.robot, task.spec, workers=workers, progress=not args.no_progress,
                   scheduler=args.scheduler)
     if args.json != "-":
@@ -75,3 +77,57 @@ def run(args) -> int:
     writers = [w for w, on in ((npz, args.npz), (csv, args.csv), (plot, args.plot)) if on]
     write_outputs(args, r, r.ok, writers)
     return EXIT_OK if r.ok else EXIT_FAILED
+
+
+def _run_sweep(args, task, workers) -> int:
+    """A map per value of the task's sweep: a table, --json the summaries, --plot the headline
+    numbers against the value (--npz and --csv hold one map: not with a sweep)."""
+    from ..core.errors import TaskError
+
+    for flag in ("npz", "csv"):
+        if getattr(args, flag):
+            raise TaskError("writes one map; with a sweep use --json (every value's summary)",
+                            key=f"--{flag}")
+    spec = task.spec
+    runs = solve_sweep(task.robot, spec, workers=workers, progress=not args.no_progress,
+                       scheduler=args.scheduler)
+    out = sweep_summary(spec, runs)
+    key = out["parameter"]
+    lines = [f"sweep of {key} over {len(runs)} values ({spec.quantity} map of"
+             f" {runs[0][1].point_status.size:,} points each):"]
+    for row in out["values"]:
+        c = row["counts"]
+        head = (f"{row['min_pressure_kPa'][1]:.2f} kPa at the hardest point"
+                if "min_pressure_kPa" in row else
+                f"{row['payload_N'][0]:.3g} N at the weakest point" if "payload_N" in row
+                else "no solved point")
+        lines.append(f"  {key} = {row['value']:.6g}: {c.get('solved', 0):,} solved,"
+                     f" {c.get('pressure_exceeded', 0):,} pressure_exceeded; {head}")
+    if "first_value_holding_everywhere" in out:
+        v = out["first_value_holding_everywhere"]
+        lines.append(f"the load is held at every reachable point from {key} = {v:.6g}"
+                     if v is not None else "no value holds the load at every reachable point")
+    if args.json != "-":
+        print("\n".join(lines))
+    ok = any(r.ok for _, r in runs)
+
+    def plot():
+        import matplotlib.pyplot as plt
+
+        vals = [row["value"] for row in out["values"]]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        frac = [row["solved_fraction"] for row in out["values"]]
+        ax.plot(vals, frac, "o-", label="solved fraction of the grid")
+        ax.set_xlabel(key)
+        ax.set_ylabel("solved fraction")
+        ax.set_ylim(0, 1.05)
+        ax.grid(alpha=0.3)
+        ax.set_title(f"{spec.quantity} map per {key}")
+        io.save_figure(fig, args.plot)
+
+    class _Sweep:
+        def to_dict(self):
+            return {"status": "solved" if ok else "not_converged", **out}
+
+    write_outputs(args, _Sweep(), ok, [plot] if args.plot else [])
+    return EXIT_OK if ok else EXIT_FAILED

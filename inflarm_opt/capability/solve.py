@@ -131,6 +131,49 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
     return MapResult.from_records(spec, records, wall, int(workers))
 
 
+def swept_robot(robot: Robot, key: str, value: float) -> Robot:
+    """``robot`` with the sweep's parameter (a robot-block shorthand key) set on both links."""
+    import dataclasses
+
+    from .task import SWEEP_KEYS
+
+    field = SWEEP_KEYS[key]
+    try:
+        links = tuple(dataclasses.replace(lk, **{field: value}) for lk in robot.links)
+        return dataclasses.replace(robot, links=links)
+    except TaskError as e:
+        raise TaskError(f"{value:g} does not make a robot: {e.reason}",
+                        key=f"task.sweep.{key}") from None
+
+
+def solve_sweep(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool = False,
+                scheduler=None) -> list:
+    """The map of ``spec`` for every value of its sweep: [(value, MapResult)]."""
+    key, values = spec.sweep
+    return [(v, solve_map(swept_robot(robot, key, v), spec, workers=workers,
+                          progress=progress, scheduler=scheduler)) for v in values]
+
+
+def sweep_summary(spec: MapTask, runs) -> dict:
+    """Per value the map's summary, and the first value (in sweep order) at which every point
+    the arm reaches is solved (min_pressure: the load held everywhere within the pressure
+    range), or the largest smallest payload (max_payload)."""
+    key, _ = spec.sweep
+    rows = [{"value": v, **r.summary()} for v, r in runs]
+    out = {"parameter": key, "values": rows}
+    if spec.quantity == "min_pressure":
+        held = [row["value"] for row in rows
+                if row["counts"].get("solved", 0) and
+                row["counts"].get("solved", 0) + row["counts"].get("unreachable", 0)
+                == row["points"]]
+        out["first_value_holding_everywhere"] = held[0] if held else None
+    else:
+        weakest = [(row["weakest_point"]["payload_N"], row["value"]) for row in rows
+                   if "weakest_point" in row]
+        out["best_value_for_the_weakest_point"] = max(weakest)[1] if weakest else None
+    return out
+
+
 def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
     """Run the chunks on a Dask distributed cluster (in place into ``out``); the number of its
     workers."""
@@ -161,4 +204,5 @@ def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
             client.close()
 
 
-__all__ = ["CHUNK", "default_workers", "solve_map", "Status"]
+__all__ = ["CHUNK", "default_workers", "solve_map", "solve_sweep", "sweep_summary",
+           "swept_robot", "Status"]

@@ -15,9 +15,19 @@ AXES = ("x_m", "y_m", "z_m")
 MAX_POINTS = 2_000_000
 
 
+#: Robot parameters a map's ``sweep:`` may vary (the robot block's shorthand keys: both links
+#: alike), and the Link field each sets.
+SWEEP_KEYS = {"link_length_m": "length_m", "hinge_offset_m": "hinge_offset_m",
+              "radius_m": "radius_m", "wall_thickness_m": "wall_thickness_m",
+              "spring_stiffness_Nm_per_rad": "stiffness_Nm_per_rad"}
+#: The most values a sweep may take.
+MAX_SWEEP = 100
+
+
 @dataclass(frozen=True)
 class MapTask:
-    """A grid (start, stop, count per axis, m) and what to map at every point."""
+    """A grid (start, stop, count per axis, m), what to map at every point and, optionally, a
+    robot parameter swept over (start, stop, count) values (``sweep``: (key, values))."""
 
     quantity: str
     axes: tuple[tuple[float, float, int], ...]
@@ -25,6 +35,7 @@ class MapTask:
     payload_direction: tuple[float, float, float] = DOWN
     pressure_kPa: float | None = None
     safety_factor: float = 1.0
+    sweep: tuple | None = None
 
     def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The grid's x, y and z values, m."""
@@ -64,15 +75,29 @@ def parse_map(sec: Section) -> MapTask:
     for key in ("payload_direction", "pressure_kPa"):
         if key in sec.data and not payload:
             raise sec.error(key, "only for quantity: max_payload")
+    sweep = None
+    if "sweep" in sec.data:
+        sw = sec.section("sweep", set(SWEEP_KEYS))
+        if len(sw.data) != 1:
+            raise sec.error("sweep", f"must vary exactly one of {', '.join(sorted(SWEEP_KEYS))},"
+                                     f" got {len(sw.data)}")
+        (key,) = sw.data
+        v = sw.data[key]
+        if not isinstance(v, list) or len(v) != 3:
+            raise sw.error(key, "must be [start, stop, count]")
+        a = sw._check_number(v[0], key, 0, True, None, None, False)
+        b = sw._check_number(v[1], key, 1, True, None, None, False)
+        n = sw._check_number(v[2], key, 2, False, 1, MAX_SWEEP, True)
+        sweep = (key, tuple(float(x) for x in np.linspace(a, b, n)))
     return MapTask(
         quantity=quantity, axes=axes, load_N=sec.vector("load_N", 3, (0.0, 0.0, 0.0)),
         payload_direction=unit(sec, "payload_direction", DOWN),
         pressure_kPa=sec.number("pressure_kPa", None, positive=True),
-        safety_factor=sec.number("safety_factor", 1.0, minimum=1.0))
+        safety_factor=sec.number("safety_factor", 1.0, minimum=1.0), sweep=sweep)
 
 
 MAP_KEYS = {"kind", "quantity", "grid", "load_N", "payload_direction", "pressure_kPa",
-            "safety_factor"}
+            "safety_factor", "sweep"}
 MAP_REQUIRED = {"kind", "grid"}
 
 #: Registration read by :mod:`inflarm_opt.core.tasks`: (kind, allowed keys, required keys, parser).
