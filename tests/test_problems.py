@@ -11,7 +11,8 @@ from .reference import PAPER_POSE_FILE, PROBLEMS
 
 pytestmark = pytest.mark.tier3
 
-COMMAND_OF_KIND = {"pose": "solve", "trajectory": "trajectory", "estimate": "estimate"}
+COMMAND_OF_KIND = {"pose": "solve", "trajectory": "trajectory", "estimate": "estimate",
+                   "payload": "payload", "map": "map"}
 
 
 def command_for(path):
