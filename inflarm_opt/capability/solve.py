@@ -19,7 +19,6 @@ import time
 import numpy as np
 
 from ..core.errors import TaskError
-from ..core.status import Status
 from ..model.link import recommended_pressure_kPa
 from ..model.robot import Robot
 from .result import MapResult
@@ -205,4 +204,4 @@ def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
 
 
 __all__ = ["CHUNK", "default_workers", "solve_map", "solve_sweep", "sweep_summary",
-           "swept_robot", "Status"]
+           "swept_robot"]
