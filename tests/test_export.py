@@ -76,6 +76,21 @@ def test_another_robot_exports_its_own_numbers(tmp_path, capsys):
     assert max(_differences(_make_test(out))) <= AGREEMENT
 
 
+@needs_cc
+@pytest.mark.slow
+def test_the_exported_code_checks_the_motor_torque_limits(tmp_path, capsys):
+    robot = tmp_path / "limited.yaml"
+    robot.write_text("robot: {motor_torque_limits_Nm: [50, 4, 50]}\n")
+    out = tmp_path / "c"
+    assert main(["export", str(robot), "--out", str(out), "--readings", "80"]) == 0
+    capsys.readouterr()
+    assert "robot->motor_torque_limits_Nm[1] = 4.0;" in (out / "inflarm.c").read_text()
+    rows = [line.split(",") for line in (out / "golden_estimate.csv").read_text().splitlines()]
+    statuses = [int(r[7]) for r in rows[1:]]
+    assert 5 in statuses and 0 in statuses  # some readings over the shoulder's limit
+    assert max(_differences(_make_test(out))) <= AGREEMENT  # the same statuses, numbers
+
+
 @pytest.mark.bad_input
 @pytest.mark.parametrize("kind", ["file", "missing parent"])
 def test_a_bad_export_folder_is_refused(tmp_path, capsys, kind):

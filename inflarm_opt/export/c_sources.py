@@ -28,6 +28,7 @@ def api_header(st, lay) -> str:
  * robot's). */
 typedef struct {{
 {chr(10).join(members)}
+    double motor_torque_limits_Nm[3];  /* the largest |load torque| per motor (INFINITY: none) */
 }} inflarm_robot;
 
 void inflarm_robot_default(inflarm_robot *robot);
@@ -38,8 +39,10 @@ enum {{
     INFLARM_OUTSIDE_VALIDITY = 1,  /* verified, but a link moment exceeds M_w(p) */
     INFLARM_UNSTABLE = 2,          /* an equilibrium, but an unstable one */
     INFLARM_NOT_CONVERGED = 3,     /* no verified root (or a spring beyond +-90 deg) */
-    INFLARM_UNOBSERVABLE = 4       /* cond(J_m^T) above the limit: the torques do not
+    INFLARM_UNOBSERVABLE = 4,      /* cond(J_m^T) above the limit: the torques do not
                                       determine the load */
+    INFLARM_TORQUE_LIMIT = 5       /* a motor's torque above its limit (estimation: the
+                                      numbers kept, flagged; pose: not an answer) */
 }};
 
 typedef struct {{
@@ -81,8 +84,9 @@ typedef struct {{
     double stiffness_margin_Nm_per_rad;
     double position_error_m;
     double equilibrium_residual_Nm;
-    int status;                     /* INFLARM_SOLVED, INFLARM_UNSTABLE or
-                                       INFLARM_NOT_CONVERGED */
+    double motor_torques_Nm[3];     /* the load torques J_m^T f the motors hold */
+    int status;                     /* INFLARM_SOLVED, INFLARM_UNSTABLE,
+                                       INFLARM_TORQUE_LIMIT or INFLARM_NOT_CONVERGED */
 }} inflarm_pose_result;
 
 /* The motor angles that put the end effector on target under the load. warm_start_rad: the
@@ -113,11 +117,15 @@ def _pack(lay) -> str:
     return "\n".join(lines)
 
 
-def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields) -> str:
+def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields,
+               torque_limits=None) -> str:
     np_ = lay.size
     motors = ", ".join(str(m) for m in st.motor_joints)
     springs = ", ".join(str(s) for s in st.spring_joints)
-    defaults = _defaults(lay, fields)
+    defaults = _defaults(lay, fields) + "\n" + "\n".join(
+        f"    robot->motor_torque_limits_Nm[{i}] = "
+        f"{'INFINITY' if torque_limits is None else repr(float(torque_limits[i]))};"
+        for i in range(3))
     return f"""/* inflarm: the controller's API around the generated model (inflarm_model.c). */
 #include <math.h>
 #include <string.h>
@@ -341,9 +349,13 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
     }}
     out->wrinkling_margin_Nm = margin;
     out->min_pressure_kPa = pmin;
+    int over = 0;  /* a measured torque above its motor's limit */
+    for (int i = 0; i < 3; ++i)
+        over = over || fabs(motor_torques_Nm[i]) > robot->motor_torque_limits_Nm[i] + TOL;
     if (!observable) out->status = INFLARM_UNOBSERVABLE;
     else if (eq && !bent && !stable) out->status = INFLARM_UNSTABLE;
     else if (!(eq && !bent && stable)) out->status = INFLARM_NOT_CONVERGED;
+    else if (over) out->status = INFLARM_TORQUE_LIMIT;
     else if (margin < 0.0) out->status = INFLARM_OUTSIDE_VALIDITY;
     else out->status = INFLARM_SOLVED;
     return out->status;
@@ -389,8 +401,9 @@ int inflarm_pose(const inflarm_robot *robot, const double target_m[3], const dou
     for (int i = 0; i < 3; ++i) qc[MOTOR[i]] = wrap(qc[MOTOR[i]]);
     {{
         const double *in[2] = {{qc, par}};
-        double *res[5] = {{out->ee_position_m, out->link_moments_Nm, minp, H, req}};
-        call(inflarm_gen_pose_outputs, inflarm_gen_pose_outputs_work, 2, in, 5, res);
+        double *res[6] = {{out->ee_position_m, out->link_moments_Nm, minp, H, req,
+                           out->motor_torques_Nm}};
+        call(inflarm_gen_pose_outputs, inflarm_gen_pose_outputs_work, 2, in, 6, res);
     }}
     double d[3], e = 0.0;
     for (int i = 0; i < 3; ++i) {{
@@ -411,8 +424,12 @@ int inflarm_pose(const inflarm_robot *robot, const double target_m[3], const dou
     int converged = finite && out->position_error_m <= TOL &&
                     out->equilibrium_residual_Nm <= TOL && bend <= SPRING_LIMIT + TOL;
     out->stiffness_margin_Nm_per_rad = converged ? min_eigenvalue(INFLARM_N_SPRINGS, H) : NAN;
+    int over = 0;  /* a load torque above its motor's limit */
+    for (int i = 0; i < 3; ++i)
+        over = over || fabs(out->motor_torques_Nm[i]) > robot->motor_torque_limits_Nm[i] + TOL;
     if (!converged) out->status = INFLARM_NOT_CONVERGED;
     else if (!(out->stiffness_margin_Nm_per_rad > 0.0)) out->status = INFLARM_UNSTABLE;
+    else if (over) out->status = INFLARM_TORQUE_LIMIT;
     else out->status = INFLARM_SOLVED;
     return out->status;
 }}
@@ -489,7 +506,7 @@ int main(int argc, char **argv) {{
             ++failures;
             continue;
         }}
-        if (s > 1) continue;
+        if (s > 1 && s != 5) continue;  /* solved, outside_validity, torque_limit: numbers */
         ++answered;
         double got[3 + {ns} + 3 + 3], *want = g + 8;
         memcpy(got, r.load_N, 3 * sizeof(double));

@@ -40,7 +40,7 @@ STEPS, ROUNDS = 4, 8
 RESIDUAL_TOL = 1e-9
 #: C status codes, in the order the checks are asked (as the Python estimation's statuses).
 STATUS_CODES = {"solved": 0, "outside_validity": 1, "unstable": 2, "not_converged": 3,
-                "unobservable": 4}
+                "unobservable": 4, "torque_limit": 5}
 
 
 def _link_values(structure: Structure, arm, msq):
@@ -114,7 +114,8 @@ def model_functions(structure: Structure) -> list[ca.Function]:
     p_out = ca.Function(
         "inflarm_gen_pose_outputs", [qs, pp],
         [statics.ee_position(parm, qs), pm, _min_pressures(structure, parm, pm),
-         0.5 * (Hp + Hp.T), statics.equilibrium_residual(parm, qs, b["load"], Jp)],
+         0.5 * (Hp + Hp.T), statics.equilibrium_residual(parm, qs, b["load"], Jp),
+         statics.motor_load_torques(parm, qs, b["load"], Jp)],
         {"cse": True})
     rename = [_dense(e_first, "inflarm_gen_estimate_first"),
               _dense(e_steps, "inflarm_gen_estimate_steps")]
@@ -201,7 +202,8 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
         "inflarm_model.h": header_h,
         "inflarm.h": c_sources.api_header(st, lay),
         "inflarm.c": c_sources.api_source(st, lay, STEPS, ROUNDS, RESIDUAL_TOL,
-                                          SPRING_LIMIT_RAD, STATUS_CODES, fields),
+                                          SPRING_LIMIT_RAD, STATUS_CODES, fields,
+                                          robot.motor_torque_limits_Nm),
         "test_inflarm.c": c_sources.test_source(st),
         "Makefile": c_sources.MAKEFILE,
         "README.md": c_sources.readme(st, STATUS_CODES),
@@ -213,7 +215,7 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
                                             "stiffness_margin_Nm_per_rad"])]
     for i in range(len(batch)):
         code = STATUS_CODES[str(batch.status[i])]
-        answered = code in (0, 1)
+        answered = code in (0, 1, 5)
         vals = [*qm[i], *tau[i], p, code,
                 *(batch.load_N[i] if answered else np.zeros(3)),
                 *(batch.spring_angles_rad[i] if answered else np.zeros(st.n_springs)),
