@@ -121,3 +121,14 @@ def test_the_shipped_payload_task_from_the_command_line(tmp_path):
                          capture_output=True, text=True)
     assert out.returncode == 2 and "task.payload_direction" in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_mirror_branches_are_solved_once_and_change_nothing():
+    wide = ia.Robot(motor_limits_rad=((-100, 100), (-100, 100), (-100, 100)))  # every branch
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        t = np.array([rng.uniform(0.3, 0.9), rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.6)])
+        d = rng.normal(size=3)
+        a, b = ia.solve_payload(ia.Robot(), t, direction=d), ia.solve_payload(wide, t, direction=d)
+        assert a.payload_N == pytest.approx(b.payload_N, rel=1e-9)
+        assert a.solver.solves < b.solver.solves

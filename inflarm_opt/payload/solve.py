@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from ..core import results as R
+from ..core.angles import angle_gap
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status
 from ..core.verify import Verification, verify_pose
@@ -24,6 +25,7 @@ from ..forward.problem import equilibrium
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.robot import Robot
+from ..pose.search import mirror
 from ..pose.solve import MOTOR_NAMES, solve_pose
 from .problem import STABILITY_MINOR, build_payload_nlp
 from .result import PayloadResult
@@ -34,6 +36,8 @@ G = 9.80665
 ACTIVE_SLACK = 1e-6
 #: The payload beyond the answer that a pose search must find infeasible (1 %).
 BEYOND = 1.01
+#: A branch whose motor angles are a kept branch's mirror image to this (rad) is not solved.
+MIRROR_ATOL_RAD = 1e-6
 
 
 def _vec3(v, name):
@@ -100,8 +104,17 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
     nlp = build_payload_nlp(robot.structure)
     starts = [(base.branch, robot.structure.assemble(base.motor_angles_rad,
                                                      base.spring_angles_rad))]
+    st = robot.structure
     for a in base.alternatives:
-        starts.append((a.branch, equilibrium(robot, a.motor_angles_rad, f0)[1]))
+        q = equilibrium(robot, a.motor_angles_rad, f0)[1]
+        # without motor limits, a branch that is a kept one's mirror image (yaw + pi, shoulder
+        # pi - angle, the rest negated: the same links in space) has the same moments,
+        # |torques| and stiffness under any load, so the same maximum: it is not solved again
+        if robot.motor_limits_rad is None and any(
+                angle_gap(statics.motor_angles(mirror(st, q0), st),
+                          statics.motor_angles(q, st)) <= MIRROR_ATOL_RAD for _, q0 in starts):
+            continue
+        starts.append((a.branch, q))
     best, stats_all = None, []
     for name, q0 in starts:
         x, stats = nlp.solve_payload(np.append(q0, 0.0), robot, target, f0, d, p, sf)
