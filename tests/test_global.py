@@ -381,3 +381,20 @@ def test_failure_statuses_are_confirmed_and_no_solvable_task_is_called_impossibl
             problems.append((i, str(r.status), free.status, free.message[:80]))
     assert not problems, problems[:5]
     assert seen.get("solved", 0) >= N_FUZZ // 3, seen
+
+
+def test_batched_searches_give_each_targets_own_answer():
+    from inflarm_opt.pose.solve import solve_poses
+
+    rng = np.random.default_rng(11)
+    targets = [rng.uniform(-1.1, 1.1, 3) for _ in range(24)] + [[0, 0, 0.5], [2, 0, 0]]
+    for load, expect in (([0, 10, -15], "solved"), ([0, 0, -90], "pressure_exceeded")):
+        many = solve_poses(ia.Robot(), targets, load)
+        for t, r in zip(targets, many):
+            one = ia.solve_pose(ia.Robot(), t, load)
+            assert r.status == one.status and r.branch == one.branch
+            np.testing.assert_array_equal(r.motor_angles_rad, one.motor_angles_rad)
+            assert r.min_pressure_kPa == one.min_pressure_kPa or \
+                (np.isnan(r.min_pressure_kPa) and np.isnan(one.min_pressure_kPa))
+            assert [a.branch for a in r.alternatives] == [a.branch for a in one.alternatives]
+        assert {str(r.status) for r in many} >= {expect, "unreachable"}

@@ -32,16 +32,19 @@ SCHEDULER_TIMEOUT = "10s"
 PROGRESS_MIN_POINTS = 200
 
 
+def _pose_record(r) -> tuple:
+    rec = r.recommended_pressure_kPa
+    return (str(r.status), r.min_pressure_kPa, math.nan if rec is None else rec, math.nan,
+            "", r.branch if r.ok else "", np.asarray(r.motor_angles_rad, float))
+
+
 def _point(robot: Robot, spec: MapTask, target) -> tuple:
     """(status, min or operating pressure kPa, recommended kPa, payload N, active limit,
     branch, motor angles (3,)) of one point."""
     if spec.quantity == "min_pressure":
         from ..pose.solve import solve_pose
 
-        r = solve_pose(robot, target, spec.load_N, spec.safety_factor)
-        rec = r.recommended_pressure_kPa
-        return (str(r.status), r.min_pressure_kPa, math.nan if rec is None else rec, math.nan,
-                "", r.branch if r.ok else "", np.asarray(r.motor_angles_rad, float))
+        return _pose_record(solve_pose(robot, target, spec.load_N, spec.safety_factor))
     from ..payload.solve import solve_payload
 
     r = solve_payload(robot, target, spec.payload_direction, spec.load_N, spec.pressure_kPa,
@@ -53,8 +56,15 @@ def _point(robot: Robot, spec: MapTask, target) -> tuple:
 
 
 def _chunk(robot: Robot, spec: MapTask, targets) -> list:
-    """The records of one chunk of points (run in a worker)."""
+    """The records of one chunk of points (run in a worker): a pressure map's poses with their
+    global searches batched (:func:`~inflarm_opt.pose.solve.solve_poses`, each the answer of
+    its own search), a payload map's points one by one."""
     with np.errstate(all="ignore"):
+        if spec.quantity == "min_pressure":
+            from ..pose.solve import solve_poses
+
+            return [_pose_record(r) for r in solve_poses(robot, targets, spec.load_N,
+                                                         spec.safety_factor)]
         return [_point(robot, spec, t) for t in targets]
 
 

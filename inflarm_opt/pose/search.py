@@ -224,26 +224,75 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
     branches first), the stable ones and the converged ones that fail only stability, and
     the number of Newton starts.
     """
+    return search_many(robot, [target_m], load_N, extra_seeds)[0]
+
+
+def search_many(robot: Robot, targets_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEEDS):
+    """:func:`search` for several targets under one load, its Newton calls batched over all of
+    them (every column's steps are independent, so each target gets exactly the answer of its
+    own search). Returns one (stable, unstable, n_seeds) per target."""
     st = robot.structure
-    target, load = np.asarray(target_m, float), np.asarray(load_N, float)
-    labels, Q0 = _seeds(robot, target, load, extra_seeds)
-    c_labels, Qc, res_c = _continuation(robot, target, load)
-    Qd, res_d = newton(robot, Q0, target, load) if len(Q0) else (Q0, np.zeros(0))
-    # rigid branches first (their continuation, then the direct seeds), then the search
-    order_labels = c_labels + labels
-    Q = np.vstack([Qc, Qd]) if len(Qc) else Qd
-    res = np.concatenate([res_c, res_d])
-    # every solution's mirror image, polished by one Newton call (checked like the rest)
-    Qm, res_m = newton(robot, mirror(st, Q), target, load)
-    order_labels = order_labels + [f"{lb}, mirrored" for lb in order_labels]
-    Q, res = np.vstack([Q, Qm]), np.concatenate([res, res_m])
+    load = np.asarray(load_N, float)
+    targets = [np.asarray(t, float) for t in targets_m]
+    seeds = [_seeds(robot, t, load, extra_seeds) for t in targets]
+    branch = [kin.rigid_ik_branches(robot, t) for t in targets]
+    # the continuation of every reachable target's rigid branches, all in each load step
+    cont = [i for i, (_, ok) in enumerate(branch) if ok]
+    Qc = np.zeros((0, st.n_joints))
+    if cont:
+        Qc = np.vstack([st.assemble(branch[i][0], np.zeros((len(branch[i][0]), st.n_springs)))
+                        for i in cont])
+        Tc = np.repeat([targets[i] for i in cont], len(kin.BRANCH_NAMES), axis=0)
+        res_c = np.zeros(len(Qc))
+        for s in CONTINUATION_STEPS:
+            Qc, res_c = newton(robot, Qc, Tc, np.tile(s * load, (len(Qc), 1)))
+    # the direct seeds of every target in one call
+    Q0 = [q for _, q in seeds]
+    Td = np.repeat(targets, [len(q) for q in Q0], axis=0) if targets else np.zeros((0, 3))
+    Qall0 = np.vstack(Q0) if Q0 else np.zeros((0, st.n_joints))
+    Qd, res_d = newton(robot, Qall0, Td, np.tile(load, (len(Qall0), 1))) if len(Qall0) else \
+        (Qall0, np.zeros(0))
+    # per target: its continuation rows, then its direct seeds; then every mirror in one call
+    rows, labels, starts = [], [], []
+    nb, c_at, d_at = len(kin.BRANCH_NAMES), {i: k for k, i in enumerate(cont)}, 0
+    for i, (lab, q0) in enumerate(seeds):
+        parts_q, parts_r, lb = [], [], []
+        if i in c_at:
+            k = c_at[i] * nb
+            parts_q.append(Qc[k:k + nb])
+            parts_r.append(res_c[k:k + nb])
+            lb += list(kin.BRANCH_NAMES)
+        parts_q.append(Qd[d_at:d_at + len(q0)])
+        parts_r.append(res_d[d_at:d_at + len(q0)])
+        d_at += len(q0)
+        rows.append((np.vstack(parts_q), np.concatenate(parts_r)))
+        labels.append(lb + lab)
+        starts.append(len(rows[-1][0]) * 2 + (nb if i in c_at else 0)
+                      * (len(CONTINUATION_STEPS) - 1))
+    Qmir = np.vstack([mirror(st, q) for q, _ in rows]) if rows else np.zeros((0, st.n_joints))
+    Tm = np.repeat(targets, [len(q) for q, _ in rows], axis=0) if rows else np.zeros((0, 3))
+    Qm, res_m = newton(robot, Qmir, Tm, np.tile(load, (len(Qmir), 1))) if len(Qmir) else \
+        (Qmir, np.zeros(0))
+    out, m_at = [], 0
+    for (Q, res), lb, n in zip(rows, labels, starts):
+        k = len(Q)
+        Qt = np.vstack([Q, Qm[m_at:m_at + k]])
+        rt = np.concatenate([res, res_m[m_at:m_at + k]])
+        m_at += k
+        out.append(_keep(robot, Qt, rt, lb + [f"{x}, mirrored" for x in lb], load) + (n,))
+    return out
+
+
+def _keep(robot, Q, res, order_labels, load):
+    """(stable, unstable) :class:`Candidate` lists of one target's Newton answers Q (rows in
+    seed order, mirrors last) with their residuals."""
+    st = robot.structure
     conv = res <= CONVERGED_RESIDUAL
     springs = Q[:, list(st.spring_joints)]
     conv &= np.max(np.abs(springs), axis=1) <= SPRING_LIMIT_RAD
     stable, unstable = [], []
-    starts = len(Q) + len(Qc) * (len(CONTINUATION_STEPS) - 1)
     if not conv.any():
-        return stable, unstable, starts
+        return stable, unstable
     idx = np.flatnonzero(conv)
     Qk = Q[idx]
     m = list(st.motor_joints)
@@ -262,7 +311,7 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
         q = Qk[j]
         c = Candidate(order_labels[i], q, float(margin[j]))
         (stable if margin[j] > 0 else unstable).append(c)
-    return stable, unstable, starts
+    return stable, unstable
 
 
 #: Converged rows equal to this (rad) are one root before the closeness test.
@@ -285,4 +334,4 @@ def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int
 
 
 __all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "newton", "newton_function", "newton_path",
-           "search", "seed_count"]
+           "search", "search_many", "seed_count"]

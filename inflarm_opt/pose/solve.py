@@ -29,7 +29,7 @@ from ..model.robot import Robot
 from .problem import DEFAULT_MAX_ITER, build_pose_nlp
 from .reach import closest_distance_m
 from .result import Alternative, PoseResult, RigidComparison
-from .search import DEFAULT_EXTRA_SEEDS, NEWTON_STEPS, search
+from .search import DEFAULT_EXTRA_SEEDS, NEWTON_STEPS, search, search_many
 
 #: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
 BRANCH_ATOL_RAD = 1e-6
@@ -236,6 +236,42 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
             return _solved(robot, target, load, safety_factor, good, first, nlp.build_s)
     t0 = time.perf_counter()
     stable, unstable, n_starts = search(robot, target, load, int(extra_seeds))
+    return _after_search(robot, target, load, safety_factor, nlp, guess, method,
+                         (stable, unstable, n_starts), t0)
+
+
+def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
+                extra_seeds: int = DEFAULT_EXTRA_SEEDS) -> list[PoseResult]:
+    """:func:`solve_pose` (cold, ``method="auto"``) for several targets under one load, the
+    global searches' Newton calls batched over all of them
+    (:func:`~inflarm_opt.pose.search.search_many`): each result is the one
+    :func:`solve_pose` gives for its target alone (the timing fields aside)."""
+    if not isinstance(robot, Robot):
+        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    load = _vector3(load_N, "load_N")
+    targets = [_vector3(t, "targets_m") for t in targets_m]
+    safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
+    out = [None] * len(targets)
+    reach = []
+    for i, t in enumerate(targets):
+        if float(np.linalg.norm(t)) > robot.reach_m or not kin.rigid_reachable(robot, t):
+            out[i] = solve_pose(robot, t, load, safety_factor, extra_seeds=extra_seeds)
+        else:
+            reach.append(i)
+    t0 = time.perf_counter()
+    searched = search_many(robot, [targets[i] for i in reach], load, int(extra_seeds))
+    share = (time.perf_counter() - t0) / max(1, len(reach))
+    for i, (stable, unstable, n) in zip(reach, searched):
+        nlp = _LazyNLP(robot, DEFAULT_MAX_ITER)
+        out[i] = _after_search(robot, targets[i], load, safety_factor, nlp, [], "auto",
+                               (stable, unstable, n), time.perf_counter() - share)
+    return out
+
+
+def _after_search(robot, target, load, safety_factor, nlp, guess, method, searched, t0):
+    """The rest of :func:`solve_pose` once the global search has run (``searched`` = its
+    (stable, unstable, n_starts); ``t0`` when it started)."""
+    stable, unstable, n_starts = searched
     found = _candidate_attempts(robot, stable, target, load, safety_factor)
     search_s = time.perf_counter() - t0
     good = [a for a in found if a.verification.ok]
