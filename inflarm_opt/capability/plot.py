@@ -32,6 +32,17 @@ def _slices(r):
             (f"x = {r.x_m[i]:.3g} m", "y", "z", (i, slice(None), slice(None)))]
 
 
+def _round_levels(lo, hi, n=3):
+    """About ``n`` round numbers strictly between lo and hi (1, 2 or 5 times a power of 10)."""
+    span = (hi - lo) / (n + 1)
+    if not span > 0:
+        return []
+    mag = 10 ** np.floor(np.log10(span))
+    step = min((m * mag for m in (1, 2, 5, 10)), key=lambda s_: abs(s_ - span))
+    first = np.ceil(lo / step) * step
+    return [float(v) for v in np.arange(first, hi, step) if lo < v < hi]
+
+
 def plot_map(r, robot):
     """One heat map per slice: the quantity (colour, with its unit), contour lines at the
     robot's tested pressures (min_pressure maps), the reach boundary (dashed: where points stop
@@ -64,11 +75,15 @@ def plot_map(r, robot):
             img = img.T  # rows: the vertical axis
         mesh = ax.pcolormesh(H, V, img, shading="nearest", cmap=cmap, vmin=vmin, vmax=vmax)
         if len(H) > 1 and len(V) > 1:
-            if pressure:
-                levels = [p for p in robot.tested_pressures_kPa if vmin < p < vmax]
-                if levels and np.isfinite(img).sum() > 3:
+            if np.isfinite(img).sum() > 3:
+                if pressure:  # the tested pressures
+                    levels, fmt = [p for p in robot.tested_pressures_kPa if vmin < p < vmax], \
+                        "%g kPa"
+                else:  # a few round payload levels inside the colour range
+                    levels, fmt = _round_levels(vmin, vmax), "%g N"
+                if levels:
                     cs = ax.contour(H, V, img, levels=levels, colors="white", linewidths=0.8)
-                    ax.clabel(cs, fmt="%g kPa", fontsize=7)
+                    ax.clabel(cs, fmt=fmt, fontsize=7)
             mask = shown[ix].astype(float)
             mask = mask.T if "xyz".index(h) < "xyz".index(v) else mask
             if 0 < mask.mean() < 1:
