@@ -166,29 +166,53 @@ def _seeds(robot: Robot, target, load, extra_seeds: int):
     """(labels, joint vectors (M, n)) of the direct seeds (not the continuation): the rigid
     branches and the yaw sweep, each undeflected and after one spring step, then the extra
     quasi-random motor angles undeflected."""
+    (labels, Q), = _seeds_many(robot, [target], load, extra_seeds)
+    return labels, Q
+
+
+@functools.lru_cache(maxsize=8)
+def _halton_motors(n: int) -> np.ndarray:
+    """The extra seeds' motor angles: n Halton points over whole turns (3 angles each)."""
+    h = (halton(n, 3) - 0.5) * TURN
+    h.setflags(write=False)
+    return h
+
+
+def _seeds_many(robot: Robot, targets, load, extra_seeds: int):
+    """:func:`_seeds` of several targets, their spring steps in one batched evaluation."""
     st = robot.structure
-    branches, reachable = kin.rigid_ik_branches(robot, target)
-    motors, labels = [], []
-    if reachable:
-        motors += list(branches)
-        labels += [f"{n} (direct)" for n in kin.BRANCH_NAMES]
-    sweep_labels, sweep = _yaw_sweep(robot, target)
-    motors += list(sweep)
-    labels += sweep_labels
-    if extra_seeds:
-        h = halton(int(extra_seeds), 3)
-        motors += list((h - 0.5) * TURN)
-        labels += [f"search #{i}" for i in range(int(extra_seeds))]
-    if not motors:
-        return [], np.zeros((0, st.n_joints))
-    qm = np.array(motors)
-    Q0 = st.assemble(qm, np.zeros((len(qm), st.n_springs)))
-    nb = (4 if reachable else 0) + len(sweep)  # these also start deflected by one spring step
-    Q1 = st.assemble(qm[:nb], statics.spring_step(robot, Q0[:nb], load))
-    Q1[:, list(st.spring_joints)] = np.clip(Q1[:, list(st.spring_joints)], -SPRING_LIMIT_RAD,
-                                            SPRING_LIMIT_RAD)
-    deflected = [f"{lb} (deflected start)" for lb in labels[:nb]]
-    return labels[:nb] + deflected + labels[nb:], np.vstack([Q0[:nb], Q1, Q0[nb:]])
+    parts = []
+    for target in targets:
+        branches, reachable = kin.rigid_ik_branches(robot, target)
+        motors, labels = [], []
+        if reachable:
+            motors += list(branches)
+            labels += [f"{n} (direct)" for n in kin.BRANCH_NAMES]
+        sweep_labels, sweep = _yaw_sweep(robot, target)
+        motors += list(sweep)
+        labels += sweep_labels
+        if extra_seeds:
+            motors += list(_halton_motors(int(extra_seeds)))
+            labels += [f"search #{i}" for i in range(int(extra_seeds))]
+        nb = (4 if reachable else 0) + len(sweep)  # these also start deflected by one step
+        parts.append((labels, np.array(motors) if motors else np.zeros((0, 3)), nb))
+    # one spring step for every target's deflected starts (each row its own arm and load)
+    firsts = [st.assemble(qm[:nb], np.zeros((nb, st.n_springs))) for _, qm, nb in parts]
+    rows = np.vstack(firsts) if firsts else np.zeros((0, st.n_joints))
+    steps = statics.spring_step(robot, rows, np.asarray(load, float)) if len(rows) else rows
+    out, at = [], 0
+    for (labels, qm, nb), Q0b in zip(parts, firsts):
+        if not len(qm):
+            out.append(([], np.zeros((0, st.n_joints))))
+            continue
+        Q0 = st.assemble(qm, np.zeros((len(qm), st.n_springs)))
+        Q1 = st.assemble(qm[:nb], steps[at:at + nb])
+        at += nb
+        Q1[:, list(st.spring_joints)] = np.clip(Q1[:, list(st.spring_joints)],
+                                                -SPRING_LIMIT_RAD, SPRING_LIMIT_RAD)
+        deflected = [f"{lb} (deflected start)" for lb in labels[:nb]]
+        out.append((labels[:nb] + deflected + labels[nb:], np.vstack([Q0[:nb], Q1, Q0[nb:]])))
+    return out
 
 
 def mirror(structure: Structure, Q):
@@ -234,7 +258,7 @@ def search_many(robot: Robot, targets_m, load_N, extra_seeds: int = DEFAULT_EXTR
     st = robot.structure
     load = np.asarray(load_N, float)
     targets = [np.asarray(t, float) for t in targets_m]
-    seeds = [_seeds(robot, t, load, extra_seeds) for t in targets]
+    seeds = _seeds_many(robot, targets, load, extra_seeds)
     branch = [kin.rigid_ik_branches(robot, t) for t in targets]
     # the continuation of every reachable target's rigid branches, all in each load step
     cont = [i for i, (_, ok) in enumerate(branch) if ok]
