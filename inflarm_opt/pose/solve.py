@@ -260,19 +260,24 @@ def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
             reach.append(i)
     t0 = time.perf_counter()
     searched = search_many(robot, [targets[i] for i in reach], load, int(extra_seeds))
+    found = _candidate_attempts_many(robot, [s[0] for s in searched],
+                                     [targets[i] for i in reach], load, safety_factor)
     share = (time.perf_counter() - t0) / max(1, len(reach))
-    for i, (stable, unstable, n) in zip(reach, searched):
+    for i, (stable, unstable, n), f in zip(reach, searched, found):
         nlp = _LazyNLP(robot, DEFAULT_MAX_ITER)
         out[i] = _after_search(robot, targets[i], load, safety_factor, nlp, [], "auto",
-                               (stable, unstable, n), time.perf_counter() - share)
+                               (stable, unstable, n), time.perf_counter() - share, found=f)
     return out
 
 
-def _after_search(robot, target, load, safety_factor, nlp, guess, method, searched, t0):
+def _after_search(robot, target, load, safety_factor, nlp, guess, method, searched, t0,
+                  found=None):
     """The rest of :func:`solve_pose` once the global search has run (``searched`` = its
-    (stable, unstable, n_starts); ``t0`` when it started)."""
+    (stable, unstable, n_starts); ``t0`` when it started; ``found``: the stable candidates'
+    attempts, when already checked)."""
     stable, unstable, n_starts = searched
-    found = _candidate_attempts(robot, stable, target, load, safety_factor)
+    if found is None:
+        found = _candidate_attempts(robot, stable, target, load, safety_factor)
     search_s = time.perf_counter() - t0
     good = [a for a in found if a.verification.ok]
     if good:
@@ -333,16 +338,28 @@ def _candidate_attempts(robot, cands, target, load, sf) -> list[_Attempt]:
     """Search candidates as attempts: each one's minimum pressure (not clipped to the range)
     and its verification at the pressure it would run at (the range's lower end at least),
     all checked in one batched call."""
-    if not cands:
-        return []
+    return _candidate_attempts_many(robot, [cands], [target], load, sf)[0]
+
+
+def _candidate_attempts_many(robot, cands_per_target, targets, load, sf):
+    """:func:`_candidate_attempts` of several targets' candidates, checked in one call."""
     st = robot.structure
-    Q = np.array([c.q for c in cands])
+    rows = [(c, t) for cands, t in zip(cands_per_target, targets) for c in cands]
+    if not rows:
+        return [[] for _ in cands_per_target]
+    Q = np.array([c.q for c, _ in rows])
+    T = np.array([t for _, t in rows], float)
     pmin = np.atleast_1d(statics.required_pressure_kPa(robot, statics.link_moments(robot, Q), sf))
     p = np.maximum(pmin, robot.pressure_range_kPa[0])
-    vers = verify_poses(robot, Q, p, target, load, sf)
+    vers = verify_poses(robot, Q, p, T, load, sf)
     stats = {"return_status": SEARCH_STATUS, "iter_count": NEWTON_STEPS}  # a round at least
-    return [_Attempt(c.label, np.append(c.q, pi), stats, v, float(pm), 0.0, st)
-            for c, pi, v, pm in zip(cands, p, vers, pmin)]
+    flat = [_Attempt(c.label, np.append(c.q, pi), stats, v, float(pm), 0.0, st)
+            for (c, _), pi, v, pm in zip(rows, p, vers, pmin)]
+    out, at = [], 0
+    for cands in cands_per_target:
+        out.append(flat[at:at + len(cands)])
+        at += len(cands)
+    return out
 
 
 def _polish(nlp, robot, best: _Attempt, target, load, sf) -> _Attempt:
