@@ -125,9 +125,6 @@ def _run_sweep(args, task, workers) -> int:
         ax.set_title(f"{spec.quantity} map per {key}")
         io.save_figure(fig, args.plot)
 
-    class _Sweep:
-        def to_dict(self):
-            return {"status": "solved" if ok else "not_converged", **out}
-
-    write_outputs(args, _Sweep(), ok, [plot] if args.plot else [])
+    result = {"status": "solved" if ok else "not_converged", **out}
+    write_outputs(args, result, ok, [plot] if args.plot else [])
     return EXIT_OK if ok else EXIT_FAILED

@@ -33,18 +33,15 @@ PROGRESS_MIN_POINTS = 200
 
 
 def _pose_record(r) -> tuple:
+    """(status, min or operating pressure kPa, recommended kPa, payload N, active limit,
+    branch, motor angles (3,)) of one point's pose result."""
     rec = r.recommended_pressure_kPa
     return (str(r.status), r.min_pressure_kPa, math.nan if rec is None else rec, math.nan,
             "", r.branch if r.ok else "", np.asarray(r.motor_angles_rad, float))
 
 
-def _point(robot: Robot, spec: MapTask, target) -> tuple:
-    """(status, min or operating pressure kPa, recommended kPa, payload N, active limit,
-    branch, motor angles (3,)) of one point."""
-    if spec.quantity == "min_pressure":
-        from ..pose.solve import solve_pose
-
-        return _pose_record(solve_pose(robot, target, spec.load_N, spec.safety_factor))
+def _payload_record(robot: Robot, spec: MapTask, target) -> tuple:
+    """The record of one payload point (as :func:`_pose_record`'s)."""
     from ..payload.solve import solve_payload
 
     r = solve_payload(robot, target, spec.payload_direction, spec.load_N, spec.pressure_kPa,
@@ -65,7 +62,7 @@ def _chunk(robot: Robot, spec: MapTask, targets) -> list:
 
             return [_pose_record(r) for r in solve_poses(robot, targets, spec.load_N,
                                                          spec.safety_factor)]
-        return [_point(robot, spec, t) for t in targets]
+        return [_payload_record(robot, spec, t) for t in targets]
 
 
 def default_workers() -> int:

@@ -148,6 +148,16 @@ def as_floats(value, key: str, shape=None, *, finite: bool = True):
     return a
 
 
+def as_vector3(value, key: str):
+    """``value`` as three finite floats (3,), or a TaskError naming ``key``."""
+    import numpy as np
+
+    a = as_floats(value, key, finite=False).ravel()
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise TaskError("must be three finite numbers", key=key)
+    return a
+
+
 def as_float(value, key: str, *, minimum=None, above=None) -> float:
     """``value`` as one finite float (>= ``minimum``, > ``above``), or a TaskError."""
     import math

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import angle_gap
-from ..core.errors import TaskError, as_float, as_floats
+from ..core.errors import TaskError, as_float, as_vector3
 from ..core.status import Status
 from ..core.verify import Verification, verify_pose
 from ..forward.problem import equilibrium
@@ -38,13 +38,6 @@ ACTIVE_SLACK = 1e-6
 BEYOND = 1.01
 #: A branch whose motor angles are a kept branch's mirror image to this (rad) is not solved.
 MIRROR_ATOL_RAD = 1e-6
-
-
-def _vec3(v, name):
-    a = as_floats(v, name, finite=False).ravel()
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise TaskError("must be three finite numbers", key=name)
-    return a
 
 
 def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=(0, 0, 0),
@@ -82,8 +75,8 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
     """
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
-    target, f0 = _vec3(target_m, "target_m"), _vec3(preload_N, "preload_N")
-    d = _vec3(direction, "direction")
+    target, f0 = as_vector3(target_m, "target_m"), as_vector3(preload_N, "preload_N")
+    d = as_vector3(direction, "direction")
     if not np.linalg.norm(d) > 0:
         raise TaskError("must be a nonzero direction", key="direction")
     d = d / np.linalg.norm(d)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
-from ..core.errors import TaskError, as_float, as_floats
+from ..core.errors import TaskError, as_float, as_floats, as_vector3
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, Verification, verify_pose, verify_poses
 from ..forward.problem import equilibrium
@@ -209,7 +209,7 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     """
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
-    target, load = _vector3(target_m, "target_m"), _vector3(load_N, "load_N")
+    target, load = as_vector3(target_m, "target_m"), as_vector3(load_N, "load_N")
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise TaskError(f"must be a whole number >= 1, got {max_iter!r}", key="max_iter")
@@ -248,8 +248,8 @@ def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
     :func:`solve_pose` gives for its target alone (the timing fields aside)."""
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
-    load = _vector3(load_N, "load_N")
-    targets = [_vector3(t, "targets_m") for t in targets_m]
+    load = as_vector3(load_N, "load_N")
+    targets = [as_vector3(t, "targets_m") for t in targets_m]
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
     out = [None] * len(targets)
     reach = []
@@ -384,13 +384,6 @@ def torque_message(robot, q, load, what: str) -> str:
     i = int(np.argmax(tau - lim))
     return (f"the motors cannot hold the load: {what} needs {tau[i]:.4g} Nm at the"
             f" {MOTOR_NAMES[i]} motor (limit {lim[i]:g} Nm, motor_torque_limits_Nm)")
-
-
-def _vector3(v, name):
-    a = as_floats(v, name, finite=False).ravel()
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise TaskError("must be three finite numbers", key=name)
-    return a
 
 
 SEARCH_STATUS = "newton (global search)"
