@@ -296,9 +296,7 @@ def _baseline_rate(robot, qm, tau):
 def bench_estimation_logs(quick, robot):
     """The shipped 3,000-reading log and 100,000 synthetic readings, end to end with the
     checks, as readings/s against the fixed point's rate in the same run."""
-    from inflarm_opt.estimation.solve import estimate_batch, estimate_log
-
-    from inflarm_opt.estimation.solve import NoiseModel
+    from inflarm_opt.estimation.solve import NoiseModel, estimate_batch, estimate_log
 
     log = load_task(PROBLEMS / "paper_estimate_log.yaml")
     s = log.spec

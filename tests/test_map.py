@@ -3,6 +3,7 @@ the payload's own answer, the same on one worker or two, the outputs, the bad gr
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -28,6 +29,7 @@ def pressure_map():
 
 def test_map_values_equal_single_pose_answers_at_50_random_points(pressure_map):
     spec, r = pressure_map
+    assert spec.continuation  # the default: neighbours warm-start each other
     rng = np.random.default_rng(5)
     idx = [tuple(int(rng.integers(n)) for n in spec.shape) for _ in range(50)]
     for ix in idx:
@@ -37,9 +39,71 @@ def test_map_values_equal_single_pose_answers_at_50_random_points(pressure_map):
             assert abs(r.pressure_kPa[ix] - single.min_pressure_kPa) <= 1e-9
             np.testing.assert_allclose(r.motor_angles_rad[ix], single.motor_angles_rad,
                                        atol=1e-9)
-            assert r.branch[ix] == single.branch
             assert r.recommended_pressure_kPa[ix] == single.recommended_pressure_kPa
     assert {"solved", "unreachable"} <= set(r.summary()["counts"])
+
+
+ROBOTS = {
+    "article": (ia.Robot(), (5.0, -3.0, -20.0)),
+    "motor limits": (ia.Robot(motor_limits_rad=((-1.6, 1.6), (-0.5, 2.6), (-2.6, 2.6))),
+                     tuple(ARTICLE_LOAD_N)),
+    "soft": (ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=60.0),) * 2), (0.0, 0.0, -25.0)),
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ROBOTS)
+def test_continuation_gives_every_points_own_global_answer(name):
+    """Continued along the grid or searched point by point: the same status, minimum pressure
+    and motor angles everywhere (a 3D grid through the yaw axis, with the limits' statuses)."""
+    robot, load = ROBOTS[name]
+    spec = MapTask("min_pressure", ((-1.2, 1.2, 9), (-0.3, 0.9, 5), (-0.6, 1.0, 5)), load)
+    cont = solve_map(robot, spec)
+    own = solve_map(robot, dataclasses.replace(spec, continuation=False))
+    assert (cont.point_status == own.point_status).all()
+    np.testing.assert_allclose(cont.pressure_kPa, own.pressure_kPa, atol=1e-9, rtol=0)
+    np.testing.assert_allclose(cont.motor_angles_rad, own.motor_angles_rad, atol=1e-9, rtol=0)
+    assert len(set(cont.point_status.ravel())) >= 2
+
+
+def test_without_continuation_every_point_is_the_pose_job_itself():
+    spec = MapTask("min_pressure", ((0.2, 0.8, 4), (-0.5, 0.5, 3), (0.3, 0.3, 1)),
+                   tuple(ARTICLE_LOAD_N), continuation=False)
+    r = solve_map(ia.Robot(), spec)
+    for ix in np.ndindex(*spec.shape):
+        single = ia.solve_pose(ia.Robot(), r.point(ix), ARTICLE_LOAD_N)
+        assert r.point_status[ix] == single.status and r.branch[ix] == (
+            single.branch if single.ok else "")
+        if single.ok:
+            assert r.pressure_kPa[ix] == single.min_pressure_kPa
+
+
+def test_runs_of_neighbours_cut_at_line_wraps_and_at_the_limit():
+    from inflarm_opt.capability.solve import _segments
+
+    spec = MapTask("min_pressure", ((0.0, 0.3, 2), (0.0, 0.4, 5), (0.5, 0.5, 1)))
+    pts = spec.points()  # y fastest: two lines of 5
+    assert _segments(pts, 16) == [[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]]
+    assert _segments(pts, 3) == [[0, 1, 2], [3, 4], [5, 6, 7], [8, 9]]
+    assert _segments(pts[:1], 16) == [[0]]
+
+
+def test_a_continuation_from_a_far_neighbour_breaks_or_finds_the_same_roots():
+    from inflarm_opt.pose.search import continue_many, search_many
+
+    robot, load = ia.Robot(), np.array(ARTICLE_LOAD_N)
+    a, b, far = [0.6, 0.3, 0.5], [0.62, 0.3, 0.5], [-0.4, -0.7, -0.2]
+    (sa, ua, _), (sf, uf, _) = search_many(robot, [a, far], load)
+    (sb, _, _), = search_many(robot, [b], load)
+    near, = continue_many(robot, [b], load, [(sa, ua)])
+    assert near is not None and len(near[0]) == len(sb)
+    for c in near[0]:
+        assert min(np.max(np.abs(c.q - d.q)) for d in sb) <= 1e-9
+    got, = continue_many(robot, [b], load, [(sf, uf)])  # from across the workspace
+    if got is not None:  # every root it keeps is one of b's own
+        for c in got[0]:
+            assert min(np.max(np.abs(c.q - d.q)) for d in sb) <= 1e-9
+    assert continue_many(robot, [b], load, [([], [])]) == [None]  # nothing to continue
 
 
 def test_two_workers_give_the_same_arrays(pressure_map):
@@ -116,6 +180,15 @@ def test_bad_grids_name_the_key(tmp_path, grid, key):
     assert len(out.stderr.strip().splitlines()) == 1
 
 
+def test_continuation_must_be_true_or_false(tmp_path):
+    task = tmp_path / "m.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.5, 0.5, 1], y_m: [0, 0, 1],"
+                    " z_m: [0.5, 0.5, 1]}, continuation: sometimes}\n")
+    out = _cli(task)
+    assert out.returncode == 2 and "task.continuation" in out.stderr
+    assert "true or false" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
 def test_payload_keys_need_a_payload_map(tmp_path):
     task = tmp_path / "m.yaml"
     task.write_text("task: {kind: map, grid: {x_m: [0.5, 0.5, 1], y_m: [0, 0, 1],"
@@ -169,8 +242,9 @@ def test_a_lost_worker_is_recomputed_and_the_map_is_whole(cluster):
     import threading
     import time
 
-    spec = MapTask("min_pressure", ((-0.9, 0.9, 16), (-0.9, 0.9, 16), (0.4, 0.4, 1)),
-                   tuple(ARTICLE_LOAD_N))
+    # every point's own global search: slow enough (about 1 s) to be killed in mid-run
+    spec = MapTask("min_pressure", ((-0.9, 0.9, 20), (-0.9, 0.9, 20), (0.4, 0.4, 1)),
+                   tuple(ARTICLE_LOAD_N), continuation=False)
     reference = solve_map(ia.Robot(), spec)
     client = distributed.Client(cluster.scheduler_address)
     victim = sorted(client.run(os.getpid).values())[0]

@@ -132,3 +132,25 @@ def test_mirror_branches_are_solved_once_and_change_nothing():
         a, b = ia.solve_payload(ia.Robot(), t, direction=d), ia.solve_payload(wide, t, direction=d)
         assert a.payload_N == pytest.approx(b.payload_N, rel=1e-9)
         assert a.solver.solves < b.solver.solves
+
+
+@pytest.mark.parametrize("robot, target", [
+    (ia.Robot(), [0.7, 0.4, 0.5]),
+    (ia.Robot(motor_torque_limits_Nm=(40.0, 18.0, 9.0)), [0.5, -0.3, 0.2]),
+    (ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=15.0),) * 2), [0.8, 0.2, 0.4]),
+], ids=["wrinkling", "torque", "soft"])
+def test_the_light_nlp_answer_is_the_full_nlps(robot, target):
+    """The payload NLP without the stability minors is kept only where its answer meets them;
+    either way the payload is the full NLP's from the same branch."""
+    from inflarm_opt.payload.problem import STABILITY_MINOR, build_payload_nlp, minors
+    from inflarm_opt.payload.solve import _payload_on_branch
+
+    base = ia.solve_pose(robot, target, [0, 0, 0])
+    q0 = robot.structure.assemble(base.motor_angles_rad, base.spring_angles_rad)
+    d, f0, p = np.array([0, 0, -1.0]), np.zeros(3), robot.pressure_range_kPa[1]
+    q, s, ver, _, solves = _payload_on_branch(robot, q0, np.array(target, float), f0, d, p, 1.0)
+    x, _ = build_payload_nlp(robot.structure, True).solve_payload(
+        np.append(q0, 0.0), robot, target, f0, d, p, 1.0)
+    assert ver.ok and abs(s - x[-1]) <= 1e-9 * max(1.0, x[-1])
+    light = solves == 1
+    assert light == bool(np.all(minors(robot, q, f0 + s * d) >= STABILITY_MINOR)) or not light

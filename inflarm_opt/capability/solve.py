@@ -1,11 +1,15 @@
 """Capability maps: the pose or the payload job at every point of a grid, in chunks, on local
-processes.
+processes or a Dask cluster.
 
-Each point is answered by the same job a single task would run (:func:`~inflarm_opt.pose.solve.
-solve_pose` with its global search, or :func:`~inflarm_opt.payload.solve.solve_payload`), so
-a map's value at a point is that job's verified answer there. The points go in chunks of
-:data:`CHUNK` to ``workers`` local processes (:mod:`concurrent.futures`, forked where the
-system can), with a progress bar on stderr.
+Each point is answered as a single task would be: the pose job's search over the stable
+equilibria (:func:`~inflarm_opt.pose.solve.solve_poses`), then, for a payload map, the payload
+NLP from every branch (:func:`~inflarm_opt.payload.solve.payload_from_pose`), each answer
+verified. With ``continuation`` (the default) neighbouring points warm-start each other: the
+chunk's points go in runs of up to :data:`SEGMENT` grid neighbours, walked in lockstep, each
+point's search continued from the previous point's equilibria
+(:func:`~inflarm_opt.pose.search.continue_many`) and the full global search where that breaks.
+The chunks (:func:`chunk_size`) go to ``workers`` local processes (:mod:`concurrent.futures`,
+forked where the system can) or to a Dask scheduler, with a progress bar on stderr.
 """
 
 from __future__ import annotations
@@ -24,8 +28,14 @@ from ..model.robot import Robot
 from .result import MapResult
 from .task import MapTask
 
-#: Points per chunk (one task of a worker).
-CHUNK = 32
+#: Points per chunk (one task of a worker): a pressure map's grows with the map (a
+#: sixteenth of it, so small maps still spread over the workers) up to this; a payload map's
+#: is :data:`PAYLOAD_CHUNK`. Chunks depend on the map only, never on the workers, so every
+#: run of a map gives the same answers.
+CHUNK = 512
+PAYLOAD_CHUNK = 64
+#: The longest run of neighbouring points continued from one global search.
+SEGMENT = 16
 #: How long to try to reach a Dask scheduler before the address is an error.
 SCHEDULER_TIMEOUT = "10s"
 #: Maps with more points than this show a progress bar (on stderr, if it is a terminal).
@@ -40,12 +50,8 @@ def _pose_record(r) -> tuple:
             "", r.branch if r.ok else "", np.asarray(r.motor_angles_rad, float))
 
 
-def _payload_record(robot: Robot, spec: MapTask, target) -> tuple:
-    """The record of one payload point (as :func:`_pose_record`'s)."""
-    from ..payload.solve import solve_payload
-
-    r = solve_payload(robot, target, spec.payload_direction, spec.load_N, spec.pressure_kPa,
-                      spec.safety_factor)
+def _payload_record(robot: Robot, r) -> tuple:
+    """The record of one payload point's result (as :func:`_pose_record`'s)."""
     rec = recommended_pressure_kPa(r.pressure_kPa, robot.tested_pressures_kPa)
     return (str(r.status), r.pressure_kPa, math.nan if rec is None else rec, r.payload_N,
             r.active_limit if r.ok else "", r.branch if r.ok else "",
@@ -53,16 +59,78 @@ def _payload_record(robot: Robot, spec: MapTask, target) -> tuple:
 
 
 def _chunk(robot: Robot, spec: MapTask, targets) -> list:
-    """The records of one chunk of points (run in a worker): a pressure map's poses with their
-    global searches batched (:func:`~inflarm_opt.pose.solve.solve_poses`, each the answer of
-    its own search), a payload map's points one by one."""
+    """The records of one chunk of points (run in a worker): the pose at every point
+    (:func:`_poses`: the minimum pressure under the load, or the pose under the preload that
+    the payload NLP starts from), then a payload map's NLPs point by point
+    (:func:`~inflarm_opt.payload.solve.payload_from_pose`, as the payload job; without its
+    1 % check, which a map does not report)."""
     with np.errstate(all="ignore"):
         if spec.quantity == "min_pressure":
-            from ..pose.solve import solve_poses
+            return [_pose_record(r) for r in _poses(robot, spec, targets, spec.load_N)]
+        from ..payload.solve import operated_at, payload_from_pose, payload_inputs
 
-            return [_pose_record(r) for r in solve_poses(robot, targets, spec.load_N,
-                                                         spec.safety_factor)]
-        return [_payload_record(robot, spec, t) for t in targets]
+        out = []
+        _, f0, d, p, sf = payload_inputs(robot, targets[0], spec.payload_direction, spec.load_N,
+                                         spec.pressure_kPa, spec.safety_factor)
+        for base in _poses(operated_at(robot, p), spec, targets, f0):
+            t0 = time.perf_counter()
+            out.append(_payload_record(robot, payload_from_pose(robot, base, d, p, sf, t0,
+                                                                check_maximal=False)))
+        return out
+
+
+def _segments(targets, limit: int) -> list[list[int]]:
+    """The chunk's points (consecutive in the grid's C order) cut into runs of at most
+    ``limit`` where each point is a grid neighbour of the one before (one step along one
+    axis): cuts at the grid's line wraps."""
+    T = np.asarray(targets, float)
+    if len(T) < 2:
+        return [list(range(len(T)))]
+    d = np.abs(np.diff(T, axis=0))
+    step = np.max(d, axis=0)  # the chunk's grid spacing per axis (0 where it does not vary)
+    near = (np.sum(d > 1e-12, axis=1) == 1) & np.all(d <= step * (1 + 1e-9) + 1e-15, axis=1)
+    out, run = [], [0]
+    for i in range(1, len(T)):
+        if near[i - 1] and len(run) < limit:
+            run.append(i)
+        else:
+            out.append(run)
+            run = [i]
+    out.append(run)
+    return out
+
+
+def _poses(robot: Robot, spec: MapTask, targets, load) -> list:
+    """The pose job's answer at every point of a chunk under ``load``: with
+    ``spec.continuation``, the points cut into runs of neighbours (:func:`_segments`, at most
+    :data:`SEGMENT` long) walked in lockstep, each point's search continued from the one
+    before it in its run (:func:`~inflarm_opt.pose.search.continue_many`, the full global
+    search where that breaks and at every run's first point); without, every point's own
+    global search. Each step is one batched :func:`~inflarm_opt.pose.solve.solve_poses`."""
+    from ..pose.solve import solve_poses
+
+    if not spec.continuation:
+        return solve_poses(robot, targets, load, spec.safety_factor)
+    runs = _segments(targets, SEGMENT)
+    out = [None] * len(targets)
+    last = [None] * len(runs)  # each run's previous point's search answer
+    for j in range(max(len(r) for r in runs)):
+        live = [k for k, r in enumerate(runs) if j < len(r)]
+        idx = [runs[k][j] for k in live]
+        got = []
+        res = solve_poses(robot, [targets[i] for i in idx], load, spec.safety_factor,
+                          previous=[last[k] for k in live], searched_out=got)
+        for k, i, r, g in zip(live, idx, res, got):
+            out[i] = r
+            last[k] = g if g is not None and g[0] else None
+    return out
+
+
+def chunk_size(spec: MapTask) -> int:
+    """Points per chunk of ``spec`` (see :data:`CHUNK`)."""
+    n = int(np.prod(spec.shape))
+    most = PAYLOAD_CHUNK if spec.quantity == "max_payload" else CHUNK
+    return int(min(most, max(4, math.ceil(n / 16))))
 
 
 def default_workers() -> int:
@@ -101,7 +169,8 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
     if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
         raise TaskError(f"must be a whole number >= 1, got {workers!r}", key="workers")
     points = spec.points()
-    chunks = [points[i:i + CHUNK] for i in range(0, len(points), CHUNK)]
+    size = chunk_size(spec)
+    chunks = [points[i:i + size] for i in range(0, len(points), size)]
     bar = None
     if progress and len(points) > PROGRESS_MIN_POINTS:
         from tqdm import tqdm
@@ -210,5 +279,5 @@ def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
             client.close()
 
 
-__all__ = ["CHUNK", "default_workers", "solve_map", "solve_sweep", "sweep_summary",
+__all__ = ["CHUNK", "chunk_size", "default_workers", "solve_map", "solve_sweep", "sweep_summary",
            "swept_robot"]

@@ -27,7 +27,10 @@ MAX_SWEEP = 100
 @dataclass(frozen=True)
 class MapTask:
     """A grid (start, stop, count per axis, m), what to map at every point and, optionally, a
-    robot parameter swept over (start, stop, count) values (``sweep``: (key, values))."""
+    robot parameter swept over (start, stop, count) values (``sweep``: (key, values)).
+    ``continuation``: neighbouring points warm-start each other (the global search runs where
+    that breaks, see :mod:`inflarm_opt.capability.solve`); False runs every point's own
+    global search."""
 
     quantity: str
     axes: tuple[tuple[float, float, int], ...]
@@ -36,6 +39,7 @@ class MapTask:
     pressure_kPa: float | None = None
     safety_factor: float = 1.0
     sweep: tuple | None = None
+    continuation: bool = True
 
     def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The grid's x, y and z values, m."""
@@ -93,11 +97,12 @@ def parse_map(sec: Section) -> MapTask:
         quantity=quantity, axes=axes, load_N=sec.vector("load_N", 3, (0.0, 0.0, 0.0)),
         payload_direction=unit(sec, "payload_direction", DOWN),
         pressure_kPa=sec.number("pressure_kPa", None, positive=True),
-        safety_factor=sec.number("safety_factor", 1.0, minimum=1.0), sweep=sweep)
+        safety_factor=sec.number("safety_factor", 1.0, minimum=1.0), sweep=sweep,
+        continuation=sec.flag("continuation", True))
 
 
 MAP_KEYS = {"kind", "quantity", "grid", "load_N", "payload_direction", "pressure_kPa",
-            "safety_factor", "sweep"}
+            "safety_factor", "sweep", "continuation"}
 MAP_REQUIRED = {"kind", "grid"}
 
 #: Registration read by :mod:`inflarm_opt.core.tasks`: (kind, allowed keys, required keys, parser).

@@ -287,6 +287,13 @@ class Section:
             raise self.error(key, f"must be one of {', '.join(choices)}, got {_short(v)}")
         return v
 
+    def flag(self, key, default: bool = False) -> bool:
+        """A true/false key."""
+        v = self.data.get(key, default)
+        if not isinstance(v, bool):
+            raise self.error(key, f"must be true or false, got {_short(v)}")
+        return v
+
     def section(self, key, allowed, required=()) -> Section:
         return Section(self.data[key], self.source, self.key(key), allowed, required)
 

@@ -205,13 +205,6 @@ class EstimateTask:
         return None
 
 
-def _flag(sec: Section, key, default=False) -> bool:
-    v = sec.data.get(key, default)
-    if not isinstance(v, bool):
-        raise sec.error(key, f"must be true or false, got {v!r}")
-    return v
-
-
 def _noise(sec: Section):
     if not sec.has("noise"):
         return None, 0.0
@@ -249,7 +242,7 @@ def _reading_or_log(sec: Section) -> dict:
 
 def parse_estimate(sec: Section) -> EstimateTask:
     torque_sigma, angle_sigma = _noise(sec)
-    if _flag(sec, "shared_load") and not sec.has("log_csv"):
+    if sec.flag("shared_load") and not sec.has("log_csv"):
         raise sec.error("shared_load", "needs a log_csv of readings: one reading alone has"
                                        " no least-squares form")
     return EstimateTask(
@@ -257,7 +250,7 @@ def parse_estimate(sec: Section) -> EstimateTask:
         max_condition_number=sec.number("max_condition_number", MAX_CONDITION_NUMBER,
                                         minimum=1.0),
         torque_sigma_Nm=torque_sigma, angle_sigma_rad=angle_sigma,
-        shared_load=_flag(sec, "shared_load"),
+        shared_load=sec.flag("shared_load"),
         ambiguity_seeds=int(sec.number("ambiguity_seeds", AMBIGUITY_SEEDS, minimum=0,
                                        maximum=1000, integer=True)),
         **_reading_or_log(sec))

@@ -12,6 +12,9 @@ Constraints       fk(q) = target (3);
                   the leading principal minors of the springs' stiffness under load, each
                   divided by k_mean^i, >= :data:`STABILITY_MINOR` (a stable equilibrium: the
                   stiffness positive definite, with a margin that the numpy check sees).
+                  The job solves without these first (half the cost) and keeps that answer
+                  when its minors satisfy them: it is then a KKT point with the minors
+                  inactive, the same maximum.
 Bounds            s >= 0; motor angles in their limits; spring angles within +-90 deg.
 
 The equalities fix the seven angles for a given s (one solution per IK branch), so s is the
@@ -39,8 +42,9 @@ STABILITY_MINOR = 1e-6
 class PayloadNLP(BuiltNLP):
     """A built payload NLP (one per robot structure)."""
 
-    def __init__(self, structure: Structure):
+    def __init__(self, structure: Structure, stability: bool = True):
         self.structure = structure
+        self.stability = stability
         ns = structure.n_springs
         x = Layout(("q", structure.n_joints), ("s", 1))
         p = with_robot(structure, ("target", 3), ("preload", 3), ("direction", 3),
@@ -54,14 +58,15 @@ class PayloadNLP(BuiltNLP):
         H = statics.stiffness_matrix(arm, q, f)
         Hs = 0.5 * (H + H.T)
         kbar = ca.sum1(arm.k) / ns
-        minors = ca.vertcat(*[ca.det(Hs[:i, :i]) / kbar**i for i in range(1, ns + 1)])
+        minors = ca.vertcat(*[ca.det(Hs[:i, :i]) / kbar**i for i in range(1, ns + 1)]) \
+            if stability else ca.SX(0, 1)
         g = ca.vertcat(statics.ee_position(arm, q) - pb["target"],
                        statics.equilibrium_residual(arm, q, f, J),
                        statics.wrinkling_constraint(arm, q, pb["pressure"], pb["safety_factor"]),
                        statics.motor_load_torques(arm, q, f, J), minors)
         self.n_eq = 3 + ns
         self.n_wrinkle = structure.n_hinges
-        self.n_minors = ns
+        self.n_minors = ns if stability else 0
         super().__init__("payload", x, p, -s, ca.cse(g), xs, ps)
 
     def payload_bounds(self, robot: Robot):
@@ -94,6 +99,17 @@ class PayloadNLP(BuiltNLP):
 
 
 @functools.lru_cache(maxsize=8)
-def build_payload_nlp(structure: Structure) -> PayloadNLP:
-    """The payload NLP of a robot structure, built once (the robot's numbers are parameters)."""
-    return PayloadNLP(structure)
+def build_payload_nlp(structure: Structure, stability: bool = True) -> PayloadNLP:
+    """The payload NLP of a robot structure, built once (the robot's numbers are parameters);
+    ``stability=False``: without the minors' constraints (half the cost of a solve: the
+    minors' Hessian is most of the evaluations), for answers that turn out stable anyway."""
+    return PayloadNLP(structure, stability)
+
+
+def minors(robot: Robot, q, load) -> np.ndarray:
+    """The leading principal minors of the springs' stiffness under ``load`` at q, each divided
+    by k_mean^i (what the NLP bounds below by :data:`STABILITY_MINOR`), numpy."""
+    H = statics.stiffness_matrix(robot, np.asarray(q, float), np.asarray(load, float))
+    Hs = 0.5 * (H + H.T)
+    kbar = float(np.mean(robot.params.k))
+    return np.array([np.linalg.det(Hs[:i, :i]) / kbar**i for i in range(1, len(Hs) + 1)])

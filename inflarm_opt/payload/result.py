@@ -20,7 +20,8 @@ class PayloadResult(Result):
     motor at its limit), "stability" (the springs' stiffness under load at its margin) or
     "reach" (no bound active: the branch folds, the loaded arm can no longer stay on the
     target). ``slack`` gives every limit's relative slack at the answer (0: active);
-    ``maximal`` says that a pose search at 1 % more payload finds no answer at that pressure.
+    ``maximal`` says that a pose search at 1 % more payload finds no answer at that pressure
+    (None: not checked).
     Angles in rad, positions in m, torques and moments in Nm, pressures in kPa.
     """
 
@@ -41,6 +42,6 @@ class PayloadResult(Result):
     link_moments_Nm: np.ndarray
     wrinkling_moments_Nm: np.ndarray
     branch: str
-    maximal: bool
+    maximal: bool | None
     verification: object
     solver: SolverInfo

@@ -27,7 +27,7 @@ from ..model import statics
 from ..model.robot import Robot
 from ..pose.search import mirror
 from ..pose.solve import MOTOR_NAMES, solve_pose
-from .problem import STABILITY_MINOR, build_payload_nlp
+from .problem import STABILITY_MINOR, build_payload_nlp, minors
 from .result import PayloadResult
 
 #: Standard gravity, m/s^2: a vertical payload in kg.
@@ -41,7 +41,8 @@ MIRROR_ATOL_RAD = 1e-6
 
 
 def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=(0, 0, 0),
-                  pressure_kPa=None, safety_factor: float = 1.0) -> PayloadResult:
+                  pressure_kPa=None, safety_factor: float = 1.0, *,
+                  check_maximal: bool = True) -> PayloadResult:
     """The largest payload along ``direction`` the arm holds on ``target_m``.
 
     Parameters
@@ -58,6 +59,9 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
         The operating pressure (default: the robot's maximum), kPa.
     safety_factor : float, default 1.0
         Each link must hold ``safety_factor * M <= M_w(p)``.
+    check_maximal : bool, default True
+        Run the pose search at 1 % more payload (``maximal``); False skips it (``maximal`` is
+        then None), as a map does: the search costs more than the payload NLP when it fails.
 
     Returns
     -------
@@ -73,6 +77,16 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
     >>> print(r.status, r.active_limit, round(r.payload_N, 2), round(r.payload_kg, 3))
     solved wrinkling link 1 31.73 3.236
     """
+    target, f0, d, p, sf = payload_inputs(robot, target_m, direction, preload_N, pressure_kPa,
+                                          safety_factor)
+    t0 = time.perf_counter()
+    base = solve_pose(operated_at(robot, p), target, f0, sf)
+    return payload_from_pose(robot, base, d, p, sf, t0, check_maximal=check_maximal)
+
+
+def payload_inputs(robot, target_m, direction, preload_N, pressure_kPa, safety_factor):
+    """:func:`solve_payload`'s inputs checked: (target, preload, unit direction, pressure,
+    safety factor)."""
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
     target, f0 = as_vector3(target_m, "target_m"), as_vector3(preload_N, "preload_N")
@@ -86,18 +100,30 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
     if not lo <= p <= hi:
         raise TaskError(f"{p:g} kPa is outside the robot's pressure range [{lo:g}, {hi:g}] kPa",
                         key="pressure_kPa")
-    t0 = time.perf_counter()
-    at = robot if p >= hi else dataclasses.replace(  # the arm run at no more than p
+    return target, f0, d, p, sf
+
+
+def operated_at(robot: Robot, p: float) -> Robot:
+    """The robot run at no more than ``p`` kPa (its range and tested pressures cut there)."""
+    lo, hi = robot.pressure_range_kPa
+    if p >= hi:
+        return robot
+    return dataclasses.replace(
         robot, pressure_range_kPa=(lo, p),
         tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p))
-    base = solve_pose(at, target, f0, sf)
+
+
+def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
+                      check_maximal: bool = True) -> PayloadResult:
+    """The rest of :func:`solve_payload` once the pose at the preload (``base``, the pose
+    job's answer on :func:`operated_at` the pressure, with its alternatives) is known: the
+    payload NLP from each of its branches (mirrors skipped), the best verified answer."""
+    target, f0 = base.target_m, base.load_N
     if not base.ok:  # the preload alone cannot be held at this pressure
         return _failed(robot, target, d, f0, p, sf, base.status,
                        f"the preload cannot be held at {p:g} kPa: {base.message}", t0)
-    nlp = build_payload_nlp(robot.structure)
-    starts = [(base.branch, robot.structure.assemble(base.motor_angles_rad,
-                                                     base.spring_angles_rad))]
     st = robot.structure
+    starts = [(base.branch, st.assemble(base.motor_angles_rad, base.spring_angles_rad))]
     for a in base.alternatives:
         q = equilibrium(robot, a.motor_angles_rad, f0)[1]
         # without motor limits, a branch that is a kept one's mirror image (yaw + pi, shoulder
@@ -108,12 +134,10 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
                           statics.motor_angles(q, st)) <= MIRROR_ATOL_RAD for _, q0 in starts):
             continue
         starts.append((a.branch, q))
-    best, stats_all = None, []
+    best, solves = None, 0
     for name, q0 in starts:
-        x, stats = nlp.solve_payload(np.append(q0, 0.0), robot, target, f0, d, p, sf)
-        stats_all.append(stats)
-        q, s = x[:-1], float(x[-1])
-        ver = verify_pose(robot, q, p, target, f0 + s * d, sf)
+        q, s, ver, stats, n = _payload_on_branch(robot, q0, target, f0, d, p, sf)
+        solves += n
         if ver.ok and (best is None or s > best[1]):
             best = (name, s, q, ver, stats)
     wall = time.perf_counter() - t0
@@ -124,16 +148,18 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
     slack = _slack(robot, q, f0 + s * d, p, sf, ver)
     active = min(slack, key=slack.get) if slack and min(slack.values()) <= ACTIVE_SLACK \
         else "reach"
-    beyond = solve_pose(at, target, f0 + BEYOND * max(s, 1e-9) * d, sf)
-    maximal = not beyond.ok
+    maximal = None
+    if check_maximal:
+        beyond = solve_pose(operated_at(robot, p), target, f0 + BEYOND * max(s, 1e-9) * d, sf)
+        maximal = not beyond.ok
     vertical = abs(abs(d[2]) - 1.0) <= 1e-12
     msg = (f"the arm holds {s:.4g} N along {np.array2string(d, precision=3)} on the target at"
            f" {p:g} kPa (branch '{name}'), limited by {active}")
-    if not maximal:
+    if maximal is False:
         msg += (f"; warning: a pose search at {BEYOND:g}x finds an answer on branch"
                 f" '{beyond.branch}' (the maximum may be larger there)")
     info = R.SolverInfo("ipopt", str(stats.get("return_status", "unknown")),
-                        int(stats.get("iter_count", -1)), wall, 0.0, len(starts))
+                        int(stats.get("iter_count", -1)), wall, 0.0, solves)
     return PayloadResult(
         status=Status.SOLVED, message=msg, target_m=target, direction=d, preload_N=f0,
         pressure_kPa=p, safety_factor=sf, payload_N=s, payload_kg=s / G if vertical else None,
@@ -145,6 +171,22 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
         link_moments_Nm=statics.link_moments(robot, q),
         wrinkling_moments_Nm=statics.wrinkling_moments(robot, p), branch=name,
         maximal=maximal, verification=ver, solver=info)
+
+
+def _payload_on_branch(robot, q0, target, f0, d, p, sf):
+    """The payload NLP from one branch: first without the stability minors (kept when its
+    answer verifies and its minors satisfy the bound, so the full NLP's extra constraints are
+    inactive there: the same maximum), else the full NLP. (q, s, verification, stats, solves)."""
+    def solve(stability):
+        nlp = build_payload_nlp(robot.structure, stability)
+        x, stats = nlp.solve_payload(np.append(q0, 0.0), robot, target, f0, d, p, sf)
+        q, s = x[:-1], float(x[-1])
+        return q, s, verify_pose(robot, q, p, target, f0 + s * d, sf), stats
+
+    q, s, ver, stats = solve(False)
+    if ver.ok and np.all(minors(robot, q, f0 + s * d) >= STABILITY_MINOR):
+        return q, s, ver, stats, 1
+    return (*solve(True), 2)
 
 
 def _slack(robot, q, f, p, sf, ver) -> dict:

@@ -226,19 +226,6 @@ def mirror(structure: Structure, Q):
     return M
 
 
-def _continuation(robot: Robot, target, load):
-    """(labels, Q (4, n), residuals) along each rigid branch with the load grown from zero."""
-    st = robot.structure
-    branches, reachable = kin.rigid_ik_branches(robot, target)
-    if not reachable:
-        return [], np.zeros((0, st.n_joints)), np.zeros(0)
-    Q = st.assemble(branches, np.zeros((len(branches), st.n_springs)))
-    res = np.zeros(len(Q))
-    for s in CONTINUATION_STEPS:
-        Q, res = newton(robot, Q, target, s * np.asarray(load, float))
-    return list(kin.BRANCH_NAMES), Q, res
-
-
 def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEEDS):
     """Every distinct admissible equilibrium on the target the seeds reach.
 
@@ -253,89 +240,152 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
 
 def search_many(robot: Robot, targets_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEEDS):
     """:func:`search` for several targets under one load, its Newton calls batched over all of
-    them (every column's steps are independent, so each target gets exactly the answer of its
-    own search). Returns one (stable, unstable, n_seeds) per target."""
-    st = robot.structure
+    them (every column's steps are independent, so each target gets the roots of its own
+    search, bitwise; the stability margins agree to round-off). Returns one (stable, unstable,
+    n_seeds) per target."""
     load = np.asarray(load_N, float)
     targets = [np.asarray(t, float) for t in targets_m]
     seeds = _seeds_many(robot, targets, load, extra_seeds)
-    branch = [kin.rigid_ik_branches(robot, t) for t in targets]
-    # the continuation of every reachable target's rigid branches, all in each load step
-    cont = [i for i, (_, ok) in enumerate(branch) if ok]
-    Qc = np.zeros((0, st.n_joints))
-    if cont:
-        Qc = np.vstack([st.assemble(branch[i][0], np.zeros((len(branch[i][0]), st.n_springs)))
-                        for i in cont])
-        Tc = np.repeat([targets[i] for i in cont], len(kin.BRANCH_NAMES), axis=0)
-        res_c = np.zeros(len(Qc))
-        for s in CONTINUATION_STEPS:
-            Qc, res_c = newton(robot, Qc, Tc, np.tile(s * load, (len(Qc), 1)))
+    cont = _load_continuation_many(robot, targets, load)
     # the direct seeds of every target in one call
-    Q0 = [q for _, q in seeds]
-    Td = np.repeat(targets, [len(q) for q in Q0], axis=0) if targets else np.zeros((0, 3))
-    Qall0 = np.vstack(Q0) if Q0 else np.zeros((0, st.n_joints))
-    Qd, res_d = newton(robot, Qall0, Td, np.tile(load, (len(Qall0), 1))) if len(Qall0) else \
-        (Qall0, np.zeros(0))
-    # per target: its continuation rows, then its direct seeds; then every mirror in one call
+    Qd, res_d = _newton_rows(robot, [q for _, q in seeds], targets, load)
     rows, labels, starts = [], [], []
-    nb, c_at, d_at = len(kin.BRANCH_NAMES), {i: k for k, i in enumerate(cont)}, 0
-    for i, (lab, q0) in enumerate(seeds):
-        parts_q, parts_r, lb = [], [], []
-        if i in c_at:
-            k = c_at[i] * nb
-            parts_q.append(Qc[k:k + nb])
-            parts_r.append(res_c[k:k + nb])
-            lb += list(kin.BRANCH_NAMES)
+    nb, d_at = len(kin.BRANCH_NAMES), 0
+    for (lab, q0), c in zip(seeds, cont):
+        parts_q, parts_r, lb = [c[0]], [c[1]], list(c[2])
         parts_q.append(Qd[d_at:d_at + len(q0)])
         parts_r.append(res_d[d_at:d_at + len(q0)])
         d_at += len(q0)
         rows.append((np.vstack(parts_q), np.concatenate(parts_r)))
         labels.append(lb + lab)
-        starts.append(len(rows[-1][0]) * 2 + (nb if i in c_at else 0)
+        starts.append(len(rows[-1][0]) * 2 + (nb if len(c[2]) else 0)
                       * (len(CONTINUATION_STEPS) - 1))
-    Qmir = np.vstack([mirror(st, q) for q, _ in rows]) if rows else np.zeros((0, st.n_joints))
-    Tm = np.repeat(targets, [len(q) for q, _ in rows], axis=0) if rows else np.zeros((0, 3))
-    Qm, res_m = newton(robot, Qmir, Tm, np.tile(load, (len(Qmir), 1))) if len(Qmir) else \
-        (Qmir, np.zeros(0))
-    out, m_at = [], 0
-    for (Q, res), lb, n in zip(rows, labels, starts):
-        k = len(Q)
-        Qt = np.vstack([Q, Qm[m_at:m_at + k]])
-        rt = np.concatenate([res, res_m[m_at:m_at + k]])
-        m_at += k
-        out.append(_keep(robot, Qt, rt, lb + [f"{x}, mirrored" for x in lb], load) + (n,))
+    return _with_mirrors(robot, targets, rows, labels, starts, load)
+
+
+def continue_many(robot: Robot, targets_m, load_N, previous):
+    """The search of each target continued from a neighbouring target's answers: Newton from
+    the load continuation of the rigid branches (as in :func:`search_many`, so those roots get
+    the same labels) and from every candidate of ``previous`` (its (stable, unstable) lists,
+    labels inherited), then every row's mirror. Returns one (stable, unstable, n_seeds) per
+    target, or None where the continuation breaks: the neighbour had no stable answer, the
+    rigid arm's reach differs between the two, one of the neighbour's stable answers does not
+    continue to a converged root within the spring limits, or fewer stable roots are kept
+    than the neighbour had. The caller runs the full :func:`search_many` there."""
+    st = robot.structure
+    load = np.asarray(load_N, float)
+    targets = [np.asarray(t, float) for t in targets_m]
+    cont = _load_continuation_many(robot, targets, load)
+    seeds = [np.array([c.q for c in s + u]) if s or u else np.zeros((0, st.n_joints))
+             for s, u in previous]
+    Qd, res_d = _newton_rows(robot, seeds, targets, load)
+    rows, labels, starts, held, d_at = [], [], [], [], 0
+    springs = list(st.spring_joints)
+    for (stable0, unstable0), c, q0 in zip(previous, cont, seeds):
+        k = len(q0)
+        Q, r = Qd[d_at:d_at + k], res_d[d_at:d_at + k]
+        d_at += k
+        ns = len(stable0)
+        ok = ns > 0 and len(c[2]) > 0 and bool(np.all(r[:ns] <= CONVERGED_RESIDUAL)) and \
+            bool(np.all(np.abs(Q[:ns][:, springs]) <= SPRING_LIMIT_RAD))
+        held.append(ok)
+        rows.append((np.vstack([c[0], Q]), np.concatenate([c[1], r])))
+        labels.append(list(c[2]) + [x.label for x in stable0 + unstable0])
+        starts.append(len(c[0]) * len(CONTINUATION_STEPS) + 2 * k + len(c[0]))
+    out = _with_mirrors(robot, targets, rows, labels, starts, load)
+    return [o if h and len(o[0]) >= len(p[0]) else None
+            for o, h, p in zip(out, held, previous)]
+
+
+def _load_continuation_many(robot: Robot, targets, load):
+    """Per target (Q (4 or 0, n), residuals, labels): the rigid branches with the load grown
+    from zero in :data:`CONTINUATION_STEPS`, every reachable target's rows in each call."""
+    st = robot.structure
+    branch = [kin.rigid_ik_branches(robot, t) for t in targets]
+    cont = [i for i, (_, ok) in enumerate(branch) if ok]
+    empty = (np.zeros((0, st.n_joints)), np.zeros(0), ())
+    out = [empty] * len(targets)
+    if not cont:
+        return out
+    nb = len(kin.BRANCH_NAMES)
+    Qc = np.vstack([st.assemble(branch[i][0], np.zeros((nb, st.n_springs))) for i in cont])
+    Tc = np.repeat([targets[i] for i in cont], nb, axis=0)
+    res_c = np.zeros(len(Qc))
+    for s in CONTINUATION_STEPS:
+        Qc, res_c = newton(robot, Qc, Tc, np.tile(s * load, (len(Qc), 1)))
+    for k, i in enumerate(cont):
+        out[i] = (Qc[k * nb:(k + 1) * nb], res_c[k * nb:(k + 1) * nb], kin.BRANCH_NAMES)
     return out
 
 
-def _keep(robot, Q, res, order_labels, load):
-    """(stable, unstable) :class:`Candidate` lists of one target's Newton answers Q (rows in
-    seed order, mirrors last) with their residuals."""
+def _newton_rows(robot: Robot, Q0s, targets, load):
+    """Newton from every target's rows (a list of (M_i, n) arrays), in one call."""
     st = robot.structure
-    conv = res <= CONVERGED_RESIDUAL
-    springs = Q[:, list(st.spring_joints)]
-    conv &= np.max(np.abs(springs), axis=1) <= SPRING_LIMIT_RAD
-    stable, unstable = [], []
-    if not conv.any():
-        return stable, unstable
-    idx = np.flatnonzero(conv)
-    Qk = Q[idx]
+    Q0 = np.vstack(Q0s) if Q0s else np.zeros((0, st.n_joints))
+    if not len(Q0):
+        return Q0, np.zeros(0)
+    T = np.repeat(targets, [len(q) for q in Q0s], axis=0)
+    return newton(robot, Q0, T, np.tile(load, (len(Q0), 1)))
+
+
+def _mirror_label(label: str) -> str:
+    return label[:-len(", mirrored")] if label.endswith(", mirrored") else f"{label}, mirrored"
+
+
+def _with_mirrors(robot, targets, rows, labels, starts, load):
+    """Every target's rows (Q, residuals) with their mirrors (polished by Newton in one call)
+    kept by :func:`_keep_many`: one (stable, unstable, n_seeds) per target."""
+    st = robot.structure
+    Qm, res_m = _newton_rows(robot, [mirror(st, q) for q, _ in rows], targets, load)
+    items, m_at = [], 0
+    for (Q, res), lb in zip(rows, labels):
+        k = len(Q)
+        items.append((np.vstack([Q, Qm[m_at:m_at + k]]),
+                      np.concatenate([res, res_m[m_at:m_at + k]]),
+                      lb + [_mirror_label(x) for x in lb]))
+        m_at += k
+    return [kept + (n,) for kept, n in zip(_keep_many(robot, items, load), starts)]
+
+
+def _keep_many(robot, items, load):
+    """(stable, unstable) :class:`Candidate` lists of each target's Newton answers, items =
+    [(Q (rows in seed order, mirrors last), residuals, labels)], the stability margins of every
+    target's distinct roots in one batched call."""
+    st = robot.structure
     m = list(st.motor_joints)
-    Qk[:, m] = into_limits(wrap_angle(Qk[:, m]), robot.motor_limits_rad)
-    # most seeds land on the same few roots to round-off: the first of each group of rows
-    # equal to 1e-9 stands for it (in seed order), then the pairwise closeness decides
-    first = np.sort(np.unique(np.round(Qk / EXACT_GROUP_RAD), axis=0, return_index=True)[1])
-    Qk, idx = Qk[first], idx[first]
-    margin = statics.stability_margin(robot, Qk, load)
-    close = _close_pairs(Qk, m)
-    kept_mask = np.zeros(len(idx), bool)
-    for j, i in enumerate(idx):
-        if (close[j] & kept_mask).any():  # the same as one kept before (seed order)
-            continue
-        kept_mask[j] = True
-        q = Qk[j]
-        c = Candidate(order_labels[i], q, float(margin[j]))
-        (stable if margin[j] > 0 else unstable).append(c)
-    return stable, unstable
+    springs = list(st.spring_joints)
+    firsts = []
+    for Q, res, _ in items:
+        conv = (res <= CONVERGED_RESIDUAL) & \
+            (np.max(np.abs(Q[:, springs]), axis=1) <= SPRING_LIMIT_RAD)
+        idx = np.flatnonzero(conv)
+        Qk = Q[idx]
+        Qk[:, m] = into_limits(wrap_angle(Qk[:, m]), robot.motor_limits_rad)
+        # most seeds land on the same few roots to round-off: the first of each group of rows
+        # equal to 1e-9 stands for it (in seed order), then the pairwise closeness decides
+        keys = np.round(Qk / EXACT_GROUP_RAD).astype(np.int64)
+        seen = {}
+        for j, row in enumerate(map(bytes, keys)):
+            seen.setdefault(row, j)
+        first = np.fromiter(sorted(seen.values()), int, len(seen))
+        firsts.append((Qk[first], idx[first]))
+    allq = [q for q, _ in firsts if len(q)]
+    margins = statics.stability_margin(robot, np.vstack(allq), load) if allq else np.zeros(0)
+    out, at = [], 0
+    for (Qk, idx), (_, _, labels) in zip(firsts, items):
+        margin = margins[at:at + len(Qk)]
+        at += len(Qk)
+        stable, unstable = [], []
+        close = _close_pairs(Qk, m)
+        kept_mask = np.zeros(len(idx), bool)
+        for j, i in enumerate(idx):
+            if (close[j] & kept_mask).any():  # the same as one kept before (seed order)
+                continue
+            kept_mask[j] = True
+            c = Candidate(labels[i], Qk[j], float(margin[j]))
+            (stable if margin[j] > 0 else unstable).append(c)
+        out.append((stable, unstable))
+    return out
 
 
 #: Converged rows equal to this (rad) are one root before the closeness test.
@@ -357,5 +407,5 @@ def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int
     return branches * len(CONTINUATION_STEPS) + direct + (branches + direct)  # + mirrors
 
 
-__all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "newton", "newton_function", "newton_path",
+__all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "continue_many", "newton", "newton_function", "newton_path",
            "search", "search_many", "seed_count"]

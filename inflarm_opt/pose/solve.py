@@ -29,7 +29,7 @@ from ..model.robot import Robot
 from .problem import DEFAULT_MAX_ITER, build_pose_nlp
 from .reach import closest_distance_m
 from .result import Alternative, PoseResult, RigidComparison
-from .search import DEFAULT_EXTRA_SEEDS, NEWTON_STEPS, search, search_many
+from .search import DEFAULT_EXTRA_SEEDS, NEWTON_STEPS, continue_many, search, search_many
 
 #: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
 BRANCH_ATOL_RAD = 1e-6
@@ -241,11 +241,19 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
 
 
 def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
-                extra_seeds: int = DEFAULT_EXTRA_SEEDS) -> list[PoseResult]:
+                extra_seeds: int = DEFAULT_EXTRA_SEEDS, previous=None,
+                searched_out=None) -> list[PoseResult]:
     """:func:`solve_pose` (cold, ``method="auto"``) for several targets under one load, the
     global searches' Newton calls batched over all of them
     (:func:`~inflarm_opt.pose.search.search_many`): each result is the one
-    :func:`solve_pose` gives for its target alone (the timing fields aside)."""
+    :func:`solve_pose` gives for its target alone (the timing fields aside).
+
+    ``previous`` (optional, one entry per target): a neighbouring target's search answer
+    (stable, unstable) to continue from (:func:`~inflarm_opt.pose.search.continue_many`) instead
+    of the full search, which still runs where the continuation breaks (or the entry is None).
+    ``searched_out`` (optional list): receives each target's (stable, unstable) search answer,
+    None for a target out of the rigid arm's reach.
+    """
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
     load = as_vector3(load_N, "load_N")
@@ -259,14 +267,41 @@ def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
         else:
             reach.append(i)
     t0 = time.perf_counter()
-    searched = search_many(robot, [targets[i] for i in reach], load, int(extra_seeds))
+    searched = [None] * len(reach)
+    if previous is not None:
+        cont = [k for k, i in enumerate(reach) if previous[i] is not None]
+        got = continue_many(robot, [targets[reach[k]] for k in cont], load,
+                            [previous[reach[k]] for k in cont])
+        for k, g in zip(cont, got):
+            searched[k] = g
+    full = [k for k, s in enumerate(searched) if s is None]
+    for k, g in zip(full, search_many(robot, [targets[reach[k]] for k in full], load,
+                                      int(extra_seeds))):
+        searched[k] = g
     found = _candidate_attempts_many(robot, [s[0] for s in searched],
                                      [targets[i] for i in reach], load, safety_factor)
     share = (time.perf_counter() - t0) / max(1, len(reach))
-    for i, (stable, unstable, n), f in zip(reach, searched, found):
+    # the answers found verified: the model's numbers of all their best rows in one batch
+    good = [_distinct([a for a in f if a.verification.ok]) for f in found]
+    best = [d[0] for d in good if d]
+    if best:
+        numbers = _pose_numbers(robot, np.array([b.q for b in best]), load,
+                                [_clipped_pressure(robot, b) for b in best])
+    at = 0
+    for i, (stable, unstable, n), f, d in zip(reach, searched, found, good):
+        if d:  # as _after_search with these numbers
+            row = {k: v[at] for k, v in numbers.items()}
+            at += 1
+            out[i] = _solved(robot, targets[i], load, safety_factor, d, [d[0]] + f, 0.0, n,
+                             share, numbers=row)
+            continue
         nlp = _LazyNLP(robot, DEFAULT_MAX_ITER)
         out[i] = _after_search(robot, targets[i], load, safety_factor, nlp, [], "auto",
                                (stable, unstable, n), time.perf_counter() - share, found=f)
+    if searched_out is not None:
+        searched_out[:] = [None] * len(targets)
+        for i, (stable, unstable, _) in zip(reach, searched):
+            searched_out[i] = (stable, unstable)
     return out
 
 
@@ -428,14 +463,35 @@ def _rigid_comparison(robot, target, load, motor):
     return qr, q if ok else nan_q
 
 
-def _result(robot, target, load, sf, status, message, best: _Attempt, alternatives,
-            attempts, build_s, search=None) -> PoseResult:
+def _pose_numbers(robot, Q, load, P) -> dict:
+    """The model's numbers of answers Q (N, n) under one load at pressures P (N,), batched:
+    what a :class:`PoseResult` shows beside the angles."""
     st = robot.structure
-    q, p = best.q, best.pressure_kPa
+    return {"ee": kin.forward_kinematics(Q, kin.flexible_dh(robot)),
+            "spring_torques": statics.spring_torques(robot, Q),
+            "motor_torques": statics.motor_load_torques(robot, Q, load),
+            "moments": statics.link_moments(robot, Q),
+            "wrinkling": np.reshape(statics.wrinkling_moments(robot, np.asarray(P, float)),
+                                    (st.n_hinges, len(Q))).T}
+
+
+def _clipped_pressure(robot, best: _Attempt) -> float:
+    p = best.pressure_kPa
     lo, hi = robot.pressure_range_kPa
     if lo - ATOL_BOUND <= p <= hi + ATOL_BOUND:  # IPOPT may stop a hair outside its bound
         p = min(max(p, lo), hi)
-    moments = statics.link_moments(robot, q)
+    return p
+
+
+def _result(robot, target, load, sf, status, message, best: _Attempt, alternatives,
+            attempts, build_s, search=None, numbers=None) -> PoseResult:
+    """The result of answer ``best``; ``numbers``: its row of :func:`_pose_numbers`, when
+    computed in a batch."""
+    st = robot.structure
+    q = best.q
+    p = _clipped_pressure(robot, best)
+    if numbers is None:
+        numbers = {k: v[0] for k, v in _pose_numbers(robot, q[None], load, [p]).items()}
     qm = statics.motor_angles(q, st)
 
     def rigid():
@@ -447,10 +503,9 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
     return PoseResult(
         status=status, message=message, target_m=target, load_N=load, safety_factor=sf,
         motor_angles_rad=qm, spring_angles_rad=statics.spring_angles(q, st),
-        ee_position_m=kin.forward_kinematics(q, kin.flexible_dh(robot)),
-        spring_torques_Nm=statics.spring_torques(robot, q),
-        motor_torques_Nm=statics.motor_load_torques(robot, q, load),
-        link_moments_Nm=moments, wrinkling_moments_Nm=statics.wrinkling_moments(robot, p),
+        ee_position_m=numbers["ee"], spring_torques_Nm=numbers["spring_torques"],
+        motor_torques_Nm=numbers["motor_torques"], link_moments_Nm=numbers["moments"],
+        wrinkling_moments_Nm=numbers["wrinkling"],
         min_pressure_kPa=best.min_pressure_kPa, pressure_kPa=p,
         recommended_pressure_kPa=rec if status == Status.SOLVED else None,
         rigid=RigidComparison(rigid),
@@ -463,7 +518,7 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
 
 
 def _solved(robot, target, load, sf, distinct, attempts, build_s, n_starts=None,
-            search_s=0.0):
+            search_s=0.0, numbers=None):
     best = distinct[0]
     msg = (f"solved on branch '{best.branch}'; {len(distinct)} distinct branch(es) reach"
            " the target")
@@ -473,7 +528,7 @@ def _solved(robot, target, load, sf, distinct, attempts, build_s, n_starts=None,
                f" distinct stable equilibria found on the target ({n_starts} Newton starts)")
         search = (n_starts, search_s)
     return _result(robot, target, load, sf, Status.SOLVED, msg, best, distinct[1:], attempts,
-                   build_s, search)
+                   build_s, search, numbers)
 
 
 def _failed(robot, target, load, sf, status, message, attempts, build_s, best=None):
