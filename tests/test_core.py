@@ -98,7 +98,8 @@ def _multi_hinge_params(hinges=(3, 2)):
     st = Structure(hinges)
     offsets = [0.03, 0.2, 0.4][: hinges[0]] + [0.05, 0.3][: hinges[1]]
     v = st.parameters.pack(k=np.full(st.n_springs, 150.0), length=[0.6, 0.55], hinge=offsets,
-                           radius=[0.055, 0.05], wrinkling=np.pi**2 / 4)
+                           radius=[0.055, 0.05], wrinkling=np.pi**2 / 4, gravity=np.zeros(3),
+                           link_mass=[0.0, 0.0], motor_mass=[0.0], ee_mass=0.0)
     return params_from_vector(st, v)
 
 
@@ -276,7 +277,8 @@ def test_closed_form_stiffness_matrix_matches_differences_and_casadi(robot, rng)
         exact = ca.Function("H", [qs, fs, P], [statics.stiffness_matrix(sym, qs, fs)])
         vec = arm.vector if hasattr(arm, "vector") else st.parameters.pack(
             k=arm.k, length=arm.length, hinge=arm.hinge, radius=arm.radius,
-            wrinkling=arm.wrinkling)
+            wrinkling=arm.wrinkling, gravity=arm.gravity, link_mass=arm.link_mass,
+            motor_mass=arm.motor_mass, ee_mass=arm.ee_mass)
         for i in range(3):
             np.testing.assert_allclose(H[i], np.asarray(exact(Q[i], F[i], vec)), atol=1e-10)
         np.testing.assert_allclose(H, np.swapaxes(H, -1, -2), atol=1e-10)  # a Hessian

@@ -82,12 +82,16 @@ def summary(c: Characterization) -> str:
 def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
     """A robot file (``robot:`` block) for ``--robot`` of the pose and other tasks."""
     try:
-        robot = c.robot(setup.link_length_m, setup.pressure_range_kPa)
+        robot = c.robot(setup.link_length_m, setup.pressure_range_kPa,
+                        link_mass_kg=setup.link_mass_kg)
     except ValueError as e:
         raise TaskError(str(e), setup.source, "pressure_range_kPa") from None
     head = (f"# Robot written by 'inflarm characterize {setup.source}'.\n"
             f"# Both links: spring stiffness k_bar = {c.k_bar_Nm_per_rad:.6g} Nm/rad ({c.status}"
             f" from {c.source}).\n")
+    if setup.weight_torque_Nm:
+        head += (f"# The bench torques include the tested link's own weight at the hinge"
+                 f" ({setup.weight_torque_Nm:.4g} Nm, {setup.link_mass_kg:g} kg).\n")
     return head + yaml.safe_dump({"robot": robot_to_dict(robot)}, sort_keys=False)
 
 
@@ -102,6 +106,9 @@ def run(args) -> int:
     robot_text = robot_yaml(c, setup) if args.robot else None
     if args.json != "-":
         print(summary(c))
+        if setup.weight_torque_Nm:
+            print(f"the link's own weight ({setup.link_mass_kg:g} kg) adds"
+                  f" {setup.weight_torque_Nm:.4g} Nm at the hinge to every bench point's torque")
 
     writers = []
     if args.plot:  # drawn before anything is written: a failing plot leaves no output

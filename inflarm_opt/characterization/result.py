@@ -80,7 +80,7 @@ class Characterization(Result):
         }
 
     def robot(self, link_length_m: float = 0.6, pressure_range_kPa=None,
-              motor_limits_rad=None) -> Robot:
+              motor_limits_rad=None, link_mass_kg: float = 0.0) -> Robot:
         """The arm with two links like the tested one, both springs at k_bar.
 
         Geometry (r, t, l1) and the wrinkling criterion come from the bench set-up; the
@@ -94,7 +94,8 @@ class Characterization(Result):
             pressure_range_kPa = (min(p), max(p))
         link = Link(length_m=link_length_m, hinge_offset_m=s.hinge_offset_m,
                     radius_m=s.radius_m, wall_thickness_m=s.wall_thickness_m,
-                    stiffness_Nm_per_rad=(self.k_bar_Nm_per_rad, self.k_bar_Nm_per_rad))
+                    stiffness_Nm_per_rad=(self.k_bar_Nm_per_rad, self.k_bar_Nm_per_rad),
+                    mass_kg=link_mass_kg)
         return Robot(links=(link, link), pressure_range_kPa=tuple(pressure_range_kPa),
                      tested_pressures_kPa=p, motor_limits_rad=motor_limits_rad,
                      wrinkling_criterion=s.wrinkling_criterion)

@@ -6,7 +6,12 @@ Not a task kind (it has no ``task:`` block); ``inflarm characterize`` reads it. 
 - ``probe_distance_m`` (h), ``hinge_offset_m`` (l1), ``radius_m``, ``wall_thickness_m``;
 - optional ``poisson_ratio`` (0.3), ``shear_coefficient`` (j, 0.5), ``wrinkling_criterion``
   (``article``), ``fit`` (``origin`` or ``intercept``, CSV only), ``link_length_m`` (0.6) and
-  ``pressure_range_kPa`` (span of the pressures) for the written robot, ``description``.
+  ``pressure_range_kPa`` (span of the pressures) for the written robot, ``description``;
+- optional ``link_mass_kg`` (0: the tested link's mass, written into the robot) and
+  ``gravity_along_probe`` (false; CSV only): true when the link hangs horizontally and its
+  weight pulls along the probe's force, so the hinge holds the probe's torque plus the weight
+  of the link beyond it, m g (L - l1)^2 / (2 L) with L = ``link_length_m`` and standard g
+  (the link's mass spread uniformly, as the arm's model spreads it).
 
 The CSV has a header, ``pressure_kPa,displacement_m,force_N`` (probe displacement v_UR and
 force F) or ``pressure_kPa,angle_rad,torque_Nm``; blank lines and lines starting with ``#`` are
@@ -15,13 +20,14 @@ skipped. Rows with the same pressure form one test.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..core.errors import TaskError
 from ..core.fields import Section, load_yaml, read_csv
-from ..model.link import SHEAR_COEFFICIENT_THIN_TUBE
+from ..model.link import SHEAR_COEFFICIENT_THIN_TUBE, STANDARD_GRAVITY_M_PER_S2
 from ..model.robot import WRINKLING_COEFFICIENTS
 from .fit import DEFAULT_POISSON_RATIO, FIT_ORIGIN, FITS, BenchSetup, TableRow, to_angle_torque
 
@@ -31,7 +37,8 @@ HEADERS = {
 }
 SETUP_KEYS = {"data_csv", "table", "probe_distance_m", "hinge_offset_m", "radius_m",
               "wall_thickness_m", "poisson_ratio", "shear_coefficient", "wrinkling_criterion",
-              "fit", "link_length_m", "pressure_range_kPa", "description"}
+              "fit", "link_length_m", "pressure_range_kPa", "description", "link_mass_kg",
+              "gravity_along_probe"}
 SETUP_REQUIRED = {"probe_distance_m", "hinge_offset_m", "radius_m", "wall_thickness_m"}
 ROW_KEYS = {"pressure_kPa", "k_Nm_per_rad", "sigma_k_Nm_per_rad", "M_max_Nm", "M_w_Nm"}
 ROW_REQUIRED = {"pressure_kPa", "k_Nm_per_rad", "sigma_k_Nm_per_rad", "M_max_Nm"}
@@ -61,6 +68,8 @@ class CharacterizationSetup:
     description: str
     source: str
     data_source: str  # the CSV path, or the set-up file for a table
+    link_mass_kg: float = 0.0
+    weight_torque_Nm: float = 0.0  # added to every bench point's torque (gravity along probe)
 
 
 def read_bench_csv(path, lever_arm_m: float) -> BenchData:
@@ -167,12 +176,21 @@ def load_setup(path) -> CharacterizationSetup:
     bench = _bench(sec)
     L, prange = _robot_keys(sec, bench.hinge_offset_m)
     data = table = None
+    mass = sec.number("link_mass_kg", 0.0, minimum=0.0)
+    along = sec.flag("gravity_along_probe", False)
+    if along and sec.has("table"):
+        raise sec.error("gravity_along_probe", "only applies to data_csv (a table's k is"
+                                               " already fitted)")
+    l2 = L - bench.hinge_offset_m
+    weight = mass * STANDARD_GRAVITY_M_PER_S2 * l2 * l2 / (2 * L) if along else 0.0
     if sec.has("data_csv"):
         csv_path = sec.file("data_csv")
         data, data_source = read_bench_csv(csv_path, bench.lever_arm_m), str(csv_path)
+        if weight:
+            data = dataclasses.replace(data, torque_Nm=data.torque_Nm + weight)
     else:
         table, data_source = parse_table(sec, bench), source
     return CharacterizationSetup(
         bench=bench, data=data, table=table, link_length_m=L, pressure_range_kPa=prange,
         description=sec.string("description", default=""), source=source,
-        data_source=data_source)
+        data_source=data_source, link_mass_kg=mass, weight_torque_Nm=weight)

@@ -40,3 +40,28 @@ def load_arrow(ax, at, load, scale):
         d = f / n * scale
         ax.quiver(at[0], at[1], at[2], d[0], d[1], d[2], color="crimson",
                   label=f"load {n:.1f} N")
+
+
+def draw_floor(ax, robot: Robot, pts):
+    """The robot's floor (if it has one) as a translucent plane under the points ``pts``
+    (n, 3), with the base's post down to it."""
+    if robot.floor_z_m is None:
+        return
+    z = robot.floor_z_m
+    lo, hi = pts[:, :2].min(0) - 0.1, pts[:, :2].max(0) + 0.1
+    X, Y = np.meshgrid([lo[0], hi[0]], [lo[1], hi[1]])
+    ax.plot_surface(X, Y, np.full_like(X, z), color="tan", alpha=0.25, linewidth=0)
+    ax.plot([0, 0], [0, 0], [z, 0], color="k", lw=3, label=f"floor z = {z:g} m, base post")
+
+
+def draw_masses(ax, robot: Robot, q, color):
+    """The arm's point masses at q (robots with weight), sized by mass."""
+    from ..model import statics
+
+    if not robot.weighs:
+        return
+    p = statics.mass_positions(robot, np.asarray(q, float))
+    m = np.array([float(x) for _, _, x in statics.mass_points(robot)])
+    keep = m > 0
+    ax.scatter(p[keep, 0], p[keep, 1], p[keep, 2], s=20 + 200 * m[keep] / m.max(),
+               color=color, alpha=0.5, edgecolors="k", linewidths=0.5)

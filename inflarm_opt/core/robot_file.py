@@ -15,12 +15,14 @@ LINK_KEYS = {
     "radius_m": "radius_m",
     "wall_thickness_m": "wall_thickness_m",
     "spring_stiffness_Nm_per_rad": "spring_stiffness_Nm_per_rad",
+    "mass_kg": "link_mass_kg",
 }
 #: Longest chain of robot files naming one another (task -> robot file -> robot file...).
 MAX_ROBOT_CHAIN = 16
 ROBOT_KEYS = set(LINK_KEYS.values()) | {
     "links", "pressure_range_kPa", "tested_pressures_kPa", "motor_limits_deg",
-    "wrinkling_criterion", "motor_torque_limits_Nm",
+    "wrinkling_criterion", "motor_torque_limits_Nm", "gravity_m_per_s2",
+    "elbow_motor_mass_kg", "ee_mass_kg", "floor_z_m",
 }
 
 
@@ -41,6 +43,7 @@ def _link(sec: Section, names: dict, base: Link) -> Link:
         kw[attr] = sec.number(names[attr], getattr(base, attr), positive=True)
     kw["stiffness_Nm_per_rad"] = _stiffness(
         sec, names["spring_stiffness_Nm_per_rad"], base.stiffness_Nm_per_rad)
+    kw["mass_kg"] = sec.number(names["mass_kg"], base.mass_kg, minimum=0.0)
     if not kw["hinge_offset_m"] < kw["length_m"]:
         key = names["hinge_offset_m"] if sec.has(names["hinge_offset_m"]) else names["length_m"]
         raise sec.error(key, f"hinge offset {kw['hinge_offset_m']} m must be inside the link"
@@ -104,10 +107,20 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
             limits.append((math.radians(lo), math.radians(hi)))
     crit = sec.string("wrinkling_criterion", sorted(WRINKLING_COEFFICIENTS), "article")
     torques = sec.vector("motor_torque_limits_Nm", 3, None, positive=True)
-    return Robot(links=links, pressure_range_kPa=prange, tested_pressures_kPa=tested,
-                 motor_limits_rad=None if limits is None else tuple(limits),
-                 wrinkling_criterion=crit,
-                 motor_torque_limits_Nm=None if torques is None else tuple(torques))
+    weight = {"gravity_m_per_s2": sec.vector("gravity_m_per_s2", 3, (0.0, 0.0, 0.0)),
+              "elbow_motor_mass_kg": sec.number("elbow_motor_mass_kg", 0.0, minimum=0.0),
+              "ee_mass_kg": sec.number("ee_mass_kg", 0.0, minimum=0.0)}
+    floor = sec.number("floor_z_m", None)
+    try:
+        return Robot(links=links, pressure_range_kPa=prange, tested_pressures_kPa=tested,
+                     motor_limits_rad=None if limits is None else tuple(limits),
+                     wrinkling_criterion=crit,
+                     motor_torque_limits_Nm=None if torques is None else tuple(torques),
+                     floor_z_m=floor, **weight)
+    except TaskError as e:  # name the file and the key
+        if e.key in weight or e.key == "floor_z_m":
+            raise sec.error(e.key, e.reason) from None
+        raise
 
 
 def load_robot_file(path, _seen=()) -> Robot:
@@ -170,4 +183,14 @@ def robot_to_dict(robot: Robot) -> dict:
                                    for a, b in robot.motor_limits_rad]
     if robot.motor_torque_limits_Nm is not None:
         out["motor_torque_limits_Nm"] = list(robot.motor_torque_limits_Nm)
+    if any(lk.mass_kg for lk in robot.links):
+        for d, lk in zip(links, robot.links):
+            d["mass_kg"] = lk.mass_kg
+    if any(robot.gravity_m_per_s2):
+        out["gravity_m_per_s2"] = list(robot.gravity_m_per_s2)
+    for key in ("elbow_motor_mass_kg", "ee_mass_kg"):
+        if getattr(robot, key):
+            out[key] = getattr(robot, key)
+    if robot.floor_z_m is not None:
+        out["floor_z_m"] = robot.floor_z_m
     return out

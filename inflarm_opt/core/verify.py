@@ -39,6 +39,8 @@ class Verification:
     torque_residual_Nm : max |J_m^T f_e - tau_m| (None: no measured torques in this job).
     torque_excess_Nm : max over the motors of |J_m^T f_e| - limit, Nm (None: the robot has no
         ``motor_torque_limits_Nm``); the motors hold the load when it is <= 0.
+    floor_clearance_m : the lowest joint origin, mass point or end effector above the robot's
+        ``floor_z_m``, m (None: no floor); the arm clears the floor when it is >= 0.
     """
 
     position_error_m: float | None
@@ -50,15 +52,20 @@ class Verification:
     max_spring_angle_rad: float = math.nan
     torque_residual_Nm: float | None = None
     torque_excess_Nm: float | None = None
+    floor_clearance_m: float | None = None
 
     def failures(self) -> list[str]:
         """One line per failed check."""
         return self._failures(True, True)
 
-    def _failures(self, pressure: bool, stability: bool, torque: bool = True) -> list[str]:
-        """:meth:`failures`; the pressure range, the stability and the motor-torque limit
-        checks only when asked."""
+    def _failures(self, pressure: bool, stability: bool, torque: bool = True,
+                  floor: bool = True) -> list[str]:
+        """:meth:`failures`; the pressure range, the stability, the motor-torque limit and the
+        floor checks only when asked."""
         out = []
+        if floor and self.floor_clearance_m is not None and \
+                not self.floor_clearance_m >= -ATOL_BOUND:
+            out.append(f"the arm passes {-self.floor_clearance_m:.3g} m through the floor")
         if torque and self.torque_excess_Nm is not None and \
                 not self.torque_excess_Nm <= ATOL_TORQUE_NM:
             out.append(f"a motor's load torque exceeds its limit by {self.torque_excess_Nm:.3g}"
@@ -107,6 +114,10 @@ class Verification:
         """Every check passes except, possibly, the motors' torque limits (and the pressure's
         upper bound)."""
         return not self._failures(False, True, False)
+
+    def ok_but_floor(self) -> bool:
+        """Every check passes except, possibly, the floor (and the pressure's upper bound)."""
+        return not self._failures(False, True, True, False)
 
     def to_dict(self) -> dict:
         return {**asdict(self), "ok": self.ok}
@@ -195,6 +206,11 @@ def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
         torque_excess = np.max(held - np.asarray(robot.motor_torque_limits_Nm), axis=-1)
         if not every:
             torque_excess = np.where(finite, torque_excess, np.inf)
+    clearance = None
+    if robot.floor_z_m is not None:
+        clearance = np.min(statics.floor_heights(robot, Qc), axis=-1) - robot.floor_z_m
+        if not every:
+            clearance = np.where(finite, clearance, -np.inf)
     if not every:  # a non-finite answer fails the residual and range checks; its stability
         eq, bent = np.where(finite, eq, np.inf), np.where(finite, bent, np.inf)  # is unknown
         margin, in_range = np.where(finite, margin, np.nan), in_range & finite
@@ -202,11 +218,11 @@ def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
             "wrinkling_excess_Nm": excess, "pressure_in_range": in_range,
             "within_motor_limits": limits_ok, "stiffness_margin_Nm_per_rad": margin,
             "max_spring_angle_rad": bent, "torque_residual_Nm": torque,
-            "torque_excess_Nm": torque_excess}
+            "torque_excess_Nm": torque_excess, "floor_clearance_m": clearance}
 
 
 def passed(checks: dict, pressure: bool = True, stability: bool = True,
-           torque: bool = True) -> np.ndarray:
+           torque: bool = True, floor: bool = True) -> np.ndarray:
     """(N,) bool: which answers of :func:`equilibrium_checks` pass, the same rules as
     :meth:`Verification.failures` (``pressure`` / ``stability`` / ``torque`` False: those
     checks are ignored, as :meth:`Verification.ok_but_pressure` / ``ok_but_stability`` /
@@ -225,6 +241,8 @@ def passed(checks: dict, pressure: bool = True, stability: bool = True,
     ok &= ~(checks["max_spring_angle_rad"] > SPRING_LIMIT_RAD + ATOL_BOUND)
     if stability:
         ok &= ~(checks["stiffness_margin_Nm_per_rad"] <= 0)
+    if floor and checks.get("floor_clearance_m") is not None:
+        ok &= checks["floor_clearance_m"] >= -ATOL_BOUND
     return ok
 
 
@@ -235,13 +253,14 @@ def verifications(checks: dict) -> list[Verification]:
     none = [None] * n
     cols = [none if c.get(k) is None else c[k].tolist() for k in
             ("position_error_m", "wrinkling_excess_Nm", "torque_residual_Nm",
-             "torque_excess_Nm")]
-    return [Verification(pos, eq, ex, inr, lim, mar, bent, tq, tx) for pos, eq, ex, inr, lim,
-            mar, bent, tq, tx in zip(cols[0], c["equilibrium_residual_Nm"].tolist(), cols[1],
-                                     c["pressure_in_range"].tolist(),
-                                     c["within_motor_limits"].tolist(),
-                                     c["stiffness_margin_Nm_per_rad"].tolist(),
-                                     c["max_spring_angle_rad"].tolist(), cols[2], cols[3])]
+             "torque_excess_Nm", "floor_clearance_m")]
+    return [Verification(pos, eq, ex, inr, lim, mar, bent, tq, tx, fl) for pos, eq, ex, inr,
+            lim, mar, bent, tq, tx, fl in zip(cols[0], c["equilibrium_residual_Nm"].tolist(),
+                                              cols[1], c["pressure_in_range"].tolist(),
+                                              c["within_motor_limits"].tolist(),
+                                              c["stiffness_margin_Nm_per_rad"].tolist(),
+                                              c["max_spring_angle_rad"].tolist(), cols[2],
+                                              cols[3], cols[4])]
 
 
 def pose_checks(robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,

@@ -31,6 +31,8 @@ class SimulationResult(Result):
     motor_torques_Nm : (3,) load torques the motors hold, J_m^T f_e, Nm.
     link_moments_Nm : (n_links,) bending moment at each link's hinge, Nm.
     verification : Verification of the equilibrium (residual, spring range, stability).
+    weight_motor_torques_Nm, weight_link_moments_Nm : the weight's share of the motor torques
+        and link moments (robots with weight; None without).
     """
 
     motor_angles_rad: np.ndarray
@@ -42,6 +44,8 @@ class SimulationResult(Result):
     motor_torques_Nm: np.ndarray
     link_moments_Nm: np.ndarray
     verification: Verification
+    weight_motor_torques_Nm: np.ndarray | None = None
+    weight_link_moments_Nm: np.ndarray | None = None
 
 
 def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> SimulationResult:
@@ -113,4 +117,8 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> S
         joint_angles_rad=q, ee_position_m=kin.forward_kinematics(q, kin.flexible_dh(robot)),
         rigid_ee_position_m=kin.forward_kinematics(qm, kin.rigid_dh(robot)),
         motor_torques_Nm=statics.motor_load_torques(robot, q, f),
-        link_moments_Nm=statics.link_moments(robot, q), verification=ver)
+        link_moments_Nm=statics.link_moments(robot, q), verification=ver,
+        weight_motor_torques_Nm=statics.weight_motor_torques(robot, q) if robot.weighs
+        else None,
+        weight_link_moments_Nm=statics.weight_link_moments(robot, q) if robot.weighs
+        else None)

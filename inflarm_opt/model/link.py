@@ -14,6 +14,8 @@ from .robot import WRINKLING_COEFFICIENTS
 SHEAR_COEFFICIENT_THIN_TUBE = 0.5
 #: Pascals per kilopascal.
 KPA = 1e3
+#: Standard gravity, m/s^2 (a vertical payload in kg, a bench link's weight).
+STANDARD_GRAVITY_M_PER_S2 = 9.80665
 
 
 def _coefficient(criterion):

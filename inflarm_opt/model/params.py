@@ -119,6 +119,10 @@ class ArmParams:
     hinge : (n_hinges,) each hinge's distance from its link's joint, m (link by link).
     radius : (n_links,) tube radii r, m.
     wrinkling : (1,) coefficient c of M_w = c p r^3 (p in Pa).
+    gravity : (3,) the gravity vector in the base frame, m/s^2 (zero: the weightless arm).
+    link_mass : (n_links,) each link's mass, kg, spread uniformly along it.
+    motor_mass : (n_links - 1,) the motors at the joints between links (the elbow), kg.
+    ee_mass : (1,) a point mass at the end effector (a tool), kg.
     """
 
     structure: Any
@@ -127,6 +131,10 @@ class ArmParams:
     hinge: Any
     radius: Any
     wrinkling: Any
+    gravity: Any
+    link_mass: Any
+    motor_mass: Any
+    ee_mass: Any
 
     @property
     def casadi(self) -> bool:
@@ -142,12 +150,23 @@ class ArmParams:
     def wrinkling_coefficient(self):
         return self.wrinkling[0]
 
+    @property
+    def weightless(self) -> bool:
+        """True for numbers without weight (zero gravity or no mass anywhere): the gravity
+        terms are exactly zero and are skipped. Symbols are never weightless."""
+        if self.casadi:
+            return False
+        masses = np.concatenate([np.ravel(self.link_mass), np.ravel(self.motor_mass),
+                                 np.ravel(self.ee_mass)])
+        return not (np.any(np.asarray(self.gravity) != 0) and np.any(masses != 0))
+
 
 def robot_layout(structure) -> Layout:
     """The parameter layout of every robot with ``structure``."""
     return Layout(("k", structure.n_springs), ("length", structure.n_links),
                   ("hinge", structure.n_hinges), ("radius", structure.n_links),
-                  ("wrinkling", 1))
+                  ("wrinkling", 1), ("gravity", 3), ("link_mass", structure.n_links),
+                  ("motor_mass", structure.n_links - 1), ("ee_mass", 1))
 
 
 def params_from_vector(structure, v) -> ArmParams:

@@ -127,6 +127,14 @@ class Structure:
         start = sum(self.hinges_per_link[:link])
         return tuple(range(start, start + self.hinges_per_link[link]))
 
+    def segment_joints(self, link: int) -> tuple[int, ...]:
+        """The joints whose DH rows carry one link's rigid segments, in order: its motor (the
+        joint-to-first-hinge segment), then each hinge's in-plane spring (the segment to the
+        next hinge, or to the tip)."""
+        return tuple(i for i, r in enumerate(self.roles)
+                     if r == ("motor", link + 1) or (r[0] == "spring" and r[1] == link
+                                                     and r[3] == "in-plane"))
+
     def hinge_springs(self) -> tuple[tuple[int, int], ...]:
         """(out-of-plane, in-plane) spring positions of each hinge, link by link."""
         return tuple((2 * h, 2 * h + 1) for h in range(self.n_hinges))
@@ -180,6 +188,10 @@ class Link:
     stiffness_Nm_per_rad : float or tuple of 2 floats, default (172.71, 172.71)
         (out-of-plane, in-plane) spring stiffness, Nm/rad (one number: both): the springs at
         DH joints (3, 4) of link 1 and (6, 7) of link 2.
+    mass_kg : float, default 0.0
+        The link's mass, kg, spread uniformly along it: each rigid segment (joint to hinge,
+        hinge to tip) carries its share of the length as a point mass at its own midpoint.
+        It weighs only where the robot has ``gravity_m_per_s2``.
 
     Examples
     --------
@@ -202,8 +214,10 @@ class Link:
         PROTOTYPE_STIFFNESS_NM_PER_RAD,
         PROTOTYPE_STIFFNESS_NM_PER_RAD,
     )
+    mass_kg: float = 0.0
 
     def __post_init__(self):
+        object.__setattr__(self, "mass_kg", _mass(self.mass_kg, "mass_kg"))
         for name in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
@@ -229,6 +243,19 @@ class Link:
     def tip_segment_m(self) -> float:
         """l2 = L - l1."""
         return self.length_m - self.hinge_offset_m
+
+
+#: The largest mass a link, motor or tool may have, kg (a guard against unit slips).
+MASS_BOUND_KG = 1e4
+#: The largest gravity vector, m/s^2 (a few g; a guard against unit slips).
+GRAVITY_BOUND = 100.0
+
+
+def _mass(v, key) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or \
+            not (math.isfinite(v) and 0 <= v <= MASS_BOUND_KG):
+        raise TaskError(f"must be a mass between 0 and {MASS_BOUND_KG:g} kg, got {v!r}", key=key)
+    return float(v)
 
 
 @dataclass(frozen=True)
@@ -257,6 +284,15 @@ class Robot:
     wrinkling_criterion : str, default "article"
         A key of :data:`WRINKLING_COEFFICIENTS` ("article", "onset", "collapse"): M_w(p) =
         c p r^3, in Nm for p in Pa and r in m.
+    gravity_m_per_s2 : tuple of 3 floats, default (0, 0, 0)
+        The gravity vector in the base frame, m/s^2 (z up: ``(0, 0, -9.81)`` on the ground);
+        zero is the article's weightless arm (in space).
+    elbow_motor_mass_kg, ee_mass_kg : float, default 0.0
+        Point masses at the elbow joint and at the end effector (a tool or gripper), kg; the
+        links' own masses are each :class:`Link`'s ``mass_kg``.
+    floor_z_m : float or None, default None
+        A floor below the shoulder (z < 0, m): every joint origin, mass point and the end
+        effector must stay above it; None: no floor.
 
     Examples
     --------
@@ -274,6 +310,10 @@ class Robot:
     motor_limits_rad: tuple[tuple[float, float], ...] | None = None
     wrinkling_criterion: str = "article"
     motor_torque_limits_Nm: tuple[float, float, float] | None = None
+    gravity_m_per_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    elbow_motor_mass_kg: float = 0.0
+    ee_mass_kg: float = 0.0
+    floor_z_m: float | None = None
 
     def __post_init__(self):
         links = tuple(self.links) if isinstance(self.links, (list, tuple)) else ()
@@ -318,6 +358,20 @@ class Robot:
                 raise TaskError("must be three positive finite torques [yaw, shoulder, elbow]"
                                 " in Nm", key="motor_torque_limits_Nm")
             object.__setattr__(self, "motor_torque_limits_Nm", tuple(float(v) for v in t))
+        g = as_floats(self.gravity_m_per_s2, "gravity_m_per_s2", finite=False)
+        if g.shape != (3,) or not np.all(np.isfinite(g)) or np.linalg.norm(g) > GRAVITY_BOUND:
+            raise TaskError(f"must be three finite numbers [x, y, z] in m/s^2, at most"
+                            f" {GRAVITY_BOUND:g} long", key="gravity_m_per_s2")
+        object.__setattr__(self, "gravity_m_per_s2", tuple(float(v) for v in g))
+        for key in ("elbow_motor_mass_kg", "ee_mass_kg"):
+            object.__setattr__(self, key, _mass(getattr(self, key), key))
+        if self.floor_z_m is not None:
+            f = self.floor_z_m
+            if isinstance(f, bool) or not isinstance(f, (int, float, np.floating)) or \
+                    not (math.isfinite(f) and f < 0):
+                raise TaskError(f"must be a height below the shoulder (a negative number of"
+                                f" metres), got {f!r}", key="floor_z_m")
+            object.__setattr__(self, "floor_z_m", float(f))
 
     @property
     def wrinkling_coefficient(self) -> float:
@@ -342,7 +396,20 @@ class Robot:
             length=[lk.length_m for lk in self.links],
             hinge=[lk.hinge_offset_m for lk in self.links],
             radius=[lk.radius_m for lk in self.links],
-            wrinkling=[self.wrinkling_coefficient])
+            wrinkling=[self.wrinkling_coefficient], gravity=list(self.gravity_m_per_s2),
+            link_mass=[lk.mass_kg for lk in self.links],
+            motor_mass=[self.elbow_motor_mass_kg] * (len(self.links) - 1),
+            ee_mass=[self.ee_mass_kg])
+
+    @property
+    def weighs(self) -> bool:
+        """Whether the arm has weight: gravity and some mass."""
+        return not self.params.weightless
+
+    @property
+    def mass_kg(self) -> float:
+        """The arm's moving mass (links, elbow motor, tool), kg."""
+        return sum(lk.mass_kg for lk in self.links) + self.elbow_motor_mass_kg + self.ee_mass_kg
 
     @property
     def radii_m(self) -> tuple[float, float]:

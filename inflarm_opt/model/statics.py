@@ -6,7 +6,9 @@ robot's numbers may themselves be symbols (a built function's parameters).
 
 Sign convention (docs/model.md): f_e is the force the environment applies to the end
 effector, with zero moment; tau = J^T [f_e; 0] is the load torque at each joint; at equilibrium
-each spring holds k q_k = J_k^T f_e, and the motors hold tau_m = J_m^T f_e.
+each spring holds k q_k = J_k^T f_e, and the motors hold tau_m = J_m^T f_e. With weight (a
+robot with gravity and masses), each point mass m_i adds its weight m_i g the same way:
+tau = J^T f_e + tau_g with tau_g = sum_i J_p,i(q)^T (m_i g) (:func:`weight_torques`).
 
 Everything physical lives here: the spring torques and the article's fixed-point step, the load
 from motor torques, the equilibrium and motor-torque residuals, the link moments, the wrinkling
@@ -49,6 +51,130 @@ def load_torques(J, force_N):
     return np.einsum("...ij,...i->...j", J[..., :3, :], f)
 
 
+def mass_points(arm) -> list[tuple[int, float, object]]:
+    """The arm's point masses as (joint j, fraction lam, mass kg): a point rigidly attached
+    after joint j at (1 - lam) o_j + lam o_{j+1} (o_j: the origin of the frame before joint
+    j, o_{j+1} the one after it, so lam = 0.5 is the midpoint of row j's segment).
+
+    Each link's mass is spread uniformly: every rigid segment (joint to hinge, hinge to tip)
+    carries the share of its length at its midpoint; the motor between two links (the elbow)
+    sits at that joint's origin; the tool at the end effector.
+    """
+    P = as_params(arm)
+    st = P.structure
+    out = []
+    for link in range(st.n_links):
+        for j, seg in zip(st.segment_joints(link), P.segments(link)):
+            out.append((j, 0.5, P.link_mass[link] * seg / P.length[link]))
+        if link >= 1:
+            out.append((st.motor_joints[link + 1], 0.0, P.motor_mass[link - 1]))
+    out.append((st.n_joints - 1, 1.0, P.ee_mass[0]))
+    return out
+
+
+def mass_positions(arm, q):
+    """Positions of :func:`mass_points` (numpy (..., n_points, 3); CasADi: a list of
+    columns), m."""
+    P = as_params(arm)
+    pts = mass_points(P)
+    table = kin.flexible_dh(P)
+    if is_casadi(q) or P.casadi:
+        T = kin.frames(q, table)
+        o = [T[j][:3, 3] for j in range(len(T))]
+        return [(1 - lam) * o[j] + lam * o[j + 1] for j, lam, _ in pts]
+    o = kin.frame_array(q, table)[..., :3, 3]
+    idx = np.array([j for j, _, _ in pts])
+    lam = np.array([lam for _, lam, _ in pts])[:, None]
+    return (1 - lam) * o[..., idx, :] + lam * o[..., idx + 1, :]
+
+
+def _weight_levers(P, T):
+    """Per joint j: sum over the point masses after it of m_i (p_i - o_j) (..., n, 3), from
+    numpy frames T (..., n + 1, 4, 4)."""
+    pts = mass_points(P)
+    n = P.structure.n_joints
+    o = T[..., :3, 3]
+    idx = np.array([j for j, _, _ in pts])
+    lam = np.array([lam for _, lam, _ in pts])[:, None]
+    m = np.array([float(mm) for _, _, mm in pts])
+    p = (1 - lam) * o[..., idx, :] + lam * o[..., idx + 1, :]  # (..., n_points, 3)
+    A = (idx[None, :] >= np.arange(n)[:, None]) * m  # joint j moves the points after it
+    return np.einsum("jp,...pc->...jc", A, p) - A.sum(axis=1)[:, None] * o[..., :-1, :]
+
+
+def weight_torques(arm, q):
+    """tau_g = sum_i J_p,i(q)^T (m_i g) (..., n_joints), Nm: the weight's load torque at every
+    joint, in the load's sign convention (what the springs and motors hold against).
+
+    Closed form per joint j: z_j . (sum_{i after j} m_i (p_i - o_j) x g). Exactly zero for
+    a weightless arm (numbers: not evaluated).
+    """
+    P = as_params(arm)
+    n = P.structure.n_joints
+    if not (is_casadi(q) or P.casadi):
+        q = np.asarray(q, float)
+        if P.weightless:
+            return np.zeros(q.shape[:-1] + (n,))
+        T = kin.frame_array(q, kin.flexible_dh(P))
+        lever = _weight_levers(P, T)
+        g = np.asarray(P.gravity, float)
+        return np.einsum("...jc,...jc->...j", T[..., :-1, :3, 2], np.cross(lever, g))
+    T = kin.frames(q, kin.flexible_dh(P))
+    pos = mass_positions(P, q)
+    pts = mass_points(P)
+    g = P.gravity
+    out = []
+    for j in range(n):
+        oj, zj = T[j][:3, 3], T[j][:3, 2]
+        lever = 0
+        for (a, _, m), p in zip(pts, pos):
+            if a >= j:
+                lever = lever + m * (p - oj)
+        out.append(ca.dot(zj, ca.cross(lever, g)) if not isinstance(lever, int) else 0)
+    return ca.vertcat(*out)
+
+
+def floor_heights(arm, q):
+    """Heights z (m) of the points that must stay above a floor: every joint origin after the
+    shoulder's, the end effector and every point mass (numpy (..., K); CasADi: a column)."""
+    P = as_params(arm)
+    table = kin.flexible_dh(P)
+    if is_casadi(q) or P.casadi:
+        T = kin.frames(q, table)
+        return ca.vertcat(*[T[j][2, 3] for j in range(2, len(T))],
+                          *[p[2] for p in mass_positions(P, q)])
+    T = kin.frame_array(q, table)
+    return np.concatenate([T[..., 2:, 2, 3], mass_positions(P, q)[..., 2]], axis=-1)
+
+
+def joint_load_torques(arm, q, force_N, J=None):
+    """The load torque at every joint (..., n_joints), Nm: J^T [f_e; 0] plus the weight's."""
+    P = as_params(arm)
+    J = jacobian(P, q) if J is None else J
+    t = load_torques(J, force_N)
+    if not (is_casadi(q, J, force_N) or P.casadi) and P.weightless:
+        return t
+    return t + weight_torques(P, q)
+
+
+def weight_motor_torques(arm, q):
+    """The weight's share of the motors' load torques (..., n_motors), Nm."""
+    P = as_params(arm)
+    return select(weight_torques(P, q), P.structure.motor_joints)
+
+
+def weight_link_moments(arm, q) -> np.ndarray:
+    """The link moments the weight alone would bend each link with at q (..., n_links), Nm:
+    the largest hinge moment from the weight's torques at its two springs (numpy)."""
+    P = as_params(arm)
+    t = select(weight_torques(P, np.asarray(q, float)), P.structure.spring_joints)
+    a, b = np.array(P.structure.hinge_springs()).T
+    m = np.sqrt(t[..., a] ** 2 + t[..., b] ** 2)
+    st = P.structure
+    return np.stack([m[..., list(st.hinges_of_link(i))].max(axis=-1)
+                     for i in range(st.n_links)], axis=-1)
+
+
 def jacobian(arm, q):
     """Geometric Jacobian (..., 6, n_joints) of the flexible arm at q."""
     return kin.geometric_jacobian(q, kin.flexible_dh(arm))
@@ -69,17 +195,18 @@ def spring_torques(arm, q):
 
 
 def equilibrium_residual(arm, q, force_N, J=None):
-    """k q_k - J_k(q)^T f_e (..., n_springs), Nm: zero when the springs balance the load."""
+    """k q_k - J_k(q)^T f_e - tau_g,k (..., n_springs), Nm: zero when the springs balance the
+    load (and the weight)."""
     P = as_params(arm)
-    J = jacobian(P, q) if J is None else J
-    return spring_torques(P, q) - select(load_torques(J, force_N), P.structure.spring_joints)
+    return spring_torques(P, q) - select(joint_load_torques(P, q, force_N, J),
+                                         P.structure.spring_joints)
 
 
 def motor_load_torques(arm, q, force_N, J=None):
-    """tau_m = J_m^T f_e (..., n_motors), Nm: the load torques that the motors hold."""
+    """tau_m = J_m^T f_e + tau_g,m (..., n_motors), Nm: the load torques that the motors hold
+    (the weight's included)."""
     P = as_params(arm)
-    J = jacobian(P, q) if J is None else J
-    return select(load_torques(J, force_N), P.structure.motor_joints)
+    return select(joint_load_torques(P, q, force_N, J), P.structure.motor_joints)
 
 
 def motor_torque_residual(arm, q, force_N, motor_torques_Nm, J=None):
@@ -94,20 +221,22 @@ def spring_step(arm, q, force_N, J=None):
     the roots of :func:`equilibrium_residual`.
     """
     P = as_params(arm)
-    J = jacobian(P, q) if J is None else J
-    t = select(load_torques(J, force_N), P.structure.spring_joints)
+    t = select(joint_load_torques(P, q, force_N, J), P.structure.spring_joints)
     return t / P.k if is_casadi(t, P.k) else t / np.asarray(P.k)
 
 
 def load_from_motor_torques(arm, q, motor_torques_Nm, J=None, ridge_m2=0.0):
     """The EE load f_e (..., 3) that explains the motors' load torques at q.
 
-    Solves tau_m = J_m(q)^T f_e (3 equations, mu_e = 0) in the least-squares sense with an
-    optional ridge: (A^T A + ridge I) f = A^T tau_m with A = J_m^T (3 x n_motors). With
+    Solves tau_m - tau_g,m(q) = J_m(q)^T f_e (3 equations, mu_e = 0; the weight's share of the
+    torques taken off first, so f_e is the external load only) in the least-squares sense with
+    an optional ridge: (A^T A + ridge I) f = A^T (tau_m - tau_g,m) with A = J_m^T. With
     ``ridge_m2 = 0`` and three motors this is the exact 3x3 solve of the article's loop.
     """
     P = as_params(arm)
     J = jacobian(P, q) if J is None else J
+    if is_casadi(q, J, motor_torques_Nm) or P.casadi or not P.weightless:
+        motor_torques_Nm = motor_torques_Nm - weight_motor_torques(P, q)
     ops = ops_for(J, motor_torques_Nm)
     A = ops.transpose(ops.cols(ops.rows(J, range(3)), P.structure.motor_joints))  # tau = A f
     At = ops.transpose(A)
@@ -198,13 +327,14 @@ def required_pressure_per_link_kPa(arm, moments_Nm, safety_factor=1.0):
 
 
 def stiffness_matrix(arm, q, force_N):
-    """H = d(k q_k - J_k^T f_e)/dq_k (..., n_springs, n_springs), Nm/rad.
+    """H = d(k q_k - J_k^T f_e - tau_g,k)/dq_k (..., n_springs, n_springs), Nm/rad.
 
-    H is the Hessian of the potential 1/2 sum k q_k^2 - f . p_e over the spring angles. On
-    numbers it is the closed form of a revolute chain, from one pass over the frames: for
-    joints i <= j, d^2 p_e / dq_i dq_j = z_i x (z_j x (p_e - p_j)) (z, p: the joints' axes and
-    origins), so H_ij = k_i delta_ij - f . (z_i x (z_j x (p_e - p_j))); independent of
-    CasADi's derivatives. For a CasADi symbol q it is CasADi's exact Jacobian.
+    H is the Hessian of the potential 1/2 sum k q_k^2 - f . p_e - sum_i m_i g . p_i over the
+    spring angles. On numbers it is the closed form of a revolute chain, from one pass over
+    the frames: for joints i <= j, d^2 p / dq_i dq_j = z_i x (z_j x (p - p_j)) (z, p: the
+    joints' axes and origins) for any point p after joint j, so H_ij = k_i delta_ij - f .
+    (z_i x (z_j x (p_e - p_j))) - sum_{masses after j} m g . (z_i x (z_j x (p_m - p_j)));
+    independent of CasADi's derivatives. For a CasADi symbol q it is CasADi's exact Jacobian.
     """
     P = as_params(arm)
     st = P.structure
@@ -224,6 +354,11 @@ def stiffness_matrix(arm, q, force_N):
         fz, fr = (z @ f[..., :, None])[..., 0], (r @ f[..., :, None])[..., 0]
     zr, zz = z @ np.swapaxes(r, -1, -2), z @ np.swapaxes(z, -1, -2)  # [i, j]
     S = fz[..., None, :] * zr - fr[..., None, :] * zz
+    if not P.weightless:  # each point mass after joint j pulls like m g at its position
+        g = np.asarray(P.gravity, float)
+        lever = _weight_levers(P, T)[..., list(st.spring_joints), :]  # (..., n, 3)
+        S = S + (z @ g)[..., None, :] * (z @ np.swapaxes(lever, -1, -2)) - \
+            (lever @ g)[..., None, :] * zz
     later, eye = _upper(st.n_springs)  # i <= j: i is the earlier joint
     return np.asarray(P.k) * eye - np.where(later, S, np.swapaxes(S, -1, -2))
 

@@ -9,6 +9,8 @@ Constraints       fk(q) = target (3);
                   ((sf M_h)^2 - M_w(p)^2) / M_w(1 kPa)^2 <= 0 per hinge (the wrinkling bound
                   at the given pressure);
                   |J_m(q)^T (f_0 + s d)| <= the motor torque limits (when the robot has them);
+                  every joint origin, mass point and the EE above the robot's floor (when
+                  it has one);
                   the leading principal minors of the springs' stiffness under load, each
                   divided by k_mean^i, >= :data:`STABILITY_MINOR` (a stable equilibrium: the
                   stiffness positive definite, with a margin that the numpy check sees).
@@ -63,7 +65,10 @@ class PayloadNLP(BuiltNLP):
         g = ca.vertcat(statics.ee_position(arm, q) - pb["target"],
                        statics.equilibrium_residual(arm, q, f, J),
                        statics.wrinkling_constraint(arm, q, pb["pressure"], pb["safety_factor"]),
-                       statics.motor_load_torques(arm, q, f, J), minors)
+                       statics.motor_load_torques(arm, q, f, J), minors,
+                       statics.floor_heights(arm, q))
+        self.n_floor = int(g.shape[0]) - (3 + ns + structure.n_hinges + 3 +
+                                          (ns if stability else 0))
         self.n_eq = 3 + ns
         self.n_wrinkle = structure.n_hinges
         self.n_minors = ns if stability else 0
@@ -83,10 +88,12 @@ class PayloadNLP(BuiltNLP):
                 lbx[iq + j], ubx[iq + j] = a, b
         lim = np.full(3, np.inf) if robot.motor_torque_limits_Nm is None else \
             np.asarray(robot.motor_torque_limits_Nm, float)
+        floor = -np.inf if robot.floor_z_m is None else robot.floor_z_m
         lbg = np.concatenate([np.zeros(self.n_eq), np.full(self.n_wrinkle, -np.inf), -lim,
-                              np.full(self.n_minors, STABILITY_MINOR)])
+                              np.full(self.n_minors, STABILITY_MINOR),
+                              np.full(self.n_floor, floor)])
         ubg = np.concatenate([np.zeros(self.n_eq), np.zeros(self.n_wrinkle), lim,
-                              np.full(self.n_minors, np.inf)])
+                              np.full(self.n_minors, np.inf), np.full(self.n_floor, np.inf)])
         return lbx, ubx, lbg, ubg
 
     def solve_payload(self, x0, robot, target_m, preload_N, direction, pressure_kPa,

@@ -24,6 +24,7 @@ from ..core.verify import Verification, verify_pose
 from ..forward.problem import equilibrium
 from ..model import kinematics as kin
 from ..model import statics
+from ..model.link import STANDARD_GRAVITY_M_PER_S2
 from ..model.robot import Robot
 from ..pose.search import mirror
 from ..pose.solve import MOTOR_NAMES, solve_pose
@@ -31,7 +32,7 @@ from .problem import STABILITY_MINOR, build_payload_nlp, minors
 from .result import PayloadResult
 
 #: Standard gravity, m/s^2: a vertical payload in kg.
-G = 9.80665
+G = STANDARD_GRAVITY_M_PER_S2
 #: A limit whose relative slack is below this is active.
 ACTIVE_SLACK = 1e-6
 #: The payload beyond the answer that a pose search must find infeasible (1 %).
@@ -199,6 +200,8 @@ def _slack(robot, q, f, p, sf, ver) -> dict:
         tau = np.abs(statics.motor_load_torques(robot, q, f))
         for i, lim in enumerate(robot.motor_torque_limits_Nm):
             out[f"torque {MOTOR_NAMES[i]}"] = float((lim - tau[i]) / lim)
+    if ver.floor_clearance_m is not None:  # relative to the arm's reach
+        out["floor"] = float(ver.floor_clearance_m / robot.reach_m)
     kbar = float(np.mean(robot.params.k))
     out["stability"] = float(ver.stiffness_margin_Nm_per_rad / kbar - STABILITY_MINOR)
     return out

@@ -5,7 +5,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..core.draw import draw_arm, equal_axes, joint_points, load_arrow
+from ..core.draw import draw_arm, draw_floor, draw_masses, equal_axes, joint_points, load_arrow
 from ..model import kinematics as kin
 from ..model.robot import Robot
 
@@ -37,14 +37,27 @@ def plot_pose(result, robot: Robot, axes=None):
         for q, label, ls, color in configs:
             draw_arm(ax, robot, q, label=label, ls=ls, color=color)
             every.append(joint_points(robot, q))
+        draw_masses(ax, robot, configs[-1][0], configs[-1][3])
         ee = joint_points(robot, configs[-1][0])[-1]
         ax.scatter(*target, marker="x", s=60, color="k", label="target")
         load_arrow(ax, ee, result.load_N, 0.15)
         err = np.linalg.norm(ee - target) * 1e3
         ax.set_title(f"{title}\nEE error {err:.1f} mm")
         ax.legend(loc="upper left", fontsize=7)
+    pts = np.vstack(every)
+    if robot.floor_z_m is not None:
+        pts = np.vstack([pts, [0.0, 0.0, robot.floor_z_m]])
     for ax in axes:
-        equal_axes(ax, np.vstack(every))
-    fig.suptitle(y=1.04, t=f"min pressure {result.min_pressure_kPa:.2f} kPa,"
-                 f" link moments {result.link_moments_Nm[0]:.2f} / {result.link_moments_Nm[1]:.2f} Nm")
+        draw_floor(ax, robot, pts)
+        equal_axes(ax, pts)
+        if robot.floor_z_m is not None:
+            ax.legend(loc="upper left", fontsize=7)
+    title = (f"min pressure {result.min_pressure_kPa:.2f} kPa, link moments"
+             f" {result.link_moments_Nm[0]:.2f} / {result.link_moments_Nm[1]:.2f} Nm")
+    if result.weight_link_moments_Nm is not None:
+        g = np.linalg.norm(robot.gravity_m_per_s2)
+        title += (f"\nweight: {robot.mass_kg:.2f} kg at {g:.2f} m/s$^2$, its share of the link"
+                  f" moments {result.weight_link_moments_Nm[0]:.2f} /"
+                  f" {result.weight_link_moments_Nm[1]:.2f} Nm")
+    fig.suptitle(y=1.06, t=title)
     return fig

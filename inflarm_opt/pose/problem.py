@@ -41,10 +41,12 @@ class PoseNLP(BuiltNLP):
         xb, pb = x.unpack(xs), p.unpack(ps)
         arm = params_from_vector(structure, pb["robot"])
         q, pk = xb["q"], xb["p"]
+        floor = statics.floor_heights(arm, q)
         g = ca.vertcat(statics.ee_position(arm, q) - pb["target"],
                        statics.equilibrium_residual(arm, q, pb["load"]),
-                       statics.wrinkling_constraint(arm, q, pk, pb["safety_factor"]))
+                       statics.wrinkling_constraint(arm, q, pk, pb["safety_factor"]), floor)
         self.n_eq = 3 + structure.n_springs
+        self.n_floor = int(floor.shape[0])
         super().__init__("pose", x, p, pk, g, xs, ps, {**IPOPT_OPTIONS, "ipopt.max_iter": max_iter})
 
     def pose_bounds(self, robot: Robot, pressure_upper_kPa: float | None = None):
@@ -59,8 +61,12 @@ class PoseNLP(BuiltNLP):
         if robot.motor_limits_rad is not None:
             for j, (a, b) in zip(st.motor_joints, robot.motor_limits_rad):
                 lbx[iq + j], ubx[iq + j] = a, b
-        lbg = np.concatenate([np.zeros(self.n_eq), np.full(self.n_g - self.n_eq, -np.inf)])
-        return lbx, ubx, lbg, np.zeros(self.n_g)
+        n_w = self.n_g - self.n_eq - self.n_floor
+        floor = -np.inf if robot.floor_z_m is None else robot.floor_z_m
+        lbg = np.concatenate([np.zeros(self.n_eq), np.full(n_w, -np.inf),
+                              np.full(self.n_floor, floor)])
+        ubg = np.concatenate([np.zeros(self.n_eq + n_w), np.full(self.n_floor, np.inf)])
+        return lbx, ubx, lbg, ubg
 
     def solve_pose(self, x0, robot, target_m, load_N, safety_factor, bounds):
         """Run IPOPT; returns (x, stats dict, g)."""

@@ -26,7 +26,10 @@ class PoseResult(Result):
     """Answer to one pose task. Only ``status == "solved"`` is a verified answer.
 
     Angles in rad, positions in m, torques and moments in Nm, pressures in kPa. On failure the
-    arrays hold the solver's last iterate (or NaN) and ``message`` says why.
+    arrays hold the solver's last iterate (or NaN) and ``message`` says why. For a robot with
+    weight, ``weight_motor_torques_Nm`` and ``weight_link_moments_Nm`` are the weight's share
+    at the answer (what the weight alone puts on the motors and bends the links with; the
+    totals include it); None for a weightless arm.
     """
 
     target_m: np.ndarray
@@ -48,6 +51,8 @@ class PoseResult(Result):
     verification: object
     solver: SolverInfo
     extra: dict = field(default_factory=dict)
+    weight_motor_torques_Nm: np.ndarray | None = None
+    weight_link_moments_Nm: np.ndarray | None = None
 
     @property
     def rigid_motor_angles_rad(self) -> np.ndarray:
@@ -75,7 +80,8 @@ class PoseResult(Result):
             if f.name == "rigid":
                 for name in RIGID_KEYS:
                     out[name] = jsonable(getattr(self, name))
-            elif f.name != "extra":
+            elif f.name != "extra" and not (f.name.startswith("weight_")
+                                            and getattr(self, f.name) is None):
                 out[f.name] = jsonable(getattr(self, f.name))
         out["rigid_error_m"] = jsonable(self.rigid_error_m)
         out.update(jsonable(self.extra))

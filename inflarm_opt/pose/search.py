@@ -363,7 +363,7 @@ def _keep_many(robot, items, load):
         Qk[:, m] = into_limits(wrap_angle(Qk[:, m]), robot.motor_limits_rad)
         # most seeds land on the same few roots to round-off: the first of each group of rows
         # equal to 1e-9 stands for it (in seed order), then the pairwise closeness decides
-        keys = np.round(Qk / EXACT_GROUP_RAD).astype(np.int64)
+        keys = np.round(Qk / EXACT_GROUP_RAD) + 0.0  # + 0.0: -0.0 and 0.0 alike
         seen = {}
         for j, row in enumerate(map(bytes, keys)):
             seen.setdefault(row, j)

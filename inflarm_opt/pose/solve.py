@@ -62,6 +62,11 @@ class _Attempt:
         return statics.motor_angles(self.q, self.structure)
 
 
+def below_floor(robot: Robot, target) -> bool:
+    """Whether a target lies below the robot's floor (never, without one)."""
+    return robot.floor_z_m is not None and float(target[2]) < robot.floor_z_m
+
+
 def _guess_seed(robot: Robot, initial_guess):
     """[("initial guess", x0)] from a user's guess (joint angles, optionally a pressure)."""
     if initial_guess is None:
@@ -226,6 +231,10 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                        f"target is {dist:.4f} m from the shoulder; the arm reaches"
                        f" {abs(robot.links[0].length_m - robot.links[1].length_m):.4f}"
                        f" to {robot.reach_m:.4f} m", [], nlp.build_s)
+    if below_floor(robot, target):
+        return _failed(robot, target, load, safety_factor, Status.UNREACHABLE,
+                       f"target is {robot.floor_z_m - target[2]:.4g} m below the floor (z ="
+                       f" {robot.floor_z_m:g} m)", [], nlp.build_s)
     if guess and method == "auto":  # warm start by Newton: its root when it verifies
         fast = _newton_attempt(robot, guess[0][1], target, load, safety_factor)
         if fast.verification.ok:
@@ -262,7 +271,8 @@ def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
     out = [None] * len(targets)
     reach = []
     for i, t in enumerate(targets):
-        if float(np.linalg.norm(t)) > robot.reach_m or not kin.rigid_reachable(robot, t):
+        if float(np.linalg.norm(t)) > robot.reach_m or not kin.rigid_reachable(robot, t) \
+                or below_floor(robot, t):
             out[i] = solve_pose(robot, t, load, safety_factor, extra_seeds=extra_seeds)
         else:
             reach.append(i)
@@ -467,7 +477,11 @@ def _pose_numbers(robot, Q, load, P) -> dict:
     """The model's numbers of answers Q (N, n) under one load at pressures P (N,), batched:
     what a :class:`PoseResult` shows beside the angles."""
     st = robot.structure
-    return {"ee": kin.forward_kinematics(Q, kin.flexible_dh(robot)),
+    weight = {}
+    if robot.weighs:
+        weight = {"weight_motor": statics.weight_motor_torques(robot, Q),
+                  "weight_moments": statics.weight_link_moments(robot, Q)}
+    return {**weight, "ee": kin.forward_kinematics(Q, kin.flexible_dh(robot)),
             "spring_torques": statics.spring_torques(robot, Q),
             "motor_torques": statics.motor_load_torques(robot, Q, load),
             "moments": statics.link_moments(robot, Q),
@@ -514,6 +528,8 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
                            for a in alternatives),
         verification=best.verification,
         solver=_solver_info(best, attempts, build_s, search, robot),
+        weight_motor_torques_Nm=numbers.get("weight_motor"),
+        weight_link_moments_Nm=numbers.get("weight_moments"),
     )
 
 
@@ -568,6 +584,15 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
         if ver.ok:
             fixed = dataclasses.replace(a, x=np.append(q, p), verification=ver)
             return _solved(robot, target, load, sf, [fixed], tried, build_s)
+    floored = [a for a in list(searched) + list(tried)
+               if a.verification.ok_but_floor() and not a.verification.ok_but_pressure()]
+    if floored:  # confirmed: equilibria exist, but each passes through the floor
+        best = max(floored, key=lambda a: a.verification.floor_clearance_m)
+        msg = (f"every equilibrium found on the target passes through the floor (z ="
+               f" {robot.floor_z_m:g} m), the best by"
+               f" {-best.verification.floor_clearance_m:.4g} m")
+        return _failed(robot, target, load, sf, diagnose(verified=False, unreachable=True), msg,
+                       tried, build_s, best)
     held = [a for a in list(searched) + list(tried)
             if a.verification.ok_but_torque() and not a.verification.ok_but_pressure()]
     if held:  # confirmed: equilibria exist, but a motor cannot hold the load at any of them

@@ -77,7 +77,15 @@ def unpack(x, structure: Structure | None = None):
 
 
 def g_per_sample(structure: Structure) -> int:
-    return 3 + structure.n_springs + structure.n_hinges
+    return 3 + structure.n_springs + structure.n_hinges + n_floor(structure)
+
+
+@functools.lru_cache(maxsize=8)
+def n_floor(structure: Structure) -> int:
+    """Rows of one sample's floor constraints (:func:`~inflarm_opt.model.statics.
+    floor_heights`: the joint origins after the shoulder's and the point masses)."""
+    arm = params_from_vector(structure, ca.SX.sym("robot", structure.parameters.size))
+    return int(statics.floor_heights(arm, ca.SX.sym("q", structure.n_joints)).shape[0])
 
 
 def layout(structure: Structure, samples: int):
@@ -109,9 +117,11 @@ class TrajectoryNLP:
         if robot.motor_limits_rad is not None:
             for j, (a, b) in zip(st.motor_joints, robot.motor_limits_rad):
                 lq[:, j], uq[:, j] = a, b
-        n_eq = 3 + st.n_springs
-        per = np.r_[np.zeros(n_eq), np.full(st.n_hinges, -np.inf)]
-        return lbx, ubx, np.tile(per, n), np.zeros(g_per_sample(st) * n)
+        n_eq, nf = 3 + st.n_springs, n_floor(st)
+        floor = -np.inf if robot.floor_z_m is None else robot.floor_z_m
+        lo_g = np.r_[np.zeros(n_eq), np.full(st.n_hinges, -np.inf), np.full(nf, floor)]
+        hi_g = np.r_[np.zeros(n_eq + st.n_hinges), np.full(nf, np.inf)]
+        return lbx, ubx, np.tile(lo_g, n), np.tile(hi_g, n)
 
     def solve(self, x0, robot, targets_m, loads_N, safety_factor, bounds,
               smoothness=DEFAULT_SMOOTHNESS):
@@ -136,7 +146,7 @@ def _sample_constraints(structure: Structure) -> ca.Function:
     P = ca.SX.sym("robot", structure.parameters.size)
     arm = params_from_vector(structure, P)
     g = ca.vertcat(statics.ee_position(arm, q) - t, statics.equilibrium_residual(arm, q, f),
-                   statics.wrinkling_constraint(arm, q, p, sf))
+                   statics.wrinkling_constraint(arm, q, p, sf), statics.floor_heights(arm, q))
     return ca.Function("sample_g", [q, t, f, sf, p, P], [ca.cse(g)])
 
 
@@ -147,7 +157,7 @@ def _hessian(structure: Structure, x, par, f, samples: int) -> ca.Function:
     lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", gs * samples)
     p = x[-1]
     arm = params_from_vector(structure, layout(structure, samples).unpack(par)["robot"])
-    lw = ca.reshape(lam_g, gs, samples)[n_eq:, :]
+    lw = ca.reshape(lam_g, gs, samples)[n_eq:n_eq + structure.n_hinges, :]
     # the p-dependent part of the wrinkling rows (M = 0), identical for every sample
     wr = statics.wrinkling_constraint(arm, ca.SX.zeros(structure.n_joints), p, 0.0)
     lag = lam_f * f + ca.dot(ca.sum2(lw), wr)

@@ -95,6 +95,10 @@ class TrajectoryResult(Result):
     verification: TrajectoryVerification | None
     solver: SolverInfo
     timing_s: dict = field(default_factory=dict)
+    #: (N, 3) and (N, n_links): the weight's share of the motor torques and link moments
+    #: (robots with weight; None without)
+    weight_motor_torques_Nm: np.ndarray | None = None
+    weight_link_moments_Nm: np.ndarray | None = None
 
     @property
     def n_samples(self) -> int:
@@ -104,6 +108,9 @@ class TrajectoryResult(Result):
         """The JSON entry of sample ``i`` (0-based)."""
         out = {"index": i}
         out.update({key: jsonable(getattr(self, attr)[i]) for key, attr in _PER_SAMPLE})
+        for key in ("weight_motor_torques_Nm", "weight_link_moments_Nm"):
+            if getattr(self, key) is not None:
+                out[key] = jsonable(getattr(self, key)[i])
         out["verified"] = bool(self.verification is not None and self.verification.passed[i])
         return out
 

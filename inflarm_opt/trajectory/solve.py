@@ -586,6 +586,10 @@ def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryR
         peak_moment_Nm=float(moments[i, j - 1]), peak_sample=i, peak_link=j,
         max_motor_step_rad=step, verification=run.verification,
         solver=_solver_info(run, runs, timing), timing_s=timing,
+        weight_motor_torques_Nm=statics.weight_motor_torques(robot, Q) if robot.weighs
+        else None,
+        weight_link_moments_Nm=statics.weight_link_moments(robot, Q) if robot.weighs
+        else None,
     )
 
 

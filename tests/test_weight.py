@@ -1,0 +1,246 @@
+"""Gravity, link and motor mass, a floor (issue 15): the weight's torques against an
+independent oracle, its derivatives, every job with weight, the floor, the inputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import inflarm_opt as ia
+from inflarm_opt.core.robot_file import parse_robot, robot_to_dict
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model import statics
+from inflarm_opt.model.params import params_from_vector
+
+from .reference import ARTICLE_LOAD_N, PROBLEMS
+
+pytestmark = pytest.mark.tier3
+
+G = (0.0, 0.0, -9.81)
+#: The weight's torques against roboticstoolbox's gravload, Nm (the issue's tolerance).
+ATOL_GRAVLOAD_NM = 1e-10
+
+
+def heavy(**kw) -> ia.Robot:
+    links = (ia.Link(mass_kg=0.14), ia.Link(mass_kg=0.2, length_m=0.5, hinge_offset_m=0.05))
+    return ia.Robot(links=links, gravity_m_per_s2=kw.pop("g", G), elbow_motor_mass_kg=0.35,
+                    ee_mass_kg=0.1, **kw)
+
+
+def _potential(robot, Q):
+    """sum_i m_i g . p_i, J (the weight's torques are its gradient)."""
+    m = np.array([float(x) for _, _, x in statics.mass_points(robot)])
+    return np.einsum("p,...pc,c->...", m, statics.mass_positions(robot, Q),
+                     np.array(robot.gravity_m_per_s2))
+
+
+def test_the_weight_torques_are_roboticstoolbox_gravload():
+    """Sign convention: tau_g is the load torque of the weight (what the springs and motors
+    hold against), so it is minus RTB's gravload (the torque a motor applies to hold it)."""
+    rtb = pytest.importorskip("roboticstoolbox")
+    robot = heavy(g=(0.4, -1.2, -9.81))
+    pts = statics.mass_points(robot)
+    links = []
+    for j, row in enumerate(kin.flexible_dh(robot)):
+        here = [(float(m), lam) for a, lam, m in pts if a == j]
+        M = sum(m for m, _ in here)
+        # a point at (1 - lam) o_j + lam o_j+1 is at x = -(1 - lam) a in the frame after row j
+        x = sum(m * -(1 - lam) * row.a for m, lam in here) / M if M else 0.0
+        links.append(rtb.RevoluteDH(a=row.a, alpha=row.alpha, d=row.d, m=M, r=[x, 0, 0],
+                                    I=np.zeros(3)))
+    bot = rtb.DHRobot(links, gravity=np.array(robot.gravity_m_per_s2))
+    Q = np.random.default_rng(15).uniform(-np.pi, np.pi, (100, 7))
+    ours = statics.weight_torques(robot, Q)
+    for q, t in zip(Q, ours):
+        np.testing.assert_allclose(t, -bot.gravload(q), atol=ATOL_GRAVLOAD_NM, rtol=0)
+        np.testing.assert_allclose(statics.ee_position(robot, q), bot.fkine(q).t, atol=1e-12)
+
+
+def test_the_weight_torques_are_the_potentials_gradient_in_numpy_and_casadi():
+    robot = heavy(g=(1.0, 2.0, -9.81))
+    Q = np.random.default_rng(3).uniform(-2, 2, (8, 7))
+    tg = statics.weight_torques(robot, Q)
+    h, fd = 1e-6, np.zeros_like(Q)
+    for j in range(7):
+        e = np.zeros(7)
+        e[j] = h
+        fd[:, j] = (_potential(robot, Q + e) - _potential(robot, Q - e)) / (2 * h)
+    np.testing.assert_allclose(tg, fd, atol=1e-8)
+    q, P = ca.SX.sym("q", 7), ca.SX.sym("P", robot.structure.parameters.size)
+    f = ca.Function("tg", [q, P], [statics.weight_torques(params_from_vector(robot.structure, P),
+                                                          q)])
+    for i in range(len(Q)):
+        np.testing.assert_allclose(np.asarray(f(Q[i], robot.vector)).ravel(), tg[i],
+                                   atol=1e-13)
+
+
+def test_the_stiffness_matrix_with_weight_is_the_residuals_jacobian():
+    robot = heavy()
+    st = robot.structure
+    rng = np.random.default_rng(4)
+    Q, F = rng.uniform(-1.5, 1.5, (5, 7)), rng.normal(0, 10, (5, 3))
+    H = statics.stiffness_matrix(robot, Q, F)
+    q, f, P = ca.SX.sym("q", 7), ca.SX.sym("f", 3), ca.SX.sym("P", st.parameters.size)
+    arm = params_from_vector(st, P)
+    jac = ca.Function("J", [q, f, P], [ca.jacobian(statics.equilibrium_residual(arm, q, f),
+                                                   q)[:, list(st.spring_joints)]])
+    for i in range(5):
+        np.testing.assert_allclose(H[i], np.asarray(jac(Q[i], F[i], robot.vector)), atol=1e-10)
+    assert np.abs(H - statics.stiffness_matrix(dataclasses.replace(robot, ee_mass_kg=0.0), Q,
+                                               F)).max() > 1e-3  # the weight is in it
+
+
+def test_no_weight_is_the_weightless_arm_exactly():
+    t, f = [0.7, 0.4, 0.5], ARTICLE_LOAD_N
+    base = ia.solve_pose(ia.Robot(), t, f)
+    massive = ia.Robot(links=(ia.Link(mass_kg=0.3),) * 2, elbow_motor_mass_kg=0.4, ee_mass_kg=1)
+    for robot in (massive, ia.Robot(gravity_m_per_s2=G)):
+        assert not robot.weighs
+        r = ia.solve_pose(robot, t, f)
+        np.testing.assert_array_equal(r.motor_angles_rad, base.motor_angles_rad)
+        assert r.min_pressure_kPa == base.min_pressure_kPa and r.weight_motor_torques_Nm is None
+
+
+def test_an_upside_down_gravity_mirrors_the_deflection():
+    """The arm in a horizontal plane under its weight alone: with g reversed, the mirror
+    image in that plane (pitches and in-plane bending negated) is the equilibrium."""
+    down, up = heavy(), heavy(g=(0.0, 0.0, 9.81))
+    for qm in ([0.3, 0.0, 0.0], [-1.1, 0.0, 0.0]):
+        a, b = ia.simulate(down, qm, [0, 0, 0]), ia.simulate(up, qm, [0, 0, 0])
+        assert a.ok and b.ok
+        flip = np.array([1.0, -1.0, 1.0, -1.0])  # out-of-plane, in-plane per link
+        np.testing.assert_allclose(b.spring_angles_rad, flip * a.spring_angles_rad, atol=1e-12)
+        assert abs(a.spring_angles_rad[1]) > 1e-3
+    target = [0.8, 0.3, 0.0]
+    a, b = ia.solve_pose(down, target, [0, 0, 0]), ia.solve_pose(up, target, [0, 0, 0])
+    np.testing.assert_allclose(b.motor_angles_rad, [1, -1, -1] * a.motor_angles_rad, atol=1e-9)
+    assert b.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_estimation_with_weight_recovers_the_external_load(seed):
+    robot = heavy()
+    rng = np.random.default_rng(seed)
+    qm, f = rng.uniform([-1, 0.3, -1.2], [1, 1.2, -0.3]), rng.normal(0, 8, 3)
+    sim = ia.simulate(robot, qm, f)
+    assert sim.ok and np.abs(sim.weight_motor_torques_Nm).max() > 0.3
+    est = ia.estimate(robot, qm, sim.motor_torques_Nm, 60.0)
+    assert est.ok, est.message
+    np.testing.assert_allclose(est.load_N, f, atol=1e-9)
+    # without the weight the same torques read as a different load (the weight is in them)
+    assert np.abs(ia.estimate(ia.Robot(links=tuple(dataclasses.replace(lk, mass_kg=0.0)
+                                                   for lk in robot.links)), qm,
+                              sim.motor_torques_Nm, 60.0).load_N - f).max() > 0.1
+
+
+def test_a_pose_with_weight_is_checked_with_the_weight():
+    robot = heavy()
+    r = ia.solve_pose(robot, [0.6, -0.2, 0.3], ARTICLE_LOAD_N)
+    assert r.ok and r.verification.equilibrium_residual_Nm <= 1e-9
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    tg = statics.weight_torques(robot, q)
+    J = statics.jacobian(robot, q)
+    k = robot.params.k * r.spring_angles_rad
+    springs = list(robot.structure.spring_joints)
+    np.testing.assert_allclose(k, J[:3, springs].T @ ARTICLE_LOAD_N + tg[springs], atol=1e-9)
+    np.testing.assert_allclose(r.weight_motor_torques_Nm, tg[list(robot.structure.motor_joints)])
+    light = ia.Robot(links=tuple(dataclasses.replace(lk, mass_kg=0.0) for lk in robot.links))
+    assert ia.solve_pose(light, r.target_m, r.load_N).min_pressure_kPa < r.min_pressure_kPa
+    nlp = ia.solve_pose(robot, r.target_m, r.load_N, method="nlp")
+    np.testing.assert_allclose(nlp.motor_angles_rad, r.motor_angles_rad, atol=1e-9)
+
+
+def test_a_trajectory_with_weight_is_verified_and_shows_the_weight():
+    robot = heavy()
+    t = np.linspace([0.5, -0.3, 0.4], [0.7, 0.3, 0.2], 12)
+    r = ia.solve_trajectory(robot, t, np.tile(ARTICLE_LOAD_N, (12, 1)))
+    assert r.ok and r.verification.ok
+    assert r.weight_motor_torques_Nm.shape == (12, 3)
+    assert "weight_link_moments_Nm" in r.to_dict()["samples"][0]
+    one = ia.solve_pose(robot, t[5], ARTICLE_LOAD_N)
+    assert r.min_pressure_kPa >= one.min_pressure_kPa - 1e-9
+
+
+def test_the_tools_weight_is_a_preload_of_the_payload():
+    tool = ia.Robot(ee_mass_kg=0.8, gravity_m_per_s2=G)
+    a = ia.solve_payload(tool, [0.7, 0.3, 0.4])
+    b = ia.solve_payload(ia.Robot(), [0.7, 0.3, 0.4], preload_N=[0, 0, -0.8 * 9.81])
+    assert a.ok and b.ok and a.active_limit == b.active_limit
+    assert a.payload_N == pytest.approx(b.payload_N, rel=1e-7)
+
+
+def test_a_target_below_the_floor_is_unreachable_and_branches_stay_above_it():
+    free = heavy()
+    target = [0.55, 0.1, -0.25]
+    r = ia.solve_pose(free, target, [0, 0, 0])
+    assert r.ok
+    # the lowest point of each branch found without a floor
+    from inflarm_opt.forward.problem import equilibrium
+
+    branches = [(r.branch, r.motor_angles_rad)] + [(a.branch, a.motor_angles_rad)
+                                                   for a in r.alternatives]
+    low = {}
+    for name, qm in branches:
+        q = equilibrium(free, qm, [0, 0, 0])[1]
+        low[name] = float(np.min(statics.floor_heights(free, q)))
+    floor = (min(low.values()) + max(low.values())) / 2
+    assert min(low.values()) < floor < target[2]
+    walled = dataclasses.replace(free, floor_z_m=floor)
+    w = ia.solve_pose(walled, target, [0, 0, 0])
+    assert w.ok and w.verification.floor_clearance_m >= -1e-9
+    kept = {w.branch} | {a.branch for a in w.alternatives}
+    assert kept == {n for n, z in low.items() if z >= floor}
+    below = ia.solve_pose(walled, [0.5, 0.0, floor - 0.05], [0, 0, 0])
+    assert below.status == "unreachable" and "below the floor" in below.message
+
+
+def test_the_robot_block_round_trips_and_rejects_bad_weights(tmp_path):
+    robot = dataclasses.replace(heavy(), floor_z_m=-0.4)
+    assert parse_robot(robot_to_dict(robot), "x.yaml") == robot
+    base = {"gravity_m_per_s2": [0, 0, -9.81]}
+    for extra, key in [({"link_mass_kg": -1}, "robot.link_mass_kg"),
+                       ({"floor_z_m": 0.2}, "robot.floor_z_m"),
+                       ({"gravity_m_per_s2": [0, -9.81]}, "robot.gravity_m_per_s2"),
+                       ({"ee_mass_kg": "heavy"}, "robot.ee_mass_kg"),
+                       ({"links": [{"mass_kg": 0.1}, {"mass_kg": -0.1}]}, "robot.links[1].mass_kg")]:
+        task = tmp_path / "t.yaml"
+        task.write_text(json.dumps({"robot": {**base, **extra},
+                                    "task": {"kind": "pose", "target_m": [0.7, 0.4, 0.5]}}))
+        out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task)],
+                             capture_output=True, text=True)
+        assert out.returncode == 2 and key in out.stderr, (extra, out.stderr)
+        assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_the_shipped_ground_pose_solves_with_its_weight(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve",
+                          str(PROBLEMS / "ground_pose.yaml"), "--json", "-"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    weightless = ia.solve_pose(ia.Robot(), d["target_m"], d["load_N"])
+    assert d["min_pressure_kPa"] > weightless.min_pressure_kPa + 1.0
+    assert d["verification"]["floor_clearance_m"] > 0
+    assert all(0 < w < m for w, m in zip(d["weight_link_moments_Nm"], d["link_moments_Nm"]))
+
+
+def test_the_bench_weight_along_the_probe_adds_to_every_torque(tmp_path):
+    from inflarm_opt.characterization.task import load_setup
+
+    src = (PROBLEMS / "bench_synthetic.yaml").read_text()
+    (tmp_path / "bench_synthetic.csv").write_text((PROBLEMS / "bench_synthetic.csv").read_text())
+    plain = tmp_path / "a.yaml"
+    plain.write_text(src)
+    weighed = tmp_path / "b.yaml"
+    weighed.write_text(src + "\nlink_mass_kg: 0.2\ngravity_along_probe: true\n")
+    a, b = load_setup(plain), load_setup(weighed)
+    L, l1 = b.link_length_m, b.bench.hinge_offset_m
+    expected = 0.2 * 9.80665 * (L - l1) ** 2 / (2 * L)
+    np.testing.assert_allclose(b.data.torque_Nm - a.data.torque_Nm, expected, rtol=1e-12)
+    assert b.weight_torque_Nm == pytest.approx(expected)
