@@ -11,7 +11,7 @@ import pytest
 
 from inflarm_opt.cli import main
 
-from .reference import PAPER_POSE_FILE
+from .reference import PAPER_POSE_FILE, PROBLEMS
 
 pytestmark = pytest.mark.tier3
 
@@ -106,3 +106,17 @@ def test_a_bad_export_folder_is_refused(tmp_path, capsys, kind):
         assert target.read_text() == "keep\n"
     else:
         assert not (tmp_path / "missing").exists()
+
+
+@needs_cc
+@pytest.mark.slow
+def test_a_robot_with_weight_exports_the_weight(tmp_path, capsys):
+    """The ground example: the exported C carries gravity and the masses in the robot struct
+    and agrees with Python (which includes the weight) on the golden data."""
+    out = tmp_path / "c"
+    assert main(["export", str(PROBLEMS / "ground_pose.yaml"), "--out", str(out),
+                 "--readings", "60"]) == 0
+    capsys.readouterr()
+    source = (out / "inflarm.c").read_text()
+    assert "robot->gravity[2] = -9.81;" in source and "robot->motor_mass[0] = 0.35;" in source
+    assert max(_differences(_make_test(out))) <= AGREEMENT

@@ -244,3 +244,29 @@ def test_the_bench_weight_along_the_probe_adds_to_every_torque(tmp_path):
     expected = 0.2 * 9.80665 * (L - l1) ** 2 / (2 * L)
     np.testing.assert_allclose(b.data.torque_Nm - a.data.torque_Nm, expected, rtol=1e-12)
     assert b.weight_torque_Nm == pytest.approx(expected)
+
+
+def test_the_baseline_fixed_points_include_the_weight():
+    """The article's loops on the ground agree with the Newton answers (compare stays fair)."""
+    from inflarm_opt.baseline.fixed_point import estimate_fixed_point, spring_fixed_point
+
+    robot = heavy()
+    qm, f = np.array([0.35, 1.05, -1.2]), np.array([0.0, 4.0, -9.0])
+    sim = ia.simulate(robot, qm, f)
+    fp = spring_fixed_point(robot, qm, f)
+    np.testing.assert_allclose(fp.spring_angles_rad, sim.spring_angles_rad, atol=1e-9)
+    est = estimate_fixed_point(robot, qm, sim.motor_torques_Nm)
+    np.testing.assert_allclose(est.load_N, f, atol=1e-8)
+    np.testing.assert_allclose(est.spring_angles_rad, sim.spring_angles_rad, atol=1e-9)
+
+
+def test_the_estimate_shows_the_weights_share(tmp_path):
+    robot = heavy()
+    qm = np.array([0.35, 1.05, -1.2])
+    sim = ia.simulate(robot, qm, [1.0, 2.0, -3.0])
+    r = ia.estimate(robot, qm, sim.motor_torques_Nm, 50.0)
+    np.testing.assert_allclose(r.weight_motor_torques_Nm, sim.weight_motor_torques_Nm,
+                               atol=1e-9)
+    assert "weight_motor_torques_Nm" in r.to_dict()
+    assert "weight_motor_torques_Nm" not in ia.estimate(ia.Robot(), qm, [1, -2, -1],
+                                                        50.0).to_dict()

@@ -127,6 +127,9 @@ def summary(r, robot) -> str:
     if r.true_load_N is not None:
         lines.append(f"true load [N]:          {nums(r.true_load_N)}   (error"
                      f" {r.load_error_N:.2e} N)")
+    if getattr(r, "weight_motor_torques_Nm", None) is not None:
+        lines.append(f"  of the torques, the weight's [Nm]: {nums(r.weight_motor_torques_Nm)}"
+                     "   (taken off: the load is the external one)")
     lines += [
         f"spring angles [deg]:    {deg(r.spring_angles_rad)}   (link 1 out/in, link 2 out/in)",
         f"spring torques [Nm]:    {nums(r.spring_torques_Nm)}",

@@ -153,6 +153,9 @@ class EstimateResult(Result):
     time_s: float | None = None
     true_load_N: np.ndarray | None = None
     solver: R.SolverInfo | None = None
+    #: With weight: the weight's share of the measured motor torques at the answer (taken off
+    #: before the load is solved for), Nm; None for a weightless arm.
+    weight_motor_torques_Nm: np.ndarray | None = None
 
     @property
     def ee_deflection_m(self) -> float:
@@ -166,7 +169,8 @@ class EstimateResult(Result):
         return float(np.linalg.norm(self.load_N - np.asarray(self.true_load_N)))
 
     def to_dict(self) -> dict:
-        out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)}
+        out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
+               if not (f.name == "weight_motor_torques_Nm" and getattr(self, f.name) is None)}
         out["within_validity"] = self.within_validity if self.status in ANSWERED else None
         out["ee_deflection_m"] = R.jsonable(self.ee_deflection_m)
         out["load_error_N"] = R.jsonable(self.load_error_N)

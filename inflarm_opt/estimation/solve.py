@@ -532,7 +532,12 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
                                  max_condition_number=max_condition_number, noise=noise,
                                  ambiguity_seeds=ambiguity_seeds)
     truth = None if true_load_N is None else as_floats(true_load_N, "true_load_N", (3,))
-    return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info)
+    weight = None
+    if robot.weighs:
+        q = robot.structure.assemble(qm, batch.spring_angles_rad[0])
+        weight = statics.weight_motor_torques(robot, q)
+    return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info,
+                          weight_motor_torques_Nm=weight)
 
 
 def log_status(totals):

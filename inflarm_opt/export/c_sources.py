@@ -5,7 +5,12 @@ from __future__ import annotations
 
 _FIELD_DOC = {"k": "spring stiffness per spring, Nm/rad", "length": "link lengths, m",
               "hinge": "hinge offsets per hinge, m", "radius": "link radii, m",
-              "wrinkling": "wrinkling coefficient c of M_w = c p r^3 (dimensionless)"}
+              "wrinkling": "wrinkling coefficient c of M_w = c p r^3 (dimensionless)",
+              "gravity": "gravity vector in the base frame, m/s^2 (used only by a weighing"
+                         " export)",
+              "link_mass": "link masses, kg, spread along each link",
+              "motor_mass": "elbow motor mass, kg, at the elbow joint",
+              "ee_mass": "tool mass, kg, at the end effector"}
 
 
 def api_header(st, lay) -> str:

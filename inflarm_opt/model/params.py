@@ -152,13 +152,20 @@ class ArmParams:
 
     @property
     def weightless(self) -> bool:
-        """True for numbers without weight (zero gravity or no mass anywhere): the gravity
-        terms are exactly zero and are skipped. Symbols are never weightless."""
+        """True when the weight's terms are skipped: a structure without weight (its robots'
+        gravity or masses are zero: the terms would be exactly zero), or numbers without
+        weight. Symbols of a structure with weight always carry them."""
+        if not getattr(self.structure, "weighs", True):
+            return True
         if self.casadi:
             return False
-        masses = np.concatenate([np.ravel(self.link_mass), np.ravel(self.motor_mass),
-                                 np.ravel(self.ee_mass)])
-        return not (np.any(np.asarray(self.gravity) != 0) and np.any(masses != 0))
+        cached = self.__dict__.get("_weightless")
+        if cached is None:
+            masses = np.concatenate([np.ravel(self.link_mass), np.ravel(self.motor_mass),
+                                     np.ravel(self.ee_mass)])
+            cached = not (np.any(np.asarray(self.gravity) != 0) and np.any(masses != 0))
+            object.__setattr__(self, "_weightless", cached)
+        return cached
 
 
 def robot_layout(structure) -> Layout:

@@ -56,6 +56,9 @@ class Structure:
     ----------
     hinges_per_link : tuple of int, default (1, 1)
         Virtual hinges of each link, a count (the article's model: one per link).
+    weighs : bool, default False
+        Whether the arm has weight (gravity and some mass): only then do the built functions
+        carry the weight's terms (a weightless arm's builds stay as lean as without them).
 
     Examples
     --------
@@ -68,8 +71,11 @@ class Structure:
     """
 
     hinges_per_link: tuple[int, ...] = (1, 1)
+    weighs: bool = False
 
     def __post_init__(self):
+        if not isinstance(self.weighs, bool):
+            raise TaskError("must be true or false", key="weighs")
         h = tuple(int(x) for x in self.hinges_per_link)
         if not h or any(x < 1 for x in h):
             raise TaskError("every link needs at least one hinge", key="hinges_per_link")
@@ -381,7 +387,9 @@ class Robot:
     def structure(self) -> Structure:
         """Joint roles and hinge counts: the key of every built solver (built once per robot,
         as its role indices are read on every model call)."""
-        return Structure(tuple(1 for _ in self.links))
+        masses = [lk.mass_kg for lk in self.links] + [self.elbow_motor_mass_kg, self.ee_mass_kg]
+        weighs = any(self.gravity_m_per_s2) and any(m > 0 for m in masses)
+        return Structure(tuple(1 for _ in self.links), weighs=bool(weighs))
 
     @functools.cached_property
     def params(self) -> ArmParams:
@@ -404,7 +412,7 @@ class Robot:
     @property
     def weighs(self) -> bool:
         """Whether the arm has weight: gravity and some mass."""
-        return not self.params.weightless
+        return self.structure.weighs
 
     @property
     def mass_kg(self) -> float:

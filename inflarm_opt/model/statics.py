@@ -111,6 +111,8 @@ def weight_torques(arm, q):
     """
     P = as_params(arm)
     n = P.structure.n_joints
+    if P.weightless and (is_casadi(q) or P.casadi):
+        return (type(q) if isinstance(q, (ca.SX, ca.MX)) else ca.SX).zeros(n)
     if not (is_casadi(q) or P.casadi):
         q = np.asarray(q, float)
         if P.weightless:
@@ -152,7 +154,7 @@ def joint_load_torques(arm, q, force_N, J=None):
     P = as_params(arm)
     J = jacobian(P, q) if J is None else J
     t = load_torques(J, force_N)
-    if not (is_casadi(q, J, force_N) or P.casadi) and P.weightless:
+    if P.weightless:
         return t
     return t + weight_torques(P, q)
 
@@ -235,7 +237,7 @@ def load_from_motor_torques(arm, q, motor_torques_Nm, J=None, ridge_m2=0.0):
     """
     P = as_params(arm)
     J = jacobian(P, q) if J is None else J
-    if is_casadi(q, J, motor_torques_Nm) or P.casadi or not P.weightless:
+    if not P.weightless:
         motor_torques_Nm = motor_torques_Nm - weight_motor_torques(P, q)
     ops = ops_for(J, motor_torques_Nm)
     A = ops.transpose(ops.cols(ops.rows(J, range(3)), P.structure.motor_joints))  # tau = A f

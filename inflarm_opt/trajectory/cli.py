@@ -59,6 +59,11 @@ def summary(r: TrajectoryResult, task) -> str:
     load = r.loads_N[0] if np.all(r.loads_N == r.loads_N[0]) else None
     comp = np.abs(r.motor_angles_rad - r.rigid_motor_angles_rad).max(axis=0)
     t = r.timing_s
+    weight = []
+    if r.weight_link_moments_Nm is not None:
+        weight = [f"weight's share, max:      {nums(np.abs(r.weight_motor_torques_Nm).max(axis=0))}"
+                  f" Nm at the motors, {nums(r.weight_link_moments_Nm.max(axis=0))} Nm of the"
+                  " link moments"]
     return "\n".join([
         f"status: {r.status} ({r.message})",
         (f"path: {len(task.waypoints_m)} points, {task.length_m:.4f} m, {r.n_samples} samples,"
@@ -69,6 +74,7 @@ def summary(r: TrajectoryResult, task) -> str:
         (f"minimum pressure:         {r.min_pressure_kPa:.2f} kPa (safety factor"
          f" {r.safety_factor:g})"),
         f"recommended pressure:     {fmt_pressure(r.recommended_pressure_kPa)}",
+        *weight,
         f"motor angles, first [deg]:{deg(r.motor_angles_rad[0])}   (yaw, shoulder, elbow)",
         f"motor angles, last [deg]: {deg(r.motor_angles_rad[-1])}",
         f"compensation, max [deg]:  {deg(comp)}   (compensated - rigid IK)",
