@@ -245,14 +245,20 @@ def test_robot_file_solves_the_paper_pose(synthetic, tmp_path):
     assert main(["characterize", str(SYNTHETIC), "--robot", str(robot_path)]) == 0
     robot = load_robot_file(robot_path)
     k_bar = synthetic.k_bar_Nm_per_rad
-    assert robot.params.k == pytest.approx((k_bar,) * 4, rel=1e-15)
+    assert robot.params.k == pytest.approx((k_bar,) * 4, rel=1e-15)  # the table's mean
     assert robot.tested_pressures_kPa == synthetic.pressures_kPa
+    table = robot.links[0].stiffness_table  # the per-pressure k and sigma_k, kept
+    assert table.pressure_kPa == synthetic.pressures_kPa
+    assert [k for k, _ in table.k_Nm_per_rad] == [e.k_Nm_per_rad for e in synthetic.pressures]
+    assert table.sigma_k_Nm_per_rad == tuple(e.sigma_k_Nm_per_rad for e in synthetic.pressures)
+    assert "spring_stiffness_Nm_per_rad: " in robot_path.read_text()  # k_bar offered too
     assert main(["solve", str(PAPER_POSE_FILE), "--robot", str(robot_path),
                  "--json", str(out)]) == 0
     d = json.loads(out.read_text())
     q, tau = np.array(d["spring_angles_rad"]), np.array(d["spring_torques_Nm"])
     assert d["status"] == "solved"
-    assert tau / q == pytest.approx(np.full(4, k_bar), rel=RTOL_STIFFNESS_IN_EFFECT)
+    k_op = robot.at_pressure(d["operating_pressure_kPa"]).params.k  # the springs at k(p_op)
+    assert tau / q == pytest.approx(k_op, rel=RTOL_STIFFNESS_IN_EFFECT)
 
 
 @pytest.mark.tier3

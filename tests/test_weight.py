@@ -208,7 +208,8 @@ def test_the_robot_block_round_trips_and_rejects_bad_weights(tmp_path):
                        ({"floor_z_m": 0.2}, "robot.floor_z_m"),
                        ({"gravity_m_per_s2": [0, -9.81]}, "robot.gravity_m_per_s2"),
                        ({"ee_mass_kg": "heavy"}, "robot.ee_mass_kg"),
-                       ({"links": [{"mass_kg": 0.1}, {"mass_kg": -0.1}]}, "robot.links[1].mass_kg")]:
+                       ({"links": [{"mass_kg": 0.1}, {"mass_kg": -0.1}]},
+                        "robot.links[1].mass_kg")]:
         task = tmp_path / "t.yaml"
         task.write_text(json.dumps({"robot": {**base, **extra},
                                     "task": {"kind": "pose", "target_m": [0.7, 0.4, 0.5]}}))

@@ -72,6 +72,7 @@ def _chunk(robot: Robot, spec: MapTask, targets) -> list:
         out = []
         _, f0, d, p, sf = payload_inputs(robot, targets[0], spec.payload_direction, spec.load_N,
                                          spec.pressure_kPa, spec.safety_factor)
+        robot = robot.at_pressure(p)  # a stiffness table: k of the operating pressure
         for base in _poses(operated_at(robot, p), spec, targets, f0):
             t0 = time.perf_counter()
             out.append(_payload_record(robot, payload_from_pose(robot, base, d, p, sf, t0,

@@ -83,12 +83,16 @@ def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
     """A robot file (``robot:`` block) for ``--robot`` of the pose and other tasks."""
     try:
         robot = c.robot(setup.link_length_m, setup.pressure_range_kPa,
-                        link_mass_kg=setup.link_mass_kg)
+                        link_mass_kg=setup.link_mass_kg, table=len(c.pressures) > 1)
     except ValueError as e:
         raise TaskError(str(e), setup.source, "pressure_range_kPa") from None
+    spread = "" if c.k_std_Nm_per_rad is None else \
+        f", spread (std of the per-pressure k) {c.k_std_Nm_per_rad:.4g} Nm/rad"
     head = (f"# Robot written by 'inflarm characterize {setup.source}'.\n"
-            f"# Both links: spring stiffness k_bar = {c.k_bar_Nm_per_rad:.6g} Nm/rad ({c.status}"
-            f" from {c.source}).\n")
+            f"# Both links: the stiffness as characterized ({c.status} from {c.source}).\n"
+            f"# k_bar = {c.k_bar_Nm_per_rad:.6g} Nm/rad{spread}. To use one k instead of the\n"
+            f"# table, replace each link's stiffness_table by\n"
+            f"#   spring_stiffness_Nm_per_rad: {c.k_bar_Nm_per_rad:.6g}\n")
     if setup.weight_torque_Nm:
         head += (f"# The bench torques include the tested link's own weight at the hinge"
                  f" ({setup.weight_torque_Nm:.4g} Nm, {setup.link_mass_kg:g} kg).\n")

@@ -11,6 +11,7 @@ from ..core.errors import TaskError
 from ..core.results import Result, jsonable
 from ..core.status import Status
 from ..model.robot import Link, Robot
+from ..model.stiffness import StiffnessTable
 
 if TYPE_CHECKING:
     from .fit import BenchSetup
@@ -79,9 +80,16 @@ class Characterization(Result):
             "assumptions": self.setup.assumptions(),
         }
 
+    def stiffness_table(self) -> StiffnessTable:
+        """The characterized k(p) (and sigma_k) as a robot's stiffness table."""
+        return StiffnessTable(tuple(e.pressure_kPa for e in self.pressures),
+                              tuple(e.k_Nm_per_rad for e in self.pressures),
+                              tuple(e.sigma_k_Nm_per_rad for e in self.pressures))
+
     def robot(self, link_length_m: float = 0.6, pressure_range_kPa=None,
-              motor_limits_rad=None, link_mass_kg: float = 0.0) -> Robot:
-        """The arm with two links like the tested one, both springs at k_bar.
+              motor_limits_rad=None, link_mass_kg: float = 0.0, table: bool = False) -> Robot:
+        """The arm with two links like the tested one, both springs at k_bar (``table``:
+        with the characterized k(p) as each link's stiffness table instead).
 
         Geometry (r, t, l1) and the wrinkling criterion come from the bench set-up; the
         tested pressures are the characterized ones; the pressure range defaults to their
@@ -95,7 +103,8 @@ class Characterization(Result):
         link = Link(length_m=link_length_m, hinge_offset_m=s.hinge_offset_m,
                     radius_m=s.radius_m, wall_thickness_m=s.wall_thickness_m,
                     stiffness_Nm_per_rad=(self.k_bar_Nm_per_rad, self.k_bar_Nm_per_rad),
-                    mass_kg=link_mass_kg)
+                    mass_kg=link_mass_kg,
+                    stiffness_table=self.stiffness_table() if table else None)
         return Robot(links=(link, link), pressure_range_kPa=tuple(pressure_range_kPa),
                      tested_pressures_kPa=p, motor_limits_rad=motor_limits_rad,
                      wrinkling_criterion=s.wrinkling_criterion)

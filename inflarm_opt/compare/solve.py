@@ -183,6 +183,8 @@ def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
 
     t0 = time.perf_counter()
     r = solve_pose(robot, target_m, load_N, safety_factor)
+    if r.operating_pressure_kPa is not None:  # k(p): the baseline takes k of the same pressure
+        robot = robot.at_pressure(r.operating_pressure_kPa)
     wall = time.perf_counter() - t0 - r.solver.build_time_s
     nlp = _nlp_summary(robot, r, r.load_N, r.target_m, safety_factor, wall)
     near = r.motor_angles_rad if r.ok else None
@@ -225,6 +227,8 @@ def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 
     t0 = time.perf_counter()
     r = solve_trajectory(robot, targets_m, loads_N, safety_factor,
                          max_motor_step_rad=max_motor_step_rad)
+    if r.operating_pressure_kPa is not None:  # k(p): the baseline at the same pressure's k
+        robot = robot.at_pressure(r.operating_pressure_kPa)
     wall = time.perf_counter() - t0 - r.timing_s.get("build", 0.0)
     nlp = _nlp_summary(robot, r, r.loads_N, r.targets_m, safety_factor, wall)
     near = r.motor_angles_rad[0] if r.ok else None
@@ -295,6 +299,11 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
     kw = {} if max_condition_number is None else {"max_condition_number": max_condition_number}
     batch, info = est.estimate_batch(robot, qm, tau, pressure_kPa, **kw)
     fopts = fixed_point_options or bl.FixedPointOptions()
+    if robot.stiffness_varies:  # the article's loop takes one k: the reading's pressure's
+        if np.ndim(pressure_kPa) and np.unique(np.asarray(pressure_kPa, float)).size > 1:
+            raise TaskError("the fixed point takes one k: with a stiffness table, compare"
+                            " readings at one pressure", key="pressure_kPa")
+        robot = robot.at_pressure(float(np.ravel(pressure_kPa)[0]))
     runs, fp_wall, ev = _fixed_point_all(robot, qm, tau, fopts)
     fp_load = np.array([r.load_N for r in runs])
     fp_qk = np.array([r.spring_angles_rad for r in runs])

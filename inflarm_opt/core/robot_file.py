@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 from ..model.robot import WRINKLING_COEFFICIENTS, Link, Robot
+from ..model.stiffness import INTERPOLATIONS, StiffnessTable
 from .errors import TaskError, _short
 from .fields import Section, load_yaml
 
@@ -16,13 +17,17 @@ LINK_KEYS = {
     "wall_thickness_m": "wall_thickness_m",
     "spring_stiffness_Nm_per_rad": "spring_stiffness_Nm_per_rad",
     "mass_kg": "link_mass_kg",
+    "stiffness_table": "stiffness_table",
 }
+#: The keys of a stiffness table's rows.
+TABLE_KEYS = {"pressure_kPa", "k_Nm_per_rad", "sigma_k_Nm_per_rad"}
 #: Longest chain of robot files naming one another (task -> robot file -> robot file...).
 MAX_ROBOT_CHAIN = 16
 ROBOT_KEYS = set(LINK_KEYS.values()) | {
     "links", "pressure_range_kPa", "tested_pressures_kPa", "motor_limits_deg",
     "wrinkling_criterion", "motor_torque_limits_Nm", "gravity_m_per_s2",
-    "elbow_motor_mass_kg", "ee_mass_kg", "floor_z_m",
+    "elbow_motor_mass_kg", "ee_mass_kg", "floor_z_m", "stiffness_interpolation",
+    "operating_pressure_kPa",
 }
 
 
@@ -36,6 +41,29 @@ def _stiffness(sec: Section, key: str, default):
     return (k, k)
 
 
+def _table(sec: Section, key: str, default):
+    """A ``stiffness_table``: rows of pressure_kPa, k_Nm_per_rad (a number or a pair) and an
+    optional sigma_k_Nm_per_rad (all rows or none)."""
+    if not sec.has(key):
+        return default
+    rows = sec.sections(key, TABLE_KEYS, {"pressure_kPa", "k_Nm_per_rad"})
+    if not rows:
+        raise sec.error(key, "must list at least one pressure")
+    p, k, sig = [], [], []
+    for r in rows:
+        p.append(r.number("pressure_kPa", positive=True))
+        v = r.data["k_Nm_per_rad"]
+        k.append(tuple(r.vector("k_Nm_per_rad", 2, positive=True)) if isinstance(v, list)
+                 else r.number("k_Nm_per_rad", positive=True))
+        sig.append(r.number("sigma_k_Nm_per_rad", None, minimum=0.0))
+    if any(s is None for s in sig) and not all(s is None for s in sig):
+        raise sec.error(key, "give sigma_k_Nm_per_rad in every row or in none")
+    try:
+        return StiffnessTable(tuple(p), tuple(k), None if sig[0] is None else tuple(sig))
+    except TaskError as e:
+        raise sec.error(key, e.reason) from None
+
+
 def _link(sec: Section, names: dict, base: Link) -> Link:
     """A Link from ``sec``, where ``names`` maps Link fields to this section's keys."""
     kw = {}
@@ -44,6 +72,13 @@ def _link(sec: Section, names: dict, base: Link) -> Link:
     kw["stiffness_Nm_per_rad"] = _stiffness(
         sec, names["spring_stiffness_Nm_per_rad"], base.stiffness_Nm_per_rad)
     kw["mass_kg"] = sec.number(names["mass_kg"], base.mass_kg, minimum=0.0)
+    kw["stiffness_table"] = _table(sec, names["stiffness_table"], base.stiffness_table)
+    if kw["stiffness_table"] is not None and sec.has(names["spring_stiffness_Nm_per_rad"]) \
+            and sec.has(names["stiffness_table"]):
+        raise sec.error(names["stiffness_table"], f"give either it or"
+                        f" {names['spring_stiffness_Nm_per_rad']}, not both")
+    if sec.has(names["spring_stiffness_Nm_per_rad"]) and not sec.has(names["stiffness_table"]):
+        kw["stiffness_table"] = None  # a link's own k overrides the shared table
     if not kw["hinge_offset_m"] < kw["length_m"]:
         key = names["hinge_offset_m"] if sec.has(names["hinge_offset_m"]) else names["length_m"]
         raise sec.error(key, f"hinge offset {kw['hinge_offset_m']} m must be inside the link"
@@ -111,6 +146,9 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
               "elbow_motor_mass_kg": sec.number("elbow_motor_mass_kg", 0.0, minimum=0.0),
               "ee_mass_kg": sec.number("ee_mass_kg", 0.0, minimum=0.0)}
     floor = sec.number("floor_z_m", None)
+    weight["stiffness_interpolation"] = sec.string("stiffness_interpolation", INTERPOLATIONS,
+                                                   "linear")
+    weight["operating_pressure_kPa"] = sec.number("operating_pressure_kPa", None, positive=True)
     try:
         return Robot(links=links, pressure_range_kPa=prange, tested_pressures_kPa=tested,
                      motor_limits_rad=None if limits is None else tuple(limits),
@@ -118,7 +156,7 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
                      motor_torque_limits_Nm=None if torques is None else tuple(torques),
                      floor_z_m=floor, **weight)
     except TaskError as e:  # name the file and the key
-        if e.key in weight or e.key == "floor_z_m":
+        if e.key in weight or e.key in ("floor_z_m", "stiffness_table"):
             raise sec.error(e.key, e.reason) from None
         raise
 
@@ -193,4 +231,17 @@ def robot_to_dict(robot: Robot) -> dict:
             out[key] = getattr(robot, key)
     if robot.floor_z_m is not None:
         out["floor_z_m"] = robot.floor_z_m
+    for d, lk in zip(links, robot.links):
+        t = lk.stiffness_table
+        if t is not None:
+            del d["spring_stiffness_Nm_per_rad"]
+            d["stiffness_table"] = [
+                {"pressure_kPa": p, "k_Nm_per_rad": k[0] if k[0] == k[1] else list(k),
+                 **({} if t.sigma_k_Nm_per_rad is None else
+                    {"sigma_k_Nm_per_rad": t.sigma_k_Nm_per_rad[i]})}
+                for i, (p, k) in enumerate(zip(t.pressure_kPa, t.k_Nm_per_rad))]
+    if robot.stiffness_interpolation != "linear":
+        out["stiffness_interpolation"] = robot.stiffness_interpolation
+    if robot.operating_pressure_kPa is not None:
+        out["operating_pressure_kPa"] = robot.operating_pressure_kPa
     return out

@@ -440,6 +440,19 @@ class _Estimator:
         self.n = self.n_conv = 0
 
     def __call__(self, qm, tau, p, bar=None) -> EstimateBatch:
+        if not self.robot.stiffness_varies:
+            return self._run(qm, tau, p, bar)
+        # k(p): each run of readings at one pressure with the springs at its k, in order
+        base, parts = self.robot, []
+        try:
+            for idx in np.split(np.arange(len(p)), np.flatnonzero(np.diff(p)) + 1):
+                self.robot = base.at_pressure(float(p[idx[0]]))
+                parts.append(self._run(qm[idx], tau[idx], p[idx], bar))
+        finally:
+            self.robot = base
+        return EstimateBatch.concat(parts)
+
+    def _run(self, qm, tau, p, bar=None) -> EstimateBatch:
         t0 = time.perf_counter()
         problem, robot, verify = self.problem, self.robot, self.verify
         X, ev, self.before = _solve_all(problem, robot, qm, tau, verify, bar, self.before)
@@ -535,6 +548,7 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
     weight = None
     if robot.weighs:
         q = robot.structure.assemble(qm, batch.spring_angles_rad[0])
+        robot = robot.at_pressure(float(pressure_kPa))
         weight = statics.weight_motor_torques(robot, q)
     return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info,
                           weight_motor_torques_Nm=weight)

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..core import io
 from ..core.compiled import newton_steps
+from ..core.errors import TaskError
 from ..model import kinematics as kin
 from ..model import link as link_model
 from ..model import statics
@@ -186,6 +187,12 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
            seed: int = 20261216) -> list[Path]:
     """Write the C sources, header, Makefile, test program and golden data into ``out_dir``
     (it must exist). Returns the files written."""
+    if robot.stiffness_varies:  # the C takes one k per spring, set in its robot struct
+        if robot.operating_pressure_kPa is None:
+            raise TaskError("the robot's k depends on the pressure (a stiffness table): give"
+                            " its operating_pressure_kPa, whose k the exported struct holds",
+                            key="operating_pressure_kPa")
+        robot = robot.at_pressure(robot.operating_pressure_kPa)
     st = robot.structure
     out = Path(out_dir)
     fns = model_functions(st)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.errors import TaskError, as_floats
+from ..core.errors import TaskError, as_float, as_floats
 from ..core.results import Result
 from ..core.status import Status
 from ..core.verify import Verification, verify_equilibria
@@ -48,7 +48,8 @@ class SimulationResult(Result):
     weight_link_moments_Nm: np.ndarray | None = None
 
 
-def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> SimulationResult:
+def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
+             pressure_kPa=None) -> SimulationResult:
     """Spring equilibrium and end-effector position for given motor angles and EE load.
 
     Newton's method on k q_k = J_k(q)^T f_e (a square system, not IPOPT), started at
@@ -65,6 +66,9 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> S
     spring_guess_rad : (n_springs,) array_like, optional
         Newton's start: the spring angles (4 for the two-link arm, in the order of
         ``robot.structure``), rad; zeros by default.
+    pressure_kPa : float, optional
+        The inflation pressure, for a robot whose links' k depends on it (a stiffness table;
+        default its ``operating_pressure_kPa``); ignored for a constant k.
 
     Returns
     -------
@@ -88,6 +92,14 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None) -> S
     >>> sim.rigid_ee_position_m.round(3).tolist(), sim.motor_torques_Nm.round(2).tolist()
     ([0.54, 0.295, 0.776], [5.77, -13.77, -4.58])
     """
+    if robot.stiffness_varies:
+        p = robot.operating_pressure_kPa if pressure_kPa is None else \
+            as_float(pressure_kPa, "pressure_kPa", above=0.0)
+        if p is None:
+            raise TaskError("the robot's k depends on the pressure (a stiffness table): give"
+                            " the pressure, or the robot's operating_pressure_kPa",
+                            key="pressure_kPa")
+        robot = robot.at_pressure(p)
     st = robot.structure
     qm = as_floats(motor_angles_rad, "motor_angles_rad", finite=False).ravel()
     f = as_floats(load_N, "load_N", finite=False).ravel()

@@ -6,6 +6,7 @@ use); the physics functions in :mod:`inflarm_opt.model.link` take pascals.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
@@ -14,6 +15,7 @@ import numpy as np
 
 from ..core.errors import TaskError, as_floats
 from .params import ArmParams, Layout, robot_layout
+from .stiffness import INTERPOLATIONS, StiffnessTable
 
 #: M_w = c * p * r^3 for each named criterion (docs/model.md, section 6).
 WRINKLING_COEFFICIENTS = {
@@ -198,6 +200,10 @@ class Link:
         The link's mass, kg, spread uniformly along it: each rigid segment (joint to hinge,
         hinge to tip) carries its share of the length as a point mass at its own midpoint.
         It weighs only where the robot has ``gravity_m_per_s2``.
+    stiffness_table : StiffnessTable, optional
+        The stiffness measured at several pressures, k(p) (:mod:`inflarm_opt.model.stiffness`);
+        ``stiffness_Nm_per_rad`` is then the table's mean (the article's k_bar) and every job
+        uses k at its pressure (:meth:`Robot.at_pressure`).
 
     Examples
     --------
@@ -221,9 +227,14 @@ class Link:
         PROTOTYPE_STIFFNESS_NM_PER_RAD,
     )
     mass_kg: float = 0.0
+    stiffness_table: StiffnessTable | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "mass_kg", _mass(self.mass_kg, "mass_kg"))
+        if self.stiffness_table is not None:
+            if not isinstance(self.stiffness_table, StiffnessTable):
+                raise TaskError("must be a StiffnessTable", key="stiffness_table")
+            object.__setattr__(self, "stiffness_Nm_per_rad", self.stiffness_table.mean_Nm_per_rad)
         for name in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
@@ -299,6 +310,12 @@ class Robot:
     floor_z_m : float or None, default None
         A floor below the shoulder (z < 0, m): every joint origin, mass point and the end
         effector must stay above it; None: no floor.
+    stiffness_interpolation : str, default "linear"
+        How the links' stiffness tables are read between their rows: "linear" or "smooth"
+        (monotone, C1); constant outside the rows.
+    operating_pressure_kPa : float or None, default None
+        The pressure the arm runs at (within the range), kPa: with stiffness tables, the pose's
+        and the trajectory's motor angles are for it (default: the recommended tested pressure).
 
     Examples
     --------
@@ -320,6 +337,8 @@ class Robot:
     elbow_motor_mass_kg: float = 0.0
     ee_mass_kg: float = 0.0
     floor_z_m: float | None = None
+    stiffness_interpolation: str = "linear"
+    operating_pressure_kPa: float | None = None
 
     def __post_init__(self):
         links = tuple(self.links) if isinstance(self.links, (list, tuple)) else ()
@@ -371,6 +390,16 @@ class Robot:
         object.__setattr__(self, "gravity_m_per_s2", tuple(float(v) for v in g))
         for key in ("elbow_motor_mass_kg", "ee_mass_kg"):
             object.__setattr__(self, key, _mass(getattr(self, key), key))
+        if self.stiffness_interpolation not in INTERPOLATIONS:
+            raise TaskError(f"must be one of {', '.join(INTERPOLATIONS)}",
+                            key="stiffness_interpolation")
+        if self.operating_pressure_kPa is not None:
+            op = self.operating_pressure_kPa
+            if isinstance(op, bool) or not isinstance(op, (int, float, np.floating)) or \
+                    not lo <= op <= hi:
+                raise TaskError(f"must be a pressure within the range [{lo:g}, {hi:g}] kPa,"
+                                f" got {op!r}", key="operating_pressure_kPa")
+            object.__setattr__(self, "operating_pressure_kPa", float(op))
         if self.floor_z_m is not None:
             f = self.floor_z_m
             if isinstance(f, bool) or not isinstance(f, (int, float, np.floating)) or \
@@ -408,6 +437,36 @@ class Robot:
             link_mass=[lk.mass_kg for lk in self.links],
             motor_mass=[self.elbow_motor_mass_kg] * (len(self.links) - 1),
             ee_mass=[self.ee_mass_kg])
+
+    @property
+    def stiffness_varies(self) -> bool:
+        """Whether k depends on the pressure (a link's table with different rows)."""
+        return any(lk.stiffness_table is not None and not lk.stiffness_table.constant
+                   for lk in self.links)
+
+    def at_pressure(self, pressure_kPa: float) -> Robot:
+        """This robot with every link's springs at k(p) of its table (no tables: itself)."""
+        if not any(lk.stiffness_table is not None for lk in self.links):
+            return self
+        links = tuple(lk if lk.stiffness_table is None else dataclasses.replace(
+            lk, stiffness_table=None, stiffness_Nm_per_rad=tuple(
+                float(v) for v in lk.stiffness_table.k_at(pressure_kPa,
+                                                          self.stiffness_interpolation)))
+            for lk in self.links)
+        return dataclasses.replace(self, links=links)
+
+    def operating_pressure(self, min_pressure_kPa: float) -> float:
+        """The pressure the arm runs at for a job that needs ``min_pressure_kPa``: the robot's
+        ``operating_pressure_kPa``, else the lowest tested pressure covering it, else the
+        requirement itself (within the range), kPa."""
+        from .link import recommended_pressure_kPa
+
+        if self.operating_pressure_kPa is not None:
+            return self.operating_pressure_kPa
+        lo, hi = self.pressure_range_kPa
+        need = max(float(min_pressure_kPa), lo)
+        rec = recommended_pressure_kPa(need, self.tested_pressures_kPa)
+        return float(rec) if rec is not None else min(need, hi)
 
     @property
     def weighs(self) -> bool:

@@ -18,7 +18,8 @@ class PayloadResult(Result):
     ``active_limit`` names what stops it: "wrinkling link 1" / "wrinkling link 2" (a link
     moment at M_w(p) / safety factor), "torque yaw" / "torque shoulder" / "torque elbow" (a
     motor at its limit), "stability" (the springs' stiffness under load at its margin),
-    "floor" (the arm touches the robot's floor) or "reach" (no bound active: the branch folds, the loaded arm can no longer stay on the
+    "floor" (the arm touches the robot's floor) or "reach" (no bound active: the branch
+    folds, the loaded arm can no longer stay on the
     target). ``slack`` gives every limit's relative slack at the answer (0: active);
     ``maximal`` says that a pose search at 1 % more payload finds no answer at that pressure
     (None: not checked).

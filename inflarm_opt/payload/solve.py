@@ -80,6 +80,7 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
     """
     target, f0, d, p, sf = payload_inputs(robot, target_m, direction, preload_N, pressure_kPa,
                                           safety_factor)
+    robot = robot.at_pressure(p)  # a stiffness table: the springs at k of this pressure
     t0 = time.perf_counter()
     base = solve_pose(operated_at(robot, p), target, f0, sf)
     return payload_from_pose(robot, base, d, p, sf, t0, check_maximal=check_maximal)

@@ -56,8 +56,14 @@ def summary(r: PoseResult) -> str:
         f"solver: {r.solver.name} {r.solver.return_status}, {r.solver.iterations} iterations,"
         f" {r.solver.solves} solves in {r.solver.solve_time_s * 1e3:.1f} ms",
     ]
+    if r.operating_pressure_kPa is not None:
+        lines[3] += f"   (for the operating pressure {r.operating_pressure_kPa:g} kPa)"
+        lines.insert(4, f"  at the minimum pressure:    {deg(r.min_pressure_motor_angles_rad)}"
+                        f"   ({r.min_pressure_kPa:.2f} kPa, at its own k)")
     if r.weight_motor_torques_Nm is not None:
-        lines[9:9] = [f"  of which the weight's [Nm]: {nums(r.weight_motor_torques_Nm)}   (motors;"
+        at = 10 if r.operating_pressure_kPa is not None else 9
+        lines[at:at] = [f"  of which the weight's [Nm]: {nums(r.weight_motor_torques_Nm)}"
+                        "   (motors;"
                       f" link moments {nums(r.weight_link_moments_Nm)})"]
     for a in r.alternatives:
         lines.append(f"  other branch '{a.branch}': {deg(a.motor_angles_rad)} deg,"

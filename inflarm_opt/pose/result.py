@@ -53,6 +53,12 @@ class PoseResult(Result):
     extra: dict = field(default_factory=dict)
     weight_motor_torques_Nm: np.ndarray | None = None
     weight_link_moments_Nm: np.ndarray | None = None
+    #: With a stiffness table (k(p)): the pressure the motor angles are for, kPa, and the
+    #: minimum pressure's own angles and check (at k(p_min)); None for a constant k.
+    operating_pressure_kPa: float | None = None
+    min_pressure_motor_angles_rad: np.ndarray | None = None
+    min_pressure_spring_angles_rad: np.ndarray | None = None
+    min_pressure_verification: object = None
 
     @property
     def rigid_motor_angles_rad(self) -> np.ndarray:
@@ -80,13 +86,18 @@ class PoseResult(Result):
             if f.name == "rigid":
                 for name in RIGID_KEYS:
                     out[name] = jsonable(getattr(self, name))
-            elif f.name != "extra" and not (f.name.startswith("weight_")
+            elif f.name != "extra" and not (f.name in _OPTIONAL
                                             and getattr(self, f.name) is None):
                 out[f.name] = jsonable(getattr(self, f.name))
         out["rigid_error_m"] = jsonable(self.rigid_error_m)
         out.update(jsonable(self.extra))
         return out
 
+
+#: Fields left out of the JSON when None (a weightless arm, a constant k).
+_OPTIONAL = ("weight_motor_torques_Nm", "weight_link_moments_Nm", "operating_pressure_kPa",
+             "min_pressure_motor_angles_rad", "min_pressure_spring_angles_rad",
+             "min_pressure_verification")
 
 RIGID_KEYS = ("rigid_motor_angles_rad", "rigid_ee_position_under_load_m",
               "rigid_joint_angles_under_load_rad")

@@ -407,5 +407,6 @@ def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int
     return branches * len(CONTINUATION_STEPS) + direct + (branches + direct)  # + mirrors
 
 
-__all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "continue_many", "newton", "newton_function", "newton_path",
+__all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "continue_many", "newton", "newton_function",
+           "newton_path",
            "search", "search_many", "seed_count"]

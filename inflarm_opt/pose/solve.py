@@ -29,7 +29,15 @@ from ..model.robot import Robot
 from .problem import DEFAULT_MAX_ITER, build_pose_nlp
 from .reach import closest_distance_m
 from .result import Alternative, PoseResult, RigidComparison
-from .search import DEFAULT_EXTRA_SEEDS, NEWTON_STEPS, continue_many, search, search_many
+from .search import (
+    CONVERGED_RESIDUAL,
+    DEFAULT_EXTRA_SEEDS,
+    NEWTON_STEPS,
+    continue_many,
+    newton,
+    search,
+    search_many,
+)
 
 #: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
 BRANCH_ATOL_RAD = 1e-6
@@ -223,6 +231,9 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
         raise TaskError(f"must be a whole number >= 0, got {extra_seeds!r}", key="extra_seeds")
     if method not in METHODS:
         raise TaskError(f"must be one of {', '.join(METHODS)}, got {method!r}", key="method")
+    if robot.stiffness_varies:  # k(p): the pressure moves the angles
+        return _solve_with_table(robot, target, load, safety_factor, initial_guess=initial_guess,
+                                 max_iter=max_iter, extra_seeds=extra_seeds, method=method)
     nlp = _LazyNLP(robot, max_iter)  # built only when IPOPT runs
     dist = float(np.linalg.norm(target))
     guess = _guess_seed(robot, initial_guess)
@@ -249,6 +260,90 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                          (stable, unstable, n_starts), t0)
 
 
+#: The coupled minimum pressure p = p_req(q(k(p))) is iterated until it moves less than this.
+TABLE_PRESSURE_TOL_KPA = 1e-10
+#: At most this many rounds of the coupled minimum pressure.
+TABLE_ROUNDS = 50
+
+
+def _coupled_pressure(robot: Robot, q, target, load, sf):
+    """(p, q): the fixed point p = p_req(M(q)) with q the equilibrium at k(p) on q's branch
+    (Newton from the previous root each round; the minimum pressure of a table robot),
+    clipped below at the range's lower end; None where Newton loses the branch."""
+    lo = robot.pressure_range_kPa[0]
+    p = lo
+    q = np.asarray(q, float)
+    for _ in range(TABLE_ROUNDS):
+        at = robot.at_pressure(p)
+        Q, res = newton(at, q[None, :], target, load)
+        if not res[0] <= CONVERGED_RESIDUAL:
+            return None
+        q = Q[0]
+        need = statics.required_pressure_kPa(at, statics.link_moments(at, q), sf)
+        new = max(lo, float(need))
+        if abs(new - p) <= TABLE_PRESSURE_TOL_KPA:
+            return new, q
+        p = new
+    return p, q
+
+
+def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
+    """:func:`solve_pose` for a robot whose k depends on the pressure.
+
+    The global search runs at k of the range's lower end; every branch it finds then gets its
+    coupled minimum pressure (:func:`_coupled_pressure`: the moments at k(p) need p itself),
+    the lowest one wins and is solved (and verified) at k(p_min); the motor angles reported are
+    the ones for the operating pressure (:meth:`Robot.operating_pressure`), solved and verified
+    at k(p_op), with the minimum pressure's own angles beside them.
+    """
+    lo = robot.pressure_range_kPa[0]
+    first = solve_pose(robot.at_pressure(lo), target, load, sf, **kw)
+    st = robot.structure
+    if first.status not in (Status.SOLVED, Status.PRESSURE_EXCEEDED, Status.TORQUE_LIMIT):
+        return first
+    starts = [(first.branch, st.assemble(first.motor_angles_rad, first.spring_angles_rad))]
+    for a in first.alternatives:
+        starts.append((a.branch, equilibrium(robot.at_pressure(lo), a.motor_angles_rad, load)[1]))
+    coupled = []
+    for name, q0 in starts:
+        got = _coupled_pressure(robot, q0, target, load, sf)
+        if got is not None:
+            coupled.append((got[0], name, got[1]))
+    if not coupled:
+        return first
+    coupled.sort(key=lambda c: c[0])
+    p_min, name, q_min = coupled[0]
+    at_min = solve_pose(robot.at_pressure(p_min), target, load, sf, initial_guess=q_min,
+                        extra_seeds=kw.get("extra_seeds", DEFAULT_EXTRA_SEEDS),
+                        method=kw.get("method", "auto"))
+    if not at_min.ok:
+        return at_min
+    p_op = max(robot.operating_pressure(p_min), p_min)
+    q_at_min = st.assemble(at_min.motor_angles_rad, at_min.spring_angles_rad)
+    op = at_min if p_op == p_min else solve_pose(
+        robot.at_pressure(p_op), target, load, sf, initial_guess=q_at_min,
+        method=kw.get("method", "auto"))
+    if not op.ok:
+        return op
+    others = tuple(Alternative(n, statics.motor_angles(q, st), p) for p, n, q in coupled[1:])
+    k_min = robot.at_pressure(p_min).params.k
+    k_op = robot.at_pressure(p_op).params.k
+    msg = (f"solved on branch '{name}': the minimum pressure {p_min:.4g} kPa at its own"
+           f" stiffness (k = {np.array2string(k_min, precision=2)} Nm/rad); motor angles for the"
+           f" operating pressure {p_op:g} kPa (k = {np.array2string(k_op, precision=2)} Nm/rad)")
+    rec = recommended_pressure_kPa(p_min, robot.tested_pressures_kPa)
+    at_op = robot.at_pressure(p_op)
+    q_op = st.assemble(op.motor_angles_rad, op.spring_angles_rad)
+    return dataclasses.replace(
+        op, message=msg, branch=name, min_pressure_kPa=p_min, recommended_pressure_kPa=rec,
+        pressure_kPa=p_op, verification=verify_pose(at_op, q_op, p_op, target, load, sf),
+        wrinkling_moments_Nm=statics.wrinkling_moments(at_op, p_op),
+        alternatives=others, operating_pressure_kPa=p_op,
+        min_pressure_motor_angles_rad=at_min.motor_angles_rad,
+        min_pressure_spring_angles_rad=at_min.spring_angles_rad,
+        min_pressure_verification=at_min.verification)
+
+
 def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
                 extra_seeds: int = DEFAULT_EXTRA_SEEDS, previous=None,
                 searched_out=None) -> list[PoseResult]:
@@ -270,6 +365,11 @@ def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
     out = [None] * len(targets)
     reach = []
+    if robot.stiffness_varies:  # each target its own coupled pressure
+        if searched_out is not None:
+            searched_out[:] = [None] * len(targets)
+        return [solve_pose(robot, t, load, safety_factor, extra_seeds=extra_seeds)
+                for t in targets]
     for i, t in enumerate(targets):
         if float(np.linalg.norm(t)) > robot.reach_m or not kin.rigid_reachable(robot, t) \
                 or below_floor(robot, t):

@@ -99,6 +99,10 @@ class TrajectoryResult(Result):
     #: (robots with weight; None without)
     weight_motor_torques_Nm: np.ndarray | None = None
     weight_link_moments_Nm: np.ndarray | None = None
+    #: With a stiffness table (k(p)): the pressure the motor angles are for, kPa, and the
+    #: minimum pressure's own motor angles (N, 3); None for a constant k.
+    operating_pressure_kPa: float | None = None
+    min_pressure_motor_angles_rad: np.ndarray | None = None
 
     @property
     def n_samples(self) -> int:
@@ -108,7 +112,8 @@ class TrajectoryResult(Result):
         """The JSON entry of sample ``i`` (0-based)."""
         out = {"index": i}
         out.update({key: jsonable(getattr(self, attr)[i]) for key, attr in _PER_SAMPLE})
-        for key in ("weight_motor_torques_Nm", "weight_link_moments_Nm"):
+        for key in ("weight_motor_torques_Nm", "weight_link_moments_Nm",
+                    "min_pressure_motor_angles_rad"):
             if getattr(self, key) is not None:
                 out[key] = jsonable(getattr(self, key)[i])
         out["verified"] = bool(self.verification is not None and self.verification.passed[i])
@@ -119,6 +124,8 @@ class TrajectoryResult(Result):
                    "recommended_pressure_kPa", "peak_moment_Nm", "peak_sample", "peak_link",
                    "max_motor_step_rad", "verification", "solver", "timing_s")
         out = {name: jsonable(getattr(self, name)) for name in scalars}
+        if self.operating_pressure_kPa is not None:
+            out["operating_pressure_kPa"] = self.operating_pressure_kPa
         out["n_samples"] = self.n_samples
         out["samples"] = [self.sample_dict(i) for i in range(self.n_samples)]
         return out

@@ -374,6 +374,10 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     smoothness = as_float(smoothness, "smoothness", minimum=0.0)
     if method not in METHODS:
         raise TaskError(f"must be one of {', '.join(METHODS)}, got {method!r}", key="method")
+    if robot.stiffness_varies:  # k(p): the shared pressure moves every sample's angles
+        return _with_table(robot, targets, loads, safety_factor, initial_guess=initial_guess,
+                           smoothness=smoothness, max_motor_step_rad=max_motor_step_rad,
+                           method=method)
     timing = {"build": 0.0}
     nlp = _LazyNLP(lambda: build_trajectory_nlp(robot, len(targets)), timing)
     bad = _unreachable(robot, targets)
@@ -415,6 +419,52 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
                   runs + ([free] if free else []), timing, limit)
     timing["total"] = time.perf_counter() - t_start
     return res
+
+
+#: The coupled shared pressure is iterated until it moves less than this, kPa.
+TABLE_PRESSURE_TOL_KPA = 1e-9
+TABLE_ROUNDS = 30
+
+
+def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
+    """:func:`solve_trajectory` for a robot whose k depends on the pressure: the path at k of
+    the range's lower end, then warm re-solves at k(p) of the path's own minimum pressure until
+    it is a fixed point (the path's moments at k(p) need p), and the motor angles for the
+    operating pressure (:meth:`Robot.operating_pressure`) at k(p_op), with the minimum
+    pressure's own angles beside them."""
+    lo = robot.pressure_range_kPa[0]
+    st = robot.structure
+    r = solve_trajectory(robot.at_pressure(lo), targets, loads, sf, **kw)
+    p = lo
+    for _ in range(TABLE_ROUNDS):
+        if r.status not in (Status.SOLVED, Status.PRESSURE_EXCEEDED):
+            return r
+        new = max(lo, r.min_pressure_kPa)
+        if abs(new - p) <= TABLE_PRESSURE_TOL_KPA:
+            break
+        p = new
+        Q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
+        r = solve_trajectory(robot.at_pressure(p), targets, loads, sf,
+                             **{**kw, "initial_guess": Q})
+    if not r.ok:
+        return r
+    p_min = r.min_pressure_kPa
+    p_op = max(robot.operating_pressure(p_min), p_min)
+    Q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    op = solve_trajectory(robot.at_pressure(p_op), targets, loads, sf,
+                          **{**kw, "initial_guess": Q})
+    if not op.ok:
+        return op
+    at_op = robot.at_pressure(p_op)
+    Qop = st.assemble(op.motor_angles_rad, op.spring_angles_rad)
+    ver = TrajectoryVerification(pose_checks(at_op, Qop, p_op, targets, loads, sf))
+    msg = (f"{r.message}; the minimum pressure {p_min:.4g} kPa at its own stiffness, motor"
+           f" angles for the operating pressure {p_op:g} kPa")
+    return dataclasses.replace(
+        op, message=msg, min_pressure_kPa=p_min, pressure_kPa=p_op, verification=ver,
+        recommended_pressure_kPa=r.recommended_pressure_kPa, peak_moment_Nm=r.peak_moment_Nm,
+        peak_sample=r.peak_sample, peak_link=r.peak_link, operating_pressure_kPa=p_op,
+        min_pressure_motor_angles_rad=r.motor_angles_rad)
 
 
 # ---------------------------------------------------------------------------- statuses

@@ -1,0 +1,129 @@
+"""Measured stiffness: a link's k as a function of the inflation pressure, k(p).
+
+The article measures k at six pressures and then uses their mean. A :class:`StiffnessTable`
+keeps the measurements instead: rows (p_i, k_i, sigma_i), interpolated between the rows and
+constant outside them, either piecewise linear (``linear``) or by a monotone C1 cubic
+(``smooth``: Fritsch-Carlson slopes, so the curve never overshoots the measurements).
+
+A robot with a table has no single k: every job asks for the robot at a pressure
+(:meth:`inflarm_opt.model.robot.Robot.at_pressure`), which is the same robot with each link's
+springs at k(p). That keeps one kinematics and one statics for every job: the coupling of the
+pressure into the deflection is handled where a job's pressure is an unknown (the pose's and
+the trajectory's minimum pressure: the pressure that needs the links' moments at k(p) itself).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.errors import TaskError
+
+#: How a table is read between its rows.
+INTERPOLATIONS = ("linear", "smooth")
+
+
+@dataclass(frozen=True)
+class StiffnessTable:
+    """Measured stiffness of one link at several pressures.
+
+    Attributes
+    ----------
+    pressure_kPa : tuple of float
+        The tested pressures, strictly increasing, kPa.
+    k_Nm_per_rad : tuple of (out-of-plane, in-plane) pairs
+        The stiffness measured at each pressure, Nm/rad (one number in a file: both springs).
+    sigma_k_Nm_per_rad : tuple of float or None
+        The standard error of each k, Nm/rad (None: not given).
+
+    Examples
+    --------
+    >>> from inflarm_opt.model.stiffness import StiffnessTable
+    >>> t = StiffnessTable((10.0, 20.0), ((182.56, 182.56), (187.30, 187.30)))
+    >>> t.k_at(15.0, "linear").tolist(), t.k_at(5.0, "linear").tolist()
+    ([184.93, 184.93], [182.56, 182.56])
+    """
+
+    pressure_kPa: tuple[float, ...]
+    k_Nm_per_rad: tuple[tuple[float, float], ...]
+    sigma_k_Nm_per_rad: tuple[float, ...] | None = None
+
+    def __post_init__(self):
+        p = tuple(float(x) for x in self.pressure_kPa)
+        if not p:
+            raise TaskError("must have at least one row", key="stiffness_table")
+        if not all(math.isfinite(x) and x > 0 for x in p):
+            raise TaskError("pressures must be positive finite numbers, kPa",
+                            key="stiffness_table")
+        if any(b <= a for a, b in zip(p, p[1:])):
+            raise TaskError("pressures must be strictly increasing", key="stiffness_table")
+        k = []
+        for row in self.k_Nm_per_rad:
+            pair = (row, row) if isinstance(row, (int, float)) else tuple(row)
+            if len(pair) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v)
+                                         and v > 0 for v in pair):
+                raise TaskError("every k must be a positive number (or an [out-of-plane,"
+                                " in-plane] pair), Nm/rad", key="stiffness_table")
+            k.append(tuple(float(v) for v in pair))
+        if len(k) != len(p):
+            raise TaskError("needs one k per pressure", key="stiffness_table")
+        object.__setattr__(self, "pressure_kPa", p)
+        object.__setattr__(self, "k_Nm_per_rad", tuple(k))
+        if self.sigma_k_Nm_per_rad is not None:
+            s = tuple(float(x) for x in self.sigma_k_Nm_per_rad)
+            if len(s) != len(p) or not all(math.isfinite(x) and x >= 0 for x in s):
+                raise TaskError("needs one sigma_k >= 0 per pressure (or none)",
+                                key="stiffness_table")
+            object.__setattr__(self, "sigma_k_Nm_per_rad", s)
+
+    @property
+    def mean_Nm_per_rad(self) -> tuple[float, float]:
+        """The rows' mean k per spring (the article's k_bar), Nm/rad."""
+        k = np.array(self.k_Nm_per_rad)
+        return tuple(float(v) for v in k.mean(axis=0))
+
+    @property
+    def constant(self) -> bool:
+        """Every row the same k: k(p) does not depend on the pressure."""
+        return len(set(self.k_Nm_per_rad)) == 1
+
+    def k_at(self, pressure_kPa: float, interpolation: str = "linear") -> np.ndarray:
+        """(out-of-plane, in-plane) k at one pressure, Nm/rad (constant outside the rows)."""
+        if interpolation not in INTERPOLATIONS:
+            raise TaskError(f"must be one of {', '.join(INTERPOLATIONS)}, got"
+                            f" {interpolation!r}", key="stiffness_interpolation")
+        p = np.asarray(self.pressure_kPa)
+        k = np.asarray(self.k_Nm_per_rad)
+        x = float(pressure_kPa)
+        if len(p) == 1 or self.constant:
+            return k[0].copy()
+        if x <= p[0]:
+            return k[0].copy()
+        if x >= p[-1]:
+            return k[-1].copy()
+        if interpolation == "linear":
+            return np.array([np.interp(x, p, k[:, j]) for j in range(2)])
+        return np.array([_pchip(p, k[:, j], x) for j in range(2)])
+
+
+def _pchip(x, y, t: float) -> float:
+    """Monotone piecewise cubic Hermite interpolation (Fritsch-Carlson) at t, x[0] < t < x[-1]."""
+    h = np.diff(x)
+    d = np.diff(y) / h
+    n = len(x)
+    m = np.zeros(n)
+    m[0], m[-1] = d[0], d[-1]
+    for i in range(1, n - 1):
+        if d[i - 1] * d[i] > 0:  # weighted harmonic mean of the secants
+            w1, w2 = 2 * h[i] + h[i - 1], h[i] + 2 * h[i - 1]
+            m[i] = (w1 + w2) / (w1 / d[i - 1] + w2 / d[i])
+    i = int(np.clip(np.searchsorted(x, t) - 1, 0, n - 2))
+    s = (t - x[i]) / h[i]
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return float(h00 * y[i] + h10 * h[i] * m[i] + h01 * y[i + 1] + h11 * h[i] * m[i + 1])
+
+
+__all__ = ["INTERPOLATIONS", "StiffnessTable"]

@@ -1,0 +1,169 @@
+"""Measured stiffness k(p) (issue 16, item 1): the table, its interpolation, the coupling of
+the pressure into the deflection in the pose and the trajectory, every job at its k."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import inflarm_opt as ia
+from inflarm_opt.core.robot_file import parse_robot, robot_to_dict
+from inflarm_opt.core.verify import verify_pose
+from inflarm_opt.model import statics
+from inflarm_opt.model.stiffness import StiffnessTable
+
+from .reference import ARTICLE_LOAD_N
+
+pytestmark = pytest.mark.tier3
+
+#: The article's Table 3: k and sigma_k at 10-60 kPa, Nm/rad.
+TABLE3_P = (10.0, 20.0, 30.0, 40.0, 50.0, 60.0)
+TABLE3_K = (182.56, 187.30, 155.89, 174.42, 163.38, 172.71)
+TABLE3_S = (3.37, 1.48, 2.66, 6.22, 4.06, 3.12)
+TARGET = [0.7, 0.4, 0.5]
+
+
+def tabled(k, interpolation="linear", **kw) -> ia.Robot:
+    t = StiffnessTable(TABLE3_P[:len(k)], tuple(k), None)
+    return ia.Robot(links=(ia.Link(stiffness_table=t),) * 2,
+                    stiffness_interpolation=interpolation, **kw)
+
+
+def test_a_table_of_equal_ks_is_the_constant_k_exactly():
+    const = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=150.0),) * 2)
+    flat = tabled([150.0] * 6)
+    assert not flat.stiffness_varies
+    a, b = ia.solve_pose(const, TARGET, ARTICLE_LOAD_N), ia.solve_pose(flat, TARGET, ARTICLE_LOAD_N)
+    np.testing.assert_array_equal(a.motor_angles_rad, b.motor_angles_rad)
+    assert (a.min_pressure_kPa, a.branch) == (b.min_pressure_kPa, b.branch)
+    path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 21)
+    ta, tb = (ia.solve_trajectory(r, path, ARTICLE_LOAD_N) for r in (const, flat))
+    np.testing.assert_array_equal(ta.motor_angles_rad, tb.motor_angles_rad)
+    assert ta.min_pressure_kPa == tb.min_pressure_kPa
+    qm = a.motor_angles_rad
+    sa, sb = ia.simulate(const, qm, ARTICLE_LOAD_N), ia.simulate(flat, qm, ARTICLE_LOAD_N)
+    np.testing.assert_array_equal(sa.spring_angles_rad, sb.spring_angles_rad)
+    ea = ia.estimate(const, qm, sa.motor_torques_Nm, 40.0)
+    eb = ia.estimate(flat, qm, sa.motor_torques_Nm, 40.0)
+    np.testing.assert_array_equal(ea.load_N, eb.load_N)
+
+
+def test_linear_and_smooth_interpolation_meet_the_rows_and_stay_constant_outside():
+    t = StiffnessTable(TABLE3_P, TABLE3_K, TABLE3_S)
+    for kind in ("linear", "smooth"):
+        for p, k in zip(TABLE3_P, TABLE3_K):
+            assert t.k_at(p, kind)[0] == pytest.approx(k, abs=1e-12)
+        assert t.k_at(1.0, kind)[0] == TABLE3_K[0] and t.k_at(90.0, kind)[1] == TABLE3_K[-1]
+    assert t.k_at(25.0, "linear")[0] == pytest.approx((187.30 + 155.89) / 2)
+    # smooth: monotone between rows (no overshoot) and C1 (slopes meet at the rows)
+    for a, b, ka, kb in zip(TABLE3_P, TABLE3_P[1:], TABLE3_K, TABLE3_K[1:]):
+        ks = [t.k_at(p, "smooth")[0] for p in np.linspace(a, b, 41)]
+        assert min(ka, kb) - 1e-9 <= min(ks) and max(ks) <= max(ka, kb) + 1e-9
+    h = 1e-6
+    for p in TABLE3_P[1:-1]:
+        left = (t.k_at(p, "smooth")[0] - t.k_at(p - h, "smooth")[0]) / h
+        right = (t.k_at(p + h, "smooth")[0] - t.k_at(p, "smooth")[0]) / h
+        assert left == pytest.approx(right, abs=1e-3)
+
+
+@pytest.mark.parametrize("interpolation", ["linear", "smooth"])
+def test_k_growing_with_pressure_moves_the_minimum_pressure_and_it_verifies_at_its_k(
+        interpolation):
+    """Stiffer springs at higher pressure deflect less, so the pressure changes the angles;
+    the minimum pressure is the one whose own k needs exactly it."""
+    robot = tabled([60.0, 90.0, 120.0, 150.0, 180.0, 210.0], interpolation)
+    r = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N)
+    assert r.ok and r.operating_pressure_kPa == r.recommended_pressure_kPa
+    p = r.min_pressure_kPa
+    at = robot.at_pressure(p)
+    q = robot.structure.assemble(r.min_pressure_motor_angles_rad, r.min_pressure_spring_angles_rad)
+    assert verify_pose(at, q, p, TARGET, ARTICLE_LOAD_N).ok
+    need = statics.required_pressure_kPa(at, statics.link_moments(at, q))
+    assert need == pytest.approx(p, abs=1e-8)  # a fixed point of p -> p_req(q(k(p)))
+    for k in (60.0, 210.0, robot.links[0].stiffness_Nm_per_rad[0]):  # any one k differs
+        one = ia.solve_pose(ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=k),) * 2), TARGET,
+                            ARTICLE_LOAD_N)
+        assert abs(one.min_pressure_kPa - p) > 1e-3
+    # the reported angles are the operating pressure's, at its k, and differ from p_min's
+    op = robot.at_pressure(r.operating_pressure_kPa)
+    q_op = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    assert verify_pose(op, q_op, r.operating_pressure_kPa, TARGET, ARTICLE_LOAD_N).ok
+    assert np.abs(r.motor_angles_rad - r.min_pressure_motor_angles_rad).max() > 1e-4
+    d = r.to_dict()
+    assert d["operating_pressure_kPa"] == r.operating_pressure_kPa
+    assert len(d["min_pressure_motor_angles_rad"]) == 3
+
+
+def test_an_operating_pressure_is_the_one_the_angles_are_for():
+    robot = tabled([60.0, 90.0, 120.0, 150.0, 180.0, 210.0], operating_pressure_kPa=55.0)
+    r = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N)
+    assert r.ok and r.operating_pressure_kPa == 55.0 and r.pressure_kPa == 55.0
+    sim = ia.simulate(robot, r.motor_angles_rad, ARTICLE_LOAD_N)  # at the operating pressure
+    np.testing.assert_allclose(sim.ee_position_m, TARGET, atol=1e-9)
+    off = ia.simulate(robot, r.motor_angles_rad, ARTICLE_LOAD_N, pressure_kPa=20.0)
+    assert np.linalg.norm(off.ee_position_m - TARGET) > 1e-3  # softer springs sag more
+
+
+def test_a_trajectory_couples_the_shared_pressure_too():
+    robot = tabled([60.0, 90.0, 120.0, 150.0, 180.0, 210.0])
+    path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 21)
+    r = ia.solve_trajectory(robot, path, ARTICLE_LOAD_N)
+    assert r.ok and r.verification.ok
+    at = robot.at_pressure(r.min_pressure_kPa)
+    one = ia.solve_trajectory(at, path, ARTICLE_LOAD_N)  # the fixed point: k(p_min) needs p_min
+    assert one.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, abs=1e-7)
+    assert r.operating_pressure_kPa >= r.min_pressure_kPa
+
+
+def test_readings_at_different_pressures_use_their_own_k():
+    robot = tabled([60.0, 90.0, 120.0, 150.0, 180.0, 210.0])
+    qm, f = np.array([0.4, 1.0, -1.1]), np.array([1.0, 8.0, -12.0])
+    rows, torques = [], []
+    for p in (15.0, 35.0, 35.0, 55.0):
+        sim = ia.simulate(robot, qm, f, pressure_kPa=p)
+        rows.append(qm)
+        torques.append(sim.motor_torques_Nm)
+        one = ia.estimate(robot, qm, sim.motor_torques_Nm, p)
+        np.testing.assert_allclose(one.load_N, f, atol=1e-9)
+    from inflarm_opt.estimation.solve import estimate_batch
+
+    batch, _ = estimate_batch(robot, np.array(rows), np.array(torques), [15.0, 35.0, 35.0, 55.0])
+    np.testing.assert_allclose(batch.load_N, np.tile(f, (4, 1)), atol=1e-9)
+
+
+def test_the_robot_block_reads_and_writes_a_table(tmp_path):
+    robot = dataclasses.replace(tabled(TABLE3_K, "smooth"), operating_pressure_kPa=50.0)
+    assert parse_robot(robot_to_dict(robot), "x.yaml") == robot
+    task = tmp_path / "t.yaml"
+    rows = [{"pressure_kPa": p, "k_Nm_per_rad": k, "sigma_k_Nm_per_rad": s}
+            for p, k, s in zip(TABLE3_P, TABLE3_K, TABLE3_S)]
+    task.write_text(json.dumps({"robot": {"stiffness_table": rows,
+                                          "operating_pressure_kPa": 50},
+                                "task": {"kind": "pose", "target_m": TARGET,
+                                         "load_N": list(ARTICLE_LOAD_N)}}))
+    out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task), "--json",
+                          "-"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["operating_pressure_kPa"] == 50.0 and d["status"] == "solved"
+    bad = [({"stiffness_table": rows[::-1]}, "robot.stiffness_table", "increasing"),
+           ({"stiffness_table": rows, "spring_stiffness_Nm_per_rad": 170},
+            "robot.stiffness_table", "not both"),
+           ({"stiffness_table": [rows[0], {"pressure_kPa": 20, "k_Nm_per_rad": 180}]},
+            "robot.stiffness_table", "every row or in none"),
+           ({"stiffness_table": rows, "stiffness_interpolation": "cubic"},
+            "robot.stiffness_interpolation", "linear"),
+           ({"stiffness_table": rows, "operating_pressure_kPa": 70},
+            "robot.operating_pressure_kPa", "range")]
+    for robot_block, key, words in bad:
+        task.write_text(json.dumps({"robot": robot_block, "task": {"kind": "pose",
+                                                                   "target_m": TARGET}}))
+        out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task)],
+                             capture_output=True, text=True)
+        assert out.returncode == 2 and key in out.stderr and words in out.stderr, out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
