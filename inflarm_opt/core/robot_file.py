@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 from ..model.robot import WRINKLING_COEFFICIENTS, Link, Robot
-from ..model.stiffness import INTERPOLATIONS, StiffnessTable
+from ..model.stiffness import INTERPOLATIONS, StiffnessTable, StiffnessUncertainty
 from .errors import TaskError, _short
 from .fields import Section, load_yaml
 
@@ -27,8 +27,10 @@ ROBOT_KEYS = set(LINK_KEYS.values()) | {
     "links", "pressure_range_kPa", "tested_pressures_kPa", "motor_limits_deg",
     "wrinkling_criterion", "motor_torque_limits_Nm", "gravity_m_per_s2",
     "elbow_motor_mass_kg", "ee_mass_kg", "floor_z_m", "stiffness_interpolation",
-    "operating_pressure_kPa",
+    "operating_pressure_kPa", "stiffness_uncertainty",
 }
+#: The keys of ``stiffness_uncertainty`` (exactly one).
+UNCERTAINTY_KEYS = {"sigma_Nm_per_rad", "range_Nm_per_rad", "from_table"}
 
 
 def _stiffness(sec: Section, key: str, default):
@@ -62,6 +64,30 @@ def _table(sec: Section, key: str, default):
         return StiffnessTable(tuple(p), tuple(k), None if sig[0] is None else tuple(sig))
     except TaskError as e:
         raise sec.error(key, e.reason) from None
+
+
+def _uncertainty(sec: Section, links):
+    """``stiffness_uncertainty``: one of sigma_Nm_per_rad, range_Nm_per_rad, from_table."""
+    if not sec.has("stiffness_uncertainty"):
+        return None
+    u = sec.section("stiffness_uncertainty", UNCERTAINTY_KEYS)
+    if len(u.data) != 1:
+        raise sec.error("stiffness_uncertainty", "give exactly one of"
+                        f" {', '.join(sorted(UNCERTAINTY_KEYS))}")
+    if u.has("sigma_Nm_per_rad"):
+        return StiffnessUncertainty(sigma_Nm_per_rad=u.number("sigma_Nm_per_rad", positive=True))
+    if u.has("range_Nm_per_rad"):
+        a, b = u.vector("range_Nm_per_rad", 2, positive=True)
+        if not a < b:
+            raise u.error("range_Nm_per_rad", f"must be [low, high] with low < high, got"
+                                              f" {[a, b]}")
+        return StiffnessUncertainty(range_Nm_per_rad=(a, b))
+    if not u.flag("from_table") or not all(
+            lk.stiffness_table is not None and lk.stiffness_table.sigma_k_Nm_per_rad is not None
+            for lk in links):
+        raise u.error("from_table", "must be true, with a stiffness_table with"
+                                    " sigma_k_Nm_per_rad for every link")
+    return StiffnessUncertainty(from_table=True)
 
 
 def _link(sec: Section, names: dict, base: Link) -> Link:
@@ -149,6 +175,7 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
     weight["stiffness_interpolation"] = sec.string("stiffness_interpolation", INTERPOLATIONS,
                                                    "linear")
     weight["operating_pressure_kPa"] = sec.number("operating_pressure_kPa", None, positive=True)
+    weight["stiffness_uncertainty"] = _uncertainty(sec, links)
     try:
         return Robot(links=links, pressure_range_kPa=prange, tested_pressures_kPa=tested,
                      motor_limits_rad=None if limits is None else tuple(limits),
@@ -244,4 +271,10 @@ def robot_to_dict(robot: Robot) -> dict:
         out["stiffness_interpolation"] = robot.stiffness_interpolation
     if robot.operating_pressure_kPa is not None:
         out["operating_pressure_kPa"] = robot.operating_pressure_kPa
+    u = robot.stiffness_uncertainty
+    if u is not None:
+        out["stiffness_uncertainty"] = (
+            {"sigma_Nm_per_rad": u.sigma_Nm_per_rad} if u.sigma_Nm_per_rad is not None else
+            {"range_Nm_per_rad": list(u.range_Nm_per_rad)} if u.range_Nm_per_rad is not None
+            else {"from_table": True})
     return out

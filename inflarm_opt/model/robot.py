@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.errors import TaskError, as_floats
 from .params import ArmParams, Layout, robot_layout
-from .stiffness import INTERPOLATIONS, StiffnessTable
+from .stiffness import INTERPOLATIONS, StiffnessTable, StiffnessUncertainty
 
 #: M_w = c * p * r^3 for each named criterion (docs/model.md, section 6).
 WRINKLING_COEFFICIENTS = {
@@ -316,6 +316,10 @@ class Robot:
     operating_pressure_kPa : float or None, default None
         The pressure the arm runs at (within the range), kPa: with stiffness tables, the pose's
         and the trajectory's motor angles are for it (default: the recommended tested pressure).
+    stiffness_uncertainty : StiffnessUncertainty or None, default None
+        The spread of the springs' k (:class:`~inflarm_opt.model.stiffness.
+        StiffnessUncertainty`); the pose then reports what it does to the answer
+        (:mod:`inflarm_opt.uncertainty`).
 
     Examples
     --------
@@ -339,6 +343,7 @@ class Robot:
     floor_z_m: float | None = None
     stiffness_interpolation: str = "linear"
     operating_pressure_kPa: float | None = None
+    stiffness_uncertainty: StiffnessUncertainty | None = None
 
     def __post_init__(self):
         links = tuple(self.links) if isinstance(self.links, (list, tuple)) else ()
@@ -454,6 +459,18 @@ class Robot:
                                                           self.stiffness_interpolation)))
             for lk in self.links)
         return dataclasses.replace(self, links=links)
+
+    def spring_sigmas(self, pressure_kPa: float):
+        """Every spring's sigma_k from its link's stiffness table at the pressure (n_springs,),
+        Nm/rad; None unless every link has a table with sigma_k."""
+        out = []
+        for link, lk in enumerate(self.links):
+            t = lk.stiffness_table
+            s = None if t is None else t.sigma_at(pressure_kPa)
+            if s is None:
+                return None
+            out += [s] * len(self.structure.springs_of_link(link))
+        return np.array(out)
 
     def operating_pressure(self, min_pressure_kPa: float) -> float:
         """The pressure the arm runs at for a job that needs ``min_pressure_kPa``: the robot's

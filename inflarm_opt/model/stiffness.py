@@ -89,6 +89,13 @@ class StiffnessTable:
         """Every row the same k: k(p) does not depend on the pressure."""
         return len(set(self.k_Nm_per_rad)) == 1
 
+    def sigma_at(self, pressure_kPa: float) -> float | None:
+        """sigma_k at one pressure (linear between rows, constant outside), Nm/rad; None when
+        the table has none."""
+        if self.sigma_k_Nm_per_rad is None:
+            return None
+        return float(np.interp(float(pressure_kPa), self.pressure_kPa, self.sigma_k_Nm_per_rad))
+
     def k_at(self, pressure_kPa: float, interpolation: str = "linear") -> np.ndarray:
         """(out-of-plane, in-plane) k at one pressure, Nm/rad (constant outside the rows)."""
         if interpolation not in INTERPOLATIONS:
@@ -106,6 +113,77 @@ class StiffnessTable:
         if interpolation == "linear":
             return np.array([np.interp(x, p, k[:, j]) for j in range(2)])
         return np.array([_pchip(p, k[:, j], x) for j in range(2)])
+
+
+#: A sigma's box is the nominal k +- this many sigmas.
+BOX_SIGMAS = 3.0
+
+
+@dataclass(frozen=True)
+class StiffnessUncertainty:
+    """The spread of every spring's k (one of the three ways to give it).
+
+    Attributes
+    ----------
+    sigma_Nm_per_rad : float, optional
+        One standard deviation of every spring's k, Nm/rad; the box is k +- 3 sigma.
+    range_Nm_per_rad : (low, high), optional
+        The box every spring's k lies in, Nm/rad (its sigma: that of a uniform spread,
+        (high - low) / sqrt(12)).
+    from_table : bool
+        The links' stiffness tables' sigma_k at the pressure (interpolated like k); the box is
+        k +- 3 sigma.
+
+    Examples
+    --------
+    >>> from inflarm_opt.model.stiffness import StiffnessUncertainty
+    >>> u = StiffnessUncertainty(range_Nm_per_rad=(155.89, 187.30))
+    >>> lo, hi, sigma = u.box([172.71] * 4)
+    >>> lo.tolist()[0], hi.tolist()[0], round(float(sigma[0]), 3)
+    (155.89, 187.3, 9.067)
+    """
+
+    sigma_Nm_per_rad: float | None = None
+    range_Nm_per_rad: tuple[float, float] | None = None
+    from_table: bool = False
+
+    def __post_init__(self):
+        given = [self.sigma_Nm_per_rad is not None, self.range_Nm_per_rad is not None,
+                 bool(self.from_table)]
+        if sum(given) != 1:
+            raise TaskError("give exactly one of sigma_Nm_per_rad, range_Nm_per_rad and"
+                            " from_table", key="stiffness_uncertainty")
+        if self.sigma_Nm_per_rad is not None:
+            s = self.sigma_Nm_per_rad
+            if isinstance(s, bool) or not isinstance(s, (int, float)) or not (
+                    math.isfinite(s) and s > 0):
+                raise TaskError("must be a positive number, Nm/rad",
+                                key="stiffness_uncertainty.sigma_Nm_per_rad")
+            object.__setattr__(self, "sigma_Nm_per_rad", float(s))
+        if self.range_Nm_per_rad is not None:
+            r = tuple(float(v) for v in self.range_Nm_per_rad)
+            if len(r) != 2 or not (0 < r[0] < r[1] and math.isfinite(r[1])):
+                raise TaskError("must be [low, high] with 0 < low < high, Nm/rad",
+                                key="stiffness_uncertainty.range_Nm_per_rad")
+            object.__setattr__(self, "range_Nm_per_rad", r)
+
+    def box(self, k_nominal, sigma_table=None):
+        """(low (n,), high (n,), sigma (n,)) of each spring's k around ``k_nominal`` (n,),
+        Nm/rad; ``sigma_table`` (n,): the tables' sigma_k at the pressure (``from_table``)."""
+        k = np.asarray(k_nominal, float)
+        if self.range_Nm_per_rad is not None:
+            a, b = self.range_Nm_per_rad
+            return np.full_like(k, a), np.full_like(k, b), np.full_like(k, (b - a) / 12**0.5)
+        if self.from_table:
+            if sigma_table is None:
+                raise TaskError("from_table needs the links' stiffness tables with"
+                                " sigma_k_Nm_per_rad", key="stiffness_uncertainty.from_table")
+            sigma = np.asarray(sigma_table, float)
+        else:
+            sigma = np.full_like(k, self.sigma_Nm_per_rad)
+        lo = np.maximum(k - BOX_SIGMAS * sigma, 1e-3)
+        return lo, k + BOX_SIGMAS * sigma, sigma
+
 
 
 def _pchip(x, y, t: float) -> float:
@@ -126,4 +204,4 @@ def _pchip(x, y, t: float) -> float:
     return float(h00 * y[i] + h10 * h[i] * m[i] + h01 * y[i + 1] + h11 * h[i] * m[i + 1])
 
 
-__all__ = ["INTERPOLATIONS", "StiffnessTable"]
+__all__ = ["BOX_SIGMAS", "INTERPOLATIONS", "StiffnessTable", "StiffnessUncertainty"]

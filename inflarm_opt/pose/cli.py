@@ -65,6 +65,25 @@ def summary(r: PoseResult) -> str:
         lines[at:at] = [f"  of which the weight's [Nm]: {nums(r.weight_motor_torques_Nm)}"
                         "   (motors;"
                       f" link moments {nums(r.weight_link_moments_Nm)})"]
+    u = r.uncertainty
+    if u is not None:
+        lines += [
+            f"stiffness spread: k in [{nums(u.k_low_Nm_per_rad, precision=2).strip()}] to"
+            f" [{nums(u.k_high_Nm_per_rad, precision=2).strip()}] Nm/rad, sigma"
+            f" {nums(u.sigma_Nm_per_rad, precision=2).strip()} (motor angles fixed)",
+            f"  worst-case EE error:       {u.worst_case_error_m * 1e3:.2f} mm (at k ="
+            f" {nums(u.worst_case_k_Nm_per_rad, precision=2).strip()})",
+            f"  1-sigma EE error:          {u.sigma_error_m * 1e3:.2f} mm (linearized)",
+            f"  robust minimum pressure:   {u.robust_min_pressure_kPa:.2f} kPa (nominal"
+            f" {u.nominal_min_pressure_kPa:.2f})"]
+    rc = r.robust
+    if rc is not None:
+        lines += [
+            f"robust compensation:         {deg(rc.motor_angles_rad)} deg over"
+            f" {rc.scenarios} vertices ({rc.solver_status})",
+            f"  worst-case EE error:       {rc.worst_case_error_m * 1e3:.2f} mm (nominal"
+            f" answer's {rc.nominal_worst_case_error_m * 1e3:.2f} mm); at the nominal k"
+            f" {rc.nominal_k_ee_error_m * 1e3:.2f} mm"]
     for a in r.alternatives:
         lines.append(f"  other branch '{a.branch}': {deg(a.motor_angles_rad)} deg,"
                      f" {a.min_pressure_kPa:.2f} kPa")
@@ -74,7 +93,8 @@ def summary(r: PoseResult) -> str:
 def run(args) -> int:
     task = read_task(args, ["pose"])
     s = task.spec
-    r = solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor, method=args.method)
+    r = solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor, method=args.method,
+                   robust=s.robust)
     if args.json != "-":
         print(summary(r) if r.ok else failure_summary(r))
 

@@ -59,6 +59,12 @@ class PoseResult(Result):
     min_pressure_motor_angles_rad: np.ndarray | None = None
     min_pressure_spring_angles_rad: np.ndarray | None = None
     min_pressure_verification: object = None
+    #: With the robot's ``stiffness_uncertainty``: what the springs' spread does to this answer
+    #: (:class:`~inflarm_opt.uncertainty.analysis.PoseUncertainty`); None without.
+    uncertainty: object = None
+    #: With ``robust``: the robust compensation (:class:`~inflarm_opt.uncertainty.robust.
+    #: RobustCompensation`: its motor angles and worst-case error against this answer's).
+    robust: object = None
 
     @property
     def rigid_motor_angles_rad(self) -> np.ndarray:
@@ -97,7 +103,7 @@ class PoseResult(Result):
 #: Fields left out of the JSON when None (a weightless arm, a constant k).
 _OPTIONAL = ("weight_motor_torques_Nm", "weight_link_moments_Nm", "operating_pressure_kPa",
              "min_pressure_motor_angles_rad", "min_pressure_spring_angles_rad",
-             "min_pressure_verification")
+             "min_pressure_verification", "uncertainty", "robust")
 
 RIGID_KEYS = ("rigid_motor_angles_rad", "rigid_ee_position_under_load_m",
               "rigid_joint_angles_under_load_rad")

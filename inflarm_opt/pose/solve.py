@@ -143,7 +143,8 @@ METHODS = ("auto", "nlp")
 
 def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                initial_guess=None, max_iter: int = DEFAULT_MAX_ITER,
-               extra_seeds: int = DEFAULT_EXTRA_SEEDS, method: str = "auto") -> PoseResult:
+               extra_seeds: int = DEFAULT_EXTRA_SEEDS, method: str = "auto",
+               robust: bool = False) -> PoseResult:
     """Motor angles and minimum safe pressure that put the EE on ``target_m`` under ``load_N``.
 
     A global search (:mod:`inflarm_opt.pose.search`: Newton on the square system from the
@@ -184,6 +185,10 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
         that does not verify (a motor limit or the pressure range active, no stable root
         found). "nlp": every answer from the pose NLP (IPOPT), the reference path.
         ``solver.name`` says which produced the answer.
+    robust : bool, default False
+        Also the robust compensation (:mod:`inflarm_opt.uncertainty.robust`: the motor angles
+        minimizing the worst EE error over the stiffness box's vertices), in ``robust``;
+        needs the robot's ``stiffness_uncertainty``, whose analysis is in ``uncertainty``.
 
     Returns
     -------
@@ -220,6 +225,39 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     >>> near.motor_angles_rad.round(3).tolist()
     [0.459, 1.277, -1.249]
     """
+    if not isinstance(robot, Robot):
+        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    spread = robot.stiffness_uncertainty
+    if not isinstance(robust, bool):
+        raise TaskError(f"must be true or false, got {robust!r}", key="robust")
+    if robust and spread is None:
+        raise TaskError("needs the robot's stiffness_uncertainty (the box to be robust to)",
+                        key="robust")
+    if spread is None:
+        return _solve_pose(robot, target_m, load_N, safety_factor, initial_guess=initial_guess,
+                           max_iter=max_iter, extra_seeds=extra_seeds, method=method)
+    r = _solve_pose(dataclasses.replace(robot, stiffness_uncertainty=None), target_m, load_N,
+                    safety_factor, initial_guess=initial_guess, max_iter=max_iter,
+                    extra_seeds=extra_seeds, method=method)
+    if not r.ok:
+        return r
+    from ..uncertainty.analysis import analyze_pose
+
+    u = analyze_pose(robot, r.motor_angles_rad, r.spring_angles_rad, r.target_m, r.load_N,
+                     r.pressure_kPa, r.safety_factor)
+    rc = None
+    if robust:
+        from ..uncertainty.robust import robust_compensation
+
+        rc = robust_compensation(robot, r.motor_angles_rad, r.spring_angles_rad, r.target_m,
+                                 r.load_N, r.pressure_kPa, u)
+    return dataclasses.replace(r, uncertainty=u, robust=rc)
+
+
+def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
+                initial_guess=None, max_iter: int = DEFAULT_MAX_ITER,
+                extra_seeds: int = DEFAULT_EXTRA_SEEDS, method: str = "auto") -> PoseResult:
+    """:func:`solve_pose` without the stiffness-uncertainty analysis."""
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
     target, load = as_vector3(target_m, "target_m"), as_vector3(load_N, "load_N")

@@ -1,0 +1,253 @@
+"""What the springs' spread does to a pose answer, with its motor angles fixed.
+
+For the stiffness box k in [k_lo, k_hi] (one interval per spring,
+:class:`~inflarm_opt.model.stiffness.StiffnessUncertainty`):
+
+* **worst case**: the largest distance from the EE to the target over the box, an NLP over
+  the spring stiffnesses and angles (:func:`build_worst_case_nlp`: maximize |p_e - t|^2
+  subject to the equilibrium at the fixed motor angles), started from the box's worst vertices
+  (all 2^n are evaluated first by batched Newton); every answer is re-checked in numpy;
+* **linearized spread**: dx_e/dk from the implicit function theorem on the equilibrium
+  r(q_k, k) = k q_k - tau_k(q) = 0: dq_k/dk = -H^-1 diag(q_k) (H the springs' stiffness under
+  load), dx_e/dk = J_v,k dq_k/dk; with independent springs of standard deviation sigma, the EE
+  covariance S diag(sigma^2) S^T and its root-mean-square error sqrt(trace);
+* **robust minimum pressure**: the largest minimum pressure over the box (the link moments at
+  every vertex, and an NLP maximizing each link's moment from its worst vertex).
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+from dataclasses import dataclass, field, fields
+
+import casadi as ca
+import numpy as np
+
+from ..core.nlp import BuiltNLP, evaluate_batch, with_robot
+from ..core.results import jsonable
+from ..forward import problem as fwd
+from ..model import statics
+from ..model.params import Layout, params_from_vector
+from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
+
+#: Vertices whose NLP is started (the worst ones by the measure).
+NLP_STARTS = 3
+#: An NLP answer counts when its equilibrium residual is below this, Nm.
+ATOL_EQUILIBRIUM_NM = 1e-9
+
+
+@dataclass(frozen=True)
+class PoseUncertainty:
+    """The stiffness spread's effect on one pose answer (motor angles fixed).
+
+    Attributes
+    ----------
+    k_low_Nm_per_rad, k_high_Nm_per_rad, sigma_Nm_per_rad : (n_springs,)
+        The box and the standard deviations used.
+    pressure_kPa : the pressure whose k is the nominal one, kPa.
+    worst_case_error_m : the largest |p_e - target| over the box, m.
+    worst_case_k_Nm_per_rad : (n_springs,) the stiffness reaching it.
+    worst_case_ee_m : (3,) where the EE is then, m.
+    vertex_error_m : the largest error at the box's vertices alone, m.
+    sigma_error_m : the linearized root-mean-square EE error, sqrt(trace(cov)), m.
+    covariance_m2 : (3, 3) the linearized EE covariance, m^2.
+    sensitivity_m_per_Nm_rad : (3, n_springs) dx_e/dk, m per Nm/rad.
+    robust_min_pressure_kPa : the largest minimum pressure over the box, kPa.
+    nominal_min_pressure_kPa : the minimum pressure at the nominal k, kPa.
+    """
+
+    k_low_Nm_per_rad: np.ndarray
+    k_high_Nm_per_rad: np.ndarray
+    sigma_Nm_per_rad: np.ndarray
+    pressure_kPa: float
+    worst_case_error_m: float
+    worst_case_k_Nm_per_rad: np.ndarray
+    worst_case_ee_m: np.ndarray
+    vertex_error_m: float
+    sigma_error_m: float
+    covariance_m2: np.ndarray
+    sensitivity_m_per_Nm_rad: np.ndarray
+    robust_min_pressure_kPa: float
+    nominal_min_pressure_kPa: float
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        out = {f.name: jsonable(getattr(self, f.name)) for f in fields(self) if f.name != "extra"}
+        out.update(jsonable(self.extra))
+        return out
+
+
+def _x_layout(structure: Structure) -> Layout:
+    return Layout(("k", structure.n_springs), ("qk", structure.n_springs))
+
+
+def _p_layout(structure: Structure) -> Layout:
+    return with_robot(structure, ("motor", structure.n_motors), ("target", 3), ("load", 3),
+                      ("weights", 1 + structure.n_links))
+
+
+class WorstCaseNLP(BuiltNLP):
+    """max w_0 |p_e - t|^2 + sum_i w_i (M_i / M_ref)^2 over (k, q_k) at fixed motor angles,
+    subject to the equilibrium; the weights choose the measure (the EE error or a link's
+    moment)."""
+
+    def __init__(self, structure: Structure):
+        self.structure = structure
+        x, p = _x_layout(structure), _p_layout(structure)
+        xs, ps = ca.SX.sym("x", x.size), ca.SX.sym("par", p.size)
+        xb, pb = x.unpack(xs), p.unpack(ps)
+        arm = params_from_vector(structure, pb["robot"])
+        import dataclasses
+
+        arm = dataclasses.replace(arm, k=xb["k"])
+        q = structure.assemble(pb["motor"], xb["qk"])
+        err2 = ca.sumsqr(statics.ee_position(arm, q) - pb["target"])
+        m2 = statics.link_moments_squared(arm, q)
+        w = pb["weights"]
+        f = w[0] * err2 / 1e-4 + sum(w[1 + i] * m2[i] / 100.0 for i in range(m2.shape[0]))
+        g = statics.equilibrium_residual(arm, q, pb["load"])
+        super().__init__("worst_case", x, p, -f, g, xs, ps)
+
+
+@functools.lru_cache(maxsize=8)
+def build_worst_case_nlp(structure: Structure) -> WorstCaseNLP:
+    """The worst-case NLP of a structure, built once."""
+    return WorstCaseNLP(structure)
+
+
+def _vectors(robot: Robot, K) -> np.ndarray:
+    """The robot's parameter vector with each row of K (M, n_springs) as its k: (size, M)."""
+    st = robot.structure
+    V = np.repeat(robot.vector[:, None], len(K), axis=1)
+    V[st.parameters.slice("k"), :] = np.asarray(K, float).T
+    return V
+
+
+def _equilibria(robot: Robot, K, motor, load, guess):
+    """Spring angles (M, n_springs) at equilibrium for each row of K, batched Newton."""
+    st = robot.structure
+    fn = fwd._newton(st).function
+    M = len(K)
+    lay = fwd.layout(st)
+    par = np.zeros((lay.size, M))
+    par[lay.slice("motor"), :] = np.asarray(motor, float)[:, None]
+    par[lay.slice("load"), :] = np.asarray(load, float)[:, None]
+    par[lay.slice("robot"), :] = _vectors(robot, K)
+    X = np.repeat(np.asarray(guess, float)[:, None], M, axis=1)
+    for _ in range(fwd.NEWTON_ROUNDS):
+        X, r = evaluate_batch(fn, X, par)
+        if not np.any(np.isfinite(r) & (r > fwd.NEWTON_ABSTOL_NM)):
+            break
+    return X.T
+
+
+def _robot_with_k(robot: Robot, k) -> Robot:
+    """``robot`` with spring stiffnesses k (n_springs,) (per link: out-of-plane, in-plane)."""
+    import dataclasses
+
+    st = robot.structure
+    links = tuple(dataclasses.replace(lk, stiffness_table=None, stiffness_Nm_per_rad=tuple(
+        float(k[j]) for j in st.springs_of_link(i))) for i, lk in enumerate(robot.links))
+    return dataclasses.replace(robot, links=links, stiffness_uncertainty=None)
+
+
+def sensitivity(robot: Robot, q, load):
+    """dx_e/dk (3, n_springs) at the equilibrium q (n_joints,) under ``load``, m per Nm/rad."""
+    st = robot.structure
+    springs = list(st.spring_joints)
+    H = statics.stiffness_matrix(robot, q, load)
+    J = statics.jacobian(robot, q)[:3, springs]
+    dq = -np.linalg.solve(H, np.diag(np.asarray(q, float)[springs]))
+    return J @ dq
+
+
+def analyze_pose(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, load_N,
+                 pressure_kPa: float, safety_factor: float = 1.0) -> PoseUncertainty:
+    """The stiffness spread's effect on one answer (see the module docstring).
+
+    Parameters
+    ----------
+    robot : Robot
+        With ``stiffness_uncertainty``; its springs at the nominal k (``robot.at_pressure``).
+    motor_angles_rad (3,), spring_angles_rad (n_springs,) : the answer, rad.
+    target_m (3,), load_N (3,) : its target, m, and load, N.
+    pressure_kPa : float
+        The pressure the answer runs at (the tables' sigma_k are read there), kPa.
+    safety_factor : float
+        For the minimum pressures.
+
+    Returns
+    -------
+    PoseUncertainty
+    """
+    spec = robot.stiffness_uncertainty
+    nominal = _robot_with_k(robot.at_pressure(pressure_kPa),
+                            robot.at_pressure(pressure_kPa).params.k)
+    st = nominal.structure
+    k0 = np.asarray(nominal.params.k, float)
+    lo, hi, sigma = spec.box(k0, robot.spring_sigmas(pressure_kPa))
+    qm, target, load = (np.asarray(v, float) for v in (motor_angles_rad, target_m, load_N))
+    q0 = st.assemble(qm, np.asarray(spring_angles_rad, float))
+    S = sensitivity(nominal, q0, load)
+    cov = S @ np.diag(sigma**2) @ S.T
+    V = np.array(list(itertools.product(*zip(lo, hi))))  # the 2^n vertices
+    QK = _equilibria(nominal, V, qm, load, spring_angles_rad)
+    Q = st.assemble(np.tile(qm, (len(V), 1)), QK)
+    ok = np.all(np.isfinite(QK), axis=1)
+    err = np.where(ok, np.linalg.norm(statics.ee_position(nominal, Q) - target, axis=1), -np.inf)
+    moments = _moments(nominal, Q, V)
+    nlp = build_worst_case_nlp(st)
+    lbx, ubx = nlp.bounds()
+    ik, iq = nlp.x.slice("k"), nlp.x.slice("qk")
+    lbx[ik], ubx[ik] = lo, hi
+    lbx[iq], ubx[iq] = -SPRING_LIMIT_RAD, SPRING_LIMIT_RAD
+    bounds = (lbx, ubx, np.zeros(nlp.n_g), np.zeros(nlp.n_g))
+
+    def climb(weights, order):
+        best = []
+        for i in order[:NLP_STARTS]:
+            x, _, _, _ = nlp.solve(np.concatenate([V[i], QK[i]]), nominal, *bounds,
+                                   motor=qm, target=target, load=load, weights=weights)
+            k, qk = x[ik], x[iq]
+            q = st.assemble(qm, qk)
+            rob = _robot_with_k(nominal, k)
+            if np.max(np.abs(statics.equilibrium_residual(rob, q, load))) <= ATOL_EQUILIBRIUM_NM:
+                best.append((k, q))
+        return best
+
+    worst = (err.max(), V[int(np.argmax(err))], Q[int(np.argmax(err))])
+    n_w = 1 + st.n_links
+    for k, q in climb(np.eye(n_w)[0], np.argsort(-err)):
+        e = float(np.linalg.norm(statics.ee_position(_robot_with_k(nominal, k), q) - target))
+        if e > worst[0]:
+            worst = (e, k, q)
+    m_max = moments.max(axis=0)  # per link, over the vertices
+    for link in range(st.n_links):
+        for k, q in climb(np.eye(n_w)[1 + link], np.argsort(-moments[:, link])):
+            m = statics.link_moments(_robot_with_k(nominal, k), q)
+            m_max = np.maximum(m_max, m)
+    p0 = statics.required_pressure_kPa(nominal, statics.link_moments(nominal, q0), safety_factor)
+    robust = statics.required_pressure_kPa(nominal, m_max, safety_factor)
+    e_w, k_w, q_w = worst
+    return PoseUncertainty(
+        k_low_Nm_per_rad=lo, k_high_Nm_per_rad=hi, sigma_Nm_per_rad=sigma,
+        pressure_kPa=float(pressure_kPa), worst_case_error_m=float(e_w),
+        worst_case_k_Nm_per_rad=np.asarray(k_w, float),
+        worst_case_ee_m=statics.ee_position(_robot_with_k(nominal, k_w), q_w),
+        vertex_error_m=float(err.max()), sigma_error_m=float(np.sqrt(np.trace(cov))),
+        covariance_m2=cov, sensitivity_m_per_Nm_rad=S,
+        robust_min_pressure_kPa=float(max(robust, p0)), nominal_min_pressure_kPa=float(p0))
+
+
+def _moments(robot, Q, K):
+    """Link moments (M, n_links) of Q (M, n) with each row's own k (M, n_springs)."""
+    st = robot.structure
+    t = np.asarray(K, float) * Q[:, list(st.spring_joints)]
+    a, b = np.array(st.hinge_springs()).T
+    m = np.sqrt(t[:, a] ** 2 + t[:, b] ** 2)
+    return np.stack([m[:, list(st.hinges_of_link(i))].max(axis=1) for i in range(st.n_links)],
+                    axis=1)
+
+
+__all__ = ["PoseUncertainty", "analyze_pose", "build_worst_case_nlp", "sensitivity"]

@@ -1,0 +1,147 @@
+"""Stiffness uncertainty (issue 16, items 2 and 3): the worst case over the box against Monte
+Carlo, the linearized spread against the sample's, the robust pressure, robust compensation."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import inflarm_opt as ia
+from inflarm_opt.model import statics
+from inflarm_opt.model.stiffness import StiffnessTable, StiffnessUncertainty
+from inflarm_opt.uncertainty.analysis import _equilibria, _robot_with_k, sensitivity
+
+from .reference import ARTICLE_LOAD_N
+
+pytestmark = pytest.mark.tier3
+
+TARGET = np.array([0.7, 0.4, 0.5])
+#: Table 3's spread of the per-pressure k, Nm/rad.
+TABLE3_RANGE = (155.89, 187.30)
+DRAWS = 1000
+
+
+def _answer(spec, **kw):
+    robot = ia.Robot(stiffness_uncertainty=spec, **kw)
+    r = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N)
+    assert r.ok and r.uncertainty is not None
+    return robot, r
+
+
+def _errors(robot, r, K):
+    """EE deviations (M, 3) from the target with r's motor angles at each stiffness row."""
+    st = robot.structure
+    QK = _equilibria(robot, K, r.motor_angles_rad, ARTICLE_LOAD_N, r.spring_angles_rad)
+    Q = st.assemble(np.tile(r.motor_angles_rad, (len(K), 1)), QK)
+    assert np.all(np.isfinite(QK))
+    return statics.ee_position(robot, Q) - TARGET
+
+
+def test_no_draw_in_the_box_exceeds_the_worst_case_and_the_bound_is_reached():
+    robot, r = _answer(StiffnessUncertainty(range_Nm_per_rad=TABLE3_RANGE))
+    u = r.uncertainty
+    K = np.random.default_rng(16).uniform(*TABLE3_RANGE, (DRAWS, 4))
+    e = np.linalg.norm(_errors(robot, r, K), axis=1)
+    assert e.max() <= u.worst_case_error_m + 1e-12
+    assert max(e.max(), u.vertex_error_m) >= 0.99 * u.worst_case_error_m
+    assert 5e-3 < u.worst_case_error_m < 2e-2  # the issue's 8-11 mm scale
+    # the worst point is an equilibrium at its own k, off the target by the bound
+    rob = _robot_with_k(robot, u.worst_case_k_Nm_per_rad)
+    assert np.all(u.worst_case_k_Nm_per_rad >= u.k_low_Nm_per_rad - 1e-9)
+    sim = ia.simulate(rob, r.motor_angles_rad, ARTICLE_LOAD_N)
+    assert np.linalg.norm(sim.ee_position_m - TARGET) == pytest.approx(u.worst_case_error_m,
+                                                                     rel=1e-6)
+
+
+@pytest.mark.parametrize("sigma", [1.48, 3.37, 6.22])  # Table 3's sigma_k
+def test_the_linearized_spread_is_the_samples(sigma):
+    robot, r = _answer(StiffnessUncertainty(sigma_Nm_per_rad=sigma))
+    K = 172.71 + sigma * np.random.default_rng(int(sigma * 100)).standard_normal((DRAWS, 4))
+    dx = _errors(robot, r, K)
+    rms = float(np.sqrt(np.mean(np.sum(dx**2, axis=1))))
+    assert r.uncertainty.sigma_error_m == pytest.approx(rms, rel=0.10)
+    np.testing.assert_allclose(r.uncertainty.covariance_m2, np.cov(dx.T), atol=0.25 * rms**2)
+
+
+def test_the_sensitivity_is_the_equilibriums_finite_difference():
+    robot, r = _answer(StiffnessUncertainty(sigma_Nm_per_rad=3.0))
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    S = sensitivity(robot, q, ARTICLE_LOAD_N)
+    h, k0 = 1e-3, robot.params.k
+    for j in range(4):
+        d = np.zeros(4)
+        d[j] = h
+        fd = (_errors(robot, r, [k0 + d]) - _errors(robot, r, [k0 - d]))[0] / (2 * h)
+        np.testing.assert_allclose(S[:, j], fd, atol=1e-9)
+
+
+def test_the_robust_pressure_is_the_largest_over_the_box():
+    robot, r = _answer(StiffnessUncertainty(range_Nm_per_rad=TABLE3_RANGE))
+    u = r.uncertainty
+    assert u.nominal_min_pressure_kPa == pytest.approx(r.min_pressure_kPa, rel=1e-9)
+    K = np.random.default_rng(3).uniform(*TABLE3_RANGE, (300, 4))
+    st = robot.structure
+    QK = _equilibria(robot, K, r.motor_angles_rad, ARTICLE_LOAD_N, r.spring_angles_rad)
+    for k, qk in zip(K, QK):
+        rob = _robot_with_k(robot, k)
+        m = statics.link_moments(rob, st.assemble(r.motor_angles_rad, qk))
+        assert statics.required_pressure_kPa(rob, m) <= u.robust_min_pressure_kPa + 1e-9
+    assert u.robust_min_pressure_kPa > u.nominal_min_pressure_kPa
+
+
+def test_robust_compensation_lowers_the_worst_case():
+    robot = ia.Robot(stiffness_uncertainty=StiffnessUncertainty(range_Nm_per_rad=TABLE3_RANGE))
+    r = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N, robust=True)
+    rc = r.robust
+    assert rc.worst_case_error_m < rc.nominal_worst_case_error_m - 5e-4
+    assert rc.nominal_worst_case_error_m == r.uncertainty.worst_case_error_m
+    assert rc.nominal_k_ee_error_m > 0  # the price: off the target at the nominal k
+    K = np.random.default_rng(8).uniform(*TABLE3_RANGE, (DRAWS, 4))
+    robust_answer = dataclasses.replace(r, motor_angles_rad=rc.motor_angles_rad,
+                                        spring_angles_rad=rc.spring_angles_rad)
+    assert np.linalg.norm(_errors(robot, robust_answer, K), axis=1).max() <= \
+        rc.worst_case_error_m + 1e-9
+    with pytest.raises(ia.TaskError):
+        ia.solve_pose(ia.Robot(), TARGET, ARTICLE_LOAD_N, robust=True)
+
+
+def test_sigma_from_the_table_is_read_at_the_pressure():
+    t = StiffnessTable((10.0, 60.0), (172.71, 172.71), (2.0, 6.0))
+    robot = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2,
+                     stiffness_uncertainty=StiffnessUncertainty(from_table=True))
+    r = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N)
+    p = r.pressure_kPa
+    np.testing.assert_allclose(r.uncertainty.sigma_Nm_per_rad, 2.0 + 4.0 * (p - 10) / 50)
+
+
+def test_the_robot_block_and_the_json_carry_the_spread(tmp_path):
+    task = tmp_path / "t.yaml"
+    doc = {"robot": {"stiffness_uncertainty": {"range_Nm_per_rad": list(TABLE3_RANGE)}},
+           "task": {"kind": "pose", "target_m": TARGET.tolist(),
+                    "load_N": list(ARTICLE_LOAD_N), "robust": True}}
+    task.write_text(json.dumps(doc))
+    out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task), "--json",
+                          "-"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["uncertainty"]["worst_case_error_m"] > d["robust"]["worst_case_error_m"] > 0
+    for block, key in [({"sigma_Nm_per_rad": -1}, "sigma_Nm_per_rad"),
+                       ({"range_Nm_per_rad": [180, 150]}, "range_Nm_per_rad"),
+                       ({"sigma_Nm_per_rad": 2, "range_Nm_per_rad": [150, 180]},
+                        "stiffness_uncertainty"),
+                       ({"from_table": True}, "from_table")]:
+        doc["robot"]["stiffness_uncertainty"] = block
+        task.write_text(json.dumps(doc))
+        out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task)],
+                             capture_output=True, text=True)
+        assert out.returncode == 2 and key in out.stderr, (block, out.stderr)
+    del doc["robot"]
+    task.write_text(json.dumps(doc))
+    out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task)],
+                         capture_output=True, text=True)
+    assert out.returncode == 2 and "task.robust" in out.stderr
