@@ -33,13 +33,13 @@ def _answer(spec, **kw):
     return robot, r
 
 
-def _errors(robot, r, K):
+def _errors(robot, r, K, target=TARGET):
     """EE deviations (M, 3) from the target with r's motor angles at each stiffness row."""
     st = robot.structure
     QK = _equilibria(robot, K, r.motor_angles_rad, ARTICLE_LOAD_N, r.spring_angles_rad)
     Q = st.assemble(np.tile(r.motor_angles_rad, (len(K), 1)), QK)
     assert np.all(np.isfinite(QK))
-    return statics.ee_position(robot, Q) - TARGET
+    return statics.ee_position(robot, Q) - target
 
 
 def test_no_draw_in_the_box_exceeds_the_worst_case_and_the_bound_is_reached():
@@ -145,3 +145,22 @@ def test_the_robot_block_and_the_json_carry_the_spread(tmp_path):
     out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task)],
                          capture_output=True, text=True)
     assert out.returncode == 2 and "task.robust" in out.stderr
+
+
+def test_a_path_reports_the_spread_per_sample(tmp_path):
+    robot = ia.Robot(stiffness_uncertainty=StiffnessUncertainty(range_Nm_per_rad=TABLE3_RANGE))
+    path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 15)
+    r = ia.solve_trajectory(robot, path, ARTICLE_LOAD_N)
+    u = r.uncertainty
+    assert r.ok and u.vertex_error_m.shape == (15,) and u.sigma_error_m.shape == (15,)
+    i = 7  # one sample against draws in the box and against the pose analysis
+    one = ia.solve_pose(robot, path[i], ARTICLE_LOAD_N)
+    pose = dataclasses.replace(one, motor_angles_rad=r.motor_angles_rad[i],
+                               spring_angles_rad=r.spring_angles_rad[i])
+    K = np.random.default_rng(1).uniform(*TABLE3_RANGE, (300, 4))
+    e = np.linalg.norm(_errors(robot, pose, K, path[i]), axis=1)
+    assert e.max() <= u.vertex_error_m[i] + 1e-6
+    assert u.worst_case_error_m >= u.vertex_error_m.max()
+    assert u.robust_min_pressure_kPa >= r.min_pressure_kPa
+    d = r.to_dict()["uncertainty"]
+    assert len(d["sigma_error_m"]) == 15

@@ -40,6 +40,14 @@ def plot_pose(result, robot: Robot, axes=None):
         draw_masses(ax, robot, configs[-1][0], configs[-1][3])
         ee = joint_points(robot, configs[-1][0])[-1]
         ax.scatter(*target, marker="x", s=60, color="k", label="target")
+        u = getattr(result, "uncertainty", None)
+        if u is not None and configs[-1][3] == "tab:blue":  # the compensated panel
+            v = np.asarray(u.vertex_ee_m)
+            ax.scatter(v[:, 0], v[:, 1], v[:, 2], s=6, color="tab:purple",
+                       label="EE at the k box's vertices")
+            ax.scatter(*u.worst_case_ee_m, marker="^", s=40, color="tab:red",
+                       label=f"worst case over the box {u.worst_case_error_m * 1e3:.1f} mm")
+            every.append(v)
         load_arrow(ax, ee, result.load_N, 0.15)
         err = np.linalg.norm(ee - target) * 1e3
         ax.set_title(f"{title}\nEE error {err:.1f} mm")
@@ -59,5 +67,10 @@ def plot_pose(result, robot: Robot, axes=None):
         title += (f"\nweight: {robot.mass_kg:.2f} kg at {g:.2f} m/s$^2$, its share of the link"
                   f" moments {result.weight_link_moments_Nm[0]:.2f} /"
                   f" {result.weight_link_moments_Nm[1]:.2f} Nm")
+    u = getattr(result, "uncertainty", None)
+    if u is not None:
+        title += (f"\nstiffness spread: worst-case EE error {u.worst_case_error_m * 1e3:.1f} mm,"
+                  f" 1 sigma {u.sigma_error_m * 1e3:.1f} mm, robust pressure"
+                  f" {u.robust_min_pressure_kPa:.2f} kPa")
     fig.suptitle(y=1.06, t=title)
     return fig

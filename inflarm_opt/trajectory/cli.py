@@ -47,11 +47,26 @@ def register(sub):
     p.set_defaults(func=run)
 
 
+#: Columns added with the robot's stiffness_uncertainty.
+CSV_UNCERTAINTY = ("vertex_error_m", "sigma_error_m")
+
+
 def csv_rows(r: TrajectoryResult):
+    u = r.uncertainty
     for i in range(r.n_samples):
+        extra = [] if u is None else [float(u.vertex_error_m[i]), float(u.sigma_error_m[i])]
         yield [i, *map(float, r.targets_m[i]), *map(float, r.motor_angles_rad[i]),
                *map(float, r.rigid_motor_angles_rad[i]), *map(float, r.spring_angles_rad[i]),
-               *map(float, r.link_moments_Nm[i])]
+               *map(float, r.link_moments_Nm[i]), *extra]
+
+
+def _spread(r: TrajectoryResult) -> list[str]:
+    u = r.uncertainty
+    if u is None:
+        return []
+    return [f"stiffness spread:         worst-case EE error {u.worst_case_error_m * 1e3:.2f} mm"
+            f" (sample {u.worst_sample}), 1-sigma up to {np.max(u.sigma_error_m) * 1e3:.2f} mm,"
+            f" robust minimum pressure {u.robust_min_pressure_kPa:.2f} kPa"]
 
 
 def summary(r: TrajectoryResult, task) -> str:
@@ -74,7 +89,7 @@ def summary(r: TrajectoryResult, task) -> str:
         (f"minimum pressure:         {r.min_pressure_kPa:.2f} kPa (safety factor"
          f" {r.safety_factor:g})"),
         f"recommended pressure:     {fmt_pressure(r.recommended_pressure_kPa)}",
-        *weight,
+        *weight, *_spread(r),
         f"motor angles, first [deg]:{deg(r.motor_angles_rad[0])}   (yaw, shoulder, elbow)",
         f"motor angles, last [deg]: {deg(r.motor_angles_rad[-1])}",
         f"compensation, max [deg]:  {deg(comp)}   (compensated - rigid IK)",
@@ -99,7 +114,8 @@ def run(args) -> int:
         print(summary(r, s) if r.ok else failure_summary(r))
 
     def csv():
-        io.write_csv(args.csv, CSV_HEADER, csv_rows(r))
+        io.write_csv(args.csv, CSV_HEADER + (CSV_UNCERTAINTY if r.uncertainty else ()),
+                     csv_rows(r))
 
     def plots():
         import matplotlib.pyplot as plt

@@ -71,8 +71,14 @@ def plot_motor_angles(result, axes=None):
 def plot_link_moments(result, robot: Robot, ax=None):
     """Both links' hinge moments against the sample, with M_w at the minimum and the
     recommended pressures (divided by the safety factor, so that a curve below a line is safe)."""
+    u = getattr(result, "uncertainty", None)
     if ax is None:
-        _, ax = plt.subplots(figsize=(7, 4))
+        if u is None:
+            _, ax = plt.subplots(figsize=(7, 4))
+        else:  # the stiffness spread's EE error band below the moments
+            _, (ax, bx) = plt.subplots(2, 1, figsize=(7, 7), sharex=True,
+                                       gridspec_kw={"height_ratios": (3, 2)})
+            plot_error_band(result, bx)
     s = np.arange(result.n_samples)
     for j in range(2):
         ax.plot(s, result.link_moments_Nm[:, j], label=f"link {j + 1}")
@@ -93,9 +99,30 @@ def plot_link_moments(result, robot: Robot, ax=None):
     ax.plot(result.peak_sample, result.peak_moment_Nm, "rv",
             label=f"peak {result.peak_moment_Nm:.2f} Nm (link {result.peak_link})")
     ax.set_ylim(0, 1.35 * max([float(np.nanmax(result.link_moments_Nm))] + levels))
-    ax.set_xlabel("sample")
+    if u is None:
+        ax.set_xlabel("sample")
     ax.set_ylabel("moment at the hinge [Nm]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", ncols=2)
     ax.set_title("link moments along the path")
     return ax.figure
+
+
+def plot_error_band(result, ax):
+    """The stiffness spread's EE error per sample (motor angles fixed): the linearized 1- and
+    3-sigma bands and the worst error at the stiffness box's vertices, mm."""
+    u = result.uncertainty
+    s = np.arange(result.n_samples)
+    sig = 1e3 * np.asarray(u.sigma_error_m)
+    ax.fill_between(s, 0, 3 * sig, color="tab:blue", alpha=0.15, label="3 sigma (linearized)")
+    ax.fill_between(s, 0, sig, color="tab:blue", alpha=0.35, label="1 sigma (linearized)")
+    ax.plot(s, 1e3 * np.asarray(u.vertex_error_m), color="tab:red",
+            label="worst at the box's vertices")
+    ax.plot(u.worst_sample, 1e3 * u.worst_case_error_m, "kv",
+            label=f"worst case {1e3 * u.worst_case_error_m:.2f} mm (sample {u.worst_sample})")
+    ax.set_xlabel("sample")
+    ax.set_ylabel("EE error [mm]")
+    ax.set_ylim(0, None)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("EE error from the stiffness spread, motor angles fixed")

@@ -103,6 +103,9 @@ class TrajectoryResult(Result):
     #: minimum pressure's own motor angles (N, 3); None for a constant k.
     operating_pressure_kPa: float | None = None
     min_pressure_motor_angles_rad: np.ndarray | None = None
+    #: With the robot's ``stiffness_uncertainty``: the spread's effect per sample
+    #: (:class:`~inflarm_opt.uncertainty.analysis.PathUncertainty`); None without.
+    uncertainty: object = None
 
     @property
     def n_samples(self) -> int:
@@ -126,6 +129,8 @@ class TrajectoryResult(Result):
         out = {name: jsonable(getattr(self, name)) for name in scalars}
         if self.operating_pressure_kPa is not None:
             out["operating_pressure_kPa"] = self.operating_pressure_kPa
+        if self.uncertainty is not None:
+            out["uncertainty"] = jsonable(self.uncertainty)
         out["n_samples"] = self.n_samples
         out["samples"] = [self.sample_dict(i) for i in range(self.n_samples)]
         return out

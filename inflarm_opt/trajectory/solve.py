@@ -366,6 +366,18 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     >>> print(ia.solve_trajectory(ia.prototype(), path, [0, 10, -25]).message)
     the path needs 60.44 kPa (peak moment 24.81 Nm at sample 10, link 1) to keep both links ...
     """
+    if isinstance(robot, Robot) and robot.stiffness_uncertainty is not None:
+        r = solve_trajectory(dataclasses.replace(robot, stiffness_uncertainty=None), targets_m,
+                             loads_N, safety_factor, initial_guess=initial_guess,
+                             smoothness=smoothness, max_motor_step_rad=max_motor_step_rad,
+                             method=method)
+        if not r.ok:
+            return r
+        from ..uncertainty.analysis import analyze_path
+
+        u = analyze_path(robot, r.motor_angles_rad, r.spring_angles_rad, r.targets_m,
+                         r.loads_N, r.pressure_kPa, r.safety_factor)
+        return dataclasses.replace(r, uncertainty=u)
     t_start = time.perf_counter()
     targets, loads = _path_arrays(targets_m, loads_N)
     if not isinstance(robot, Robot):

@@ -55,6 +55,7 @@ class PoseUncertainty:
     sensitivity_m_per_Nm_rad : (3, n_springs) dx_e/dk, m per Nm/rad.
     robust_min_pressure_kPa : the largest minimum pressure over the box, kPa.
     nominal_min_pressure_kPa : the minimum pressure at the nominal k, kPa.
+    vertex_ee_m : (2^n_springs, 3) where the EE is at each vertex of the box, m.
     """
 
     k_low_Nm_per_rad: np.ndarray
@@ -70,6 +71,7 @@ class PoseUncertainty:
     sensitivity_m_per_Nm_rad: np.ndarray
     robust_min_pressure_kPa: float
     nominal_min_pressure_kPa: float
+    vertex_ee_m: np.ndarray = None
     extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
@@ -125,16 +127,17 @@ def _vectors(robot: Robot, K) -> np.ndarray:
 
 
 def _equilibria(robot: Robot, K, motor, load, guess):
-    """Spring angles (M, n_springs) at equilibrium for each row of K, batched Newton."""
+    """Spring angles (M, n_springs) at equilibrium for each row of K (M, n_springs), batched
+    Newton; ``motor`` (3,) or (M, 3), ``load`` (3,) or (M, 3), ``guess`` (n,) or (M, n)."""
     st = robot.structure
     fn = fwd._newton(st).function
     M = len(K)
     lay = fwd.layout(st)
     par = np.zeros((lay.size, M))
-    par[lay.slice("motor"), :] = np.asarray(motor, float)[:, None]
-    par[lay.slice("load"), :] = np.asarray(load, float)[:, None]
+    par[lay.slice("motor"), :] = np.broadcast_to(np.asarray(motor, float), (M, 3)).T
+    par[lay.slice("load"), :] = np.broadcast_to(np.asarray(load, float), (M, 3)).T
     par[lay.slice("robot"), :] = _vectors(robot, K)
-    X = np.repeat(np.asarray(guess, float)[:, None], M, axis=1)
+    X = np.array(np.broadcast_to(np.asarray(guess, float), (M, st.n_springs)).T)
     for _ in range(fwd.NEWTON_ROUNDS):
         X, r = evaluate_batch(fn, X, par)
         if not np.any(np.isfinite(r) & (r > fwd.NEWTON_ABSTOL_NM)):
@@ -237,7 +240,80 @@ def analyze_pose(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, lo
         worst_case_ee_m=statics.ee_position(_robot_with_k(nominal, k_w), q_w),
         vertex_error_m=float(err.max()), sigma_error_m=float(np.sqrt(np.trace(cov))),
         covariance_m2=cov, sensitivity_m_per_Nm_rad=S,
-        robust_min_pressure_kPa=float(max(robust, p0)), nominal_min_pressure_kPa=float(p0))
+        robust_min_pressure_kPa=float(max(robust, p0)), nominal_min_pressure_kPa=float(p0),
+        vertex_ee_m=statics.ee_position(nominal, Q))
+
+
+@dataclass(frozen=True)
+class PathUncertainty:
+    """The stiffness spread's effect on a trajectory answer (motor angles fixed), per sample.
+
+    Attributes
+    ----------
+    k_low_Nm_per_rad, k_high_Nm_per_rad, sigma_Nm_per_rad : (n_springs,) the box and sigmas.
+    vertex_error_m : (N,) each sample's largest EE error at the box's vertices, m.
+    sigma_error_m : (N,) each sample's linearized root-mean-square EE error, m.
+    worst_case_error_m : the largest over the path: the NLP's at the worst vertex sample, m.
+    worst_sample : the sample it is at (0-based).
+    robust_min_pressure_kPa : the largest minimum pressure over the vertices and samples, kPa.
+    nominal_min_pressure_kPa : the path's at the nominal k, kPa.
+    """
+
+    k_low_Nm_per_rad: np.ndarray
+    k_high_Nm_per_rad: np.ndarray
+    sigma_Nm_per_rad: np.ndarray
+    vertex_error_m: np.ndarray
+    sigma_error_m: np.ndarray
+    worst_case_error_m: float
+    worst_sample: int
+    robust_min_pressure_kPa: float
+    nominal_min_pressure_kPa: float
+
+    def to_dict(self) -> dict:
+        return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
+
+
+def analyze_path(robot: Robot, motor_angles_rad, spring_angles_rad, targets_m, loads_N,
+                 pressure_kPa: float, safety_factor: float = 1.0) -> PathUncertainty:
+    """:func:`analyze_pose` for every sample of a path: the vertices and the linearized spread
+    per sample (batched), the worst-case NLP at the sample with the worst vertex.
+
+    Parameters
+    ----------
+    motor_angles_rad (N, 3), spring_angles_rad (N, n_springs), targets_m (N, 3),
+    loads_N (N, 3) : the answer, its targets and loads (rad, m, N).
+    pressure_kPa : the pressure it runs at, kPa.
+    """
+    spec = robot.stiffness_uncertainty
+    nominal = _robot_with_k(robot.at_pressure(pressure_kPa),
+                            robot.at_pressure(pressure_kPa).params.k)
+    st = nominal.structure
+    lo, hi, sigma = spec.box(nominal.params.k, robot.spring_sigmas(pressure_kPa))
+    QM, QK0, T, F = (np.asarray(a, float) for a in (motor_angles_rad, spring_angles_rad,
+                                                     targets_m, loads_N))
+    n = len(QM)
+    V = np.array(list(itertools.product(*zip(lo, hi))))
+    nv = len(V)
+    rows = np.repeat(np.arange(n), nv)
+    K = np.tile(V, (n, 1))
+    QK = _equilibria(nominal, K, QM[rows], F[rows], QK0[rows])
+    Q = st.assemble(QM[rows], QK)
+    err = np.linalg.norm(statics.ee_position(nominal, Q) - T[rows], axis=1)
+    err = np.where(np.all(np.isfinite(QK), axis=1), err, np.inf).reshape(n, nv).max(axis=1)
+    m = _moments(nominal, Q, K)
+    robust = float(np.max(statics.required_pressure_kPa(nominal, m, safety_factor)))
+    q0 = st.assemble(QM, QK0)
+    sig = np.array([np.sqrt(np.trace(S @ np.diag(sigma**2) @ S.T))
+                    for S in (sensitivity(nominal, q0[i], F[i]) for i in range(n))])
+    p0 = float(np.max(statics.required_pressure_kPa(nominal, statics.link_moments(nominal, q0),
+                                                    safety_factor)))
+    i = int(np.argmax(err))
+    one = analyze_pose(robot, QM[i], QK0[i], T[i], F[i], pressure_kPa, safety_factor)
+    return PathUncertainty(
+        k_low_Nm_per_rad=lo, k_high_Nm_per_rad=hi, sigma_Nm_per_rad=sigma, vertex_error_m=err,
+        sigma_error_m=sig, worst_case_error_m=float(max(one.worst_case_error_m, err.max())),
+        worst_sample=i, robust_min_pressure_kPa=max(robust, p0, one.robust_min_pressure_kPa),
+        nominal_min_pressure_kPa=p0)
 
 
 def _moments(robot, Q, K):
@@ -250,4 +326,5 @@ def _moments(robot, Q, K):
                     axis=1)
 
 
-__all__ = ["PoseUncertainty", "analyze_pose", "build_worst_case_nlp", "sensitivity"]
+__all__ = ["PathUncertainty", "PoseUncertainty", "analyze_path", "analyze_pose",
+           "build_worst_case_nlp", "sensitivity"]
