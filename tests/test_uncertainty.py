@@ -164,3 +164,19 @@ def test_a_path_reports_the_spread_per_sample(tmp_path):
     assert u.robust_min_pressure_kPa >= r.min_pressure_kPa
     d = r.to_dict()["uncertainty"]
     assert len(d["sigma_error_m"]) == 15
+
+
+def test_the_estimates_std_gains_the_stiffness_term():
+    from inflarm_opt.estimation.solve import NoiseModel
+
+    spread = ia.Robot(stiffness_uncertainty=StiffnessUncertainty(sigma_Nm_per_rad=5.0))
+    qm, f = np.array([0.4, 1.0, -1.1]), np.array([1.0, 8.0, -12.0])
+    tau = ia.simulate(ia.Robot(), qm, f).motor_torques_Nm
+    alone = ia.estimate(spread, qm, tau, 40.0).load_std_N
+    noise = ia.estimate(ia.Robot(), qm, tau, 40.0, noise=NoiseModel(0.01)).load_std_N
+    both = ia.estimate(spread, qm, tau, 40.0, noise=NoiseModel(0.01)).load_std_N
+    np.testing.assert_allclose(both, np.hypot(alone, noise), rtol=1e-12)
+    rng = np.random.default_rng(11)
+    draws = [ia.estimate(_robot_with_k(ia.Robot(), 172.71 + 5.0 * rng.standard_normal(4)), qm,
+                         tau, 40.0).load_N for _ in range(400)]
+    np.testing.assert_allclose(alone, np.std(draws, axis=0), rtol=0.10)

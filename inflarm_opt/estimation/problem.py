@@ -100,18 +100,22 @@ def _fixed_point_expr(structure, par, steps: int):
 
 
 def _sensitivity_expr(structure, x, qm, P):
-    """(dtau_m/df_e, dtau_m/dq_m) along the equilibrium manifold (implicit function theorem)."""
+    """(dtau_m/df_e, dtau_m/dq_m, dtau_m/dk) along the equilibrium manifold (implicit function
+    theorem; k enters the equilibrium k q_k - tau_k = 0 as diag(q_k))."""
     xb = unknowns(structure).unpack(x)
     f, qk = xb["load"], xb["springs"]
     arm = params_from_vector(structure, P)
     q = structure.assemble(qm, qk)
     tau = statics.motor_load_torques(arm, q, f)
     eq = statics.equilibrium_residual(arm, q, f)
-    solve = ca.solve(ca.jacobian(eq, qk), ca.horzcat(ca.jacobian(eq, f), ca.jacobian(eq, qm)))
-    dqk_df, dqk_dqm = solve[:, :3], solve[:, 3:]
+    solve = ca.solve(ca.jacobian(eq, qk), ca.horzcat(ca.jacobian(eq, f), ca.jacobian(eq, qm),
+                                                     ca.diag(qk)))
+    ns = structure.n_springs
+    dqk_df, dqk_dqm, dqk_dk = solve[:, :3], solve[:, 3:3 + structure.n_motors], \
+        solve[:, 3 + structure.n_motors:3 + structure.n_motors + ns]
     t_qk = ca.jacobian(tau, qk)
     return (ca.jacobian(tau, f) - ca.mtimes(t_qk, dqk_df),
-            ca.jacobian(tau, qm) - ca.mtimes(t_qk, dqk_dqm))
+            ca.jacobian(tau, qm) - ca.mtimes(t_qk, dqk_dqm), -ca.mtimes(t_qk, dqk_dk))
 
 
 @dataclass(frozen=True)

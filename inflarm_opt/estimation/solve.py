@@ -203,15 +203,29 @@ def _restart(problem, robot, qm, tau, X, ev, verify, before=None):
             v[bad[take]] = evb[k][take]
 
 
-def _load_std(problem, robot, qm, X, noise: NoiseModel, mask):
+def _load_std(problem, robot, qm, X, noise: NoiseModel, mask, p=None):
+    """The linearized load standard deviation (N, 3): S^-1 C S^-T with S = dtau_m/df along
+    the equilibrium and C the torque noise, the angle noise mapped by dtau_m/dq_m and, with the
+    robot's ``stiffness_uncertainty``, the springs' spread mapped by dtau_m/dk (sigma_k per
+    spring at the reading's pressure ``p``)."""
     std = np.full((qm.shape[0], 3), np.nan)
     idx = np.flatnonzero(mask)
-    if noise is None or not idx.size:
+    spread = robot.stiffness_uncertainty
+    if (noise is None and spread is None) or not idx.size:
         return std
-    S, T = nlp.evaluate_batch(problem.sensitivity, X[:, idx], qm[idx].T,
-                              tile_robot(robot, idx.size))
-    S, T = _matrices(S, idx.size), _matrices(T, idx.size)
-    C = noise.torque_sigma_Nm**2 * np.eye(3) + noise.angle_sigma_rad**2 * T @ T.transpose(0, 2, 1)
+    S, T, Tk = nlp.evaluate_batch(problem.sensitivity, X[:, idx], qm[idx].T,
+                                  tile_robot(robot, idx.size))
+    n = idx.size
+    S, T = _matrices(S, n), _matrices(T, n)
+    C = np.zeros((n, 3, 3))
+    if noise is not None:
+        C = C + noise.torque_sigma_Nm**2 * np.eye(3) + \
+            noise.angle_sigma_rad**2 * T @ T.transpose(0, 2, 1)
+    if spread is not None:
+        Tk = np.reshape(Tk.T, (n, robot.structure.n_springs, 3)).transpose(0, 2, 1)
+        pk = float(np.ravel(p)[0]) if p is not None else robot.pressure_range_kPa[1]
+        _, _, sigma = spread.box(robot.params.k, robot.spring_sigmas(pk))
+        C = C + Tk @ np.diag(sigma**2) @ Tk.transpose(0, 2, 1)
     Si = np.linalg.inv(S)
     std[idx] = np.sqrt(np.einsum("nii->ni", Si @ C @ Si.transpose(0, 2, 1)))
     return std
@@ -242,7 +256,7 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
     pmin = statics.required_pressure_kPa(robot, moments)
     return EstimateBatch(
         status=status, motor_angles_rad=qm, motor_torques_Nm=tau, pressure_kPa=p,
-        load_N=X[:3].T * blank, load_std_N=_load_std(problem, robot, qm, X, noise, ans),
+        load_N=X[:3].T * blank, load_std_N=_load_std(problem, robot, qm, X, noise, ans, p),
         spring_angles_rad=qk,
         spring_torques_Nm=statics.spring_torques(robot, robot.structure.assemble(qm, qk)),
         ee_position_m=ev["ee"] * blank, rigid_ee_position_m=ev["rigid"],

@@ -458,7 +458,12 @@ class Robot:
                 float(v) for v in lk.stiffness_table.k_at(pressure_kPa,
                                                           self.stiffness_interpolation)))
             for lk in self.links)
-        return dataclasses.replace(self, links=links)
+        spread = self.stiffness_uncertainty
+        if spread is not None and spread.from_table:  # the tables' sigma_k at this pressure
+            sig = self.spring_sigmas(pressure_kPa)
+            spread = None if sig is None else StiffnessUncertainty(
+                sigmas_Nm_per_rad=tuple(float(v) for v in sig))
+        return dataclasses.replace(self, links=links, stiffness_uncertainty=spread)
 
     def spring_sigmas(self, pressure_kPa: float):
         """Every spring's sigma_k from its link's stiffness table at the pressure (n_springs,),

@@ -146,10 +146,12 @@ class StiffnessUncertainty:
     sigma_Nm_per_rad: float | None = None
     range_Nm_per_rad: tuple[float, float] | None = None
     from_table: bool = False
+    #: Per spring (what ``from_table`` becomes once a pressure is chosen), Nm/rad.
+    sigmas_Nm_per_rad: tuple[float, ...] | None = None
 
     def __post_init__(self):
         given = [self.sigma_Nm_per_rad is not None, self.range_Nm_per_rad is not None,
-                 bool(self.from_table)]
+                 bool(self.from_table), self.sigmas_Nm_per_rad is not None]
         if sum(given) != 1:
             raise TaskError("give exactly one of sigma_Nm_per_rad, range_Nm_per_rad and"
                             " from_table", key="stiffness_uncertainty")
@@ -174,7 +176,9 @@ class StiffnessUncertainty:
         if self.range_Nm_per_rad is not None:
             a, b = self.range_Nm_per_rad
             return np.full_like(k, a), np.full_like(k, b), np.full_like(k, (b - a) / 12**0.5)
-        if self.from_table:
+        if self.sigmas_Nm_per_rad is not None:
+            sigma = np.asarray(self.sigmas_Nm_per_rad, float)
+        elif self.from_table:
             if sigma_table is None:
                 raise TaskError("from_table needs the links' stiffness tables with"
                                 " sigma_k_Nm_per_rad", key="stiffness_uncertainty.from_table")
@@ -186,17 +190,28 @@ class StiffnessUncertainty:
 
 
 
-def _pchip(x, y, t: float) -> float:
-    """Monotone piecewise cubic Hermite interpolation (Fritsch-Carlson) at t, x[0] < t < x[-1]."""
+def pchip_slopes(x, y) -> np.ndarray:
+    """The monotone cubic Hermite interpolant's slopes at the rows (Fritsch-Carlson: the
+    weighted harmonic mean of the neighbouring secants, 0 at a local extremum)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
     h = np.diff(x)
     d = np.diff(y) / h
     n = len(x)
     m = np.zeros(n)
     m[0], m[-1] = d[0], d[-1]
     for i in range(1, n - 1):
-        if d[i - 1] * d[i] > 0:  # weighted harmonic mean of the secants
+        if d[i - 1] * d[i] > 0:
             w1, w2 = 2 * h[i] + h[i - 1], h[i] + 2 * h[i - 1]
             m[i] = (w1 + w2) / (w1 / d[i - 1] + w2 / d[i])
+    return m
+
+
+def _pchip(x, y, t: float) -> float:
+    """Monotone piecewise cubic Hermite interpolation (Fritsch-Carlson) at t, x[0] < t < x[-1]."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    h = np.diff(x)
+    m = pchip_slopes(x, y)
+    n = len(x)
     i = int(np.clip(np.searchsorted(x, t) - 1, 0, n - 2))
     s = (t - x[i]) / h[i]
     h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
@@ -204,4 +219,5 @@ def _pchip(x, y, t: float) -> float:
     return float(h00 * y[i] + h10 * h[i] * m[i] + h01 * y[i + 1] + h11 * h[i] * m[i + 1])
 
 
-__all__ = ["BOX_SIGMAS", "INTERPOLATIONS", "StiffnessTable", "StiffnessUncertainty"]
+__all__ = ["BOX_SIGMAS", "INTERPOLATIONS", "StiffnessTable", "StiffnessUncertainty",
+           "pchip_slopes"]
