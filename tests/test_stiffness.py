@@ -167,3 +167,28 @@ def test_the_robot_block_reads_and_writes_a_table(tmp_path):
                              capture_output=True, text=True)
         assert out.returncode == 2 and key in out.stderr and words in out.stderr, out.stderr
         assert len(out.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("interpolation", ["linear", "smooth"])
+def test_the_nlp_with_k_of_p_inside_agrees_with_the_fixed_point(interpolation):
+    """method="nlp": IPOPT on the pose NLP whose equilibrium uses k(p) of its own pressure
+    variable; the default path iterates the pressure outside. The same answers to 1e-9."""
+    import casadi as ca
+
+    from inflarm_opt.pose.coupled import k_of_p, table_arrays
+
+    robot = tabled(TABLE3_K, interpolation)
+    P, K, M = table_arrays(robot)
+    p = ca.SX.sym("p")
+    f = ca.Function("k", [p], [k_of_p(p, ca.DM(P), ca.DM(K), ca.DM(M), interpolation)])
+    for x in (5.0, 10.0, 17.3, 33.3, 59.9, 75.0):
+        np.testing.assert_allclose(np.asarray(f(x)).ravel(), robot.at_pressure(x).params.k,
+                                   atol=1e-9)
+    for target in (TARGET, [0.3, -0.5, 0.2], [-0.4, 0.6, 0.6]):
+        a = ia.solve_pose(robot, target, ARTICLE_LOAD_N)
+        b = ia.solve_pose(robot, target, ARTICLE_LOAD_N, method="nlp")
+        assert a.ok and b.ok and a.branch == b.branch
+        assert abs(a.min_pressure_kPa - b.min_pressure_kPa) <= 1e-9
+        np.testing.assert_allclose(a.min_pressure_motor_angles_rad,
+                                   b.min_pressure_motor_angles_rad, atol=1e-9)
+        np.testing.assert_allclose(a.motor_angles_rad, b.motor_angles_rad, atol=1e-9)

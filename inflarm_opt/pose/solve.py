@@ -325,11 +325,26 @@ def _coupled_pressure(robot: Robot, q, target, load, sf):
     return p, q
 
 
+def _coupled_nlp(robot: Robot, q, target, load, sf):
+    """(p, q) of the pose NLP with k(p) inside its constraints (:mod:`inflarm_opt.pose.
+    coupled`), from q at the range's lower end; None unless IPOPT's answer is an equilibrium
+    on the target at its own k(p) (checked in numpy)."""
+    from .coupled import build_coupled_nlp, table_arrays
+
+    P = table_arrays(robot)[0]
+    nlp = build_coupled_nlp(robot.structure, len(P), robot.stiffness_interpolation)
+    lo = robot.pressure_range_kPa[0]
+    qs, p, stats = nlp.solve_coupled(np.append(q, lo), robot, target, load, sf)
+    ver = verify_pose(robot.at_pressure(p), qs, p, target, load, sf)
+    return (p, qs) if ver.ok else None
+
+
 def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     """:func:`solve_pose` for a robot whose k depends on the pressure.
 
     The global search runs at k of the range's lower end; every branch it finds then gets its
-    coupled minimum pressure (:func:`_coupled_pressure`: the moments at k(p) need p itself),
+    coupled minimum pressure (:func:`_coupled_pressure`: the moments at k(p) need p itself;
+    with ``method="nlp"``, :func:`_coupled_nlp`: the pose NLP with k(p) in its constraints),
     the lowest one wins and is solved (and verified) at k(p_min); the motor angles reported are
     the ones for the operating pressure (:meth:`Robot.operating_pressure`), solved and verified
     at k(p_op), with the minimum pressure's own angles beside them.
@@ -343,13 +358,17 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     for a in first.alternatives:
         starts.append((a.branch, equilibrium(robot.at_pressure(lo), a.motor_angles_rad, load)[1]))
     coupled = []
+    via_nlp = kw.get("method") == "nlp"
     for name, q0 in starts:
-        got = _coupled_pressure(robot, q0, target, load, sf)
+        got = _coupled_nlp(robot, q0, target, load, sf) if via_nlp else \
+            _coupled_pressure(robot, q0, target, load, sf)
         if got is not None:
             coupled.append((got[0], name, got[1]))
     if not coupled:
         return first
-    coupled.sort(key=lambda c: c[0])
+    # lowest pressure first; ties (a mirror branch needs the same) in the search's order
+    coupled = [c for _, c in sorted(enumerate(coupled), key=lambda ic: (
+        round(ic[1][0] / PRESSURE_TIE_KPA), ic[0]))]
     p_min, name, q_min = coupled[0]
     at_min = solve_pose(robot.at_pressure(p_min), target, load, sf, initial_guess=q_min,
                         extra_seeds=kw.get("extra_seeds", DEFAULT_EXTRA_SEEDS),
