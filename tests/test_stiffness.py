@@ -192,3 +192,14 @@ def test_the_nlp_with_k_of_p_inside_agrees_with_the_fixed_point(interpolation):
         np.testing.assert_allclose(a.min_pressure_motor_angles_rad,
                                    b.min_pressure_motor_angles_rad, atol=1e-9)
         np.testing.assert_allclose(a.motor_angles_rad, b.motor_angles_rad, atol=1e-9)
+
+
+def test_the_trajectory_nlp_with_k_of_p_inside_agrees():
+    robot = tabled([60.0, 90.0, 120.0, 150.0, 180.0, 210.0], "smooth")
+    path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 11)
+    a = ia.solve_trajectory(robot, path, ARTICLE_LOAD_N)
+    b = ia.solve_trajectory(robot, path, ARTICLE_LOAD_N, method="nlp")
+    assert a.ok and b.ok
+    assert abs(a.min_pressure_kPa - b.min_pressure_kPa) <= 1e-9
+    np.testing.assert_allclose(a.min_pressure_motor_angles_rad, b.min_pressure_motor_angles_rad,
+                               atol=1e-9)

@@ -35,6 +35,7 @@ sample, coupled by the smoothness term and the single p column).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
@@ -185,6 +186,58 @@ def _build(structure: Structure, samples: int, exact_hessian: bool) -> Trajector
         opts["hess_lag"] = _hessian(st, x, par, f, n)
     nlp = {"x": x, "p": par, "f": f, "g": ca.vec(g)}
     return TrajectoryNLP(ca.nlpsol("trajectory", "ipopt", nlp, opts), st, n, exact_hessian)
+
+
+@functools.lru_cache(maxsize=8)
+def _build_coupled(structure: Structure, samples: int, rows: int, kind: str):
+    """The trajectory NLP with each sample's equilibrium at k(p) of the shared pressure
+    variable (the table's interpolant, :func:`~inflarm_opt.pose.coupled.k_of_p`); exact
+    Hessian. Returns (solver, parameter layout)."""
+    from ..pose.coupled import k_of_p
+
+    n, st, ns = samples, structure, structure.n_springs
+    lay = with_robot(st, ("targets", 3 * n), ("loads", 3 * n), ("safety_factor", 1),
+                     ("smoothness", 1), ("table_p", rows), ("table_k", rows * ns),
+                     ("table_m", rows * ns))
+    x = ca.SX.sym("x", n_variables(st, n))
+    par = ca.SX.sym("par", lay.size)
+    pb = lay.unpack(par)
+    Q, p = ca.reshape(x[:-1], st.n_joints, n), x[-1]
+    targets, loads = ca.reshape(pb["targets"], 3, n), ca.reshape(pb["loads"], 3, n)
+    K = ca.reshape(pb["table_k"], ns, rows).T
+    M = ca.reshape(pb["table_m"], ns, rows).T
+    arm = dataclasses.replace(params_from_vector(st, pb["robot"]),
+                              k=k_of_p(p, pb["table_p"], K, M, kind))
+    g = []
+    for i in range(n):
+        q = Q[:, i]
+        g.append(ca.vertcat(statics.ee_position(arm, q) - targets[:, i],
+                            statics.equilibrium_residual(arm, q, loads[:, i]),
+                            statics.wrinkling_constraint(arm, q, p, pb["safety_factor"]),
+                            statics.floor_heights(arm, q)))
+    qm = Q[list(st.motor_joints), :]
+    f = p + pb["smoothness"] * (n - 1) * ca.sumsqr(qm[:, 1:] - qm[:, :-1])
+    nlp = {"x": x, "p": par, "f": f, "g": ca.vertcat(*g)}
+    return ca.nlpsol("trajectory_coupled", "ipopt", nlp, TRAJECTORY_IPOPT_OPTIONS), lay
+
+
+def solve_coupled(robot: Robot, x0, targets_m, loads_N, safety_factor,
+                  smoothness=DEFAULT_SMOOTHNESS):
+    """IPOPT on the trajectory NLP with k(p) inside its constraints, from x0 (``pack``);
+    returns (x, stats)."""
+    from ..pose.coupled import table_arrays
+
+    st, n = robot.structure, len(targets_m)
+    P, K, M = table_arrays(robot)
+    solver, lay = _build_coupled(st, n, len(P), robot.stiffness_interpolation)
+    lbx, ubx, lbg, ubg = TrajectoryNLP(None, st, n, True).bounds(robot)
+    par = lay.pack(targets=np.asarray(targets_m, float), loads=np.asarray(loads_N, float),
+                   safety_factor=safety_factor, smoothness=smoothness, robot=robot.vector,
+                   table_p=P, table_k=K.ravel(), table_m=M.ravel())
+    sol = solver(x0=np.clip(np.asarray(x0, float), lbx, ubx), p=par, lbx=lbx, ubx=ubx,
+                 lbg=lbg, ubg=ubg)
+    signals.check()
+    return np.asarray(sol["x"]).ravel(), solver.stats()
 
 
 def build_trajectory_nlp(robot: Robot, samples: int, exact_hessian: bool = False) -> TrajectoryNLP:

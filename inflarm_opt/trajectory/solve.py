@@ -26,7 +26,7 @@ from ..core import results as R
 from ..core.angles import follow_branch, nearest_branches, unwrap_path
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
-from ..core.verify import ATOL_BOUND, ATOL_TORQUE_NM, pose_checks
+from ..core.verify import ATOL_BOUND, ATOL_TORQUE_NM, passed, pose_checks
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.link import recommended_pressure_kPa
@@ -460,6 +460,17 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
                              **{**kw, "initial_guess": Q})
     if not r.ok:
         return r
+    if kw.get("method") == "nlp":  # the NLP with k(p) inside its constraints, from there:
+        from .problem import solve_coupled  # IPOPT moves the shared p and every sample's angles
+
+        Q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
+        x, _ = solve_coupled(robot, pack(Q, max(lo, r.min_pressure_kPa)), targets, loads, sf,
+                             kw.get("smoothness", DEFAULT_SMOOTHNESS))
+        Qc, pc = unpack(x, st)
+        if passed(pose_checks(robot.at_pressure(pc), Qc, pc, targets, loads, sf)).all():
+            rc = solve_trajectory(robot.at_pressure(pc), targets, loads, sf,
+                                  **{**kw, "initial_guess": Qc})
+            r = rc if rc.ok else r
     p_min = r.min_pressure_kPa
     p_op = max(robot.operating_pressure(p_min), p_min)
     Q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
