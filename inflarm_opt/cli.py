@@ -69,6 +69,14 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     except SolverFailure as e:
         print(f"inflarm: {e.status}: {e}", file=sys.stderr)
+        path = getattr(args, "json", None)
+        if path:  # exit 1 keeps the diagnosis, as a result's failure does
+            from .core import io
+
+            try:
+                io.write_json(path, {"status": str(e.status), "message": str(e), "ok": False})
+            except TaskError as w:
+                print(f"inflarm: error: {w}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
         print("inflarm: interrupted", file=sys.stderr)

@@ -267,12 +267,14 @@ def test_cli_compare_pose_writes_json_and_plot(tmp_path, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 
-def test_cli_compare_failed_nlp_exits_1_and_writes_nothing(tmp_path, capsys):
+def test_cli_compare_failed_nlp_exits_1_and_keeps_only_the_diagnosis(tmp_path, capsys):
     task = tmp_path / "far.yaml"
     task.write_text("task:\n  kind: pose\n  target_m: [1.5, 0, 0]\n  load_N: [0, 0, -1]\n")
-    out = tmp_path / "c.json"
-    assert main(["compare", str(task), "--clik-mode", "position", "--json", str(out)]) == 1
-    assert "unreachable" in capsys.readouterr().out and not out.exists()
+    out, fig = tmp_path / "c.json", tmp_path / "c.png"
+    assert main(["compare", str(task), "--clik-mode", "position", "--json", str(out),
+                 "--plot", str(fig)]) == 1
+    assert "unreachable" in capsys.readouterr().out and not fig.exists()
+    assert "unreachable" in out.read_text()
     assert main(["compare", str(PAPER_POSE_FILE), "--gain", "-2"]) == 2
 
 

@@ -269,4 +269,5 @@ def test_no_modulus_is_a_failed_status(tmp_path, capsys):
     out = tmp_path / "out.json"
     assert main(["characterize", str(tmp_path / "s.yaml"), "--json", str(out)]) == 1
     assert "no_young_modulus" in capsys.readouterr().err
-    assert not out.exists()
+    d = json.loads(out.read_text())  # exit 1 keeps the diagnosis
+    assert d["status"] == "no_young_modulus" and d["message"] and d["ok"] is False

@@ -2,6 +2,8 @@
 test_bad_input.py)."""
 
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -49,14 +51,16 @@ def test_robot_override_file(tmp_path, capsys):
     assert abs(soft["spring_angles_rad"][1]) > abs(stiff["spring_angles_rad"][1]) * 1.3
 
 
-def test_impossible_task_is_exit_1_and_leaves_outputs_untouched(tmp_path, capsys):
+def test_impossible_task_is_exit_1_and_replaces_the_json_by_its_diagnosis(tmp_path, capsys):
     task = tmp_path / "heavy.yaml"
     task.write_text("task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 40, -60]\n")
-    out = tmp_path / "r.json"
+    out, fig = tmp_path / "r.json", tmp_path / "r.png"
     out.write_text("previous good result\n")
-    assert main(["solve", str(task), "--json", str(out)]) == 1
+    fig.write_text("previous figure\n")
+    assert main(["solve", str(task), "--json", str(out), "--plot", str(fig)]) == 1
     assert "pressure_exceeded" in capsys.readouterr().out
-    assert out.read_text() == "previous good result\n"
+    assert json.loads(out.read_text())["status"] == "pressure_exceeded"
+    assert fig.read_text() == "previous figure\n"  # only the diagnosis is written
 
 
 @pytest.mark.parametrize("target, load, status, number", [
@@ -97,7 +101,8 @@ def test_not_converged_is_exit_1_and_names_ipopt_status(tmp_path, capsys, monkey
     assert main(["solve", POSE, "--json", str(out)]) == 1
     text = capsys.readouterr().out
     assert "status: not_converged" in text and "Maximum_Iterations_Exceeded" in text
-    assert out.read_text() == "previous\n"
+    d = json.loads(out.read_text())  # the diagnosis, with the solver's own status
+    assert d["status"] == "not_converged" and "Maximum_Iterations_Exceeded" in d["message"]
 
 
 @pytest.mark.parametrize("target, load, status", [
@@ -117,3 +122,23 @@ def test_failure_json_to_stdout_is_valid(tmp_path, capsys, target, load, status)
     if status == "pressure_exceeded":
         assert data["verification"]["pressure_in_range"] is False
         assert data["min_pressure_kPa"] > 60
+
+
+def test_a_failing_pose_keeps_its_diagnosis_in_the_json_file(tmp_path):
+    """Exit 1 writes the diagnosis to --json PATH (and no figure); exit 2 writes nothing."""
+    task = tmp_path / "heavy.yaml"
+    task.write_text("robot: {pressure_range_kPa: [10, 20]}\ntask: {kind: pose, target_m:"
+                    " [0.7, 0.4, 0.5], load_N: [0, 10, -15]}\n")
+    out, fig = tmp_path / "out.json", tmp_path / "pose.png"
+    run = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task), "--json",
+                          str(out), "--plot", str(fig)], capture_output=True, text=True)
+    assert run.returncode == 1
+    d = json.loads(out.read_text())
+    assert d["status"] == "pressure_exceeded" and "kPa" in d["message"]
+    assert d["min_pressure_kPa"] > 20 and not fig.exists()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("task: {kind: pose, target_m: [0.7, 0.4], load_N: [0, 0, 0]}\n")
+    out2 = tmp_path / "out2.json"
+    run = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(bad), "--json",
+                          str(out2)], capture_output=True, text=True)
+    assert run.returncode == 2 and not out2.exists()

@@ -211,14 +211,16 @@ def test_paper_trajectory_cli_outputs(tmp_path, capsys):
         assert (tmp_path / f"fig_{name}.png").stat().st_size > 10_000
 
 
-def test_failed_cli_run_writes_no_files(tmp_path):
+def test_failed_cli_run_keeps_only_the_diagnosis(tmp_path):
     task = tmp_path / "t.yaml"
     body = PAPER_TRAJECTORY_FILE.read_text().split("task:")[1]
     task.write_text("robot:\n  pressure_range_kPa: [10, 30]\ntask:" + body)
     out = tmp_path / "r.json"
     assert main(["trajectory", str(task), "--json", str(out), "--csv",
                  str(tmp_path / "r.csv")]) == 1
-    assert not out.exists() and not (tmp_path / "r.csv").exists()
+    assert not (tmp_path / "r.csv").exists()  # only the diagnosis is kept
+    d = json.loads(out.read_text())
+    assert d["status"] == "pressure_exceeded" and d["min_pressure_kPa"] > 30
 
 
 def test_trajectory_ending_out_of_reach_under_load_is_unreachable():

@@ -40,13 +40,18 @@ def read_task(args, kinds, plots=None):
 def write_outputs(args, result, ok: bool, writers) -> None:
     """Write --json and the other outputs, all or none (one :func:`io.transaction`).
 
-    Files are written only when ``ok``, so a failed run leaves existing files untouched; JSON
-    to stdout (``--json -``) is printed either way.
+    On an answer every output is written; on a failed run (exit 1) only ``--json``, which then
+    holds the diagnosis (the status, the message and the numbers that explain it), and the
+    other outputs stay untouched. JSON to stdout (``--json -``) is printed either way.
     """
     signals.check()  # a signal during the solve (swallowed by a solver) writes nothing
-    if getattr(args, "json", None) == "-":
+    path = getattr(args, "json", None)
+    if path == "-":
         io.write_json("-", result)
     if not ok:
+        if path and path != "-":  # the diagnosis, kept
+            with io.transaction():
+                io.write_json(path, result)
         return
     with io.transaction():
         if getattr(args, "json", None) and args.json != "-":
