@@ -203,7 +203,7 @@ def test_paper_trajectory_cli_outputs(tmp_path, capsys):
     assert d["recommended_pressure_kPa"] == ARTICLE_RECOMMENDED_KPA
     rows = list(csv.reader(table.open()))
     assert rows[0][:4] == ["sample", "target_x_m", "target_y_m", "target_z_m"]
-    assert len(rows[0]) == 16 and all(h.endswith(("_m", "_rad", "_Nm")) for h in rows[0][1:])
+    assert len(rows[0]) == 19 and all(h.endswith(("_m", "_rad", "_Nm")) for h in rows[0][1:])
     assert len(rows) == 102
     np.testing.assert_allclose([float(v) for v in rows[-1][4:7]],
                                d["samples"][-1]["motor_angles_rad"], rtol=1e-15)
@@ -268,3 +268,56 @@ def test_motor_limits_that_exclude_only_one_branch_still_solve():
     r = solve_trajectory(robot, np.linspace(START_M, END_M, 21), ARTICLE_LOAD_N)
     assert r.status == R.SOLVED, r.message
     assert np.all(r.motor_angles_rad[:, 1] <= math.radians(60) + 1e-9)
+
+
+def test_a_speed_gives_every_sample_its_time(tmp_path, capsys):
+    task = tmp_path / "t.yaml"
+    task.write_text("task: {kind: trajectory, start_m: [0.9, -0.3, 0.3], end_m: [0.5, 0.6, 0.7],"
+                    " speed_m_per_s: 0.2, dt_s: 0.1, load_N: [0, 10, -15]}\n")
+    out, table = tmp_path / "r.json", tmp_path / "r.csv"
+    assert main(["trajectory", str(task), "--json", str(out), "--csv", str(table), "--plot",
+                 str(tmp_path / "traj.png")]) == 0
+    text = capsys.readouterr().out
+    d = json.loads(out.read_text())
+    n = len(d["samples"])
+    length = float(np.linalg.norm(np.subtract([0.5, 0.6, 0.7], [0.9, -0.3, 0.3])))
+    assert n == int(np.ceil(length / 0.02)) + 1
+    assert d["samples"][3]["time_s"] == pytest.approx(0.3)
+    assert d["duration_s"] == pytest.approx((n - 1) * 0.1)
+    assert f"at {length / ((n - 1) * 0.1):.4g} m/s" in text
+    rows = table.read_text().splitlines()
+    head = rows[0].split(",")
+    assert head[0] == "time_s" and "motor_torque_elbow_Nm" in head
+    last = dict(zip(head, rows[-1].split(",")))
+    assert float(last["time_s"]) == pytest.approx((n - 1) * 0.1)
+    np.testing.assert_allclose([float(last[f"motor_torque_{m}_Nm"]) for m in
+                                ("yaw", "shoulder", "elbow")],
+                               d["samples"][-1]["motor_torques_Nm"], rtol=1e-12)
+    for name in ("arm", "motors", "moments"):
+        assert (tmp_path / f"traj_{name}.png").stat().st_size > 10_000
+    # samples with a speed: the time from the arc length
+    task.write_text("task: {kind: trajectory, start_m: [0.9, -0.3, 0.3], end_m: [0.5, 0.6, 0.7],"
+                    " speed_m_per_s: 0.5, samples: 11, load_N: [0, 10, -15]}\n")
+    assert main(["trajectory", str(task), "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["duration_s"] == pytest.approx(length / 0.5)
+
+
+def test_summaries_print_no_negative_zero(tmp_path, capsys):
+    from inflarm_opt.core.cli import clean
+
+    assert clean("a -0.000 b -0.00e+00 -0.001 -1.000") == "a  0.000 b  0.00e+00 -0.001 -1.000"
+    task = tmp_path / "t.yaml"
+    task.write_text("task: {kind: trajectory, start_m: [0.6, 0.0, 0.4], end_m: [0.6, 0.0, 0.6],"
+                    " samples: 5, load_N: [0, 0, 0]}\n")
+    assert main(["trajectory", str(task)]) == 0
+    assert "-0.000" not in capsys.readouterr().out
+
+
+def test_the_link_takes_the_robot_blocks_keyword():
+    import inflarm_opt as ia
+
+    a = ia.Link(spring_stiffness_Nm_per_rad=150.0)
+    assert a == ia.Link(stiffness_Nm_per_rad=150.0) and a.spring_stiffness_Nm_per_rad == (150, 150)
+    r = ia.Robot(motor_limits_rad=((-1.0, 1.0), (0.0, 2.0), (-2.0, 2.0)))
+    assert r.motor_limits_deg[0] == pytest.approx((-57.29577951308232, 57.29577951308232))

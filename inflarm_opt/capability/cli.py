@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import io
-from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, read_task, write_outputs
+from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, read_task, show, write_outputs
 from .result import CSV_HEADER, MapResult
 from .solve import default_workers, solve_map, solve_sweep, sweep_summary
 
@@ -60,7 +60,7 @@ def run(args) -> int:
     r = solve_map(task.robot, task.spec, workers=workers, progress=not args.no_progress,
                   scheduler=args.scheduler)
     if args.json != "-":
-        print(summary_text(r))
+        show(summary_text(r))
 
     def npz():
         with io.atomic_path(args.npz) as tmp:
@@ -108,7 +108,7 @@ def _run_sweep(args, task, workers) -> int:
         lines.append(f"the load is held at every reachable point from {key} = {v:.6g}"
                      if v is not None else "no value holds the load at every reachable point")
     if args.json != "-":
-        print("\n".join(lines))
+        show("\n".join(lines))
     ok = any(r.ok for _, r in runs)
 
     def plot():

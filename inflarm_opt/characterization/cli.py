@@ -7,7 +7,7 @@ import os
 import yaml
 
 from ..core import io
-from ..core.cli import EXIT_OK, write_outputs
+from ..core.cli import EXIT_OK, show, write_outputs
 from ..core.errors import TaskError
 from ..core.robot_file import robot_to_dict
 from .fit import (
@@ -109,7 +109,7 @@ def run(args) -> int:
     c = run_setup(setup)
     robot_text = robot_yaml(c, setup) if args.robot else None
     if args.json != "-":
-        print(summary(c))
+        show(summary(c))
         if setup.weight_torque_Nm:
             print(f"the link's own weight ({setup.link_mass_kg:g} kg) adds"
                   f" {setup.weight_torque_Nm:.4g} Nm at the hinge to every bench point's torque")

@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import baseline as bl
 from ..core import io
-from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, deg, read_task, write_outputs
+from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, deg, read_task, show, write_outputs
 from ..core.errors import TaskError
 from . import solve as cmp
 
@@ -119,7 +119,7 @@ def run(args) -> int:
     task = read_task(args, KINDS)
     c = _run_kind(task, args)
     if args.json != "-":
-        print(table(c))
+        show(table(c))
 
     def plot():
         from .plot import plot_compare

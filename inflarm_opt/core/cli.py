@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from . import io, signals
@@ -58,6 +60,20 @@ def write_outputs(args, result, ok: bool, writers) -> None:
             io.write_json(args.json, result)
         for write in writers:
             write()
+
+
+#: A negative zero as a summary prints it: -0, -0.00, -0.0e+00 (not -0.001, -0.5, -10).
+_NEGATIVE_ZERO = re.compile(r"(?<![\w.])-(0(?:\.0+)?(?:[eE][+-]?0+)?)(?![\w.])")
+
+
+def clean(text: str) -> str:
+    """``text`` without negative zeros (the minus becomes a space, so columns stay aligned)."""
+    return _NEGATIVE_ZERO.sub(r" \1", text)
+
+
+def show(text: str) -> None:
+    """Print a summary, without negative zeros."""
+    print(clean(text))
 
 
 def failure_summary(result) -> str:

@@ -22,6 +22,7 @@ from ..core.cli import (
     deg,
     nums,
     read_task,
+    show,
     write_outputs,
 )
 from ..core.results import jsonable
@@ -288,7 +289,7 @@ def _run_log(args, task) -> int:
                                 ambiguity_seeds=s.ambiguity_seeds,
                                 with_truth=s.truth_csv is not None)
         if args.json != "-":
-            print(log_summary(r))
+            show(log_summary(r))
 
         def plot():
             import matplotlib.pyplot as plt
@@ -319,7 +320,7 @@ def run(args) -> int:
     shared = s.shared_load
     batch = r.estimates if shared else None
     if args.json != "-":
-        print(shared_summary(r) if shared else summary(r, task.robot))
+        show(shared_summary(r) if shared else summary(r, task.robot))
 
     def csv():
         lines = csv_lines(batch, s.times_s) if batch is not None else csv_lines(_one_row(r))

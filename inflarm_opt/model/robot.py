@@ -178,7 +178,7 @@ class Structure:
 
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class Link:
     """One inflatable link as a pseudo-rigid body with a two-spring virtual hinge.
 
@@ -196,6 +196,8 @@ class Link:
     stiffness_Nm_per_rad : float or tuple of 2 floats, default (172.71, 172.71)
         (out-of-plane, in-plane) spring stiffness, Nm/rad (one number: both): the springs at
         DH joints (3, 4) of link 1 and (6, 7) of link 2.
+    spring_stiffness_Nm_per_rad : float or tuple of 2 floats, optional
+        The same, by the robot block's key (keyword only; give one of the two).
     mass_kg : float, default 0.0
         The link's mass, kg, spread uniformly along it: each rigid segment (joint to hinge,
         hinge to tip) carries its share of the length as a point mass at its own midpoint.
@@ -228,6 +230,32 @@ class Link:
     )
     mass_kg: float = 0.0
     stiffness_table: StiffnessTable | None = None
+
+    def __init__(self, length_m: float = 0.6, hinge_offset_m: float = 0.03,
+                 radius_m: float = 0.055, wall_thickness_m: float = 0.0005,
+                 stiffness_Nm_per_rad=None, mass_kg: float = 0.0,
+                 stiffness_table: StiffnessTable | None = None, *,
+                 spring_stiffness_Nm_per_rad=None):
+        # spring_stiffness_Nm_per_rad: the robot block's key, the same as stiffness_Nm_per_rad
+        if stiffness_Nm_per_rad is not None and spring_stiffness_Nm_per_rad is not None and \
+                stiffness_Nm_per_rad != spring_stiffness_Nm_per_rad:
+            raise TaskError("give spring_stiffness_Nm_per_rad or stiffness_Nm_per_rad, not both",
+                            key="spring_stiffness_Nm_per_rad")
+        k = spring_stiffness_Nm_per_rad if stiffness_Nm_per_rad is None else stiffness_Nm_per_rad
+        values = {"length_m": length_m, "hinge_offset_m": hinge_offset_m, "radius_m": radius_m,
+                  "wall_thickness_m": wall_thickness_m, "mass_kg": mass_kg,
+                  "stiffness_table": stiffness_table,
+                  "stiffness_Nm_per_rad": (PROTOTYPE_STIFFNESS_NM_PER_RAD,) * 2 if k is None
+                  else k}
+        for name, v in values.items():
+            object.__setattr__(self, name, v)
+        self.__post_init__()
+
+    @property
+    def spring_stiffness_Nm_per_rad(self) -> tuple[float, float]:
+        """(out-of-plane, in-plane) k, Nm/rad: the robot block's name for
+        ``stiffness_Nm_per_rad``."""
+        return self.stiffness_Nm_per_rad
 
     def __post_init__(self):
         object.__setattr__(self, "mass_kg", _mass(self.mass_kg, "mass_kg"))
@@ -442,6 +470,13 @@ class Robot:
             link_mass=[lk.mass_kg for lk in self.links],
             motor_mass=[self.elbow_motor_mass_kg] * (len(self.links) - 1),
             ee_mass=[self.ee_mass_kg])
+
+    @property
+    def motor_limits_deg(self):
+        """The motor limits in degrees (the robot block's ``motor_limits_deg``), or None."""
+        if self.motor_limits_rad is None:
+            return None
+        return tuple((math.degrees(a), math.degrees(b)) for a, b in self.motor_limits_rad)
 
     @property
     def stiffness_varies(self) -> bool:

@@ -10,6 +10,7 @@ from ..core.cli import (
     failure_summary,
     nums,
     read_task,
+    show,
     write_outputs,
 )
 from .result import PayloadResult
@@ -51,6 +52,6 @@ def run(args) -> int:
     r = solve_payload(task.robot, s.target_m, s.payload_direction, s.load_N, s.pressure_kPa,
                       s.safety_factor)
     if args.json != "-":
-        print(summary(r) if r.ok else failure_summary(r))
+        show(summary(r) if r.ok else failure_summary(r))
     write_outputs(args, r, r.ok, [])
     return EXIT_OK if r.ok else EXIT_FAILED

@@ -12,6 +12,7 @@ from ..core.cli import (
     fmt_pressure,
     nums,
     read_task,
+    show,
     write_outputs,
 )
 from .result import PoseResult
@@ -96,7 +97,7 @@ def run(args) -> int:
     r = solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor, method=args.method,
                    robust=s.robust)
     if args.json != "-":
-        print(summary(r) if r.ok else failure_summary(r))
+        show(summary(r) if r.ok else failure_summary(r))
 
     def plot():
         from .plot import plot_pose

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -16,6 +17,7 @@ from ..core.cli import (
     fmt_pressure,
     nums,
     read_task,
+    show,
     write_outputs,
 )
 from .result import TrajectoryResult
@@ -27,6 +29,7 @@ CSV_HEADER = (
     "rigid_yaw_rad", "rigid_shoulder_rad", "rigid_elbow_rad",
     "spring_link1_out_rad", "spring_link1_in_rad", "spring_link2_out_rad", "spring_link2_in_rad",
     "moment_link1_Nm", "moment_link2_Nm",
+    "motor_torque_yaw_Nm", "motor_torque_shoulder_Nm", "motor_torque_elbow_Nm",
 )
 
 
@@ -51,13 +54,20 @@ def register(sub):
 CSV_UNCERTAINTY = ("vertex_error_m", "sigma_error_m")
 
 
+def csv_header(r: TrajectoryResult) -> tuple:
+    """The CSV's columns: time_s first when the samples have times, the uncertainty last."""
+    return (("time_s",) if r.time_s is not None else ()) + CSV_HEADER + \
+        (CSV_UNCERTAINTY if r.uncertainty is not None else ())
+
+
 def csv_rows(r: TrajectoryResult):
     u = r.uncertainty
     for i in range(r.n_samples):
+        t = [] if r.time_s is None else [float(r.time_s[i])]
         extra = [] if u is None else [float(u.vertex_error_m[i]), float(u.sigma_error_m[i])]
-        yield [i, *map(float, r.targets_m[i]), *map(float, r.motor_angles_rad[i]),
+        yield [*t, i, *map(float, r.targets_m[i]), *map(float, r.motor_angles_rad[i]),
                *map(float, r.rigid_motor_angles_rad[i]), *map(float, r.spring_angles_rad[i]),
-               *map(float, r.link_moments_Nm[i]), *extra]
+               *map(float, r.link_moments_Nm[i]), *map(float, r.motor_torques_Nm[i]), *extra]
 
 
 def _spread(r: TrajectoryResult) -> list[str]:
@@ -79,10 +89,17 @@ def summary(r: TrajectoryResult, task) -> str:
         weight = [f"weight's share, max:      {nums(np.abs(r.weight_motor_torques_Nm).max(axis=0))}"
                   f" Nm at the motors, {nums(r.weight_link_moments_Nm.max(axis=0))} Nm of the"
                   " link moments"]
+    timing = []
+    if r.time_s is not None:
+        speed = task.length_m / r.duration_s if r.duration_s else 0.0
+        step = f", {np.diff(r.time_s).max():g} s between samples" if r.n_samples > 1 else ""
+        timing = [f"time:                     {r.duration_s:.4g} s at {speed:.4g} m/s along the"
+                  f" path (asked for {task.speed_m_per_s:g} m/s{step})"]
     return "\n".join([
         f"status: {r.status} ({r.message})",
         (f"path: {len(task.waypoints_m)} points, {task.length_m:.4f} m, {r.n_samples} samples,"
          f" from {nums(r.targets_m[0], precision=3)} to {nums(r.targets_m[-1], precision=3)} m"),
+        *timing,
         f"load [N]:                 {nums(load, precision=2) if load is not None else 'per sample'}",
         (f"peak moment:              {r.peak_moment_Nm:.3f} Nm on link {r.peak_link} at sample"
          f" {r.peak_sample} (target {nums(r.targets_m[r.peak_sample], precision=3)} m)"),
@@ -102,29 +119,39 @@ def summary(r: TrajectoryResult, task) -> str:
     ])
 
 
+#: The figures ``--plot`` writes, by the name each adds to the prefix.
+FIGURES = ("arm", "motors", "moments")
+
+
+def plot_paths(plot: str) -> list[str]:
+    """``--plot traj.png`` (or ``traj``): traj_arm.png, traj_motors.png, traj_moments.png; a
+    known figure suffix is kept as the format."""
+    root, ext = os.path.splitext(plot)
+    if ext.lower() not in (".png", ".pdf", ".svg", ".jpg", ".jpeg"):
+        root, ext = plot, ".png"
+    return [f"{root}_{name}{ext}" for name in FIGURES]
+
+
 def run(args) -> int:
-    task = read_task(args, ["trajectory"], plots=[f"{args.plot}_{n}.png" for n in
-                                                  ("arm", "motors", "moments")]
-                     if args.plot else [])
+    task = read_task(args, ["trajectory"], plots=plot_paths(args.plot) if args.plot else [])
     s = task.spec
     limit = None if s.max_motor_step_deg is None else math.radians(s.max_motor_step_deg)
     r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
-                         max_motor_step_rad=limit, method=args.method)
+                         max_motor_step_rad=limit, method=args.method, time_s=s.times_s)
     if args.json != "-":
-        print(summary(r, s) if r.ok else failure_summary(r))
+        show(summary(r, s) if r.ok else failure_summary(r))
 
     def csv():
-        io.write_csv(args.csv, CSV_HEADER + (CSV_UNCERTAINTY if r.uncertainty else ()),
-                     csv_rows(r))
+        io.write_csv(args.csv, csv_header(r), csv_rows(r))
 
     def plots():
         import matplotlib.pyplot as plt
 
         from . import plot as P
-        for name, fig in (("arm", P.plot_trajectory_arm(r, task.robot)),
-                          ("motors", P.plot_motor_angles(r)),
-                          ("moments", P.plot_link_moments(r, task.robot))):
-            io.save_figure(fig, f"{args.plot}_{name}.png")
+        figs = (P.plot_trajectory_arm(r, task.robot), P.plot_motor_angles(r),
+                P.plot_link_moments(r, task.robot))
+        for fig, path in zip(figs, plot_paths(args.plot)):
+            io.save_figure(fig, path)
             plt.close(fig)
 
     writers = ([csv] if args.csv else []) + ([plots] if args.plot else [])

@@ -51,10 +51,12 @@ def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
 
 
 def plot_motor_angles(result, axes=None):
-    """Each motor's angle against the sample: compensated (solid) and rigid IK (dashed), deg."""
+    """Each motor's angle against time (or the sample, without times): compensated (solid) and
+    rigid IK (dashed), deg."""
     if axes is None:
         _, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
-    s = np.arange(result.n_samples)
+    timed = getattr(result, "time_s", None) is not None
+    s = np.asarray(result.time_s) if timed else np.arange(result.n_samples)
     for k, ax in enumerate(axes):
         ax.plot(s, np.degrees(result.motor_angles_rad[:, k]), color="tab:blue",
                 label="compensated (flexible links)")
@@ -63,7 +65,7 @@ def plot_motor_angles(result, axes=None):
         ax.set_ylabel(f"{MOTOR_NAMES[k]} [deg]")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("sample")
+    axes[-1].set_xlabel("time [s]" if timed else "sample")
     axes[0].set_title("motor angles along the path")
     return axes[0].figure
 

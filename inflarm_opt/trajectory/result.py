@@ -106,6 +106,13 @@ class TrajectoryResult(Result):
     #: With the robot's ``stiffness_uncertainty``: the spread's effect per sample
     #: (:class:`~inflarm_opt.uncertainty.analysis.PathUncertainty`); None without.
     uncertainty: object = None
+    #: (N,) each sample's time from the start, s (a task with a speed); None without.
+    time_s: np.ndarray | None = None
+
+    @property
+    def duration_s(self) -> float | None:
+        """The move's duration, s (None without times)."""
+        return None if self.time_s is None else float(self.time_s[-1] - self.time_s[0])
 
     @property
     def n_samples(self) -> int:
@@ -114,6 +121,8 @@ class TrajectoryResult(Result):
     def sample_dict(self, i: int) -> dict:
         """The JSON entry of sample ``i`` (0-based)."""
         out = {"index": i}
+        if self.time_s is not None:
+            out["time_s"] = float(self.time_s[i])
         out.update({key: jsonable(getattr(self, attr)[i]) for key, attr in _PER_SAMPLE})
         for key in ("weight_motor_torques_Nm", "weight_link_moments_Nm",
                     "min_pressure_motor_angles_rad"):
@@ -131,6 +140,8 @@ class TrajectoryResult(Result):
             out["operating_pressure_kPa"] = self.operating_pressure_kPa
         if self.uncertainty is not None:
             out["uncertainty"] = jsonable(self.uncertainty)
+        if self.time_s is not None:
+            out["duration_s"] = self.duration_s
         out["n_samples"] = self.n_samples
         out["samples"] = [self.sample_dict(i) for i in range(self.n_samples)]
         return out

@@ -299,7 +299,8 @@ METHODS = ("auto", "nlp")
 
 def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
                      initial_guess=None, smoothness=DEFAULT_SMOOTHNESS,
-                     max_motor_step_rad=None, method: str = "auto") -> TrajectoryResult:
+                     max_motor_step_rad=None, method: str = "auto",
+                     time_s=None) -> TrajectoryResult:
     """Motor angles along a path and the lowest pressure that keeps both links unwrinkled.
 
     One NLP over all samples with a single shared pressure, seeded by one guess per distinct
@@ -337,6 +338,10 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         verified like every answer; the trajectory NLP (IPOPT) runs only where that does not
         converge or leaves the motor limits. "nlp": every run by IPOPT (the reference path).
         ``solver.name`` says which produced the answer.
+    time_s : (N,) array_like, optional
+        Each sample's time from the start, s (not decreasing): carried into the result
+        (``time_s``, ``duration_s``, the CSV, the motor figure's x-axis); the solve does not
+        use it.
 
     Returns
     -------
@@ -366,6 +371,15 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     >>> print(ia.solve_trajectory(ia.prototype(), path, [0, 10, -25]).message)
     the path needs 60.44 kPa (peak moment 24.81 Nm at sample 10, link 1) to keep both links ...
     """
+    if time_s is not None:  # the samples' times ride along: the solve does not use them
+        t = as_floats(time_s, "time_s").ravel()
+        n = len(np.atleast_2d(np.asarray(targets_m, float)))
+        if t.shape != (n,) or np.any(np.diff(t) < 0):
+            raise TaskError(f"must be {n} times, one per sample, not decreasing", key="time_s")
+        r = solve_trajectory(robot, targets_m, loads_N, safety_factor,
+                             initial_guess=initial_guess, smoothness=smoothness,
+                             max_motor_step_rad=max_motor_step_rad, method=method)
+        return dataclasses.replace(r, time_s=t)
     if isinstance(robot, Robot) and robot.stiffness_uncertainty is not None:
         r = solve_trajectory(dataclasses.replace(robot, stiffness_uncertainty=None), targets_m,
                              loads_N, safety_factor, initial_guess=initial_guess,

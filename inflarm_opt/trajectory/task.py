@@ -3,7 +3,10 @@
 The path is a straight line (``start_m`` and ``end_m``) or a polyline (``waypoints_m``),
 resampled at equal arc-length steps. The sample count is ``samples``, or follows from
 ``speed_m_per_s`` and ``dt_s``: ceil(length / (speed dt)) + 1 samples, so that no step is
-longer than speed * dt. The load is ``load_N`` (constant) or ``loads_N`` (one per sample).
+longer than speed * dt. With a speed each sample has a time: i dt_s with ``dt_s`` (the speed
+actually used is then length / ((N - 1) dt_s), at most the one asked for), else its arc length
+over the speed (``samples`` with ``speed_m_per_s``). The load is ``load_N`` (constant) or
+``loads_N`` (one per sample).
 """
 
 from __future__ import annotations
@@ -29,7 +32,10 @@ class TrajectoryTask:
     loads_N : (N, 3) array, force on the EE at each sample, N.
     waypoints_m : (K, 3) array, the path's corners (start and end for a line), m.
     safety_factor : float
-    dt_s : float or None, time between samples when the task gave a speed.
+    dt_s : float or None, time between samples when the task gave a speed and dt_s.
+    speed_m_per_s : float or None, the speed the task asked for.
+    times_s : (N,) array or None, each sample's time from the start: i dt_s with dt_s, else
+        its arc length over the speed; None without a speed.
     """
 
     targets_m: np.ndarray
@@ -38,6 +44,8 @@ class TrajectoryTask:
     safety_factor: float = 1.0
     dt_s: float | None = None
     max_motor_step_deg: float | None = None
+    speed_m_per_s: float | None = None
+    times_s: np.ndarray | None = None
 
     @property
     def samples(self) -> int:
@@ -85,10 +93,13 @@ def _path(sec: Section) -> tuple[np.ndarray, str]:
 
 
 def _sample_count(sec: Section, length_m: float) -> tuple[int, float | None]:
-    if sec.has("samples") and sec.has("speed_m_per_s"):
-        raise sec.error("speed_m_per_s", "give either samples or speed_m_per_s with dt_s")
+    if sec.has("samples") and sec.has("dt_s"):
+        raise sec.error("dt_s", "give either samples or speed_m_per_s with dt_s (or samples"
+                                " with speed_m_per_s: the time from the arc length)")
     if sec.has("dt_s") and not sec.has("speed_m_per_s"):
         raise sec.error("dt_s", "dt_s needs speed_m_per_s")
+    if sec.has("samples"):
+        return sec.number("samples", minimum=2, maximum=MAX_SAMPLES, integer=True), None
     if sec.has("speed_m_per_s"):
         v = sec.number("speed_m_per_s", positive=True)
         dt = sec.number("dt_s", positive=True)
@@ -117,9 +128,20 @@ def _loads(sec: Section, n: int) -> np.ndarray:
     return _points(sec, "loads_N")
 
 
+def sample_times(waypoints, n: int, speed_m_per_s: float | None, dt_s: float | None):
+    """Each of the n samples' time from the start, s: i dt_s with a dt_s, else the sample's
+    arc length over the speed; None without a speed."""
+    if speed_m_per_s is None:
+        return None
+    if dt_s is not None:
+        return np.arange(n) * dt_s
+    return np.linspace(0.0, path_length(waypoints), n) / speed_m_per_s
+
+
 def parse_trajectory(sec: Section) -> TrajectoryTask:
     waypoints, _ = _path(sec)
     n, dt = _sample_count(sec, path_length(waypoints))
+    speed = sec.number("speed_m_per_s", positive=True) if sec.has("speed_m_per_s") else None
     return TrajectoryTask(
         targets_m=resample_polyline(waypoints, n),
         loads_N=_loads(sec, n),
@@ -128,6 +150,7 @@ def parse_trajectory(sec: Section) -> TrajectoryTask:
         dt_s=dt,
         max_motor_step_deg=(sec.number("max_motor_step_deg", positive=True, maximum=360.0)
                             if sec.has("max_motor_step_deg") else None),
+        speed_m_per_s=speed, times_s=sample_times(waypoints, n, speed, dt),
     )
 
 
