@@ -33,6 +33,7 @@ COMMANDS = (
     "inflarm_opt.compare.cli",
     "inflarm_opt.characterization.cli",
     "inflarm_opt.export.cli",
+    "inflarm_opt.urdf.cli",
 )
 
 

@@ -121,3 +121,13 @@ def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
 
 __all__ = ["registered_kinds", "Section", "Task", "load_robot_file", "load_task", "load_yaml",
            "parse_robot", "robot_to_dict"]
+
+
+def robot_of(path) -> Robot:
+    """The robot of a robot file (a ``robot:`` block) or of a task file (its robot)."""
+    from .fields import load_yaml
+
+    data = load_yaml(path)
+    if isinstance(data, dict) and "task" in data:
+        return load_task(path).robot
+    return load_robot_file(path)

@@ -10,8 +10,7 @@ from pathlib import Path
 
 from ..core.cli import EXIT_FAILED, EXIT_OK
 from ..core.errors import TaskError
-from ..core.fields import load_yaml
-from ..core.tasks import load_robot_file, load_task
+from ..core.tasks import robot_of
 
 
 def register(sub):
@@ -30,13 +29,6 @@ def register(sub):
     p.add_argument("--build", action="store_true",
                    help="then run `make test` there with the system C compiler")
     p.set_defaults(func=run)
-
-
-def _robot(path):
-    data = load_yaml(path)
-    if "task" in data:
-        return load_task(path).robot
-    return load_robot_file(path)
 
 
 def _out_dir(text) -> Path:
@@ -59,7 +51,7 @@ def run(args) -> int:
     out = _out_dir(args.out)
     if not 10 <= args.readings <= 10_000:
         raise TaskError(f"must be between 10 and 10,000, got {args.readings}", key="--readings")
-    robot = _robot(args.source)
+    robot = robot_of(args.source)
     out.mkdir(exist_ok=True)
     files = export(robot, out, golden_readings=args.readings)
     print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))

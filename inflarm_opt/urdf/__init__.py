@@ -1,0 +1,1 @@
+"""The arm as URDF, for RViz, MeshCat and any URDF tool."""
