@@ -350,8 +350,11 @@ def test_fixed_point_agrees_with_the_nlp_on_the_shipped_log():
     gap = c.agreement["fixed point"]
     assert nlp.ok and gap["readings_compared"] >= 0.9 * len(task.spec.motor_angles_rad)
     assert gap["load_N"] <= ATOL_BASELINE_LOAD_N and gap["spring_angles_rad"] <= ATOL_MOTOR_RAD
-    # noisy synthetic readings: both methods miss the truth by the same (noise) amount
-    assert fp.load_error_N == pytest.approx(nlp.load_error_N, abs=ATOL_BASELINE_LOAD_N)
+    # each error is over the readings the method answered: the NLP's miss the truth by the
+    # readings' noise; the fixed point also "converges" on the readings the NLP rejects (an
+    # unstable or ambiguous root), so its largest error is no smaller
+    assert nlp.load_error_N < 5.0
+    assert fp.load_error_N >= nlp.load_error_N - ATOL_BASELINE_LOAD_N
 
 
 def test_soft_link_estimation_diverges_where_newton_estimates():
@@ -389,3 +392,24 @@ def test_clik_answer_outside_the_motor_limits_is_not_reached():
     assert "motor 2" in c.message
     free = bl.clik_pose(Robot(), PAPER_TARGET_M, ARTICLE_LOAD_N, bl.CLIKOptions(mode="position"))
     assert free.status == bl.REACHED
+
+
+def test_a_failing_baseline_keeps_the_nlps_own_numbers():
+    """Issue 17, item 2: the fixed point stopped after two passes fails; the NLP row still has
+    its load error, residual and minimum pressure."""
+    import numpy as np
+
+    import inflarm_opt as ia
+    from inflarm_opt.baseline.fixed_point import FixedPointOptions
+    from inflarm_opt.compare.solve import compare_estimate
+
+    robot, qm, f = ia.Robot(), np.radians([30.0, 30.0, 60.0]), [0.0, 10.0, -15.0]
+    tau = ia.simulate(robot, qm, f).motor_torques_Nm
+    c = compare_estimate(robot, qm, tau, 50.0, true_load_N=f,
+                         fixed_point_options=FixedPointOptions(max_iterations=2))
+    nlp, fp = c.methods
+    assert nlp.status == "solved" and fp.status != "converged"
+    assert nlp.load_error_N <= 1e-9 and nlp.equilibrium_residual_Nm <= 1e-9
+    assert nlp.min_pressure_kPa == pytest.approx(ia.estimate(robot, qm, tau, 50.0)
+                                                 .min_pressure_kPa, rel=1e-9)
+    assert fp.load_error_N is None or not fp.load_error_N < 1e-9

@@ -261,11 +261,21 @@ def _common_load_error(load, truth, mask):
     return float(np.max(np.linalg.norm(load[mask] - truth[mask], axis=1)))
 
 
+#: Comparisons of more readings than this show a progress bar (stderr, a terminal's).
+PROGRESS_MIN_READINGS = 200
+
+
 def _fixed_point_all(robot, qm, tau, opts: bl.FixedPointOptions):
     """The article's estimation fixed point on every reading; (runs, wall s, evaluator)."""
     ev = bl.Evaluator(robot, opts.backend)
+    pairs = zip(qm, tau)
+    if len(qm) > PROGRESS_MIN_READINGS:
+        from tqdm import tqdm
+
+        pairs = tqdm(pairs, total=len(qm), unit="reading", desc="fixed point", leave=False,
+                     disable=None)
     t0 = time.perf_counter()
-    runs = [bl.estimate_fixed_point(robot, a, t, opts, evaluator=ev) for a, t in zip(qm, tau)]
+    runs = [bl.estimate_fixed_point(robot, a, t, opts, evaluator=ev) for a, t in pairs]
     return runs, time.perf_counter() - t0, ev
 
 
@@ -287,8 +297,10 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
     motor_angles_rad, motor_torques_Nm : (N, 3) or (3,) readings (rad; load torques, Nm).
     pressure_kPa : float; true_load_N : optional (N, 3) or (3,) truth, N.
 
-    Errors and agreement are taken over the readings both methods answered (the NLP's
-    "solved"/"outside_validity", the fixed point's "converged").
+    Each method's load error, residual and minimum pressure are taken over the readings it
+    answered (the NLP's "solved"/"outside_validity", the fixed point's "converged"), so a
+    failing baseline never hides the NLP's own numbers; the agreement between the two over
+    the readings both answered.
     """
     from ..estimation import solve as est
 
@@ -310,17 +322,18 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
     fp_ok = np.array([r.ok for r in runs])
     both = batch.answered & fp_ok
     rows = []
-    for name, status, msg, ok, load, qk, wall, its in (
+    for name, status, msg, ok, load, qk, wall, its, own in (
             ("NLP (Newton)", *_nlp_status(est, batch, kw), batch.load_N,
-             batch.spring_angles_rad, info.solve_time_s, None),
+             batch.spring_angles_rad, info.solve_time_s, None, batch.answered),
             ("fixed point", *_status_of([r.status for r in runs], bl.CONVERGED),
-             bool(fp_ok.all()), fp_load, fp_qk, fp_wall, sum(r.iterations for r in runs))):
-        m = measure(robot, qm[both], qk[both], load[both], None) if both.any() else {
+             bool(fp_ok.all()), fp_load, fp_qk, fp_wall, sum(r.iterations for r in runs),
+             fp_ok)):
+        m = measure(robot, qm[own], qk[own], load[own], None) if own.any() else {
             "equilibrium_residual_Nm": math.inf, "min_pressure_kPa": math.inf}
         rows.append(MethodSummary(
             method=name, status=status, ok=ok, message=msg, motor_angles_rad=_squeeze(qm),
             ee_error_m=None, load_N=_squeeze(load),
-            load_error_N=_common_load_error(load, truth, both),
+            load_error_N=_common_load_error(load, truth, own),
             equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
             min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall, iterations=its,
             inner_iterations=None,
