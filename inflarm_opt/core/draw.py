@@ -20,16 +20,44 @@ def draw_arm(ax, robot: Robot, q, label=None, **style):
     return line
 
 
-def equal_axes(ax, pts):
-    """A cube around the points ``pts`` (n, 3), labelled in metres."""
+def equal_axes(ax, pts, base: bool = True, grid: bool = True):
+    """A cube around the points ``pts`` (n, 3) with an equal box aspect (a metre is as long
+    on every axis), labelled in metres, with the base marked and a faint grid on the cube's
+    floor."""
+    pts = np.asarray(pts, float)
     c = (pts.max(0) + pts.min(0)) / 2
-    r = max((pts.max(0) - pts.min(0)).max() / 2, 0.1)
+    r = max((pts.max(0) - pts.min(0)).max() / 2, 0.1) * 1.05
     ax.set_xlim(c[0] - r, c[0] + r)
     ax.set_ylim(c[1] - r, c[1] + r)
     ax.set_zlim(c[2] - r, c[2] + r)
+    ax.set_box_aspect((1, 1, 1))
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
+    ticks = _ticks(c, r)
+    for setter, t in zip((ax.set_xticks, ax.set_yticks, ax.set_zticks), ticks):
+        setter(t)
+    ax.tick_params(labelsize=7)
+    if grid:  # a floor grid at the cube's bottom, so heights read against something
+        g = np.linspace(-r, r, 9)
+        z0 = c[2] - r
+        for v in g:
+            ax.plot([c[0] + v] * 2, [c[1] - r, c[1] + r], [z0, z0], color="0.85", lw=0.5)
+            ax.plot([c[0] - r, c[0] + r], [c[1] + v] * 2, [z0, z0], color="0.85", lw=0.5)
+    if base:
+        ax.scatter([0], [0], [0], marker="s", s=40, color="k", zorder=5)
+        ax.text(0, 0, 0, "  base", fontsize=7)
+
+
+def _ticks(c, r):
+    """At most 5 round ticks per axis over [c - r, c + r]."""
+    step = float(10 ** np.floor(np.log10(2 * r / 4)))
+    for m in (1, 2, 2.5, 5, 10):
+        if 2 * r / (m * step) <= 5:
+            step *= m
+            break
+    return [np.arange(np.ceil((ci - r) / step), np.floor((ci + r) / step) + 1) * step
+            for ci in c]
 
 
 def load_arrow(ax, at, load, scale):

@@ -60,7 +60,10 @@ def plot_pose(result, robot: Robot, axes=None):
         equal_axes(ax, pts)
         if robot.floor_z_m is not None:
             ax.legend(loc="upper left", fontsize=7)
-    title = (f"min pressure {result.min_pressure_kPa:.2f} kPa, link moments"
+    rec = result.recommended_pressure_kPa
+    title = (f"min pressure {result.min_pressure_kPa:.2f} kPa (safety factor"
+             f" {result.safety_factor:g}), recommended"
+             f" {'none' if rec is None else f'{rec:g} kPa'}; link moments"
              f" {result.link_moments_Nm[0]:.2f} / {result.link_moments_Nm[1]:.2f} Nm")
     if result.weight_link_moments_Nm is not None:
         g = np.linalg.norm(robot.gravity_m_per_s2)

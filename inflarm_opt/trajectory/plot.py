@@ -40,14 +40,49 @@ def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
         draw_arm(ax, robot, q0, color="grey", ls="--", lw=0.8,
                  label="commanded, no load" if i == picks[0] else None)
     t = np.asarray(result.targets_m)
-    ax.plot(t[:, 0], t[:, 1], t[:, 2], "k:", lw=1.5, label="planned path")
     ee = np.asarray(result.ee_position_m)
-    ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], color="tab:orange", lw=1, label="EE under load")
-    load_arrow(ax, t[-1], result.loads_N[-1], 0.15)
+    ax.plot(ee[:, 0], ee[:, 1], ee[:, 2], color="tab:blue", lw=2,
+            label="EE under load (compensated: on the path)")
+    rigid = _rigid_under_load(result, robot)
+    ax.plot(rigid[:, 0], rigid[:, 1], rigid[:, 2], color="tab:orange", lw=1.5, ls="--",
+            label="EE under load with rigid-IK angles (uncompensated)")
+    every.append(rigid[np.all(np.isfinite(rigid), axis=1)])
+    ax.scatter(*t[0], marker="o", s=40, color="tab:green", label="start", zorder=6)
+    ax.scatter(*t[-1], marker="X", s=50, color="tab:red", label="end", zorder=6)
+    loads = np.asarray(result.loads_N)
+    if np.allclose(loads, loads[0]):
+        load_arrow(ax, t[-1], loads[-1], 0.15)
+    else:  # varying loads: an arrow at a few samples
+        for i in np.unique(np.linspace(0, n - 1, 6).round().astype(int)):
+            load_arrow(ax, ee[i], loads[i], 0.12)
     equal_axes(ax, np.vstack(every))
-    ax.set_title(f"compensated configurations along the path ({n} samples)")
+    rec = result.recommended_pressure_kPa
+    ax.set_title(f"compensated configurations along the path ({n} samples)\nmin pressure"
+                 f" {result.min_pressure_kPa:.2f} kPa (safety factor {result.safety_factor:g}),"
+                 f" recommended {'none' if rec is None else f'{rec:g} kPa'}", fontsize=9)
     ax.legend(loc="upper left", fontsize=7)
     return ax.figure
+
+
+#: The rigid-IK path under load is drawn through at most this many samples.
+RIGID_PATH_SAMPLES = 200
+
+
+def _rigid_under_load(result, robot: Robot) -> np.ndarray:
+    """Where the loaded arm's EE goes with the rigid-IK motor angles (the uncompensated arm),
+    per sample (subsampled to :data:`RIGID_PATH_SAMPLES`); NaN where it has no equilibrium."""
+    from ..forward.problem import equilibrium
+
+    n = result.n_samples
+    idx = np.unique(np.linspace(0, n - 1, min(n, RIGID_PATH_SAMPLES)).round().astype(int))
+    out, guess = [], None
+    for i in idx:
+        qk, q, ok = equilibrium(robot, result.rigid_motor_angles_rad[i], result.loads_N[i],
+                                guess)
+        out.append(kin.forward_kinematics(q, kin.flexible_dh(robot)) if ok else
+                   np.full(3, np.nan))
+        guess = qk if ok else None
+    return np.array(out)
 
 
 def plot_motor_angles(result, axes=None):
@@ -82,8 +117,9 @@ def plot_link_moments(result, robot: Robot, ax=None):
                                        gridspec_kw={"height_ratios": (3, 2)})
             plot_error_band(result, bx)
     s = np.arange(result.n_samples)
+    colors = ("tab:blue", "tab:orange")
     for j in range(2):
-        ax.plot(s, result.link_moments_Nm[:, j], label=f"link {j + 1}")
+        ax.plot(s, result.link_moments_Nm[:, j], color=colors[j], label=f"link {j + 1}")
     sf = result.safety_factor
     lines = [("minimum", result.min_pressure_kPa, ":"),
              ("recommended", result.recommended_pressure_kPa, "--")]
@@ -96,7 +132,7 @@ def plot_link_moments(result, robot: Robot, ax=None):
         for j in range(1 if same_radius else 2):
             levels.append(float(mw[j]))
             who = "" if same_radius else f" link {j + 1}"
-            ax.axhline(mw[j], color="k", ls=ls, lw=1,
+            ax.axhline(mw[j], color="k" if same_radius else colors[j], ls=ls, lw=1,
                        label=f"M_w{who} at {name} {p:.2f} kPa" + (f" / {sf:g}" if sf != 1 else ""))
     ax.plot(result.peak_sample, result.peak_moment_Nm, "rv",
             label=f"peak {result.peak_moment_Nm:.2f} Nm (link {result.peak_link})")
