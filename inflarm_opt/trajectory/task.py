@@ -93,9 +93,10 @@ def _path(sec: Section) -> tuple[np.ndarray, str]:
 
 
 def _sample_count(sec: Section, length_m: float) -> tuple[int, float | None]:
-    if sec.has("samples") and sec.has("dt_s"):
-        raise sec.error("dt_s", "give either samples or speed_m_per_s with dt_s (or samples"
-                                " with speed_m_per_s: the time from the arc length)")
+    if sec.has("samples") and sec.has("dt_s") and sec.has("speed_m_per_s"):
+        raise sec.error("speed_m_per_s", "give either samples or speed_m_per_s with dt_s (or"
+                                         " samples with speed_m_per_s alone: the time from the"
+                                         " arc length)")
     if sec.has("dt_s") and not sec.has("speed_m_per_s"):
         raise sec.error("dt_s", "dt_s needs speed_m_per_s")
     if sec.has("samples"):
