@@ -39,9 +39,11 @@ def _load_panel(ax, t, batch, true_load_N, shared_load_N):
         ax.plot(t, f, color=c, lw=1, label=f"f_{name}")
         std = batch.load_std_N[:, k]
         if np.any(np.isfinite(std)):
-            ax.fill_between(t, f - 2 * std, f + 2 * std, color=c, alpha=0.25, lw=0)
-        if true_load_N is not None:
-            ax.plot(t, true_load_N[:, k], color=c, ls="--", lw=1)
+            ax.fill_between(t, f - 2 * std, f + 2 * std, color=c, alpha=0.3, lw=0,
+                            label="+/- 2 sigma" if k == 0 else None)
+        if true_load_N is not None:  # drawn over the estimate, dark, so it shows
+            ax.plot(t, true_load_N[:, k], color="k", ls="--", lw=1.2, zorder=4,
+                    label="truth" if k == 0 else None)
         if shared_load_N is not None and np.isfinite(shared_load_N[k]):
             ax.axhline(shared_load_N[k], color=c, ls=":", lw=1.5)
     notes = ["solid: estimate"]
@@ -51,6 +53,22 @@ def _load_panel(ax, t, batch, true_load_N, shared_load_N):
     ax.set_ylabel("load [N]")
     ax.set_title("estimated end-effector load (" + ", ".join(notes) + ")", fontsize=9)
     _shade_flags(ax, t, batch.status, (UNOBSERVABLE, UNSTABLE, NOT_CONVERGED))
+    _legend(ax)
+
+
+def _error_panel(ax, t, batch, true_load_N):
+    """Estimate minus truth per component, with the +-2 sigma band around zero."""
+    for k, (name, c) in enumerate(zip("xyz", AXIS_COLORS)):
+        ax.plot(t, batch.load_N[:, k] - true_load_N[:, k], color=c, lw=1,
+                label=f"f_{name} - truth")
+        std = batch.load_std_N[:, k]
+        if np.any(np.isfinite(std)):
+            ax.fill_between(t, -2 * std, 2 * std, color=c, alpha=0.15, lw=0)
+    ax.axhline(0, color="k", lw=0.8)
+    err = batch.load_N - true_load_N
+    lim = np.nanpercentile(np.abs(err), 99) if np.any(np.isfinite(err)) else 1.0
+    ax.set_ylim(-1.5 * lim, 1.5 * lim)  # robust: a few outliers do not flatten the rest
+    ax.set_ylabel("error [N]")
     _legend(ax)
 
 
@@ -86,14 +104,19 @@ def plot_estimate_log(times_s, batch, robot: Robot | None = None, *, true_load_N
     converged. ``axes``: three axes sharing x. ``robot`` is accepted for a uniform signature.
     ``note``: added to the title (e.g. which readings of a long log are shown).
     """
+    truth = None if true_load_N is None else np.asarray(true_load_N, float)
     if axes is None:
-        _, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True, layout="constrained",
-                               gridspec_kw={"height_ratios": [3, 2, 1.3]})
+        rows = [3, 1.6, 2, 1.3] if truth is not None else [3, 2, 1.3]
+        _, axes = plt.subplots(len(rows), 1, figsize=(11, 2.2 * len(rows) + 1.5), sharex=True,
+                               layout="constrained", gridspec_kw={"height_ratios": rows})
     t = np.asarray(times_s, float)
-    _load_panel(axes[0], t, batch, None if true_load_N is None else np.asarray(true_load_N),
+    _load_panel(axes[0], t, batch, truth,
                 None if shared_load_N is None else np.asarray(shared_load_N))
-    _moment_panel(axes[1], t, batch)
-    _condition_panel(axes[2], t, batch, max_condition_number)
+    rest = list(axes[1:])
+    if truth is not None and len(rest) == 3:
+        _error_panel(rest.pop(0), t, batch, truth)
+    _moment_panel(rest[0], t, batch)
+    _condition_panel(rest[1], t, batch, max_condition_number)
     axes[-1].set_xlabel("time [s]")
     counts = {s: int(np.sum(batch.status == s)) for s in FLAG_STYLE}
     title = f"{len(batch)} readings; " + ", ".join(
@@ -121,6 +144,15 @@ def plot_estimate(result, robot: Robot, axes=None):
         draw_arm(ax3, robot, q, label="estimated (deflected)", color="tab:blue")
         pts.append(joint_points(robot, q))
         load_arrow(ax3, result.ee_position_m, result.load_N, 0.15)
+        truth = getattr(result, "true_load_N", None)
+        if truth is not None:
+            f = np.asarray(truth, float)
+            n = np.linalg.norm(f)
+            if n > 0:
+                d = f / n * 0.15
+                e = result.ee_position_m
+                ax3.quiver(e[0], e[1], e[2], d[0], d[1], d[2], color="k", linestyle="--",
+                           label=f"true load {n:.1f} N (error {result.load_error_N:.2g} N)")
     equal_axes(ax3, np.vstack(pts))
     ax3.set_title(f"{result.status}: EE {result.ee_deflection_m * 1e3:.1f} mm off the rigid"
                   " model" if result.status in ANSWERED else result.status, fontsize=9)
