@@ -29,11 +29,26 @@ def _draw_run(axes, run, m, nlp_motor, per_sample: bool):
     if nlp_motor is None:
         return
     gap = np.maximum(_gap_to_nlp(run, nlp_motor), FLOOR)
-    if per_sample:
+    if per_sample:  # the gap when the CLIK leaves each sample, against the sample
         at = _left_each_target(run)
-        axes[1].semilogy(run.time_s[at], gap[at], ".", color=line.get_color(), label=m.method)
+        axes[1].semilogy(run.target_index[at], gap[at], ".-", lw=0.6, ms=4,
+                         color=line.get_color(), label=m.method)
     else:
         axes[1].semilogy(run.time_s, gap, color=line.get_color(), label=m.method)
+
+
+def _log_ticks(ax):
+    """Readable ticks on a log axis: about 6 labelled powers of ten over a wide range; 1, 2
+    and 5 times them over a narrow one (under 3 decades)."""
+    from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, LogLocator, NullLocator
+
+    lo, hi = ax.get_ylim()
+    decades = np.log10(hi / lo) if lo > 0 and hi > lo else 10.0
+    subs = (1.0, 2.0, 5.0) if decades < 3 else (1.0,)
+    ax.yaxis.set_major_locator(LogLocator(base=10, subs=subs, numticks=8 if decades >= 3 else 30))
+    ax.yaxis.set_major_formatter(LogFormatterSciNotation() if decades >= 3 else
+                                 FuncFormatter(lambda v, _: f"{v:.0e}".replace("e-0", "e-")))
+    ax.yaxis.set_minor_locator(NullLocator())
 
 
 def plot_compare(comparison, axes=None):
@@ -47,10 +62,12 @@ def plot_compare(comparison, axes=None):
     """
     if comparison.kind == "estimate":
         return plot_estimate_compare(comparison, axes)
+    per_sample = comparison.kind == "trajectory"
     if axes is None:
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=not per_sample,
+                                 layout="constrained")
     fig = axes[0].figure
-    nlp, per_sample = comparison.nlp, comparison.kind == "trajectory"
+    nlp = comparison.nlp
     for run, m in zip(comparison.baseline_results, comparison.methods[1:]):
         if run.time_s.size:
             _draw_run(axes, run, m, nlp.motor_angles_rad if nlp.ok else None, per_sample)
@@ -62,8 +79,13 @@ def plot_compare(comparison, axes=None):
                         label=f"CLIK tolerance {comparison.clik_tolerance_m:g} m")
     axes[0].set_ylabel("CLIK tracking error [m]" if per_sample else "EE distance to target [m]")
     axes[1].set_ylabel("max |q_m - q_m(NLP)| [rad]")
-    axes[1].set_xlabel("CLIK time [s]" + (" (held on each sample until reached)"
-                                           if per_sample else ""))
+    if per_sample:
+        axes[0].set_xlabel("CLIK time [s] (held on each sample until reached)")
+        axes[1].set_xlabel("sample (the gap when the CLIK leaves it)")
+    else:
+        axes[1].set_xlabel("CLIK time [s]")
+    for ax in axes:
+        _log_ticks(ax)
     axes[0].legend(fontsize=8, loc="upper right")
     if axes[1].lines:
         axes[1].legend(fontsize=8, loc="upper right")
@@ -78,10 +100,12 @@ def plot_estimate_compare(comparison, axes=None):
     Readings the NLP flags (unobservable, not converged) are gaps in its lines. Bottom:
     |f_fixed point - f_NLP| per reading. ``axes``: two axes, optional.
     """
-    if axes is None:
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    fig = axes[0].figure
     loads = [np.atleast_2d(np.asarray(m.load_N, float)) for m in comparison.methods]
+    if loads[0].shape[0] == 1:
+        return _estimate_bars(comparison, loads, axes)
+    if axes is None:
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True, layout="constrained")
+    fig = axes[0].figure
     x = np.arange(loads[0].shape[0])
     marker = "o" if x.size <= 20 else None
     truth = comparison.nlp_result.true_load_N
@@ -94,9 +118,37 @@ def plot_estimate_compare(comparison, axes=None):
                          ms=2, label="truth" if j == 0 else None)
     gap = np.linalg.norm(loads[1] - loads[0], axis=1)
     axes[1].semilogy(x, np.maximum(gap, FLOOR), marker=marker or ".", ms=3, lw=0.5)
+    _log_ticks(axes[1])
+    every = np.concatenate([f[np.isfinite(f)] for f in loads])
+    if every.size:  # robust limits: a reading far off (a diverged fixed point) stays visible
+        lo, hi = np.percentile(every, [1, 99])
+        pad = 0.15 * (hi - lo) + 1e-9
+        axes[0].set_ylim(lo - pad, hi + pad)
     axes[0].set_ylabel("estimated EE force [N]")
     axes[1].set_ylabel("|f(fixed point) - f(NLP)| [N]")
     axes[1].set_xlabel("reading")
     axes[0].legend(fontsize=7, ncol=3, loc="upper right")
     axes[0].set_title("load estimation: NLP against the article's fixed point (Fig. 5)")
     return fig
+
+
+def _estimate_bars(comparison, loads, axes=None):
+    """One reading: f_x, f_y, f_z of each method (and the truth) side by side as bars."""
+    if axes is None:
+        fig, ax = plt.subplots(figsize=(7, 4.5), layout="constrained")
+    else:
+        ax = axes[0] if isinstance(axes, (list, tuple, np.ndarray)) else axes
+    truth = comparison.nlp_result.true_load_N
+    bars = [(m.method + f" ({m.status})", f[0]) for m, f in zip(comparison.methods, loads)]
+    if truth is not None:
+        bars.append(("truth", np.atleast_2d(truth)[0]))
+    x, w = np.arange(3), 0.8 / len(bars)
+    for i, (name, f) in enumerate(bars):
+        ax.bar(x + (i - (len(bars) - 1) / 2) * w, np.nan_to_num(f), w, label=name,
+               color="k" if name == "truth" else f"C{i}", alpha=0.85)
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xticks(x, ["f_x", "f_y", "f_z"])
+    ax.set_ylabel("EE force [N]")
+    ax.legend(fontsize=8)
+    ax.set_title("one reading: the NLP against the article's fixed point (Fig. 5)")
+    return ax.figure
