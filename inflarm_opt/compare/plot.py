@@ -42,6 +42,8 @@ def _log_ticks(ax):
     and 5 times them over a narrow one (under 3 decades)."""
     from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, LogLocator, NullLocator
 
+    ax.relim()
+    ax.autoscale_view()
     lo, hi = ax.get_ylim()
     decades = np.log10(hi / lo) if lo > 0 and hi > lo else 10.0
     subs = (1.0, 2.0, 5.0) if decades < 3 else (1.0,)
@@ -106,7 +108,8 @@ def plot_estimate_compare(comparison, axes=None):
     if axes is None:
         fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True, layout="constrained")
     fig = axes[0].figure
-    x = np.arange(loads[0].shape[0])
+    times = getattr(comparison.nlp_result, "times_s", None)
+    x = np.asarray(times, float) if times is not None else np.arange(loads[0].shape[0])
     marker = "o" if x.size <= 20 else None
     truth = comparison.nlp_result.true_load_N
     for j, c in enumerate("xyz"):
@@ -126,7 +129,7 @@ def plot_estimate_compare(comparison, axes=None):
         axes[0].set_ylim(lo - pad, hi + pad)
     axes[0].set_ylabel("estimated EE force [N]")
     axes[1].set_ylabel("|f(fixed point) - f(NLP)| [N]")
-    axes[1].set_xlabel("reading")
+    axes[1].set_xlabel("time [s]" if times is not None else "reading")
     axes[0].legend(fontsize=7, ncol=3, loc="upper right")
     axes[0].set_title("load estimation: NLP against the article's fixed point (Fig. 5)")
     return fig

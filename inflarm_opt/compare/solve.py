@@ -352,6 +352,7 @@ class _EstimateRaw:
 
     batch: object
     true_load_N: np.ndarray | None
+    times_s: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         return {"status": jsonable(self.batch.status), "load_N": jsonable(self.batch.load_N)}
@@ -380,10 +381,14 @@ def compare_estimate_task(task, *, fixed_point_options=None) -> Comparison:
     if s.shared_load:
         raise TaskError("compare estimates each reading; the article's fixed point has no"
                         " shared-load (least-squares) form", task.source, "task.shared_load")
-    return compare_estimate(task.robot, s.motor_angles_rad, s.motor_torques_Nm,
-                            s.pressure_kPa, true_load_N=s.true_load_N,
-                            max_condition_number=s.max_condition_number,
-                            fixed_point_options=fixed_point_options)
+    c = compare_estimate(task.robot, s.motor_angles_rad, s.motor_torques_Nm,
+                         s.pressure_kPa, true_load_N=s.true_load_N,
+                         max_condition_number=s.max_condition_number,
+                         fixed_point_options=fixed_point_options)
+    if s.times_s is not None:  # a log: its readings' times for the figure
+        c = dataclasses.replace(c, nlp_result=dataclasses.replace(
+            c.nlp_result, times_s=np.asarray(s.times_s, float)))
+    return c
 
 
 
