@@ -95,6 +95,27 @@ def layout(structure: Structure, samples: int):
                       ("safety_factor", 1), ("smoothness", 1))
 
 
+def bounds(st: Structure, n: int, robot: Robot, pressure_upper_kPa: float | None = None):
+    """(lbx, ubx, lbg, ubg) of the trajectory NLP of n samples (plain or with k(p)) for
+    ``robot``'s pressure range, motor limits, springs and floor."""
+    lbx = np.full(n_variables(st, n), -np.inf)
+    ubx = np.full(n_variables(st, n), np.inf)
+    lo, hi = robot.pressure_range_kPa
+    lbx[-1] = lo
+    ubx[-1] = hi if pressure_upper_kPa is None else pressure_upper_kPa
+    lq, uq = lbx[:-1].reshape(n, st.n_joints), ubx[:-1].reshape(n, st.n_joints)  # views
+    lq[:, list(st.spring_joints)] = -SPRING_LIMIT_RAD
+    uq[:, list(st.spring_joints)] = SPRING_LIMIT_RAD
+    if robot.motor_limits_rad is not None:
+        for j, (a, b) in zip(st.motor_joints, robot.motor_limits_rad):
+            lq[:, j], uq[:, j] = a, b
+    n_eq, nf = 3 + st.n_springs, n_floor(st)
+    floor = -np.inf if robot.floor_z_m is None else robot.floor_z_m
+    lo_g = np.r_[np.zeros(n_eq), np.full(st.n_hinges, -np.inf), np.full(nf, floor)]
+    hi_g = np.r_[np.zeros(n_eq + st.n_hinges), np.full(nf, np.inf)]
+    return lbx, ubx, np.tile(lo_g, n), np.tile(hi_g, n)
+
+
 @dataclass(frozen=True)
 class TrajectoryNLP:
     """A built trajectory NLP for one robot structure and sample count."""
@@ -106,23 +127,7 @@ class TrajectoryNLP:
 
     def bounds(self, robot: Robot, pressure_upper_kPa: float | None = None):
         """(lbx, ubx, lbg, ubg) for ``robot``'s pressure range and motor limits."""
-        st, n = self.structure, self.samples
-        lbx = np.full(n_variables(st, n), -np.inf)
-        ubx = np.full(n_variables(st, n), np.inf)
-        lo, hi = robot.pressure_range_kPa
-        lbx[-1] = lo
-        ubx[-1] = hi if pressure_upper_kPa is None else pressure_upper_kPa
-        lq, uq = lbx[:-1].reshape(n, st.n_joints), ubx[:-1].reshape(n, st.n_joints)  # views
-        lq[:, list(st.spring_joints)] = -SPRING_LIMIT_RAD
-        uq[:, list(st.spring_joints)] = SPRING_LIMIT_RAD
-        if robot.motor_limits_rad is not None:
-            for j, (a, b) in zip(st.motor_joints, robot.motor_limits_rad):
-                lq[:, j], uq[:, j] = a, b
-        n_eq, nf = 3 + st.n_springs, n_floor(st)
-        floor = -np.inf if robot.floor_z_m is None else robot.floor_z_m
-        lo_g = np.r_[np.zeros(n_eq), np.full(st.n_hinges, -np.inf), np.full(nf, floor)]
-        hi_g = np.r_[np.zeros(n_eq + st.n_hinges), np.full(nf, np.inf)]
-        return lbx, ubx, np.tile(lo_g, n), np.tile(hi_g, n)
+        return bounds(self.structure, self.samples, robot, pressure_upper_kPa)
 
     def solve(self, x0, robot, targets_m, loads_N, safety_factor, bounds,
               smoothness=DEFAULT_SMOOTHNESS):
@@ -230,7 +235,7 @@ def solve_coupled(robot: Robot, x0, targets_m, loads_N, safety_factor,
     st, n = robot.structure, len(targets_m)
     P, K, M = table_arrays(robot)
     solver, lay = _build_coupled(st, n, len(P), robot.stiffness_interpolation)
-    lbx, ubx, lbg, ubg = TrajectoryNLP(None, st, n, True).bounds(robot)
+    lbx, ubx, lbg, ubg = bounds(st, n, robot)
     par = lay.pack(targets=np.asarray(targets_m, float), loads=np.asarray(loads_N, float),
                    safety_factor=safety_factor, smoothness=smoothness, robot=robot.vector,
                    table_p=P, table_k=K.ravel(), table_m=M.ravel())

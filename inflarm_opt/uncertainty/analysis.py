@@ -17,6 +17,7 @@ For the stiffness box k in [k_lo, k_hi] (one interval per spring,
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 from dataclasses import dataclass, field, fields
@@ -100,8 +101,6 @@ class WorstCaseNLP(BuiltNLP):
         xs, ps = ca.SX.sym("x", x.size), ca.SX.sym("par", p.size)
         xb, pb = x.unpack(xs), p.unpack(ps)
         arm = params_from_vector(structure, pb["robot"])
-        import dataclasses
-
         arm = dataclasses.replace(arm, k=xb["k"])
         q = structure.assemble(pb["motor"], xb["qk"])
         err2 = ca.sumsqr(statics.ee_position(arm, q) - pb["target"])
@@ -147,12 +146,16 @@ def _equilibria(robot: Robot, K, motor, load, guess):
 
 def _robot_with_k(robot: Robot, k) -> Robot:
     """``robot`` with spring stiffnesses k (n_springs,) (per link: out-of-plane, in-plane)."""
-    import dataclasses
-
     st = robot.structure
     links = tuple(dataclasses.replace(lk, stiffness_table=None, stiffness_Nm_per_rad=tuple(
         float(k[j]) for j in st.springs_of_link(i))) for i, lk in enumerate(robot.links))
     return dataclasses.replace(robot, links=links, stiffness_uncertainty=None)
+
+
+def nominal_robot(robot: Robot, pressure_kPa: float) -> Robot:
+    """``robot`` at the pressure's k (:meth:`Robot.at_pressure`), without its uncertainty: the
+    arm the answer's spread is measured around."""
+    return dataclasses.replace(robot.at_pressure(pressure_kPa), stiffness_uncertainty=None)
 
 
 def sensitivity(robot: Robot, q, load):
@@ -185,8 +188,7 @@ def analyze_pose(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, lo
     PoseUncertainty
     """
     spec = robot.stiffness_uncertainty
-    nominal = _robot_with_k(robot.at_pressure(pressure_kPa),
-                            robot.at_pressure(pressure_kPa).params.k)
+    nominal = nominal_robot(robot, pressure_kPa)
     st = nominal.structure
     k0 = np.asarray(nominal.params.k, float)
     lo, hi, sigma = spec.box(k0, robot.spring_sigmas(pressure_kPa))
@@ -285,8 +287,7 @@ def analyze_path(robot: Robot, motor_angles_rad, spring_angles_rad, targets_m, l
     pressure_kPa : the pressure it runs at, kPa.
     """
     spec = robot.stiffness_uncertainty
-    nominal = _robot_with_k(robot.at_pressure(pressure_kPa),
-                            robot.at_pressure(pressure_kPa).params.k)
+    nominal = nominal_robot(robot, pressure_kPa)
     st = nominal.structure
     lo, hi, sigma = spec.box(nominal.params.k, robot.spring_sigmas(pressure_kPa))
     QM, QK0, T, F = (np.asarray(a, float) for a in (motor_angles_rad, spring_angles_rad,

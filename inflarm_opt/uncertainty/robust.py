@@ -30,7 +30,7 @@ from ..forward.problem import equilibrium
 from ..model import statics
 from ..model.params import Layout, params_from_vector
 from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
-from .analysis import _equilibria, _robot_with_k, analyze_pose
+from .analysis import _equilibria, analyze_pose, nominal_robot
 
 #: Squared errors are divided by this (1 cm^2) so that t is of order one.
 SCALE_M2 = 1e-4
@@ -96,7 +96,7 @@ def robust_compensation(robot: Robot, motor_angles_rad, spring_angles_rad, targe
     ``stiffness_uncertainty`` at ``pressure_kPa``), from the nominal answer (its motor and
     spring angles); ``nominal``: its :class:`PoseUncertainty`, when already computed."""
     spec = robot.stiffness_uncertainty
-    plain = _robot_with_k(robot.at_pressure(pressure_kPa), robot.at_pressure(pressure_kPa).params.k)
+    plain = nominal_robot(robot, pressure_kPa)
     st = plain.structure
     k0 = np.asarray(plain.params.k, float)
     lo, hi, _ = spec.box(k0, robot.spring_sigmas(pressure_kPa))
