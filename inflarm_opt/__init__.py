@@ -27,12 +27,12 @@ from .core.tasks import load_task
 from .estimation.shared import estimate_shared_load
 from .estimation.solve import estimate, estimate_log, estimate_log_chunks
 from .forward.solve import simulate
-from .model.robot import Link, Robot, Structure, prototype
+from .model.robot import BeamLinkModel, Link, Robot, Structure, prototype
 from .payload.solve import solve_payload
 from .pose.solve import solve_pose
 from .trajectory.solve import solve_trajectory
 
-__all__ = ["InfeasibleTask", "Link", "Result", "Robot", "SolverFailure", "Status", "Structure",
+__all__ = ["BeamLinkModel", "InfeasibleTask", "Link", "Result", "Robot", "SolverFailure", "Status", "Structure",
            "TaskError", "characterize", "compare", "estimate", "estimate_log",
            "estimate_log_chunks", "estimate_shared_load", "load_robot", "load_task", "prototype", "simulate",
            "solve_payload", "solve_pose", "solve_trajectory", "__version__"]

@@ -5,7 +5,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..model.robot import WRINKLING_COEFFICIENTS, Link, Robot
+from ..model.beam import MAX_HINGES
+from ..model.robot import WRINKLING_COEFFICIENTS, BeamLinkModel, Link, Robot
 from ..model.stiffness import INTERPOLATIONS, StiffnessTable, StiffnessUncertainty
 from .errors import TaskError, _short
 from .fields import Section, load_yaml
@@ -18,7 +19,12 @@ LINK_KEYS = {
     "spring_stiffness_Nm_per_rad": "spring_stiffness_Nm_per_rad",
     "mass_kg": "link_mass_kg",
     "stiffness_table": "stiffness_table",
+    "link_model": "link_model",
 }
+#: The keys of a beam ``link_model`` (``hinges`` required).
+LINK_MODEL_KEYS = {"hinges", "young_modulus_MPa", "poisson_ratio", "shear_coefficient"}
+#: What a beam link model replaces: these keys name the article's one hinge.
+ARTICLE_ONLY = ("hinge_offset_m", "spring_stiffness_Nm_per_rad", "stiffness_table")
 #: The keys of a stiffness table's rows.
 TABLE_KEYS = {"pressure_kPa", "k_Nm_per_rad", "sigma_k_Nm_per_rad"}
 #: Longest chain of robot files naming one another (task -> robot file -> robot file...).
@@ -90,9 +96,42 @@ def _uncertainty(sec: Section, links):
     return StiffnessUncertainty(from_table=True)
 
 
+def _link_model(sec: Section, key: str, default):
+    """``link_model``: "article" (None) or {hinges, young_modulus_MPa, poisson_ratio,
+    shear_coefficient}."""
+    if not sec.has(key):
+        return default
+    v = sec.data[key]
+    if isinstance(v, str):
+        if v != "article":
+            raise sec.error(key, f"must be article or a mapping with hinges, got {_short(v)}")
+        return None
+    if not isinstance(v, dict):
+        raise sec.error(key, f"must be article or a mapping with hinges, got {_short(v)}")
+    m = sec.section(key, LINK_MODEL_KEYS, {"hinges"})
+    base = BeamLinkModel()
+    kw = {"hinges": m.number("hinges", integer=True, minimum=1, maximum=MAX_HINGES),
+          "young_modulus_MPa": m.number("young_modulus_MPa", base.young_modulus_MPa,
+                                        positive=True),
+          "poisson_ratio": m.number("poisson_ratio", base.poisson_ratio),
+          "shear_coefficient": m.number("shear_coefficient", base.shear_coefficient,
+                                        positive=True)}
+    try:
+        return BeamLinkModel(**kw)
+    except TaskError as e:
+        raise m.error(e.key, e.reason) from None
+
+
 def _link(sec: Section, names: dict, base: Link) -> Link:
     """A Link from ``sec``, where ``names`` maps Link fields to this section's keys."""
-    kw = {}
+    kw = {"link_model": _link_model(sec, names["link_model"], base.link_model)}
+    if kw["link_model"] is not None:  # a beam link: the article's hinge keys do not apply
+        for attr in ARTICLE_ONLY:
+            if sec.has(names[attr]):
+                raise sec.error(names[attr], "does not apply to a beam link model (eq. 1 gives"
+                                " the hinges); give link_model: article to use it")
+        base = Link(length_m=base.length_m, radius_m=base.radius_m,
+                    wall_thickness_m=base.wall_thickness_m, mass_kg=base.mass_kg)
     for attr in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
         kw[attr] = sec.number(names[attr], getattr(base, attr), positive=True)
     kw["stiffness_Nm_per_rad"] = _stiffness(
@@ -105,7 +144,7 @@ def _link(sec: Section, names: dict, base: Link) -> Link:
                         f" {names['spring_stiffness_Nm_per_rad']}, not both")
     if sec.has(names["spring_stiffness_Nm_per_rad"]) and not sec.has(names["stiffness_table"]):
         kw["stiffness_table"] = None  # a link's own k overrides the shared table
-    if not kw["hinge_offset_m"] < kw["length_m"]:
+    if kw["link_model"] is None and not kw["hinge_offset_m"] < kw["length_m"]:
         key = names["hinge_offset_m"] if sec.has(names["hinge_offset_m"]) else names["length_m"]
         raise sec.error(key, f"hinge offset {kw['hinge_offset_m']} m must be inside the link"
                              f" (less than its length {kw['length_m']} m)")
@@ -238,6 +277,9 @@ def robot_to_dict(robot: Robot) -> dict:
         {"length_m": lk.length_m, "hinge_offset_m": lk.hinge_offset_m, "radius_m": lk.radius_m,
          "wall_thickness_m": lk.wall_thickness_m,
          "spring_stiffness_Nm_per_rad": list(lk.stiffness_Nm_per_rad)}
+        if lk.link_model is None else
+        {"length_m": lk.length_m, "radius_m": lk.radius_m,
+         "wall_thickness_m": lk.wall_thickness_m, "link_model": lk.link_model.to_dict()}
         for lk in robot.links
     ]
     out = {"links": links, "pressure_range_kPa": list(robot.pressure_range_kPa),

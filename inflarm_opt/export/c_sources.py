@@ -171,11 +171,11 @@ static int call(gen_fn f, gen_work work, int n_in, const double **in, int n_out,
     return f(arg, res, iw, w, 0);
 }}
 
-/* Eigenvalues of a symmetric n x n matrix (n <= 8): Householder reduction to tridiagonal form,
+/* Eigenvalues of a symmetric n x n matrix (n <= INFLARM_N_SPRINGS): Householder reduction to tridiagonal form,
  * then the implicit QL iteration (the classic tred2 / tqli pair, without eigenvectors);
  * accurate to round-off of the matrix's norm. */
 static void sym_eigenvalues(int n, const double *m, double *ev) {{
-    double a[8][8], e[8], *d = ev;
+    double a[INFLARM_N_SPRINGS][INFLARM_N_SPRINGS], e[INFLARM_N_SPRINGS], *d = ev;
     for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j) a[i][j] = m[i * n + j];
     for (int i = n - 1; i > 0; --i) {{
@@ -255,7 +255,7 @@ static void sym_eigenvalues(int n, const double *m, double *ev) {{
 }}
 
 static double min_eigenvalue(int n, const double *m) {{
-    double ev[8], lo = INFINITY;
+    double ev[INFLARM_N_SPRINGS], lo = INFINITY;
     sym_eigenvalues(n, m, ev);
     for (int i = 0; i < n; ++i) lo = ev[i] < lo ? ev[i] : lo;
     return lo;

@@ -30,6 +30,10 @@ import numpy as np
 from ..core.errors import TaskError
 from .link import SHEAR_COEFFICIENT_THIN_TUBE, beam_area_terms
 
+#: The most hinges a link may have (the NLP grows by four variables a hinge; beyond a dozen
+#: the fit is exact to rounding and the extra joints only cost).
+MAX_HINGES = 12
+
 
 def beam_tip_compliances(length_m, pressure_Pa, radius_m, wall_thickness_m, young_Pa,
                          poisson_ratio, shear_coefficient=SHEAR_COEFFICIENT_THIN_TUBE) -> dict:
@@ -88,9 +92,14 @@ def hinge_chain(n: int, length_m, pressure_Pa, radius_m, wall_thickness_m, young
     """
     b = beam_tip_compliances(length_m, pressure_Pa, radius_m, wall_thickness_m, young_Pa,
                              poisson_ratio, shear_coefficient)
-    l = float(length_m)
-    bending = beam_moments(int(n), l, b["EI"], 0.0)
-    a, c = fit_hinges(bending)
+    l, n = float(length_m), int(n)
+    if not 1 <= n <= MAX_HINGES:
+        raise TaskError(f"must be a whole number from 1 to {MAX_HINGES}, got {n}", key="hinges")
+    bending = beam_moments(n, l, b["EI"], 0.0)
+    # Gauss-Legendre on [0, l]: the nodes and weights fit_hinges(bending) finds, without the
+    # Hankel solve that loses accuracy beyond ten hinges
+    t, w = np.polynomial.legendre.leggauss(n)
+    a, c = (l / 2 * (1 + t))[::-1], (l / 2 * w / b["EI"])[::-1]
     if n >= 3:
         target = bending[:3].copy()
         target[2] += l * b["shear"]

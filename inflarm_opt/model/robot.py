@@ -178,6 +178,80 @@ class Structure:
 
 
 
+#: Bounds of a beam link model's material numbers (a guard against unit slips).
+YOUNG_MODULUS_BOUNDS_MPA = (1e-3, 1e6)
+
+
+@dataclass(frozen=True)
+class BeamLinkModel:
+    """A link as a chain of virtual hinges fitted to the inflatable-beam law (eq. 1).
+
+    The hinges sit at the Gauss-Legendre nodes of the link; their stiffnesses (the same in
+    both bending planes) make the link's tip deflection and tip rotation under a tip force and
+    under a tip moment those of eq. 1 exactly for three hinges or more
+    (:func:`inflarm_opt.model.beam.hinge_chain`). Eq. 1 is evaluated at the robot's
+    :attr:`Robot.beam_pressure_kPa`.
+
+    Attributes
+    ----------
+    hinges : int, default 3
+        Virtual hinges of the link, 1 to 12 (3 is the fewest that match eq. 1 with its shear).
+    young_modulus_MPa : float, default 136.0
+        The fabric's Young's modulus E, MPa (136 MPa: the article's, from its k_bar).
+    poisson_ratio : float, default 0.3
+        nu, for the shear modulus G = E / (2 (1 + nu)).
+    shear_coefficient : float, default 0.5
+        j of eq. 1's shear term (0.5 for thin circular tubes).
+
+    Examples
+    --------
+    >>> import inflarm_opt as ia
+    >>> link = ia.Link(link_model=ia.BeamLinkModel(hinges=3))
+    >>> offsets, k = link.hinges_at(35.0)   # m from the joint, Nm/rad per spring
+    >>> [round(x, 4) for x in offsets], len(k)
+    ([0.0676, 0.3, 0.5324], 6)
+    """
+
+    hinges: int = 3
+    young_modulus_MPa: float = 136.0
+    poisson_ratio: float = 0.3
+    shear_coefficient: float = 0.5
+
+    def __post_init__(self):
+        from .beam import MAX_HINGES
+
+        n = self.hinges
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not \
+                1 <= n <= MAX_HINGES:
+            raise TaskError(f"must be a whole number from 1 to {MAX_HINGES}, got {n!r}",
+                            key="hinges")
+        object.__setattr__(self, "hinges", int(n))
+        lo, hi = YOUNG_MODULUS_BOUNDS_MPA
+        checks = (("young_modulus_MPa", lambda v: lo <= v <= hi, f"between {lo:g} and {hi:g}"
+                   " MPa"), ("poisson_ratio", lambda v: -1 < v <= 0.5, "in (-1, 0.5]"),
+                  ("shear_coefficient", lambda v: 0 < v <= 1, "in (0, 1]"))
+        for key, ok, what in checks:
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or \
+                    not math.isfinite(v) or not ok(v):
+                raise TaskError(f"must be a number {what}, got {v!r}", key=key)
+            object.__setattr__(self, key, float(v))
+
+    def to_dict(self) -> dict:
+        return {"hinges": self.hinges, "young_modulus_MPa": self.young_modulus_MPa,
+                "poisson_ratio": self.poisson_ratio, "shear_coefficient": self.shear_coefficient}
+
+
+@functools.lru_cache(maxsize=256)
+def _beam_hinges(model: BeamLinkModel, length_m, radius_m, wall_m, pressure_kPa):
+    from .beam import hinge_chain
+
+    x, k = hinge_chain(model.hinges, length_m, pressure_kPa * 1e3, radius_m, wall_m,
+                       model.young_modulus_MPa * 1e6, model.poisson_ratio,
+                       model.shear_coefficient)
+    return tuple(float(v) for v in x), tuple(float(v) for kk in k for v in (kk, kk))
+
+
 @dataclass(frozen=True, init=False)
 class Link:
     """One inflatable link as a pseudo-rigid body with a two-spring virtual hinge.
@@ -206,6 +280,10 @@ class Link:
         The stiffness measured at several pressures, k(p) (:mod:`inflarm_opt.model.stiffness`);
         ``stiffness_Nm_per_rad`` is then the table's mean (the article's k_bar) and every job
         uses k at its pressure (:meth:`Robot.at_pressure`).
+    link_model : BeamLinkModel or None, default None
+        None: the article's model (one hinge at ``hinge_offset_m`` with
+        ``stiffness_Nm_per_rad``). A :class:`BeamLinkModel`: a chain of hinges fitted to eq. 1
+        instead (``hinge_offset_m`` and the stiffness are then not used; no stiffness table).
 
     Examples
     --------
@@ -230,11 +308,13 @@ class Link:
     )
     mass_kg: float = 0.0
     stiffness_table: StiffnessTable | None = None
+    link_model: BeamLinkModel | None = None
 
     def __init__(self, length_m: float = 0.6, hinge_offset_m: float = 0.03,
                  radius_m: float = 0.055, wall_thickness_m: float = 0.0005,
                  stiffness_Nm_per_rad=None, mass_kg: float = 0.0,
-                 stiffness_table: StiffnessTable | None = None, *,
+                 stiffness_table: StiffnessTable | None = None,
+                 link_model: BeamLinkModel | None = None, *,
                  spring_stiffness_Nm_per_rad=None):
         # spring_stiffness_Nm_per_rad: the robot block's key, the same as stiffness_Nm_per_rad
         if stiffness_Nm_per_rad is not None and spring_stiffness_Nm_per_rad is not None and \
@@ -244,7 +324,7 @@ class Link:
         k = spring_stiffness_Nm_per_rad if stiffness_Nm_per_rad is None else stiffness_Nm_per_rad
         values = {"length_m": length_m, "hinge_offset_m": hinge_offset_m, "radius_m": radius_m,
                   "wall_thickness_m": wall_thickness_m, "mass_kg": mass_kg,
-                  "stiffness_table": stiffness_table,
+                  "stiffness_table": stiffness_table, "link_model": link_model,
                   "stiffness_Nm_per_rad": (PROTOTYPE_STIFFNESS_NM_PER_RAD,) * 2 if k is None
                   else k}
         for name, v in values.items():
@@ -259,6 +339,13 @@ class Link:
 
     def __post_init__(self):
         object.__setattr__(self, "mass_kg", _mass(self.mass_kg, "mass_kg"))
+        if self.link_model is not None:
+            if not isinstance(self.link_model, BeamLinkModel):
+                raise TaskError("must be a BeamLinkModel or None (the article's)",
+                                key="link_model")
+            if self.stiffness_table is not None:
+                raise TaskError("a beam link model computes its stiffness from eq. 1: give no"
+                                " stiffness table", key="stiffness_table")
         if self.stiffness_table is not None:
             if not isinstance(self.stiffness_table, StiffnessTable):
                 raise TaskError("must be a StiffnessTable", key="stiffness_table")
@@ -272,7 +359,7 @@ class Link:
             if not lo <= v <= hi:
                 raise TaskError(f"must be between {lo:g} and {hi:g} m, got {v:g}", key=name)
             object.__setattr__(self, name, float(v))
-        if not self.hinge_offset_m < self.length_m:
+        if self.link_model is None and not self.hinge_offset_m < self.length_m:
             raise TaskError("must be inside the link (less than length_m)", key="hinge_offset_m")
         k = self.stiffness_Nm_per_rad
         k = as_floats((k, k) if isinstance(k, (int, float)) else k, "stiffness_Nm_per_rad")
@@ -288,6 +375,20 @@ class Link:
     def tip_segment_m(self) -> float:
         """l2 = L - l1."""
         return self.length_m - self.hinge_offset_m
+
+    @property
+    def n_hinges(self) -> int:
+        """Virtual hinges of this link (1: the article's model)."""
+        return 1 if self.link_model is None else self.link_model.hinges
+
+    def hinges_at(self, pressure_kPa: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(hinge offsets from the joint (n_hinges,), m; spring stiffnesses (2 n_hinges,),
+        Nm/rad, out-of-plane then in-plane per hinge) of this link at a pressure (the article's
+        model does not depend on it)."""
+        if self.link_model is None:
+            return (self.hinge_offset_m,), tuple(self.stiffness_Nm_per_rad)
+        return _beam_hinges(self.link_model, self.length_m, self.radius_m,
+                            self.wall_thickness_m, float(pressure_kPa))
 
 
 #: The largest mass a link, motor or tool may have, kg (a guard against unit slips).
@@ -433,6 +534,10 @@ class Robot:
                 raise TaskError(f"must be a pressure within the range [{lo:g}, {hi:g}] kPa,"
                                 f" got {op!r}", key="operating_pressure_kPa")
             object.__setattr__(self, "operating_pressure_kPa", float(op))
+        if self.stiffness_uncertainty is not None and self.beam_links:
+            raise TaskError("is the spread of the article's two springs a link; a beam link"
+                            " model's springs all follow its E (give link_model: article)",
+                            key="stiffness_uncertainty")
         if self.floor_z_m is not None:
             f = self.floor_z_m
             if isinstance(f, bool) or not isinstance(f, (int, float, np.floating)) or \
@@ -451,7 +556,7 @@ class Robot:
         as its role indices are read on every model call)."""
         masses = [lk.mass_kg for lk in self.links] + [self.elbow_motor_mass_kg, self.ee_mass_kg]
         weighs = any(self.gravity_m_per_s2) and any(m > 0 for m in masses)
-        return Structure(tuple(1 for _ in self.links), weighs=bool(weighs))
+        return Structure(tuple(lk.n_hinges for lk in self.links), weighs=bool(weighs))
 
     @functools.cached_property
     def params(self) -> ArmParams:
@@ -461,15 +566,34 @@ class Robot:
     @functools.cached_property
     def vector(self) -> np.ndarray:
         """This robot's numbers as one flat parameter vector (``structure.parameters``)."""
+        p = self.beam_pressure_kPa
+        hinges = [lk.hinges_at(p) for lk in self.links]
         return self.structure.parameters.pack(
-            k=[k for lk in self.links for k in lk.stiffness_Nm_per_rad],
+            k=[k for _, ks in hinges for k in ks],
             length=[lk.length_m for lk in self.links],
-            hinge=[lk.hinge_offset_m for lk in self.links],
+            hinge=[x for xs, _ in hinges for x in xs],
             radius=[lk.radius_m for lk in self.links],
             wrinkling=[self.wrinkling_coefficient], gravity=list(self.gravity_m_per_s2),
             link_mass=[lk.mass_kg for lk in self.links],
             motor_mass=[self.elbow_motor_mass_kg] * (len(self.links) - 1),
             ee_mass=[self.ee_mass_kg])
+
+    @property
+    def beam_pressure_kPa(self) -> float:
+        """The pressure at which beam links (:class:`BeamLinkModel`) evaluate eq. 1, kPa: the
+        operating pressure, else the mean of the tested pressures (as the article's k_bar is
+        the mean of its k), else the middle of the range. Eq. 1 moves by about 2.4 % over
+        10-60 kPa, which this one stiffness leaves out (like the article's k_bar)."""
+        if self.operating_pressure_kPa is not None:
+            return self.operating_pressure_kPa
+        if self.tested_pressures_kPa:
+            return float(np.mean(self.tested_pressures_kPa))
+        return 0.5 * sum(self.pressure_range_kPa)
+
+    @property
+    def beam_links(self) -> bool:
+        """Whether some link is a chain of hinges fitted to eq. 1 (not the article's)."""
+        return any(lk.link_model is not None for lk in self.links)
 
     @property
     def motor_limits_deg(self):

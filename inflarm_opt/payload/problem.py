@@ -41,6 +41,34 @@ from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
 STABILITY_MINOR = 1e-6
 
 
+#: Up to this size the minors are CasADi's determinants (the article's 4 springs); beyond,
+#: products of elimination pivots (the same numbers, an expression of O(n^3) nodes where the
+#: determinants' grow factorially: 12 springs, three hinges a link, would not build).
+DET_MINORS_MAX = 4
+
+
+def scaled_minors(A, scale):
+    """The leading principal minors det(A[:i, :i]) / scale^i, i = 1..n, of a symbolic n x n A:
+    CasADi's
+    determinants for n <= DET_MINORS_MAX, else the running products of the pivots of Gaussian
+    elimination without pivoting (det(A[:i, :i]) = d_1 ... d_i while they are nonzero, as they
+    are on the feasible side of the minors' positive bound)."""
+    n = A.shape[0]
+    if n <= DET_MINORS_MAX:
+        return ca.vertcat(*[ca.det(A[:i, :i]) / scale**i for i in range(1, n + 1)])
+    a = [[A[i, j] / scale for j in range(n)] for i in range(n)]
+    out, prod = [], 1
+    for i in range(n):
+        d = a[i][i]
+        prod = prod * d
+        out.append(prod)
+        for r in range(i + 1, n):
+            f = a[r][i] / d
+            for c in range(i + 1, n):
+                a[r][c] = a[r][c] - f * a[i][c]
+    return ca.vertcat(*out)
+
+
 class PayloadNLP(BuiltNLP):
     """A built payload NLP (one per robot structure)."""
 
@@ -60,8 +88,7 @@ class PayloadNLP(BuiltNLP):
         H = statics.stiffness_matrix(arm, q, f)
         Hs = 0.5 * (H + H.T)
         kbar = ca.sum1(arm.k) / ns
-        minors = ca.vertcat(*[ca.det(Hs[:i, :i]) / kbar**i for i in range(1, ns + 1)]) \
-            if stability else ca.SX(0, 1)
+        minors = scaled_minors(Hs, kbar) if stability else ca.SX(0, 1)
         g = ca.vertcat(statics.ee_position(arm, q) - pb["target"],
                        statics.equilibrium_residual(arm, q, f, J),
                        statics.wrinkling_constraint(arm, q, pb["pressure"], pb["safety_factor"]),

@@ -643,7 +643,7 @@ def _pose_numbers(robot, Q, load, P) -> dict:
             "motor_torques": statics.motor_load_torques(robot, Q, load),
             "moments": statics.link_moments(robot, Q),
             "wrinkling": np.reshape(statics.wrinkling_moments(robot, np.asarray(P, float)),
-                                    (st.n_hinges, len(Q))).T}
+                                    (st.n_links, len(Q))).T}
 
 
 def _clipped_pressure(robot, best: _Attempt) -> float:
