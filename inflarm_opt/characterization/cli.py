@@ -2,20 +2,24 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
+import numpy as np
 import yaml
 
 from ..core import io
 from ..core.cli import EXIT_OK, show, write_outputs
 from ..core.errors import TaskError
 from ..core.robot_file import robot_to_dict
+from ..model.robot import BeamLinkModel, Link
 from .fit import (
     REFERENCE,
     Characterization,
     CharacterizationError,
     characterize,
     characterize_table,
+    fit_young_modulus,
 )
 from .task import CharacterizationSetup, load_setup
 
@@ -40,20 +44,28 @@ def run_setup(setup: CharacterizationSetup) -> Characterization:
     """Characterize a parsed set-up; data errors name the CSV (or the set-up file)."""
     try:
         if setup.table is not None:
-            return characterize_table(setup.bench, setup.table, setup.data_source,
-                                      setup.description)
-        d = setup.data
-        return characterize(setup.bench, d.pressure_kPa, d.angle_rad, d.torque_Nm,
-                            setup.data_source, setup.description)
+            c = characterize_table(setup.bench, setup.table, setup.data_source,
+                                   setup.description)
+        else:
+            d = setup.data
+            c = characterize(setup.bench, d.pressure_kPa, d.angle_rad, d.torque_Nm,
+                             setup.data_source, setup.description)
     except CharacterizationError as e:
         raise TaskError(e.reason, setup.data_source, e.key) from None
+    if setup.link_hinges is None:
+        return c
+    s = setup.bench
+    E, misfit = fit_young_modulus(s, c.pressures_kPa, [e.k_Nm_per_rad for e in c.pressures])
+    model = BeamLinkModel(hinges=setup.link_hinges, young_modulus_MPa=E,
+                          poisson_ratio=s.poisson_ratio, shear_coefficient=s.shear_coefficient)
+    return dataclasses.replace(c, link_model=model, link_model_misfit=misfit)
 
 
 def _opt(v, fmt="8.2f") -> str:
     return f"{'n/a':>8}" if v is None else f"{v:{fmt}}"
 
 
-def summary(c: Characterization) -> str:
+def summary(c: Characterization, link_length_m: float = 0.6) -> str:
     s = c.setup
     kind = ("reference values (no fit)" if c.status == REFERENCE
             else f"fit through the {'origin' if s.fit == 'origin' else 'data (with intercept)'}")
@@ -76,6 +88,17 @@ def summary(c: Characterization) -> str:
         (f"small angles: theta = v/(h - l1), tau = F (h - l1), h - l1 = {s.lever_arm_m:g} m;"
          f" M_w: {s.wrinkling_criterion} criterion"),
     ]
+    if c.link_model is not None:
+        m, p = c.link_model, float(np.mean(c.pressures_kPa))  # the robot's beam pressure
+        link = Link(length_m=link_length_m, radius_m=s.radius_m,
+                    wall_thickness_m=s.wall_thickness_m, link_model=m)
+        x, k = link.hinges_at(p)
+        lines += [
+            (f"{m.hinges}-hinge link model: E = {m.young_modulus_MPa:.2f} MPa, one for every"
+             f" pressure (rms misfit of the probe compliances {100 * c.link_model_misfit:.2f} %)"),
+            (f"  at {p:g} kPa, {link_length_m:g} m link: hinges at"
+             f" {', '.join(f'{v:.4f}' for v in x)} m, k {', '.join(f'{v:.2f}' for v in k[::2])}"
+             " Nm/rad (both planes)")]
     return "\n".join(lines)
 
 
@@ -88,6 +111,13 @@ def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
         raise TaskError(str(e), setup.source, "pressure_range_kPa") from None
     spread = "" if c.k_std_Nm_per_rad is None else \
         f", spread (std of the per-pressure k) {c.k_std_Nm_per_rad:.4g} Nm/rad"
+    if c.link_model is not None:
+        head = (f"# Robot written by 'inflarm characterize {setup.source}'.\n"
+                f"# Both links: chains of {c.link_model.hinges} hinges fitted to eq. 1 with one"
+                f" E = {c.link_model.young_modulus_MPa:.6g} MPa\n"
+                f"# for every pressure ({c.status} from {c.source}; rms misfit of the probe"
+                f" compliances {100 * c.link_model_misfit:.3g} %).\n")
+        return head + yaml.safe_dump({"robot": robot_to_dict(robot)}, sort_keys=False)
     head = (f"# Robot written by 'inflarm characterize {setup.source}'.\n"
             f"# Both links: the stiffness as characterized ({c.status} from {c.source}).\n"
             f"# k_bar = {c.k_bar_Nm_per_rad:.6g} Nm/rad{spread}. To use one k instead of the\n"
@@ -109,7 +139,7 @@ def run(args) -> int:
     c = run_setup(setup)
     robot_text = robot_yaml(c, setup) if args.robot else None
     if args.json != "-":
-        show(summary(c))
+        show(summary(c, setup.link_length_m))
         if setup.weight_torque_Nm:
             print(f"the link's own weight ({setup.link_mass_kg:g} kg) adds"
                   f" {setup.weight_torque_Nm:.4g} Nm at the hinge to every bench point's torque")

@@ -24,6 +24,7 @@ from ..core.errors import InfeasibleTask, TaskError, as_floats
 from ..core.status import Status
 from ..model.link import (
     SHEAR_COEFFICIENT_THIN_TUBE,
+    probe_compliance_m_per_N,
     wrinkling_moment_kPa,
     young_modulus_from_stiffness,
 )
@@ -297,6 +298,42 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     return Characterization(FITTED, _message(FITTED, entries, k_bar), setup,
                             _with_modulus(setup, entries, k_bar), k_bar, k_std,
                             source, description)
+
+
+def fit_young_modulus(setup: BenchSetup, pressures_kPa, k_Nm_per_rad) -> tuple[float, float]:
+    """One Young's modulus for every pressure: the E whose eq.-1 probe compliance v(h)/F best
+    matches the measured ones, (h - l1)^2 / k(p), in the least-squares sense of their
+    relative misfits. Returns (E in MPa, the rms relative misfit of the compliances).
+
+    Each pressure alone gives its E in closed form (:meth:`BenchSetup.young_modulus_MPa`);
+    the misfit is smooth and single-welled between the smallest and the largest of those, so
+    a golden-section search there finds the least squares (to 1e-12 relative in E).
+    """
+    p = np.asarray(pressures_kPa, float)
+    k = np.asarray(k_Nm_per_rad, float)
+    measured = setup.lever_arm_m**2 / k
+
+    def misfit(E_MPa):
+        model = np.array([probe_compliance_m_per_N(
+            E_MPa * 1e6, pk * 1e3, setup.radius_m, setup.wall_thickness_m,
+            setup.probe_distance_m, setup.poisson_ratio, setup.shear_coefficient) for pk in p])
+        return model / measured - 1.0
+
+    try:
+        each = [setup.young_modulus_MPa(kk, pk) for kk, pk in zip(k, p)]
+    except ValueError as err:
+        raise InfeasibleTask(str(err), status=str(Status.NO_YOUNG_MODULUS)) from None
+    lo, hi = min(each), max(each)
+    g = (math.sqrt(5) - 1) / 2
+    a, b = lo, hi
+    while b - a > 1e-12 * hi:
+        c, d = b - g * (b - a), a + g * (b - a)
+        if np.sum(misfit(c) ** 2) <= np.sum(misfit(d) ** 2):
+            b = d
+        else:
+            a = c
+    E = 0.5 * (a + b)
+    return float(E), float(np.sqrt(np.mean(misfit(E) ** 2)))
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ import numpy as np
 from ..core.errors import TaskError
 from ..core.results import Result, jsonable
 from ..core.status import Status
-from ..model.robot import Link, Robot
+from ..model.robot import BeamLinkModel, Link, Robot
 from ..model.stiffness import StiffnessTable
 
 if TYPE_CHECKING:
@@ -56,6 +56,11 @@ class Characterization(Result):
     k_std_Nm_per_rad: float | None
     source: str = ""
     description: str = ""
+    #: The link as a chain of hinges fitted to eq. 1 with one E for every pressure
+    #: (:func:`~inflarm_opt.characterization.fit.fit_young_modulus`), when asked for.
+    link_model: BeamLinkModel | None = None
+    #: The rms relative misfit of that E's probe compliances to the measured ones.
+    link_model_misfit: float | None = None
 
     @property
     def pressures_kPa(self) -> tuple[float, ...]:
@@ -78,6 +83,9 @@ class Characterization(Result):
             "E_range_MPa": jsonable(self.E_range_MPa),
             "pressures": [e.to_dict() for e in self.pressures],
             "assumptions": self.setup.assumptions(),
+            **({} if self.link_model is None else {
+                "link_model": self.link_model.to_dict(),
+                "link_model_misfit": jsonable(self.link_model_misfit)}),
         }
 
     def stiffness_table(self) -> StiffnessTable:
@@ -89,7 +97,8 @@ class Characterization(Result):
     def robot(self, link_length_m: float = 0.6, pressure_range_kPa=None,
               motor_limits_rad=None, link_mass_kg: float = 0.0, table: bool = False) -> Robot:
         """The arm with two links like the tested one, both springs at k_bar (``table``:
-        with the characterized k(p) as each link's stiffness table instead).
+        with the characterized k(p) as each link's stiffness table instead); with a fitted
+        ``link_model``, links that are that chain of hinges (no k_bar, no table).
 
         Geometry (r, t, l1) and the wrinkling criterion come from the bench set-up; the
         tested pressures are the characterized ones; the pressure range defaults to their
@@ -100,6 +109,13 @@ class Characterization(Result):
             if not min(p) < max(p):
                 raise TaskError("one characterized pressure: give pressure_range_kPa")
             pressure_range_kPa = (min(p), max(p))
+        if self.link_model is not None:
+            link = Link(length_m=link_length_m, radius_m=s.radius_m,
+                        wall_thickness_m=s.wall_thickness_m, mass_kg=link_mass_kg,
+                        link_model=self.link_model)
+            return Robot(links=(link, link), pressure_range_kPa=tuple(pressure_range_kPa),
+                         tested_pressures_kPa=p, motor_limits_rad=motor_limits_rad,
+                         wrinkling_criterion=s.wrinkling_criterion)
         link = Link(length_m=link_length_m, hinge_offset_m=s.hinge_offset_m,
                     radius_m=s.radius_m, wall_thickness_m=s.wall_thickness_m,
                     stiffness_Nm_per_rad=(self.k_bar_Nm_per_rad, self.k_bar_Nm_per_rad),

@@ -7,6 +7,9 @@ Not a task kind (it has no ``task:`` block); ``inflarm characterize`` reads it. 
 - optional ``poisson_ratio`` (0.3), ``shear_coefficient`` (j, 0.5), ``wrinkling_criterion``
   (``article``), ``fit`` (``origin`` or ``intercept``, CSV only), ``link_length_m`` (0.6) and
   ``pressure_range_kPa`` (span of the pressures) for the written robot, ``description``;
+- optional ``link_model`` (``article``, the default, or ``{hinges: n}``): also fit one
+  Young's modulus for every pressure and write the robot's links as chains of n hinges fitted
+  to eq. 1 (:class:`~inflarm_opt.model.robot.BeamLinkModel`) instead of the article's one;
 - optional ``link_mass_kg`` (0: the tested link's mass, written into the robot) and
   ``gravity_along_probe`` (false; CSV only): true when the link hangs horizontally and its
   weight pulls along the probe's force, so the hinge holds the probe's torque plus the weight
@@ -27,6 +30,7 @@ import numpy as np
 
 from ..core.errors import TaskError
 from ..core.fields import Section, load_yaml, read_csv
+from ..model.beam import MAX_HINGES
 from ..model.link import SHEAR_COEFFICIENT_THIN_TUBE, STANDARD_GRAVITY_M_PER_S2
 from ..model.robot import WRINKLING_COEFFICIENTS
 from .fit import DEFAULT_POISSON_RATIO, FIT_ORIGIN, FITS, BenchSetup, TableRow, to_angle_torque
@@ -38,7 +42,7 @@ HEADERS = {
 SETUP_KEYS = {"data_csv", "table", "probe_distance_m", "hinge_offset_m", "radius_m",
               "wall_thickness_m", "poisson_ratio", "shear_coefficient", "wrinkling_criterion",
               "fit", "link_length_m", "pressure_range_kPa", "description", "link_mass_kg",
-              "gravity_along_probe"}
+              "gravity_along_probe", "link_model"}
 SETUP_REQUIRED = {"probe_distance_m", "hinge_offset_m", "radius_m", "wall_thickness_m"}
 ROW_KEYS = {"pressure_kPa", "k_Nm_per_rad", "sigma_k_Nm_per_rad", "M_max_Nm", "M_w_Nm"}
 ROW_REQUIRED = {"pressure_kPa", "k_Nm_per_rad", "sigma_k_Nm_per_rad", "M_max_Nm"}
@@ -70,6 +74,7 @@ class CharacterizationSetup:
     data_source: str  # the CSV path, or the set-up file for a table
     link_mass_kg: float = 0.0
     weight_torque_Nm: float = 0.0  # added to every bench point's torque (gravity along probe)
+    link_hinges: int | None = None  # link_model: {hinges: n}: fit one E for an n-hinge chain
 
 
 def read_bench_csv(path, lever_arm_m: float) -> BenchData:
@@ -193,4 +198,15 @@ def load_setup(path) -> CharacterizationSetup:
     return CharacterizationSetup(
         bench=bench, data=data, table=table, link_length_m=L, pressure_range_kPa=prange,
         description=sec.string("description", default=""), source=source,
-        data_source=data_source, link_mass_kg=mass, weight_torque_Nm=weight)
+        data_source=data_source, link_mass_kg=mass, weight_torque_Nm=weight,
+        link_hinges=_link_hinges(sec))
+
+
+def _link_hinges(sec: Section) -> int | None:
+    """``link_model``: article (None, the default) or {hinges: n} (n, 1 to MAX_HINGES)."""
+    if not sec.has("link_model") or sec.data["link_model"] == "article":
+        return None
+    if not isinstance(sec.data["link_model"], dict):
+        raise sec.error("link_model", "must be article or a mapping {hinges: n}")
+    m = sec.section("link_model", {"hinges"}, {"hinges"})
+    return m.number("hinges", integer=True, minimum=1, maximum=MAX_HINGES)

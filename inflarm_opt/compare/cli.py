@@ -43,6 +43,11 @@ def register(sub):
     p.add_argument("--backend", choices=bl.BACKENDS, default="numpy",
                    help="how the baseline evaluates the model: numpy (default) or the same"
                         " expressions compiled by CasADi")
+    p.add_argument("--link-model", metavar="article|N", default=None,
+                   help="instead of the baseline: the task solved with its robot and with"
+                        " both links as the article's one hinge ('article') or as N hinges"
+                        " fitted to eq. 1, side by side (motor angles, minimum pressure,"
+                        " where one model's angles put the other model's end effector)")
     p.set_defaults(func=run)
 
 
@@ -115,7 +120,25 @@ def _run_kind(task, args) -> cmp.Comparison:
     return cmp.compare(task, clik_options=clik_options(args), modes=MODE_CHOICES[args.clik_mode])
 
 
+def _run_link_models(args, task) -> int:
+    from . import link_models as lm
+
+    c = lm.compare_link_models(task, lm.parse_link_model(args.link_model))
+    if args.json != "-":
+        show(lm.table(c))
+    write_outputs(args, c, c.ok, [])
+    return EXIT_OK if c.ok else EXIT_FAILED
+
+
 def run(args) -> int:
+    if args.link_model is not None:
+        from .link_models import parse_link_model
+
+        parse_link_model(args.link_model)  # a bad value fails before the task is read
+        if args.plot:
+            raise TaskError("--plot draws the baseline's CLIK: not with --link-model",
+                            source="command line")
+        return _run_link_models(args, read_task(args, KINDS))
     task = read_task(args, KINDS)
     c = _run_kind(task, args)
     if args.json != "-":

@@ -26,19 +26,30 @@ from ..core.cli import (
     write_outputs,
 )
 from ..core.results import jsonable
+from ..model.robot import Structure
 from .result import EstimateLogResult, reading_result
 from .shared import estimate_shared_load
 from .solve import VERIFY_MODES, EstimateBatch, NoiseModel, estimate, estimate_log_chunks
 
-_XYZ, _SPRINGS = ("x", "y", "z"), ("link1_out", "link1_in", "link2_out", "link2_in")
-CSV_HEADER = (
-    "time_s", "status", *(f"load_{a}_N" for a in _XYZ), *(f"load_std_{a}_N" for a in _XYZ),
-    *(f"spring_{s}_rad" for s in _SPRINGS), *(f"spring_torque_{s}_Nm" for s in _SPRINGS),
-    *(f"ee_{a}_m" for a in _XYZ), *(f"rigid_ee_{a}_m" for a in _XYZ), "ee_deflection_m",
-    "moment_link1_Nm", "moment_link2_Nm", "wrinkling_margin_Nm", "min_pressure_kPa",
-    "observable", "condition_number", "within_validity", "torque_residual_Nm",
-    "equilibrium_residual_Nm", "stiffness_margin_Nm_per_rad", "n_candidates", "candidates",
-)
+_XYZ = ("x", "y", "z")
+
+
+def csv_columns(structure=None) -> tuple:
+    """The CSV's columns for a robot structure (default: the article's, 4 springs)."""
+    st = structure or Structure()
+    return (
+        "time_s", "status", *(f"load_{a}_N" for a in _XYZ), *(f"load_std_{a}_N" for a in _XYZ),
+        *(f"spring_{s}_rad" for s in st.spring_names),
+        *(f"spring_torque_{s}_Nm" for s in st.spring_names),
+        *(f"ee_{a}_m" for a in _XYZ), *(f"rigid_ee_{a}_m" for a in _XYZ), "ee_deflection_m",
+        *(f"moment_link{i + 1}_Nm" for i in range(st.n_links)), "wrinkling_margin_Nm",
+        "min_pressure_kPa", "observable", "condition_number", "within_validity",
+        "torque_residual_Nm", "equilibrium_residual_Nm", "stiffness_margin_Nm_per_rad",
+        "n_candidates", "candidates")
+
+
+#: The columns of the article's arm.
+CSV_HEADER = csv_columns()
 
 
 def _candidates_cell(cands) -> str:
@@ -132,7 +143,8 @@ def summary(r, robot) -> str:
         lines.append(f"  of the torques, the weight's [Nm]: {nums(r.weight_motor_torques_Nm)}"
                      "   (taken off: the load is the external one)")
     lines += [
-        f"spring angles [deg]:    {deg(r.spring_angles_rad)}   (link 1 out/in, link 2 out/in)",
+        f"spring angles [deg]:    {deg(r.spring_angles_rad)}"
+        f"   ({robot.structure.spring_legend})",
         f"spring torques [Nm]:    {nums(r.spring_torques_Nm)}",
         f"EE position [m]:        {nums(r.ee_position_m, precision=4)}   (flexible arm)",
         (f"rigid-model EE [m]:     {nums(r.rigid_ee_position_m, precision=4)}   (off by"
@@ -267,7 +279,7 @@ def _run_log(args, task) -> int:
         every = args.json is not None and args.all_readings
         json_rows = stack.enter_context(io.Spool()) if every else None
         if csv_out is not None:
-            csv_out.write(",".join(CSV_HEADER) + "\n")
+            csv_out.write(",".join(csv_columns(task.robot.structure)) + "\n")
         first = [True]
 
         def on_chunk(times, batch, truth):
@@ -324,7 +336,8 @@ def run(args) -> int:
 
     def csv():
         lines = csv_lines(batch, s.times_s) if batch is not None else csv_lines(_one_row(r))
-        io.write_text_chunks(args.csv, itertools.chain([",".join(CSV_HEADER) + "\n"], lines))
+        io.write_text_chunks(args.csv, itertools.chain([",".join(csv_columns(task.robot.structure)) + "\n"],
+                                                   lines))
 
     def plot():
         import matplotlib.pyplot as plt

@@ -7,7 +7,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..core.draw import draw_arm, equal_axes, joint_points, load_arrow
-from ..model import kinematics as kin
 from ..model.robot import Robot
 from .solve import ANSWERED, NOT_CONVERGED, OUTSIDE_VALIDITY, UNOBSERVABLE, UNSTABLE
 
@@ -136,11 +135,11 @@ def plot_estimate(result, robot: Robot, axes=None):
         axes = (fig.add_subplot(1, 2, 1, projection="3d"), fig.add_subplot(1, 2, 2))
         fig.subplots_adjust(wspace=0.35)
     ax3, axb = axes
-    q0 = kin.assemble_joints(result.motor_angles_rad, np.zeros(robot.structure.n_springs))
+    q0 = robot.structure.assemble(result.motor_angles_rad, np.zeros(robot.structure.n_springs))
     draw_arm(ax3, robot, q0, label="rigid model at q_m", ls="--", color="grey")
     pts = [joint_points(robot, q0), np.zeros((1, 3))]
     if result.status in ANSWERED:
-        q = kin.assemble_joints(result.motor_angles_rad, result.spring_angles_rad)
+        q = robot.structure.assemble(result.motor_angles_rad, result.spring_angles_rad)
         draw_arm(ax3, robot, q, label="estimated (deflected)", color="tab:blue")
         pts.append(joint_points(robot, q))
         load_arrow(ax3, result.ee_position_m, result.load_N, 0.15)

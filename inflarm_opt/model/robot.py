@@ -143,6 +143,24 @@ class Structure:
                      if r == ("motor", link + 1) or (r[0] == "spring" and r[1] == link
                                                      and r[3] == "in-plane"))
 
+    @functools.cached_property
+    def spring_names(self) -> tuple[str, ...]:
+        """Column names of the springs, in spring order: ``link1_out``, ``link1_in``, ... for
+        one hinge a link, ``link1_h1_out``, ``link1_h1_in``, ``link1_h2_out``, ... else."""
+        one = all(n == 1 for n in self.hinges_per_link)
+        short = {"out-of-plane": "out", "in-plane": "in"}
+        return tuple(f"link{lk + 1}{'' if one else f'_h{h + 1}'}_{short[plane]}"
+                     for _, lk, h, plane in (self.roles[i] for i in self.spring_joints))
+
+    @property
+    def spring_legend(self) -> str:
+        """How a spring vector reads, for printed output: "link 1 out/in, link 2 out/in" for
+        one hinge a link, else the hinge pairs of each link."""
+        if all(n == 1 for n in self.hinges_per_link):
+            return ", ".join(f"link {i + 1} out/in" for i in range(self.n_links))
+        return "out/in per hinge, joint to tip: " + ", ".join(
+            f"link {i + 1} x{n}" for i, n in enumerate(self.hinges_per_link))
+
     def hinge_springs(self) -> tuple[tuple[int, int], ...]:
         """(out-of-plane, in-plane) spring positions of each hinge, link by link."""
         return tuple((2 * h, 2 * h + 1) for h in range(self.n_hinges))

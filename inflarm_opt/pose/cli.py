@@ -15,6 +15,7 @@ from ..core.cli import (
     show,
     write_outputs,
 )
+from ..model.robot import Robot
 from .result import PoseResult
 from .solve import solve_pose
 
@@ -34,7 +35,7 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def summary(r: PoseResult) -> str:
+def summary(r: PoseResult, robot=None) -> str:
     v = r.verification
     lines = [
         f"status: {r.status} ({r.message})",
@@ -43,8 +44,8 @@ def summary(r: PoseResult) -> str:
         f"motor angles [deg]:          {deg(r.motor_angles_rad)}   (yaw, shoulder, elbow)",
         f"rigid-arm motor angles [deg]:{deg(r.rigid_motor_angles_rad)}",
         f"  rigid angles under load miss the target by {r.rigid_error_m * 1e3:.2f} mm",
-        f"spring angles [deg]:         {deg(r.spring_angles_rad)}   (link 1 out/in, link 2"
-        " out/in)",
+        f"spring angles [deg]:         {deg(r.spring_angles_rad)}"
+        f"   ({(robot or Robot()).structure.spring_legend})",
         f"spring torques [Nm]:         {nums(r.spring_torques_Nm)}",
         f"motor load torques [Nm]:     {nums(r.motor_torques_Nm)}",
         f"link moments [Nm]:           {nums(r.link_moments_Nm)}   (M_w at {r.pressure_kPa:.2f}"
@@ -97,7 +98,7 @@ def run(args) -> int:
     r = solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor, method=args.method,
                    robust=s.robust)
     if args.json != "-":
-        show(summary(r) if r.ok else failure_summary(r))
+        show(summary(r, task.robot) if r.ok else failure_summary(r))
 
     def plot():
         from .plot import plot_pose

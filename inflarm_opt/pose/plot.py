@@ -6,7 +6,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ..core.draw import draw_arm, draw_floor, draw_masses, equal_axes, joint_points, load_arrow
-from ..model import kinematics as kin
 from ..model.robot import Robot
 
 
@@ -24,11 +23,11 @@ def plot_pose(result, robot: Robot, axes=None):
     zero = np.zeros(robot.structure.n_springs)
     qr = np.asarray(result.rigid_motor_angles_rad)
     q_rigid_loaded = np.asarray(result.rigid_joint_angles_under_load_rad)
-    q_comp = kin.assemble_joints(result.motor_angles_rad, result.spring_angles_rad)
+    q_comp = robot.structure.assemble(result.motor_angles_rad, result.spring_angles_rad)
     panels = (
-        ("rigid IK (uncompensated)", [(kin.assemble_joints(qr, zero), "no load", "--", "grey"),
+        ("rigid IK (uncompensated)", [(robot.structure.assemble(qr, zero), "no load", "--", "grey"),
                                       (q_rigid_loaded, "under load", "-", "tab:orange")]),
-        ("compensated (inflarm-opt)", [(kin.assemble_joints(result.motor_angles_rad, zero),
+        ("compensated (inflarm-opt)", [(robot.structure.assemble(result.motor_angles_rad, zero),
                                         "commanded, no load", "--", "grey"),
                                        (q_comp, "under load", "-", "tab:blue")]),
     )

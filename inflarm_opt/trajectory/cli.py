@@ -20,17 +20,24 @@ from ..core.cli import (
     show,
     write_outputs,
 )
+from ..model.robot import Structure
 from .result import TrajectoryResult
 from .solve import solve_trajectory
 
-CSV_HEADER = (
-    "sample", "target_x_m", "target_y_m", "target_z_m",
-    "motor_yaw_rad", "motor_shoulder_rad", "motor_elbow_rad",
-    "rigid_yaw_rad", "rigid_shoulder_rad", "rigid_elbow_rad",
-    "spring_link1_out_rad", "spring_link1_in_rad", "spring_link2_out_rad", "spring_link2_in_rad",
-    "moment_link1_Nm", "moment_link2_Nm",
-    "motor_torque_yaw_Nm", "motor_torque_shoulder_Nm", "motor_torque_elbow_Nm",
-)
+
+def csv_columns(structure=None) -> tuple:
+    """The CSV's columns for a robot structure (default: the article's, 4 springs)."""
+    st = structure or Structure()
+    return ("sample", "target_x_m", "target_y_m", "target_z_m",
+            "motor_yaw_rad", "motor_shoulder_rad", "motor_elbow_rad",
+            "rigid_yaw_rad", "rigid_shoulder_rad", "rigid_elbow_rad",
+            *(f"spring_{s}_rad" for s in st.spring_names),
+            *(f"moment_link{i + 1}_Nm" for i in range(st.n_links)),
+            "motor_torque_yaw_Nm", "motor_torque_shoulder_Nm", "motor_torque_elbow_Nm")
+
+
+#: The columns of the article's arm.
+CSV_HEADER = csv_columns()
 
 
 def register(sub):
@@ -54,9 +61,9 @@ def register(sub):
 CSV_UNCERTAINTY = ("vertex_error_m", "sigma_error_m")
 
 
-def csv_header(r: TrajectoryResult) -> tuple:
+def csv_header(r: TrajectoryResult, structure=None) -> tuple:
     """The CSV's columns: time_s first when the samples have times, the uncertainty last."""
-    return (("time_s",) if r.time_s is not None else ()) + CSV_HEADER + \
+    return (("time_s",) if r.time_s is not None else ()) + csv_columns(structure) + \
         (CSV_UNCERTAINTY if r.uncertainty is not None else ())
 
 
@@ -142,7 +149,7 @@ def run(args) -> int:
         show(summary(r, s) if r.ok else failure_summary(r))
 
     def csv():
-        io.write_csv(args.csv, csv_header(r), csv_rows(r))
+        io.write_csv(args.csv, csv_header(r, task.robot.structure), csv_rows(r))
 
     def plots():
         import matplotlib.pyplot as plt

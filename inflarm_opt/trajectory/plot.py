@@ -11,11 +11,11 @@ from ..model import kinematics as kin
 from ..model.robot import Robot
 from ..model.statics import wrinkling_moments
 
-MOTOR_NAMES = ("yaw (joint 1)", "shoulder (joint 2)", "elbow (joint 5)")
+MOTOR_NAMES = ("yaw motor", "shoulder motor", "elbow motor")
 
 
-def _joints(result, i):
-    return kin.assemble_joints(result.motor_angles_rad[i], result.spring_angles_rad[i])
+def _joints(result, robot, i):
+    return robot.structure.assemble(result.motor_angles_rad[i], result.spring_angles_rad[i])
 
 
 def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
@@ -32,11 +32,11 @@ def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
     colors = plt.cm.Blues(np.linspace(0.35, 1.0, len(picks)))
     every = [np.asarray(result.targets_m), np.zeros((1, 3))]
     for i, c in zip(picks, colors):
-        q = _joints(result, i)
+        q = _joints(result, robot, i)
         draw_arm(ax, robot, q, color=c, label=f"sample {i}" if i in (picks[0], picks[-1]) else None)
         every.append(joint_points(robot, q))
     for i in (picks[0], picks[-1]):
-        q0 = kin.assemble_joints(result.motor_angles_rad[i], np.zeros(robot.structure.n_springs))
+        q0 = robot.structure.assemble(result.motor_angles_rad[i], np.zeros(robot.structure.n_springs))
         draw_arm(ax, robot, q0, color="grey", ls="--", lw=0.8,
                  label="commanded, no load" if i == picks[0] else None)
     t = np.asarray(result.targets_m)
