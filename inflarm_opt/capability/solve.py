@@ -214,6 +214,9 @@ def swept_robot(robot: Robot, key: str, value: float) -> Robot:
     from .task import SWEEP_KEYS
 
     field = SWEEP_KEYS[key]
+    if field in ("hinge_offset_m", "stiffness_Nm_per_rad") and robot.beam_links:
+        raise TaskError("does not apply to a beam link model (eq. 1 gives its hinges); sweep"
+                        " link_length_m, radius_m or wall_thickness_m", key=f"task.sweep.{key}")
     try:
         links = tuple(dataclasses.replace(lk, **{field: value}) for lk in robot.links)
         return dataclasses.replace(robot, links=links)

@@ -124,7 +124,7 @@ class LinkModelComparison:
                 "differences": jsonable(self.differences)}
 
 
-def _same_branch(r, like):
+def same_branch(r, like):
     """Pose answer ``r``'s motor angles and minimum pressure on the branch of ``like`` (the
     first model's answer) when ``r`` found that branch among its alternatives, else r's own:
     the two models are compared on one IK branch, not on whichever is lowest for each."""
@@ -148,7 +148,7 @@ def _solve(task, robot, like=None):
     if kind == "pose":
         r = solve_pose(robot, s.target_m, s.load_N, s.safety_factor)
         wall = time.perf_counter() - t0
-        qm, pmin = _same_branch(r, like)
+        qm, pmin = same_branch(r, like)
         if qm is not r.motor_angles_rad:
             r = dataclasses.replace(r, message=f"on branch '{like.branch}', one of its search's"
                                     f" stable equilibria (its lowest pressure: '{r.branch}')")

@@ -1,0 +1,387 @@
+"""Links that bend like the beam (issue 18): the n-hinge link model in the robot, in every job.
+
+The arm's model with links of three hinges is checked against eq. 1 in closed form, through the
+whole arm's statics; every job runs on such a robot and its answer passes its verification;
+the robot block, ``characterize`` and ``compare --link-model`` read and write it.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+
+import inflarm_opt as ia
+from inflarm_opt.characterization.fit import BenchSetup, fit_young_modulus
+from inflarm_opt.compare import link_models as lm
+from inflarm_opt.core.robot_file import parse_robot, robot_to_dict
+from inflarm_opt.model import kinematics as kin
+from inflarm_opt.model import statics
+from inflarm_opt.model.beam import beam_tip_compliances, chain_tip_compliances, relative_errors
+from inflarm_opt.model.link import probe_stiffness, young_modulus_from_stiffness
+from inflarm_opt.payload.problem import scaled_minors
+
+from .reference import PAPER_CHARACTERIZATION_FILE, PAPER_POSE_FILE, PROBLEMS
+
+pytestmark = pytest.mark.tier3
+
+#: The issue's bound on the tip responses against eq. 1 (the fit is exact to rounding).
+RTOL_BEAM = 0.01
+#: The whole arm's EE deflection under a small tip load against the two-beam closed form:
+#: the load is small enough (0.2 N) that the geometric nonlinearity is below 1e-4.
+RTOL_ARM = 1e-3
+#: Every verified answer's position error and equilibrium residual (the jobs' own checks).
+ATOL_POSITION_M, ATOL_EQUILIBRIUM_NM = 1e-9, 1e-8
+
+E_MPA, NU = 136.0, 0.3
+BEAM3 = ia.BeamLinkModel(hinges=3, young_modulus_MPa=E_MPA, poisson_ratio=NU)
+
+
+def beam_robot(hinges=3, **kw) -> ia.Robot:
+    model = ia.BeamLinkModel(hinges=hinges, young_modulus_MPa=E_MPA, poisson_ratio=NU)
+    return ia.Robot(links=(ia.Link(link_model=model), ia.Link(link_model=model)), **kw)
+
+
+# --- the model ------------------------------------------------------------------------------
+
+@pytest.mark.tier1
+@pytest.mark.parametrize("hinges", [1, 2, 3, 5])
+def test_a_beam_robot_has_3_plus_4n_joints_with_its_hinges_in_the_parameters(hinges):
+    r = beam_robot(hinges)
+    st = r.structure
+    assert st.hinges_per_link == (hinges, hinges)
+    assert st.n_joints == 3 + 4 * hinges and len(st.spring_names) == 4 * hinges
+    x, k = r.links[0].hinges_at(r.beam_pressure_kPa)
+    np.testing.assert_array_equal(r.params.hinge, np.r_[x, x])
+    np.testing.assert_array_equal(r.params.k, np.r_[k, k])
+    assert np.all(np.diff(x) > 0) and 0 < x[0] and x[-1] < r.links[0].length_m
+    assert all(k[2 * i] == k[2 * i + 1] for i in range(hinges))  # the tube: both planes alike
+    # the DH table: the link's segments add up to its length
+    table = kin.flexible_dh(r)
+    assert len(table) == st.n_joints
+    assert sum(row.a for row in table) == pytest.approx(2 * r.links[0].length_m, abs=1e-15)
+
+
+@pytest.mark.tier1
+def test_the_article_link_model_is_the_default_and_unchanged(robot):
+    assert robot.structure.n_joints == 7 and not robot.beam_links
+    explicit = ia.Robot(links=(ia.Link(link_model=None), ia.Link(link_model=None)))
+    np.testing.assert_array_equal(explicit.vector, robot.vector)
+    assert robot.structure.spring_names == ("link1_out", "link1_in", "link2_out", "link2_in")
+
+
+@pytest.mark.parametrize("p", [10.0, 35.0, 60.0])
+def test_each_links_chain_in_the_robot_matches_eq_1_at_its_pressure(p):
+    r = beam_robot(operating_pressure_kPa=p)
+    assert r.beam_pressure_kPa == p
+    lk = r.links[0]
+    b = beam_tip_compliances(lk.length_m, p * 1e3, lk.radius_m, lk.wall_thickness_m,
+                             E_MPA * 1e6, NU)
+    x, k = r.params.hinge[:3], r.params.k[1:6:2]  # link 1's in-plane springs
+    err = relative_errors(chain_tip_compliances(x, k, lk.length_m), b)
+    assert max(err.values()) < 1e-12 < RTOL_BEAM + 1  # exact to rounding: well within 1 %
+
+
+@pytest.mark.tier2
+@pytest.mark.parametrize("direction", [(0.0, 0.0, -1.0), (0.0, 1.0, 0.0)],
+                         ids=["in-plane", "out-of-plane"])
+def test_the_whole_arms_tip_deflection_is_two_eq_1_beams_in_series(direction):
+    """The straight arm along x under a small tip force: link 2 is a cantilever from the elbow,
+    link 1 carries the force and the moment F L2 at its tip (eq. 1's four tip responses)."""
+    r = beam_robot()
+    F = 0.2
+    load = F * np.asarray(direction)
+    sim = ia.simulate(r, [0.0, 0.0, 0.0], load)
+    assert sim.ok
+    q0 = r.structure.assemble([0.0, 0.0, 0.0], np.zeros(r.structure.n_springs))
+    ee0 = kin.forward_kinematics(q0, kin.flexible_dh(r))
+    np.testing.assert_allclose(ee0, [1.2, 0.0, 0.0], atol=1e-15)
+    L1, L2 = (lk.length_m for lk in r.links)
+    lk = r.links[0]
+    b1 = beam_tip_compliances(L1, r.beam_pressure_kPa * 1e3, lk.radius_m, lk.wall_thickness_m,
+                              E_MPA * 1e6, NU)
+    b2 = beam_tip_compliances(L2, r.beam_pressure_kPa * 1e3, lk.radius_m, lk.wall_thickness_m,
+                              E_MPA * 1e6, NU)
+    M = F * L2
+    delta1 = F * b1["delta_F"] + M * b1["delta_M"]
+    theta1 = F * b1["theta_F"] + M * b1["theta_M"]
+    expected = delta1 + theta1 * L2 + F * b2["delta_F"]
+    moved = (sim.ee_position_m - ee0) @ np.asarray(direction)
+    assert moved == pytest.approx(expected, rel=RTOL_ARM)
+    # the article's one hinge a link is short of it (the issue: by about 40 %)
+    art = ia.simulate(ia.Robot(), [0.0, 0.0, 0.0], load)
+    assert (art.ee_position_m - ee0) @ np.asarray(direction) < 0.75 * expected
+
+
+@pytest.mark.tier2
+@pytest.mark.parametrize("n", [3, 6, 12])
+def test_the_payloads_minors_are_the_determinants_for_any_size(n, rng):
+    import casadi as ca
+
+    A = ca.SX.sym("A", n, n)
+    f = ca.Function("minors", [A], [scaled_minors(A, 2.0)])
+    M = rng.normal(size=(n, n))
+    M = M @ M.T + n * np.eye(n)
+    expected = [np.linalg.det(M[:i, :i]) / 2.0**i for i in range(1, n + 1)]
+    np.testing.assert_allclose(f(M).full().ravel(), expected, rtol=1e-10)
+
+
+# --- every job on a three-hinge robot ---------------------------------------------------------
+
+TARGET, LOAD = np.array([0.7, 0.4, 0.5]), np.array([0.0, 10.0, -15.0])
+
+
+def _check_pose(r, robot, target, load):
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    assert np.linalg.norm(statics.ee_position(robot, q) - target) < ATOL_POSITION_M
+    assert np.max(np.abs(statics.equilibrium_residual(robot, q, load))) < ATOL_EQUILIBRIUM_NM
+    assert np.linalg.eigvalsh(statics.stiffness_matrix(robot, q, load)).min() > 0
+    m = statics.link_moments(robot, q)
+    assert np.all(m <= statics.wrinkling_moments(robot, r.pressure_kPa) * (1 + 1e-9))
+
+
+def test_the_pose_job_on_three_hinges_verifies_and_compensates_more():
+    robot = beam_robot()
+    r = ia.solve_pose(robot, TARGET, LOAD)
+    assert r.ok and r.verification.ok
+    _check_pose(r, robot, TARGET, LOAD)
+    # the rigid arm's angles miss by more than on the article's arm (the beam bends more)
+    art = ia.solve_pose(ia.Robot(), TARGET, LOAD)
+    assert r.rigid_error_m > 1.3 * art.rigid_error_m
+
+
+def test_the_trajectory_job_on_three_hinges_verifies_every_sample():
+    robot = beam_robot()
+    path = np.linspace([0.9, -0.3, 0.3], [0.6, 0.4, 0.6], 12)
+    r = ia.solve_trajectory(robot, path, LOAD)
+    assert r.ok and r.spring_angles_rad.shape == (12, 12)
+    for i in range(len(path)):
+        q = robot.structure.assemble(r.motor_angles_rad[i], r.spring_angles_rad[i])
+        assert np.linalg.norm(statics.ee_position(robot, q) - path[i]) < ATOL_POSITION_M
+        assert np.max(np.abs(statics.equilibrium_residual(robot, q, LOAD))) < ATOL_EQUILIBRIUM_NM
+
+
+def test_the_estimation_job_on_three_hinges_reads_back_a_simulated_load():
+    robot = beam_robot()
+    qm, f = np.array([0.5, 0.3, 1.2]), np.array([2.0, 8.0, -12.0])
+    sim = ia.simulate(robot, qm, f)
+    tau = sim.motor_torques_Nm
+    r = ia.estimate(robot, qm, tau, 50.0)
+    assert r.ok
+    np.testing.assert_allclose(r.load_N, f, atol=1e-8)
+    np.testing.assert_allclose(r.spring_angles_rad, sim.spring_angles_rad, atol=1e-10)
+    # a small log, batched (the compiled or the in-process path alike)
+    Q = np.tile(qm, (5, 1)) + np.linspace(0, 0.1, 5)[:, None]
+    T = np.array([ia.simulate(robot, q, f).motor_torques_Nm for q in Q])
+    log = ia.estimate_log(robot, np.arange(5.0), Q, T, 50.0, progress=False)
+    assert log.ok
+    np.testing.assert_allclose(log.estimates.load_N, np.tile(f, (5, 1)), atol=1e-8)
+
+
+def test_the_payload_and_map_jobs_on_three_hinges_verify():
+    from inflarm_opt.capability.task import MapTask
+
+    robot = beam_robot(motor_torque_limits_Nm=(40.0, 25.0, 12.0))
+    r = ia.solve_payload(robot, TARGET, direction=[0.0, 0.0, -1.0], pressure_kPa=60.0)
+    assert r.ok, r.message
+    load = r.payload_N * np.array([0.0, 0.0, -1.0])
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    assert np.max(np.abs(statics.equilibrium_residual(robot, q, load))) < ATOL_EQUILIBRIUM_NM
+    assert np.max(np.abs(statics.motor_load_torques(robot, q, load))) <= 25.0 * (1 + 1e-6)
+    from inflarm_opt.capability.solve import solve_map
+
+    for quantity in ("min_pressure", "max_payload"):
+        spec = MapTask(quantity=quantity, axes=((0.4, 1.0, 3), (0.0, 0.0, 1), (0.0, 0.6, 3)),
+                       load_N=(0.0, 0.0, 0.0) if quantity == "max_payload" else tuple(LOAD),
+                       pressure_kPa=60.0 if quantity == "max_payload" else None)
+        m = solve_map(robot, spec)
+        assert (np.asarray(m.point_status) == "solved").sum() >= 6, quantity
+
+
+def test_compare_urdf_and_export_run_on_three_hinges(tmp_path):
+    robot = beam_robot()
+    robot_file = tmp_path / "robot.yaml"
+    robot_file.write_text(yaml.safe_dump({"robot": robot_to_dict(robot)}))
+    from inflarm_opt.compare.solve import compare_pose
+
+    c = compare_pose(robot, TARGET, LOAD, modes=("position",))
+    assert [str(m.status) for m in c.methods] == ["solved", "reached"]
+    assert c.agreement["CLIK position"]["motor_angles_rad"] < 1e-5
+    from inflarm_opt.urdf.build import to_urdf
+
+    assert to_urdf(robot).count('type="revolute"') == 15
+    out = subprocess.run([sys.executable, "-m", "inflarm_opt", "export", str(robot_file),
+                          "--out", str(tmp_path / "c"), "--readings", "20"],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    header = (tmp_path / "c" / "inflarm.h").read_text()
+    assert "#define INFLARM_N_SPRINGS 12" in header
+
+
+def test_compare_link_model_moves_the_angles_and_measures_the_miss():
+    task = ia.load_task(PAPER_POSE_FILE)
+    same = lm.compare_link_models(task, None)  # the article against itself: nothing moves
+    assert same.ok and same.differences["motor_angles_deg"] == 0.0
+    assert same.differences["ee_miss_m"] < 1e-9
+    c = lm.compare_link_models(task, 3)
+    assert c.ok and [a.n_joints for a in c.answers] == [7, 15]
+    d = c.differences
+    assert 1.0 < d["motor_angles_deg"] < 20.0  # the same branch, compensated differently
+    # the article's angles on the beam arm miss, and that miss is the beam arm's own
+    # forward statics at those angles
+    sim = ia.simulate(lm.with_link_model(task.robot, 3), c.answers[0].motor_angles_rad,
+                      task.spec.load_N)
+    assert d["ee_miss_m"] == pytest.approx(np.linalg.norm(sim.ee_position_m - TARGET), rel=1e-9)
+    assert d["ee_miss_m"] > 0.02
+
+
+@pytest.mark.tier1
+def test_a_beam_link_back_to_the_articles_hinge_gets_the_benchs_k():
+    r = beam_robot()
+    art = lm.with_link_model(r, None)
+    k = art.links[0].stiffness_Nm_per_rad[0]
+    assert k == pytest.approx(probe_stiffness(E_MPA * 1e6, r.beam_pressure_kPa * 1e3, 0.055,
+                                              0.0005, 0.5, 0.03, NU))
+    E = young_modulus_from_stiffness(k, r.beam_pressure_kPa * 1e3, 0.055, 0.0005, 0.5, 0.03, NU)
+    assert E / 1e6 == pytest.approx(E_MPA, rel=1e-12)
+
+
+# --- the robot block ---------------------------------------------------------------------------
+
+@pytest.mark.tier1
+def test_the_robot_block_reads_and_writes_link_models():
+    r = parse_robot({"link_model": {"hinges": 3, "young_modulus_MPa": 120},
+                     "links": [{}, {"link_model": "article", "spring_stiffness_Nm_per_rad": 150}]},
+                    "t.yaml")
+    assert r.structure.hinges_per_link == (3, 1)
+    assert r.links[0].link_model.young_modulus_MPa == 120.0
+    assert r.links[1].link_model is None and r.links[1].stiffness_Nm_per_rad == (150.0, 150.0)
+    again = parse_robot(robot_to_dict(r), "t.yaml")
+    assert again == r
+    np.testing.assert_array_equal(again.vector, r.vector)
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("block, key, words", [
+    ({"link_model": {"hinges": 0}}, "robot.link_model.hinges", "at least 1"),
+    ({"link_model": {"hinges": 13}}, "robot.link_model.hinges", "at most 12"),
+    ({"link_model": {"hinges": 2.5}}, "robot.link_model.hinges", "whole number"),
+    ({"link_model": {"hinges": 3, "E": 1}}, "robot.link_model", "E"),
+    ({"link_model": {"young_modulus_MPa": 100}}, "robot.link_model.hinges", "missing"),
+    ({"link_model": "beam"}, "robot.link_model", "article or a mapping"),
+    ({"link_model": {"hinges": 3, "poisson_ratio": 0.7}}, "robot.link_model.poisson_ratio",
+     "(-1, 0.5]"),
+    ({"link_model": {"hinges": 3}, "spring_stiffness_Nm_per_rad": 150},
+     "robot.spring_stiffness_Nm_per_rad", "beam link model"),
+    ({"link_model": {"hinges": 3}, "hinge_offset_m": 0.05}, "robot.hinge_offset_m",
+     "beam link model"),
+    ({"link_model": {"hinges": 3}, "stiffness_uncertainty": {"sigma_Nm_per_rad": 5}},
+     "robot.stiffness_uncertainty", "beam link"),
+])
+def test_bad_link_models_are_named(block, key, words):
+    with pytest.raises(ia.TaskError) as e:
+        parse_robot(block, "t.yaml")
+    assert e.value.source == "t.yaml" and e.value.key.startswith(key), str(e.value)
+    assert words in str(e.value)
+
+
+@pytest.mark.bad_input
+def test_the_cli_refuses_a_bad_link_model_switch(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "inflarm_opt", "compare", str(PAPER_POSE_FILE),
+                          "--link-model", "0"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2
+    assert out.stderr.strip().count("\n") == 0 and "--link-model" in out.stderr
+
+
+# --- characterize -------------------------------------------------------------------------------
+
+@pytest.mark.tier2
+def test_one_young_modulus_is_recovered_from_an_eq_1_bench():
+    s = BenchSetup()
+    p = np.array([10.0, 25.0, 40.0, 60.0])
+    k = [probe_stiffness(121e6, pk * 1e3, s.radius_m, s.wall_thickness_m, s.probe_distance_m,
+                         s.hinge_offset_m, s.poisson_ratio) for pk in p]
+    E, misfit = fit_young_modulus(s, p, k)
+    assert E == pytest.approx(121.0, rel=1e-9) and misfit < 1e-9
+
+
+@pytest.mark.tier2
+def test_the_fitted_modulus_is_the_least_squares_one_on_the_articles_table():
+    from inflarm_opt.characterization.cli import run_setup
+    from inflarm_opt.characterization.task import load_setup
+
+    setup = load_setup(PAPER_CHARACTERIZATION_FILE)
+    c = run_setup(setup)
+    p, k = c.pressures_kPa, [e.k_Nm_per_rad for e in c.pressures]
+    E, misfit = fit_young_modulus(setup.bench, p, k)
+    each = [setup.bench.young_modulus_MPa(kk, pk) for kk, pk in zip(k, p)]
+    assert min(each) < E < max(each)
+    assert 130.0 < E < 140.0  # the article's 136-140 MPa from k_bar, within its spread
+
+    def sq(e):
+        from inflarm_opt.model.link import probe_compliance_m_per_N
+
+        b = setup.bench
+        model = np.array([probe_compliance_m_per_N(e * 1e6, pk * 1e3, b.radius_m,
+                                                   b.wall_thickness_m, b.probe_distance_m,
+                                                   b.poisson_ratio) for pk in p])
+        return np.sum((model / (b.lever_arm_m**2 / np.asarray(k)) - 1) ** 2)
+
+    h = 1e-3 * E
+    assert sq(E) < sq(E - h) and sq(E) < sq(E + h)  # a minimum (finite differences)
+    assert np.sqrt(sq(E) / len(p)) == pytest.approx(misfit, rel=1e-9)
+
+
+def test_characterize_writes_a_beam_robot_that_every_job_reads(tmp_path):
+    setup = tmp_path / "bench.yaml"
+    text = PAPER_CHARACTERIZATION_FILE.read_text() + "\nlink_model: {hinges: 3}\n"
+    setup.write_text(text)
+    robot_file = tmp_path / "robot.yaml"
+    out = subprocess.run([sys.executable, "-m", "inflarm_opt", "characterize", str(setup),
+                          "--robot", str(robot_file)], capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "3-hinge link model: E =" in out.stdout
+    robot = ia.load_robot(robot_file)
+    assert robot.structure.hinges_per_link == (3, 3)
+    assert 130.0 < robot.links[0].link_model.young_modulus_MPa < 140.0
+    pose = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(PAPER_POSE_FILE),
+                           "--robot", str(robot_file)], capture_output=True, text=True,
+                          timeout=300)
+    assert pose.returncode == 0, pose.stderr
+    assert "link 1 x3, link 2 x3" in pose.stdout
+
+
+@pytest.mark.tier1
+def test_the_shipped_beam_robot_file_is_three_hinges():
+    robot = ia.load_robot(PROBLEMS / "robot_beam3.yaml")
+    assert robot.structure.n_joints == 15 and robot.beam_pressure_kPa == 35.0
+
+
+@pytest.mark.slow
+def test_the_cosserat_validation_script_runs_or_names_the_missing_extra(tmp_path):
+    """With PyElastica (the validation extra): the 3-hinge chain within the issue's 2 % of the
+    rod and the article's hinge short of it; without: exit 2 and the one-line install hint."""
+    import importlib.util
+
+    from .reference import ROOT
+
+    out = tmp_path / "v.json"
+    run = subprocess.run([sys.executable, str(ROOT / "scripts" / "validate_link_model.py"),
+                          "--quick", "--no-convergence", "--json", str(out)],
+                         capture_output=True, text=True, timeout=600)
+    if importlib.util.find_spec("elastica") is None:
+        assert run.returncode == 2 and run.stderr.strip().count("\n") == 0
+        assert "pip install 'inflarm-opt[validation]'" in run.stderr
+        return
+    assert run.returncode == 0, run.stderr
+    import json
+
+    s = json.loads(out.read_text())["summary"]
+    for kind in ("force", "moment"):
+        for resp in ("deflection", "rotation"):
+            assert abs(s["nhinge"][kind][resp]) < 2.0
+    assert s["article"]["force"]["rotation"] < -25.0  # the issue's 30-36 % short
