@@ -4,7 +4,8 @@ For the shipped pose (problems/paper_pose.yaml) and trajectory, with both links 
 hinge and as chains of n hinges fitted to eq. 1 (E = 136 MPa, the article's):
 
 - the end effector's deflection under the load at the rigid-IK motor angles (what the
-  compensation has to make up), mm, and its ratio to the article's;
+  compensation has to make up), mm, and its ratio to the article's, on the IK branch of the
+  article's answer;
 - the compensated motor angles' gap to the article's answer, deg;
 - wall times of a cold pose solve (the global search), a trajectory solve and a batch of
   estimation readings, each as a ratio to the article's arm in the same run (median of
@@ -39,12 +40,12 @@ def _median_s(fn, repeats: int) -> float:
     return statistics.median(out)
 
 
-def measure(robot, pose, traj, readings, repeats: int) -> dict:
+def measure(robot, pose, traj, readings, repeats: int, branch=None) -> dict:
     """One robot's figures (see the module docstring)."""
     s = pose.spec
     r = ia.solve_pose(robot, s.target_m, s.load_N, s.safety_factor)  # builds, warms caches
-    branch = dict(zip(kin.BRANCH_NAMES, kin.rigid_ik_branches(robot, s.target_m)))
-    rigid = np.asarray(branch[r.branch] if r.branch in branch else r.rigid_motor_angles_rad)
+    # on the article's answer's branch (each model's lowest pressure may pick another)
+    rigid = dict(kin.rigid_ik(robot, s.target_m))[branch or r.branch]
     sim = ia.simulate(robot, rigid, s.load_N)
     t = traj.spec
     ia.solve_trajectory(robot, t.targets_m, t.loads_N, t.safety_factor)
@@ -82,9 +83,10 @@ def main(argv=None) -> int:
     for name, robot in models:
         # readings simulated on each robot itself, so every model reads its own arm's torques
         tau = np.array([ia.simulate(robot, q, f).motor_torques_Nm for q in qm])
-        rows.append((name, measure(robot, pose, traj, (qm, tau), a.repeats)))
+        branch = rows[0][1]["result"].branch if rows else None
+        rows.append((name, measure(robot, pose, traj, (qm, tau), a.repeats, branch)))
     ref = rows[0][1]
-    print(f"pose {pose.spec.target_m.tolist()} m under {pose.spec.load_N.tolist()} N;"
+    print(f"pose {list(pose.spec.target_m)} m under {list(pose.spec.load_N)} N;"
           f" trajectory {len(traj.spec.targets_m)} samples; {a.readings} estimation readings;"
           f" median of {a.repeats}")
     print(f"{'model':<10} {'joints':>6} {'EE defl. [mm]':>13} {'x art.':>7} {'gap [deg]':>9}"

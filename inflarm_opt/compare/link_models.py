@@ -245,6 +245,8 @@ def table(c: LinkModelComparison) -> str:
         lines.append(f"the same readings: loads {d['load_N']:.3f} N apart, EE positions"
                      f" {d['ee_position_m'] * 1e3:.2f} mm apart")
     lines += [f"  {m.model}: {m.message}" for m in c.answers]
+    lines.append("wall: each model's solve, its one-time builds included (the timings are in"
+                 " scripts/bench_link_models.py)")
     return "\n".join(lines)
 
 
