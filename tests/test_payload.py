@@ -148,9 +148,96 @@ def test_the_light_nlp_answer_is_the_full_nlps(robot, target):
     base = ia.solve_pose(robot, target, [0, 0, 0])
     q0 = robot.structure.assemble(base.motor_angles_rad, base.spring_angles_rad)
     d, f0, p = np.array([0, 0, -1.0]), np.zeros(3), robot.pressure_range_kPa[1]
-    q, s, ver, _, solves = _payload_on_branch(robot, q0, np.array(target, float), f0, d, p, 1.0)
+    q, s, ver, _, solves, _ = _payload_on_branch(robot, q0, np.array(target, float), f0, d, p,
+                                                 1.0)
     x, _ = build_payload_nlp(robot.structure, True).solve_payload(
         np.append(q0, 0.0), robot, target, f0, d, p, 1.0)
     assert ver.ok and abs(s - x[-1]) <= 1e-9 * max(1.0, x[-1])
     light = solves == 1
     assert light == bool(np.all(minors(robot, q, f0 + s * d) >= STABILITY_MINOR)) or not light
+
+
+# --- the payload on its active set: Newton continuation and polish -------------------------------
+
+ACTIVE_ROBOTS = {
+    "wrinkling": ia.Robot(),
+    "torque": ia.Robot(motor_torque_limits_Nm=(40.0, 18.0, 9.0)),
+}
+
+
+@pytest.mark.parametrize("name", ACTIVE_ROBOTS)
+def test_the_active_set_root_is_the_nlps_maximum_at_a_neighbouring_target(name):
+    """From one target's answer, Newton on the active-set system lands on the neighbouring
+    target's payload NLP answer (IPOPT, cold) to 1e-9: a map continues the payload with it."""
+    from inflarm_opt.payload.solve import active_entry, newton_on_active
+
+    robot = ACTIVE_ROBOTS[name]
+    d, f0 = np.array([0.0, 0.0, -1.0]), np.zeros(3)
+    p = robot.pressure_range_kPa[1]
+    here = ia.solve_payload(robot, [0.6, 0.2, 0.3], check_maximal=False)
+    assert here.ok
+    q = robot.structure.assemble(here.motor_angles_rad, here.spring_angles_rad)
+    entry = active_entry(robot, q, here.payload_N, here.target_m, f0, d, p, 1.0)
+    assert entry is not None
+    assert here.active_limit.startswith(name)  # the entry is the limit the job names
+    there = np.array([0.62, 0.2, 0.3])
+    got = newton_on_active(robot, np.append(q, here.payload_N), entry, there, f0, d, p, 1.0)
+    assert got is not None
+    cold = ia.solve_payload(robot, there, check_maximal=False)
+    assert cold.ok and cold.active_limit == here.active_limit
+    assert got[1] == pytest.approx(cold.payload_N, rel=1e-9)
+    np.testing.assert_allclose(robot.structure.assemble(cold.motor_angles_rad,
+                                                        cold.spring_angles_rad), got[0],
+                               atol=1e-8)
+    # the polished answer sits on its limit to round-off (the issue asks for 1e-6)
+    assert min(cold.slack.values()) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_root_on_a_limit_that_is_not_the_maximum_is_refused():
+    """Newton on another limit (link 2's wrinkling, inactive at the maximum) finds a root where
+    link 1 is beyond M_w: not a KKT point of the payload NLP, so it is not taken."""
+    from inflarm_opt.payload.problem import build_payload_nlp, limit_bounds
+    from inflarm_opt.payload.solve import active_entry, newton_on_active
+
+    robot = ia.Robot()
+    d, f0, p = np.array([0.0, 0.0, -1.0]), np.zeros(3), 60.0
+    r = ia.solve_payload(robot, [0.7, 0.4, 0.5], check_maximal=False)
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    j, bound, side = active_entry(robot, q, r.payload_N, r.target_m, f0, d, p, 1.0)
+    assert r.active_limit == "wrinkling link 1" and (j, side) == (0, 1)
+    lo, hi = limit_bounds(build_payload_nlp(robot.structure, True), robot)
+    other = (1, float(hi[1]), 1)  # link 2's wrinkling bound
+    assert newton_on_active(robot, np.append(q, r.payload_N), other, r.target_m, f0, d, p,
+                            1.0) is None
+    # and the wrong side of the right limit: a negative multiplier
+    assert newton_on_active(robot, np.append(q, r.payload_N), (0, bound, -1), r.target_m, f0, d,
+                            p, 1.0) is None
+
+
+def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves(monkeypatch):
+    from inflarm_opt.capability.solve import solve_map
+    from inflarm_opt.capability.task import MapTask
+    from inflarm_opt.payload.problem import PayloadNLP
+
+    calls = []
+    real = PayloadNLP.solve_payload
+
+    def counted(self, *a, **k):
+        calls.append(1)
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(PayloadNLP, "solve_payload", counted)
+    robot = ia.Robot(motor_torque_limits_Nm=(40.0, 25.0, 12.0))
+    spec = MapTask("max_payload", ((0.3, 1.0, 8), (0.0, 0.0, 1), (-0.3, 0.7, 6)),
+                   pressure_kPa=60.0)
+    cont = solve_map(robot, spec)
+    n_cont = len(calls)
+    calls.clear()
+    own = solve_map(robot, dataclasses.replace(spec, continuation=False))
+    n_own = len(calls)
+    np.testing.assert_array_equal(cont.point_status, own.point_status)
+    np.testing.assert_array_equal(cont.active_limit, own.active_limit)
+    ok = cont.point_status == "solved"
+    assert ok.sum() >= 30 and len(set(cont.active_limit[ok])) >= 2  # regions of two limits
+    np.testing.assert_allclose(cont.payload_N[ok], own.payload_N[ok], rtol=1e-9)
+    assert n_cont < 0.5 * n_own, (n_cont, n_own)

@@ -73,10 +73,17 @@ def _chunk(robot: Robot, spec: MapTask, targets) -> list:
         _, f0, d, p, sf = payload_inputs(robot, targets[0], spec.payload_direction, spec.load_N,
                                          spec.pressure_kPa, spec.safety_factor)
         robot = robot.at_pressure(p)  # a stiffness table: k of the operating pressure
-        for base in _poses(operated_at(robot, p), spec, targets, f0):
+        runs = _segments(targets, SEGMENT) if spec.continuation else \
+            [[i] for i in range(len(targets))]
+        first = {r[0] for r in runs}  # a run's first point starts afresh
+        previous = None
+        for i, base in enumerate(_poses(operated_at(robot, p), spec, targets, f0)):
             t0 = time.perf_counter()
-            out.append(_payload_record(robot, payload_from_pose(robot, base, d, p, sf, t0,
-                                                                check_maximal=False)))
+            answers = {}
+            out.append(_payload_record(robot, payload_from_pose(
+                robot, base, d, p, sf, t0, check_maximal=False,
+                previous=None if i in first else previous, answers=answers)))
+            previous = answers
         return out
 
 

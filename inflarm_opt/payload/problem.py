@@ -147,3 +147,103 @@ def minors(robot: Robot, q, load) -> np.ndarray:
     Hs = 0.5 * (H + H.T)
     kbar = float(np.mean(robot.params.k))
     return np.array([np.linalg.det(Hs[:i, :i]) / kbar**i for i in range(1, len(Hs) + 1)])
+
+
+# ------------------------------------------------------------- the payload on its active set
+#
+# On one IK branch the equalities fix q for each s, so the payload is the s at which one
+# inequality becomes active. Given which one (the active set of a neighbouring grid point, or
+# of IPOPT's answer), the maximum is the root of a square system: the equalities and that
+# constraint at its bound, n_joints + 1 equations in (q, s). Newton solves it in a few steps,
+# and a KKT check (the constraint's multiplier has the sign of a maximum, every other one
+# holds) says whether the root is the payload NLP's answer: the map continues the payload
+# from point to point with it, and the payload job polishes IPOPT's answer to the exact root.
+
+#: Newton steps of the active-set system (from a grid neighbour's answer: 4 to 6).
+ACTIVE_NEWTON_STEPS = 8
+
+
+def active_layout(structure: Structure) -> Layout:
+    """The active-set system's parameters: the payload NLP's, a one-hot selector of the
+    active entry of the limits vector (:func:`n_limits`) and the bound it sits on."""
+    n = n_limits(structure)
+    return with_robot(structure, ("target", 3), ("preload", 3), ("direction", 3),
+                      ("pressure", 1), ("safety_factor", 1), ("select", n), ("bound", 1))
+
+
+def n_limits(structure: Structure) -> int:
+    """Entries of the limits vector: per hinge the wrinkling bound, 3 motor torques, the
+    stability minors, the floor heights (the payload NLP's inequalities, in its order), then
+    the variables (q, s) for their bounds."""
+    nlp = build_payload_nlp(structure, True)
+    return nlp.n_g - nlp.n_eq + structure.n_joints + 1
+
+
+def _limits(arm, q, s, f, pb, structure):
+    """The payload NLP's inequalities and its variables in one vector (:func:`n_limits`)."""
+    H = statics.stiffness_matrix(arm, q, f)
+    kbar = ca.sum1(arm.k) / structure.n_springs
+    return ca.vertcat(statics.wrinkling_constraint(arm, q, pb["pressure"], pb["safety_factor"]),
+                      statics.motor_load_torques(arm, q, f), scaled_minors(0.5 * (H + H.T), kbar),
+                      statics.floor_heights(arm, q), q, s)
+
+
+def active_functions(structure: Structure):
+    """(residual, check) Functions of the active-set system, both of (x = [q; s], par):
+    residual -> [fk - target; equilibrium; select . limits - bound]; check -> (limits, the
+    active constraint's multiplier nu in grad(s) = J_eq^T mu + nu grad(select . limits))."""
+    lay = active_layout(structure)
+    xs, ps = ca.SX.sym("x", structure.n_joints + 1), ca.SX.sym("par", lay.size)
+    pb = lay.unpack(ps)
+    arm = params_from_vector(structure, pb["robot"])
+    q, s = xs[:structure.n_joints], xs[structure.n_joints]
+    f = pb["preload"] + s * pb["direction"]
+    G = _limits(arm, q, s, f, pb, structure)
+    res = ca.vertcat(statics.ee_position(arm, q) - pb["target"],
+                     statics.equilibrium_residual(arm, q, f), ca.dot(pb["select"], G) - pb["bound"])
+    J = ca.jacobian(res, xs)
+    e = ca.DM.zeros(structure.n_joints + 1)
+    e[-1] = 1.0
+    y = ca.solve(J.T, e)
+    residual = ca.Function("payload_active_residual", [xs, ps], [ca.cse(res)])
+    check = ca.Function("payload_active_check", [xs, ps], [ca.cse(G), y[-1]])
+    return residual, check
+
+
+def full_newton_steps(name: str, residual: ca.Function, steps: int) -> ca.Function:
+    """(x0, p) -> (x, max |residual|) after ``steps`` full Newton steps (MX calls of one SX
+    step). Undamped: from a neighbour's answer the first step may raise |residual| on its way
+    to the root (a merit function's backtracking then crawls), and a start that diverges is
+    refused by the caller's checks."""
+    nx, npar = residual.size1_in(0), residual.size1_in(1)
+    xs, ps = ca.SX.sym("x", nx), ca.SX.sym("p", npar)
+    g = residual(xs, ps)
+    step = ca.Function(f"{name}_step", [xs, ps], [xs - ca.solve(ca.jacobian(g, xs), g)],
+                       {"cse": True})
+    x0, p = ca.MX.sym("x0", nx), ca.MX.sym("p", npar)
+    x = x0
+    for _ in range(int(steps)):
+        x = step(x, p)
+    return ca.Function(name, [x0, p], [x, ca.norm_inf(residual(x, p))])
+
+
+@functools.lru_cache(maxsize=8)
+def active_newton(structure: Structure):
+    """(newton, check), compiled: newton (x0, par) -> (x, max |residual|) after
+    :data:`ACTIVE_NEWTON_STEPS` full Newton steps; check as in :func:`active_functions`."""
+    from ..core.compiled import compiled
+
+    def newton():
+        return full_newton_steps("payload_active_newton", active_functions(structure)[0],
+                                 ACTIVE_NEWTON_STEPS)
+
+    return (compiled(factory=newton, name="payload_active_newton",
+                     recipe=("payload_active_newton_full", structure, ACTIVE_NEWTON_STEPS)),
+            compiled(factory=lambda: active_functions(structure)[1], name="payload_active_check",
+                     recipe=("payload_active_check", structure)))
+
+
+def limit_bounds(nlp: PayloadNLP, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) of the limits vector's entries for this robot (the NLP's bounds)."""
+    lbx, ubx, lbg, ubg = nlp.payload_bounds(robot)
+    return (np.concatenate([lbg[nlp.n_eq:], lbx]), np.concatenate([ubg[nlp.n_eq:], ubx]))

@@ -28,7 +28,14 @@ from ..model.link import STANDARD_GRAVITY_M_PER_S2
 from ..model.robot import Robot
 from ..pose.search import mirror
 from ..pose.solve import MOTOR_NAMES, solve_pose
-from .problem import STABILITY_MINOR, build_payload_nlp, minors
+from .problem import (
+    STABILITY_MINOR,
+    active_layout,
+    active_newton,
+    build_payload_nlp,
+    limit_bounds,
+    minors,
+)
 from .result import PayloadResult
 
 #: Standard gravity, m/s^2: a vertical payload in kg.
@@ -39,6 +46,77 @@ ACTIVE_SLACK = 1e-6
 BEYOND = 1.01
 #: A branch whose motor angles are a kept branch's mirror image to this (rad) is not solved.
 MIRROR_ATOL_RAD = 1e-6
+#: An entry of the limits vector sits on its bound when its slack, over max(1, |bound|), is
+#: below this; the active set is clear (one entry) when every other slack is above
+#: :data:`CLEAR_SLACK`.
+ACTIVE_ENTRY, CLEAR_SLACK = 1e-6, 1e-4
+#: A root of the active-set system must have residuals below this, and the other limits
+#: hold to this (relative to max(1, |bound|)).
+ACTIVE_RESIDUAL, LIMIT_TOL = 1e-10, 1e-9
+#: A continued root whose motor angles moved more than this from the neighbour's (rad) is
+#: refused (grid neighbours' answers are close; a jump is another branch).
+CONTINUATION_STEP_RAD = 0.25
+
+
+@dataclasses.dataclass(frozen=True)
+class BranchAnswer:
+    """One branch's payload answer, for the next grid point to continue: q (n_joints,) and s,
+    the active entry of the limits vector and its bound (None: no single active limit)."""
+
+    q: np.ndarray
+    s: float
+    entry: tuple | None
+
+
+def _active_par(robot, target, f0, d, p, sf, entry):
+    st = robot.structure
+    lay = active_layout(st)
+    sel = np.zeros(lay.slice("select").stop - lay.slice("select").start)
+    j, bound = (0, 0.0) if entry is None else entry[:2]
+    sel[j] = 1.0
+    return lay.pack(robot=robot.vector, target=target, preload=f0, direction=d, pressure=p,
+                    safety_factor=sf, select=sel, bound=bound)
+
+
+def _limits_at(robot, x, par):
+    G, nu = active_newton(robot.structure)[1](x, par)
+    return np.asarray(G, float).ravel(), float(nu)
+
+
+def active_entry(robot, q, s, target, f0, d, p, sf):
+    """(index, bound, side) of the one limit the answer (q, s) sits on (side +1: an upper
+    bound, -1: a lower one), or None when none or more than one is (a fold: 'reach')."""
+    lo, hi = limit_bounds(build_payload_nlp(robot.structure, True), robot)
+    G, _ = _limits_at(robot, np.append(q, s), _active_par(robot, target, f0, d, p, sf, None))
+    with np.errstate(invalid="ignore"):
+        below = np.where(np.isfinite(lo), (G - lo) / np.maximum(1.0, np.abs(lo)), np.inf)
+        above = np.where(np.isfinite(hi), (hi - G) / np.maximum(1.0, np.abs(hi)), np.inf)
+    slack = np.concatenate([below, above])
+    order = np.argsort(slack)
+    if not slack[order[0]] <= ACTIVE_ENTRY or not slack[order[1]] > CLEAR_SLACK:
+        return None
+    k = int(order[0])
+    n = len(G)
+    return (k, float(lo[k]), -1) if k < n else (k - n, float(hi[k - n]), 1)
+
+
+def newton_on_active(robot, x0, entry, target, f0, d, p, sf):
+    """The root (q, s) of the active-set system for ``entry`` from x0 = [q; s], when it is a
+    KKT point of the payload NLP (the entry's multiplier positive, every limit held), else
+    None (:mod:`inflarm_opt.payload.problem`)."""
+    j, bound, side = entry
+    par = _active_par(robot, target, f0, d, p, sf, entry)
+    x, r = active_newton(robot.structure)[0](np.asarray(x0, float), par)
+    x, r = np.asarray(x, float).ravel(), float(r)
+    if not (np.all(np.isfinite(x)) and r <= ACTIVE_RESIDUAL):
+        return None
+    G, nu = _limits_at(robot, x, par)
+    lo, hi = limit_bounds(build_payload_nlp(robot.structure, True), robot)
+    tol = LIMIT_TOL * np.maximum(1.0, np.abs(np.where(np.isfinite(lo), lo, hi)))
+    ok = np.all((G >= lo - tol) | ~np.isfinite(lo)) and np.all((G <= hi + tol) | ~np.isfinite(hi))
+    if not (ok and np.isfinite(nu) and side * nu > 0 and x[-1] >= 0):
+        return None
+    return x[:-1], float(x[-1])
 
 
 def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=(0, 0, 0),
@@ -116,10 +194,14 @@ def operated_at(robot: Robot, p: float) -> Robot:
 
 
 def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
-                      check_maximal: bool = True) -> PayloadResult:
+                      check_maximal: bool = True, previous: dict | None = None,
+                      answers: dict | None = None) -> PayloadResult:
     """The rest of :func:`solve_payload` once the pose at the preload (``base``, the pose
     job's answer on :func:`operated_at` the pressure, with its alternatives) is known: the
-    payload NLP from each of its branches (mirrors skipped), the best verified answer."""
+    payload NLP from each of its branches (mirrors skipped), the best verified answer.
+
+    ``previous``: {branch: BranchAnswer} of a neighbouring grid point, continued where a
+    branch has one (a map); ``answers``, a dict to fill with this point's."""
     target, f0 = base.target_m, base.load_N
     if not base.ok:  # the preload alone cannot be held at this pressure
         return _failed(robot, target, d, f0, p, sf, base.status,
@@ -138,8 +220,11 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         starts.append((a.branch, q))
     best, solves = None, 0
     for name, q0 in starts:
-        q, s, ver, stats, n = _payload_on_branch(robot, q0, target, f0, d, p, sf)
+        q, s, ver, stats, n, answer = _payload_on_branch(
+            robot, q0, target, f0, d, p, sf, None if previous is None else previous.get(name))
         solves += n
+        if answers is not None and ver.ok:
+            answers[name] = answer
         if ver.ok and (best is None or s > best[1]):
             best = (name, s, q, ver, stats)
     wall = time.perf_counter() - t0
@@ -160,7 +245,8 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     if maximal is False:
         msg += (f"; warning: a pose search at {BEYOND:g}x finds an answer on branch"
                 f" '{beyond.branch}' (the maximum may be larger there)")
-    info = R.SolverInfo("ipopt", str(stats.get("return_status", "unknown")),
+    info = R.SolverInfo("ipopt" if solves else "newton (active set)",
+                        str(stats.get("return_status", "unknown")),
                         int(stats.get("iter_count", -1)), wall, 0.0, solves)
     return PayloadResult(
         status=Status.SOLVED, message=msg, target_m=target, direction=d, preload_N=f0,
@@ -175,20 +261,52 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         maximal=maximal, verification=ver, solver=info)
 
 
-def _payload_on_branch(robot, q0, target, f0, d, p, sf):
-    """The payload NLP from one branch: first without the stability minors (kept when its
+def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer | None = None):
+    """The payload from one branch: (q, s, verification, stats, IPOPT solves, BranchAnswer).
+
+    With ``previous`` (a neighbouring grid point's answer on this branch, with one active
+    limit), Newton on the active-set system from it first: kept when its root is a KKT point
+    that verifies. Else the payload NLP: first without the stability minors (kept when its
     answer verifies and its minors satisfy the bound, so the full NLP's extra constraints are
-    inactive there: the same maximum), else the full NLP. (q, s, verification, stats, solves)."""
+    inactive there: the same maximum), else the full NLP; its answer is then polished to the
+    active-set system's root (the same maximum to round-off, the same number whichever way a
+    point was reached)."""
+    def checked(q, s):
+        return verify_pose(robot, q, p, target, f0 + s * d, sf)
+
+    if previous is not None and previous.entry is not None:
+        got = newton_on_active(robot, np.append(previous.q, previous.s), previous.entry,
+                               target, f0, d, p, sf)
+        st = robot.structure
+        if got is not None and angle_gap(statics.motor_angles(got[0], st), statics.motor_angles(
+                previous.q, st)) > CONTINUATION_STEP_RAD:
+            got = None  # a jump: another branch's root, not this one's continued
+        if got is not None:
+            ver = checked(*got)
+            if ver.ok:
+                return (*got, ver, {"return_status": "active-set Newton", "iter_count": 0}, 0,
+                        BranchAnswer(got[0], got[1], previous.entry))
+
     def solve(stability):
         nlp = build_payload_nlp(robot.structure, stability)
         x, stats = nlp.solve_payload(np.append(q0, 0.0), robot, target, f0, d, p, sf)
         q, s = x[:-1], float(x[-1])
-        return q, s, verify_pose(robot, q, p, target, f0 + s * d, sf), stats
+        return q, s, checked(q, s), stats
 
     q, s, ver, stats = solve(False)
-    if ver.ok and np.all(minors(robot, q, f0 + s * d) >= STABILITY_MINOR):
-        return q, s, ver, stats, 1
-    return (*solve(True), 2)
+    n = 1
+    if not (ver.ok and np.all(minors(robot, q, f0 + s * d) >= STABILITY_MINOR)):
+        q, s, ver, stats = solve(True)
+        n = 2
+    entry = active_entry(robot, q, s, target, f0, d, p, sf) if ver.ok else None
+    if entry is not None:
+        got = newton_on_active(robot, np.append(q, s), entry, target, f0, d, p, sf)
+        if got is not None and checked(*got).ok:
+            q, s = got
+            ver = checked(q, s)
+        else:
+            entry = None
+    return q, s, ver, stats, n, BranchAnswer(q, s, entry)
 
 
 def _slack(robot, q, f, p, sf, ver) -> dict:
