@@ -214,7 +214,12 @@ def test_a_root_on_a_limit_that_is_not_the_maximum_is_refused():
                             p, 1.0) is None
 
 
-def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves(monkeypatch):
+@pytest.mark.parametrize("robot, limits", [
+    (ia.Robot(motor_torque_limits_Nm=(40.0, 25.0, 12.0)), {"torque shoulder", "torque elbow"}),
+    (ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=15.0),) * 2), {"stability", "reach"}),
+], ids=["torque", "soft"])
+def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves(
+        monkeypatch, robot, limits):
     from inflarm_opt.capability.solve import solve_map
     from inflarm_opt.capability.task import MapTask
     from inflarm_opt.payload.problem import PayloadNLP
@@ -227,8 +232,7 @@ def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves
         return real(self, *a, **k)
 
     monkeypatch.setattr(PayloadNLP, "solve_payload", counted)
-    robot = ia.Robot(motor_torque_limits_Nm=(40.0, 25.0, 12.0))
-    spec = MapTask("max_payload", ((0.3, 1.0, 8), (0.0, 0.0, 1), (-0.3, 0.7, 6)),
+    spec = MapTask("max_payload", ((0.1, 1.1, 8), (0.0, 0.0, 1), (-0.5, 0.9, 8)),
                    pressure_kPa=60.0)
     cont = solve_map(robot, spec)
     n_cont = len(calls)
@@ -237,7 +241,8 @@ def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves
     n_own = len(calls)
     np.testing.assert_array_equal(cont.point_status, own.point_status)
     np.testing.assert_array_equal(cont.active_limit, own.active_limit)
+    np.testing.assert_array_equal(cont.branch, own.branch)
     ok = cont.point_status == "solved"
-    assert ok.sum() >= 30 and len(set(cont.active_limit[ok])) >= 2  # regions of two limits
-    np.testing.assert_allclose(cont.payload_N[ok], own.payload_N[ok], rtol=1e-9)
-    assert n_cont < 0.5 * n_own, (n_cont, n_own)
+    assert ok.sum() >= 40 and limits <= set(cont.active_limit[ok])  # several limits' regions
+    np.testing.assert_allclose(cont.payload_N[ok], own.payload_N[ok], rtol=1e-12)
+    assert n_cont < 0.6 * n_own, (n_cont, n_own)

@@ -7,7 +7,10 @@ NLP from every branch (:func:`~inflarm_opt.payload.solve.payload_from_pose`), ea
 verified. With ``continuation`` (the default) neighbouring points warm-start each other: the
 chunk's points go in runs of up to :data:`SEGMENT` grid neighbours, walked in lockstep, each
 point's search continued from the previous point's equilibria
-(:func:`~inflarm_opt.pose.search.continue_many`) and the full global search where that breaks.
+(:func:`~inflarm_opt.pose.search.continue_many`) and the full global search where that breaks;
+a payload map's points also continue each branch's payload from the previous point's answer
+by Newton on its active limit (:func:`~inflarm_opt.payload.solve.newton_on_active`), the
+payload NLP where that root is not the NLP's maximum.
 The chunks (:func:`chunk_size`) go to ``workers`` local processes (:mod:`concurrent.futures`,
 forked where the system can) or to a Dask scheduler, with a progress bar on stderr.
 """

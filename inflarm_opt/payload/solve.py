@@ -6,6 +6,11 @@ until a limit stops it; each answer is re-checked in numpy (reach, equilibrium u
 load, wrinkling at the pressure, the motor torque and joint limits, stability); the largest
 verified s is returned. Its limit is the one with the smallest relative slack; a pose search at
 1 % more payload must then find no answer at that pressure (``maximal``).
+
+Each answer is polished to the root of its active-set system (the equalities and its one
+active limit at its bound, :mod:`inflarm_opt.payload.problem`); a map continues a branch's
+payload from a grid neighbour's by Newton on that system, kept where the root is a KKT point
+of the payload NLP (:func:`newton_on_active`).
 """
 
 from __future__ import annotations
@@ -53,9 +58,6 @@ ACTIVE_ENTRY, CLEAR_SLACK = 1e-6, 1e-4
 #: A root of the active-set system must have residuals below this, and the other limits
 #: hold to this (relative to max(1, |bound|)).
 ACTIVE_RESIDUAL, LIMIT_TOL = 1e-10, 1e-9
-#: A continued root whose motor angles moved more than this from the neighbour's (rad) is
-#: refused (grid neighbours' answers are close; a jump is another branch).
-CONTINUATION_STEP_RAD = 0.25
 
 
 @dataclasses.dataclass(frozen=True)
@@ -221,7 +223,8 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     best, solves = None, 0
     for name, q0 in starts:
         q, s, ver, stats, n, answer = _payload_on_branch(
-            robot, q0, target, f0, d, p, sf, None if previous is None else previous.get(name))
+            robot, q0, target, f0, d, p, sf, None if previous is None else previous.get(name),
+            [o for other, o in starts if other != name])
         solves += n
         if answers is not None and ver.ok:
             answers[name] = answer
@@ -261,16 +264,20 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         maximal=maximal, verification=ver, solver=info)
 
 
-def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer | None = None):
+def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer | None = None,
+                       others=()):
     """The payload from one branch: (q, s, verification, stats, IPOPT solves, BranchAnswer).
 
     With ``previous`` (a neighbouring grid point's answer on this branch, with one active
     limit), Newton on the active-set system from it first: kept when its root is a KKT point
-    that verifies. Else the payload NLP: first without the stability minors (kept when its
-    answer verifies and its minors satisfy the bound, so the full NLP's extra constraints are
-    inactive there: the same maximum), else the full NLP; its answer is then polished to the
-    active-set system's root (the same maximum to round-off, the same number whichever way a
-    point was reached)."""
+    that verifies and whose motor angles are nearer this branch's start ``q0`` than the other
+    branches' starts ``others`` (a root of another branch is not this one's continuation).
+
+    Else the payload NLP: first without the stability minors (kept when its answer verifies
+    and its minors satisfy the bound, so the full NLP's extra constraints are inactive there:
+    the same maximum), else the full NLP; its answer is then polished to the active-set
+    system's root (the same maximum to round-off, the same number whichever way a point was
+    reached)."""
     def checked(q, s):
         return verify_pose(robot, q, p, target, f0 + s * d, sf)
 
@@ -278,9 +285,11 @@ def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer |
         got = newton_on_active(robot, np.append(previous.q, previous.s), previous.entry,
                                target, f0, d, p, sf)
         st = robot.structure
-        if got is not None and angle_gap(statics.motor_angles(got[0], st), statics.motor_angles(
-                previous.q, st)) > CONTINUATION_STEP_RAD:
-            got = None  # a jump: another branch's root, not this one's continued
+        if got is not None and others:
+            m = statics.motor_angles(got[0], st)
+            own = angle_gap(m, statics.motor_angles(q0, st))
+            if any(angle_gap(m, statics.motor_angles(o, st)) < own for o in others):
+                got = None  # nearer another branch's start: that branch's root, not this one's
         if got is not None:
             ver = checked(*got)
             if ver.ok:
