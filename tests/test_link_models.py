@@ -111,6 +111,9 @@ def test_the_whole_arms_tip_deflection_is_two_eq_1_beams_in_series(direction):
     expected = delta1 + theta1 * L2 + F * b2["delta_F"]
     moved = (sim.ee_position_m - ee0) @ np.asarray(direction)
     assert moved == pytest.approx(expected, rel=RTOL_ARM)
+    # the links wrinkle at their roots: the moment there is the load's, F (L1 + L2) and F L2
+    q = r.structure.assemble([0.0, 0.0, 0.0], sim.spring_angles_rad)
+    np.testing.assert_allclose(statics.link_moments(r, q), [F * (L1 + L2), F * L2], rtol=1e-4)
     # the article's one hinge a link is short of it (the issue: by about 40 %)
     art = ia.simulate(ia.Robot(), [0.0, 0.0, 0.0], load)
     assert (art.ee_position_m - ee0) @ np.asarray(direction) < 0.75 * expected
@@ -280,6 +283,9 @@ def test_the_robot_block_reads_and_writes_link_models():
      "beam link model"),
     ({"link_model": {"hinges": 3}, "stiffness_uncertainty": {"sigma_Nm_per_rad": 5}},
      "robot.stiffness_uncertainty", "beam link"),
+    ({"link_model": {"hinges": 3}, "link_length_m": 0.01}, "robot.link_model", "negative"),
+    ({"link_model": {"hinges": 3, "pressure_kPa": -5}}, "robot.link_model.pressure_kPa",
+     "at least 0"),
 ])
 def test_bad_link_models_are_named(block, key, words):
     with pytest.raises(ia.TaskError) as e:
@@ -385,3 +391,37 @@ def test_the_cosserat_validation_script_runs_or_names_the_missing_extra(tmp_path
         for resp in ("deflection", "rotation"):
             assert abs(s["nhinge"][kind][resp]) < 2.0
     assert s["article"]["force"]["rotation"] < -25.0  # the issue's 30-36 % short
+
+
+def test_the_minimum_pressure_is_the_links_roots_whatever_the_hinge_count():
+    """The wrinkling bound sits at each beam link's root, so the minimum pressure is the
+    beam's, not the first hinge's (which moves with n): 2 to 12 hinges agree to 1 %."""
+    got = {}
+    for n in (2, 3, 12):
+        r = ia.solve_pose(beam_robot(n), TARGET, LOAD)
+        assert r.ok and r.branch == "shoulder front, elbow up"
+        got[n] = r.min_pressure_kPa
+    assert max(got.values()) / min(got.values()) - 1 < 0.01, got
+
+
+@pytest.mark.tier1
+def test_a_narrowed_pressure_range_keeps_a_beam_links_springs():
+    """The payload job cuts the range at its pressure, the trajectory's continuation widens it:
+    neither may move the springs, which eq. 1 takes at the robot's beam pressure."""
+    from inflarm_opt.payload.solve import operated_at
+
+    r = beam_robot()
+    for other in (operated_at(r, 30.0), r.with_pressures(pressure_range_kPa=(10.0, 1e7))):
+        np.testing.assert_array_equal(other.params.k, r.params.k)
+        np.testing.assert_array_equal(other.params.hinge, r.params.hinge)
+    pinned = ia.Robot(links=(ia.Link(link_model=ia.BeamLinkModel(pressure_kPa=60.0)),) * 2)
+    assert not np.allclose(pinned.params.k, r.params.k)  # the pin is eq. 1 at 60 kPa
+
+
+@pytest.mark.tier1
+@pytest.mark.parametrize("k", [100.0, 172.71, 300.0])
+def test_the_link_model_conversions_of_compare_invert_each_other(k):
+    robot = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=k),) * 2)
+    beam = lm.with_link_model(robot, 3)
+    back = lm.with_link_model(beam, None)
+    assert back.links[0].stiffness_Nm_per_rad == pytest.approx((k, k), rel=1e-12)

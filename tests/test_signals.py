@@ -108,10 +108,15 @@ def test_a_real_signal_to_a_long_run(tmp_path, signum, code):
                     "  end_m: [0.5, 0.6, 0.7]\n  samples: 5000\n  load_N: [0, 10, -15]\n")
     out = tmp_path / "out.json"
     out.write_text("old\n")
+    # the signal must come once the command runs, not while it still imports: on a loaded
+    # machine the import alone can take seconds, so wait twice what it takes here and now
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import inflarm_opt.cli"], check=True, timeout=120)
+    settle = max(3.0, 2.0 * (time.perf_counter() - t0))
     p = subprocess.Popen([sys.executable, "-m", "inflarm_opt", "trajectory", str(task),
                           "--method", "nlp", "--json", str(out)], stdout=subprocess.DEVNULL,
                          stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
+    time.sleep(settle)
     p.send_signal(signum)
     _, err = p.communicate(timeout=120)
     assert p.returncode == code, err

@@ -23,7 +23,7 @@ from ..core.angles import wrap_angle
 from ..core.errors import TaskError
 from ..core.results import jsonable
 from ..model.beam import MAX_HINGES
-from ..model.link import probe_stiffness
+from ..model.link import probe_stiffness, young_modulus_from_stiffness
 from ..model.robot import BeamLinkModel, Link, Robot
 
 #: The article's bench (section 4): the probe 0.5 m from the clamp, the hinge 0.03 m from it.
@@ -52,10 +52,12 @@ def model_name(link: Link) -> str:
 def with_link_model(robot: Robot, hinges: int | None) -> Robot:
     """``robot`` with both links as ``hinges`` hinges fitted to eq. 1 (None: the article's hinge).
 
-    A beam link keeps its E and nu; an article link becomes a beam of the default E, nu
-    (:class:`BeamLinkModel`: the article's 136 MPa, from its k_bar). A beam link becomes the
-    article's hinge at 0.03 m with the k the article's bench would measure on that beam at
-    the robot's beam pressure (:func:`~inflarm_opt.model.link.probe_stiffness`).
+    A beam link keeps its E and nu; an article link becomes the beam whose E the article's
+    bench (probe at 0.5 m, hinge at 0.03 m) reads from its mean k at the robot's beam pressure
+    (:func:`~inflarm_opt.model.link.young_modulus_from_stiffness`; k_bar = 172.71 Nm/rad gives
+    about 135 MPa). A beam link becomes the article's hinge at 0.03 m with the k that bench
+    would measure on it (:func:`~inflarm_opt.model.link.probe_stiffness`): the two
+    conversions are each other's inverse.
     """
     p = robot.beam_pressure_kPa
     links = []
@@ -73,7 +75,13 @@ def with_link_model(robot: Robot, hinges: int | None) -> Robot:
             links.append(Link(hinge_offset_m=ARTICLE_HINGE_M, stiffness_Nm_per_rad=(k, k),
                               **geometry))
         else:
-            base = lk.link_model or BeamLinkModel()
+            base = lk.link_model
+            if base is None:  # the E at which the article's bench would measure this k
+                k = float(np.mean(lk.stiffness_Nm_per_rad))
+                nu = BeamLinkModel().poisson_ratio
+                E = young_modulus_from_stiffness(k, p * 1e3, lk.radius_m, lk.wall_thickness_m,
+                                                 ARTICLE_PROBE_M, ARTICLE_HINGE_M, nu)
+                base = BeamLinkModel(young_modulus_MPa=E / 1e6, poisson_ratio=nu)
             links.append(Link(link_model=dataclasses.replace(base, hinges=int(hinges)),
                               **geometry))
     return dataclasses.replace(robot, links=tuple(links), stiffness_uncertainty=None)
@@ -106,7 +114,8 @@ class LinkModelComparison:
     wrapped motor-angle gap, ``min_pressure_kPa`` the second minus the first, and for pose and
     trajectory tasks ``ee_miss_m`` (the first model's motor angles on the second model's arm:
     the largest distance of its EE from the target) and ``ee_miss_reverse_m`` (the other way
-    round); for an estimate ``load_N`` and ``ee_position_m``, the largest gaps.
+    round); for an estimate ``load_N`` and ``ee_position_m``, the largest gaps; for a pose
+    ``same_branch``, whether the second answer is on the first one's IK branch.
     """
 
     kind: str
@@ -117,7 +126,7 @@ class LinkModelComparison:
     @property
     def ok(self) -> bool:
         return all(a.ok for a in self.answers) and all(
-            math.isfinite(v) for v in self.differences.values())
+            math.isfinite(v) for v in self.differences.values() if not isinstance(v, bool))
 
     def to_dict(self) -> dict:
         return {"kind": self.kind, "ok": self.ok, "answers": [a.to_dict() for a in self.answers],
@@ -133,7 +142,7 @@ def same_branch(r, like):
     for a in r.alternatives:
         if a.branch == like.branch:
             return a.motor_angles_rad, a.min_pressure_kPa
-    return r.motor_angles_rad, r.min_pressure_kPa
+    return r.motor_angles_rad, r.min_pressure_kPa  # not found: the caller flags the branches
 
 
 def _solve(task, robot, like=None):
@@ -208,6 +217,9 @@ def compare_link_models(task, hinges: int | None) -> LinkModelComparison:
         runs.append((r, qm, ee, tg, ld))
     (ra, qa, ea, tg, ld), (rb, qb, eb, _, _) = runs
     diff = {"min_pressure_kPa": answers[1].min_pressure_kPa - answers[0].min_pressure_kPa}
+    if task.kind == "pose" and ra.ok and rb.ok:  # did the second answer follow the first's?
+        diff["same_branch"] = rb.branch == ra.branch or any(
+            a.branch == ra.branch for a in rb.alternatives)
     if ra.ok and rb.ok:
         diff["motor_angles_deg"] = float(np.degrees(np.max(np.abs(wrap_angle(qb - qa)))))
         if tg is not None:
@@ -235,6 +247,9 @@ def table(c: LinkModelComparison) -> str:
         lines.append(f"{m.model:<10} {m.status:<14} {angles:<27} {m.min_pressure_kPa:>11.3f}"
                      f" {m.wall_time_s * 1e3:>10.1f}")
     d = c.differences
+    if d.get("same_branch") is False:
+        lines.append(f"note: the {b.model} arm has no answer on the {a.model} answer's IK branch;"
+                     " the figures below compare two branches")
     lines.append(f"motor angles differ by up to {d['motor_angles_deg']:.3f} deg; the minimum"
                  f" pressure by {d['min_pressure_kPa']:+.3f} kPa")
     if "ee_miss_m" in d:

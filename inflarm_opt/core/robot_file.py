@@ -22,7 +22,8 @@ LINK_KEYS = {
     "link_model": "link_model",
 }
 #: The keys of a beam ``link_model`` (``hinges`` required).
-LINK_MODEL_KEYS = {"hinges", "young_modulus_MPa", "poisson_ratio", "shear_coefficient"}
+LINK_MODEL_KEYS = {"hinges", "young_modulus_MPa", "poisson_ratio", "shear_coefficient",
+                   "pressure_kPa"}
 #: What a beam link model replaces: these keys name the article's one hinge.
 ARTICLE_ONLY = ("hinge_offset_m", "spring_stiffness_Nm_per_rad", "stiffness_table")
 #: The keys of a stiffness table's rows.
@@ -115,7 +116,8 @@ def _link_model(sec: Section, key: str, default):
                                         positive=True),
           "poisson_ratio": m.number("poisson_ratio", base.poisson_ratio),
           "shear_coefficient": m.number("shear_coefficient", base.shear_coefficient,
-                                        positive=True)}
+                                        positive=True),
+          "pressure_kPa": m.number("pressure_kPa", None, minimum=0.0)}
     try:
         return BeamLinkModel(**kw)
     except TaskError as e:
@@ -222,7 +224,7 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
                      motor_torque_limits_Nm=None if torques is None else tuple(torques),
                      floor_z_m=floor, **weight)
     except TaskError as e:  # name the file and the key
-        if e.key in weight or e.key in ("floor_z_m", "stiffness_table"):
+        if e.key in weight or e.key in ("floor_z_m", "stiffness_table", "link_model"):
             raise sec.error(e.key, e.reason) from None
         raise
 

@@ -220,6 +220,9 @@ class BeamLinkModel:
         nu, for the shear modulus G = E / (2 (1 + nu)).
     shear_coefficient : float, default 0.5
         j of eq. 1's shear term (0.5 for thin circular tubes).
+    pressure_kPa : float or None, default None
+        The pressure at which eq. 1 gives this link's hinges, kPa; None: the robot's
+        :attr:`Robot.beam_pressure_kPa`.
 
     Examples
     --------
@@ -234,9 +237,17 @@ class BeamLinkModel:
     young_modulus_MPa: float = 136.0
     poisson_ratio: float = 0.3
     shear_coefficient: float = 0.5
+    pressure_kPa: float | None = None
 
     def __post_init__(self):
         from .beam import MAX_HINGES
+
+        pk = self.pressure_kPa
+        if pk is not None:
+            if isinstance(pk, bool) or not isinstance(pk, (int, float, np.floating)) or \
+                    not (math.isfinite(pk) and 0 <= pk <= PRESSURE_BOUNDS_KPA[1]):
+                raise TaskError(f"must be a pressure >= 0 in kPa, got {pk!r}", key="pressure_kPa")
+            object.__setattr__(self, "pressure_kPa", float(pk))
 
         n = self.hinges
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not \
@@ -256,8 +267,11 @@ class BeamLinkModel:
             object.__setattr__(self, key, float(v))
 
     def to_dict(self) -> dict:
-        return {"hinges": self.hinges, "young_modulus_MPa": self.young_modulus_MPa,
-                "poisson_ratio": self.poisson_ratio, "shear_coefficient": self.shear_coefficient}
+        out = {"hinges": self.hinges, "young_modulus_MPa": self.young_modulus_MPa,
+               "poisson_ratio": self.poisson_ratio, "shear_coefficient": self.shear_coefficient}
+        if self.pressure_kPa is not None:
+            out["pressure_kPa"] = self.pressure_kPa
+        return out
 
 
 @functools.lru_cache(maxsize=256)
@@ -405,8 +419,9 @@ class Link:
         model does not depend on it)."""
         if self.link_model is None:
             return (self.hinge_offset_m,), tuple(self.stiffness_Nm_per_rad)
-        return _beam_hinges(self.link_model, self.length_m, self.radius_m,
-                            self.wall_thickness_m, float(pressure_kPa))
+        m = self.link_model
+        return _beam_hinges(m, self.length_m, self.radius_m, self.wall_thickness_m,
+                            float(pressure_kPa if m.pressure_kPa is None else m.pressure_kPa))
 
 
 #: The largest mass a link, motor or tool may have, kg (a guard against unit slips).
@@ -556,6 +571,12 @@ class Robot:
             raise TaskError("is the spread of the article's two springs a link; a beam link"
                             " model's springs all follow its E (give link_model: article)",
                             key="stiffness_uncertainty")
+        for lk in links:  # a beam link's fit must exist (a geometry eq. 1 cannot chain)
+            if lk.link_model is not None:
+                try:
+                    lk.hinges_at(self.beam_pressure_kPa)
+                except TaskError as e:
+                    raise TaskError(e.reason, key="link_model") from None
         if self.floor_z_m is not None:
             f = self.floor_z_m
             if isinstance(f, bool) or not isinstance(f, (int, float, np.floating)) or \
@@ -607,6 +628,18 @@ class Robot:
         if self.tested_pressures_kPa:
             return float(np.mean(self.tested_pressures_kPa))
         return 0.5 * sum(self.pressure_range_kPa)
+
+    def with_pressures(self, **changes) -> Robot:
+        """This robot with its pressure fields changed (``pressure_range_kPa``,
+        ``tested_pressures_kPa``, ...) but its beam links' hinges kept: each beam link's eq. 1
+        pinned at this robot's :attr:`beam_pressure_kPa` (a job that narrows or widens the range
+        must not change the springs)."""
+        p = self.beam_pressure_kPa
+        links = tuple(lk if lk.link_model is None or lk.link_model.pressure_kPa is not None else
+                      dataclasses.replace(lk, link_model=dataclasses.replace(lk.link_model,
+                                                                             pressure_kPa=p))
+                      for lk in self.links)
+        return dataclasses.replace(self, links=links, **changes)
 
     @property
     def beam_links(self) -> bool:

@@ -249,23 +249,44 @@ def load_from_motor_torques(arm, q, motor_torques_Nm, J=None, ridge_m2=0.0):
 
 
 def link_moments_squared(arm, q):
-    """Squared bending moment at each hinge (..., n_hinges), from its two springs (smooth)."""
+    """Squared bending moment at each wrinkling site (..., n_hinges), from the springs (smooth).
+
+    A site is a hinge (its two springs' torques), except the first of a link with two hinges
+    or more (a beam link): there it is the link's root, where a link loaded from its tip bends
+    most and wrinkles first. The root's moment is the first two hinges' extrapolated to x = 0,
+    component by component (the moment of a tip load is linear along the link):
+    tau_0 = tau_1 + (tau_1 - tau_2) x_1 / (x_2 - x_1). One hinge a link (the article's): its
+    hinge, as the article checks it.
+    """
     P = as_params(arm)
     t = spring_torques(P, q)
-    pairs = P.structure.hinge_springs()
-    if is_casadi(t):
-        return ca.vertcat(*[t[a] ** 2 + t[b] ** 2 for a, b in pairs])
-    a, b = np.array(pairs).T
-    return t[..., a] ** 2 + t[..., b] ** 2
+    st = P.structure
+    pairs = st.hinge_springs()
+    casadi = is_casadi(t)
+    comp = (lambda i: t[i]) if casadi else (lambda i: t[..., i])
+    out = []
+    for link in range(st.n_links):
+        hs = st.hinges_of_link(link)
+        for k, h in enumerate(hs):
+            a, b = pairs[h]
+            ta, tb = comp(a), comp(b)
+            if k == 0 and len(hs) > 1:  # the root, from this hinge and the next
+                a2, b2 = pairs[hs[1]]
+                c = P.hinge[hs[0]] / (P.hinge[hs[1]] - P.hinge[hs[0]])
+                ta, tb = ta + (ta - comp(a2)) * c, tb + (tb - comp(b2)) * c
+            out.append(ta**2 + tb**2)
+    return ca.vertcat(*out) if casadi else np.stack(out, axis=-1)
 
 
 def hinge_moments(arm, q):
-    """Bending moment M = sqrt(tau_a^2 + tau_b^2) at each hinge (..., n_hinges), Nm."""
+    """Bending moment M = sqrt(tau_a^2 + tau_b^2) at each wrinkling site (..., n_hinges), Nm
+    (:func:`link_moments_squared`: a beam link's first site is its root)."""
     return np.sqrt(link_moments_squared(arm, np.asarray(q, float)))
 
 
 def link_moments(arm, q) -> np.ndarray:
-    """Largest hinge bending moment of each link (..., n_links), Nm (numpy)."""
+    """Largest bending moment of each link over its wrinkling sites (..., n_links), Nm (numpy;
+    a beam link's is its root's, :func:`link_moments_squared`)."""
     P = as_params(arm)
     m = hinge_moments(P, q)
     st = P.structure

@@ -190,8 +190,8 @@ def operated_at(robot: Robot, p: float) -> Robot:
     lo, hi = robot.pressure_range_kPa
     if p >= hi:
         return robot
-    return dataclasses.replace(
-        robot, pressure_range_kPa=(lo, p),
+    return robot.with_pressures(
+        pressure_range_kPa=(lo, p),
         tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p))
 
 

@@ -142,7 +142,7 @@ def continued_guess(robot, targets, loads, sf, start_motor_rad):
     """
     st = robot.structure
     lo = robot.pressure_range_kPa[0]
-    wide = dataclasses.replace(robot, pressure_range_kPa=(lo, CONTINUATION_PRESSURE_KPA))
+    wide = robot.with_pressures(pressure_range_kPa=(lo, CONTINUATION_PRESSURE_KPA))
     q = st.assemble(np.asarray(start_motor_rad, float), np.zeros(st.n_springs))
     Q = []
     for i, (t, f) in enumerate(zip(targets, loads)):
