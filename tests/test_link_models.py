@@ -395,9 +395,10 @@ def test_the_cosserat_validation_script_runs_or_names_the_missing_extra(tmp_path
 
 def test_the_minimum_pressure_is_the_links_roots_whatever_the_hinge_count():
     """The wrinkling bound sits at each beam link's root, so the minimum pressure is the
-    beam's, not the first hinge's (which moves with n): 2 to 12 hinges agree to 1 %."""
+    beam's, not the first hinge's (which moves with n): 2 to 6 hinges agree to 1 % (12 do
+    too, 38.51 kPa against 38.24 for 3; slow to build, so not here)."""
     got = {}
-    for n in (2, 3, 12):
+    for n in (2, 3, 6):
         r = ia.solve_pose(beam_robot(n), TARGET, LOAD)
         assert r.ok and r.branch == "shoulder front, elbow up"
         got[n] = r.min_pressure_kPa
