@@ -163,6 +163,7 @@ def minors(robot: Robot, q, load) -> np.ndarray:
 ACTIVE_NEWTON_STEPS = 8
 
 
+@functools.lru_cache(maxsize=8)
 def active_layout(structure: Structure) -> Layout:
     """The active-set system's parameters: the payload NLP's, a one-hot selector of the
     active entry of the limits vector (:func:`n_limits`) and the bound it sits on."""

@@ -310,9 +310,9 @@ def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer |
     entry = active_entry(robot, q, s, target, f0, d, p, sf) if ver.ok else None
     if entry is not None:
         got = newton_on_active(robot, np.append(q, s), entry, target, f0, d, p, sf)
-        if got is not None and checked(*got).ok:
-            q, s = got
-            ver = checked(q, s)
+        polished = None if got is None else checked(*got)
+        if polished is not None and polished.ok:
+            (q, s), ver = got, polished
         else:
             entry = None
     return q, s, ver, stats, n, BranchAnswer(q, s, entry)
