@@ -248,7 +248,8 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     if maximal is False:
         msg += (f"; warning: a pose search at {BEYOND:g}x finds an answer on branch"
                 f" '{beyond.branch}' (the maximum may be larger there)")
-    info = R.SolverInfo("ipopt" if solves else "newton (active set)",
+    newton = stats.get("return_status") == "active-set Newton"  # the best branch's path
+    info = R.SolverInfo("newton (active set)" if newton else "ipopt",
                         str(stats.get("return_status", "unknown")),
                         int(stats.get("iter_count", -1)), wall, 0.0, solves)
     return PayloadResult(
