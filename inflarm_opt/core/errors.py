@@ -153,7 +153,7 @@ def as_vector3(value, key: str):
     import numpy as np
 
     a = as_floats(value, key, finite=False).ravel()
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
+    if a.shape != (3,) or not np.isfinite(a).all():
         raise TaskError("must be three finite numbers", key=key)
     return a
 

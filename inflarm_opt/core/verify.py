@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..model import statics
+from ..model.ops import index_array
 from ..model.robot import SPRING_LIMIT_RAD
 
 ATOL_POSITION_M = 1e-9
@@ -124,17 +125,19 @@ class Verification:
 
 
 def _rows(a, n, width):
-    return np.broadcast_to(np.asarray(a, float), (n, width))
+    a = np.asarray(a, float)
+    return a if a.shape == (n, width) else np.broadcast_to(a, (n, width))
 
 
 def _max_abs(r):
     r = np.abs(r)
-    return np.where(np.all(np.isfinite(r), axis=-1), np.max(r, axis=-1), np.inf)
+    return np.where(np.isfinite(r).all(axis=-1), r.max(axis=-1), np.inf)
 
 
 def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
                       safety_factor=1.0, check_pressure_range=True, motor_torques_Nm=None,
-                      check_motor_limits=True, jacobian=None) -> list[Verification]:
+                      check_motor_limits=True, jacobian=None, moments=None,
+                      out=None) -> list[Verification]:
     """Check N answers at once (numpy, batched): one Verification per row.
 
     Parameters
@@ -149,6 +152,10 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     motor_torques_Nm : (N, n_motors), optional; checks J_m^T f_e against the readings.
     check_motor_limits : bool; check the robot's motor limits.
     jacobian : (N, 6, n_joints), optional; the Jacobians at Q when the caller has them.
+    moments : (N, n_links), optional; the link moments at Q (statics.link_moments) when the
+        caller has them.
+    out : dict, optional; receives the model's numbers the checks computed
+        (:func:`equilibrium_checks`).
 
     Returns
     -------
@@ -158,48 +165,57 @@ def verify_equilibria(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
         robot, Q, loads_N, targets_m=targets_m, pressure_kPa=pressure_kPa,
         safety_factor=safety_factor, check_pressure_range=check_pressure_range,
         motor_torques_Nm=motor_torques_Nm, check_motor_limits=check_motor_limits,
-        jacobian=jacobian))
+        jacobian=jacobian, moments=moments, out=out))
 
 
 def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
                        safety_factor=1.0, check_pressure_range=True, motor_torques_Nm=None,
-                       check_motor_limits=True, jacobian=None) -> dict:
+                       check_motor_limits=True, jacobian=None, moments=None,
+                       out=None) -> dict:
     """:func:`verify_equilibria`'s numbers as arrays (N,), keyed by the
     :class:`Verification` field names (None: not checked), for batches too large for one
-    object per answer (an estimation log)."""
+    object per answer (an estimation log). ``out``, a dict, receives the model's numbers
+    the checks computed on the way: "joint_torques" (N, n_joints), "ee" (N, 3) with
+    targets, "moments" and "wrinkling" (N, n_links) with a pressure."""
     st = robot.structure
     Q = np.atleast_2d(np.asarray(Q, float))
     n = Q.shape[0]
     loads = _rows(loads_N, n, 3)
-    finite = np.all(np.isfinite(Q), axis=-1) & np.all(np.isfinite(loads), axis=-1)
+    finite = np.isfinite(Q).all(axis=-1) & np.isfinite(loads).all(axis=-1)
     every = bool(finite.all())
     Qc = Q if every else np.where(finite[:, None], Q, 0.0)
     # every model function sees the same (n, n_joints) array: one frames pass, cached
     J = statics.jacobian(robot, Qc) if jacobian is None else jacobian
     J = np.reshape(J, (n, 6, st.n_joints))
-    eq = _max_abs(statics.equilibrium_residual(robot, Qc, loads, J))
+    tj = statics.joint_load_torques(robot, Qc, loads, J)
+    eq = _max_abs(statics.equilibrium_residual(robot, Qc, loads, J, joint_torques=tj))
+    out = {} if out is None else out
+    out["joint_torques"] = tj
     pos = None
     if targets_m is not None:
-        ee = statics.ee_position(robot, Qc)
-        pos = np.linalg.norm(ee - _rows(targets_m, n, 3), axis=-1)
+        ee = out["ee"] = statics.ee_position(robot, Qc)
+        pos = np.sqrt(((ee - _rows(targets_m, n, 3)) ** 2).sum(axis=-1))
     torque = None
     if motor_torques_Nm is not None:
         tau = _rows(motor_torques_Nm, n, st.n_motors)
         torque = _max_abs(statics.motor_torque_residual(robot, Qc, loads, tau, J))
     excess, in_range = None, np.ones(n, bool)
     if pressure_kPa is not None:
-        p = np.broadcast_to(np.asarray(pressure_kPa, float), (n,))
-        mw = statics.wrinkling_moments(robot, p).T
-        excess = np.max(safety_factor * statics.link_moments(robot, Qc) - mw, axis=-1)
+        p = np.asarray(pressure_kPa, float)
+        p = p if p.shape == (n,) else np.broadcast_to(p, (n,))
+        mw = out["wrinkling"] = statics.wrinkling_moments(robot, p).T
+        m = out["moments"] = statics.link_moments(robot, Qc) if moments is None or not every \
+            else np.reshape(moments, (n, st.n_links))
+        excess = (safety_factor * m - mw).max(axis=-1)
         lo, hi = robot.pressure_range_kPa
         in_range = ((lo - ATOL_BOUND <= p) & (p <= hi + ATOL_BOUND)) | (not check_pressure_range)
     limits_ok = np.ones(n, bool)
     if check_motor_limits and robot.motor_limits_rad is not None:
-        qm = Qc[:, list(st.motor_joints)]
+        qm = Qc.take(index_array(st.motor_joints), axis=-1)
         for j, (a, b) in enumerate(robot.motor_limits_rad):
             limits_ok &= (a - ATOL_BOUND <= qm[:, j]) & (qm[:, j] <= b + ATOL_BOUND)
-    margin = statics.stability_margin(robot, Qc, loads)
-    bent = np.max(np.abs(Qc[:, list(st.spring_joints)]), axis=-1)
+    margin = statics.stability_margin(robot, Qc, loads, J)
+    bent = np.abs(Qc.take(index_array(st.spring_joints), axis=-1)).max(axis=-1)
     torque_excess = None
     if robot.motor_torque_limits_Nm is not None:
         held = np.abs(statics.motor_load_torques(robot, Qc, loads, J))
@@ -272,18 +288,23 @@ def pose_checks(robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,
 
 
 def verify_poses(robot, Q, pressure_kPa, targets_m, loads_N, safety_factor=1.0,
-                 check_pressure_range=True) -> list[Verification]:
-    """Inverse-statics answers (pose, trajectory samples): every check, batched."""
+                 check_pressure_range=True, *, jacobian=None, moments=None,
+                 out=None) -> list[Verification]:
+    """Inverse-statics answers (pose, trajectory samples): every check, batched (``jacobian``,
+    ``moments`` and ``out``: as :func:`verify_equilibria`'s)."""
     return verify_equilibria(robot, Q, loads_N, targets_m=targets_m, pressure_kPa=pressure_kPa,
                              safety_factor=safety_factor,
-                             check_pressure_range=check_pressure_range)
+                             check_pressure_range=check_pressure_range, jacobian=jacobian,
+                             moments=moments, out=out)
 
 
 def verify_pose(robot, q, pressure_kPa, target_m, load_N, safety_factor=1.0,
-                check_pressure_range=True) -> Verification:
+                check_pressure_range=True, *, jacobian=None, moments=None,
+                out=None) -> Verification:
     """Check one answer against the model: reach, equilibrium, stability, wrinkling, bounds."""
     return verify_poses(robot, np.asarray(q, float)[None, :], pressure_kPa, target_m, load_N,
-                        safety_factor, check_pressure_range)[0]
+                        safety_factor, check_pressure_range, jacobian=jacobian,
+                        moments=moments, out=out)[0]
 
 
 def stiffness_margin(robot, Q, loads_N) -> np.ndarray:

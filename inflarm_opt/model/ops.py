@@ -7,6 +7,8 @@ graphs (column vectors).
 
 from __future__ import annotations
 
+import functools
+
 import casadi as ca
 import numpy as np
 
@@ -19,6 +21,19 @@ def is_casadi(*xs) -> bool:
         if isinstance(x, CASADI_TYPES):
             return True
     return False
+
+
+@functools.lru_cache(maxsize=256)
+def _index_array(idx: tuple) -> np.ndarray:
+    a = np.array(idx, dtype=np.intp)
+    a.setflags(write=False)
+    return a
+
+
+def index_array(idx) -> np.ndarray:
+    """Positions ``idx`` (a tuple, range or list of ints) as an index array, cached: numpy's
+    ``a.take(i, axis)`` costs a tenth of ``a[..., list(i)]`` on a small array."""
+    return _index_array(idx if isinstance(idx, tuple) else tuple(idx))
 
 
 class NumpyOps:
@@ -83,7 +98,7 @@ class NumpyOps:
 
     @staticmethod
     def select(v, idx):
-        return np.asarray(v)[..., list(idx)]
+        return np.asarray(v).take(index_array(idx), axis=-1)
 
     @staticmethod
     def translation(T):
@@ -96,7 +111,7 @@ class NumpyOps:
     @staticmethod
     def rows(M, idx):
         """Rows ``idx`` of matrices (..., m, n)."""
-        return M[..., list(idx), :]
+        return np.asarray(M).take(index_array(idx), axis=-2)
 
     @staticmethod
     def cols(M, idx):

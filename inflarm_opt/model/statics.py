@@ -24,7 +24,7 @@ import numpy as np
 
 from . import kinematics as kin
 from .link import min_pressure_kPa, wrinkling_moment_kPa
-from .ops import is_casadi, ops_for
+from .ops import index_array, is_casadi, ops_for
 from .params import as_params
 
 
@@ -173,7 +173,7 @@ def weight_link_moments(arm, q) -> np.ndarray:
     a, b = np.array(P.structure.hinge_springs()).T
     m = np.sqrt(t[..., a] ** 2 + t[..., b] ** 2)
     st = P.structure
-    return np.stack([m[..., list(st.hinges_of_link(i))].max(axis=-1)
+    return np.stack([m.take(index_array(st.hinges_of_link(i)), axis=-1).max(axis=-1)
                      for i in range(st.n_links)], axis=-1)
 
 
@@ -196,12 +196,13 @@ def spring_torques(arm, q):
     return np.asarray(P.k) * qk
 
 
-def equilibrium_residual(arm, q, force_N, J=None):
+def equilibrium_residual(arm, q, force_N, J=None, joint_torques=None):
     """k q_k - J_k(q)^T f_e - tau_g,k (..., n_springs), Nm: zero when the springs balance the
-    load (and the weight)."""
+    load (and the weight); ``joint_torques``: :func:`joint_load_torques` at q, when the caller
+    has them."""
     P = as_params(arm)
-    return spring_torques(P, q) - select(joint_load_torques(P, q, force_N, J),
-                                         P.structure.spring_joints)
+    t = joint_load_torques(P, q, force_N, J) if joint_torques is None else joint_torques
+    return spring_torques(P, q) - select(t, P.structure.spring_joints)
 
 
 def motor_load_torques(arm, q, force_N, J=None):
@@ -261,8 +262,12 @@ def link_moments_squared(arm, q):
     P = as_params(arm)
     t = spring_torques(P, q)
     st = P.structure
-    pairs = st.hinge_springs()
     casadi = is_casadi(t)
+    if not casadi and not is_casadi(P.hinge):  # numbers: one linear map, cached per geometry
+        M = _site_map(st, tuple(float(h) for h in np.ravel(P.hinge)))
+        c = t if M is None else t @ M
+        return c[..., 0::2] ** 2 + c[..., 1::2] ** 2
+    pairs = st.hinge_springs()
     comp = (lambda i: t[i]) if casadi else (lambda i: t[..., i])
     out = []
     for link in range(st.n_links):
@@ -276,6 +281,28 @@ def link_moments_squared(arm, q):
                 ta, tb = ta + (ta - comp(a2)) * c, tb + (tb - comp(b2)) * c
             out.append(ta**2 + tb**2)
     return ca.vertcat(*out) if casadi else np.stack(out, axis=-1)
+
+
+@functools.lru_cache(maxsize=32)
+def _site_map(structure, hinges: tuple):
+    """(n_springs, 2 n_sites) matrix M with [tau_a, tau_b] of every wrinkling site = t @ M
+    (:func:`link_moments_squared`'s sites from the spring torques t); None when it is the
+    identity (one hinge a link: each site is its hinge)."""
+    if structure.n_hinges == structure.n_links:
+        return None
+    pairs = structure.hinge_springs()
+    M = np.zeros((structure.n_springs, 2 * structure.n_hinges))
+    for link in range(structure.n_links):
+        hs = structure.hinges_of_link(link)
+        for k, h in enumerate(hs):
+            for comp in (0, 1):
+                col, a = 2 * h + comp, pairs[h][comp]
+                M[a, col] = 1.0
+                if k == 0 and len(hs) > 1:  # the root: tau_1 + (tau_1 - tau_2) x_1/(x_2 - x_1)
+                    c = hinges[hs[0]] / (hinges[hs[1]] - hinges[hs[0]])
+                    M[a, col] += c
+                    M[pairs[hs[1]][comp], col] -= c
+    return M
 
 
 def hinge_moments(arm, q):
@@ -292,7 +319,7 @@ def link_moments(arm, q) -> np.ndarray:
     st = P.structure
     if st.n_hinges == st.n_links:  # one hinge per link: its moment
         return m
-    return np.stack([m[..., list(st.hinges_of_link(i))].max(axis=-1)
+    return np.stack([m.take(index_array(st.hinges_of_link(i)), axis=-1).max(axis=-1)
                      for i in range(st.n_links)], axis=-1)
 
 
@@ -306,6 +333,8 @@ def wrinkling_moment(arm, pressure_kPa, link=None):
     if link is not None:
         return wrinkling_moment_kPa(pressure_kPa, P.radius[link], c)
     p = np.asarray(pressure_kPa, float)
+    if not is_casadi(P.radius, c):  # numbers: M_w(1 kPa) of each link times p
+        return np.multiply.outer(wrinkling_moment_kPa(1.0, np.asarray(P.radius, float), c), p)
     return np.array([wrinkling_moment_kPa(p, P.radius[i], c) for i in range(P.structure.n_links)])
 
 
@@ -349,7 +378,7 @@ def required_pressure_per_link_kPa(arm, moments_Nm, safety_factor=1.0):
                             safety_factor)  # the links side by side on the last axis
 
 
-def stiffness_matrix(arm, q, force_N):
+def stiffness_matrix(arm, q, force_N, J=None):
     """H = d(k q_k - J_k^T f_e - tau_g,k)/dq_k (..., n_springs, n_springs), Nm/rad.
 
     H is the Hessian of the potential 1/2 sum k q_k^2 - f . p_e - sum_i m_i g . p_i over the
@@ -358,6 +387,8 @@ def stiffness_matrix(arm, q, force_N):
     joints' axes and origins) for any point p after joint j, so H_ij = k_i delta_ij - f .
     (z_i x (z_j x (p_e - p_j))) - sum_{masses after j} m g . (z_i x (z_j x (p_m - p_j)));
     independent of CasADi's derivatives. For a CasADi symbol q it is CasADi's exact Jacobian.
+    Weightless, on numbers, it comes from the Jacobian (``J`` when the caller has it): with
+    z_i = J_w,i and z_j x (p_e - p_j) = J_v,j, f . (z_i x J_v,j) = (f x z_i) . J_v,j.
     """
     P = as_params(arm)
     st = P.structure
@@ -366,24 +397,34 @@ def stiffness_matrix(arm, q, force_N):
         return ca.jacobian(r, q)[:, list(st.spring_joints)]
     Q = np.asarray(q, float)
     f = np.asarray(force_N, float)
+    later, eye = _upper(st.n_springs)  # i <= j: i is the earlier joint
+    if P.weightless:
+        Js = (jacobian(P, Q) if J is None else np.asarray(J)).take(index_array(st.spring_joints),
+                                                                  axis=-1)
+        C = np.einsum("ijk,...j,...kn->...ni", _LEVI_CIVITA, f, Js[..., 3:, :])  # f x z_i
+        S = C @ Js[..., :3, :]  # [i, j] = (f x z_i) . J_v,j
+        return np.asarray(P.k) * eye - np.where(later, S, np.swapaxes(S, -1, -2))
     T = kin.frame_array(Q, kin.flexible_dh(P))
-    Ts = T[..., list(st.spring_joints), :, :]
-    z = Ts[..., :3, 2]  # (..., n, 3) the springs' axes
-    r = T[..., -1:, :3, 3] - Ts[..., :3, 3]  # p_e - p_j
-    # f . (z_i x (z_j x r_j)) = (f . z_j)(z_i . r_j) - (f . r_j)(z_i . z_j), i the earlier
-    if f.ndim == 1:
-        fz, fr = z @ f, r @ f  # (..., n)
-    else:
-        fz, fr = (z @ f[..., :, None])[..., 0], (r @ f[..., :, None])[..., 0]
-    zr, zz = z @ np.swapaxes(r, -1, -2), z @ np.swapaxes(z, -1, -2)  # [i, j]
-    S = fz[..., None, :] * zr - fr[..., None, :] * zz
+    Ts = T[..., list(st.spring_joints), :3, :]
+    z = Ts[..., 2]  # (..., n, 3) the springs' axes
+    r = T[..., -1:, :3, 3] - Ts[..., 3]  # p_e - p_j
+    # f . (z_i x (z_j x r_j)) = (f . z_j)(z_i . r_j) - (f . r_j)(z_i . z_j), i the earlier:
+    # with w_j = (f . z_j) r_j - (f . r_j) z_j, S_ij = z_i . w_j
+    fz, fr = (z @ f[..., :, None])[..., 0], (r @ f[..., :, None])[..., 0]  # (..., n)
+    S = z @ np.swapaxes(fz[..., None] * r - fr[..., None] * z, -1, -2)
     if not P.weightless:  # each point mass after joint j pulls like m g at its position
         g = np.asarray(P.gravity, float)
         lever = _weight_levers(P, T)[..., list(st.spring_joints), :]  # (..., n, 3)
+        zz = z @ np.swapaxes(z, -1, -2)
         S = S + (z @ g)[..., None, :] * (z @ np.swapaxes(lever, -1, -2)) - \
             (lever @ g)[..., None, :] * zz
-    later, eye = _upper(st.n_springs)  # i <= j: i is the earlier joint
     return np.asarray(P.k) * eye - np.where(later, S, np.swapaxes(S, -1, -2))
+
+
+#: eps_ijk: (a x b)_i = eps_ijk a_j b_k.
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
 
 
 @functools.lru_cache(maxsize=8)
@@ -391,10 +432,11 @@ def _upper(n: int):
     return np.triu(np.ones((n, n), bool)), np.eye(n)
 
 
-def stability_margin(arm, q, force_N) -> np.ndarray:
-    """Smallest eigenvalue (...) of the symmetrized stiffness matrix under load, Nm/rad.
+def stability_margin(arm, q, force_N, J=None) -> np.ndarray:
+    """Smallest eigenvalue (...) of the symmetrized stiffness matrix under load, Nm/rad
+    (``J``: the Jacobians at q, when the caller has them).
 
     The equilibrium is stable (what the arm settles into) only when it is positive.
     """
-    H = stiffness_matrix(arm, q, force_N)
+    H = stiffness_matrix(arm, q, force_N, J)
     return np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))[..., 0]

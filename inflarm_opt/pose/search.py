@@ -131,6 +131,8 @@ def newton(robot, Q0, target, load, steps_out=None):
     r = r.ravel()
     steps = np.full(M, NEWTON_STEPS)
     for _ in range(NEWTON_ROUNDS - 1):
+        if r.max() <= NEWTON_ABSTOL:  # every seed converged (NaN: not; it goes on below)
+            break
         more = np.flatnonzero(np.isfinite(r) & (r > NEWTON_ABSTOL))
         if not more.size:
             break
@@ -140,7 +142,9 @@ def newton(robot, Q0, target, load, steps_out=None):
     if steps_out is not None:
         steps_out[...] = steps
     Q = X.T
-    ok = np.all(np.isfinite(Q), axis=1) & np.isfinite(r)
+    ok = np.isfinite(Q).all(axis=1) & np.isfinite(r)
+    if ok.all():
+        return Q, r
     return np.where(ok[:, None], Q, 0.0), np.where(ok, r, np.inf)
 
 

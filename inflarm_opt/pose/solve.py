@@ -56,6 +56,8 @@ class _Attempt:
     min_pressure_kPa: float
     wall_s: float
     structure: object = None
+    #: The answer's row of :func:`_pose_numbers` at its pressure, when already computed.
+    numbers: dict | None = None
 
     @property
     def q(self) -> np.ndarray:
@@ -528,12 +530,18 @@ def _newton_attempt(robot, x0, target, load, sf) -> _Attempt:
     q = Q[0]
     m = list(st.motor_joints)
     q[m] = into_limits(wrap_angle(q[m]), robot.motor_limits_rad)
-    pmin = float(statics.required_pressure_kPa(robot, statics.link_moments(robot, q), sf))
+    # the model's numbers at q once, in numpy: the pressure, the checks and the result's
+    Qr = q[None]
+    J, moments = statics.jacobian(robot, Qr), statics.link_moments(robot, Qr)
+    pmin = float(statics.required_pressure_kPa(robot, moments[0], sf))
     p = max(pmin, robot.pressure_range_kPa[0])
-    ver = verify_pose(robot, q, p, target, load, sf)
+    pc = _clipped(robot, p)
+    out = {}
+    ver = verify_pose(robot, q, p, target, load, sf, jacobian=J, moments=moments, out=out)
     stats = {"return_status": NEWTON_STATUS, "iter_count": int(steps[0])}  # Newton steps
-    return _Attempt("initial guess", np.append(q, p), stats, ver, pmin,
-                    time.perf_counter() - t0, st)
+    numbers = _pose_numbers(robot, Qr, load, [pc], out) if p == pc else None
+    return _Attempt("initial guess", np.append(q, p), stats, ver, pmin, time.perf_counter() - t0,
+                    st, numbers and {k: v[0] for k, v in numbers.items()})
 
 
 def _candidate_attempts(robot, cands, target, load, sf) -> list[_Attempt]:
@@ -630,14 +638,19 @@ def _rigid_comparison(robot, target, load, motor):
     return qr, q if ok else nan_q
 
 
-def _pose_numbers(robot, Q, load, P) -> dict:
+def _pose_numbers(robot, Q, load, P, checked=None) -> dict:
     """The model's numbers of answers Q (N, n) under one load at pressures P (N,), batched:
-    what a :class:`PoseResult` shows beside the angles."""
+    what a :class:`PoseResult` shows beside the angles. ``checked``: the numbers the
+    verification of Q at P computed (``equilibrium_checks``' ``out``), taken from there."""
     st = robot.structure
     weight = {}
     if robot.weighs:
         weight = {"weight_motor": statics.weight_motor_torques(robot, Q),
                   "weight_moments": statics.weight_link_moments(robot, Q)}
+    if checked is not None:
+        return {**weight, "ee": checked["ee"], "spring_torques": statics.spring_torques(robot, Q),
+                "motor_torques": statics.select(checked["joint_torques"], st.motor_joints),
+                "moments": checked["moments"], "wrinkling": checked["wrinkling"]}
     return {**weight, "ee": kin.forward_kinematics(Q, kin.flexible_dh(robot)),
             "spring_torques": statics.spring_torques(robot, Q),
             "motor_torques": statics.motor_load_torques(robot, Q, load),
@@ -647,7 +660,11 @@ def _pose_numbers(robot, Q, load, P) -> dict:
 
 
 def _clipped_pressure(robot, best: _Attempt) -> float:
-    p = best.pressure_kPa
+    return _clipped(robot, best.pressure_kPa)
+
+
+def _clipped(robot, p: float) -> float:
+    """The pressure an answer runs at: ``p``, into the range when a hair outside it."""
     lo, hi = robot.pressure_range_kPa
     if lo - ATOL_BOUND <= p <= hi + ATOL_BOUND:  # IPOPT may stop a hair outside its bound
         p = min(max(p, lo), hi)
@@ -661,6 +678,8 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
     st = robot.structure
     q = best.q
     p = _clipped_pressure(robot, best)
+    if numbers is None:
+        numbers = best.numbers
     if numbers is None:
         numbers = {k: v[0] for k, v in _pose_numbers(robot, q[None], load, [p]).items()}
     qm = statics.motor_angles(q, st)
@@ -739,7 +758,7 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
         q, p = a.q, max(a.min_pressure_kPa, lo)
         ver = verify_pose(robot, q, p, target, load, sf)
         if ver.ok:
-            fixed = dataclasses.replace(a, x=np.append(q, p), verification=ver)
+            fixed = dataclasses.replace(a, x=np.append(q, p), verification=ver, numbers=None)
             return _solved(robot, target, load, sf, [fixed], tried, build_s)
     floored = [a for a in list(searched) + list(tried)
                if a.verification.ok_but_floor() and not a.verification.ok_but_pressure()]
