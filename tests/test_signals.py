@@ -59,6 +59,28 @@ def test_a_signal_during_the_compiled_newton_path_stops_the_run(tmp_path, capsys
     assert out.read_text() == "old\n" and not _leftovers(tmp_path)
 
 
+def test_a_signal_a_library_turns_into_another_error_still_stops_the_run(tmp_path, capsys,
+                                                                         monkeypatch):
+    """SWIG reports an exception raised while it converts a call's arguments (the handler's,
+    when the signal lands there) as a NotImplementedError: exit 143, not an internal error."""
+    from inflarm_opt.pose import search
+
+    out = tmp_path / "r.json"
+    out.write_text("old\n")
+
+    def converted(*a, **k):
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)  # the handler runs here
+        raise NotImplementedError("Wrong number or type of arguments for function 'Function_call'")
+
+    monkeypatch.setattr(search, "newton", converted)
+    assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--json", str(out)]) == 143
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "internal error" not in err
+    assert out.read_text() == "old\n" and not _leftovers(tmp_path)
+
+
 def test_a_signal_a_solver_swallows_still_stops_the_run(tmp_path, capsys, monkeypatch):
     """CasADi catches the KeyboardInterrupt inside IPOPT and returns; the recorded signal is
     honoured on return, so the run does not go on with another answer."""

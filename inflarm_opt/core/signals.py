@@ -47,6 +47,13 @@ def honoured():
     old = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
+    except Exception as e:
+        # the handler's Interrupted can come back as another exception from a library call
+        # (SWIG reports one raised while it converts a call's arguments as a
+        # NotImplementedError): after a signal, any exception is the signal's
+        if _RECEIVED:
+            raise Interrupted(_RECEIVED[0]) from e
+        raise
     finally:
         for s, h in old.items():
             signal.signal(s, h)
