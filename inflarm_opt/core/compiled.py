@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import hashlib
+import math
 import os
 import shlex
 import shutil
@@ -63,7 +64,8 @@ ARMIJO = 1e-4
 CONVERGED = 1e-13
 
 
-def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Function | None = None):
+def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Function | None = None,
+                 check_start: bool = True):
     """A Function ``(x0, p) -> (x, r)`` of up to ``steps`` Newton steps on ``residual(x, p) =
     0``, ``r`` the largest |residual| at ``x``; with ``guess`` (a Function ``p -> x0``) the
     Function is ``p -> (x, r)``, the guess inside it; a ``guess`` of two inputs
@@ -78,7 +80,9 @@ def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Functio
     only evaluated when the longer ones were refused, and the steps after convergence
     (max |g| <= :data:`CONVERGED`) are skipped, so a warm start that converges in two steps costs two, and the generated C is small
     (compiles in under a second). A singular Jacobian gives non-finite numbers (the caller's
-    checks refuse them; a non-finite column takes no further steps)."""
+    checks refuse them; a non-finite column takes no further steps). ``check_start`` False:
+    the first step runs without the start's residual being asked (one residual evaluation
+    less, for a guess that is rarely a root already: the exported estimation)."""
     nx, npar = residual.size1_in(0), residual.size1_in(1)
     xs, ps, ds = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("d", nx)
     g = residual(xs, ps)
@@ -118,7 +122,7 @@ def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Functio
     x0, p = mx(nx, npar)
     own = guess is not None and guess.n_in() == 1  # the guess replaces x0 as an input
     start = x0 if guess is None else guess(p) if own else guess(x0, p)
-    x, r = start, ca.norm_inf(residual(start, p))
+    x, r = start, ca.norm_inf(residual(start, p)) if check_start else ca.MX(math.inf)
     for _ in range(int(steps)):
         x, r = maybe(r > CONVERGED, x, p, r)
     inputs = [p] if own else [x0, p]

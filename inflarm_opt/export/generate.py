@@ -67,9 +67,13 @@ def model_functions(structure: Structure) -> list[ca.Function]:
     from ..estimation import problem as est
     from ..pose import search
 
-    ns, nj = structure.n_springs, structure.n_joints
-    # estimation: par = [q_m; tau_m; robot]
-    _, _, e_steps, e_first, _ = est.newton_sources(structure)
+    ns, nj, nm = structure.n_springs, structure.n_joints, structure.n_motors
+    # estimation: par = [q_m; tau_m; robot] here, [cos q_m; sin q_m; tau_m; robot] in the C
+    # (_trig_as_inputs); the guess is never a root, so its residual is not asked
+    e_res = _trig_as_inputs(est._residual_function(structure), 1, nm)
+    e_first = newton_steps("estimate", e_res, est.NEWTON_STEPS, check_start=False,
+                           guess=_trig_as_inputs(est._guess_function(structure), 0, nm))
+    e_steps = newton_steps("estimation_newton", e_res, est.NEWTON_STEPS)
     x = ca.SX.sym("x", est.n_unknowns(structure))
     par = ca.SX.sym("par", est.layout(structure).size)
     pk = ca.SX.sym("p_kPa")
@@ -94,7 +98,9 @@ def model_functions(structure: Structure) -> list[ca.Function]:
          statics.motor_torque_residual(arm, q, f, pb["torques"], J),
          statics.equilibrium_residual(arm, q, f, J), statics.spring_torques(arm, q)],
         {"cse": True})
-    e_rigid = ca.Function("inflarm_gen_estimate_rigid_jacobian", [par], [A0])
+    e_out = _trig_as_inputs(e_out, 1, nm)
+    e_rigid = _trig_as_inputs(ca.Function("inflarm_gen_estimate_rigid_jacobian", [par], [A0]),
+                              0, nm)
     # pose: par = [target; load; robot]
     lay = search.layout(structure)
     pp = ca.SX.sym("par", lay.size)
@@ -121,6 +127,61 @@ def model_functions(structure: Structure) -> list[ca.Function]:
     rename = [_dense(e_first, "inflarm_gen_estimate_first"),
               _dense(e_steps, "inflarm_gen_estimate_steps")]
     return rename + [_dense(f) for f in (e_out, e_rigid, p_first, p_steps, p_out)]
+
+
+def _trig_as_inputs(fn: ca.Function, arg: int, n: int) -> ca.Function:
+    """``fn`` (SX) with the first ``n`` entries a of its input ``arg`` entering only through
+    cos(a) and sin(a), which become inputs: that input is [cos a (n); sin a (n); the rest].
+
+    The exported estimation's motor angles are fixed for a reading: their cosines and sines
+    are computed once, not in every Newton step (each step is its own generated function, so
+    CasADi's common subexpressions do not reach across them). The graph is rebuilt node by node
+    with sin(a_i) and cos(a_i) replaced; an angle used any other way is an error here."""
+    ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
+    outs = fn.call(ins)
+    old, size = ins[arg], ins[arg].numel()
+    new = ca.SX.sym(fn.name_in(arg), size + n)
+    cos, sin, rest = new[:n], new[n:2 * n], new[2 * n:]
+    angle = {old[i].element_hash(): i for i in range(n)}
+    memo = {old[i].element_hash(): rest[i - n] for i in range(n, size)}
+    unary = {ca.OP_SIN: sin, ca.OP_COS: cos}
+
+    def rebuild(e):
+        stack = [e]
+        while stack:
+            v = stack[-1]
+            h = v.element_hash()
+            if h in memo:
+                stack.pop()
+                continue
+            if v.is_symbolic() or v.is_constant():
+                memo[h] = v
+                stack.pop()
+                continue
+            op, deps = v.op(), [v.dep(k) for k in range(v.n_dep())]
+            if op in unary and deps[0].element_hash() in angle:
+                memo[h] = unary[op][angle[deps[0].element_hash()]]
+                stack.pop()
+                continue
+            todo = [d for d in deps if d.element_hash() not in memo]
+            if todo:
+                stack.extend(todo)
+                continue
+            a = [memo[d.element_hash()] for d in deps]
+            memo[h] = ca.SX.unary(op, a[0]) if len(a) == 1 else ca.SX.binary(op, a[0], a[1])
+            stack.pop()
+        return memo[e.element_hash()]
+
+    rebuilt = []
+    for o in outs:
+        o = ca.SX(o)
+        vals = [rebuild(o.nz[k]) for k in range(o.nnz())]
+        r = ca.SX(o.sparsity(), ca.vertcat(*vals) if vals else ca.SX(0, 1))
+        if any(ca.depends_on(r, old[i]) for i in range(n)):
+            raise ValueError(f"{fn.name()}: an angle enters other than by its cos and sin")
+        rebuilt.append(r)
+    ins[arg] = new
+    return ca.Function(fn.name(), ins, rebuilt, {"cse": True})
 
 
 def _dense(fn: ca.Function, name: str | None = None) -> ca.Function:
