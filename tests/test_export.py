@@ -120,3 +120,26 @@ def test_a_robot_with_weight_exports_the_weight(tmp_path, capsys):
     source = (out / "inflarm.c").read_text()
     assert "robot->gravity[2] = -9.81;" in source and "robot->motor_mass[0] = 0.35;" in source
     assert max(_differences(_make_test(out))) <= AGREEMENT
+
+
+def test_the_motor_trig_becomes_inputs_and_nothing_else_changes():
+    """_trig_as_inputs: the same numbers from [cos a; sin a; rest] as from [a; rest], and an
+    angle used other than through its cos and sin is refused."""
+    import casadi as ca
+    import numpy as np
+
+    from inflarm_opt.export.generate import _trig_as_inputs
+
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p", 4)
+    fn = ca.Function("f", [x, p], [ca.vertcat(ca.sin(p[0]) * x[0] + ca.cos(p[1]) * p[2],
+                                              ca.cos(p[0]) * ca.sin(p[1]) * p[3] + x[1] ** 2)])
+    hoisted = _trig_as_inputs(fn, 1, 2)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        xv, pv = rng.normal(size=2), rng.normal(size=4)
+        pt = np.concatenate([np.cos(pv[:2]), np.sin(pv[:2]), pv[2:]])
+        assert np.allclose(np.asarray(hoisted(xv, pt)), np.asarray(fn(xv, pv)), rtol=0,
+                           atol=1e-15)
+    bad = ca.Function("g", [x, p], [ca.sin(p[0]) + p[1] * x[0]])
+    with pytest.raises(ValueError, match="other than by its cos and sin"):
+        _trig_as_inputs(bad, 1, 2)
