@@ -141,5 +141,5 @@ def test_the_motor_trig_becomes_inputs_and_nothing_else_changes():
         assert np.allclose(np.asarray(hoisted(xv, pt)), np.asarray(fn(xv, pv)), rtol=0,
                            atol=1e-15)
     bad = ca.Function("g", [x, p], [ca.sin(p[0]) + p[1] * x[0]])
-    with pytest.raises(ValueError, match="other than by its cos and sin"):
+    with pytest.raises(RuntimeError, match="other than by its cos and sin"):
         _trig_as_inputs(bad, 1, 2)

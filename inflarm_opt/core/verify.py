@@ -126,7 +126,11 @@ class Verification:
 
 def _rows(a, n, width):
     a = np.asarray(a, float)
-    return a if a.shape == (n, width) else np.broadcast_to(a, (n, width))
+    if a.shape == (n, width):
+        return a
+    if n == 1 and a.shape == (width,):  # one answer: a view (broadcast_to costs 6 us)
+        return a[None]
+    return np.broadcast_to(a, (n, width))
 
 
 def _max_abs(r):
@@ -186,7 +190,8 @@ def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     Qc = Q if every else np.where(finite[:, None], Q, 0.0)
     # every model function sees the same (n, n_joints) array: one frames pass, cached
     J = statics.jacobian(robot, Qc) if jacobian is None else jacobian
-    J = np.reshape(J, (n, 6, st.n_joints))
+    if J.shape != (n, 6, st.n_joints):
+        J = np.reshape(J, (n, 6, st.n_joints))
     tj = statics.joint_load_torques(robot, Qc, loads, J)
     eq = _max_abs(statics.equilibrium_residual(robot, Qc, loads, J, joint_torques=tj))
     out = {} if out is None else out
@@ -202,7 +207,8 @@ def equilibrium_checks(robot, Q, loads_N, *, targets_m=None, pressure_kPa=None,
     excess, in_range = None, np.ones(n, bool)
     if pressure_kPa is not None:
         p = np.asarray(pressure_kPa, float)
-        p = p if p.shape == (n,) else np.broadcast_to(p, (n,))
+        p = p if p.shape == (n,) else p.reshape(1) if n == 1 and p.ndim == 0 else \
+            np.broadcast_to(p, (n,))
         mw = out["wrinkling"] = statics.wrinkling_moments(robot, p).T
         m = out["moments"] = statics.link_moments(robot, Qc) if moments is None or not every \
             else np.reshape(moments, (n, st.n_links))

@@ -487,6 +487,8 @@ def test_source(st) -> str:
 #include "inflarm.h"
 
 #define MAXROWS 20000
+#define SPEED_ROUNDS 5
+#define SPEED_ROUND_S 0.2
 #define MAXCOLS 64
 
 static int read_csv(const char *path, double rows[][MAXCOLS], int *ncols) {{
@@ -595,32 +597,41 @@ int main(int argc, char **argv) {{
         }}
     }}
     printf("pose: %d targets, largest difference %.3g\\n", np, worst_p);
-    /* speed: the golden readings, over and over, for at least half a second */
+    /* speed: the golden readings over and over, in SPEED_ROUNDS rounds of SPEED_ROUND_S
+     * seconds each; the best round is the rate (the least disturbed on a shared machine) */
     static double qm[MAXROWS * 3], tau[MAXROWS * 3];
     static inflarm_estimate_result out[MAXROWS];
     for (int i = 0; i < ne; ++i) {{
         memcpy(qm + 3 * i, rows_e[i], 3 * sizeof(double));
         memcpy(tau + 3 * i, rows_e[i] + 3, 3 * sizeof(double));
     }}
-    long done = 0;
-    double t0 = now(), t = t0;
-    while (t - t0 < 0.5) {{
-        inflarm_estimate_batch(&robot, ne, qm, tau, rows_e[0][6], 100.0, out);
-        done += ne;
-        t = now();
-    }}
-    printf("speed: %.0f readings/s (one core)\\n", done / (t - t0));
-    long poses = 0;
-    t0 = now(); t = t0;
-    while (np > 0 && t - t0 < 0.5) {{
-        for (int i = 0; i < np; ++i) {{
-            inflarm_pose_result r;
-            inflarm_pose(&robot, rows_p[i], rows_p[i] + 3, rows_p[i] + 6, &r);
+    double best = 0.0;
+    for (int round = 0; round < SPEED_ROUNDS; ++round) {{
+        long done = 0;
+        double t0 = now(), t = t0;
+        while (t - t0 < SPEED_ROUND_S) {{
+            inflarm_estimate_batch(&robot, ne, qm, tau, rows_e[0][6], 100.0, out);
+            done += ne;
+            t = now();
         }}
-        poses += np;
-        t = now();
+        best = done / (t - t0) > best ? done / (t - t0) : best;
     }}
-    if (np > 0) printf("speed: %.0f warm poses/s (one core)\\n", poses / (t - t0));
+    printf("speed: %.0f readings/s (one core)\\n", best);
+    best = 0.0;
+    for (int round = 0; np > 0 && round < SPEED_ROUNDS; ++round) {{
+        long poses = 0;
+        double t0 = now(), t = t0;
+        while (t - t0 < SPEED_ROUND_S) {{
+            for (int i = 0; i < np; ++i) {{
+                inflarm_pose_result r;
+                inflarm_pose(&robot, rows_p[i], rows_p[i] + 3, rows_p[i] + 6, &r);
+            }}
+            poses += np;
+            t = now();
+        }}
+        best = poses / (t - t0) > best ? poses / (t - t0) : best;
+    }}
+    if (np > 0) printf("speed: %.0f warm poses/s (one core)\\n", best);
     printf("%s\\n", failures ? "FAILED" : "OK");
     return failures ? 1 : 0;
 }}

@@ -136,7 +136,8 @@ def _trig_as_inputs(fn: ca.Function, arg: int, n: int) -> ca.Function:
     The exported estimation's motor angles are fixed for a reading: their cosines and sines
     are computed once, not in every Newton step (each step is its own generated function, so
     CasADi's common subexpressions do not reach across them). The graph is rebuilt node by node
-    with sin(a_i) and cos(a_i) replaced; an angle used any other way is an error here."""
+    with sin(a_i) and cos(a_i) replaced; an angle used any other way is a RuntimeError (a
+    model change the export must follow)."""
     ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(fn.n_in())]
     outs = fn.call(ins)
     old, size = ins[arg], ins[arg].numel()
@@ -178,7 +179,7 @@ def _trig_as_inputs(fn: ca.Function, arg: int, n: int) -> ca.Function:
         vals = [rebuild(o.nz[k]) for k in range(o.nnz())]
         r = ca.SX(o.sparsity(), ca.vertcat(*vals) if vals else ca.SX(0, 1))
         if any(ca.depends_on(r, old[i]) for i in range(n)):
-            raise ValueError(f"{fn.name()}: an angle enters other than by its cos and sin")
+            raise RuntimeError(f"{fn.name()}: an angle enters other than by its cos and sin")
         rebuilt.append(r)
     ins[arg] = new
     return ca.Function(fn.name(), ins, rebuilt, {"cse": True})
