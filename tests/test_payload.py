@@ -70,6 +70,22 @@ def test_a_wrinkling_limited_payload_needs_exactly_the_pressure():
     assert r.payload_kg == pytest.approx(r.payload_N / 9.80665)
 
 
+def test_the_payload_at_the_lowest_pressure_of_the_range():
+    """p = the range's lower end is a valid pressure (it raised a pressure_range_kPa error):
+    the payload there is the limit of the payloads just above it, wrinkling at M_w(lo)."""
+    robot = ia.Robot()
+    lo = robot.pressure_range_kPa[0]
+    at = ia.solve_payload(robot, [0.7, 0.4, 0.5], pressure_kPa=lo)
+    above = [ia.solve_payload(robot, [0.7, 0.4, 0.5], pressure_kPa=lo + h) for h in (1e-3, 2e-3)]
+    assert at.ok and at.pressure_kPa == lo and at.active_limit.startswith("wrinkling")
+    slope = (above[1].payload_N - above[0].payload_N) / 1e-3
+    assert slope > 0 and at.payload_N == pytest.approx(above[0].payload_N - slope * 1e-3,
+                                                       rel=1e-6)
+    link = int(at.active_limit[-1]) - 1
+    mw = statics.wrinkling_moments(robot, lo)[link]
+    assert abs(at.link_moments_Nm[link] - mw) <= 1e-6 * mw
+
+
 def test_a_torque_limited_payload_holds_the_motor_at_its_limit():
     robot = dataclasses.replace(ia.Robot(), motor_torque_limits_Nm=(40.0, 14.0, 20.0))
     r = ia.solve_payload(robot, [0.7, 0.4, 0.5])

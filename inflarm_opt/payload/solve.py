@@ -25,7 +25,7 @@ from ..core import results as R
 from ..core.angles import angle_gap
 from ..core.errors import TaskError, as_float, as_vector3
 from ..core.status import Status
-from ..core.verify import Verification, verify_pose
+from ..core.verify import ATOL_BOUND, Verification, verify_pose
 from ..forward.problem import equilibrium
 from ..model import kinematics as kin
 from ..model import statics
@@ -186,12 +186,14 @@ def payload_inputs(robot, target_m, direction, preload_N, pressure_kPa, safety_f
 
 
 def operated_at(robot: Robot, p: float) -> Robot:
-    """The robot run at no more than ``p`` kPa (its range and tested pressures cut there)."""
+    """The robot run at no more than ``p`` kPa (its range and tested pressures cut there). At
+    the range's lower end the range is [lo, lo + ATOL_BOUND]: a robot's range must not be
+    empty, and the checks accept pressures within ATOL_BOUND of a bound anyway."""
     lo, hi = robot.pressure_range_kPa
     if p >= hi:
         return robot
     return robot.with_pressures(
-        pressure_range_kPa=(lo, p),
+        pressure_range_kPa=(lo, max(p, lo + ATOL_BOUND)),
         tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p))
 
 
