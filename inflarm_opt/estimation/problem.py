@@ -61,11 +61,13 @@ SEARCH_ROUNDS = 2
 GUESS_REGULARIZATION_M2 = 1e-9
 
 
+@functools.lru_cache(maxsize=32)
 def unknowns(structure: Structure) -> Layout:
     """Layout of the unknowns x = [f_e; q_k]."""
     return Layout(("load", 3), ("springs", structure.n_springs))
 
 
+@functools.lru_cache(maxsize=32)
 def layout(structure: Structure) -> Layout:
     """Layout of the parameters P = [q_m; tau_m; robot]."""
     return with_robot(structure, ("motor", structure.n_motors), ("torques", structure.n_motors))

@@ -72,9 +72,8 @@ class Layout:
 
     def pack(self, **values) -> np.ndarray:
         """The flat vector (size,) from one value per block (scalars fill a size-1 block)."""
-        missing = set(self.names) - set(values)
-        extra = set(values) - set(self.names)
-        if missing or extra:
+        if values.keys() != self._slices.keys():
+            missing, extra = self._slices.keys() - values.keys(), values.keys() - self._slices.keys()
             raise TaskError(f"blocks missing {sorted(missing)}, unknown {sorted(extra)}")
         out = np.empty(self.size)
         for name, sl in self._slices.items():

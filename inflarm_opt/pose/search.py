@@ -63,6 +63,7 @@ CONVERGED_RESIDUAL = 1e-10
 SAME_SOLUTION_RAD = 1e-6
 
 
+@functools.lru_cache(maxsize=32)
 def layout(structure: Structure):
     return with_robot(structure, ("target", 3), ("load", 3))
 

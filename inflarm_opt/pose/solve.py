@@ -275,7 +275,7 @@ def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
         return _solve_with_table(robot, target, load, safety_factor, initial_guess=initial_guess,
                                  max_iter=max_iter, extra_seeds=extra_seeds, method=method)
     nlp = _LazyNLP(robot, max_iter)  # built only when IPOPT runs
-    dist = float(np.linalg.norm(target))
+    dist = math.hypot(*target)
     guess = _guess_seed(robot, initial_guess)
     if dist > robot.reach_m or not kin.rigid_reachable(robot, target):
         return _failed(robot, target, load, safety_factor, Status.UNREACHABLE,
