@@ -262,3 +262,23 @@ def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves
     assert ok.sum() >= 40 and limits <= set(cont.active_limit[ok])  # several limits' regions
     np.testing.assert_allclose(cont.payload_N[ok], own.payload_N[ok], rtol=1e-12)
     assert n_cont < 0.6 * n_own, (n_cont, n_own)
+
+
+def test_a_payload_stopped_by_a_motor_limit_names_it():
+    """The shoulder motor's upper limit set halfway to where the wrinkling-limited payload
+    takes it (elbow up): the payload stops with that motor on its limit, named as such (it
+    was labelled "reach")."""
+    base = dataclasses.replace(ia.Robot(), motor_limits_rad=((-np.pi, np.pi), (-np.pi, np.pi),
+                                                             (-3.0, -0.5)))
+    free = ia.solve_payload(base, [0.7, 0.4, 0.5])
+    start = ia.solve_pose(base, [0.7, 0.4, 0.5], [0, 0, 0]).motor_angles_rad
+    assert free.ok and free.active_limit.startswith("wrinkling")
+    top = float(start[1] + 0.5 * (free.motor_angles_rad[1] - start[1]))
+    assert free.motor_angles_rad[1] > top > start[1]
+    limited = dataclasses.replace(base, motor_limits_rad=((-np.pi, np.pi), (-1.0, top),
+                                                          (-3.0, -0.5)))
+    r = ia.solve_payload(limited, [0.7, 0.4, 0.5])
+    assert r.ok and r.active_limit == "motor limit shoulder"
+    assert abs(r.motor_angles_rad[1] - top) <= 1e-8 and r.slack["motor limit shoulder"] <= 1e-8
+    assert 0 < r.payload_N < free.payload_N
+    assert min(v for k, v in r.slack.items() if k != "motor limit shoulder") > 1e-3

@@ -17,10 +17,11 @@ class PayloadResult(Result):
     ``payload_N`` is s, N (``payload_kg`` s / g for a vertical direction, else None);
     ``active_limit`` names what stops it: "wrinkling link 1" / "wrinkling link 2" (a link
     moment at M_w(p) / safety factor), "torque yaw" / "torque shoulder" / "torque elbow" (a
-    motor at its limit), "stability" (the springs' stiffness under load at its margin),
-    "floor" (the arm touches the robot's floor) or "reach" (no bound active: the branch
-    folds, the loaded arm can no longer stay on the
-    target). ``slack`` gives every limit's relative slack at the answer (0: active);
+    motor at its torque limit), "motor limit yaw" / "motor limit shoulder" / "motor limit
+    elbow" (a motor angle at the robot's ``motor_limits_deg``), "stability" (the springs'
+    stiffness under load at its margin),
+    "floor" (the arm touches the robot's floor) or "reach" (no bound active, or a spring at
+    +-90 deg: the branch folds, the loaded arm can no longer stay on the target). ``slack`` gives every limit's relative slack at the answer (0: active);
     ``maximal`` says that a pose search at 1 % more payload finds no answer at that pressure
     (None: not checked).
     Angles in rad, positions in m, torques and moments in Nm, pressures in kPa.

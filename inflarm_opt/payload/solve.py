@@ -323,7 +323,9 @@ def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer |
 
 def _slack(robot, q, f, p, sf, ver) -> dict:
     """Every limit's relative slack at the answer: wrinkling per link, torque per motor (with
-    limits), stability (the smallest stiffness eigenvalue over k_mean)."""
+    limits), the motor limits (per motor, over the limits' span), the floor, stability (the
+    smallest stiffness eigenvalue over k_mean). A spring at +-90 deg is the link folding:
+    "reach", as when no bound is active."""
     mw = statics.wrinkling_moments(robot, p) / sf
     m = statics.link_moments(robot, q)
     out = {f"wrinkling link {i + 1}": float((mw[i] - m[i]) / mw[i]) for i in range(len(m))}
@@ -331,6 +333,11 @@ def _slack(robot, q, f, p, sf, ver) -> dict:
         tau = np.abs(statics.motor_load_torques(robot, q, f))
         for i, lim in enumerate(robot.motor_torque_limits_Nm):
             out[f"torque {MOTOR_NAMES[i]}"] = float((lim - tau[i]) / lim)
+    st = robot.structure
+    if robot.motor_limits_rad is not None:
+        qm = statics.motor_angles(q, st)
+        for i, (a, b) in enumerate(robot.motor_limits_rad):
+            out[f"motor limit {MOTOR_NAMES[i]}"] = float(min(qm[i] - a, b - qm[i]) / (b - a))
     if ver.floor_clearance_m is not None:  # relative to the arm's reach
         out["floor"] = float(ver.floor_clearance_m / robot.reach_m)
     kbar = float(np.mean(robot.params.k))
