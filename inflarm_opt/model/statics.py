@@ -24,7 +24,7 @@ import numpy as np
 
 from . import kinematics as kin
 from .link import min_pressure_kPa, wrinkling_moment_kPa
-from .ops import index_array, is_casadi, ops_for
+from .ops import NumpyOps, index_array, is_casadi, ops_for
 from .params import as_params
 
 
@@ -401,7 +401,7 @@ def stiffness_matrix(arm, q, force_N, J=None):
     if P.weightless:
         Js = (jacobian(P, Q) if J is None else np.asarray(J)).take(index_array(st.spring_joints),
                                                                   axis=-1)
-        C = np.einsum("ijk,...j,...kn->...ni", _LEVI_CIVITA, f, Js[..., 3:, :])  # f x z_i
+        C = NumpyOps.cross(f[..., None, :], np.swapaxes(Js[..., 3:, :], -1, -2))  # f x z_i
         S = C @ Js[..., :3, :]  # [i, j] = (f x z_i) . J_v,j
         return np.asarray(P.k) * eye - np.where(later, S, np.swapaxes(S, -1, -2))
     T = kin.frame_array(Q, kin.flexible_dh(P))
@@ -419,12 +419,6 @@ def stiffness_matrix(arm, q, force_N, J=None):
         S = S + (z @ g)[..., None, :] * (z @ np.swapaxes(lever, -1, -2)) - \
             (lever @ g)[..., None, :] * zz
     return np.asarray(P.k) * eye - np.where(later, S, np.swapaxes(S, -1, -2))
-
-
-#: eps_ijk: (a x b)_i = eps_ijk a_j b_k.
-_LEVI_CIVITA = np.zeros((3, 3, 3))
-for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
 
 
 @functools.lru_cache(maxsize=8)
