@@ -262,46 +262,43 @@ def link_moments_squared(arm, q):
     P = as_params(arm)
     t = spring_torques(P, q)
     st = P.structure
-    casadi = is_casadi(t)
-    if not casadi and not is_casadi(P.hinge):  # numbers: one linear map, cached per geometry
+    if not is_casadi(t) and not is_casadi(P.hinge):  # numbers: one linear map per geometry
         M = _site_map(st, tuple(float(h) for h in np.ravel(P.hinge)))
         c = t if M is None else t @ M
         return c[..., 0::2] ** 2 + c[..., 1::2] ** 2
-    pairs = st.hinge_springs()
-    comp = (lambda i: t[i]) if casadi else (lambda i: t[..., i])
+    sites = [[sum(w * t[j] for j, w in terms) for terms in site]
+             for site in _site_terms(st, P.hinge)]
+    return ca.vertcat(*[ta**2 + tb**2 for ta, tb in sites])
+
+
+def _site_terms(structure, hinges):
+    """Per wrinkling site, its two moment components as [(spring, weight), ...] over the
+    spring torques: a hinge's own two springs, a beam link's root extrapolated from its first
+    two hinges, tau_0 = tau_1 + (tau_1 - tau_2) x_1 / (x_2 - x_1) (numbers or symbols)."""
+    pairs = structure.hinge_springs()
     out = []
-    for link in range(st.n_links):
-        hs = st.hinges_of_link(link)
+    for link in range(structure.n_links):
+        hs = structure.hinges_of_link(link)
         for k, h in enumerate(hs):
-            a, b = pairs[h]
-            ta, tb = comp(a), comp(b)
             if k == 0 and len(hs) > 1:  # the root, from this hinge and the next
-                a2, b2 = pairs[hs[1]]
-                c = P.hinge[hs[0]] / (P.hinge[hs[1]] - P.hinge[hs[0]])
-                ta, tb = ta + (ta - comp(a2)) * c, tb + (tb - comp(b2)) * c
-            out.append(ta**2 + tb**2)
-    return ca.vertcat(*out) if casadi else np.stack(out, axis=-1)
+                c = hinges[hs[0]] / (hinges[hs[1]] - hinges[hs[0]])
+                out.append([[(pairs[h][i], 1 + c), (pairs[hs[1]][i], -c)] for i in (0, 1)])
+            else:
+                out.append([[(pairs[h][i], 1.0)] for i in (0, 1)])
+    return out
 
 
 @functools.lru_cache(maxsize=32)
 def _site_map(structure, hinges: tuple):
     """(n_springs, 2 n_sites) matrix M with [tau_a, tau_b] of every wrinkling site = t @ M
-    (:func:`link_moments_squared`'s sites from the spring torques t); None when it is the
-    identity (one hinge a link: each site is its hinge)."""
+    (:func:`_site_terms` as a matrix); None when it is the identity (one hinge a link)."""
     if structure.n_hinges == structure.n_links:
         return None
-    pairs = structure.hinge_springs()
     M = np.zeros((structure.n_springs, 2 * structure.n_hinges))
-    for link in range(structure.n_links):
-        hs = structure.hinges_of_link(link)
-        for k, h in enumerate(hs):
-            for comp in (0, 1):
-                col, a = 2 * h + comp, pairs[h][comp]
-                M[a, col] = 1.0
-                if k == 0 and len(hs) > 1:  # the root: tau_1 + (tau_1 - tau_2) x_1/(x_2 - x_1)
-                    c = hinges[hs[0]] / (hinges[hs[1]] - hinges[hs[0]])
-                    M[a, col] += c
-                    M[pairs[hs[1]][comp], col] -= c
+    for h, site in enumerate(_site_terms(structure, hinges)):
+        for i, terms in enumerate(site):
+            for j, w in terms:
+                M[j, 2 * h + i] += w
     return M
 
 
