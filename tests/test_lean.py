@@ -194,3 +194,30 @@ def test_the_search_keeps_the_same_roots_as_the_pairwise_test_alone(monkeypatch)
     assert [c.label for c in unstable] == [c.label for c in u2]
     for a, b in zip(stable + unstable, s2 + u2):
         np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+
+
+#: The closed-form 3x3 condition number against numpy's SVD, relative, per unit of cond.
+COND_RTOL_PER_COND = 1e-14
+
+
+def test_the_closed_form_condition_number_is_the_svds():
+    """Random 3x3 matrices with condition numbers 1 .. 1e8 and scales 1e-2 .. 1e2: the closed
+    form (or, past 1e4, its SVD fallback) equals numpy's cond; singular and non-finite
+    matrices are inf, as is a matrix of zeros."""
+    from inflarm_opt.estimation.solve import CLOSED_FORM_CONDITION, _condition
+
+    rng = np.random.default_rng(13)
+    n = 4000
+    U, _, Vt = np.linalg.svd(rng.normal(size=(n, 3, 3)))
+    logc = rng.uniform(0.0, 8.0, n)
+    s = 10.0 ** (-logc[:, None] * np.array([0.0, rng.uniform(), 1.0])[None])
+    A = np.einsum("nij,nj,njk->nik", U, s, Vt) * 10.0 ** rng.uniform(-2, 2, (n, 1, 1))
+    ref = np.linalg.cond(A)
+    c = _condition(A)
+    assert np.all(np.abs(c / ref - 1) <= COND_RTOL_PER_COND * np.maximum(ref, 10.0))
+    low = ref < CLOSED_FORM_CONDITION / 2
+    assert low.sum() > n / 3 and (~low).sum() > n / 3  # both paths are exercised
+    bad = np.stack([np.zeros((3, 3)), np.ones((3, 3)), np.full((3, 3), np.nan),
+                    np.diag([1.0, np.inf, 1.0])])
+    assert np.all(_condition(bad) == np.inf)
+    assert _condition(np.eye(3)[None] * 7.0)[0] == pytest.approx(1.0, rel=1e-15)

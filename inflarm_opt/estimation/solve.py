@@ -44,6 +44,7 @@ from ..core.status import Status
 from ..core.verify import ATOL_BOUND, ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM, equilibrium_checks
 from ..model import kinematics as kin
 from ..model import statics
+from ..model.ops import NumpyOps
 from ..model.robot import SPRING_LIMIT_RAD, Robot
 from . import problem as nlp
 from .result import (
@@ -104,10 +105,56 @@ def _matrices(flat, n):
     return flat.reshape(3, n, 3).transpose(1, 0, 2)
 
 
+#: Above this the 3x3 closed form hands a matrix to the SVD (rare: the closed form is good to
+#: ~1e-16 cond in relative terms, the SVD keeps the near-singular readings exact).
+CLOSED_FORM_CONDITION = 1e4
+
+
+def _max_eigenvalue3(g00, g11, g22, g01, g02, g12):
+    """Largest eigenvalues of symmetric 3x3 matrices given by their entries (arrays),
+    trigonometric closed form (accurate relative to the largest eigenvalue, as the exported
+    C's)."""
+    q = (g00 + g11 + g22) / 3.0
+    a, b, c = g00 - q, g11 - q, g22 - q
+    p2 = a * a + b * b + c * c + 2.0 * (g01 * g01 + g02 * g02 + g12 * g12)
+    p = np.sqrt(p2 / 6.0)
+    d = a * (b * c - g12 * g12) - g01 * (g01 * c - g12 * g02) + g02 * (g01 * g12 - b * g02)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.clip(d / (2.0 * p**3), -1.0, 1.0)
+    return np.where(p2 > 0.0, q + 2.0 * p * np.cos(np.arccos(r) / 3.0), q)
+
+
+def _gram_max(u, v, w):
+    """Largest eigenvalue of M^T M, M given by its columns u, v, w (each (N, 3))."""
+    return _max_eigenvalue3((u * u).sum(1), (v * v).sum(1), (w * w).sum(1), (u * v).sum(1),
+                            (u * w).sum(1), (v * w).sum(1))
+
+
 def _condition(A):
+    """cond_2 of matrices A (N, m, n); inf when singular or not finite. 3x3: sigma_max(A)
+    sigma_max(A^-1) from the largest eigenvalues of A^T A and A^-T A^-1 (A^-1 by cross
+    products of A's columns, several times cheaper than a batched SVD), the SVD where that
+    exceeds :data:`CLOSED_FORM_CONDITION`."""
+    A = np.asarray(A, float)
+    if A.ndim != 3 or A.shape[1:] != (3, 3) or not len(A):
+        return _condition_svd(A)
+    a0, a1, a2 = A[:, :, 0], A[:, :, 1], A[:, :, 2]
+    # A^-1's rows are (a1 x a2, a2 x a0, a0 x a1) / det(A)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r0, r1, r2 = NumpyOps.cross(a1, a2), NumpyOps.cross(a2, a0), NumpyOps.cross(a0, a1)
+        c = np.sqrt(_gram_max(a0, a1, a2) * _gram_max(r0, r1, r2)) / np.abs((a0 * r0).sum(1))
+    finite = np.isfinite(A).all(axis=(1, 2))
+    c[~finite] = np.inf
+    redo = finite & ~(c <= CLOSED_FORM_CONDITION)
+    if redo.any():
+        c[redo] = _condition_svd(A[redo])
+    return c
+
+
+def _condition_svd(A):
     s = np.linalg.svd(A, compute_uv=False)
     with np.errstate(divide="ignore", invalid="ignore"):
-        c = s[:, 0] / s[:, -1]
+        c = s[..., 0] / s[..., -1]
     return np.where(np.isfinite(c), c, np.inf)
 
 
