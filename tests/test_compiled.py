@@ -115,6 +115,28 @@ def test_compiling_can_be_switched_off(cache, monkeypatch):
     assert not cache.exists()
 
 
+def test_a_damaged_library_in_the_cache_is_a_notice_rebuilt_not_an_error(cache, capsys):
+    """A library that will not load (a truncated or foreign file under the right name): one
+    notice, the in-process answer, the file removed and built again."""
+    fn = C.newton_steps("damaged_newton", _square_root(), 6)
+    key, _ = C._key(fn, C.compiler())
+    cache.mkdir(parents=True)
+    (cache / f"{key}.so").write_text("not a library\n")
+    c = C.compiled(fn, "wait")
+    err = capsys.readouterr().err
+    assert err.count("cannot load") == 1 and err.count("\n") == 1
+    assert c.path == "compiled C"  # removed, then built again (wait mode)
+    np.testing.assert_allclose(np.asarray(c([2.0, 2.0], [4.0, 9.0])[0]).ravel(), [2.0, 3.0],
+                               atol=1e-12)
+
+
+def test_an_unknown_compile_mode_is_a_notice_and_the_default(cache, monkeypatch, capsys):
+    monkeypatch.setenv("INFLARM_COMPILE", "sometimes")
+    assert C.mode() == "background" and C.mode() == "background"
+    err = capsys.readouterr().err
+    assert err.count("INFLARM_COMPILE='sometimes'") == 1 and err.count("\n") == 1
+
+
 def _same(a, b):
     assert a.status == b.status, (a.message, b.message)
     if not a.ok:

@@ -53,6 +53,7 @@ _BUILT: dict[str, ca.Function] = {}  # key -> loaded external
 _BUILDING: dict[str, threading.Thread] = {}
 _NOTICED: set[str] = set()
 _COMPILED_NAMES: set[int] = set()  # id() of the externals we loaded
+_UNLOADABLE: set[str] = set()  # keys whose library would not load (this process)
 
 
 #: Step lengths a Newton step tries, longest first (a backtracking line search: the longest
@@ -130,8 +131,15 @@ def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Functio
 
 
 def mode() -> str:
-    m = os.environ.get("INFLARM_COMPILE", "background").strip().lower() or "background"
-    return m if m in MODES else "background"
+    """``$INFLARM_COMPILE`` (one of :data:`MODES`); unset, ``background``; another value,
+    ``background`` with a notice."""
+    raw = os.environ.get("INFLARM_COMPILE", "background")
+    m = raw.strip().lower() or "background"
+    if m not in MODES:
+        _notice("mode", f"INFLARM_COMPILE={raw!r} is not one of {', '.join(MODES)};"
+                        " compiling in the background")
+        return "background"
+    return m
 
 
 def cache_dir() -> Path:
@@ -231,8 +239,9 @@ def _finish(proc, key: str, folder: Path) -> Path | None:
         _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
         return None
     if proc.returncode != 0 or not target.exists():
-        _notice("build", f"compiling {key} failed ({(err or '').strip()[:200]}); using"
-                         " CasADi's in-process evaluation")
+        why = (err or "").strip()[:200] or f"the compiler exited with status {proc.returncode}"
+        _notice("build", f"compiling {key} failed ({why}); using CasADi's in-process"
+                         " evaluation")
         return None
     return target
 
@@ -245,8 +254,23 @@ def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
     return _finish(_spawn(key, src, cc, folder), key, folder)
 
 
-def _load(key: str, name: str, so: Path) -> ca.Function:
-    ext = ca.external(name, str(so))
+def _load(key: str, name: str, so: Path) -> ca.Function | None:
+    """The library's Function, or None with a notice when it cannot be loaded (a damaged or
+    foreign file in the cache: removed, so that the next run builds it again)."""
+    if key in _UNLOADABLE:
+        return None
+    try:
+        ext = ca.external(name, str(so))
+    except RuntimeError:  # CasADi's message names the last of the paths it tried: not kept
+        try:
+            so.unlink()
+            done = "removed"
+        except OSError:  # not ours to remove: not tried again in this process
+            _UNLOADABLE.add(key)
+            done = "left"
+        _notice("load", f"cannot load {so} (damaged, or built for another machine); {done},"
+                        " using CasADi's in-process evaluation")
+        return None
     with _LOCK:
         _BUILT[key] = ext
         _COMPILED_NAMES.add(id(ext))
@@ -310,7 +334,8 @@ class Compiled:
                 return
         if so.exists():
             self._ext = _load(self.key, self.name, so)
-            return
+            if self._ext is not None:
+                return
         src = src if src is not None else _source(self.source_function)
         if how == "wait":
             built = _build(self.key, src, cc, folder)
