@@ -130,6 +130,28 @@ def test_a_damaged_library_in_the_cache_is_a_notice_rebuilt_not_an_error(cache, 
                                atol=1e-12)
 
 
+def test_forward_statics_says_which_path_solved_it(cache, monkeypatch):
+    """simulate's solver info names the compiled or the in-process Newton, and the two give
+    the same equilibrium."""
+    from inflarm_opt.forward import problem as fwd
+
+    robot, qm = ia.Robot(), [0.3, 0.5, 1.0]
+    fwd._newton.cache_clear()
+    monkeypatch.setenv("INFLARM_COMPILE", "wait")
+    try:
+        a = ia.simulate(robot, qm, ARTICLE_LOAD_N)
+        fwd._newton.cache_clear()
+        monkeypatch.setenv("INFLARM_COMPILE", "off")
+        b = ia.simulate(robot, qm, ARTICLE_LOAD_N)
+    finally:
+        fwd._newton.cache_clear()
+    assert a.ok and a.solver.name == "newton (compiled C)"
+    assert b.ok and b.solver.name == "newton (in-process)"
+    assert a.solver.return_status.startswith("converged")
+    assert a.to_dict()["solver"]["name"] == a.solver.name
+    np.testing.assert_allclose(a.spring_angles_rad, b.spring_angles_rad, rtol=0, atol=1e-12)
+
+
 def test_an_unknown_compile_mode_is_a_notice_and_the_default(cache, monkeypatch, capsys):
     monkeypatch.setenv("INFLARM_COMPILE", "sometimes")
     assert C.mode() == "background" and C.mode() == "background"

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 
 import casadi as ca
 import numpy as np
 
-from ..core.compiled import Compiled, compiled, newton_steps
+from ..core.compiled import Compiled, compiled, newton_steps, path_of
 from ..core.nlp import evaluate_batch, with_robot
 from ..model import statics
 from ..model.params import params_from_vector
@@ -58,19 +59,31 @@ def equilibrium(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None):
     -------
     spring_angles (n_springs,), q (n_joints,), converged (bool): the residual is below 1e-9 Nm.
     """
+    qk, q, ok, _ = solve_equilibrium(robot, motor_angles_rad, load_N, spring_guess_rad)
+    return qk, q, ok
+
+
+def solve_equilibrium(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None):
+    """:func:`equilibrium` and how it ran: (spring angles, q, converged, info), info a dict
+    of ``path`` ("compiled C" or "in-process"), ``rounds`` (of :data:`NEWTON_STEPS` steps)
+    and ``seconds``."""
+    t0 = time.perf_counter()
     st = robot.structure
-    fn = _newton(st).function
+    newton = _newton(st)
+    fn = newton.function
     qm = np.asarray(motor_angles_rad, float)
     f = np.asarray(load_N, float)
     guess = np.zeros(st.n_springs) if spring_guess_rad is None else \
         np.asarray(spring_guess_rad, float)
     par = layout(st).pack(motor=qm, load=f, robot=robot.vector)
-    qk, r = guess, math.inf
-    for _ in range(NEWTON_ROUNDS):
+    qk, r, rounds = guess, math.inf, 0
+    for rounds in range(1, NEWTON_ROUNDS + 1):
         out = evaluate_batch(fn, qk[:, None], par[:, None])
         qk, r = out[0][:, 0], float(out[1][0, 0])
         if not (math.isfinite(r) and r > NEWTON_ABSTOL_NM):
             break
     q = st.assemble(qm, qk)
     res = statics.equilibrium_residual(robot, q, f)
-    return qk, q, bool(np.all(np.isfinite(res)) and np.max(np.abs(res)) <= 1e-9)
+    ok = bool(np.all(np.isfinite(res)) and np.max(np.abs(res)) <= 1e-9)
+    return qk, q, ok, {"path": path_of(fn), "rounds": rounds,
+                       "seconds": time.perf_counter() - t0}

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core import results as R
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.results import Result
 from ..core.status import Status
@@ -13,7 +14,7 @@ from ..core.verify import Verification, verify_equilibria
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.robot import Robot
-from .problem import equilibrium
+from .problem import NEWTON_STEPS, solve_equilibrium
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,8 @@ class SimulationResult(Result):
     verification : Verification of the equilibrium (residual, spring range, stability).
     weight_motor_torques_Nm, weight_link_moments_Nm : the weight's share of the motor torques
         and link moments (robots with weight; None without).
+    solver : SolverInfo: ``name`` says the path ("newton (compiled C)" or "newton
+        (in-process)"), ``return_status`` whether Newton converged and in how many rounds.
     """
 
     motor_angles_rad: np.ndarray
@@ -46,6 +49,7 @@ class SimulationResult(Result):
     verification: Verification
     weight_motor_torques_Nm: np.ndarray | None = None
     weight_link_moments_Nm: np.ndarray | None = None
+    solver: R.SolverInfo | None = None
 
 
 def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
@@ -110,7 +114,10 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
         g = as_floats(spring_guess_rad, "spring_guess_rad", finite=False).ravel()
         if g.shape != (st.n_springs,) or not np.all(np.isfinite(g)):
             raise TaskError(f"must be {st.n_springs} finite numbers", key="spring_guess_rad")
-    qk, q, _ = equilibrium(robot, qm, f, spring_guess_rad)
+    qk, q, converged, run = solve_equilibrium(robot, qm, f, spring_guess_rad)
+    verdict = "converged" if converged else "not converged"
+    info = R.SolverInfo(f"newton ({run['path']})", f"{verdict} in {run['rounds']} round(s) of"
+                        f" {NEWTON_STEPS} steps", -1, run["seconds"])
     ver = verify_equilibria(robot, q[None], f[None])[0]
     if ver.ok:
         status, msg = Status.SOLVED, "equilibrium found, stable, springs within +-90 deg"
@@ -133,4 +140,4 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
         weight_motor_torques_Nm=statics.weight_motor_torques(robot, q) if robot.weighs
         else None,
         weight_link_moments_Nm=statics.weight_link_moments(robot, q) if robot.weighs
-        else None)
+        else None, solver=info)
