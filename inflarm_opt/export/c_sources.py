@@ -38,7 +38,8 @@ typedef struct {{
 
 void inflarm_robot_default(inflarm_robot *robot);
 
-/* Status codes, asked in this order (as the Python package's estimation statuses). */
+/* Status codes, asked in this order (as the Python package's estimation statuses; the input
+ * is checked first). */
 enum {{
     INFLARM_SOLVED = 0,            /* verified, stable, links within M_w(p) */
     INFLARM_OUTSIDE_VALIDITY = 1,  /* verified, but a link moment exceeds M_w(p) */
@@ -46,9 +47,16 @@ enum {{
     INFLARM_NOT_CONVERGED = 3,     /* no verified root (or a spring beyond +-90 deg) */
     INFLARM_UNOBSERVABLE = 4,      /* cond(J_m^T) above the limit: the torques do not
                                       determine the load */
-    INFLARM_TORQUE_LIMIT = 5       /* a motor's torque above its limit (estimation: the
+    INFLARM_TORQUE_LIMIT = 5,      /* a motor's torque above its limit (estimation: the
                                       numbers kept, flagged; pose: not an answer) */
+    INFLARM_BAD_INPUT = 6          /* an input that is not a finite number, a pressure that is
+                                      not positive or a condition limit below 1: nothing
+                                      computed, every number NaN (the Python package refuses
+                                      such input with an error) */
 }};
+/* The Python package's `ambiguous` status has no code here: the exported estimation runs no
+ * search for other roots, so it reports the root Newton finds from its guess (the answer the
+ * Python batch gives with ambiguity_seeds=0). */
 
 typedef struct {{
     double load_N[3];
@@ -67,7 +75,8 @@ typedef struct {{
     int status;
 }} inflarm_estimate_result;
 
-/* One reading: motor angles (yaw, shoulder, elbow) and the load torques they hold.
+/* One reading: motor angles (yaw, shoulder, elbow) and the load torques they hold, at a
+ * pressure (kPa, > 0); max_condition_number >= 1 (the Python default is 100).
  * Returns the status (also in out->status); the numbers are those of the root found
  * (meaningful for INFLARM_SOLVED and INFLARM_OUTSIDE_VALIDITY). */
 int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3],
@@ -91,7 +100,8 @@ typedef struct {{
     double equilibrium_residual_Nm;
     double motor_torques_Nm[3];     /* the load torques J_m^T f the motors hold */
     int status;                     /* INFLARM_SOLVED, INFLARM_UNSTABLE,
-                                       INFLARM_TORQUE_LIMIT or INFLARM_NOT_CONVERGED */
+                                       INFLARM_TORQUE_LIMIT, INFLARM_NOT_CONVERGED or
+                                       INFLARM_BAD_INPUT */
 }} inflarm_pose_result;
 
 /* The motor angles that put the end effector on target under the load. warm_start_rad: the
@@ -138,6 +148,10 @@ def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields,
 #include <string.h>
 #include "inflarm.h"
 #include "inflarm_model.h"
+
+#ifndef M_PI  /* not in strict C99's math.h */
+#define M_PI 3.14159265358979323846
+#endif
 
 #define N_PARAMS {np_}
 #define NEWTON_ROUNDS {rounds}       /* of {steps} (pose) or {est_steps} (estimation) Newton steps */
@@ -327,9 +341,36 @@ static double wrap(double a) {{
     return w - M_PI;
 }}
 
+static int all_finite(int n, const double *v) {{
+    for (int i = 0; i < n; ++i)
+        if (!isfinite(v[i])) return 0;
+    return 1;
+}}
+
+static void fill_nan(int n, double *v) {{
+    for (int i = 0; i < n; ++i) v[i] = NAN;
+}}
+
+static int refuse_estimate(inflarm_estimate_result *out) {{
+    fill_nan(3, out->load_N);
+    fill_nan(INFLARM_N_SPRINGS, out->spring_angles_rad);
+    fill_nan(INFLARM_N_SPRINGS, out->spring_torques_Nm);
+    fill_nan(3, out->ee_position_m);
+    fill_nan(3, out->rigid_ee_position_m);
+    fill_nan(INFLARM_N_LINKS, out->link_moments_Nm);
+    fill_nan(INFLARM_N_LINKS, out->wrinkling_moments_Nm);
+    out->wrinkling_margin_Nm = out->min_pressure_kPa = out->condition_number = NAN;
+    out->stiffness_margin_Nm_per_rad = out->torque_residual_Nm = NAN;
+    out->equilibrium_residual_Nm = NAN;
+    return out->status = INFLARM_BAD_INPUT;
+}}
+
 int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3],
                      const double motor_torques_Nm[3], double pressure_kPa,
                      double max_condition_number, inflarm_estimate_result *out) {{
+    if (!(all_finite(3, motor_angles_rad) && all_finite(3, motor_torques_Nm) &&
+          isfinite(pressure_kPa) && pressure_kPa > 0.0 && max_condition_number >= 1.0))
+        return refuse_estimate(out);
     /* par = [cos q_m; sin q_m; tau_m; robot]: the motor angles' trig once per reading */
     double par[9 + N_PARAMS], x[3 + INFLARM_N_SPRINGS], r = INFINITY;
     for (int i = 0; i < 3; ++i) {{
@@ -412,6 +453,18 @@ int inflarm_estimate_batch(const inflarm_robot *robot, int n, const double *moto
 
 int inflarm_pose(const inflarm_robot *robot, const double target_m[3], const double load_N[3],
                  const double *warm_start_rad, inflarm_pose_result *out) {{
+    if (!(all_finite(3, target_m) && all_finite(3, load_N) &&
+          (warm_start_rad == NULL || all_finite(INFLARM_N_JOINTS, warm_start_rad)))) {{
+        fill_nan(3, out->motor_angles_rad);
+        fill_nan(INFLARM_N_SPRINGS, out->spring_angles_rad);
+        fill_nan(INFLARM_N_JOINTS, out->joint_angles_rad);
+        fill_nan(3, out->ee_position_m);
+        fill_nan(INFLARM_N_LINKS, out->link_moments_Nm);
+        fill_nan(3, out->motor_torques_Nm);
+        out->min_pressure_kPa = out->stiffness_margin_Nm_per_rad = NAN;
+        out->position_error_m = out->equilibrium_residual_Nm = NAN;
+        return out->status = INFLARM_BAD_INPUT;
+    }}
     double par[6 + N_PARAMS], q[INFLARM_N_JOINTS], r = INFINITY;
     memcpy(par, target_m, 3 * sizeof(double));
     memcpy(par + 3, load_N, 3 * sizeof(double));
@@ -479,12 +532,17 @@ def test_source(st) -> str:
     ns, nj = st.n_springs, st.n_joints
     return f"""/* Checks the exported code against golden data written by the Python package, and
  * measures it: ./test_inflarm golden_estimate.csv golden_pose.csv [tolerance] */
+#define _POSIX_C_SOURCE 199309L  /* clock_gettime under -std=c99 */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 #include "inflarm.h"
+
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
 
 #define MAXROWS 20000
 #define SPEED_ROUNDS 5
@@ -597,6 +655,31 @@ int main(int argc, char **argv) {{
         }}
     }}
     printf("pose: %d targets, largest difference %.3g\\n", np, worst_p);
+    {{  /* input that is not a reading: refused with every number NaN */
+        const double bad_p[4] = {{NAN, 0.0, -5.0, INFINITY}};
+        double qm1[3] = {{0.2, 0.3, 1.0}}, tau1[3] = {{1.0, -2.0, -1.0}};
+        inflarm_estimate_result r;
+        for (int k = 0; k < 4; ++k)
+            if (inflarm_estimate(&robot, qm1, tau1, bad_p[k], 100.0, &r) != INFLARM_BAD_INPUT ||
+                !isnan(r.load_N[0]) || !isnan(r.min_pressure_kPa)) {{
+                fprintf(stderr, "pressure %g: status %d, expected %d\\n", bad_p[k], r.status,
+                        INFLARM_BAD_INPUT);
+                ++failures;
+            }}
+        qm1[1] = NAN;
+        if (inflarm_estimate(&robot, qm1, tau1, 50.0, 100.0, &r) != INFLARM_BAD_INPUT ||
+            inflarm_estimate(&robot, tau1, tau1, 50.0, 0.5, &r) != INFLARM_BAD_INPUT) {{
+            fprintf(stderr, "a NaN angle or a condition limit of 0.5: status %d\\n", r.status);
+            ++failures;
+        }}
+        inflarm_pose_result rp;
+        double target[3] = {{0.5, NAN, 0.3}}, load[3] = {{0.0, 0.0, -5.0}};
+        if (inflarm_pose(&robot, target, load, NULL, &rp) != INFLARM_BAD_INPUT ||
+            !isnan(rp.motor_angles_rad[0])) {{
+            fprintf(stderr, "a NaN target: status %d\\n", rp.status);
+            ++failures;
+        }}
+    }}
     /* speed: the golden readings over and over, in SPEED_ROUNDS rounds of SPEED_ROUND_S
      * seconds each; the best round is the rate (the least disturbed on a shared machine) */
     static double qm[MAXROWS * 3], tau[MAXROWS * 3];
@@ -641,7 +724,7 @@ int main(int argc, char **argv) {{
 MAKEFILE = """# Builds the exported inflarm code with any C99 compiler (no CasADi needed).
 CC ?= cc
 CFLAGS ?= -O3 -fno-math-errno
-STD = -std=gnu99
+STD = -std=c99
 
 all: libinflarm.a test_inflarm
 
@@ -692,11 +775,19 @@ answer's `joint_angles_rad`, gives the motor angles, spring angles and minimum p
 
 Every answer is checked as in the Python package: residuals below 1e-9 (m, Nm), springs within
 +-90 deg, a stable equilibrium (the smallest eigenvalue of the springs' stiffness under load is
-positive), the condition number of J_m^T (estimation) and the wrinkling margin.
+positive), the condition number of J_m^T (estimation) and the wrinkling margin. Input that is
+not a finite number, a pressure that is not positive or a condition limit below 1 is refused:
+status 6 (`bad_input`), every number NaN (the Python package raises an error instead).
+
+The estimation here runs no search for other roots: it reports the root Newton finds from its
+guess, as the Python batch does with `ambiguity_seeds=0`, so the Python status `ambiguous` has
+no code. A struct's gravity and masses are used only by an export of a robot with weight (a
+weightless robot's export has no weight terms: setting them changes nothing).
 
 | code | status |
 |---:|---|
 {status}
+| 6 | `bad_input` |
 
 The pose here is a local Newton solve (from the warm start, or from the rigid arm's "shoulder
 front, elbow up" branch); the global search over every branch, the motor limits and the
