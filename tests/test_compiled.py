@@ -248,3 +248,19 @@ def test_the_fast_path_gives_the_ipopt_paths_answers_on_the_shipped_trajectory()
                                    atol=SAME_ANSWER)
         assert abs(fast.pressure_kPa - ref.pressure_kPa) <= SAME_ANSWER
         assert abs(fast.min_pressure_kPa - ref.min_pressure_kPa) <= SAME_ANSWER
+
+
+def test_the_solver_info_names_the_path_of_the_reported_numbers():
+    """method="nlp" keeps IPOPT for a trajectory's diagnosis without the motor limits too;
+    a pose that fails with only unstable roots of the search names the search, not IPOPT."""
+    from inflarm_opt.model import kinematics as kin
+
+    robot = ia.Robot(motor_limits_rad=((-1.0, 1.0), (-0.2, 1.0), (-1.5, 1.5)))
+    path = kin.forward_kinematics(np.linspace([0.2, 0.5, 1.0], [0.2, 1.3, 1.0], 20),
+                                  kin.rigid_dh(robot))
+    r = ia.solve_trajectory(robot, path, [0.0, 0.0, -15.0], method="nlp")
+    assert r.status == "joint_limits" and r.solver.name == "ipopt"
+    u = ia.solve_pose(ia.Robot(), [0.0, 0.0, 1.1], [0.0, 0.0, -300.0])
+    assert u.status == "unstable_equilibrium"
+    assert u.solver.name.startswith("newton search")
+    assert u.solver.return_status == ia.pose.solve.SEARCH_STATUS

@@ -615,6 +615,8 @@ def _solver_info(best: _Attempt, attempts, build_s, search=None, robot=None) -> 
         name = f"newton{path}"
     elif search is not None:
         name = f"newton search{path}" + ("" if by_newton else " + ipopt")
+    elif by_newton:  # a failure reported from the search's roots (e.g. only unstable ones)
+        name = f"newton search{path}"
     else:
         name = "ipopt"
     return R.SolverInfo(

@@ -440,7 +440,7 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     if not main.ok_but_pressure and robot.motor_limits_rad is not None:
         unlimited = dataclasses.replace(robot, motor_limits_rad=None)
         free = _run(nlp, unlimited, _whole_turns(unlimited, x0s[0]), targets, loads,
-                    safety_factor, smoothness, timing)
+                    safety_factor, smoothness, timing, method)
     res = _finish(robot, targets, loads, safety_factor, main, free,
                   runs + ([free] if free else []), timing, limit)
     timing["total"] = time.perf_counter() - t_start
