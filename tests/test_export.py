@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -92,20 +93,44 @@ def test_the_exported_code_checks_the_motor_torque_limits(tmp_path, capsys):
 
 
 @pytest.mark.bad_input
-@pytest.mark.parametrize("kind", ["file", "missing parent"])
+@pytest.mark.parametrize("kind", ["file", "missing parent", "parent is a file", "empty",
+                                  "cannot create"])
 def test_a_bad_export_folder_is_refused(tmp_path, capsys, kind):
     target = tmp_path / "x"
     if kind == "file":
         target.write_text("keep\n")
-    else:
+    elif kind == "missing parent":
         target = tmp_path / "missing" / "x"
-    code = main(["export", str(PAPER_POSE_FILE), "--out", str(target)])
+    elif kind == "parent is a file":
+        (tmp_path / "afile").write_text("keep\n")
+        target = tmp_path / "afile" / "x"
+    elif kind == "cannot create":
+        target = Path("/proc/inflarm-export-test")
+    code = main(["export", str(PAPER_POSE_FILE), "--out", "" if kind == "empty" else
+                 str(target)])
     err = capsys.readouterr().err
-    assert code == 2 and err.count("\n") == 1 and str(target) in err
+    assert code == 2 and err.count("\n") == 1
+    assert ("--out" in err) if kind == "empty" else (str(target) in err)
     if kind == "file":
         assert target.read_text() == "keep\n"
-    else:
+    elif kind == "missing parent":
         assert not (tmp_path / "missing").exists()
+    elif kind == "parent is a file":
+        assert (tmp_path / "afile").read_text() == "keep\n"
+
+
+@pytest.mark.bad_input
+def test_a_refused_robot_leaves_no_export_folder(tmp_path, capsys):
+    """The folder is made only once the code is computed: a robot the export refuses (k from
+    a table without an operating pressure) leaves nothing behind."""
+    robot = tmp_path / "tab.yaml"
+    robot.write_text("robot:\n  stiffness_table:\n    - {pressure_kPa: 10, k_Nm_per_rad: 180}\n"
+                     "    - {pressure_kPa: 60, k_Nm_per_rad: 165}\n")
+    out = tmp_path / "out"
+    code = main(["export", str(robot), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and "operating_pressure_kPa" in err and err.count("\n") == 1
+    assert not out.exists()
 
 
 @needs_cc

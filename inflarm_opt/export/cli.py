@@ -34,12 +34,16 @@ def register(sub):
 def _out_dir(text) -> Path:
     if "\x00" in text:
         raise TaskError("the path contains a NUL byte", source=text.replace("\x00", "\\0"))
+    if not text.strip():
+        raise TaskError("is empty: name the folder to write into", key="--out")
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise TaskError("is a file, not a folder", source=text)
     if not out.parent.exists():
         raise TaskError(f"the folder {out.parent} does not exist (it is not created)",
                         source=text)
+    if not out.parent.is_dir():
+        raise TaskError(f"{out.parent} is a file, not a folder", source=text)
     if not os.access(out if out.exists() else out.parent, os.W_OK):
         raise TaskError("cannot write there", source=text)
     return out
@@ -52,7 +56,6 @@ def run(args) -> int:
     if not 10 <= args.readings <= 10_000:
         raise TaskError(f"must be between 10 and 10,000, got {args.readings}", key="--readings")
     robot = robot_of(args.source)
-    out.mkdir(exist_ok=True)
     files = export(robot, out, golden_readings=args.readings)
     print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))
     if not args.build:

@@ -20,6 +20,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 from pathlib import Path
 
 import casadi as ca
@@ -248,7 +249,8 @@ def _fmt(v) -> str:
 def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: int = 100,
            seed: int = 20261216) -> list[Path]:
     """Write the C sources, header, Makefile, test program and golden data into ``out_dir``
-    (it must exist). Returns the files written."""
+    (created when missing, once everything is computed; files of the same names there are
+    replaced, other files are left). Returns the files written."""
     if robot.stiffness_varies:  # the C takes one k per spring, set in its robot struct
         if robot.operating_pressure_kPa is None:
             raise TaskError("the robot's k depends on the pressure (a stiffness table): give"
@@ -301,10 +303,21 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
         lines.append(",".join(_fmt(v) for v in [*t, *f, *q]) + ",0," + ",".join(
             _fmt(v) for v in [*r.motor_angles_rad, *r.spring_angles_rad, r.min_pressure_kPa]))
     files["golden_pose.csv"] = "\n".join(lines) + "\n"
-    with io.transaction():
-        for name, text in files.items():
-            io.write_text(out / name, text)
-            written.append(out / name)
+    created = not out.exists()
+    try:  # created only now: a refused export leaves no folder behind
+        out.mkdir(exist_ok=True)
+    except OSError as e:
+        raise TaskError(f"cannot create the folder ({e.strerror or e})", source=str(out)) \
+            from None
+    try:
+        with io.transaction():
+            for name, text in files.items():
+                io.write_text(out / name, text)
+                written.append(out / name)
+    except BaseException:
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        raise
     return written
 
 
