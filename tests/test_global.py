@@ -287,6 +287,38 @@ def test_a_single_ambiguous_reading_is_not_solved(random_readings):
     assert off.status == ia.Status.SOLVED  # the local solve alone cannot tell
 
 
+def test_a_reading_newton_misses_is_answered_from_the_search_starts():
+    """Soft springs (k = 60 Nm/rad), random torques: readings where the guess, Newton and the
+    restarts find no stable root, but a start of the search does, are answered (never
+    not_converged or unstable beside a verified stable root). The rescued answers explain the
+    torques at a stable rest (forward statics lands on them) and none is lost against the
+    run without the search."""
+    rb = robot_with_k(60.0)
+    rng = np.random.default_rng(5)
+    qm = rng.uniform([-3, -1, 0.2], [3, 2.5, 2.8], (600, 3))
+    tau = rng.uniform(-15, 15, (600, 3))
+    on = ia.estimate_log(rb, np.arange(600) * 0.01, qm, tau, 60.0, progress=False).estimates
+    off = ia.estimate_log(rb, np.arange(600) * 0.01, qm, tau, 60.0, progress=False,
+                          ambiguity_seeds=0).estimates
+    failed = np.isin(off.status, [ia.Status.NOT_CONVERGED, ia.Status.UNSTABLE])
+    rescued = np.flatnonzero(failed & np.isin(on.status, list(ia.estimation.solve.ANSWERED)))
+    assert rescued.size >= 5
+    assert not np.any(np.isin(off.status, list(ia.estimation.solve.ANSWERED))
+                      & ~np.isin(on.status, list(ia.estimation.solve.ANSWERED)))
+    for i in rescued:
+        q = rb.structure.assemble(qm[i], on.spring_angles_rad[i])
+        np.testing.assert_allclose(statics.motor_load_torques(rb, q, on.load_N[i]), tau[i],
+                                   atol=1e-9)
+        assert statics.stability_margin(rb, q, on.load_N[i]) > 0
+        sim = ia.simulate(rb, qm[i], on.load_N[i], on.spring_angles_rad[i])
+        assert sim.ok
+        np.testing.assert_allclose(sim.spring_angles_rad, on.spring_angles_rad[i], atol=1e-9)
+    one = ia.estimate(rb, [0.8854740063568252, 0.5742805016000887, 2.101139472769435],
+                      [6.461304107375117, 11.555971109068071, -0.19452835298272397], 60.0)
+    assert one.status == ia.Status.OUTSIDE_VALIDITY  # link 2 at 38 Nm against M_w = 24.6 Nm
+    np.testing.assert_allclose(one.load_N, [-70.92456, 28.04913, -20.39434], atol=1e-4)
+
+
 def test_ambiguous_log_rows_carry_their_candidates_in_the_csv(random_readings, tmp_path):
     import csv
     import json

@@ -363,6 +363,41 @@ def _candidate(x, ee, moments) -> dict:
             "link_moments_Nm": np.asarray(moments, float).copy()}
 
 
+def _seeded_roots(problem, robot, qm, tau, idx, seeds):
+    """Newton from ``seeds`` quasi-random spring-angle starts (a Halton set over +-0.8 x 90
+    deg, the load from the torques at those angles) for each reading of ``idx``, batched:
+    (the reading of each start, the roots (n_unknowns, seeds * len(idx)))."""
+    H = (halton(seeds, robot.structure.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
+    rep = np.tile(idx, seeds)
+    QK = np.repeat(H, idx.size, axis=0)
+    return rep, problem.from_springs(QK.T, problem.parameters(robot, qm[rep], tau[rep]),
+                                     nlp.SEARCH_ROUNDS)
+
+
+def _rescue(problem, robot, qm, tau, p, X, ev, seeds, verify):
+    """The readings still without an admissible answer after the restarts, searched from the
+    ambiguity search's starts (in place): a stable root found there is the answer, the one
+    with the lowest largest link moment over M_w(p) (so one within validity when there is
+    one; the search then lists any others). A reading is ``not_converged`` or ``unstable``
+    only when no start finds a stable root either."""
+    bad = np.flatnonzero(~ev["conv"])
+    if not (bad.size and seeds):
+        return
+    rep, Xs = _seeded_roots(problem, robot, qm, tau, bad, seeds)
+    evs = _evaluate(problem, robot, qm[rep], tau[rep], Xs, verify, ATOL_TORQUE_NM)
+    mw = statics.wrinkling_moments(robot, p).T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(evs["conv"], np.max(evs["moments"] / mw[rep], axis=1), np.inf)
+    # start j is reading bad[j % n] (rep = np.tile(bad, seeds)): the best start per reading
+    n = bad.size
+    j = np.argmin(ratio.reshape(seeds, n), axis=0) * n + np.arange(n)
+    found = np.isfinite(ratio[j])
+    i, j = bad[found], j[found]
+    X[:, i] = Xs[:, j]
+    for k, v in ev.items():
+        v[i] = evs[k][j]
+
+
 def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
     """Every stable root within M_w(p) of each answered reading (in place for a log: the
     reported root becomes the one continuous with the previous answered reading).
@@ -374,7 +409,6 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
     unless the reading is ambiguous: two or more candidates), and the spring angles of the
     last answered reading (``prev``: the previous chunk's).
     """
-    st = robot.structure
     n = qm.shape[0]
     cands = np.empty(n, dtype=object)
     for i in range(n):
@@ -386,11 +420,7 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
     primary_ok = np.all(ev["moments"] <= mw, axis=1)
     if not seeds:
         return cands, X[3:, idx[-1]].copy()
-    H = (halton(seeds, st.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
-    rep = np.tile(idx, seeds)
-    QK = np.repeat(H, idx.size, axis=0)
-    Xs = problem.from_springs(QK.T, problem.parameters(robot, qm[rep], tau[rep]),
-                              nlp.SEARCH_ROUNDS)
+    rep, Xs = _seeded_roots(problem, robot, qm, tau, idx, seeds)
     # a root counts when it differs from the reading's own answer and from the roots kept so
     # far (a seed back on the answer has its moments: no second root within M_w either way);
     # only the other finite roots with springs within +-90 deg are checked (most seeds come
@@ -517,6 +547,7 @@ class _Estimator:
         t0 = time.perf_counter()
         problem, robot, verify = self.problem, self.robot, self.verify
         X, ev, self.before = _solve_all(problem, robot, qm, tau, verify, bar, self.before)
+        _rescue(problem, robot, qm, tau, p, X, ev, self.seeds, verify)
         cands, self.prev = _ambiguity(problem, robot, qm, tau, p, X, ev, self.seeds, verify,
                                       self.prev)
         batch = _assemble(problem, robot, qm, tau, p, X, ev, self.limit, self.noise, cands)
