@@ -480,7 +480,8 @@ ESTIMATE_CSV_FAULTS = [
     ("not a number", f"# c\n{HEADER}\n0,10,20,30,1,2,3\n0.01,10,x,30,1,2,3\n", "line 4",
      "shoulder_deg"),
     ("not finite", f"{HEADER}\n0,10,20,30,1,nan,3\n", "line 2", "finite"),
-    ("time goes back", f"{HEADER}\n1,10,20,30,1,2,3\n0.5,10,20,30,1,2,3\n", "line 3", "back"),
+    ("time goes back", f"{HEADER}\n1,10,20,30,1,2,3\n0.5,10,20,30,1,2,3\n", "line 3",
+     r"goes back \(0\.5 after 1\)"),
     ("empty", f"# only a comment\n{HEADER}\n", "log.csv", "no data"),
 ]
 

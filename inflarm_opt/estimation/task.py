@@ -102,7 +102,7 @@ def _scan(log_csv, truth_csv, size):
             back = np.flatnonzero(t < prev)
             if back.size:
                 i = back[0]
-                raise TaskError(f"time_s goes back ({t[i]!r} after {prev[i]!r})",
+                raise TaskError(f"time_s goes back ({float(t[i]):g} after {float(prev[i]):g})",
                                 str(log_csv), f"line {log.lines[i]}")
             last, n_log = float(t[-1]), n_log + len(t)
         if truth_csv is None:
@@ -123,8 +123,8 @@ def _scan(log_csv, truth_csv, size):
                         str(truth_csv))
     if bad_time is not None:
         line, tt, i, tl = bad_time
-        raise TaskError(f"time_s {tt!r} does not match the log's reading {i} at"
-                        f" {tl!r} s", str(truth_csv), f"line {line}")
+        raise TaskError(f"time_s {float(tt):g} does not match the log's reading {i} at"
+                        f" {float(tl):g} s", str(truth_csv), f"line {line}")
 
 
 def read_log(log_csv, truth_csv=None, keep: int | None = None) -> Readings:
