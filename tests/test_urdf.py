@@ -88,3 +88,19 @@ def test_the_command_writes_the_file_and_refuses_bad_paths(tmp_path):
                           str(PROBLEMS / "paper_pose.yaml"), "--out",
                           str(tmp_path / "missing" / "a.urdf")], capture_output=True, text=True)
     assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1
+
+
+def test_a_stiffness_tables_urdf_gives_k_at_the_operating_pressure():
+    """k(p) robots: the springs' comments carry k at the operating pressure (the k that solve
+    uses), named; without an operating pressure, the table's mean, said so."""
+    from inflarm_opt.model.stiffness import StiffnessTable
+
+    table = StiffnessTable((10.0, 60.0), ((180.0, 180.0), (120.0, 120.0)))
+    link = ia.Link(stiffness_table=table)
+    at = ia.Robot(links=(link, link), operating_pressure_kPa=35.0)
+    text = to_urdf(at)
+    ks = [float(v) for v in re.findall(r"virtual spring, k = ([0-9.e+-]+) Nm/rad", text)]
+    assert ks == pytest.approx([150.0] * 4, abs=1e-9)  # linear in p: 180 - 60 * 25 / 50
+    assert text.count("at the operating pressure 35 kPa") == 4
+    mean = to_urdf(ia.Robot(links=(link, link)))
+    assert mean.count("mean of the stiffness table") == 4

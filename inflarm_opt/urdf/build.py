@@ -9,7 +9,8 @@ row), so the URDF's forward kinematics is the model's, T_0^n = A_1 ... A_n.
 * The motors are revolute joints with the robot's motor limits (+-pi without) and torque
   limits (``effort``; 0 without); the springs are revolute joints limited to +-90 deg, named
   ``link1_hinge1_out_of_plane`` and the like, each with its stiffness in an XML comment
-  before it (URDF has no spring element).
+  before it (URDF has no spring element; for a stiffness table, k at the operating pressure,
+  else the table's mean, as the comment says).
 * Each rigid segment is a cylinder of its link's radius along the segment (visual and
   collision); with masses, each segment's share of its link's mass is its inertial, a thin
   tube about its midpoint (m (3 r^2 + L^2) / 12 across, m r^2 along), the elbow motor a point
@@ -70,6 +71,13 @@ def _joint(name, parent, child, origin_xyz, origin_rpy, lo, hi, effort, comment=
 def _names(robot: Robot):
     """Per joint: (name, kind, comment)."""
     st = robot.structure
+    where = ""
+    if robot.stiffness_varies:  # a table: k at the operating pressure, else the table's mean
+        p_op = robot.operating_pressure_kPa
+        if p_op is not None:
+            robot, where = robot.at_pressure(p_op), f" at the operating pressure {p_op:g} kPa"
+        else:
+            where = " (mean of the stiffness table: k depends on the pressure)"
     out, k = [], robot.params.k
     motors = ("yaw", "shoulder", "elbow")
     s = 0
@@ -80,7 +88,7 @@ def _names(robot: Robot):
         else:
             _, link, h, plane = role
             out.append((f"link{link + 1}_hinge{h + 1}_{plane.replace('-', '_')}", "spring",
-                        f"virtual spring, k = {float(k[s]):.6g} Nm/rad"))
+                        f"virtual spring, k = {float(k[s]):.6g} Nm/rad{where}"))
             s += 1
     return out
 
