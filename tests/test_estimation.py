@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from inflarm_opt.cli import main
+from inflarm_opt.core.errors import TaskError
 from inflarm_opt.core.tasks import load_task
 from inflarm_opt.estimation import shared as ES
 from inflarm_opt.estimation import solve as E
@@ -197,6 +198,16 @@ def test_shared_load_least_squares(robot, rng):
     assert noisy.status == E.SOLVED
     assert np.all(np.abs(noisy.load_N - f) < 4 * noisy.load_std_N)
     assert 0.4 < noisy.chi2_per_dof < 1.8
+    # the noise not given: the same load, its deviation from the residuals (a posteriori)
+    blind = ES.estimate_shared_load(robot, qm, noisy.estimates.motor_torques_Nm, 50.0,
+                                   torque_sigma_Nm=None)
+    assert blind.status == E.SOLVED and not blind.noise_known and noisy.noise_known
+    np.testing.assert_allclose(blind.load_N, noisy.load_N, atol=1e-7)
+    np.testing.assert_allclose(blind.load_std_N,
+                               noisy.load_std_N * np.sqrt(noisy.chi2_per_dof), rtol=1e-6)
+    np.testing.assert_allclose(blind.chi2_per_dof, noisy.chi2_per_dof * sigma**2, rtol=1e-6)
+    with pytest.raises(TaskError, match="torque_sigma_Nm"):
+        ES.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=None, prior_sigma_N=5.0)
 
 
 def test_readings_unobservable_alone_are_observable_together(robot):

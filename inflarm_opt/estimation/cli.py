@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import json
+import math
 import textwrap
 from dataclasses import fields
 
@@ -203,15 +204,18 @@ CHI2_WARNING = 3.0
 
 
 def shared_summary(r) -> str:
+    fit = f"chi^2 per dof {r.chi2_per_dof:.3f}" if r.noise_known else \
+        (f"no torque noise given: the sigma comes from the residuals"
+         f" ({math.sqrt(r.chi2_per_dof):.3g} Nm rms per degree of freedom)")
     lines = [
         f"status: {r.status} ({r.message})",
         f"shared load [N]:        {_load_line(r.load_N, r.load_std_N)}",
-        (f"fit: chi^2 per dof {r.chi2_per_dof:.3f}, condition number {r.condition_number:.3g},"
+        (f"fit: {fit}, condition number {r.condition_number:.3g},"
          f" reduced gradient {r.gradient_norm:.1e}"),
         (f"solver: {r.solver.name} {r.solver.return_status}, {r.solver.iterations} iterations,"
          f" {r.solver.solve_time_s:.2f} s"),
     ]
-    if r.chi2_per_dof > CHI2_WARNING:
+    if r.noise_known and r.chi2_per_dof > CHI2_WARNING:
         lines.append(f"warning: chi^2 per dof {r.chi2_per_dof:.3g} > {CHI2_WARNING:g}: the"
                      " readings do not fit one load within the torque sigma (the load varies,"
                      " or noise.torque_sigma_Nm is too small)")
@@ -236,9 +240,8 @@ def _solve(task, args):
     s, robot = task.spec, task.robot
     opts = {"max_condition_number": s.max_condition_number}
     if s.shared_load:
-        sigma = 1.0 if s.torque_sigma_Nm is None else s.torque_sigma_Nm
         return estimate_shared_load(robot, s.motor_angles_rad, s.motor_torques_Nm,
-                                    s.pressure_kPa, torque_sigma_Nm=sigma, **opts)
+                                    s.pressure_kPa, torque_sigma_Nm=s.torque_sigma_Nm, **opts)
     return estimate(robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
                     noise=_noise(s), true_load_N=s.true_load_N, ambiguity_seeds=s.ambiguity_seeds,
                     **opts)

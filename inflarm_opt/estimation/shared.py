@@ -44,7 +44,9 @@ class SharedLoadResult(Result):
     sensitivities [w S_1; ...; w S_n; w_0 I], S_i = dtau_m/df_e at reading i along the
     equilibrium; ``condition_number`` is cond(M); ``chi2_per_dof`` the weighted misfit per
     degree of freedom (about 1 when the sigmas are right); ``estimates`` the readings at the
-    shared load (their ``torque_residual_Nm`` is the misfit, not a solver error).
+    shared load (their ``torque_residual_Nm`` is the misfit, not a solver error);
+    ``noise_known`` False when no torque sigma was given (``load_std_N`` then comes from the
+    residuals, ``chi2_per_dof`` is in Nm^2).
     """
 
     load_N: np.ndarray
@@ -55,6 +57,7 @@ class SharedLoadResult(Result):
     gradient_norm: float
     estimates: EstimateBatch
     solver: R.SolverInfo
+    noise_known: bool = True
 
     def to_dict(self) -> dict:
         out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
@@ -121,8 +124,12 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
         Load torques the three motors hold per reading, Nm.
     pressure_kPa : float or (n,) array_like
         Inflation gauge pressure, one for all readings or one per reading, kPa.
-    torque_sigma_Nm : float or (3,) array_like, default 1.0
-        Torque noise per motor, 1 sigma, Nm; the residuals are weighted by 1/sigma.
+    torque_sigma_Nm : float or (3,) array_like or None, default 1.0
+        Torque noise per motor, 1 sigma, Nm; the residuals are weighted by 1/sigma. None: the
+        noise is not known; the readings weigh equally and ``load_std_N`` is estimated from
+        the fit's own residuals (the linearized deviation at 1 Nm times sqrt(chi^2 per dof),
+        the a-posteriori estimate; ``chi2_per_dof`` is then the mean squared torque residual
+        per degree of freedom, Nm^2). Not with a prior (its weight is relative to the noise).
     prior_load_N : (3,) array_like, optional
         Mean of a Gaussian prior on the load, N (zero when only ``prior_sigma_N`` is given;
         without ``prior_sigma_N`` it has no effect).
@@ -162,7 +169,11 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     (True, [0.016, 0.021, 0.031])
     """
     qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
-    w = 1.0 / _per_axis(torque_sigma_Nm, "torque_sigma_Nm")
+    unknown = torque_sigma_Nm is None
+    if unknown and prior_sigma_N is not None:
+        raise TaskError("give the torque noise with a prior (the prior's weight is relative"
+                        " to it)", key="torque_sigma_Nm")
+    w = 1.0 / _per_axis(1.0 if unknown else torque_sigma_Nm, "torque_sigma_Nm")
     prior = np.zeros(3) if prior_load_N is None else as_floats(prior_load_N, "prior_load_N",
                                                                 (3,))
     w0 = np.zeros(3) if prior_sigma_N is None else \
@@ -186,8 +197,11 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     load = x[:3] if status in ANSWERED else np.full(3, np.nan)
     info = R.SolverInfo("ipopt", str(stats.get("return_status")), int(stats.get("iter_count", -1)),
                         time.perf_counter() - t1, t1 - t0, 1)
+    chi2 = float(obj) / dof
+    if unknown:  # the a-posteriori deviation: the noise estimated from the residuals
+        std = std * math.sqrt(chi2)
     return SharedLoadResult(status, msg, load, std, cond, cond <= max_condition_number,
-                            float(obj) / dof, gnorm, batch, info)
+                            chi2, gnorm, batch, info, noise_known=not unknown)
 
 
 def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm, feasible):
