@@ -426,3 +426,43 @@ def test_the_link_model_conversions_of_compare_invert_each_other(k):
     beam = lm.with_link_model(robot, 3)
     back = lm.with_link_model(beam, None)
     assert back.links[0].stiffness_Nm_per_rad == pytest.approx((k, k), rel=1e-12)
+
+
+@pytest.mark.tier2
+def test_the_conversions_read_each_link_on_its_own_scaled_bench():
+    """A short link with its own hinge offset: read on the article's bench scaled to it (probe
+    at 5/6 of its length, its hinge), the conversions still invert each other and the E is the
+    one that bench reads; the article's own link gets the article's bench."""
+    from inflarm_opt.model.link import probe_stiffness
+
+    assert lm.bench_of(ia.Link()) == pytest.approx((0.5, 0.03), abs=1e-15)
+    short = ia.Link(length_m=0.3, hinge_offset_m=0.02, radius_m=0.03,
+                    stiffness_Nm_per_rad=60.0)
+    robot = ia.Robot(links=(short, short))
+    beam = lm.with_link_model(robot, 3)
+    m, p = beam.links[0].link_model, robot.beam_pressure_kPa
+    k = probe_stiffness(m.young_modulus_MPa * 1e6, p * 1e3, short.radius_m,
+                        short.wall_thickness_m, 0.25, 0.02, m.poisson_ratio,
+                        m.shear_coefficient)
+    assert k == pytest.approx(60.0, rel=1e-10)
+    back = lm.with_link_model(beam, None)
+    assert back.links[0].stiffness_Nm_per_rad == pytest.approx((60.0, 60.0), rel=1e-12)
+    assert back.links[0].hinge_offset_m == 0.02
+
+
+@pytest.mark.tier2
+def test_compare_link_models_on_a_stiffness_table_robot(tmp_path, capsys):
+    """k(p) robots: the reverse miss simulates the table robot at its own answer's pressure
+    (it was an error asking for a pressure the task never had)."""
+    from inflarm_opt.cli import main
+
+    table = ("[{pressure_kPa: 15, k_Nm_per_rad: 95}, {pressure_kPa: 25, k_Nm_per_rad: 110},"
+             " {pressure_kPa: 45, k_Nm_per_rad: 130}]")
+    link = (f"  - {{length_m: 0.5, hinge_offset_m: 0.05, radius_m: 0.045,"
+            f" stiffness_table: {table}}}\n")
+    path = tmp_path / "pose.yaml"
+    path.write_text("robot:\n  links:\n" + link * 2 + "  pressure_range_kPa: [15, 45]\n"
+                    "task:\n  kind: pose\n  target_m: [0.5, 0.3, 0.4]\n  load_N: [0, 5, -8]\n")
+    assert main(["compare", str(path), "--link-model", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "miss the target by" in out and "3-hinge" in out

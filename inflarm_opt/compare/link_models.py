@@ -26,9 +26,17 @@ from ..model.beam import MAX_HINGES
 from ..model.link import probe_stiffness, young_modulus_from_stiffness
 from ..model.robot import BeamLinkModel, Link, Robot
 
-#: The article's bench (section 4): the probe 0.5 m from the clamp, the hinge 0.03 m from it.
-#: A beam link turned into the article's one hinge gets the k this bench would measure on it.
-ARTICLE_PROBE_M, ARTICLE_HINGE_M = 0.5, 0.03
+#: The article's bench (section 4): the probe 0.5 m from the clamp of its 0.6 m link, the hinge
+#: 0.03 m from it. A link is read on the same bench scaled to its length (the probe at 5/6 of
+#: it) with its own hinge offset: a beam link turned into the article's one hinge gets the k
+#: this bench would measure on it.
+ARTICLE_PROBE_M, ARTICLE_LENGTH_M, ARTICLE_HINGE_M = 0.5, 0.6, 0.03
+
+
+def bench_of(link: Link) -> tuple[float, float]:
+    """(probe, hinge) distances from the clamp, m, of the article's bench scaled to ``link``:
+    (0.5, 0.03) for the article's link."""
+    return link.length_m * ARTICLE_PROBE_M / ARTICLE_LENGTH_M, link.hinge_offset_m
 
 
 def parse_link_model(text: str):
@@ -53,37 +61,41 @@ def with_link_model(robot: Robot, hinges: int | None) -> Robot:
     """``robot`` with both links as ``hinges`` hinges fitted to eq. 1 (None: the article's hinge).
 
     A beam link keeps its E and nu; an article link becomes the beam whose E the article's
-    bench (probe at 0.5 m, hinge at 0.03 m) reads from its mean k at the robot's beam pressure
-    (:func:`~inflarm_opt.model.link.young_modulus_from_stiffness`; k_bar = 172.71 Nm/rad gives
-    about 135 MPa). A beam link becomes the article's hinge at 0.03 m with the k that bench
-    would measure on it (:func:`~inflarm_opt.model.link.probe_stiffness`): the two
-    conversions are each other's inverse.
+    bench reads from its mean k (of its two springs: one E per tube) at the robot's beam
+    pressure (:func:`~inflarm_opt.model.link.young_modulus_from_stiffness`; k_bar = 172.71
+    Nm/rad gives about 135 MPa); the bench is the article's scaled to the link
+    (:func:`bench_of`: probe at 5/6 of its length, the hinge at its own offset; 0.5 and 0.03 m
+    for the article's link), and a stiffness table gives its k at that pressure. A beam link
+    becomes the article's hinge with the k that bench would measure on it
+    (:func:`~inflarm_opt.model.link.probe_stiffness`): the two conversions are each other's
+    inverse.
     """
     p = robot.beam_pressure_kPa
     links = []
-    for lk in robot.links:
+    source = robot.at_pressure(p) if robot.stiffness_varies else robot
+    for lk in source.links:
         geometry = {"length_m": lk.length_m, "radius_m": lk.radius_m,
                     "wall_thickness_m": lk.wall_thickness_m, "mass_kg": lk.mass_kg}
+        probe, hinge = bench_of(lk)
         if hinges is None:
             m = lk.link_model
             if m is None:
                 links.append(lk)
                 continue
             k = probe_stiffness(m.young_modulus_MPa * 1e6, p * 1e3, lk.radius_m,
-                                lk.wall_thickness_m, ARTICLE_PROBE_M, ARTICLE_HINGE_M,
-                                m.poisson_ratio, m.shear_coefficient)
-            links.append(Link(hinge_offset_m=ARTICLE_HINGE_M, stiffness_Nm_per_rad=(k, k),
-                              **geometry))
+                                lk.wall_thickness_m, probe, hinge, m.poisson_ratio,
+                                m.shear_coefficient)
+            links.append(Link(hinge_offset_m=hinge, stiffness_Nm_per_rad=(k, k), **geometry))
         else:
             base = lk.link_model
             if base is None:  # the E at which the article's bench would measure this k
                 k = float(np.mean(lk.stiffness_Nm_per_rad))
                 nu = BeamLinkModel().poisson_ratio
                 E = young_modulus_from_stiffness(k, p * 1e3, lk.radius_m, lk.wall_thickness_m,
-                                                 ARTICLE_PROBE_M, ARTICLE_HINGE_M, nu)
+                                                 probe, hinge, nu)
                 base = BeamLinkModel(young_modulus_MPa=E / 1e6, poisson_ratio=nu)
             links.append(Link(link_model=dataclasses.replace(base, hinges=int(hinges)),
-                              **geometry))
+                              hinge_offset_m=hinge, **geometry))
     return dataclasses.replace(robot, links=tuple(links), stiffness_uncertainty=None)
 
 
@@ -188,14 +200,16 @@ def _solve(task, robot, like=None):
                     source="command line")
 
 
-def _miss(robot: Robot, motor, targets, loads) -> float:
+def _miss(robot: Robot, motor, targets, loads, pressure_kPa=None) -> float:
     """Largest |EE - target| of ``robot`` at the given motor angles under the loads, m (inf
-    where forward statics finds no verified equilibrium)."""
+    where forward statics finds no verified equilibrium); ``pressure_kPa``: the pressure whose
+    k a stiffness table gives (that of the robot's own answer)."""
     from ..forward.solve import simulate
 
     worst = 0.0
+    p = pressure_kPa if robot.stiffness_varies else None
     for qm, t, f in zip(motor, targets, loads):
-        sim = simulate(robot, qm, f)
+        sim = simulate(robot, qm, f, pressure_kPa=p)
         if not sim.ok:
             return math.inf
         worst = max(worst, float(np.linalg.norm(sim.ee_position_m - t)))
@@ -223,8 +237,9 @@ def compare_link_models(task, hinges: int | None) -> LinkModelComparison:
     if ra.ok and rb.ok:
         diff["motor_angles_deg"] = float(np.degrees(np.max(np.abs(wrap_angle(qb - qa)))))
         if tg is not None:
-            diff["ee_miss_m"] = _miss(robots[1], qa, tg, ld)
-            diff["ee_miss_reverse_m"] = _miss(robots[0], qb, tg, ld)
+            diff["ee_miss_m"] = _miss(robots[1], qa, tg, ld, getattr(rb, "pressure_kPa", None))
+            diff["ee_miss_reverse_m"] = _miss(robots[0], qb, tg, ld,
+                                              getattr(ra, "pressure_kPa", None))
         else:
             diff["load_N"] = float(np.linalg.norm(answers[1].load_N - answers[0].load_N))
             diff["ee_position_m"] = float(np.max(np.linalg.norm(eb - ea, axis=-1)))
