@@ -189,6 +189,27 @@ def test_soft_path_near_the_axis_is_solved_on_one_continuous_branch():
     assert r.verification.ok
 
 
+@pytest.mark.parametrize("k", [30.0, 172.71])
+def test_a_path_through_the_yaw_axis_keeps_its_yaw(k):
+    """A straight path through the yaw axis, one sample exactly on it (any yaw reaches it):
+    the default step limit no longer lets a 45 deg yaw jump to the axis sample's placeholder
+    yaw pass as solved; the arm keeps its yaw and reaches over, every step small, and the
+    rigid comparison at the axis sample takes the answer's yaw."""
+    robot = robot_with_k(k)
+    path = np.linspace([0.3, -0.3, 0.8], [-0.3, 0.3, 0.8], 41)
+    r = ia.solve_trajectory(robot, path, [0.0, 0.0, -5.0])
+    assert r.ok, r.message
+    assert r.max_motor_step_rad < np.radians(3.0)
+    assert r.timing_s["max_motor_step_rad"] < np.radians(20.0)  # the default limit, now tight
+    off = np.arange(41) != 20  # on the axis the yaw is free: Newton may move it a hair
+    np.testing.assert_allclose(r.motor_angles_rad[off, 0], -np.pi / 4, atol=1e-9)
+    assert abs(r.motor_angles_rad[20, 0] + np.pi / 4) < 1e-3
+    assert np.abs(r.motor_angles_rad - r.rigid_motor_angles_rad)[20, 0] < 1e-12
+    for i in (0, 20, 40):  # forward statics lands on the targets
+        sim = ia.simulate(robot, r.motor_angles_rad[i], [0.0, 0.0, -5.0])
+        np.testing.assert_allclose(sim.ee_position_m, path[i], atol=1e-9)
+
+
 def test_a_tight_step_limit_makes_the_path_discontinuous_naming_the_sample():
     robot, path, load = _soft_axis_case()
     r = ia.solve_trajectory(robot, path, load, max_motor_step_rad=np.radians(0.5))

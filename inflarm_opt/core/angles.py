@@ -63,10 +63,15 @@ def nearest_branch(branches, motor_rad):
     return m + wrap_angle(b - m)
 
 
-def follow_branch(branches, start_rad) -> np.ndarray:
+def follow_branch(branches, start_rad, free_first=None) -> np.ndarray:
     """Along a path of branch sets (N, k, n): per sample the branch nearest (in wrapped angle)
     to the previous sample's choice, shifted by whole turns next to it (N, n); the first is
     the one nearest to ``start_rad``. The sample-by-sample form of :func:`nearest_branch`.
+
+    ``free_first`` (N,) bool: samples whose first angle is free (a target on the yaw axis:
+    any yaw reaches it); there the first angle is the previous sample's and the branch is the
+    one nearest in the other angles, so a path through the axis keeps its yaw instead of
+    jumping to the branch sets' placeholder.
 
     Vectorized by runs: once a branch is chosen, the path is taken to stay on it (its angles
     unwrapped), and one batched test finds the first sample where another branch is nearer
@@ -74,6 +79,24 @@ def follow_branch(branches, start_rad) -> np.ndarray:
     sample-by-sample loop, to round-off)."""
     B = np.asarray(branches, float)
     N, n = B.shape[0], B.shape[2]
+    free = np.zeros(N, bool) if free_first is None else np.asarray(free_first, bool)
+    if free.any():  # the runs between the free samples, each free sample set by hand
+        out = np.empty((N, n))
+        prev = np.asarray(start_rad, float)
+        cuts = np.flatnonzero(free)
+        i = 0
+        for c in list(cuts) + [N]:
+            if c > i:
+                out[i:c] = follow_branch(B[i:c], prev)
+                prev = out[c - 1]
+            if c < N:
+                d = (B[c] - prev + math.pi) % TURN - math.pi
+                j = int(np.argmin(np.abs(d[:, 1:]).max(axis=1)))
+                out[c] = prev + d[j]
+                out[c, 0] = prev[0]
+                prev = out[c]
+            i = c + 1
+        return out
     out = np.empty((N, n))
     prev = np.asarray(start_rad, float)
     i = 0

@@ -49,11 +49,13 @@ GUESS_ROUNDS = 2
 
 def _rigid_branches(robot, targets, start):
     """Rigid IK motor angles (N, 3) along one branch: each sample the branch nearest to the
-    previous one, unwrapped so that the angles are continuous. None where unreachable."""
+    previous one, unwrapped so that the angles are continuous (a target on the yaw axis keeps
+    the previous sample's yaw). None where unreachable."""
     branches, ok = kin.rigid_ik_branches(robot, targets)
     if not ok.all():
         return None
-    return follow_branch(branches, start)
+    on_axis = np.hypot(targets[:, 0], targets[:, 1]) <= kin.AXIS_TOLERANCE_M
+    return follow_branch(branches, start, free_first=on_axis)
 
 
 def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=None,
@@ -629,8 +631,13 @@ def _peak(robot: Robot, moments, sf):
 
 
 def _rigid_nearest(robot: Robot, targets, motor):
-    """Per sample the rigid IK branch nearest to ``motor``, unwrapped next to it (N, 3)."""
+    """Per sample the rigid IK branch nearest to ``motor``, unwrapped next to it (N, 3); a
+    target on the yaw axis (any yaw reaches it) takes ``motor``'s yaw."""
     branches, ok = kin.rigid_ik_branches(robot, targets)
+    on_axis = np.hypot(targets[:, 0], targets[:, 1]) <= kin.AXIS_TOLERANCE_M
+    if on_axis.any():  # the branch nearest in shoulder and elbow, at the answer's yaw
+        branches = np.array(branches, float)
+        branches[on_axis, :, 0] = np.asarray(motor, float)[on_axis, None, 0]
     out = nearest_branches(branches, motor)
     out[~ok] = np.nan
     return out
