@@ -200,6 +200,17 @@ def test_a_target_below_the_floor_is_unreachable_and_branches_stay_above_it():
     assert below.status == "unreachable" and "below the floor" in below.message
 
 
+def test_a_path_below_the_floor_is_unreachable_naming_the_sample():
+    """As for a pose: a trajectory whose samples go below the floor is unreachable, naming
+    the first such sample (it was not_converged from the solver's failure)."""
+    robot = dataclasses.replace(heavy(), floor_z_m=-0.3)
+    path = np.linspace([0.6, -0.3, 0.3], [0.6, 0.4, -0.5], 6)
+    r = ia.solve_trajectory(robot, path, [0.0, 0.0, -2.0])
+    assert r.status == "unreachable" and not r.ok
+    assert "sample 4" in r.message and "below the floor" in r.message
+    assert "2 of 6 samples" in r.message
+
+
 def test_the_robot_block_round_trips_and_rejects_bad_weights(tmp_path):
     robot = dataclasses.replace(heavy(), floor_z_m=-0.4)
     assert parse_robot(robot_to_dict(robot), "x.yaml") == robot

@@ -510,9 +510,17 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
 
 
 def _unreachable(robot: Robot, targets):
-    """Message naming the first sample out of the rigid arm's reach, or None."""
+    """Message naming the first sample out of the rigid arm's reach, or below the robot's
+    floor, or None."""
     _, ok = kin.rigid_ik_branches(robot, targets)
     far = np.flatnonzero(~ok)
+    if robot.floor_z_m is not None:
+        low = np.flatnonzero(targets[:, 2] < robot.floor_z_m)
+        if low.size and not (far.size and far[0] < low[0]):
+            i = int(low[0])
+            return (f"sample {i} (target {np.array2string(targets[i], precision=4)} m) is"
+                    f" {robot.floor_z_m - targets[i, 2]:.4g} m below the floor (z ="
+                    f" {robot.floor_z_m:g} m; {low.size} of {len(targets)} samples below it)")
     if not far.size:
         return None
     i = int(far[0])
