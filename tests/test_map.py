@@ -269,13 +269,31 @@ def test_a_lost_worker_is_recomputed_and_the_map_is_whole(cluster):
     np.testing.assert_array_equal(r.motor_angles_rad, reference.motor_angles_rad)
 
 
-def test_an_unreachable_scheduler_is_bad_input(tmp_path):
+@pytest.mark.parametrize("address", ["tcp://127.0.0.1:9", "notanaddress", ""])
+def test_an_unreachable_scheduler_is_bad_input(tmp_path, address):
+    pytest.importorskip("distributed")
     task = tmp_path / "m.yaml"
     task.write_text("task: {kind: map, grid: {x_m: [0.5, 0.5, 1], y_m: [0, 0, 1],"
                     " z_m: [0.5, 0.5, 1]}}\n")
-    out = _cli(task, "--scheduler", "tcp://127.0.0.1:9", "--no-progress")
+    out = _cli(task, "--scheduler", address, "--no-progress")
     assert out.returncode == 2 and "--scheduler" in out.stderr, out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_a_map_out_of_reach_everywhere_is_unreachable_and_its_pressure_is_checked(tmp_path):
+    """No point solved and every point out of reach: the map is unreachable, not
+    not_converged; a pressure outside the robot's range names the file and key."""
+    from inflarm_opt.capability.solve import solve_map
+
+    task = tmp_path / "m.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [2, 3, 3], y_m: [0, 0, 1], z_m: [0, 0, 1]}}\n")
+    r = solve_map(ia.Robot(), ia.load_task(task).spec, workers=1, progress=False)
+    assert r.status == ia.Status.UNREACHABLE and not r.solved.any()
+    task.write_text("task: {kind: map, quantity: max_payload, pressure_kPa: 100,"
+                    " grid: {x_m: [0.5, 0.5, 1], y_m: [0, 0, 1], z_m: [0.5, 0.5, 1]}}\n")
+    with pytest.raises(ia.TaskError) as err:
+        ia.load_task(task)
+    assert err.value.source == str(task) and err.value.key == "task.pressure_kPa"
 
 
 # --- design sweeps --------------------------------------------------------------------------------

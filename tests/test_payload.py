@@ -112,6 +112,29 @@ def test_a_horizontal_payload_has_no_kg_and_a_preload_counts():
     assert pre.payload_N == pytest.approx(0.5 * r.payload_N, rel=1e-6)
 
 
+def test_a_payload_under_the_robots_own_gravity_is_weighed_by_it(tmp_path):
+    """With gravity g, the default direction is along g and the kg is s / |g| (Mars: 3.71
+    m/s^2); a gravity along -x makes -x the weight's direction and -z a sideways push; a task
+    file's pressure outside the range names the file and key."""
+    mars = ia.Robot(gravity_m_per_s2=(0.0, 0.0, -3.71))
+    r = ia.solve_payload(mars, [0.7, 0.4, 0.5])
+    np.testing.assert_allclose(r.direction, [0, 0, -1])
+    assert r.ok and r.payload_kg == pytest.approx(r.payload_N / 3.71, rel=1e-12)
+    side = ia.Robot(gravity_m_per_s2=(-9.81, 0.0, 0.0))
+    a = ia.solve_payload(side, [0.7, 0.4, 0.5])
+    np.testing.assert_allclose(a.direction, [-1, 0, 0])
+    assert a.payload_kg == pytest.approx(a.payload_N / 9.81, rel=1e-12)
+    b = ia.solve_payload(side, [0.7, 0.4, 0.5], direction=[0, 0, -1])
+    assert b.payload_kg is None
+    earth = ia.solve_payload(ia.Robot(), [0.7, 0.4, 0.5])  # weightless: -z, standard g
+    assert earth.payload_kg == pytest.approx(earth.payload_N / 9.80665, rel=1e-12)
+    task = tmp_path / "p.yaml"
+    task.write_text("task: {kind: payload, target_m: [0.7, 0.4, 0.5], pressure_kPa: 100}\n")
+    with pytest.raises(ia.TaskError) as err:
+        ia.load_task(task)
+    assert err.value.source == str(task) and err.value.key == "task.pressure_kPa"
+
+
 def test_a_preload_beyond_the_pressure_is_its_status():
     r = ia.solve_payload(ia.Robot(), [0.7, 0.4, 0.5], preload_N=[0, 0, -200], pressure_kPa=20)
     assert r.status == ia.Status.PRESSURE_EXCEEDED and not r.ok

@@ -59,7 +59,12 @@ class MapResult(Result):
         xs, ys, zs = spec.grid()
         msg = (f"{spec.quantity} map of {status.size:,} points: {solved:,} solved, in"
                f" {wall_s:.1f} s on {workers} worker(s)")
-        return cls(Status.SOLVED if solved else Status.NOT_CONVERGED, msg, spec.quantity, xs, ys,
+        # no point solved: the points' own status when they all share one (e.g. every point
+        # out of reach is an unreachable map), else not_converged
+        kinds = set(status.ravel().tolist())
+        overall = Status.SOLVED if solved else \
+            Status(kinds.pop()) if len(kinds) == 1 else Status.NOT_CONVERGED
+        return cls(overall, msg, spec.quantity, xs, ys,
                    zs, status, *num, limit, branch, motors, spec.safety_factor,
                    np.asarray(spec.load_N, float), wall_s, workers)
 

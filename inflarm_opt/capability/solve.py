@@ -272,10 +272,17 @@ def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
         raise TaskError("needs Dask's distributed scheduler: pip install"
                         " 'inflarm-opt[distributed]'", key="--scheduler") from None
     own = not isinstance(scheduler, Client)
+    if own and not (isinstance(scheduler, str) and scheduler.strip()):
+        raise TaskError(f"must be a scheduler address such as tcp://host:8786, got"
+                        f" {scheduler!r}", key="--scheduler")
     try:
         client = Client(scheduler, timeout=SCHEDULER_TIMEOUT) if own else scheduler
     except (OSError, TimeoutError) as e:
         raise TaskError(f"cannot reach the scheduler at {scheduler}: {e}",
+                        key="--scheduler") from None
+    except (ValueError, TypeError) as e:  # not an address at all (no port, bad scheme)
+        raise TaskError(f"{scheduler!r} is not a scheduler address such as"
+                        f" tcp://host:8786 ({str(e).splitlines()[0][:120]})",
                         key="--scheduler") from None
     try:
         r_, s_ = client.scatter(robot, broadcast=True), client.scatter(spec, broadcast=True)

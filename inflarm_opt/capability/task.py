@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.fields import Section
-from ..payload.task import DOWN, unit
+from ..payload.task import check_pressure, unit
 
 QUANTITIES = ("min_pressure", "max_payload")
 AXES = ("x_m", "y_m", "z_m")
@@ -35,11 +35,15 @@ class MapTask:
     quantity: str
     axes: tuple[tuple[float, float, int], ...]
     load_N: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    payload_direction: tuple[float, float, float] = DOWN
+    payload_direction: tuple[float, float, float] | None = None
     pressure_kPa: float | None = None
     safety_factor: float = 1.0
     sweep: tuple | None = None
     continuation: bool = True
+
+    def check_robot(self, robot):
+        """(key, reason) when the task does not fit the robot, else None."""
+        return check_pressure(self, robot)
 
     def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The grid's x, y and z values, m."""
@@ -95,7 +99,7 @@ def parse_map(sec: Section) -> MapTask:
         sweep = (key, tuple(float(x) for x in np.linspace(a, b, n)))
     return MapTask(
         quantity=quantity, axes=axes, load_N=sec.vector("load_N", 3, (0.0, 0.0, 0.0)),
-        payload_direction=unit(sec, "payload_direction", DOWN),
+        payload_direction=unit(sec, "payload_direction", None),
         pressure_kPa=sec.number("pressure_kPa", None, positive=True),
         safety_factor=sec.number("safety_factor", 1.0, minimum=1.0), sweep=sweep,
         continuation=sec.flag("continuation", True))

@@ -198,11 +198,8 @@ class EstimateTask:
 
     def check_robot(self, robot) -> tuple[str, str] | None:
         """(key, reason) when the task does not fit the robot, else None."""
-        lo, hi = robot.pressure_range_kPa
-        if not lo <= self.pressure_kPa <= hi:
-            return "pressure_kPa", (f"{self.pressure_kPa:g} kPa is outside the robot's pressure"
-                                    f" range [{lo:g}, {hi:g}] kPa")
-        return None
+        why = robot.pressure_misfit(self.pressure_kPa)
+        return None if why is None else ("pressure_kPa", why)
 
 
 def _noise(sec: Section):

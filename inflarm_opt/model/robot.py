@@ -687,6 +687,20 @@ class Robot:
             out += [s] * len(self.structure.springs_of_link(link))
         return np.array(out)
 
+    def pressure_misfit(self, pressure_kPa: float) -> str | None:
+        """Why ``pressure_kPa`` is outside the robot's pressure range, or None."""
+        lo, hi = self.pressure_range_kPa
+        if lo <= pressure_kPa <= hi:
+            return None
+        return f"{pressure_kPa:g} kPa is outside the robot's pressure range [{lo:g}, {hi:g}] kPa"
+
+    @property
+    def down(self) -> np.ndarray:
+        """The unit vector of the robot's gravity, else -z (straight down in the base frame)."""
+        g = np.asarray(self.gravity_m_per_s2, float)
+        n = float(np.linalg.norm(g))
+        return g / n if n > 0 else np.array([0.0, 0.0, -1.0])
+
     def operating_pressure(self, min_pressure_kPa: float) -> float:
         """The pressure the arm runs at for a job that needs ``min_pressure_kPa``: the robot's
         ``operating_pressure_kPa``, else the lowest tested pressure covering it, else the

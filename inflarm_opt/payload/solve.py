@@ -121,7 +121,7 @@ def newton_on_active(robot, x0, entry, target, f0, d, p, sf):
     return x[:-1], float(x[-1])
 
 
-def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=(0, 0, 0),
+def solve_payload(robot: Robot, target_m, direction=None, preload_N=(0, 0, 0),
                   pressure_kPa=None, safety_factor: float = 1.0, *,
                   check_maximal: bool = True) -> PayloadResult:
     """The largest payload along ``direction`` the arm holds on ``target_m``.
@@ -132,8 +132,9 @@ def solve_payload(robot: Robot, target_m, direction=(0.0, 0.0, -1.0), preload_N=
         The arm (its motor limits and ``motor_torque_limits_Nm`` are limits of the payload).
     target_m : (3,) array_like
         End-effector target in the base frame, m.
-    direction : (3,) array_like, default straight down
-        The payload's direction (scaled to unit length).
+    direction : (3,) array_like, optional
+        The payload's direction (scaled to unit length); default straight down: along the
+        robot's gravity when it has one, else -z.
     preload_N : (3,) array_like, default zero
         A fixed load on top of which the payload comes, N.
     pressure_kPa : float, optional
@@ -172,17 +173,27 @@ def payload_inputs(robot, target_m, direction, preload_N, pressure_kPa, safety_f
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
     target, f0 = as_vector3(target_m, "target_m"), as_vector3(preload_N, "preload_N")
-    d = as_vector3(direction, "direction")
+    d = robot.down if direction is None else as_vector3(direction, "direction")
     if not np.linalg.norm(d) > 0:
         raise TaskError("must be a nonzero direction", key="direction")
     d = d / np.linalg.norm(d)
     sf = as_float(safety_factor, "safety_factor", minimum=1.0)
-    lo, hi = robot.pressure_range_kPa
+    hi = robot.pressure_range_kPa[1]
     p = hi if pressure_kPa is None else as_float(pressure_kPa, "pressure_kPa", above=0.0)
-    if not lo <= p <= hi:
-        raise TaskError(f"{p:g} kPa is outside the robot's pressure range [{lo:g}, {hi:g}] kPa",
-                        key="pressure_kPa")
+    why = robot.pressure_misfit(p)
+    if why is not None:
+        raise TaskError(why, key="pressure_kPa")
     return target, f0, d, p, sf
+
+
+def payload_mass_kg(robot: Robot, direction, payload_N: float) -> float | None:
+    """The payload as a mass, kg, when it pulls along gravity: s / |g| along the robot's
+    gravity (when it has one), else s / 9.80665 for a vertical direction; None otherwise."""
+    d = np.asarray(direction, float)
+    g = float(np.linalg.norm(robot.gravity_m_per_s2))
+    if g > 0:
+        return payload_N / g if abs(float(d @ robot.down) - 1.0) <= 1e-12 else None
+    return payload_N / G if abs(abs(d[2]) - 1.0) <= 1e-12 else None
 
 
 def operated_at(robot: Robot, p: float) -> Robot:
@@ -244,7 +255,6 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     if check_maximal:
         beyond = solve_pose(operated_at(robot, p), target, f0 + BEYOND * max(s, 1e-9) * d, sf)
         maximal = not beyond.ok
-    vertical = abs(abs(d[2]) - 1.0) <= 1e-12
     msg = (f"the arm holds {s:.4g} N along {np.array2string(d, precision=3)} on the target at"
            f" {p:g} kPa (branch '{name}'), limited by {active}")
     if maximal is False:
@@ -256,7 +266,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
                         int(stats.get("iter_count", -1)), wall, 0.0, solves)
     return PayloadResult(
         status=Status.SOLVED, message=msg, target_m=target, direction=d, preload_N=f0,
-        pressure_kPa=p, safety_factor=sf, payload_N=s, payload_kg=s / G if vertical else None,
+        pressure_kPa=p, safety_factor=sf, payload_N=s, payload_kg=payload_mass_kg(robot, d, s),
         active_limit=active, slack=slack, load_N=f0 + s * d,
         motor_angles_rad=statics.motor_angles(q, robot.structure),
         spring_angles_rad=statics.spring_angles(q, robot.structure),
