@@ -2,7 +2,7 @@
 # are ASSUMED, plausible for the prototype, not measured: a 0.6 m fabric tube of 0.055 m radius
 # with its end fittings about 0.14 kg per link, the elbow motor with its bracket 0.35 kg, a
 # small gripper 0.10 kg at the end effector. The shoulder stands 0.4 m above the floor.
-#   inflarm pose problems/ground_pose.yaml --plot ground.png
+#   inflarm solve problems/ground_pose.yaml --plot ground.png
 robot:
   spring_stiffness_Nm_per_rad: 172.71   # the article's mean stiffness k_bar
   pressure_range_kPa: [10, 60]

@@ -131,6 +131,8 @@ SOLVE_BROKEN = [
     ("negative length", robot_block("link_length_m: -0.6"), "robot.link_length_m"),
     ("zero radius", robot_block("radius_m: 0"), "robot.radius_m"),
     ("zero thickness", robot_block("wall_thickness_m: 0.0"), "robot.wall_thickness_m"),
+    ("wall thicker than the radius", robot_block("radius_m: 0.05\nwall_thickness_m: 0.06"),
+     "robot.wall_thickness_m"),
     ("negative stiffness", robot_block("spring_stiffness_Nm_per_rad: -5"),
      "robot.spring_stiffness_Nm_per_rad"),
     ("stiffness vector of 3", robot_block("spring_stiffness_Nm_per_rad: [1, 2, 3]"),

@@ -78,7 +78,9 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
     -------
     SimulationResult
         ``status`` "solved" when the equilibrium was found, is stable and every spring is
-        within +-90 deg; "unstable" for an equilibrium that is not stable; else "not_converged".
+        within +-90 deg (and, with a floor, the arm stays above it); "unstable" for an
+        equilibrium that is not stable; else "not_converged" (its message says which check
+        failed, e.g. by how much the arm passes through the floor).
         ``ee_position_m`` (3,) m, ``spring_angles_rad`` rad, ``motor_torques_Nm`` (3,) Nm (the
         load torques the motors hold) and ``link_moments_Nm`` Nm.
 

@@ -393,6 +393,9 @@ class Link:
             object.__setattr__(self, name, float(v))
         if self.link_model is None and not self.hinge_offset_m < self.length_m:
             raise TaskError("must be inside the link (less than length_m)", key="hinge_offset_m")
+        if not self.wall_thickness_m < self.radius_m:
+            raise TaskError(f"must be less than radius_m ({self.radius_m:g} m): a tube's wall is"
+                            " thinner than its radius", key="wall_thickness_m")
         k = self.stiffness_Nm_per_rad
         k = as_floats((k, k) if isinstance(k, (int, float)) else k, "stiffness_Nm_per_rad")
         if k.shape != (2,) or not all(x > 0 for x in k):
