@@ -131,7 +131,8 @@ class EstimationProblem:
     readings;
     check(x, q_m, robot) -> (equilibrium residual, motor torques J_m^T f_e) from the shared
     :func:`~inflarm_opt.core.nlp.symbolic_arm`, not from ``residual`` (``verify="casadi"``);
-    sensitivity(x, q_m, robot) -> (dtau_m/df_e, dtau_m/dq_m) along the equilibrium.
+    sensitivity(x, q_m, robot) -> (dtau_m/df_e, dtau_m/dq_m, dtau_m/dk) along the equilibrium,
+    compiled (its ``function`` is the one to call).
     P is :func:`layout`'s [q_m; tau_m; robot].
     """
 
@@ -141,7 +142,7 @@ class EstimationProblem:
     steps: Compiled
     first: Compiled
     check: ca.Function
-    sensitivity: ca.Function
+    sensitivity: Compiled
     seeded: Compiled
 
     def _rounds(self, X, r, P, rounds):
@@ -222,6 +223,16 @@ def _guess_function(structure: Structure) -> ca.Function:
                        [ca.cse(_fixed_point_expr(structure, par, FIXED_POINT_STEPS))])
 
 
+def _sensitivity_function(structure: Structure) -> ca.Function:
+    """(x, q_m, robot) -> (dtau_m/df_e, dtau_m/dq_m, dtau_m/dk), SX (compiled by
+    :func:`_build`: a log's load deviations evaluate it once per reading)."""
+    x = ca.SX.sym("x", n_unknowns(structure))
+    qm, P = ca.SX.sym("qm", structure.n_motors), ca.SX.sym("robot", structure.parameters.size)
+    return ca.Function("estimation_sensitivity", [x, qm, P],
+                       [ca.densify(e) for e in _sensitivity_expr(structure, x, qm, P)],
+                       {"cse": True})
+
+
 @functools.lru_cache(maxsize=8)
 def _build(structure: Structure) -> EstimationProblem:
     arm = symbolic_arm(structure)
@@ -239,8 +250,9 @@ def _build(structure: Structure) -> EstimationProblem:
     q = structure.assemble(qm, xb["springs"])
     check = ca.Function("estimation_check", [x, qm, P],
                         [arm.residual(q, xb["load"], P), arm.motor_torques(q, xb["load"], P)])
-    sensitivity = ca.Function("estimation_sensitivity", [x, qm, P],
-                              list(_sensitivity_expr(structure, x, qm, P)))
+    sensitivity = compiled(factory=lambda: _sensitivity_function(structure),
+                           name="estimation_sensitivity",
+                           recipe=("estimation_sensitivity", structure))
     return EstimationProblem(structure, residual, guess, steps, first, check, sensitivity,
                              seeded)
 

@@ -87,7 +87,7 @@ def _shared_guess(problem, robot, qm, tau, prior):
 def _shared_checks(problem, robot, qm, X, w, w0, prior, r_tau):
     """Reduced gradient (and its scale), cond of the data and load std of a shared load."""
     n, f = qm.shape[0], X[:3, 0]
-    S = _matrices(nlp.evaluate_batch(problem.sensitivity, X, qm.T, tile_robot(robot, n))[0], n)
+    S = _matrices(nlp.evaluate_batch(problem.sensitivity.function, X, qm.T, tile_robot(robot, n))[0], n)
     terms = np.einsum("nji,nj->ni", S, w**2 * r_tau)
     gnorm = float(np.max(np.abs(terms.sum(axis=0) + w0**2 * (f - prior))))
     scale = float(np.max(np.abs(terms).sum(axis=0))) + float(np.max(np.abs(w0**2 * f)))

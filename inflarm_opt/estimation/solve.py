@@ -260,7 +260,7 @@ def _load_std(problem, robot, qm, X, noise: NoiseModel, mask, p=None):
     spread = robot.stiffness_uncertainty
     if (noise is None and spread is None) or not idx.size:
         return std
-    S, T, Tk = nlp.evaluate_batch(problem.sensitivity, X[:, idx], qm[idx].T,
+    S, T, Tk = nlp.evaluate_batch(problem.sensitivity.function, X[:, idx], qm[idx].T,
                                   tile_robot(robot, idx.size))
     n = idx.size
     S, T = _matrices(S, n), _matrices(T, n)
