@@ -52,10 +52,57 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class _PipeSafe:
+    """stdout that a closed pipe (``| head``) silences instead of stopping the run: the job
+    goes on, writes its files and exits with its own code; what it prints after the pipe
+    closed goes nowhere."""
+
+    def __init__(self, stream):
+        self._stream, self.broken = stream, False
+
+    def write(self, text):
+        if not self.broken:
+            try:
+                return self._stream.write(text)
+            except BrokenPipeError:
+                self.broken = True
+        return len(text)
+
+    def flush(self):
+        if not self.broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self.broken = True
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def _silence_fd(stream) -> None:
+    """Point a broken stdout's descriptor at /dev/null, so that the interpreter's last flush
+    does not complain."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, stream.fileno())
+        os.close(null)
+
+
 def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files; no screen needed
     parser = build_parser()
     args = parser.parse_args(argv)
+    out = sys.stdout
+    sys.stdout = safe = _PipeSafe(out)
+    try:
+        return _run(args)
+    finally:
+        sys.stdout = out
+        if safe.broken:
+            _silence_fd(out)
+
+
+def _run(args) -> int:
     try:
         with signals.honoured(), np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -82,10 +129,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("inflarm: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped into `head` and the like: not an error of ours
-        with contextlib.suppress(OSError):
-            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (let exit flush into nothing)
-        return 0
+    except BrokenPipeError:  # a closed pipe that _PipeSafe did not see (a child's write)
+        return EXIT_FAILED
     except Exception as e:  # last resort: a bug must not print a traceback at users
         if os.environ.get("INFLARM_DEBUG"):
             raise

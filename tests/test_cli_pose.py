@@ -142,3 +142,24 @@ def test_a_failing_pose_keeps_its_diagnosis_in_the_json_file(tmp_path):
     run = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(bad), "--json",
                           str(out2)], capture_output=True, text=True)
     assert run.returncode == 2 and not out2.exists()
+
+
+@pytest.mark.parametrize("k, code", [(172.71, 0), (10.0, 1)])
+def test_a_closed_stdout_pipe_keeps_the_exit_code_and_the_files(tmp_path, k, code):
+    """stdout closed before the summary (``| true``, ``| head``): the job still writes its
+    --json and --plot and exits with its own code (a failure stayed exit 0 and lost its
+    files), with nothing on stderr."""
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(f"robot: {{spring_stiffness_Nm_per_rad: {k}}}\n")
+    out = tmp_path / "r.json"
+    fig = tmp_path / "r.png"
+    p = subprocess.Popen([sys.executable, "-m", "inflarm_opt", "solve", str(PAPER_POSE_FILE),
+                          "--robot", str(robot), "--json", str(out), "--plot", str(fig)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p.stdout.close()  # the reader is gone before the job prints
+    err = p.stderr.read()
+    assert p.wait() == code, err
+    assert (json.loads(out.read_text())["status"] == "solved") is (code == 0)
+    assert err == "" or err.startswith("inflarm: note:"), err
+    if code == 0:
+        assert fig.stat().st_size > 0
