@@ -258,9 +258,9 @@ def test_cli_compare_pose_writes_json_and_plot(tmp_path, capsys):
     assert main(["compare", str(PAPER_POSE_FILE), "--backend", "casadi", "--json", str(out),
                  "--plot", str(png)]) == 0
     text = capsys.readouterr().out
-    assert "NLP (IPOPT)" in text and "CLIK 6d" in text and "CLIK position" in text
+    assert "NLP (Newton)" in text and "CLIK 6d" in text and "CLIK position" in text
     data = json.loads(out.read_text())
-    assert [m["method"] for m in data["methods"]] == ["NLP (IPOPT)", "CLIK 6d",
+    assert [m["method"] for m in data["methods"]] == ["NLP (Newton)", "CLIK 6d",
                                                       "CLIK position"]
     assert all(m["status"] in ("solved", "reached") for m in data["methods"])
     assert data["settings"]["position_tolerance_m"] == 1e-6

@@ -35,8 +35,11 @@ def register(sub):
     p.add_argument("--json", metavar="PATH", help="write the result as JSON ('-' for stdout)")
     p.add_argument("--plot", metavar="PATH.png", help="torque against angle per pressure"
                                                       " (article Figure 9 style)")
-    p.add_argument("--robot", metavar="PATH.yaml", help="write a robot file whose links have"
-                                                        " the fitted k_bar")
+    p.add_argument("--robot", metavar="PATH.yaml", help="write a robot file whose links carry"
+                                                        " the fitted stiffness: a stiffness"
+                                                        " table of k per pressure (one k at a"
+                                                        " single pressure; a beam link model"
+                                                        " with an E fit)")
     p.set_defaults(func=run)
 
 

@@ -111,8 +111,9 @@ def table(c: cmp.Comparison) -> str:
         lines.append(f"{m.method} vs NLP: {_gaps(c.agreement.get(m.method, {}))};"
                      f" {_ratio(m, c.nlp)} the NLP's wall time")
     lines += [f"  {m.method}: {m.message}" for m in c.methods]
-    lines.append("iters: IPOPT iterations (inner: branch solves) / CLIK Euler steps (inner:"
-                 " fixed-point passes) / fixed-point passes; wall times exclude solver builds")
+    lines.append("iters: the NLP's iterations, Newton's or IPOPT's (inner: its solves, the"
+                 " search's starts included) / CLIK Euler steps (inner: fixed-point passes) /"
+                 " fixed-point passes; wall times exclude solver builds")
     return "\n".join(lines)
 
 

@@ -200,8 +200,9 @@ def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
 def _nlp_summary(robot, r, loads, targets, safety_factor, wall) -> MethodSummary:
     """The NLP's row of a pose or trajectory comparison, measured on the shared model."""
     m = measure(robot, r.motor_angles_rad, r.spring_angles_rad, loads, targets, safety_factor)
+    path = "IPOPT" if "ipopt" in r.solver.name else "Newton"  # what produced the numbers
     return MethodSummary(
-        method="NLP (IPOPT)", status=r.status, ok=r.ok, message=r.message,
+        method=f"NLP ({path})", status=r.status, ok=r.ok, message=r.message,
         motor_angles_rad=r.motor_angles_rad, ee_error_m=m["ee_error_m"], load_N=None,
         load_error_N=None, equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
         min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall,
@@ -427,7 +428,7 @@ def compare(task, *, clik_options: bl.CLIKOptions | None = None, modes=("6d",)) 
     >>> import inflarm_opt as ia
     >>> c = ia.compare(ia.load_task("problems/paper_pose.yaml"), modes=("position",))
     >>> [(m.method, str(m.status)) for m in c.methods]
-    [('NLP (IPOPT)', 'solved'), ('CLIK position', 'reached')]
+    [('NLP (Newton)', 'solved'), ('CLIK position', 'reached')]
     >>> c.agreement["CLIK position"]["motor_angles_rad"] < 1e-5   # rad
     True
     >>> c = ia.compare(ia.load_task("problems/paper_estimate.yaml"))
