@@ -223,9 +223,10 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
                      wrinkling_criterion=crit,
                      motor_torque_limits_Nm=None if torques is None else tuple(torques),
                      floor_z_m=floor, **weight)
-    except TaskError as e:  # name the file and the key
-        if e.key in weight or e.key in ("floor_z_m", "stiffness_table", "link_model"):
-            raise sec.error(e.key, e.reason) from None
+    except TaskError as e:  # name the file and the key (the file's name for it)
+        if e.source is None and e.key:
+            raise sec.error({"motor_limits_rad": "motor_limits_deg"}.get(e.key, e.key),
+                            e.reason) from None
         raise
 
 

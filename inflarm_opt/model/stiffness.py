@@ -57,6 +57,11 @@ class StiffnessTable:
         if not all(math.isfinite(x) and x > 0 for x in p):
             raise TaskError("pressures must be positive finite numbers, kPa",
                             key="stiffness_table")
+        from .robot import PRESSURE_BOUNDS_KPA  # (robot imports this module)
+
+        if max(p) > PRESSURE_BOUNDS_KPA[1]:
+            raise TaskError(f"pressures must stay below {PRESSURE_BOUNDS_KPA[1]:g} kPa, got"
+                            f" {max(p):g}", key="stiffness_table")
         if any(b <= a for a, b in zip(p, p[1:])):
             raise TaskError("pressures must be strictly increasing", key="stiffness_table")
         k = []
