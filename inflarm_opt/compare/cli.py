@@ -24,7 +24,8 @@ def register(sub):
                     " load-estimation fixed point) and print both side by side.")
     add_task_arguments(p, KINDS)
     p.add_argument("--plot", metavar="PATH.png",
-                   help="CLIK error over time against the NLP's answer (pose, trajectory)")
+                   help="pose, trajectory: the CLIK error over time against the NLP's answer;"
+                        " estimate: each method's load per reading and their gap")
     d = bl.CLIKOptions()
     p.add_argument("--clik-mode", choices=sorted(MODE_CHOICES), default="both",
                    help="CLIK form: the article's 6-D pseudo-inverse, position-only, or both"

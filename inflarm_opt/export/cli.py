@@ -25,7 +25,8 @@ def register(sub):
     p.add_argument("--out", metavar="DIR", required=True,
                    help="folder to write into (created if missing; its parent must exist)")
     p.add_argument("--readings", type=int, default=400, metavar="N",
-                   help="golden estimation readings to write (default 400)")
+                   help="random golden estimation readings to write (default 400; two stretched-arm"
+                        " readings are added)")
     p.add_argument("--build", action="store_true",
                    help="then run `make test` there with the system C compiler")
     p.set_defaults(func=run)
