@@ -32,6 +32,18 @@ def _slices(r):
             (f"x = {r.x_m[i]:.3g} m", "y", "z", (i, slice(None), slice(None)))]
 
 
+def _label_once(ax, cs, fmt):
+    """One label per contour level, at the middle of its longest line (matplotlib labels
+    every piece, and where the lines crowd the labels overlap)."""
+    spots = []
+    for segs in cs.allsegs:
+        longest = max(segs, key=len, default=None)
+        if longest is not None and len(longest) >= 2:
+            spots.append(tuple(longest[len(longest) // 2]))
+    if spots:
+        ax.clabel(cs, fmt=fmt, fontsize=7, manual=spots)
+
+
 def _round_levels(lo, hi, n=3):
     """About ``n`` round numbers strictly between lo and hi (1, 2 or 5 times a power of 10)."""
     span = (hi - lo) / (n + 1)
@@ -83,7 +95,7 @@ def plot_map(r, robot):
                     levels, fmt = _round_levels(vmin, vmax), "%g N"
                 if levels:
                     cs = ax.contour(H, V, img, levels=levels, colors="white", linewidths=0.8)
-                    ax.clabel(cs, fmt=fmt, fontsize=7)
+                    _label_once(ax, cs, fmt)
             mask = shown[ix].astype(float)
             mask = mask.T if "xyz".index(h) < "xyz".index(v) else mask
             if 0 < mask.mean() < 1:

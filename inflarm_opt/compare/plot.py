@@ -39,13 +39,20 @@ def _draw_run(axes, run, m, nlp_motor, per_sample: bool):
 
 def _log_ticks(ax):
     """Readable ticks on a log axis: about 6 labelled powers of ten over a wide range; 1, 2
-    and 5 times them over a narrow one (under 3 decades)."""
+    and 5 times them over a narrow one (under 3 decades); every multiple under one decade."""
     from matplotlib.ticker import FuncFormatter, LogFormatterSciNotation, LogLocator, NullLocator
 
     ax.relim()
     ax.autoscale_view()
     lo, hi = ax.get_ylim()
     decades = np.log10(hi / lo) if lo > 0 and hi > lo else 10.0
+    if decades < 1:  # under a decade: evenly spaced values (else 1e-6 may be the only label)
+        from matplotlib.ticker import MaxNLocator
+
+        ax.yaxis.set_major_locator(MaxNLocator(6))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.2g}".replace("e-0", "e-")))
+        ax.yaxis.set_minor_locator(NullLocator())
+        return
     subs = (1.0, 2.0, 5.0) if decades < 3 else (1.0,)
     ax.yaxis.set_major_locator(LogLocator(base=10, subs=subs, numticks=8 if decades >= 3 else 30))
     ax.yaxis.set_major_formatter(LogFormatterSciNotation() if decades >= 3 else
