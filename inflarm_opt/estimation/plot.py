@@ -166,5 +166,5 @@ def plot_estimate(result, robot: Robot, axes=None):
     axb.set_title(f"margin {result.wrinkling_margin_Nm:.2f} Nm, min pressure"
                   f" {result.min_pressure_kPa:.1f} kPa, cond {result.condition_number:.3g}",
                   fontsize=9)
-    axb.legend(fontsize=7, loc="upper right")
+    axb.legend(fontsize=7, loc="upper right", markerscale=0.3)  # the big marker fits its box
     return axb.figure
