@@ -340,6 +340,36 @@ def test_a_reading_newton_misses_is_answered_from_the_search_starts():
     np.testing.assert_allclose(one.load_N, [-70.92456, 28.04913, -20.39434], atol=1e-4)
 
 
+def test_a_log_keeps_an_ambiguous_reading_ambiguous_when_continuity_picks():
+    """The candidate continuous with the previous reading is chosen among the observable ones:
+    a soft arm with weight whose 4th reading is ambiguous alone was unobservable in a log (its
+    nearest candidate has cond 126 > 100)."""
+    links = (ia.Link(length_m=0.9596211470963645, hinge_offset_m=0.4680446238093285,
+                     radius_m=0.08916892804903266,
+                     stiffness_Nm_per_rad=(35.68441952436339, 17.54529784223923),
+                     mass_kg=0.10012190386014842),
+             ia.Link(length_m=0.6530173247514048, hinge_offset_m=0.27404447587201736,
+                     radius_m=0.032504562813320044,
+                     stiffness_Nm_per_rad=(28.95446194848105, 25.532114141143175),
+                     mass_kg=0.11713130199056325))
+    rb = ia.Robot(links=links, pressure_range_kPa=(20.0, 182.8515846466601),
+                  wrinkling_criterion="onset", gravity_m_per_s2=(0.0, 0.0, -9.81),
+                  elbow_motor_mass_kg=0.2742664134684121, ee_mass_kg=0.12749565031987675)
+    qm = [[1.1282200100225301, 2.238025505526502, -2.0383550458201976],
+          [1.8346773564131809, -1.4490117635892437, -1.460367465492278],
+          [-1.7164686537083402, -2.8400406499673605, -0.48419315884176006],
+          [0.6394956980965159, -1.814691194327195, 3.0416058627195444]]
+    tau = [[-0.2725439855336814, -6.08340005385617, 3.6750066557310284],
+           [0.020267602539370072, -0.6891217718924033, 1.2726065442402157],
+           [19.029113458552263, 23.573492816367327, 8.367599641576065],
+           [0.040995805958637666, -1.4052992586863293, 3.7567631844245284]]
+    p = 74.44435911152365
+    alone = [ia.estimate(rb, a, b, p) for a, b in zip(qm, tau)]
+    log = ia.estimate_log(rb, np.arange(4.0), qm, tau, p, progress=False).estimates
+    assert [str(r.status) for r in alone] == [str(x) for x in log.status]
+    assert log.status[3] == ia.Status.AMBIGUOUS and log.condition_number[3] <= 100
+
+
 def test_ambiguous_log_rows_carry_their_candidates_in_the_csv(random_readings, tmp_path):
     import csv
     import json

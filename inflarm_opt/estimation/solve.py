@@ -398,7 +398,8 @@ def _rescue(problem, robot, qm, tau, p, X, ev, seeds, verify):
         v[i] = evs[k][j]
 
 
-def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
+def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
+               limit=MAX_CONDITION_NUMBER):
     """Every stable root within M_w(p) of each answered reading (in place for a log: the
     reported root becomes the one continuous with the previous answered reading).
 
@@ -443,18 +444,33 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None):
     for i in idx:  # one root within M_w alone is no ambiguity: nothing to list
         if len(cands[i]) < 2:
             cands[i] = []
-    return cands, _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev)
+    return cands, _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev,
+                                     limit)
 
 
-def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev=None):
+def _candidate_conditions(robot, qm, c):
+    """cond(J_m^T) at each candidate of one reading."""
+    st = robot.structure
+    q = st.assemble(np.repeat(qm[None], len(c), axis=0),
+                    np.array([x["spring_angles_rad"] for x in c]))
+    J = statics.jacobian(robot, q)
+    return _condition(np.swapaxes(J[:, :3, list(st.motor_joints)], 1, 2))
+
+
+def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev=None,
+                       limit=MAX_CONDITION_NUMBER):
     """In a log, an ambiguous reading reports the candidate nearest (in spring angles) to the
-    previous answered reading's answer (its candidates reordered; X and ev updated); ``prev``
-    is the last answered reading of the previous chunk. Returns the last answered spring
-    angles."""
+    previous answered reading's answer among those whose condition number is within
+    ``limit`` (all of them when none is; so the reading stays ``ambiguous``, as it is alone)
+    (its candidates reordered; X and ev updated); ``prev`` is the last answered reading of the
+    previous chunk. Returns the last answered spring angles."""
     for i in range(len(cands)):
         c = cands[i]
         if len(c) > 1 and prev is not None:
-            k = int(np.argmin([np.max(np.abs(x["spring_angles_rad"] - prev)) for x in c]))
+            gap = np.array([np.max(np.abs(x["spring_angles_rad"] - prev)) for x in c])
+            seen = _candidate_conditions(robot, qm[i], c) <= limit
+            k = int(np.argmin(np.where(seen, gap, np.inf))) if seen.any() else \
+                int(np.argmin(gap))
             if k:
                 c.insert(0, c.pop(k))
                 X[:, i] = np.concatenate([c[0]["load_N"], c[0]["spring_angles_rad"]])
@@ -549,7 +565,7 @@ class _Estimator:
         X, ev, self.before = _solve_all(problem, robot, qm, tau, verify, bar, self.before)
         _rescue(problem, robot, qm, tau, p, X, ev, self.seeds, verify)
         cands, self.prev = _ambiguity(problem, robot, qm, tau, p, X, ev, self.seeds, verify,
-                                      self.prev)
+                                      self.prev, self.limit)
         batch = _assemble(problem, robot, qm, tau, p, X, ev, self.limit, self.noise, cands)
         self.n += len(batch)
         self.n_conv += int(np.sum(ev["conv"]))
