@@ -151,3 +151,31 @@ def test_the_cli_exits_1_with_the_torque_limit(tmp_path):
     assert out.returncode == 1, out.stderr
     data = json.loads(out.stdout)
     assert data["status"] == "torque_limit" and "shoulder motor" in data["message"]
+
+
+def test_motor_and_torque_limits_binding_together_are_joint_limits_not_a_failure():
+    """Every equilibrium on the target is outside the motor limits and over a torque limit:
+    joint_limits (each limit alone gives its own status), for a pose and a path, not
+    not_converged."""
+
+    def link(length, hinge, radius):
+        return ia.Link(length_m=length, hinge_offset_m=hinge, radius_m=radius,
+                       stiffness_Nm_per_rad=(391.46692404639475,) * 2)
+
+    robot = ia.Robot(
+        links=(link(0.6107751450249252, 0.21150674989426935, 0.08443871007486728),
+               link(0.8941988715832492, 0.39358529221420613, 0.08498186694150106)),
+        pressure_range_kPa=(20.0, 155.33034682537794), wrinkling_criterion="onset",
+        motor_limits_rad=((3.73564845841891, 5.363679832932867),
+                          (2.4400382378410788, 8.112884144893727),
+                          (-5.178623876260016, -0.19062033076138674)),
+        motor_torque_limits_Nm=(39.80230843715815, 19.499327160687226, 9.484870799374564))
+    t = [0.5812677522580975, -0.37238745582962074, 0.7527818995717058]
+    f = [-21.748789116775626, 38.9199709895277, 40.65740150269107]
+    r = ia.solve_pose(robot, t, f)
+    assert r.status == ia.Status.JOINT_LIMITS and "more motor torque" in r.message
+    assert ia.solve_pose(dataclasses.replace(robot, motor_limits_rad=None), t, f).status == \
+        ia.Status.TORQUE_LIMIT
+    assert ia.solve_pose(dataclasses.replace(robot, motor_torque_limits_Nm=None), t, f).status \
+        == ia.Status.JOINT_LIMITS
+    assert ia.solve_trajectory(robot, np.array([t, t]), f).status == ia.Status.JOINT_LIMITS

@@ -780,9 +780,9 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
         return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
     stable_found = any(a.verification.stable and a.verification.position_error_m is not None
                        and a.verification.position_error_m <= 1e-9 for a in searched)
-    limited = [a for a in searched if a.verification.stable and not
+    limited = [a for a in searched if a.verification.stable and not  # (torque aside too)
                a.verification.within_motor_limits and dataclasses.replace(
-                   a.verification, within_motor_limits=True).ok_but_pressure()]
+                   a.verification, within_motor_limits=True).ok_but_torque()]
     unstable = [a for a in list(tried) + list(searched)
                 if not a.verification.stable and a.verification.ok_but_stability()]
     if unstable and not stable_found:
@@ -793,10 +793,15 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
         status = diagnose(verified=False, unstable_only=True)
         return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
     if limited:  # confirmed: stable equilibria exist, none with a whole-turn shift into limits
-        best = min(limited, key=lambda a: a.min_pressure_kPa)
+        held_too = [a for a in limited if dataclasses.replace(
+            a.verification, within_motor_limits=True).ok_but_pressure()]
+        best = min(held_too or limited, key=lambda a: a.min_pressure_kPa)
         qm = np.degrees(best.motor)
         msg = ("the motor limits exclude every solution; without them the nearest needs"
                f" motor angles {np.array2string(qm, precision=2)} deg")
+        if not held_too:
+            msg += (", and every one also needs more motor torque than the limits (by"
+                    f" {best.verification.torque_excess_Nm:.3g} Nm at that one)")
         status = diagnose(verified=False, solves_without_limits=True)
         return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
     dist, _ = closest_distance_m(robot, target, load, [x0 for _, x0 in seeds])

@@ -560,7 +560,8 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing, limit) -> Traje
     hi = robot.pressure_range_kPa[1]
     run = main
     verified = run.ok_but_pressure
-    free_ok = free is not None and free.ok_but_pressure
+    free_ok = free is not None and (free.ok_but_pressure or (  # torque aside, as the pose
+        robot.motor_torque_limits_Nm is not None and free.verification.ok_but_torque()))
     torque = not verified and robot.motor_torque_limits_Nm is not None and \
         run.verification.ok_but_torque()
     status = diagnose(verified=verified,
