@@ -481,3 +481,26 @@ def test_batched_searches_give_each_targets_own_answer():
                 (np.isnan(r.min_pressure_kPa) and np.isnan(one.min_pressure_kPa))
             assert [a.branch for a in r.alternatives] == [a.branch for a in one.alternatives]
         assert {str(r.status) for r in many} >= {expect, "unreachable"}
+
+
+def test_a_bent_arm_reaches_inside_the_rigid_arms_inner_radius():
+    """A soft first link under load can put the end effector closer to the shoulder than
+    |L1 - L2| (0.6 m here): the pose is solved there, not refused by the rigid annulus; a stiff
+    arm's inner target stays unreachable with the rigid reach in the message."""
+    soft = ia.Robot(links=(ia.Link(length_m=1.0, hinge_offset_m=0.5, stiffness_Nm_per_rad=8.0),
+                           ia.Link(length_m=0.4, hinge_offset_m=0.05,
+                                   stiffness_Nm_per_rad=100.0)),
+                    pressure_range_kPa=(0.0, 1000.0))
+    qm = [0.6019447903821522, -0.5121794275147773, 2.891411847370775]
+    f = [-21.20999063875921, -26.830996575372026, 19.83313899172893]
+    sim = ia.simulate(soft, qm, f)
+    assert sim.ok and np.linalg.norm(sim.ee_position_m) < 0.6
+    r = ia.solve_pose(soft, sim.ee_position_m, f)
+    assert r.ok, r.message
+    q = soft.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    np.testing.assert_allclose(kin.forward_kinematics(q, kin.flexible_dh(soft)),
+                               sim.ee_position_m, atol=1e-9)
+    assert r.min_pressure_kPa <= 18.3 + 1e-3  # the simulated rest needs 18.3 kPa
+    stiff = ia.Robot(links=(ia.Link(length_m=1.0), ia.Link(length_m=0.4)))
+    u = ia.solve_pose(stiff, [0.3, 0.1, 0.2], [0.0, 0.0, -5.0])
+    assert u.status == ia.Status.UNREACHABLE and "reaches 0.6000 to 1.4000 m" in u.message

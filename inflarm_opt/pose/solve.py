@@ -258,8 +258,10 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
 
 def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                 initial_guess=None, max_iter: int = DEFAULT_MAX_ITER,
-                extra_seeds: int = DEFAULT_EXTRA_SEEDS, method: str = "auto") -> PoseResult:
-    """:func:`solve_pose` without the stiffness-uncertainty analysis."""
+                extra_seeds: int = DEFAULT_EXTRA_SEEDS, method: str = "auto",
+                _inside: bool = False) -> PoseResult:
+    """:func:`solve_pose` without the stiffness-uncertainty analysis (``_inside``: a target
+    inside the rigid arm's inner radius, tried by the bent arm)."""
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
     target, load = as_vector3(target_m, "target_m"), as_vector3(load_N, "load_N")
@@ -277,7 +279,14 @@ def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     nlp = _LazyNLP(robot, max_iter)  # built only when IPOPT runs
     dist = math.hypot(*target)
     guess = _guess_seed(robot, initial_guess)
-    if dist > robot.reach_m or not kin.rigid_reachable(robot, target):
+    if not _inside and (dist > robot.reach_m or not kin.rigid_reachable(robot, target)):
+        if dist <= robot.reach_m:  # inside the inner radius: a bent arm may still get there
+            r = _solve_pose(robot, target, load, safety_factor, initial_guess=initial_guess,
+                            max_iter=max_iter, extra_seeds=extra_seeds, method=method,
+                            _inside=True)
+            if r.ok or r.status in (Status.PRESSURE_EXCEEDED, Status.TORQUE_LIMIT,
+                                    Status.JOINT_LIMITS):  # an equilibrium on the target
+                return r
         return _failed(robot, target, load, safety_factor, Status.UNREACHABLE,
                        f"target is {dist:.4f} m from the shoulder; the arm reaches"
                        f" {abs(robot.links[0].length_m - robot.links[1].length_m):.4f}"
