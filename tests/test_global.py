@@ -7,6 +7,8 @@ a central-difference Jacobian, then the same admissibility (springs within +-90 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -504,3 +506,27 @@ def test_a_bent_arm_reaches_inside_the_rigid_arms_inner_radius():
     stiff = ia.Robot(links=(ia.Link(length_m=1.0), ia.Link(length_m=0.4)))
     u = ia.solve_pose(stiff, [0.3, 0.1, 0.2], [0.0, 0.0, -5.0])
     assert u.status == ia.Status.UNREACHABLE and "reaches 0.6000 to 1.4000 m" in u.message
+
+
+def test_a_soft_path_outside_the_motor_limits_is_joint_limits():
+    """Every sample's pose is joint_limits and the path without the limits solves (from its
+    own retries, not from the first guess): the path is joint_limits, not not_converged."""
+    robot = ia.Robot(
+        links=(ia.Link(length_m=0.7089976918228054, hinge_offset_m=0.3002544819681501,
+                       radius_m=0.03448918083431936,
+                       stiffness_Nm_per_rad=(11.833058286917122, 40.54937219589185)),
+               ia.Link(length_m=0.8813452250881209, hinge_offset_m=0.3103620559844865,
+                       radius_m=0.07040232187170896,
+                       stiffness_Nm_per_rad=(52.583565263561155, 27.38373228388157))),
+        pressure_range_kPa=(20.0, 128.2055931848452), wrinkling_criterion="collapse",
+        motor_limits_rad=((-3.19439737004558, -1.4926619193063684),
+                          (-0.671394173946745, 2.2077199708666146),
+                          (-2.3951190797989392, 1.2737487790886748)),
+        floor_z_m=-0.43000471253259115)
+    path = np.linspace([-0.3542454761165738, 0.4591141627427622, 0.9404415747094095],
+                       [-0.6503125369984797, 0.3638605400128549, 0.3057850904454482], 5)
+    load = [1.4595844919503285, 2.0319335153489395, -1.9912760061121029]
+    r = ia.solve_trajectory(robot, path, load)
+    assert r.status == ia.Status.JOINT_LIMITS, r.message
+    free = ia.solve_trajectory(dataclasses.replace(robot, motor_limits_rad=None), path, load)
+    assert free.ok

@@ -443,6 +443,15 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         unlimited = dataclasses.replace(robot, motor_limits_rad=None)
         free = _run(nlp, unlimited, _whole_turns(unlimited, x0s[0]), targets, loads,
                     safety_factor, smoothness, timing, method)
+        if not free.ok_but_pressure:  # the whole search without the limits (retries too)
+            alt = solve_trajectory(unlimited, targets, loads, safety_factor,
+                                   smoothness=smoothness, max_motor_step_rad=limit,
+                                   method=method)
+            if alt.ok:
+                Q = unlimited.structure.assemble(alt.motor_angles_rad, alt.spring_angles_rad)
+                again = _run(nlp, unlimited, pack(Q, alt.pressure_kPa), targets, loads,
+                             safety_factor, smoothness, timing, method)
+                free = again if again.ok_but_pressure else free
     res = _finish(robot, targets, loads, safety_factor, main, free,
                   runs + ([free] if free else []), timing, limit)
     timing["total"] = time.perf_counter() - t_start
