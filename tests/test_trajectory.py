@@ -321,3 +321,17 @@ def test_the_link_takes_the_robot_blocks_keyword():
     assert a == ia.Link(stiffness_Nm_per_rad=150.0) and a.spring_stiffness_Nm_per_rad == (150, 150)
     r = ia.Robot(motor_limits_rad=((-1.0, 1.0), (0.0, 2.0), (-2.0, 2.0)))
     assert r.motor_limits_deg[0] == pytest.approx((-57.29577951308232, 57.29577951308232))
+
+
+@pytest.mark.parametrize("force, status", [(1e4, "unstable_equilibrium"), (2000.0, "unreachable")])
+def test_a_path_through_a_pose_no_arm_can_take_has_that_poses_status(force, status):
+    """A huge load on the prototype: every equilibrium on the target is unstable (1e4 N) or
+    folded beyond +-90 deg (2000 N). The path of that target gets its pose's status, naming
+    the sample, not not_converged."""
+    import inflarm_opt as ia
+
+    robot, t, load = ia.Robot(), [0.7, 0.4, 0.5], [0.0, force, 0.0]
+    pose = ia.solve_pose(robot, t, load)
+    path = ia.solve_trajectory(robot, np.array([t, t]), load)
+    assert str(pose.status) == status and str(path.status) == status
+    assert "sample" in path.message

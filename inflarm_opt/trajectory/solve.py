@@ -584,10 +584,26 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing, limit) -> Traje
         run = free
     res = _result(robot, targets, loads, sf, status, run, runs, timing)
     if status == Status.NOT_CONVERGED:
+        named = _sample_verdict(robot, targets, loads, sf, main)
+        if named is not None:  # a sample no pose can take: its pose's status and reason
+            return _empty(robot, targets, loads, sf, named[0], named[1], timing)
         far = _loaded_reach(robot, targets, loads, main)
         if far is not None:
             res = _empty(robot, targets, loads, sf, Status.UNREACHABLE, far, timing)
     return res
+
+
+def _sample_verdict(robot, targets, loads, sf, run):
+    """(status, message) of the first failed sample (of the :data:`REACH_CHECKS` worst) whose
+    own pose search finds it unreachable or only unstable, else None: a path's failure named
+    as the pose's is, sample by sample (not not_converged beside a pose's answer)."""
+    ver = run.verification
+    worst = sorted(ver.failed_samples, key=lambda i: -ver.samples[i].position_error_m)
+    for i in sorted(worst[:REACH_CHECKS]):
+        r = solve_pose(robot, targets[i], loads[i], sf)
+        if r.status in (Status.UNREACHABLE, Status.UNSTABLE_EQUILIBRIUM):
+            return r.status, f"sample {i}: {r.message}"
+    return None
 
 
 def _only_unstable(run) -> bool:
