@@ -15,9 +15,19 @@ def plot_pose(result, robot: Robot, axes=None):
     Left: the rigid-IK motor angles, drawn undeflected (dashed) and as the loaded arm lands.
     Right: the NLP's compensated motor angles under the load. ``axes``: two 3D axes.
     """
+    spread_ax = None
     if axes is None:
-        fig = plt.figure(figsize=(11, 5))
-        axes = (fig.add_subplot(1, 2, 1, projection="3d"), fig.add_subplot(1, 2, 2, projection="3d"))
+        u0 = getattr(result, "uncertainty", None)
+        if u0 is None:
+            fig = plt.figure(figsize=(11, 5))
+            axes = (fig.add_subplot(1, 2, 1, projection="3d"),
+                    fig.add_subplot(1, 2, 2, projection="3d"))
+        else:  # a third panel: the EE over the stiffness box, in mm around the target
+            fig = plt.figure(figsize=(16, 5))
+            grid = fig.add_gridspec(1, 3, width_ratios=(1, 1, 0.6), wspace=0.3)
+            axes = (fig.add_subplot(grid[0], projection="3d"),
+                    fig.add_subplot(grid[1], projection="3d"))
+            spread_ax = fig.add_subplot(grid[2])
     fig = axes[0].figure
     target = np.asarray(result.target_m)
     zero = np.zeros(robot.structure.n_springs)
@@ -74,5 +84,26 @@ def plot_pose(result, robot: Robot, axes=None):
         title += (f"\nstiffness spread: worst-case EE error {u.worst_case_error_m * 1e3:.1f} mm,"
                   f" 1 sigma {u.sigma_error_m * 1e3:.1f} mm, robust pressure"
                   f" {u.robust_min_pressure_kPa:.2f} kPa")
+    if u is not None and spread_ax is not None:
+        _spread_panel(spread_ax, target, u)
     fig.suptitle(y=1.06, t=title)
     return fig
+
+
+def _spread_panel(ax, target, u):
+    """The EE at the k box's vertices around the target, in mm, in the plane of its two
+    widest coordinates (at the arm's scale the spread hides under the target's marker)."""
+    d = (np.asarray(u.vertex_ee_m) - target) * 1e3
+    w = (np.asarray(u.worst_case_ee_m) - target) * 1e3
+    i, j = sorted(np.argsort(np.ptp(d, axis=0))[-2:])
+    ax.scatter(d[:, i], d[:, j], s=12, color="tab:purple", label="EE at the k box's vertices")
+    ax.scatter(w[i], w[j], marker="^", s=50, color="tab:red",
+               label=f"worst case, {u.worst_case_error_m * 1e3:.1f} mm")
+    ax.scatter(0.0, 0.0, marker="x", s=60, color="k", label="target")
+    names = "xyz"
+    ax.set_xlabel(f"{names[i]} - target [mm]")
+    ax.set_ylabel(f"{names[j]} - target [mm]")
+    ax.set_title("the EE over the stiffness box\n(the compensated motor angles)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), fontsize=7, ncol=2)
