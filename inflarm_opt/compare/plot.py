@@ -113,7 +113,7 @@ def plot_estimate_compare(comparison, axes=None):
     if loads[0].shape[0] == 1:
         return _estimate_bars(comparison, loads, axes)
     if axes is None:
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True, layout="constrained")
+        fig, axes = plt.subplots(2, 1, figsize=(9.5, 6), sharex=True, layout="constrained")
     fig = axes[0].figure
     times = getattr(comparison.nlp_result, "times_s", None)
     x = np.asarray(times, float) if times is not None else np.arange(loads[0].shape[0])
@@ -137,7 +137,7 @@ def plot_estimate_compare(comparison, axes=None):
     axes[0].set_ylabel("estimated EE force [N]")
     axes[1].set_ylabel("|f(fixed point) - f(NLP)| [N]")
     axes[1].set_xlabel("time [s]" if times is not None else "reading")
-    axes[0].legend(fontsize=7, ncol=3, loc="upper right")
+    axes[0].legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # aside
     axes[0].set_title("load estimation: NLP against the article's fixed point (Fig. 5)")
     return fig
 
