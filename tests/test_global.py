@@ -506,6 +506,13 @@ def test_a_bent_arm_reaches_inside_the_rigid_arms_inner_radius():
     stiff = ia.Robot(links=(ia.Link(length_m=1.0), ia.Link(length_m=0.4)))
     u = ia.solve_pose(stiff, [0.3, 0.1, 0.2], [0.0, 0.0, -5.0])
     assert u.status == ia.Status.UNREACHABLE and "reaches 0.6000 to 1.4000 m" in u.message
+    # a path of such targets: guessed from the poses continued along it, verified per sample
+    path = np.linspace(sim.ee_position_m, sim.ee_position_m + [0.01, 0.0, 0.0], 3)
+    t = ia.solve_trajectory(soft, path, f)
+    assert t.ok, t.message
+    assert t.verification.ok and np.all(np.isnan(t.rigid_motor_angles_rad))
+    s = ia.solve_trajectory(stiff, np.linspace([0.3, 0.1, 0.2], [0.9, 0.1, 0.2], 5), [0, 0, -5])
+    assert s.status == ia.Status.UNREACHABLE and "sample 0" in s.message
 
 
 def test_a_soft_path_outside_the_motor_limits_is_joint_limits():

@@ -89,7 +89,10 @@ def _spread(r: TrajectoryResult) -> list[str]:
 def summary(r: TrajectoryResult, task) -> str:
     v, s = r.verification, r.solver
     load = r.loads_N[0] if np.all(r.loads_N == r.loads_N[0]) else None
-    comp = np.abs(r.motor_angles_rad - r.rigid_motor_angles_rad).max(axis=0)
+    gap = np.abs(r.motor_angles_rad - r.rigid_motor_angles_rad)
+    rigid = np.all(np.isfinite(r.rigid_motor_angles_rad), axis=1)  # the rigid arm reaches
+    comp = gap[rigid].max(axis=0) if rigid.any() else np.full(3, np.nan)
+    note = "" if rigid.all() else f"; {int((~rigid).sum())} sample(s) the rigid arm cannot reach"
     t = r.timing_s
     weight = []
     if r.weight_link_moments_Nm is not None:
@@ -116,7 +119,7 @@ def summary(r: TrajectoryResult, task) -> str:
         *weight, *_spread(r),
         f"motor angles, first [deg]:{deg(r.motor_angles_rad[0])}   (yaw, shoulder, elbow)",
         f"motor angles, last [deg]: {deg(r.motor_angles_rad[-1])}",
-        f"compensation, max [deg]:  {deg(comp)}   (compensated - rigid IK)",
+        f"compensation, max [deg]:  {deg(comp)}   (compensated - rigid IK{note})",
         f"largest motor step:       {np.degrees(r.max_motor_step_rad):.3f} deg between samples",
         (f"check: {r.n_samples} samples, position error <= {v.worst('position_error_m'):.1e} m,"
          f" equilibrium residual <= {v.worst('equilibrium_residual_Nm'):.1e} Nm"),

@@ -409,13 +409,22 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     timing = {"build": 0.0}
     nlp = _LazyNLP(lambda: build_trajectory_nlp(robot, len(targets)), timing)
     bad = _unreachable(robot, targets)
-    if bad is not None:
+    inner = bad is not None and _only_inner(robot, targets)
+    if bad is not None and not inner:
         return _empty(robot, targets, loads, safety_factor, Status.UNREACHABLE, bad, timing)
     t0 = time.perf_counter()
     starts = _branch_starts(robot, targets, loads, safety_factor) if initial_guess is None \
         else []
-    x0s = _guesses(robot, targets, loads, safety_factor, initial_guess, starts,
-                   0 if method == "auto" else GUESS_ROUNDS)
+    if inner and initial_guess is None:  # samples inside the rigid arm's inner radius: no
+        # rigid path to start from; the poses continued along the path, as a bent arm reaches
+        x0s = [x for x in (continued_guess(robot, targets, loads, safety_factor, s)[0]
+                           for s in starts if np.all(np.isfinite(s))) if x is not None]
+        if not x0s:
+            return _empty(robot, targets, loads, safety_factor, Status.UNREACHABLE, bad,
+                          timing)
+    else:
+        x0s = _guesses(robot, targets, loads, safety_factor, initial_guess, starts,
+                       0 if method == "auto" else GUESS_ROUNDS)
     timing["guess"] = time.perf_counter() - t0
     runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing, method)
             for x0 in x0s]
@@ -538,6 +547,16 @@ def _unreachable(robot: Robot, targets):
             f" {np.linalg.norm(targets[i]):.4f} m from the shoulder; the arm reaches"
             f" {inner:.4f} to {robot.reach_m:.4f} m ({far.size} of {len(targets)} samples"
             " out of reach)")
+
+
+def _only_inner(robot: Robot, targets) -> bool:
+    """Whether every sample out of the rigid arm's reach is inside its inner radius (within
+    the outer reach and above any floor): a bent arm may still reach those."""
+    _, ok = kin.rigid_ik_branches(robot, targets)
+    out = ~ok
+    dist = np.linalg.norm(targets, axis=1)
+    low = robot.floor_z_m is not None and bool(np.any(targets[:, 2] < robot.floor_z_m))
+    return bool(out.any()) and not low and bool(np.all(dist[out] <= robot.reach_m))
 
 
 #: How many of the worst failed samples are checked for reach under the load.
