@@ -151,6 +151,12 @@ def _condition(A):
     return c
 
 
+def _motor_condition(structure, J):
+    """cond(J_m^T) of geometric Jacobians J (N, 6, n_joints): the 3x3 map from the load to
+    the motor torques."""
+    return _condition(np.swapaxes(J[:, :3, list(structure.motor_joints)], 1, 2))
+
+
 def _condition_svd(A):
     s = np.linalg.svd(A, compute_uv=False)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -188,7 +194,7 @@ def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
             "rigid": kin.forward_kinematics(qm, kin.rigid_dh(robot)),
             "moments": statics.link_moments(robot, q), "res": res, "conv": conv, "eq": eq,
             "unstable": eq & ~bent & ~(margin > 0), "margin": np.where(eq, margin, np.nan),
-            "cond": _condition(np.swapaxes(J[:, :3, list(st.motor_joints)], 1, 2)),
+            "cond": _motor_condition(st, J),
             "r_tau": r_tau}
 
 
@@ -453,8 +459,7 @@ def _candidate_conditions(robot, qm, c):
     st = robot.structure
     q = st.assemble(np.repeat(qm[None], len(c), axis=0),
                     np.array([x["spring_angles_rad"] for x in c]))
-    J = statics.jacobian(robot, q)
-    return _condition(np.swapaxes(J[:, :3, list(st.motor_joints)], 1, 2))
+    return _motor_condition(st, statics.jacobian(robot, q))
 
 
 def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev=None,

@@ -24,7 +24,7 @@ from .robot import SPRING_LIMIT_RAD, Structure  # noqa: F401 (re-exported)
 
 __all__ = ["DHRow", "SPRING_LIMIT_RAD", "assemble_joints", "dh_transform", "flexible_dh",
            "forward_kinematics", "frames", "geometric_jacobian", "rigid_dh", "rigid_ik",
-           "rigid_ik_branches", "BRANCH_NAMES"]
+           "rigid_ik_branches", "BRANCH_NAMES", "on_yaw_axis"]
 
 
 class DHRow(NamedTuple):
@@ -285,6 +285,12 @@ BRANCH_NAMES = ("shoulder front, elbow up", "shoulder front, elbow down",
                 "shoulder over, elbow up", "shoulder over, elbow down")
 #: Targets this close to the base axis take yaw 0 (atan2 is undefined there), m.
 AXIS_TOLERANCE_M = 1e-12
+
+
+def on_yaw_axis(points) -> np.ndarray:
+    """Whether each point (..., 3) lies on the base's yaw axis (any yaw reaches it)."""
+    p = np.asarray(points, float)
+    return np.hypot(p[..., 0], p[..., 1]) <= AXIS_TOLERANCE_M
 
 
 def _wrap(a, ops):

@@ -54,8 +54,7 @@ def _rigid_branches(robot, targets, start):
     branches, ok = kin.rigid_ik_branches(robot, targets)
     if not ok.all():
         return None
-    on_axis = np.hypot(targets[:, 0], targets[:, 1]) <= kin.AXIS_TOLERANCE_M
-    return follow_branch(branches, start, free_first=on_axis)
+    return follow_branch(branches, start, free_first=kin.on_yaw_axis(targets))
 
 
 def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=None,
@@ -687,7 +686,7 @@ def _rigid_nearest(robot: Robot, targets, motor):
     """Per sample the rigid IK branch nearest to ``motor``, unwrapped next to it (N, 3); a
     target on the yaw axis (any yaw reaches it) takes ``motor``'s yaw."""
     branches, ok = kin.rigid_ik_branches(robot, targets)
-    on_axis = np.hypot(targets[:, 0], targets[:, 1]) <= kin.AXIS_TOLERANCE_M
+    on_axis = kin.on_yaw_axis(targets)
     if on_axis.any():  # the branch nearest in shoulder and elbow, at the answer's yaw
         branches = np.array(branches, float)
         branches[on_axis, :, 0] = np.asarray(motor, float)[on_axis, None, 0]
