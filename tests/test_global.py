@@ -147,6 +147,32 @@ def test_the_issue_example_needs_34_56_kPa():
     assert all(a.min_pressure_kPa >= r.min_pressure_kPa - 1e-9 for a in r.alternatives)
 
 
+def test_a_family_bent_out_of_the_arms_plane_is_found():
+    """A soft out-of-plane spring on link 2 (19.5 against 423 Nm/rad in plane) holds the arm
+    at a yaw 32 deg off the target's, bent 0.375 rad out of its plane, at 56.85 kPa; the
+    undeflected and the once-stepped seeds only reach the planar families (135.68 kPa, what
+    the solver reported before the sweep's bent seeds). The independent reference search
+    agrees."""
+    links = (ia.Link(length_m=0.44, hinge_offset_m=0.22, radius_m=0.043,
+                     stiffness_Nm_per_rad=(150.0, 158.0)),
+             ia.Link(length_m=0.67, hinge_offset_m=0.24, radius_m=0.055,
+                     stiffness_Nm_per_rad=(19.5, 423.0)))
+    robot = ia.Robot(links=links, pressure_range_kPa=(20.0, 150.0))
+    target, load, sf = np.array([0.22, 0.25, 0.92]), np.array([0.0, 0.0, -44.0]), 1.5
+    r = ia.solve_pose(robot, target, load, sf)
+    assert r.ok
+    assert r.min_pressure_kPa == pytest.approx(56.848, abs=0.005)
+    assert abs(r.spring_angles_rad[2]) == pytest.approx(0.375, abs=0.005)
+    assert any(a.min_pressure_kPa == pytest.approx(135.68, abs=0.01) for a in r.alternatives)
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    np.testing.assert_allclose(_residual(robot, q, target, load), 0, atol=1e-9)
+    assert statics.stability_margin(robot, q, load) > 0
+    ref = reference_search(robot, target, load, seed=3)
+    p_ref = min(float(_pressure(robot, x, sf)) for x in ref)
+    assert r.min_pressure_kPa <= p_ref * (1 + RTOL_GLOBAL_PRESSURE)
+    assert p_ref == pytest.approx(r.min_pressure_kPa, rel=RTOL_GLOBAL_PRESSURE)
+
+
 def test_mirror_images_are_equilibria_of_the_same_pressure(robot):
     from inflarm_opt.pose.search import mirror
 

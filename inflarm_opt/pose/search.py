@@ -17,7 +17,10 @@ the seeds), and keeps the distinct admissible solutions:
   steps from zero, each solve starting from the last;
 * a sweep of :data:`YAW_SWEEP` yaw angles, at each the planar IK of the target's projection
   onto that vertical plane, elbow up and down, undeflected and after one spring step (the
-  seeds near the yaw axis, where bending lets many yaws reach the target);
+  seeds near the yaw axis, where bending lets many yaws reach the target), and bent onto the
+  target: the springs' least-energy deflection that closes the plane's sideways miss to
+  first order (a soft spring bent out of the plane can hold the arm at a yaw off the
+  target's: a family no undeflected seed reaches);
 * ``extra_seeds`` quasi-random motor-angle triples (a Halton sequence over whole turns),
   undeflected (default :data:`DEFAULT_EXTRA_SEEDS`);
 * the mirror image of every solution (yaw + pi, shoulder pi - angle, the rest negated), which
@@ -169,8 +172,9 @@ def _yaw_sweep(robot: Robot, target):
 
 def _seeds(robot: Robot, target, load, extra_seeds: int):
     """(labels, joint vectors (M, n)) of the direct seeds (not the continuation): the rigid
-    branches and the yaw sweep, each undeflected and after one spring step, then the extra
-    quasi-random motor angles undeflected."""
+    branches and the yaw sweep, each undeflected and after one spring step, the sweep bent
+    onto the target (:func:`_bent_springs`), then the extra quasi-random motor angles
+    undeflected."""
     (labels, Q), = _seeds_many(robot, [target], load, extra_seeds)
     return labels, Q
 
@@ -200,24 +204,53 @@ def _seeds_many(robot: Robot, targets, load, extra_seeds: int):
             motors += list(_halton_motors(int(extra_seeds)))
             labels += [f"search #{i}" for i in range(int(extra_seeds))]
         nb = (4 if reachable else 0) + len(sweep)  # these also start deflected by one step
-        parts.append((labels, np.array(motors) if motors else np.zeros((0, 3)), nb))
-    # one spring step for every target's deflected starts (each row its own arm and load)
-    firsts = [st.assemble(qm[:nb], np.zeros((nb, st.n_springs))) for _, qm, nb in parts]
+        parts.append((labels, np.array(motors) if motors else np.zeros((0, 3)), nb,
+                      len(sweep), np.asarray(target, float)))
+    # one spring step for every target's deflected starts (each row its own arm and load),
+    # and the sweep's rows bent onto their targets, from one Jacobian evaluation
+    firsts = [st.assemble(qm[:nb], np.zeros((nb, st.n_springs))) for _, qm, nb, _, _ in parts]
     rows = np.vstack(firsts) if firsts else np.zeros((0, st.n_joints))
-    steps = statics.spring_step(robot, rows, np.asarray(load, float)) if len(rows) else rows
+    J = statics.jacobian(robot, rows) if len(rows) else np.zeros((0, 6, st.n_joints))
+    steps = statics.spring_step(robot, rows, np.asarray(load, float), J) if len(rows) else rows
     out, at = [], 0
-    for (labels, qm, nb), Q0b in zip(parts, firsts):
+    for (labels, qm, nb, ns, target), Q0b in zip(parts, firsts):
         if not len(qm):
             out.append(([], np.zeros((0, st.n_joints))))
             continue
         Q0 = st.assemble(qm, np.zeros((len(qm), st.n_springs)))
         Q1 = st.assemble(qm[:nb], steps[at:at + nb])
+        sw = slice(at + nb - ns, at + nb)  # the sweep's rows of this target
+        Qb = st.assemble(qm[nb - ns:nb], _bent_springs(robot, Q0b[nb - ns:], J[sw], target))
         at += nb
         Q1[:, list(st.spring_joints)] = np.clip(Q1[:, list(st.spring_joints)],
                                                 -SPRING_LIMIT_RAD, SPRING_LIMIT_RAD)
         deflected = [f"{lb} (deflected start)" for lb in labels[:nb]]
-        out.append((labels[:nb] + deflected + labels[nb:], np.vstack([Q0[:nb], Q1, Q0[nb:]])))
+        bent = [f"{lb} (bent onto the target)" for lb in labels[nb - ns:nb]]
+        out.append((labels[:nb] + deflected + bent + labels[nb:],
+                    np.vstack([Q0[:nb], Q1, Qb, Q0[nb:]])))
     return out
+
+
+#: The bent seeds' spring angles stay within this fraction of +-90 deg.
+BENT_SEED_LIMIT = 0.8
+
+
+def _bent_springs(robot: Robot, Q, J, target) -> np.ndarray:
+    """Spring angles (M, n_springs) that carry the undeflected rows Q (M, n) onto the target,
+    to first order, with the least elastic energy: min sum k_i q_i^2 subject to
+    u . J_k q_k = |miss|, the miss = target - p_e(Q) and u its direction (the yaw sweep's
+    planes miss the target sideways; a soft spring bent out of the plane may hold the arm
+    there: an equilibrium family that no undeflected seed reaches), i.e. q_i proportional to
+    (u . J_i) / k_i. Clipped to :data:`BENT_SEED_LIMIT` of +-90 deg."""
+    st = robot.structure
+    miss = np.asarray(target, float) - statics.ee_position(robot, Q)
+    dist = np.linalg.norm(miss, axis=1)
+    u = miss / np.where(dist > 0, dist, 1.0)[:, None]
+    lever = np.einsum("mi,mij->mj", u, J[:, :3, list(st.spring_joints)])  # u . J_i, m
+    w = lever / np.asarray(robot.params.k, float)
+    scale = dist / np.maximum((lever * w).sum(axis=1), 1e-12)
+    lim = BENT_SEED_LIMIT * SPRING_LIMIT_RAD
+    return np.clip(scale[:, None] * w, -lim, lim)
 
 
 def mirror(structure: Structure, Q):
@@ -406,9 +439,9 @@ def _close_pairs(Q, motor_cols) -> np.ndarray:
 
 
 def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int:
-    """Newton starts of one search: the continuation steps and two starts per branch, one per
-    extra seed."""
-    direct = 2 * (branches + 2 * YAW_SWEEP) + int(extra_seeds)
+    """Newton starts of one search: the continuation steps, two starts per branch, three per
+    row of the yaw sweep, one per extra seed, and the mirrors."""
+    direct = 2 * (branches + 2 * YAW_SWEEP) + 2 * YAW_SWEEP + int(extra_seeds)
     return branches * len(CONTINUATION_STEPS) + direct + (branches + direct)  # + mirrors
 
 
