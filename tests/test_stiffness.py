@@ -203,3 +203,44 @@ def test_the_trajectory_nlp_with_k_of_p_inside_agrees():
     assert abs(a.min_pressure_kPa - b.min_pressure_kPa) <= 1e-9
     np.testing.assert_allclose(a.min_pressure_motor_angles_rad, b.min_pressure_motor_angles_rad,
                                atol=1e-9)
+
+
+def _step_table_robot():
+    """k falls from 260 to 30 Nm/rad between 33 and 35 kPa: the pose's requirement at k(p)
+    falls as p rises (37.59 kPa at k = 260, 31.57 at k = 30), so p <- p_req(k(p)) swings
+    between the two and neither is consistent."""
+    t = StiffnessTable((10.0, 33.0, 35.0, 60.0), (260.0, 260.0, 30.0, 30.0), None)
+    return ia.Robot(links=(ia.Link(stiffness_table=t),) * 2)
+
+
+def _requirement(robot, q, p):
+    at = robot.at_pressure(p)
+    return float(statics.required_pressure_kPa(at, statics.link_moments(at, q)))
+
+
+def test_a_stiffness_falling_with_pressure_gets_its_lowest_consistent_pressure():
+    from inflarm_opt.pose.search import newton
+
+    robot = _step_table_robot()
+    a = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N)
+    b = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N, method="nlp")
+    assert a.ok and b.ok
+    assert a.min_pressure_kPa == pytest.approx(34.84, abs=0.005)
+    assert abs(a.min_pressure_kPa - b.min_pressure_kPa) <= 1e-6  # IPOPT's own tolerance
+    p = a.min_pressure_kPa
+    q = robot.structure.assemble(a.min_pressure_motor_angles_rad,
+                                 a.min_pressure_spring_angles_rad)
+    assert _requirement(robot, q, p) <= p + 1e-9  # covered by its own pressure
+    assert a.min_pressure_verification.ok
+    assert verify_pose(robot.at_pressure(p), q, p, TARGET, ARTICLE_LOAD_N).ok
+    for lower in (p - 1e-3, p - 1.0, 31.57, 20.0):  # and by no lower one (same branch)
+        Q, res = newton(robot.at_pressure(lower), q[None], np.array(TARGET),
+                        np.array(ARTICLE_LOAD_N, float))
+        assert res[0] < 1e-10 and _requirement(robot, Q[0], lower) > lower
+    path = np.linspace([0.75, 0.3, 0.45], TARGET, 11)
+    t = ia.solve_trajectory(robot, path, ARTICLE_LOAD_N)
+    assert t.ok
+    assert t.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, abs=0.5)
+    at = robot.at_pressure(t.min_pressure_kPa)
+    again = ia.solve_trajectory(at, path, ARTICLE_LOAD_N)  # consistent: k(p_min) needs p_min
+    assert again.min_pressure_kPa == pytest.approx(t.min_pressure_kPa, abs=1e-7)

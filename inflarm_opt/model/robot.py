@@ -662,6 +662,13 @@ class Robot:
         return any(lk.stiffness_table is not None and not lk.stiffness_table.constant
                    for lk in self.links)
 
+    @property
+    def table_pressures_kPa(self) -> tuple:
+        """The rows' pressures of every link's stiffness table, sorted, kPa (empty without
+        tables): where k(p) changes slope."""
+        return tuple(sorted({float(p) for lk in self.links if lk.stiffness_table is not None
+                             for p in lk.stiffness_table.pressure_kPa}))
+
     def at_pressure(self, pressure_kPa: float) -> Robot:
         """This robot with every link's springs at k(p) of its table (no tables: itself)."""
         if not any(lk.stiffness_table is not None for lk in self.links):

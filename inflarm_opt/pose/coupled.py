@@ -106,8 +106,7 @@ def table_arrays(robot: Robot):
     """(pressures (rows,), k (rows, n_springs), slopes (rows, n_springs)) of the robot's links'
     tables on a common set of pressures (a link without a table: its constant k)."""
     st = robot.structure
-    P = sorted({p for lk in robot.links if lk.stiffness_table is not None
-                for p in lk.stiffness_table.pressure_kPa})
+    P = robot.table_pressures_kPa
     K = np.array([robot.at_pressure(p).params.k for p in P])
     if robot.stiffness_interpolation == "linear":
         M = np.zeros_like(K)

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
+from ..core.coupling import lowest_consistent_pressure
 from ..core.errors import TaskError, as_float, as_floats, as_vector3
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, Verification, verify_pose, verify_poses
@@ -309,31 +310,20 @@ def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                          (stable, unstable, n_starts), t0)
 
 
-#: The coupled minimum pressure p = p_req(q(k(p))) is iterated until it moves less than this.
-TABLE_PRESSURE_TOL_KPA = 1e-10
-#: At most this many rounds of the coupled minimum pressure.
-TABLE_ROUNDS = 50
-
-
 def _coupled_pressure(robot: Robot, q, target, load, sf):
-    """(p, q): the fixed point p = p_req(M(q)) with q the equilibrium at k(p) on q's branch
-    (Newton from the previous root each round; the minimum pressure of a table robot),
-    clipped below at the range's lower end; None where Newton loses the branch."""
-    lo = robot.pressure_range_kPa[0]
-    p = lo
-    q = np.asarray(q, float)
-    for _ in range(TABLE_ROUNDS):
+    """(p, q): the lowest p >= the range's lower end that covers the requirement of q's branch
+    solved at k(p) (:func:`~inflarm_opt.core.coupling.lowest_consistent_pressure`; Newton from
+    the nearest pressure's root each time), q that root; None where Newton loses the branch."""
+    def required(p, q0):
         at = robot.at_pressure(p)
-        Q, res = newton(at, q[None, :], target, load)
+        Q, res = newton(at, np.asarray(q0, float)[None, :], target, load)
         if not res[0] <= CONVERGED_RESIDUAL:
-            return None
-        q = Q[0]
-        need = statics.required_pressure_kPa(at, statics.link_moments(at, q), sf)
-        new = max(lo, float(need))
-        if abs(new - p) <= TABLE_PRESSURE_TOL_KPA:
-            return new, q
-        p = new
-    return p, q
+            return None, q0
+        return float(statics.required_pressure_kPa(at, statics.link_moments(at, Q[0]), sf)), Q[0]
+
+    p, q = lowest_consistent_pressure(required, robot.pressure_range_kPa[0],
+                                      robot.table_pressures_kPa, np.asarray(q, float))
+    return None if p is None else (p, q)
 
 
 def _coupled_nlp(robot: Robot, q, target, load, sf):
@@ -409,7 +399,8 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
         alternatives=others, operating_pressure_kPa=p_op,
         min_pressure_motor_angles_rad=at_min.motor_angles_rad,
         min_pressure_spring_angles_rad=at_min.spring_angles_rad,
-        min_pressure_verification=at_min.verification)
+        min_pressure_verification=verify_pose(robot.at_pressure(p_min), q_at_min, p_min, target,
+                                              load, sf))
 
 
 def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,

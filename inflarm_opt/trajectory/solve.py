@@ -24,6 +24,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import follow_branch, nearest_branches, unwrap_path
+from ..core.coupling import lowest_consistent_pressure
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, ATOL_TORQUE_NM, passed, pose_checks
@@ -466,31 +467,29 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     return res
 
 
-#: The coupled shared pressure is iterated until it moves less than this, kPa.
-TABLE_PRESSURE_TOL_KPA = 1e-9
-TABLE_ROUNDS = 30
-
-
 def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     """:func:`solve_trajectory` for a robot whose k depends on the pressure: the path at k of
-    the range's lower end, then warm re-solves at k(p) of the path's own minimum pressure until
-    it is a fixed point (the path's moments at k(p) need p), and the motor angles for the
-    operating pressure (:meth:`Robot.operating_pressure`) at k(p_op), with the minimum
-    pressure's own angles beside them."""
+    the range's lower end, then warm re-solves at k(p) until p is the lowest pressure that
+    covers the path's own requirement at k(p)
+    (:func:`~inflarm_opt.core.coupling.lowest_consistent_pressure`: the path's moments at k(p)
+    need p), and the motor angles for the operating pressure (:meth:`Robot.operating_pressure`)
+    at k(p_op), with the minimum pressure's own angles beside them."""
     lo = robot.pressure_range_kPa[0]
     st = robot.structure
-    r = solve_trajectory(robot.at_pressure(lo), targets, loads, sf, **kw)
-    p = lo
-    for _ in range(TABLE_ROUNDS):
-        if r.status not in (Status.SOLVED, Status.PRESSURE_EXCEEDED):
-            return r
-        new = max(lo, r.min_pressure_kPa)
-        if abs(new - p) <= TABLE_PRESSURE_TOL_KPA:
-            break
-        p = new
-        Q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
-        r = solve_trajectory(robot.at_pressure(p), targets, loads, sf,
-                             **{**kw, "initial_guess": Q})
+
+    def required(p, prev):
+        guess = {} if prev is None else {"initial_guess": st.assemble(prev.motor_angles_rad,
+                                                                      prev.spring_angles_rad)}
+        r = solve_trajectory(robot.at_pressure(p), targets, loads, sf, **{**kw, **guess})
+        ok = r.status in (Status.SOLVED, Status.PRESSURE_EXCEEDED)
+        return (r.min_pressure_kPa if ok else None), r
+
+    first = solve_trajectory(robot.at_pressure(lo), targets, loads, sf, **kw)
+    if first.status not in (Status.SOLVED, Status.PRESSURE_EXCEEDED):
+        return first
+    _, r = lowest_consistent_pressure(
+        lambda p, prev: (first.min_pressure_kPa, first) if p == lo else required(p, prev), lo,
+        robot.table_pressures_kPa, first)
     if not r.ok:
         return r
     if kw.get("method") == "nlp":  # the NLP with k(p) inside its constraints, from there:

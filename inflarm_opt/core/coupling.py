@@ -1,0 +1,100 @@
+"""The minimum pressure of a robot whose stiffness depends on the pressure, written once.
+
+With k = k(p) (a stiffness table) the answer's own requirement R(p) (the lowest pressure at
+which its link moments, solved at k(p), stay within M_w) depends on the pressure p it is
+solved at, so the minimum pressure is the lowest p that covers itself: the lowest p >= lo with
+R(p) <= p. Iterating p <- R(p) finds it only while R is a contraction; a table whose k drops
+steeply with p makes R fall as p rises, and the iteration swings between two pressures that are
+neither of them consistent (k 260 -> 30 Nm/rad between 33 and 35 kPa: 31.57 <-> 37.59 kPa, the
+consistent pressure is 34.84).
+
+:func:`lowest_consistent_pressure` brackets the crossing of h(p) = R(p) - p instead: h is
+evaluated at lo and at the table's pressures above it, in increasing order (each solve starts
+from the answer of the pressure below, so the branch is followed), up to the first where h <= 0;
+the crossing between that pressure and the one before is found by the Illinois method
+(regula falsi that halves the stale end's weight) and the feasible end (h <= 0) is returned, so
+the answer is covered by its own pressure. Above the table's last row k is constant, so R is
+too there and the crossing is R itself. Between two rows h is taken to cross once (with
+piecewise-linear or monotone cubic k(p) the moments move little with k; R is nearly flat).
+"""
+
+from __future__ import annotations
+
+import math
+
+#: The crossing is located to this, kPa.
+PRESSURE_TOL_KPA = 1e-10
+#: At most this many evaluations of R inside one bracket.
+MAX_BRACKET_STEPS = 60
+
+
+def lowest_consistent_pressure(required, lo: float, breakpoints, start,
+                               tol: float = PRESSURE_TOL_KPA):
+    """The lowest p >= lo with R(p) <= p (see the module docstring).
+
+    Parameters
+    ----------
+    required : callable (p, start) -> (R(p) or None, state): the answer solved at k(p) from
+        ``start`` (the state of the nearest pressure evaluated so far), its own minimum
+        pressure (None: the answer was lost, e.g. Newton left the branch) and its state.
+    lo : the pressure range's lower end, kPa (the answer is never below it).
+    breakpoints : the table's pressures, kPa (any order; those at or below lo are skipped).
+    start : the state to start the first solve (at lo) from.
+
+    Returns
+    -------
+    (p, state): p the lowest consistent pressure (None when an answer was lost), state the
+    answer at k(p) (the lost one's state when p is None).
+    """
+    grid = [lo] + sorted(float(b) for b in set(breakpoints) if b > lo)
+    prev = None  # (p, h, state) of the last grid pressure with h > 0
+    state = start
+    for p in grid:
+        need, state = required(p, state)
+        if need is None:
+            return None, state
+        h = max(lo, need) - p
+        if h <= 0.0:
+            if prev is None:  # covered at lo already
+                return p, state
+            return _bracket(required, lo, prev, (p, h, state), tol)
+        prev = (p, h, state)
+    # above the last row k is constant: R(p) = R(last row) there, the crossing is R itself
+    p_last, h_last, state = prev
+    p = p_last + h_last
+    need, state = required(p, state)
+    if need is None:
+        return None, state
+    return max(p, max(lo, need)), state
+
+
+def _bracket(required, lo, a, b, tol):
+    """Illinois iterations on h over [a, b] (each (p, h, state), h(a) > 0 >= h(b)); the
+    feasible end when the bracket is narrower than ``tol``."""
+    (pa, ha, sa), (pb, hb, sb) = a, b
+    side = 0
+    for _ in range(MAX_BRACKET_STEPS):
+        if pb - pa <= tol or hb == 0.0:
+            break
+        p = pb - hb * (pb - pa) / (hb - ha)
+        if not (pa < p < pb) or not math.isfinite(p):
+            p = 0.5 * (pa + pb)
+        near = sa if p - pa <= pb - p else sb
+        need, state = required(p, near)
+        if need is None:
+            return None, state
+        h = max(lo, need) - p
+        if h <= 0.0:
+            pb, hb, sb = p, h, state
+            if side == -1:
+                ha *= 0.5
+            side = -1
+        else:
+            pa, ha, sa = p, h, state
+            if side == 1:
+                hb *= 0.5
+            side = 1
+    return pb, sb
+
+
+__all__ = ["MAX_BRACKET_STEPS", "PRESSURE_TOL_KPA", "lowest_consistent_pressure"]
