@@ -36,9 +36,9 @@ def _answer(spec, **kw):
 def _errors(robot, r, K, target=TARGET):
     """EE deviations (M, 3) from the target with r's motor angles at each stiffness row."""
     st = robot.structure
-    QK = _equilibria(robot, K, r.motor_angles_rad, ARTICLE_LOAD_N, r.spring_angles_rad)
+    QK, ok = _equilibria(robot, K, r.motor_angles_rad, ARTICLE_LOAD_N, r.spring_angles_rad)
     Q = st.assemble(np.tile(r.motor_angles_rad, (len(K), 1)), QK)
-    assert np.all(np.isfinite(QK))
+    assert ok.all() and np.all(np.isfinite(QK))
     return statics.ee_position(robot, Q) - target
 
 
@@ -86,7 +86,8 @@ def test_the_robust_pressure_is_the_largest_over_the_box():
     assert u.nominal_min_pressure_kPa == pytest.approx(r.min_pressure_kPa, rel=1e-9)
     K = np.random.default_rng(3).uniform(*TABLE3_RANGE, (300, 4))
     st = robot.structure
-    QK = _equilibria(robot, K, r.motor_angles_rad, ARTICLE_LOAD_N, r.spring_angles_rad)
+    QK, ok = _equilibria(robot, K, r.motor_angles_rad, ARTICLE_LOAD_N, r.spring_angles_rad)
+    assert ok.all()
     for k, qk in zip(K, QK):
         rob = _robot_with_k(robot, k)
         m = statics.link_moments(rob, st.assemble(r.motor_angles_rad, qk))
@@ -180,3 +181,44 @@ def test_the_estimates_std_gains_the_stiffness_term():
     draws = [ia.estimate(_robot_with_k(ia.Robot(), 172.71 + 5.0 * rng.standard_normal(4)), qm,
                          tau, 40.0).load_N for _ in range(400)]
     np.testing.assert_allclose(alone, np.std(draws, axis=0), rtol=0.10)
+
+
+def test_vertices_without_an_admissible_equilibrium_are_left_out_and_counted():
+    """Soft springs (36 / 40 Nm/rad, sigma 5.3): at 2 of the 16 vertices neither Newton from
+    the answer nor the continuation in k finds a converged, stable root within +-90 deg. They
+    are counted and left out; before, a diverged root there (a spring at -612 deg, residual
+    2e2 Nm) gave a worst case of 1102 mm and a robust pressure of 541 kPa. The worst case that
+    remains is a real equilibrium at its k (forward statics lands on it, stable), and the pose
+    and a path ending there report the same numbers."""
+    links = (ia.Link(stiffness_Nm_per_rad=36.15465798040343),
+             ia.Link(stiffness_Nm_per_rad=39.758430855932545))
+    robot = ia.Robot(links=links, pressure_range_kPa=(5.0, 100.0),
+                     stiffness_uncertainty=StiffnessUncertainty(sigma_Nm_per_rad=5.277191251960544))
+    target = np.array([-0.38487920209985316, 0.6152725594329377, -0.7149479213397696])
+    load = np.array([-0.05953790641165136, -10.718069357592075, 13.932943421495555])
+    r = ia.solve_pose(robot, target, load)
+    assert r.ok
+    u = r.uncertainty
+    assert u.unverified_vertices == 2
+    assert np.isnan(u.vertex_ee_m).any(axis=1).sum() == 2
+    assert u.worst_case_error_m == pytest.approx(0.85981, abs=1e-4)
+    assert u.robust_min_pressure_kPa == pytest.approx(42.57, abs=0.01)
+    sim = ia.simulate(_robot_with_k(robot, u.worst_case_k_Nm_per_rad), r.motor_angles_rad, load,
+                      r.spring_angles_rad)
+    if not sim.ok:  # the continuation's root: walk k there from the nominal
+        qk = r.spring_angles_rad
+        k0 = np.asarray(robot.params.k, float)
+        for s in (0.25, 0.5, 0.75, 1.0):
+            sim = ia.simulate(_robot_with_k(robot, k0 + s * (u.worst_case_k_Nm_per_rad - k0)),
+                              r.motor_angles_rad, load, qk)
+            qk = sim.spring_angles_rad
+    assert sim.ok
+    np.testing.assert_allclose(sim.ee_position_m, u.worst_case_ee_m, atol=1e-9)
+    assert np.linalg.norm(sim.ee_position_m - target) == pytest.approx(u.worst_case_error_m,
+                                                                       abs=1e-9)
+    path = np.linspace(target + [0.0, 0.05, 0.05], target, 3)
+    t = ia.solve_trajectory(robot, path, load)
+    assert t.ok and t.uncertainty.unverified_vertices >= 1
+    assert np.all(np.isfinite(t.uncertainty.vertex_error_m))
+    assert t.uncertainty.worst_case_error_m < 1.0  # the diverged root's 1.10 m is gone
+    assert t.uncertainty.robust_min_pressure_kPa < robot.pressure_range_kPa[1]

@@ -78,6 +78,10 @@ def summary(r: PoseResult, robot=None) -> str:
             f"  1-sigma EE error:          {u.sigma_error_m * 1e3:.2f} mm (linearized)",
             f"  robust minimum pressure:   {u.robust_min_pressure_kPa:.2f} kPa (nominal"
             f" {u.nominal_min_pressure_kPa:.2f})"]
+        if u.unverified_vertices:
+            lines.append(f"  warning: {u.unverified_vertices} of {len(u.vertex_ee_m)} vertices"
+                         " of the box have no admissible equilibrium near the answer (the arm"
+                         " may fold or buckle there); the numbers above cover the others")
     rc = r.robust
     if rc is not None:
         lines += [

@@ -81,9 +81,14 @@ def _spread(r: TrajectoryResult) -> list[str]:
     u = r.uncertainty
     if u is None:
         return []
-    return [f"stiffness spread:         worst-case EE error {u.worst_case_error_m * 1e3:.2f} mm"
-            f" (sample {u.worst_sample}), 1-sigma up to {np.max(u.sigma_error_m) * 1e3:.2f} mm,"
-            f" robust minimum pressure {u.robust_min_pressure_kPa:.2f} kPa"]
+    out = [f"stiffness spread:         worst-case EE error {u.worst_case_error_m * 1e3:.2f} mm"
+           f" (sample {u.worst_sample}), 1-sigma up to {np.max(u.sigma_error_m) * 1e3:.2f} mm,"
+           f" robust minimum pressure {u.robust_min_pressure_kPa:.2f} kPa"]
+    if u.unverified_vertices:
+        out.append(f"  warning: {u.unverified_vertices} (vertex, sample) pairs of the box have no"
+                   " admissible equilibrium near the answer (the arm may fold or buckle"
+                   " there); the numbers above cover the others")
+    return out
 
 
 def summary(r: TrajectoryResult, task) -> str:

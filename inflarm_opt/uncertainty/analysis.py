@@ -56,7 +56,12 @@ class PoseUncertainty:
     sensitivity_m_per_Nm_rad : (3, n_springs) dx_e/dk, m per Nm/rad.
     robust_min_pressure_kPa : the largest minimum pressure over the box, kPa.
     nominal_min_pressure_kPa : the minimum pressure at the nominal k, kPa.
-    vertex_ee_m : (2^n_springs, 3) where the EE is at each vertex of the box, m.
+    vertex_ee_m : (2^n_springs, 3) where the EE is at each vertex of the box, m (NaN at an
+        unverified vertex).
+    unverified_vertices : the vertices where neither Newton from the answer nor the
+        continuation in k finds an admissible (converged, within +-90 deg, stable)
+        equilibrium: the arm may fold or buckle there, and every number above covers the
+        other vertices only.
     """
 
     k_low_Nm_per_rad: np.ndarray
@@ -74,6 +79,7 @@ class PoseUncertainty:
     nominal_min_pressure_kPa: float
     vertex_ee_m: np.ndarray = None
     extra: dict = field(default_factory=dict)
+    unverified_vertices: int = 0
 
     def to_dict(self) -> dict:
         out = {f.name: jsonable(getattr(self, f.name)) for f in fields(self) if f.name != "extra"}
@@ -125,9 +131,9 @@ def _vectors(robot: Robot, K) -> np.ndarray:
     return V
 
 
-def _equilibria(robot: Robot, K, motor, load, guess):
-    """Spring angles (M, n_springs) at equilibrium for each row of K (M, n_springs), batched
-    Newton; ``motor`` (3,) or (M, 3), ``load`` (3,) or (M, 3), ``guess`` (n,) or (M, n)."""
+def _newton(robot: Robot, K, motor, load, X0):
+    """Batched Newton on the springs' equilibrium with each row of K (M, n_springs) as its k,
+    from spring angles X0 (M, n_springs); ``motor``, ``load``: (3,) or (M, 3)."""
     st = robot.structure
     fn = fwd._newton(st).function
     M = len(K)
@@ -136,12 +142,65 @@ def _equilibria(robot: Robot, K, motor, load, guess):
     par[lay.slice("motor"), :] = np.broadcast_to(np.asarray(motor, float), (M, 3)).T
     par[lay.slice("load"), :] = np.broadcast_to(np.asarray(load, float), (M, 3)).T
     par[lay.slice("robot"), :] = _vectors(robot, K)
-    X = np.array(np.broadcast_to(np.asarray(guess, float), (M, st.n_springs)).T)
+    X = np.array(np.asarray(X0, float).T)
     for _ in range(fwd.NEWTON_ROUNDS):
         X, r = evaluate_batch(fn, X, par)
         if not np.any(np.isfinite(r) & (r > fwd.NEWTON_ABSTOL_NM)):
             break
     return X.T
+
+
+def admissible(robot: Robot, K, Q, load) -> np.ndarray:
+    """(M,) bool: which joint vectors Q (M, n) are admissible equilibria of ``robot`` with
+    each row of K (M, n_springs) as its k (numpy, independent of the Newton that found them):
+    residual k q_k - J_k^T f_e - tau_g,k below :data:`ATOL_EQUILIBRIUM_NM`, every spring within
+    +-90 deg, and stable (the stiffness under load, with that k, positive definite)."""
+    st = robot.structure
+    Q, K = np.asarray(Q, float), np.asarray(K, float)
+    finite = np.all(np.isfinite(Q), axis=1)
+    Qc = np.where(finite[:, None], Q, 0.0)
+    qk = Qc[:, list(st.spring_joints)]
+    k0 = np.asarray(robot.params.k, float)
+    # with k0 the nominal: tau_k = k0 q_k - r0, so the row's residual is K q_k - tau_k
+    res = K * qk - (k0 * qk - statics.equilibrium_residual(robot, Qc, load))
+    H = statics.stiffness_matrix(robot, Qc, load)
+    idx = np.arange(st.n_springs)
+    H[:, idx, idx] += K - k0
+    margin = np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))[:, 0]
+    return finite & (np.max(np.abs(res), axis=1) <= ATOL_EQUILIBRIUM_NM) & \
+        (np.max(np.abs(qk), axis=1) <= SPRING_LIMIT_RAD) & (margin > 0)
+
+
+#: A vertex whose Newton from the answer's spring angles finds no admissible root is reached by
+#: continuation: k moved from the nominal to the vertex in these fractions, each solve starting
+#: from the last.
+K_CONTINUATION = (0.25, 0.5, 0.75, 1.0)
+
+
+def _equilibria(robot: Robot, K, motor, load, guess):
+    """(QK (M, n_springs), ok (M,)): the springs' equilibrium for each row of K (M, n_springs)
+    as the k (batched Newton from ``guess``, then the continuation in k of
+    :data:`K_CONTINUATION` from the nominal k for the rows without an admissible root), and
+    which rows are admissible (:func:`admissible`; the others' angles are NaN). ``motor``
+    (3,) or (M, 3), ``load`` (3,) or (M, 3), ``guess`` (n_springs,) or (M, n_springs)."""
+    st = robot.structure
+    K = np.asarray(K, float)
+    M = len(K)
+    motor = np.broadcast_to(np.asarray(motor, float), (M, 3))
+    load = np.broadcast_to(np.asarray(load, float), (M, 3))
+    X0 = np.broadcast_to(np.asarray(guess, float), (M, st.n_springs))
+    QK = _newton(robot, K, motor, load, X0)
+    ok = admissible(robot, K, st.assemble(motor, QK), load)
+    bad = np.flatnonzero(~ok)
+    if bad.size:
+        k0 = np.asarray(robot.params.k, float)
+        X = X0[bad]
+        for s in K_CONTINUATION:
+            X = _newton(robot, k0 + s * (K[bad] - k0), motor[bad], load[bad], X)
+        good = admissible(robot, K[bad], st.assemble(motor[bad], X), load[bad])
+        QK[bad[good]], ok[bad[good]] = X[good], True
+    QK[~ok] = np.nan
+    return QK, ok
 
 
 def _robot_with_k(robot: Robot, k) -> Robot:
@@ -197,11 +256,12 @@ def analyze_pose(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, lo
     S = sensitivity(nominal, q0, load)
     cov = S @ np.diag(sigma**2) @ S.T
     V = np.array(list(itertools.product(*zip(lo, hi))))  # the 2^n vertices
-    QK = _equilibria(nominal, V, qm, load, spring_angles_rad)
+    QK, ok = _equilibria(nominal, V, qm, load, spring_angles_rad)
     Q = st.assemble(np.tile(qm, (len(V), 1)), QK)
-    ok = np.all(np.isfinite(QK), axis=1)
-    err = np.where(ok, np.linalg.norm(statics.ee_position(nominal, Q) - target, axis=1), -np.inf)
-    moments = _moments(nominal, Q, V)
+    Qc = np.where(ok[:, None], Q, q0)  # the unverified vertices are left out below
+    err = np.where(ok, np.linalg.norm(statics.ee_position(nominal, Qc) - target, axis=1),
+                   -np.inf)
+    moments = np.where(ok[:, None], _moments(nominal, Qc, V), 0.0)
     nlp = build_worst_case_nlp(st)
     lbx, ubx = nlp.bounds()
     ik, iq = nlp.x.slice("k"), nlp.x.slice("qk")
@@ -216,20 +276,22 @@ def analyze_pose(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, lo
                                    motor=qm, target=target, load=load, weights=weights)
             k, qk = x[ik], x[iq]
             q = st.assemble(qm, qk)
-            rob = _robot_with_k(nominal, k)
-            if np.max(np.abs(statics.equilibrium_residual(rob, q, load))) <= ATOL_EQUILIBRIUM_NM:
+            if admissible(nominal, k[None], q[None], load)[0]:
                 best.append((k, q))
         return best
 
-    worst = (err.max(), V[int(np.argmax(err))], Q[int(np.argmax(err))])
+    worst = (err.max(), V[int(np.argmax(err))], Qc[int(np.argmax(err))]) if ok.any() else \
+        (np.nan, np.full(st.n_springs, np.nan), np.full(st.n_joints, np.nan))
     n_w = 1 + st.n_links
-    for k, q in climb(np.eye(n_w)[0], np.argsort(-err)):
+    order = np.argsort(-err)[:int(ok.sum())]  # the verified vertices, worst first
+    for k, q in climb(np.eye(n_w)[0], order):
         e = float(np.linalg.norm(statics.ee_position(_robot_with_k(nominal, k), q) - target))
-        if e > worst[0]:
+        if not e <= worst[0]:
             worst = (e, k, q)
     m_max = moments.max(axis=0)  # per link, over the vertices
     for link in range(st.n_links):
-        for k, q in climb(np.eye(n_w)[1 + link], np.argsort(-moments[:, link])):
+        for k, q in climb(np.eye(n_w)[1 + link],
+                          np.argsort(-np.where(ok, moments[:, link], -np.inf))[:int(ok.sum())]):
             m = statics.link_moments(_robot_with_k(nominal, k), q)
             m_max = np.maximum(m_max, m)
     p0 = statics.required_pressure_kPa(nominal, statics.link_moments(nominal, q0), safety_factor)
@@ -240,10 +302,12 @@ def analyze_pose(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, lo
         pressure_kPa=float(pressure_kPa), worst_case_error_m=float(e_w),
         worst_case_k_Nm_per_rad=np.asarray(k_w, float),
         worst_case_ee_m=statics.ee_position(_robot_with_k(nominal, k_w), q_w),
-        vertex_error_m=float(err.max()), sigma_error_m=float(np.sqrt(np.trace(cov))),
+        vertex_error_m=float(err.max()) if ok.any() else np.nan,
+        sigma_error_m=float(np.sqrt(np.trace(cov))),
         covariance_m2=cov, sensitivity_m_per_Nm_rad=S,
         robust_min_pressure_kPa=float(max(robust, p0)), nominal_min_pressure_kPa=float(p0),
-        vertex_ee_m=statics.ee_position(nominal, Q))
+        vertex_ee_m=np.where(ok[:, None], statics.ee_position(nominal, Qc), np.nan),
+        unverified_vertices=int((~ok).sum()))
 
 
 @dataclass(frozen=True)
@@ -259,6 +323,8 @@ class PathUncertainty:
     worst_sample : the sample it is at (0-based).
     robust_min_pressure_kPa : the largest minimum pressure over the vertices and samples, kPa.
     nominal_min_pressure_kPa : the path's at the nominal k, kPa.
+    unverified_vertices : (vertex, sample) pairs without an admissible equilibrium (see
+        :class:`PoseUncertainty`), left out of the numbers above.
     """
 
     k_low_Nm_per_rad: np.ndarray
@@ -270,6 +336,7 @@ class PathUncertainty:
     worst_sample: int
     robust_min_pressure_kPa: float
     nominal_min_pressure_kPa: float
+    unverified_vertices: int = 0
 
     def to_dict(self) -> dict:
         return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
@@ -297,24 +364,27 @@ def analyze_path(robot: Robot, motor_angles_rad, spring_angles_rad, targets_m, l
     nv = len(V)
     rows = np.repeat(np.arange(n), nv)
     K = np.tile(V, (n, 1))
-    QK = _equilibria(nominal, K, QM[rows], F[rows], QK0[rows])
-    Q = st.assemble(QM[rows], QK)
+    QK, ok = _equilibria(nominal, K, QM[rows], F[rows], QK0[rows])
+    Q = np.where(ok[:, None], st.assemble(QM[rows], QK), st.assemble(QM, QK0)[rows])
     err = np.linalg.norm(statics.ee_position(nominal, Q) - T[rows], axis=1)
-    err = np.where(np.all(np.isfinite(QK), axis=1), err, np.inf).reshape(n, nv).max(axis=1)
-    m = _moments(nominal, Q, K)
+    err = np.where(ok, err, -np.inf).reshape(n, nv).max(axis=1)
+    err = np.where(np.isfinite(err), err, np.nan)  # a sample without a verified vertex: NaN
+    m = np.where(ok[:, None], _moments(nominal, Q, K), 0.0)
     robust = float(np.max(statics.required_pressure_kPa(nominal, m, safety_factor)))
     q0 = st.assemble(QM, QK0)
     sig = np.array([np.sqrt(np.trace(S @ np.diag(sigma**2) @ S.T))
                     for S in (sensitivity(nominal, q0[i], F[i]) for i in range(n))])
     p0 = float(np.max(statics.required_pressure_kPa(nominal, statics.link_moments(nominal, q0),
                                                     safety_factor)))
-    i = int(np.argmax(err))
+    i = int(np.nanargmax(err)) if np.isfinite(err).any() else 0
     one = analyze_pose(robot, QM[i], QK0[i], T[i], F[i], pressure_kPa, safety_factor)
     return PathUncertainty(
         k_low_Nm_per_rad=lo, k_high_Nm_per_rad=hi, sigma_Nm_per_rad=sigma, vertex_error_m=err,
-        sigma_error_m=sig, worst_case_error_m=float(max(one.worst_case_error_m, err.max())),
+        sigma_error_m=sig,
+        worst_case_error_m=float(np.nanmax([one.worst_case_error_m, np.nanmax(err)]))
+        if np.isfinite(err).any() else np.nan,
         worst_sample=i, robust_min_pressure_kPa=max(robust, p0, one.robust_min_pressure_kPa),
-        nominal_min_pressure_kPa=p0)
+        nominal_min_pressure_kPa=p0, unverified_vertices=int((~ok).sum()))
 
 
 def _moments(robot, Q, K):
@@ -327,5 +397,5 @@ def _moments(robot, Q, K):
                     axis=1)
 
 
-__all__ = ["PathUncertainty", "PoseUncertainty", "analyze_path", "analyze_pose",
+__all__ = ["PathUncertainty", "PoseUncertainty", "admissible", "analyze_path", "analyze_pose",
            "build_worst_case_nlp", "sensitivity"]

@@ -102,9 +102,15 @@ def robust_compensation(robot: Robot, motor_angles_rad, spring_angles_rad, targe
     lo, hi, _ = spec.box(k0, robot.spring_sigmas(pressure_kPa))
     V = np.array(list(itertools.product(*zip(lo, hi))))
     qm0, target, load = (np.asarray(v, float) for v in (motor_angles_rad, target_m, load_N))
-    QK = _equilibria(plain, V, qm0, load, spring_angles_rad)
-    keep = np.all(np.isfinite(QK), axis=1)
+    QK, keep = _equilibria(plain, V, qm0, load, spring_angles_rad)
     V, QK = V[keep], QK[keep]
+    if not len(V):  # no vertex has an admissible equilibrium: nothing to hold, keep the answer
+        nom = nominal or analyze_pose(robot, qm0, spring_angles_rad, target, load, pressure_kPa)
+        return RobustCompensation(
+            motor_angles_rad=qm0, spring_angles_rad=np.asarray(spring_angles_rad, float),
+            nominal_k_ee_error_m=0.0, worst_case_error_m=nom.worst_case_error_m,
+            nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=0,
+            solver_status="not run: no vertex has an admissible equilibrium")
     nlp = build_scenario_nlp(st, len(V))
     lbx, ubx = nlp.bounds()
     iq = nlp.x.slice("qk")
