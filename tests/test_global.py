@@ -257,6 +257,25 @@ def test_no_solved_path_steps_beyond_its_limit():
             assert r.max_motor_step_rad <= r.timing_s["max_motor_step_rad"] + 1e-12
 
 
+def test_a_jump_to_the_mirror_branch_is_never_a_step_by_default():
+    """A soft path 27-38 mm from the yaw axis: the rigid yaw sweeps 60 deg a sample, so 3x it
+    had allowed 181 deg and a 179.6 deg jump to the mirror branch was solved with a warning.
+    The default is capped at 120 deg: the path is solved on one branch, 1.98 deg steps."""
+    links = (ia.Link(length_m=0.40668912865415086,
+                     stiffness_Nm_per_rad=(19.808847225947908, 24.66237491905698)),
+             ia.Link(length_m=0.5974286239773585, hinge_offset_m=0.19488771442043987,
+                     stiffness_Nm_per_rad=24.66237491905698))
+    robot = ia.Robot(links=links, pressure_range_kPa=(5.0, 100.0))
+    path = np.linspace([-0.06436043136432647, 0.07446538772298364, -0.5235414183833458],
+                       [0.03528853562610501, -0.03396513064117068, -0.36912192701504776], 41)
+    r = ia.solve_trajectory(robot, path, [-5.252221389534701, 16.178694356089547,
+                                          4.959464119284553])
+    assert r.status == ia.Status.SOLVED
+    assert r.timing_s["max_motor_step_rad"] == pytest.approx(np.radians(120.0))
+    assert r.max_motor_step_rad < np.radians(2.0)
+    assert r.min_pressure_kPa == pytest.approx(19.51, abs=0.01)
+
+
 def test_trajectory_task_takes_max_motor_step_deg(tmp_path, capsys):
     from inflarm_opt.cli import main
 
