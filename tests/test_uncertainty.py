@@ -135,7 +135,11 @@ def test_the_robot_block_and_the_json_carry_the_spread(tmp_path):
                        ({"range_Nm_per_rad": [180, 150]}, "range_Nm_per_rad"),
                        ({"sigma_Nm_per_rad": 2, "range_Nm_per_rad": [150, 180]},
                         "stiffness_uncertainty"),
-                       ({"from_table": True}, "from_table")]:
+                       ({"from_table": True}, "from_table"),
+                       # k - 3 sigma <= 0: was accepted, then ended the solve naming
+                       # stiffness_Nm_per_rad (the NLP's k a hair below the 1e-3 clip)
+                       ({"sigma_Nm_per_rad": 60}, "stiffness_uncertainty.sigma_Nm_per_rad: k - 3"
+                                                  " sigma must stay above 0")]:
         doc["robot"]["stiffness_uncertainty"] = block
         task.write_text(json.dumps(doc))
         out = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task)],

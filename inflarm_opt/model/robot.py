@@ -440,6 +440,33 @@ def _mass(v, key) -> float:
     return float(v)
 
 
+
+def _check_spread(spread, links) -> None:
+    """A sigma's box k +- 3 sigma must stay above zero stiffness at every spring (a table's
+    every row): an arm whose springs may not hold has no answer to spread around."""
+    from .stiffness import BOX_SIGMAS
+
+    if spread.sigma_Nm_per_rad is None and not spread.from_table:
+        return
+    for i, lk in enumerate(links):
+        t = lk.stiffness_table
+        if spread.from_table:
+            if t is None or t.sigma_k_Nm_per_rad is None:
+                continue  # box() names the missing sigma_k when it is asked for
+            rows = [(min(k), s) for k, s in zip(t.k_Nm_per_rad, t.sigma_k_Nm_per_rad)]
+            key = f"links[{i}].stiffness_table"
+        else:
+            ks = [min(k) for k in t.k_Nm_per_rad] if t is not None else \
+                [min(np.atleast_1d(lk.stiffness_Nm_per_rad))]
+            rows = [(k, spread.sigma_Nm_per_rad) for k in ks]
+            key = "stiffness_uncertainty.sigma_Nm_per_rad"
+        for k, sigma in rows:
+            if k - BOX_SIGMAS * sigma <= 0:
+                raise TaskError(f"k - {BOX_SIGMAS:g} sigma must stay above 0 Nm/rad: link {i + 1}"
+                                f" has k = {k:g} Nm/rad and {BOX_SIGMAS:g} sigma ="
+                                f" {BOX_SIGMAS * sigma:g} Nm/rad (the box would reach springs"
+                                " that hold nothing)", key=key)
+
 @dataclass(frozen=True)
 class Robot:
     """The two-link inflatable arm: its links, pressure range, motor limits, wrinkling law.
@@ -570,6 +597,8 @@ class Robot:
                 raise TaskError(f"must be a pressure within the range [{lo:g}, {hi:g}] kPa,"
                                 f" got {op!r}", key="operating_pressure_kPa")
             object.__setattr__(self, "operating_pressure_kPa", float(op))
+        if self.stiffness_uncertainty is not None:
+            _check_spread(self.stiffness_uncertainty, links)
         if self.stiffness_uncertainty is not None and self.beam_links:
             raise TaskError("is the spread of the article's two springs a link; a beam link"
                             " model's springs all follow its E (give link_model: article)",

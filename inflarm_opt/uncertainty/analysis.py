@@ -274,7 +274,7 @@ def analyze_pose(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, lo
         for i in order[:NLP_STARTS]:
             x, _, _, _ = nlp.solve(np.concatenate([V[i], QK[i]]), nominal, *bounds,
                                    motor=qm, target=target, load=load, weights=weights)
-            k, qk = x[ik], x[iq]
+            k, qk = np.clip(x[ik], lo, hi), x[iq]  # IPOPT may end a hair past a bound
             q = st.assemble(qm, qk)
             if admissible(nominal, k[None], q[None], load)[0]:
                 best.append((k, q))
