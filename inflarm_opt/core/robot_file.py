@@ -225,8 +225,13 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
                      floor_z_m=floor, **weight)
     except TaskError as e:  # name the file and the key (the file's name for it)
         if e.source is None and e.key:
-            raise sec.error({"motor_limits_rad": "motor_limits_deg"}.get(e.key, e.key),
-                            e.reason) from None
+            key = {"motor_limits_rad": "motor_limits_deg"}.get(e.key, e.key)
+            i = next((j for j in range(len(links)) if key == f"links[{j}].link_model"), None)
+            if i is not None and not (sec.has("links") and isinstance(sec.data["links"], list)
+                                      and isinstance(sec.data["links"][i], dict)
+                                      and "link_model" in sec.data["links"][i]):
+                key = "link_model"  # the shared one, given once for both links
+            raise sec.error(key, e.reason) from None
         raise
 
 

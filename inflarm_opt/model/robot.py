@@ -603,12 +603,12 @@ class Robot:
             raise TaskError("is the spread of the article's two springs a link; a beam link"
                             " model's springs all follow its E (give link_model: article)",
                             key="stiffness_uncertainty")
-        for lk in links:  # a beam link's fit must exist (a geometry eq. 1 cannot chain)
-            if lk.link_model is not None:
+        for i, lk in enumerate(links):  # a beam link's fit must exist (a geometry eq. 1
+            if lk.link_model is not None:  # cannot chain)
                 try:
                     lk.hinges_at(self.beam_pressure_kPa)
                 except TaskError as e:
-                    raise TaskError(e.reason, key="link_model") from None
+                    raise TaskError(e.reason, key=f"links[{i}].link_model") from None
         if self.floor_z_m is not None:
             f = self.floor_z_m
             if isinstance(f, bool) or not isinstance(f, (int, float, np.floating)) or \
