@@ -12,6 +12,7 @@ mark), impossible output paths (all or nothing), and usage errors.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -1100,11 +1101,36 @@ def _pose_task(tmp_path):
     (lambda d: ["--json", str(d / "missing" / "r.json")], "does not exist"),
     (lambda d: ["--json", str(d)], "is a folder"),
     (lambda d: ["--plot", str(d / "fig.xyz")], "unsupported figure format"),
+    # a hard link to the task file: another name, the same file (it was overwritten)
+    (lambda d: (os.link(d / "task.yaml", d / "hard.yaml"), ["--json", str(d / "hard.yaml")])[1],
+     "would overwrite the task file"),
 ])
 def test_bad_output_paths_are_refused_before_any_work(tmp_path, capsys, outputs, needle):
     task = _pose_task(tmp_path)
     _refused(capsys, ["solve", str(task), *outputs(tmp_path)], needle, tmp_path=tmp_path)
     assert not (tmp_path / "missing").exists()  # no folder created
+
+
+@pytest.mark.skipif(not (hasattr(os, "geteuid") and os.geteuid() == 0
+                         and os.path.isdir("/proc/self")),
+                    reason="root, for whom os.access says /proc is writable")
+@pytest.mark.parametrize("where", ["/proc/version", "/proc/inflarm.json"])
+def test_a_place_where_nothing_can_be_made_is_refused_before_any_work(tmp_path, capsys, where):
+    """As root, os.access calls /proc writable; the run used to solve, print, then end with
+    exit 3 (an internal FileNotFoundError) when the write failed."""
+    task = _pose_task(tmp_path)
+    _refused(capsys, ["solve", str(task), "--json", where], "cannot write into /proc",
+             tmp_path=tmp_path)
+
+
+@pytest.mark.parametrize("plot, needle", [("p.xyz", "unsupported figure format 'xyz'"),
+                                          ("-", "--plot takes a file name prefix")])
+def test_a_trajectory_plot_prefix_is_checked(tmp_path, capsys, plot, needle):
+    task = tmp_path / "t.yaml"
+    task.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
+                    "  end_m: [0.8, -0.2, 0.4]\n  samples: 3\n  load_N: [0, 0, 0]\n")
+    _refused(capsys, ["trajectory", str(task), "--plot",
+                      plot if plot == "-" else str(tmp_path / plot)], needle, tmp_path=tmp_path)
 
 
 def test_an_estimate_csv_cannot_replace_the_log_it_reads(tmp_path, capsys):

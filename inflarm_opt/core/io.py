@@ -65,7 +65,7 @@ def check_output_path(path, *, figure: bool = False) -> Path:
         raise TaskError(f"the folder {parent} does not exist (it is not created)", source=text)
     if not parent.is_dir():
         raise TaskError(f"cannot create it: {parent} is a file", source=text)
-    if not os.access(parent, os.W_OK):
+    if not os.access(parent, os.W_OK) or not _can_create_in(parent):
         raise TaskError(f"cannot write into {parent}", source=text)
     if target.exists() and not os.access(target, os.W_OK):
         raise TaskError("the file exists and is not writable", source=text)
@@ -78,6 +78,29 @@ def check_output_path(path, *, figure: bool = False) -> Path:
     return path
 
 
+def _can_create_in(folder: Path) -> bool:
+    """Whether a file can be made in ``folder`` (tried: ``os.access`` says yes to root even
+    where nothing can be made, in /proc or /sys)."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".inflarm-probe-", dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(tmp)
+    return True
+
+
+def _file_id(path):
+    """(device, inode) of an existing file, else None: two names of one file (a hard link)
+    share it."""
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):
+        return None
+    return st.st_dev, st.st_ino
+
+
 def check_outputs(outputs, inputs=()) -> None:
     """Before any work: every output writable (see :func:`check_output_path`), no two outputs
     the same file, and no output one of the inputs (after resolving links).
@@ -85,25 +108,33 @@ def check_outputs(outputs, inputs=()) -> None:
     ``outputs``: (option, path, is_figure) triples (path None: not asked for); ``inputs``:
     (what, path) pairs.
     """
-    seen = {}
+    seen, ids = {}, {}
     for what, path in inputs:
         if path is not None and not is_stream(path):
             seen[os.path.realpath(path)] = what
+            if (fid := _file_id(path)) is not None:
+                ids[fid] = what
     for option, path, figure in outputs:
         if path is None or is_stream(path):
             continue
         check_output_path(path, figure=figure)
         real = os.path.realpath(path)
-        if real in seen:
-            raise TaskError(f"{option} would overwrite {seen[real]}", source=str(path))
+        same = seen.get(real) or ids.get(_file_id(path))  # the same name, or a hard link
+        if same:
+            raise TaskError(f"{option} would overwrite {same}", source=str(path))
         seen[real] = f"the {option} output"
+        if (fid := _file_id(path)) is not None:
+            ids[fid] = seen[real]
 
 
 def _temp_beside(path) -> tuple[Path, Path]:
     """A new temporary file beside ``path``'s target (links are written through) with the
     mode of the file it will replace: (temporary, target)."""
     path = Path(os.path.realpath(check_output_path(path)))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    except OSError as e:
+        raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
     os.close(fd)
     try:
         mode = stat.S_IMODE(os.stat(path).st_mode)

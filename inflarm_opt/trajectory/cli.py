@@ -140,10 +140,20 @@ FIGURES = ("arm", "motors", "moments")
 
 def plot_paths(plot: str) -> list[str]:
     """``--plot traj.png`` (or ``traj``): traj_arm.png, traj_motors.png, traj_moments.png; a
-    known figure suffix is kept as the format."""
+    figure format's suffix is kept as the format (every one matplotlib writes), another suffix
+    is refused like the other commands' (exit 2), and so is ``-`` (three figures are files)."""
+    from ..core.errors import TaskError
+    from ..core.io import _figure_formats
+
+    if plot == "-" or os.path.basename(plot) in ("", ".", ".."):
+        raise TaskError("--plot takes a file name prefix (three figures are written)",
+                        source=plot)
     root, ext = os.path.splitext(plot)
-    if ext.lower() not in (".png", ".pdf", ".svg", ".jpg", ".jpeg"):
+    if not ext:
         root, ext = plot, ".png"
+    elif ext.lstrip(".").lower() not in _figure_formats():
+        raise TaskError(f"unsupported figure format '{ext.lstrip('.')}' (use one of:"
+                        f" {', '.join(_figure_formats())})", source=plot)
     return [f"{root}_{name}{ext}" for name in FIGURES]
 
 
