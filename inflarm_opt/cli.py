@@ -110,7 +110,7 @@ def _run(args) -> int:
             signals.check()  # a signal a solver swallowed still stops the run
             return code
     except signals.Interrupted as e:
-        print(f"inflarm: interrupted ({e}): nothing written", file=sys.stderr)
+        print(f"inflarm: interrupted ({e}): {e.written or 'nothing written'}", file=sys.stderr)
         return e.exit_code
     except TaskError as e:
         print(f"inflarm: error: {e}", file=sys.stderr)

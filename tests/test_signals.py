@@ -143,3 +143,42 @@ def test_a_real_signal_to_a_long_run(tmp_path, signum, code):
     _, err = p.communicate(timeout=120)
     assert p.returncode == code, err
     assert out.read_text() == "old\n" and not _leftovers(tmp_path)
+
+
+def test_a_signal_during_an_export_build_stops_the_compiler_and_says_what_stays(tmp_path):
+    """`export --build` stopped while the compiler runs: exit 143, the compiler (make's child)
+    killed with make, the build's files removed, the generated sources left complete, and the
+    message says so (it had said "nothing written" and left cc running with inflarm.o)."""
+    pidfile = tmp_path / "cc.pid"
+    cc = tmp_path / "slowcc"
+    cc.write_text("#!/bin/sh\ncase \"$*\" in\n  *inflarm_model.c*)\n"  # the export's build
+                  f"    echo $$ > {pidfile}; touch inflarm_model.o; exec sleep 120;;\n"
+                  "  *) exec cc \"$@\";;\nesac\n")  # the compiled-Newton cache: a real compiler
+    cc.chmod(0o755)
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "inflarm_opt", "export",
+                          str(PROBLEMS / "paper_pose.yaml"), "--out", str(out), "--build",
+                          "--readings", "10"], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True, env={**os.environ, "CC": str(cc)})
+    t0 = time.time()
+    while not pidfile.exists() and time.time() - t0 < 300 and p.poll() is None:
+        time.sleep(0.2)
+    assert pidfile.exists(), p.communicate(timeout=60)[1]
+    time.sleep(0.5)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 143, err
+    assert "generated files" in err and "build was stopped" in err
+    pid = int(pidfile.read_text())
+    for _ in range(50):  # the compiler is gone (killed with make's process group)
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    else:
+        os.kill(pid, signal.SIGKILL)
+        raise AssertionError("the compiler outlived the run")
+    names = sorted(f.name for f in out.iterdir())
+    assert "inflarm_model.o" not in names and "Makefile" in names and "inflarm.h" in names
+    assert not [n for n in names if n.startswith(".")]

@@ -20,6 +20,8 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, signum: int):
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
+        #: What the run had written when it stopped (None: nothing), for its message.
+        self.written: str | None = None
 
     @property
     def exit_code(self) -> int:

@@ -3,11 +3,14 @@ solve for a controller (see :mod:`inflarm_opt.export.generate`)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import signal
 import subprocess
 from pathlib import Path
 
+from ..core import signals
 from ..core.cli import EXIT_FAILED, EXIT_OK
 from ..core.errors import TaskError
 from ..core.tasks import robot_of
@@ -65,9 +68,32 @@ def run(args) -> int:
     if shutil.which("make") is None or shutil.which(os.environ.get("CC", "cc")) is None:
         print("no make or C compiler found: not built")
         return EXIT_FAILED
-    run = subprocess.run(["make", "-C", str(out), "test"], capture_output=True, text=True)
-    lines = [ln for ln in run.stdout.splitlines() if not ln.startswith(("make", "cc ", "ar "))]
+    stdout, stderr, code = _make_test(out, files)
+    lines = [ln for ln in stdout.splitlines() if not ln.startswith(("make", "cc ", "ar "))]
     print("\n".join(lines[-6:]))
-    if run.returncode != 0:
-        print(run.stderr.strip()[-2000:])
-    return EXIT_OK if run.returncode == 0 else EXIT_FAILED
+    if code != 0:
+        print(stderr.strip()[-2000:])
+    return EXIT_OK if code == 0 else EXIT_FAILED
+
+
+def _make_test(out: Path, files) -> tuple[str, str, int]:
+    """``make -C out test`` in its own process group. Stopped (a signal, an error), the whole
+    group is killed (the compiler too, not only make) and the files the build made are
+    removed: the generated sources stay, complete, and the message says so."""
+    made_before = set(out.iterdir())
+    proc = subprocess.Popen(["make", "-C", str(out), "test"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate()
+    except BaseException as e:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        for f in set(out.iterdir()) - made_before:
+            with contextlib.suppress(OSError):
+                f.unlink()
+        if isinstance(e, signals.Interrupted):
+            e.written = (f"the {len(files)} generated files in {out} are complete; the build"
+                         " was stopped and its files removed")
+        raise
+    return stdout, stderr, proc.returncode
