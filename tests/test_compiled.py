@@ -264,3 +264,57 @@ def test_the_solver_info_names_the_path_of_the_reported_numbers():
     assert u.status == "unstable_equilibrium"
     assert u.solver.name.startswith("newton search")
     assert u.solver.return_status == ia.pose.solve.SEARCH_STATUS
+
+
+def test_runs_started_together_build_each_library_once(tmp_path):
+    """Three processes started at once on an empty cache (a map's workers, parallel runs):
+    one compiler run per library (a lock in the cache), every process ends on the compiled
+    library, and no lock or build folder is left. Before, each process compiled its own copy:
+    twelve compilers of the same few libraries on two cores."""
+    import os
+    import subprocess
+    import sys
+
+    gcc = C.compiler()
+    if gcc is None:
+        pytest.skip("no C compiler")
+    cache, log = tmp_path / "cache", tmp_path / "cc.log"
+    cc = tmp_path / "countingcc"
+    cc.write_text(f"#!/bin/sh\ncase \"$*\" in *--version*) ;; *) echo run >> {log};; esac\n"
+                  f"exec {gcc} \"$@\"\n")
+    cc.chmod(0o755)
+    code = ("import casadi as ca\nfrom inflarm_opt.core import compiled as C\n"
+            "x, p = ca.SX.sym('x', 2), ca.SX.sym('p', 2)\n"
+            "f = C.newton_steps('once_newton', ca.Function('g', [x, p], [x * x - p]), 6)\n"
+            "print(C.compiled(f, 'background').wait().path)\n")
+    env = {**os.environ, "INFLARM_CACHE_DIR": str(cache), "CC": str(cc)}
+    procs = [subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(3)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [o.strip() for o, _ in outs] == ["compiled C"] * 3, outs
+    assert log.read_text().count("run") == 1
+    assert len(list(cache.glob("once_newton-*.so"))) == 1
+    assert not list(cache.glob(".lock-*")) and not list(cache.glob(".build-*"))
+
+
+def test_a_lock_left_by_a_dead_build_is_taken_over(cache):
+    import subprocess
+
+    if C.compiler() is None:
+        pytest.skip("no C compiler")
+    fn = C.newton_steps("stale_newton", _square_root(), 4)
+    key, _ = C._key(fn, C.compiler())
+    cache.mkdir(parents=True, exist_ok=True)
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    C._lock(cache, key).write_text(f"{dead.pid}\n")  # its process is gone
+    assert C.compiled(fn, "wait").path == "compiled C"
+    assert not C._lock(cache, key).exists()
+    live = subprocess.Popen(["sleep", "30"])
+    try:  # a live build's lock: this process does not build a second copy
+        C._lock(cache, "other-key").write_text(f"{live.pid}\n")
+        assert not C._claim(cache, "other-key")
+    finally:
+        live.kill()
+        live.wait()
+    assert C._claim(cache, "other-key")  # its process ended: taken over

@@ -17,6 +17,10 @@ the system C compiler into a cache folder and loads it with ``casadi.external``:
   job never waits on a first compile; the next call, or the next run, uses the library);
   ``wait`` builds before answering (benchmarks, batch jobs, ``inflarm export``); ``off``
   never compiles;
+* one build per library and machine: a lock file ``.lock-KEY`` in the cache, made
+  exclusively and holding the build's pid (a lock whose process is gone, or older than
+  :data:`STALE_BUILD_S`, is taken over); a run that finds another's build answers in-process
+  until the library lands (``wait``: waits for it);
 * no compiler (``$CC``, else ``gcc``, else ``cc``) or a failed build: CasADi's in-process
   evaluation, with a one-line notice on stderr (once per process), never an error.
 
@@ -199,6 +203,53 @@ def _sweep(folder: Path) -> None:
                 shutil.rmtree(d, ignore_errors=True)
 
 
+def _lock(folder: Path, key: str) -> Path:
+    return folder / f".lock-{key}"
+
+
+def _stale(lock: Path) -> bool:
+    """Whether a build lock was left by a build that is gone: its process (the pid inside)
+    has ended, or it is older than :data:`STALE_BUILD_S`."""
+    try:
+        age = time.time() - lock.stat().st_mtime
+        text = lock.read_text().strip()
+    except OSError:
+        return True  # removed meanwhile: free
+    if age > STALE_BUILD_S:
+        return True
+    if text.isdigit():
+        try:
+            os.kill(int(text), 0)
+        except ProcessLookupError:
+            return True
+        except OSError:
+            pass
+    return False
+
+
+def _claim(folder: Path, key: str) -> bool:
+    """Whether this process may build ``key``: no other live build of it on this machine
+    (a lock file made exclusively in the cache; one left by a dead build is taken over), so
+    that several runs, or a map's workers, started together build each library once."""
+    lock = _lock(folder, key)
+    for _ in range(3):
+        try:
+            os.close(os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+            return True
+        except FileExistsError:
+            if not _stale(lock):
+                return False
+            with contextlib.suppress(OSError):
+                lock.unlink()
+        except OSError:
+            return True  # no lock possible here: build anyway (the build says if it fails)
+    return False
+
+
+#: :func:`_spawn`'s answer when another process is building the same library.
+BUSY = "busy"
+
+
 def _spawn(key: str, src: str, cc: str, folder: Path):
     """Start compiling ``src`` into ``folder/key.so``; the compiler process, or None when it
     could not start (a notice says why).
@@ -209,8 +260,11 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
     this returns: a run that exits at once has still launched it.
     """
     target = folder / f"{key}.so"
+    lock = _lock(folder, key)
     try:
         folder.mkdir(parents=True, exist_ok=True)
+        if not _claim(folder, key):
+            return BUSY
         _sweep(folder)
         tmp = Path(tempfile.mkdtemp(dir=folder, prefix=".build-"))
         c, so = tmp / f"{key}.c", tmp / f"{key}.so"
@@ -218,12 +272,18 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
         cmd = " ".join(shlex.quote(a) for a in [cc, *CFLAGS, str(c), "-o", str(so), "-lm"])
         script = (f"{cmd} 2> {shlex.quote(str(tmp / 'errors'))} && mv -f {shlex.quote(str(so))}"
                   f" {shlex.quote(str(target))}; status=$?; [ $status -ne 0 ] &&"
-                  f" cat {shlex.quote(str(tmp / 'errors'))} >&2; rm -rf {shlex.quote(str(tmp))};"
-                  " exit $status")
-        return subprocess.Popen(["/bin/sh", "-c", script], stdin=subprocess.DEVNULL,
+                  f" cat {shlex.quote(str(tmp / 'errors'))} >&2; rm -rf {shlex.quote(str(tmp))}"
+                  f" {shlex.quote(str(lock))}; exit $status")
+        proc = subprocess.Popen(["/bin/sh", "-c", script], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                 start_new_session=True)
+        with contextlib.suppress(OSError):  # the build's process: a lock it outlives is stale
+            if lock.exists():
+                lock.write_text(f"{proc.pid}\n")
+        return proc
     except (OSError, subprocess.SubprocessError) as e:
+        with contextlib.suppress(OSError):
+            lock.unlink()
         _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
         return None
 
@@ -231,6 +291,12 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
 def _finish(proc, key: str, folder: Path) -> Path | None:
     """Wait for a build of :func:`_spawn`; the library, or None (with a notice)."""
     target = folder / f"{key}.so"
+    if proc is BUSY:  # another process builds it: wait for its library (or its end)
+        t0 = time.time()
+        while not target.exists() and not _stale(_lock(folder, key)) and \
+                time.time() - t0 < BUILD_WAIT_S:
+            time.sleep(0.1)
+        return target if target.exists() else None
     if proc is None:
         return None
     try:
@@ -251,7 +317,16 @@ def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
     target = folder / f"{key}.so"
     if target.exists():
         return target
-    return _finish(_spawn(key, src, cc, folder), key, folder)
+    proc = _spawn(key, src, cc, folder)
+    built = _finish(proc, key, folder)
+    if built is None and proc is BUSY:  # the other build ended without a library: once here
+        proc = _spawn(key, src, cc, folder)
+        built = None if proc is BUSY else _finish(proc, key, folder)
+    return built
+
+
+#: At most this long (s) a run waits for another process's build of a library it needs.
+BUILD_WAIT_S = 600
 
 
 def _load(key: str, name: str, so: Path) -> ca.Function | None:
