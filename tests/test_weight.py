@@ -282,3 +282,60 @@ def test_the_estimate_shows_the_weights_share(tmp_path):
     assert "weight_motor_torques_Nm" in r.to_dict()
     assert "weight_motor_torques_Nm" not in ia.estimate(ia.Robot(), qm, [1, -2, -1],
                                                         50.0).to_dict()
+
+
+def _root_moments(robot, q, load):
+    """Each link's bending moment at its root (the motor joint before it), summed from the
+    forces directly: the EE load and every point mass beyond the root, about the root point,
+    its component along the link's first segment removed (Nm, n_links)."""
+    st = robot.structure
+    T = kin.frame_array(np.asarray(q, float), kin.flexible_dh(robot))
+    o = T[:, :3, 3]
+    pts = statics.mass_points(robot)
+    pos = statics.mass_positions(robot, np.asarray(q, float))
+    g = np.array(robot.gravity_m_per_s2)
+    out = []
+    for link in range(st.n_links):
+        j0 = st.motor_joints[link + 1]
+        root = o[j0]
+        u = o[j0 + 1] - o[j0]
+        u /= np.linalg.norm(u)
+        M = np.cross(o[-1] - root, load)
+        for (a, _, m), p in zip(pts, pos):
+            if a >= j0:
+                M = M + np.cross(p - root, float(m) * g)
+        out.append(np.linalg.norm(M - (M @ u) * u))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("hinges", [2, 3, 5])
+def test_a_beam_links_root_carries_its_own_weights_moment(hinges):
+    """A beam link's root moment is its first hinges' torques extrapolated, which is exact for
+    the load (linear along the link) but not for the link's own weight, spread along it: 1 kg
+    links under their weight alone had root moments 0.5 % and 5.6 % low (7.345 / 2.750 against
+    7.384 / 2.913 Nm for 3 hinges), the weight's share lower still. Now the weight's exact
+    root moment is added: equal to the forces' sum about the root, in numpy and in CasADi."""
+    model = ia.BeamLinkModel(hinges=hinges, young_modulus_MPa=136.0, poisson_ratio=0.3)
+    robot = ia.Robot(links=(ia.Link(mass_kg=1.0, link_model=model),) * 2, gravity_m_per_s2=G)
+    r = ia.solve_pose(robot, [0.9, 0.0, 0.6], [0.0, 0.0, 0.0])
+    assert r.ok
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    exact = _root_moments(robot, q, np.zeros(3))
+    np.testing.assert_allclose(r.link_moments_Nm, exact, rtol=1e-9)
+    np.testing.assert_allclose(statics.weight_link_moments(robot, q), exact, rtol=1e-9)
+    # the same in CasADi (the NLPs' wrinkling constraint)
+    P = robot.structure.parameters
+    qs, ps = ca.SX.sym("q", robot.structure.n_joints), ca.SX.sym("p", P.size)
+    f = ca.Function("m2", [qs, ps], [statics.link_moments_squared(
+        params_from_vector(robot.structure, ps), qs)])
+    np.testing.assert_allclose(np.asarray(f(q, robot.vector)).ravel(),
+                               statics.link_moments_squared(robot, q), rtol=1e-12)
+    # under a load too, the root is the forces' sum (the load's part to the bending's
+    # first order: the links bend a few degrees)
+    load = np.array([3.0, -4.0, -12.0])
+    r = ia.solve_pose(robot, [0.8, 0.2, 0.5], load)
+    assert r.ok
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    root = statics.hinge_moments(robot, q)[[robot.structure.hinges_of_link(i)[0]
+                                            for i in range(2)]]
+    np.testing.assert_allclose(root, _root_moments(robot, q, load), rtol=0.01)

@@ -167,11 +167,12 @@ def weight_motor_torques(arm, q):
 
 def weight_link_moments(arm, q) -> np.ndarray:
     """The link moments the weight alone would bend each link with at q (..., n_links), Nm:
-    the largest hinge moment from the weight's torques at its two springs (numpy)."""
+    the largest site moment from the weight's torques at the springs, a beam link's root its
+    weight's exact moment there (numpy; as :func:`link_moments` of an unloaded arm)."""
     P = as_params(arm)
-    t = select(weight_torques(P, np.asarray(q, float)), P.structure.spring_joints)
-    a, b = np.array(P.structure.hinge_springs()).T
-    m = np.sqrt(t[..., a] ** 2 + t[..., b] ** 2)
+    Q = np.asarray(q, float)
+    t = select(weight_torques(P, Q), P.structure.spring_joints)
+    m = np.sqrt(_sites_squared(P, Q, t))
     st = P.structure
     return np.stack([m.take(index_array(st.hinges_of_link(i)), axis=-1).max(axis=-1)
                      for i in range(st.n_links)], axis=-1)
@@ -256,19 +257,99 @@ def link_moments_squared(arm, q):
     or more (a beam link): there it is the link's root, where a link loaded from its tip bends
     most and wrinkles first. The root's moment is the first two hinges' extrapolated to x = 0,
     component by component (the moment of a tip load is linear along the link):
-    tau_0 = tau_1 + (tau_1 - tau_2) x_1 / (x_2 - x_1). One hinge a link (the article's): its
-    hinge, as the article checks it.
+    tau_0 = tau_1 + (tau_1 - tau_2) x_1 / (x_2 - x_1). With weight, only the load's share is
+    extrapolated (a link's own weight, spread along it, bends it more than linearly toward
+    the root) and the weight's exact moment at the root is added
+    (:func:`_root_weight_correction`). One hinge a link (the article's): its hinge, as the
+    article checks it.
     """
     P = as_params(arm)
-    t = spring_torques(P, q)
+    return _sites_squared(P, q, spring_torques(P, q))
+
+
+def _sites_squared(P, q, t):
+    """Squared site moments from spring-axis torques t (the springs' k q_k, or the weight's
+    share alone); a beam link's root: the extrapolation of the torques' load part and the
+    weight's own moment there (t the weight's alone: exactly the weight's root moment)."""
     st = P.structure
-    if not is_casadi(t) and not is_casadi(P.hinge):  # numbers: one linear map per geometry
+    beam = st.n_hinges != st.n_links
+    weight = beam and not P.weightless
+    if not is_casadi(t) and not is_casadi(P.hinge) and not P.casadi:  # numbers: a linear map
         M = _site_map(st, tuple(float(h) for h in np.ravel(P.hinge)))
         c = t if M is None else t @ M
+        if weight:
+            c = c + _root_weight_correction(P, np.asarray(q, float))
         return c[..., 0::2] ** 2 + c[..., 1::2] ** 2
     sites = [[sum(w * t[j] for j, w in terms) for terms in site]
              for site in _site_terms(st, P.hinge)]
+    if weight:
+        for h, (da, db) in _root_weight_correction_sym(P, q).items():
+            sites[h] = [sites[h][0] + da, sites[h][1] + db]
     return ca.vertcat(*[ta**2 + tb**2 for ta, tb in sites])
+
+
+def _root_of(structure, link: int) -> int:
+    """The joint whose axis passes through a link's root: the motor before it (the shoulder
+    for link 1, the elbow for link 2)."""
+    return structure.motor_joints[link + 1]
+
+
+def _root_weight_correction(P, Q) -> np.ndarray:
+    """(..., 2 n_sites): what to add to the extrapolated site components so that a beam link's
+    root carries the weight's exact moment (numbers). The extrapolation is exact for the load
+    (its moment is linear along the link) but not for the link's own weight, spread along it:
+    the weight's share of the spring torques is taken out of the extrapolation and its moment
+    at the root, z_j . (sum_{masses after the root} m (p - o_root) x g) about the first
+    hinge's axes z_j, put in."""
+    st = P.structure
+    T = kin.frame_array(Q, kin.flexible_dh(P))
+    lever = _weight_levers(P, T)  # (..., n_joints, 3)
+    g = np.asarray(P.gravity, float)
+    z = T[..., :-1, :3, 2]
+    tw = np.einsum("...jc,...jc->...j", z, np.cross(lever, g))  # the weight's, every joint
+    pairs, sj = st.hinge_springs(), st.spring_joints
+    hinge = np.ravel(P.hinge)
+    out = np.zeros(Q.shape[:-1] + (2 * st.n_hinges,))
+    for link in range(st.n_links):
+        hs = st.hinges_of_link(link)
+        if len(hs) < 2:
+            continue
+        c = float(hinge[hs[0]]) / (float(hinge[hs[1]]) - float(hinge[hs[0]]))
+        root = np.cross(lever[..., _root_of(st, link), :], g)
+        for i in (0, 1):
+            a, b = sj[pairs[hs[0]][i]], sj[pairs[hs[1]][i]]
+            exact = np.einsum("...c,...c->...", z[..., a, :], root)
+            out[..., 2 * hs[0] + i] = exact - ((1 + c) * tw[..., a] - c * tw[..., b])
+    return out
+
+
+def _root_weight_correction_sym(P, q) -> dict:
+    """:func:`_root_weight_correction` in CasADi: {root site: (da, db)}."""
+    st = P.structure
+    T = kin.frames(q, kin.flexible_dh(P))
+    pos, pts = mass_positions(P, q), mass_points(P)
+    g = P.gravity
+    tw = weight_torques(P, q)
+    pairs, sj = st.hinge_springs(), st.spring_joints
+    out = {}
+    for link in range(st.n_links):
+        hs = st.hinges_of_link(link)
+        if len(hs) < 2:
+            continue
+        c = P.hinge[hs[0]] / (P.hinge[hs[1]] - P.hinge[hs[0]])
+        j0 = _root_of(st, link)
+        o = T[j0][:3, 3]
+        lever = 0
+        for (a, _, m), p in zip(pts, pos):
+            if a >= j0:
+                lever = lever + m * (p - o)
+        root = ca.cross(lever, g)
+        d = []
+        for i in (0, 1):
+            a, b = sj[pairs[hs[0]][i]], sj[pairs[hs[1]][i]]
+            d.append(ca.dot(T[a][:3, 2], root) - ((1 + c) * tw[a] - c * tw[b]))
+        out[hs[0]] = tuple(d)
+    return out
 
 
 def _site_terms(structure, hinges):
