@@ -466,3 +466,18 @@ def test_compare_link_models_on_a_stiffness_table_robot(tmp_path, capsys):
     assert main(["compare", str(path), "--link-model", "3"]) == 0
     out = capsys.readouterr().out
     assert "miss the target by" in out and "3-hinge" in out
+
+
+@pytest.mark.parametrize("hinges, noted", [(1, True), (3, False)])
+def test_a_one_hinge_beam_link_is_noted(tmp_path, capsys, hinges, noted):
+    """One hinge at l / 2 sees half the root's moment under a tip load: the minimum pressure
+    comes out about 30 % low (26.80 against 38.29-38.37 kPa for 2-5 hinges), so every command
+    says so in a note on stderr; the answer itself stands (exit 0)."""
+    from inflarm_opt.cli import main
+
+    task = tmp_path / "t.yaml"
+    task.write_text(f"robot: {{link_model: {{hinges: {hinges}}}}}\n"
+                    "task: {kind: pose, target_m: [0.7, 0.4, 0.5], load_N: [0, 10, -15]}\n")
+    assert main(["solve", str(task)]) == 0
+    err = capsys.readouterr().err
+    assert ("one-hinge beam model" in err and "30 % low" in err) == noted

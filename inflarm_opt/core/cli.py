@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import sys
 
 import numpy as np
 
@@ -36,7 +37,20 @@ def read_task(args, kinds, plots=None):
     io.check_outputs([("--json", getattr(args, "json", None), False),
                       ("--csv", getattr(args, "csv", None), False)]
                      + [("--plot", f, True) for f in figures], inputs)
+    _note_one_hinge_links(task.robot)
     return task
+
+
+def _note_one_hinge_links(robot) -> None:
+    """A beam link of one hinge checks wrinkling at that hinge (l / 2), where a tip load bends
+    it half as much as at its root: a one-line note (its minimum pressure is low)."""
+    one = [i + 1 for i, lk in enumerate(robot.links)
+           if lk.link_model is not None and lk.link_model.hinges == 1]
+    if one:
+        which = f"link {one[0]} has" if len(one) == 1 else "links 1 and 2 have"
+        print(f"inflarm: note: {which} a one-hinge beam model: wrinkling is checked at the"
+              " hinge (l / 2), not at the root, so the minimum pressure comes out about 30 %"
+              " low; use hinges: 3", file=sys.stderr)
 
 
 def write_outputs(args, result, ok: bool, writers) -> None:
