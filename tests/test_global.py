@@ -582,3 +582,25 @@ def test_a_soft_path_outside_the_motor_limits_is_joint_limits():
     assert r.status == ia.Status.JOINT_LIMITS, r.message
     free = ia.solve_trajectory(dataclasses.replace(robot, motor_limits_rad=None), path, load)
     assert free.ok
+
+
+def test_a_target_only_a_folded_arm_reaches_is_unreachable():
+    """Springs of 4 Nm/rad under 21 N: no equilibrium with the springs within +-90 deg gets
+    near the target (an independent multi-start finds none), only folded ones do; the pose
+    was not_converged (the least-distance check counted the folded arm), now unreachable,
+    naming how close the admissible arm gets."""
+    links = (ia.Link(length_m=0.5270837008865632, hinge_offset_m=0.03491586437103697,
+                     radius_m=0.06390422427966198,
+                     stiffness_Nm_per_rad=(4.086604618742961, 4.0887900357362135)),
+             ia.Link(length_m=0.8022320735951474, hinge_offset_m=0.23383038931030228,
+                     radius_m=0.05319184428447001,
+                     stiffness_Nm_per_rad=(18.63845950068238, 4.655227000566496)))
+    robot = ia.Robot(links=links, pressure_range_kPa=(5.0, 200.0),
+                     tested_pressures_kPa=(10.0, 50.0, 100.0, 200.0))
+    target = [0.06425608578305382, 0.018133389887167763, -0.9575293442451482]
+    load = [-19.269975017637236, 0.7188551508571654, 7.85748243958732]
+    r = ia.solve_pose(robot, target, load)
+    assert r.status == ia.Status.UNREACHABLE and "no closer than" in r.message
+    gap = float(r.message.split("no closer than ")[1].split(" m")[0])
+    assert gap > 0.1
+    assert not reference_search(robot, np.array(target), np.array(load), seed=1)

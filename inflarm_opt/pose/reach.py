@@ -1,7 +1,8 @@
 """Reach under load: how close can the loaded arm get to a target?
 
 Decision variables q (joint angles); parameters [target (3); load (3); the robot's numbers].
-Minimize |fk(q) - target|^2 subject to spring equilibrium k q_k = J_k(q)^T f_e.
+Minimize |fk(q) - target|^2 subject to spring equilibrium k q_k = J_k(q)^T f_e, every spring
+within +-90 deg.
 
 A target the rigid arm reaches can still be out of reach of the loaded arm (stretched out, the
 springs cannot straighten against a load across the arm). When the minimum distance is not zero,
@@ -18,7 +19,7 @@ import numpy as np
 from ..core.nlp import IPOPT_OPTIONS, BuiltNLP, with_robot
 from ..model import statics
 from ..model.params import Layout, params_from_vector
-from ..model.robot import Robot, Structure
+from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
 
 
 @functools.lru_cache(maxsize=8)
@@ -35,13 +36,16 @@ def _build(structure: Structure) -> BuiltNLP:
 
 
 def closest_distance_m(robot: Robot, target_m, load_N, seeds) -> tuple[float, np.ndarray]:
-    """Smallest |fk(q) - target| over equilibria of the loaded arm, from each seed (n_joints,).
+    """Smallest |fk(q) - target| over equilibria of the loaded arm with every spring within
+    +-90 deg (the admissible ones: a folded arm is no answer), from each seed (n_joints,).
 
     Returns (distance in m, the joint angles that achieve it); inf when no solve converged.
     """
     nlp = _build(robot.structure)
     n = robot.structure.n_joints
     lbx, ubx = nlp.bounds()
+    springs = list(robot.structure.spring_joints)  # the admissible equilibria: within +-90 deg
+    lbx[springs], ubx[springs] = -SPRING_LIMIT_RAD, SPRING_LIMIT_RAD
     zeros = np.zeros(nlp.n_g)
     best, best_q = np.inf, np.full(n, np.nan)
     for q0 in seeds:
