@@ -1123,14 +1123,20 @@ def test_a_place_where_nothing_can_be_made_is_refused_before_any_work(tmp_path, 
              tmp_path=tmp_path)
 
 
-@pytest.mark.parametrize("plot, needle", [("p.xyz", "unsupported figure format 'xyz'"),
-                                          ("-", "--plot takes a file name prefix")])
-def test_a_trajectory_plot_prefix_is_checked(tmp_path, capsys, plot, needle):
+def test_a_trajectory_plot_prefix_is_checked(tmp_path, capsys):
+    """--plot is a prefix of three figure files: '-' is refused; a figure format's suffix is
+    kept (t.eps -> t_arm.eps; every format matplotlib writes), other dotted text stays a
+    prefix (run.v2 -> run.v2_arm.png)."""
+    from inflarm_opt.trajectory.cli import plot_paths
+
     task = tmp_path / "t.yaml"
     task.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
                     "  end_m: [0.8, -0.2, 0.4]\n  samples: 3\n  load_N: [0, 0, 0]\n")
-    _refused(capsys, ["trajectory", str(task), "--plot",
-                      plot if plot == "-" else str(tmp_path / plot)], needle, tmp_path=tmp_path)
+    _refused(capsys, ["trajectory", str(task), "--plot", "-"], "--plot takes a file name prefix",
+             tmp_path=tmp_path)
+    assert plot_paths("t.eps")[0] == "t_arm.eps" and plot_paths("t.webp")[1] == "t_motors.webp"
+    assert plot_paths("out/run.v2")[0] == "out/run.v2_arm.png"
+    assert plot_paths("run_1.5kPa")[2] == "run_1.5kPa_moments.png"
 
 
 def test_an_estimate_csv_cannot_replace_the_log_it_reads(tmp_path, capsys):

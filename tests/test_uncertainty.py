@@ -226,3 +226,36 @@ def test_vertices_without_an_admissible_equilibrium_are_left_out_and_counted():
     assert np.all(np.isfinite(t.uncertainty.vertex_error_m))
     assert t.uncertainty.worst_case_error_m < 1.0  # the diverged root's 1.10 m is gone
     assert t.uncertainty.robust_min_pressure_kPa < robot.pressure_range_kPa[1]
+
+
+def test_the_spread_must_stay_above_zero_stiffness_only_where_it_is_used():
+    """k - 3 sigma is checked over the pressure range: a table row outside it (5 kPa, k = 10)
+    does not count; a beam link gets the beam's own refusal first."""
+    t = StiffnessTable((5.0, 30.0, 60.0), (10.0, 170.0, 200.0), None)
+    ok = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2, pressure_range_kPa=(20.0, 60.0),
+                  stiffness_uncertainty=StiffnessUncertainty(sigma_Nm_per_rad=5.0))
+    assert ok.stiffness_uncertainty.sigma_Nm_per_rad == 5.0  # k(20 kPa) = 106 > 15
+    from inflarm_opt.core.errors import TaskError
+
+    with pytest.raises(TaskError, match="at 10 kPa"):  # the range's end, k(10) = 42 < 45
+        ia.Robot(links=(ia.Link(stiffness_table=t),) * 2, pressure_range_kPa=(10.0, 60.0),
+                 stiffness_uncertainty=StiffnessUncertainty(sigma_Nm_per_rad=15.0))
+    with pytest.raises(TaskError, match="sigmas_Nm_per_rad"):
+        ia.Robot(stiffness_uncertainty=StiffnessUncertainty(
+            sigmas_Nm_per_rad=(1.0, 1.0, 1.0, 60.0)))
+    with pytest.raises(TaskError, match="link_model: article"):
+        ia.Robot(links=(ia.Link(link_model=ia.BeamLinkModel(hinges=3)),) * 2,
+                 stiffness_uncertainty=StiffnessUncertainty(sigma_Nm_per_rad=60.0))
+
+
+def test_a_pose_analysis_without_an_admissible_vertex_reports_nan_not_a_crash():
+    from inflarm_opt.uncertainty.analysis import analyze_pose
+    from inflarm_opt.uncertainty.robust import robust_compensation
+
+    robot = ia.Robot(stiffness_uncertainty=StiffnessUncertainty(range_Nm_per_rad=(5.0, 6.0)))
+    args = ([0.0, 0.3, -0.3], np.zeros(4), TARGET, [0.0, 0.0, -200.0], 60.0)
+    u = analyze_pose(robot, *args)
+    assert u.unverified_vertices == 16 and np.isnan(u.worst_case_error_m)
+    assert np.all(np.isnan(u.worst_case_ee_m))
+    rc = robust_compensation(robot, *args)
+    assert rc.scenarios == 0 and "no vertex" in rc.solver_status

@@ -316,9 +316,12 @@ def test_a_beam_links_root_carries_its_own_weights_moment(hinges):
     7.384 / 2.913 Nm for 3 hinges), the weight's share lower still. Now the weight's exact
     root moment is added: equal to the forces' sum about the root, in numpy and in CasADi."""
     model = ia.BeamLinkModel(hinges=hinges, young_modulus_MPa=136.0, poisson_ratio=0.3)
-    robot = ia.Robot(links=(ia.Link(mass_kg=1.0, link_model=model),) * 2, gravity_m_per_s2=G)
+    # gravity out of the arm's plane: the first hinge bends out of plane too, and its in-plane
+    # spring axis tilts toward the link (the root's own bending axes are used)
+    robot = ia.Robot(links=(ia.Link(mass_kg=1.0, link_model=model),) * 2,
+                     gravity_m_per_s2=(6.0, -5.0, -5.0), ee_mass_kg=0.3)
     r = ia.solve_pose(robot, [0.9, 0.0, 0.6], [0.0, 0.0, 0.0])
-    assert r.ok
+    assert r.ok and np.max(np.abs(r.spring_angles_rad)) > 0.02
     q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
     exact = _root_moments(robot, q, np.zeros(3))
     np.testing.assert_allclose(r.link_moments_Nm, exact, rtol=1e-9)

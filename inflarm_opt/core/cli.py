@@ -37,11 +37,11 @@ def read_task(args, kinds, plots=None):
     io.check_outputs([("--json", getattr(args, "json", None), False),
                       ("--csv", getattr(args, "csv", None), False)]
                      + [("--plot", f, True) for f in figures], inputs)
-    _note_one_hinge_links(task.robot)
+    note_one_hinge_links(task.robot)
     return task
 
 
-def _note_one_hinge_links(robot) -> None:
+def note_one_hinge_links(robot) -> None:
     """A beam link of one hinge checks wrinkling at that hinge (l / 2), where a tip load bends
     it half as much as at its root: a one-line note (its minimum pressure is low)."""
     one = [i + 1 for i, lk in enumerate(robot.links)

@@ -234,7 +234,11 @@ def _claim(folder: Path, key: str) -> bool:
     lock = _lock(folder, key)
     for _ in range(3):
         try:
-            os.close(os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            try:  # this process's pid until the build's own replaces it: never an empty lock
+                os.write(fd, f"{os.getpid()}\n".encode())
+            finally:
+                os.close(fd)
             return True
         except FileExistsError:
             if not _stale(lock):
@@ -281,9 +285,11 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
             if lock.exists():
                 lock.write_text(f"{proc.pid}\n")
         return proc
-    except (OSError, subprocess.SubprocessError) as e:
+    except BaseException as e:  # the lock is this process's: released (a signal too)
         with contextlib.suppress(OSError):
             lock.unlink()
+        if not isinstance(e, (OSError, subprocess.SubprocessError)):
+            raise
         _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
         return None
 
@@ -322,6 +328,9 @@ def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
     if built is None and proc is BUSY:  # the other build ended without a library: once here
         proc = _spawn(key, src, cc, folder)
         built = None if proc is BUSY else _finish(proc, key, folder)
+        if proc is BUSY:
+            _notice("build", f"another process is still building {key}; using CasADi's"
+                             " in-process evaluation")
     return built
 
 

@@ -51,7 +51,7 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
     state = start
     for p in grid:
         need, state = required(p, state)
-        if need is None:
+        if need is None or not math.isfinite(need):
             return None, state
         h = max(lo, need) - p
         if h <= 0.0:
@@ -63,7 +63,7 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
     p_last, h_last, state = prev
     p = p_last + h_last
     need, state = required(p, state)
-    if need is None:
+    if need is None or not math.isfinite(need):
         return None, state
     return max(p, max(lo, need)), state
 
@@ -81,7 +81,7 @@ def _bracket(required, lo, a, b, tol):
             p = 0.5 * (pa + pb)
         near = sa if p - pa <= pb - p else sb
         need, state = required(p, near)
-        if need is None:
+        if need is None or not math.isfinite(need):
             return None, state
         h = max(lo, need) - p
         if h <= 0.0:

@@ -11,7 +11,7 @@ import subprocess
 from pathlib import Path
 
 from ..core import signals
-from ..core.cli import EXIT_FAILED, EXIT_OK
+from ..core.cli import EXIT_FAILED, EXIT_OK, note_one_hinge_links
 from ..core.errors import TaskError
 from ..core.tasks import robot_of
 
@@ -60,6 +60,7 @@ def run(args) -> int:
     if not 10 <= args.readings <= 10_000:
         raise TaskError(f"must be between 10 and 10,000, got {args.readings}", key="--readings")
     robot = robot_of(args.source)
+    note_one_hinge_links(robot)
     files = export(robot, out, golden_readings=args.readings)
     print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))
     if not args.build:
@@ -78,9 +79,10 @@ def run(args) -> int:
 
 def _make_test(out: Path, files) -> tuple[str, str, int]:
     """``make -C out test`` in its own process group. Stopped (a signal, an error), the whole
-    group is killed (the compiler too, not only make) and the files the build made are
-    removed: the generated sources stay, complete, and the message says so."""
-    made_before = set(out.iterdir())
+    group is killed (the compiler too, not only make) and every file but the generated
+    sources is removed (a half-written object the killed compiler was rewriting too, which
+    make would otherwise take as up to date): the sources stay, complete, and the message
+    says so."""
     proc = subprocess.Popen(["make", "-C", str(out), "test"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
@@ -89,9 +91,11 @@ def _make_test(out: Path, files) -> tuple[str, str, int]:
         with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-        for f in set(out.iterdir()) - made_before:
-            with contextlib.suppress(OSError):
-                f.unlink()
+        keep = {Path(f).name for f in files}  # the generated sources; the rest is the build's
+        for f in out.iterdir():
+            if f.name not in keep and f.is_file():
+                with contextlib.suppress(OSError):
+                    f.unlink()
         if isinstance(e, signals.Interrupted):
             e.written = (f"the {len(files)} generated files in {out} are complete; the build"
                          " was stopped and its files removed")

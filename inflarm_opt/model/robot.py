@@ -441,31 +441,44 @@ def _mass(v, key) -> float:
 
 
 
-def _check_spread(spread, links) -> None:
-    """A sigma's box k +- 3 sigma must stay above zero stiffness at every spring (a table's
-    every row): an arm whose springs may not hold has no answer to spread around."""
+def _check_spread(spread, links, prange, interpolation) -> None:
+    """A sigma's box k +- 3 sigma must stay above zero stiffness at every spring, at every
+    pressure of the range (a table: at the range's ends and its rows inside it, where k(p) and
+    sigma_k(p) turn): an arm whose springs may not hold has no answer to spread around."""
     from .stiffness import BOX_SIGMAS
 
-    if spread.sigma_Nm_per_rad is None and not spread.from_table:
+    if spread.range_Nm_per_rad is not None:
         return
+    lo, hi = prange
+    n_before = 0
     for i, lk in enumerate(links):
         t = lk.stiffness_table
-        if spread.from_table:
-            if t is None or t.sigma_k_Nm_per_rad is None:
-                continue  # box() names the missing sigma_k when it is asked for
-            rows = [(min(k), s) for k, s in zip(t.k_Nm_per_rad, t.sigma_k_Nm_per_rad)]
-            key = f"links[{i}].stiffness_table"
-        else:
-            ks = [min(k) for k in t.k_Nm_per_rad] if t is not None else \
-                [min(np.atleast_1d(lk.stiffness_Nm_per_rad))]
-            rows = [(k, spread.sigma_Nm_per_rad) for k in ks]
-            key = "stiffness_uncertainty.sigma_Nm_per_rad"
-        for k, sigma in rows:
-            if k - BOX_SIGMAS * sigma <= 0:
+        n = len(np.atleast_1d(lk.stiffness_Nm_per_rad)) if t is None else 2
+        if spread.from_table and (t is None or t.sigma_k_Nm_per_rad is None):
+            continue  # box() names the missing sigma_k when it is asked for
+        ps = [lo] if t is None else sorted({lo, hi, *(p for p in t.pressure_kPa if lo < p < hi)})
+        for p in ps:
+            k = np.atleast_1d(lk.stiffness_Nm_per_rad if t is None
+                              else t.k_at(p, interpolation)).astype(float)
+            if spread.from_table:
+                sigma, key = np.full(k.shape, float(t.sigma_at(p))), f"links[{i}].stiffness_table"
+            elif spread.sigmas_Nm_per_rad is not None:
+                s = np.asarray(spread.sigmas_Nm_per_rad, float)
+                sigma = s[n_before:n_before + len(k)] if s.size >= n_before + len(k) else \
+                    np.full(k.shape, np.nan)
+                key = "stiffness_uncertainty.sigmas_Nm_per_rad"
+            else:
+                sigma, key = np.full(k.shape, spread.sigma_Nm_per_rad), \
+                    "stiffness_uncertainty.sigma_Nm_per_rad"
+            bad = np.flatnonzero(k - BOX_SIGMAS * sigma <= 0)
+            if bad.size:
+                j = int(bad[0])
+                at = f" at {p:g} kPa" if t is not None else ""
                 raise TaskError(f"k - {BOX_SIGMAS:g} sigma must stay above 0 Nm/rad: link {i + 1}"
-                                f" has k = {k:g} Nm/rad and {BOX_SIGMAS:g} sigma ="
-                                f" {BOX_SIGMAS * sigma:g} Nm/rad (the box would reach springs"
+                                f" has k = {k[j]:g} Nm/rad{at} and {BOX_SIGMAS:g} sigma ="
+                                f" {BOX_SIGMAS * sigma[j]:g} Nm/rad (the box would reach springs"
                                 " that hold nothing)", key=key)
+        n_before += n
 
 @dataclass(frozen=True)
 class Robot:
@@ -597,12 +610,13 @@ class Robot:
                 raise TaskError(f"must be a pressure within the range [{lo:g}, {hi:g}] kPa,"
                                 f" got {op!r}", key="operating_pressure_kPa")
             object.__setattr__(self, "operating_pressure_kPa", float(op))
-        if self.stiffness_uncertainty is not None:
-            _check_spread(self.stiffness_uncertainty, links)
         if self.stiffness_uncertainty is not None and self.beam_links:
             raise TaskError("is the spread of the article's two springs a link; a beam link"
                             " model's springs all follow its E (give link_model: article)",
                             key="stiffness_uncertainty")
+        if self.stiffness_uncertainty is not None:
+            _check_spread(self.stiffness_uncertainty, links, (lo, hi),
+                          self.stiffness_interpolation)
         for i, lk in enumerate(links):  # a beam link's fit must exist (a geometry eq. 1
             if lk.link_model is not None:  # cannot chain)
                 try:

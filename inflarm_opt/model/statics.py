@@ -299,8 +299,8 @@ def _root_weight_correction(P, Q) -> np.ndarray:
     root carries the weight's exact moment (numbers). The extrapolation is exact for the load
     (its moment is linear along the link) but not for the link's own weight, spread along it:
     the weight's share of the spring torques is taken out of the extrapolation and its moment
-    at the root, z_j . (sum_{masses after the root} m (p - o_root) x g) about the first
-    hinge's axes z_j, put in."""
+    at the root, e . (sum_{masses after the root} m (p - o_root) x g) about the root's two
+    bending axes e (:func:`_root_axes`), put in."""
     st = P.structure
     T = kin.frame_array(Q, kin.flexible_dh(P))
     lever = _weight_levers(P, T)  # (..., n_joints, 3)
@@ -316,11 +316,22 @@ def _root_weight_correction(P, Q) -> np.ndarray:
             continue
         c = float(hinge[hs[0]]) / (float(hinge[hs[1]]) - float(hinge[hs[0]]))
         root = np.cross(lever[..., _root_of(st, link), :], g)
+        axes = _root_axes(T[..., sj[pairs[hs[0]][0]], :3, :3])
         for i in (0, 1):
             a, b = sj[pairs[hs[0]][i]], sj[pairs[hs[1]][i]]
-            exact = np.einsum("...c,...c->...", z[..., a, :], root)
+            exact = np.einsum("...c,...c->...", axes[i], root)
             out[..., 2 * hs[0] + i] = exact - ((1 + c) * tw[..., a] - c * tw[..., b])
     return out
+
+
+def _root_axes(R):
+    """The two bending axes at a link's root from the rotation R (..., 3, 3) of the frame of
+    its first hinge's out-of-plane spring (x along the root segment u, z that spring's axis
+    z_a): z_a and u x z_a, the in-plane axis before the first spring turns it (the spring
+    axes themselves tilt toward u as the arm bends out of plane: torsion would leak in)."""
+    if isinstance(R, (ca.SX, ca.MX, ca.DM)):
+        return R[:, 2], ca.cross(R[:, 0], R[:, 2])
+    return R[..., :, 2], np.cross(R[..., :, 0], R[..., :, 2])
 
 
 def _root_weight_correction_sym(P, q) -> dict:
@@ -344,10 +355,11 @@ def _root_weight_correction_sym(P, q) -> dict:
             if a >= j0:
                 lever = lever + m * (p - o)
         root = ca.cross(lever, g)
+        axes = _root_axes(T[sj[pairs[hs[0]][0]]][:3, :3])
         d = []
         for i in (0, 1):
             a, b = sj[pairs[hs[0]][i]], sj[pairs[hs[1]][i]]
-            d.append(ca.dot(T[a][:3, 2], root) - ((1 + c) * tw[a] - c * tw[b]))
+            d.append(ca.dot(axes[i], root) - ((1 + c) * tw[a] - c * tw[b]))
         out[hs[0]] = tuple(d)
     return out
 

@@ -140,8 +140,9 @@ FIGURES = ("arm", "motors", "moments")
 
 def plot_paths(plot: str) -> list[str]:
     """``--plot traj.png`` (or ``traj``): traj_arm.png, traj_motors.png, traj_moments.png; a
-    figure format's suffix is kept as the format (every one matplotlib writes), another suffix
-    is refused like the other commands' (exit 2), and so is ``-`` (three figures are files)."""
+    figure format's suffix (any matplotlib writes: .pdf, .svg, .eps...) is kept as the format,
+    any other text is a prefix (``run.v2`` -> run.v2_arm.png); ``-`` is refused (three figures
+    are files)."""
     from ..core.errors import TaskError
     from ..core.io import _figure_formats
 
@@ -149,11 +150,8 @@ def plot_paths(plot: str) -> list[str]:
         raise TaskError("--plot takes a file name prefix (three figures are written)",
                         source=plot)
     root, ext = os.path.splitext(plot)
-    if not ext:
+    if ext.lstrip(".").lower() not in _figure_formats():
         root, ext = plot, ".png"
-    elif ext.lstrip(".").lower() not in _figure_formats():
-        raise TaskError(f"unsupported figure format '{ext.lstrip('.')}' (use one of:"
-                        f" {', '.join(_figure_formats())})", source=plot)
     return [f"{root}_{name}{ext}" for name in FIGURES]
 
 

@@ -301,7 +301,8 @@ def analyze_pose(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, lo
         k_low_Nm_per_rad=lo, k_high_Nm_per_rad=hi, sigma_Nm_per_rad=sigma,
         pressure_kPa=float(pressure_kPa), worst_case_error_m=float(e_w),
         worst_case_k_Nm_per_rad=np.asarray(k_w, float),
-        worst_case_ee_m=statics.ee_position(_robot_with_k(nominal, k_w), q_w),
+        worst_case_ee_m=statics.ee_position(_robot_with_k(nominal, k_w), q_w)
+        if np.all(np.isfinite(k_w)) else np.full(3, np.nan),
         vertex_error_m=float(err.max()) if ok.any() else np.nan,
         sigma_error_m=float(np.sqrt(np.trace(cov))),
         covariance_m2=cov, sensitivity_m_per_Nm_rad=S,

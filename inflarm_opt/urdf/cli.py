@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..core import io
-from ..core.cli import EXIT_OK
+from ..core.cli import EXIT_OK, note_one_hinge_links
 from ..core.tasks import robot_of
 
 
@@ -26,6 +26,7 @@ def run(args) -> int:
 
     io.check_outputs([("--out", args.out, False)], [("the input", args.source)])
     robot = robot_of(args.source)
+    note_one_hinge_links(robot)
     text = to_urdf(robot, rigid=args.rigid)
     with io.transaction():
         io.write_text(args.out, text)
