@@ -260,7 +260,8 @@ def test_no_solved_path_steps_beyond_its_limit():
 def test_a_jump_to_the_mirror_branch_is_never_a_step_by_default():
     """A soft path 27-38 mm from the yaw axis: the rigid yaw sweeps 60 deg a sample, so 3x it
     had allowed 181 deg and a 179.6 deg jump to the mirror branch was solved with a warning.
-    The default is capped at 120 deg: the path is solved on one branch, 1.98 deg steps."""
+    The default is now at most 90 deg beyond the rigid step (150 deg here): the path is solved
+    on one branch, 1.98 deg steps."""
     links = (ia.Link(length_m=0.40668912865415086,
                      stiffness_Nm_per_rad=(19.808847225947908, 24.66237491905698)),
              ia.Link(length_m=0.5974286239773585, hinge_offset_m=0.19488771442043987,
@@ -271,7 +272,7 @@ def test_a_jump_to_the_mirror_branch_is_never_a_step_by_default():
     r = ia.solve_trajectory(robot, path, [-5.252221389534701, 16.178694356089547,
                                           4.959464119284553])
     assert r.status == ia.Status.SOLVED
-    assert r.timing_s["max_motor_step_rad"] == pytest.approx(np.radians(120.0))
+    assert np.radians(140.0) < r.timing_s["max_motor_step_rad"] < np.radians(170.0)
     assert r.max_motor_step_rad < np.radians(2.0)
     assert r.min_pressure_kPa == pytest.approx(19.51, abs=0.01)
 

@@ -20,11 +20,12 @@ the seeds), and keeps the distinct admissible solutions:
   seeds near the yaw axis, where bending lets many yaws reach the target), and bent onto the
   target: the springs' least-energy deflection that closes the plane's sideways miss to
   first order (a soft spring bent out of the plane can hold the arm at a yaw off the
-  target's: a family no undeflected seed reaches);
+  target's: a family no undeflected seed reaches; these rows get no mirror of their own, the
+  sweep's plane at yaw + pi is bent too);
 * ``extra_seeds`` quasi-random motor-angle triples (a Halton sequence over whole turns),
   undeflected (default :data:`DEFAULT_EXTRA_SEEDS`);
-* the mirror image of every solution (yaw + pi, shoulder pi - angle, the rest negated), which
-  is an equilibrium of the same pressure, polished by Newton.
+* the mirror image of every other solution (yaw + pi, shoulder pi - angle, the rest negated),
+  which is an equilibrium of the same pressure, polished by Newton.
 
 A solution is kept when Newton converged (residuals below 1e-10), every spring is within
 +-90 deg and the equilibrium is stable; two solutions are the same when their joint angles
@@ -225,7 +226,7 @@ def _seeds_many(robot: Robot, targets, load, extra_seeds: int):
         Q1[:, list(st.spring_joints)] = np.clip(Q1[:, list(st.spring_joints)],
                                                 -SPRING_LIMIT_RAD, SPRING_LIMIT_RAD)
         deflected = [f"{lb} (deflected start)" for lb in labels[:nb]]
-        bent = [f"{lb} (bent onto the target)" for lb in labels[nb - ns:nb]]
+        bent = [f"{lb}{BENT}" for lb in labels[nb - ns:nb]]
         out.append((labels[:nb] + deflected + bent + labels[nb:],
                     np.vstack([Q0[:nb], Q1, Qb, Q0[nb:]])))
     return out
@@ -233,6 +234,10 @@ def _seeds_many(robot: Robot, targets, load, extra_seeds: int):
 
 #: The bent seeds' spring angles stay within this fraction of +-90 deg.
 BENT_SEED_LIMIT = 0.8
+#: The bent seeds' label suffix. Their roots get no mirror of their own in a fresh search: the
+#: sweep's other planes (yaw + pi among them) are bent too, and find the mirror family
+#: directly (16 Newton starts fewer).
+BENT = " (bent onto the target)"
 
 
 def _bent_springs(robot: Robot, Q, J, target) -> np.ndarray:
@@ -296,9 +301,9 @@ def search_many(robot: Robot, targets_m, load_N, extra_seeds: int = DEFAULT_EXTR
         d_at += len(q0)
         rows.append((np.vstack(parts_q), np.concatenate(parts_r)))
         labels.append(lb + lab)
-        starts.append(len(rows[-1][0]) * 2 + (nb if len(c[2]) else 0)
-                      * (len(CONTINUATION_STEPS) - 1))
-    return _with_mirrors(robot, targets, rows, labels, starts, load)
+        starts.append(len(rows[-1][0]) * 2 - sum(x.endswith(BENT) for x in labels[-1])
+                      + (nb if len(c[2]) else 0) * (len(CONTINUATION_STEPS) - 1))
+    return _with_mirrors(robot, targets, rows, labels, starts, load, skip_bent=True)
 
 
 def continue_many(robot: Robot, targets_m, load_N, previous):
@@ -370,17 +375,21 @@ def _mirror_label(label: str) -> str:
     return label[:-len(", mirrored")] if label.endswith(", mirrored") else f"{label}, mirrored"
 
 
-def _with_mirrors(robot, targets, rows, labels, starts, load):
-    """Every target's rows (Q, residuals) with their mirrors (polished by Newton in one call)
-    kept by :func:`_keep_many`: one (stable, unstable, n_seeds) per target."""
+def _with_mirrors(robot, targets, rows, labels, starts, load, skip_bent=False):
+    """Every target's rows (Q, residuals) with their mirrors (polished by Newton in one call;
+    ``skip_bent``: not the bent seeds' rows) kept by :func:`_keep_many`: one (stable,
+    unstable, n_seeds) per target."""
     st = robot.structure
-    Qm, res_m = _newton_rows(robot, [mirror(st, q) for q, _ in rows], targets, load)
+    masks = [np.array([not (skip_bent and x.endswith(BENT)) for x in lb], bool)
+             for lb in labels]
+    Qm, res_m = _newton_rows(robot, [mirror(st, q[m]) for (q, _), m in zip(rows, masks)],
+                             targets, load)
     items, m_at = [], 0
-    for (Q, res), lb in zip(rows, labels):
-        k = len(Q)
+    for (Q, res), lb, m in zip(rows, labels, masks):
+        k = int(m.sum())
         items.append((np.vstack([Q, Qm[m_at:m_at + k]]),
                       np.concatenate([res, res_m[m_at:m_at + k]]),
-                      lb + [_mirror_label(x) for x in lb]))
+                      lb + [_mirror_label(x) for x, keep in zip(lb, m) if keep]))
         m_at += k
     return [kept + (n,) for kept, n in zip(_keep_many(robot, items, load), starts)]
 
@@ -440,9 +449,10 @@ def _close_pairs(Q, motor_cols) -> np.ndarray:
 
 def seed_count(extra_seeds: int = DEFAULT_EXTRA_SEEDS, branches: int = 4) -> int:
     """Newton starts of one search: the continuation steps, two starts per branch, three per
-    row of the yaw sweep, one per extra seed, and the mirrors."""
+    row of the yaw sweep, one per extra seed, and the mirrors (of all but the bent rows)."""
     direct = 2 * (branches + 2 * YAW_SWEEP) + 2 * YAW_SWEEP + int(extra_seeds)
-    return branches * len(CONTINUATION_STEPS) + direct + (branches + direct)  # + mirrors
+    mirrored = branches + direct - 2 * YAW_SWEEP  # the bent seeds' rows are not mirrored
+    return branches * len(CONTINUATION_STEPS) + direct + mirrored
 
 
 __all__ = ["Candidate", "DEFAULT_EXTRA_SEEDS", "continue_many", "newton", "newton_function",

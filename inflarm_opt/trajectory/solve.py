@@ -281,22 +281,25 @@ def motor_steps(robot: Robot, Q) -> np.ndarray:
 
 
 #: The default step limit is this many times the rigid arm's largest motor step along one
-#: branch of the same path, at least MIN_STEP_LIMIT_DEG and at most MAX_STEP_LIMIT_DEG: a jump
-#: to another branch turns the yaw by about 180 deg (the mirror: yaw + pi), which a path close
-#: to the yaw axis (the rigid yaw sweeping 60 deg a sample) would otherwise pass as a step.
+#: branch of the same path, at least MIN_STEP_LIMIT_DEG, and at most STEP_LIMIT_MARGIN_DEG
+#: beyond that rigid step: a jump to another branch turns the yaw by about 180 deg (the
+#: mirror: yaw + pi), which 3x a path's rigid step close to the yaw axis (the rigid yaw
+#: sweeping 60 deg a sample) would otherwise pass; a coarse path whose rigid arm itself steps
+#: 150 deg keeps a limit above that.
 STEP_LIMIT_FACTOR = 3.0
 MIN_STEP_LIMIT_DEG = 15.0
-MAX_STEP_LIMIT_DEG = 120.0
+STEP_LIMIT_MARGIN_DEG = 90.0
 
 
 def default_step_limit_rad(robot: Robot, targets) -> float:
     """The default ``max_motor_step``: 3x the rigid arm's largest step along its branch nearest
-    to "shoulder front, elbow up" (continued sample to sample), within 15 to 120 deg."""
+    to "shoulder front, elbow up" (continued sample to sample), at most 90 deg more than that
+    step, at least 15 deg."""
     branches = kin.rigid_ik(robot, targets[0])
     rigid = _rigid_branches(robot, targets, branches[0][1]) if branches else None
     base = float(np.max(np.abs(np.diff(rigid, axis=0)))) if rigid is not None else 0.0
-    return min(math.radians(MAX_STEP_LIMIT_DEG),
-               max(math.radians(MIN_STEP_LIMIT_DEG), STEP_LIMIT_FACTOR * base))
+    return max(math.radians(MIN_STEP_LIMIT_DEG),
+               min(STEP_LIMIT_FACTOR * base, base + math.radians(STEP_LIMIT_MARGIN_DEG)))
 
 
 #: How solve_trajectory may answer (as :data:`inflarm_opt.pose.solve.METHODS`).
