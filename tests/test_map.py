@@ -341,3 +341,26 @@ def test_bad_sweeps_name_the_key(tmp_path, sweep, words):
     out = _cli(task, "--workers", 1, "--no-progress")
     assert out.returncode == 2 and "task.sweep" in out.stderr and words in out.stderr, out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+    assert out.stderr.startswith(f"inflarm: error: {task}:")  # the file too
+
+
+def test_a_sweep_is_checked_whole_before_any_map_and_k_needs_a_constant_k_robot(tmp_path):
+    """Every swept robot is built when the task is read: a bad last value is exit 2 naming the
+    file before the first value's 200-point map runs (it ran, then the error came without the
+    file). A stiffness sweep on a table robot is refused: the table overrode the swept k, and
+    every value printed the same map."""
+    from inflarm_opt.core.errors import TaskError
+
+    task = tmp_path / "s.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.3, 0.9, 20], y_m: [0, 0.3, 10],"
+                    " z_m: [0.5, 0.5, 1]}, sweep: {wall_thickness_m: [0.0005, 0.7, 2]}}\n")
+    with pytest.raises(TaskError, match="wall_thickness_m: 0.7 does not make a robot") as e:
+        ia.load_task(task)
+    assert e.value.source == str(task)
+    task.write_text("robot: {stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad: 60},"
+                    " {pressure_kPa: 60, k_Nm_per_rad: 200}]}\n"
+                    "task: {kind: map, grid: {x_m: [0.5, 0.5, 1], y_m: [0, 0, 1],"
+                    " z_m: [0.5, 0.5, 1]}, sweep: {spring_stiffness_Nm_per_rad: [20, 400, 3]}}\n")
+    with pytest.raises(TaskError, match="stiffness table") as e:
+        ia.load_task(task)
+    assert e.value.key == "task.sweep.spring_stiffness_Nm_per_rad"

@@ -227,6 +227,11 @@ def swept_robot(robot: Robot, key: str, value: float) -> Robot:
     if field in ("hinge_offset_m", "stiffness_Nm_per_rad") and robot.beam_links:
         raise TaskError("does not apply to a beam link model (eq. 1 gives its hinges); sweep"
                         " link_length_m, radius_m or wall_thickness_m", key=f"task.sweep.{key}")
+    if field == "stiffness_Nm_per_rad" and any(lk.stiffness_table is not None
+                                               for lk in robot.links):
+        raise TaskError("does not apply to a robot with a stiffness table (the table gives k at"
+                        " every pressure); sweep its table, or give the links"
+                        " spring_stiffness_Nm_per_rad instead", key=f"task.sweep.{key}")
     try:
         links = tuple(dataclasses.replace(lk, **{field: value}) for lk in robot.links)
         return dataclasses.replace(robot, links=links)

@@ -42,8 +42,20 @@ class MapTask:
     continuation: bool = True
 
     def check_robot(self, robot):
-        """(key, reason) when the task does not fit the robot, else None."""
-        return check_pressure(self, robot)
+        """(key, reason) when the task does not fit the robot, else None: the pressure, and
+        every robot of the sweep (built now, before any map runs)."""
+        misfit = check_pressure(self, robot)
+        if misfit is None and self.sweep is not None:
+            from ..core.errors import TaskError
+            from .solve import swept_robot
+
+            key, values = self.sweep
+            try:
+                for v in values:
+                    swept_robot(robot, key, v)
+            except TaskError as e:
+                return e.key.removeprefix("task."), e.reason
+        return misfit
 
     def grid(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The grid's x, y and z values, m."""
