@@ -140,6 +140,14 @@ def test_payload_map_values_equal_single_payload_answers():
             assert r.payload_N[ix] == pytest.approx(single.payload_N, rel=1e-9)
             assert r.active_limit[ix] == single.active_limit
     assert r.summary()["payload_N"][0] > 0
+    # the map says what its payload is for: the direction and the operating pressure (in the
+    # JSON and the figure's title)
+    from inflarm_opt.capability.plot import plot_map
+
+    np.testing.assert_allclose(r.payload_direction, [0.0, 0.0, -1.0])
+    assert r.operating_pressure_kPa == 50.0 and r.to_dict()["operating_pressure_kPa"] == 50.0
+    title = plot_map(r, robot)._suptitle.get_text()
+    assert "at 50 kPa" in title and "along" in title
 
 
 def _cli(*args):

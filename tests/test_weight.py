@@ -200,6 +200,19 @@ def test_a_target_below_the_floor_is_unreachable_and_branches_stay_above_it():
     assert below.status == "unreachable" and "below the floor" in below.message
 
 
+def test_the_trajectory_figure_draws_the_floor():
+    from inflarm_opt.trajectory.plot import plot_trajectory_arm
+
+    robot = heavy(floor_z_m=-0.4)
+    r = ia.solve_trajectory(robot, np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 6),
+                            ARTICLE_LOAD_N)
+    assert r.ok
+    fig = plot_trajectory_arm(r, robot)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert "floor z = -0.4 m, base post" in labels
+    assert fig.axes[0].get_zlim()[0] <= -0.4
+
+
 def test_a_path_below_the_floor_is_unreachable_naming_the_sample():
     """As for a pose: a trajectory whose samples go below the floor is unreachable, naming
     the first such sample (it was not_converged from the solver's failure)."""

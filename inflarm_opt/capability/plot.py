@@ -106,8 +106,11 @@ def plot_map(r, robot):
         ax.set_ylabel(f"{v} [m]")
         ax.set_title(title)
         fig.colorbar(mesh, ax=ax, label=label, shrink=0.85, extend="both")
-    what = (f"load {np.array2string(r.load_N, precision=1)} N" if pressure else
-            f"preload {np.array2string(r.load_N, precision=1)} N")
+    what = f"load {np.array2string(r.load_N, precision=1)} N" if pressure else (
+        f"preload {np.array2string(r.load_N, precision=1)} N"
+        + ("" if r.payload_direction is None else
+           f", along {np.array2string(r.payload_direction, precision=2)}")
+        + ("" if r.operating_pressure_kPa is None else f", at {r.operating_pressure_kPa:g} kPa"))
     fig.suptitle(f"{label.split(' [')[0]} over the workspace ({what}, safety factor"
                  f" {r.safety_factor:g}); dashed: where answers stop")
     fig.tight_layout()

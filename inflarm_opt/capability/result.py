@@ -42,12 +42,18 @@ class MapResult(Result):
     load_N: np.ndarray
     wall_s: float
     workers: int
+    #: max_payload: the unit direction the payload pulls along and the operating pressure,
+    #: kPa (None for a min_pressure map).
+    payload_direction: np.ndarray | None = None
+    operating_pressure_kPa: float | None = None
 
     _json_skip = ("point_status", "pressure_kPa", "recommended_pressure_kPa", "payload_N",
                   "active_limit", "branch", "motor_angles_rad")
 
     @classmethod
-    def from_records(cls, spec: MapTask, records, wall_s: float, workers: int) -> MapResult:
+    def from_records(cls, spec: MapTask, records, wall_s: float, workers: int,
+                     payload=None) -> MapResult:
+        """``payload``: (unit direction, operating pressure kPa) of a max_payload map."""
         shape = spec.shape
         cols = list(zip(*records))
         status = np.array(cols[0], dtype=object).reshape(shape)
@@ -66,7 +72,9 @@ class MapResult(Result):
             Status(kinds.pop()) if len(kinds) == 1 else Status.NOT_CONVERGED
         return cls(overall, msg, spec.quantity, xs, ys,
                    zs, status, *num, limit, branch, motors, spec.safety_factor,
-                   np.asarray(spec.load_N, float), wall_s, workers)
+                   np.asarray(spec.load_N, float), wall_s, workers,
+                   None if payload is None else np.asarray(payload[0], float),
+                   None if payload is None else float(payload[1]))
 
     @property
     def shape(self):

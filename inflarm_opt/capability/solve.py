@@ -214,7 +214,14 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
             bar.close()
     wall = time.perf_counter() - t0
     records = [r for c in out for r in c]
-    return MapResult.from_records(spec, records, wall, int(workers))
+    payload = None
+    if spec.quantity == "max_payload":
+        from ..payload.solve import payload_inputs
+
+        _, _, d, p, _ = payload_inputs(robot, points[0], spec.payload_direction, spec.load_N,
+                                       spec.pressure_kPa, spec.safety_factor)
+        payload = (d, p)
+    return MapResult.from_records(spec, records, wall, int(workers), payload)
 
 
 def swept_robot(robot: Robot, key: str, value: float) -> Robot:

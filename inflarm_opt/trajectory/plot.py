@@ -6,7 +6,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..core.draw import draw_arm, equal_axes, joint_points, load_arrow
+from ..core.draw import draw_arm, draw_floor, equal_axes, joint_points, load_arrow
 from ..model import kinematics as kin
 from ..model.robot import Robot
 from ..model.statics import wrinkling_moments
@@ -55,7 +55,11 @@ def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
     else:  # varying loads: an arrow at a few samples
         for i in np.unique(np.linspace(0, n - 1, 6).round().astype(int)):
             load_arrow(ax, ee[i], loads[i], 0.12)
-    equal_axes(ax, np.vstack(every))
+    pts = np.vstack(every)
+    if robot.floor_z_m is not None:  # the floor the path must stay above, as the pose draws it
+        pts = np.vstack([pts, [0.0, 0.0, robot.floor_z_m]])
+        draw_floor(ax, robot, pts)
+    equal_axes(ax, pts)
     rec = result.recommended_pressure_kPa
     ax.set_title(f"compensated configurations along the path ({n} samples)\nmin pressure"
                  f" {result.min_pressure_kPa:.2f} kPa (safety factor {result.safety_factor:g}),"
