@@ -144,6 +144,30 @@ def test_a_preload_beyond_the_pressure_is_its_status():
         ia.solve_payload(ia.Robot(), [0.7, 0.4, 0.5], direction=[0, 0, 0])
 
 
+def test_a_failed_payload_keeps_the_numbers_that_explain_it(tmp_path):
+    """A preload needing 75.64 kPa at 60: the diagnosis keeps the preload's pose (its angles,
+    torques and moments, the same as the pose job's) and its minimum pressure; maximal is
+    None (there is no payload answer to be maximal). They were NaN, and maximal False."""
+    import json
+
+    from inflarm_opt.cli import main
+
+    r = ia.solve_payload(ia.Robot(), [0.7, 0.4, 0.5], preload_N=[0, 0, -40])
+    pose = ia.solve_pose(ia.Robot(), [0.7, 0.4, 0.5], [0, 0, -40])
+    assert r.status == ia.Status.PRESSURE_EXCEEDED and r.maximal is None
+    assert r.preload_min_pressure_kPa == pytest.approx(75.64, abs=0.01)
+    assert r.preload_min_pressure_kPa == pytest.approx(pose.min_pressure_kPa, rel=1e-9)
+    np.testing.assert_allclose(r.link_moments_Nm, pose.link_moments_Nm, rtol=1e-9)
+    np.testing.assert_allclose(r.load_N, [0, 0, -40])
+    task = tmp_path / "p.yaml"
+    task.write_text("task: {kind: payload, target_m: [0.7, 0.4, 0.5], load_N: [0, 0, -40]}\n")
+    assert main(["payload", str(task), "--json", str(tmp_path / "p.json")]) == 1
+    d = json.loads((tmp_path / "p.json").read_text())
+    assert d["status"] == "pressure_exceeded" and d["maximal"] is None
+    assert d["preload_min_pressure_kPa"] == pytest.approx(75.64, abs=0.01)
+    assert all(np.isfinite(d["motor_angles_rad"]))
+
+
 def test_the_shipped_payload_task_from_the_command_line(tmp_path):
     out = subprocess.run([sys.executable, "-m", "inflarm_opt", "payload",
                           str(PROBLEMS / "payload.yaml"), "--json", "-"],

@@ -23,7 +23,9 @@ class PayloadResult(Result):
     "floor" (the arm touches the robot's floor) or "reach" (no bound active, or a spring at
     +-90 deg: the branch folds, the loaded arm can no longer stay on the target). ``slack`` gives every limit's relative slack at the answer (0: active);
     ``maximal`` says that a pose search at 1 % more payload finds no answer at that pressure
-    (None: not checked).
+    (None: not checked, or no payload answer). A failed payload keeps the numbers that explain
+    it: the preload's pose (motor and spring angles, torques, link moments) when the pose job
+    found one, and ``preload_min_pressure_kPa``.
     Angles in rad, positions in m, torques and moments in Nm, pressures in kPa.
     """
 
@@ -47,3 +49,6 @@ class PayloadResult(Result):
     maximal: bool | None
     verification: object
     solver: SolverInfo
+    #: The preload's own minimum pressure (its pose answer's), kPa; on a failure the number
+    #: that explains it (e.g. a preload that needs more than the pressure given).
+    preload_min_pressure_kPa: float | None = None

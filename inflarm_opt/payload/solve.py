@@ -220,7 +220,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     target, f0 = base.target_m, base.load_N
     if not base.ok:  # the preload alone cannot be held at this pressure
         return _failed(robot, target, d, f0, p, sf, base.status,
-                       f"the preload cannot be held at {p:g} kPa: {base.message}", t0)
+                       f"the preload cannot be held at {p:g} kPa: {base.message}", t0, base)
     st = robot.structure
     starts = [(base.branch, st.assemble(base.motor_angles_rad, base.spring_angles_rad))]
     for a in base.alternatives:
@@ -246,7 +246,8 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     wall = time.perf_counter() - t0
     if best is None:
         return _failed(robot, target, d, f0, p, sf, Status.NOT_CONVERGED,
-                       f"no payload NLP answer verified from {len(starts)} branch(es)", t0)
+                       f"no payload NLP answer verified from {len(starts)} branch(es)", t0,
+                       base)
     name, s, q, ver, stats = best
     slack = _slack(robot, q, f0 + s * d, p, sf, ver)
     active = min(slack, key=slack.get) if slack and min(slack.values()) <= ACTIVE_SLACK \
@@ -274,7 +275,9 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         motor_torques_Nm=statics.motor_load_torques(robot, q, f0 + s * d),
         link_moments_Nm=statics.link_moments(robot, q),
         wrinkling_moments_Nm=statics.wrinkling_moments(robot, p), branch=name,
-        maximal=maximal, verification=ver, solver=info)
+        maximal=maximal, verification=ver, solver=info,
+        preload_min_pressure_kPa=float(base.min_pressure_kPa)
+        if np.isfinite(base.min_pressure_kPa) else None)
 
 
 def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer | None = None,
@@ -355,16 +358,28 @@ def _slack(robot, q, f, p, sf, ver) -> dict:
     return out
 
 
-def _failed(robot, target, d, f0, p, sf, status, msg, t0) -> PayloadResult:
+def _failed(robot, target, d, f0, p, sf, status, msg, t0, base=None) -> PayloadResult:
+    """No payload answer. ``base``, the pose job's answer at the preload (when it ran): its
+    numbers stay in the result (the preload's pose, torques, moments and minimum pressure),
+    the diagnosis a user reads; without an equilibrium of its own they are NaN."""
     nan3 = np.full(3, np.nan)
     ns = robot.structure.n_springs
     ver = Verification(math.inf, math.inf, math.inf, False, False)
     info = R.SolverInfo("ipopt", "not run", 0, time.perf_counter() - t0, 0.0, 0)
+    pose = {"load_N": nan3, "motor_angles_rad": nan3, "spring_angles_rad": np.full(ns, np.nan),
+            "ee_position_m": nan3, "motor_torques_Nm": nan3,
+            "link_moments_Nm": np.full(robot.structure.n_links, np.nan), "branch": "none",
+            "verification": ver, "preload_min_pressure_kPa": None}
+    if base is not None and np.all(np.isfinite(base.motor_angles_rad)):
+        pose = {"load_N": np.asarray(f0, float), "motor_angles_rad": base.motor_angles_rad,
+                "spring_angles_rad": base.spring_angles_rad, "ee_position_m": base.ee_position_m,
+                "motor_torques_Nm": base.motor_torques_Nm, "link_moments_Nm": base.link_moments_Nm,
+                "branch": base.branch, "verification": base.verification,
+                "preload_min_pressure_kPa": float(base.min_pressure_kPa)
+                if np.isfinite(base.min_pressure_kPa) else None}
     return PayloadResult(
         status=status, message=msg, target_m=target, direction=d, preload_N=f0,
         pressure_kPa=p, safety_factor=sf, payload_N=math.nan, payload_kg=None,
-        active_limit="none", slack={}, load_N=nan3, motor_angles_rad=nan3,
-        spring_angles_rad=np.full(ns, np.nan), ee_position_m=nan3, motor_torques_Nm=nan3,
-        link_moments_Nm=np.full(2, np.nan),
-        wrinkling_moments_Nm=statics.wrinkling_moments(robot, p), branch="none",
-        maximal=False, verification=ver, solver=info)
+        active_limit="none", slack={},
+        wrinkling_moments_Nm=statics.wrinkling_moments(robot, p), maximal=None, solver=info,
+        **pose)
