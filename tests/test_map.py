@@ -372,3 +372,23 @@ def test_a_sweep_is_checked_whole_before_any_map_and_k_needs_a_constant_k_robot(
     with pytest.raises(TaskError, match="stiffness table") as e:
         ia.load_task(task)
     assert e.value.key == "task.sweep.spring_stiffness_Nm_per_rad"
+
+
+def test_a_line_or_a_point_map_is_drawn_as_the_quantity_against_the_coordinate():
+    """A heat map of one row drew nothing (a white panel); a line grid is now the quantity
+    against x, a one-point grid its value, the points without an answer marked."""
+    from inflarm_opt.capability.plot import plot_map
+
+    robot = ia.Robot()
+    line = solve_map(robot, MapTask("min_pressure", ((0.2, 1.5, 6), (0.3, 0.3, 1),
+                                                     (0.5, 0.5, 1)), load_N=(0, 10, -15)))
+    fig = plot_map(line, robot)
+    (ax,) = fig.axes
+    drawn = ax.get_lines()[0]
+    ok = np.isfinite(line.pressure_kPa.ravel()) & (line.point_status.ravel() == "solved")
+    np.testing.assert_allclose(drawn.get_ydata(), line.pressure_kPa.ravel()[ok])
+    assert any("no answer: unreachable" in t.get_text() for t in ax.get_legend().get_texts())
+    one = solve_map(robot, MapTask("min_pressure", ((0.7, 0.7, 1), (0.4, 0.4, 1),
+                                                    (0.5, 0.5, 1)), load_N=(0, 10, -15)))
+    ax = plot_map(one, robot).axes[0]
+    assert ax.get_lines()[0].get_ydata()[0] == pytest.approx(37.36, abs=0.01)

@@ -101,12 +101,18 @@ def _run_sweep(args, task, workers) -> int:
                 if "min_pressure_kPa" in row else
                 f"{row['payload_N'][0]:.3g} N at the weakest point" if "payload_N" in row
                 else "no solved point")
-        lines.append(f"  {key} = {row['value']:.6g}: {c.get('solved', 0):,} solved,"
-                     f" {c.get('pressure_exceeded', 0):,} pressure_exceeded; {head}")
+        others = "" if spec.quantity == "max_payload" else \
+            f", {c.get('pressure_exceeded', 0):,} pressure_exceeded"
+        lines.append(f"  {key} = {row['value']:.6g}: {c.get('solved', 0):,} solved{others};"
+                     f" {head}")
     if "first_value_holding_everywhere" in out:
         v = out["first_value_holding_everywhere"]
         lines.append(f"the load is held at every reachable point from {key} = {v:.6g}"
                      if v is not None else "no value holds the load at every reachable point")
+    if "best_value_for_the_weakest_point" in out:
+        v = out["best_value_for_the_weakest_point"]
+        lines.append(f"the weakest point holds the most at {key} = {v:.6g}" if v is not None
+                     else "no value gives a payload at every point")
     if args.json != "-":
         show("\n".join(lines))
     ok = any(r.ok for _, r in runs)
@@ -115,14 +121,30 @@ def _run_sweep(args, task, workers) -> int:
         import matplotlib.pyplot as plt
 
         vals = [row["value"] for row in out["values"]]
-        fig, ax = plt.subplots(figsize=(6, 4))
-        frac = [row["solved_fraction"] for row in out["values"]]
-        ax.plot(vals, frac, "o-", label="solved fraction of the grid")
+        fig, ax = plt.subplots(figsize=(6.4, 4))
+        payload = spec.quantity == "max_payload"
+        field, name = ("payload_N", "payload [N]") if payload else \
+            ("min_pressure_kPa", "minimum pressure [kPa]")
+        lo = [row[field][0] if field in row else np.nan for row in out["values"]]
+        hi = [row[field][1] if field in row else np.nan for row in out["values"]]
+        ax.plot(vals, lo if payload else hi, "o-", color="tab:blue",
+                label="at the weakest point" if payload else "at the hardest point")
+        ax.plot(vals, hi if payload else lo, "o--", color="tab:blue", alpha=0.5,
+                label="at the strongest point" if payload else "at the easiest point")
         ax.set_xlabel(key)
-        ax.set_ylabel("solved fraction")
-        ax.set_ylim(0, 1.05)
+        ax.set_ylabel(name)
         ax.grid(alpha=0.3)
-        ax.set_title(f"{spec.quantity} map per {key}")
+        frac = [row["solved_fraction"] for row in out["values"]]
+        ax2 = ax.twinx()
+        ax2.plot(vals, frac, "s:", color="tab:grey", label="solved fraction of the grid")
+        ax2.set_ylabel("solved fraction")
+        ax2.set_ylim(0, 1.3)
+        lines_, labels_ = ax.get_legend_handles_labels()
+        more, more_labels = ax2.get_legend_handles_labels()
+        ax.legend(lines_ + more, labels_ + more_labels, fontsize=8, loc="best")
+        ax.set_title(f"{spec.quantity} map per {key} ({runs[0][1].point_status.size:,}"
+                     " points each)", fontsize=10)
+        fig.tight_layout()
         io.save_figure(fig, args.plot)
 
     result = {"status": "solved" if ok else "not_converged", **out}

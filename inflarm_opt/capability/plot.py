@@ -79,6 +79,10 @@ def plot_map(r, robot):
         if finite.size else (0.0, 1.0)
     if not vmax > vmin:
         vmin, vmax = vmin - 0.5, vmax + 0.5
+    what = _what(r, pressure)
+    varying = [a for a, n in zip("xyz", r.shape) if n > 1]
+    if len(varying) <= 1:  # a line or a point: the quantity against the coordinate
+        return _profile(r, values, label, varying[0] if varying else None, axes, what)
     fig, axs = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.6), squeeze=False)
     for ax, (title, h, v, ix) in zip(axs[0], panels):
         H, V = axes[h], axes[v]
@@ -106,12 +110,53 @@ def plot_map(r, robot):
         ax.set_ylabel(f"{v} [m]")
         ax.set_title(title)
         fig.colorbar(mesh, ax=ax, label=label, shrink=0.85, extend="both")
-    what = f"load {np.array2string(r.load_N, precision=1)} N" if pressure else (
-        f"preload {np.array2string(r.load_N, precision=1)} N"
-        + ("" if r.payload_direction is None else
-           f", along {np.array2string(r.payload_direction, precision=2)}")
-        + ("" if r.operating_pressure_kPa is None else f", at {r.operating_pressure_kPa:g} kPa"))
     fig.suptitle(f"{label.split(' [')[0]} over the workspace ({what}, safety factor"
                  f" {r.safety_factor:g}); dashed: where answers stop")
+    fig.tight_layout()
+    return fig
+
+
+def _what(r, pressure: bool) -> str:
+    """The load a map is for: the load (min_pressure), or the preload with the payload's
+    direction and the operating pressure (max_payload)."""
+    if pressure:
+        return f"load {np.array2string(r.load_N, precision=1)} N"
+    return (f"preload {np.array2string(r.load_N, precision=1)} N"
+            + ("" if r.payload_direction is None else
+               f", along {np.array2string(r.payload_direction, precision=2)}")
+            + ("" if r.operating_pressure_kPa is None else
+               f", at {r.operating_pressure_kPa:g} kPa"))
+
+
+def _profile(r, values, label, axis, axes, what):
+    """A line grid (or one point): the quantity against the coordinate that varies, the points
+    without an answer marked with their status (a heat map of one row shows nothing)."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    y = values.ravel()
+    st = r.point_status.ravel()
+    c = axes[axis] if axis is not None else np.zeros(1)
+    ok = np.isfinite(y)
+    ax.plot(c[ok], y[ok], "o-", color="tab:blue", label=label.split(" [")[0])
+    for i in np.flatnonzero(ok):
+        if len(c) <= 12:
+            ax.annotate(f"{y[i]:.4g}", (c[i], y[i]), textcoords="offset points", xytext=(0, 6),
+                        ha="center", fontsize=8)
+    base = np.nanmin(y) if ok.any() else 0.0
+    for s_ in sorted(set(st[~ok].tolist())):
+        m = ~ok & (st == s_)
+        ax.plot(c[m], np.full(m.sum(), base), "x", ms=8, label=f"no answer: {s_}")
+    fixed = ", ".join(f"{a} = {axes[a][0]:.3g} m" for a in "xyz" if a != axis)
+    ax.set_xlabel(f"{axis} [m]" if axis is not None else "the one grid point")
+    if axis is None:
+        ax.set_xticks([0.0])
+        ax.set_xticklabels([fixed])
+    ax.set_ylabel(label)
+    ax.set_title(fixed if axis is not None else "", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.suptitle(f"{label.split(' [')[0]} along the grid ({what}, safety factor"
+                 f" {r.safety_factor:g})", fontsize=10)
     fig.tight_layout()
     return fig
