@@ -24,7 +24,7 @@ import numpy as np
 
 from . import kinematics as kin
 from .link import min_pressure_kPa, wrinkling_moment_kPa
-from .ops import NumpyOps, index_array, is_casadi, ops_for
+from .ops import index_array, is_casadi, ops_for
 from .params import as_params
 
 
@@ -491,8 +491,9 @@ def stiffness_matrix(arm, q, force_N, J=None):
     if P.weightless:
         Js = (jacobian(P, Q) if J is None else np.asarray(J)).take(index_array(st.spring_joints),
                                                                   axis=-1)
-        C = NumpyOps.cross(f[..., None, :], np.swapaxes(Js[..., 3:, :], -1, -2))  # f x z_i
-        S = C @ Js[..., :3, :]  # [i, j] = (f x z_i) . J_v,j
+        # [i, j] = (f x z_i) . J_v,j = z_i^T F^T J_v,j with F = [f]x, F^T = -F (two small
+        # matrix products: several times cheaper than a batched cross product on one answer)
+        S = -(np.swapaxes(Js[..., 3:, :], -1, -2) @ (_skew(f) @ Js[..., :3, :]))
         return np.asarray(P.k) * eye - np.where(later, S, np.swapaxes(S, -1, -2))
     T = kin.frame_array(Q, kin.flexible_dh(P))
     Ts = T[..., list(st.spring_joints), :3, :]
@@ -511,6 +512,15 @@ def stiffness_matrix(arm, q, force_N, J=None):
     return np.asarray(P.k) * eye - np.where(later, S, np.swapaxes(S, -1, -2))
 
 
+def _skew(f) -> np.ndarray:
+    """[f]x (..., 3, 3): the matrix with [f]x v = f x v."""
+    f = np.asarray(f, float)
+    K = np.zeros(f.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -f[..., 2], f[..., 1], -f[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = f[..., 2], -f[..., 1], f[..., 0]
+    return K
+
+
 @functools.lru_cache(maxsize=8)
 def _upper(n: int):
     return np.triu(np.ones((n, n), bool)), np.eye(n)
@@ -522,5 +532,5 @@ def stability_margin(arm, q, force_N, J=None) -> np.ndarray:
 
     The equilibrium is stable (what the arm settles into) only when it is positive.
     """
-    H = stiffness_matrix(arm, q, force_N, J)
-    return np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))[..., 0]
+    H = stiffness_matrix(arm, q, force_N, J)  # symmetric by construction (its closed form
+    return np.linalg.eigvalsh(H)[..., 0]  # copies the upper triangle to the lower one)
