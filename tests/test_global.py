@@ -605,3 +605,24 @@ def test_a_target_only_a_folded_arm_reaches_is_unreachable():
     gap = float(r.message.split("no closer than ")[1].split(" m")[0])
     assert gap > 0.1
     assert not reference_search(robot, np.array(target), np.array(load), seed=1)
+
+
+def test_a_valid_root_the_search_finds_replaces_an_answer_that_wrinkles_a_link():
+    """Newton's first root explains the torques with a link at 51.18 Nm over M_w = 22.12; the
+    ambiguity search finds the true one, the only stable root within M_w (10.05 / 7.96 Nm):
+    it is the answer (the reading had been outside_validity, 68 N off)."""
+    links = (ia.Link(length_m=0.4248383175784277, radius_m=0.06264773863401848,
+                     link_model=ia.BeamLinkModel(hinges=4, young_modulus_MPa=134.39875973730224)),
+             ia.Link(length_m=0.8023197377841054, radius_m=0.05313867104715888,
+                     link_model=ia.BeamLinkModel(hinges=5, young_modulus_MPa=130.49284485167487)))
+    robot = ia.Robot(links=links)
+    qm = [-0.0612830331412253, -0.4258824825382688, -1.6489047835369601]
+    truth = np.array([-11.813428937520964, 4.444991380314942, -0.6555312658073706])
+    tau = ia.simulate(robot, qm, truth).motor_torques_Nm
+    r = ia.estimate(robot, qm, tau, 59.73620237782491)
+    assert r.status == ia.Status.SOLVED, r.message
+    np.testing.assert_allclose(r.load_N, truth, atol=1e-8)
+    off = ia.estimate(robot, qm, tau, 59.73620237782491, ambiguity_seeds=0)
+    assert off.status == ia.Status.OUTSIDE_VALIDITY  # Newton alone lands on the other root
+    log = ia.estimate_log(robot, [0.0], [qm], [tau], 59.73620237782491, progress=False)
+    assert log.estimates.status[0] == ia.Status.SOLVED

@@ -244,3 +244,21 @@ def test_a_stiffness_falling_with_pressure_gets_its_lowest_consistent_pressure()
     at = robot.at_pressure(t.min_pressure_kPa)
     again = ia.solve_trajectory(at, path, ARTICLE_LOAD_N)  # consistent: k(p_min) needs p_min
     assert again.min_pressure_kPa == pytest.approx(t.min_pressure_kPa, abs=1e-7)
+
+
+def test_a_shared_load_takes_k_at_the_readings_pressure():
+    """The shared-load fit used the table's unread k (its mean here): 0.37 N off on noise-free
+    readings with chi^2 per dof 191; now k(p) of the readings' pressure, exact. Readings at
+    several pressures are refused (one load, one k)."""
+    t = StiffnessTable((10.0, 60.0), ((100.0, 100.0), (300.0, 300.0)), None)
+    robot = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2)
+    f = np.array([0.0, 10.0, -15.0])
+    Q = np.radians([[30, 30, 60], [-40, 50, 90], [100, 20, 45], [10, 70, 100]])
+    T = np.array([ia.simulate(robot, q, f, pressure_kPa=20.0).motor_torques_Nm for q in Q])
+    r = ia.estimate_shared_load(robot, Q, T, 20.0, torque_sigma_Nm=0.01)
+    np.testing.assert_allclose(r.load_N, f, atol=1e-9)
+    assert r.chi2_per_dof < 1e-12
+    from inflarm_opt.core.errors import TaskError
+
+    with pytest.raises(TaskError, match="one pressure"):
+        ia.estimate_shared_load(robot, Q, T, [20.0, 20.0, 30.0, 20.0], torque_sigma_Nm=0.01)

@@ -169,6 +169,11 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     (True, [0.016, 0.021, 0.031])
     """
     qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
+    if robot.stiffness_varies:  # k(p): the readings' springs at their pressure's k
+        if not np.all(p == p[0]):
+            raise TaskError("must be one pressure for every reading of a shared load on a robot"
+                            " whose k depends on it (a stiffness table)", key="pressure_kPa")
+        robot = robot.at_pressure(float(p[0]))
     unknown = torque_sigma_Nm is None
     if unknown and prior_sigma_N is not None:
         raise TaskError("give the torque noise with a prior (the prior's weight is relative"

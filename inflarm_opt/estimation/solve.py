@@ -447,8 +447,20 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
             if not cands[i] and primary_ok[i]:
                 cands[i].append(_candidate(X[:, i], ev["ee"][i], ev["moments"][i]))
             cands[i].append(_candidate(x, evs["ee"][jj], evs["moments"][jj]))
-    for i in idx:  # one root within M_w alone is no ambiguity: nothing to list
-        if len(cands[i]) < 2:
+    for i in idx:
+        seen = _candidate_conditions(robot, qm[i], cands[i]) <= limit if cands[i] and \
+            not primary_ok[i] else np.zeros(0, bool)
+        if seen.any():  # the answer wrinkles a link, the search found roots within M_w: those
+            # are the candidates, and the first observable one is the answer (an unobservable
+            # one would not determine the load: the answer then stays)
+            k = int(np.argmax(seen))
+            cands[i].insert(0, cands[i].pop(k))
+            X[:, i] = np.concatenate([cands[i][0]["load_N"], cands[i][0]["spring_angles_rad"]])
+            one = _evaluate(problem, robot, qm[i:i + 1], tau[i:i + 1], X[:, i:i + 1], verify,
+                            ATOL_TORQUE_NM)
+            for key, v in ev.items():
+                v[i] = one[key][0]
+        if len(cands[i]) < 2:  # one root within M_w alone is no ambiguity: nothing to list
             cands[i] = []
     return cands, _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev,
                                      limit)
