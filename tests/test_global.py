@@ -626,3 +626,27 @@ def test_a_valid_root_the_search_finds_replaces_an_answer_that_wrinkles_a_link()
     assert off.status == ia.Status.OUTSIDE_VALIDITY  # Newton alone lands on the other root
     log = ia.estimate_log(robot, [0.0], [qm], [tau], 59.73620237782491, progress=False)
     assert log.estimates.status[0] == ia.Status.SOLVED
+
+
+def test_a_path_is_retried_from_a_cheaper_branch_whose_first_solve_found_no_path():
+    """A soft link 2 (15.3 Nm/rad), a path 2.6 cm from the yaw axis: the cheapest branch at
+    sample 0 (12.18 kPa there) gave no continuous path from its first guess and its mirror
+    was skipped, so the path came out at 27.40 kPa on another branch. That branch and its
+    mirror are now continued sample by sample: 13.21 kPa, continuous and verified."""
+    links = (ia.Link(length_m=0.30233480482385194, hinge_offset_m=0.07603015481050907,
+                     radius_m=0.03257849622242873,
+                     stiffness_Nm_per_rad=(249.29485772143352, 249.29485772143352)),
+             ia.Link(length_m=0.6291091206773647, hinge_offset_m=0.1643695982417578,
+                     radius_m=0.03047696262268875,
+                     stiffness_Nm_per_rad=(15.308962826816323, 15.308962826816323)))
+    robot = ia.Robot(links=links, pressure_range_kPa=(3.740231324949459, 403.74023132494943),
+                     tested_pressures_kPa=(3.740231324949459, 403.74023132494943))
+    path = np.linspace([-0.00122938813962935, 0.02410636973113858, 0.3801649447221779],
+                       [0.00133091805937942, -0.02609721192765262, 0.3801649447221779], 18)
+    load = np.array([-2.443671336820733, 1.6582874099563378, 3.8514232455200195])
+    r = ia.solve_trajectory(robot, path, load)
+    assert r.status == ia.Status.SOLVED and r.verification.ok
+    assert r.min_pressure_kPa == pytest.approx(13.2112, abs=1e-3)
+    assert r.max_motor_step_rad <= r.timing_s["max_motor_step_rad"]
+    poses = [ia.solve_pose(robot, t, load) for t in path]  # no path below the worst sample
+    assert r.min_pressure_kPa >= max(p.min_pressure_kPa for p in poses) - 1e-9

@@ -118,8 +118,10 @@ def _whole_turns(robot: Robot, x):
 MIRROR_TIE_KPA = 1e-7
 
 
-def _branch_starts(robot, targets, loads, sf):
-    """Compensated motor angles at sample 0 of each distinct branch, lowest pressure first."""
+def _branch_starts(robot, targets, loads, sf, skipped=None):
+    """Compensated motor angles at sample 0 of each distinct branch, lowest pressure first;
+    ``skipped`` (a list) receives the mirror branches left out, as (motor angles, minimum
+    pressure at sample 0)."""
     first = solve_pose(robot, targets[0], loads[0], sf)
     starts, seen = [first.motor_angles_rad], [first.min_pressure_kPa]
     if not first.ok:
@@ -127,10 +129,19 @@ def _branch_starts(robot, targets, loads, sf):
     for a in first.alternatives:
         mirror = any(abs(a.min_pressure_kPa - p) <= MIRROR_TIE_KPA * max(1.0, p) for p in seen)
         if mirror and robot.motor_limits_rad is None:
+            if skipped is not None:
+                skipped.append((a.motor_angles_rad, a.min_pressure_kPa))
             continue
         starts.append(a.motor_angles_rad)
         seen.append(a.min_pressure_kPa)
+    if skipped is not None:  # the kept branches' sample-0 pressures, for the cheaper-branch retry
+        skipped[:0] = [(m, p) for m, p in zip(starts, seen)]
     return starts
+
+
+#: A path whose pressure exceeds a branch's own at sample 0 by more than this (relative) is
+#: retried from that branch (and its mirror) continued sample by sample.
+CHEAPER_BRANCH_RTOL = 1e-3
 
 
 #: Upper pressure of the continuation's pose solves, kPa (the path's pressure is the NLP's).
@@ -420,8 +431,9 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     if bad is not None and not inner:
         return _empty(robot, targets, loads, safety_factor, Status.UNREACHABLE, bad, timing)
     t0 = time.perf_counter()
-    starts = _branch_starts(robot, targets, loads, safety_factor) if initial_guess is None \
-        else []
+    branches0 = []  # every stable branch at sample 0 (mirrors too) with its pressure there
+    starts = _branch_starts(robot, targets, loads, safety_factor, branches0) \
+        if initial_guess is None else []
     if inner and initial_guess is None:  # samples inside the rigid arm's inner radius: no
         # rigid path to start from; the poses continued along the path, as a bent arm reaches
         x0s = [x for x in (continued_guess(robot, targets, loads, safety_factor, s)[0]
@@ -454,6 +466,28 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
                                  timing, method))
         timing["continuation"] = time.perf_counter() - t0
         main = min(runs, key=rank)
+    elif initial_guess is None and len(branches0) > 1 and len(runs) >= len(starts):
+        # a continuous path, but a branch at sample 0 needs less than it and its own solve
+        # (or, for a mirror the first solves skip, its twin's) gave no continuous path: that
+        # branch continued sample by sample may hold all the way
+        held = [r.ok_but_pressure and r.continuous(limit) for r in runs[:len(starts)]]
+        kept = branches0[:len(starts)]
+
+        def failed(p):  # the kept branch of this pressure (a mirror's twin) found no path
+            return not any(h and abs(p - pk) <= MIRROR_TIE_KPA * max(1.0, pk)
+                           for h, (_, pk) in zip(held, kept))
+
+        cheaper = [m for m, p in branches0
+                   if p < main.min_pressure_kPa * (1 - CHEAPER_BRANCH_RTOL) and failed(p)]
+        t0 = time.perf_counter()
+        for m in cheaper:
+            x0, _ = continued_guess(robot, targets, loads, safety_factor, m)
+            if x0 is not None:
+                runs.append(_run(nlp, robot, x0, targets, loads, safety_factor, smoothness,
+                                 timing, method))
+        if cheaper:
+            timing["continuation"] = time.perf_counter() - t0
+            main = min(runs, key=rank)
     free = None
     if not main.ok_but_pressure and robot.motor_limits_rad is not None:
         unlimited = dataclasses.replace(robot, motor_limits_rad=None)
