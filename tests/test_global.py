@@ -585,19 +585,23 @@ def test_a_soft_path_outside_the_motor_limits_is_joint_limits():
     assert free.ok
 
 
+def _fuzz_robot(link1, link2, pressure_range, tested):
+    """A fuzz helper's robot: each link (length, hinge offset, radius, k), full precision."""
+    links = tuple(ia.Link(length_m=a, hinge_offset_m=h, radius_m=r, stiffness_Nm_per_rad=k)
+                  for a, h, r, k in (link1, link2))
+    return ia.Robot(links=links, pressure_range_kPa=pressure_range, tested_pressures_kPa=tested)
+
+
 def test_a_target_only_a_folded_arm_reaches_is_unreachable():
     """Springs of 4 Nm/rad under 21 N: no equilibrium with the springs within +-90 deg gets
     near the target (an independent multi-start finds none), only folded ones do; the pose
     was not_converged (the least-distance check counted the folded arm), now unreachable,
     naming how close the admissible arm gets."""
-    links = (ia.Link(length_m=0.5270837008865632, hinge_offset_m=0.03491586437103697,
-                     radius_m=0.06390422427966198,
-                     stiffness_Nm_per_rad=(4.086604618742961, 4.0887900357362135)),
-             ia.Link(length_m=0.8022320735951474, hinge_offset_m=0.23383038931030228,
-                     radius_m=0.05319184428447001,
-                     stiffness_Nm_per_rad=(18.63845950068238, 4.655227000566496)))
-    robot = ia.Robot(links=links, pressure_range_kPa=(5.0, 200.0),
-                     tested_pressures_kPa=(10.0, 50.0, 100.0, 200.0))
+    robot = _fuzz_robot(
+        (0.5270837008865632, 0.03491586437103697, 0.06390422427966198,
+         (4.086604618742961, 4.0887900357362135)),
+        (0.8022320735951474, 0.23383038931030228, 0.05319184428447001,
+         (18.63845950068238, 4.655227000566496)), (5.0, 200.0), (10.0, 50.0, 100.0, 200.0))
     target = [0.06425608578305382, 0.018133389887167763, -0.9575293442451482]
     load = [-19.269975017637236, 0.7188551508571654, 7.85748243958732]
     r = ia.solve_pose(robot, target, load)
@@ -633,14 +637,11 @@ def test_a_path_is_retried_from_a_cheaper_branch_whose_first_solve_found_no_path
     sample 0 (12.18 kPa there) gave no continuous path from its first guess and its mirror
     was skipped, so the path came out at 27.40 kPa on another branch. That branch and its
     mirror are now continued sample by sample: 13.21 kPa, continuous and verified."""
-    links = (ia.Link(length_m=0.30233480482385194, hinge_offset_m=0.07603015481050907,
-                     radius_m=0.03257849622242873,
-                     stiffness_Nm_per_rad=(249.29485772143352, 249.29485772143352)),
-             ia.Link(length_m=0.6291091206773647, hinge_offset_m=0.1643695982417578,
-                     radius_m=0.03047696262268875,
-                     stiffness_Nm_per_rad=(15.308962826816323, 15.308962826816323)))
-    robot = ia.Robot(links=links, pressure_range_kPa=(3.740231324949459, 403.74023132494943),
-                     tested_pressures_kPa=(3.740231324949459, 403.74023132494943))
+    p_range = (3.740231324949459, 403.74023132494943)
+    robot = _fuzz_robot((0.30233480482385194, 0.07603015481050907, 0.03257849622242873,
+                         249.29485772143352),
+                        (0.6291091206773647, 0.1643695982417578, 0.03047696262268875,
+                         15.308962826816323), p_range, p_range)
     path = np.linspace([-0.00122938813962935, 0.02410636973113858, 0.3801649447221779],
                        [0.00133091805937942, -0.02609721192765262, 0.3801649447221779], 18)
     load = np.array([-2.443671336820733, 1.6582874099563378, 3.8514232455200195])
