@@ -118,10 +118,11 @@ def _whole_turns(robot: Robot, x):
 MIRROR_TIE_KPA = 1e-7
 
 
-def _branch_starts(robot, targets, loads, sf, skipped=None):
+def _branch_starts(robot, targets, loads, sf, branches=None):
     """Compensated motor angles at sample 0 of each distinct branch, lowest pressure first;
-    ``skipped`` (a list) receives the mirror branches left out, as (motor angles, minimum
-    pressure at sample 0)."""
+    ``branches`` (a list) receives every stable branch there as (motor angles, minimum
+    pressure at sample 0): the returned ones first, in their order, then the mirrors left
+    out."""
     first = solve_pose(robot, targets[0], loads[0], sf)
     starts, seen = [first.motor_angles_rad], [first.min_pressure_kPa]
     if not first.ok:
@@ -129,13 +130,13 @@ def _branch_starts(robot, targets, loads, sf, skipped=None):
     for a in first.alternatives:
         mirror = any(abs(a.min_pressure_kPa - p) <= MIRROR_TIE_KPA * max(1.0, p) for p in seen)
         if mirror and robot.motor_limits_rad is None:
-            if skipped is not None:
-                skipped.append((a.motor_angles_rad, a.min_pressure_kPa))
+            if branches is not None:
+                branches.append((a.motor_angles_rad, a.min_pressure_kPa))
             continue
         starts.append(a.motor_angles_rad)
         seen.append(a.min_pressure_kPa)
-    if skipped is not None:  # the kept branches' sample-0 pressures, for the cheaper-branch retry
-        skipped[:0] = [(m, p) for m, p in zip(starts, seen)]
+    if branches is not None:  # the kept branches first (the cheaper-branch retry pairs them)
+        branches[:0] = list(zip(starts, seen))
     return starts
 
 

@@ -165,8 +165,8 @@ def admissible(robot: Robot, K, Q, load) -> np.ndarray:
     res = K * qk - (k0 * qk - statics.equilibrium_residual(robot, Qc, load))
     H = statics.stiffness_matrix(robot, Qc, load)
     idx = np.arange(st.n_springs)
-    H[:, idx, idx] += K - k0
-    margin = np.linalg.eigvalsh(0.5 * (H + np.swapaxes(H, -1, -2)))[:, 0]
+    H[:, idx, idx] += K - k0  # symmetric by construction, as statics.stability_margin's
+    margin = np.linalg.eigvalsh(H)[:, 0]
     return finite & (np.max(np.abs(res), axis=1) <= ATOL_EQUILIBRIUM_NM) & \
         (np.max(np.abs(qk), axis=1) <= SPRING_LIMIT_RAD) & (margin > 0)
 
