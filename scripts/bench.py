@@ -44,6 +44,7 @@ os.environ.setdefault("INFLARM_COMPILE", "wait")
 from inflarm_opt import baseline as bl
 from inflarm_opt.compare.solve import wrap_angle
 from inflarm_opt.core.tasks import load_task
+from inflarm_opt.estimation.solve import AMBIGUITY_SEEDS
 from inflarm_opt.model import kinematics as kin
 from inflarm_opt.model import statics
 
@@ -255,11 +256,11 @@ def bench_estimation(quick):
     p = 60.0
     estimate_batch(robot, qm[:10], tau[:10], p)  # build
     accs, nlps = {}, {}
-    for seeds in (8, 0):
+    for seeds in (AMBIGUITY_SEEDS, 0):
         for verify in ("numpy", "casadi"):
             b, _ = estimate_batch(robot, qm, tau, p, verify=verify, ambiguity_seeds=seeds)
             err = np.max(np.linalg.norm(b.load_N - truth, axis=1)[b.answered])
-            search = "ambiguity search (8 starts)" if seeds else "no ambiguity search"
+            search = f"ambiguity search ({seeds} starts)" if seeds else "no ambiguity search"
             key = f"batch Newton, {search}, verify {verify}"
             accs[key] = f"{err:.0e} N ({int(b.answered.sum())}/{n} answered)"
             nlps[key] = lambda v=verify, s=seeds: estimate_batch(robot, qm, tau, p, verify=v,
@@ -302,8 +303,8 @@ def bench_estimation_logs(quick, robot):
     s = log.spec
     times, qm, tau = s.times_s, s.motor_angles_rad, s.motor_torques_Nm
     noise = NoiseModel(s.torque_sigma_Nm, s.angle_sigma_rad) if s.torque_sigma_Nm else None
-    for seeds in (8, 0):
-        label = "ambiguity search (8 starts)" if seeds else "no ambiguity search"
+    for seeds in (AMBIGUITY_SEEDS, 0):
+        label = f"ambiguity search ({seeds} starts)" if seeds else "no ambiguity search"
         run = lambda k=seeds: estimate_log(log.robot, times, qm, tau, s.pressure_kPa,  # noqa: E731
                                            progress=False, noise=noise, ambiguity_seeds=k)
         run()
@@ -316,8 +317,8 @@ def bench_estimation_logs(quick, robot):
             f"{int(r.estimates.answered.sum())}/{len(qm)} answered", "per reading")
     n = 10_000 if quick else 100_000
     qm, tau, truth = readings(robot, n, seed=7)
-    for seeds in (8, 0):
-        label = "ambiguity search (8 starts)" if seeds else "no ambiguity search"
+    for seeds in (AMBIGUITY_SEEDS, 0):
+        label = f"ambiguity search ({seeds} starts)" if seeds else "no ambiguity search"
         t, (b, _) = timed(lambda k=seeds: estimate_batch(robot, qm, tau, 60.0,
                                                          ambiguity_seeds=k), 1)
         rate_b, m = _baseline_rate(robot, qm, tau)

@@ -356,6 +356,82 @@ def test_a_single_ambiguous_reading_is_not_solved(random_readings):
     assert off.status == ia.Status.SOLVED  # the local solve alone cannot tell
 
 
+def reference_roots(robot, qm, tau, p, n=600, seed=0, iters=40, h=1e-7):
+    """Every stable root within M_w(p) of one reading that damped Newton (numpy, a
+    central-difference Jacobian of the model's residuals) reaches from n random starts: spring
+    angles uniform in the box |q_k| <= M_w(p) / k (where every such root lies) and over +-90
+    deg, the load the least-squares fit of the torques there. (roots (m, 7): [f_e; q_k])."""
+    st, rng = robot.structure, np.random.default_rng(seed)
+    k = np.asarray(robot.params.k)
+    box = np.minimum(statics.wrinkling_moments(robot, p)[list(st.spring_link)] / k, np.pi / 2)
+    QK = np.vstack([rng.uniform(-box, box, (n // 2, st.n_springs)),
+                    rng.uniform(-np.pi / 2, np.pi / 2, (n - n // 2, st.n_springs))])
+    QM = np.repeat(np.asarray(qm, float)[None], n, axis=0)
+
+    def g(X):
+        q = st.assemble(QM, X[:, 3:])
+        return np.hstack([statics.motor_torque_residual(robot, q, X[:, :3], tau),
+                          statics.equilibrium_residual(robot, q, X[:, :3])])
+
+    J = statics.jacobian(robot, st.assemble(QM, QK))[:, :3, list(st.motor_joints)]
+    F0 = np.array([np.linalg.lstsq(A.T, tau, rcond=None)[0] for A in J])
+    X = np.hstack([F0, QK])
+    for _ in range(iters):
+        r = g(X)
+        D = np.stack([(g(X + h * e) - g(X - h * e)) / (2 * h) for e in np.eye(X.shape[1])], -1)
+        with np.errstate(all="ignore"):
+            step = np.linalg.solve(D, r[..., None])[..., 0]
+        step = np.where(np.isfinite(step), step, 0.0)
+        X_new = X - 0.125 * step  # the longest of the lengths that lowers |g|, else the shortest
+        for a in (0.25, 0.5, 1.0):
+            trial = X - a * step
+            with np.errstate(all="ignore"):
+                better = np.linalg.norm(g(trial), axis=1) < np.linalg.norm(r, axis=1)
+            X_new = np.where(better[:, None], trial, X_new)
+        X = X_new
+    q = st.assemble(QM, X[:, 3:])
+    ok = (np.max(np.abs(g(X)), axis=1) < 1e-9) & (np.max(np.abs(X[:, 3:]), axis=1) < np.pi / 2)
+    ok &= statics.stability_margin(robot, q, X[:, :3]) > 0
+    ok &= np.all(statics.link_moments(robot, q) <= statics.wrinkling_moments(robot, p), axis=1)
+    roots = []
+    for x in X[ok]:
+        if all(np.max(np.abs(x - y)) > 1e-6 for y in roots):
+            roots.append(x)
+    return np.array(roots)
+
+
+#: Readings of soft springs (k = 60 Nm/rad) at 60 kPa with three stable roots within M_w(p)
+#: (two of them the arm bent sideways under a large load, link 2 near its wrinkling moment):
+#: 8 quasi-random starts alone had called the first solved and found two roots of the second.
+#: (motor angles, torques, the load simulated).
+EDGE_READINGS = [
+    ([1.6054528489262854, 0.45370783974315554, 2.2676456350639107],
+     [-0.25074738891294, -0.852065831107083, 3.600677866006503],
+     [-9.514496108862215, 1.6817614531139995, -7.493234613268838]),
+    ([-2.04549830140932, 0.48605531974381844, 2.274934864783773],
+     [-0.10053211314958325, -1.0612213206261523, -0.9322879819003469],
+     [2.398271948745327, -3.5409782363727267, 0.7620306023463606]),
+]
+
+
+@pytest.mark.parametrize("reading", EDGE_READINGS)
+def test_the_wrinkling_edge_starts_find_the_sideways_roots(reading):
+    """Every stable root within M_w that an independent 600-start search finds is listed,
+    the simulated load among them."""
+    rb = robot_with_k(60.0)
+    qm, tau, load = (np.asarray(v) for v in reading)
+    ref = reference_roots(rb, qm, tau, 60.0)
+    assert len(ref) == 3
+    r = ia.estimate(rb, qm, tau, 60.0)
+    assert r.status == ia.Status.AMBIGUOUS
+    found = np.array([np.concatenate([c["load_N"], c["spring_angles_rad"]])
+                      for c in r.to_dict()["candidates"]])
+    assert len(found) == len(ref)
+    for x in ref:
+        assert np.min(np.max(np.abs(found - x), axis=1)) < 1e-6
+    assert np.min(np.linalg.norm(found[:, :3] - load, axis=1)) < 1e-6
+
+
 def test_a_reading_newton_misses_is_answered_from_the_search_starts():
     """Soft springs (k = 60 Nm/rad), random torques: readings where the guess, Newton and the
     restarts find no stable root, but a start of the search does, are answered (never

@@ -351,8 +351,12 @@ def _solve_all(problem, robot, qm, tau, verify, bar=None, before=None):
 
 #: Without a root, a reading is unobservable only when the rigid arm's J_m^T is this singular.
 SINGULAR_CONDITION = 1e6
-#: Quasi-random spring-angle starts per answered reading of the ambiguity search.
-AMBIGUITY_SEEDS = 8
+#: Starts per answered reading of the ambiguity search: the wrinkling-edge starts
+#: (:func:`_edge_starts`, 2 per link) first, then quasi-random ones.
+AMBIGUITY_SEEDS = 12
+#: At a link's wrinkling-edge start the other links' out-of-plane springs are bent this
+#: fraction of their own edge, the same way (the missed roots' pattern, measured).
+EDGE_OTHER_FRACTION = 1.0 / 3.0
 #: Two roots of one reading closer than this (rad, N) are the same.
 SAME_ROOT = 1e-6
 
@@ -369,27 +373,62 @@ def _candidate(x, ee, moments) -> dict:
             "link_moments_Nm": np.asarray(moments, float).copy()}
 
 
-def _seeded_roots(problem, robot, qm, tau, idx, seeds):
-    """Newton from ``seeds`` quasi-random spring-angle starts (a Halton set over +-0.8 x 90
-    deg, the load from the torques at those angles) for each reading of ``idx``, batched:
-    (the reading of each start, the roots (n_unknowns, seeds * len(idx)))."""
-    H = (halton(seeds, robot.structure.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
+def _edge_starts(robot, p, X, idx, n):
+    """The first ``n`` (at most 2 per link) wrinkling-edge starts of the readings ``idx``:
+    (n, len(idx), n_springs).
+
+    Each keeps the in-plane springs of the reading's root (X's; 0 where it has none) and
+    bends the out-of-plane ones to the edge of validity of one link, both ways: that link's
+    springs at +-M_w(p) / k (at most 0.8 x 90 deg), the other links' at
+    :data:`EDGE_OTHER_FRACTION` of theirs, the same way; the tip link first. The stable roots
+    a few quasi-random starts miss most are of this kind: the arm bent sideways under a
+    large load, a link near its wrinkling moment (on 6,000 readings of the prototype and of
+    soft arms these starts found 48 of the 58 candidates that 8 quasi-random ones missed,
+    README "Ambiguity")."""
+    st = robot.structure
+    qk = np.where(np.isfinite(X[3:, idx]), X[3:, idx], 0.0).T
+    qk = np.clip(qk, -SPRING_LIMIT_RAD, SPRING_LIMIT_RAD)
+    mw = np.broadcast_to(statics.wrinkling_moments(robot, p).T, (len(p) if np.ndim(p) else 1,
+                                                                 st.n_links))
+    mw = mw[idx] if mw.shape[0] > 1 else mw
+    link = np.asarray(st.spring_link)
+    edge = np.minimum(mw[:, link] / np.asarray(robot.params.k, float), 0.8 * SPRING_LIMIT_RAD)
+    out = np.array([r[3] == "out-of-plane" for r in (st.roles[j] for j in st.spring_joints)])
+    starts = []
+    for lk in reversed(range(st.n_links)):
+        share = np.where(link == lk, 1.0, EDGE_OTHER_FRACTION) * out
+        for sign in (1.0, -1.0):
+            starts.append(np.where(out, sign * share * edge, qk))
+    return np.asarray(starts[:n]).reshape(n, len(idx), st.n_springs)
+
+
+def _seeded_roots(problem, robot, qm, tau, idx, seeds, p=None, X=None):
+    """Newton from ``seeds`` starts for each reading of ``idx``, batched: with the reading's
+    pressure ``p`` and roots ``X``, the wrinkling-edge starts first (:func:`_edge_starts`),
+    then quasi-random spring angles (a Halton set over +-0.8 x 90 deg); each start's load
+    the one that explains the torques there. Returns (the reading of each start, the roots
+    (n_unknowns, seeds * len(idx))): start j is reading ``idx[j % len(idx)]``."""
+    n_edge = 0 if X is None else min(seeds, 2 * robot.structure.n_links)
+    H = (halton(seeds - n_edge, robot.structure.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
     rep = np.tile(idx, seeds)
     QK = np.repeat(H, idx.size, axis=0)
+    if n_edge:
+        QK = np.vstack([_edge_starts(robot, p, X, idx, n_edge).reshape(-1, H.shape[1]), QK])
     return rep, problem.from_springs(QK.T, problem.parameters(robot, qm[rep], tau[rep]),
                                      nlp.SEARCH_ROUNDS)
 
 
 def _rescue(problem, robot, qm, tau, p, X, ev, seeds, verify):
     """The readings still without an admissible answer after the restarts, searched from the
-    ambiguity search's starts (in place): a stable root found there is the answer, the one
+    ambiguity search's starts (in place; the edge starts keep the in-plane springs of the
+    unstable or folded root found, else none): a stable root found there is the answer, the one
     with the lowest largest link moment over M_w(p) (so one within validity when there is
     one; the search then lists any others). A reading is ``not_converged`` or ``unstable``
     only when no start finds a stable root either."""
     bad = np.flatnonzero(~ev["conv"])
     if not (bad.size and seeds):
         return
-    rep, Xs = _seeded_roots(problem, robot, qm, tau, bad, seeds)
+    rep, Xs = _seeded_roots(problem, robot, qm, tau, bad, seeds, p, X)
     evs = _evaluate(problem, robot, qm[rep], tau[rep], Xs, verify, ATOL_TORQUE_NM)
     mw = statics.wrinkling_moments(robot, p).T
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -409,8 +448,9 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
     """Every stable root within M_w(p) of each answered reading (in place for a log: the
     reported root becomes the one continuous with the previous answered reading).
 
-    Newton from ``seeds`` quasi-random spring-angle starts per answered reading (a Halton set
-    over +-0.8 x 90 deg, the load from the torques at those angles), batched; the roots that
+    Newton from ``seeds`` starts per answered reading (:func:`_seeded_roots`: the
+    wrinkling-edge starts, then a Halton set over +-0.8 x 90 deg; the load from the torques
+    at those angles), batched; the roots that
     pass the checks and stay within M_w(p), deduplicated, are the candidates (the first is the
     reported answer). Returns an object array of candidate lists, one per reading (empty
     unless the reading is ambiguous: two or more candidates), and the spring angles of the
@@ -427,7 +467,7 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
     primary_ok = np.all(ev["moments"] <= mw, axis=1)
     if not seeds:
         return cands, X[3:, idx[-1]].copy()
-    rep, Xs = _seeded_roots(problem, robot, qm, tau, idx, seeds)
+    rep, Xs = _seeded_roots(problem, robot, qm, tau, idx, seeds, p, X)
     # a root counts when it differs from the reading's own answer and from the roots kept so
     # far (a seed back on the answer has its moments: no second root within M_w either way);
     # only the other finite roots with springs within +-90 deg are checked (most seeds come
@@ -623,7 +663,7 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
     true_load_N : (3,) array_like, optional
         The true load, N, when known (synthetic data): carried along so that the result
         reports ``load_error_N``.
-    ambiguity_seeds : int, default 8
+    ambiguity_seeds : int, default 12 (:data:`AMBIGUITY_SEEDS`)
         Quasi-random Newton starts per answered reading of the search for other stable
         roots within M_w(p) (a count; 0 turns the search off). A reading with more than one
         is ``ambiguous`` and lists every candidate.
@@ -724,7 +764,7 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
         How the answers are re-checked (see :data:`VERIFY_MODES`).
     true_load_N : (N, 3) array_like, optional
         The true load per reading, N, when known: the summary reports the load error.
-    ambiguity_seeds : int, default 8
+    ambiguity_seeds : int, default 12 (:data:`AMBIGUITY_SEEDS`)
         Quasi-random Newton starts per answered reading of the search for other stable
         roots within M_w(p) (a count; 0 turns the search off). A reading with more than one
         is ``ambiguous``: every candidate is listed, the one reported is the candidate
@@ -850,7 +890,7 @@ def estimate_log_chunks(robot: Robot, chunks, pressure_kPa, *, n_readings: int |
         Sensor noise, 1 sigma: gives each answered reading ``load_std_N``, N.
     verify : {"numpy", "casadi"}, default "numpy"
         How the answers are re-checked.
-    ambiguity_seeds : int, default 8
+    ambiguity_seeds : int, default 12 (:data:`AMBIGUITY_SEEDS`)
         Starts per answered reading of the search for other stable roots (0: off).
     with_truth : bool, default False
         The chunks carry the true load: the summary reports the load error.

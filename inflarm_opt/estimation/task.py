@@ -18,7 +18,7 @@ A log (``log_csv`` relative to the task file; ``pressure_kPa`` applies to every 
       truth_csv: estimate_log_truth.csv   # optional: time_s and the true load per reading
 
 Optional for both: ``ambiguity_seeds`` (starts per reading of the search for other stable
-roots, default 8; 0: off), ``max_condition_number`` (observability limit, default 100),
+roots, default 12; 0: off), ``max_condition_number`` (observability limit, default 100),
 ``noise: {torque_sigma_Nm, angle_sigma_deg}`` (gives each estimate a standard deviation),
 ``shared_load: true`` (one load for all readings, by least squares).
 
