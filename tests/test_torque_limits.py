@@ -115,6 +115,27 @@ def test_estimation_flags_readings_above_a_limit_and_keeps_their_numbers():
     assert list(b0.status) == [ia.Status.SOLVED, ia.Status.SOLVED]
 
 
+def test_a_shared_load_over_a_motor_limit_is_torque_limit_naming_the_motor():
+    """A fit whose readings' torques exceed the elbow's limit is flagged like a reading (it
+    had been solved, exit 0): the load kept, the worst motor named."""
+    free = ia.Robot()
+    rng = np.random.default_rng(3)
+    qm = np.column_stack([rng.uniform(-1, 1, 12), rng.uniform(0.3, 1.0, 12),
+                          rng.uniform(-2.0, -0.8, 12)])
+    load = np.array([3.0, -6.0, -12.0])
+    tau = np.array([ia.simulate(free, a, load).motor_torques_Nm for a in qm])
+    cap = float(np.median(np.abs(tau[:, 2])))
+    r = ia.estimate_shared_load(_limited(free, (1e3, 1e3, cap)), qm, tau, 60.0,
+                                torque_sigma_Nm=0.01)
+    over = int(np.sum(np.abs(tau[:, 2]) > cap + 1e-9))
+    assert r.status == ia.Status.TORQUE_LIMIT and 0 < over < 12
+    assert f"{over} of 12 readings" in r.message and "elbow motor" in r.message
+    assert f"{np.abs(tau[:, 2]).max():.3g} Nm against {cap:.3g} Nm" in r.message
+    np.testing.assert_allclose(r.load_N, load, atol=1e-8)
+    assert ia.estimate_shared_load(free, qm, tau, 60.0, torque_sigma_Nm=0.01).status == \
+        ia.Status.SOLVED
+
+
 def test_forward_statics_names_the_motor_that_cannot_hold():
     free = ia.Robot()
     s0 = ia.simulate(free, [0.4, 1.2, -1.2], ARTICLE_LOAD_N)

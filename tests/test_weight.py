@@ -14,6 +14,7 @@ import pytest
 
 import inflarm_opt as ia
 from inflarm_opt.core.robot_file import parse_robot, robot_to_dict
+from inflarm_opt.estimation.solve import estimate_batch
 from inflarm_opt.model import kinematics as kin
 from inflarm_opt.model import statics
 from inflarm_opt.model.params import params_from_vector
@@ -269,6 +270,64 @@ def test_the_bench_weight_along_the_probe_adds_to_every_torque(tmp_path):
     expected = 0.2 * 9.80665 * (L - l1) ** 2 / (2 * L)
     np.testing.assert_allclose(b.data.torque_Nm - a.data.torque_Nm, expected, rtol=1e-12)
     assert b.weight_torque_Nm == pytest.approx(expected)
+
+
+def test_the_weight_along_the_probe_moves_the_wrinkling_split_not_the_slope(tmp_path, capsys):
+    """The test starts at rest, where the hinge already holds the weight W: probe torques
+    k theta (k = 180 Nm/rad, 20 kPa, M_w = 8.21 Nm) give k exactly with the weight on (the
+    line through (0, W)); a point whose probe torque is under M_w but whose hinge torque is
+    over it is saturated, and M_max is the hinge's torque."""
+    from inflarm_opt.cli import main
+
+    k, m, L, l1, h = 180.0, 0.6, 0.6, 0.03, 0.5
+    W = m * 9.80665 * (L - l1) ** 2 / (2 * L)
+    theta = np.linspace(0.004, 0.036, 9)
+    tau = k * theta  # probe torques from the rest position; the last is 6.48 Nm
+    probe_over = 8.21 - W / 2  # under M_w alone, over it with the weight
+    rows = [(20.0, float(t), float(f)) for t, f in zip(theta, tau)] + [(20.0, 0.06, probe_over)]
+    csv = "pressure_kPa,angle_rad,torque_Nm\n" + "".join(f"{p},{t!r},{f!r}\n" for p, t, f in rows)
+    (tmp_path / "bench.csv").write_text(csv)
+    base = (f"data_csv: bench.csv\nprobe_distance_m: {h}\nhinge_offset_m: {l1}\n"
+            f"link_length_m: {L}\nradius_m: 0.055\nwall_thickness_m: 0.0005\n")
+    entries = {}
+    for along in (False, True):
+        task = tmp_path / f"c{along}.yaml"
+        task.write_text(base + (f"link_mass_kg: {m}\ngravity_along_probe: true\n" if along
+                                else ""))
+        assert main(["characterize", str(task), "--json", str(tmp_path / "c.json")]) == 0
+        capsys.readouterr()
+        entries[along] = json.loads((tmp_path / "c.json").read_text())["pressures"][0]
+    e = entries[True]
+    assert e["k_Nm_per_rad"] == pytest.approx(k, rel=1e-12)
+    assert e["sigma_k_Nm_per_rad"] < 1e-9
+    assert e["n_saturated"] == 1 and e["M_max_Nm"] == pytest.approx(probe_over + W, rel=1e-12)
+    assert e["intercept_Nm"] == pytest.approx(W, rel=1e-12)
+    assert entries[False]["n_saturated"] == 0  # without the weight that point is under M_w
+
+
+def test_estimation_refuses_a_root_through_the_floor():
+    """A reading whose arm would pass through the floor has no admissible equilibrium (as for
+    the pose and forward statics): not_converged, the message and floor_clearance_m say by how
+    much; a reading above the floor is solved and carries its clearance."""
+    free = heavy()
+    walled = dataclasses.replace(free, floor_z_m=-0.4)
+    qm = np.radians([[0.0, -80.0, 10.0], [20.0, 40.0, -60.0]])
+    load = np.array([1.0, -2.0, -4.0])
+    sims = [ia.simulate(free, a, load) for a in qm]
+    tau = np.array([s.motor_torques_Nm for s in sims])
+    Q = free.structure.assemble(qm, np.array([s.spring_angles_rad for s in sims]))
+    low = np.min(statics.floor_heights(free, Q), axis=1)
+    assert low[0] < -0.4 < low[1]
+    b, _ = estimate_batch(walled, qm, tau, 50.0)
+    assert list(b.status) == [ia.Status.NOT_CONVERGED, ia.Status.SOLVED]
+    np.testing.assert_allclose(b.floor_clearance_m, np.array(low) + 0.4, atol=1e-9)
+    np.testing.assert_allclose(b.load_N[1], load, atol=1e-9)
+    r = ia.estimate(walled, qm[0], tau[0], 50.0)
+    assert r.status == ia.Status.NOT_CONVERGED
+    assert f"{-(low[0] + 0.4):.3f} m through the floor" in r.message
+    assert r.to_dict()["floor_clearance_m"] == pytest.approx(low[0] + 0.4, abs=1e-9)
+    assert "floor_clearance_m" not in ia.estimate(free, qm[0], tau[0], 50.0).to_dict()
+    assert ia.estimate(free, qm[0], tau[0], 50.0).status == ia.Status.SOLVED
 
 
 def test_the_baseline_fixed_points_include_the_weight():

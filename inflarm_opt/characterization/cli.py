@@ -52,7 +52,7 @@ def run_setup(setup: CharacterizationSetup) -> Characterization:
         else:
             d = setup.data
             c = characterize(setup.bench, d.pressure_kPa, d.angle_rad, d.torque_Nm,
-                             setup.data_source, setup.description)
+                             setup.data_source, setup.description, setup.weight_torque_Nm)
     except CharacterizationError as e:
         raise TaskError(e.reason, setup.data_source, e.key) from None
     if setup.link_hinges is None:

@@ -8,7 +8,10 @@ the points with tau >= M_w gives the saturation torque M_max. The mean stiffness
 pressures gives the fabric's Young's modulus E(p) through the inflatable-beam law (eq. 1).
 
 The fit goes through the origin by default: the test starts from the rest position, where
-angle and torque are both zero, so tau = k theta has no offset. ``fit="intercept"`` fits
+angle and torque are both zero, so tau = k theta has no offset. With the link's weight along
+the probe (``weight_torque_Nm`` W > 0) the hinge already holds W at that rest angle: the torques
+are the hinge's, the probe's plus W (they decide which points are below M_w and give M_max),
+and the line goes through (0, W), tau = W + k theta. ``fit="intercept"`` fits
 tau = k theta + tau_0 instead (for a rig with a force offset); sigma_k is then the slope's
 standard error with n - 2 degrees of freedom.
 """
@@ -192,8 +195,11 @@ def _with_modulus(setup: BenchSetup, entries, k_bar: float):
     return tuple(out)
 
 
-def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm) -> PressureEntry:
-    """Table-3 row from the bench points of one pressure (E left NaN: it needs k_bar).
+def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm,
+                 weight_torque_Nm: float = 0.0) -> PressureEntry:
+    """Table-3 row from the bench points of one pressure (E left NaN: it needs k_bar); the
+    torques are the hinge's, ``weight_torque_Nm`` of them held at the rest angle (the origin
+    fit's line goes through it).
 
     Raises
     ------
@@ -204,7 +210,11 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm) -
     M_w = setup.wrinkling_moment_Nm(pressure_kPa)
     below = np.abs(tau) < M_w  # the bench may push either way: the moment is |tau|
     try:
-        line = fit_line(theta[below], tau[below], setup.fit == FIT_ORIGIN)
+        origin = setup.fit == FIT_ORIGIN
+        held = weight_torque_Nm if origin else 0.0  # at the rest angle
+        line = fit_line(theta[below], tau[below] - held, origin)
+        if origin:
+            line = replace(line, intercept=float(weight_torque_Nm))
     except ValueError as err:
         raise CharacterizationError(
             f"{int(below.sum())} of {tau.size} points below M_w = {M_w:.4g} Nm: cannot fit"
@@ -223,7 +233,7 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm) -
 
 
 def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: str = "",
-                 description: str = "") -> Characterization:
+                 description: str = "", weight_torque_Nm: float = 0.0) -> Characterization:
     """Characterize a link from bench points: k, sigma_k, M_max, M_w and E per pressure.
 
     The points may come in any order; the rows of equal pressure form one test. Per pressure
@@ -247,6 +257,10 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
         Where the points come from (a file name), carried into the result.
     description : str, default ""
         Free text carried into the result.
+    weight_torque_Nm : float, default 0
+        The part of every torque that the link's own weight puts on the hinge (its weight
+        along the probe): held already at the rest angle, so the origin fit's line is
+        tau = W + k theta.
 
     Returns
     -------
@@ -293,7 +307,8 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     if not p.size == theta.size == tau.size:
         raise CharacterizationError(f"{p.size} pressures, {theta.size} angles and {tau.size}"
                                     " torques: one of each per bench point")
-    entries = [fit_pressure(setup, pk, theta[p == pk], tau[p == pk]) for pk in np.unique(p)]
+    entries = [fit_pressure(setup, pk, theta[p == pk], tau[p == pk], weight_torque_Nm)
+               for pk in np.unique(p)]
     k_bar, k_std = _k_stats([e.k_Nm_per_rad for e in entries])
     return Characterization(FITTED, _message(FITTED, entries, k_bar), setup,
                             _with_modulus(setup, entries, k_bar), k_bar, k_std,

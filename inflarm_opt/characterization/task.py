@@ -14,7 +14,8 @@ Not a task kind (it has no ``task:`` block); ``inflarm characterize`` reads it. 
   ``gravity_along_probe`` (false; CSV only): true when the link hangs horizontally and its
   weight pulls along the probe's force, so the hinge holds the probe's torque plus the weight
   of the link beyond it, m g (L - l1)^2 / (2 L) with L = ``link_length_m`` and standard g
-  (the link's mass spread uniformly, as the arm's model spreads it).
+  (the link's mass spread uniformly, as the arm's model spreads it); held already at the rest
+  angle, so the origin fit's line goes through it (:func:`~.fit.fit_pressure`).
 
 The CSV has a header, ``pressure_kPa,displacement_m,force_N`` (probe displacement v_UR and
 force F) or ``pressure_kPa,angle_rad,torque_Nm``; blank lines and lines starting with ``#`` are

@@ -60,6 +60,9 @@ class EstimateBatch:
     #: dicts with load_N, spring_angles_rad, ee_position_m, link_moments_Nm); empty when it
     #: was not searched.
     candidates: np.ndarray = None
+    #: With the robot's floor: the clearance of the arm's lowest point at the root found, m
+    #: (negative: through the floor, not admissible); None without a floor.
+    floor_clearance_m: np.ndarray = None
 
     def __len__(self) -> int:
         return len(self.status)
@@ -112,6 +115,11 @@ def _message(r: dict, limit: float) -> str:
                 f" stiffness eigenvalue {r['stiffness_margin_Nm_per_rad']:.3g} Nm/rad): the arm"
                 " could not rest there, so no load is reported")
     if s == NOT_CONVERGED:
+        clear = r.get("floor_clearance_m")
+        if clear is not None and clear < 0 and np.isfinite(clear):
+            return (f"the root found puts the arm {-float(clear):.3f} m through the floor"
+                    " (floor_z_m), and no start found one above it: no admissible equilibrium"
+                    " explains the reading (check the angle sensors and the floor height)")
         return (f"Newton found no verified root (residuals {r['torque_residual_Nm']:.2g},"
                 f" {r['equilibrium_residual_Nm']:.2g} Nm)")
     if s == TORQUE_LIMIT:
@@ -156,6 +164,9 @@ class EstimateResult(Result):
     #: With weight: the weight's share of the measured motor torques at the answer (taken off
     #: before the load is solved for), Nm; None for a weightless arm.
     weight_motor_torques_Nm: np.ndarray | None = None
+    #: With the robot's floor: the arm's lowest point above it at the root found, m (negative:
+    #: through the floor); None without a floor.
+    floor_clearance_m: float | None = None
 
     @property
     def ee_deflection_m(self) -> float:
@@ -170,7 +181,8 @@ class EstimateResult(Result):
 
     def to_dict(self) -> dict:
         out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
-               if not (f.name == "weight_motor_torques_Nm" and getattr(self, f.name) is None)}
+               if not (f.name in ("weight_motor_torques_Nm", "floor_clearance_m")
+                       and getattr(self, f.name) is None)}
         out["within_validity"] = self.within_validity if self.status in ANSWERED else None
         out["ee_deflection_m"] = R.jsonable(self.ee_deflection_m)
         out["load_error_N"] = R.jsonable(self.load_error_N)

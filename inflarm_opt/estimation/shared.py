@@ -16,7 +16,9 @@ from ..core.errors import TaskError, as_floats
 from ..core.nlp import tile_robot
 from ..core.results import Result
 from ..model.robot import Robot
+from ..pose.solve import MOTOR_NAMES
 from . import problem as nlp
+from .result import TORQUE_LIMIT
 from .solve import (
     ANSWERED,
     MAX_CONDITION_NUMBER,
@@ -198,7 +200,8 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     converged = bool(np.all(ev["eq"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
     dof = max(3 * n - 3 + int(np.count_nonzero(w0)), 1)
     status, msg = _shared_status(converged, cond, max_condition_number, bool(np.any(w0 > 0)),
-                                 batch, stats, gnorm, bool(np.all(ev["eq"])))
+                                 batch, stats, gnorm, bool(np.all(ev["eq"])),
+                                 robot.motor_torque_limits_Nm)
     load = x[:3] if status in ANSWERED else np.full(3, np.nan)
     info = R.SolverInfo("ipopt", str(stats.get("return_status")), int(stats.get("iter_count", -1)),
                         time.perf_counter() - t1, t1 - t0, 1)
@@ -209,9 +212,11 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
                             chi2, gnorm, batch, info, noise_known=not unknown)
 
 
-def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm, feasible):
+def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm, feasible,
+                   torque_limits=None):
     """The fit's status: the condition number is only judged at an iterate where every
-    reading is an equilibrium (else the fit did not converge)."""
+    reading is an equilibrium (else the fit did not converge); measured torques over a
+    motor's limit (``torque_limits``) come before the wrinkling bound, as for a reading."""
     counts = batch.counts()
     if feasible and not (has_prior or cond <= limit):
         return UNOBSERVABLE, (f"condition number {cond:.3g} > {limit:g}: the readings do not"
@@ -222,8 +227,17 @@ def _shared_status(converged, cond, limit, has_prior, batch, stats, gnorm, feasi
     if counts[UNSTABLE] or counts[NOT_CONVERGED]:
         worst = float(np.nanmin(batch.stiffness_margin_Nm_per_rad))
         return UNSTABLE, (f"{counts[UNSTABLE] + counts[NOT_CONVERGED]} of {len(batch)} readings"
-                          " sit at unstable (or folded) equilibria under the shared load"
-                          f" (smallest stiffness eigenvalue {worst:.3g} Nm/rad)")
+                          " sit at unstable (or folded, or through the floor) equilibria under"
+                          f" the shared load (smallest stiffness eigenvalue {worst:.3g} Nm/rad)")
+    if counts[TORQUE_LIMIT]:
+        over = np.abs(batch.motor_torques_Nm) - np.asarray(torque_limits, float)
+        i, m = np.unravel_index(int(np.argmax(over)), over.shape)
+        return TORQUE_LIMIT, (
+            f"{counts[TORQUE_LIMIT]} of {len(batch)} readings' measured torques exceed a motor's"
+            f" limit (worst: the {MOTOR_NAMES[m]} motor at"
+            f" {abs(float(batch.motor_torques_Nm[i, m])):.3g} Nm against"
+            f" {float(torque_limits[m]):.3g} Nm, reading {i}): the load is the model's, but the"
+            " motors could not hold it (check the torque sensors and motor_torque_limits_Nm)")
     if counts[OUTSIDE_VALIDITY]:
         return OUTSIDE_VALIDITY, f"{counts[OUTSIDE_VALIDITY]} of {len(batch)} readings exceed M_w"
     data = "" if cond <= limit else \

@@ -16,7 +16,8 @@ Each reading gets one status:
 * ``unstable``: observable, and Newton found equilibria that explain the reading, but only
   unstable ones (the springs' stiffness under load has a negative eigenvalue): the arm cannot
   rest there, so no load is reported. In a log the reading is first restarted from the nearest
-  answered one. Answers are also refused when a spring is bent beyond +-90 deg.
+  answered one. Answers are also refused when a spring is bent beyond +-90 deg or, with the
+  robot's floor, when the arm passes through it (``floor_clearance_m`` < 0).
 * ``not_converged``: observable, but Newton (in a log also restarted from the nearest answered
   reading) found no verified root. Estimates are NaN.
 * ``torque_limit``: with ``motor_torque_limits_Nm`` in the robot, a measured torque exceeds
@@ -167,7 +168,8 @@ def _condition_svd(A):
 def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
     """Model quantities (numpy, batched), residuals, condition numbers, stability and masks of
     the iterates X (n_unknowns, N): ``eq`` (an equilibrium that explains the torques) and
-    ``conv`` (an admissible answer: also stable, every spring within +-90 deg)."""
+    ``conv`` (an admissible answer: also stable, every spring within +-90 deg and, with the
+    robot's floor, every point of the arm above it: ``floor`` the clearance, m)."""
     st = robot.structure
     finite = np.all(np.isfinite(X), axis=0)
     Xc = np.where(finite, X, 0.0)
@@ -185,7 +187,13 @@ def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
         res = np.column_stack([np.max(np.abs(r_tau), axis=1), np.max(np.abs(r_eq), axis=1)])
         margin = statics.stability_margin(robot, q, f)
     res[~finite] = np.inf
-    bent = np.max(np.abs(Xc[3:]), axis=0) > SPRING_LIMIT_RAD + ATOL_BOUND
+    clear = np.full(len(qm), np.inf)  # the lowest point's height above the floor
+    if robot.floor_z_m is not None:
+        clear = ver["floor_clearance_m"] if verify == "numpy" else \
+            np.min(statics.floor_heights(robot, q), axis=-1) - robot.floor_z_m
+        clear = np.where(finite, clear, -np.inf)
+    bent = (np.max(np.abs(Xc[3:]), axis=0) > SPRING_LIMIT_RAD + ATOL_BOUND) | \
+        ~(clear >= -ATOL_BOUND)  # folded, or through the floor: not admissible
     eq = finite & (res[:, 0] <= torque_atol) & (res[:, 1] <= ATOL_EQUILIBRIUM_NM)
     conv = eq & ~bent & (margin > 0)
     if not eq.all():  # no equilibrium at all: the condition number of the rigid arm (q_k = 0)
@@ -195,7 +203,7 @@ def _evaluate(problem, robot, qm, tau, X, verify, torque_atol):
             "moments": statics.link_moments(robot, q), "res": res, "conv": conv, "eq": eq,
             "unstable": eq & ~bent & ~(margin > 0), "margin": np.where(eq, margin, np.nan),
             "cond": _motor_condition(st, J),
-            "r_tau": r_tau}
+            "r_tau": r_tau, "floor": clear}
 
 
 def _nearest_answered(problem, robot, qm, tau, X, conv, before=None):
@@ -317,7 +325,8 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
         wrinkling_margin_Nm=margin * blank[:, 0], min_pressure_kPa=pmin * blank[:, 0],
         observable=observable, condition_number=ev["cond"], within_validity=valid & ans,
         torque_residual_Nm=ev["res"][:, 0], equilibrium_residual_Nm=ev["res"][:, 1],
-        stiffness_margin_Nm_per_rad=ev["margin"], candidates=cands)
+        stiffness_margin_Nm_per_rad=ev["margin"], candidates=cands,
+        floor_clearance_m=None if robot.floor_z_m is None else ev["floor"])
 
 
 def _progress(n, enabled):
