@@ -262,6 +262,29 @@ def test_robot_file_solves_the_paper_pose(synthetic, tmp_path):
 
 
 @pytest.mark.tier3
+def test_one_tested_pressure_writes_a_robot_with_its_k_over_the_default_range(tmp_path):
+    """One pressure (45 kPa, k = 170 Nm/rad) and no pressure_range_kPa: the robot file holds
+    that k over 10-60 kPa (the default range, which contains it); at 80 kPa the range widens to
+    10-80 kPa. It had been exit 2 after the fit, nothing written."""
+    theta = np.linspace(0.004, 0.04, 8)
+    for p, lo_hi in ((45.0, (10.0, 60.0)), (80.0, (10.0, 80.0))):
+        (tmp_path / "b.csv").write_text("pressure_kPa,angle_rad,torque_Nm\n" + "".join(
+            f"{p},{float(t)!r},{float(170 * t)!r}\n" for t in theta))
+        task = tmp_path / "s.yaml"
+        task.write_text("data_csv: b.csv\nprobe_distance_m: 0.5\nhinge_offset_m: 0.03\n"
+                        "radius_m: 0.055\nwall_thickness_m: 0.0005\n")
+        robot_path, out = tmp_path / "robot.yaml", tmp_path / "c.json"
+        assert main(["characterize", str(task), "--robot", str(robot_path),
+                     "--json", str(out)]) == 0
+        robot = load_robot_file(robot_path)
+        assert robot.params.k == pytest.approx((170.0,) * 4, rel=1e-12)
+        assert robot.pressure_range_kPa == lo_hi and robot.tested_pressures_kPa == (p,)
+        text = robot_path.read_text()
+        assert f"One pressure tested ({p:g} kPa)" in text and "stiffness_table by" not in text
+        assert json.loads(out.read_text())["k_bar_Nm_per_rad"] == pytest.approx(170.0)
+
+
+@pytest.mark.tier3
 def test_no_modulus_is_a_failed_status(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(CHARACTERIZE_TABLE_HEAD
                                      + "  - {pressure_kPa: 60, k_Nm_per_rad: 1,"

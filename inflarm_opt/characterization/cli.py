@@ -122,10 +122,16 @@ def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
                 f" compliances {100 * c.link_model_misfit:.3g} %).\n")
         return head + yaml.safe_dump({"robot": robot_to_dict(robot)}, sort_keys=False)
     head = (f"# Robot written by 'inflarm characterize {setup.source}'.\n"
-            f"# Both links: the stiffness as characterized ({c.status} from {c.source}).\n"
-            f"# k_bar = {c.k_bar_Nm_per_rad:.6g} Nm/rad{spread}. To use one k instead of the\n"
-            f"# table, replace each link's stiffness_table by\n"
-            f"#   spring_stiffness_Nm_per_rad: {c.k_bar_Nm_per_rad:.6g}\n")
+            f"# Both links: the stiffness as characterized ({c.status} from {c.source}).\n")
+    if len(c.pressures) > 1:
+        head += (f"# k_bar = {c.k_bar_Nm_per_rad:.6g} Nm/rad{spread}. To use one k instead of"
+                 f" the\n# table, replace each link's stiffness_table by\n"
+                 f"#   spring_stiffness_Nm_per_rad: {c.k_bar_Nm_per_rad:.6g}\n")
+    else:
+        lo, hi = robot.pressure_range_kPa
+        head += (f"# One pressure tested ({c.pressures[0].pressure_kPa:g} kPa): its k is taken"
+                 f" for the whole\n# pressure range, {lo:g}-{hi:g} kPa"
+                 f"{'' if setup.pressure_range_kPa else ' (the default range widened to it)'}.\n")
     if setup.weight_torque_Nm:
         head += (f"# The bench torques include the tested link's own weight at the hinge"
                  f" ({setup.weight_torque_Nm:.4g} Nm, {setup.link_mass_kg:g} kg).\n")

@@ -7,7 +7,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..core.errors import TaskError
 from ..core.results import Result, jsonable
 from ..core.status import Status
 from ..model.robot import BeamLinkModel, Link, Robot
@@ -102,13 +101,14 @@ class Characterization(Result):
 
         Geometry (r, t, l1) and the wrinkling criterion come from the bench set-up; the
         tested pressures are the characterized ones; the pressure range defaults to their
-        span (a single pressure needs ``pressure_range_kPa``).
+        span (for a single pressure, the default robot's range widened to include it: its
+        one k is taken as holding there, as k_bar over the span does).
         """
         s, p = self.setup, self.pressures_kPa
         if pressure_range_kPa is None:
-            if not min(p) < max(p):
-                raise TaskError("one characterized pressure: give pressure_range_kPa")
-            pressure_range_kPa = (min(p), max(p))
+            lo, hi = Robot.__dataclass_fields__["pressure_range_kPa"].default
+            pressure_range_kPa = (min(p), max(p)) if min(p) < max(p) else \
+                (min(lo, min(p)), max(hi, max(p)))
         if self.link_model is not None:
             link = Link(length_m=link_length_m, radius_m=s.radius_m,
                         wall_thickness_m=s.wall_thickness_m, mass_kg=link_mass_kg,
