@@ -1139,6 +1139,34 @@ def test_a_trajectory_plot_prefix_is_checked(tmp_path, capsys):
     assert plot_paths("run_1.5kPa")[2] == "run_1.5kPa_moments.png"
 
 
+@pytest.mark.parametrize("argv, victim", [
+    (lambda d: ["solve", str(d / "pose.yaml"), "--json", str(d / "r1.yaml")], "r1.yaml"),
+    (lambda d: ["solve", str(d / "pose.yaml"), "--json", str(d / "sub" / "r2.yaml")],
+     "sub/r2.yaml"),  # the second file of the task's robot chain
+    (lambda d: ["solve", str(d / "bare.yaml"), "--robot", str(d / "r1.yaml"), "--json",
+                str(d / "sub" / "r2.yaml")], "sub/r2.yaml"),  # the chain of --robot
+    (lambda d: ["trajectory", str(d / "path.yaml"), "--csv", str(d / "r1.yaml")], "r1.yaml"),
+    (lambda d: ["payload", str(d / "payload.yaml"), "--json", str(d / "r1.yaml")], "r1.yaml"),
+    (lambda d: ["urdf", str(d / "pose.yaml"), "--out", str(d / "sub" / "r2.yaml")],
+     "sub/r2.yaml"),
+])
+def test_no_output_replaces_a_robot_file_the_task_reads(tmp_path, capsys, argv, victim):
+    """The robot files a task names, and those they name in turn, are inputs too: an output
+    onto one of them had replaced it (exit 0, the robot lost)."""
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "r2.yaml").write_text("robot:\n  radius_m: 0.055\n")
+    (tmp_path / "r1.yaml").write_text("robot: sub/r2.yaml\n")
+    (tmp_path / "pose.yaml").write_text("robot: r1.yaml\n" + POSE_TASK)
+    (tmp_path / "bare.yaml").write_text(POSE_TASK)
+    (tmp_path / "path.yaml").write_text(
+        "robot: r1.yaml\ntask:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
+        "  end_m: [0.8, -0.2, 0.4]\n  samples: 3\n  load_N: [0, 0, 0]\n")
+    (tmp_path / "payload.yaml").write_text(
+        "robot: r1.yaml\ntask:\n  kind: payload\n  target_m: [0.7, 0.4, 0.5]\n")
+    _refused(capsys, argv(tmp_path), f"would overwrite the robot file {tmp_path / victim}",
+             tmp_path=tmp_path)
+
+
 def test_an_estimate_csv_cannot_replace_the_log_it_reads(tmp_path, capsys):
     path = write_estimate_task(tmp_path, "  log_csv: log.csv\n", LOG_HEADER + f"0,{LOG_ROW}\n")
     _refused(capsys, ["estimate", str(path), "--csv", str(tmp_path / "log.csv")],

@@ -52,8 +52,7 @@ def run(args) -> int:
         from ..core.errors import TaskError
 
         raise TaskError(f"must be a whole number >= 1, got {args.workers}", key="--workers")
-    task = read_task(args, ["map"])
-    io.check_outputs([("--npz", args.npz, False)], [("the task file", args.task)])
+    task = read_task(args, ["map"], outputs=[("--npz", args.npz, False)])
     workers = args.workers or default_workers()
     if task.spec.sweep is not None:
         return _run_sweep(args, task, workers)

@@ -8,6 +8,7 @@ import sys
 import numpy as np
 
 from . import io, signals
+from .fields import recording_reads
 from .tasks import load_robot_file, load_task
 
 EXIT_OK = 0
@@ -23,20 +24,24 @@ def add_task_arguments(p, kinds):
     p.add_argument("--json", metavar="PATH", help="write the result as JSON ('-' for stdout)")
 
 
-def read_task(args, kinds, plots=None):
-    """The task of ``args`` (with ``--robot``), after checking every output path against
-    each other and against the inputs (exit 2 before any work). ``plots``: the figure paths
-    ``--plot`` writes (default: the path itself)."""
-    robot = load_robot_file(args.robot) if getattr(args, "robot", None) else None
-    task = load_task(args.task, robot_override=robot, kinds=kinds)
-    inputs = [("the task file", args.task), ("the --robot file", getattr(args, "robot", None))]
+def read_task(args, kinds, plots=None, outputs=()):
+    """The task of ``args`` (with ``--robot``), after checking every output path (--json,
+    --csv, the figures and ``outputs``, (option, path, is_figure) triples) against each other
+    and against the inputs: the task file, the robot files it and ``--robot`` name (in turn),
+    the task's CSVs (exit 2 before any work). ``plots``: the figure paths ``--plot`` writes
+    (default: the path itself)."""
+    with recording_reads() as reads:
+        robot = load_robot_file(args.robot) if getattr(args, "robot", None) else None
+        task = load_task(args.task, robot_override=robot, kinds=kinds)
+    inputs = [(f"the robot file {p}", p) for p in reads]
+    inputs += [("the task file", args.task), ("the --robot file", getattr(args, "robot", None))]
     inputs += [(f"the task's {k}", v) for k, v in vars(task.spec).items()
                if k.endswith("_csv") and v is not None]
     plot = getattr(args, "plot", None)
     figures = plots if plots is not None else ([plot] if plot else [])
     io.check_outputs([("--json", getattr(args, "json", None), False),
                       ("--csv", getattr(args, "csv", None), False)]
-                     + [("--plot", f, True) for f in figures], inputs)
+                     + [("--plot", f, True) for f in figures] + list(outputs), inputs)
     note_one_hinge_links(task.robot)
     return task
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
@@ -79,6 +80,25 @@ def _too_big(source, kind, max_bytes) -> TaskError:
                      source=source)
 
 
+#: While :func:`recording_reads` is on: the files :func:`read_text_file` read, in order.
+_READS: list | None = None
+
+
+@contextlib.contextmanager
+def recording_reads():
+    """The files :func:`read_text_file` reads inside the block (a list, filled as they are
+    read): a task's robot file and the robot files it names in turn are inputs that no
+    output may overwrite."""
+    global _READS
+    outer, _READS = _READS, []
+    try:
+        yield _READS
+    finally:
+        inner, _READS = _READS, outer
+        if outer is not None:
+            outer.extend(inner)
+
+
 def read_text_file(path, kind: str, max_bytes: int) -> str:
     """The UTF-8 text of a regular file of at most ``max_bytes``; TaskError otherwise.
 
@@ -93,6 +113,8 @@ def read_text_file(path, kind: str, max_bytes: int) -> str:
         raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
                         source=source) from None
     _BYTES_READ[0] += len(data)
+    if _READS is not None:
+        _READS.append(source)
     if len(data) > max_bytes:
         raise _too_big(source, kind, max_bytes)
     try:

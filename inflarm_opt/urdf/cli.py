@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..core import io
 from ..core.cli import EXIT_OK, note_one_hinge_links
+from ..core.fields import recording_reads
 from ..core.tasks import robot_of
 
 
@@ -24,8 +25,10 @@ def register(sub):
 def run(args) -> int:
     from .build import to_urdf
 
-    io.check_outputs([("--out", args.out, False)], [("the input", args.source)])
-    robot = robot_of(args.source)
+    with recording_reads() as reads:  # the source and the robot files it names in turn
+        robot = robot_of(args.source)
+    io.check_outputs([("--out", args.out, False)],
+                     [(f"the robot file {p}", p) for p in reads] + [("the input", args.source)])
     note_one_hinge_links(robot)
     text = to_urdf(robot, rigid=args.rigid)
     with io.transaction():
