@@ -704,12 +704,12 @@ def test_good_setup_of_the_battery_is_good(tmp_path):
     assert c.pressures[0].k_Nm_per_rad == pytest.approx(180, rel=1e-4)
 
 
-def test_single_pressure_robot_needs_a_range(tmp_path):
+def test_single_pressure_robot_takes_the_default_range_or_the_given_one(tmp_path):
     (tmp_path / "s.yaml").write_text(TABLE_HEAD + "  - {pressure_kPa: 40, k_Nm_per_rad: 170,"
                                                   " sigma_k_Nm_per_rad: 1, M_max_Nm: null}\n")
     robot = tmp_path / "r.yaml"
-    assert main(["characterize", str(tmp_path / "s.yaml"), "--robot", str(robot)]) == 2
-    assert not robot.exists()
+    assert main(["characterize", str(tmp_path / "s.yaml"), "--robot", str(robot)]) == 0
+    assert load_robot_file(robot).pressure_range_kPa == (10.0, 60.0)
     text = (tmp_path / "s.yaml").read_text() + "pressure_range_kPa: [20, 60]\n"
     (tmp_path / "s.yaml").write_text(text)
     assert main(["characterize", str(tmp_path / "s.yaml"), "--robot", str(robot)]) == 0

@@ -163,3 +163,46 @@ def test_a_closed_stdout_pipe_keeps_the_exit_code_and_the_files(tmp_path, k, cod
     assert err == "" or err.startswith("inflarm: note:"), err
     if code == 0:
         assert fig.stat().st_size > 0
+
+
+@pytest.mark.parametrize("where", ["-", "/dev/stdout"])
+def test_a_figure_to_stdout_is_the_stream_alone(tmp_path, where):
+    """``--plot -`` (or /dev/stdout, a pipe here) streams the PNG with nothing before it: it
+    had written a file named '-', and /dev/stdout on a pipe had failed (exit 2)."""
+    run = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(PAPER_POSE_FILE),
+                          "--plot", where], capture_output=True, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-300:]
+    assert run.stdout[:8] == b"\x89PNG\r\n\x1a\n" and len(run.stdout) > 10_000
+    assert not (tmp_path / "-").exists()
+
+
+def test_one_output_at_most_on_stdout_and_the_summary_off_it(tmp_path):
+    """Two outputs on stdout would interleave: refused, whatever the spelling; a CSV alone on
+    stdout is the stream, the summary kept off it."""
+    task = tmp_path / "t.yaml"
+    task.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
+                    "  end_m: [0.8, -0.2, 0.4]\n  samples: 3\n  load_N: [0, 0, 0]\n")
+    for outs in (["--json", "-", "--csv", "-"], ["--json", "-", "--csv", "/dev/stdout"]):
+        run = subprocess.run([sys.executable, "-m", "inflarm_opt", "trajectory", str(task), *outs],
+                             capture_output=True, text=True)
+        assert run.returncode == 2 and run.stdout == ""
+        assert "would both write to standard output" in run.stderr
+    run = subprocess.run([sys.executable, "-m", "inflarm_opt", "trajectory", str(task), "--csv",
+                          "-"], capture_output=True, text=True)
+    assert run.returncode == 0
+    lines = run.stdout.splitlines()
+    assert lines[0].startswith("sample,") and len(lines) == 4
+
+
+def test_a_figure_to_dev_null_leaves_the_device(tmp_path):
+    """As root the figure's temporary file had been renamed over /dev/null, replacing the
+    device with a PNG file for every process on the machine."""
+    import os
+    import stat
+
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+    run = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(PAPER_POSE_FILE),
+                          "--plot", "/dev/null", "--json", "/dev/null"], capture_output=True,
+                         cwd=tmp_path)
+    assert run.returncode == 0, run.stderr[-300:]
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)

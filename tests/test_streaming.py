@@ -138,7 +138,7 @@ def test_csv_to_stdout_is_the_files_content(whole, capsys, monkeypatch):
     _stream(monkeypatch, 1000)
     code, out, _ = _run(capsys, ["estimate", str(PAPER_ESTIMATE_LOG_FILE), "--no-progress",
                                  "--csv", "-"])
-    assert code == 0 and out.endswith(whole[0]) and out.index("time_s,status") > 0
+    assert code == 0 and out == whole[0]  # the CSV alone: the summary stays off stdout
 
 
 def _log(folder, rows, bad_line=None):

@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 
 from ..core import io
-from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, read_task, show, write_outputs
+from ..core.cli import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_task_arguments,
+    read_task,
+    show,
+    stdout_taken,
+    write_outputs,
+)
 from .result import CSV_HEADER, MapResult
 from .solve import default_workers, solve_map, solve_sweep, sweep_summary
 
@@ -58,7 +66,7 @@ def run(args) -> int:
         return _run_sweep(args, task, workers)
     r = solve_map(task.robot, task.spec, workers=workers, progress=not args.no_progress,
                   scheduler=args.scheduler)
-    if args.json != "-":
+    if not stdout_taken(args):
         show(summary_text(r))
 
     def npz():
@@ -112,7 +120,7 @@ def _run_sweep(args, task, workers) -> int:
         v = out["best_value_for_the_weakest_point"]
         lines.append(f"the weakest point holds the most at {key} = {v:.6g}" if v is not None
                      else "no value gives a payload at every point")
-    if args.json != "-":
+    if not stdout_taken(args):
         show("\n".join(lines))
     ok = any(r.ok for _, r in runs)
 

@@ -9,7 +9,7 @@ import numpy as np
 import yaml
 
 from ..core import io
-from ..core.cli import EXIT_OK, show, write_outputs
+from ..core.cli import EXIT_OK, show, stdout_taken, write_outputs
 from ..core.errors import TaskError
 from ..core.robot_file import robot_to_dict
 from ..model.robot import BeamLinkModel, Link
@@ -147,7 +147,7 @@ def run(args) -> int:
                       ("--robot", args.robot, False)], inputs)
     c = run_setup(setup)
     robot_text = robot_yaml(c, setup) if args.robot else None
-    if args.json != "-":
+    if not stdout_taken(args, ("json", "plot", "robot")):
         show(summary(c, setup.link_length_m))
         if setup.weight_torque_Nm:
             print(f"the link's own weight ({setup.link_mass_kg:g} kg) adds"

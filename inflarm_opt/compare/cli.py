@@ -8,7 +8,16 @@ import numpy as np
 
 from .. import baseline as bl
 from ..core import io
-from ..core.cli import EXIT_FAILED, EXIT_OK, add_task_arguments, deg, read_task, show, write_outputs
+from ..core.cli import (
+    EXIT_FAILED,
+    EXIT_OK,
+    add_task_arguments,
+    deg,
+    read_task,
+    show,
+    stdout_taken,
+    write_outputs,
+)
 from ..core.errors import TaskError
 from . import solve as cmp
 
@@ -126,7 +135,7 @@ def _run_link_models(args, task) -> int:
     from . import link_models as lm
 
     c = lm.compare_link_models(task, lm.parse_link_model(args.link_model))
-    if args.json != "-":
+    if not stdout_taken(args):
         show(lm.table(c))
     write_outputs(args, c, c.ok, [])
     return EXIT_OK if c.ok else EXIT_FAILED
@@ -143,7 +152,7 @@ def run(args) -> int:
         return _run_link_models(args, read_task(args, KINDS))
     task = read_task(args, KINDS)
     c = _run_kind(task, args)
-    if args.json != "-":
+    if not stdout_taken(args):
         show(table(c))
 
     def plot():

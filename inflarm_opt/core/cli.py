@@ -46,6 +46,17 @@ def read_task(args, kinds, plots=None, outputs=()):
     return task
 
 
+#: The options that name an output in the task commands (characterize's ``--robot`` is one
+#: too: it says so).
+OUTPUT_OPTIONS = ("json", "csv", "plot", "npz")
+
+
+def stdout_taken(args, options=OUTPUT_OPTIONS) -> bool:
+    """Whether one of the outputs ``options`` goes to standard output (``-``, /dev/stdout, a
+    pipe it is): the summary then stays off it, so the stream holds that output alone."""
+    return any(io.is_stdout(getattr(args, k, None)) for k in options)
+
+
 def note_one_hinge_links(robot) -> None:
     """A beam link of one hinge checks wrinkling at that hinge (l / 2), where a tip load bends
     it half as much as at its root: a one-line note (its minimum pressure is low)."""

@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import io as _stdio
 import json
 import os
+import shutil
 import stat
 import sys
 import tempfile
@@ -46,6 +48,20 @@ def is_stream(path) -> bool:
     except (OSError, ValueError):
         return False
     return not stat.S_ISREG(st.st_mode) and not stat.S_ISDIR(st.st_mode)
+
+
+def is_stdout(path) -> bool:
+    """``-``, or a name of the file standard output is (``/dev/stdout``, ``/proc/self/fd/1``,
+    the file or pipe it is redirected to)."""
+    if path is None:
+        return False
+    if str(path) == "-":
+        return True
+    try:
+        a, b = os.stat(path), os.fstat(sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError, _stdio.UnsupportedOperation):
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
 
 
 def check_output_path(path, *, figure: bool = False) -> Path:
@@ -114,7 +130,13 @@ def check_outputs(outputs, inputs=()) -> None:
             seen[os.path.realpath(path)] = what
             if (fid := _file_id(path)) is not None:
                 ids[fid] = what
+    on_stdout = None
     for option, path, figure in outputs:
+        if path is not None and is_stdout(path):  # one stream: one output on it
+            if on_stdout is not None:
+                raise TaskError(f"{option} and {on_stdout} would both write to standard"
+                                " output (one of them to a file)", source=str(path))
+            on_stdout = option
         if path is None or is_stream(path):
             continue
         check_output_path(path, figure=figure)
@@ -144,6 +166,21 @@ def _temp_beside(path) -> tuple[Path, Path]:
     return Path(tmp), path
 
 
+def _copy_to_stream(tmp: Path, path) -> None:
+    """The bytes of ``tmp`` onto standard output (``-``) or the stream ``path``."""
+    try:
+        with open(tmp, "rb") as src:
+            if str(path) == "-":
+                sys.stdout.flush()
+                shutil.copyfileobj(src, sys.stdout.buffer)
+                sys.stdout.buffer.flush()
+            else:
+                with open(path, "wb") as dst:
+                    shutil.copyfileobj(src, dst)
+    except OSError as e:
+        raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
+
+
 def _land(tmp: Path, path: Path) -> None:
     """Rename ``tmp`` over ``path`` now, or at the end of the enclosing transaction."""
     if _PENDING:
@@ -161,7 +198,19 @@ def _land(tmp: Path, path: Path) -> None:
 def atomic_path(path):
     """Yield a temporary path beside ``path``'s target (links are written through); it
     replaces the target on success (at the end of the enclosing :func:`transaction`, if any),
-    keeping the mode of the file it replaces."""
+    keeping the mode of the file it replaces. For ``-`` or a stream target (/dev/stdout, a
+    pipe, /dev/null) the temporary file is in the system's temporary folder and its bytes are
+    copied to the stream on success: a device is never replaced by a file."""
+    if str(path) == "-" or is_stream(path):
+        fd, name = tempfile.mkstemp(prefix=".inflarm-stream-")
+        os.close(fd)
+        try:
+            yield Path(name)
+            _copy_to_stream(Path(name), path)
+        finally:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(name)
+        return
     tmp, path = _temp_beside(path)
     try:
         yield tmp

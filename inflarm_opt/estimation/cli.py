@@ -24,6 +24,7 @@ from ..core.cli import (
     nums,
     read_task,
     show,
+    stdout_taken,
     write_outputs,
 )
 from ..core.results import jsonable
@@ -303,7 +304,7 @@ def _run_log(args, task) -> int:
                                 noise=_noise(s), verify=args.verify,
                                 ambiguity_seeds=s.ambiguity_seeds,
                                 with_truth=s.truth_csv is not None)
-        if args.json != "-":
+        if not stdout_taken(args):
             show(log_summary(r))
 
         def plot():
@@ -334,7 +335,7 @@ def run(args) -> int:
     r = _solve(task, args)
     shared = s.shared_load
     batch = r.estimates if shared else None
-    if args.json != "-":
+    if not stdout_taken(args):
         show(shared_summary(r) if shared else summary(r, task.robot))
 
     def csv():

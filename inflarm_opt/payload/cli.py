@@ -11,6 +11,7 @@ from ..core.cli import (
     nums,
     read_task,
     show,
+    stdout_taken,
     write_outputs,
 )
 from .result import PayloadResult
@@ -51,7 +52,7 @@ def run(args) -> int:
     s = task.spec
     r = solve_payload(task.robot, s.target_m, s.payload_direction, s.load_N, s.pressure_kPa,
                       s.safety_factor)
-    if args.json != "-":
+    if not stdout_taken(args):
         show(summary(r) if r.ok else failure_summary(r))
     write_outputs(args, r, r.ok, [])
     return EXIT_OK if r.ok else EXIT_FAILED

@@ -13,6 +13,7 @@ from ..core.cli import (
     nums,
     read_task,
     show,
+    stdout_taken,
     write_outputs,
 )
 from ..model.robot import Robot
@@ -101,7 +102,7 @@ def run(args) -> int:
     s = task.spec
     r = solve_pose(task.robot, s.target_m, s.load_N, s.safety_factor, method=args.method,
                    robust=s.robust)
-    if args.json != "-":
+    if not stdout_taken(args):
         show(summary(r, task.robot) if r.ok else failure_summary(r))
 
     def plot():

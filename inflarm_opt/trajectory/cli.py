@@ -18,6 +18,7 @@ from ..core.cli import (
     nums,
     read_task,
     show,
+    stdout_taken,
     write_outputs,
 )
 from ..model.robot import Structure
@@ -161,7 +162,7 @@ def run(args) -> int:
     limit = None if s.max_motor_step_deg is None else math.radians(s.max_motor_step_deg)
     r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
                          max_motor_step_rad=limit, method=args.method, time_s=s.times_s)
-    if args.json != "-":
+    if not stdout_taken(args):
         show(summary(r, s) if r.ok else failure_summary(r))
 
     def csv():
