@@ -1003,6 +1003,50 @@ def test_a_huge_value_is_echoed_in_at_most_80_characters(tmp_path, capsys):
     assert "..." in err and len(err) < 400
 
 
+@pytest.mark.parametrize("field, echoed", [
+    ("  kind: " + "x" * 5000 + "\n", "(one of: estimate, map, payload, pose, trajectory)"),
+    ("  kind: pose\n  " + "k" * 1000 + ": 1\n", "unknown key (allowed: kind, load_N"),
+])
+def test_a_long_kind_or_key_is_echoed_in_80_characters_keeping_the_choices(tmp_path, capsys,
+                                                                         field, echoed):
+    """A 5,000-character kind had been echoed whole up to the message's cap, so the list of
+    kinds was cut away; a 1,000-character unknown key likewise."""
+    path = tmp_path / "long.yaml"
+    path.write_text("task:\n" + field)
+    err = _refused(capsys, ["solve", str(path)], echoed, tmp_path=tmp_path)
+    assert max(len(w) for w in err.replace(".", " ").replace("'", " ").split()) <= 80
+
+
+def test_yaml_1_2_has_no_dates_merge_keys_or_value_keys(tmp_path, capsys):
+    """YAML 1.1's timestamp, merge (<<) and value (=) resolvers are off, as the README's
+    YAML 1.2 core schema says: a robot file named 2024-01-01 is a file name, a date where a
+    number belongs is a string, << and = are unknown keys, named."""
+    (tmp_path / "2024-01-01").write_text("robot:\n  radius_m: 0.05\n")
+    task = tmp_path / "t.yaml"
+    task.write_text("robot: 2024-01-01\n" + POSE_TASK)
+    assert main(["solve", str(task), "--json", str(tmp_path / "r.json")]) == 0
+    assert load_task(task).robot.links[0].radius_m == 0.05
+    capsys.readouterr()
+    task.write_text("task:\n  kind: pose\n  target_m: [2001-12-14, 0.4, 0.5]\n"
+                    "  load_N: [0, 0, 0]\n")
+    _refused(capsys, ["solve", str(task)], "task.target_m[0]", "got str '2001-12-14'")
+    for key in ("<<", "="):
+        task.write_text(f"robot:\n  {key}: {{radius_m: 0.03}}\n" + POSE_TASK)
+        _refused(capsys, ["solve", str(task)], f"robot.{key}: unknown key")
+
+
+def test_a_whole_number_of_400_digits_is_too_big_not_infinite(tmp_path, capsys):
+    task = tmp_path / "t.yaml"
+    task.write_text("task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 0, -1"
+                    + "0" * 400 + "]\n")
+    _refused(capsys, ["solve", str(task)], "task.load_N[2]: must be at most 1e+12 in magnitude")
+
+
+def test_an_empty_output_path_is_named(tmp_path, capsys):
+    _refused(capsys, ["solve", str(_pose_task(tmp_path)), "--json", ""], "empty output path",
+             tmp_path=tmp_path)
+
+
 def test_task_files_have_a_size_limit(tmp_path, capsys):
 
     path = tmp_path / "long.yaml"

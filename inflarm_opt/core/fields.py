@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import TaskError, _short
+from .errors import TaskError, _cap, _short
 
 MISSING = object()
 #: Numbers beyond this magnitude are refused: no quantity of this arm is near it, and the
@@ -156,7 +156,11 @@ class _Loader(yaml.SafeLoader):
         return super().construct_mapping(node, deep)
 
 
-_YAML11 = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:bool")
+#: YAML 1.1 resolvers that the 1.2 core schema has not: its int, float and bool (replaced
+#: below), and its timestamps (2024-01-01 is a string, a file name), the merge key << and the
+#: value key = (plain keys, so an unknown one is named as such).
+_YAML11 = ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float", "tag:yaml.org,2002:bool",
+           "tag:yaml.org,2002:timestamp", "tag:yaml.org,2002:merge", "tag:yaml.org,2002:value")
 _Loader.yaml_implicit_resolvers = {
     k: [(tag, rx) for tag, rx in v if tag not in _YAML11]
     for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()}
@@ -210,7 +214,8 @@ class Section:
         self.data = data
         for key in data:
             if key not in allowed:
-                shown = key if isinstance(key, str) and key.isprintable() else repr(key)
+                shown = _cap(key, 80) if isinstance(key, str) and key.isprintable() else \
+                    _short(key)
                 raise TaskError(
                     f"unknown key (allowed: {', '.join(sorted(allowed))})", source,
                     self.key(shown))
@@ -231,10 +236,10 @@ class Section:
     def _check_number(self, v, key, index, positive, minimum, maximum, integer):
         if not _is_number(v):
             raise self.error(key, f"must be a number, got {type(v).__name__} {_short(v)}", index)
-        try:
-            f = float(v)
-        except OverflowError:
-            f = math.inf
+        if isinstance(v, int) and abs(v) > MAX_MAGNITUDE:  # a whole number: finite, however long
+            raise self.error(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude, got"
+                                  f" {_short(v)}", index)
+        f = float(v)
         if not math.isfinite(f):
             raise self.error(key, f"must be finite, got {v if math.isnan(f) else 'inf'}", index)
         if abs(f) > MAX_MAGNITUDE:

@@ -70,6 +70,8 @@ def check_output_path(path, *, figure: bool = False) -> Path:
     text = str(path)
     if "\x00" in text:
         raise TaskError("the path contains a NUL byte", source=text.replace("\x00", "\\0"))
+    if not text:
+        raise TaskError("an empty output path: give a file name", source="''")
     if is_stream(text):
         return Path(text)
     path = Path(text)

@@ -12,7 +12,7 @@ import importlib
 from dataclasses import dataclass
 
 from ..model.robot import Robot
-from .errors import TaskError
+from .errors import TaskError, _short
 from .fields import Section, load_yaml
 from .robot_file import load_robot_file, parse_robot, robot_to_dict
 
@@ -106,8 +106,8 @@ def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
                                 f" (one of: {', '.join(sorted(kinds_))})")
     kind = task["kind"]
     if not isinstance(kind, str) or kind not in kinds_:
-        raise TaskError(f"unknown task kind {kind!r} (one of: {', '.join(sorted(kinds_))})",
-                        source, "task.kind")
+        raise TaskError(f"unknown task kind {_short(kind)} (one of:"
+                        f" {', '.join(sorted(kinds_))})", source, "task.kind")
     if kinds is not None and kind not in kinds:
         raise TaskError(f"this command takes {' or '.join(kinds)} tasks, got {kind!r}",
                         source, "task.kind")
