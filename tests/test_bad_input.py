@@ -586,6 +586,8 @@ CHARACTERIZE_BROKEN = [
     case("data_csv and table", C, {SY: setup(table=TABLE), BCSV: bench(*GOOD_BENCH)}, SY,
          "data_csv"),
     case("unknown key", C, {SY: setup(probe_distanse_m="0.5")}, SY, "probe_distanse_m"),
+    case("weight along the probe without a mass", C, {SY: setup(gravity_along_probe="true")},
+         SY, "gravity_along_probe", "link_mass_kg"),
     case("a task file", C, {SY: traj()}, SY, "task"),
     case("missing radius", C, {SY: setup(radius_m=None), BCSV: bench(*GOOD_BENCH)}, SY,
          "radius_m"),

@@ -274,6 +274,38 @@ def test_shared_load_task_through_the_cli(tmp_path, robot):
     assert len(d["readings"]) == 3
 
 
+def test_a_shared_load_task_reports_its_truth_error_and_every_rows_deviation(tmp_path, robot,
+                                                                          capsys):
+    """With truth_csv the summary and the JSON give the shared load's error (it had none);
+    with a torque sigma every CSV row carries the shared load's deviation (they were nan);
+    the summary says the angle noise is not in the fit."""
+    f = np.array([0.0, 5.0, -8.0])
+    rows, truth = [], []
+    for i, qm in enumerate(np.radians([[10, 20, 70], [40, 10, 90], [-30, 35, 50]])):
+        rows.append([i * 0.1, *np.degrees(qm), *equilibrium_reading(robot, qm, f)[1]])
+        truth.append(f"{i * 0.1:.15g},0,5,-7.5")  # the last axis 0.5 N off the load applied
+    text = HEADER + "\n" + "\n".join(",".join(f"{v:.15g}" for v in r) for r in rows) + "\n"
+    (tmp_path / "truth.csv").write_text("time_s,load_x_N,load_y_N,load_z_N\n"
+                                        + "\n".join(truth) + "\n")
+    path = write_estimate_task(
+        tmp_path, "  log_csv: log.csv\n  truth_csv: truth.csv\n  shared_load: true\n"
+        "  noise: {torque_sigma_Nm: 0.02, angle_sigma_deg: 0.01}\n", text)
+    out, csv = tmp_path / "s.json", tmp_path / "s.csv"
+    assert main(["estimate", str(path), "--json", str(out), "--csv", str(csv)]) == 0
+    summary = capsys.readouterr().out
+    d = json.loads(out.read_text())
+    assert d["load_error_N"] == pytest.approx(0.5, abs=1e-6)
+    assert "load error vs truth:    0.5000 N" in summary
+    assert "angle noise" in summary
+    lines = csv.read_text().splitlines()
+    head = lines[0].split(",")
+    cols = [head.index(f"load_std_{a}_N") for a in "xyz"]
+    for line in lines[1:]:
+        cells = line.split(",")
+        np.testing.assert_allclose([float(cells[c]) for c in cols], d["load_std_N"],
+                                   rtol=1e-12)
+
+
 def test_a_huge_log_lists_the_first_readings_in_its_json(monkeypatch):
     from inflarm_opt.estimation.result import EstimateLogResult
 

@@ -184,6 +184,9 @@ def load_setup(path) -> CharacterizationSetup:
     data = table = None
     mass = sec.number("link_mass_kg", 0.0, minimum=0.0)
     along = sec.flag("gravity_along_probe", False)
+    if along and not mass > 0:
+        raise sec.error("gravity_along_probe", "needs link_mass_kg > 0 (the weight it adds to"
+                                               " every bench torque)")
     if along and sec.has("table"):
         raise sec.error("gravity_along_probe", "only applies to data_csv (a table's k is"
                                                " already fitted)")

@@ -11,7 +11,7 @@ import itertools
 import json
 import math
 import textwrap
-from dataclasses import fields
+from dataclasses import fields, replace
 
 import numpy as np
 
@@ -204,7 +204,7 @@ def log_summary(r) -> str:
 CHI2_WARNING = 3.0
 
 
-def shared_summary(r) -> str:
+def shared_summary(r, angle_sigma_rad: float = 0.0) -> str:
     fit = f"chi^2 per dof {r.chi2_per_dof:.3f}" if r.noise_known else \
         (f"no torque noise given: the sigma comes from the residuals"
          f" ({math.sqrt(r.chi2_per_dof):.3g} Nm rms per degree of freedom)")
@@ -216,6 +216,12 @@ def shared_summary(r) -> str:
         (f"solver: {r.solver.name} {r.solver.return_status}, {r.solver.iterations} iterations,"
          f" {r.solver.solve_time_s:.2f} s"),
     ]
+    if r.load_error_N is not None:
+        lines.append(f"load error vs truth:    {r.load_error_N:.4f} N (the largest over the"
+                     " readings' true loads)")
+    if angle_sigma_rad > 0:
+        lines.append("note: the shared fit weighs the torque noise only: the angle noise"
+                     " (noise.angle_sigma_deg) is in neither the fit nor its sigma")
     if r.noise_known and r.chi2_per_dof > CHI2_WARNING:
         lines.append(f"warning: chi^2 per dof {r.chi2_per_dof:.3g} > {CHI2_WARNING:g}: the"
                      " readings do not fit one load within the torque sigma (the load varies,"
@@ -241,8 +247,12 @@ def _solve(task, args):
     s, robot = task.spec, task.robot
     opts = {"max_condition_number": s.max_condition_number}
     if s.shared_load:
-        return estimate_shared_load(robot, s.motor_angles_rad, s.motor_torques_Nm,
-                                    s.pressure_kPa, torque_sigma_Nm=s.torque_sigma_Nm, **opts)
+        r = estimate_shared_load(robot, s.motor_angles_rad, s.motor_torques_Nm,
+                                 s.pressure_kPa, torque_sigma_Nm=s.torque_sigma_Nm, **opts)
+        if s.true_load_N is not None and r.ok:
+            r = replace(r, load_error_N=float(np.max(np.linalg.norm(
+                np.atleast_2d(s.true_load_N) - r.load_N, axis=1))))
+        return r
     return estimate(robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
                     noise=_noise(s), true_load_N=s.true_load_N, ambiguity_seeds=s.ambiguity_seeds,
                     **opts)
@@ -336,7 +346,7 @@ def run(args) -> int:
     shared = s.shared_load
     batch = r.estimates if shared else None
     if not stdout_taken(args):
-        show(shared_summary(r) if shared else summary(r, task.robot))
+        show(shared_summary(r, s.angle_sigma_rad) if shared else summary(r, task.robot))
 
     def csv():
         lines = csv_lines(batch, s.times_s) if batch is not None else csv_lines(_one_row(r))

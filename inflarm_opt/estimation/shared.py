@@ -5,6 +5,7 @@ that are unobservable one by one can determine the load together.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, fields
@@ -60,6 +61,9 @@ class SharedLoadResult(Result):
     estimates: EstimateBatch
     solver: R.SolverInfo
     noise_known: bool = True
+    #: With the readings' true loads (a log's truth_csv): the largest distance of the shared
+    #: load from them, N; None without.
+    load_error_N: float | None = None
 
     def to_dict(self) -> dict:
         out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
@@ -208,6 +212,9 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     chi2 = float(obj) / dof
     if unknown:  # the a-posteriori deviation: the noise estimated from the residuals
         std = std * math.sqrt(chi2)
+    # every reading carries the shared load, so its deviation too
+    batch = dataclasses.replace(batch, load_std_N=np.where(
+        batch.answered[:, None], np.broadcast_to(std, (n, 3)), np.nan))
     return SharedLoadResult(status, msg, load, std, cond, cond <= max_condition_number,
                             chi2, gnorm, batch, info, noise_known=not unknown)
 
