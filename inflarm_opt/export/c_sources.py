@@ -34,6 +34,8 @@ def api_header(st, lay) -> str:
 typedef struct {{
 {chr(10).join(members)}
     double motor_torque_limits_Nm[3];  /* the largest |load torque| per motor (INFINITY: none) */
+    double floor_z_m;  /* a floor below the shoulder, m: every joint origin, mass point and the
+                          end effector stay above it (-INFINITY: none) */
 }} inflarm_robot;
 
 void inflarm_robot_default(inflarm_robot *robot);
@@ -44,7 +46,8 @@ enum {{
     INFLARM_SOLVED = 0,            /* verified, stable, links within M_w(p) */
     INFLARM_OUTSIDE_VALIDITY = 1,  /* verified, but a link moment exceeds M_w(p) */
     INFLARM_UNSTABLE = 2,          /* an equilibrium, but an unstable one */
-    INFLARM_NOT_CONVERGED = 3,     /* no verified root (or a spring beyond +-90 deg) */
+    INFLARM_NOT_CONVERGED = 3,     /* no verified root (or a spring beyond +-90 deg, or the
+                                      arm through the floor) */
     INFLARM_UNOBSERVABLE = 4,      /* cond(J_m^T) above the limit: the torques do not
                                       determine the load */
     INFLARM_TORQUE_LIMIT = 5,      /* a motor's torque above its limit (estimation: the
@@ -72,6 +75,7 @@ typedef struct {{
     double stiffness_margin_Nm_per_rad;  /* smallest eigenvalue of the springs' stiffness */
     double torque_residual_Nm;
     double equilibrium_residual_Nm;
+    double floor_clearance_m;       /* the arm's lowest point above the floor (INFINITY: none) */
     int status;
 }} inflarm_estimate_result;
 
@@ -99,6 +103,7 @@ typedef struct {{
     double position_error_m;
     double equilibrium_residual_Nm;
     double motor_torques_Nm[3];     /* the load torques J_m^T f the motors hold */
+    double floor_clearance_m;       /* the arm's lowest point above the floor (INFINITY: none) */
     int status;                     /* INFLARM_SOLVED, INFLARM_UNSTABLE,
                                        INFLARM_TORQUE_LIMIT, INFLARM_NOT_CONVERGED or
                                        INFLARM_BAD_INPUT */
@@ -133,7 +138,7 @@ def _pack(lay) -> str:
 
 
 def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields,
-               torque_limits=None) -> str:
+               torque_limits=None, floor_z_m=None) -> str:
     from ..estimation.problem import NEWTON_STEPS as est_steps
 
     np_ = lay.size
@@ -142,7 +147,8 @@ def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields,
     defaults = _defaults(lay, fields) + "\n" + "\n".join(
         f"    robot->motor_torque_limits_Nm[{i}] = "
         f"{'INFINITY' if torque_limits is None else repr(float(torque_limits[i]))};"
-        for i in range(3))
+        for i in range(3)) + "\n    robot->floor_z_m = " + \
+        ("-INFINITY" if floor_z_m is None else repr(float(floor_z_m))) + ";"
     return f"""/* inflarm: the controller's API around the generated model (inflarm_model.c). */
 #include <math.h>
 #include <string.h>
@@ -361,7 +367,7 @@ static int refuse_estimate(inflarm_estimate_result *out) {{
     fill_nan(INFLARM_N_LINKS, out->wrinkling_moments_Nm);
     out->wrinkling_margin_Nm = out->min_pressure_kPa = out->condition_number = NAN;
     out->stiffness_margin_Nm_per_rad = out->torque_residual_Nm = NAN;
-    out->equilibrium_residual_Nm = NAN;
+    out->equilibrium_residual_Nm = out->floor_clearance_m = NAN;
     return out->status = INFLARM_BAD_INPUT;
 }}
 
@@ -396,20 +402,23 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
     double xc[3 + INFLARM_N_SPRINGS];
     for (int i = 0; i < 3 + INFLARM_N_SPRINGS; ++i) xc[i] = finite ? x[i] : 0.0;
     double minp[INFLARM_N_LINKS], H[INFLARM_N_SPRINGS * INFLARM_N_SPRINGS], A[9], A0[9];
-    double rtau[3], req[INFLARM_N_SPRINGS];
+    double rtau[3], req[INFLARM_N_SPRINGS], low;
     {{
         const double *in[3] = {{xc, par, &pressure_kPa}};
-        double *res[10] = {{out->ee_position_m, out->rigid_ee_position_m, out->link_moments_Nm,
+        double *res[11] = {{out->ee_position_m, out->rigid_ee_position_m, out->link_moments_Nm,
                            out->wrinkling_moments_Nm, minp, H, A, rtau, req,
-                           out->spring_torques_Nm}};
-        call(inflarm_gen_estimate_outputs, inflarm_gen_estimate_outputs_work, 3, in, 10, res);
+                           out->spring_torques_Nm, &low}};
+        call(inflarm_gen_estimate_outputs, inflarm_gen_estimate_outputs_work, 3, in, 11, res);
     }}
     memcpy(out->load_N, xc, 3 * sizeof(double));
     memcpy(out->spring_angles_rad, xc + 3, INFLARM_N_SPRINGS * sizeof(double));
     out->torque_residual_Nm = finite ? max_abs(3, rtau) : INFINITY;
     out->equilibrium_residual_Nm = finite ? max_abs(INFLARM_N_SPRINGS, req) : INFINITY;
     int eq = finite && out->torque_residual_Nm <= TOL && out->equilibrium_residual_Nm <= TOL;
-    int bent = max_abs(INFLARM_N_SPRINGS, xc + 3) > SPRING_LIMIT + TOL;
+    out->floor_clearance_m = !finite ? -INFINITY : isinf(robot->floor_z_m) ? INFINITY :
+                             low - robot->floor_z_m;
+    int bent = max_abs(INFLARM_N_SPRINGS, xc + 3) > SPRING_LIMIT + TOL ||
+               !(out->floor_clearance_m >= -TOL);  /* folded, or through the floor */
     out->stiffness_margin_Nm_per_rad = eq ? min_eigenvalue(INFLARM_N_SPRINGS, H) : NAN;
     if (!eq) {{  /* no root: the condition number of the rigid arm (q_k = 0) */
         const double *in[1] = {{par}};
@@ -462,7 +471,7 @@ int inflarm_pose(const inflarm_robot *robot, const double target_m[3], const dou
         fill_nan(INFLARM_N_LINKS, out->link_moments_Nm);
         fill_nan(3, out->motor_torques_Nm);
         out->min_pressure_kPa = out->stiffness_margin_Nm_per_rad = NAN;
-        out->position_error_m = out->equilibrium_residual_Nm = NAN;
+        out->position_error_m = out->equilibrium_residual_Nm = out->floor_clearance_m = NAN;
         return out->status = INFLARM_BAD_INPUT;
     }}
     double par[6 + N_PARAMS], q[INFLARM_N_JOINTS], r = INFINITY;
@@ -488,15 +497,17 @@ int inflarm_pose(const inflarm_robot *robot, const double target_m[3], const dou
     int finite = 1;
     for (int i = 0; i < INFLARM_N_JOINTS; ++i) finite = finite && isfinite(q[i]);
     double qc[INFLARM_N_JOINTS], minp[INFLARM_N_LINKS];
-    double H[INFLARM_N_SPRINGS * INFLARM_N_SPRINGS], req[INFLARM_N_SPRINGS];
+    double H[INFLARM_N_SPRINGS * INFLARM_N_SPRINGS], req[INFLARM_N_SPRINGS], low;
     for (int i = 0; i < INFLARM_N_JOINTS; ++i) qc[i] = finite ? q[i] : 0.0;
     for (int i = 0; i < 3; ++i) qc[MOTOR[i]] = wrap(qc[MOTOR[i]]);
     {{
         const double *in[2] = {{qc, par}};
-        double *res[6] = {{out->ee_position_m, out->link_moments_Nm, minp, H, req,
-                           out->motor_torques_Nm}};
-        call(inflarm_gen_pose_outputs, inflarm_gen_pose_outputs_work, 2, in, 6, res);
+        double *res[7] = {{out->ee_position_m, out->link_moments_Nm, minp, H, req,
+                           out->motor_torques_Nm, &low}};
+        call(inflarm_gen_pose_outputs, inflarm_gen_pose_outputs_work, 2, in, 7, res);
     }}
+    out->floor_clearance_m = !finite ? -INFINITY : isinf(robot->floor_z_m) ? INFINITY :
+                             low - robot->floor_z_m;
     double d[3], e = 0.0;
     for (int i = 0; i < 3; ++i) {{
         d[i] = out->ee_position_m[i] - target_m[i];
@@ -514,7 +525,8 @@ int inflarm_pose(const inflarm_robot *robot, const double target_m[3], const dou
     for (int i = 0; i < INFLARM_N_LINKS; ++i) pmin = minp[i] > pmin ? minp[i] : pmin;
     out->min_pressure_kPa = pmin;
     int converged = finite && out->position_error_m <= TOL &&
-                    out->equilibrium_residual_Nm <= TOL && bend <= SPRING_LIMIT + TOL;
+                    out->equilibrium_residual_Nm <= TOL && bend <= SPRING_LIMIT + TOL &&
+                    out->floor_clearance_m >= -TOL;
     out->stiffness_margin_Nm_per_rad = converged ? min_eigenvalue(INFLARM_N_SPRINGS, H) : NAN;
     int over = 0;  /* a load torque above its motor's limit */
     for (int i = 0; i < 3; ++i)
@@ -775,7 +787,9 @@ answer's `joint_angles_rad`, gives the motor angles, spring angles and minimum p
 
 Every answer is checked as in the Python package: residuals below 1e-9 (m, Nm), springs within
 +-90 deg, a stable equilibrium (the smallest eigenvalue of the springs' stiffness under load is
-positive), the condition number of J_m^T (estimation) and the wrinkling margin. Input that is
+positive), the condition number of J_m^T (estimation), the motors' torque limits, the floor
+(`floor_z_m`, -INFINITY for none: an answer through it is `not_converged`; every result has
+its `floor_clearance_m`) and the wrinkling margin. Input that is
 not a finite number, a pressure that is not positive or a condition limit below 1 is refused:
 status 6 (`bad_input`), every number NaN (the Python package raises an error instead).
 

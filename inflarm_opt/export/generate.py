@@ -97,7 +97,8 @@ def model_functions(structure: Structure) -> list[ca.Function]:
         [statics.ee_position(arm, q), kin.forward_kinematics(pb["motor"], kin.rigid_dh(arm)),
          moments, mw, _min_pressures(structure, arm, moments), 0.5 * (H + H.T), A,
          statics.motor_torque_residual(arm, q, f, pb["torques"], J),
-         statics.equilibrium_residual(arm, q, f, J), statics.spring_torques(arm, q)],
+         statics.equilibrium_residual(arm, q, f, J), statics.spring_torques(arm, q),
+         ca.mmin(statics.floor_heights(arm, q))],
         {"cse": True})
     e_out = _trig_as_inputs(e_out, 1, nm)
     e_rigid = _trig_as_inputs(ca.Function("inflarm_gen_estimate_rigid_jacobian", [par], [A0]),
@@ -123,7 +124,8 @@ def model_functions(structure: Structure) -> list[ca.Function]:
         "inflarm_gen_pose_outputs", [qs, pp],
         [statics.ee_position(parm, qs), pm, _min_pressures(structure, parm, pm),
          0.5 * (Hp + Hp.T), statics.equilibrium_residual(parm, qs, b["load"], Jp),
-         statics.motor_load_torques(parm, qs, b["load"], Jp)],
+         statics.motor_load_torques(parm, qs, b["load"], Jp),
+         ca.mmin(statics.floor_heights(parm, qs))],
         {"cse": True})
     rename = [_dense(e_first, "inflarm_gen_estimate_first"),
               _dense(e_steps, "inflarm_gen_estimate_steps")]
@@ -274,7 +276,7 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
         "inflarm.h": c_sources.api_header(st, lay),
         "inflarm.c": c_sources.api_source(st, lay, STEPS, ROUNDS, RESIDUAL_TOL,
                                           SPRING_LIMIT_RAD, STATUS_CODES, fields,
-                                          robot.motor_torque_limits_Nm),
+                                          robot.motor_torque_limits_Nm, robot.floor_z_m),
         "test_inflarm.c": c_sources.test_source(st),
         "Makefile": c_sources.MAKEFILE,
         "README.md": c_sources.readme(st, STATUS_CODES),
