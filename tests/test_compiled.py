@@ -3,6 +3,9 @@ a cache, in-process when there is no compiler; the fast pose path against the IP
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -128,6 +131,35 @@ def test_a_damaged_library_in_the_cache_is_a_notice_rebuilt_not_an_error(cache, 
     assert c.path == "compiled C"  # removed, then built again (wait mode)
     np.testing.assert_allclose(np.asarray(c([2.0, 2.0], [4.0, 9.0])[0]).ravel(), [2.0, 3.0],
                                atol=1e-12)
+
+
+def test_a_library_cut_short_is_removed_not_loaded(cache, capsys):
+    """A real library truncated (a full disk, a partial copy) killed the process with SIGBUS
+    when loaded, on every later run: it is now found short before loading, removed and built
+    again, with one notice. The check runs in a child process, whose death would show."""
+    import subprocess
+    import sys
+
+    fn = C.newton_steps("truncated_newton", _square_root(), 6)
+    assert C.compiled(fn, "wait").path == "compiled C"
+    (built,) = cache.glob("*.so")  # loaded here: its copy, cut, goes to another cache
+    assert C._intact(built)
+    other = cache.parent / "other"
+    other.mkdir()
+    so = other / built.name
+    so.write_bytes(built.read_bytes()[: built.stat().st_size // 3])
+    assert not C._intact(so)
+    code = ("import numpy as np\nfrom inflarm_opt.core import compiled as C\n"
+            "from tests.test_compiled import _square_root\n"
+            "c = C.compiled(C.newton_steps('truncated_newton', _square_root(), 6), 'off')\n"
+            "key, _ = C._key(c.source_function, C.compiler())\n"
+            "print(C._load(key, 'truncated_newton', C.cache_dir() / f'{key}.so'))\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "INFLARM_CACHE_DIR": str(other)},
+                         cwd=Path(__file__).parents[1])
+    assert run.returncode == 0, run.stderr[-300:]
+    assert run.stdout.strip() == "None" and "cannot load" in run.stderr
+    assert not so.exists()
 
 
 def test_forward_statics_says_which_path_solved_it(cache, monkeypatch):

@@ -37,6 +37,7 @@ import math
 import os
 import shlex
 import shutil
+import struct
 import subprocess
 import sys
 import tempfile
@@ -338,12 +339,39 @@ def _build(key: str, src: str, cc: str, folder: Path) -> Path | None:
 BUILD_WAIT_S = 600
 
 
+def _intact(so: Path) -> bool:
+    """Whether an ELF library is whole: its section headers (written last) end within the
+    file. A library cut short (a full disk, a partial copy) would map pages past its end, and
+    the process dies of SIGBUS when the loader touches them; other formats are left to the
+    loader."""
+    try:
+        with open(so, "rb") as f:
+            head = f.read(64)
+            size = os.fstat(f.fileno()).st_size
+    except OSError:
+        return False
+    if head[:4] != b"\x7fELF":
+        return True
+    if len(head) < 64 or head[4] not in (1, 2) or head[5] not in (1, 2):
+        return False
+    end = "<" if head[5] == 1 else ">"
+    if head[4] == 2:  # 64-bit: e_shoff at 0x28, e_shentsize and e_shnum at 0x3a
+        shoff, (shentsize, shnum) = (struct.unpack_from(end + "Q", head, 0x28)[0],
+                                     struct.unpack_from(end + "HH", head, 0x3A))
+    else:
+        shoff, (shentsize, shnum) = (struct.unpack_from(end + "I", head, 0x20)[0],
+                                     struct.unpack_from(end + "HH", head, 0x2E))
+    return 0 < shoff and shoff + shentsize * shnum <= size
+
+
 def _load(key: str, name: str, so: Path) -> ca.Function | None:
-    """The library's Function, or None with a notice when it cannot be loaded (a damaged or
-    foreign file in the cache: removed, so that the next run builds it again)."""
+    """The library's Function, or None with a notice when it cannot be loaded (a damaged,
+    truncated or foreign file in the cache: removed, so that the next run builds it again)."""
     if key in _UNLOADABLE:
         return None
     try:
+        if not _intact(so):
+            raise RuntimeError("truncated")
         ext = ca.external(name, str(so))
     except RuntimeError:  # CasADi's message names the last of the paths it tried: not kept
         try:
