@@ -77,6 +77,32 @@ def test_joints_limits_springs_and_masses_are_the_robots(tmp_path):
     assert sum(c.length for c in cyl) == pytest.approx(0.6 + 0.5)
 
 
+def test_every_inertia_meets_the_triangle_inequality(tmp_path):
+    """The 0.03 m joint-to-hinge segments had Iyy + Izz < Ixx (a solid cylinder's transverse
+    term with a tube's axial one), which physics engines refuse; a tube's own pair: m r^2
+    and m (6 r^2 + L^2) / 12."""
+    u = _load(tmp_path, to_urdf(ROBOTS["ground"]))
+    checked = 0
+    for link in u.robot.links:
+        if link.inertial is None or link.inertial.mass <= 10 * MASSLESS_KG:
+            continue
+        ev = np.linalg.eigvalsh(np.asarray(link.inertial.inertia))
+        assert np.all(ev > 0)
+        for i in range(3):
+            assert ev[i] <= ev[(i + 1) % 3] + ev[(i + 2) % 3] + 1e-15
+        checked += 1
+    assert checked >= 4
+    short = [lk for lk in u.robot.links if lk.visuals and lk.inertial is not None
+             and lk.visuals[0].geometry.cylinder.length < 0.05]
+    assert short  # the hinge-offset segments, the case that failed
+    for lk in short:
+        m, L = lk.inertial.mass, lk.visuals[0].geometry.cylinder.length
+        r = lk.visuals[0].geometry.cylinder.radius
+        ixx, iyy = np.asarray(lk.inertial.inertia)[[0, 1], [0, 1]]
+        assert ixx == pytest.approx(m * r**2, rel=1e-5)
+        assert iyy == pytest.approx(m * (6 * r**2 + L**2) / 12, rel=1e-5)
+
+
 def test_the_command_writes_the_file_and_refuses_bad_paths(tmp_path):
     out = tmp_path / "arm.urdf"
     run = subprocess.run([sys.executable, "-m", "inflarm_opt", "urdf",

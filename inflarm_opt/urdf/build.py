@@ -47,12 +47,15 @@ def _inertial(m: float, com, ixx: float, iyy: float, izz: float) -> str:
 
 
 def _segment(length: float, radius: float, mass: float) -> str:
-    """Visual, collision and inertial of a segment along +x of its link, from its origin."""
+    """Visual, collision and inertial of a segment along +x of its link, from its origin: a
+    thin-walled tube of the link's radius (m r^2 about its axis, m (6 r^2 + L^2) / 12 across:
+    the pair meets the triangle inequality a physics engine checks, however short the
+    segment)."""
     if length <= 0:
         return _inertial(mass, (0, 0, 0), *(POINT_INERTIA_M2 * max(mass, MASSLESS_KG),) * 3)
     geo = (f'      <origin xyz="{_f(length / 2)} 0 0" rpy="0 {_f(math.pi / 2)} 0"/>\n'
            f'      <geometry><cylinder radius="{_f(radius)}" length="{_f(length)}"/></geometry>\n')
-    across = mass * (3 * radius**2 + length**2) / 12
+    across = mass * (6 * radius**2 + length**2) / 12
     return (f"    <visual>\n{geo}    </visual>\n    <collision>\n{geo}    </collision>\n"
             + _inertial(mass, (length / 2, 0, 0), mass * radius**2, across, across))
 
