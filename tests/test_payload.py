@@ -86,6 +86,18 @@ def test_the_payload_at_the_lowest_pressure_of_the_range():
     assert abs(at.link_moments_Nm[link] - mw) <= 1e-6 * mw
 
 
+def test_a_payload_below_the_robots_operating_pressure_runs_at_its_own():
+    """A robot with operating_pressure_kPa 50 asked for its payload at 30 kPa: it had been
+    refused (exit 2, the operating pressure outside the cut range); it is the payload of the
+    same robot without one, at 30 kPa."""
+    plain = ia.Robot()
+    run = dataclasses.replace(plain, operating_pressure_kPa=50.0)
+    a = ia.solve_payload(run, [0.7, 0.4, 0.5], pressure_kPa=30.0)
+    b = ia.solve_payload(plain, [0.7, 0.4, 0.5], pressure_kPa=30.0)
+    assert a.ok and a.payload_N == pytest.approx(b.payload_N, rel=1e-9)
+    assert a.pressure_kPa == 30.0
+
+
 def test_a_torque_limited_payload_holds_the_motor_at_its_limit():
     robot = dataclasses.replace(ia.Robot(), motor_torque_limits_Nm=(40.0, 14.0, 20.0))
     r = ia.solve_payload(robot, [0.7, 0.4, 0.5])

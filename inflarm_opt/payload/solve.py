@@ -197,15 +197,18 @@ def payload_mass_kg(robot: Robot, direction, payload_N: float) -> float | None:
 
 
 def operated_at(robot: Robot, p: float) -> Robot:
-    """The robot run at no more than ``p`` kPa (its range and tested pressures cut there). At
-    the range's lower end the range is [lo, lo + ATOL_BOUND]: a robot's range must not be
-    empty, and the checks accept pressures within ATOL_BOUND of a bound anyway."""
+    """The robot run at no more than ``p`` kPa (its range and tested pressures cut there, and
+    its ``operating_pressure_kPa``, when it has one, is ``p``: the job's pressure). At the
+    range's lower end the range is [lo, lo + ATOL_BOUND]: a robot's range must not be empty,
+    and the checks accept pressures within ATOL_BOUND of a bound anyway."""
     lo, hi = robot.pressure_range_kPa
+    op = {} if robot.operating_pressure_kPa is None else \
+        {"operating_pressure_kPa": float(min(max(p, lo), hi))}
     if p >= hi:
-        return robot
+        return robot.with_pressures(**op) if op else robot
     return robot.with_pressures(
         pressure_range_kPa=(lo, max(p, lo + ATOL_BOUND)),
-        tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p))
+        tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p), **op)
 
 
 def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
