@@ -262,3 +262,56 @@ def test_a_shared_load_takes_k_at_the_readings_pressure():
 
     with pytest.raises(TaskError, match="one pressure"):
         ia.estimate_shared_load(robot, Q, T, [20.0, 20.0, 30.0, 20.0], torque_sigma_Nm=0.01)
+
+
+#: A table robot whose warm-started pose the coupled NLP alone did not verify: method="nlp" had
+#: returned the answer at k(p_low) as solved (1.15 Nm off equilibrium at its own k(p)).
+WARM_TABLE_ROBOT = {"links": [
+    {"length_m": 0.5316209009637005, "hinge_offset_m": 0.1253688920849876,
+     "radius_m": 0.03470369120904661, "wall_thickness_m": 0.0005, "stiffness_table": [
+         {"pressure_kPa": 10.0, "k_Nm_per_rad": 208.56768883860022},
+         {"pressure_kPa": 30.0, "k_Nm_per_rad": 224.61446716898112},
+         {"pressure_kPa": 60.0, "k_Nm_per_rad": 254.95793522281755}]},
+    {"length_m": 0.6310343559965479, "hinge_offset_m": 0.16616590554507232,
+     "radius_m": 0.06869202859142166, "wall_thickness_m": 0.0005, "stiffness_table": [
+         {"pressure_kPa": 10.0, "k_Nm_per_rad": 88.0581630565832},
+         {"pressure_kPa": 30.0, "k_Nm_per_rad": 91.02518197665458},
+         {"pressure_kPa": 60.0, "k_Nm_per_rad": 97.62499842809954}]}],
+    "pressure_range_kPa": [14.651434137229353, 69.52840284820537],
+    "tested_pressures_kPa": [20.0, 30.0, 40.0, 50.0, 60.0], "wrinkling_criterion": "collapse",
+    "motor_torque_limits_Nm": [29.033789878316718, 24.956729144957748, 20.248312712609923]}
+
+
+def test_the_nlp_path_on_a_table_verifies_at_its_own_stiffness_as_auto_does():
+    robot = parse_robot(WARM_TABLE_ROBOT, "test")
+    target = [0.3861248148719429, 0.22284091895969993, 0.7059756453644738]
+    load = [-2.982500802453102, -9.216505908404695, 2.6986670046625787]
+    sf = 1.3314908041214153
+    guess = [0.5690715157341577, 1.852347736874533, -0.010130859232534668,
+             0.02247058843062704, -1.5674624169616675, -0.02996956466990649,
+             0.02401158151004809]
+    got = {m: ia.solve_pose(robot, target, load, sf, initial_guess=guess, method=m)
+           for m in ("auto", "nlp")}
+    assert all(r.status == ia.Status.SOLVED for r in got.values())
+    a, n = got["auto"], got["nlp"]
+    assert n.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, abs=1e-9)
+    np.testing.assert_allclose(n.motor_angles_rad, a.motor_angles_rad, atol=1e-9)
+    st = robot.structure
+    q = st.assemble(n.motor_angles_rad, n.spring_angles_rad)
+    assert verify_pose(robot.at_pressure(n.pressure_kPa), q, n.pressure_kPa, target, load,
+                       sf).ok
+
+
+def test_a_table_pose_without_a_coupled_pressure_is_not_called_solved(monkeypatch):
+    """When no branch gets a pressure that covers its moments at k(p), the search's answer at
+    k(p_low) is not one of this robot: not_converged, saying so (it had been returned as
+    solved)."""
+    from inflarm_opt.pose import solve as S
+
+    robot = parse_robot(WARM_TABLE_ROBOT, "test")
+    monkeypatch.setattr(S, "_coupled_pressure", lambda *a: None)
+    monkeypatch.setattr(S, "_coupled_nlp", lambda *a: None)
+    r = ia.solve_pose(robot, [0.3861248148719429, 0.22284091895969993, 0.7059756453644738],
+                      [-2.982500802453102, -9.216505908404695, 2.6986670046625787])
+    assert r.status == ia.Status.NOT_CONVERGED and "at k(" in r.message
+    assert r.recommended_pressure_kPa is None

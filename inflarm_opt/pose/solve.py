@@ -361,12 +361,16 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     coupled = []
     via_nlp = kw.get("method") == "nlp"
     for name, q0 in starts:
-        got = _coupled_nlp(robot, q0, target, load, sf) if via_nlp else \
-            _coupled_pressure(robot, q0, target, load, sf)
+        got = _coupled_nlp(robot, q0, target, load, sf) if via_nlp else None
+        if got is None:  # (IPOPT's coupled answer did not verify: Newton's coupling, as auto)
+            got = _coupled_pressure(robot, q0, target, load, sf)
         if got is not None:
             coupled.append((got[0], name, got[1]))
-    if not coupled:
-        return first
+    if not coupled:  # ``first`` holds at k(lo) only: not an answer of this robot
+        return dataclasses.replace(first, status=Status.NOT_CONVERGED, message=(
+            f"no branch found a pressure that covers its own moments at k(p) (the table's"
+            f" stiffness); the angles are the answer at k({lo:g} kPa) only"),
+            recommended_pressure_kPa=None)
     # lowest pressure first; ties (a mirror branch needs the same) in the search's order
     coupled = [c for _, c in sorted(enumerate(coupled), key=lambda ic: (
         round(ic[1][0] / PRESSURE_TIE_KPA), ic[0]))]
