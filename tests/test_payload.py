@@ -324,20 +324,68 @@ def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves
 
 
 def test_a_payload_stopped_by_a_motor_limit_names_it():
-    """The shoulder motor's upper limit set halfway to where the wrinkling-limited payload
-    takes it (elbow up): the payload stops with that motor on its limit, named as such (it
-    was labelled "reach")."""
-    base = dataclasses.replace(ia.Robot(), motor_limits_rad=((-np.pi, np.pi), (-np.pi, np.pi),
+    """The shoulder motor's upper limit set halfway to where the wrinkling-limited payload of
+    the "shoulder front, elbow up" branch takes it (the shoulder at most 2 rad, so the
+    "shoulder over" branches, whose maximum is higher, are out): the payload stops with that
+    motor on its limit, named as such (it was labelled "reach")."""
+    base = dataclasses.replace(ia.Robot(), motor_limits_rad=((-np.pi, np.pi), (-1.0, 2.0),
                                                              (-3.0, -0.5)))
     free = ia.solve_payload(base, [0.7, 0.4, 0.5])
     start = ia.solve_pose(base, [0.7, 0.4, 0.5], [0, 0, 0]).motor_angles_rad
-    assert free.ok and free.active_limit.startswith("wrinkling")
+    assert free.ok and free.active_limit.startswith("wrinkling") and free.maximal
+    assert free.branch == "shoulder front, elbow up"
     top = float(start[1] + 0.5 * (free.motor_angles_rad[1] - start[1]))
     assert free.motor_angles_rad[1] > top > start[1]
     limited = dataclasses.replace(base, motor_limits_rad=((-np.pi, np.pi), (-1.0, top),
                                                           (-3.0, -0.5)))
     r = ia.solve_payload(limited, [0.7, 0.4, 0.5])
-    assert r.ok and r.active_limit == "motor limit shoulder"
+    assert r.ok and r.active_limit == "motor limit shoulder" and r.maximal
     assert abs(r.motor_angles_rad[1] - top) <= 1e-8 and r.slack["motor limit shoulder"] <= 1e-8
     assert 0 < r.payload_N < free.payload_N
     assert min(v for k, v in r.slack.items() if k != "motor limit shoulder") > 1e-3
+
+
+def _soft_heavy(**kw):
+    link = dataclasses.replace(ia.Link(), stiffness_Nm_per_rad=(40.0, 40.0), mass_kg=0.2)
+    return ia.Robot(links=(link, link), gravity_m_per_s2=(0.0, 0.0, -9.81), **kw)
+
+
+#: A folded soft arm under its weight near the base: the payload NLP from the preload's branch
+#: stops at 43.45 N on another branch, limited by nothing; a pose holds 1 % more.
+FOLDED_TARGET = [0.1, 0.0, -0.02]
+
+
+def test_a_payload_the_nlp_stopped_short_of_is_climbed_to_the_maximum(tmp_path):
+    """The NLP's 43.45 N (maximal False) is climbed from the pose 1 % beyond it to 125.47 N,
+    where wrinkling binds: 0.999x holds, 1.01x does not (a bisection of pose solves agrees).
+    A map of that point gives the same number (it had given 43.45 N with no flag)."""
+    robot = _soft_heavy()
+    r = ia.solve_payload(robot, FOLDED_TARGET, pressure_kPa=50.0)
+    assert r.ok and r.maximal is True and r.active_limit.startswith("wrinkling")
+    assert r.payload_N == pytest.approx(125.472, abs=1e-2)
+    from inflarm_opt.payload.solve import operated_at
+
+    rob = operated_at(robot, 50.0)
+    d = np.asarray(r.direction)
+    assert ia.solve_pose(rob, FOLDED_TARGET, 0.999 * r.payload_N * d).ok
+    assert not ia.solve_pose(rob, FOLDED_TARGET, 1.01 * r.payload_N * d).ok
+    from inflarm_opt.capability.solve import solve_map
+
+    task = tmp_path / "m.yaml"
+    task.write_text("robot: {spring_stiffness_Nm_per_rad: 40, gravity_m_per_s2: [0, 0, -9.81],"
+                    " link_mass_kg: 0.2}\ntask: {kind: map, quantity: max_payload,"
+                    " pressure_kPa: 50, grid: {x_m: [0.1, 0.1, 1], y_m: [0, 0, 1],"
+                    " z_m: [-0.02, -0.02, 1]}}\n")
+    t = ia.load_task(task)
+    m = solve_map(t.robot, t.spec, workers=1, progress=False)
+    assert float(np.ravel(m.payload_N)[0]) == pytest.approx(r.payload_N, rel=1e-6)
+
+
+def test_a_payload_no_nlp_answer_verifies_is_bisected_with_the_pose_job():
+    """With a floor the payload NLP verified from no branch (IPOPT stopped short with the
+    stability minors): it had been not_converged although 50 N are held at 12.6 kPa; the pose
+    job bisected along the direction gives the maximum, wrinkling-limited."""
+    robot = _soft_heavy(floor_z_m=-0.25)
+    r = ia.solve_payload(robot, FOLDED_TARGET, pressure_kPa=50.0)
+    assert r.ok and r.payload_N == pytest.approx(125.472, abs=1e-2)
+    assert r.active_limit.startswith("wrinkling") and r.maximal is True

@@ -211,6 +211,10 @@ def operated_at(robot: Robot, p: float) -> Robot:
         tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p), **op)
 
 
+#: At most this many climbs from a pose that holds 1 % more than the payload NLP's answer.
+MAX_CLIMBS = 3
+
+
 def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
                       check_maximal: bool = True, previous: dict | None = None,
                       answers: dict | None = None) -> PayloadResult:
@@ -246,26 +250,49 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
             answers[name] = answer
         if ver.ok and (best is None or s > best[1]):
             best = (name, s, q, ver, stats)
+    if best is None:  # the NLP verified nowhere: the pose job along the direction, bisected
+        got = _bisected_payload(robot, target, f0, d, p, sf)
+        solves += got[-1]
+        if got[0] is not None:
+            best = got[:-1]
     wall = time.perf_counter() - t0
     if best is None:
         return _failed(robot, target, d, f0, p, sf, Status.NOT_CONVERGED,
-                       f"no payload NLP answer verified from {len(starts)} branch(es)", t0,
-                       base)
+                       f"no payload NLP answer verified from {len(starts)} branch(es), and no"
+                       " pose along the direction either", t0, base)
     name, s, q, ver, stats = best
-    slack = _slack(robot, q, f0 + s * d, p, sf, ver)
-    active = min(slack, key=slack.get) if slack and min(slack.values()) <= ACTIVE_SLACK \
-        else "reach"
     maximal = None
-    if check_maximal:
+    # a map skips the 1 % check (a pose solve a point) unless no limit binds: a maximum where
+    # none does is the NLP stopped short (or the arm at full reach), worth the check
+    if check_maximal or _active(_slack(robot, q, f0 + s * d, p, sf, ver)) == "reach":
         beyond = solve_pose(operated_at(robot, p), target, f0 + BEYOND * max(s, 1e-9) * d, sf)
         maximal = not beyond.ok
+        # a pose 1 % beyond: the NLP stopped at a lesser maximum (it may leave its branch);
+        # climb from that pose, as long as each climb verifies and holds more
+        for _ in range(MAX_CLIMBS):
+            if maximal:
+                break
+            qb = st.assemble(beyond.motor_angles_rad, beyond.spring_angles_rad)
+            q2, s2, ver2, stats2, n, _ = _payload_on_branch(robot, qb, target, f0, d, p, sf,
+                                                            s0=BEYOND * max(s, 1e-9))
+            solves += n
+            if not (ver2.ok and s2 > BEYOND * s):
+                break
+            name, s, q, ver, stats = beyond.branch, s2, q2, ver2, stats2
+            beyond = solve_pose(operated_at(robot, p), target, f0 + BEYOND * s * d, sf)
+            maximal = not beyond.ok
+    if not check_maximal:
+        maximal = None
+    slack = _slack(robot, q, f0 + s * d, p, sf, ver)
+    active = _active(slack)
     msg = (f"the arm holds {s:.4g} N along {np.array2string(d, precision=3)} on the target at"
            f" {p:g} kPa (branch '{name}'), limited by {active}")
     if maximal is False:
         msg += (f"; warning: a pose search at {BEYOND:g}x finds an answer on branch"
                 f" '{beyond.branch}' (the maximum may be larger there)")
-    newton = stats.get("return_status") == "active-set Newton"  # the best branch's path
-    info = R.SolverInfo("newton (active set)" if newton else "ipopt",
+    wall = time.perf_counter() - t0
+    how = {"active-set Newton": "newton (active set)", "pose bisection": "pose bisection"}
+    info = R.SolverInfo(how.get(stats.get("return_status"), "ipopt"),  # the best branch's path
                         str(stats.get("return_status", "unknown")),
                         int(stats.get("iter_count", -1)), wall, 0.0, solves)
     return PayloadResult(
@@ -283,8 +310,58 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         if np.isfinite(base.min_pressure_kPa) else None)
 
 
+#: The pose-job bisection (the NLP's fallback) stops when its bracket is this narrow,
+#: relative.
+BISECTION_RTOL = 1e-7
+
+
+def _bisected_payload(robot, target, f0, d, p, sf):
+    """(branch, s, q, verification, stats, pose solves) of the largest payload the pose job
+    holds along ``d`` (at ``p``), by doubling then bisection from the preload (which holds):
+    the fallback where no payload NLP answer verifies (IPOPT stopping short of the stability
+    minors' answer). Assumes the payloads held form an interval from 0, as the NLP does not;
+    (None, ..., solves) when not even a first step holds."""
+    rob = operated_at(robot, p)
+    solves = 0
+
+    def held(s):
+        nonlocal solves
+        solves += 1
+        r = solve_pose(rob, target, f0 + s * d, sf)
+        return r if r.ok else None
+
+    lo, r_lo = 0.0, None
+    hi = float(np.max(statics.wrinkling_moments(robot, p))) / robot.reach_m  # a moment's worth
+    while (r := held(hi)) is not None and hi < MAX_BISECTION_N:
+        lo, r_lo, hi = hi, r, 2.0 * hi
+    while r_lo is None and hi > 1e-6:  # the first step was too big: shrink it
+        hi *= 0.5
+        if (r := held(hi)) is not None:
+            lo, r_lo = hi, r
+            hi *= 2.0
+    if r_lo is None:
+        return None, None, None, None, None, solves
+    while hi - lo > BISECTION_RTOL * hi:
+        mid = 0.5 * (lo + hi)
+        if (r := held(mid)) is not None:
+            lo, r_lo = mid, r
+        else:
+            hi = mid
+    st = robot.structure
+    q = st.assemble(r_lo.motor_angles_rad, r_lo.spring_angles_rad)
+    ver = verify_pose(robot, q, p, target, f0 + lo * d, sf)
+    if not ver.ok:
+        return None, None, None, None, None, solves
+    stats = {"return_status": "pose bisection", "iter_count": solves}
+    return r_lo.branch, lo, q, ver, stats, solves
+
+
+#: The bisection's doubling stops here, N.
+MAX_BISECTION_N = 1e5
+
+
 def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer | None = None,
-                       others=()):
+                       others=(), s0: float = 0.0):
     """The payload from one branch: (q, s, verification, stats, IPOPT solves, BranchAnswer).
 
     With ``previous`` (a neighbouring grid point's answer on this branch, with one active
@@ -317,7 +394,7 @@ def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer |
 
     def solve(stability):
         nlp = build_payload_nlp(robot.structure, stability)
-        x, stats = nlp.solve_payload(np.append(q0, 0.0), robot, target, f0, d, p, sf)
+        x, stats = nlp.solve_payload(np.append(q0, s0), robot, target, f0, d, p, sf)
         q, s = x[:-1], float(x[-1])
         return q, s, checked(q, s), stats
 
@@ -335,6 +412,12 @@ def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer |
         else:
             entry = None
     return q, s, ver, stats, n, BranchAnswer(q, s, entry)
+
+
+def _active(slack: dict) -> str:
+    """The binding limit of :func:`_slack`'s numbers, "reach" when none binds."""
+    return min(slack, key=slack.get) if slack and min(slack.values()) <= ACTIVE_SLACK \
+        else "reach"
 
 
 def _slack(robot, q, f, p, sf, ver) -> dict:
