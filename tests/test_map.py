@@ -288,6 +288,33 @@ def test_an_unreachable_scheduler_is_bad_input(tmp_path, address):
     assert len(out.stderr.strip().splitlines()) == 1
 
 
+def test_a_server_that_is_not_dask_is_bad_input_not_a_hang(monkeypatch):
+    """A listener that accepts and never speaks Dask's protocol (an HTTP server, here one that
+    says nothing): Dask's own timeout covers the connection, not the handshake, and the run
+    had hung; it is a one-line --scheduler error after the connection deadline."""
+    import socket
+    import threading
+
+    pytest.importorskip("distributed")
+    from inflarm_opt.capability import solve as M
+    from inflarm_opt.core.errors import TaskError
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)
+    held = []
+    threading.Thread(target=lambda: [held.append(srv.accept()) for _ in range(4)],
+                     daemon=True).start()
+    monkeypatch.setattr(M, "CONNECT_DEADLINE_S", 3.0)
+    spec = ia.load_task(PROBLEMS / "map_pressure.yaml").spec
+    try:
+        with pytest.raises(TaskError, match="no Dask scheduler answered") as err:
+            M.solve_map(ia.Robot(), spec, scheduler=f"tcp://127.0.0.1:{srv.getsockname()[1]}")
+        assert err.value.key == "--scheduler"
+    finally:
+        srv.close()
+
+
 def test_a_map_out_of_reach_everywhere_is_unreachable_and_its_pressure_is_checked(tmp_path):
     """No point solved and every point out of reach: the map is unreachable, not
     not_converged; a pressure outside the robot's range names the file and key."""

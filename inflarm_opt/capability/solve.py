@@ -21,6 +21,7 @@ import concurrent.futures as cf
 import math
 import multiprocessing
 import os
+import threading
 import time
 
 import numpy as np
@@ -275,6 +276,34 @@ def sweep_summary(spec: MapTask, runs) -> dict:
     return out
 
 
+#: How long (s) the whole connection to a scheduler may take, its handshake included (a
+#: server that accepts but is not Dask's never answers it).
+CONNECT_DEADLINE_S = 30.0
+
+
+def _connect(Client, scheduler):
+    """``Client(scheduler)`` within :data:`CONNECT_DEADLINE_S` (in a thread: Dask's own timeout
+    covers the connection, not the handshake); TaskError past it."""
+    box = {}
+
+    def connect():
+        try:
+            box["client"] = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+        except BaseException as e:  # noqa: BLE001 (handed to the caller)
+            box["error"] = e
+
+    thread = threading.Thread(target=connect, daemon=True, name="inflarm-dask-connect")
+    thread.start()
+    thread.join(CONNECT_DEADLINE_S)
+    if thread.is_alive():
+        raise TaskError(f"no Dask scheduler answered at {scheduler} within"
+                        f" {CONNECT_DEADLINE_S:g} s (something else listens there?)",
+                        key="--scheduler")
+    if "error" in box:
+        raise box["error"]
+    return box["client"]
+
+
 def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
     """Run the chunks on a Dask distributed cluster (in place into ``out``); the number of its
     workers."""
@@ -288,9 +317,12 @@ def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
         raise TaskError(f"must be a scheduler address such as tcp://host:8786, got"
                         f" {scheduler!r}", key="--scheduler")
     try:
-        client = Client(scheduler, timeout=SCHEDULER_TIMEOUT) if own else scheduler
+        client = _connect(Client, scheduler) if own else scheduler
     except (OSError, TimeoutError) as e:
         raise TaskError(f"cannot reach the scheduler at {scheduler}: {e}",
+                        key="--scheduler") from None
+    except MemoryError:  # a frame length read from a server that is not Dask's
+        raise TaskError(f"no Dask scheduler at {scheduler}: something else answered there",
                         key="--scheduler") from None
     except (ValueError, TypeError) as e:  # not an address at all (no port, bad scheme)
         raise TaskError(f"{scheduler!r} is not a scheduler address such as"
