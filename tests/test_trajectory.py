@@ -11,6 +11,7 @@ import pytest
 from inflarm_opt.cli import main
 from inflarm_opt.core import results as R
 from inflarm_opt.core.errors import InfeasibleTask
+from inflarm_opt.core.status import Status
 from inflarm_opt.core.tasks import load_task
 from inflarm_opt.core.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M, verify_pose
 from inflarm_opt.forward.problem import equilibrium
@@ -335,3 +336,30 @@ def test_a_path_through_a_pose_no_arm_can_take_has_that_poses_status(force, stat
     path = ia.solve_trajectory(robot, np.array([t, t]), load)
     assert str(pose.status) == status and str(path.status) == status
     assert "sample" in path.message
+
+
+def test_a_path_over_the_top_without_its_motor_limits_is_pressure_exceeded():
+    """Without the motor limits this path needs 73.85 kPa against a 40.46 kPa maximum: the
+    auto path had said joint_limits, "without them it solves", which it does not; both paths
+    now say pressure_exceeded with the path's need."""
+    from inflarm_opt.core.robot_file import parse_robot
+
+    robot = parse_robot({"links": [
+        {"length_m": 0.6882940717249311, "hinge_offset_m": 0.1882718551122449,
+         "radius_m": 0.05090591221286586,
+         "spring_stiffness_Nm_per_rad": [63.69355826672455, 152.6595302477796]},
+        {"length_m": 0.4851204244511394, "hinge_offset_m": 0.06336326522512978,
+         "radius_m": 0.0701380249865784,
+         "spring_stiffness_Nm_per_rad": [202.52427550125006, 210.439059300322]}],
+        "pressure_range_kPa": [14.790414866711467, 40.45757487195685],
+        "tested_pressures_kPa": [20.0, 30.0, 40.0], "wrinkling_criterion": "onset",
+        "motor_limits_deg": [[-84.22393135282057, 164.3745999955246],
+                             [-127.66341863278194, 161.7419437469931],
+                             [-138.0171158018814, 204.79064583163876]]}, "test")
+    path = np.linspace([0.5175033812104277, -0.7588295899969645, 0.464952669568552],
+                       [-0.2448998938932226, 0.2702965300973274, 0.19557375348318154], 11)
+    load = [-4.639957831527793, 5.9550652765289955, -20.956294396008385]
+    for method in ("auto", "nlp"):
+        r = solve_trajectory(robot, path, load, 1.2761226271305524, method=method)
+        assert r.status == Status.PRESSURE_EXCEEDED, (method, r.message)
+        assert r.min_pressure_kPa == pytest.approx(73.85, abs=0.05)

@@ -628,8 +628,12 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing, limit) -> Traje
     hi = robot.pressure_range_kPa[1]
     run = main
     verified = run.ok_but_pressure
-    free_ok = free is not None and (free.ok_but_pressure or (  # torque aside, as the pose
-        robot.motor_torque_limits_Nm is not None and free.verification.ok_but_torque()))
+    # without the motor limits it solves: verified (torque aside, as the pose) within the
+    # pressure range too (a free path that needs more than the maximum is no evidence that
+    # the limits are what stop it)
+    free_ok = free is not None and \
+        unpack(free.x, robot.structure)[1] <= hi + ATOL_BOUND and (free.ok_but_pressure or (
+            robot.motor_torque_limits_Nm is not None and free.verification.ok_but_torque()))
     torque = not verified and robot.motor_torque_limits_Nm is not None and \
         run.verification.ok_but_torque()
     status = diagnose(verified=verified,
@@ -641,6 +645,8 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing, limit) -> Traje
         status = Status.DISCONTINUOUS
     if status == Status.JOINT_LIMITS:
         run = free
+    elif status == Status.NOT_CONVERGED and free is not None and free.ok_but_pressure:
+        status, run = Status.PRESSURE_EXCEEDED, free  # even without the limits: over the top
     res = _result(robot, targets, loads, sf, status, run, runs, timing)
     if status == Status.NOT_CONVERGED:
         named = _sample_verdict(robot, targets, loads, sf, main)
