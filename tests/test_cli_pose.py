@@ -202,7 +202,8 @@ def test_a_figure_to_dev_null_leaves_the_device(tmp_path):
 
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
     run = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(PAPER_POSE_FILE),
-                          "--plot", "/dev/null", "--json", "/dev/null"], capture_output=True,
-                         cwd=tmp_path)
+                          "--plot", "/dev/null", "--json", "/dev/null"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=tmp_path)
+    # (stdout on /dev/null too: two outputs there are no interleaving worth refusing)
     assert run.returncode == 0, run.stderr[-300:]
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)

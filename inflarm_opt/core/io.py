@@ -64,6 +64,15 @@ def is_stdout(path) -> bool:
     return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
 
 
+def _is_null(path) -> bool:
+    """Whether ``path`` is the null device (outputs there interleave harmlessly)."""
+    try:
+        a, b = os.stat(path), os.stat(os.devnull)
+    except (OSError, ValueError):
+        return False
+    return stat.S_ISCHR(a.st_mode) and a.st_rdev == b.st_rdev
+
+
 def check_output_path(path, *, figure: bool = False) -> Path:
     """The output path, or a TaskError when it cannot be written: a folder, a missing or
     unwritable parent folder (none is created), an unwritable file, an unknown figure format."""
@@ -134,7 +143,7 @@ def check_outputs(outputs, inputs=()) -> None:
                 ids[fid] = what
     on_stdout = None
     for option, path, figure in outputs:
-        if path is not None and is_stdout(path):  # one stream: one output on it
+        if path is not None and is_stdout(path) and not _is_null(path):  # one output on it
             if on_stdout is not None:
                 raise TaskError(f"{option} and {on_stdout} would both write to standard"
                                 " output (one of them to a file)", source=str(path))

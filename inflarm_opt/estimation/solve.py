@@ -392,8 +392,8 @@ def _edge_starts(robot, p, X, idx, n):
     :data:`EDGE_OTHER_FRACTION` of theirs, the same way; the tip link first. The stable roots
     a few quasi-random starts miss most are of this kind: the arm bent sideways under a
     large load, a link near its wrinkling moment (on 6,000 readings of the prototype and of
-    soft arms these starts found 48 of the 58 candidates that 8 quasi-random ones missed,
-    README "Ambiguity")."""
+    two soft arms, 8 quasi-random starts left 58 of 153 ambiguous readings short of a
+    candidate, these 4 and 8 quasi-random ones 9: README "Ambiguity")."""
     st = robot.structure
     qk = np.where(np.isfinite(X[3:, idx]), X[3:, idx], 0.0).T
     qk = np.clip(qk, -SPRING_LIMIT_RAD, SPRING_LIMIT_RAD)
