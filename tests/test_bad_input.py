@@ -27,6 +27,7 @@ from inflarm_opt.characterization.task import load_setup
 from inflarm_opt.cli import main
 from inflarm_opt.core.errors import TaskError
 from inflarm_opt.core.fields import MAX_LIST, MAX_YAML_BYTES, bytes_read
+from inflarm_opt.core.status import Status
 from inflarm_opt.core.tasks import load_robot_file, load_task
 from inflarm_opt.estimation import solve as est_solve
 from inflarm_opt.estimation.task import LOG_COLUMNS
@@ -1047,6 +1048,34 @@ def test_a_whole_number_of_400_digits_is_too_big_not_infinite(tmp_path, capsys):
 def test_an_empty_output_path_is_named(tmp_path, capsys):
     _refused(capsys, ["solve", str(_pose_task(tmp_path)), "--json", ""], "empty output path",
              tmp_path=tmp_path)
+
+
+def test_review_cases_of_outputs_and_numbers(tmp_path, capsys):
+    """An empty --plot is named like an empty --json (it was silently ignored); a trajectory
+    prefix in /dev would make files there as root (refused); a whole number past Python's
+    4,300 digits is a one-line error naming the file (it was an internal error)."""
+    task = _pose_task(tmp_path)
+    _refused(capsys, ["solve", str(task), "--plot", ""], "--plot: an empty output path",
+             tmp_path=tmp_path)
+    traj = tmp_path / "t.yaml"
+    traj.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
+                    "  end_m: [0.8, -0.2, 0.4]\n  samples: 3\n  load_N: [0, 0, 0]\n")
+    _refused(capsys, ["trajectory", str(traj), "--plot", "/dev/null"], "in /dev",
+             tmp_path=tmp_path)
+    big = tmp_path / "big.yaml"
+    big.write_text("task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 0, 0]\n"
+                   "  safety_factor: " + "9" * 5000 + "\n")
+    _refused(capsys, ["solve", str(big)], "5,000 digits", str(big), max_read=10**6)
+
+
+def test_the_floor_message_is_given_only_at_an_equilibrium():
+    from inflarm_opt.estimation.result import _message
+
+    row = {"status": Status.NOT_CONVERGED, "floor_clearance_m": -0.46,
+           "torque_residual_Nm": 24.3, "equilibrium_residual_Nm": 33.8}
+    assert _message(row, 100.0).startswith("Newton found no verified root")
+    row.update(torque_residual_Nm=1e-13, equilibrium_residual_Nm=1e-13)
+    assert "0.460 m through the floor" in _message(row, 100.0)
 
 
 def test_task_files_have_a_size_limit(tmp_path, capsys):

@@ -363,3 +363,5 @@ def test_a_path_over_the_top_without_its_motor_limits_is_pressure_exceeded():
         r = solve_trajectory(robot, path, load, 1.2761226271305524, method=method)
         assert r.status == Status.PRESSURE_EXCEEDED, (method, r.message)
         assert r.min_pressure_kPa == pytest.approx(73.85, abs=0.05)
+        if method == "auto":  # the free path's numbers: said so
+            assert "without the motor limits" in r.message

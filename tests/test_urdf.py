@@ -103,6 +103,15 @@ def test_every_inertia_meets_the_triangle_inequality(tmp_path):
         assert iyy == pytest.approx(m * (6 * r**2 + L**2) / 12, rel=1e-5)
 
 
+def test_urdf_to_stdout_is_the_urdf_alone():
+    """--out /dev/stdout (a pipe here) had the summary line appended after </robot>."""
+    for out in ("-", "/dev/stdout"):
+        run = subprocess.run([sys.executable, "-m", "inflarm_opt", "urdf",
+                              str(PROBLEMS / "paper_pose.yaml"), "--out", out],
+                             capture_output=True, text=True)
+        assert run.returncode == 0 and run.stdout.rstrip().endswith("</robot>"), out
+
+
 def test_the_command_writes_the_file_and_refuses_bad_paths(tmp_path):
     out = tmp_path / "arm.urdf"
     run = subprocess.run([sys.executable, "-m", "inflarm_opt", "urdf",

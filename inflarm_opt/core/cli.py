@@ -38,7 +38,7 @@ def read_task(args, kinds, plots=None, outputs=()):
     inputs += [(f"the task's {k}", v) for k, v in vars(task.spec).items()
                if k.endswith("_csv") and v is not None]
     plot = getattr(args, "plot", None)
-    figures = plots if plots is not None else ([plot] if plot else [])
+    figures = plots if plots is not None else ([plot] if plot is not None else [])
     io.check_outputs([("--json", getattr(args, "json", None), False),
                       ("--csv", getattr(args, "csv", None), False)]
                      + [("--plot", f, True) for f in figures] + list(outputs), inputs)

@@ -361,7 +361,7 @@ def _intact(so: Path) -> bool:
     else:
         shoff, (shentsize, shnum) = (struct.unpack_from(end + "I", head, 0x20)[0],
                                      struct.unpack_from(end + "HH", head, 0x2E))
-    return 0 < shoff and shoff + shentsize * shnum <= size
+    return shoff == 0 or shoff + shentsize * shnum <= size  # (none: left to the loader)
 
 
 def _load(key: str, name: str, so: Path) -> ca.Function | None:

@@ -125,11 +125,16 @@ def read_text_file(path, kind: str, max_bytes: int) -> str:
 
 def _construct_int_12(loader, node):
     text = loader.construct_scalar(node)
-    if text.startswith("0o"):
-        return int(text[2:], 8)
-    if text.startswith("0x"):
-        return int(text[2:], 16)
-    return int(text, 10)
+    try:
+        if text.startswith("0o"):
+            return int(text[2:], 8)
+        if text.startswith("0x"):
+            return int(text[2:], 16)
+        return int(text, 10)
+    except ValueError:  # past Python's limit on the digits of an int
+        raise yaml.constructor.ConstructorError(
+            None, None, f"a whole number of {len(text):,} digits (far beyond any value here)",
+            node.start_mark) from None
 
 
 class _Loader(yaml.SafeLoader):

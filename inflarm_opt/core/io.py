@@ -92,6 +92,9 @@ def check_output_path(path, *, figure: bool = False) -> Path:
         raise TaskError(f"the folder {parent} does not exist (it is not created)", source=text)
     if not parent.is_dir():
         raise TaskError(f"cannot create it: {parent} is a file", source=text)
+    if str(parent) == "/dev" and not target.exists():  # devices live there, not results
+        raise TaskError("will not make a new file in /dev (a device there is written as a"
+                        " stream)", source=text)
     if not os.access(parent, os.W_OK) or not _can_create_in(parent):
         raise TaskError(f"cannot write into {parent}", source=text)
     if target.exists() and not os.access(target, os.W_OK):
@@ -143,6 +146,8 @@ def check_outputs(outputs, inputs=()) -> None:
                 ids[fid] = what
     on_stdout = None
     for option, path, figure in outputs:
+        if path is not None and not str(path):
+            raise TaskError("an empty output path: give a file name", key=option)
         if path is not None and is_stdout(path) and not _is_null(path):  # one output on it
             if on_stdout is not None:
                 raise TaskError(f"{option} and {on_stdout} would both write to standard"

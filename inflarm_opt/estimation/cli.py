@@ -31,7 +31,14 @@ from ..core.results import jsonable
 from ..model.robot import Structure
 from .result import EstimateLogResult, reading_result
 from .shared import estimate_shared_load
-from .solve import VERIFY_MODES, EstimateBatch, NoiseModel, estimate, estimate_log_chunks
+from .solve import (
+    ANSWERED,
+    VERIFY_MODES,
+    EstimateBatch,
+    NoiseModel,
+    estimate,
+    estimate_log_chunks,
+)
 
 _XYZ = ("x", "y", "z")
 
@@ -249,7 +256,7 @@ def _solve(task, args):
     if s.shared_load:
         r = estimate_shared_load(robot, s.motor_angles_rad, s.motor_torques_Nm,
                                  s.pressure_kPa, torque_sigma_Nm=s.torque_sigma_Nm, **opts)
-        if s.true_load_N is not None and r.ok:
+        if s.true_load_N is not None and r.status in ANSWERED:
             r = replace(r, load_error_N=float(np.max(np.linalg.norm(
                 np.atleast_2d(s.true_load_N) - r.load_N, axis=1))))
         return r

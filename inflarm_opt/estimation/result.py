@@ -11,6 +11,7 @@ import numpy as np
 from ..core import results as R
 from ..core.results import Result
 from ..core.status import ANSWERED, Status
+from ..core.verify import ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM
 
 SOLVED, NOT_CONVERGED = Status.SOLVED, Status.NOT_CONVERGED
 UNOBSERVABLE = Status.UNOBSERVABLE
@@ -116,7 +117,9 @@ def _message(r: dict, limit: float) -> str:
                 " could not rest there, so no load is reported")
     if s == NOT_CONVERGED:
         clear = r.get("floor_clearance_m")
-        if clear is not None and clear < 0 and np.isfinite(clear):
+        at_root = r["torque_residual_Nm"] <= ATOL_TORQUE_NM and \
+            r["equilibrium_residual_Nm"] <= ATOL_EQUILIBRIUM_NM  # an equilibrium, but below
+        if clear is not None and clear < 0 and np.isfinite(clear) and at_root:
             return (f"the root found puts the arm {-float(clear):.3f} m through the floor"
                     " (floor_z_m), and no start found one above it: no admissible equilibrium"
                     " explains the reading (check the angle sensors and the floor height)")

@@ -673,8 +673,9 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
         The true load, N, when known (synthetic data): carried along so that the result
         reports ``load_error_N``.
     ambiguity_seeds : int, default 12 (:data:`AMBIGUITY_SEEDS`)
-        Quasi-random Newton starts per answered reading of the search for other stable
-        roots within M_w(p) (a count; 0 turns the search off). A reading with more than one
+        Newton starts per answered reading of the search for other stable roots within
+        M_w(p): the wrinkling-edge starts (4 for two links) first, then quasi-random ones (a
+        count; 0 turns the search off). A reading with more than one
         is ``ambiguous`` and lists every candidate.
 
     Returns
@@ -774,8 +775,9 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     true_load_N : (N, 3) array_like, optional
         The true load per reading, N, when known: the summary reports the load error.
     ambiguity_seeds : int, default 12 (:data:`AMBIGUITY_SEEDS`)
-        Quasi-random Newton starts per answered reading of the search for other stable
-        roots within M_w(p) (a count; 0 turns the search off). A reading with more than one
+        Newton starts per answered reading of the search for other stable roots within
+        M_w(p): the wrinkling-edge starts (4 for two links) first, then quasi-random ones (a
+        count; 0 turns the search off). A reading with more than one
         is ``ambiguous``: every candidate is listed, the one reported is the candidate
         continuous with the previous answered reading.
 

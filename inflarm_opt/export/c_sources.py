@@ -415,7 +415,7 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
     out->torque_residual_Nm = finite ? max_abs(3, rtau) : INFINITY;
     out->equilibrium_residual_Nm = finite ? max_abs(INFLARM_N_SPRINGS, req) : INFINITY;
     int eq = finite && out->torque_residual_Nm <= TOL && out->equilibrium_residual_Nm <= TOL;
-    out->floor_clearance_m = !finite ? -INFINITY : isinf(robot->floor_z_m) ? INFINITY :
+    out->floor_clearance_m = robot->floor_z_m == -INFINITY ? INFINITY : !finite ? -INFINITY :
                              low - robot->floor_z_m;
     int bent = max_abs(INFLARM_N_SPRINGS, xc + 3) > SPRING_LIMIT + TOL ||
                !(out->floor_clearance_m >= -TOL);  /* folded, or through the floor */
@@ -506,7 +506,7 @@ int inflarm_pose(const inflarm_robot *robot, const double target_m[3], const dou
                            out->motor_torques_Nm, &low}};
         call(inflarm_gen_pose_outputs, inflarm_gen_pose_outputs_work, 2, in, 7, res);
     }}
-    out->floor_clearance_m = !finite ? -INFINITY : isinf(robot->floor_z_m) ? INFINITY :
+    out->floor_clearance_m = robot->floor_z_m == -INFINITY ? INFINITY : !finite ? -INFINITY :
                              low - robot->floor_z_m;
     double d[3], e = 0.0;
     for (int i = 0; i < 3; ++i) {{

@@ -255,11 +255,10 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         solves += got[-1]
         if got[0] is not None:
             best = got[:-1]
-    wall = time.perf_counter() - t0
     if best is None:
         return _failed(robot, target, d, f0, p, sf, Status.NOT_CONVERGED,
-                       f"no payload NLP answer verified from {len(starts)} branch(es), and no"
-                       " pose along the direction either", t0, base)
+                       f"no payload NLP answer verified from {len(starts)} branch(es), nor a"
+                       " bisection of the pose job along the direction", t0, base)
     name, s, q, ver, stats = best
     maximal = None
     # a map skips the 1 % check (a pose solve a point) unless no limit binds: a maximum where

@@ -157,7 +157,8 @@ def plot_paths(plot: str) -> list[str]:
 
 
 def run(args) -> int:
-    task = read_task(args, ["trajectory"], plots=plot_paths(args.plot) if args.plot else [])
+    task = read_task(args, ["trajectory"],
+                     plots=plot_paths(args.plot) if args.plot is not None else [])
     s = task.spec
     limit = None if s.max_motor_step_deg is None else math.radians(s.max_motor_step_deg)
     r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,

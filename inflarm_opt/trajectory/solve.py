@@ -648,6 +648,10 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing, limit) -> Traje
     elif status == Status.NOT_CONVERGED and free is not None and free.ok_but_pressure:
         status, run = Status.PRESSURE_EXCEEDED, free  # even without the limits: over the top
     res = _result(robot, targets, loads, sf, status, run, runs, timing)
+    if run is free and status == Status.PRESSURE_EXCEEDED and robot.motor_limits_rad is not None:
+        res = dataclasses.replace(res, message=res.message + (
+            ", and that is without the motor limits (with them no path was found): the"
+            " angles reported leave them"))
     if status == Status.NOT_CONVERGED:
         named = _sample_verdict(robot, targets, loads, sf, main)
         if named is not None:  # a sample no pose can take: its pose's status and reason

@@ -33,7 +33,7 @@ def run(args) -> int:
     text = to_urdf(robot, rigid=args.rigid)
     with io.transaction():
         io.write_text(args.out, text)
-    if args.out != "-":
+    if not io.is_stdout(args.out):  # the summary stays off a stdout that holds the URDF
         kind = "rigid" if args.rigid else "flexible"
         n = text.count('type="revolute"')
         print(f"wrote the {kind} arm ({n} revolute joints) to {args.out}")
