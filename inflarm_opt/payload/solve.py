@@ -263,8 +263,10 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     maximal = None
     # a map skips the 1 % check (a pose solve a point) unless no limit binds: a maximum where
     # none does is the NLP stopped short (or the arm at full reach), worth the check
-    if check_maximal or _active(_slack(robot, q, f0 + s * d, p, sf, ver)) == "reach":
-        beyond = solve_pose(operated_at(robot, p), target, f0 + BEYOND * max(s, 1e-9) * d, sf)
+    slack = _slack(robot, q, f0 + s * d, p, sf, ver)
+    if check_maximal or _active(slack) == "reach":
+        at_p = operated_at(robot, p)
+        beyond = solve_pose(at_p, target, f0 + BEYOND * max(s, 1e-9) * d, sf)
         maximal = not beyond.ok
         # a pose 1 % beyond: the NLP stopped at a lesser maximum (it may leave its branch);
         # climb from that pose, as long as each climb verifies and holds more
@@ -278,11 +280,11 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
             if not (ver2.ok and s2 > BEYOND * s):
                 break
             name, s, q, ver, stats = beyond.branch, s2, q2, ver2, stats2
-            beyond = solve_pose(operated_at(robot, p), target, f0 + BEYOND * s * d, sf)
+            slack = _slack(robot, q, f0 + s * d, p, sf, ver)
+            beyond = solve_pose(at_p, target, f0 + BEYOND * s * d, sf)
             maximal = not beyond.ok
     if not check_maximal:
         maximal = None
-    slack = _slack(robot, q, f0 + s * d, p, sf, ver)
     active = _active(slack)
     msg = (f"the arm holds {s:.4g} N along {np.array2string(d, precision=3)} on the target at"
            f" {p:g} kPa (branch '{name}'), limited by {active}")
