@@ -89,6 +89,9 @@ def test_robot_in_code_rejects_bad_values_with_the_key():
         Robot(pressure_range_kPa=(10.0, 30.0), tested_pressures_kPa=(20.0, 40.0))
     assert Link(stiffness_Nm_per_rad=150.0).stiffness_Nm_per_rad == (150.0, 150.0)
     assert Robot(pressure_range_kPa=(10.0, 30.0)).tested_pressures_kPa == (10.0, 20.0, 30.0)
+    with pytest.raises(TaskError, match="more than once"):
+        Robot(tested_pressures_kPa=(20.0, 30.0, 20.0))
+    assert Robot(tested_pressures_kPa=(30.0, 10.0)).tested_pressures_kPa == (10.0, 30.0)
 
 
 # --- solve -------------------------------------------------------------------------------------
@@ -166,7 +169,13 @@ SOLVE_BROKEN = [
     ("motor limits inverted", robot_block("motor_limits_deg: [[-90, 90], [90, -90], [-90, 90]]"),
      "robot.motor_limits_deg[1]"),
     ("motor limits short", robot_block("motor_limits_deg: [[-90, 90]]"), "robot.motor_limits_deg"),
-    ("robot file missing", "robot: nosuch_robot.yaml\n" + GOOD_TASK, "nosuch_robot.yaml"),
+    ("robot file missing", "robot: nosuch_robot.yaml\n" + GOOD_TASK,
+     "robot: robot file not found: "),
+    ("robot without a value", "robot:\n" + GOOD_TASK, "robot: has no value"),
+    ("robot null", "robot: null\n" + GOOD_TASK, "robot: has no value"),
+    ("robot empty path", "robot: ''\n" + GOOD_TASK, "robot: robot file not found"),
+    ("tested pressure twice", robot_block("tested_pressures_kPa: [10, 30, 20, 30]"),
+     "robot.tested_pressures_kPa: lists 30 kPa more than once"),
 ]
 
 
@@ -934,6 +943,15 @@ def _api_cases():
         ("trajectory targets text", lambda: ia.solve_trajectory(r, [["a"] * 3] * 2, f3), "targets_m"),
         ("simulate angles text", lambda: ia.simulate(r, ["a", 0, 0], f3), "motor_angles_rad"),
         ("estimate pressure text", lambda: ia.estimate(r, q3, [1, 2, 3], "x"), "pressure_kPa"),
+        ("estimate pressure above the range", lambda: ia.estimate(r, q3, [1, 2, 3], 70),
+         "pressure_kPa: 70 kPa is outside the robot's pressure range"),
+        ("estimate log pressure below the range", lambda: ia.estimate_log(
+            r, [0, 1], [q3] * 2, [[1, 2, 3]] * 2, [50, 5], progress=False),
+         "pressure_kPa: reading 1: 5 kPa is outside"),
+        ("shared load pressure outside the range", lambda: ia.estimate_shared_load(
+            r, [q3] * 2, [[1, 2, 3]] * 2, 61), "pressure_kPa: 61 kPa is outside"),
+        ("robot tested pressure twice", lambda: ia.Robot(tested_pressures_kPa=(20, 20)),
+         "tested_pressures_kPa: lists a pressure more than once"),
         ("estimate truth of 2", lambda: ia.estimate(r, q3, [1, 2, 3], 50, true_load_N=[1, 2]),
          "true_load_N"),
         ("shared sigma of 2", lambda: ia.estimate_shared_load(r, [q3] * 2, [[1, 2, 3]] * 2, 50,
@@ -1357,3 +1375,14 @@ def test_reported_pressures_never_leave_the_range(load):
     path = np.linspace([0.9, -0.3, 0.3], [0.8, -0.2, 0.4], 6)
     t = ia.solve_trajectory(robot, path, np.tile(load, (6, 1)))
     assert t.status == "solved" and lo <= t.pressure_kPa <= hi
+
+
+def test_a_missing_robot_file_down_a_chain_is_named_by_the_file_that_names_it(tmp_path, capsys):
+    (tmp_path / "arm.yaml").write_text("robot: gone.yaml\n")
+    task = tmp_path / "task.yaml"
+    task.write_text("robot: arm.yaml\n" + POSE_TASK)
+    assert main(["solve", str(task)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"inflarm: error: {tmp_path / 'arm.yaml'}: robot: robot file not"
+                          " found"), err
+    assert "gone.yaml" in err and len(err.splitlines()) == 1

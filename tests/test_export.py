@@ -168,3 +168,14 @@ def test_the_motor_trig_becomes_inputs_and_nothing_else_changes():
     bad = ca.Function("g", [x, p], [ca.sin(p[0]) + p[1] * x[0]])
     with pytest.raises(RuntimeError, match="other than by its cos and sin"):
         _trig_as_inputs(bad, 1, 2)
+
+
+def test_an_uncertain_robot_is_exported_at_its_nominal_k_with_a_note(tmp_path, capsys):
+    robot = tmp_path / "spread.yaml"
+    robot.write_text("robot: {spring_stiffness_Nm_per_rad: 150,"
+                     " stiffness_uncertainty: {sigma_Nm_per_rad: 5}}\n")
+    out = tmp_path / "c"
+    assert main(["export", str(robot), "--out", str(out), "--readings", "10"]) == 0
+    err = capsys.readouterr().err
+    assert "stiffness_uncertainty is not exported" in err and len(err.splitlines()) == 1
+    assert "robot->k[0] = 150.0;" in (out / "inflarm.c").read_text()

@@ -365,3 +365,71 @@ def test_a_path_over_the_top_without_its_motor_limits_is_pressure_exceeded():
         assert r.min_pressure_kPa == pytest.approx(73.85, abs=0.05)
         if method == "auto":  # the free path's numbers: said so
             assert "without the motor limits" in r.message
+
+
+# --- method="nlp" names what auto names (found by an audit's random paths) ------------------
+def _audit_robot(case):
+    from inflarm_opt.model.robot import Link, StiffnessTable
+
+    if case == "table":
+        def table(k):
+            return StiffnessTable(pressure_kPa=(10.0, 30.0, 60.0),
+                                  k_Nm_per_rad=tuple((x, x) for x in k))
+
+        links = (Link(length_m=0.44342948564501616, hinge_offset_m=0.1150497598483895,
+                      radius_m=0.043086227545111655, stiffness_Nm_per_rad=257.5689655135846,
+                      stiffness_table=table((218.72592409739502, 241.47835323950824,
+                                             312.50261920385054))),
+                 Link(length_m=0.32405257191301634, hinge_offset_m=0.06770443850169705,
+                      radius_m=0.07534605756376422, stiffness_Nm_per_rad=81.02662835413504,
+                      stiffness_table=table((72.4043266444919, 93.2888924486275,
+                                             77.38666596928574))))
+        robot = Robot(links=links, pressure_range_kPa=(8.869689955493904, 57.664679086437324),
+                      tested_pressures_kPa=(10.0, 20.0, 30.0, 40.0, 50.0),
+                      wrinkling_criterion="onset")
+        targets = line(22, [-0.02966037447610809, 0.23224915994885875, 0.5973069271202078],
+                       [-0.6369120968952309, -0.01510350349859516, 0.0370453508853098])
+        return robot, targets, [-2.2237053443439714, 9.190654793281583, -2.2114923866190557], \
+            1.264619501911566
+    from inflarm_opt.model.robot import BeamLinkModel, Link
+
+    links = (Link(length_m=0.4922465322572485, radius_m=0.05392446865751897,
+                  link_model=BeamLinkModel(hinges=2, young_modulus_MPa=130.51340700649536)),
+             Link(length_m=0.6315554422102414, radius_m=0.07395002005623999,
+                  link_model=BeamLinkModel(hinges=3, young_modulus_MPa=185.36917397935053)))
+    robot = Robot(links=links, pressure_range_kPa=(11.930988129582087, 43.07543846780754),
+                  tested_pressures_kPa=(20.0, 30.0, 40.0), wrinkling_criterion="collapse",
+                  motor_torque_limits_Nm=(28.790514690381624, 29.073463023655243,
+                                          7.035482824111625))
+    a = np.array([-0.17398961880334612, 0.4501046133946209, -0.9292698093905131])
+    b = np.array([0.21720904849378317, -0.4018050635434008, -0.11620185868655579])
+    v = np.array([1.1407461185846106, -0.62916998566776, 0.11823820239792075])
+    targets = line(20, a, b) + 0.05 * np.sin(np.linspace(0, 3, 20))[:, None] * v
+    return robot, targets, [-30.93713813493457, 9.98401982256886, 4.074705458114205], \
+        1.1950556906205525
+
+
+@pytest.mark.slow
+def test_nlp_on_a_stiffness_table_keeps_the_branch_auto_keeps():
+    """IPOPT's warm re-solve at k(p) left the branch at sample 3 (a 171.8 deg jump:
+    `discontinuous`) where auto solves at 51.44 kPa; a re-solve that gives no answer is now
+    retried from the whole search."""
+    robot, targets, load, sf = _audit_robot("table")
+    auto = solve_trajectory(robot, targets, load, sf)
+    nlp = solve_trajectory(robot, targets, load, sf, method="nlp")
+    assert auto.status == nlp.status == R.SOLVED, (auto.message, nlp.message)
+    assert nlp.min_pressure_kPa == pytest.approx(auto.min_pressure_kPa, rel=RTOL_PRESSURE)
+    assert np.degrees(nlp.max_motor_step_rad) < 23.6
+    np.testing.assert_allclose(nlp.motor_angles_rad, auto.motor_angles_rad, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_nlp_names_the_torque_limit_as_auto_does():
+    """IPOPT verified from no start (not_converged), while the Newton path holds every sample
+    but over the elbow's torque limit: now IPOPT starts from that path as well, and the path
+    is the evidence for `torque_limit`."""
+    robot, targets, load, sf = _audit_robot("beam")
+    auto = solve_trajectory(robot, targets, load, sf)
+    nlp = solve_trajectory(robot, targets, load, sf, method="nlp")
+    assert auto.status == nlp.status == Status.TORQUE_LIMIT, (auto.message, nlp.message)
+    assert "elbow motor" in nlp.message

@@ -165,13 +165,17 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
     apply to both links; entries of ``links:`` override them per link.
     """
     if data is None:
-        return Robot()
+        raise TaskError("has no value: give a mapping or a robot file's path (omit the key"
+                        " for the article's prototype)", source, path)
     if isinstance(data, str):
         if len(set(_seen) | {source}) > MAX_ROBOT_CHAIN:  # the files so far, this one too
             raise TaskError(f"refers to {_short(data)}: a chain of more than {MAX_ROBOT_CHAIN}"
                             " robot files (a file that names another, which names another...)",
                             source, path)
-        return load_robot_file(Path(source).parent / data, _seen + (source,))
+        target = Path(source).parent / data
+        if not data or not (target.exists() or target.is_symlink()):
+            raise TaskError(f"robot file not found: {_short(str(target))}", source, path)
+        return load_robot_file(target, _seen + (source,))
     sec = Section(data, source, path, ROBOT_KEYS)
     shared = _link(sec, LINK_KEYS, Link())
     links = (shared, shared)
@@ -184,6 +188,10 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
         raise sec.error("pressure_range_kPa", f"must be [low, high] with low < high, got"
                                               f" {list(prange)}")
     tested = sec.vector("tested_pressures_kPa", None, None, positive=True)
+    if tested is not None and len(set(tested)) < len(tested):
+        twice = sorted({p for p in tested if tested.count(p) > 1})
+        raise sec.error("tested_pressures_kPa", f"lists {', '.join(f'{p:g}' for p in twice)}"
+                                                " kPa more than once")
     outside = [] if tested is None else [p for p in tested
                                          if not prange[0] <= p <= prange[1]]
     if outside:

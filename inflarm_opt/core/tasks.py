@@ -95,7 +95,7 @@ def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
     source = str(path)
     kinds_ = registered_kinds()
     top = Section(load_yaml(path), source, "", {"robot", "task"}, {"task"})
-    robot = parse_robot(top.data.get("robot"), source)
+    robot = parse_robot(top.data["robot"], source) if "robot" in top.data else Robot()
     if robot_override is not None:
         robot = robot_override
     task = top.data["task"]

@@ -174,7 +174,7 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     >>> np.allclose(r.load_N, [0, 10, -15]), r.load_std_N.round(3).tolist()
     (True, [0.016, 0.021, 0.031])
     """
-    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
+    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot)
     if robot.stiffness_varies:  # k(p): the readings' springs at their pressure's k
         if not np.all(p == p[0]):
             raise TaskError("must be one pressure for every reading of a shared load on a robot"

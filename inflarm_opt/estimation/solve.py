@@ -81,7 +81,7 @@ CHUNK = 1024
 PROGRESS_MIN_READINGS = 2 * CHUNK
 
 
-def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa):
+def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot=None):
     qm = np.atleast_2d(as_floats(motor_angles_rad, "motor_angles_rad", finite=False))
     tau = np.atleast_2d(as_floats(motor_torques_Nm, "motor_torques_Nm", finite=False))
     for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
@@ -98,6 +98,12 @@ def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa):
         if pk.ndim == 0 or pk.size == qm.shape[0] else None
     if p is None or not np.all(np.isfinite(p) & (p > 0)):
         raise TaskError("must be a positive number (or one per reading)", key="pressure_kPa")
+    if robot is not None:  # the range where the robot's k and M_w are known, as for a task
+        lo, hi = robot.pressure_range_kPa
+        bad = np.flatnonzero((p < lo) | (p > hi))
+        if bad.size:
+            which = "" if pk.ndim == 0 else f"reading {bad[0]}: "
+            raise TaskError(which + robot.pressure_misfit(float(p[bad[0]])), key="pressure_kPa")
     return qm, tau, p
 
 
@@ -583,9 +589,10 @@ def estimate_batch(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kP
     Raises
     ------
     TaskError
-        On malformed or non-finite readings or a non-positive pressure.
+        On malformed or non-finite readings, or a pressure not positive or outside the robot's
+        ``pressure_range_kPa``.
     """
-    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
+    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot)
     est = _Estimator(robot, max_condition_number, noise, verify, ambiguity_seeds)
     bar = _progress(len(qm), progress)
     try:
@@ -689,7 +696,8 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
     Raises
     ------
     TaskError
-        Angles or torques that are not three finite numbers, or a non-positive pressure.
+        Angles or torques that are not three finite numbers, or a pressure not positive or
+        outside the robot's ``pressure_range_kPa``.
 
     Examples
     --------
@@ -792,8 +800,8 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     Raises
     ------
     TaskError
-        Times, readings or truth of mismatched lengths, non-finite values or a non-positive
-        pressure.
+        Times, readings or truth of mismatched lengths, non-finite values, or a pressure not
+        positive or outside the robot's ``pressure_range_kPa``.
 
     Examples
     --------
@@ -811,7 +819,7 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     >>> print(r.status, r.time_s, r.load_N.round(2).tolist())
     solved 0.0 [-0.03, 12.52, -10.51]
     """
-    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa)
+    qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot)
     t = as_floats(times_s, "times_s", finite=False).ravel()
     if t.shape[0] != qm.shape[0] or not np.all(np.isfinite(t)):
         raise TaskError("must be N finite times, one per reading", key="times_s")
@@ -915,7 +923,7 @@ def estimate_log_chunks(robot: Robot, chunks, pressure_kPa, *, n_readings: int |
     Raises
     ------
     TaskError
-        Malformed or non-finite readings, a non-positive pressure.
+        Malformed or non-finite readings, a pressure not positive or outside the range.
 
     Examples
     --------
@@ -938,7 +946,7 @@ def estimate_log_chunks(robot: Robot, chunks, pressure_kPa, *, n_readings: int |
         for times, qm, tau, truth in chunks:
             m = len(qm)
             p_chunk = pk if pk.ndim == 0 else pk[offset:offset + m]
-            qm, tau, p = _as_readings(qm, tau, p_chunk)
+            qm, tau, p = _as_readings(qm, tau, p_chunk, robot)
             batch = est(qm, tau, p, bar)
             totals.add(batch, times, truth)
             if on_chunk is not None:

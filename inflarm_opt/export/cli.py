@@ -8,6 +8,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 from ..core import signals
@@ -61,6 +62,9 @@ def run(args) -> int:
         raise TaskError(f"must be between 10 and 10,000, got {args.readings}", key="--readings")
     robot = robot_of(args.source)
     note_one_hinge_links(robot)
+    if robot.stiffness_uncertainty is not None:
+        print("inflarm: note: the robot's stiffness_uncertainty is not exported: the C solves"
+              " at the nominal k and gives no spread", file=sys.stderr)
     files = export(robot, out, golden_readings=args.readings)
     print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))
     if not args.build:

@@ -574,6 +574,8 @@ class Robot:
             raise TaskError("must be positive finite numbers", key="tested_pressures_kPa")
         if not all(lo <= x <= hi for x in tested):
             raise TaskError("must lie inside pressure_range_kPa", key="tested_pressures_kPa")
+        if len(set(tested)) < len(tested):
+            raise TaskError("lists a pressure more than once", key="tested_pressures_kPa")
         object.__setattr__(self, "tested_pressures_kPa", tested)
         if not isinstance(self.wrinkling_criterion, str) or \
                 self.wrinkling_criterion not in WRINKLING_COEFFICIENTS:

@@ -269,6 +269,23 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") 
                 float(steps[i]) if steps.size else 0.0, i)
 
 
+def _newton_seeded(nlp, robot, x0s, targets, loads, sf, smoothness, timing) -> list[_Run]:
+    """For ``method="nlp"`` when IPOPT verified from none of ``x0s``: IPOPT from each start's
+    Newton path (where Newton converges on every sample), and that path itself when IPOPT
+    does not verify from it either."""
+    out = []
+    for x0 in x0s:
+        xn, _ = _newton_path(robot, x0, targets, loads, sf)
+        if xn is None:
+            continue
+        r = _run(nlp, robot, xn, targets, loads, sf, smoothness, timing, "nlp")
+        out.append(r)
+        if r.ok_but_pressure:
+            break
+        out.append(_run(nlp, robot, x0, targets, loads, sf, smoothness, timing, "auto"))
+    return out
+
+
 class _LazyNLP:
     """The trajectory NLP, built on first use (the Newton path may never need it: at 5,000
     samples the build alone takes seconds); the build's time goes to ``timing["build"]``."""
@@ -489,6 +506,13 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         if cheaper:
             timing["continuation"] = time.perf_counter() - t0
             main = min(runs, key=rank)
+    if method == "nlp" and not main.ok_but_pressure:
+        # IPOPT from no start verified: start it from the Newton path of each start too, and
+        # keep that path as evidence for the status (a path over a torque limit is
+        # torque_limit, as auto says, not not_converged)
+        runs += _newton_seeded(nlp, robot, x0s, targets, loads, safety_factor, smoothness,
+                               timing)
+        main = min(runs, key=rank)
     free = None
     if not main.ok_but_pressure and robot.motor_limits_rad is not None:
         unlimited = dataclasses.replace(robot, motor_limits_rad=None)
@@ -498,7 +522,8 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
             alt = solve_trajectory(unlimited, targets, loads, safety_factor,
                                    smoothness=smoothness, max_motor_step_rad=limit,
                                    method=method)
-            if alt.ok:
+            if alt.status in (Status.SOLVED, Status.PRESSURE_EXCEEDED):  # an answer, if
+                # over the top: evidence enough that the limits are not all that stops it
                 Q = unlimited.structure.assemble(alt.motor_angles_rad, alt.spring_angles_rad)
                 again = _run(nlp, unlimited, pack(Q, alt.pressure_kPa), targets, loads,
                              safety_factor, smoothness, timing, method)
@@ -519,15 +544,27 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     lo = robot.pressure_range_kPa[0]
     st = robot.structure
 
+    answered = (Status.SOLVED, Status.PRESSURE_EXCEEDED)
+
+    def warm(p, prev, statuses=(Status.SOLVED,)):
+        """The path at k(p) from ``prev``'s angles; from the whole search when that start
+        gives no answer (IPOPT can leave the branch at a sample: a 171.8 deg jump)."""
+        if prev is None:
+            return solve_trajectory(robot.at_pressure(p), targets, loads, sf, **kw)
+        Q = st.assemble(prev.motor_angles_rad, prev.spring_angles_rad)
+        r = solve_trajectory(robot.at_pressure(p), targets, loads, sf,
+                             **{**kw, "initial_guess": Q})
+        if r.status in statuses:
+            return r
+        cold = solve_trajectory(robot.at_pressure(p), targets, loads, sf, **kw)
+        return cold if cold.status in statuses else r
+
     def required(p, prev):
-        guess = {} if prev is None else {"initial_guess": st.assemble(prev.motor_angles_rad,
-                                                                      prev.spring_angles_rad)}
-        r = solve_trajectory(robot.at_pressure(p), targets, loads, sf, **{**kw, **guess})
-        ok = r.status in (Status.SOLVED, Status.PRESSURE_EXCEEDED)
-        return (r.min_pressure_kPa if ok else None), r
+        r = warm(p, prev, answered)
+        return (r.min_pressure_kPa if r.status in answered else None), r
 
     first = solve_trajectory(robot.at_pressure(lo), targets, loads, sf, **kw)
-    if first.status not in (Status.SOLVED, Status.PRESSURE_EXCEEDED):
+    if first.status not in answered:
         return first
     _, r = lowest_consistent_pressure(
         lambda p, prev: (first.min_pressure_kPa, first) if p == lo else required(p, prev), lo,
@@ -547,9 +584,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
             r = rc if rc.ok else r
     p_min = r.min_pressure_kPa
     p_op = max(robot.operating_pressure(p_min), p_min)
-    Q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
-    op = solve_trajectory(robot.at_pressure(p_op), targets, loads, sf,
-                          **{**kw, "initial_guess": Q})
+    op = warm(p_op, r)
     if not op.ok:
         return op
     at_op = robot.at_pressure(p_op)
