@@ -179,3 +179,14 @@ def test_an_uncertain_robot_is_exported_at_its_nominal_k_with_a_note(tmp_path, c
     err = capsys.readouterr().err
     assert "stiffness_uncertainty is not exported" in err and len(err.splitlines()) == 1
     assert "robot->k[0] = 150.0;" in (out / "inflarm.c").read_text()
+
+
+def test_a_table_robot_without_an_operating_pressure_is_refused_naming_the_file(tmp_path, capsys):
+    robot = tmp_path / "table.yaml"
+    robot.write_text("robot:\n  stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad: 150},"
+                     " {pressure_kPa: 60, k_Nm_per_rad: 190}]\n")
+    out = tmp_path / "c"
+    assert main(["export", str(robot), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"inflarm: error: {robot}: robot.operating_pressure_kPa: "), err
+    assert not out.exists()

@@ -315,3 +315,42 @@ def test_a_table_pose_without_a_coupled_pressure_is_not_called_solved(monkeypatc
                       [-2.982500802453102, -9.216505908404695, 2.6986670046625787])
     assert r.status == ia.Status.NOT_CONVERGED and "at k(" in r.message
     assert r.recommended_pressure_kPa is None
+
+
+def _dip_robot() -> ia.Robot:
+    """k 35 Nm/rad up to 30 kPa, falling to 15 at 39 (an audit's table): R(30) > 30 and
+    R(39) > 39, but the pressures from 31.84 to about 36.5 kPa cover themselves."""
+    t = StiffnessTable((10.0, 30.0, 39.0, 60.0), (35.0, 35.0, 15.0, 15.0), None)
+    return ia.Robot(links=(ia.Link(stiffness_table=t),) * 2)
+
+
+def test_a_requirement_that_dips_between_two_rows_is_found():
+    robot = _dip_robot()
+    a = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N)
+    b = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N, method="nlp")
+    assert a.ok and b.ok, (a.message, b.message)
+    assert abs(a.min_pressure_kPa - b.min_pressure_kPa) <= 1e-6  # IPOPT's own tolerance
+    p = a.min_pressure_kPa
+    assert 31.5 < p < 32.0  # between the rows 30 and 39 kPa (the old answer: 37.02)
+    assert a.min_pressure_verification.ok
+    # the oracle: the whole search at constant k(p), every stable branch, on a grid below p
+    for lower in [*np.arange(10.0, p - 0.1, 0.5), p - 0.05]:
+        at = robot.at_pressure(float(lower))
+        r = ia.solve_pose(at, TARGET, ARTICLE_LOAD_N)
+        need = min([r.min_pressure_kPa] + [x.min_pressure_kPa for x in r.alternatives])
+        assert need > lower, (lower, need)  # no lower pressure covers itself
+    at = robot.at_pressure(p)
+    assert ia.solve_pose(at, TARGET, ARTICLE_LOAD_N).min_pressure_kPa <= p + 1e-6
+
+
+def test_a_path_on_a_dipping_table_solves_by_both_methods():
+    robot = _dip_robot()
+    path = np.linspace(TARGET, [0.7, 0.45, 0.5], 5)
+    a = ia.solve_trajectory(robot, path, ARTICLE_LOAD_N)
+    b = ia.solve_trajectory(robot, path, ARTICLE_LOAD_N, method="nlp")
+    assert a.ok and b.ok, (a.message, b.message)  # both were not_converged
+    assert abs(a.min_pressure_kPa - b.min_pressure_kPa) <= 1e-6
+    pose = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N).min_pressure_kPa
+    assert pose <= a.min_pressure_kPa + 1e-9  # sample 0 alone needs no more than the path
+    again = ia.solve_trajectory(robot.at_pressure(a.min_pressure_kPa), path, ARTICLE_LOAD_N)
+    assert again.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, abs=1e-6)

@@ -9,13 +9,17 @@ neither of them consistent (k 260 -> 30 Nm/rad between 33 and 35 kPa: 31.57 <-> 
 consistent pressure is 34.84).
 
 :func:`lowest_consistent_pressure` brackets the crossing of h(p) = R(p) - p instead: h is
-evaluated at lo and at the table's pressures above it, in increasing order (each solve starts
-from the answer of the pressure below, so the branch is followed), up to the first where h <= 0;
-the crossing between that pressure and the one before is found by the Illinois method
-(regula falsi that halves the stale end's weight) and the feasible end (h <= 0) is returned, so
-the answer is covered by its own pressure. Above the table's last row k is constant, so R is
-too there and the crossing is R itself. Between two rows h is taken to cross once (with
-piecewise-linear or monotone cubic k(p) the moments move little with k; R is nearly flat).
+evaluated at lo, at the table's pressures above it and between them at most
+:data:`SCAN_STEP_KPA` apart, in increasing order (each solve starts from the answer of the
+pressure below, so the branch is followed), up to the first where h <= 0; the crossing between
+that pressure and the one before is found by the Illinois method (regula falsi that halves the
+stale end's weight) and the feasible end (h <= 0) is returned, so the answer is covered by its
+own pressure. Above the table's last row k is constant, so R is too there and the crossing is R
+itself. The scan between rows is there because R need not be monotone in k: a table whose k
+drops from 35 to 15 Nm/rad between 30 and 39 kPa has R(30) > 30 and R(39) > 39, yet every p
+from 31.84 to about 36.5 kPa covers itself (R is 30.15 kPa at k = 25, 36.48 at k = 20). A window
+of consistent pressures narrower than the scan's step, between two points that both fall
+short, can still be missed.
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ import math
 
 #: The crossing is located to this, kPa.
 PRESSURE_TOL_KPA = 1e-10
+#: Between two table rows h is evaluated at most this far apart, kPa.
+SCAN_STEP_KPA = 2.0
 #: At most this many evaluations of R inside one bracket.
 MAX_BRACKET_STEPS = 60
 
@@ -46,7 +52,11 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
     (p, state): p the lowest consistent pressure (None when an answer was lost), state the
     answer at k(p) (the lost one's state when p is None).
     """
-    grid = [lo] + sorted(float(b) for b in set(breakpoints) if b > lo)
+    rows = [lo] + sorted(float(b) for b in set(breakpoints) if b > lo)
+    grid = [lo]
+    for a, b in zip(rows, rows[1:]):  # the rows, and points between them
+        n = max(1, math.ceil((b - a) / SCAN_STEP_KPA - 1e-9))
+        grid += [a + (b - a) * i / n for i in range(1, n)] + [b]
     prev = None  # (p, h, state) of the last grid pressure with h > 0
     state = start
     for p in grid:
@@ -97,4 +107,4 @@ def _bracket(required, lo, a, b, tol):
     return pb, sb
 
 
-__all__ = ["MAX_BRACKET_STEPS", "PRESSURE_TOL_KPA", "lowest_consistent_pressure"]
+__all__ = ["MAX_BRACKET_STEPS", "PRESSURE_TOL_KPA", "SCAN_STEP_KPA", "lowest_consistent_pressure"]

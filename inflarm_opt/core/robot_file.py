@@ -88,7 +88,10 @@ def _uncertainty(sec: Section, links):
         if not a < b:
             raise u.error("range_Nm_per_rad", f"must be [low, high] with low < high, got"
                                               f" {[a, b]}")
-        return StiffnessUncertainty(range_Nm_per_rad=(a, b))
+        try:
+            return StiffnessUncertainty(range_Nm_per_rad=(a, b))
+        except TaskError as e:
+            raise u.error("range_Nm_per_rad", e.reason) from None
     if not u.flag("from_table") or not all(
             lk.stiffness_table is not None and lk.stiffness_table.sigma_k_Nm_per_rad is not None
             for lk in links):

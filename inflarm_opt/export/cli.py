@@ -65,7 +65,12 @@ def run(args) -> int:
     if robot.stiffness_uncertainty is not None:
         print("inflarm: note: the robot's stiffness_uncertainty is not exported: the C solves"
               " at the nominal k and gives no spread", file=sys.stderr)
-    files = export(robot, out, golden_readings=args.readings)
+    try:
+        files = export(robot, out, golden_readings=args.readings)
+    except TaskError as e:  # the robot's number it needs: named in the file it came from
+        if e.source is not None or not e.key:
+            raise
+        raise TaskError(e.reason, args.source, f"robot.{e.key}") from None
     print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))
     if not args.build:
         print(f"build and check: make -C {out} test")

@@ -15,7 +15,12 @@ import numpy as np
 
 from ..core.errors import TaskError, as_floats
 from .params import ArmParams, Layout, robot_layout
-from .stiffness import INTERPOLATIONS, StiffnessTable, StiffnessUncertainty
+from .stiffness import (
+    INTERPOLATIONS,
+    STIFFNESS_BOUNDS_NM_PER_RAD,
+    StiffnessTable,
+    StiffnessUncertainty,
+)
 
 #: M_w = c * p * r^3 for each named criterion (docs/model.md, section 6).
 WRINKLING_COEFFICIENTS = {
@@ -37,7 +42,6 @@ LINK_BOUNDS = {
     "radius_m": (1e-3, 10.0),
     "wall_thickness_m": (1e-6, 0.1),
 }
-STIFFNESS_BOUNDS_NM_PER_RAD = (1e-3, 1e7)
 PRESSURE_BOUNDS_KPA = (0.0, 1e7)
 
 #: Largest virtual-hinge angle the solvers consider and the checks accept: a link folded

@@ -21,6 +21,9 @@ import numpy as np
 
 from ..core.errors import TaskError
 
+#: Plausible spring stiffness, Nm/rad (a spring's k, a table's rows, a spread's range).
+STIFFNESS_BOUNDS_NM_PER_RAD = (1e-3, 1e7)
+
 #: How a table is read between its rows.
 INTERPOLATIONS = ("linear", "smooth")
 
@@ -65,12 +68,17 @@ class StiffnessTable:
         if any(b <= a for a, b in zip(p, p[1:])):
             raise TaskError("pressures must be strictly increasing", key="stiffness_table")
         k = []
-        for row in self.k_Nm_per_rad:
+        for i, row in enumerate(self.k_Nm_per_rad):
             pair = (row, row) if isinstance(row, (int, float)) else tuple(row)
             if len(pair) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v)
                                          and v > 0 for v in pair):
                 raise TaskError("every k must be a positive number (or an [out-of-plane,"
                                 " in-plane] pair), Nm/rad", key="stiffness_table")
+            lo, hi = STIFFNESS_BOUNDS_NM_PER_RAD
+            if not all(lo <= v <= hi for v in pair):
+                got = f"{pair[0]:g}" if pair[0] == pair[1] else f"[{pair[0]:g}, {pair[1]:g}]"
+                raise TaskError(f"row {i}: k must be between {lo:g} and {hi:g} Nm/rad, got"
+                                f" {got}", key="stiffness_table")
             k.append(tuple(float(v) for v in pair))
         if len(k) != len(p):
             raise TaskError("needs one k per pressure", key="stiffness_table")
@@ -171,6 +179,10 @@ class StiffnessUncertainty:
             r = tuple(float(v) for v in self.range_Nm_per_rad)
             if len(r) != 2 or not (0 < r[0] < r[1] and math.isfinite(r[1])):
                 raise TaskError("must be [low, high] with 0 < low < high, Nm/rad",
+                                key="stiffness_uncertainty.range_Nm_per_rad")
+            lo, hi = STIFFNESS_BOUNDS_NM_PER_RAD
+            if not (lo <= r[0] and r[1] <= hi):
+                raise TaskError(f"must lie between {lo:g} and {hi:g} Nm/rad, got {list(r)}",
                                 key="stiffness_uncertainty.range_Nm_per_rad")
             object.__setattr__(self, "range_Nm_per_rad", r)
 

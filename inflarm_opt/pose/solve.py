@@ -26,7 +26,7 @@ from ..forward.problem import equilibrium
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.link import recommended_pressure_kPa
-from ..model.robot import Robot
+from ..model.robot import SPRING_LIMIT_RAD, Robot
 from .problem import DEFAULT_MAX_ITER, build_pose_nlp
 from .reach import closest_distance_m
 from .result import Alternative, PoseResult, RigidComparison
@@ -314,10 +314,15 @@ def _coupled_pressure(robot: Robot, q, target, load, sf):
     """(p, q): the lowest p >= the range's lower end that covers the requirement of q's branch
     solved at k(p) (:func:`~inflarm_opt.core.coupling.lowest_consistent_pressure`; Newton from
     the nearest pressure's root each time), q that root; None where Newton loses the branch."""
+    st = robot.structure
+
     def required(p, q0):
         at = robot.at_pressure(p)
         Q, res = newton(at, np.asarray(q0, float)[None, :], target, load)
-        if not res[0] <= CONVERGED_RESIDUAL:
+        springs = Q[0, list(st.spring_joints)]
+        if not (res[0] <= CONVERGED_RESIDUAL  # an admissible root: stable, springs in +-90 deg
+                and np.all(np.abs(springs) <= SPRING_LIMIT_RAD + ATOL_BOUND)
+                and statics.stability_margin(at, Q, np.asarray(load, float))[0] > 0):
             return None, q0
         return float(statics.required_pressure_kPa(at, statics.link_moments(at, Q[0]), sf)), Q[0]
 
