@@ -11,6 +11,7 @@ import json
 import numpy as np
 import pytest
 
+import inflarm_opt as ia
 from inflarm_opt.cli import main
 from inflarm_opt.core.errors import TaskError
 from inflarm_opt.core.tasks import load_task
@@ -26,6 +27,7 @@ from .reference import (
     ATOL_SPRING_RAD,
     PAPER_ESTIMATE_FILE,
     PAPER_ESTIMATE_LOG_FILE,
+    PROBLEMS,
     TABLE3,
     equilibrium_reading,
     write_estimate_task,
@@ -319,3 +321,16 @@ def test_a_huge_log_lists_the_first_readings_in_its_json(monkeypatch):
     assert d["readings_listed"] == 20 and len(d["readings"]) == 20
     assert d["n_readings"] == 50 and sum(d["counts"].values()) == 50
     assert len(log.to_dict(all_readings=True)["readings"]) == 50
+
+
+def test_a_pose_answer_at_its_own_pressure_reads_back_within_validity():
+    """The pose's check allows a moment 1e-9 Nm above M_w; the estimate's did not, so the
+    ground pose's answer at its own minimum pressure (margin -7e-15 Nm) read back as
+    outside_validity."""
+    task = load_task(PROBLEMS / "ground_pose.yaml")
+    r = ia.solve_pose(task.robot, task.spec.target_m, task.spec.load_N)
+    assert r.ok and r.pressure_kPa == pytest.approx(r.min_pressure_kPa, abs=1e-12)
+    e = ia.estimate(task.robot, r.motor_angles_rad, r.motor_torques_Nm, r.pressure_kPa)
+    assert e.status == "solved", e.message
+    assert abs(e.wrinkling_margin_Nm) <= 1e-9
+    np.testing.assert_allclose(e.load_N, task.spec.load_N, atol=1e-9)

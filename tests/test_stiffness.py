@@ -354,3 +354,16 @@ def test_a_path_on_a_dipping_table_solves_by_both_methods():
     assert pose <= a.min_pressure_kPa + 1e-9  # sample 0 alone needs no more than the path
     again = ia.solve_trajectory(robot.at_pressure(a.min_pressure_kPa), path, ARTICLE_LOAD_N)
     assert again.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, abs=1e-6)
+
+
+def test_an_operating_pressure_below_the_minimum_is_raised_and_said():
+    robot = dataclasses.replace(tabled(TABLE3_K), operating_pressure_kPa=30.0)
+    r = ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N)
+    assert r.ok and r.min_pressure_kPa > 30.0
+    assert r.operating_pressure_kPa == r.pressure_kPa == r.min_pressure_kPa
+    assert "operating_pressure_kPa 30 is below the minimum pressure" in r.message
+    t = ia.solve_trajectory(robot, np.linspace([0.75, 0.3, 0.45], TARGET, 5), ARTICLE_LOAD_N)
+    assert t.ok and t.operating_pressure_kPa == t.min_pressure_kPa > 30.0
+    assert "operating_pressure_kPa 30 is below the minimum pressure" in t.message
+    fine = dataclasses.replace(robot, operating_pressure_kPa=50.0)
+    assert "below the minimum" not in ia.solve_pose(fine, TARGET, ARTICLE_LOAD_N).message

@@ -107,4 +107,15 @@ def _bracket(required, lo, a, b, tol):
     return pb, sb
 
 
-__all__ = ["MAX_BRACKET_STEPS", "PRESSURE_TOL_KPA", "SCAN_STEP_KPA", "lowest_consistent_pressure"]
+def operating_note(robot, p_min: float) -> str:
+    """The message's note when the robot's ``operating_pressure_kPa`` is below the minimum
+    pressure ``p_min`` (the angles are then for p_min, where the links hold), else ""."""
+    op = robot.operating_pressure_kPa
+    if op is None or op >= p_min:
+        return ""
+    return (f" (the robot's operating_pressure_kPa {op:g} is below the minimum pressure: a link"
+            f" would wrinkle there, so the angles are for {p_min:.6g} kPa)")
+
+
+__all__ = ["MAX_BRACKET_STEPS", "PRESSURE_TOL_KPA", "SCAN_STEP_KPA", "lowest_consistent_pressure",
+           "operating_note"]

@@ -42,7 +42,13 @@ from ..core.angles import halton
 from ..core.errors import TaskError, as_floats
 from ..core.nlp import tile_robot
 from ..core.status import Status
-from ..core.verify import ATOL_BOUND, ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM, equilibrium_checks
+from ..core.verify import (
+    ATOL_BOUND,
+    ATOL_EQUILIBRIUM_NM,
+    ATOL_MOMENT_NM,
+    ATOL_TORQUE_NM,
+    equilibrium_checks,
+)
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.ops import NumpyOps
@@ -306,7 +312,7 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
     moments = ev["moments"]
     mw = statics.wrinkling_moments(robot, p).T
     margin = np.min(mw - moments, axis=1)
-    valid = margin >= 0
+    valid = margin >= -ATOL_MOMENT_NM  # as the pose's check: a pose's answer reads back valid
     ambiguous = np.zeros(len(qm), bool) if cands is None else \
         np.array([len(c) > 1 for c in cands], bool)
     over = np.zeros(len(qm), bool)  # the readings' torques above a motor's limit
@@ -479,7 +485,7 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
     if not idx.size:
         return cands, prev
     mw = statics.wrinkling_moments(robot, p).T
-    primary_ok = np.all(ev["moments"] <= mw, axis=1)
+    primary_ok = np.all(ev["moments"] <= mw + ATOL_MOMENT_NM, axis=1)
     if not seeds:
         return cands, X[3:, idx[-1]].copy()
     rep, Xs = _seeded_roots(problem, robot, qm, tau, idx, seeds, p, X)
@@ -493,7 +499,7 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
     evs = _evaluate(problem, robot, qm[rep[fresh]], tau[rep[fresh]], Xs[:, fresh], verify,
                     ATOL_TORQUE_NM) if fresh.size else None
     ok = np.zeros(0, bool) if evs is None else \
-        evs["conv"] & np.all(evs["moments"] <= mw[rep[fresh]], axis=1)
+        evs["conv"] & np.all(evs["moments"] <= mw[rep[fresh]] + ATOL_MOMENT_NM, axis=1)
     for jj in np.flatnonzero(ok):
         j = fresh[jj]
         i, x = rep[j], Xs[:, j]

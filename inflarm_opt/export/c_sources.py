@@ -445,7 +445,7 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
     else if (eq && !bent && !stable) out->status = INFLARM_UNSTABLE;
     else if (!(eq && !bent && stable)) out->status = INFLARM_NOT_CONVERGED;
     else if (over) out->status = INFLARM_TORQUE_LIMIT;
-    else if (margin < 0.0) out->status = INFLARM_OUTSIDE_VALIDITY;
+    else if (margin < -TOL) out->status = INFLARM_OUTSIDE_VALIDITY;  /* as the Python's 1e-9 Nm */
     else out->status = INFLARM_SOLVED;
     return out->status;
 }}

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
-from ..core.coupling import lowest_consistent_pressure
+from ..core.coupling import lowest_consistent_pressure, operating_note
 from ..core.errors import TaskError, as_float, as_floats, as_vector3
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, Verification, verify_pose, verify_poses
@@ -397,7 +397,8 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     k_op = robot.at_pressure(p_op).params.k
     msg = (f"solved on branch '{name}': the minimum pressure {p_min:.4g} kPa at its own"
            f" stiffness (k = {np.array2string(k_min, precision=2)} Nm/rad); motor angles for the"
-           f" operating pressure {p_op:g} kPa (k = {np.array2string(k_op, precision=2)} Nm/rad)")
+           f" operating pressure {p_op:g} kPa (k = {np.array2string(k_op, precision=2)} Nm/rad)"
+           + operating_note(robot, p_min))
     rec = recommended_pressure_kPa(p_min, robot.tested_pressures_kPa)
     at_op = robot.at_pressure(p_op)
     q_op = st.assemble(op.motor_angles_rad, op.spring_angles_rad)

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import follow_branch, nearest_branches, unwrap_path
-from ..core.coupling import lowest_consistent_pressure
+from ..core.coupling import lowest_consistent_pressure, operating_note
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, ATOL_TORQUE_NM, passed, pose_checks
@@ -591,7 +591,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     Qop = st.assemble(op.motor_angles_rad, op.spring_angles_rad)
     ver = TrajectoryVerification(pose_checks(at_op, Qop, p_op, targets, loads, sf))
     msg = (f"{r.message}; the minimum pressure {p_min:.4g} kPa at its own stiffness, motor"
-           f" angles for the operating pressure {p_op:g} kPa")
+           f" angles for the operating pressure {p_op:g} kPa{operating_note(robot, p_min)}")
     return dataclasses.replace(
         op, message=msg, min_pressure_kPa=p_min, pressure_kPa=p_op, verification=ver,
         recommended_pressure_kPa=r.recommended_pressure_kPa, peak_moment_Nm=r.peak_moment_Nm,
