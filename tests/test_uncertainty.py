@@ -259,3 +259,23 @@ def test_a_pose_analysis_without_an_admissible_vertex_reports_nan_not_a_crash():
     assert np.all(np.isnan(u.worst_case_ee_m))
     rc = robust_compensation(robot, *args)
     assert rc.scenarios == 0 and "no vertex" in rc.solver_status
+
+
+def test_a_shared_loads_std_gains_the_stiffness_term_which_does_not_average_out():
+    """One k for every reading: its share of the shared load's deviation stays as the readings
+    grow in number (the noise's falls as 1/sqrt(n)). Against 200 draws of the springs' k."""
+    spread = ia.Robot(stiffness_uncertainty=StiffnessUncertainty(sigma_Nm_per_rad=5.0))
+    qms = np.array([[0.4, 1.0, -1.1], [0.2, 0.8, -0.9], [0.6, 1.1, -1.3], [0.3, 0.9, -0.7]])
+    f = np.array([1.0, 8.0, -12.0])
+    taus = np.array([ia.simulate(ia.Robot(), q, f).motor_torques_Nm for q in qms])
+    r = ia.estimate_shared_load(spread, qms, taus, 40.0, torque_sigma_Nm=1e-3)
+    assert r.ok, r.message
+    plain = ia.estimate_shared_load(ia.Robot(), qms, taus, 40.0, torque_sigma_Nm=1e-3)
+    assert plain.ok and np.all(plain.load_std_N < r.load_std_N / 3)
+    rng = np.random.default_rng(12)
+    draws = [ia.estimate_shared_load(
+        _robot_with_k(ia.Robot(), 172.71 + 5.0 * rng.standard_normal(4)), qms, taus, 40.0,
+        torque_sigma_Nm=1e-3).load_N for _ in range(200)]
+    spread_part = np.sqrt(r.load_std_N**2 - plain.load_std_N**2)  # the noise's is plain's
+    np.testing.assert_allclose(spread_part, np.std(draws, axis=0), rtol=0.12)
+    np.testing.assert_allclose(r.estimates.load_std_N[0], r.load_std_N)  # every row carries it

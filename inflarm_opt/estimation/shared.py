@@ -90,18 +90,31 @@ def _shared_guess(problem, robot, qm, tau, prior):
     return np.concatenate([f, np.where(a[None, :], X[3:], 0.0).T.ravel()])
 
 
-def _shared_checks(problem, robot, qm, X, w, w0, prior, r_tau):
-    """Reduced gradient (and its scale), cond of the data and load std of a shared load."""
+def _shared_checks(problem, robot, qm, X, w, w0, prior, r_tau, pressure_kPa):
+    """Reduced gradient (and its scale), cond of the data, and the load's variance of a shared
+    load: the noise's, diag(H^-1) with H = M^T M + W_0^2, and the springs' spread's (the
+    robot's ``stiffness_uncertainty``, zeros without), diag(A Sigma_k A^T) with
+    A = H^-1 sum_i S_i^T W^2 T_k,i: one k for every reading, so it does not average out."""
     n, f = qm.shape[0], X[:3, 0]
-    S = _matrices(nlp.evaluate_batch(problem.sensitivity.function, X, qm.T, tile_robot(robot, n))[0], n)
+    S, _, Tk = nlp.evaluate_batch(problem.sensitivity.function, X, qm.T, tile_robot(robot, n))
+    S = _matrices(S, n)
     terms = np.einsum("nji,nj->ni", S, w**2 * r_tau)
     gnorm = float(np.max(np.abs(terms.sum(axis=0) + w0**2 * (f - prior))))
     scale = float(np.max(np.abs(terms).sum(axis=0))) + float(np.max(np.abs(w0**2 * f)))
     M = (w[:, None] * S).reshape(-1, 3)  # the weighted data rows, stacked
     H = M.T @ M + np.diag(w0**2)
-    std = np.sqrt(np.diag(np.linalg.inv(H))) if _condition(H[None])[0] < 1e15 \
-        else np.full(3, np.inf)
-    return gnorm, scale, float(_condition(M[None])[0]), std
+    var_k = np.zeros(3)
+    if _condition(H[None])[0] >= 1e15:
+        return gnorm, scale, float(_condition(M[None])[0]), np.full(3, np.inf), var_k
+    Hi = np.linalg.inv(H)
+    spread = robot.stiffness_uncertainty
+    if spread is not None:
+        ns = robot.structure.n_springs
+        Tk = np.reshape(Tk.T, (n, ns, 3)).transpose(0, 2, 1)  # (n, 3, n_springs)
+        _, _, sigma = spread.box(robot.params.k, robot.spring_sigmas(pressure_kPa))
+        A = Hi @ np.einsum("nji,j,njk->ik", S, w**2, Tk)
+        var_k = np.einsum("ik,k,ik->i", A, sigma**2, A)
+    return gnorm, scale, float(_condition(M[None])[0]), np.diag(Hi), var_k
 
 
 #: IPOPT's answer is accepted when the reduced gradient (N^-1 units after weighting) is below
@@ -199,7 +212,8 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     X = np.vstack([np.repeat(x[:3, None], n, axis=1), x[3:].reshape(n, ns).T])
     ev = _evaluate(problem, robot, qm, tau, X, "numpy", math.inf)
     batch = _assemble(problem, robot, qm, tau, p, X, ev, math.inf, None)
-    gnorm, scale, cond, std = _shared_checks(problem, robot, qm, X, w, w0, prior, ev["r_tau"])
+    gnorm, scale, cond, var, var_k = _shared_checks(problem, robot, qm, X, w, w0, prior,
+                                                    ev["r_tau"], float(p[0]))
     # accepted on our own checks: IPOPT often stops on "search direction too small" at 1e-12
     converged = bool(np.all(ev["eq"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
     dof = max(3 * n - 3 + int(np.count_nonzero(w0)), 1)
@@ -211,7 +225,8 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
                         time.perf_counter() - t1, t1 - t0, 1)
     chi2 = float(obj) / dof
     if unknown:  # the a-posteriori deviation: the noise estimated from the residuals
-        std = std * math.sqrt(chi2)
+        var = var * chi2
+    std = np.sqrt(var + var_k)  # the sensor noise's and the springs' spread's
     # every reading carries the shared load, so its deviation too
     batch = dataclasses.replace(batch, load_std_N=np.where(
         batch.answered[:, None], np.broadcast_to(std, (n, 3)), np.nan))
