@@ -3,11 +3,13 @@ no temporary files (issue 12)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -182,3 +184,59 @@ def test_a_signal_during_an_export_build_stops_the_compiler_and_says_what_stays(
     names = sorted(f.name for f in out.iterdir())
     assert "inflarm_model.o" not in names and "Makefile" in names and "inflarm.h" in names
     assert not [n for n in names if n.startswith(".")]
+
+
+def _stat(pid) -> list[str] | None:
+    """The fields of /proc/PID/stat after the command's name (state, ppid, ...), or None."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    return [int(d.name) for d in Path("/proc").glob("[0-9]*")
+            if (f := _stat(d.name)) is not None and int(f[1]) == pid]
+
+
+def _alive(pid: int) -> bool:
+    f = _stat(pid)
+    return f is not None and f[0] not in ("Z", "X")  # a zombie has ended
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_a_map_on_two_workers_at_once(tmp_path, signum, code):
+    """The process pool's exit waited for every queued chunk (a SIGTERM 4 s into an 80 x 80
+    map was honoured 17.5 s later; this one would run minutes on), and the workers, forked with the run's handlers, then
+    waited for work forever. This map would take minutes: the run and its workers must end
+    well before."""
+    task = tmp_path / "map.yaml"
+    task.write_text("task:\n  kind: map\n  quantity: min_pressure\n  grid: {x_m: [-1.1, 1.1, 400],"
+                    " y_m: [-1.1, 1.1, 400], z_m: [0.5, 0.5, 1]}\n  load_N: [0, 10, -15]\n")
+    out = tmp_path / "map.npz"
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import inflarm_opt.cli"], check=True, timeout=120)
+    settle = max(4.0, 2.0 * (time.perf_counter() - t0))
+    p = subprocess.Popen([sys.executable, "-m", "inflarm_opt", "map", str(task), "--workers",
+                          "2", "--npz", str(out), "--no-progress"], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    workers, left = [], []
+    try:
+        time.sleep(settle)
+        workers = _children(p.pid)
+        p.send_signal(signum)
+        _, err = p.communicate(timeout=60)
+        time.sleep(0.5)
+        left = [w for w in workers if _alive(w)]
+    finally:  # whatever happened, nothing of the run outlives the test
+        for pid in ([p.pid] if p.poll() is None else []) + [w for w in workers if _alive(w)]:
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
+    assert len(workers) == 2
+    assert p.returncode == code, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not left, left  # no worker waiting for work forever
+    assert not out.exists() and not _leftovers(tmp_path)

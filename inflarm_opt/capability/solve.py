@@ -21,6 +21,7 @@ import concurrent.futures as cf
 import math
 import multiprocessing
 import os
+import signal
 import threading
 import time
 
@@ -203,13 +204,20 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
             # the workers only read the robot and the task
             methods = multiprocessing.get_all_start_methods()
             ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-            with cf.ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx) as pool:
+            pool = cf.ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx,
+                                          initializer=_worker_signals)
+            try:
                 futures = {pool.submit(_chunk, robot, spec, c): i for i, c in enumerate(chunks)}
                 for f in cf.as_completed(futures):
                     i = futures[f]
                     out[i] = f.result()
                     if bar is not None:
                         bar.update(len(chunks[i]))
+            except BaseException:  # a signal or a failed chunk: stop the workers now (the
+                # pool's own exit would wait for every queued chunk: 17 s after a SIGTERM)
+                _stop(pool)
+                raise
+            pool.shutdown()
     finally:
         if bar is not None:
             bar.close()
@@ -223,6 +231,27 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
                                        spec.pressure_kPa, spec.safety_factor)
         payload = (d, p)
     return MapResult.from_records(spec, records, wall, int(workers), payload)
+
+
+def _worker_signals() -> None:
+    """A map worker dies of SIGINT and SIGTERM (forked, it had the run's handlers, which turn a
+    signal into an exception the pool sends back: the worker then waited for work forever);
+    the run itself reports the signal."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the group: the run stops it
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _stop(pool) -> None:
+    """Cancel a process pool's queued chunks and end its workers (they only compute)."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+        if p.is_alive():
+            p.kill()
 
 
 def swept_robot(robot: Robot, key: str, value: float) -> Robot:
