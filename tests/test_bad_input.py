@@ -927,6 +927,7 @@ def test_usage_errors_exit_2(argv):
 def _api_cases():
     import inflarm_opt as ia
     from inflarm_opt.characterization.fit import BenchSetup
+    from inflarm_opt.model.stiffness import StiffnessTable
 
     r = ia.Robot()
     q3, f3 = [0.5, 0.3, 1.2], [0, 10, -15]
@@ -965,6 +966,10 @@ def _api_cases():
             r, [q3] * 2, [[1, 2, 3]] * 2, 61), "pressure_kPa: 61 kPa is outside"),
         ("robot tested pressure twice", lambda: ia.Robot(tested_pressures_kPa=(20, 20)),
          "tested_pressures_kPa: lists a pressure more than once"),
+        ("simulate a table robot outside its range", lambda: ia.simulate(
+            ia.Robot(links=(ia.Link(stiffness_table=StiffnessTable(
+                (10.0, 60.0), (150.0, 190.0))),) * 2), q3, f3, pressure_kPa=5),
+         "pressure_kPa: 5 kPa is outside the robot's pressure range"),
         ("estimate truth of 2", lambda: ia.estimate(r, q3, [1, 2, 3], 50, true_load_N=[1, 2]),
          "true_load_N"),
         ("shared sigma of 2", lambda: ia.estimate_shared_load(r, [q3] * 2, [[1, 2, 3]] * 2, 50,

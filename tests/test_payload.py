@@ -389,3 +389,15 @@ def test_a_payload_no_nlp_answer_verifies_is_bisected_with_the_pose_job():
     r = ia.solve_payload(robot, FOLDED_TARGET, pressure_kPa=50.0)
     assert r.ok and r.payload_N == pytest.approx(125.472, abs=1e-2)
     assert r.active_limit.startswith("wrinkling") and r.maximal is True
+
+
+def test_the_summary_names_a_beam_robots_springs(tmp_path, capsys):
+    from inflarm_opt.cli import main
+
+    task = tmp_path / "payload.yaml"
+    task.write_text(f"robot: {PROBLEMS / 'robot_beam3.yaml'}\ntask:\n  kind: payload\n"
+                    "  target_m: [0.7, 0.4, 0.5]\n")
+    assert main(["payload", str(task)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("spring"))
+    assert len(line.split("(")[0].split()) == 3 + 12  # 'spring angles [deg]:' and 12 numbers
+    assert line.endswith("(out/in per hinge, joint to tip: link 1 x3, link 2 x3)")

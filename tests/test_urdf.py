@@ -118,6 +118,7 @@ def test_the_command_writes_the_file_and_refuses_bad_paths(tmp_path):
                           str(PROBLEMS / "ground_pose.yaml"), "--out", str(out), "--rigid"],
                          capture_output=True, text=True)
     assert run.returncode == 0 and "3 revolute joints" in run.stdout
+    assert "the rigid arm carries no masses" in run.stderr  # the ground robot has them
     assert len(_load(tmp_path, out.read_text()).actuated_joint_names) == 3
     run = subprocess.run([sys.executable, "-m", "inflarm_opt", "urdf",
                           str(PROBLEMS / "paper_pose.yaml"), "--out",

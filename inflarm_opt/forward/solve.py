@@ -72,7 +72,9 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
         ``robot.structure``), rad; zeros by default.
     pressure_kPa : float, optional
         The inflation pressure, for a robot whose links' k depends on it (a stiffness table;
-        default its ``operating_pressure_kPa``); ignored for a constant k.
+        default its ``operating_pressure_kPa``; within its ``pressure_range_kPa``); ignored
+        for a constant k (wrinkling is not checked here: compare ``link_moments_Nm`` with
+        M_w(p)).
 
     Returns
     -------
@@ -105,6 +107,8 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
             raise TaskError("the robot's k depends on the pressure (a stiffness table): give"
                             " the pressure, or the robot's operating_pressure_kPa",
                             key="pressure_kPa")
+        if robot.pressure_misfit(p):  # the table's k holds within the range only
+            raise TaskError(robot.pressure_misfit(p), key="pressure_kPa")
         robot = robot.at_pressure(p)
     st = robot.structure
     qm = as_floats(motor_angles_rad, "motor_angles_rad", finite=False).ravel()

@@ -28,7 +28,8 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def summary(r: PayloadResult) -> str:
+def summary(r: PayloadResult, robot=None) -> str:
+    """The printed summary; ``robot`` names the springs (each hinge's, for beam links)."""
     kg = f" ({r.payload_kg:.3f} kg)" if r.payload_kg is not None else ""
     slack = ", ".join(f"{k} {v:.3g}" for k, v in r.slack.items())
     return "\n".join([
@@ -39,7 +40,8 @@ def summary(r: PayloadResult) -> str:
         f"limited by:              {r.active_limit}   (relative slacks: {slack})",
         f"pressure:                {r.pressure_kPa:g} kPa (safety factor {r.safety_factor:g})",
         f"motor angles [deg]:      {deg(r.motor_angles_rad)}   (branch '{r.branch}')",
-        f"spring angles [deg]:     {deg(r.spring_angles_rad)}",
+        f"spring angles [deg]:     {deg(r.spring_angles_rad)}"
+        + (f"   ({robot.structure.spring_legend})" if robot is not None else ""),
         f"motor load torques [Nm]: {nums(r.motor_torques_Nm)}",
         f"link moments [Nm]:       {nums(r.link_moments_Nm)}   (M_w: "
         f"{nums(r.wrinkling_moments_Nm, precision=2)})",
@@ -53,6 +55,6 @@ def run(args) -> int:
     r = solve_payload(task.robot, s.target_m, s.payload_direction, s.load_N, s.pressure_kPa,
                       s.safety_factor)
     if not stdout_taken(args):
-        show(summary(r) if r.ok else failure_summary(r))
+        show(summary(r, task.robot) if r.ok else failure_summary(r))
     write_outputs(args, r, r.ok, [])
     return EXIT_OK if r.ok else EXIT_FAILED

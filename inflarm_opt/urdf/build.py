@@ -13,10 +13,10 @@ row), so the URDF's forward kinematics is the model's, T_0^n = A_1 ... A_n.
   else the table's mean, as the comment says).
 * Each rigid segment is a cylinder of its link's radius along the segment (visual and
   collision); with masses, each segment's share of its link's mass is its inertial, a thin
-  tube about its midpoint (m (3 r^2 + L^2) / 12 across, m r^2 along), the elbow motor a point
+  tube about its midpoint (m (6 r^2 + L^2) / 12 across, m r^2 along), the elbow motor a point
   mass at its joint and the tool one at the end effector.
 * ``rigid=True``: the 3-joint rigid arm (yaw, shoulder, elbow; :func:`~inflarm_opt.model.
-  kinematics.rigid_dh`), one cylinder per link.
+  kinematics.rigid_dh`), one cylinder per link, without masses.
 """
 
 from __future__ import annotations

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from ..core import io
 from ..core.cli import EXIT_OK, note_one_hinge_links
 from ..core.fields import recording_reads
@@ -30,6 +32,9 @@ def run(args) -> int:
     io.check_outputs([("--out", args.out, False)],
                      [(f"the robot file {p}", p) for p in reads] + [("the input", args.source)])
     note_one_hinge_links(robot)
+    if args.rigid and robot.weighs:
+        print("inflarm: note: the rigid arm carries no masses (its links are the flexible"
+              " arm's segments merged); write the flexible arm for dynamics", file=sys.stderr)
     text = to_urdf(robot, rigid=args.rigid)
     with io.transaction():
         io.write_text(args.out, text)
