@@ -395,14 +395,16 @@ def test_the_cosserat_validation_script_runs_or_names_the_missing_extra(tmp_path
 
 def test_the_minimum_pressure_is_the_links_roots_whatever_the_hinge_count():
     """The wrinkling bound sits at each beam link's root, so the minimum pressure is the
-    beam's, not the first hinge's (which moves with n): 2 to 6 hinges agree to 1 % (12 do
-    too, 38.51 kPa against 38.24 for 3; slow to build, so not here)."""
+    beam's, not the first hinge's (which moves with n): 2, 3 and 6 hinges agree to 0.05 %, at
+    38.56 kPa (with the root extrapolated from the first two hinges they spread by 0.3 %:
+    38.29, 38.24, 38.37 kPa for 2, 3, 5)."""
     got = {}
     for n in (2, 3, 6):
         r = ia.solve_pose(beam_robot(n), TARGET, LOAD)
         assert r.ok and r.branch == "shoulder front, elbow up"
         got[n] = r.min_pressure_kPa
-    assert max(got.values()) / min(got.values()) - 1 < 0.01, got
+    assert max(got.values()) / min(got.values()) - 1 < 5e-4, got
+    assert got[3] == pytest.approx(38.56, abs=0.01)
 
 
 @pytest.mark.tier1
@@ -471,7 +473,7 @@ def test_compare_link_models_on_a_stiffness_table_robot(tmp_path, capsys):
 @pytest.mark.parametrize("hinges, noted", [(1, True), (3, False)])
 def test_a_one_hinge_beam_link_is_noted(tmp_path, capsys, hinges, noted):
     """One hinge at l / 2 sees half the root's moment under a tip load: the minimum pressure
-    comes out about 30 % low (26.80 against 38.29-38.37 kPa for 2-5 hinges), so every command
+    comes out about 30 % low (26.80 against 38.56 kPa for 2-6 hinges), so every command
     says so in a note on stderr; the answer itself stands (exit 0)."""
     from inflarm_opt.cli import main
 
@@ -481,3 +483,55 @@ def test_a_one_hinge_beam_link_is_noted(tmp_path, capsys, hinges, noted):
     assert main(["solve", str(task)]) == 0
     err = capsys.readouterr().err
     assert ("one-hinge beam model" in err and "30 % low" in err) == noted
+
+
+def _root_moments_by_hand(robot, q, f):
+    """Each link's bending moment at its root from the forces about it (numpy, independent of
+    the springs): M = (p_e - o) x f + sum_{masses after o} m (p - o) x g, less its component
+    along the root segment u (torsion): |M - (M . u) u|."""
+    st = robot.structure
+    T = kin.frame_array(q, kin.flexible_dh(robot))
+    o, pe = T[:, :3, 3], T[-1, :3, 3]
+    g = np.asarray(robot.gravity_m_per_s2, float)
+    pos, pts = statics.mass_positions(robot, q), statics.mass_points(robot)
+    out = []
+    for link in range(2):
+        j0 = st.motor_joints[link + 1]
+        M = np.cross(pe - o[j0], f)
+        for (a, _, m), p in zip(pts, pos):
+            if a >= j0:
+                M = M + np.cross(p - o[j0], float(m) * g)
+        u = (o[j0 + 1] - o[j0]) / np.linalg.norm(o[j0 + 1] - o[j0])
+        out.append(np.linalg.norm(M - (M @ u) * u))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("hinges, young, gravity", [
+    (3, E_MPA, None), (2, E_MPA, None), (5, E_MPA, None), (3, 25.0, None),
+    (3, E_MPA, (3.0, -4.0, -8.0))], ids=["3", "2", "5", "3 soft", "3 gravity"])
+def test_a_bent_beam_links_root_moment_is_the_forces_about_the_root(hinges, young, gravity):
+    """The first two hinges' torques extrapolated to the root are right for a straight link
+    only: at the shipped pose they read 15.70 against the root's 15.83 Nm (38.23 against
+    38.56 kPa), 7.5 % low with E = 25 MPa. The root's moment now comes from the load the
+    springs hold, on every path (numpy, CasADi, the compiled checks)."""
+    model = ia.BeamLinkModel(hinges=hinges, young_modulus_MPa=young, poisson_ratio=NU)
+    kw = {} if gravity is None else {"gravity_m_per_s2": gravity, "ee_mass_kg": 0.1}
+    links = tuple(ia.Link(link_model=model, mass_kg=0.0 if gravity is None else 0.3)
+                  for _ in range(2))
+    robot = ia.Robot(links=links, **kw)
+    f = np.array([0.0, 10.0, -15.0])
+    r = ia.solve_pose(robot, [0.7, 0.4, 0.5], f)
+    assert r.ok, r.message
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    hand = _root_moments_by_hand(robot, q, f)
+    np.testing.assert_allclose(r.link_moments_Nm, hand, rtol=1e-9)
+    np.testing.assert_allclose(statics.link_moments(robot, q), hand, rtol=1e-9)
+    import casadi as ca
+
+    qs = ca.SX.sym("q", robot.structure.n_joints)
+    m2 = ca.Function("m2", [qs], [statics.link_moments_squared(robot, qs)])
+    sym = np.sqrt(np.ravel(m2(q).full()))
+    np.testing.assert_allclose(sym, statics.hinge_moments(robot, q), rtol=1e-10)
+    assert r.min_pressure_kPa == pytest.approx(
+        float(statics.required_pressure_kPa(robot, hand)), rel=1e-9)
+

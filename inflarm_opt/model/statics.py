@@ -255,13 +255,10 @@ def link_moments_squared(arm, q):
 
     A site is a hinge (its two springs' torques), except the first of a link with two hinges
     or more (a beam link): there it is the link's root, where a link loaded from its tip bends
-    most and wrinkles first. The root's moment is the first two hinges' extrapolated to x = 0,
-    component by component (the moment of a tip load is linear along the link):
-    tau_0 = tau_1 + (tau_1 - tau_2) x_1 / (x_2 - x_1). With weight, only the load's share is
-    extrapolated (a link's own weight, spread along it, bends it more than linearly toward
-    the root) and the weight's exact moment at the root is added
-    (:func:`_root_weight_correction`). One hinge a link (the article's): its hinge, as the
-    article checks it.
+    most and wrinkles first. The root's moment is the forces' about it, on the root's two
+    bending axes (:func:`_root_components`): the load recovered from the springs' torques (at
+    an equilibrium k q_k - tau_g,k = J_k^T f, for every spring of the arm) and the weight's
+    own. One hinge a link (the article's): its hinge, as the article checks it.
     """
     P = as_params(arm)
     return _sites_squared(P, q, spring_torques(P, q))
@@ -269,22 +266,20 @@ def link_moments_squared(arm, q):
 
 def _sites_squared(P, q, t):
     """Squared site moments from spring-axis torques t (the springs' k q_k, or the weight's
-    share alone); a beam link's root: the extrapolation of the torques' load part and the
-    weight's own moment there (t the weight's alone: exactly the weight's root moment)."""
+    share alone); a beam link's root: the moment about it of the load the torques' load part
+    comes from and of the weight (t the weight's alone: exactly the weight's root moment)."""
     st = P.structure
     beam = st.n_hinges != st.n_links
-    weight = beam and not P.weightless
-    if not is_casadi(t) and not is_casadi(P.hinge) and not P.casadi:  # numbers: a linear map
-        M = _site_map(st, tuple(float(h) for h in np.ravel(P.hinge)))
-        c = t if M is None else t @ M
-        if weight:
-            c = c + _root_weight_correction(P, np.asarray(q, float))
+    if not is_casadi(t) and not is_casadi(P.hinge) and not P.casadi:  # numbers
+        c = np.array(t, float)  # a hinge's site: its own two springs
+        if beam:
+            for h, (ta, tb) in _root_components(P, np.asarray(q, float), c).items():
+                c[..., 2 * h], c[..., 2 * h + 1] = ta, tb
         return c[..., 0::2] ** 2 + c[..., 1::2] ** 2
-    sites = [[sum(w * t[j] for j, w in terms) for terms in site]
-             for site in _site_terms(st, P.hinge)]
-    if weight:
-        for h, (da, db) in _root_weight_correction_sym(P, q).items():
-            sites[h] = [sites[h][0] + da, sites[h][1] + db]
+    sites = [[t[a], t[b]] for a, b in st.hinge_springs()]
+    if beam:
+        for h, (ta, tb) in _root_components_sym(P, q, t).items():
+            sites[h] = [ta, tb]
     return ca.vertcat(*[ta**2 + tb**2 for ta, tb in sites])
 
 
@@ -294,33 +289,50 @@ def _root_of(structure, link: int) -> int:
     return structure.motor_joints[link + 1]
 
 
-def _root_weight_correction(P, Q) -> np.ndarray:
-    """(..., 2 n_sites): what to add to the extrapolated site components so that a beam link's
-    root carries the weight's exact moment (numbers). The extrapolation is exact for the load
-    (its moment is linear along the link) but not for the link's own weight, spread along it:
-    the weight's share of the spring torques is taken out of the extrapolation and its moment
-    at the root, e . (sum_{masses after the root} m (p - o_root) x g) about the root's two
-    bending axes e (:func:`_root_axes`), put in."""
+#: The load recovered from the spring torques solves (J_k J_k^T + eps I) f = J_k t with eps
+#: this fraction of the trace: exact to ~1e-12 where J_k has rank 3, the least-norm load where
+#: it has not (a straight arm: the force along it bends no spring, and no root on its line).
+LOAD_RECOVERY_RIDGE = 1e-12
+
+
+def _root_components(P, Q, t) -> dict:
+    """{root site: (M_a, M_b)} of every beam link (numbers, (...) each): the moment about the
+    link's root o of the load f and the weight, on the root's two bending axes e
+    (:func:`_root_axes`): e . ((p_e - o) x f + sum_{masses after o} m (p - o) x g). The load
+    comes from the spring-axis torques t: at an equilibrium t - tau_g,k = J_k^T f for every
+    spring of the arm, so f = (J_k J_k^T)^-1 J_k (t - tau_g,k) (least squares, ridge
+    :data:`LOAD_RECOVERY_RIDGE`); t the weight's share alone gives f = 0, the weight's own root
+    moment. (Extrapolating the first two hinges' torques to the root instead is exact for a
+    straight link only: the bent hinges turn their spring axes, 0.9 % low at the shipped beam
+    pose and 7.5 % with E = 25 MPa.)"""
     st = P.structure
     T = kin.frame_array(Q, kin.flexible_dh(P))
-    lever = _weight_levers(P, T)  # (..., n_joints, 3)
-    g = np.asarray(P.gravity, float)
-    z = T[..., :-1, :3, 2]
-    tw = np.einsum("...jc,...jc->...j", z, np.cross(lever, g))  # the weight's, every joint
-    pairs, sj = st.hinge_springs(), st.spring_joints
-    hinge = np.ravel(P.hinge)
-    out = np.zeros(Q.shape[:-1] + (2 * st.n_hinges,))
+    sj = list(st.spring_joints)
+    z, o, pe = T[..., :-1, :3, 2], T[..., :-1, :3, 3], T[..., -1, :3, 3]
+    J = np.cross(z[..., sj, :], pe[..., None, :] - o[..., sj, :])  # (..., n_springs, 3)
+    lever = None
+    load_t = t
+    if not P.weightless:
+        g = np.asarray(P.gravity, float)
+        lever = _weight_levers(P, T)  # (..., n_joints, 3)
+        load_t = t - np.einsum("...jc,...jc->...j", z[..., sj, :],
+                               np.cross(lever[..., sj, :], g))
+    N = np.einsum("...ja,...jb->...ab", J, J)
+    ridge = LOAD_RECOVERY_RIDGE * np.trace(N, axis1=-2, axis2=-1) + 1e-300
+    f = np.linalg.solve(N + ridge[..., None, None] * np.eye(3),
+                        np.einsum("...ja,...j->...a", J, load_t)[..., None])[..., 0]
+    pairs = st.hinge_springs()
+    out = {}
     for link in range(st.n_links):
         hs = st.hinges_of_link(link)
         if len(hs) < 2:
             continue
-        c = float(hinge[hs[0]]) / (float(hinge[hs[1]]) - float(hinge[hs[0]]))
-        root = np.cross(lever[..., _root_of(st, link), :], g)
+        j0 = _root_of(st, link)
+        M = np.cross(pe - o[..., j0, :], f)
+        if lever is not None:
+            M = M + np.cross(lever[..., j0, :], g)
         axes = _root_axes(T[..., sj[pairs[hs[0]][0]], :3, :3])
-        for i in (0, 1):
-            a, b = sj[pairs[hs[0]][i]], sj[pairs[hs[1]][i]]
-            exact = np.einsum("...c,...c->...", axes[i], root)
-            out[..., 2 * hs[0] + i] = exact - ((1 + c) * tw[..., a] - c * tw[..., b])
+        out[hs[0]] = tuple(np.einsum("...c,...c->...", e, M) for e in axes)
     return out
 
 
@@ -334,65 +346,36 @@ def _root_axes(R):
     return R[..., :, 2], np.cross(R[..., :, 0], R[..., :, 2])
 
 
-def _root_weight_correction_sym(P, q) -> dict:
-    """:func:`_root_weight_correction` in CasADi: {root site: (da, db)}."""
+def _root_components_sym(P, q, t) -> dict:
+    """:func:`_root_components` in CasADi: {root site: (M_a, M_b)}."""
     st = P.structure
     T = kin.frames(q, kin.flexible_dh(P))
-    pos, pts = mass_positions(P, q), mass_points(P)
-    g = P.gravity
-    tw = weight_torques(P, q)
-    pairs, sj = st.hinge_springs(), st.spring_joints
+    sj = list(st.spring_joints)
+    pe = T[-1][:3, 3]
+    J = [ca.cross(T[j][:3, 2], pe - T[j][:3, 3]) for j in sj]
+    load_t = [t[i] for i in range(len(sj))]
+    if not P.weightless:
+        tw = weight_torques(P, q)
+        load_t = [t[i] - tw[j] for i, j in enumerate(sj)]
+    N = sum(ca.mtimes(c, c.T) for c in J)
+    ridge = LOAD_RECOVERY_RIDGE * (N[0, 0] + N[1, 1] + N[2, 2]) + 1e-300
+    f = ca.solve(N + ridge * ca.SX.eye(3), sum(c * lt for c, lt in zip(J, load_t)))
+    pos, pts = (mass_positions(P, q), mass_points(P)) if not P.weightless else ((), ())
+    pairs = st.hinge_springs()
     out = {}
     for link in range(st.n_links):
         hs = st.hinges_of_link(link)
         if len(hs) < 2:
             continue
-        c = P.hinge[hs[0]] / (P.hinge[hs[1]] - P.hinge[hs[0]])
         j0 = _root_of(st, link)
         o = T[j0][:3, 3]
-        lever = 0
+        M = ca.cross(pe - o, f)
         for (a, _, m), p in zip(pts, pos):
             if a >= j0:
-                lever = lever + m * (p - o)
-        root = ca.cross(lever, g)
+                M = M + ca.cross(m * (p - o), P.gravity)
         axes = _root_axes(T[sj[pairs[hs[0]][0]]][:3, :3])
-        d = []
-        for i in (0, 1):
-            a, b = sj[pairs[hs[0]][i]], sj[pairs[hs[1]][i]]
-            d.append(ca.dot(axes[i], root) - ((1 + c) * tw[a] - c * tw[b]))
-        out[hs[0]] = tuple(d)
+        out[hs[0]] = tuple(ca.dot(e, M) for e in axes)
     return out
-
-
-def _site_terms(structure, hinges):
-    """Per wrinkling site, its two moment components as [(spring, weight), ...] over the
-    spring torques: a hinge's own two springs, a beam link's root extrapolated from its first
-    two hinges, tau_0 = tau_1 + (tau_1 - tau_2) x_1 / (x_2 - x_1) (numbers or symbols)."""
-    pairs = structure.hinge_springs()
-    out = []
-    for link in range(structure.n_links):
-        hs = structure.hinges_of_link(link)
-        for k, h in enumerate(hs):
-            if k == 0 and len(hs) > 1:  # the root, from this hinge and the next
-                c = hinges[hs[0]] / (hinges[hs[1]] - hinges[hs[0]])
-                out.append([[(pairs[h][i], 1 + c), (pairs[hs[1]][i], -c)] for i in (0, 1)])
-            else:
-                out.append([[(pairs[h][i], 1.0)] for i in (0, 1)])
-    return out
-
-
-@functools.lru_cache(maxsize=32)
-def _site_map(structure, hinges: tuple):
-    """(n_springs, 2 n_sites) matrix M with [tau_a, tau_b] of every wrinkling site = t @ M
-    (:func:`_site_terms` as a matrix); None when it is the identity (one hinge a link)."""
-    if structure.n_hinges == structure.n_links:
-        return None
-    M = np.zeros((structure.n_springs, 2 * structure.n_hinges))
-    for h, site in enumerate(_site_terms(structure, hinges)):
-        for i, terms in enumerate(site):
-            for j, w in terms:
-                M[j, 2 * h + i] += w
-    return M
 
 
 def hinge_moments(arm, q):
