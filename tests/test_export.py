@@ -66,11 +66,10 @@ def test_the_exported_code_builds_and_agrees_with_python(tmp_path, capsys):
 @needs_cc
 @pytest.mark.slow
 def test_another_robot_exports_its_own_numbers(tmp_path, capsys):
-    robot = tmp_path / "soft.yaml"
-    robot.write_text("robot:\n  links:\n    - {length_m: 0.5, spring_stiffness_Nm_per_rad: [90,"
-                     " 120]}\n    - {length_m: 0.45, radius_m: 0.05}\n")
-    out = tmp_path / "c"
-    assert main(["export", str(robot), "--out", str(out), "--readings", "60"]) == 0
+    code, out = _export(tmp_path, "robot:\n  links:\n    - {length_m: 0.5,"
+                        " spring_stiffness_Nm_per_rad: [90, 120]}\n    - {length_m: 0.45,"
+                        " radius_m: 0.05}\n", 60)
+    assert code == 0
     capsys.readouterr()
     header = (out / "inflarm.c").read_text()
     assert "robot->k[0] = 90.0;" in header and "robot->length[1] = 0.45;" in header
@@ -170,23 +169,28 @@ def test_the_motor_trig_becomes_inputs_and_nothing_else_changes():
         _trig_as_inputs(bad, 1, 2)
 
 
-def test_an_uncertain_robot_is_exported_at_its_nominal_k_with_a_note(tmp_path, capsys):
-    robot = tmp_path / "spread.yaml"
-    robot.write_text("robot: {spring_stiffness_Nm_per_rad: 150,"
-                     " stiffness_uncertainty: {sigma_Nm_per_rad: 5}}\n")
+def _export(tmp_path, robot_text: str, readings: int = 10):
+    """``inflarm export`` of a robot file of ``robot_text`` into tmp_path / "c": (exit, out)."""
+    robot = tmp_path / "robot.yaml"
+    robot.write_text(robot_text)
     out = tmp_path / "c"
-    assert main(["export", str(robot), "--out", str(out), "--readings", "10"]) == 0
+    return main(["export", str(robot), "--out", str(out), "--readings", str(readings)]), out
+
+
+def test_an_uncertain_robot_is_exported_at_its_nominal_k_with_a_note(tmp_path, capsys):
+    code, out = _export(tmp_path, "robot: {spring_stiffness_Nm_per_rad: 150,"
+                        " stiffness_uncertainty: {sigma_Nm_per_rad: 5}}\n")
+    assert code == 0
     err = capsys.readouterr().err
     assert "stiffness_uncertainty is not exported" in err and len(err.splitlines()) == 1
     assert "robot->k[0] = 150.0;" in (out / "inflarm.c").read_text()
 
 
 def test_a_table_robot_without_an_operating_pressure_is_refused_naming_the_file(tmp_path, capsys):
-    robot = tmp_path / "table.yaml"
-    robot.write_text("robot:\n  stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad: 150},"
-                     " {pressure_kPa: 60, k_Nm_per_rad: 190}]\n")
-    out = tmp_path / "c"
-    assert main(["export", str(robot), "--out", str(out)]) == 2
+    code, out = _export(tmp_path, "robot:\n  stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad:"
+                        " 150}, {pressure_kPa: 60, k_Nm_per_rad: 190}]\n")
+    assert code == 2
     err = capsys.readouterr().err.strip()
+    robot = tmp_path / "robot.yaml"
     assert err.startswith(f"inflarm: error: {robot}: robot.operating_pressure_kPa: "), err
     assert not out.exists()
