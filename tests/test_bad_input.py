@@ -962,6 +962,11 @@ def _api_cases():
         ("estimate log pressure below the range", lambda: ia.estimate_log(
             r, [0, 1], [q3] * 2, [[1, 2, 3]] * 2, [50, 5], progress=False),
          "pressure_kPa: reading 1: 5 kPa is outside"),
+        ("log chunks' pressure outside the range names the log's reading", lambda:
+            ia.estimate_log_chunks(r, iter([(np.arange(2.0), [q3] * 2, [[1, 2, 3]] * 2, None),
+                                            (np.arange(2.0, 4.0), [q3] * 2, [[1, 2, 3]] * 2,
+                                             None)]), [40, 40, 40, 70], progress=False),
+         "pressure_kPa: reading 3: 70 kPa is outside"),
         ("shared load pressure outside the range", lambda: ia.estimate_shared_load(
             r, [q3] * 2, [[1, 2, 3]] * 2, 61), "pressure_kPa: 61 kPa is outside"),
         ("robot tested pressure twice", lambda: ia.Robot(tested_pressures_kPa=(20, 20)),
@@ -1404,3 +1409,22 @@ def test_a_missing_robot_file_down_a_chain_is_named_by_the_file_that_names_it(tm
     assert err.startswith(f"inflarm: error: {tmp_path / 'arm.yaml'}: robot: robot file not"
                           " found"), err
     assert "gone.yaml" in err and len(err.splitlines()) == 1
+
+
+def test_an_empty_robot_file_and_a_robot_file_an_export_needs_a_key_of_are_named(tmp_path,
+                                                                                capsys):
+    (tmp_path / "empty.yaml").write_text("robot:\n")
+    task = tmp_path / "task.yaml"
+    task.write_text("robot: empty.yaml\n" + POSE_TASK)
+    assert main(["solve", str(task)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"inflarm: error: {tmp_path / 'empty.yaml'}: robot: has no value: give a"
+                   " mapping or another robot file's path"), err
+    (tmp_path / "table.yaml").write_text(
+        "robot:\n  stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad: 150},"
+        " {pressure_kPa: 60, k_Nm_per_rad: 190}]\n")
+    task.write_text("robot: table.yaml\n" + POSE_TASK)
+    assert main(["export", str(task), "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"inflarm: error: {tmp_path / 'table.yaml'}: robot.operating_pressure"
+                          "_kPa: "), err

@@ -367,3 +367,21 @@ def test_an_operating_pressure_below_the_minimum_is_raised_and_said():
     assert "operating_pressure_kPa 30 is below the minimum pressure" in t.message
     fine = dataclasses.replace(robot, operating_pressure_kPa=50.0)
     assert "below the minimum" not in ia.solve_pose(fine, TARGET, ARTICLE_LOAD_N).message
+
+
+@pytest.mark.parametrize("op, holds", [(38.0, True), (37.0, False)])
+def test_the_answer_at_the_operating_pressure_holds_there_or_is_not_given(op, holds):
+    """On the dipping table the requirement is not monotone in k: a branch covered at p_min
+    need not be at p_op. At 38 kPa another branch holds (the lowest at k(38) needs 35.88 kPa);
+    at 37 none does (the lowest needs 37.03 kPa), so the angles are p_min's, and the
+    message says so. Before, both were `solved` with a link over M_w(p_op)."""
+    robot = dataclasses.replace(_dip_robot(), operating_pressure_kPa=op)
+    path = np.linspace(TARGET, [0.7, 0.45, 0.5], 5)
+    for r in (ia.solve_pose(robot, TARGET, ARTICLE_LOAD_N),
+              ia.solve_trajectory(robot, path, ARTICLE_LOAD_N)):
+        assert r.ok and r.verification.ok, r.message
+        assert r.pressure_kPa == r.operating_pressure_kPa == (op if holds else r.min_pressure_kPa)
+        mw = statics.wrinkling_moments(robot.at_pressure(r.pressure_kPa), r.pressure_kPa)
+        moments = np.atleast_2d(r.link_moments_Nm)
+        assert np.all(moments <= mw + 1e-9)
+        assert ("no " in r.message and "keeps the links within M_w" in r.message) == (not holds)

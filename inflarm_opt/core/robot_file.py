@@ -287,6 +287,9 @@ def load_robot_file(path, _seen=()) -> Robot:
                         key="robot")
     data = load_yaml(path)
     Section(data, str(path), "", {"robot"}, {"robot"})
+    if data["robot"] is None:  # (a task may omit it; a robot file is nothing else)
+        raise TaskError("has no value: give a mapping or another robot file's path",
+                        str(path), "robot")
     return parse_robot(data["robot"], str(path), _seen=_seen + (str(path),))
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from ..core import signals
 from ..core.cli import EXIT_FAILED, EXIT_OK, note_one_hinge_links
 from ..core.errors import TaskError
+from ..core.fields import recording_reads
 from ..core.tasks import robot_of
 
 
@@ -60,7 +61,8 @@ def run(args) -> int:
     out = _out_dir(args.out)
     if not 10 <= args.readings <= 10_000:
         raise TaskError(f"must be between 10 and 10,000, got {args.readings}", key="--readings")
-    robot = robot_of(args.source)
+    with recording_reads() as reads:  # the source and the robot files it names in turn
+        robot = robot_of(args.source)
     note_one_hinge_links(robot)
     if robot.stiffness_uncertainty is not None:
         print("inflarm: note: the robot's stiffness_uncertainty is not exported: the C solves"
@@ -70,7 +72,8 @@ def run(args) -> int:
     except TaskError as e:  # the robot's number it needs: named in the file it came from
         if e.source is not None or not e.key:
             raise
-        raise TaskError(e.reason, args.source, f"robot.{e.key}") from None
+        raise TaskError(e.reason, str(reads[-1]) if reads else args.source,
+                        f"robot.{e.key}") from None  # the file whose robot: block it is
     print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))
     if not args.build:
         print(f"build and check: make -C {out} test")

@@ -290,8 +290,11 @@ def _root_of(structure, link: int) -> int:
 
 
 #: The load recovered from the spring torques solves (J_k J_k^T + eps I) f = J_k t with eps
-#: this fraction of the trace: exact to ~1e-12 where J_k has rank 3, the least-norm load where
-#: it has not (a straight arm: the force along it bends no spring, and no root on its line).
+#: this fraction of the trace: exact to ~1e-12 where J_k is well conditioned, the least-norm
+#: load where it has not rank 3 (a straight arm: the force along it bends no spring, and has
+#: no moment about a root on its line). On a nearly straight arm the ridge shrinks the load's
+#: component along it, which has little moment about the root: a review's 1000 N axial load
+#: with 0.1 N across gave 0.0171 against 0.0184 Nm (1e-3 Nm, against M_w of 2-20 Nm).
 LOAD_RECOVERY_RIDGE = 1e-12
 
 

@@ -281,8 +281,8 @@ def _newton_seeded(nlp, robot, x0s, targets, loads, sf, smoothness, timing) -> l
         r = _run(nlp, robot, xn, targets, loads, sf, smoothness, timing, "nlp")
         out.append(r)
         if r.ok_but_pressure:
-            break
-        out.append(_run(nlp, robot, x0, targets, loads, sf, smoothness, timing, "auto"))
+            break  # (below: Newton from its own root, one step, to evaluate that path)
+        out.append(_run(nlp, robot, xn, targets, loads, sf, smoothness, timing, "auto"))
     return out
 
 
@@ -374,7 +374,10 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         "auto": each sample is a square system, so each guess is solved by Newton over all
         samples in one batched (compiled) call with the shared pressure in closed form,
         verified like every answer; the trajectory NLP (IPOPT) runs only where that does not
-        converge or leaves the motor limits. "nlp": every run by IPOPT (the reference path).
+        converge or leaves the motor limits. "nlp": every run by IPOPT (the reference path);
+        where IPOPT verifies from no start, it starts from each start's Newton path too, and
+        that path is kept when IPOPT does not verify from it either (the evidence for the
+        status: a path over a torque limit is torque_limit, as with auto).
         ``solver.name`` says which produced the answer.
     time_s : (N,) array_like, optional
         Each sample's time from the start, s (not decreasing): carried into the result
@@ -587,11 +590,28 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     op = warm(p_op, r)
     if not op.ok:
         return op
-    at_op = robot.at_pressure(p_op)
-    Qop = st.assemble(op.motor_angles_rad, op.spring_angles_rad)
-    ver = TrajectoryVerification(pose_checks(at_op, Qop, p_op, targets, loads, sf))
+    note = operating_note(robot, p_min)
+
+    def held(x):  # the path at k(p_op) holds at p_op itself (the requirement need not be
+        # monotone in k: a path covered at p_min may not be at p_op)
+        Q = st.assemble(x.motor_angles_rad, x.spring_angles_rad)
+        return TrajectoryVerification(pose_checks(robot.at_pressure(p_op), Q, p_op, targets,
+                                                  loads, sf))
+
+    ver = held(op)
+    if not ver.ok:
+        cold = solve_trajectory(robot.at_pressure(p_op), targets, loads, sf, **kw)
+        ver_cold = held(cold) if cold.ok else None
+        if ver_cold is not None and ver_cold.ok:
+            op, ver = cold, ver_cold
+        else:
+            note = (f" (at the operating pressure {p_op:g} kPa no path found keeps the links"
+                    " within M_w at its k: the requirement is not monotone in k; the angles"
+                    f" are for the minimum pressure {p_min:.6g} kPa)")
+            p_op, op = p_min, r  # r: the path at k(p_min)
+            ver = held(op)
     msg = (f"{r.message}; the minimum pressure {p_min:.4g} kPa at its own stiffness, motor"
-           f" angles for the operating pressure {p_op:g} kPa{operating_note(robot, p_min)}")
+           f" angles for the operating pressure {p_op:g} kPa{note}")
     return dataclasses.replace(
         op, message=msg, min_pressure_kPa=p_min, pressure_kPa=p_op, verification=ver,
         recommended_pressure_kPa=r.recommended_pressure_kPa, peak_moment_Nm=r.peak_moment_Nm,
