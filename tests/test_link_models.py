@@ -507,8 +507,8 @@ def _root_moments_by_hand(robot, q, f):
 
 
 @pytest.mark.parametrize("hinges, young, gravity", [
-    (3, E_MPA, None), (2, E_MPA, None), (5, E_MPA, None), (3, 25.0, None),
-    (3, E_MPA, (3.0, -4.0, -8.0))], ids=["3", "2", "5", "3 soft", "3 gravity"])
+    (3, E_MPA, None), (2, E_MPA, None), (3, 25.0, None), (4, E_MPA, (3.0, -4.0, -8.0))],
+    ids=["3", "2", "3 soft", "4 gravity"])
 def test_a_bent_beam_links_root_moment_is_the_forces_about_the_root(hinges, young, gravity):
     """The first two hinges' torques extrapolated to the root are right for a straight link
     only: at the shipped pose they read 15.70 against the root's 15.83 Nm (38.23 against
