@@ -413,3 +413,22 @@ def test_a_failing_baseline_keeps_the_nlps_own_numbers():
     assert nlp.min_pressure_kPa == pytest.approx(ia.estimate(robot, qm, tau, 50.0)
                                                  .min_pressure_kPa, rel=1e-9)
     assert fp.load_error_N is None or not fp.load_error_N < 1e-9
+
+
+def test_a_log_axis_under_a_decade_labels_its_ticks_with_their_values():
+    """Ticks at 1.05e-6 and 1.35e-6 had read "1e-6" and "1.3e-6" (two digits): 5 % off."""
+    import matplotlib.pyplot as plt
+
+    from inflarm_opt.compare.plot import _log_ticks
+
+    fig, ax = plt.subplots()
+    ax.semilogy([0, 1], [7.6e-7, 1.5e-6])
+    _log_ticks(ax)
+    fig.canvas.draw()
+    lo, hi = ax.get_ylim()
+    fmt = ax.yaxis.get_major_formatter()
+    ticks = [v for v in ax.get_yticks() if lo <= v <= hi]
+    assert len(ticks) >= 3
+    for v in ticks:
+        assert float(fmt(v, 0)) == pytest.approx(v, rel=1e-3), (v, fmt(v, 0))
+    plt.close(fig)

@@ -299,6 +299,9 @@ def test_a_shared_load_task_reports_its_truth_error_and_every_rows_deviation(tmp
     assert d["load_error_N"] == pytest.approx(0.5, abs=1e-6)
     assert "load error vs truth:    0.5000 N" in summary
     assert "angle noise" in summary
+    for i, entry in enumerate(d["readings"]):  # every reading's time and truth (were null)
+        assert entry["time_s"] == pytest.approx(i * 0.1)
+        assert entry["true_load_N"] == [0, 5, -7.5]
     lines = csv.read_text().splitlines()
     head = lines[0].split(",")
     cols = [head.index(f"load_std_{a}_N") for a in "xyz"]

@@ -385,3 +385,9 @@ def test_the_answer_at_the_operating_pressure_holds_there_or_is_not_given(op, ho
         moments = np.atleast_2d(r.link_moments_Nm)
         assert np.all(moments <= mw + 1e-9)
         assert ("no " in r.message and "keeps the links within M_w" in r.message) == (not holds)
+    # where the minimum pressure's branch holds at p_op, nothing of that is said (a warm
+    # re-solve's label 'initial guess' had made every table pose say it did not)
+    t3 = dataclasses.replace(tabled(TABLE3_K), operating_pressure_kPa=40.0)
+    r = ia.solve_pose(t3, TARGET, ARTICLE_LOAD_N)
+    assert r.ok and r.branch == "shoulder front, elbow up" and "does not hold" not in r.message
+    assert r.pressure_kPa == 40.0 and r.verification.ok

@@ -119,11 +119,13 @@ def plot_map(r, robot):
 def _what(r, pressure: bool) -> str:
     """The load a map is for: the load (min_pressure), or the preload with the payload's
     direction and the operating pressure (max_payload)."""
+    def vec(v, digits):  # [0, 10, -15], not numpy's "[  0.  10. -15.]"
+        return "[" + ", ".join(f"{float(x):.{digits}g}" for x in v) + "]"
+
     if pressure:
-        return f"load {np.array2string(r.load_N, precision=1)} N"
-    return (f"preload {np.array2string(r.load_N, precision=1)} N"
-            + ("" if r.payload_direction is None else
-               f", along {np.array2string(r.payload_direction, precision=2)}")
+        return f"load {vec(r.load_N, 4)} N"
+    return (f"preload {vec(r.load_N, 4)} N"
+            + ("" if r.payload_direction is None else f", along {vec(r.payload_direction, 3)}")
             + ("" if r.operating_pressure_kPa is None else
                f", at {r.operating_pressure_kPa:g} kPa"))
 

@@ -80,7 +80,8 @@ def _fmt(v, spec=".1e") -> str:
 
 def _angles(m: cmp.MethodSummary) -> str:
     a = np.asarray(m.motor_angles_rad, float)
-    return deg(a, 8, 3) if a.ndim == 1 else f"({a.shape[0]} samples, see --json)"
+    what = "samples" if m.ee_error_m is not None else "readings"  # (None: an estimation)
+    return deg(a, 8, 3) if a.ndim == 1 else f"({a.shape[0]} {what}, see --json)"
 
 
 HEADER = (f"{'method':<14} {'status':<18} {'motor angles [deg]':<27} {'EE err [m]':>10}"

@@ -50,7 +50,7 @@ def _log_ticks(ax):
         from matplotlib.ticker import MaxNLocator
 
         ax.yaxis.set_major_locator(MaxNLocator(6))
-        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.2g}".replace("e-0", "e-")))
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.3g}".replace("e-0", "e-")))
         ax.yaxis.set_minor_locator(NullLocator())
         return
     subs = (1.0, 2.0, 5.0) if decades < 3 else (1.0,)

@@ -115,7 +115,8 @@ class Result:
 
 @dataclass(frozen=True)
 class SolverInfo:
-    """What the solver reported: name, its own return status, iterations, seconds."""
+    """What the solver reported: name, its own return status, iterations (-1: not counted,
+    null in the JSON), seconds."""
 
     name: str
     return_status: str
@@ -125,4 +126,7 @@ class SolverInfo:
     solves: int = 1
 
     def to_dict(self) -> dict:
-        return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
+        out = {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
+        if out["iterations"] is not None and out["iterations"] < 0:
+            out["iterations"] = None  # not counted (a batch of fixed Newton steps)
+        return out

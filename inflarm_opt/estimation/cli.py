@@ -256,9 +256,13 @@ def _solve(task, args):
     if s.shared_load:
         r = estimate_shared_load(robot, s.motor_angles_rad, s.motor_torques_Nm,
                                  s.pressure_kPa, torque_sigma_Nm=s.torque_sigma_Nm, **opts)
-        if s.true_load_N is not None and r.status in ANSWERED:
-            r = replace(r, load_error_N=float(np.max(np.linalg.norm(
-                np.atleast_2d(s.true_load_N) - r.load_N, axis=1))))
+        truth = None if s.true_load_N is None else np.broadcast_to(
+            np.atleast_2d(np.asarray(s.true_load_N, float)), (len(s.motor_angles_rad), 3))
+        r = replace(r, times_s=None if s.times_s is None else np.asarray(s.times_s, float),
+                    true_loads_N=truth)
+        if truth is not None and r.status in ANSWERED:
+            r = replace(r, load_error_N=float(np.max(np.linalg.norm(truth - r.load_N,
+                                                                    axis=1))))
         return r
     return estimate(robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
                     noise=_noise(s), true_load_N=s.true_load_N, ambiguity_seeds=s.ambiguity_seeds,
@@ -368,6 +372,7 @@ def run(args) -> int:
             fig = P.plot_estimate(r, task.robot)
         else:
             fig = P.plot_estimate_log(s.times_s, batch, task.robot, shared_load_N=r.load_N,
+                                      true_load_N=r.true_loads_N,
                                       max_condition_number=s.max_condition_number)
         io.save_figure(fig, args.plot)
         plt.close(fig)

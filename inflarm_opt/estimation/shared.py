@@ -64,12 +64,19 @@ class SharedLoadResult(Result):
     #: With the readings' true loads (a log's truth_csv): the largest distance of the shared
     #: load from them, N; None without.
     load_error_N: float | None = None
+    #: The readings' times, s, and true loads (N, 3), N, when known (a log; its truth_csv):
+    #: carried into each reading's entry of the JSON.
+    times_s: np.ndarray | None = None
+    true_loads_N: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
-               if f.name != "estimates"}
-        out["readings"] = [reading_result(self.estimates, i, math.inf).to_dict()
-                           for i in range(len(self.estimates))]
+               if f.name not in ("estimates", "times_s", "true_loads_N")}
+        t, truth = self.times_s, self.true_loads_N
+        out["readings"] = [reading_result(
+            self.estimates, i, math.inf, time_s=None if t is None else float(t[i]),
+            true_load_N=None if truth is None else truth[i]).to_dict()
+            for i in range(len(self.estimates))]
         return out
 
 

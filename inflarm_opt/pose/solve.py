@@ -392,20 +392,21 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
         method=kw.get("method", "auto"))
     if not op.ok:
         return op
-    note = operating_note(robot, p_min)
+    note, branch = operating_note(robot, p_min), name
     if op is not at_min:  # the answer at k(p_op) must hold at p_op itself: the requirement
         # need not be monotone in k, so a branch covered at p_min may not be at p_op
-        op = _held_at(robot.at_pressure(p_op), op, target, load, sf, p_op,
-                      kw.get("method", "auto"))
-        if op is None:
+        held, other = _held_at(robot.at_pressure(p_op), op, target, load, sf, p_op,
+                               kw.get("method", "auto"))
+        if held is None:
             note = (f" (at the operating pressure {p_op:g} kPa no equilibrium on the target"
                     " found keeps the links within M_w at its k: the requirement is not"
                     f" monotone in k; the angles are for the minimum pressure {p_min:.6g}"
                     " kPa)")
             op, p_op = at_min, p_min
-        elif op.branch != name:
-            note += (f" (at the operating pressure on branch '{op.branch}': the minimum"
-                     " pressure's branch does not hold there)")
+        elif other is not None:
+            op, branch = held, other
+            note += (" (the minimum pressure's equilibrium does not hold at the operating"
+                     f" pressure: the angles there are another stable one's, branch '{other}')")
     others = tuple(Alternative(n, statics.motor_angles(q, st), p) for p, n, q in coupled[1:])
     k_min = robot.at_pressure(p_min).params.k
     k_op = robot.at_pressure(p_op).params.k
@@ -417,8 +418,7 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     at_op = robot.at_pressure(p_op)
     q_op = st.assemble(op.motor_angles_rad, op.spring_angles_rad)
     return dataclasses.replace(
-        op, message=msg, branch=op.branch if op is not at_min else name, min_pressure_kPa=p_min,
-        recommended_pressure_kPa=rec,
+        op, message=msg, branch=branch, min_pressure_kPa=p_min, recommended_pressure_kPa=rec,
         pressure_kPa=p_op, verification=verify_pose(at_op, q_op, p_op, target, load, sf),
         wrinkling_moments_Nm=statics.wrinkling_moments(at_op, p_op),
         alternatives=others, operating_pressure_kPa=p_op,
@@ -429,9 +429,9 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
 
 
 def _held_at(at: Robot, r: PoseResult, target, load, sf, p: float, method: str):
-    """``r`` (a pose answer at ``at``'s constant k) when it holds at the pressure ``p`` (its
-    checks at p pass), else the lowest-pressure branch of the whole search at that k that
-    does, re-solved there; None when none does."""
+    """(answer, branch): ``r`` (a pose answer at ``at``'s constant k) and None when it holds at
+    the pressure ``p`` (its checks at p pass), else the lowest-pressure branch of the whole
+    search at that k that does, re-solved there, and its name; (None, None) when none does."""
     st = at.structure
 
     def holds(x):
@@ -439,18 +439,18 @@ def _held_at(at: Robot, r: PoseResult, target, load, sf, p: float, method: str):
         return x.ok and verify_pose(at, q, p, target, load, sf).ok
 
     if holds(r):
-        return r
+        return r, None
     cold = solve_pose(at, target, load, sf, method=method)  # every branch at this k
     if holds(cold):
-        return cold
+        return cold, cold.branch
     for a in sorted(cold.alternatives, key=lambda a: a.min_pressure_kPa):
         if not a.min_pressure_kPa <= p:
             break
         _, q0, _ = equilibrium(at, a.motor_angles_rad, load)
         again = solve_pose(at, target, load, sf, initial_guess=q0, method=method)
         if holds(again):
-            return again
-    return None
+            return again, a.branch
+    return None, None
 
 
 def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,

@@ -143,7 +143,8 @@ def plot_link_moments(result, robot: Robot, ax=None):
     ax.set_ylim(0, 1.35 * max([float(np.nanmax(result.link_moments_Nm))] + levels))
     if u is None:
         ax.set_xlabel("sample")
-    ax.set_ylabel("moment at the hinge [Nm]")
+    ax.set_ylabel("link moment at the root [Nm]" if robot.beam_links else
+                  "moment at the hinge [Nm]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", ncols=2)
     ax.set_title("link moments along the path")
