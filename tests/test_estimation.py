@@ -337,3 +337,21 @@ def test_a_pose_answer_at_its_own_pressure_reads_back_within_validity():
     assert e.status == "solved", e.message
     assert abs(e.wrinkling_margin_Nm) <= 1e-9
     np.testing.assert_allclose(e.load_N, task.spec.load_N, atol=1e-9)
+
+
+def test_an_unstable_reading_keeps_its_roots_spring_angles_as_the_diagnosis():
+    """The README's soft-arm reading: the only root bends link 1 by -41.5 deg; that root's
+    spring angles had been null with the load (nothing showed the -41.5 deg)."""
+    task = load_task(PAPER_ESTIMATE_FILE)
+    soft = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=20.0),) * 2)
+    s = task.spec
+    r = ia.estimate(soft, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa)
+    assert r.status == "unstable" and r.stiffness_margin_Nm_per_rad < 0
+    assert np.all(np.isnan(r.load_N)) and np.all(np.isfinite(r.spring_angles_rad))
+    assert np.degrees(r.spring_angles_rad[1]) == pytest.approx(-41.5, abs=0.05)
+    assert "springs bend up to -41.5 deg" in r.message
+    q = soft.structure.assemble(s.motor_angles_rad[0], r.spring_angles_rad)
+    f = statics.load_from_motor_torques(soft, q, np.asarray(s.motor_torques_Nm[0], float))
+    assert np.max(np.abs(statics.equilibrium_residual(soft, q, f))) < 1e-9  # it is the root
+    assert float(statics.stability_margin(soft, q[None], f[None])[0]) == pytest.approx(
+        r.stiffness_margin_Nm_per_rad, rel=1e-6)  # and the unstable one the message names

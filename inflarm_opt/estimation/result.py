@@ -112,9 +112,12 @@ def _message(r: dict, limit: float) -> str:
                 " reported is the first (in a log, the one continuous with the previous"
                 " answered reading)")
     if s == UNSTABLE:
+        qk = np.asarray(r["spring_angles_rad"], float)
+        bend = "" if not np.all(np.isfinite(qk)) else \
+            f"; its springs bend up to {np.degrees(qk[np.argmax(np.abs(qk))]):.1f} deg"
         return ("the only equilibria found that explain the reading are unstable (smallest"
-                f" stiffness eigenvalue {r['stiffness_margin_Nm_per_rad']:.3g} Nm/rad): the arm"
-                " could not rest there, so no load is reported")
+                f" stiffness eigenvalue {r['stiffness_margin_Nm_per_rad']:.3g} Nm/rad{bend}):"
+                " the arm could not rest there, so no load is reported")
     if s == NOT_CONVERGED:
         clear = r.get("floor_clearance_m")
         at_root = r["torque_residual_Nm"] <= ATOL_TORQUE_NM and \

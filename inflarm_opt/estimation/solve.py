@@ -325,7 +325,8 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
                               ~valid], np.arange(6), 6)]
     ans = np.isin(status, ANSWERED)
     blank = np.where(ans[:, None], 1.0, np.nan)
-    qk = X[3:].T * blank
+    # an unstable reading keeps its root's spring angles: the diagnosis (how far it bends)
+    qk = X[3:].T * np.where((ans | (status == Status(UNSTABLE)))[:, None], 1.0, np.nan)
     pmin = statics.required_pressure_kPa(robot, moments)
     return EstimateBatch(
         status=status, motor_angles_rad=qm, motor_torques_Nm=tau, pressure_kPa=p,
@@ -697,7 +698,7 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
         ``status`` "solved" or "outside_validity" (a link moment above M_w(p)) carry numbers:
         ``load_N`` (3,) N, ``spring_angles_rad`` rad, ``ee_position_m`` (3,) m,
         ``link_moments_Nm`` Nm, ``wrinkling_margin_Nm`` Nm; for "unobservable", "unstable" and
-        "not_converged" they are NaN.
+        "not_converged" they are NaN ("unstable" keeps its root's ``spring_angles_rad``).
 
     Raises
     ------
