@@ -391,3 +391,19 @@ def test_the_answer_at_the_operating_pressure_holds_there_or_is_not_given(op, ho
     r = ia.solve_pose(t3, TARGET, ARTICLE_LOAD_N)
     assert r.ok and r.branch == "shoulder front, elbow up" and "does not hold" not in r.message
     assert r.pressure_kPa == 40.0 and r.verification.ok
+
+
+def test_a_table_robots_minimum_below_the_range_is_not_clipped():
+    """A light load needs 7.54 kPa, below the range's 10: the constant k and a table of equal
+    rows said so, but a table whose rows differ by 0.01 Nm/rad said 10.0 for every branch."""
+    load = [0.0, 2.0, -3.0]
+    const = ia.solve_pose(ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=120.0),) * 2), TARGET,
+                          load)
+    near = tabled([120.0 + 0.01 * i for i in range(6)])
+    r = ia.solve_pose(near, TARGET, load)
+    assert const.ok and r.ok and const.min_pressure_kPa < 10.0
+    assert r.min_pressure_kPa == pytest.approx(const.min_pressure_kPa, rel=1e-6)
+    assert r.pressure_kPa == 10.0 and r.branch == const.branch  # the angles: within the range
+    np.testing.assert_allclose(sorted(a.min_pressure_kPa for a in r.alternatives),
+                               sorted(a.min_pressure_kPa for a in const.alternatives), rtol=1e-6)
+    assert r.min_pressure_verification.ok and r.verification.ok

@@ -370,7 +370,12 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
         if got is None:  # (IPOPT's coupled answer did not verify: Newton's coupling, as auto)
             got = _coupled_pressure(robot, q0, target, load, sf)
         if got is not None:
-            coupled.append((got[0], name, got[1]))
+            p, q = got
+            if p <= lo:  # covered at the range's lower end: its own requirement there, which
+                # may be below the range, as a constant k's minimum is (k taken at lo)
+                at = robot.at_pressure(lo)
+                p = float(statics.required_pressure_kPa(at, statics.link_moments(at, q), sf))
+            coupled.append((p, name, q))
     if not coupled:  # ``first`` holds at k(lo) only: not an answer of this robot
         return dataclasses.replace(first, status=Status.NOT_CONVERGED, message=(
             f"no branch found a pressure that covers its own moments at k(p) (the table's"
@@ -380,14 +385,15 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     coupled = [c for _, c in sorted(enumerate(coupled), key=lambda ic: (
         round(ic[1][0] / PRESSURE_TIE_KPA), ic[0]))]
     p_min, name, q_min = coupled[0]
-    at_min = solve_pose(robot.at_pressure(p_min), target, load, sf, initial_guess=q_min,
+    p_k = max(p_min, lo)  # where k is taken (and the answer checked): within the range
+    at_min = solve_pose(robot.at_pressure(p_k), target, load, sf, initial_guess=q_min,
                         extra_seeds=kw.get("extra_seeds", DEFAULT_EXTRA_SEEDS),
                         method=kw.get("method", "auto"))
     if not at_min.ok:
         return at_min
-    p_op = max(robot.operating_pressure(p_min), p_min)
+    p_op = max(robot.operating_pressure(p_min), p_k)
     q_at_min = st.assemble(at_min.motor_angles_rad, at_min.spring_angles_rad)
-    op = at_min if p_op == p_min else solve_pose(
+    op = at_min if p_op == p_k else solve_pose(
         robot.at_pressure(p_op), target, load, sf, initial_guess=q_at_min,
         method=kw.get("method", "auto"))
     if not op.ok:
@@ -400,21 +406,21 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
         if held is None:
             note = (f" (at the operating pressure {p_op:g} kPa no equilibrium on the target"
                     " found keeps the links within M_w at its k: the requirement is not"
-                    f" monotone in k; the angles are for the minimum pressure {p_min:.6g}"
+                    f" monotone in k; the angles are for the minimum pressure, at {p_k:.6g}"
                     " kPa)")
-            op, p_op = at_min, p_min
+            op, p_op = at_min, p_k
         elif other is not None:
             op, branch = held, other
             note += (" (the minimum pressure's equilibrium does not hold at the operating"
                      f" pressure: the angles there are another stable one's, branch '{other}')")
     others = tuple(Alternative(n, statics.motor_angles(q, st), p) for p, n, q in coupled[1:])
-    k_min = robot.at_pressure(p_min).params.k
+    k_min = robot.at_pressure(p_k).params.k
     k_op = robot.at_pressure(p_op).params.k
     msg = (f"solved on branch '{name}': the minimum pressure {p_min:.4g} kPa at its own"
            f" stiffness (k = {np.array2string(k_min, precision=2)} Nm/rad); motor angles for the"
            f" operating pressure {p_op:g} kPa (k = {np.array2string(k_op, precision=2)} Nm/rad)"
            + note)
-    rec = recommended_pressure_kPa(p_min, robot.tested_pressures_kPa)
+    rec = recommended_pressure_kPa(p_k, robot.tested_pressures_kPa)
     at_op = robot.at_pressure(p_op)
     q_op = st.assemble(op.motor_angles_rad, op.spring_angles_rad)
     return dataclasses.replace(
@@ -424,7 +430,7 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
         alternatives=others, operating_pressure_kPa=p_op,
         min_pressure_motor_angles_rad=at_min.motor_angles_rad,
         min_pressure_spring_angles_rad=at_min.spring_angles_rad,
-        min_pressure_verification=verify_pose(robot.at_pressure(p_min), q_at_min, p_min, target,
+        min_pressure_verification=verify_pose(robot.at_pressure(p_k), q_at_min, p_k, target,
                                               load, sf))
 
 
