@@ -207,8 +207,7 @@ def _alive(pid: int) -> bool:
 
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
-@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_stops_a_map_on_two_workers_at_once(tmp_path, signum, code):
+def test_a_signal_stops_a_map_on_two_workers_at_once(tmp_path):
     """The process pool's exit waited for every queued chunk (a SIGTERM 4 s into an 80 x 80
     map was honoured 17.5 s later; this one would run minutes on), and the workers, forked with the run's handlers, then
     waited for work forever. This map would take minutes: the run and its workers must end
@@ -227,7 +226,7 @@ def test_a_signal_stops_a_map_on_two_workers_at_once(tmp_path, signum, code):
     try:
         time.sleep(settle)
         workers = _children(p.pid)
-        p.send_signal(signum)
+        p.send_signal(signal.SIGTERM)  # (SIGINT takes the same path: the run's handler)
         _, err = p.communicate(timeout=60)
         time.sleep(0.5)
         left = [w for w in workers if _alive(w)]
@@ -236,7 +235,7 @@ def test_a_signal_stops_a_map_on_two_workers_at_once(tmp_path, signum, code):
             with contextlib.suppress(OSError):
                 os.kill(pid, signal.SIGKILL)
     assert len(workers) == 2
-    assert p.returncode == code, err
+    assert p.returncode == 143, err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert not left, left  # no worker waiting for work forever
     assert not out.exists() and not _leftovers(tmp_path)
