@@ -7,6 +7,7 @@ the robot block, ``characterize`` and ``compare --link-model`` read and write it
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -535,3 +536,22 @@ def test_a_bent_beam_links_root_moment_is_the_forces_about_the_root(hinges, youn
     assert r.min_pressure_kPa == pytest.approx(
         float(statics.required_pressure_kPa(robot, hand)), rel=1e-9)
 
+
+
+def test_the_json_names_a_beam_robots_springs(tmp_path, capsys):
+    """The spring lists of the JSON come with their names, as the CSV's columns and the
+    summary have them (12 unnamed numbers for a 3-hinge arm before)."""
+    from inflarm_opt.cli import main
+
+    out = tmp_path / "pose.json"
+    assert main(["solve", str(PAPER_POSE_FILE), "--robot", str(PROBLEMS / "robot_beam3.yaml"),
+                 "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["spring_names"] == list(beam_robot().structure.spring_names)
+    assert len(d["spring_names"]) == len(d["spring_angles_rad"]) == 12
+    assert d["spring_names"][:2] == ["link1_h1_out", "link1_h1_in"]
+    out = tmp_path / "article.json"
+    assert main(["solve", str(PAPER_POSE_FILE), "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["spring_names"] == ["link1_out", "link1_in",
+                                                           "link2_out", "link2_in"]
+    capsys.readouterr()
