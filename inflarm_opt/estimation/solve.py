@@ -87,7 +87,18 @@ CHUNK = 1024
 PROGRESS_MIN_READINGS = 2 * CHUNK
 
 
-def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot=None, first=0):
+def _check_range(robot, pressure_kPa, per_reading: bool) -> None:
+    """TaskError naming the first positive finite pressure outside the robot's range (the
+    range where its k and M_w are known, as for a task), and its reading."""
+    flat = np.ravel(np.asarray(pressure_kPa, float))
+    lo, hi = robot.pressure_range_kPa
+    bad = np.flatnonzero(np.isfinite(flat) & (flat > 0) & ((flat < lo) | (flat > hi)))
+    if bad.size:
+        which = f"reading {bad[0]}: " if per_reading else ""
+        raise TaskError(which + robot.pressure_misfit(float(flat[bad[0]])), key="pressure_kPa")
+
+
+def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot=None):
     qm = np.atleast_2d(as_floats(motor_angles_rad, "motor_angles_rad", finite=False))
     tau = np.atleast_2d(as_floats(motor_torques_Nm, "motor_torques_Nm", finite=False))
     for name, a in (("motor_angles_rad", qm), ("motor_torques_Nm", tau)):
@@ -104,12 +115,8 @@ def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot=None, f
         if pk.ndim == 0 or pk.size == qm.shape[0] else None
     if p is None or not np.all(np.isfinite(p) & (p > 0)):
         raise TaskError("must be a positive number (or one per reading)", key="pressure_kPa")
-    if robot is not None:  # the range where the robot's k and M_w are known, as for a task
-        lo, hi = robot.pressure_range_kPa
-        bad = np.flatnonzero((p < lo) | (p > hi))
-        if bad.size:
-            which = "" if pk.ndim == 0 else f"reading {first + bad[0]}: "  # in the log
-            raise TaskError(which + robot.pressure_misfit(float(p[bad[0]])), key="pressure_kPa")
+    if robot is not None:
+        _check_range(robot, p, pk.ndim > 0)
     return qm, tau, p
 
 
@@ -949,18 +956,14 @@ def estimate_log_chunks(robot: Robot, chunks, pressure_kPa, *, n_readings: int |
     kept, sampler, offset = [], _Sampler(PLOT_READINGS), 0
     bar = _progress(n_readings or 0, progress)
     pk = np.asarray(pressure_kPa, float)
-    lo, hi = robot.pressure_range_kPa
-    flat = np.ravel(pk)
-    bad = np.flatnonzero(np.isfinite(flat) & (flat > 0) & ((flat < lo) | (flat > hi)))
-    if bad.size:  # every pressure known now: refused before any chunk is solved (the
-        # chunks name a pressure that is not a positive number)
-        which = "" if pk.ndim == 0 else f"reading {bad[0]}: "
-        raise TaskError(which + robot.pressure_misfit(float(flat[bad[0]])), key="pressure_kPa")
+    # every pressure is known now: refused before any chunk is solved (the chunks name a
+    # pressure that is not a positive number)
+    _check_range(robot, pk, pk.ndim > 0)
     try:
         for times, qm, tau, truth in chunks:
             m = len(qm)
             p_chunk = pk if pk.ndim == 0 else pk[offset:offset + m]
-            qm, tau, p = _as_readings(qm, tau, p_chunk, robot, offset)
+            qm, tau, p = _as_readings(qm, tau, p_chunk)  # (the range checked above)
             batch = est(qm, tau, p, bar)
             totals.add(batch, times, truth)
             if on_chunk is not None:

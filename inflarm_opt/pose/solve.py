@@ -360,9 +360,10 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     st = robot.structure
     if first.status not in (Status.SOLVED, Status.PRESSURE_EXCEEDED, Status.TORQUE_LIMIT):
         return first
+    at_lo = robot.at_pressure(lo)
     starts = [(first.branch, st.assemble(first.motor_angles_rad, first.spring_angles_rad))]
     for a in first.alternatives:
-        starts.append((a.branch, equilibrium(robot.at_pressure(lo), a.motor_angles_rad, load)[1]))
+        starts.append((a.branch, equilibrium(at_lo, a.motor_angles_rad, load)[1]))
     coupled = []
     via_nlp = kw.get("method") == "nlp"
     for name, q0 in starts:
@@ -373,8 +374,8 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
             p, q = got
             if p <= lo:  # covered at the range's lower end: its own requirement there, which
                 # may be below the range, as a constant k's minimum is (k taken at lo)
-                at = robot.at_pressure(lo)
-                p = float(statics.required_pressure_kPa(at, statics.link_moments(at, q), sf))
+                p = float(statics.required_pressure_kPa(at_lo, statics.link_moments(at_lo, q),
+                                                        sf))
             coupled.append((p, name, q))
     if not coupled:  # ``first`` holds at k(lo) only: not an answer of this robot
         return dataclasses.replace(first, status=Status.NOT_CONVERGED, message=(

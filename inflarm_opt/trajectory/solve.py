@@ -549,24 +549,28 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
 
     answered = (Status.SOLVED, Status.PRESSURE_EXCEEDED)
 
+    @functools.lru_cache(maxsize=None)
+    def cold(p):
+        """The path at k(p) from the whole search (once per pressure)."""
+        return solve_trajectory(robot.at_pressure(p), targets, loads, sf, **kw)
+
     def warm(p, prev, statuses=(Status.SOLVED,)):
         """The path at k(p) from ``prev``'s angles; from the whole search when that start
         gives no answer (IPOPT can leave the branch at a sample: a 171.8 deg jump)."""
         if prev is None:
-            return solve_trajectory(robot.at_pressure(p), targets, loads, sf, **kw)
+            return cold(p)
         Q = st.assemble(prev.motor_angles_rad, prev.spring_angles_rad)
         r = solve_trajectory(robot.at_pressure(p), targets, loads, sf,
                              **{**kw, "initial_guess": Q})
         if r.status in statuses:
             return r
-        cold = solve_trajectory(robot.at_pressure(p), targets, loads, sf, **kw)
-        return cold if cold.status in statuses else r
+        return cold(p) if cold(p).status in statuses else r
 
     def required(p, prev):
         r = warm(p, prev, answered)
         return (r.min_pressure_kPa if r.status in answered else None), r
 
-    first = solve_trajectory(robot.at_pressure(lo), targets, loads, sf, **kw)
+    first = cold(lo)
     if first.status not in answered:
         return first
     _, r = lowest_consistent_pressure(
@@ -600,10 +604,10 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
 
     ver = held(op)
     if not ver.ok:
-        cold = solve_trajectory(robot.at_pressure(p_op), targets, loads, sf, **kw)
-        ver_cold = held(cold) if cold.ok else None
+        searched = cold(p_op)  # (the search warm() may have run already)
+        ver_cold = held(searched) if searched.ok else None
         if ver_cold is not None and ver_cold.ok:
-            op, ver = cold, ver_cold
+            op, ver = searched, ver_cold
         else:
             note = (f" (at the operating pressure {p_op:g} kPa no path found keeps the links"
                     " within M_w at its k: the requirement is not monotone in k; the angles"
