@@ -285,6 +285,23 @@ def test_one_tested_pressure_writes_a_robot_with_its_k_over_the_default_range(tm
 
 
 @pytest.mark.tier3
+def test_a_fitted_k_out_of_the_robots_bounds_blames_the_data_not_the_range(tmp_path, capsys):
+    """k = 1e9 Nm/rad (torque 1e9 x the angle) fits, but no robot holds it: ``--robot`` says so
+    naming the bench CSV, writes nothing. It had blamed ``pressure_range_kPa``, which the
+    set-up file does not even have."""
+    (tmp_path / "b.csv").write_text("pressure_kPa,angle_rad,torque_Nm\n60,1e-9,1\n60,2e-9,2\n")
+    (tmp_path / "s.yaml").write_text("data_csv: b.csv\nprobe_distance_m: 0.5\n"
+                                     "hinge_offset_m: 0.03\nradius_m: 0.055\n"
+                                     "wall_thickness_m: 0.0005\n")
+    robot_path = tmp_path / "robot.yaml"
+    assert main(["characterize", str(tmp_path / "s.yaml"), "--robot", str(robot_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "b.csv" in err and "fitted stiffness" in err
+    assert "pressure_range_kPa" not in err and "1e+07" in err
+    assert not robot_path.exists()
+
+
+@pytest.mark.tier3
 def test_no_modulus_is_a_failed_status(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(CHARACTERIZE_TABLE_HEAD
                                      + "  - {pressure_kPa: 60, k_Nm_per_rad: 1,"

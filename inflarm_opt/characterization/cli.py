@@ -110,7 +110,10 @@ def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
     try:
         robot = c.robot(setup.link_length_m, setup.pressure_range_kPa,
                         link_mass_kg=setup.link_mass_kg, table=len(c.pressures) > 1)
-    except ValueError as e:
+    except ValueError as e:  # the robot's own bounds: a fitted k out of them is the data's
+        if "stiffness" in str(e):
+            raise TaskError(f"the fitted stiffness makes no robot for --robot: "
+                            f"{e}", setup.data_source) from None
         raise TaskError(str(e), setup.source, "pressure_range_kPa") from None
     spread = "" if c.k_std_Nm_per_rad is None else \
         f", spread (std of the per-pressure k) {c.k_std_Nm_per_rad:.4g} Nm/rad"
