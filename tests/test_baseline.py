@@ -278,6 +278,29 @@ def test_cli_compare_failed_nlp_exits_1_and_keeps_only_the_diagnosis(tmp_path, c
     assert main(["compare", str(PAPER_POSE_FILE), "--gain", "-2"]) == 2
 
 
+def test_compare_solves_at_the_nominal_k_and_says_so(tmp_path, capsys):
+    """A robot with a stiffness spread and a robust pose task: compare solves both methods at
+    the nominal k (the NLP row had timed the spread's analysis, 0.4 s against 15 ms, and took
+    ``robust: true`` silently), with a note on stderr; the answer is the nominal robot's."""
+    task = tmp_path / "rb.yaml"
+    task.write_text("robot:\n  stiffness_uncertainty: {sigma_Nm_per_rad: 4}\ntask:\n"
+                    "  kind: pose\n  target_m: [0.6, 0.2, 0.4]\n  load_N: [0, 5, -10]\n"
+                    "  robust: true\n")
+    out = tmp_path / "c.json"
+    assert main(["compare", str(task), "--clik-mode", "position", "--json", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "note: robust: true and the robot's stiffness_uncertainty are not used" in err
+    nominal = solve_pose(Robot(), [0.6, 0.2, 0.4], [0, 5, -10])
+    c = compare_pose(load_task(task).robot, [0.6, 0.2, 0.4], [0, 5, -10],
+                     modes=("position",))
+    assert c.nlp_result.uncertainty is None and c.nlp_result.robust is None
+    assert np.max(np.abs(np.asarray(c.nlp_result.motor_angles_rad)
+                         - nominal.motor_angles_rad)) < 1e-12
+    d = json.loads(out.read_text())
+    assert d["methods"][0]["min_pressure_kPa"] == pytest.approx(nominal.min_pressure_kPa,
+                                                                rel=1e-9)
+
+
 # ------------------------------------------------------------------- trajectory, estimation
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
@@ -128,6 +129,18 @@ def table(c: cmp.Comparison) -> str:
     return "\n".join(lines)
 
 
+def _note_nominal(task) -> None:
+    """A note on stderr where the task asks for what a comparison does not do."""
+    spread = task.robot.stiffness_uncertainty is not None
+    robust = bool(getattr(task.spec, "robust", False))
+    if spread or robust:
+        what = "robust: true and the robot's stiffness_uncertainty are" if robust else \
+            "the robot's stiffness_uncertainty is"
+        print(f"inflarm: note: {what} not used: compare solves both methods at the nominal k"
+              " (the baseline has no spread); 'inflarm solve' gives the spread and the robust"
+              " answer", file=sys.stderr)
+
+
 def _run_kind(task, args) -> cmp.Comparison:
     return cmp.compare(task, clik_options=clik_options(args), modes=MODE_CHOICES[args.clik_mode])
 
@@ -150,8 +163,11 @@ def run(args) -> int:
         if args.plot:
             raise TaskError("--plot draws the baseline's CLIK: not with --link-model",
                             source="command line")
-        return _run_link_models(args, read_task(args, KINDS))
+        task = read_task(args, KINDS)
+        _note_nominal(task)
+        return _run_link_models(args, task)
     task = read_task(args, KINDS)
+    _note_nominal(task)
     c = _run_kind(task, args)
     if not stdout_taken(args):
         show(table(c))

@@ -98,6 +98,14 @@ class Comparison:
                 "agreement": jsonable(self.agreement), "baseline_runs": runs}
 
 
+def nominal(robot: Robot) -> Robot:
+    """The robot without its ``stiffness_uncertainty``: the baseline has no spread, so both
+    sides of a comparison solve at the nominal k (the NLP's wall time would otherwise hold the
+    spread's analysis, some 0.4 s a pose)."""
+    return robot if robot.stiffness_uncertainty is None else \
+        dataclasses.replace(robot, stiffness_uncertainty=None)
+
+
 def _max_abs(v) -> float:
     v = np.asarray(v, float)
     return float(np.max(np.abs(v))) if v.size and np.all(np.isfinite(v)) else math.inf
@@ -181,6 +189,7 @@ def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     """
     from ..pose.solve import solve_pose
 
+    robot = nominal(robot)
     t0 = time.perf_counter()
     r = solve_pose(robot, target_m, load_N, safety_factor)
     if r.operating_pressure_kPa is not None:  # k(p): the baseline takes k of the same pressure
@@ -225,6 +234,7 @@ def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 
     """
     from ..trajectory.solve import solve_trajectory
 
+    robot = nominal(robot)
     t0 = time.perf_counter()
     r = solve_trajectory(robot, targets_m, loads_N, safety_factor,
                          max_motor_step_rad=max_motor_step_rad)
@@ -310,6 +320,7 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
     truth = None if true_load_N is None else np.broadcast_to(
         np.asarray(true_load_N, float), qm.shape)
     kw = {} if max_condition_number is None else {"max_condition_number": max_condition_number}
+    robot = nominal(robot)
     batch, info = est.estimate_batch(robot, qm, tau, pressure_kPa, **kw)
     fopts = fixed_point_options or bl.FixedPointOptions()
     if robot.stiffness_varies:  # the article's loop takes one k: the reading's pressure's
