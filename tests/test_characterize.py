@@ -302,6 +302,25 @@ def test_a_fitted_k_out_of_the_robots_bounds_blames_the_data_not_the_range(tmp_p
 
 
 @pytest.mark.tier3
+def test_every_pressure_of_the_figure_has_its_own_colour(tmp_path):
+    """Twelve tested pressures: twelve colours (tab10 had repeated after ten: 5 and 55 kPa
+    were both blue), as the README promises."""
+    import matplotlib.colors as mcolors
+
+    from inflarm_opt.characterization.plot import plot_characterization
+
+    rows = "".join(f"  - {{pressure_kPa: {p}, k_Nm_per_rad: {150 + p}, sigma_k_Nm_per_rad: 1,"
+                   f" M_max_Nm: {0.45 * p}}}\n" for p in range(5, 65, 5))
+    (tmp_path / "s.yaml").write_text(CHARACTERIZE_TABLE_HEAD + rows)
+    c = run_setup(load_setup(tmp_path / "s.yaml"))
+    fig = plot_characterization(c)
+    lines = [ln for ln in fig.axes[0].get_legend_handles_labels()[0]
+             if " kPa: k = " in ln.get_label()]
+    assert len(lines) == 12
+    assert len({mcolors.to_hex(ln.get_color()) for ln in lines}) == 12
+
+
+@pytest.mark.tier3
 def test_no_modulus_is_a_failed_status(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(CHARACTERIZE_TABLE_HEAD
                                      + "  - {pressure_kPa: 60, k_Nm_per_rad: 1,"

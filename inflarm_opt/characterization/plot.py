@@ -59,7 +59,9 @@ def plot_characterization(c, ax=None):
     if ax is None:
         fig, ax = plt.subplots(figsize=(7.5, 5))
     fig = ax.figure
-    colors = plt.get_cmap("tab10")(np.arange(max(len(c.pressures), 1)) % 10)
+    n = max(len(c.pressures), 1)  # tab10 while it lasts, then one step of viridis each
+    colors = plt.get_cmap("tab10")(np.arange(n)) if n <= 10 else \
+        plt.get_cmap("viridis")(np.linspace(0.0, 0.92, n))
     theta_end = _angle_end(c)
     for i, (e, color) in enumerate(zip(c.pressures, colors)):
         _draw_pressure(ax, e, color, theta_end, MARKERS[i % len(MARKERS)])
