@@ -320,6 +320,19 @@ def test_every_pressure_of_the_figure_has_its_own_colour(tmp_path):
     assert len({mcolors.to_hex(ln.get_color()) for ln in lines}) == 12
 
 
+@pytest.mark.parametrize("p", [-20.0, 0.0])
+def test_the_api_refuses_a_pressure_that_is_not_positive(p):
+    """ia.characterize with a gauge pressure <= 0 says so (it had said "M_w = -8.21 Nm: cannot
+    fit" at -20 kPa; the command line's CSV check says the same as this now)."""
+    from inflarm_opt.characterization.fit import CharacterizationError
+
+    theta = np.linspace(0.005, 0.03, 6)
+    with pytest.raises(CharacterizationError, match="positive") as e:
+        characterize(BenchSetup(), np.r_[[40.0] * 6, [p] * 6], np.r_[theta, theta],
+                     np.r_[170 * theta, 180 * theta])
+    assert e.value.key == "pressure_kPa" and f"got {p:g}" in str(e.value)
+
+
 @pytest.mark.tier3
 def test_no_modulus_is_a_failed_status(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(CHARACTERIZE_TABLE_HEAD

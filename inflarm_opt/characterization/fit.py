@@ -274,7 +274,8 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     Raises
     ------
     CharacterizationError
-        No points, or too few points below M_w at some pressure (a :class:`TaskError`).
+        No points, a pressure <= 0, or too few points below M_w at some pressure (a
+        :class:`TaskError`).
     InfeasibleTask
         No positive Young's modulus reproduces k_bar at some pressure.
 
@@ -307,6 +308,10 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     if not p.size == theta.size == tau.size:
         raise CharacterizationError(f"{p.size} pressures, {theta.size} angles and {tau.size}"
                                     " torques: one of each per bench point")
+    if np.any(p <= 0):  # (as_floats refused NaN and inf)
+        bad = p[p <= 0][0]
+        raise CharacterizationError(f"the gauge pressure must be a positive number of kPa,"
+                                    f" got {bad:g}", key="pressure_kPa")
     entries = [fit_pressure(setup, pk, theta[p == pk], tau[p == pk], weight_torque_Nm)
                for pk in np.unique(p)]
     k_bar, k_std = _k_stats([e.k_Nm_per_rad for e in entries])
