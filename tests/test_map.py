@@ -150,6 +150,56 @@ def test_payload_map_values_equal_single_payload_answers():
     assert "at 50 kPa" in title and "along" in title
 
 
+def test_a_payload_map_point_is_the_payload_jobs_answer_where_a_branch_appears_under_load(
+        tmp_path):
+    """Soft springs (25 Nm/rad) with weight and motor limits: at [0.56, 0, -0.6] the elbow-down
+    branch holds 32.70 N but is no stable equilibrium under the preload alone, so the payload
+    NLP never starts on it; the payload job's 1 % check finds it and climbs. The map skipped
+    that check and said 31.64 N (a pose at 1.01 x 31.64 N held)."""
+    from inflarm_opt.core.tasks import load_robot_file
+
+    (tmp_path / "r.yaml").write_text(
+        "robot: {spring_stiffness_Nm_per_rad: 25, gravity_m_per_s2: [0, 0, -9.81],"
+        " link_mass_kg: 0.3, ee_mass_kg: 0.2,"
+        " motor_limits_deg: [[-170, 170], [-80, 170], [-150, 150]]}\n")
+    robot = load_robot_file(tmp_path / "r.yaml")
+    spec = MapTask("max_payload", ((0.56, 0.56, 1), (0.0, 0.0, 1), (-0.6, -0.32, 2)),
+                   pressure_kPa=50.0)
+    r = solve_map(robot, spec, workers=1)
+    for ix in np.ndindex(*spec.shape):
+        single = ia.solve_payload(robot, r.point(ix), pressure_kPa=50.0)
+        assert single.ok and single.maximal
+        assert r.payload_N[ix] == pytest.approx(single.payload_N, rel=1e-9), ix
+        assert (r.active_limit[ix], r.branch[ix]) == (single.active_limit, single.branch)
+    assert r.payload_N[0, 0, 0] == pytest.approx(32.70, abs=0.01)
+
+
+def test_the_batched_searches_hold_where_the_pose_job_does(tmp_path):
+    """searched_holds (a payload map's 1 % check: every point's search under its own load, in
+    one batch) says ok exactly where solve_pose does, on 40 random targets and loads of two
+    robots (weight, a floor, motor and torque limits)."""
+    from inflarm_opt.core.tasks import load_robot_file
+    from inflarm_opt.payload.solve import operated_at
+    from inflarm_opt.pose.solve import searched_holds
+
+    (tmp_path / "a.yaml").write_text(
+        "robot: {spring_stiffness_Nm_per_rad: 25, gravity_m_per_s2: [0, 0, -9.81],"
+        " link_mass_kg: 0.3, ee_mass_kg: 0.2, floor_z_m: -0.5,"
+        " motor_limits_deg: [[-170, 170], [-80, 170], [-150, 150]]}\n")
+    rng = np.random.default_rng(3)
+    held = []
+    for robot in (load_robot_file(tmp_path / "a.yaml"),
+                  ia.Robot(motor_torque_limits_Nm=(40.0, 25.0, 12.0))):
+        at = operated_at(robot, 50.0)
+        u = rng.normal(size=(20, 3))
+        T = rng.uniform(0.2, 1.15, (20, 1)) * u / np.linalg.norm(u, axis=1, keepdims=True)
+        F = rng.normal(size=(20, 3)) * rng.uniform(0, 40, (20, 1))
+        h = searched_holds(at, T, F)
+        assert h.tolist() == [ia.solve_pose(at, t, f).ok for t, f in zip(T, F)]
+        held += h.tolist()
+    assert 10 <= sum(held) <= 30  # both kinds of answer were tried
+
+
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "inflarm_opt", "map", *map(str, args)],
                           capture_output=True, text=True)

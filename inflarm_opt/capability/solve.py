@@ -67,29 +67,45 @@ def _chunk(robot: Robot, spec: MapTask, targets) -> list:
     """The records of one chunk of points (run in a worker): the pose at every point
     (:func:`_poses`: the minimum pressure under the load, or the pose under the preload that
     the payload NLP starts from), then a payload map's NLPs point by point
-    (:func:`~inflarm_opt.payload.solve.payload_from_pose`, as the payload job; without its
-    1 % check, which a map does not report)."""
+    (:func:`~inflarm_opt.payload.solve.payload_from_pose`, as the payload job), then the
+    payload job's 1 % check, the pose searches of all the chunk's points batched
+    (:func:`~inflarm_opt.pose.solve.searched_holds`), and where 1 % more holds that job's
+    check and climbs: a branch that is no stable equilibrium under the preload alone may hold
+    more, and only that check finds it."""
     with np.errstate(all="ignore"):
         if spec.quantity == "min_pressure":
             return [_pose_record(r) for r in _poses(robot, spec, targets, spec.load_N)]
-        from ..payload.solve import operated_at, payload_from_pose, payload_inputs
+        from ..payload.solve import BEYOND, operated_at, payload_from_pose, payload_inputs
+        from ..pose.solve import searched_holds
 
-        out = []
         _, f0, d, p, sf = payload_inputs(robot, targets[0], spec.payload_direction, spec.load_N,
                                          spec.pressure_kPa, spec.safety_factor)
         robot = robot.at_pressure(p)  # a stiffness table: k of the operating pressure
+        at_p = operated_at(robot, p)
         runs = _segments(targets, SEGMENT) if spec.continuation else \
             [[i] for i in range(len(targets))]
         first = {r[0] for r in runs}  # a run's first point starts afresh
-        previous = None
-        for i, base in enumerate(_poses(operated_at(robot, p), spec, targets, f0)):
+        previous, bases, prevs, got = None, [], [], []
+        for i, base in enumerate(_poses(at_p, spec, targets, f0)):
             t0 = time.perf_counter()
-            answers = {}
-            out.append(_payload_record(robot, payload_from_pose(
-                robot, base, d, p, sf, t0, check_maximal=False,
-                previous=None if i in first else previous, answers=answers)))
+            answers, prev = {}, None if i in first else previous
+            got.append(payload_from_pose(robot, base, d, p, sf, t0, check_maximal=False,
+                                         previous=prev, answers=answers))
+            bases.append(base)
+            prevs.append(prev)
             previous = answers
-        return out
+        # the payload job's 1 % check, the searches of the chunk's points batched (a point
+        # where no limit binds has had it): where 1 % more holds, the payload job's own
+        # check and climbs run, so the point gets that job's number
+        check = [i for i, r in enumerate(got) if r.ok and r.active_limit != "reach"]
+        if check:
+            held = searched_holds(at_p, [targets[i] for i in check],
+                                  [f0 + BEYOND * max(got[i].payload_N, 1e-9) * d
+                                   for i in check], sf)
+            for i in (i for i, h in zip(check, held) if h):
+                got[i] = payload_from_pose(robot, bases[i], d, p, sf, time.perf_counter(),
+                                           previous=prevs[i])
+        return [_payload_record(robot, r) for r in got]
 
 
 def _segments(targets, limit: int) -> list[list[int]]:

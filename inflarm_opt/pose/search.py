@@ -212,7 +212,8 @@ def _seeds_many(robot: Robot, targets, load, extra_seeds: int):
     firsts = [st.assemble(qm[:nb], np.zeros((nb, st.n_springs))) for _, qm, nb, _, _ in parts]
     rows = np.vstack(firsts) if firsts else np.zeros((0, st.n_joints))
     J = statics.jacobian(robot, rows) if len(rows) else np.zeros((0, 6, st.n_joints))
-    steps = statics.spring_step(robot, rows, np.asarray(load, float), J) if len(rows) else rows
+    loads = np.repeat(_per_target(load, len(parts)), [nb for _, _, nb, _, _ in parts], axis=0)
+    steps = statics.spring_step(robot, rows, loads, J) if len(rows) else rows
     out, at = [], 0
     for (labels, qm, nb, ns, target), Q0b in zip(parts, firsts):
         if not len(qm):
@@ -282,12 +283,12 @@ def search(robot: Robot, target_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEED
 
 
 def search_many(robot: Robot, targets_m, load_N, extra_seeds: int = DEFAULT_EXTRA_SEEDS):
-    """:func:`search` for several targets under one load, its Newton calls batched over all of
-    them (every column's steps are independent, so each target gets the roots of its own
-    search, bitwise; the stability margins agree to round-off). Returns one (stable, unstable,
-    n_seeds) per target."""
-    load = np.asarray(load_N, float)
+    """:func:`search` for several targets under one load (3,) or a load each (n_targets, 3),
+    its Newton calls batched over all of them (every column's steps are independent, so each
+    target gets the roots of its own search, bitwise; the stability margins agree to
+    round-off). Returns one (stable, unstable, n_seeds) per target."""
     targets = [np.asarray(t, float) for t in targets_m]
+    load = _per_target(load_N, len(targets))
     seeds = _seeds_many(robot, targets, load, extra_seeds)
     cont = _load_continuation_many(robot, targets, load)
     # the direct seeds of every target in one call
@@ -316,8 +317,8 @@ def continue_many(robot: Robot, targets_m, load_N, previous):
     continue to a converged root within the spring limits, or fewer stable roots are kept
     than the neighbour had. The caller runs the full :func:`search_many` there."""
     st = robot.structure
-    load = np.asarray(load_N, float)
     targets = [np.asarray(t, float) for t in targets_m]
+    load = _per_target(load_N, len(targets))
     cont = _load_continuation_many(robot, targets, load)
     seeds = [np.array([c.q for c in s + u]) if s or u else np.zeros((0, st.n_joints))
              for s, u in previous]
@@ -353,12 +354,21 @@ def _load_continuation_many(robot: Robot, targets, load):
     nb = len(kin.BRANCH_NAMES)
     Qc = np.vstack([st.assemble(branch[i][0], np.zeros((nb, st.n_springs))) for i in cont])
     Tc = np.repeat([targets[i] for i in cont], nb, axis=0)
+    Fc = np.repeat(_per_target(load, len(targets))[cont], nb, axis=0)
     res_c = np.zeros(len(Qc))
     for s in CONTINUATION_STEPS:
-        Qc, res_c = newton(robot, Qc, Tc, np.tile(s * load, (len(Qc), 1)))
+        Qc, res_c = newton(robot, Qc, Tc, s * Fc)
     for k, i in enumerate(cont):
         out[i] = (Qc[k * nb:(k + 1) * nb], res_c[k * nb:(k + 1) * nb], kin.BRANCH_NAMES)
     return out
+
+
+def _per_target(load, n: int) -> np.ndarray:
+    """(n, 3): one load for each of n targets, from one (3,) for all or n rows."""
+    load = np.asarray(load, float)
+    if load.ndim == 2 and load.shape != (n, 3):
+        raise ValueError(f"{load.shape[0]} loads for {n} targets")
+    return np.broadcast_to(load, (n, 3))
 
 
 def _newton_rows(robot: Robot, Q0s, targets, load):
@@ -367,8 +377,9 @@ def _newton_rows(robot: Robot, Q0s, targets, load):
     Q0 = np.vstack(Q0s) if Q0s else np.zeros((0, st.n_joints))
     if not len(Q0):
         return Q0, np.zeros(0)
-    T = np.repeat(targets, [len(q) for q in Q0s], axis=0)
-    return newton(robot, Q0, T, np.tile(load, (len(Q0), 1)))
+    counts = [len(q) for q in Q0s]
+    T = np.repeat(targets, counts, axis=0)
+    return newton(robot, Q0, T, np.repeat(_per_target(load, len(Q0s)), counts, axis=0))
 
 
 def _mirror_label(label: str) -> str:
@@ -417,7 +428,8 @@ def _keep_many(robot, items, load):
         first = np.fromiter(sorted(seen.values()), int, len(seen))
         firsts.append((Qk[first], idx[first]))
     allq = [q for q, _ in firsts if len(q)]
-    margins = statics.stability_margin(robot, np.vstack(allq), load) if allq else np.zeros(0)
+    loads = np.repeat(_per_target(load, len(firsts)), [len(q) for q, _ in firsts], axis=0)
+    margins = statics.stability_margin(robot, np.vstack(allq), loads) if allq else np.zeros(0)
     out, at = [], 0
     for (Qk, idx), (_, _, labels) in zip(firsts, items):
         margin = margins[at:at + len(Qk)]

@@ -531,6 +531,38 @@ def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
     return out
 
 
+def searched_holds(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0) -> np.ndarray:
+    """(n,) bool: the global search of :func:`solve_pose` under each target's own load (the
+    rows of ``loads_N``, (n, 3)) finds an answer that verifies, every check included (the
+    robot's pressure range among them), the Newton calls of all targets batched. This is
+    ``solve_pose(...).ok`` without IPOPT's fallback and the failure's diagnosis, which cost
+    about 90 ms a failing pose (a payload map's 1 % check, where it mostly fails). A robot
+    whose k varies with the pressure takes :func:`solve_pose` itself."""
+    targets = [np.asarray(t, float) for t in targets_m]
+    loads = np.asarray(loads_N, float).reshape(len(targets), 3)
+    out = np.zeros(len(targets), bool)
+    if robot.stiffness_varies:
+        return np.array([solve_pose(robot, t, f, safety_factor).ok
+                         for t, f in zip(targets, loads)], bool)
+    reach = [i for i, t in enumerate(targets) if float(np.linalg.norm(t)) <= robot.reach_m
+             and kin.rigid_reachable(robot, t) and not below_floor(robot, t)]
+    if not reach:
+        return out
+    searched = search_many(robot, [targets[i] for i in reach], loads[reach])
+    rows = [(c, targets[i], loads[i], k) for k, (i, (stable, _, _)) in
+            enumerate(zip(reach, searched)) for c in stable]
+    if rows:
+        Q = np.array([c.q for c, _, _, _ in rows])
+        pmin = np.atleast_1d(statics.required_pressure_kPa(
+            robot, statics.link_moments(robot, Q), safety_factor))
+        vers = verify_poses(robot, Q, np.maximum(pmin, robot.pressure_range_kPa[0]),
+                            np.array([t for _, t, _, _ in rows]),
+                            np.array([f for _, _, f, _ in rows]), safety_factor)
+        for (_, _, _, k), v in zip(rows, vers):
+            out[reach[k]] |= bool(v.ok)
+    return out
+
+
 def _after_search(robot, target, load, safety_factor, nlp, guess, method, searched, t0,
                   found=None):
     """The rest of :func:`solve_pose` once the global search has run (``searched`` = its
