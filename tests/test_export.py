@@ -52,6 +52,7 @@ def test_the_exported_code_builds_and_agrees_with_python(tmp_path, capsys):
     assert re.search(r"estimation: \d+ readings \((\d+) answered\)", text)
     assert int(re.search(r"\((\d+) answered\)", text).group(1)) >= 150
     assert re.search(r"speed: [\d.]+ readings/s", text) and "\nOK\n" in text
+    _golden_needs_the_restarts(out / "golden_estimate.csv")
     # the golden data is the Python side's: a changed answer is caught
     golden = out / "golden_pose.csv"
     lines = golden.read_text().splitlines()
@@ -61,6 +62,27 @@ def test_the_exported_code_builds_and_agrees_with_python(tmp_path, capsys):
     run = subprocess.run([str(out / "test_inflarm"), "golden_estimate.csv", "golden_pose.csv"],
                          cwd=out, capture_output=True, text=True)
     assert run.returncode == 1 and "pose 0" in run.stderr
+
+
+def _golden_needs_the_restarts(path):
+    """Some golden readings are answered only by the estimation's restarts (Newton from the
+    guess alone gives another status there): the C that agreed on them runs them too (it had
+    said unobservable or not_converged on such readings)."""
+    import numpy as np
+
+    import inflarm_opt as ia
+    from inflarm_opt.estimation import solve as es
+
+    g = np.loadtxt(path, delimiter=",", skiprows=1)
+    codes = {"solved": 0, "outside_validity": 1, "unstable": 2, "not_converged": 3,
+             "unobservable": 4, "torque_limit": 5}
+    saved, es.RESTARTS = es.RESTARTS, ()
+    try:
+        alone = [codes[str(es.estimate_batch(ia.Robot(), r[None, :3], r[None, 3:6], r[6],
+                                              ambiguity_seeds=0)[0].status[0])] for r in g]
+    finally:
+        es.RESTARTS = saved
+    assert np.count_nonzero(np.array(alone) != g[:, 7]) >= 1
 
 
 @needs_cc

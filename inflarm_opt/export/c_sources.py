@@ -58,8 +58,10 @@ enum {{
                                       such input with an error) */
 }};
 /* The Python package's `ambiguous` status has no code here: the exported estimation runs no
- * search for other roots, so it reports the root Newton finds from its guess (the answer the
- * Python batch gives with ambiguity_seeds=0). */
+ * search for other roots. It reports the root Newton finds from its guess, or where that is no
+ * answer from the Python's restarts (the rigid arm's load undeflected, its first spring step
+ * reversed, the root mirrored): the answer of the Python estimate of the reading alone with
+ * ambiguity_seeds=0. */
 
 typedef struct {{
     double load_N[3];
@@ -139,6 +141,7 @@ def _pack(lay) -> str:
 
 def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields,
                torque_limits=None, floor_z_m=None) -> str:
+    from ..estimation.problem import NEWTON_ROUNDS as est_rounds
     from ..estimation.problem import NEWTON_STEPS as est_steps
 
     np_ = lay.size
@@ -160,7 +163,8 @@ def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields,
 #endif
 
 #define N_PARAMS {np_}
-#define NEWTON_ROUNDS {rounds}       /* of {steps} (pose) or {est_steps} (estimation) Newton steps */
+#define NEWTON_ROUNDS {rounds}       /* of {steps} Newton steps (pose) */
+#define ESTIMATE_ROUNDS {est_rounds}     /* of {est_steps} Newton steps (estimation, as the Python's) */
 #define NEWTON_GOAL 1e-12
 #define TOL {tol!r}                  /* residuals, m and Nm (as the Python checks) */
 #define SPRING_LIMIT {spring_limit!r}
@@ -371,32 +375,37 @@ static int refuse_estimate(inflarm_estimate_result *out) {{
     return out->status = INFLARM_BAD_INPUT;
 }}
 
-int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3],
-                     const double motor_torques_Nm[3], double pressure_kPa,
-                     double max_condition_number, inflarm_estimate_result *out) {{
-    if (!(all_finite(3, motor_angles_rad) && all_finite(3, motor_torques_Nm) &&
-          isfinite(pressure_kPa) && pressure_kPa > 0.0 && max_condition_number >= 1.0))
-        return refuse_estimate(out);
-    /* par = [cos q_m; sin q_m; tau_m; robot]: the motor angles' trig once per reading */
-    double par[9 + N_PARAMS], x[3 + INFLARM_N_SPRINGS], r = INFINITY;
-    for (int i = 0; i < 3; ++i) {{
-        par[i] = cos(motor_angles_rad[i]);
-        par[3 + i] = sin(motor_angles_rad[i]);
-    }}
-    memcpy(par + 6, motor_torques_Nm, 3 * sizeof(double));
-    pack_robot(robot, par + 9);
-    {{
+/* Newton on the estimation's square system: from the generated guess (x0 NULL) or from x0,
+ * ESTIMATE_ROUNDS rounds of steps at most, a round only while the residual is above the goal
+ * (the Python's rounds: more would find roots the Python does not). */
+static void estimate_newton(const double *par, const double *x0, double *x) {{
+    double r = INFINITY;
+    if (x0 == NULL) {{
         const double *in[1] = {{par}};
         double *res[2] = {{x, &r}};
         call(inflarm_gen_estimate_first, inflarm_gen_estimate_first_work, 1, in, 2, res);
-    }}
-    for (int k = 1; k < NEWTON_ROUNDS && isfinite(r) && r > NEWTON_GOAL; ++k) {{
-        double x0[3 + INFLARM_N_SPRINGS];
-        memcpy(x0, x, sizeof(x));
+    }} else {{
         const double *in[2] = {{x0, par}};
         double *res[2] = {{x, &r}};
         call(inflarm_gen_estimate_steps, inflarm_gen_estimate_steps_work, 2, in, 2, res);
     }}
+    for (int k = 1; k < ESTIMATE_ROUNDS && isfinite(r) && r > NEWTON_GOAL; ++k) {{
+        double xs[3 + INFLARM_N_SPRINGS];
+        memcpy(xs, x, sizeof(xs));
+        const double *in[2] = {{xs, par}};
+        double *res[2] = {{x, &r}};
+        call(inflarm_gen_estimate_steps, inflarm_gen_estimate_steps_work, 2, in, 2, res);
+    }}
+}}
+
+#define ROOT_EQ 1        /* the residuals hold */
+#define ROOT_ADMISSIBLE 2  /* and the springs within +-90 deg, above the floor */
+#define ROOT_STABLE 4    /* and the stiffness under load positive definite */
+
+/* Every number of the reading at x (non-finite entries count as no root), the status aside;
+ * returns the ROOT_ flags. */
+static int estimate_check(const inflarm_robot *robot, const double *par, double pressure_kPa,
+                          const double *x, inflarm_estimate_result *out) {{
     int finite = 1;
     for (int i = 0; i < 3 + INFLARM_N_SPRINGS; ++i) finite = finite && isfinite(x[i]);
     double xc[3 + INFLARM_N_SPRINGS];
@@ -427,9 +436,6 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
              in, 1, res);
     }}
     out->condition_number = condition_number(eq ? A : A0);
-    int stable = eq && out->stiffness_margin_Nm_per_rad > 0.0;
-    int observable = out->condition_number <= max_condition_number ||
-                     (!eq && out->condition_number <= SINGULAR_CONDITION);
     double margin = INFINITY, pmin = 0.0;
     for (int i = 0; i < INFLARM_N_LINKS; ++i) {{
         double m = out->wrinkling_moments_Nm[i] - out->link_moments_Nm[i];
@@ -438,18 +444,83 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
     }}
     out->wrinkling_margin_Nm = margin;
     out->min_pressure_kPa = pmin;
+    if (!eq) return 0;
+    if (bent) return ROOT_EQ;
+    return ROOT_EQ | ROOT_ADMISSIBLE | (out->stiffness_margin_Nm_per_rad > 0.0 ? ROOT_STABLE : 0);
+}}
+
+#define ROOT_ANSWER (ROOT_EQ | ROOT_ADMISSIBLE | ROOT_STABLE)
+
+/* The restarts of the Python estimation (estimation.solve.RESTARTS) for a reading whose root
+ * is no answer, in its order: the rigid arm's load undeflected, its first spring step
+ * reversed, the root mirrored (q_k -> -q_k). A stable root replaces anything, an unstable one
+ * only no root; they stop at the first answer. */
+static int estimate_restarts(const inflarm_robot *robot, const double *par, double pressure_kPa,
+                             double *x, int flags, inflarm_estimate_result *out) {{
+    double starts[2][3 + INFLARM_N_SPRINGS];
+    {{
+        const double *in[1] = {{par}};
+        double *res[2] = {{starts[0], starts[1]}};
+        call(inflarm_gen_estimate_restarts, inflarm_gen_estimate_restarts_work, 1, in, 2, res);
+    }}
+    for (int k = 0; k < 3 && flags != ROOT_ANSWER; ++k) {{
+        double x0[3 + INFLARM_N_SPRINGS], xb[3 + INFLARM_N_SPRINGS];
+        if (k < 2) {{
+            memcpy(x0, starts[k], sizeof(x0));
+        }} else {{
+            for (int i = 0; i < 3 + INFLARM_N_SPRINGS; ++i) {{
+                double v = i < 3 ? x[i] : -x[i];
+                x0[i] = isfinite(v) ? v : 0.0;
+            }}
+        }}
+        estimate_newton(par, x0, xb);
+        inflarm_estimate_result trial;
+        int fb = estimate_check(robot, par, pressure_kPa, xb, &trial);
+        if (fb == ROOT_ANSWER || (fb == (ROOT_EQ | ROOT_ADMISSIBLE) && !(flags & ROOT_EQ))) {{
+            memcpy(x, xb, sizeof(xb));
+            *out = trial;
+            flags = fb;
+        }}
+    }}
+    return flags;
+}}
+
+int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3],
+                     const double motor_torques_Nm[3], double pressure_kPa,
+                     double max_condition_number, inflarm_estimate_result *out) {{
+    if (!(all_finite(3, motor_angles_rad) && all_finite(3, motor_torques_Nm) &&
+          isfinite(pressure_kPa) && pressure_kPa > 0.0 && max_condition_number >= 1.0))
+        return refuse_estimate(out);
+    /* par = [cos q_m; sin q_m; tau_m; robot]: the motor angles' trig once per reading */
+    double par[9 + N_PARAMS], x[3 + INFLARM_N_SPRINGS];
+    for (int i = 0; i < 3; ++i) {{
+        par[i] = cos(motor_angles_rad[i]);
+        par[3 + i] = sin(motor_angles_rad[i]);
+    }}
+    memcpy(par + 6, motor_torques_Nm, 3 * sizeof(double));
+    pack_robot(robot, par + 9);
+    estimate_newton(par, NULL, x);
+    int flags = estimate_check(robot, par, pressure_kPa, x, out);
+    if (flags != ROOT_ANSWER)
+        flags = estimate_restarts(robot, par, pressure_kPa, x, flags, out);
+    int eq = flags & ROOT_EQ, bent = eq && !(flags & ROOT_ADMISSIBLE);
+    int stable = flags == ROOT_ANSWER;
+    int observable = out->condition_number <= max_condition_number ||
+                     (!eq && out->condition_number <= SINGULAR_CONDITION);
     int over = 0;  /* a measured torque above its motor's limit */
     for (int i = 0; i < 3; ++i)
         over = over || fabs(motor_torques_Nm[i]) > robot->motor_torque_limits_Nm[i] + TOL;
     if (!observable) out->status = INFLARM_UNOBSERVABLE;
     else if (eq && !bent && !stable) out->status = INFLARM_UNSTABLE;
-    else if (!(eq && !bent && stable)) out->status = INFLARM_NOT_CONVERGED;
+    else if (!stable) out->status = INFLARM_NOT_CONVERGED;
     else if (over) out->status = INFLARM_TORQUE_LIMIT;
-    else if (margin < -TOL) out->status = INFLARM_OUTSIDE_VALIDITY;  /* as the Python's 1e-9 Nm */
-    else out->status = INFLARM_SOLVED;
+    else if (out->wrinkling_margin_Nm < -TOL) out->status = INFLARM_OUTSIDE_VALIDITY;
+    else out->status = INFLARM_SOLVED;  /* (the margin's 1e-9 Nm as the Python's) */
     return out->status;
 }}
 
+/* Each reading alone, as inflarm_estimate (the Python batch also restarts a reading from its
+ * nearest answered neighbour, a log's continuity: not here). */
 int inflarm_estimate_batch(const inflarm_robot *robot, int n, const double *motor_angles_rad,
                            const double *motor_torques_Nm, double pressure_kPa,
                            double max_condition_number, inflarm_estimate_result *out) {{
@@ -791,11 +862,16 @@ positive), the condition number of J_m^T (estimation), the motors' torque limits
 (`floor_z_m`, -INFINITY for none: an answer through it is `not_converged`; every result has
 its `floor_clearance_m`) and the wrinkling margin. Input that is
 not a finite number, a pressure that is not positive or a condition limit below 1 is refused:
-status 6 (`bad_input`), every number NaN (the Python package raises an error instead).
+status 6 (`bad_input`), every number NaN (the Python package raises an error instead). There
+is no pressure range here: a positive pressure outside the robot's range is solved with the
+struct's k (the Python package refuses it), so check it in the controller.
 
 The estimation here runs no search for other roots: it reports the root Newton finds from its
-guess, as the Python batch does with `ambiguity_seeds=0`, so the Python status `ambiguous` has
-no code. A struct's gravity and masses are used only by an export of a robot with weight (a
+guess, or where that is no answer from the Python's restarts (the rigid arm's load undeflected,
+its first spring step reversed, the root mirrored), as the Python estimate of the reading alone
+does with `ambiguity_seeds=0`, so the Python status `ambiguous` has no code. A batch is its
+readings one by one (the Python batch also restarts a reading from its nearest answered
+neighbour, for a log's continuity). A struct's gravity and masses are used only by an export of a robot with weight (a
 weightless robot's export has no weight terms: setting them changes nothing).
 
 | code | status |

@@ -103,6 +103,14 @@ def model_functions(structure: Structure) -> list[ca.Function]:
     e_out = _trig_as_inputs(e_out, 1, nm)
     e_rigid = _trig_as_inputs(ca.Function("inflarm_gen_estimate_rigid_jacobian", [par], [A0]),
                               0, nm)
+    # the restarts' starts (estimation.solve.RESTARTS after the log's nearest answered
+    # reading): the rigid arm's load undeflected, and its first spring step reversed
+    f0 = statics.load_from_motor_torques(arm, q0, pb["torques"], J0,
+                                         est.GUESS_REGULARIZATION_M2)
+    e_restarts = _trig_as_inputs(ca.Function(
+        "inflarm_gen_estimate_restarts", [par],
+        [ca.vertcat(f0, ca.SX.zeros(ns)), ca.vertcat(f0, -statics.spring_step(arm, q0, f0, J0))],
+        {"cse": True}), 0, nm)
     # pose: par = [target; load; robot]
     lay = search.layout(structure)
     pp = ca.SX.sym("par", lay.size)
@@ -129,7 +137,7 @@ def model_functions(structure: Structure) -> list[ca.Function]:
         {"cse": True})
     rename = [_dense(e_first, "inflarm_gen_estimate_first"),
               _dense(e_steps, "inflarm_gen_estimate_steps")]
-    return rename + [_dense(f) for f in (e_out, e_rigid, p_first, p_steps, p_out)]
+    return rename + [_dense(f) for f in (e_out, e_rigid, e_restarts, p_first, p_steps, p_out)]
 
 
 def _trig_as_inputs(fn: ca.Function, arg: int, n: int) -> ca.Function:
@@ -199,16 +207,24 @@ def _dense(fn: ca.Function, name: str | None = None) -> ca.Function:
     return ca.Function(name or fn.name(), ins, outs, opts)
 
 
+#: The golden readings' loads: +-12 N (the shipped kind), a quarter of them +-80 N (where
+#: Newton from the guess finds no answer on some readings and the restarts run).
+GOLDEN_LOAD_N, GOLDEN_HEAVY_LOAD_N = 12.0, 80.0
+
+
 def _golden_estimate(robot: Robot, n: int, seed: int):
-    """Inputs and the Python answers: readings of the shipped kind (random poses and loads,
-    torques from the equilibrium), plus a stretched arm (unobservable)."""
+    """Inputs and the Python answers, each reading estimated alone (as the C does): readings
+    of the shipped kind (random poses and loads, torques from the equilibrium), a quarter of
+    them under heavy loads, plus a stretched arm (unobservable)."""
+    from ..estimation.result import EstimateBatch
     from ..estimation.solve import estimate_batch
     from ..forward.problem import equilibrium
 
     rng = np.random.default_rng(seed)
     qm = np.column_stack([rng.uniform(-math.pi, math.pi, n), rng.uniform(-1.2, 1.2, n),
                           rng.uniform(0.4, 2.4, n) * rng.choice([-1, 1], n)])
-    loads = rng.uniform(-12, 12, (n, 3))
+    loads = rng.uniform(-1, 1, (n, 3)) * np.where(np.arange(n) % 4 == 3, GOLDEN_HEAVY_LOAD_N,
+                                                  GOLDEN_LOAD_N)[:, None]
     tau = np.empty((n, 3))
     for i in range(n):
         _, q, ok = equilibrium(robot, qm[i], loads[i])
@@ -218,7 +234,9 @@ def _golden_estimate(robot: Robot, n: int, seed: int):
     qm = np.vstack([qm, [[0.3, 0.4, 0.0], [0.1, 0.2, 1e-4]]])  # stretched: unobservable
     tau = np.vstack([tau, [[0.5, -3.0, -1.0], [0.2, -2.0, -0.5]]])
     p = float(np.mean(robot.pressure_range_kPa))
-    batch, _ = estimate_batch(robot, qm, tau, p, ambiguity_seeds=0)
+    batch = EstimateBatch.concat([estimate_batch(robot, qm[i:i + 1], tau[i:i + 1], p,
+                                                 ambiguity_seeds=0)[0]
+                                  for i in range(len(qm))])
     return qm, tau, p, batch
 
 
