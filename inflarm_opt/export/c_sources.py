@@ -677,6 +677,7 @@ int main(int argc, char **argv) {{
     inflarm_robot_default(&robot);
     int nc = 0, ne = read_csv(argv[1], rows_e, &nc), failures = 0;
     if (ne <= 0) return 2;
+    const int heavy_col = nc - 1;  /* the last column: 1 for a reading under a heavy load */
     double worst = 0.0;
     int answered = 0;
     for (int i = 0; i < ne; ++i) {{
@@ -763,26 +764,31 @@ int main(int argc, char **argv) {{
             ++failures;
         }}
     }}
-    /* speed: the golden readings over and over, in SPEED_ROUNDS rounds of SPEED_ROUND_S
-     * seconds each; the best round is the rate (the least disturbed on a shared machine) */
+    /* speed: the golden readings of the shipped kind (not the heavy loads') over and over, in
+     * SPEED_ROUNDS rounds of SPEED_ROUND_S seconds each; the best round is the rate (the least
+     * disturbed on a shared machine) */
     static double qm[MAXROWS * 3], tau[MAXROWS * 3];
     static inflarm_estimate_result out[MAXROWS];
+    int nshipped = 0;
     for (int i = 0; i < ne; ++i) {{
-        memcpy(qm + 3 * i, rows_e[i], 3 * sizeof(double));
-        memcpy(tau + 3 * i, rows_e[i] + 3, 3 * sizeof(double));
+        if (rows_e[i][heavy_col] != 0.0) continue;
+        memcpy(qm + 3 * nshipped, rows_e[i], 3 * sizeof(double));
+        memcpy(tau + 3 * nshipped, rows_e[i] + 3, 3 * sizeof(double));
+        ++nshipped;
     }}
     double best = 0.0;
-    for (int round = 0; round < SPEED_ROUNDS; ++round) {{
+    for (int round = 0; nshipped > 0 && round < SPEED_ROUNDS; ++round) {{
         long done = 0;
         double t0 = now(), t = t0;
         while (t - t0 < SPEED_ROUND_S) {{
-            inflarm_estimate_batch(&robot, ne, qm, tau, rows_e[0][6], 100.0, out);
-            done += ne;
+            inflarm_estimate_batch(&robot, nshipped, qm, tau, rows_e[0][6], 100.0, out);
+            done += nshipped;
             t = now();
         }}
         best = done / (t - t0) > best ? done / (t - t0) : best;
     }}
-    printf("speed: %.0f readings/s (one core)\\n", best);
+    printf("speed: %.0f readings/s (one core, %d readings of the shipped kind)\\n", best,
+           nshipped);
     best = 0.0;
     for (int round = 0; np > 0 && round < SPEED_ROUNDS; ++round) {{
         long poses = 0;

@@ -215,7 +215,8 @@ GOLDEN_LOAD_N, GOLDEN_HEAVY_LOAD_N = 12.0, 80.0
 def _golden_estimate(robot: Robot, n: int, seed: int):
     """Inputs and the Python answers, each reading estimated alone (as the C does): readings
     of the shipped kind (random poses and loads, torques from the equilibrium), a quarter of
-    them under heavy loads, plus a stretched arm (unobservable)."""
+    them under heavy loads (``heavy``, (n,) bool: the C's speed round skips them), plus a
+    stretched arm (unobservable)."""
     from ..estimation.result import EstimateBatch
     from ..estimation.solve import estimate_batch
     from ..forward.problem import equilibrium
@@ -231,13 +232,14 @@ def _golden_estimate(robot: Robot, n: int, seed: int):
         tau[i] = statics.motor_load_torques(robot, q, loads[i]) if ok else np.nan
     keep = np.all(np.isfinite(tau), axis=1)
     qm, tau = qm[keep], tau[keep]
+    heavy = np.concatenate([(np.arange(n) % 4 == 3)[keep], [False, False]])
     qm = np.vstack([qm, [[0.3, 0.4, 0.0], [0.1, 0.2, 1e-4]]])  # stretched: unobservable
     tau = np.vstack([tau, [[0.5, -3.0, -1.0], [0.2, -2.0, -0.5]]])
     p = float(np.mean(robot.pressure_range_kPa))
     batch = EstimateBatch.concat([estimate_batch(robot, qm[i:i + 1], tau[i:i + 1], p,
                                                  ambiguity_seeds=0)[0]
                                   for i in range(len(qm))])
-    return qm, tau, p, batch
+    return qm, tau, p, batch, heavy
 
 
 def _golden_pose(robot: Robot, n: int, seed: int):
@@ -299,11 +301,11 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
         "Makefile": c_sources.MAKEFILE,
         "README.md": c_sources.readme(st, STATUS_CODES),
     }
-    qm, tau, p, batch = _golden_estimate(robot, golden_readings, seed)
+    qm, tau, p, batch, heavy = _golden_estimate(robot, golden_readings, seed)
     lines = ["q1,q2,q3,tau1,tau2,tau3,p_kPa,status," + ",".join(
         [f"f{i}" for i in range(3)] + [f"qk{i}" for i in range(st.n_springs)]
         + [f"ee{i}" for i in range(3)] + ["min_pressure_kPa", "condition_number",
-                                            "stiffness_margin_Nm_per_rad"])]
+                                            "stiffness_margin_Nm_per_rad", "heavy_load"])]
     for i in range(len(batch)):
         code = STATUS_CODES[str(batch.status[i])]
         answered = code in (0, 1, 5)
@@ -312,7 +314,7 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
                 *(batch.spring_angles_rad[i] if answered else np.zeros(st.n_springs)),
                 *(batch.ee_position_m[i] if answered else np.zeros(3)),
                 batch.min_pressure_kPa[i] if answered else 0.0, batch.condition_number[i],
-                batch.stiffness_margin_Nm_per_rad[i] if answered else 0.0]
+                batch.stiffness_margin_Nm_per_rad[i] if answered else 0.0, int(heavy[i])]
         lines.append(",".join(_fmt(v) if not isinstance(v, (int, np.integer)) else str(v)
                               for v in vals))
     files["golden_estimate.csv"] = "\n".join(lines) + "\n"
