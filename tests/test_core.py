@@ -119,20 +119,39 @@ def test_any_hinge_count_at_zero_springs_is_the_rigid_arm():
 
 @pytest.mark.tier1
 def test_physics_is_the_same_on_numpy_sx_mx_and_dm(robot):
+    """Every function of the physics written once, on numbers and on SX, MX and DM (q and a
+    second input: the load, or the motor torques for the load from them). The load from the
+    torques had failed on MX and DM, the stiffness matrix and the stability margin on DM."""
     q = np.array([0.3, 0.5, 0.02, -0.03, 1.0, 0.04, 0.01])
-    f = ARTICLE_LOAD_N
-    fns = {"residual": statics.equilibrium_residual, "motor": statics.motor_load_torques,
-           "step": statics.spring_step}
-    for name, fn in fns.items():
-        ref = fn(robot, q, f)
+    f = np.asarray(ARTICLE_LOAD_N, float)
+    tau = statics.motor_load_torques(robot, q, f)
+    fns = {"residual": (statics.equilibrium_residual, f),
+           "motor": (statics.motor_load_torques, f), "step": (statics.spring_step, f),
+           "motor residual": (lambda a, q, t: statics.motor_torque_residual(a, q, f, t), tau),
+           "load from torques": (statics.load_from_motor_torques, tau),
+           "spring torques": (lambda a, q, _: statics.spring_torques(a, q), f),
+           "moments squared": (lambda a, q, _: statics.link_moments_squared(a, q), f),
+           "wrinkling": (lambda a, q, _: statics.wrinkling_constraint(a, q, 30.0, 1.0), f),
+           "stiffness": (statics.stiffness_matrix, f)}
+    for name, (fn, b) in fns.items():
+        ref = np.ravel(fn(robot, q, b))
         for kind in (ca.SX, ca.MX):
-            qs, fs = kind.sym("q", 7), kind.sym("f", 3)
+            qs, bs = kind.sym("q", 7), kind.sym("b", 3)
             P, arm = robot_symbols(robot.structure, kind)
-            F = ca.Function(name, [qs, fs, P], [fn(arm, qs, fs)])
-            np.testing.assert_allclose(np.asarray(F(q, f, robot.vector)).ravel(), ref,
+            F = ca.Function("f", [qs, bs, P], [fn(arm, qs, bs)])
+            np.testing.assert_allclose(np.asarray(F(q, b, robot.vector)).ravel(order="F"), ref,
                                        atol=ATOL_EXACT, err_msg=f"{name} {kind.__name__}")
-        dm = fn(params_from_vector(robot.structure, ca.DM(robot.vector)), ca.DM(q), ca.DM(f))
-        np.testing.assert_allclose(np.asarray(dm).ravel(), ref, atol=ATOL_EXACT)
+        dm = fn(params_from_vector(robot.structure, ca.DM(robot.vector)), ca.DM(q), ca.DM(b))
+        assert isinstance(dm, ca.DM), name
+        np.testing.assert_allclose(np.asarray(dm).ravel(order="F"), ref, atol=ATOL_EXACT,
+                                   err_msg=f"{name} DM")
+    margin = statics.stability_margin(params_from_vector(robot.structure, ca.DM(robot.vector)),
+                                      ca.DM(q), ca.DM(f))
+    assert float(margin) == pytest.approx(float(statics.stability_margin(robot, q, f)),
+                                          abs=1e-9)
+    P, arm = robot_symbols(robot.structure)
+    with pytest.raises(ia.TaskError, match="principal minors"):
+        statics.stability_margin(arm, ca.SX.sym("q", 7), f)
 
 
 @pytest.mark.tier1

@@ -22,6 +22,7 @@ import functools
 import casadi as ca
 import numpy as np
 
+from ..core.errors import TaskError
 from . import kinematics as kin
 from .link import min_pressure_kPa, wrinkling_moment_kPa
 from .ops import index_array, is_casadi, ops_for
@@ -247,7 +248,8 @@ def load_from_motor_torques(arm, q, motor_torques_Nm, J=None, ridge_m2=0.0):
     if not is_casadi(J, motor_torques_Nm):
         N = At @ A + ridge_m2 * np.eye(3)
         return ops.solve(N, ops.matvec(At, np.asarray(motor_torques_Nm, float)))
-    return ca.solve(ca.mtimes(At, A) + ridge_m2 * ca.SX.eye(3), ca.mtimes(At, motor_torques_Nm))
+    # DM's identity mixes with SX, MX and DM alike (SX's made an MX input fail)
+    return ca.solve(ca.mtimes(At, A) + ridge_m2 * ca.DM.eye(3), ca.mtimes(At, motor_torques_Nm))
 
 
 def link_moments_squared(arm, q):
@@ -468,6 +470,9 @@ def stiffness_matrix(arm, q, force_N, J=None):
     """
     P = as_params(arm)
     st = P.structure
+    if isinstance(q, ca.DM):  # numbers in a CasADi matrix: the exact Jacobian, evaluated there
+        qs = ca.SX.sym("q", q.numel())
+        return ca.Function("stiffness", [qs], [stiffness_matrix(P, qs, force_N)])(q)
     if is_casadi(q):
         r = equilibrium_residual(P, q, force_N)
         return ca.jacobian(r, q)[:, list(st.spring_joints)]
@@ -516,7 +521,15 @@ def stability_margin(arm, q, force_N, J=None) -> np.ndarray:
     """Smallest eigenvalue (...) of the symmetrized stiffness matrix under load, Nm/rad
     (``J``: the Jacobians at q, when the caller has them).
 
-    The equilibrium is stable (what the arm settles into) only when it is positive.
+    The equilibrium is stable (what the arm settles into) only when it is positive. On numbers
+    (numpy, or a DM: a DM back); a CasADi symbol has no eigenvalues, so SX and MX are a
+    TaskError (formulations bound the leading principal minors of :func:`stiffness_matrix`).
     """
     H = stiffness_matrix(arm, q, force_N, J)  # symmetric by construction (its closed form
-    return np.linalg.eigvalsh(H)[..., 0]  # copies the upper triangle to the lower one)
+    if isinstance(H, ca.DM):  # copies the upper triangle to the lower one)
+        Hs = 0.5 * (np.asarray(H) + np.asarray(H).T)
+        return ca.DM(np.linalg.eigvalsh(Hs)[0])
+    if is_casadi(H):
+        raise TaskError("stability_margin is an eigenvalue, numbers only: on a CasADi symbol"
+                        " bound the leading principal minors of stiffness_matrix instead", key="q")
+    return np.linalg.eigvalsh(H)[..., 0]

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..core.angles import TURN, halton, into_limits, wrap_angle
 from ..core.compiled import Compiled, compiled, newton_steps
+from ..core.errors import TaskError
 from ..core.nlp import evaluate_batch, with_robot
 from ..model import kinematics as kin
 from ..model import statics
@@ -367,7 +368,7 @@ def _per_target(load, n: int) -> np.ndarray:
     """(n, 3): one load for each of n targets, from one (3,) for all or n rows."""
     load = np.asarray(load, float)
     if load.ndim == 2 and load.shape != (n, 3):
-        raise ValueError(f"{load.shape[0]} loads for {n} targets")
+        raise TaskError(f"{load.shape[0]} loads for {n} targets", key="load_N")
     return np.broadcast_to(load, (n, 3))
 
 
