@@ -555,3 +555,35 @@ def test_the_json_names_a_beam_robots_springs(tmp_path, capsys):
     assert json.loads(out.read_text())["spring_names"] == ["link1_out", "link1_in",
                                                            "link2_out", "link2_in"]
     capsys.readouterr()
+
+
+@pytest.mark.parametrize("job,task", [
+    ("solve", "paper_pose.yaml"), ("trajectory", "paper_trajectory.yaml"),
+    ("estimate", "paper_estimate.yaml"), ("payload", "payload.yaml")])
+def test_the_api_result_has_the_fields_of_the_commands_json(job, task, tmp_path, capsys):
+    """The Python result's to_dict() and the command's JSON have the same keys, the spring
+    names among them (the trajectory's JSON had none, and the API's results lacked them: only
+    the command added them), on the beam robot."""
+    import inflarm_opt as ia
+    from inflarm_opt.cli import main
+
+    out = tmp_path / "r.json"
+    robot_file = PROBLEMS / "robot_beam3.yaml"
+    assert main([job, str(PROBLEMS / task), "--robot", str(robot_file), "--json", str(out)]) == 0
+    capsys.readouterr()
+    cli = json.loads(out.read_text())
+    from inflarm_opt.core.tasks import load_robot_file
+
+    t = ia.load_task(PROBLEMS / task, load_robot_file(robot_file))
+    s = t.spec
+    r = {"solve": lambda: ia.solve_pose(t.robot, s.target_m, s.load_N, s.safety_factor),
+         "trajectory": lambda: ia.solve_trajectory(t.robot, s.targets_m, s.loads_N,
+                                                   s.safety_factor),
+         "estimate": lambda: ia.estimate(t.robot, *[a[0] for a in s.readings.arrays[1:3]],
+                                         s.pressure_kPa),
+         "payload": lambda: ia.solve_payload(t.robot, s.target_m, s.payload_direction,
+                                             s.load_N, s.pressure_kPa, s.safety_factor)
+         }[job]()
+    assert set(r.to_dict()) == set(cli)
+    assert cli["spring_names"] == list(beam_robot().structure.spring_names)
+

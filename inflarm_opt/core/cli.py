@@ -78,7 +78,7 @@ class _Named:
 
     def to_dict(self) -> dict:
         out = self.result.to_dict()
-        if "spring_angles_rad" in out:
+        if "spring_angles_rad" in out and "spring_names" not in out:
             out["spring_names"] = list(self.names)
         return out
 

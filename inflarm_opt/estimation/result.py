@@ -173,6 +173,9 @@ class EstimateResult(Result):
     #: With the robot's floor: the arm's lowest point above it at the root found, m (negative:
     #: through the floor); None without a floor.
     floor_clearance_m: float | None = None
+    #: The springs' names, in the order of ``spring_angles_rad`` (link1_out ... for one hinge a
+    #: link, link1_h1_out ... for beams), as the CSV's columns; () in a log's readings.
+    spring_names: tuple = ()
 
     @property
     def ee_deflection_m(self) -> float:
@@ -188,7 +191,8 @@ class EstimateResult(Result):
     def to_dict(self) -> dict:
         out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
                if not (f.name in ("weight_motor_torques_Nm", "floor_clearance_m")
-                       and getattr(self, f.name) is None)}
+                       and getattr(self, f.name) is None)
+               and not (f.name == "spring_names" and not self.spring_names)}
         out["within_validity"] = self.within_validity if self.status in ANSWERED else None
         out["ee_deflection_m"] = R.jsonable(self.ee_deflection_m)
         out["load_error_N"] = R.jsonable(self.load_error_N)

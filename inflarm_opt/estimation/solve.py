@@ -748,7 +748,8 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
         robot = robot.at_pressure(float(pressure_kPa))
         weight = statics.weight_motor_torques(robot, q)
     return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info,
-                          weight_motor_torques_Nm=weight)
+                          weight_motor_torques_Nm=weight,
+                          spring_names=robot.structure.spring_names)
 
 
 def log_status(totals):

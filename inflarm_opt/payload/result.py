@@ -52,3 +52,6 @@ class PayloadResult(Result):
     #: The preload's own minimum pressure (its pose answer's), kPa; on a failure the number
     #: that explains it (e.g. a preload that needs more than the pressure given).
     preload_min_pressure_kPa: float | None = None
+    #: The springs' names, in the order of ``spring_angles_rad`` (link1_out ... for one hinge a
+    #: link, link1_h1_out ... for beams), as the CSV's columns.
+    spring_names: tuple = ()

@@ -297,6 +297,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
                         str(stats.get("return_status", "unknown")),
                         int(stats.get("iter_count", -1)), wall, 0.0, solves)
     return PayloadResult(
+        spring_names=robot.structure.spring_names,
         status=Status.SOLVED, message=msg, target_m=target, direction=d, preload_N=f0,
         pressure_kPa=p, safety_factor=sf, payload_N=s, payload_kg=payload_mass_kg(robot, d, s),
         active_limit=active, slack=slack, load_N=f0 + s * d,
@@ -465,6 +466,7 @@ def _failed(robot, target, d, f0, p, sf, status, msg, t0, base=None) -> PayloadR
                 "preload_min_pressure_kPa": float(base.min_pressure_kPa)
                 if np.isfinite(base.min_pressure_kPa) else None}
     return PayloadResult(
+        spring_names=robot.structure.spring_names,
         status=status, message=msg, target_m=target, direction=d, preload_N=f0,
         pressure_kPa=p, safety_factor=sf, payload_N=math.nan, payload_kg=None,
         active_limit="none", slack={},

@@ -65,6 +65,9 @@ class PoseResult(Result):
     #: With ``robust``: the robust compensation (:class:`~inflarm_opt.uncertainty.robust.
     #: RobustCompensation`: its motor angles and worst-case error against this answer's).
     robust: object = None
+    #: The springs' names, in the order of ``spring_angles_rad`` (link1_out ... for one hinge a
+    #: link, link1_h1_out ... for beams), as the CSV's columns.
+    spring_names: tuple = ()
 
     @property
     def rigid_motor_angles_rad(self) -> np.ndarray:
@@ -93,7 +96,8 @@ class PoseResult(Result):
                 for name in RIGID_KEYS:
                     out[name] = jsonable(getattr(self, name))
             elif f.name != "extra" and not (f.name in _OPTIONAL
-                                            and getattr(self, f.name) is None):
+                                            and getattr(self, f.name) is None) \
+                    and not (f.name == "spring_names" and not self.spring_names):
                 out[f.name] = jsonable(getattr(self, f.name))
         out["rigid_error_m"] = jsonable(self.rigid_error_m)
         out.update(jsonable(self.extra))

@@ -796,7 +796,7 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
         verification=best.verification,
         solver=_solver_info(best, attempts, build_s, search, robot),
         weight_motor_torques_Nm=numbers.get("weight_motor"),
-        weight_link_moments_Nm=numbers.get("weight_moments"),
+        weight_link_moments_Nm=numbers.get("weight_moments"), spring_names=st.spring_names,
     )
 
 

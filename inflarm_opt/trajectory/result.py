@@ -108,6 +108,9 @@ class TrajectoryResult(Result):
     uncertainty: object = None
     #: (N,) each sample's time from the start, s (a task with a speed); None without.
     time_s: np.ndarray | None = None
+    #: The springs' names, in the order of ``spring_angles_rad`` (link1_out ... for one hinge a
+    #: link, link1_h1_out ... for beams), as the CSV's columns.
+    spring_names: tuple = ()
 
     @property
     def duration_s(self) -> float | None:
@@ -143,5 +146,7 @@ class TrajectoryResult(Result):
         if self.time_s is not None:
             out["duration_s"] = self.duration_s
         out["n_samples"] = self.n_samples
+        if self.spring_names:
+            out["spring_names"] = list(self.spring_names)
         out["samples"] = [self.sample_dict(i) for i in range(self.n_samples)]
         return out

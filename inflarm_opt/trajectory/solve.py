@@ -836,6 +836,7 @@ def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryR
         loads_N=loads, safety_factor=sf, motor_angles_rad=motor,
         rigid_motor_angles_rad=_rigid_nearest(robot, targets, motor),
         spring_angles_rad=Q[:, list(robot.structure.spring_joints)],
+        spring_names=robot.structure.spring_names,
         ee_position_m=ee, link_moments_Nm=moments, motor_torques_Nm=motor_torques,
         min_pressure_kPa=pmin, pressure_kPa=p,
         recommended_pressure_kPa=rec if status == Status.SOLVED else None,
@@ -873,4 +874,5 @@ def _empty(robot, targets, loads, sf, status, message, timing) -> TrajectoryResu
         min_pressure_kPa=math.nan, pressure_kPa=math.nan, recommended_pressure_kPa=None,
         peak_moment_Nm=math.nan, peak_sample=-1, peak_link=0, max_motor_step_rad=math.nan,
         verification=None, solver=info, timing_s=timing,
+        spring_names=robot.structure.spring_names,
     )
