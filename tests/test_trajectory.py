@@ -433,3 +433,17 @@ def test_nlp_names_the_torque_limit_as_auto_does():
     nlp = solve_trajectory(robot, targets, load, sf, method="nlp")
     assert auto.status == nlp.status == Status.TORQUE_LIMIT, (auto.message, nlp.message)
     assert "elbow motor" in nlp.message
+
+
+def test_a_path_through_the_axis_under_a_sideways_load_says_what_to_try():
+    """Through the yaw axis under [0, 10, -15] N the bent arm's yaw turns ~26 deg a sample on
+    41 samples: discontinuous under the 15 deg default, and the message names both causes and
+    the cures (it said the branch was lost); on 101 samples the same branch is solved, every
+    step under the limit, at the same pressure."""
+    line = np.linspace([0.3, 0.2, 0.9], [-0.3, -0.2, 0.9], 41)
+    r = solve_trajectory(prototype(), line, [0, 10, -15])
+    assert r.status == Status.DISCONTINUOUS
+    assert "more samples" in r.message and "max_motor_step_deg" in r.message
+    fine = solve_trajectory(prototype(), np.linspace(line[0], line[-1], 101), [0, 10, -15])
+    assert fine.ok and math.degrees(fine.max_motor_step_rad) < 15.0
+    assert fine.min_pressure_kPa == pytest.approx(28.2476, abs=1e-3)

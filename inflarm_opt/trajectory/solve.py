@@ -751,7 +751,9 @@ def _message(status, robot, run, summary) -> str:
         return (f"no continuous motion: every sample verifies at {summary['pressure']:.2f} kPa,"
                 f" but the motors jump by {math.degrees(run.max_step_rad):.1f} deg between"
                 f" samples {i} and {i + 1} (limit {math.degrees(summary['limit']):.1f} deg,"
-                " max_motor_step_deg): the branch is lost there")
+                " max_motor_step_deg): no branch found turns slower than that there (a branch"
+                " lost, or one turning faster than the limit: more samples, or a larger"
+                " max_motor_step_deg, tell which)")
     if status == Status.PRESSURE_EXCEEDED:
         need = over_limit_kPa(summary["min_pressure"], robot.pressure_range_kPa[1])
         return (f"the path needs {need} kPa (peak moment"
