@@ -549,17 +549,9 @@ def searched_holds(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0)
     if not reach:
         return out
     searched = search_many(robot, [targets[i] for i in reach], loads[reach])
-    rows = [(c, targets[i], loads[i], k) for k, (i, (stable, _, _)) in
-            enumerate(zip(reach, searched)) for c in stable]
-    if rows:
-        Q = np.array([c.q for c, _, _, _ in rows])
-        pmin = np.atleast_1d(statics.required_pressure_kPa(
-            robot, statics.link_moments(robot, Q), safety_factor))
-        vers = verify_poses(robot, Q, np.maximum(pmin, robot.pressure_range_kPa[0]),
-                            np.array([t for _, t, _, _ in rows]),
-                            np.array([f for _, _, f, _ in rows]), safety_factor)
-        for (_, _, _, k), v in zip(rows, vers):
-            out[reach[k]] |= bool(v.ok)
+    found = _candidate_attempts_many(robot, [s[0] for s in searched],
+                                     [targets[i] for i in reach], loads[reach], safety_factor)
+    out[reach] = [any(a.verification.ok for a in f) for f in found]
     return out
 
 
@@ -641,19 +633,21 @@ def _candidate_attempts(robot, cands, target, load, sf) -> list[_Attempt]:
 
 
 def _candidate_attempts_many(robot, cands_per_target, targets, load, sf):
-    """:func:`_candidate_attempts` of several targets' candidates, checked in one call."""
+    """:func:`_candidate_attempts` of several targets' candidates, checked in one call
+    (``load``: one (3,) for all, or one row per target)."""
     st = robot.structure
-    rows = [(c, t) for cands, t in zip(cands_per_target, targets) for c in cands]
+    loads = np.broadcast_to(np.asarray(load, float), (len(targets), 3))
+    rows = [(c, t, f) for cands, t, f in zip(cands_per_target, targets, loads) for c in cands]
     if not rows:
         return [[] for _ in cands_per_target]
-    Q = np.array([c.q for c, _ in rows])
-    T = np.array([t for _, t in rows], float)
+    Q = np.array([c.q for c, _, _ in rows])
+    T = np.array([t for _, t, _ in rows], float)
     pmin = np.atleast_1d(statics.required_pressure_kPa(robot, statics.link_moments(robot, Q), sf))
     p = np.maximum(pmin, robot.pressure_range_kPa[0])
-    vers = verify_poses(robot, Q, p, T, load, sf)
+    vers = verify_poses(robot, Q, p, T, np.array([f for _, _, f in rows]), sf)
     stats = {"return_status": SEARCH_STATUS, "iter_count": NEWTON_STEPS}  # a round at least
     flat = [_Attempt(c.label, np.append(c.q, pi), stats, v, float(pm), 0.0, st)
-            for (c, _), pi, v, pm in zip(rows, p, vers, pmin)]
+            for (c, _, _), pi, v, pm in zip(rows, p, vers, pmin)]
     out, at = [], 0
     for cands in cands_per_target:
         out.append(flat[at:at + len(cands)])
