@@ -301,6 +301,22 @@ def test_compare_solves_at_the_nominal_k_and_says_so(tmp_path, capsys):
                                                                 rel=1e-9)
 
 
+def test_compare_of_link_models_solves_both_at_the_nominal_k(capsys):
+    """--link-model on a robot with a spread: the article model had kept it (its row timed the
+    spread's analysis, the other's not), and the note spoke of a baseline that path lacks."""
+    from inflarm_opt.compare.link_models import compare_link_models
+
+    from .reference import PROBLEMS
+
+    task = load_task(PROBLEMS / "pose_spread.yaml")
+    assert task.robot.stiffness_uncertainty is not None
+    c = compare_link_models(task, 3)
+    assert c.results[0].uncertainty is None and c.results[1].uncertainty is None
+    assert main(["compare", str(PROBLEMS / "pose_spread.yaml"), "--link-model", "3"]) == 0
+    err = capsys.readouterr().err
+    assert "solves both link models at the nominal k" in err and "baseline" not in err
+
+
 # ------------------------------------------------------------------- trajectory, estimation
 
 

@@ -62,6 +62,14 @@ def test_the_exported_code_builds_and_agrees_with_python(tmp_path, capsys):
     run = subprocess.run([str(out / "test_inflarm"), "golden_estimate.csv", "golden_pose.csv"],
                          cwd=out, capture_output=True, text=True)
     assert run.returncode == 1 and "pose 0" in run.stderr
+    # a golden row of another width than its header (an old or a damaged file) is refused,
+    # not read into the wrong columns
+    rows = (out / "golden_estimate.csv").read_text().splitlines()
+    rows[3] = rows[3].rsplit(",", 1)[0]
+    (out / "short.csv").write_text("\n".join(rows) + "\n")
+    run = subprocess.run([str(out / "test_inflarm"), "short.csv", "golden_pose.csv"],
+                         cwd=out, capture_output=True, text=True)
+    assert run.returncode == 2 and "row 3 has" in run.stderr
 
 
 def _golden_needs_the_restarts(path):

@@ -129,16 +129,17 @@ def table(c: cmp.Comparison) -> str:
     return "\n".join(lines)
 
 
-def _note_nominal(task) -> None:
+def _note_nominal(task, link_models: bool = False) -> None:
     """A note on stderr where the task asks for what a comparison does not do."""
     spread = task.robot.stiffness_uncertainty is not None
     robust = bool(getattr(task.spec, "robust", False))
     if spread or robust:
         what = "robust: true and the robot's stiffness_uncertainty are" if robust else \
             "the robot's stiffness_uncertainty is"
-        print(f"inflarm: note: {what} not used: compare solves both methods at the nominal k"
-              " (the baseline has no spread); 'inflarm solve' gives the spread and the robust"
-              " answer", file=sys.stderr)
+        how = "both link models at the nominal k" if link_models else \
+            "both methods at the nominal k (the baseline has no spread)"
+        print(f"inflarm: note: {what} not used: compare solves {how}; 'inflarm solve' gives"
+              " the spread and the robust answer", file=sys.stderr)
 
 
 def _run_kind(task, args) -> cmp.Comparison:
@@ -164,7 +165,7 @@ def run(args) -> int:
             raise TaskError("--plot draws the baseline's CLIK: not with --link-model",
                             source="command line")
         task = read_task(args, KINDS)
-        _note_nominal(task)
+        _note_nominal(task, link_models=True)
         return _run_link_models(args, task)
     task = read_task(args, KINDS)
     _note_nominal(task)

@@ -217,8 +217,11 @@ def _miss(robot: Robot, motor, targets, loads, pressure_kPa=None) -> float:
 
 
 def compare_link_models(task, hinges: int | None) -> LinkModelComparison:
-    """Solve ``task`` with its robot and with :func:`with_link_model` (``hinges``)."""
-    robots = (task.robot, with_link_model(task.robot, hinges))
+    """Solve ``task`` with its robot and with :func:`with_link_model` (``hinges``), both at
+    the nominal k (without the robot's ``stiffness_uncertainty``: the other model has none)."""
+    from .solve import nominal
+
+    robots = (nominal(task.robot), with_link_model(task.robot, hinges))
     answers, runs = [], []
     for robot in robots:
         (r, pmin, load, wall), qm, ee, tg, ld = _solve(task, robot, runs[0][0] if runs else None)

@@ -613,6 +613,10 @@ int inflarm_pose(const inflarm_robot *robot, const double target_m[3], const dou
 
 def test_source(st) -> str:
     ns, nj = st.n_springs, st.n_joints
+    # the golden files' widest row (estimation: 18 + ns with the heavy-load flag; pose:
+    # 11 + nj + ns) and a line long enough for it at 17 significant digits
+    maxcols = max(19 + ns, 11 + nj + ns)
+    line_len = 32 * maxcols + 64
     return f"""/* Checks the exported code against golden data written by the Python package, and
  * measures it: ./test_inflarm golden_estimate.csv golden_pose.csv [tolerance] */
 #define _POSIX_C_SOURCE 199309L  /* clock_gettime under -std=c99 */
@@ -630,14 +634,28 @@ def test_source(st) -> str:
 #define MAXROWS 20000
 #define SPEED_ROUNDS 5
 #define SPEED_ROUND_S 0.2
-#define MAXCOLS 64
+#define MAXCOLS {maxcols}
+#define LINE_LEN {line_len}
 
-static int read_csv(const char *path, double rows[][MAXCOLS], int *ncols) {{
+static char header_e[LINE_LEN];
+
+/* The rows of a golden CSV (its header in ``header``, when given); -1 when a row's width is
+ * not the header's (an old or a damaged file) or the file is too wide for MAXCOLS. */
+static int read_csv(const char *path, double rows[][MAXCOLS], int *ncols, char *header) {{
     FILE *f = fopen(path, "r");
     if (!f) {{ fprintf(stderr, "cannot open %s\\n", path); return -1; }}
-    char line[8192];
+    char line[LINE_LEN];
     int n = 0;
     if (!fgets(line, sizeof line, f)) {{ fclose(f); return 0; }}  /* header */
+    int width = 1;
+    for (const char *h = line; *h; ++h) width += *h == ',';
+    if (header) memcpy(header, line, sizeof line);
+    if (width > MAXCOLS) {{
+        fprintf(stderr, "%s: %d columns, at most %d\\n", path, width, MAXCOLS);
+        fclose(f);
+        return -1;
+    }}
+    *ncols = width;
     while (n < MAXROWS && fgets(line, sizeof line, f)) {{
         int c = 0;
         char *p = line, *end;
@@ -648,11 +666,29 @@ static int read_csv(const char *path, double rows[][MAXCOLS], int *ncols) {{
             p = end;
             if (*p == ',') ++p; else break;
         }}
-        *ncols = c;
+        if (c != width) {{
+            fprintf(stderr, "%s: row %d has %d values, its header %d\\n", path, n + 1, c,
+                    width);
+            fclose(f);
+            return -1;
+        }}
         ++n;
     }}
     fclose(f);
     return n;
+}}
+
+/* The index of column ``name`` in a CSV header, or -1. */
+static int column(const char *header, const char *name) {{
+    size_t len = strlen(name);
+    const char *h = header;
+    for (int k = 0;; ++k) {{
+        const char *e = h;
+        while (*e && *e != ',' && *e != '\\n' && *e != '\\r') ++e;
+        if ((size_t)(e - h) == len && strncmp(h, name, len) == 0) return k;
+        if (*e != ',') return -1;
+        h = e + 1;
+    }}
 }}
 
 static double wrapped(double a) {{
@@ -675,9 +711,10 @@ int main(int argc, char **argv) {{
     double tol = argc > 3 ? atof(argv[3]) : 1e-9;
     inflarm_robot robot;
     inflarm_robot_default(&robot);
-    int nc = 0, ne = read_csv(argv[1], rows_e, &nc), failures = 0;
+    int nc = 0, ne = read_csv(argv[1], rows_e, &nc, header_e), failures = 0;
     if (ne <= 0) return 2;
-    const int heavy_col = nc - 1;  /* the last column: 1 for a reading under a heavy load */
+    /* 1 for a reading under a heavy load (the checks' alone); without it, every reading */
+    const int heavy_col = column(header_e, "heavy_load");
     double worst = 0.0;
     int answered = 0;
     for (int i = 0; i < ne; ++i) {{
@@ -712,7 +749,8 @@ int main(int argc, char **argv) {{
     }}
     printf("estimation: %d readings (%d answered), largest difference %.3g\\n", ne, answered,
            worst);
-    int np = read_csv(argv[2], rows_p, &nc);
+    int np = read_csv(argv[2], rows_p, &nc, NULL);
+    if (np < 0) return 2;
     double worst_p = 0.0;
     for (int i = 0; i < np; ++i) {{
         double *g = rows_p[i];
@@ -771,7 +809,7 @@ int main(int argc, char **argv) {{
     static inflarm_estimate_result out[MAXROWS];
     int nshipped = 0;
     for (int i = 0; i < ne; ++i) {{
-        if (rows_e[i][heavy_col] != 0.0) continue;
+        if (heavy_col >= 0 && rows_e[i][heavy_col] != 0.0) continue;
         memcpy(qm + 3 * nshipped, rows_e[i], 3 * sizeof(double));
         memcpy(tau + 3 * nshipped, rows_e[i] + 3, 3 * sizeof(double));
         ++nshipped;
