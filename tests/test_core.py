@@ -134,7 +134,9 @@ def test_physics_is_the_same_on_numpy_sx_mx_and_dm(robot):
            "wrinkling": (lambda a, q, _: statics.wrinkling_constraint(a, q, 30.0, 1.0), f),
            "stiffness": (statics.stiffness_matrix, f)}
     for name, (fn, b) in fns.items():
-        ref = np.ravel(fn(robot, q, b))
+        on_numbers = fn(robot, q, b)
+        assert isinstance(on_numbers, np.ndarray), name  # the wrinkling constraint gave a DM
+        ref = np.ravel(on_numbers)
         for kind in (ca.SX, ca.MX):
             qs, bs = kind.sym("q", 7), kind.sym("b", 3)
             P, arm = robot_symbols(robot.structure, kind)

@@ -422,7 +422,8 @@ def wrinkling_moments(arm, pressure_kPa):
 
 
 def wrinkling_constraint(arm, q, pressure_kPa, safety_factor):
-    """((s M_h)^2 - M_w(p)^2) / M_w(1 kPa)^2 per hinge (n_hinges,), <= 0 when valid (CasADi).
+    """((s M_h)^2 - M_w(p)^2) / M_w(1 kPa)^2 per hinge (n_hinges,), <= 0 when valid: a
+    CasADi column on CasADi input, numpy (..., n_hinges) on numbers.
 
     The squared, scaled form keeps the NLPs smooth (no square root at M = 0) and of order one.
     """
@@ -431,8 +432,11 @@ def wrinkling_constraint(arm, q, pressure_kPa, safety_factor):
     out = []
     for h, link in enumerate(_hinge_link(P.structure)):
         mw, unit = wrinkling_moment(P, pressure_kPa, link), wrinkling_moment(P, 1.0, link)
-        out.append((safety_factor**2 * m2[h] - mw**2) / unit**2)
-    return ca.vertcat(*out)
+        m2h = m2[h] if is_casadi(m2) else m2[..., h]
+        out.append((safety_factor**2 * m2h - mw**2) / unit**2)
+    if is_casadi(*out):
+        return ca.vertcat(*out)
+    return np.stack(np.broadcast_arrays(*out), axis=-1)  # (a DM had come back for numbers)
 
 
 def _hinge_link(structure):
