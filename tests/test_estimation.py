@@ -326,6 +326,23 @@ def test_a_huge_log_lists_the_first_readings_in_its_json(monkeypatch):
     assert len(log.to_dict(all_readings=True)["readings"]) == 50
 
 
+def test_the_api_refuses_a_log_whose_time_goes_back_as_its_file_reader_does():
+    """ia.estimate_log took times that go back (the CSV reader refuses them); equal times stay
+    allowed, as in the file."""
+    task = load_task(PAPER_ESTIMATE_LOG_FILE)
+    s = task.spec
+    t = np.array(s.times_s[:5], float)
+    t[3] = t[1]
+    with pytest.raises(TaskError, match="goes back at reading 3") as e:
+        E.estimate_log(task.robot, t, s.motor_angles_rad[:5], s.motor_torques_Nm[:5],
+                       s.pressure_kPa, progress=False, ambiguity_seeds=0)
+    assert e.value.key == "times_s"
+    t[3] = t[2]  # a repeated time is not going back
+    log = E.estimate_log(task.robot, t, s.motor_angles_rad[:5], s.motor_torques_Nm[:5],
+                         s.pressure_kPa, progress=False, ambiguity_seeds=0)
+    assert len(log.estimates) == 5
+
+
 def test_a_pose_answer_at_its_own_pressure_reads_back_within_validity():
     """The pose's check allows a moment 1e-9 Nm above M_w; the estimate's did not, so the
     ground pose's answer at its own minimum pressure (margin -7e-15 Nm) read back as

@@ -778,7 +778,7 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     robot : Robot
         The arm (geometry, spring stiffness, wrinkling criterion).
     times_s : (N,) array_like
-        Time of each reading, s.
+        Time of each reading, s; never going back (equal times allowed), as in a log file.
     motor_angles_rad : (N, 3) array_like
         Measured yaw, shoulder and elbow angles per reading, rad.
     motor_torques_Nm : (N, 3) array_like
@@ -815,8 +815,8 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     Raises
     ------
     TaskError
-        Times, readings or truth of mismatched lengths, non-finite values, or a pressure not
-        positive or outside the robot's ``pressure_range_kPa``.
+        Times, readings or truth of mismatched lengths, non-finite values, times that go
+        back, or a pressure not positive or outside the robot's ``pressure_range_kPa``.
 
     Examples
     --------
@@ -838,6 +838,11 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     t = as_floats(times_s, "times_s", finite=False).ravel()
     if t.shape[0] != qm.shape[0] or not np.all(np.isfinite(t)):
         raise TaskError("must be N finite times, one per reading", key="times_s")
+    back = np.flatnonzero(np.diff(t) < 0)
+    if back.size:  # as a log file's reader refuses it
+        i = int(back[0]) + 1
+        raise TaskError(f"goes back at reading {i} ({t[i]:g} after {t[i - 1]:g})",
+                        key="times_s")
     truth = None
     if true_load_N is not None:
         truth = as_floats(true_load_N, "true_load_N", finite=False)
