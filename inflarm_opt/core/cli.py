@@ -69,30 +69,13 @@ def note_one_hinge_links(robot) -> None:
               " low; use hinges: 3", file=sys.stderr)
 
 
-class _Named:
-    """A result whose JSON also names its springs (``spring_names``, in the order of its
-    ``spring_angles_rad``: link1_out ... for one hinge a link, link1_h1_out ... for beams)."""
-
-    def __init__(self, result, names):
-        self.result, self.names = result, names
-
-    def to_dict(self) -> dict:
-        out = self.result.to_dict()
-        if "spring_angles_rad" in out and "spring_names" not in out:
-            out["spring_names"] = list(self.names)
-        return out
-
-
-def write_outputs(args, result, ok: bool, writers, robot=None) -> None:
+def write_outputs(args, result, ok: bool, writers) -> None:
     """Write --json and the other outputs, all or none (one :func:`io.transaction`).
 
     On an answer every output is written; on a failed run (exit 1) only ``--json``, which then
     holds the diagnosis (the status, the message and the numbers that explain it), and the
     other outputs stay untouched. JSON to stdout (``--json -``) is printed either way.
-    ``robot``: its spring names go into the JSON beside the spring angles.
     """
-    if robot is not None and hasattr(result, "to_dict") and not hasattr(result, "json_chunks"):
-        result = _Named(result, robot.structure.spring_names)
     signals.check()  # a signal during the solve (swallowed by a solver) writes nothing
     path = getattr(args, "json", None)
     if path == "-":

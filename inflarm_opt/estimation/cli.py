@@ -378,5 +378,5 @@ def run(args) -> int:
         plt.close(fig)
 
     writers = ([csv] if args.csv else []) + ([plot] if args.plot else [])
-    write_outputs(args, r, r.ok, writers, robot=None if shared else task.robot)
+    write_outputs(args, r, r.ok, writers)
     return EXIT_OK if r.ok else EXIT_FAILED

@@ -56,5 +56,5 @@ def run(args) -> int:
                       s.safety_factor)
     if not stdout_taken(args):
         show(summary(r, task.robot) if r.ok else failure_summary(r))
-    write_outputs(args, r, r.ok, [], robot=task.robot)
+    write_outputs(args, r, r.ok, [])
     return EXIT_OK if r.ok else EXIT_FAILED

@@ -109,5 +109,5 @@ def run(args) -> int:
         from .plot import plot_pose
         io.save_figure(plot_pose(r, task.robot), args.plot)
 
-    write_outputs(args, r, r.ok, [plot] if args.plot else [], robot=task.robot)
+    write_outputs(args, r, r.ok, [plot] if args.plot else [])
     return EXIT_OK if r.ok else EXIT_FAILED

@@ -180,5 +180,5 @@ def run(args) -> int:
             plt.close(fig)
 
     writers = ([csv] if args.csv else []) + ([plots] if args.plot else [])
-    write_outputs(args, r, r.ok, writers, robot=task.robot)
+    write_outputs(args, r, r.ok, writers)
     return EXIT_OK if r.ok else EXIT_FAILED
