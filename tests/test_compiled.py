@@ -52,6 +52,21 @@ def test_newton_steps_solve_a_square_system():
     assert float(r3) == pytest.approx(2.25)
 
 
+def test_anchored_newton_stops_near_the_known_root():
+    """From x0 = 4 on x^2 = 4: 2.5, 2.05, 2.0006, 2.0000001 (1e-7 off after 4 steps). With the
+    root (2, 2) known and a radius 1e-2 it stops after the 3rd step (the 2nd is 0.05 off); an
+    anchor at another root, or an infinite one, never stops it."""
+    f = C.newton_steps("sqrt_anchor", _square_root(), 8, anchor_radius=1e-2)
+    p, x0 = [4.0, 4.0], [4.0, 4.0]
+    x, r = f(x0, p, [2.0, 2.0])
+    np.testing.assert_allclose(np.asarray(x).ravel(), 2.000609756097561, rtol=0, atol=1e-15)
+    assert float(r) == pytest.approx(2.000609756097561 ** 2 - 4)
+    for anchor in ([-2.0, 2.0], [np.inf, np.inf]):
+        x, r = f(x0, p, anchor)
+        np.testing.assert_allclose(np.asarray(x).ravel(), 2.0, rtol=0, atol=1e-14)
+        assert float(r) < 1e-13
+
+
 def test_a_build_is_cached_keyed_and_equal_to_the_in_process_function(cache, monkeypatch):
     fn = search.newton_source(ia.Robot().structure)
     built = C.compiled(fn, "wait")

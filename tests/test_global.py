@@ -337,6 +337,30 @@ def test_ambiguous_readings_list_every_candidate(random_readings):
     assert not r.ok and len(r.to_dict()["candidates"]) == len(e.candidates[amb[0]])
 
 
+def test_search_starts_stopped_at_the_readings_root_lose_no_other_root(random_readings):
+    """The ambiguity search stops a start that comes within ANCHOR_RADIUS of its reading's own
+    root and returns that root. Against the same starts run to the end: every start that ends
+    on another root ends there with the anchor too (to 1e-9), and every stopped one would
+    have ended on the reading's root (to 1e-6)."""
+    from inflarm_opt.estimation import problem as ep
+    from inflarm_opt.estimation import solve as es
+
+    robot, qm, tau, _, log = random_readings
+    e = log.estimates
+    idx = np.flatnonzero(np.all(np.isfinite(e.spring_angles_rad), axis=1))
+    X = np.full((3 + robot.structure.n_springs, len(qm)), np.nan)
+    X[:, idx] = np.hstack([e.load_N[idx], e.spring_angles_rad[idx]]).T
+    pr, p = ep.build_estimation(robot), np.full(len(qm), 60.0)
+    rep, free = es._seeded_roots(pr, robot, qm, tau, idx, es.AMBIGUITY_SEEDS, p, X)
+    _, held = es._seeded_roots(pr, robot, qm, tau, idx, es.AMBIGUITY_SEEDS, p, X, anchored=True)
+    own = np.max(np.abs(held - X[:, rep]), axis=0) == 0.0
+    assert 0.8 * rep.size < own.sum() < rep.size  # most starts come back (89 %), not all
+    np.testing.assert_allclose(free[:, own], X[:, rep[own]], rtol=0, atol=1e-6)
+    done = ~own & np.all(np.isfinite(free), axis=0) & np.all(np.isfinite(held), axis=0)
+    assert done.sum() > 50
+    np.testing.assert_allclose(held[:, done], free[:, done], rtol=0, atol=1e-9)
+
+
 def test_unambiguous_readings_recover_the_load(random_readings):
     robot, qm, tau, loads, log = random_readings
     e = log.estimates

@@ -71,7 +71,7 @@ CONVERGED = 1e-13
 
 
 def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Function | None = None,
-                 check_start: bool = True):
+                 check_start: bool = True, anchor_radius: float | None = None):
     """A Function ``(x0, p) -> (x, r)`` of up to ``steps`` Newton steps on ``residual(x, p) =
     0``, ``r`` the largest |residual| at ``x``; with ``guess`` (a Function ``p -> x0``) the
     Function is ``p -> (x, r)``, the guess inside it; a ``guess`` of two inputs
@@ -88,7 +88,11 @@ def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Functio
     (compiles in under a second). A singular Jacobian gives non-finite numbers (the caller's
     checks refuse them; a non-finite column takes no further steps). ``check_start`` False:
     the first step runs without the start's residual being asked (one residual evaluation
-    less, for a guess that is rarely a root already: the exported estimation)."""
+    less, for a guess that is rarely a root already: the exported estimation). With
+    ``anchor_radius`` the Function takes a third input, a known root ``a``
+    (``(x0, p, a) -> (x, r)``), and stops stepping once max |x - a| <= ``anchor_radius``: a
+    root search's start on its way to a root already known costs no more steps (an
+    infinite ``a`` never stops one)."""
     nx, npar = residual.size1_in(0), residual.size1_in(1)
     xs, ps, ds = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("d", nx)
     g = residual(xs, ps)
@@ -129,9 +133,13 @@ def newton_steps(name: str, residual: ca.Function, steps: int, guess: ca.Functio
     own = guess is not None and guess.n_in() == 1  # the guess replaces x0 as an input
     start = x0 if guess is None else guess(p) if own else guess(x0, p)
     x, r = start, ca.norm_inf(residual(start, p)) if check_start else ca.MX(math.inf)
+    known = None if anchor_radius is None else ca.MX.sym("anchor", nx)
     for _ in range(int(steps)):
-        x, r = maybe(r > CONVERGED, x, p, r)
-    inputs = [p] if own else [x0, p]
+        go = r > CONVERGED
+        if known is not None:
+            go = ca.logic_and(go, ca.norm_inf(x - known) > float(anchor_radius))
+        x, r = maybe(go, x, p, r)
+    inputs = ([p] if own else [x0, p]) + ([] if known is None else [known])
     return ca.Function(name, inputs, [x, r])
 
 

@@ -431,12 +431,15 @@ def _edge_starts(robot, p, X, idx, n):
     return np.asarray(starts[:n]).reshape(n, len(idx), st.n_springs)
 
 
-def _seeded_roots(problem, robot, qm, tau, idx, seeds, p=None, X=None):
+def _seeded_roots(problem, robot, qm, tau, idx, seeds, p=None, X=None, anchored=False):
     """Newton from ``seeds`` starts for each reading of ``idx``, batched: with the reading's
     pressure ``p`` and roots ``X``, the wrinkling-edge starts first (:func:`_edge_starts`),
     then quasi-random spring angles (a Halton set over +-0.8 x 90 deg); each start's load
-    the one that explains the torques there. Returns (the reading of each start, the roots
-    (n_unknowns, seeds * len(idx))): start j is reading ``idx[j % len(idx)]``."""
+    the one that explains the torques there; ``anchored``: X holds verified roots, and a start
+    that comes back to its reading's one stops there
+    (:data:`~inflarm_opt.estimation.problem.ANCHOR_RADIUS`). Returns (the reading of each
+    start, the roots (n_unknowns, seeds * len(idx))): start j is reading
+    ``idx[j % len(idx)]``."""
     n_edge = 0 if X is None else min(seeds, 2 * robot.structure.n_links)
     H = (halton(seeds - n_edge, robot.structure.n_springs) * 2 - 1) * 0.8 * SPRING_LIMIT_RAD
     rep = np.tile(idx, seeds)
@@ -444,7 +447,7 @@ def _seeded_roots(problem, robot, qm, tau, idx, seeds, p=None, X=None):
     if n_edge:
         QK = np.vstack([_edge_starts(robot, p, X, idx, n_edge).reshape(-1, H.shape[1]), QK])
     return rep, problem.from_springs(QK.T, problem.parameters(robot, qm[rep], tau[rep]),
-                                     nlp.SEARCH_ROUNDS)
+                                     nlp.SEARCH_ROUNDS, X[:, rep] if anchored else None)
 
 
 def _rescue(problem, robot, qm, tau, p, X, ev, seeds, verify):
@@ -496,7 +499,7 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
     primary_ok = np.all(ev["moments"] <= mw + ATOL_MOMENT_NM, axis=1)
     if not seeds:
         return cands, X[3:, idx[-1]].copy()
-    rep, Xs = _seeded_roots(problem, robot, qm, tau, idx, seeds, p, X)
+    rep, Xs = _seeded_roots(problem, robot, qm, tau, idx, seeds, p, X, anchored=True)
     # a root counts when it differs from the reading's own answer and from the roots kept so
     # far (a seed back on the answer has its moments: no second root within M_w either way);
     # only the other finite roots with springs within +-90 deg are checked (most seeds come
