@@ -6,11 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from inflarm_opt.core.errors import TaskError
 from inflarm_opt.model.beam import (
+    MIN_WEIGHT_FRACTION,
     beam_tip_compliances,
     chain_tip_compliances,
     hinge_chain,
     relative_errors,
+    shear_limit,
 )
 from inflarm_opt.model.link import beam_deflection
 
@@ -86,3 +89,33 @@ def test_one_and_two_hinges_miss_what_three_match():
     two = relative_errors(chain_tip_compliances(*hinge_chain(2, L, 35e3, R, T, E, NU), L), b)
     assert one["theta_M"] <= 1e-12 and one["delta_F"] > 0.2  # the hinge at l / 2
     assert two["delta_M"] <= 1e-12 and 0.03 < two["delta_F"] < 0.1  # the shear's share
+
+
+@pytest.mark.parametrize("n", [3, 4, 6, 12])
+@pytest.mark.parametrize("length, p, young", [(0.22, 60e3, 136e6), (0.25, 10e3, 136e6),
+                                              (0.28, 60e3, 300e6), (0.2, 60e3, 30e6),
+                                              (0.3, 35e3, 136e6)])
+def test_short_links_move_their_end_hinges_and_still_match_eq_1(n, length, p, young):
+    """A short link's shear (0.48-0.97 of what hinges within it can add) is more than the
+    Gauss nodes take with positive stiffnesses (the old fit refused every n at <= 0.26 m and
+    n = 3 up to 0.32 m): the end hinges move toward the ends and all four tip responses hold,
+    every stiffness positive, the hinges in order inside the link."""
+    b = beam_tip_compliances(length, p, R, T, young, NU)
+    assert 0.4 < shear_limit(length, b["EI"], b["shear"]) < 1
+    x, k = hinge_chain(n, length, p, R, T, young, NU)
+    assert np.all(np.diff(x) > 0) and 0 < x[0] and x[-1] < length and np.all(k > 0)
+    assert max(relative_errors(chain_tip_compliances(x, k, length), b).values()) <= 1e-9
+    # no hinge stiffer than the fit's floor allows: compliance >= the fraction of a Gauss weight
+    w = np.polynomial.legendre.leggauss(n)[1] * length / 2 / b["EI"]
+    assert np.min(1 / k) >= MIN_WEIGHT_FRACTION * np.min(w) * (1 - 1e-12)
+
+
+@pytest.mark.parametrize("length, p", [(0.2, 60e3), (0.15, 10e3)])
+def test_a_link_too_short_for_its_shear_is_refused_with_the_ratio(length, p):
+    b = beam_tip_compliances(length, p, R, T, E, NU)
+    ratio = shear_limit(length, b["EI"], b["shear"])
+    assert ratio > 1
+    with pytest.raises(TaskError, match=f"{ratio:.2f} x the most hinges can add") as e:
+        hinge_chain(3, length, p, R, T, E, NU)
+    assert e.value.key == "hinges"
+    assert len(hinge_chain(2, length, p, R, T, E, NU)[0]) == 2  # the shear left out: fits

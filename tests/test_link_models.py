@@ -157,6 +157,22 @@ def test_the_pose_job_on_three_hinges_verifies_and_compensates_more():
     assert r.rigid_error_m > 1.3 * art.rigid_error_m
 
 
+def test_a_short_beam_link_solves_with_its_end_hinges_moved():
+    """0.5 and 0.3 m links of the prototype's tube, 3 hinges: the old fit refused link 2 (the
+    shear too large for the Gauss nodes); its hinges now reach nearer the ends, the chain
+    matches eq. 1 and the pose verifies."""
+    model = ia.BeamLinkModel(hinges=3)
+    robot = ia.Robot(links=(ia.Link(length_m=0.5, link_model=model),
+                            ia.Link(length_m=0.3, link_model=model)))
+    gauss = 0.3 / 2 * (1 + np.polynomial.legendre.leggauss(3)[0])
+    x, _ = robot.links[1].hinges_at(robot.beam_pressure_kPa)
+    assert x[0] < gauss[0] and x[-1] > gauss[-1]
+    target, load = np.array([0.5, 0.2, 0.3]), np.array([0.0, 5.0, -8.0])
+    r = ia.solve_pose(robot, target, load)
+    assert r.ok and r.verification.ok
+    _check_pose(r, robot, target, load)
+
+
 def test_the_trajectory_job_on_three_hinges_verifies_every_sample():
     robot = beam_robot()
     path = np.linspace([0.9, -0.3, 0.3], [0.6, 0.4, 0.6], 12)
@@ -284,7 +300,7 @@ def test_the_robot_block_reads_and_writes_link_models():
      "beam link model"),
     ({"link_model": {"hinges": 3}, "stiffness_uncertainty": {"sigma_Nm_per_rad": 5}},
      "robot.stiffness_uncertainty", "beam link"),
-    ({"link_model": {"hinges": 3}, "link_length_m": 0.01}, "robot.link_model", "negative"),
+    ({"link_model": {"hinges": 3}, "link_length_m": 0.01}, "robot.link_model", "no chain of 3 hinges within this 0.01 m link"),
     ({"link_model": {"hinges": 3, "pressure_kPa": -5}}, "robot.link_model.pressure_kPa",
      "at least 0"),
 ])

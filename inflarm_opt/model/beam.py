@@ -30,6 +30,13 @@ import numpy as np
 from ..core.errors import TaskError
 from .link import SHEAR_COEFFICIENT_THIN_TUBE, beam_area_terms
 
+#: The shear fit keeps every hinge's compliance at least this fraction of its Gauss weight (a
+#: hinge much stiffer than that is all but rigid and only makes the statics stiff).
+MIN_WEIGHT_FRACTION = 1e-2
+#: How far the end hinges may move toward the link's ends, as a fraction of the link (they
+#: stay strictly inside it), and in how many equal steps they get there.
+END_MARGIN = 1e-3
+END_STEPS = 100
 #: The most hinges a link may have (the NLP grows by four variables a hinge; beyond a dozen
 #: the fit is exact to rounding and the extra joints only cost).
 MAX_HINGES = 12
@@ -78,6 +85,33 @@ def fit_hinges(moments) -> tuple[np.ndarray, np.ndarray]:
     return a, c
 
 
+def _positive_least_change(a, c, target):
+    """c + dc with V (c + dc) = target (V's rows a^0, a^1, a^2 of the arms a), the least change
+    of the weights c that keeps each at least :data:`MIN_WEIGHT_FRACTION` of its own (an active
+    set: the weight furthest below its floor is held there and the others solved again); None
+    when that does not find one."""
+    V = np.vander(a, 3, increasing=True).T
+    floor = MIN_WEIGHT_FRACTION * c
+    held = np.zeros(len(a), bool)
+    while (~held).sum() >= 3:
+        free = ~held
+        rest = target - V[:, held] @ floor[held] - V[:, free] @ c[free]
+        Vf = V[:, free]
+        out = floor.copy()
+        out[free] = c[free] + Vf.T @ np.linalg.solve(Vf @ Vf.T, rest)
+        if np.all(out >= floor):
+            return out
+        held[np.argmin(np.where(free, (out - floor) / c, np.inf))] = True
+    return None
+
+
+def shear_limit(length_m, EI, shear) -> float:
+    """Eq. 1's shear compliance over the most a chain of hinges within the link can add to
+    the deflection per tip force at the beam's bending (L^2 / (6 EI*)): a chain that matches
+    all four tip responses exists only below 1."""
+    return float(shear / (float(length_m) ** 2 / (6.0 * EI)))
+
+
 def hinge_chain(n: int, length_m, pressure_Pa, radius_m, wall_thickness_m, young_Pa,
                 poisson_ratio, shear_coefficient=SHEAR_COEFFICIENT_THIN_TUBE):
     """The n hinges of a link fitted to eq. 1: (offsets from the joint x_i (n,), m,
@@ -87,8 +121,16 @@ def hinge_chain(n: int, length_m, pressure_Pa, radius_m, wall_thickness_m, young
     uniform beam, :func:`fit_hinges` on the bending moments). For n >= 3 their compliances are
     then set so that the first three moments are exact with the shear in mu_2 (all four tip
     responses of eq. 1 exact: a Vandermonde solve for n = 3; for n > 3 the least change of the
-    Gauss weights that does it); n = 1 and 2 keep the Gauss weights (the shear's share of the
-    tip deflection is missed).
+    Gauss weights that does it, each kept above :data:`MIN_WEIGHT_FRACTION` of its own); n = 1
+    and 2 keep the Gauss weights (the shear's share of the tip deflection is missed).
+
+    A short link's shear can be too large for the Gauss nodes: the deflection per tip force
+    then needs more compliance near the joint and the tip. The hinges nearest the joint and
+    the tip then move toward them together, in :data:`END_STEPS` equal steps up to
+    :data:`END_MARGIN` of the link from its ends, to the first place where positive
+    stiffnesses do it. That exists while :func:`shear_limit` is below 1 (with hinges at the
+    very ends: 1 - O(END_MARGIN)); above, no chain of rotational hinges within the link
+    matches eq. 1, and this is a TaskError (n = 1 or 2 leaves the shear out).
     """
     b = beam_tip_compliances(length_m, pressure_Pa, radius_m, wall_thickness_m, young_Pa,
                              poisson_ratio, shear_coefficient)
@@ -103,12 +145,24 @@ def hinge_chain(n: int, length_m, pressure_Pa, radius_m, wall_thickness_m, young
     if n >= 3:
         target = bending[:3].copy()
         target[2] += l * b["shear"]
-        V = np.vander(a, 3, increasing=True).T  # (3, n): rows a^0, a^1, a^2
-        # the least change dc of the Gauss weights with V (c + dc) = target
-        dc = V.T @ np.linalg.solve(V @ V.T, target - V @ c)
-        c = c + dc
-        if not np.all(c > 0):
-            raise TaskError("the shear needs a negative hinge stiffness", key="hinges")
+        # the end hinges move toward the ends until positive weights match (step 0: the Gauss
+        # nodes); the arms stay in descending order
+        ends = np.array([l * (1 - END_MARGIN), l * END_MARGIN])
+        for step in range(END_STEPS + 1):
+            moved = a.copy()
+            moved[[0, -1]] += step / END_STEPS * (ends - a[[0, -1]])
+            fitted = _positive_least_change(moved, c, target)
+            if fitted is not None:
+                a, c = moved, fitted
+                break
+        else:
+            ratio = shear_limit(l, b["EI"], b["shear"])
+            raise TaskError(
+                f"no chain of {n} hinges within this {l:g} m link matches eq. 1: its shear"
+                f" deflection ({b['shear']:.3g} m/N) is {ratio:.2f} x the most hinges can add"
+                f" (L^2 / (6 EI*) = {l * l / (6 * b['EI']):.3g} m/N);"
+                " it needs a longer link, a stiffer shear (shear_coefficient, poisson_ratio)"
+                " or 1 or 2 hinges (they leave the shear out)", key="hinges")
     x = l - a
     if not np.all((x > 0) & (x < l)):
         raise TaskError(f"a fitted hinge falls outside the link: {x.tolist()}", key="hinges")
