@@ -149,6 +149,34 @@ def test_a_bad_export_folder_is_refused(tmp_path, capsys, kind):
 
 
 @pytest.mark.bad_input
+@pytest.mark.parametrize("name, build", [("Makefile", False), ("inflarm.h", False),
+                                         ("golden_pose.csv", False), ("libinflarm.a", True)])
+def test_an_export_never_overwrites_its_inputs(tmp_path, capsys, name, build):
+    """A robot file (or the task itself) named like a file the export writes into --out (or,
+    with --build, one make builds) is refused before any work, the file intact."""
+    robot = tmp_path / name
+    robot.write_text("robot: {spring_stiffness_Nm_per_rad: 150}\n")
+    task = tmp_path / "task.yaml"
+    task.write_text(f"robot: {name}\ntask: {{kind: pose, target_m: [0.7, 0.4, 0.5],"
+                    " load_N: [0, 0, 0]}\n")
+    args = ["export", str(task), "--out", str(tmp_path)] + (["--build"] if build else [])
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"would overwrite the input {robot}" in err
+    assert robot.read_text() == "robot: {spring_stiffness_Nm_per_rad: 150}\n"
+    assert sorted(f.name for f in tmp_path.iterdir()) == sorted([name, "task.yaml"])
+    inline = tmp_path / "inline.yaml"  # the task file itself in the folder, through a link
+    inline.write_text("robot: {}\ntask: {kind: pose, target_m: [0.7, 0.4, 0.5],"
+                      " load_N: [0, 0, 0]}\n")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "Makefile").symlink_to(inline)
+    assert main(["export", str(tmp_path / "sub" / "Makefile"), "--out",
+                 str(tmp_path / "sub")]) == 2
+    assert "would overwrite the input" in capsys.readouterr().err
+    assert inline.read_text().startswith("robot: {}")
+
+
+@pytest.mark.bad_input
 def test_a_refused_robot_leaves_no_export_folder(tmp_path, capsys):
     """The folder is made only once the code is computed: a robot the export refuses (k from
     a table without an operating pressure) leaves nothing behind."""

@@ -55,6 +55,28 @@ def _out_dir(text) -> Path:
     return out
 
 
+def _refuse_overwriting_inputs(out: Path, inputs, build: bool) -> None:
+    """Before any work: no file the export writes into ``out`` (nor, with ``--build``, one its
+    Makefile builds) is one of the inputs (the same name after links, or a hard link)."""
+    from .generate import BUILT_FILES, EXPORTED_FILES
+
+    mine = {}
+    for path in inputs:
+        mine[os.path.realpath(path)] = path
+        with contextlib.suppress(OSError, ValueError):
+            st = os.stat(path)
+            mine[(st.st_dev, st.st_ino)] = path
+    for name in EXPORTED_FILES + (BUILT_FILES if build else ()):
+        target = out / name
+        hit = mine.get(os.path.realpath(target))
+        with contextlib.suppress(OSError, ValueError):
+            st = os.stat(target)
+            hit = hit or mine.get((st.st_dev, st.st_ino))
+        if hit:
+            raise TaskError(f"the export's {name} would overwrite the input {hit}",
+                            source=str(out))
+
+
 def run(args) -> int:
     from .generate import export
 
@@ -63,6 +85,7 @@ def run(args) -> int:
         raise TaskError(f"must be between 10 and 10,000, got {args.readings}", key="--readings")
     with recording_reads() as reads:  # the source and the robot files it names in turn
         robot = robot_of(args.source)
+    _refuse_overwriting_inputs(out, [args.source, *map(str, reads)], args.build)
     note_one_hinge_links(robot)
     if robot.stiffness_uncertainty is not None:
         print("inflarm: note: the robot's stiffness_uncertainty is not exported: the C solves"

@@ -268,6 +268,13 @@ def _fmt(v) -> str:
     return repr(float(v))
 
 
+#: The files :func:`export` writes into its folder, and those its Makefile builds there.
+EXPORTED_FILES = ("inflarm_model.c", "inflarm_model.h", "inflarm.h", "inflarm.c",
+                  "test_inflarm.c", "Makefile", "README.md", "golden_estimate.csv",
+                  "golden_pose.csv")
+BUILT_FILES = ("inflarm_model.o", "inflarm.o", "libinflarm.a", "test_inflarm")
+
+
 def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: int = 100,
            seed: int = 20261216) -> list[Path]:
     """Write the C sources, header, Makefile, test program and golden data into ``out_dir``
@@ -325,6 +332,7 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
         lines.append(",".join(_fmt(v) for v in [*t, *f, *q]) + ",0," + ",".join(
             _fmt(v) for v in [*r.motor_angles_rad, *r.spring_angles_rad, r.min_pressure_kPa]))
     files["golden_pose.csv"] = "\n".join(lines) + "\n"
+    assert tuple(files) == EXPORTED_FILES, tuple(files)
     created = not out.exists()
     try:  # created only now: a refused export leaves no folder behind
         out.mkdir(exist_ok=True)
