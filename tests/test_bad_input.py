@@ -1332,6 +1332,41 @@ def test_a_full_disk_is_named_with_the_path_and_leaves_nothing(tmp_path, capsys,
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
+@pytest.mark.parametrize("option", ["--json", "--csv"])
+def test_a_full_device_is_named_with_the_path(tmp_path, capsys, option):
+    """/dev/full is a stream target (written to directly): its ENOSPC was exit 3, an
+    'internal error' naming no path."""
+    task = _pose_task(tmp_path)
+    cmd = ["solve", str(task), "--json", "/dev/full"] if option == "--json" else \
+        ["trajectory", str(PAPER_POSE_FILE.parent / "paper_trajectory.yaml"), "--csv", "/dev/full"]
+    code, _, err = _run(capsys, cmd)
+    assert code == 2 and err.count("\n") == 1
+    assert "/dev/full: cannot write: No space left on device" in err
+
+
+def test_a_full_disk_under_a_maps_npz_is_named(tmp_path, capsys, monkeypatch):
+    import errno
+
+    task = tmp_path / "m.yaml"
+    task.write_text("robot: {}\ntask: {kind: map, quantity: min_pressure, load_N: [0, 0, -5],"
+                    " grid: {x_m: [0.6, 0.7, 2], y_m: [0.2, 0.2, 1], z_m: [0.3, 0.3, 1]}}\n")
+    out = tmp_path / "m.npz"
+    out.write_bytes(b"old")
+
+    def full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(np, "savez", full)
+    code, _, err = _run(capsys, ["map", str(task), "--npz", str(out), "--workers", "1",
+                                 "--no-progress"])
+    monkeypatch.undo()
+    assert code == 2 and err.count("\n") == 1
+    assert f"{out}: cannot write: No space left on device" in err
+    assert out.read_bytes() == b"old"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
 @pytest.mark.parametrize("key, value, needle", [
     ("radius_m", "1e-300", "must be between"), ("link_length_m", "1e-300", "hinge offset"),
     ("link_length_m", "1000", "must be between"),

@@ -70,9 +70,7 @@ def run(args) -> int:
         show(summary_text(r))
 
     def npz():
-        with io.atomic_path(args.npz) as tmp:
-            with open(tmp, "wb") as f:
-                np.savez(f, **r.npz_arrays())
+        io.write_binary(args.npz, lambda f: np.savez(f, **r.npz_arrays()))
 
     def csv():
         io.write_csv(args.csv, CSV_HEADER, r.csv_rows())

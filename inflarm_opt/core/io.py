@@ -335,6 +335,23 @@ def transaction():
         raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
 
+@contextlib.contextmanager
+def _named_write_errors(path):
+    """An OSError while writing (a full disk or device, a quota, a closed pipe) as the one-line
+    error that names the path."""
+    try:
+        yield
+    except OSError as e:
+        raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
+
+
+def write_binary(path, write) -> None:
+    """``write(f)`` into ``path`` opened for binary writing, atomically (as
+    :func:`atomic_path`); a write error names the path."""
+    with _named_write_errors(path), atomic_path(path) as tmp, open(tmp, "wb") as f:
+        write(f)
+
+
 def write_text(path, text: str) -> None:
     """Write ``text`` atomically; ``-`` means stdout, and a stream target (``/dev/stdout``, a
     pipe) is written to directly."""
@@ -342,7 +359,7 @@ def write_text(path, text: str) -> None:
         sys.stdout.write(text)
         return
     if is_stream(path):
-        with open(path, "w", encoding="utf-8") as f:
+        with _named_write_errors(path), open(path, "w", encoding="utf-8") as f:
             f.write(text)
         return
     with atomic_path(path) as tmp:
@@ -373,7 +390,7 @@ def write_text_chunks(path, chunks) -> None:
             sys.stdout.write(c)
         return
     if is_stream(path):
-        with open(path, "w", encoding="utf-8") as f:
+        with _named_write_errors(path), open(path, "w", encoding="utf-8") as f:
             for c in chunks:
                 f.write(c)
         return
@@ -400,7 +417,7 @@ def write_csv(path, header, rows) -> None:
         _csv_lines(sys.stdout, header, rows)
         return
     if is_stream(path):
-        with open(path, "w", encoding="utf-8", newline="") as f:
+        with _named_write_errors(path), open(path, "w", encoding="utf-8", newline="") as f:
             _csv_lines(f, header, rows)
         return
     with atomic_path(path) as tmp:
