@@ -41,8 +41,16 @@ def _command_modules():
     return [importlib.import_module(name) for name in COMMANDS]
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """Command-line errors as one line, as every other bad input (argparse prints its usage
+    block first); the subcommands' parsers are of this class too."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _OneLineParser(
         prog="inflarm",
         description="Inverse statics of a two-link inflatable arm, as nonlinear programs.")
     p.add_argument("--version", action="version", version=f"inflarm-opt {__version__}")

@@ -915,11 +915,22 @@ def test_impossible_output_leaves_json(tmp_path, capsys, command, files, extra):
 
 
 # --- usage -------------------------------------------------------------------------------------
-@pytest.mark.parametrize("argv", [["solve"], ["nosuch", str(PAPER_POSE_FILE)]])
-def test_usage_errors_exit_2(argv):
+@pytest.mark.parametrize("argv, words", [
+    (["solve"], "inflarm solve: error: the following arguments are required: task"),
+    (["nosuch", str(PAPER_POSE_FILE)], "inflarm: error: argument COMMAND: invalid choice"),
+    (["map", str(PAPER_POSE_FILE), "--workers", "abc"],
+     "inflarm map: error: argument --workers: invalid int value: 'abc'"),
+    (["solve", str(PAPER_POSE_FILE), "--method", "foo"],
+     "inflarm solve: error: argument --method: invalid choice: 'foo'"),
+    (["solve", str(PAPER_POSE_FILE), "--bogus"], "unrecognized arguments: --bogus")])
+def test_usage_errors_exit_2_with_one_line(argv, words, capsys):
+    """One line naming the argument and the command's --help, as every bad input (argparse's
+    usage block came first)."""
     with pytest.raises(SystemExit) as e:
         main(argv)
     assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and words in err and "--help)" in err
 
 
 # --- the Python API: every public entry point refuses bad input with a TaskError -------------
