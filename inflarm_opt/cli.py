@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import importlib
 import os
+import signal
 import sys
 import warnings
 
@@ -108,6 +109,10 @@ def main(argv=None) -> int:
         sys.stdout = out
         if safe.broken:
             _silence_fd(out)
+        if argv is None:  # the command itself: its run is over and its exit code stands (a
+            # signal while the interpreter shuts down would end it as killed by the signal)
+            for s in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(s, signal.SIG_IGN)
 
 
 def _run(args) -> int:

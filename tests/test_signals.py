@@ -42,6 +42,33 @@ def test_a_signal_during_a_solve_stops_the_run(tmp_path, capsys, monkeypatch, si
     assert out.read_text() == "old\n" and not _leftovers(tmp_path)
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_the_outputs_land_lets_the_run_complete(tmp_path, capsys, monkeypatch,
+                                                               signum):
+    """A signal after the first of two outputs replaced its old file: the run completes with
+    its own exit code and both outputs land (it stopped with 130 / 143 between them, the JSON
+    new and the figure old, though exit 130 says nothing was written)."""
+    out, fig = tmp_path / "r.json", tmp_path / "r.png"
+    out.write_text("old\n")
+    fig.write_text("old\n")
+    replace, sent = os.replace, []
+
+    def replace_then_signal(a, b):
+        replace(a, b)
+        if not sent:
+            sent.append(b)
+            os.kill(os.getpid(), signum)
+
+    monkeypatch.setattr(os, "replace", replace_then_signal)
+    code = main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--json", str(out), "--plot",
+                 str(fig)])
+    monkeypatch.undo()
+    assert code == 0, capsys.readouterr().err
+    assert len(sent) == 1 and '"status": "solved"' in out.read_text()
+    assert fig.read_bytes().startswith(b"\x89PNG") and not _leftovers(tmp_path)
+    assert signal.getsignal(signum) is not signals._handler  # the handlers are back
+
+
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_signal_during_the_compiled_newton_path_stops_the_run(tmp_path, capsys, monkeypatch,
                                                                 signum, code):

@@ -18,6 +18,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from . import signals
 from .errors import TaskError
 from .results import jsonable
 
@@ -203,10 +204,13 @@ def _land(tmp: Path, path: Path) -> None:
         _PENDING[-1].append((tmp, path))
         return
     try:
+        signals.finishing()
         os.replace(tmp, path)
-    except OSError as e:
+    except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if not isinstance(e, OSError):
+            raise
         raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
 
@@ -326,13 +330,17 @@ def transaction():
         raise
     pending = _PENDING.pop()
     try:
+        if pending:
+            signals.finishing()  # all of them land now, whatever signal comes after this
         for tmp, path in pending:
             os.replace(tmp, path)
-    except OSError as e:
+    except BaseException as e:
         for tmp, _ in pending:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
-        raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
+        if isinstance(e, OSError):
+            raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
+        raise
 
 
 @contextlib.contextmanager

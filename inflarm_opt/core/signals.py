@@ -1,4 +1,5 @@
-"""SIGINT and SIGTERM stop a run at any point, with exit 130 / 143 and nothing written.
+"""SIGINT and SIGTERM stop a run at any point, with exit 130 / 143 and nothing written; once
+its outputs begin to land (:func:`finishing`) the run completes with its own exit code.
 
 CasADi catches a KeyboardInterrupt raised while IPOPT or a rootfinder runs (it ends that solve
 and the run would go on with a different answer), so the handler also records the signal, and
@@ -12,6 +13,10 @@ import signal
 import threading
 
 _RECEIVED: list[int] = []
+#: Set once the run's outputs begin to land (:func:`finishing`): the run is then complete,
+#: and a signal from then on is recorded here without stopping it (it cannot undo what is
+#: written, and exit 130 / 143 would say that nothing was).
+_FINISHING: list[int] = []
 
 
 class Interrupted(KeyboardInterrupt):
@@ -29,14 +34,36 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _handler(signum, frame):
+    if _FINISHING:
+        _FINISHING.append(signum)
+        return
     _RECEIVED.append(signum)
     raise Interrupted(signum)
+
+
+def finishing() -> None:
+    """The outputs begin to land: signals no longer stop the run (until the end of the
+    enclosing :func:`honoured`); one that arrived before still does."""
+    check()
+    if not _FINISHING:
+        _FINISHING.append(0)
 
 
 def check() -> None:
     """Raise :class:`Interrupted` when a signal arrived (also one a solver swallowed)."""
     if _RECEIVED:
         raise Interrupted(_RECEIVED[0])
+
+
+def resume() -> None:
+    """Signals stop the run again after :func:`finishing` (for a phase after the outputs that
+    says itself what it leaves: export's build); one that came while they landed stops it
+    now."""
+    late = [s for s in _FINISHING if s]
+    _FINISHING.clear()
+    if late:
+        _RECEIVED.append(late[0])
+        raise Interrupted(late[0])
 
 
 @contextlib.contextmanager
@@ -46,6 +73,7 @@ def honoured():
         yield
         return
     _RECEIVED.clear()
+    _FINISHING.clear()
     old = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
@@ -60,3 +88,4 @@ def honoured():
         for s, h in old.items():
             signal.signal(s, h)
         _RECEIVED.clear()
+        _FINISHING.clear()

@@ -101,6 +101,11 @@ def run(args) -> int:
     if not args.build:
         print(f"build and check: make -C {out} test")
         return EXIT_OK
+    try:  # the build can be stopped: it says what stays
+        signals.resume()
+    except signals.Interrupted as e:
+        e.written = f"the {len(files)} generated files in {out} are complete; not built"
+        raise
     if shutil.which("make") is None or shutil.which(os.environ.get("CC", "cc")) is None:
         print("no make or C compiler found: not built")
         return EXIT_FAILED
