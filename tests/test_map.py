@@ -418,6 +418,7 @@ def test_a_sweep_is_one_map_per_value_and_names_the_first_that_holds(tmp_path):
     ("{radius_m: [0.04, 0.07]}", "start, stop, count"),
     ("{radius_m: [-0.04, 0.07, 3]}", "positive"),
     ("{hinge_offset_m: [0.3, 0.9, 3]}", "does not make a robot"),
+    ("{radius_m: [0.045, 0.065, 1]}", "one value needs start == stop, got 0.045 and 0.065"),
 ])
 def test_bad_sweeps_name_the_key(tmp_path, sweep, words):
     task = tmp_path / "s.yaml"

@@ -108,6 +108,8 @@ def parse_map(sec: Section) -> MapTask:
         a = sw._check_number(v[0], key, 0, True, None, None, False)
         b = sw._check_number(v[1], key, 1, True, None, None, False)
         n = sw._check_number(v[2], key, 2, False, 1, MAX_SWEEP, True)
+        if n == 1 and a != b:  # as a grid axis: a count of 1 would keep the start alone
+            raise sw.error(key, f"one value needs start == stop, got {a:g} and {b:g}")
         sweep = (key, tuple(float(x) for x in np.linspace(a, b, n)))
     return MapTask(
         quantity=quantity, axes=axes, load_N=sec.vector("load_N", 3, (0.0, 0.0, 0.0)),
