@@ -212,6 +212,25 @@ def test_shared_load_least_squares(robot, rng):
         ES.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=None, prior_sigma_N=5.0)
 
 
+def test_one_reading_shared_has_no_degree_of_freedom(robot):
+    """One reading: 3 torques for 3 load components, the fit exact. chi^2 per dof is not
+    defined, and without the noise the deviation is not known (it was 2e-15 N, from a
+    residual of zero divided by one); with the noise it is the linearized one, as a
+    reading's."""
+    f = np.array([0.0, 10.0, -15.0])
+    qm = np.array([[0.5, 0.3, 1.2]])
+    tau = np.array([equilibrium_reading(robot, qm[0], f)[1]])
+    blind = ES.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=None)
+    assert blind.status == E.SOLVED and np.allclose(blind.load_N, f, atol=1e-6)
+    assert np.isnan(blind.chi2_per_dof) and np.all(np.isnan(blind.load_std_N))
+    known = ES.estimate_shared_load(robot, qm, tau, 50.0, torque_sigma_Nm=0.02)
+    alone = E.estimate(robot, qm[0], tau[0], 50.0, noise=E.NoiseModel(0.02))
+    assert np.isnan(known.chi2_per_dof)
+    np.testing.assert_allclose(known.load_std_N, alone.load_std_N, rtol=1e-6)
+    d = blind.to_dict()
+    assert d["chi2_per_dof"] is None and d["load_std_N"] == [None, None, None]
+
+
 def test_readings_unobservable_alone_are_observable_together(robot):
     """Stretched-arm readings at different poses share one load: jointly determined."""
     f = np.array([1.0, 2.0, -3.0])

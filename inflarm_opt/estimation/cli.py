@@ -212,9 +212,15 @@ CHI2_WARNING = 3.0
 
 
 def shared_summary(r, angle_sigma_rad: float = 0.0) -> str:
-    fit = f"chi^2 per dof {r.chi2_per_dof:.3f}" if r.noise_known else \
-        (f"no torque noise given: the sigma comes from the residuals"
-         f" ({math.sqrt(r.chi2_per_dof):.3g} Nm rms per degree of freedom)")
+    if not math.isfinite(r.chi2_per_dof):  # one reading: three equations, three unknowns
+        fit = ("no degree of freedom (one reading fits exactly)" if r.noise_known else
+               "no torque noise given and no degree of freedom to estimate it from (one"
+               " reading): the sigma is not known (give noise.torque_sigma_Nm)")
+    elif r.noise_known:
+        fit = f"chi^2 per dof {r.chi2_per_dof:.3f}"
+    else:
+        fit = (f"no torque noise given: the sigma comes from the residuals"
+               f" ({math.sqrt(r.chi2_per_dof):.3g} Nm rms per degree of freedom)")
     lines = [
         f"status: {r.status} ({r.message})",
         f"shared load [N]:        {_load_line(r.load_N, r.load_std_N)}",

@@ -223,15 +223,16 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
                                                     ev["r_tau"], float(p[0]))
     # accepted on our own checks: IPOPT often stops on "search direction too small" at 1e-12
     converged = bool(np.all(ev["eq"])) and gnorm <= RTOL_STATIONARITY * max(scale, 1.0)
-    dof = max(3 * n - 3 + int(np.count_nonzero(w0)), 1)
+    dof = 3 * n - 3 + int(np.count_nonzero(w0))  # 0: one reading fits exactly
     status, msg = _shared_status(converged, cond, max_condition_number, bool(np.any(w0 > 0)),
                                  batch, stats, gnorm, bool(np.all(ev["eq"])),
                                  robot.motor_torque_limits_Nm)
     load = x[:3] if status in ANSWERED else np.full(3, np.nan)
     info = R.SolverInfo("ipopt", str(stats.get("return_status")), int(stats.get("iter_count", -1)),
                         time.perf_counter() - t1, t1 - t0, 1)
-    chi2 = float(obj) / dof
-    if unknown:  # the a-posteriori deviation: the noise estimated from the residuals
+    chi2 = float(obj) / dof if dof > 0 else math.nan
+    if unknown:  # the a-posteriori deviation: the noise estimated from the residuals (none
+        # to estimate it from without a degree of freedom: the deviation is not known)
         var = var * chi2
     std = np.sqrt(var + var_k)  # the sensor noise's and the springs' spread's
     # every reading carries the shared load, so its deviation too
