@@ -253,6 +253,20 @@ def test_csv_comments_and_blank_lines_are_skipped(tmp_path):
     np.testing.assert_allclose(spec.motor_angles_rad[1], np.radians([11, 21, 31]))
 
 
+@pytest.mark.tier1
+def test_csv_spaces_around_names_and_numbers_are_allowed(tmp_path):
+    """README: spaces or tabs around a header name or a number are allowed; the values are
+    those of the plain file."""
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    plain = load_task(write_estimate_task(tmp_path / "a", "  log_csv: log.csv\n",
+                                          f"{HEADER}\n0,10,20,30,1,2,3\n")).spec
+    spaced = ", ".join(HEADER.split(",")) + "\n 0 ,\t10, 20 ,30,1 , 2,3\t\n"
+    spec = load_task(write_estimate_task(tmp_path / "b", "  log_csv: log.csv\n", spaced)).spec
+    np.testing.assert_array_equal(spec.motor_angles_rad, plain.motor_angles_rad)
+    np.testing.assert_array_equal(spec.motor_torques_Nm, plain.motor_torques_Nm)
+
+
 def test_shipped_single_reading_round_trips(tmp_path):
     out = tmp_path / "r.json"
     args = ["estimate", str(PAPER_ESTIMATE_FILE), "--json", str(out),
