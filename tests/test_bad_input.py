@@ -629,6 +629,11 @@ CHARACTERIZE_BROKEN = [
     case("bad criterion", C, {SY: setup(wrinkling_criterion="folded")}, SY,
          "wrinkling_criterion"),
     case("link shorter than hinge", C, {SY: setup(link_length_m="0.02")}, SY, "link_length_m"),
+    case("probe beyond the link's tip", C, {SY: setup(link_length_m="0.4")}, SY,
+         "link_length_m", "must be at least probe_distance_m (0.5 m"),
+    case("link too short for its hinge chain", C, {SY: table_setup(
+        probe_distance_m="0.16", link_length_m="0.18", link_model="{hinges: 3}")}, SY,
+        "link_model", "no chain of 3 hinges within this 0.18 m link"),
     case("pressure range inverted", C, {SY: setup(pressure_range_kPa="[60, 10]")}, SY,
          "pressure_range_kPa"),
     case("duplicate key", C, {SY: setup() + "radius_m: 0.05\n"}, SY, "duplicate key 'radius_m'"),

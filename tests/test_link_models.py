@@ -487,6 +487,24 @@ def test_compare_link_models_on_a_stiffness_table_robot(tmp_path, capsys):
     assert "miss the target by" in out and "3-hinge" in out
 
 
+def test_compare_link_model_names_the_task_file_and_notes_one_hinge(tmp_path, capsys):
+    """A valid task whose links cannot be 3-hinge beams (0.18 m: past the shear limit): exit 2
+    naming the task file and --link-model (it named no file, and a key not in it); with
+    --link-model 1 the converted robot's one-hinge note is printed (it was not)."""
+    from inflarm_opt.cli import main
+
+    task = tmp_path / "t.yaml"
+    task.write_text("robot:\n  links:\n    - {length_m: 0.5}\n    - {length_m: 0.18}\n"
+                    "task: {kind: pose, target_m: [0.5, 0.2, 0.3], load_N: [0, 5, -8]}\n")
+    assert main(["compare", str(task), "--link-model", "3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith(f"inflarm: error: {task}: --link-model: the robot's links[1] as a"
+                          " 3-hinge beam: no chain of 3 hinges within this 0.18 m link")
+    assert main(["compare", str(task), "--link-model", "1"]) == 0
+    assert "links 1 and 2 have a one-hinge beam model" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("hinges, noted", [(1, True), (3, False)])
 def test_a_one_hinge_beam_link_is_noted(tmp_path, capsys, hinges, noted):
     """One hinge at l / 2 sees half the root's moment under a tip load: the minimum pressure

@@ -105,6 +105,20 @@ def summary(c: Characterization, link_length_m: float = 0.6) -> str:
     return "\n".join(lines)
 
 
+def _check_link_model(c: Characterization, setup: CharacterizationSetup) -> None:
+    """The fitted E's hinge chain on a link of ``link_length_m``: one that cannot be made
+    (a link too short for its shear) is the set-up file's link_model, not the data's."""
+    if c.link_model is None:
+        return
+    s = c.setup
+    try:
+        Link(length_m=setup.link_length_m, radius_m=s.radius_m,
+             wall_thickness_m=s.wall_thickness_m,
+             link_model=c.link_model).hinges_at(float(np.mean(c.pressures_kPa)))
+    except TaskError as e:
+        raise TaskError(e.reason, setup.source, "link_model") from None
+
+
 def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
     """A robot file (``robot:`` block) for ``--robot`` of the pose and other tasks."""
     try:
@@ -149,6 +163,7 @@ def run(args) -> int:
     io.check_outputs([("--json", args.json, False), ("--plot", args.plot, True),
                       ("--robot", args.robot, False)], inputs)
     c = run_setup(setup)
+    _check_link_model(c, setup)
     robot_text = robot_yaml(c, setup) if args.robot else None
     if not stdout_taken(args, ("json", "plot", "robot")):
         show(summary(c, setup.link_length_m))

@@ -181,6 +181,10 @@ def load_setup(path) -> CharacterizationSetup:
                         " values)", source, "data_csv" if sec.has("data_csv") else None)
     bench = _bench(sec)
     L, prange = _robot_keys(sec, bench.hinge_offset_m)
+    if bench.probe_distance_m > L:  # the probe pushes on the tested link
+        raise sec.error("link_length_m", f"must be at least probe_distance_m"
+                                         f" ({bench.probe_distance_m:g} m: the probe pushes on"
+                                         f" the link), got {L:g}")
     data = table = None
     mass = sec.number("link_mass_kg", 0.0, minimum=0.0)
     along = sec.flag("gravity_along_probe", False)

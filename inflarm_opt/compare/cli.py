@@ -14,6 +14,7 @@ from ..core.cli import (
     EXIT_OK,
     add_task_arguments,
     deg,
+    note_one_hinge_links,
     read_task,
     show,
     stdout_taken,
@@ -149,7 +150,14 @@ def _run_kind(task, args) -> cmp.Comparison:
 def _run_link_models(args, task) -> int:
     from . import link_models as lm
 
-    c = lm.compare_link_models(task, lm.parse_link_model(args.link_model))
+    hinges = lm.parse_link_model(args.link_model)
+    try:
+        note_one_hinge_links(lm.with_link_model(task.robot, hinges))  # the converted robot's
+    except TaskError as e:
+        if e.source is not None:
+            raise
+        raise TaskError(e.reason, args.task, e.key) from None  # named with the task file
+    c = lm.compare_link_models(task, hinges)
     if not stdout_taken(args):
         show(lm.table(c))
     write_outputs(args, c, c.ok, [])

@@ -96,7 +96,12 @@ def with_link_model(robot: Robot, hinges: int | None) -> Robot:
                 base = BeamLinkModel(young_modulus_MPa=E / 1e6, poisson_ratio=nu)
             links.append(Link(link_model=dataclasses.replace(base, hinges=int(hinges)),
                               hinge_offset_m=hinge, **geometry))
-    return dataclasses.replace(robot, links=tuple(links), stiffness_uncertainty=None)
+    try:
+        return dataclasses.replace(robot, links=tuple(links), stiffness_uncertainty=None)
+    except TaskError as e:  # the robot is valid; a link of it as that model is not
+        which = (e.key or "").split(".")[0]
+        what = f"{which} as a {hinges}-hinge beam" if which else f"as {hinges}-hinge beams"
+        raise TaskError(f"the robot's {what}: {e.reason}", key="--link-model") from None
 
 
 @dataclass(frozen=True)

@@ -159,10 +159,9 @@ def hinge_chain(n: int, length_m, pressure_Pa, radius_m, wall_thickness_m, young
             ratio = shear_limit(l, b["EI"], b["shear"])
             raise TaskError(
                 f"no chain of {n} hinges within this {l:g} m link matches eq. 1: its shear"
-                f" deflection ({b['shear']:.3g} m/N) is {ratio:.2f} x the most hinges can add"
-                f" (L^2 / (6 EI*) = {l * l / (6 * b['EI']):.3g} m/N);"
-                " it needs a longer link, a stiffer shear (shear_coefficient, poisson_ratio)"
-                " or 1 or 2 hinges (they leave the shear out)", key="hinges")
+                f" deflection is {ratio:.2f} x the most hinges can add (L^2 / (6 EI*)); use a"
+                " longer link, a stiffer shear or 1-2 hinges (they leave the shear out)",
+                key="hinges")
     x = l - a
     if not np.all((x > 0) & (x < l)):
         raise TaskError(f"a fitted hinge falls outside the link: {x.tolist()}", key="hinges")
