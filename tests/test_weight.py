@@ -351,9 +351,12 @@ def test_the_estimate_shows_the_weights_share(tmp_path):
     r = ia.estimate(robot, qm, sim.motor_torques_Nm, 50.0)
     np.testing.assert_allclose(r.weight_motor_torques_Nm, sim.weight_motor_torques_Nm,
                                atol=1e-9)
-    assert "weight_motor_torques_Nm" in r.to_dict()
-    assert "weight_motor_torques_Nm" not in ia.estimate(ia.Robot(), qm, [1, -2, -1],
-                                                        50.0).to_dict()
+    np.testing.assert_allclose(r.weight_link_moments_Nm, sim.weight_link_moments_Nm,
+                               atol=1e-9)
+    assert np.all(sim.weight_link_moments_Nm > 0.1)
+    assert {"weight_motor_torques_Nm", "weight_link_moments_Nm"} <= set(r.to_dict())
+    bare = ia.estimate(ia.Robot(), qm, [1, -2, -1], 50.0).to_dict()
+    assert "weight_motor_torques_Nm" not in bare and "weight_link_moments_Nm" not in bare
 
 
 def _root_moments(robot, q, load):

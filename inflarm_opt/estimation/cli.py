@@ -150,7 +150,8 @@ def summary(r, robot) -> str:
                      f" {r.load_error_N:.2e} N)")
     if getattr(r, "weight_motor_torques_Nm", None) is not None:
         lines.append(f"  of the torques, the weight's [Nm]: {nums(r.weight_motor_torques_Nm)}"
-                     "   (taken off: the load is the external one)")
+                     "   (taken off: the load is the external one; of the link moments"
+                     f" {nums(r.weight_link_moments_Nm)})")
     lines += [
         f"spring angles [deg]:    {deg(r.spring_angles_rad)}"
         f"   ({robot.structure.spring_legend})",

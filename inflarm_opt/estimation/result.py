@@ -170,6 +170,9 @@ class EstimateResult(Result):
     #: With weight: the weight's share of the measured motor torques at the answer (taken off
     #: before the load is solved for), Nm; None for a weightless arm.
     weight_motor_torques_Nm: np.ndarray | None = None
+    #: With weight: the moments the weight alone puts on each link's hinge at the answer, Nm
+    #: (as a pose's); None for a weightless arm.
+    weight_link_moments_Nm: np.ndarray | None = None
     #: With the robot's floor: the arm's lowest point above it at the root found, m (negative:
     #: through the floor); None without a floor.
     floor_clearance_m: float | None = None
@@ -190,7 +193,8 @@ class EstimateResult(Result):
 
     def to_dict(self) -> dict:
         out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
-               if not (f.name in ("weight_motor_torques_Nm", "floor_clearance_m")
+               if not (f.name in ("weight_motor_torques_Nm", "weight_link_moments_Nm",
+                                  "floor_clearance_m")
                        and getattr(self, f.name) is None)
                and not (f.name == "spring_names" and not self.spring_names)}
         out["within_validity"] = self.within_validity if self.status in ANSWERED else None

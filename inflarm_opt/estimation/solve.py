@@ -745,13 +745,14 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
                                  max_condition_number=max_condition_number, noise=noise,
                                  ambiguity_seeds=ambiguity_seeds)
     truth = None if true_load_N is None else as_floats(true_load_N, "true_load_N", (3,))
-    weight = None
+    weight = moments = None
     if robot.weighs:
         q = robot.structure.assemble(qm, batch.spring_angles_rad[0])
         robot = robot.at_pressure(float(pressure_kPa))
         weight = statics.weight_motor_torques(robot, q)
+        moments = statics.weight_link_moments(robot, q)
     return reading_result(batch, 0, max_condition_number, true_load_N=truth, solver=info,
-                          weight_motor_torques_Nm=weight,
+                          weight_motor_torques_Nm=weight, weight_link_moments_Nm=moments,
                           spring_names=robot.structure.spring_names)
 
 
