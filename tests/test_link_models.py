@@ -447,6 +447,26 @@ def test_the_link_model_conversions_of_compare_invert_each_other(k):
     assert back.links[0].stiffness_Nm_per_rad == pytest.approx((k, k), rel=1e-12)
 
 
+@pytest.mark.tier1
+def test_a_beam_link_pinned_to_its_own_pressure_converts_at_it():
+    """A beam link whose model sets pressure_kPa gets eq. 1 there, in the robot and in the
+    conversion to the article's hinge (it took the robot's beam pressure): the hinge's k is
+    the probe stiffness at 60 kPa, not at the robot's 35."""
+    from inflarm_opt.model.link import probe_stiffness
+
+    m = ia.BeamLinkModel(pressure_kPa=60.0)
+    robot = ia.Robot(links=(ia.Link(link_model=m), ia.Link(link_model=ia.BeamLinkModel())))
+    assert robot.beam_pressure_kPa == pytest.approx(35.0)
+    back = lm.with_link_model(robot, None)
+    lk = robot.links[0]
+    at = {pk: probe_stiffness(m.young_modulus_MPa * 1e6, pk * 1e3, lk.radius_m,
+                              lk.wall_thickness_m, 0.5, 0.03, m.poisson_ratio,
+                              m.shear_coefficient) for pk in (60.0, 35.0)}
+    assert back.links[0].stiffness_Nm_per_rad == pytest.approx((at[60.0],) * 2, rel=1e-12)
+    assert back.links[1].stiffness_Nm_per_rad == pytest.approx((at[35.0],) * 2, rel=1e-12)
+    assert abs(at[60.0] / at[35.0] - 1) > 1e-3
+
+
 @pytest.mark.tier2
 def test_the_conversions_read_each_link_on_its_own_scaled_bench():
     """A short link with its own hinge offset: read on the article's bench scaled to it (probe

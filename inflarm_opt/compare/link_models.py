@@ -82,7 +82,8 @@ def with_link_model(robot: Robot, hinges: int | None) -> Robot:
             if m is None:
                 links.append(lk)
                 continue
-            k = probe_stiffness(m.young_modulus_MPa * 1e6, p * 1e3, lk.radius_m,
+            pk = p if m.pressure_kPa is None else m.pressure_kPa  # the link's own, if set
+            k = probe_stiffness(m.young_modulus_MPa * 1e6, pk * 1e3, lk.radius_m,
                                 lk.wall_thickness_m, probe, hinge, m.poisson_ratio,
                                 m.shear_coefficient)
             links.append(Link(hinge_offset_m=hinge, stiffness_Nm_per_rad=(k, k), **geometry))
