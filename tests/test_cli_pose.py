@@ -165,6 +165,19 @@ def test_a_closed_stdout_pipe_keeps_the_exit_code_and_the_files(tmp_path, k, cod
         assert fig.stat().st_size > 0
 
 
+@pytest.mark.parametrize("option", ["--plot", "--json"])
+def test_a_closed_pipe_under_an_output_on_stdout_is_exit_0(tmp_path, option):
+    """A reader that stops before the output on stdout ends (`--plot - | head -c 10`): the
+    run keeps its own exit code, as for the JSON (a figure's was exit 2, "Broken pipe")."""
+    p = subprocess.Popen([sys.executable, "-m", "inflarm_opt", "solve", str(PAPER_POSE_FILE),
+                          option, "-"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    p.stdout.read(10)
+    p.stdout.close()  # the reader is gone in the middle of the output
+    err = p.stderr.read().decode()
+    assert p.wait() == 0, err
+    assert "Broken pipe" not in err and "Traceback" not in err
+
+
 @pytest.mark.parametrize("where", ["-", "/dev/stdout"])
 def test_a_figure_to_stdout_is_the_stream_alone(tmp_path, where):
     """``--plot -`` (or /dev/stdout, a pipe here) streams the PNG with nothing before it: it

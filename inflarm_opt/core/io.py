@@ -189,8 +189,14 @@ def _copy_to_stream(tmp: Path, path) -> None:
         with open(tmp, "rb") as src:
             if str(path) == "-":
                 sys.stdout.flush()
-                shutil.copyfileobj(src, sys.stdout.buffer)
-                sys.stdout.buffer.flush()
+                try:
+                    shutil.copyfileobj(src, sys.stdout.buffer)
+                    sys.stdout.buffer.flush()
+                except BrokenPipeError:  # a reader that stopped early (| head): as for text
+                    if hasattr(sys.stdout, "broken"):  # the command's pipe-safe stdout
+                        sys.stdout.broken = True
+                        return
+                    raise
             else:
                 with open(path, "wb") as dst:
                     shutil.copyfileobj(src, dst)
