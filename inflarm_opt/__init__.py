@@ -17,6 +17,33 @@ each job lives in its own folder (``pose``, ``payload``, ``trajectory``, ``estim
 
 __version__ = "0.2.0"
 
+
+def _quiet_start() -> None:
+    """The ``inflarm`` command starting (its console script, ``python -m inflarm_opt``): a
+    SIGINT or SIGTERM while it imports ends it with one line and exit 130 / 143, as one during
+    the run does (Python would print a KeyboardInterrupt traceback). The command's own
+    handlers replace this one once it runs; a library import is left alone."""
+    import os
+    import signal
+    import sys
+
+    argv = list(getattr(sys, "orig_argv", sys.argv))
+    command = os.path.basename(sys.argv[0]) == "inflarm" or any(
+        a == "-m" and b == "inflarm_opt" for a, b in zip(argv, argv[1:]))
+    if not command:
+        return
+
+    def stop(signum, frame):
+        os.write(2, f"inflarm: interrupted ({signal.Signals(signum).name}): nothing"
+                    " written\n".encode())
+        os._exit(128 + signum)
+
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, stop)
+
+
+_quiet_start()
+
 from .characterization.fit import characterize
 from .compare.solve import compare
 from .core.errors import InfeasibleTask, SolverFailure, TaskError

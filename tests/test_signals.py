@@ -42,6 +42,24 @@ def test_a_signal_during_a_solve_stops_the_run(tmp_path, capsys, monkeypatch, si
     assert out.read_text() == "old\n" and not _leftovers(tmp_path)
 
 
+def test_a_signal_while_the_command_starts_is_one_line_and_exit_130():
+    """SIGINT while the command imports its modules (0.1 s into a 0.3 s import): one line
+    and exit 130, as during the run (it was Python's KeyboardInterrupt traceback)."""
+    code = ("import os, sys\n"
+            "sys.argv = ['inflarm', 'solve', sys.argv[1]]\n"
+            "os.write(1, b'go\\n')\n"
+            "from inflarm_opt.cli import main\n"
+            "sys.exit(main())\n")
+    p = subprocess.Popen([sys.executable, "-c", code, str(PROBLEMS / "paper_pose.yaml")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert p.stdout.readline() == "go\n"
+    time.sleep(0.1)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and err.count("\n") == 1 and "interrupted (SIGINT)" in err
+
+
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_while_the_outputs_land_lets_the_run_complete(tmp_path, capsys, monkeypatch,
                                                                signum):
