@@ -244,6 +244,14 @@ def test_a_tight_step_limit_makes_the_path_discontinuous_naming_the_sample():
     assert r.status == ia.Status.DISCONTINUOUS and not r.ok
     assert "between samples" in r.message and "limit 0.5 deg" in r.message
     assert r.recommended_pressure_kPa is None
+    # the same jumping path over the pressure range is still no continuous path (it was
+    # pressure_exceeded, "the path needs ..."; at that pressure no continuous path exists)
+    low = dataclasses.replace(robot, pressure_range_kPa=(1.0, 0.5 * r.min_pressure_kPa),
+                              tested_pressures_kPa=(1.0,))
+    r2 = ia.solve_trajectory(low, path, load, max_motor_step_rad=np.radians(0.5))
+    assert r2.status == ia.Status.DISCONTINUOUS, r2.message
+    assert f"(above the robot's maximum, {0.5 * r.min_pressure_kPa:g} kPa)" in r2.message
+    assert "between samples" in r2.message
 
 
 def test_no_solved_path_steps_beyond_its_limit():

@@ -700,8 +700,8 @@ def _finish(robot, targets, loads, sf, main, free, runs, timing, limit) -> Traje
                       needs_more_torque=torque,
                       unstable_only=not verified and _only_unstable(run),
                       solves_without_limits=free_ok)
-    if status == Status.SOLVED and not run.continuous(limit):
-        status = Status.DISCONTINUOUS
+    if status in (Status.SOLVED, Status.PRESSURE_EXCEEDED) and not run.continuous(limit):
+        status = Status.DISCONTINUOUS  # no path, whatever the pressure (the message says both)
     if status == Status.JOINT_LIMITS:
         run = free
     elif status == Status.NOT_CONVERGED and free is not None and free.ok_but_pressure:
@@ -748,11 +748,14 @@ def _message(status, robot, run, summary) -> str:
     where = f"sample {summary['sample']}, link {summary['link']}"
     if status == Status.DISCONTINUOUS:
         i = run.step_sample
-        return (f"no continuous motion: every sample verifies at {summary['pressure']:.2f} kPa,"
-                f" but the motors jump by {math.degrees(run.max_step_rad):.1f} deg between"
-                f" samples {i} and {i + 1} (limit {math.degrees(summary['limit']):.1f} deg,"
-                " max_motor_step_deg): no branch found turns slower than that there (a branch"
-                " lost, or one turning faster than the limit: more samples, or a larger"
+        hi = robot.pressure_range_kPa[1]
+        over = "" if summary["min_pressure"] <= hi + ATOL_BOUND else \
+            f" (above the robot's maximum, {hi:g} kPa)"
+        return (f"no continuous motion: every sample verifies at {summary['pressure']:.2f}"
+                f" kPa{over}, but the motors jump by {math.degrees(run.max_step_rad):.1f} deg"
+                f" between samples {i} and {i + 1} (limit {math.degrees(summary['limit']):.1f}"
+                " deg, max_motor_step_deg): no branch found turns slower than that there (a"
+                " branch lost, or one turning faster than the limit: more samples, or a larger"
                 " max_motor_step_deg, tell which)")
     if status == Status.PRESSURE_EXCEEDED:
         need = over_limit_kPa(summary["min_pressure"], robot.pressure_range_kPa[1])
