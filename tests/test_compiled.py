@@ -90,6 +90,32 @@ def test_a_build_is_cached_keyed_and_equal_to_the_in_process_function(cache, mon
     assert C._key(other, C.compiler())[0] != C._key(fn, C.compiler())[0]
 
 
+@pytest.mark.skipif(C.compiler() is None, reason="needs a C compiler")
+def test_a_large_source_is_compiled_at_O0_and_answers_the_same(cache, monkeypatch):
+    """Sources over LARGE_SOURCE_CHARS build at -O0 (gcc -O1 took 144 s and 2.1 GB on a 4.1 MB
+    payload check, -O0 10.6 s): here the threshold lowered under the square root's source,
+    the build's command line has -O0, the library answers as the in-process Function, and the
+    rule is in the key (a small source keeps -O1)."""
+    fn = C.newton_steps("big_newton", _square_root(), 6)
+    src = C._source(fn)
+    assert C.cflags(src) == C.CFLAGS and "-O1" in C.CFLAGS
+    seen, popen = [], C.subprocess.Popen
+
+    def spy(cmd, *a, **k):
+        seen.append(" ".join(cmd))
+        return popen(cmd, *a, **k)
+
+    monkeypatch.setattr(C, "LARGE_SOURCE_CHARS", len(src) - 1)
+    monkeypatch.setattr(C.subprocess, "Popen", spy)
+    assert C.cflags(src) == C.LARGE_CFLAGS and "-O0" in C.LARGE_CFLAGS
+    built = C.compiled(fn, "wait")
+    assert built.path == "compiled C"
+    assert any(" -O0 " in c and "big_newton" in c for c in seen), seen
+    x, _ = built([2.0, 2.0], [4.0, 9.0])
+    np.testing.assert_allclose(np.asarray(x).ravel(), [2.0, 3.0], rtol=0, atol=1e-14)
+    assert "-O0" in C._FLAGS_RULE and "-O1" in C._FLAGS_RULE
+
+
 def test_background_mode_answers_in_process_until_the_library_is_ready(cache):
     fn = C.newton_steps("bg_newton", _square_root(), 4)
     c = C.compiled(fn, "background")

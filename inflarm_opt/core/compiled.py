@@ -50,6 +50,24 @@ import casadi as ca
 #: Flags of the build: -O1 compiles the unrolled Newton steps 2-3x faster than -O2 and runs
 #: them as fast (measured on the pose system: 8 steps, 15,760 instructions).
 CFLAGS = ("-O1", "-shared", "-fPIC")
+#: Flags for a C source longer than :data:`LARGE_SOURCE_CHARS`: gcc's optimizer takes minutes
+#: and gigabytes on one huge generated function. A 3-hinge beam arm's payload check (4.1 MB
+#: of C) took 144 s and 2.1 GB at -O1, 10.6 s and 0.8 GB at -O0; its -O0 code runs 2.6x
+#: slower (187 against 71 us a call), still 5x faster than CasADi's in-process evaluation.
+#: A 6-hinge pose Newton (1.6 MB): 30 s at -O1, 3.7 s at -O0. The default arm's sources are
+#: all below 0.2 MB.
+LARGE_CFLAGS = ("-O0", "-shared", "-fPIC")
+LARGE_SOURCE_CHARS = 1_000_000
+#: The flags' rule, in every library's key.
+_FLAGS_RULE = (f"{' '.join(CFLAGS)}; above {LARGE_SOURCE_CHARS} characters"
+               f" {' '.join(LARGE_CFLAGS)}")
+
+
+def cflags(src: str) -> tuple[str, ...]:
+    """The compiler flags for the C source ``src`` (:data:`CFLAGS`, or :data:`LARGE_CFLAGS`
+    for a source longer than :data:`LARGE_SOURCE_CHARS`)."""
+    return LARGE_CFLAGS if len(src) > LARGE_SOURCE_CHARS else CFLAGS
+
 #: What INFLARM_COMPILE may say.
 MODES = ("background", "wait", "off")
 
@@ -195,7 +213,7 @@ def _source(fn: ca.Function) -> str:
 
 def _key(fn: ca.Function, cc: str) -> tuple[str, str]:
     src = _source(fn)
-    h = hashlib.sha256("\n".join([src, ca.__version__, _compiler_id(cc), " ".join(CFLAGS)])
+    h = hashlib.sha256("\n".join([src, ca.__version__, _compiler_id(cc), _FLAGS_RULE])
                        .encode()).hexdigest()[:20]
     return f"{fn.name()}-{h}", src
 
@@ -282,7 +300,8 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
         tmp = Path(tempfile.mkdtemp(dir=folder, prefix=".build-"))
         c, so = tmp / f"{key}.c", tmp / f"{key}.so"
         c.write_text(src)
-        cmd = " ".join(shlex.quote(a) for a in [cc, *CFLAGS, str(c), "-o", str(so), "-lm"])
+        cmd = " ".join(shlex.quote(a) for a in [cc, *cflags(src), str(c), "-o", str(so),
+                                                 "-lm"])
         script = (f"{cmd} 2> {shlex.quote(str(tmp / 'errors'))} && mv -f {shlex.quote(str(so))}"
                   f" {shlex.quote(str(target))}; status=$?; [ $status -ne 0 ] &&"
                   f" cat {shlex.quote(str(tmp / 'errors'))} >&2; rm -rf {shlex.quote(str(tmp))}"
@@ -411,7 +430,7 @@ def _package_digest() -> str:
 
 def _recipe_key(name: str, recipe, cc: str) -> str:
     h = hashlib.sha256("\n".join([repr(recipe), _package_digest(), ca.__version__,
-                                   _compiler_id(cc), " ".join(CFLAGS)]).encode()).hexdigest()
+                                   _compiler_id(cc), _FLAGS_RULE]).encode()).hexdigest()
     return f"{name}-{h[:20]}"
 
 
@@ -521,5 +540,5 @@ def path_of(fn) -> str:
     return "compiled C" if id(fn) in _COMPILED_NAMES else "in-process"
 
 
-__all__ = ["CFLAGS", "Compiled", "MODES", "cache_dir", "compiled", "compiler", "mode",
-           "CONVERGED", "newton_steps", "path_of"]
+__all__ = ["CFLAGS", "CONVERGED", "Compiled", "LARGE_CFLAGS", "LARGE_SOURCE_CHARS", "MODES",
+           "cache_dir", "cflags", "compiled", "compiler", "mode", "newton_steps", "path_of"]
