@@ -122,7 +122,7 @@ def _can_create_in(folder: Path) -> bool:
     return True
 
 
-def _file_id(path):
+def file_id(path):
     """(device, inode) of an existing file, else None: two names of one file (a hard link)
     share it."""
     try:
@@ -143,7 +143,7 @@ def check_outputs(outputs, inputs=()) -> None:
     for what, path in inputs:
         if path is not None and not is_stream(path):
             seen[os.path.realpath(path)] = what
-            if (fid := _file_id(path)) is not None:
+            if (fid := file_id(path)) is not None:
                 ids[fid] = what
     on_stdout = None
     for option, path, figure in outputs:
@@ -158,11 +158,11 @@ def check_outputs(outputs, inputs=()) -> None:
             continue
         check_output_path(path, figure=figure)
         real = os.path.realpath(path)
-        same = seen.get(real) or ids.get(_file_id(path))  # the same name, or a hard link
+        same = seen.get(real) or ids.get(file_id(path))  # the same name, or a hard link
         if same:
             raise TaskError(f"{option} would overwrite {same}", source=str(path))
         seen[real] = f"the {option} output"
-        if (fid := _file_id(path)) is not None:
+        if (fid := file_id(path)) is not None:
             ids[fid] = seen[real]
 
 

@@ -11,7 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ..core import signals
+from ..core import io, signals
 from ..core.cli import EXIT_FAILED, EXIT_OK, note_one_hinge_links
 from ..core.errors import TaskError
 from ..core.fields import recording_reads
@@ -60,18 +60,11 @@ def _refuse_overwriting_inputs(out: Path, inputs, build: bool) -> None:
     Makefile builds) is one of the inputs (the same name after links, or a hard link)."""
     from .generate import BUILT_FILES, EXPORTED_FILES
 
-    mine = {}
-    for path in inputs:
-        mine[os.path.realpath(path)] = path
-        with contextlib.suppress(OSError, ValueError):
-            st = os.stat(path)
-            mine[(st.st_dev, st.st_ino)] = path
+    mine = {os.path.realpath(p): p for p in inputs}
+    mine.update({fid: p for p in inputs if (fid := io.file_id(p)) is not None})
     for name in EXPORTED_FILES + (BUILT_FILES if build else ()):
         target = out / name
-        hit = mine.get(os.path.realpath(target))
-        with contextlib.suppress(OSError, ValueError):
-            st = os.stat(target)
-            hit = hit or mine.get((st.st_dev, st.st_ino))
+        hit = mine.get(os.path.realpath(target)) or mine.get(io.file_id(target))
         if hit:
             raise TaskError(f"the export's {name} would overwrite the input {hit}",
                             source=str(out))
