@@ -35,8 +35,13 @@ NEAR_AXIS_SAFETY = 1.3100106326764211
 
 
 def _residual(robot, Q, target, load):
-    return np.concatenate([statics.ee_position(robot, Q) - target,
-                           statics.equilibrium_residual(robot, Q, load)], axis=-1)
+    """EE error and equilibrium residual: one frame chain serves both (article eq. 4 for the
+    Jacobian, written here: column i is [z_i x (p_e - p_i); z_i])."""
+    T = kin.frame_array(Q, kin.flexible_dh(robot))
+    z, p, pe = T[..., :-1, :3, 2], T[..., :-1, :3, 3], T[..., -1, :3, 3]
+    J = np.swapaxes(np.concatenate([np.cross(z, pe[..., None, :] - p), z], axis=-1), -1, -2)
+    return np.concatenate([pe - target, statics.equilibrium_residual(robot, Q, load, J)],
+                          axis=-1)
 
 
 def reference_search(robot, target, load, n=REFERENCE_STARTS, seed=0, iters=25, h=1e-7):
@@ -52,13 +57,14 @@ def reference_search(robot, target, load, n=REFERENCE_STARTS, seed=0, iters=25, 
         live = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) > 1e-13)
         if not live.any():
             break
-        # every +-h perturbation of every joint in one batched evaluation
+        # every +-h perturbation of every joint of the live starts in one batched evaluation
+        L = np.flatnonzero(live)
         D = np.concatenate([E, -E])[:, None, :]  # (2n, 1, n)
-        R = _residual(robot, Q[None] + D, target, load)  # (2n, M, n)
+        R = _residual(robot, Q[L][None] + D, target, load)  # (2n, live, n)
         J = np.moveaxis((R[: st.n_joints] - R[st.n_joints:]) / (2 * h), 0, -1)
-        ok = live & np.all(np.isfinite(J), axis=(1, 2)) & (np.abs(np.linalg.det(J)) > 1e-14)
+        ok = L[np.all(np.isfinite(J), axis=(1, 2)) & (np.abs(np.linalg.det(J)) > 1e-14)]
         step = np.zeros_like(Q)
-        step[ok] = np.linalg.solve(J[ok], F[ok][..., None])[..., 0]
+        step[ok] = np.linalg.solve(J[np.isin(L, ok)], F[ok][..., None])[..., 0]
         Q = Q - np.clip(step, -0.5, 0.5)
     F = _residual(robot, Q, target, load)
     good = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) < 1e-9)
