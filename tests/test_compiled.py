@@ -174,6 +174,64 @@ def test_a_damaged_library_in_the_cache_is_a_notice_rebuilt_not_an_error(cache, 
                                atol=1e-12)
 
 
+@pytest.mark.skipif(C.compiler() is None, reason="needs a C compiler")
+def test_a_build_evicts_the_libraries_no_run_has_used_and_a_load_marks_its_use(cache,
+                                                                               monkeypatch):
+    """The cache kept every source version's libraries (1,117 files, 254 MB after many
+    versions): a build now removes those unused for EVICT_UNUSED_S, then the least recently
+    used past CACHE_LIMIT_BYTES, never one used within the last hour or loaded here."""
+    fn = C.newton_steps("evict_newton", _square_root(), 6)
+    lib = C.compiled(fn, "wait")
+    other = C.newton_steps("evict_other_newton", _square_root(), 7)
+    assert C.compiled(other, "wait").path == "compiled C"
+    built, built_other = (next(cache.glob(f"{n}-*.so")) for n in ("evict_newton",
+                                                                  "evict_other_newton"))
+    now = __import__("time").time()
+    day = 86400.0
+
+    def fake(name, age_days, size):
+        so = cache / f"{name}-{'0' * 20}.so"
+        so.write_bytes(b"\0" * size)
+        os.utime(so, (now - age_days * day, now - age_days * day))
+        return so
+
+    old, month = fake("old_newton", 31, 1000), fake("month_newton", 29, 1000)
+    lru = [fake(f"lru{i}_newton", 10 - i, 4000) for i in range(4)]  # lru0 least recent
+    recent = fake("recent_newton", 0.01, 4000)
+    os.utime(built, (now - 40 * day, now - 40 * day))  # loaded by this process: kept
+    ours = built.stat().st_size + built_other.stat().st_size
+    monkeypatch.setattr(C, "CACHE_LIMIT_BYTES", ours + 12_500)
+    # before the change nothing was ever removed; the next build evicts
+    third = C.newton_steps("evict_third_newton", _square_root(), 8)
+    assert C.compiled(third, "wait").path == "compiled C"
+    left = {p.name.split("-")[0] for p in cache.glob("*.so")}
+    # the month-old one goes by its age; then, least recently used first, month (29 days),
+    # lru0 and lru1 (10, 9 days) until the others' 21,000 bytes are 12,000; the one used
+    # minutes ago and those this process loaded stay whatever their age
+    assert left == {"evict_newton", "evict_other_newton", "evict_third_newton", "lru2_newton",
+                    "lru3_newton", "recent_newton"}, left
+    assert not old.exists() and not month.exists() and not lru[1].exists() and recent.exists()
+    # with room to spare only the age counts
+    monkeypatch.setattr(C, "CACHE_LIMIT_BYTES", 10**9)
+    stale = fake("stale_newton", 30.5, 10)
+    assert C._evict(cache, "none") == [stale] and lru[2].exists()
+    # a load marks the library used (once an hour at most): a new process loading it
+    monkeypatch.setattr(C, "_BUILT", {})
+    assert C.compiled(fn, "wait").path == "compiled C" and lib.path == "compiled C"
+    assert now - built.stat().st_mtime < 60
+    mark = built.stat().st_mtime
+    monkeypatch.setattr(C, "_BUILT", {})
+    C.compiled(fn, "wait")
+    assert built.stat().st_mtime == mark  # touched within the hour: not again
+
+
+def test_a_library_evicted_between_finding_and_loading_it_is_built_again(cache, capsys):
+    fn = C.newton_steps("vanished_newton", _square_root(), 6)
+    key, _ = C._key(fn, C.compiler() or "cc")
+    assert C._load(key, "vanished_newton", cache / f"{key}.so") is None
+    assert "cannot load" not in capsys.readouterr().err and key not in C._UNLOADABLE
+
+
 def test_a_library_cut_short_is_removed_not_loaded(cache, capsys):
     """A real library truncated (a full disk, a partial copy) killed the process with SIGBUS
     when loaded, on every later run: it is now found short before loading, removed and built

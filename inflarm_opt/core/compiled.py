@@ -22,7 +22,13 @@ the system C compiler into a cache folder and loads it with ``casadi.external``:
   :data:`STALE_BUILD_S`, is taken over); a run that finds another's build answers in-process
   until the library lands (``wait``: waits for it);
 * no compiler (``$CC``, else ``gcc``, else ``cc``) or a failed build: CasADi's in-process
-  evaluation, with a one-line notice on stderr (once per process), never an error.
+  evaluation, with a one-line notice on stderr (once per process), never an error;
+* the cache does not grow without end: a library's modification time is its last use (a
+  load touches it, at most hourly), and when a build starts the libraries unused for
+  :data:`EVICT_UNUSED_S` are removed, then, while the libraries pass
+  :data:`CACHE_LIMIT_BYTES`, the least recently used (never one used within
+  :data:`EVICT_KEEP_RECENT_S`, nor one this process has loaded). Every source version of the
+  package has keys of its own, so the old ones go this way.
 
 :func:`path_of` says which path a Function runs on ("compiled C" or "in-process"); results
 report it in their solver info.
@@ -230,6 +236,52 @@ def _sweep(folder: Path) -> None:
                 shutil.rmtree(d, ignore_errors=True)
 
 
+#: A library not loaded by any run for this long (s) is removed when a build starts.
+EVICT_UNUSED_S = 30 * 86400
+#: Past this total size of libraries (bytes), the least recently used are removed when a
+#: build starts (the article's arm's set is about 17 MB; a beam arm's payload check alone 4 MB).
+CACHE_LIMIT_BYTES = 512 * 2**20
+#: ... but never one used within this long (s): another run may be loading it now.
+EVICT_KEEP_RECENT_S = 3600
+#: A load marks its library used (its modification time) when the mark is older than this (s).
+TOUCH_AFTER_S = 3600
+
+
+def _touch(so: Path) -> None:
+    """Mark a library used now (its mtime: :func:`_evict` removes the unused ones first)."""
+    with contextlib.suppress(OSError):  # a cache this user cannot write: left as it is
+        if time.time() - so.stat().st_mtime > TOUCH_AFTER_S:
+            os.utime(so)
+
+
+def _evict(folder: Path, keep: str) -> list[Path]:
+    """Remove the libraries unused for :data:`EVICT_UNUSED_S`, then the least recently used
+    while the rest pass :data:`CACHE_LIMIT_BYTES` (never ``keep``'s, one this process has
+    loaded, or one used within :data:`EVICT_KEEP_RECENT_S`; those count towards the limit).
+    Returns the paths removed."""
+    now = time.time()
+    with _LOCK:
+        mine = set(_BUILT) | {keep}
+    libs, total = [], 0
+    for so in folder.glob("*.so"):
+        with contextlib.suppress(OSError):
+            st = so.stat()
+            total += st.st_size
+            if so.stem not in mine:
+                libs.append((st.st_mtime, st.st_size, so))
+    libs.sort(key=lambda t: t[0])  # least recently used first
+    removed = []
+    for mtime, size, so in libs:
+        age = now - mtime
+        if age <= EVICT_UNUSED_S and (total <= CACHE_LIMIT_BYTES or age <= EVICT_KEEP_RECENT_S):
+            continue
+        with contextlib.suppress(OSError):
+            so.unlink()
+            removed.append(so)
+            total -= size
+    return removed
+
+
 def _lock(folder: Path, key: str) -> Path:
     return folder / f".lock-{key}"
 
@@ -297,6 +349,7 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
         if not _claim(folder, key):
             return BUSY
         _sweep(folder)
+        _evict(folder, key)
         tmp = Path(tempfile.mkdtemp(dir=folder, prefix=".build-"))
         c, so = tmp / f"{key}.c", tmp / f"{key}.so"
         c.write_text(src)
@@ -401,6 +454,8 @@ def _load(key: str, name: str, so: Path) -> ca.Function | None:
             raise RuntimeError("truncated")
         ext = ca.external(name, str(so))
     except RuntimeError:  # CasADi's message names the last of the paths it tried: not kept
+        if not so.exists():  # removed meanwhile (another run's eviction): built again
+            return None
         try:
             so.unlink()
             done = "removed"
@@ -413,6 +468,7 @@ def _load(key: str, name: str, so: Path) -> ca.Function | None:
     with _LOCK:
         _BUILT[key] = ext
         _COMPILED_NAMES.add(id(ext))
+    _touch(so)
     return ext
 
 
