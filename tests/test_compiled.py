@@ -201,9 +201,10 @@ def test_a_build_evicts_the_libraries_no_run_has_used_and_a_load_marks_its_use(c
     os.utime(built, (now - 40 * day, now - 40 * day))  # loaded by this process: kept
     ours = built.stat().st_size + built_other.stat().st_size
     monkeypatch.setattr(C, "CACHE_LIMIT_BYTES", ours + 12_500)
-    # before the change nothing was ever removed; the next build evicts
+    # before the change nothing was ever removed; the next build evicts (a background one:
+    # it starts holding the module's lock, which the eviction must not take again)
     third = C.newton_steps("evict_third_newton", _square_root(), 8)
-    assert C.compiled(third, "wait").path == "compiled C"
+    assert C.compiled(third, "background").wait().path == "compiled C"
     left = {p.name.split("-")[0] for p in cache.glob("*.so")}
     # the month-old one goes by its age; then, least recently used first, month (29 days),
     # lru0 and lru1 (10, 9 days) until the others' 21,000 bytes are 12,000; the one used

@@ -260,8 +260,7 @@ def _evict(folder: Path, keep: str) -> list[Path]:
     loaded, or one used within :data:`EVICT_KEEP_RECENT_S`; those count towards the limit).
     Returns the paths removed."""
     now = time.time()
-    with _LOCK:
-        mine = set(_BUILT) | {keep}
+    mine = set(_BUILT.copy()) | {keep}  # (no _LOCK: a background build calls this holding it)
     libs, total = [], 0
     for so in folder.glob("*.so"):
         with contextlib.suppress(OSError):
