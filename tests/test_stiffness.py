@@ -118,6 +118,26 @@ def test_a_trajectory_couples_the_shared_pressure_too():
     one = ia.solve_trajectory(at, path, ARTICLE_LOAD_N)  # the fixed point: k(p_min) needs p_min
     assert one.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, abs=1e-7)
     assert r.operating_pressure_kPa >= r.min_pressure_kPa
+    # the minimum pressure's own path, as the pose gives it (the JSON had only its motor
+    # angles): each sample on its target in equilibrium at k(p_min), its checks passed there
+    assert r.min_pressure_verification.ok
+    Q = robot.structure.assemble(r.min_pressure_motor_angles_rad,
+                                 r.min_pressure_spring_angles_rad)
+    np.testing.assert_allclose(statics.ee_position(at, Q), path, atol=1e-9)
+    np.testing.assert_allclose(statics.equilibrium_residual(at, Q, ARTICLE_LOAD_N), 0,
+                               atol=1e-8)
+    need = statics.required_pressure_kPa(at, statics.link_moments(at, Q)).max()
+    assert need == pytest.approx(r.min_pressure_kPa, abs=1e-7)
+    d = r.to_dict()
+    assert d["min_pressure_verification"]["ok"] is True
+    for i in (0, 20):
+        s = d["samples"][i]
+        np.testing.assert_allclose(s["min_pressure_spring_angles_rad"],
+                                   r.min_pressure_spring_angles_rad[i], atol=0)
+        assert s["min_pressure_verified"] is True
+    plain = ia.solve_trajectory(ia.Robot(), path, ARTICLE_LOAD_N).to_dict()  # constant k
+    assert "min_pressure_verification" not in plain and \
+        "min_pressure_spring_angles_rad" not in plain["samples"][0]
 
 
 def test_readings_at_different_pressures_use_their_own_k():

@@ -100,9 +100,12 @@ class TrajectoryResult(Result):
     weight_motor_torques_Nm: np.ndarray | None = None
     weight_link_moments_Nm: np.ndarray | None = None
     #: With a stiffness table (k(p)): the pressure the motor angles are for, kPa, and the
-    #: minimum pressure's own motor angles (N, 3); None for a constant k.
+    #: minimum pressure's own path: motor angles (N, 3), spring angles (N, n_springs) and its
+    #: checks at k(p_min) and p_min; None for a constant k.
     operating_pressure_kPa: float | None = None
     min_pressure_motor_angles_rad: np.ndarray | None = None
+    min_pressure_spring_angles_rad: np.ndarray | None = None
+    min_pressure_verification: TrajectoryVerification | None = None
     #: With the robot's ``stiffness_uncertainty``: the spread's effect per sample
     #: (:class:`~inflarm_opt.uncertainty.analysis.PathUncertainty`); None without.
     uncertainty: object = None
@@ -128,10 +131,12 @@ class TrajectoryResult(Result):
             out["time_s"] = float(self.time_s[i])
         out.update({key: jsonable(getattr(self, attr)[i]) for key, attr in _PER_SAMPLE})
         for key in ("weight_motor_torques_Nm", "weight_link_moments_Nm",
-                    "min_pressure_motor_angles_rad"):
+                    "min_pressure_motor_angles_rad", "min_pressure_spring_angles_rad"):
             if getattr(self, key) is not None:
                 out[key] = jsonable(getattr(self, key)[i])
         out["verified"] = bool(self.verification is not None and self.verification.passed[i])
+        if self.min_pressure_verification is not None:
+            out["min_pressure_verified"] = bool(self.min_pressure_verification.passed[i])
         return out
 
     def to_dict(self) -> dict:
@@ -141,6 +146,8 @@ class TrajectoryResult(Result):
         out = {name: jsonable(getattr(self, name)) for name in scalars}
         if self.operating_pressure_kPa is not None:
             out["operating_pressure_kPa"] = self.operating_pressure_kPa
+        if self.min_pressure_verification is not None:
+            out["min_pressure_verification"] = jsonable(self.min_pressure_verification)
         if self.uncertainty is not None:
             out["uncertainty"] = jsonable(self.uncertainty)
         if self.time_s is not None:

@@ -620,7 +620,11 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         op, message=msg, min_pressure_kPa=p_min, pressure_kPa=p_op, verification=ver,
         recommended_pressure_kPa=r.recommended_pressure_kPa, peak_moment_Nm=r.peak_moment_Nm,
         peak_sample=r.peak_sample, peak_link=r.peak_link, operating_pressure_kPa=p_op,
-        min_pressure_motor_angles_rad=r.motor_angles_rad)
+        min_pressure_motor_angles_rad=r.motor_angles_rad,
+        min_pressure_spring_angles_rad=r.spring_angles_rad,
+        min_pressure_verification=TrajectoryVerification(pose_checks(
+            robot.at_pressure(p_min), st.assemble(r.motor_angles_rad, r.spring_angles_rad),
+            p_min, targets, loads, sf)))
 
 
 # ---------------------------------------------------------------------------- statuses
