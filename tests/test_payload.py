@@ -381,6 +381,61 @@ def test_a_payload_the_nlp_stopped_short_of_is_climbed_to_the_maximum(tmp_path):
     assert float(np.ravel(m.payload_N)[0]) == pytest.approx(r.payload_N, rel=1e-6)
 
 
+#: Soft springs (25 out of plane, 40 in plane), no weight: at 45 kPa the payload NLP from the
+#: preload's branches stops at 26.91 N (wrinkling); the pose job holds nothing at 1.01-1.1x,
+#: then 1.15-1.2x again on a branch bent onto the target.
+ISLAND_ROBOT = dict(links=(ia.Link(stiffness_Nm_per_rad=(25.0, 40.0)),) * 2)
+ISLAND_TARGET, ISLAND_DIRECTION = [0.6, 0.05, 0.5], [0.3, 0.0, -1.0]
+
+
+def test_a_payload_beyond_a_gap_of_unheld_payloads_is_found():
+    """The held payloads need not form an interval: the job called 26.91 N maximal (1 % more
+    fails) while 1.2x that holds. Its checks at 1.05-2x find the island and the NLP climbs
+    from there to 33.35 N, where the loaded arm stops being stable."""
+    from inflarm_opt.payload.solve import operated_at
+
+    robot = ia.Robot(**ISLAND_ROBOT)
+    r = ia.solve_payload(robot, ISLAND_TARGET, ISLAND_DIRECTION, pressure_kPa=45.0)
+    assert r.ok and r.maximal is True
+    at = operated_at(robot, 45.0)
+    d = np.asarray(r.direction)
+    assert ia.solve_pose(at, ISLAND_TARGET, 1.2 * 26.9136 * d).ok  # the old answer was short
+    assert r.payload_N == pytest.approx(33.353, abs=5e-3) and r.payload_N > 1.2 * 26.9136
+    assert r.active_limit == "stability"
+    # the answer itself, checked in numpy: on the target, in equilibrium, within M_w at 45 kPa,
+    # stable; and 1 % more is not held
+    q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    np.testing.assert_allclose(statics.ee_position(robot, q), ISLAND_TARGET, atol=1e-9)
+    np.testing.assert_allclose(statics.equilibrium_residual(robot, q, r.load_N), 0, atol=1e-8)
+    assert np.all(statics.link_moments(robot, q) <= statics.wrinkling_moments(robot, 45.0)
+                  + 1e-9)
+    assert statics.stability_margin(robot, q, r.load_N) > -1e-9
+    assert ia.solve_pose(at, ISLAND_TARGET, 0.999 * r.payload_N * d).ok
+    assert not ia.solve_pose(at, ISLAND_TARGET, 1.01 * r.payload_N * d).ok
+
+
+def test_a_map_finds_the_island_as_the_payload_job_does():
+    """A map's point gets the payload job's number there, island included (26.91 N before)."""
+    from inflarm_opt.capability.solve import solve_map
+    from inflarm_opt.capability.task import MapTask
+
+    robot = ia.Robot(**ISLAND_ROBOT)
+    x, y, z = ISLAND_TARGET
+    spec = MapTask("max_payload", ((x, x, 1), (y, y, 1), (z - 0.05, z, 2)),
+                   pressure_kPa=45.0, payload_direction=tuple(ISLAND_DIRECTION))
+    m = solve_map(robot, spec, workers=1, progress=False)
+    job = ia.solve_payload(robot, ISLAND_TARGET, ISLAND_DIRECTION, pressure_kPa=45.0)
+    assert float(np.ravel(m.payload_N)[-1]) == pytest.approx(job.payload_N, rel=1e-9)
+    assert job.payload_N > 33.0
+    # a map checks the whole ladder on arms that bend far (this one: 0.74 rad at M_w), 1 %
+    # more alone on the article's (0.14 rad at 60 kPa)
+    from inflarm_opt.payload.solve import LADDER_BEND_RAD, bends_far
+
+    assert bends_far(robot, 45.0, 1.0) and not bends_far(ia.Robot(), 60.0, 1.0)
+    assert bends_far(ia.Robot(), 60.0 * LADDER_BEND_RAD / 0.1426, 1.0)
+    assert not bends_far(ia.Robot(), 60.0 * LADDER_BEND_RAD / 0.1427, 1.0)
+
+
 def test_a_payload_no_nlp_answer_verifies_is_bisected_with_the_pose_job():
     """With a floor the payload NLP verified from no branch (IPOPT stopped short with the
     stability minors): it had been not_converged although 50 N are held at 12.6 kPa; the pose

@@ -75,7 +75,13 @@ def _chunk(robot: Robot, spec: MapTask, targets) -> list:
     with np.errstate(all="ignore"):
         if spec.quantity == "min_pressure":
             return [_pose_record(r) for r in _poses(robot, spec, targets, spec.load_N)]
-        from ..payload.solve import BEYOND, operated_at, payload_from_pose, payload_inputs
+        from ..payload.solve import (
+            bends_far,
+            beyond_loads,
+            operated_at,
+            payload_from_pose,
+            payload_inputs,
+        )
         from ..pose.solve import searched_holds
 
         _, f0, d, p, sf = payload_inputs(robot, targets[0], spec.payload_direction, spec.load_N,
@@ -94,14 +100,17 @@ def _chunk(robot: Robot, spec: MapTask, targets) -> list:
             bases.append(base)
             prevs.append(prev)
             previous = answers
-        # the payload job's 1 % check, the searches of the chunk's points batched (a point
-        # where no limit binds has had it): where 1 % more holds, the payload job's own
-        # check and climbs run, so the point gets that job's number
+        # the payload job's checks beyond the answer (1 % more, and the larger factors on an
+        # arm that bends far), the searches of the chunk's points batched (a point where no
+        # limit binds has had them): where one holds, the payload job's own checks and climbs
+        # run, so the point gets that job's number
         check = [i for i, r in enumerate(got) if r.ok and r.active_limit != "reach"]
         if check:
-            held = searched_holds(at_p, [targets[i] for i in check],
-                                  [f0 + BEYOND * max(got[i].payload_N, 1e-9) * d
-                                   for i in check], sf)
+            ladder = bends_far(robot, p, sf)
+            loads = [beyond_loads(f0, d, got[i].payload_N, ladder)[1] for i in check]
+            n = len(loads[0])
+            held = searched_holds(at_p, [targets[i] for i in check for _ in range(n)],
+                                  np.concatenate(loads), sf).reshape(len(check), n).any(axis=1)
             for i in (i for i, h in zip(check, held) if h):
                 got[i] = payload_from_pose(robot, bases[i], d, p, sf, time.perf_counter(),
                                            previous=prevs[i])

@@ -45,7 +45,7 @@ def summary(r: PayloadResult, robot=None) -> str:
         f"motor load torques [Nm]: {nums(r.motor_torques_Nm)}",
         f"link moments [Nm]:       {nums(r.link_moments_Nm)}   (M_w: "
         f"{nums(r.wrinkling_moments_Nm, precision=2)})",
-        f"1 % more payload:        {'no answer (the maximum)' if r.maximal else 'an answer exists'}",
+        f"1.01-2x the payload:     {'no answer (the maximum)' if r.maximal else 'an answer exists'}",
     ])
 
 

@@ -22,7 +22,8 @@ class PayloadResult(Result):
     stiffness under load at its margin),
     "floor" (the arm touches the robot's floor) or "reach" (no bound active, or a spring at
     +-90 deg: the branch folds, the loaded arm can no longer stay on the target). ``slack`` gives every limit's relative slack at the answer (0: active);
-    ``maximal`` says that a pose search at 1 % more payload finds no answer at that pressure
+    ``maximal`` says that the pose job at 1 % more payload, and its search at 1.05-2x, find no
+    answer at that pressure
     (None: not checked, or no payload answer). A failed payload keeps the numbers that explain
     it: the preload's pose (motor and spring angles, torques, link moments) when the pose job
     found one, and ``preload_min_pressure_kPa``.

@@ -5,7 +5,10 @@ the payload NLP (:mod:`inflarm_opt.payload.problem`) pushes the payload s along 
 until a limit stops it; each answer is re-checked in numpy (reach, equilibrium under the total
 load, wrinkling at the pressure, the motor torque and joint limits, stability); the largest
 verified s is returned. Its limit is the one with the smallest relative slack; a pose search at
-1 % more payload must then find no answer at that pressure (``maximal``).
+1 % more payload, and at each larger factor of :data:`BEYOND_LADDER`, must then find no answer
+at that pressure (``maximal``): the payloads held need not form an interval (a branch that is
+no stable equilibrium under the preload alone can hold more), and where one of those searches
+holds, the NLP climbs from its pose.
 
 Each answer is polished to the root of its active-set system (the equalities and its one
 active limit at its bound, :mod:`inflarm_opt.payload.problem`); a map continues a branch's
@@ -32,7 +35,7 @@ from ..model import statics
 from ..model.link import STANDARD_GRAVITY_M_PER_S2
 from ..model.robot import Robot
 from ..pose.search import mirror
-from ..pose.solve import MOTOR_NAMES, solve_pose
+from ..pose.solve import MOTOR_NAMES, searched_holds, solve_pose
 from .problem import (
     STABILITY_MINOR,
     active_layout,
@@ -49,6 +52,10 @@ G = STANDARD_GRAVITY_M_PER_S2
 ACTIVE_SLACK = 1e-6
 #: The payload beyond the answer that a pose search must find infeasible (1 %).
 BEYOND = 1.01
+#: ... and these larger factors (the pose job's search alone, batched): on soft arms the held
+#: payloads form islands, a branch stable only under loads well above the NLP's answer (one
+#: held 26.91 N, nothing at 1.01-1.1x, 1.15-1.2x again; another 30.40 N, then 1.05-1.1x).
+BEYOND_LADDER = (1.05, 1.1, 1.2, 1.35, 1.5, 2.0)
 #: A branch whose motor angles are a kept branch's mirror image to this (rad) is not solved.
 MIRROR_ATOL_RAD = 1e-6
 #: An entry of the limits vector sits on its bound when its slack, over max(1, |bound|), is
@@ -142,8 +149,9 @@ def solve_payload(robot: Robot, target_m, direction=None, preload_N=(0, 0, 0),
     safety_factor : float, default 1.0
         Each link must hold ``safety_factor * M <= M_w(p)``.
     check_maximal : bool, default True
-        Run the pose search at 1 % more payload (``maximal``); False skips it (``maximal`` is
-        then None), as a map does: the search costs more than the payload NLP when it fails.
+        Run the pose job at 1 % more payload, and its search at the larger factors of
+        :data:`BEYOND_LADDER` (``maximal``); False skips them (``maximal`` is then None), as a
+        map's first pass does: the search costs more than the payload NLP when it fails.
 
     Returns
     -------
@@ -211,8 +219,54 @@ def operated_at(robot: Robot, p: float) -> Robot:
         tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p), **op)
 
 
-#: At most this many climbs from a pose that holds 1 % more than the payload NLP's answer.
+#: At most this many climbs from a pose that holds more than the payload NLP's answer.
 MAX_CLIMBS = 3
+
+
+def beyond_loads(f0, d, s: float, ladder: bool = True):
+    """The loads of the checks beyond the payload ``s``: (factors, (n, 3) loads), 1 % more
+    first, then (``ladder``) :data:`BEYOND_LADDER`."""
+    factors = (BEYOND, *BEYOND_LADDER) if ladder else (BEYOND,)
+    return factors, np.array([f0 + f * max(s, 1e-9) * d for f in factors])
+
+
+#: A map checks the whole ladder beyond a point's payload when some link can bend at least
+#: this far (rad, one plane, every hinge of the link at M_w(p) / safety factor): the arms
+#: whose held payloads were found in islands bend 0.46-0.74 rad so; the article's arm 0.14 rad
+#: at 60 kPa, where the ladder changed none of 900 points of a payload plane and doubled its
+#: cost. Elsewhere a map checks 1 % more only (the payload job always checks the ladder).
+LADDER_BEND_RAD = 0.25
+
+
+def bends_far(robot: Robot, p: float, sf: float) -> bool:
+    """Whether some link of ``robot`` bends :data:`LADDER_BEND_RAD` or more in one plane with
+    every hinge of it at M_w(p) / ``sf`` (the sum of M_w / k over the link's springs in that
+    plane)."""
+    st = robot.structure
+    mw = np.asarray(statics.wrinkling_moments(robot, p), float).ravel() / sf
+    k = np.broadcast_to(np.asarray(robot.params.k, float), (st.n_springs,))
+    plane = [st.roles[j][3] for j in st.spring_joints]
+    bend = {}
+    for i, (lk, pl) in enumerate(zip(st.spring_link, plane)):
+        bend[lk, pl] = bend.get((lk, pl), 0.0) + mw[lk] / k[i]
+    return max(bend.values()) >= LADDER_BEND_RAD
+
+
+def _held_beyond(at_p: Robot, target, f0, d, s: float, sf: float):
+    """(the pose job's answer, its factor) at the smallest factor beyond ``s`` that the robot
+    holds (:func:`beyond_loads`: the pose job itself at 1 % more, its search alone at the
+    larger factors, all of them in one batch), else (the 1 % answer, None)."""
+    factors, loads = beyond_loads(f0, d, s)
+    first = solve_pose(at_p, target, loads[0], sf)
+    if first.ok:
+        return first, factors[0]
+    held = searched_holds(at_p, [target] * (len(factors) - 1), loads[1:], sf)
+    for f, load, h in zip(factors[1:], loads[1:], held):
+        if h:
+            r = solve_pose(at_p, target, load, sf)
+            if r.ok:
+                return r, f
+    return first, None
 
 
 def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
@@ -266,33 +320,38 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     slack = _slack(robot, q, f0 + s * d, p, sf, ver)
     if check_maximal or _active(slack) == "reach":
         at_p = operated_at(robot, p)
-        beyond = solve_pose(at_p, target, f0 + BEYOND * max(s, 1e-9) * d, sf)
-        maximal = not beyond.ok
-        # a pose 1 % beyond: the NLP stopped at a lesser maximum (it may leave its branch);
-        # climb from that pose, as long as each climb verifies and holds more
+        beyond, factor = _held_beyond(at_p, target, f0, d, s, sf)
+        # a pose beyond: the NLP stopped at a lesser maximum (it may leave its branch, or a
+        # branch unstable under the preload holds more); climb from that pose, as long as each
+        # climb verifies and holds more (the pose itself when the NLP from it does not)
         for _ in range(MAX_CLIMBS):
-            if maximal:
+            if factor is None:
                 break
             qb = st.assemble(beyond.motor_angles_rad, beyond.spring_angles_rad)
+            sb = factor * max(s, 1e-9)
             q2, s2, ver2, stats2, n, _ = _payload_on_branch(robot, qb, target, f0, d, p, sf,
-                                                            s0=BEYOND * max(s, 1e-9))
+                                                            s0=sb)
             solves += n
-            if not (ver2.ok and s2 > BEYOND * s):
-                break
+            if not (ver2.ok and s2 > sb):
+                q2, s2, stats2 = qb, sb, {"return_status": "pose search", "iter_count": 0}
+                ver2 = verify_pose(robot, qb, p, target, f0 + sb * d, sf)
+                if not ver2.ok:
+                    break
             name, s, q, ver, stats = beyond.branch, s2, q2, ver2, stats2
             slack = _slack(robot, q, f0 + s * d, p, sf, ver)
-            beyond = solve_pose(at_p, target, f0 + BEYOND * s * d, sf)
-            maximal = not beyond.ok
+            beyond, factor = _held_beyond(at_p, target, f0, d, s, sf)
+        maximal = factor is None
     if not check_maximal:
         maximal = None
     active = _active(slack)
     msg = (f"the arm holds {s:.4g} N along {np.array2string(d, precision=3)} on the target at"
            f" {p:g} kPa (branch '{name}'), limited by {active}")
     if maximal is False:
-        msg += (f"; warning: a pose search at {BEYOND:g}x finds an answer on branch"
+        msg += (f"; warning: a pose search at {factor:g}x finds an answer on branch"
                 f" '{beyond.branch}' (the maximum may be larger there)")
     wall = time.perf_counter() - t0
-    how = {"active-set Newton": "newton (active set)", "pose bisection": "pose bisection"}
+    how = {"active-set Newton": "newton (active set)", "pose bisection": "pose bisection",
+           "pose search": "pose search"}
     info = R.SolverInfo(how.get(stats.get("return_status"), "ipopt"),  # the best branch's path
                         str(stats.get("return_status", "unknown")),
                         int(stats.get("iter_count", -1)), wall, 0.0, solves)
