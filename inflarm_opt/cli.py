@@ -58,6 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for mod in _command_modules():
         mod.register(sub)
+    p.commands = sub.choices  # {name: the command's parser}: its errors name its --help
     return p
 
 
@@ -100,7 +101,9 @@ def _silence_fd(stream) -> None:
 def main(argv=None) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")  # figures go to files; no screen needed
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:  # the command's own parser says so, naming `inflarm COMMAND --help`
+        parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
     out = sys.stdout
     sys.stdout = safe = _PipeSafe(out)
     try:

@@ -42,6 +42,7 @@ from .reference import (
     PAPER_ESTIMATE_FILE,
     PAPER_POSE_FILE,
     PAPER_TARGET_M,
+    PROBLEMS,
     TABLE3,
     write_estimate_task,
     write_trajectory_task,
@@ -927,7 +928,10 @@ def test_impossible_output_leaves_json(tmp_path, capsys, command, files, extra):
      "inflarm map: error: argument --workers: invalid int value: 'abc'"),
     (["solve", str(PAPER_POSE_FILE), "--method", "foo"],
      "inflarm solve: error: argument --method: invalid choice: 'foo'"),
-    (["solve", str(PAPER_POSE_FILE), "--bogus"], "unrecognized arguments: --bogus")])
+    (["solve", str(PAPER_POSE_FILE), "--bogus"],
+     "inflarm solve: error: unrecognized arguments: --bogus (see inflarm solve --help)"),
+    (["payload", str(PROBLEMS / "payload.yaml"), "--plot", "x.png"],  # named `inflarm --help`
+     "inflarm payload: error: unrecognized arguments: --plot x.png (see inflarm payload --help)")])
 def test_usage_errors_exit_2_with_one_line(argv, words, capsys):
     """One line naming the argument and the command's --help, as every bad input (argparse's
     usage block came first)."""
