@@ -320,6 +320,45 @@ def test_every_pressure_of_the_figure_has_its_own_colour(tmp_path):
     assert len({mcolors.to_hex(ln.get_color()) for ln in lines}) == 12
 
 
+@pytest.mark.tier3
+@pytest.mark.parametrize("way", ["negative", "both"])
+def test_the_figure_shows_a_bench_that_pushed_the_other_way(synthetic, way):
+    """The fit takes the moment as |tau|, so a bench may push either way; the figure had its
+    axes fixed to theta, tau >= 0: all-negative data drew nothing in view, two-sided data
+    half of it, the M_w marks off-screen. Every point and every M_w mark is now in view, and
+    the negative side's axis mirrors the positive one's."""
+    import dataclasses
+
+    import matplotlib.pyplot as plt
+
+    from inflarm_opt.characterization.plot import plot_characterization
+
+    def flipped(e):
+        return dataclasses.replace(e, angle_rad=-e.angle_rad, torque_Nm=-e.torque_Nm,
+                                   intercept_Nm=-e.intercept_Nm)
+
+    def both(e):
+        return dataclasses.replace(e, angle_rad=np.concatenate([e.angle_rad, -e.angle_rad]),
+                                   torque_Nm=np.concatenate([e.torque_Nm, -e.torque_Nm]))
+
+    c = dataclasses.replace(synthetic, pressures=tuple(
+        (flipped if way == "negative" else both)(e) for e in synthetic.pressures))
+    ax = plot_characterization(c).axes[0]
+    (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+    for e in c.pressures:
+        assert x0 <= e.angle_rad.min() and e.angle_rad.max() <= x1
+        assert y0 <= e.torque_Nm.min() and e.torque_Nm.max() <= y1
+        for side in ((-1.0,) if way == "negative" else (-1.0, 1.0)):
+            theta_w = (side * e.M_w_Nm - e.intercept_Nm) / e.k_Nm_per_rad
+            assert x0 <= theta_w <= x1 and y0 <= side * e.M_w_Nm <= y1
+    plain = plot_characterization(synthetic).axes[0].get_xlim()
+    if way == "negative":
+        assert x0 == pytest.approx(-plain[1], rel=1e-12) and 0 <= x1 <= 0.03 * abs(x0)
+    else:
+        assert x0 == pytest.approx(-x1, rel=1e-12) and x1 == pytest.approx(plain[1], rel=1e-12)
+    plt.close("all")
+
+
 @pytest.mark.parametrize("p", [-20.0, 0.0])
 def test_the_api_refuses_a_pressure_that_is_not_positive(p):
     """ia.characterize with a gauge pressure <= 0 says so (it had said "M_w = -8.21 Nm: cannot
