@@ -456,3 +456,22 @@ def test_the_summary_names_a_beam_robots_springs(tmp_path, capsys):
     line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("spring"))
     assert len(line.split("(")[0].split()) == 3 + 12  # 'spring angles [deg]:' and 12 numbers
     assert line.endswith("(out/in per hinge, joint to tip: link 1 x3, link 2 x3)")
+
+
+def test_a_target_on_the_floor_leaves_the_floor_a_limit_of_nothing():
+    """The end effector (and a point mass on it) stays on the target whatever the payload: a
+    target exactly on the floor did not make the floor the payload's limit (it was named at a
+    clearance of -6e-13 m, the payload the same as without the floor); the floor's slack is
+    the lowest point the target leaves free."""
+    target = [0.7, 0.4, -0.2]
+    free = ia.solve_payload(ia.Robot(), target)
+    robot = dataclasses.replace(ia.Robot(), floor_z_m=-0.2)
+    on = ia.solve_payload(robot, target)
+    assert free.ok and on.ok and on.maximal
+    assert on.active_limit == free.active_limit != "floor"
+    assert abs(on.payload_N - free.payload_N) <= 1e-6 * free.payload_N
+    q = robot.structure.assemble(on.motor_angles_rad, on.spring_angles_rad)
+    pts = statics.floor_positions(robot, q)
+    low = min(z for p, z in zip(pts, pts[:, 2]) if np.linalg.norm(p - target) > 1e-6)
+    assert on.slack["floor"] == pytest.approx((low + 0.2) / robot.reach_m, abs=1e-9)
+    assert on.slack["floor"] > 0.1

@@ -146,8 +146,14 @@ def floor_heights(arm, q):
         T = kin.frames(q, table)
         return ca.vertcat(*[T[j][2, 3] for j in range(2, len(T))],
                           *[p[2] for p in mass_positions(P, q)])
-    T = kin.frame_array(q, table)
-    return np.concatenate([T[..., 2:, 2, 3], mass_positions(P, q)[..., 2]], axis=-1)
+    return floor_positions(P, q)[..., 2]
+
+
+def floor_positions(arm, q) -> np.ndarray:
+    """Positions (numpy (..., K, 3), m) of :func:`floor_heights`' points, in its order."""
+    P = as_params(arm)
+    T = kin.frame_array(q, kin.flexible_dh(P))
+    return np.concatenate([T[..., 2:, :3, 3], mass_positions(P, q)], axis=-2)
 
 
 def joint_load_torques(arm, q, force_N, J=None):

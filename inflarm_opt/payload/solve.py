@@ -498,11 +498,29 @@ def _slack(robot, q, f, p, sf, ver) -> dict:
         qm = statics.motor_angles(q, st)
         for i, (a, b) in enumerate(robot.motor_limits_rad):
             out[f"motor limit {MOTOR_NAMES[i]}"] = float(min(qm[i] - a, b - qm[i]) / (b - a))
-    if ver.floor_clearance_m is not None:  # relative to the arm's reach
-        out["floor"] = float(ver.floor_clearance_m / robot.reach_m)
+    clear = _floor_clearance(robot, q)
+    if clear is not None:  # relative to the arm's reach
+        out["floor"] = float(clear / robot.reach_m)
     kbar = float(np.mean(robot.params.k))
     out["stability"] = float(ver.stiffness_margin_Nm_per_rad / kbar - STABILITY_MINOR)
     return out
+
+
+#: A point of the arm this close (m) to the end effector is pinned with it on the target.
+PINNED_M = 1e-9
+
+
+def _floor_clearance(robot, q) -> float | None:
+    """The lowest height above the floor (m) of the points the floor holds that the target
+    does not pin: the end effector, and a point mass on it, stay on the target whatever the
+    payload, so a target on the floor leaves the floor a limit of nothing (it was named the
+    limit at a clearance of -6e-13 m). None: no floor, or no point it could stop."""
+    if robot.floor_z_m is None:
+        return None
+    pts = statics.floor_positions(robot, q)
+    ee = statics.ee_position(robot, q)
+    free = np.linalg.norm(pts - ee, axis=-1) > PINNED_M
+    return float(np.min(pts[free, 2]) - robot.floor_z_m) if free.any() else None
 
 
 def _failed(robot, target, d, f0, p, sf, status, msg, t0, base=None) -> PayloadResult:
