@@ -412,6 +412,35 @@ def test_a_sweep_is_one_map_per_value_and_names_the_first_that_holds(tmp_path):
     assert _cli(task, "--npz", tmp_path / "x.npz").returncode == 2
 
 
+def test_a_payload_sweep_does_not_recommend_a_design_that_leaves_points_out(tmp_path):
+    """Over link lengths, a 0.12 m arm reaches 1 of 4 points (205 N there) and a 0.6 m arm
+    all 4 (28 N at its weakest): the sweep recommended 0.12 m, its weakest point holding the
+    most only because it leaves the hard points out; now the values that solve the most
+    points are compared, and the line says when that is not every point."""
+    from inflarm_opt.capability.solve import solve_sweep, sweep_summary
+
+    spec = MapTask("max_payload", ((0.15, 0.9, 4), (0.0, 0.0, 1), (0.1, 0.1, 1)), (0, 0, 0),
+                   sweep=("link_length_m", (0.12, 0.6)))
+    out = sweep_summary(spec, solve_sweep(ia.Robot(), spec))
+    short, full = out["values"]
+    assert short["counts"] == {"solved": 1, "unreachable": 3} and full["counts"] == {"solved": 4}
+    assert short["weakest_point"]["payload_N"] > 5 * full["weakest_point"]["payload_N"] > 0
+    assert out["best_value_for_the_weakest_point"] == 0.6
+    assert out["best_value_solved_points"] == 4
+    task = tmp_path / "s.yaml"
+    task.write_text("task: {kind: map, quantity: max_payload, grid: {x_m: [0.3, 0.9, 2],"
+                    " y_m: [0, 0, 1], z_m: [0.1, 0.1, 1]}, sweep: {link_length_m: [0.2, 0.6, 2]}}\n")
+    res = _cli(task, "--workers", 1, "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert "the weakest point holds the most at link_length_m = 0.6\n" in res.stdout, res.stdout
+    task.write_text("task: {kind: map, quantity: max_payload, grid: {x_m: [0.3, 2.0, 2],"
+                    " y_m: [0, 0, 1], z_m: [0.1, 0.1, 1]}, sweep: {link_length_m: [0.2, 0.6, 2]}}\n")
+    res = _cli(task, "--workers", 1, "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert ("the weakest point holds the most at link_length_m = 0.2, of the values that solve"
+            " the most points (1 of 2)") in res.stdout, res.stdout
+
+
 @pytest.mark.parametrize("sweep, words", [
     ("{radius_m: [0.04, 0.07, 3], link_length_m: [0.5, 0.6, 2]}", "exactly one"),
     ("{mass_kg: [1, 2, 2]}", "mass_kg"),

@@ -116,8 +116,11 @@ def _run_sweep(args, task, workers) -> int:
                      if v is not None else "no value holds the load at every reachable point")
     if "best_value_for_the_weakest_point" in out:
         v = out["best_value_for_the_weakest_point"]
-        lines.append(f"the weakest point holds the most at {key} = {v:.6g}" if v is not None
-                     else "no value gives a payload at every point")
+        n, total = out["best_value_solved_points"], runs[0][1].point_status.size
+        lines.append("no value gives a payload at any point" if v is None else
+                     f"the weakest point holds the most at {key} = {v:.6g}"
+                     + ("" if n == total else f", of the values that solve the most points"
+                        f" ({n:,} of {total:,})"))
     if not stdout_taken(args):
         show("\n".join(lines))
     ok = any(r.ok for _, r in runs)

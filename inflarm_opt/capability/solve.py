@@ -313,7 +313,9 @@ def solve_sweep(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool
 def sweep_summary(spec: MapTask, runs) -> dict:
     """Per value the map's summary, and the first value (in sweep order) at which every point
     the arm reaches is solved (min_pressure: the load held everywhere within the pressure
-    range), or the largest smallest payload (max_payload)."""
+    range), or (max_payload) of the values that solve the most points, the one whose weakest
+    point holds the most (``best_value_solved_points``: how many it solves): a design that
+    reaches fewer points does not win by leaving the hard ones out."""
     key, _ = spec.sweep
     rows = [{"value": v, **r.summary()} for v, r in runs]
     out = {"parameter": key, "values": rows}
@@ -324,9 +326,11 @@ def sweep_summary(spec: MapTask, runs) -> dict:
                 == row["points"]]
         out["first_value_holding_everywhere"] = held[0] if held else None
     else:
-        weakest = [(row["weakest_point"]["payload_N"], row["value"]) for row in rows
-                   if "weakest_point" in row]
-        out["best_value_for_the_weakest_point"] = max(weakest)[1] if weakest else None
+        weakest = [(row["counts"].get("solved", 0), row["weakest_point"]["payload_N"],
+                    row["value"]) for row in rows if "weakest_point" in row]
+        best = max(weakest, key=lambda w: w[:2]) if weakest else None
+        out["best_value_for_the_weakest_point"] = None if best is None else best[2]
+        out["best_value_solved_points"] = 0 if best is None else best[0]
     return out
 
 
