@@ -405,3 +405,12 @@ def test_an_unstable_reading_keeps_its_roots_spring_angles_as_the_diagnosis():
     assert np.max(np.abs(statics.equilibrium_residual(soft, q, f))) < 1e-9  # it is the root
     assert float(statics.stability_margin(soft, q[None], f[None])[0]) == pytest.approx(
         r.stiffness_margin_Nm_per_rad, rel=1e-6)  # and the unstable one the message names
+
+
+def test_the_log_message_counts_one_reading_in_the_singular():
+    from types import SimpleNamespace
+
+    one = {"solved": 1, "ambiguous": 0, "not_converged": 0}
+    assert E.log_status(SimpleNamespace(counts=one)) == ("solved", "1 reading: 1 solved")
+    two = {"solved": 1, "ambiguous": 1, "not_converged": 0}
+    assert E.log_status(SimpleNamespace(counts=two))[1] == "2 readings: 1 solved, 1 ambiguous"

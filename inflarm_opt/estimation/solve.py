@@ -763,7 +763,7 @@ def log_status(totals):
     n = sum(counts.values())
     text = ", ".join(f"{v} {k}" for k, v in counts.items() if v)
     if counts[SOLVED]:
-        return SOLVED, f"{n} readings: {text}"
+        return SOLVED, f"{n} reading{'' if n == 1 else 's'}: {text}"
     return max(counts, key=counts.get), f"no reading solved ({text})"
 
 
