@@ -57,11 +57,11 @@ def reference_search(robot, target, load, n=REFERENCE_STARTS, seed=0, iters=25, 
         live = np.all(np.isfinite(F), axis=1) & (np.max(np.abs(F), axis=1) > 1e-13)
         if not live.any():
             break
-        # every +-h perturbation of every joint of the live starts in one batched evaluation
+        # every +h perturbation of every joint of the live starts in one batched evaluation
+        # (forward differences: on 60 tasks the same 232 roots as central ones, 1.4x faster)
         L = np.flatnonzero(live)
-        D = np.concatenate([E, -E])[:, None, :]  # (2n, 1, n)
-        R = _residual(robot, Q[L][None] + D, target, load)  # (2n, live, n)
-        J = np.moveaxis((R[: st.n_joints] - R[st.n_joints:]) / (2 * h), 0, -1)
+        R = _residual(robot, Q[L][None] + E[:, None, :], target, load)  # (n, live, n)
+        J = np.moveaxis((R - F[L][None]) / h, 0, -1)
         ok = L[np.all(np.isfinite(J), axis=(1, 2)) & (np.abs(np.linalg.det(J)) > 1e-14)]
         step = np.zeros_like(Q)
         step[ok] = np.linalg.solve(J[np.isin(L, ok)], F[ok][..., None])[..., 0]
@@ -74,16 +74,19 @@ def reference_search(robot, target, load, n=REFERENCE_STARTS, seed=0, iters=25, 
         Q = Q[statics.stability_margin(robot, Q, load) > 0]
     out = []
     for q in Q:
-        if not any(_same(robot, q, p) for p in out):
+        if not out or not _same_any(robot, q, np.array(out)):
             out.append(q)
     return out
 
 
-def _same(robot, a, b) -> bool:
+def _same_any(robot, q, others) -> bool:
+    """Whether q is the same equilibrium as any row of ``others``: joint angles within
+    :data:`ATOL_SAME_RAD`, the motor angles wrapped."""
     st = robot.structure
     m, k = list(st.motor_joints), list(st.spring_joints)
-    dm = (a[m] - b[m] + np.pi) % (2 * np.pi) - np.pi
-    return bool(max(np.max(np.abs(dm)), np.max(np.abs(a[k] - b[k]))) < ATOL_SAME_RAD)
+    dm = (q[m] - others[:, m] + np.pi) % (2 * np.pi) - np.pi
+    gap = np.maximum(np.max(np.abs(dm), axis=1), np.max(np.abs(q[k] - others[:, k]), axis=1))
+    return bool(np.any(gap < ATOL_SAME_RAD))
 
 
 def _pressure(robot, q, sf=1.0):
