@@ -152,6 +152,106 @@ def test_a_failing_compiler_is_a_notice_not_an_error(cache, monkeypatch, capsys)
     assert not list(cache.glob("*.so"))
 
 
+def test_a_compiler_that_fails_with_several_lines_is_a_one_line_notice(cache, monkeypatch,
+                                                                        capsys, tmp_path):
+    """The compiler's stderr went into the notice as it was: three lines of it made a
+    three-line notice. Its words are kept, on one line."""
+    cc = tmp_path / "cc3"
+    cc.write_text("#!/bin/sh\necho \"$*\" | grep -q -- --version && { echo fake 1; exit 0; }\n"
+                  "printf 'first line\\nsecond line\\nthird line\\n' >&2\nexit 1\n")
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    c = C.compiled(C.newton_steps("lines_newton", _square_root(), 3), "wait")
+    err = capsys.readouterr().err
+    assert c.path == "in-process" and err.count("\n") == 1, err
+    assert "failed (first line second line third line)" in err
+
+
+def _own_library(cache):
+    """A library built here (wait mode) and its path."""
+    fn = C.newton_steps("digest_newton", _square_root(), 6)
+    assert C.compiled(fn, "wait").path == "compiled C"
+    (so,) = cache.glob("digest_newton-*.so")
+    return fn, so
+
+
+def test_a_build_records_the_librarys_digest_and_a_changed_library_is_never_loaded(
+        cache, capsys):
+    """A library whose code was damaged after it was built (one flipped byte of its code) was
+    loaded and crashed the process (SIGSEGV) on every run; one copied over another key's
+    answered with the wrong shapes. Each library's SHA-256 is now kept next to it, and a
+    library that no longer matches is removed, with a notice, and built again. The load runs
+    in a child process, whose death would show."""
+    import hashlib
+    import subprocess
+    import sys
+
+    fn, so = _own_library(cache)
+    mark = so.with_suffix(".sha256")
+    assert mark.read_text()[:64] == hashlib.sha256(so.read_bytes()).hexdigest()
+    other = cache.parent / "other"
+    other.mkdir()
+    bad = other / so.name
+    data = bytearray(so.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    bad.write_bytes(bytes(data))
+    (other / mark.name).write_text(mark.read_text())
+    code = ("from inflarm_opt.core import compiled as C\n"
+            "from tests.test_compiled import _square_root\n"
+            "fn = C.newton_steps('digest_newton', _square_root(), 6)\n"
+            "key, _ = C._key(fn, C.compiler())\n"
+            "print(C._load(key, 'digest_newton', C.cache_dir() / f'{key}.so'))\n"
+            "c = C.compiled(fn, 'wait')\n"
+            "print(c.path, c([2.0, 2.0], [4.0, 9.0])[0])\n")
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "INFLARM_CACHE_DIR": str(other)},
+                         cwd=Path(__file__).parents[1])
+    assert run.returncode == 0, run.stderr[-300:]
+    out = run.stdout.splitlines()
+    assert out[0] == "None" and "cannot load" in run.stderr and run.stderr.count("\n") == 1
+    assert out[1] == "compiled C [2, 3]"  # the DM printed: sqrt of 4 and 9
+    assert bad.exists() and (other / mark.name).read_text()[:64] == \
+        hashlib.sha256(bad.read_bytes()).hexdigest()  # built again, with its own digest
+
+
+def test_a_library_without_a_digest_gets_one_at_its_first_load(cache):
+    fn, so = _own_library(cache)
+    mark = so.with_suffix(".sha256")
+    mark.unlink()
+    key, _ = C._key(fn, C.compiler())
+    C._BUILT.clear()
+    assert C._load(key, "digest_newton", so) is not None
+    import hashlib
+    assert mark.read_text()[:64] == hashlib.sha256(so.read_bytes()).hexdigest()
+
+
+def test_the_cache_removes_only_its_own_files(cache):
+    """Eviction and the build-folder sweep removed every old ``*.so`` and ``.build-*`` in the
+    folder: a cache pointed at a folder shared with other software deleted its libraries.
+    Only the cache's own names are removed now."""
+    import time
+
+    _own_library(cache)
+    old = time.time() - 40 * 86400
+    foreign = [cache / "libmyplugin.so", cache / "plugin-1234.so", cache / "notes.txt"]
+    for f in foreign:
+        f.write_text("x")
+        os.utime(f, (old, old))
+    keep = cache / ".build-keepme"
+    keep.mkdir()
+    stale = Path(__import__("tempfile").mkdtemp(dir=cache, prefix=".build-"))
+    for d in (keep, stale):
+        os.utime(d, (old, old))
+    ours = cache / f"old_newton-{'a' * 20}.so"
+    ours.write_text("x")
+    ours.with_suffix(".sha256").write_text("0" * 64)
+    os.utime(ours, (old, old))
+    C._sweep(cache)
+    assert C._evict(cache, "none") == [ours]
+    assert not ours.exists() and not ours.with_suffix(".sha256").exists()
+    assert all(f.exists() for f in foreign) and keep.is_dir() and not stale.exists()
+
+
 def test_compiling_can_be_switched_off(cache, monkeypatch):
     monkeypatch.setenv("INFLARM_COMPILE", "off")
     assert C.mode() == "off"

@@ -28,7 +28,13 @@ the system C compiler into a cache folder and loads it with ``casadi.external``:
   :data:`EVICT_UNUSED_S` are removed, then, while the libraries pass
   :data:`CACHE_LIMIT_BYTES`, the least recently used (never one used within
   :data:`EVICT_KEEP_RECENT_S`, nor one this process has loaded). Every source version of the
-  package has keys of its own, so the old ones go this way.
+  package has keys of its own, so the old ones go this way. Only the cache's own files are
+  ever removed (libraries named ``NAME-<20 hex digits>.so``, build folders
+  ``.build-<8 characters>``): a cache folder shared with other files keeps them;
+* a library's SHA-256 sits next to it (``KEY.sha256``, written by the build, or by the
+  first load where the build machine had no ``sha256sum``): a library whose bytes changed
+  since (a damaged disk, a file copied over it) is removed and built again with a notice,
+  never loaded (flipped code would crash the process on every run).
 
 :func:`path_of` says which path a Function runs on ("compiled C" or "in-process"); results
 report it in their solver info.
@@ -41,6 +47,7 @@ import functools
 import hashlib
 import math
 import os
+import re
 import shlex
 import shutil
 import struct
@@ -226,14 +233,56 @@ def _key(fn: ca.Function, cc: str) -> tuple[str, str]:
 
 #: A build folder older than this (s) is debris of a build that was killed: removed.
 STALE_BUILD_S = 3600
+#: The names of the cache's own files: a library (KEY.so), its digest, a build folder
+#: (:func:`tempfile.mkdtemp`'s 8 characters). Nothing else in the folder is touched.
+OWN_LIBRARY = re.compile(r"[A-Za-z0-9_]+-[0-9a-f]{20}\.so")
+OWN_BUILD = re.compile(r"\.build-[a-z0-9_]{8}")
 
 
 def _sweep(folder: Path) -> None:
     now = time.time()
     for d in folder.glob(".build-*"):
         with contextlib.suppress(OSError):
-            if now - d.stat().st_mtime > STALE_BUILD_S:
+            if OWN_BUILD.fullmatch(d.name) and d.is_dir() and \
+                    now - d.stat().st_mtime > STALE_BUILD_S:
                 shutil.rmtree(d, ignore_errors=True)
+
+
+def _digest_path(so: Path) -> Path:
+    return so.with_suffix(".sha256")
+
+
+def _digest(so: Path) -> str:
+    h = hashlib.sha256()
+    with open(so, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _unchanged(so: Path) -> bool:
+    """Whether the library's bytes are those its digest file records (a library without one
+    gets one now: its first load vouches for it)."""
+    digest = _digest(so)
+    mark = _digest_path(so)
+    try:
+        want = mark.read_text()[:64]
+    except FileNotFoundError:
+        with contextlib.suppress(OSError):  # a cache this user cannot write: unchecked
+            tmp = mark.with_name(f".{mark.name}.{os.getpid()}")
+            tmp.write_text(digest + "\n")
+            os.replace(tmp, mark)
+        return True
+    except OSError:
+        return True
+    return want == digest
+
+
+def _remove(so: Path) -> None:
+    """A library and its digest (OSError when the library cannot be removed)."""
+    so.unlink()
+    with contextlib.suppress(OSError):
+        _digest_path(so).unlink()
 
 
 #: A library not loaded by any run for this long (s) is removed when a build starts.
@@ -263,6 +312,8 @@ def _evict(folder: Path, keep: str) -> list[Path]:
     mine = set(_BUILT.copy()) | {keep}  # (no _LOCK: a background build calls this holding it)
     libs, total = [], 0
     for so in folder.glob("*.so"):
+        if not OWN_LIBRARY.fullmatch(so.name):
+            continue
         with contextlib.suppress(OSError):
             st = so.stat()
             total += st.st_size
@@ -275,7 +326,7 @@ def _evict(folder: Path, keep: str) -> list[Path]:
         if age <= EVICT_UNUSED_S and (total <= CACHE_LIMIT_BYTES or age <= EVICT_KEEP_RECENT_S):
             continue
         with contextlib.suppress(OSError):
-            so.unlink()
+            _remove(so)
             removed.append(so)
             total -= size
     return removed
@@ -354,8 +405,13 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
         c.write_text(src)
         cmd = " ".join(shlex.quote(a) for a in [cc, *cflags(src), str(c), "-o", str(so),
                                                  "-lm"])
-        script = (f"{cmd} 2> {shlex.quote(str(tmp / 'errors'))} && mv -f {shlex.quote(str(so))}"
-                  f" {shlex.quote(str(target))}; status=$?; [ $status -ne 0 ] &&"
+        q = shlex.quote
+        mark, tmark = _digest_path(target), tmp / "digest"
+        # the digest lands before the library (a stale one goes: the first load writes it)
+        script = (f"{cmd} 2> {q(str(tmp / 'errors'))} && rm -f {q(str(mark))} &&"
+                  f" {{ {{ sha256sum {q(str(so))} > {q(str(tmark))} && mv -f {q(str(tmark))}"
+                  f" {q(str(mark))}; }} 2>/dev/null || true; }} && mv -f {q(str(so))}"
+                  f" {q(str(target))}; status=$?; [ $status -ne 0 ] &&"
                   f" cat {shlex.quote(str(tmp / 'errors'))} >&2; rm -rf {shlex.quote(str(tmp))}"
                   f" {shlex.quote(str(lock))}; exit $status")
         proc = subprocess.Popen(["/bin/sh", "-c", script], stdin=subprocess.DEVNULL,
@@ -391,7 +447,8 @@ def _finish(proc, key: str, folder: Path) -> Path | None:
         _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
         return None
     if proc.returncode != 0 or not target.exists():
-        why = (err or "").strip()[:200] or f"the compiler exited with status {proc.returncode}"
+        why = " ".join((err or "").split())[:200] or \
+            f"the compiler exited with status {proc.returncode}"  # (one line)
         _notice("build", f"compiling {key} failed ({why}); using CasADi's in-process"
                          " evaluation")
         return None
@@ -445,18 +502,24 @@ def _intact(so: Path) -> bool:
 
 def _load(key: str, name: str, so: Path) -> ca.Function | None:
     """The library's Function, or None with a notice when it cannot be loaded (a damaged,
-    truncated or foreign file in the cache: removed, so that the next run builds it again)."""
+    truncated or foreign file in the cache, or one whose bytes changed since its digest was
+    taken: removed, so that the next run builds it again)."""
     if key in _UNLOADABLE:
         return None
     try:
         if not _intact(so):
             raise RuntimeError("truncated")
+        try:
+            if not _unchanged(so):
+                raise RuntimeError("changed")
+        except OSError:
+            raise RuntimeError("unreadable") from None
         ext = ca.external(name, str(so))
     except RuntimeError:  # CasADi's message names the last of the paths it tried: not kept
         if not so.exists():  # removed meanwhile (another run's eviction): built again
             return None
         try:
-            so.unlink()
+            _remove(so)
             done = "removed"
         except OSError:  # not ours to remove: not tried again in this process
             _UNLOADABLE.add(key)
