@@ -252,3 +252,51 @@ def test_a_table_robot_without_an_operating_pressure_is_refused_naming_the_file(
     robot = tmp_path / "robot.yaml"
     assert err.startswith(f"inflarm: error: {robot}: robot.operating_pressure_kPa: "), err
     assert not out.exists()
+
+
+def test_a_table_robot_is_exported_at_its_operating_pressure_with_a_note(tmp_path, capsys):
+    """The struct holds k(p_op): the export said so nowhere (a call at 20 kPa silently used the
+    40 kPa k). Now a note and the exported README say it."""
+    code, out = _export(tmp_path, "robot:\n  stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad:"
+                        " 150}, {pressure_kPa: 60, k_Nm_per_rad: 200}]\n"
+                        "  operating_pressure_kPa: 40\n")
+    assert code == 0
+    err = capsys.readouterr().err
+    assert "the exported struct holds k at its operating pressure, 40 kPa" in err
+    assert len(err.splitlines()) == 1
+    assert "robot->k[0] = 180.0;" in (out / "inflarm.c").read_text()  # 150 + 30/50 * 50
+    assert "k at the operating pressure, 40 kPa" in (out / "README.md").read_text()
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    code, out = _export(plain, "robot: {}\n")
+    assert code == 0 and "operating pressure" not in (out / "README.md").read_text()
+    assert not capsys.readouterr().err
+
+
+@needs_cc
+@pytest.mark.skipif(shutil.which("g++") is None, reason="no C++ compiler")
+def test_the_header_links_from_cpp_and_documents_the_struct(tmp_path, capsys):
+    """inflarm.h had no extern "C": a C++ controller failed to link (undefined reference to
+    inflarm_robot_default(inflarm_robot*)). The struct's comments give the springs' order."""
+    code, out = _export(tmp_path, "robot: {}\n")
+    assert code == 0
+    capsys.readouterr()
+    header = (out / "inflarm.h").read_text()
+    assert 'extern "C" {' in header
+    assert "Nm/rad (link1_out, link1_in, link2_out, link2_in)" in header
+    subprocess.run(["make", "-C", str(out), "libinflarm.a"], check=True, capture_output=True)
+    (out / "use.cpp").write_text(
+        '#include <cstdio>\n#include "inflarm.h"\nint main() {\n  inflarm_robot r;\n'
+        "  inflarm_robot_default(&r);\n  const double qm[3] = {0.2, 0.5, -1.0}, tau[3] ="
+        " {0.5, -3.0, -1.0};\n  inflarm_estimate_result e;\n"
+        "  int s = inflarm_estimate(&r, qm, tau, 50.0, 100.0, &e);\n"
+        '  std::printf("%d %.6f\\n", s, e.load_N[2]);\n  return 0;\n}\n')
+    run = subprocess.run(["g++", "use.cpp", "libinflarm.a", "-lm", "-o", "use"], cwd=out,
+                         capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-600:]
+    got = subprocess.run([str(out / "use")], capture_output=True, text=True).stdout.split()
+    import inflarm_opt as ia
+
+    py = ia.estimate(ia.Robot(), [0.2, 0.5, -1.0], [0.5, -3.0, -1.0], 50.0, ambiguity_seeds=0)
+    assert got[0] == "0" and py.ok
+    assert float(got[1]) == pytest.approx(py.load_N[2], abs=1e-6)

@@ -80,6 +80,10 @@ def run(args) -> int:
         robot = robot_of(args.source)
     _refuse_overwriting_inputs(out, [args.source, *map(str, reads)], args.build)
     note_one_hinge_links(robot)
+    if robot.stiffness_varies and robot.operating_pressure_kPa is not None:
+        print(f"inflarm: note: the robot's k depends on the pressure: the exported struct holds"
+              f" k at its operating pressure, {robot.operating_pressure_kPa:g} kPa, for every"
+              " call (set robot.k for another)", file=sys.stderr)
     if robot.stiffness_uncertainty is not None:
         print("inflarm: note: the robot's stiffness_uncertainty is not exported: the C solves"
               " at the nominal k and gives no spread", file=sys.stderr)

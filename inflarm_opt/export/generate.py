@@ -286,6 +286,9 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
                             " its operating_pressure_kPa, whose k the exported struct holds",
                             key="operating_pressure_kPa")
         robot = robot.at_pressure(robot.operating_pressure_kPa)
+        k_at = float(robot.operating_pressure_kPa)
+    else:
+        k_at = None
     st = robot.structure
     out = Path(out_dir)
     fns = model_functions(st)
@@ -306,7 +309,7 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
                                           robot.motor_torque_limits_Nm, robot.floor_z_m),
         "test_inflarm.c": c_sources.test_source(st),
         "Makefile": c_sources.MAKEFILE,
-        "README.md": c_sources.readme(st, STATUS_CODES),
+        "README.md": c_sources.readme(st, STATUS_CODES, k_at),
     }
     qm, tau, p, batch, heavy = _golden_estimate(robot, golden_readings, seed)
     lines = ["q1,q2,q3,tau1,tau2,tau3,p_kPa,status," + ",".join(
