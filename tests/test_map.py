@@ -499,3 +499,27 @@ def test_a_line_or_a_point_map_is_drawn_as_the_quantity_against_the_coordinate()
                                                     (0.5, 0.5, 1)), load_N=(0, 10, -15)))
     ax = plot_map(one, robot).axes[0]
     assert ax.get_lines()[0].get_ydata()[0] == pytest.approx(37.36, abs=0.01)
+
+
+def test_more_workers_than_the_machine_runs_are_refused_and_none_idle(tmp_path):
+    """``--workers 100000`` forked a process per chunk until the machine ran out of memory
+    (4,679 processes, 23 GB): more than MAX_WORKERS_PER_CORE per core is bad input, naming
+    the flag, before anything runs; a map of fewer chunks than workers starts one process per
+    chunk."""
+    from inflarm_opt.capability.solve import MAX_WORKERS_PER_CORE, max_workers
+
+    task = tmp_path / "m.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.4, 0.8, 2], y_m: [0, 0, 1],"
+                    " z_m: [0.5, 0.5, 1]}, load_N: [0, 0, -5]}\n")
+    too_many = max_workers() + 1
+    res = _cli(task, "--workers", too_many, "--no-progress")
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert res.stderr.strip() == (f"inflarm: error: --workers: at most {max_workers()} local"
+                                  f" processes on this machine ({MAX_WORKERS_PER_CORE} per core),"
+                                  f" got {too_many}; a cluster is --scheduler's"), res.stderr
+    with pytest.raises(ia.TaskError, match="at most"):
+        solve_map(ia.Robot(), MapTask("min_pressure", ((0.4, 0.8, 2), (0, 0, 1), (0.5, 0.5, 1)),
+                                      (0, 0, -5)), workers=too_many)
+    spec = MapTask("min_pressure", ((0.4, 0.8, 2), (0, 0, 1), (0.5, 0.5, 1)), (0, 0, -5))
+    r = solve_map(ia.Robot(), spec, workers=max_workers())
+    assert r.ok and r.workers == 1  # two points: one chunk, one process

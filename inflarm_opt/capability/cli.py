@@ -15,7 +15,7 @@ from ..core.cli import (
     write_outputs,
 )
 from .result import CSV_HEADER, MapResult
-from .solve import default_workers, solve_map, solve_sweep, sweep_summary
+from .solve import check_workers, default_workers, solve_map, solve_sweep, sweep_summary
 
 
 def register(sub):
@@ -56,10 +56,8 @@ def summary_text(r: MapResult) -> str:
 
 
 def run(args) -> int:
-    if args.workers is not None and args.workers < 1:
-        from ..core.errors import TaskError
-
-        raise TaskError(f"must be a whole number >= 1, got {args.workers}", key="--workers")
+    if args.workers is not None:
+        check_workers(args.workers, args.scheduler, key="--workers")
     task = read_task(args, ["map"], outputs=[("--npz", args.npz, False)])
     workers = args.workers or default_workers()
     if task.spec.sweep is not None:

@@ -176,6 +176,28 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+#: Local worker processes per core at most: more only share the cores, each with its own
+#: memory (``--workers 100000`` forked a process per chunk until the machine ran out of
+#: memory: 4,679 processes, 23 GB). A cluster is ``scheduler``'s.
+MAX_WORKERS_PER_CORE = 8
+
+
+def max_workers() -> int:
+    """The most local processes a map may ask for: :data:`MAX_WORKERS_PER_CORE` per core."""
+    return MAX_WORKERS_PER_CORE * default_workers()
+
+
+def check_workers(workers, scheduler=None, key: str = "workers") -> None:
+    """TaskError (naming ``key``) unless ``workers`` is a whole number from 1 to
+    :func:`max_workers` (any number >= 1 with a ``scheduler``: it is ignored there)."""
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise TaskError(f"must be a whole number >= 1, got {workers!r}", key=key)
+    if scheduler is None and workers > max_workers():
+        raise TaskError(f"at most {max_workers()} local processes on this machine"
+                        f" ({MAX_WORKERS_PER_CORE} per core), got {workers}; a cluster is"
+                        " --scheduler's", key=key)
+
+
 def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool = False,
               scheduler=None) -> MapResult:
     """The map of ``spec.quantity`` over ``spec``'s grid.
@@ -204,8 +226,7 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
     """
     if not isinstance(robot, Robot):
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise TaskError(f"must be a whole number >= 1, got {workers!r}", key="workers")
+    check_workers(workers, scheduler)
     points = spec.points()
     size = chunk_size(spec)
     chunks = [points[i:i + size] for i in range(0, len(points), size)]
@@ -229,7 +250,8 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
             # the workers only read the robot and the task
             methods = multiprocessing.get_all_start_methods()
             ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
-            pool = cf.ProcessPoolExecutor(max_workers=int(workers), mp_context=ctx,
+            workers = min(int(workers), len(chunks))  # no process without a chunk to run
+            pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                           initializer=_worker_signals)
             try:
                 futures = {pool.submit(_chunk, robot, spec, c): i for i, c in enumerate(chunks)}
@@ -402,5 +424,5 @@ def _on_dask(scheduler, robot, spec, chunks, out, bar) -> int:
             client.close()
 
 
-__all__ = ["CHUNK", "chunk_size", "default_workers", "solve_map", "solve_sweep", "sweep_summary",
-           "swept_robot"]
+__all__ = ["CHUNK", "check_workers", "chunk_size", "default_workers", "max_workers", "solve_map",
+           "solve_sweep", "sweep_summary", "swept_robot"]
