@@ -414,3 +414,36 @@ def test_the_log_message_counts_one_reading_in_the_singular():
     assert E.log_status(SimpleNamespace(counts=one)) == ("solved", "1 reading: 1 solved")
     two = {"solved": 1, "ambiguous": 1, "not_converged": 0}
     assert E.log_status(SimpleNamespace(counts=two))[1] == "2 readings: 1 solved, 1 ambiguous"
+
+
+#: Two readings of a soft arm (k = 20 Nm/rad) at 60 kPa whose only admissible equilibria are
+#: unstable (an independent 300-start Newton search: smallest stiffness eigenvalues -19.41 and
+#: -46.98 Nm/rad for A); A also has a stable root that folds a spring to -94 deg.
+UNSTABLE_READINGS = (
+    ([0.4881949585652965, -0.1455465190506824, -0.4477330728619231],
+     [8.572062901786497, -26.058333333725347, -15.180987838695783]),
+    ([0.2920900471327097, 0.7226773685504024, -1.7051342695018499],
+     [-18.93976335346842, -18.098032764849904, -28.477357644889185]))
+
+
+@pytest.mark.parametrize("which", [0, 1])
+def test_a_reading_whose_admissible_roots_are_all_unstable_is_unstable(which):
+    """Both were ``not_converged``: A because a stable folded root (not admissible) kept the
+    unstable ones out, B because the search kept stable roots only. The root reported is an
+    equilibrium that explains the torques, with a negative stiffness margin."""
+    robot = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=20), ia.Link(stiffness_Nm_per_rad=20)))
+    qm, tau = UNSTABLE_READINGS[which]
+    r = ia.estimate(robot, qm, tau, 60.0)
+    assert r.status == ia.Status.UNSTABLE, r.message
+    assert r.stiffness_margin_Nm_per_rad < -1.0 and np.all(np.isnan(r.load_N))  # none reported
+    qk = np.asarray(r.spring_angles_rad)
+    assert np.max(np.abs(qk)) <= np.pi / 2
+    b, _ = E.estimate_batch(robot, np.array([qm]), np.array([tau]), 60.0)
+    assert b.status[0] == ia.Status.UNSTABLE
+    # the root is an equilibrium of the reading: the torques and the springs hold
+    q = robot.structure.assemble(np.asarray(qm), qk)
+    f = statics.load_from_motor_torques(robot, q, np.asarray(tau))
+    np.testing.assert_allclose(statics.motor_load_torques(robot, q, f), tau, atol=1e-8)
+    np.testing.assert_allclose(statics.equilibrium_residual(robot, q, f), 0, atol=1e-8)
+    assert statics.stability_margin(robot, q, f) == pytest.approx(r.stiffness_margin_Nm_per_rad,
+                                                                  abs=1e-8)

@@ -126,6 +126,10 @@ def _message(r: dict, limit: float) -> str:
             return (f"the root found puts the arm {-float(clear):.3f} m through the floor"
                     " (floor_z_m), and no start found one above it: no admissible equilibrium"
                     " explains the reading (check the angle sensors and the floor height)")
+        if at_root:  # an equilibrium that folds a link (the floor's is above)
+            return ("the only equilibria found that explain the reading fold a link (a spring"
+                    " beyond +-90 deg, outside the model), and no start found one within it:"
+                    " no admissible equilibrium explains the reading")
         return (f"Newton found no verified root (residuals {r['torque_residual_Nm']:.2g},"
                 f" {r['equilibrium_residual_Nm']:.2g} Nm)")
     if s == TORQUE_LIMIT:

@@ -266,8 +266,10 @@ RESTARTS = (_nearest_answered, _rigid_load_start, partial(_rigid_load_start, sig
 
 def _restart(problem, robot, qm, tau, X, ev, verify, before=None):
     """Newton from each of :data:`RESTARTS` for the readings still without an admissible
-    answer (in place). A stable root replaces anything; an unstable one replaces no root.
-    ``before``: the last answered reading of the log's previous chunk."""
+    answer (in place). A stable root replaces anything; an unstable one (springs within +-90
+    deg, above the floor) replaces no root and an inadmissible one (folded, or through the
+    floor: a stable folded root had kept a reading ``not_converged`` whose only admissible
+    roots are unstable). ``before``: the last answered reading of the log's previous chunk."""
     for start in RESTARTS:
         bad = np.flatnonzero(~ev["conv"])
         if not bad.size:
@@ -277,7 +279,7 @@ def _restart(problem, robot, qm, tau, X, ev, verify, before=None):
             continue
         Xb = problem.newton(x0, problem.parameters(robot, qm[bad], tau[bad]))
         evb = _evaluate(problem, robot, qm[bad], tau[bad], Xb, verify, ATOL_TORQUE_NM)
-        take = evb["conv"] | (evb["unstable"] & ~ev["eq"][bad])
+        take = evb["conv"] | (evb["unstable"] & ~ev["unstable"][bad])
         X[:, bad[take]] = Xb[:, take]
         for k, v in ev.items():
             v[bad[take]] = evb[k][take]
@@ -456,7 +458,8 @@ def _rescue(problem, robot, qm, tau, p, X, ev, seeds, verify):
     unstable or folded root found, else none): a stable root found there is the answer, the one
     with the lowest largest link moment over M_w(p) (so one within validity when there is
     one; the search then lists any others). A reading is ``not_converged`` or ``unstable``
-    only when no start finds a stable root either."""
+    only when no start finds a stable root either; with none, an unstable root a start finds
+    is the reading's (``unstable``) unless it has one already."""
     bad = np.flatnonzero(~ev["conv"])
     if not (bad.size and seeds):
         return
@@ -469,7 +472,13 @@ def _rescue(problem, robot, qm, tau, p, X, ev, seeds, verify):
     n = bad.size
     j = np.argmin(ratio.reshape(seeds, n), axis=0) * n + np.arange(n)
     found = np.isfinite(ratio[j])
-    i, j = bad[found], j[found]
+    # without a stable root: the first unstable one, for a reading that has none
+    shaky = evs["unstable"].reshape(seeds, n)
+    u = np.argmax(shaky, axis=0) * n + np.arange(n)
+    alt = ~found & shaky.any(axis=0) & ~ev["unstable"][bad]
+    j = np.where(found, j, u)
+    take = found | alt
+    i, j = bad[take], j[take]
     X[:, i] = Xs[:, j]
     for k, v in ev.items():
         v[i] = evs[k][j]
