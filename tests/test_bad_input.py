@@ -1353,13 +1353,16 @@ def test_a_full_disk_is_named_with_the_path_and_leaves_nothing(tmp_path, capsys,
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
-@pytest.mark.parametrize("option", ["--json", "--csv"])
+@pytest.mark.parametrize("option", ["--json", "--csv", "log --csv"])
 def test_a_full_device_is_named_with_the_path(tmp_path, capsys, option):
     """/dev/full is a stream target (written to directly): its ENOSPC was exit 3, an
-    'internal error' naming no path."""
+    'internal error' naming no path (a log's streamed CSV too, until this change)."""
     task = _pose_task(tmp_path)
     cmd = ["solve", str(task), "--json", "/dev/full"] if option == "--json" else \
-        ["trajectory", str(PAPER_POSE_FILE.parent / "paper_trajectory.yaml"), "--csv", "/dev/full"]
+        ["trajectory", str(PAPER_POSE_FILE.parent / "paper_trajectory.yaml"), "--csv",
+         "/dev/full"] if option == "--csv" else \
+        ["estimate", str(PROBLEMS / "paper_estimate_log.yaml"), "--csv", "/dev/full",
+         "--no-progress"]
     code, _, err = _run(capsys, cmd)
     assert code == 2 and err.count("\n") == 1
     assert "/dev/full: cannot write: No space left on device" in err
@@ -1483,3 +1486,26 @@ def test_an_empty_robot_file_and_a_robot_file_an_export_needs_a_key_of_are_named
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"inflarm: error: {tmp_path / 'table.yaml'}: robot.operating_pressure"
                           "_kPa: "), err
+
+
+@pytest.mark.parametrize("option", ["--json", "--csv"])
+def test_a_reader_that_stops_early_on_dev_stdout_is_no_error(tmp_path, option):
+    """``--json /dev/stdout | head -1`` failed the run (exit 2, 'Broken pipe') and lost its
+    other outputs, where ``--json -`` goes on: standard output however spelled is now the
+    same. The reader here takes 100 bytes of the log's 3,000 readings and closes."""
+    import subprocess
+    import sys
+
+    other = tmp_path / ("out.csv" if option == "--json" else "out.json")
+    proc = subprocess.Popen([sys.executable, "-m", "inflarm_opt", "estimate",
+                             str(PROBLEMS / "paper_estimate_log.yaml"), option, "/dev/stdout",
+                             "--csv" if option == "--json" else "--json", str(other),
+                             "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    head = proc.stdout.read(100)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 0, err
+    assert len(head) == 100 and "Broken pipe" not in err and "Traceback" not in err
+    text = other.read_text()
+    assert text.count("\n") > 3000 if option == "--json" else json.loads(text)["n_readings"] == 3000

@@ -198,7 +198,7 @@ def _copy_to_stream(tmp: Path, path) -> None:
                         return
                     raise
             else:
-                with open(path, "wb") as dst:
+                with _named_write_errors(path), open(path, "wb") as dst:
                     shutil.copyfileobj(src, dst)
     except OSError as e:
         raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
@@ -302,8 +302,9 @@ class Spool:
             if self.path == "-":
                 for block in self.chunks():
                     sys.stdout.write(block)
-            else:
-                with open(self.path, "w", encoding="utf-8", newline="") as out:
+            else:  # a stream: a full device named as any write error (it was an internal one)
+                with _named_write_errors(self.path), \
+                        open(self.path, "w", encoding="utf-8", newline="") as out:
                     for block in self.chunks():
                         out.write(block)
         finally:
@@ -349,12 +350,25 @@ def transaction():
         raise
 
 
+def _reader_gone(path) -> bool:
+    """Whether a closed pipe on ``path`` is standard output's reader stopping early (``|
+    head``), however the path spells it: the command's pipe-safe stdout then goes quiet and the
+    run goes on, writing its files (a broken pipe to ``/dev/stdout`` had failed the run)."""
+    if hasattr(sys.stdout, "broken") and is_stdout(path):
+        sys.stdout.broken = True
+        return True
+    return False
+
+
 @contextlib.contextmanager
 def _named_write_errors(path):
     """An OSError while writing (a full disk or device, a quota, a closed pipe) as the one-line
-    error that names the path."""
+    error that names the path; standard output's reader stopping early is no error."""
     try:
         yield
+    except BrokenPipeError as e:
+        if not _reader_gone(path):
+            raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
     except OSError as e:
         raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
