@@ -62,6 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: The longest exception text an internal error's one line quotes.
+INTERNAL_MESSAGE_CHARS = 300
+
+
 class _PipeSafe:
     """stdout that a closed pipe (``| head``) silences instead of stopping the run: the job
     goes on, writes its files and exits with its own code; what it prints after the pipe
@@ -150,7 +154,10 @@ def _run(args) -> int:
     except Exception as e:  # last resort: a bug must not print a traceback at users
         if os.environ.get("INFLARM_DEBUG"):
             raise
-        print(f"inflarm: internal error: {type(e).__name__}: {e} (INFLARM_DEBUG=1 shows the"
+        what = " ".join(str(e).split())
+        what = what if len(what) <= INTERNAL_MESSAGE_CHARS else \
+            what[:INTERNAL_MESSAGE_CHARS] + "..."  # a crafted value cannot make a huge line
+        print(f"inflarm: internal error: {type(e).__name__}: {what} (INFLARM_DEBUG=1 shows the"
               " traceback; please report it)", file=sys.stderr)
         return EXIT_INTERNAL
 

@@ -1509,3 +1509,46 @@ def test_a_reader_that_stops_early_on_dev_stdout_is_no_error(tmp_path, option):
     assert len(head) == 100 and "Broken pipe" not in err and "Traceback" not in err
     text = other.read_text()
     assert text.count("\n") > 3000 if option == "--json" else json.loads(text)["n_readings"] == 3000
+
+
+LONG_NAME = "a" * 300  # longer than any file system's 255-byte name
+
+
+@pytest.mark.parametrize("argv", [
+    ["solve", "{pose}", "--json", "{tmp}/" + LONG_NAME + ".json"],
+    ["solve", "{pose}", "--plot", "{tmp}/" + LONG_NAME + ".png"],
+    ["urdf", "{pose}", "--out", "{tmp}/" + LONG_NAME + ".urdf"],
+    ["export", "{pose}", "--out", "{tmp}/" + LONG_NAME],
+    ["solve", "{long_robot}"]])
+def test_a_file_name_too_long_for_the_file_system_is_bad_input(tmp_path, capsys, argv):
+    """A 300-byte name was exit 3, 'internal error: OSError: [Errno 36] File name too long',
+    from the output checks and the robot file's lookup: a path is input, named in one line."""
+    long_robot = tmp_path / "t.yaml"
+    long_robot.write_text(f"robot: {LONG_NAME}.yaml\ntask: {{kind: pose, target_m: [0.7, 0.4,"
+                          " 0.5], load_N: [0, 0, 0]}\n")
+    argv = [a.format(pose=PAPER_POSE_FILE, tmp=tmp_path, long_robot=long_robot) for a in argv]
+    before = _snapshot(tmp_path)
+    code, _, err = _run(capsys, argv)
+    assert code == 2 and err.count("\n") == 1 and "internal error" not in err, err
+    assert "File name too long" in err and len(err) < 1000
+    assert _snapshot(tmp_path) == before
+
+
+def test_an_internal_errors_line_is_capped(capsys, monkeypatch):
+    """The last-resort line quoted the exception whole: a 900,000-character value made a
+    900,124-byte line."""
+    def boom(args):
+        raise RuntimeError("x" * 900_000)
+
+    monkeypatch.setattr("inflarm_opt.pose.cli.run", boom)
+    code, _, err = _run(capsys, ["solve", str(PAPER_POSE_FILE)])
+    assert code == 3 and err.count("\n") == 1
+    assert err.startswith("inflarm: internal error: RuntimeError: xxx") and len(err) < 500
+
+
+def test_an_empty_robot_file_name_says_so(tmp_path, capsys):
+    task = tmp_path / "t.yaml"
+    task.write_text("robot: ''\ntask: {kind: pose, target_m: [0.7, 0.4, 0.5], load_N: [0, 0, 0]}\n")
+    code, _, err = _run(capsys, ["solve", str(task)])
+    assert code == 2 and err.strip() == (f"inflarm: error: {task}: robot: an empty file name:"
+                                         " give a mapping or a robot file's path")

@@ -84,6 +84,13 @@ def check_output_path(path, *, figure: bool = False) -> Path:
         raise TaskError("an empty output path: give a file name", source="''")
     if is_stream(text):
         return Path(text)
+    try:
+        return _checked_output(text, figure)
+    except OSError as e:  # a name too long for the file system, a loop of links
+        raise TaskError(f"cannot write: {e.strerror or e}", source=text) from None
+
+
+def _checked_output(text: str, figure: bool) -> Path:
     path = Path(text)
     if path.is_dir():
         raise TaskError("is a folder, not a file name", source=text)

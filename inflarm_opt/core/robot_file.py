@@ -175,8 +175,16 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
             raise TaskError(f"refers to {_short(data)}: a chain of more than {MAX_ROBOT_CHAIN}"
                             " robot files (a file that names another, which names another...)",
                             source, path)
+        if not data:
+            raise TaskError("an empty file name: give a mapping or a robot file's path",
+                            source, path)
         target = Path(source).parent / data
-        if not data or not (target.exists() or target.is_symlink()):
+        try:
+            found = target.exists() or target.is_symlink()
+        except OSError as e:  # a name too long for the file system, a loop
+            raise TaskError(f"cannot read {_short(str(target))}: {e.strerror or e}", source,
+                            path) from None
+        if not found:
             raise TaskError(f"robot file not found: {_short(str(target))}", source, path)
         return load_robot_file(target, _seen + (source,))
     sec = Section(data, source, path, ROBOT_KEYS)

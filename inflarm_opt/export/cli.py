@@ -42,6 +42,13 @@ def _out_dir(text) -> Path:
         raise TaskError("the path contains a NUL byte", source=text.replace("\x00", "\\0"))
     if not text.strip():
         raise TaskError("is empty: name the folder to write into", key="--out")
+    try:
+        return _checked_dir(text)
+    except OSError as e:  # a name too long for the file system, a loop of links
+        raise TaskError(f"cannot write there: {e.strerror or e}", source=text) from None
+
+
+def _checked_dir(text: str) -> Path:
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise TaskError("is a file, not a folder", source=text)
