@@ -174,7 +174,7 @@ SOLVE_BROKEN = [
      "robot: robot file not found: "),
     ("robot without a value", "robot:\n" + GOOD_TASK, "robot: has no value"),
     ("robot null", "robot: null\n" + GOOD_TASK, "robot: has no value"),
-    ("robot empty path", "robot: ''\n" + GOOD_TASK, "robot: robot file not found"),
+    ("robot empty path", "robot: ''\n" + GOOD_TASK, "robot: an empty file name: give a mapping or a robot file's path"),
     ("table k below the bound",
      robot_block("stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad: 1e-9}]"),
      "robot.stiffness_table: row 0: k must be between 0.001 and 1e+07 Nm/rad, got 1e-09"),
