@@ -713,6 +713,20 @@ CHARACTERIZE_BAD_SETUPS += [
     ("table unknown", TABLE_HEAD + "  - {pressure_kPa: 10, k: 180, sigma_k_Nm_per_rad: 1,"
      " M_max_Nm: null}\n", "", "table[0].k"),
 ]
+# the set-up's geometry has a link's bounds: a radius of 1e-300 m was a ZeroDivisionError
+# (exit 3), a 5 m wall on a 0.055 m tube a result (and then blamed on pressure_range_kPa)
+_ROW = "  - {pressure_kPa: 10, k_Nm_per_rad: 180, sigma_k_Nm_per_rad: 1, M_max_Nm: 5}\n"
+CHARACTERIZE_BAD_SETUPS += [
+    ("tiny radius", TABLE_HEAD.replace("radius_m: 0.055", "radius_m: 1e-300") + _ROW, "",
+     "radius_m: must be between 0.001 and 10 m, got 1e-300"),
+    ("thick wall", TABLE_HEAD.replace("wall_thickness_m: 0.0005", "wall_thickness_m: 5") + _ROW,
+     "", "wall_thickness_m: must be between 1e-06 and 0.1 m, got 5"),
+    ("wall beyond radius", TABLE_HEAD.replace("wall_thickness_m: 0.0005",
+                                              "wall_thickness_m: 0.06") + _ROW, "",
+     "wall_thickness_m: must be less than radius_m (0.055 m)"),
+    ("huge probe", TABLE_HEAD.replace("probe_distance_m: 0.5", "probe_distance_m: 1e9") + _ROW,
+     "", "probe_distance_m: must be between 0.001 and 100 m"),
+]
 
 
 @pytest.mark.parametrize("name, setup, csv, where", CHARACTERIZE_BAD_SETUPS,

@@ -128,6 +128,8 @@ def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
         if "stiffness" in str(e):
             raise TaskError(f"the fitted stiffness makes no robot for --robot: "
                             f"{e}", setup.data_source) from None
+        if isinstance(e, TaskError) and e.key:  # the key at fault, not always the range
+            raise TaskError(e.reason, setup.source, e.key) from None
         raise TaskError(str(e), setup.source, "pressure_range_kPa") from None
     spread = "" if c.k_std_Nm_per_rad is None else \
         f", spread (std of the per-pressure k) {c.k_std_Nm_per_rad:.4g} Nm/rad"

@@ -33,7 +33,7 @@ from ..core.errors import TaskError
 from ..core.fields import Section, load_yaml, read_csv
 from ..model.beam import MAX_HINGES
 from ..model.link import SHEAR_COEFFICIENT_THIN_TUBE, STANDARD_GRAVITY_M_PER_S2
-from ..model.robot import WRINKLING_COEFFICIENTS
+from ..model.robot import LINK_BOUNDS, WRINKLING_COEFFICIENTS
 from .fit import DEFAULT_POISSON_RATIO, FIT_ORIGIN, FITS, BenchSetup, TableRow, to_angle_torque
 
 HEADERS = {
@@ -133,8 +133,19 @@ def parse_table(sec: Section, bench: BenchSetup) -> tuple[TableRow, ...]:
 
 
 def _bench(sec: Section) -> BenchSetup:
-    h = sec.number("probe_distance_m", positive=True)
-    l1 = sec.number("hinge_offset_m", positive=True)
+    def length(key, bounds):  # a link's plausible bounds (a radius of 1e-300 m divided by 0)
+        lo, hi = LINK_BOUNDS[bounds]
+        v = sec.number(key, positive=True)
+        if not lo <= v <= hi:
+            raise sec.error(key, f"must be between {lo:g} and {hi:g} m, got {v:g}")
+        return v
+
+    h = length("probe_distance_m", "length_m")
+    l1 = length("hinge_offset_m", "hinge_offset_m")
+    radius, wall = length("radius_m", "radius_m"), length("wall_thickness_m", "wall_thickness_m")
+    if not wall < radius:
+        raise sec.error("wall_thickness_m", f"must be less than radius_m ({radius:g} m): a"
+                                            " tube's wall is thinner than its radius")
     if not h > l1:
         raise sec.error("probe_distance_m", f"the probe ({h} m) must be beyond the hinge"
                                             f" (hinge_offset_m = {l1} m)")
@@ -145,8 +156,7 @@ def _bench(sec: Section) -> BenchSetup:
         raise sec.error("fit", "only applies to data_csv (a table has no points to fit)")
     return BenchSetup(
         probe_distance_m=h, hinge_offset_m=l1,
-        radius_m=sec.number("radius_m", positive=True),
-        wall_thickness_m=sec.number("wall_thickness_m", positive=True),
+        radius_m=radius, wall_thickness_m=wall,
         poisson_ratio=nu,
         shear_coefficient=sec.number("shear_coefficient", SHEAR_COEFFICIENT_THIN_TUBE,
                                      positive=True),
