@@ -1208,6 +1208,34 @@ def test_numbers_follow_the_yaml_1_2_core_schema(tmp_path, capsys, text, what):
             load_task(path)
 
 
+@pytest.mark.parametrize("text, word", [
+    ("!!float 1:30", "'1:30' is not a YAML 1.2 number"),      # had been 90 (base 60)
+    ("!!float 1_7_2.71", "'1_7_2.71' is not a YAML 1.2 number"),  # had been 172.71
+    ("!!int 1_7_2", "'1_7_2' is not a YAML 1.2 whole number"),  # had been 172
+    ("!!int 0b101", "'0b101' is not a YAML 1.2 whole number"),
+    ("!!bool yes", "'yes' is not a YAML 1.2 boolean")])
+def test_an_explicit_tag_does_not_bring_back_yaml_1_1_numbers(tmp_path, capsys, text, word):
+    """An explicit tag chose SafeLoader's YAML 1.1 constructors: `!!float 1:30` was read as 90
+    and the solve ran on it. It is now exit 2 naming the line."""
+    path = tmp_path / "t.yaml"
+    path.write_text(f"robot: {{spring_stiffness_Nm_per_rad: {text}}}\n"
+                    "task: {kind: pose, target_m: [0.7, 0.4, 0.5], load_N: [0, 0, 0]}\n")
+    code, _, err = _run(capsys, ["solve", str(path)])
+    assert code == 2 and err.count("\n") == 1
+    assert f"{path}: YAML syntax error at line 1" in err and word in err, err
+
+
+def test_explicit_tags_on_yaml_1_2_numbers_still_read(tmp_path):
+    from inflarm_opt.core.fields import load_yaml
+
+    path = tmp_path / "n.yaml"
+    path.write_text("a: !!float 3\nb: !!float 2.5e-1\nc: !!int 0x10\nd: !!float .inf\n"
+                    "e: !!bool False\nf: !!float -4\n")
+    assert load_yaml(path) == {"a": 3.0, "b": 0.25, "c": 16, "d": float("inf"), "e": False,
+                               "f": -4.0}
+    assert isinstance(load_yaml(path)["a"], float)
+
+
 def test_yaml_1_1_booleans_are_strings(tmp_path):
     from inflarm_opt.core.fields import load_yaml
 

@@ -33,6 +33,7 @@ _FLOAT_12 = re.compile(r"""^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?
     |[-+]?\.(?:inf|Inf|INF)
     |\.(?:nan|NaN|NAN))$""", re.X)
 _BOOL_12 = re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$")
+_NUMBER_12 = re.compile(f"{_FLOAT_12.pattern}|{_INT_12.pattern}", re.X)  # what !!float takes
 #: CSV numbers: plain ASCII decimal or scientific notation.
 _CSV_NUMBER = re.compile(r"^[-+]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
                          r"|nan|NaN|NAN|inf|Inf|INF|infinity|Infinity)$", re.ASCII)
@@ -123,8 +124,31 @@ def read_text_file(path, kind: str, max_bytes: int) -> str:
         raise TaskError("not a UTF-8 text file", source=source) from None
 
 
-def _construct_int_12(loader, node):
+def _core_scalar(loader, node, pattern, what):
+    """The text of a scalar that must be a YAML 1.2 core ``what``: an explicit tag
+    (``!!float 1:30``) would otherwise bring back YAML 1.1's base-60 and underscored numbers,
+    read as 90 and 172."""
     text = loader.construct_scalar(node)
+    if not pattern.match(text):
+        raise yaml.constructor.ConstructorError(
+            None, None, f"{_short(text)} is not a YAML 1.2 {what}", node.start_mark)
+    return text
+
+
+def _construct_float_12(loader, node):
+    text = _core_scalar(loader, node, _NUMBER_12, "number")
+    if text.startswith(("0o", "0x")):
+        return float(_construct_int_12(loader, node))
+    return float(text.replace(".inf", "inf").replace(".Inf", "inf").replace(".INF", "inf")
+                 .replace(".nan", "nan").replace(".NaN", "nan").replace(".NAN", "nan"))
+
+
+def _construct_bool_12(loader, node):
+    return _core_scalar(loader, node, _BOOL_12, "boolean").lower() == "true"
+
+
+def _construct_int_12(loader, node):
+    text = _core_scalar(loader, node, _INT_12, "whole number")
     try:
         if text.startswith("0o"):
             return int(text[2:], 8)
@@ -173,6 +197,8 @@ _Loader.add_implicit_resolver("tag:yaml.org,2002:bool", _BOOL_12, list("tTfF"))
 _Loader.add_implicit_resolver("tag:yaml.org,2002:int", _INT_12, list("-+0123456789"))
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
 _Loader.add_constructor("tag:yaml.org,2002:int", _construct_int_12)
+_Loader.add_constructor("tag:yaml.org,2002:float", _construct_float_12)
+_Loader.add_constructor("tag:yaml.org,2002:bool", _construct_bool_12)
 
 
 def load_yaml(path) -> dict:
