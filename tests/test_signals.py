@@ -284,3 +284,25 @@ def test_a_signal_stops_a_map_on_two_workers_at_once(tmp_path):
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
     assert not left, left  # no worker waiting for work forever
     assert not out.exists() and not _leftovers(tmp_path)
+
+
+@pytest.mark.skipif(not hasattr(os, "register_at_fork") or not hasattr(signal, "pthread_sigmask"),
+                    reason="needs fork and signal masks")
+def test_a_ctrl_c_while_a_map_forks_its_workers_prints_no_traceback(tmp_path):
+    """A forked worker ran the run's own handler until its initializer replaced it: a Ctrl-C
+    in that window (each worker's fork hooks, here made to signal the worker at once) printed
+    'Exception ignored ... Interrupted' tracebacks and broke the pool ('internal error:
+    BrokenProcessPool'). The signals are now held back while the pool forks, and a worker
+    ignores SIGINT (the run, signalled with its group, stops it)."""
+    task = tmp_path / "m.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.4, 0.8, 3], y_m: [0, 0.3, 3],"
+                    " z_m: [0.5, 0.5, 1]}, load_N: [0, 0, -5]}\n")
+    code = ("import os, signal, sys\nfrom inflarm_opt.cli import main\n"
+            "os.register_at_fork(after_in_child=lambda: os.kill(os.getpid(), signal.SIGINT))\n"
+            "sys.exit(main(sys.argv[1:]))\n")
+    run = subprocess.run([sys.executable, "-c", code, "map", str(task), "--workers", "2",
+                          "--no-progress"], capture_output=True, text=True, timeout=300,
+                         cwd=Path(__file__).parents[1])
+    assert run.returncode == 0, run.stderr[-800:]
+    assert "Traceback" not in run.stderr and "Exception ignored" not in run.stderr, run.stderr
+    assert "9 solved" in run.stdout and "on 2 worker(s)" in run.stdout

@@ -18,6 +18,7 @@ forked where the system can) or to a Dask scheduler, with a progress bar on stde
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import math
 import multiprocessing
 import os
@@ -254,7 +255,9 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
             pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                           initializer=_worker_signals)
             try:
-                futures = {pool.submit(_chunk, robot, spec, c): i for i, c in enumerate(chunks)}
+                with _forking():  # (3.11's pool forks a worker per submit, up to its size)
+                    futures = {pool.submit(_chunk, robot, spec, c): i
+                               for i, c in enumerate(chunks)}
                 for f in cf.as_completed(futures):
                     i = futures[f]
                     out[i] = f.result()
@@ -286,6 +289,27 @@ def _worker_signals() -> None:
     the run itself reports the signal."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the group: the run stops it
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if hasattr(signal, "pthread_sigmask"):  # forked with them blocked (_forking): now they act
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+
+
+#: The signals a map's run stops on.
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def _forking():
+    """SIGINT and SIGTERM held back while the pool forks its workers: a forked worker ran the
+    run's handler until its initializer replaced it, and a Ctrl-C in that window printed
+    tracebacks from the fork hooks. The run gets a signal sent meanwhile when this ends."""
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def _stop(pool) -> None:
