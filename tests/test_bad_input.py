@@ -1470,7 +1470,7 @@ def test_a_long_chain_of_robot_files_is_named_where_it_goes_too_far(tmp_path, ca
     assert load_task(task).robot.links[0].length_m == 0.6  # the longest chain allowed
 
 
-@pytest.mark.parametrize("n", [MAX_LIST + 1, 100_000])
+@pytest.mark.parametrize("n", [MAX_LIST + 1, 30_000])
 def test_a_list_longer_than_the_limit_is_refused_by_its_length(tmp_path, capsys, n):
     """Counted, not converted: the message gives the length and the limit."""
     task = tmp_path / "t.yaml"
@@ -1478,6 +1478,21 @@ def test_a_list_longer_than_the_limit_is_refused_by_its_length(tmp_path, capsys,
                     + POSE_TASK)
     _refused(capsys, ["solve", str(task)], "robot.tested_pressures_kPa", f"{n:,} entries",
              f"at most {MAX_LIST:,}", tmp_path=tmp_path)
+
+
+@pytest.mark.parametrize("layout", ["flow", "block"])
+def test_a_file_of_too_many_values_is_refused_before_it_is_parsed(tmp_path, capsys, layout):
+    """A 1 MiB task of 524,160 list entries cost PyYAML 46 s and 400 MB before the list limit
+    refused it: the commas and lines are counted first."""
+    from inflarm_opt.core.fields import MAX_YAML_SEPARATORS
+
+    task = tmp_path / "t.yaml"
+    zeros = "[" + ", ".join(["0"] * 200_000) + "]" if layout == "flow" else \
+        "\n" + "".join("    - 0\n" for _ in range(120_000))
+    task.write_text(f"task:\n  kind: pose\n  target_m: {zeros}\n  load_N: [0, 0, 0]\n")
+    n = task.read_text().count(",") + task.read_text().count("\n")
+    _refused(capsys, ["solve", str(task)], str(task), f"{n:,} commas and lines",
+             f"at most {MAX_YAML_SEPARATORS:,}", tmp_path=tmp_path)
 
 
 def test_an_enormous_load_is_unreachable_in_words_not_inf():

@@ -26,6 +26,10 @@ MAX_YAML_BYTES = 1 << 20
 MAX_CSV_BYTES = 2 << 30
 #: Largest list in a task file (a path's waypoints, tested pressures, per-sample loads).
 MAX_LIST = 10_000
+#: Most commas and lines in a task or robot file, counted before it is parsed: PyYAML's parser
+#: took 46 s and 400 MB on a 1 MiB file of 524,160 list entries before the list limit could
+#: refuse it. A path of MAX_LIST waypoints and as many per-sample loads has 60,000 (3.6 s).
+MAX_YAML_SEPARATORS = 100_000
 #: YAML 1.2 core schema scalars (PyYAML implements YAML 1.1, where 010 is octal 8, 1:30 is
 #: base 60, 1_0 is 10, yes/no/on/off are booleans and 5e-4 is a string).
 _INT_12 = re.compile(r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$")
@@ -205,6 +209,11 @@ def load_yaml(path) -> dict:
     """Read a YAML mapping with the safe loader; TaskError on any problem."""
     path = Path(path)
     text = read_text_file(path, "YAML", MAX_YAML_BYTES)
+    seps = text.count(",") + text.count("\n")
+    if seps > MAX_YAML_SEPARATORS:
+        raise TaskError(f"{seps:,} commas and lines, more than a task or robot file holds (at"
+                        f" most {MAX_YAML_SEPARATORS:,}; lists have at most {MAX_LIST:,}"
+                        " entries): refused before it is parsed", source=str(path))
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
     except yaml.YAMLError as e:
