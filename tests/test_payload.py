@@ -475,3 +475,15 @@ def test_a_target_on_the_floor_leaves_the_floor_a_limit_of_nothing():
     low = min(z for p, z in zip(pts, pts[:, 2]) if np.linalg.norm(p - target) > 1e-6)
     assert on.slack["floor"] == pytest.approx((low + 0.2) / robot.reach_m, abs=1e-9)
     assert on.slack["floor"] > 0.1
+
+
+def test_an_unreachable_target_is_named_as_such_not_as_a_preload_that_cannot_be_held():
+    """With no preload the payload job said 'the preload cannot be held at 60 kPa: target is
+    3.0000 m from the shoulder': no pressure is at fault."""
+    r = ia.solve_payload(ia.Robot(), [3, 0, 0])
+    assert r.status == ia.Status.UNREACHABLE and not r.ok
+    assert r.message.startswith("the target is out of reach: target is 3.0000 m"), r.message
+    loaded = ia.solve_payload(ia.Robot(), [3, 0, 0], preload_N=[0, 0, -5])
+    assert loaded.message.startswith("the target is out of reach under the preload: ")
+    held = ia.solve_payload(ia.Robot(), [0.7, 0.4, 0.5], preload_N=[0, 0, -400])
+    assert not held.ok and "the preload cannot be held at 60 kPa" in held.message

@@ -280,8 +280,11 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     branch has one (a map); ``answers``, a dict to fill with this point's."""
     target, f0 = base.target_m, base.load_N
     if not base.ok:  # the preload alone cannot be held at this pressure
-        return _failed(robot, target, d, f0, p, sf, base.status,
-                       f"the preload cannot be held at {p:g} kPa: {base.message}", t0, base)
+        what = f"the preload cannot be held at {p:g} kPa"  # (the reach is no pressure's)
+        if base.status == Status.UNREACHABLE:
+            what = "the target is out of reach" + (" under the preload" if np.any(f0) else "")
+        return _failed(robot, target, d, f0, p, sf, base.status, f"{what}: {base.message}",
+                       t0, base)
     st = robot.structure
     starts = [(base.branch, st.assemble(base.motor_angles_rad, base.spring_angles_rad))]
     for a in base.alternatives:
