@@ -1377,6 +1377,30 @@ def test_writing_through_a_link_keeps_the_link_and_the_mode(tmp_path, capsys):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
 
 
+def test_writing_a_file_with_other_hard_links_updates_every_name(tmp_path, capsys):
+    """The atomic rename gave the output a new inode: another hard link to it kept the old
+    content (issue 12 lists lost hard links as lost data). A file with other names is now
+    written in place; a plain file is still replaced atomically."""
+    import os
+
+    task = _pose_task(tmp_path)
+    out, alias = tmp_path / "r.json", tmp_path / "alias.json"
+    out.write_text("old\n")
+    os.link(out, alias)
+    inode = os.stat(out).st_ino
+    assert main(["solve", str(task), "--json", str(out)]) == 0
+    capsys.readouterr()
+    assert os.stat(out).st_ino == inode == os.stat(alias).st_ino
+    assert '"status": "solved"' in alias.read_text() and out.read_text() == alias.read_text()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
+    single = tmp_path / "plain.json"
+    single.write_text("old\n")
+    before = os.stat(single).st_ino
+    assert main(["solve", str(task), "--json", str(single)]) == 0
+    capsys.readouterr()
+    assert os.stat(single).st_ino != before  # replaced by a rename, as before
+
+
 def test_a_full_disk_is_named_with_the_path_and_leaves_nothing(tmp_path, capsys, monkeypatch):
     import errno
 

@@ -211,6 +211,23 @@ def _copy_to_stream(tmp: Path, path) -> None:
         raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
 
 
+def _replace(tmp: Path, path: Path) -> None:
+    """``tmp`` onto ``path``: renamed over it (atomic), unless ``path`` has other names (hard
+    links), which a rename would leave on the old content: then its bytes are written into
+    the file itself (every name sees them; that write is not atomic) and ``tmp`` removed."""
+    try:
+        links = os.stat(path).st_nlink
+    except FileNotFoundError:
+        links = 1
+    if links <= 1:
+        os.replace(tmp, path)
+        return
+    with open(tmp, "rb") as src, open(path, "r+b") as dst:
+        dst.truncate(0)
+        shutil.copyfileobj(src, dst)
+    os.unlink(tmp)
+
+
 def _land(tmp: Path, path: Path) -> None:
     """Rename ``tmp`` over ``path`` now, or at the end of the enclosing transaction."""
     if _PENDING:
@@ -218,7 +235,7 @@ def _land(tmp: Path, path: Path) -> None:
         return
     try:
         signals.finishing()
-        os.replace(tmp, path)
+        _replace(tmp, path)
     except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
@@ -347,7 +364,7 @@ def transaction():
         if pending:
             signals.finishing()  # all of them land now, whatever signal comes after this
         for tmp, path in pending:
-            os.replace(tmp, path)
+            _replace(tmp, path)
     except BaseException as e:
         for tmp, _ in pending:
             with contextlib.suppress(FileNotFoundError):
