@@ -167,6 +167,19 @@ def test_a_compiler_that_fails_with_several_lines_is_a_one_line_notice(cache, mo
     assert "failed (first line second line third line)" in err
 
 
+def _in_child(code: str, cache):
+    """Run ``code`` in a Python child process on the cache folder ``cache`` (a library that
+    crashed its loader would show as the child's death, not this process's); it must exit 0."""
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "INFLARM_CACHE_DIR": str(cache)},
+                         cwd=Path(__file__).parents[1])
+    assert run.returncode == 0, run.stderr[-300:]
+    return run
+
+
 def _own_library(cache):
     """A library built here (wait mode) and its path."""
     fn = C.newton_steps("digest_newton", _square_root(), 6)
@@ -183,8 +196,6 @@ def test_a_build_records_the_librarys_digest_and_a_changed_library_is_never_load
     library that no longer matches is removed, with a notice, and built again. The load runs
     in a child process, whose death would show."""
     import hashlib
-    import subprocess
-    import sys
 
     fn, so = _own_library(cache)
     mark = so.with_suffix(".sha256")
@@ -203,10 +214,7 @@ def test_a_build_records_the_librarys_digest_and_a_changed_library_is_never_load
             "print(C._load(key, 'digest_newton', C.cache_dir() / f'{key}.so'))\n"
             "c = C.compiled(fn, 'wait')\n"
             "print(c.path, c([2.0, 2.0], [4.0, 9.0])[0])\n")
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, "INFLARM_CACHE_DIR": str(other)},
-                         cwd=Path(__file__).parents[1])
-    assert run.returncode == 0, run.stderr[-300:]
+    run = _in_child(code, other)
     out = run.stdout.splitlines()
     assert out[0] == "None" and "cannot load" in run.stderr and run.stderr.count("\n") == 1
     assert out[1] == "compiled C [2, 3]"  # the DM printed: sqrt of 4 and 9
@@ -337,8 +345,6 @@ def test_a_library_cut_short_is_removed_not_loaded(cache, capsys):
     """A real library truncated (a full disk, a partial copy) killed the process with SIGBUS
     when loaded, on every later run: it is now found short before loading, removed and built
     again, with one notice. The check runs in a child process, whose death would show."""
-    import subprocess
-    import sys
 
     fn = C.newton_steps("truncated_newton", _square_root(), 6)
     assert C.compiled(fn, "wait").path == "compiled C"
@@ -354,10 +360,7 @@ def test_a_library_cut_short_is_removed_not_loaded(cache, capsys):
             "c = C.compiled(C.newton_steps('truncated_newton', _square_root(), 6), 'off')\n"
             "key, _ = C._key(c.source_function, C.compiler())\n"
             "print(C._load(key, 'truncated_newton', C.cache_dir() / f'{key}.so'))\n")
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env={**os.environ, "INFLARM_CACHE_DIR": str(other)},
-                         cwd=Path(__file__).parents[1])
-    assert run.returncode == 0, run.stderr[-300:]
+    run = _in_child(code, other)
     assert run.stdout.strip() == "None" and "cannot load" in run.stderr
     assert not so.exists()
 

@@ -53,6 +53,7 @@ def test_the_exported_code_builds_and_agrees_with_python(tmp_path, capsys):
     assert int(re.search(r"\((\d+) answered\)", text).group(1)) >= 150
     assert re.search(r"speed: [\d.]+ readings/s", text) and "\nOK\n" in text
     _golden_needs_the_restarts(out / "golden_estimate.csv")
+    _links_from_cpp(out)
     # the golden data is the Python side's: a changed answer is caught
     golden = out / "golden_pose.csv"
     lines = golden.read_text().splitlines()
@@ -273,18 +274,14 @@ def test_a_table_robot_is_exported_at_its_operating_pressure_with_a_note(tmp_pat
     assert not capsys.readouterr().err
 
 
-@needs_cc
-@pytest.mark.skipif(shutil.which("g++") is None, reason="no C++ compiler")
-def test_the_header_links_from_cpp_and_documents_the_struct(tmp_path, capsys):
+def _links_from_cpp(out):
     """inflarm.h had no extern "C": a C++ controller failed to link (undefined reference to
     inflarm_robot_default(inflarm_robot*)). The struct's comments give the springs' order."""
-    code, out = _export(tmp_path, "robot: {}\n")
-    assert code == 0
-    capsys.readouterr()
     header = (out / "inflarm.h").read_text()
     assert 'extern "C" {' in header
     assert "Nm/rad (link1_out, link1_in, link2_out, link2_in)" in header
-    subprocess.run(["make", "-C", str(out), "libinflarm.a"], check=True, capture_output=True)
+    if shutil.which("g++") is None:
+        return
     (out / "use.cpp").write_text(
         '#include <cstdio>\n#include "inflarm.h"\nint main() {\n  inflarm_robot r;\n'
         "  inflarm_robot_default(&r);\n  const double qm[3] = {0.2, 0.5, -1.0}, tau[3] ="
