@@ -173,7 +173,7 @@ def test_sigterm_while_writing_leaves_old_outputs_and_no_temporary_files(tmp_pat
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_a_real_signal_to_a_long_run(tmp_path, signum, code):
     """A 1,500-sample path by IPOPT (11 s alone), signalled 3 s in. (5,000 samples took 21 s
-    a run: the signal waits for the NLP's build, a long CasADi call; README "Noticed".)"""
+    a run: the signal waits for the NLP's build, a long CasADi call; README, signals.)"""
     task = tmp_path / "long.yaml"
     task.write_text("task:\n  kind: trajectory\n  start_m: [0.9, -0.3, 0.3]\n"
                     "  end_m: [0.5, 0.6, 0.7]\n  samples: 1500\n  load_N: [0, 10, -15]\n")
