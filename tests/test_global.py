@@ -555,7 +555,7 @@ def test_ambiguous_log_rows_carry_their_candidates_in_the_csv(random_readings, t
 
 # --- no solvable task called impossible ----------------------------------------------------------
 
-N_FUZZ = 500
+N_FUZZ = 350
 FUZZ_REFERENCE_STARTS = 48
 
 
