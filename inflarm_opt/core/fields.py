@@ -143,8 +143,9 @@ def _construct_float_12(loader, node):
     text = _core_scalar(loader, node, _NUMBER_12, "number")
     if text.startswith(("0o", "0x")):
         return float(_construct_int_12(loader, node))
-    return float(text.replace(".inf", "inf").replace(".Inf", "inf").replace(".INF", "inf")
-                 .replace(".nan", "nan").replace(".NaN", "nan").replace(".NAN", "nan"))
+    if text.lstrip("+-").lower() in (".inf", ".nan"):  # YAML's spelling of Python's inf, nan
+        text = text.replace(".", "", 1)
+    return float(text)
 
 
 def _construct_bool_12(loader, node):
