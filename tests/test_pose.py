@@ -212,3 +212,29 @@ def test_warm_start_stays_on_the_guess_branch(robot):
     assert warm.branch == "initial guess" and warm.alternatives == ()
     np.testing.assert_allclose(warm.motor_angles_rad, other.motor_angles_rad, atol=1e-9)
     assert warm.min_pressure_kPa == pytest.approx(other.min_pressure_kPa, rel=1e-9)
+
+
+@pytest.mark.parametrize("change, load, status", [
+    ({}, [0.0, 30.0, -30.0], R.PRESSURE_EXCEEDED),
+    ({}, [40.0, 0.0, -60.0], R.PRESSURE_EXCEEDED),
+    ({"motor_limits_rad": ((-0.1, 0.1), (-0.1, 0.1), (-0.1, 0.1))}, ARTICLE_LOAD_N,
+     R.JOINT_LIMITS),
+    ({"motor_torque_limits_Nm": (50.0, 2.0, 50.0)}, ARTICLE_LOAD_N, R.Status.TORQUE_LIMIT),
+])
+def test_a_failure_the_search_explains_is_named_without_ipopt(robot, change, load, status):
+    """The global search found stable equilibria on the target and none is admissible: the
+    limit to blame is named from them, with no IPOPT solve (the search's starts are the
+    report's solves), and it is the failure the IPOPT path (method "nlp": every rigid branch
+    solved, then re-solved with the pressure range relaxed) names, at the same numbers."""
+    arm = dataclasses.replace(robot, **change)
+    fast = solve_pose(arm, PAPER_TARGET_M, load)
+    ref = solve_pose(arm, PAPER_TARGET_M, load, method="nlp")
+    assert fast.status == ref.status == status, (fast.message, ref.message)
+    assert fast.solver.name.startswith("newton search") and "ipopt" not in fast.solver.name
+    assert fast.solver.solves == 148  # the search's Newton starts: no IPOPT solve
+    assert ref.solver.solves >= 8  # IPOPT: each rigid branch, then each relaxed
+    assert fast.message == ref.message
+    np.testing.assert_allclose(fast.motor_angles_rad, ref.motor_angles_rad, atol=1e-7)
+    if status == R.PRESSURE_EXCEEDED:
+        assert fast.min_pressure_kPa > arm.pressure_range_kPa[1]
+        assert fast.min_pressure_kPa == pytest.approx(ref.min_pressure_kPa, rel=1e-9)

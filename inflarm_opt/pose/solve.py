@@ -154,9 +154,11 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     rigid branches, a load continuation, a yaw sweep, quasi-random seeds and every solution's
     mirror, in a few batched calls) finds the distinct stable equilibria on the target; each
     is re-checked (reach, equilibrium, stability, wrinkling, bounds), the lowest-pressure one
-    is polished by the pose NLP (IPOPT) and returned, every other in ``alternatives``. When the
-    search finds none, every rigid branch seeds an IPOPT solve; when nothing verifies, the
-    status says which limit is to blame, after an answer without that limit was found.
+    is polished by the pose NLP (IPOPT) and returned, every other in ``alternatives``. When
+    none is admissible, the stable ones found name the limit to blame (each is an answer
+    without it); when the search finds no stable one (or ``method="nlp"``), every rigid branch
+    seeds an IPOPT solve; when nothing verifies, the status says which limit is to blame,
+    after an answer without that limit was found.
 
     Parameters
     ----------
@@ -571,11 +573,19 @@ def _after_search(robot, target, load, safety_factor, nlp, guess, method, search
             _polish(nlp, robot, distinct[0], target, load, safety_factor)
         return _solved(robot, target, load, safety_factor, [best] + distinct[1:],
                        [best] + found, nlp.build_s, n_starts, search_s)
+    searched = found + _candidate_attempts(robot, unstable, target, load, safety_factor)
+    if found and method == "auto":  # stable equilibria on the target, none admissible: the
+        # limit to blame is named from them (each is an answer without that limit), with no
+        # IPOPT solves (each rigid branch's solve and its relaxed re-solve, 0.5-2 s in all,
+        # would find the same equilibria: the search is the global answer when it solves)
+        named = _named_failure(robot, target, load, safety_factor, searched, [], [],
+                               nlp.build_s, (n_starts, search_s))
+        if named is not None:
+            return named
     seeds = guess + _branch_seeds(robot, target, load)
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:
         return _solved(robot, target, load, safety_factor, _distinct(good), attempts, nlp.build_s)
-    searched = found + _candidate_attempts(robot, unstable, target, load, safety_factor)
     return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, nlp.build_s,
                      searched)
 
@@ -808,25 +818,25 @@ def _solved(robot, target, load, sf, distinct, attempts, build_s, n_starts=None,
                    build_s, search, numbers)
 
 
-def _failed(robot, target, load, sf, status, message, attempts, build_s, best=None):
+def _failed(robot, target, load, sf, status, message, attempts, build_s, best=None,
+            search=None):
     if best is None:
         nan = np.full(robot.structure.n_joints + 1, np.nan)
         stats = {"return_status": "not run", "iter_count": 0}
         ver = Verification(math.inf, math.inf, math.inf, False, False)
         best = _Attempt("none", nan, stats, ver, math.nan, 0.0, robot.structure)
-    res = _result(robot, target, load, sf, status, message, best, [], attempts or [best], build_s)
+    res = _result(robot, target, load, sf, status, message, best, [], attempts or [best], build_s,
+                  search)
     return dataclasses.replace(res, recommended_pressure_kPa=None)
 
 
-def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=()):
-    """No answer verified: find which limit is to blame, each only after an answer without
-    that limit was found (:func:`~inflarm_opt.core.status.diagnose` asks them in order).
-
-    ``searched``: the global search's equilibria (stable and unstable) as attempts.
-    """
+def _named_failure(robot, target, load, sf, searched, good, tried, build_s, search=None):
+    """The failure confirmed by an equilibrium on the target without one limit, in the order
+    of :func:`~inflarm_opt.core.status.diagnose` (None when none is): ``searched`` the global
+    search's equilibria (stable and unstable) as attempts, ``good`` the verified answers of
+    the solves with the pressure range relaxed, ``tried`` every IPOPT attempt; ``search``:
+    the search's (Newton starts, seconds), for the solver report."""
     lo, hi = robot.pressure_range_kPa
-    relaxed, good = _run(nlp, robot, seeds, target, load, sf, RELAXED_PRESSURE_KPA, False)
-    tried = attempts + relaxed
     over = [a for a in list(searched) + good
             if a.verification.ok_but_pressure() and a.min_pressure_kPa > hi + ATOL_BOUND]
     if over:  # confirmed: the equilibrium exists, only its pressure is above the range
@@ -837,7 +847,7 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
                " links below the"
                f" wrinkling moment; the robot's maximum is {hi:g} kPa")
         status = diagnose(verified=False, needs_more_pressure=True)
-        return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best, search)
     in_range = [a for a in good if a.min_pressure_kPa <= hi + ATOL_BOUND]
     for a in in_range:  # the relaxed solve found an answer the robot can run after all
         q, p = a.q, max(a.min_pressure_kPa, lo)
@@ -853,14 +863,14 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
                f" {robot.floor_z_m:g} m), the best by"
                f" {-best.verification.floor_clearance_m:.4g} m")
         return _failed(robot, target, load, sf, diagnose(verified=False, unreachable=True), msg,
-                       tried, build_s, best)
+                       tried, build_s, best, search)
     held = [a for a in list(searched) + list(tried)
             if a.verification.ok_but_torque() and not a.verification.ok_but_pressure()]
     if held:  # confirmed: equilibria exist, but a motor cannot hold the load at any of them
         best = min(held, key=lambda a: a.verification.torque_excess_Nm)
         msg = torque_message(robot, best.q, load, "every equilibrium found on the target")
         status = diagnose(verified=False, needs_more_torque=True)
-        return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best, search)
     stable_found = any(a.verification.stable and a.verification.position_error_m is not None
                        and a.verification.position_error_m <= 1e-9 for a in searched)
     limited = [a for a in searched if a.verification.stable and not  # (torque aside too)
@@ -874,7 +884,7 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
                " the target is unstable (smallest stiffness eigenvalue"
                f" {best.verification.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")
         status = diagnose(verified=False, unstable_only=True)
-        return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best, search)
     if limited:  # confirmed: stable equilibria exist, none with a whole-turn shift into limits
         held_too = [a for a in limited if dataclasses.replace(
             a.verification, within_motor_limits=True).ok_but_pressure()]
@@ -886,7 +896,21 @@ def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=(
             msg += (", and every one also needs more motor torque than the limits (by"
                     f" {best.verification.torque_excess_Nm:.3g} Nm at that one)")
         status = diagnose(verified=False, solves_without_limits=True)
-        return _failed(robot, target, load, sf, status, msg, tried, build_s, best)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best, search)
+    return None
+
+
+def _diagnose(nlp, robot, seeds, target, load, sf, attempts, build_s, searched=()):
+    """No answer verified: find which limit is to blame, each only after an answer without
+    that limit was found (:func:`~inflarm_opt.core.status.diagnose` asks them in order).
+
+    ``searched``: the global search's equilibria (stable and unstable) as attempts.
+    """
+    relaxed, good = _run(nlp, robot, seeds, target, load, sf, RELAXED_PRESSURE_KPA, False)
+    tried = attempts + relaxed
+    named = _named_failure(robot, target, load, sf, searched, good, tried, build_s)
+    if named is not None:
+        return named
     dist, _ = closest_distance_m(robot, target, load, [x0 for _, x0 in seeds])
     if dist > UNREACHABLE_UNDER_LOAD_M:
         msg = (f"the loaded arm gets no closer than {dist:.4g} m to the target (it is"
