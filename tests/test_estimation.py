@@ -447,3 +447,83 @@ def test_a_reading_whose_admissible_roots_are_all_unstable_is_unstable(which):
     np.testing.assert_allclose(statics.equilibrium_residual(robot, q, f), 0, atol=1e-8)
     assert statics.stability_margin(robot, q, f) == pytest.approx(r.stiffness_margin_Nm_per_rad,
                                                                   abs=1e-8)
+
+
+def test_outside_validity_names_the_link_over_its_own_wrinkling_moment():
+    """Links of different radii have different M_w(p): the message names the link whose
+    moment exceeds its own M_w, with both numbers (link 1 carries the larger moment but is
+    within its M_w here; link 2 wrinkles)."""
+    robot = ia.Robot(links=(ia.Link(radius_m=0.07), ia.Link(radius_m=0.035)))
+    qm, f = np.radians([30.0, 30.0, 60.0]), np.array([0.0, 10.0, -15.0])
+    r = ia.estimate(robot, qm, ia.simulate(robot, qm, f).motor_torques_Nm, 20)
+    m, mw = r.link_moments_Nm, r.wrinkling_moments_Nm
+    assert r.status == E.OUTSIDE_VALIDITY
+    assert m[0] > m[1] and m[0] <= mw[0] and m[1] > mw[1]
+    assert f"link 2 moment {m[1]:.2f} Nm exceeds its M_w = {mw[1]:.2f} Nm" in r.message
+
+
+def test_a_shared_load_not_reported_has_no_deviation():
+    """Two stretched-arm readings at unstable equilibria under the fitted load: no load, so no
+    standard deviation either (the fit's and every reading's are NaN)."""
+    robot = ia.prototype()
+    qm = np.radians([[30.0, 30.0, 0.0], [30.0, 30.0, 0.1]])
+    r = ES.estimate_shared_load(robot, qm, [[1.0, 2.0, 3.0]] * 2, 50, torque_sigma_Nm=None)
+    assert r.status not in E.ANSWERED
+    assert np.all(np.isnan(r.load_N)) and np.all(np.isnan(r.load_std_N))
+    assert np.all(np.isnan(r.estimates.load_std_N))
+
+
+def test_csv_counts_the_one_root_of_an_answered_reading_over_a_torque_limit():
+    """A torque_limit reading is answered (its numbers are the model's): within M_w(p) it has
+    one stable root, as a solved reading, and its n_candidates says 1."""
+    from inflarm_opt.estimation.cli import CSV_HEADER, csv_lines
+
+    robot = ia.prototype()
+    rng = np.random.default_rng(5)
+    qm = rng.uniform([-1.0, 0.3, 0.6], [1.0, 1.0, 1.8], (20, 3))
+    tau = np.array([ia.simulate(robot, q, [0.0, 10.0, -15.0]).motor_torques_Nm for q in qm])
+    limited = ia.Robot(motor_torque_limits_Nm=(30.0, 5.0, 30.0))
+    batch, _ = E.estimate_batch(limited, qm, tau, 50)
+    col = CSV_HEADER.index("n_candidates")
+    rows = [line.rstrip("\n").split(",") for line in csv_lines(batch)]
+    status = [str(s) for s in batch.status]
+    assert {"solved", "torque_limit"} <= set(status)
+    for s, valid, row in zip(status, batch.within_validity, rows):
+        want = 1 if s in ("solved", "torque_limit") and valid else 0
+        assert int(row[col]) == want, (s, row[col])
+
+
+def test_one_reading_and_a_shared_load_take_the_verify_option(monkeypatch):
+    """--verify casadi reaches a single reading and a shared load (it had been ignored there):
+    their answers' checks run in the mode asked for, and the answers agree; an unknown mode is
+    a TaskError naming ``verify``."""
+    robot = ia.prototype()
+    qm = np.array([[0.5, 0.3, 1.2], [0.2, 0.6, 1.0], [-0.3, 0.4, 1.5]])
+    tau = np.array([ia.simulate(robot, q, [0.0, 10.0, -15.0]).motor_torques_Nm for q in qm])
+    seen = []
+
+    def spy(real):
+        def evaluate(problem, robot, qm, tau, X, verify, atol):
+            seen.append(verify)
+            return real(problem, robot, qm, tau, X, verify, atol)
+        return evaluate
+
+    monkeypatch.setattr(E, "_evaluate", spy(E._evaluate))
+    monkeypatch.setattr(ES, "_evaluate", spy(ES._evaluate))
+    loads = {}
+    for verify in ("numpy", "casadi"):
+        seen.clear()
+        one = ia.estimate(robot, qm[0], tau[0], 50, verify=verify)
+        assert seen and set(seen) == {verify}
+        seen.clear()
+        sh = ES.estimate_shared_load(robot, qm, tau, 50, torque_sigma_Nm=0.02, verify=verify)
+        assert seen[-1] == verify  # the answer's check (the guess's starts are CasADi's)
+        assert one.ok and sh.ok and one.torque_residual_Nm <= 1e-9
+        loads[verify] = (one.load_N, sh.load_N)
+    for a, b in zip(*loads.values()):
+        np.testing.assert_allclose(a, b, atol=1e-9)
+        np.testing.assert_allclose(a, [0.0, 10.0, -15.0], atol=1e-6)
+    for call in (lambda: ia.estimate(robot, qm[0], tau[0], 50, verify="sympy"),
+                 lambda: ES.estimate_shared_load(robot, qm, tau, 50, verify="sympy")):
+        with pytest.raises(TaskError, match="verify"):
+            call()

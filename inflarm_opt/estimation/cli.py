@@ -120,11 +120,14 @@ def _csv_chunk(batch, times_s, a, b):
     cond, res_t = batch.condition_number[sl].tolist(), batch.torque_residual_Nm[sl].tolist()
     res_e = batch.equilibrium_residual_Nm[sl].tolist()
     stiff = batch.stiffness_margin_Nm_per_rad[sl].tolist()
+    answered = batch.answered[sl].tolist()
     for j, row in enumerate(num):
         i = a + j
         t = "" if times_s is None else repr(float(times_s[i]))
         cands = () if batch.candidates is None else batch.candidates[i]
-        n_roots = len(cands) if cands else int(batch.status[i] == "solved")
+        # an answered reading within validity has one root within M_w(p) (solved, or
+        # torque_limit), an ambiguous one lists its roots, any other has none
+        n_roots = len(cands) if cands else int(bool(answered[j] and valid[j]))
         yield ",".join([t, str(batch.status[i]), *map(repr, row), str(int(obs[j])),
                         repr(cond[j]), str(int(valid[j])), repr(res_t[j]), repr(res_e[j]),
                         repr(stiff[j]), str(n_roots), _cell(_candidates_cell(cands))]) + "\n"
@@ -262,7 +265,8 @@ def _solve(task, args):
     opts = {"max_condition_number": s.max_condition_number}
     if s.shared_load:
         r = estimate_shared_load(robot, s.motor_angles_rad, s.motor_torques_Nm,
-                                 s.pressure_kPa, torque_sigma_Nm=s.torque_sigma_Nm, **opts)
+                                 s.pressure_kPa, torque_sigma_Nm=s.torque_sigma_Nm,
+                                 verify=args.verify, **opts)
         truth = None if s.true_load_N is None else np.broadcast_to(
             np.atleast_2d(np.asarray(s.true_load_N, float)), (len(s.motor_angles_rad), 3))
         r = replace(r, times_s=None if s.times_s is None else np.asarray(s.times_s, float),
@@ -273,7 +277,7 @@ def _solve(task, args):
         return r
     return estimate(robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
                     noise=_noise(s), true_load_N=s.true_load_N, ambiguity_seeds=s.ambiguity_seeds,
-                    **opts)
+                    verify=args.verify, **opts)
 
 
 def _entry(batch, i, limit, times, truth) -> str:

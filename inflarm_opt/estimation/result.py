@@ -136,10 +136,12 @@ def _message(r: dict, limit: float) -> str:
         return ("a measured motor torque exceeds the motor's limit (motor_torque_limits_Nm):"
                 " the numbers are the model's, but the motors could not hold this load (check"
                 " the torque sensors and the limits)")
-    m, mw = float(np.max(r["link_moments_Nm"])), r["wrinkling_moments_Nm"]
-    if s == OUTSIDE_VALIDITY:
-        return (f"link moment {m:.2f} Nm exceeds M_w = {float(np.min(mw)):.2f} Nm: the fabric"
-                " wrinkles, the PRBM numbers are outside their validity")
+    if s == OUTSIDE_VALIDITY:  # the link furthest over its own M_w(p)
+        m = np.asarray(r["link_moments_Nm"], float)
+        mw = np.broadcast_to(np.asarray(r["wrinkling_moments_Nm"], float), m.shape)
+        i = int(np.argmax(m - mw))
+        return (f"link {i + 1} moment {m[i]:.2f} Nm exceeds its M_w = {mw[i]:.2f} Nm: the"
+                " fabric wrinkles, the PRBM numbers are outside their validity")
     return f"estimated and verified; margin to wrinkling {r['wrinkling_margin_Nm']:.2f} Nm"
 
 

@@ -31,6 +31,7 @@ from .solve import (
     EstimateBatch,
     _as_readings,
     _assemble,
+    _check_options,
     _condition,
     _evaluate,
     _matrices,
@@ -131,8 +132,8 @@ RTOL_STATIONARITY = 1e-6
 
 def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
                          torque_sigma_Nm=1.0, prior_load_N=None, prior_sigma_N=None,
-                         max_condition_number: float = MAX_CONDITION_NUMBER
-                         ) -> SharedLoadResult:
+                         max_condition_number: float = MAX_CONDITION_NUMBER,
+                         verify: str = "numpy") -> SharedLoadResult:
     """One end-effector load shared by n readings (a payload held while the arm moves).
 
     Weighted least squares with IPOPT over the load and every reading's spring angles:
@@ -164,6 +165,9 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     max_condition_number : float, default 100
         Dimensionless limit on the condition number of the stacked weighted sensitivities;
         above it (and without a prior) the status is "unobservable".
+    verify : {"numpy", "casadi"}, default "numpy"
+        Re-check every reading's equilibrium with the statics in numpy, or with the same
+        model functions compiled by CasADi.
 
     Returns
     -------
@@ -194,6 +198,7 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     >>> np.allclose(r.load_N, [0, 10, -15]), r.load_std_N.round(3).tolist()
     (True, [0.016, 0.021, 0.031])
     """
+    _check_options(max_condition_number, verify)
     qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot)
     if robot.stiffness_varies:  # k(p): the readings' springs at their pressure's k
         if not np.all(p == p[0]):
@@ -217,7 +222,7 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
                              prior, w0)
     ns = robot.structure.n_springs
     X = np.vstack([np.repeat(x[:3, None], n, axis=1), x[3:].reshape(n, ns).T])
-    ev = _evaluate(problem, robot, qm, tau, X, "numpy", math.inf)
+    ev = _evaluate(problem, robot, qm, tau, X, verify, math.inf)
     batch = _assemble(problem, robot, qm, tau, p, X, ev, math.inf, None)
     gnorm, scale, cond, var, var_k = _shared_checks(problem, robot, qm, X, w, w0, prior,
                                                     ev["r_tau"], float(p[0]))
@@ -234,7 +239,8 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     if unknown:  # the a-posteriori deviation: the noise estimated from the residuals (none
         # to estimate it from without a degree of freedom: the deviation is not known)
         var = var * chi2
-    std = np.sqrt(var + var_k)  # the sensor noise's and the springs' spread's
+    # the sensor noise's and the springs' spread's; none for a load not reported
+    std = np.sqrt(var + var_k) if status in ANSWERED else np.full(3, np.nan)
     # every reading carries the shared load, so its deviation too
     batch = dataclasses.replace(batch, load_std_N=np.where(
         batch.answered[:, None], np.broadcast_to(std, (n, 3)), np.nan))

@@ -680,7 +680,8 @@ class _Estimator:
 
 def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
              max_condition_number: float = MAX_CONDITION_NUMBER, noise=None,
-             true_load_N=None, ambiguity_seeds: int = AMBIGUITY_SEEDS) -> EstimateResult:
+             true_load_N=None, ambiguity_seeds: int = AMBIGUITY_SEEDS,
+             verify: str = "numpy") -> EstimateResult:
     """Estimate the end-effector load and the arm's pose from one motor reading.
 
     Newton on the square system J_m^T f_e = tau_m, k q_k = J_k^T f_e (the load and the
@@ -710,6 +711,9 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
         M_w(p): the wrinkling-edge starts (4 for two links) first, then quasi-random ones (a
         count; 0 turns the search off). A reading with more than one
         is ``ambiguous`` and lists every candidate.
+    verify : {"numpy", "casadi"}, default "numpy"
+        Re-check the answer with the statics in numpy, or with the same model functions
+        compiled by CasADi (as :func:`estimate_batch`).
 
     Returns
     -------
@@ -752,7 +756,7 @@ def estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
             raise TaskError("must be three numbers", key=name)
     batch, info = estimate_batch(robot, qm, tau, pressure_kPa,
                                  max_condition_number=max_condition_number, noise=noise,
-                                 ambiguity_seeds=ambiguity_seeds)
+                                 ambiguity_seeds=ambiguity_seeds, verify=verify)
     truth = None if true_load_N is None else as_floats(true_load_N, "true_load_N", (3,))
     weight = moments = None
     if robot.weighs:
