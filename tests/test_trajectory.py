@@ -447,3 +447,24 @@ def test_a_path_through_the_axis_under_a_sideways_load_says_what_to_try():
     fine = solve_trajectory(prototype(), np.linspace(line[0], line[-1], 101), [0, 10, -15])
     assert fine.ok and math.degrees(fine.max_motor_step_rad) < 15.0
     assert fine.min_pressure_kPa == pytest.approx(28.2476, abs=1e-3)
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_a_path_that_starts_or_ends_on_the_axis_under_an_axial_load_does_not_turn(reverse):
+    """From [0, 0, 0.9] (on the yaw axis, a vertical load: the first sample's yaw is free) the
+    path starts at the yaw it leaves the axis with, 30.96 deg, and never turns: it had started
+    at the pose solve's yaw 0 and turned 31 deg in its first step, 3 mm of EE motion. The same
+    path reversed (ending on the axis) keeps its yaw to the end; both are verified at the same
+    pressure."""
+    line = np.linspace([0.0, 0.0, 0.9], [0.5, 0.3, 0.7], 41)
+    r = solve_trajectory(prototype(), line[::-1] if reverse else line, [0.0, 0.0, -15.0])
+    assert r.ok, r.message
+    assert math.degrees(r.max_motor_step_rad) < 1.5
+    yaw = np.degrees(r.motor_angles_rad[:, 0])
+    assert np.ptp(yaw) < 0.1 and yaw[0] == pytest.approx(math.degrees(math.atan2(0.3, 0.5)),
+                                                          abs=0.1)
+    assert r.min_pressure_kPa == pytest.approx(20.23, abs=0.01)
+    assert "jump" not in r.message
+    i = -1 if reverse else 0  # the sample on the axis
+    q = prototype().structure.assemble(r.motor_angles_rad[i], r.spring_angles_rad[i])
+    assert verify_pose(prototype(), q, r.min_pressure_kPa, line[0], [0.0, 0.0, -15.0]).ok

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import results as R
-from ..core.angles import follow_branch, nearest_branches, unwrap_path
+from ..core.angles import follow_branch, into_limits, nearest_branches, unwrap_path
 from ..core.coupling import lowest_consistent_pressure, operating_note
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
@@ -58,6 +58,40 @@ def _rigid_branches(robot, targets, start):
     return follow_branch(branches, start, free_first=kin.on_yaw_axis(targets))
 
 
+#: A load whose part across the yaw axis is below this fraction of its size (or of 1 N) is
+#: along the axis: an arm whose end effector is on the axis may then turn freely about it.
+AXIAL_LOAD_RTOL = 1e-12
+
+
+def leaving_yaw(robot: Robot, targets, loads, start_motor_rad) -> np.ndarray:
+    """Motor angles at sample 0, at the yaw the path leaves the yaw axis with when it starts on
+    the axis under a load along it: the first off-axis sample's rigid branch nearest in the
+    other angles gives the yaw (into the motor limits by whole turns when one fits). The
+    sample's yaw is free there: turning the arm about the axis changes none of its statics
+    (load, weight and floor are symmetric about it), and the pose solve's yaw (0) would make
+    the first step a turn of any size. Otherwise ``start_motor_rad`` unchanged."""
+    start = np.array(start_motor_rad, float)
+    on = kin.on_yaw_axis(targets)
+    f = np.asarray(loads[0], float)
+    if not on[0] or on.all() or not np.all(np.isfinite(start)) or \
+            math.hypot(f[0], f[1]) > AXIAL_LOAD_RTOL * max(1.0, float(np.linalg.norm(f))):
+        return start
+    lead = int(np.argmax(~on))
+    branches, ok = kin.rigid_ik_branches(robot, np.asarray(targets[lead], float))
+    if not ok:
+        return start
+    d = (np.asarray(branches, float) - start + math.pi) % (2 * math.pi) - math.pi
+    j = int(np.argmin(np.abs(d[:, 1:]).max(axis=1)))
+    out = start.copy()
+    out[0] = start[0] + d[j, 0]
+    if robot.motor_limits_rad is not None:
+        out[0] = into_limits(out, robot.motor_limits_rad)[0]
+        lo, hi = robot.motor_limits_rad[0]
+        if not lo - ATOL_BOUND <= out[0] <= hi + ATOL_BOUND:
+            return start
+    return out
+
+
 def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=None,
                rounds: int = GUESS_ROUNDS):
     """Decision vector (7N+1,) on one branch, and the pose result of the first sample.
@@ -74,7 +108,8 @@ def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=
         comp0 = first.motor_angles_rad
     if not np.all(np.isfinite(comp0)):
         comp0 = kin.rigid_ik(robot, targets[0])[0][1]
-    rigid = _rigid_branches(robot, targets, np.asarray(comp0, float))
+    comp0 = leaving_yaw(robot, targets, loads, np.asarray(comp0, float))
+    rigid = _rigid_branches(robot, targets, comp0)
     st = robot.structure
     Q = np.zeros((len(targets), st.n_joints))
     Q[:, list(st.motor_joints)] = rigid + (comp0 - rigid[0])
