@@ -252,7 +252,9 @@ def test_a_pose_analysis_without_an_admissible_vertex_reports_nan_not_a_crash():
     from inflarm_opt.uncertainty.analysis import analyze_pose
     from inflarm_opt.uncertainty.robust import robust_compensation
 
-    robot = ia.Robot(stiffness_uncertainty=StiffnessUncertainty(range_Nm_per_rad=(5.0, 6.0)))
+    soft = (ia.Link(stiffness_Nm_per_rad=5.5), ia.Link(stiffness_Nm_per_rad=5.5))
+    robot = ia.Robot(links=soft,
+                     stiffness_uncertainty=StiffnessUncertainty(range_Nm_per_rad=(5.0, 6.0)))
     args = ([0.0, 0.3, -0.3], np.zeros(4), TARGET, [0.0, 0.0, -200.0], 60.0)
     u = analyze_pose(robot, *args)
     assert u.unverified_vertices == 16 and np.isnan(u.worst_case_error_m)
@@ -279,3 +281,43 @@ def test_a_shared_loads_std_gains_the_stiffness_term_which_does_not_average_out(
     spread_part = np.sqrt(r.load_std_N**2 - plain.load_std_N**2)  # the noise's is plain's
     np.testing.assert_allclose(spread_part, np.std(draws, axis=0), rtol=0.12)
     np.testing.assert_allclose(r.estimates.load_std_N[0], r.load_std_N)  # every row carries it
+
+
+def test_robust_angles_no_better_over_the_box_are_not_reported():
+    """Soft springs (38.8 / 22.2 Nm/rad, sigma 4.0): the scenario NLP's optimum holds 15 of
+    the 16 vertices at unstable or other-branch equilibria, and its angles measured over the
+    whole box are 958.9 mm off at worst against the nominal answer's 449.7 mm: they had been
+    reported as the robust compensation. The nominal angles are now kept, and say so."""
+    robot = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=38.82065505109954),
+                            ia.Link(stiffness_Nm_per_rad=22.238863266158496)),
+                     pressure_range_kPa=(5.0, 100.0),
+                     stiffness_uncertainty=StiffnessUncertainty(sigma_Nm_per_rad=4.021662369645447))
+    target = [-0.6509251463216287, 0.437227797232846, 0.2984269503001488]
+    load = [14.344312189101325, -5.745570067887912, 1.4465259830432422]
+    r = ia.solve_pose(robot, target, load, robust=True)
+    rc = r.robust
+    assert r.ok and rc.kept_nominal and "nominal angles are kept" in rc.solver_status
+    np.testing.assert_array_equal(rc.motor_angles_rad, r.motor_angles_rad)
+    assert rc.worst_case_error_m == rc.nominal_worst_case_error_m == \
+        r.uncertainty.worst_case_error_m
+    assert rc.worst_case_error_m == pytest.approx(0.44973, abs=1e-5)
+    assert rc.nominal_k_ee_error_m == 0.0
+    assert rc.to_dict()["kept_nominal"] is True
+
+
+def test_a_range_that_leaves_out_a_springs_nominal_stiffness_is_bad_input():
+    """[20, 30] Nm/rad around springs of 172.71: the box never holds the springs the answer is
+    solved for (it had been accepted: a worst case of 533.63 mm beside a 1-sigma of 1.44 mm);
+    one end equal to a spring's k is a range that holds it."""
+    from inflarm_opt.core.errors import TaskError
+
+    with pytest.raises(TaskError, match="link 1 has k = 172.71") as e:
+        ia.Robot(stiffness_uncertainty=StiffnessUncertainty(range_Nm_per_rad=(20.0, 30.0)))
+    assert e.value.key == "stiffness_uncertainty.range_Nm_per_rad"
+    mixed = (ia.Link(), ia.Link(stiffness_Nm_per_rad=(150.0, 190.0)))
+    with pytest.raises(TaskError, match="link 2 has k = 190"):
+        ia.Robot(links=mixed, stiffness_uncertainty=StiffnessUncertainty(
+            range_Nm_per_rad=(150.0, 180.0)))
+    ok = ia.Robot(links=mixed, stiffness_uncertainty=StiffnessUncertainty(
+        range_Nm_per_rad=(150.0, 190.0)))
+    assert ok.stiffness_uncertainty.range_Nm_per_rad == (150.0, 190.0)

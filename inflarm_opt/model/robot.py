@@ -451,7 +451,17 @@ def _check_spread(spread, links, prange, interpolation) -> None:
     sigma_k(p) turn): an arm whose springs may not hold has no answer to spread around."""
     from .stiffness import BOX_SIGMAS
 
-    if spread.range_Nm_per_rad is not None:
+    if spread.range_Nm_per_rad is not None:  # a range must hold the springs it spreads
+        a, b = spread.range_Nm_per_rad  # (a table's k(p) moves with the pressure: not judged)
+        for i, lk in enumerate(links):
+            k = np.atleast_1d(lk.stiffness_Nm_per_rad).astype(float) \
+                if lk.stiffness_table is None else np.zeros(0)
+            out = k[(k < a) | (k > b)]
+            if out.size:
+                raise TaskError(f"must contain every spring's nominal stiffness: link {i + 1}"
+                                f" has k = {out[0]:g} Nm/rad, outside [{a:g}, {b:g}] (the box"
+                                " would never hold the springs the answer is solved for)",
+                                key="stiffness_uncertainty.range_Nm_per_rad")
         return
     lo, hi = prange
     n_before = 0

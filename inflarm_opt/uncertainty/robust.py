@@ -11,7 +11,10 @@ A scenario NLP over the box's vertices (one stiffness vector k_s per scenario):
 
 started from the nominal answer (its motor angles, each vertex's equilibrium there). Its worst
 error over the whole box is then measured like the nominal answer's
-(:func:`~inflarm_opt.uncertainty.analysis.analyze_pose`), so the two compare on one scale.
+(:func:`~inflarm_opt.uncertainty.analysis.analyze_pose`), so the two compare on one scale; angles
+no better than the nominal answer's there are not reported (the nominal ones are, with
+``kept_nominal``): the NLP holds only the vertices admissible at the nominal answer, has no
+stability constraint, and a vertex may settle on another branch than the NLP's.
 """
 
 from __future__ import annotations
@@ -48,6 +51,10 @@ class RobustCompensation:
     worst_case_error_m : their worst EE error over the box, m.
     nominal_worst_case_error_m : the nominal answer's worst EE error over the box, m.
     scenarios : the box's vertices the NLP held.
+    solver_status : IPOPT's return status (and, when the nominal angles are kept, why).
+    kept_nominal : True when the scenario NLP's angles are no better over the whole box than
+        the nominal answer's (the NLP holds only the vertices admissible at the nominal
+        answer, and a vertex may settle on another branch): the nominal angles are reported.
     """
 
     motor_angles_rad: np.ndarray
@@ -57,6 +64,7 @@ class RobustCompensation:
     nominal_worst_case_error_m: float
     scenarios: int
     solver_status: str
+    kept_nominal: bool = False
 
     def to_dict(self) -> dict:
         return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
@@ -133,12 +141,24 @@ def robust_compensation(robot: Robot, motor_angles_rad, spring_angles_rad, targe
         q = st.assemble(qm, qk)
     nom = nominal or analyze_pose(robot, qm0, spring_angles_rad, target, load, pressure_kPa)
     rob = analyze_pose(robot, qm, qk, target, load, pressure_kPa)
+    status = str(stats.get("return_status", "unknown"))
+    if not rob.worst_case_error_m < nom.worst_case_error_m:  # measured over the whole box
+        return RobustCompensation(
+            motor_angles_rad=qm0, spring_angles_rad=np.asarray(spring_angles_rad, float),
+            nominal_k_ee_error_m=0.0, worst_case_error_m=nom.worst_case_error_m,
+            nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=len(V),
+            solver_status=f"{status}; its angles' worst case over the box,"
+                          f" {rob.worst_case_error_m * 1e3:.2f} mm, is no better than the"
+                          " nominal answer's: the nominal angles are kept",
+            kept_nominal=True)
+    if robot.motor_limits_rad is None:  # the same angles, as a reader expects them
+        qm = (qm + np.pi) % (2 * np.pi) - np.pi
     return RobustCompensation(
         motor_angles_rad=qm, spring_angles_rad=qk,
         nominal_k_ee_error_m=float(np.linalg.norm(statics.ee_position(plain, q) - target)),
         worst_case_error_m=rob.worst_case_error_m,
         nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=len(V),
-        solver_status=str(stats.get("return_status", "unknown")))
+        solver_status=status)
 
 
 __all__ = ["RobustCompensation", "build_scenario_nlp", "robust_compensation"]
