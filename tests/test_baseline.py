@@ -471,3 +471,21 @@ def test_a_log_axis_under_a_decade_labels_its_ticks_with_their_values():
     for v in ticks:
         assert float(fmt(v, 0)) == pytest.approx(v, rel=1e-3), (v, fmt(v, 0))
     plt.close(fig)
+
+
+def test_a_clik_step_too_small_for_its_moves_is_bad_input():
+    """dt = 1e-300 s made the reference's approach 5e299 Euler steps (the run never ended):
+    a move of more than MAX_EULER_STEPS steps, or a max_steps above it, is refused naming the
+    option; the largest step counts allowed are accepted."""
+    from inflarm_opt.baseline.clik import MAX_EULER_STEPS, CLIKOptions
+    from inflarm_opt.core.errors import TaskError
+
+    with pytest.raises(TaskError, match=r"dt_s must be large enough .*approach_time_s / dt_s"
+                                        r" = 5e\+299"):
+        CLIKOptions(dt_s=1e-300)
+    with pytest.raises(TaskError, match="sample_time_s / dt_s"):
+        CLIKOptions(dt_s=1e-7, approach_time_s=0.05, sample_time_s=1.0)
+    with pytest.raises(TaskError, match="max_steps must be between 1 and 1,000,000"):
+        CLIKOptions(max_steps=MAX_EULER_STEPS + 1)
+    ok = CLIKOptions(dt_s=0.5 / MAX_EULER_STEPS, max_steps=MAX_EULER_STEPS)
+    assert ok.max_steps == MAX_EULER_STEPS

@@ -641,3 +641,20 @@ def test_the_api_result_has_the_fields_of_the_commands_json(job, task, tmp_path,
     assert set(r.to_dict()) == set(cli)
     assert cli["spring_names"] == list(beam_robot().structure.spring_names)
 
+
+
+def test_a_stiff_link_past_the_beams_modulus_bound_names_the_option_and_the_field(tmp_path,
+                                                                                 capsys):
+    """k = 1e7 Nm/rad (inside the robot's bounds) is a Young's modulus of 7.9e6 MPa as a beam,
+    past its bound: exit 2 naming --link-model, the link and young_modulus_MPa (it had named
+    young_modulus_MPa as if it were a key of the task file)."""
+    from inflarm_opt.cli import main
+
+    task = tmp_path / "stiff.yaml"
+    task.write_text("robot: {spring_stiffness_Nm_per_rad: 1.0e7}\n"
+                    "task: {kind: pose, target_m: [0.5, 0.2, 0.3], load_N: [0, 5, -8]}\n")
+    assert main(["compare", str(task), "--link-model", "3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith(f"inflarm: error: {task}: --link-model: the robot's links[0] as a"
+                          " 3-hinge beam: young_modulus_MPa must be a number between")

@@ -31,6 +31,11 @@ from .common import (
 from .fixed_point import FixedPointResult, estimate_fixed_point, spring_fixed_point
 
 
+#: Euler steps a CLIK may take on one move of the reference, and after it arrives (the default
+#: run takes 50 and 5,000; a step costs about 0.1 ms, so this is minutes per target).
+MAX_EULER_STEPS = 1_000_000
+
+
 @dataclass(frozen=True)
 class CLIKOptions:
     """Settings of the elastostatic CLIK (article Fig. 6, eqs. 8-9).
@@ -71,7 +76,13 @@ class CLIKOptions:
                      "divergence_m"):
             v = getattr(self, name)
             _check(math.isfinite(v) and v > 0, name, v, "positive")
-        _check(int(self.max_steps) >= 1, "max_steps", self.max_steps, ">= 1")
+        _check(1 <= int(self.max_steps) <= MAX_EULER_STEPS, "max_steps", self.max_steps,
+               f"between 1 and {MAX_EULER_STEPS:,}")
+        for name in ("approach_time_s", "sample_time_s"):  # the reference's steps of a move
+            n = getattr(self, name) / self.dt_s
+            _check(n <= MAX_EULER_STEPS, "dt_s", self.dt_s,
+                   f"large enough for at most {MAX_EULER_STEPS:,} Euler steps a move"
+                   f" ({name} / dt_s = {n:.3g})")
 
     @property
     def gain(self):

@@ -70,39 +70,55 @@ def with_link_model(robot: Robot, hinges: int | None) -> Robot:
     (:func:`~inflarm_opt.model.link.probe_stiffness`): the two conversions are each other's
     inverse.
     """
+    try:
+        links = _links_as(robot, hinges)
+        return dataclasses.replace(robot, links=tuple(links), stiffness_uncertainty=None)
+    except TaskError as e:  # the robot is valid; a link of it as that model is not
+        which, _, field = (e.key or "").partition(".")
+        what = f"{which} as a {hinges}-hinge beam" if which else f"as {hinges}-hinge beams"
+        field = field.rsplit(".", 1)[-1] if field != "link_model" else ""  # (the whole model)
+        raise TaskError(f"the robot's {what}: {field + ' ' if field else ''}{e.reason}",
+                        key="--link-model") from None
+
+
+def _links_as(robot: Robot, hinges: int | None) -> list:
+    """The links of :func:`with_link_model` (a TaskError keyed ``links[i]...`` for a link that
+    cannot be that model)."""
     p = robot.beam_pressure_kPa
     links = []
     source = robot.at_pressure(p) if robot.stiffness_varies else robot
-    for lk in source.links:
-        geometry = {"length_m": lk.length_m, "radius_m": lk.radius_m,
-                    "wall_thickness_m": lk.wall_thickness_m, "mass_kg": lk.mass_kg}
-        probe, hinge = bench_of(lk)
-        if hinges is None:
-            m = lk.link_model
-            if m is None:
-                links.append(lk)
-                continue
-            pk = p if m.pressure_kPa is None else m.pressure_kPa  # the link's own, if set
-            k = probe_stiffness(m.young_modulus_MPa * 1e6, pk * 1e3, lk.radius_m,
-                                lk.wall_thickness_m, probe, hinge, m.poisson_ratio,
-                                m.shear_coefficient)
-            links.append(Link(hinge_offset_m=hinge, stiffness_Nm_per_rad=(k, k), **geometry))
-        else:
-            base = lk.link_model
-            if base is None:  # the E at which the article's bench would measure this k
-                k = float(np.mean(lk.stiffness_Nm_per_rad))
-                nu = BeamLinkModel().poisson_ratio
-                E = young_modulus_from_stiffness(k, p * 1e3, lk.radius_m, lk.wall_thickness_m,
-                                                 probe, hinge, nu)
-                base = BeamLinkModel(young_modulus_MPa=E / 1e6, poisson_ratio=nu)
-            links.append(Link(link_model=dataclasses.replace(base, hinges=int(hinges)),
-                              hinge_offset_m=hinge, **geometry))
-    try:
-        return dataclasses.replace(robot, links=tuple(links), stiffness_uncertainty=None)
-    except TaskError as e:  # the robot is valid; a link of it as that model is not
-        which = (e.key or "").split(".")[0]
-        what = f"{which} as a {hinges}-hinge beam" if which else f"as {hinges}-hinge beams"
-        raise TaskError(f"the robot's {what}: {e.reason}", key="--link-model") from None
+    for i, lk in enumerate(source.links):
+        try:
+            links.append(_link_as(lk, hinges, p))
+        except TaskError as e:
+            raise TaskError(e.reason, key=f"links[{i}].{e.key}" if e.key else f"links[{i}]") \
+                from None
+    return links
+
+
+def _link_as(lk, hinges, p):
+    """One link as ``hinges`` hinges (None: the article's hinge) at the beam pressure p."""
+    geometry = {"length_m": lk.length_m, "radius_m": lk.radius_m,
+                "wall_thickness_m": lk.wall_thickness_m, "mass_kg": lk.mass_kg}
+    probe, hinge = bench_of(lk)
+    if hinges is None:
+        m = lk.link_model
+        if m is None:
+            return lk
+        pk = p if m.pressure_kPa is None else m.pressure_kPa  # the link's own, if set
+        k = probe_stiffness(m.young_modulus_MPa * 1e6, pk * 1e3, lk.radius_m,
+                            lk.wall_thickness_m, probe, hinge, m.poisson_ratio,
+                            m.shear_coefficient)
+        return Link(hinge_offset_m=hinge, stiffness_Nm_per_rad=(k, k), **geometry)
+    base = lk.link_model
+    if base is None:  # the E at which the article's bench would measure this k
+        k = float(np.mean(lk.stiffness_Nm_per_rad))
+        nu = BeamLinkModel().poisson_ratio
+        E = young_modulus_from_stiffness(k, p * 1e3, lk.radius_m, lk.wall_thickness_m,
+                                         probe, hinge, nu)
+        base = BeamLinkModel(young_modulus_MPa=E / 1e6, poisson_ratio=nu)
+    return Link(link_model=dataclasses.replace(base, hinges=int(hinges)), hinge_offset_m=hinge,
+                **geometry)
 
 
 @dataclass(frozen=True)
