@@ -321,3 +321,23 @@ def test_a_range_that_leaves_out_a_springs_nominal_stiffness_is_bad_input():
     ok = ia.Robot(links=mixed, stiffness_uncertainty=StiffnessUncertainty(
         range_Nm_per_rad=(150.0, 190.0)))
     assert ok.stiffness_uncertainty.range_Nm_per_rad == (150.0, 190.0)
+
+
+def test_the_spread_leaves_out_vertices_that_pass_through_the_floor():
+    """k 60 Nm/rad spread over [40, 90] with a floor at -0.37 m and the target 4 cm above it:
+    without the floor the soft vertices put the EE 29 mm below it; with it those vertices are
+    not admissible (counted in unverified_vertices), and every vertex that counts, and the
+    worst case, keep every point of the arm above the floor."""
+    spread = StiffnessUncertainty(range_Nm_per_rad=(40.0, 90.0))
+    floor = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=60.0),) * 2,
+                     stiffness_uncertainty=spread, floor_z_m=-0.37)
+    target, load = [0.8, 0.2, -0.33], [0.0, 0.0, -15.0]
+    free = ia.solve_pose(dataclasses.replace(floor, floor_z_m=None), target, load)
+    assert np.nanmin(free.uncertainty.vertex_ee_m[:, 2]) < -0.39
+    r = ia.solve_pose(floor, target, load)
+    u = r.uncertainty
+    assert r.ok and u.unverified_vertices >= 1
+    counted = np.isfinite(u.vertex_ee_m[:, 2])
+    assert counted.sum() == 16 - u.unverified_vertices
+    assert np.all(u.vertex_ee_m[counted, 2] >= -0.37 - 1e-9)
+    assert u.worst_case_ee_m[2] >= -0.37 - 1e-9

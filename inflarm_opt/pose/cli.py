@@ -82,7 +82,8 @@ def summary(r: PoseResult, robot=None) -> str:
         if u.unverified_vertices:
             lines.append(f"  warning: {u.unverified_vertices} of {len(u.vertex_ee_m)} vertices"
                          " of the box have no admissible equilibrium near the answer (the arm"
-                         " may fold or buckle there); the numbers above cover the others")
+                         " may fold, buckle or pass through the floor there); the numbers above"
+                         " cover the others")
     rc = r.robust
     if rc is not None:
         lines += [

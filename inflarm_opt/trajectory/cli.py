@@ -87,8 +87,8 @@ def _spread(r: TrajectoryResult) -> list[str]:
            f" robust minimum pressure {u.robust_min_pressure_kPa:.2f} kPa"]
     if u.unverified_vertices:
         out.append(f"  warning: {u.unverified_vertices} (vertex, sample) pairs of the box have no"
-                   " admissible equilibrium near the answer (the arm may fold or buckle"
-                   " there); the numbers above cover the others")
+                   " admissible equilibrium near the answer (the arm may fold, buckle or"
+                   " pass through the floor there); the numbers above cover the others")
     return out
 
 

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..core.nlp import BuiltNLP, evaluate_batch, with_robot
 from ..core.results import jsonable
+from ..core.verify import ATOL_BOUND
 from ..forward import problem as fwd
 from ..model import statics
 from ..model.params import Layout, params_from_vector
@@ -59,9 +60,9 @@ class PoseUncertainty:
     vertex_ee_m : (2^n_springs, 3) where the EE is at each vertex of the box, m (NaN at an
         unverified vertex).
     unverified_vertices : the vertices where neither Newton from the answer nor the
-        continuation in k finds an admissible (converged, within +-90 deg, stable)
-        equilibrium: the arm may fold or buckle there, and every number above covers the
-        other vertices only.
+        continuation in k finds an admissible (converged, within +-90 deg, stable, above the
+        robot's floor) equilibrium: the arm may fold, buckle or pass through the floor there,
+        and every number above covers the other vertices only.
     """
 
     k_low_Nm_per_rad: np.ndarray
@@ -154,7 +155,8 @@ def admissible(robot: Robot, K, Q, load) -> np.ndarray:
     """(M,) bool: which joint vectors Q (M, n) are admissible equilibria of ``robot`` with
     each row of K (M, n_springs) as its k (numpy, independent of the Newton that found them):
     residual k q_k - J_k^T f_e - tau_g,k below :data:`ATOL_EQUILIBRIUM_NM`, every spring within
-    +-90 deg, and stable (the stiffness under load, with that k, positive definite)."""
+    +-90 deg, stable (the stiffness under load, with that k, positive definite) and, with the
+    robot's floor, every point of the arm above it."""
     st = robot.structure
     Q, K = np.asarray(Q, float), np.asarray(K, float)
     finite = np.all(np.isfinite(Q), axis=1)
@@ -167,8 +169,11 @@ def admissible(robot: Robot, K, Q, load) -> np.ndarray:
     idx = np.arange(st.n_springs)
     H[:, idx, idx] += K - k0  # symmetric by construction, as statics.stability_margin's
     margin = np.linalg.eigvalsh(H)[:, 0]
+    above = np.ones(len(Q), bool)
+    if robot.floor_z_m is not None:  # the arm at that k must not pass through the floor
+        above = np.min(statics.floor_heights(robot, Qc), axis=-1) >= robot.floor_z_m - ATOL_BOUND
     return finite & (np.max(np.abs(res), axis=1) <= ATOL_EQUILIBRIUM_NM) & \
-        (np.max(np.abs(qk), axis=1) <= SPRING_LIMIT_RAD) & (margin > 0)
+        (np.max(np.abs(qk), axis=1) <= SPRING_LIMIT_RAD) & (margin > 0) & above
 
 
 #: A vertex whose Newton from the answer's spring angles finds no admissible root is reached by

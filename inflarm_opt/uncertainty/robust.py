@@ -142,14 +142,19 @@ def robust_compensation(robot: Robot, motor_angles_rad, spring_angles_rad, targe
     nom = nominal or analyze_pose(robot, qm0, spring_angles_rad, target, load, pressure_kPa)
     rob = analyze_pose(robot, qm, qk, target, load, pressure_kPa)
     status = str(stats.get("return_status", "unknown"))
-    if not rob.worst_case_error_m < nom.worst_case_error_m:  # measured over the whole box
+    # measured over the whole box; a vertex left without an admissible equilibrium (folded,
+    # unstable, through the floor) would make the worst case look smaller than it is
+    if not (rob.worst_case_error_m < nom.worst_case_error_m
+            and rob.unverified_vertices <= nom.unverified_vertices):
         return RobustCompensation(
             motor_angles_rad=qm0, spring_angles_rad=np.asarray(spring_angles_rad, float),
             nominal_k_ee_error_m=0.0, worst_case_error_m=nom.worst_case_error_m,
             nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=len(V),
             solver_status=f"{status}; its angles' worst case over the box,"
-                          f" {rob.worst_case_error_m * 1e3:.2f} mm, is no better than the"
-                          " nominal answer's: the nominal angles are kept",
+                          f" {rob.worst_case_error_m * 1e3:.2f} mm"
+                          f" ({len(rob.vertex_ee_m) - rob.unverified_vertices} vertices"
+                          " admissible), is no better than the nominal answer's: the nominal"
+                          " angles are kept",
             kept_nominal=True)
     if robot.motor_limits_rad is None:  # the same angles, as a reader expects them
         qm = (qm + np.pi) % (2 * np.pi) - np.pi
