@@ -468,3 +468,24 @@ def test_a_path_that_starts_or_ends_on_the_axis_under_an_axial_load_does_not_tur
     i = -1 if reverse else 0  # the sample on the axis
     q = prototype().structure.assemble(r.motor_angles_rad[i], r.spring_angles_rad[i])
     assert verify_pose(prototype(), q, r.min_pressure_kPa, line[0], [0.0, 0.0, -15.0]).ok
+
+
+def test_a_path_leaving_the_axis_tries_both_ways_off_it():
+    """From the yaw axis an arm may leave reaching out or over the top (yaws half a turn
+    apart, near the axis with almost the same shoulder and elbow): both are started, and the
+    cheaper continuous path is the answer. To [-0.3, 0.6, 0.2] m under [0, 0, -20] N that is
+    over the top at 31.47 kPa (reaching out needs 32.31 kPa, which the first fix had given)."""
+    from inflarm_opt.trajectory.solve import leaving_yaws
+
+    line = np.linspace([0.0, 0.0, 0.9], [-0.3, 0.6, 0.2], 41)
+    load = [0.0, 0.0, -20.0]
+    starts = leaving_yaws(prototype(), line, [load], [0.0, 1.2, 0.3])
+    assert len(starts) == 2
+    gap = (starts[0][0] - starts[1][0]) % (2 * math.pi)
+    assert gap == pytest.approx(math.pi, abs=1e-9)
+    r = solve_trajectory(prototype(), line, load)
+    assert r.ok, r.message
+    assert r.min_pressure_kPa == pytest.approx(31.47, abs=0.01)
+    assert math.degrees(r.max_motor_step_rad) < 3.0
+    yaw = math.degrees(r.motor_angles_rad[0, 0])
+    assert min(abs((yaw - math.degrees(s[0]) + 180) % 360 - 180) for s in starts) < 0.5

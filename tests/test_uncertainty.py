@@ -341,3 +341,29 @@ def test_the_spread_leaves_out_vertices_that_pass_through_the_floor():
     assert counted.sum() == 16 - u.unverified_vertices
     assert np.all(u.vertex_ee_m[counted, 2] >= -0.37 - 1e-9)
     assert u.worst_case_ee_m[2] >= -0.37 - 1e-9
+
+
+def test_a_range_is_judged_at_every_row_of_a_stiffness_table_and_not_in_a_sweep():
+    """A table link's k moves with the pressure: the range must hold k at every row (between
+    and beyond the rows k(p) stays within them), so the robot a solve makes at any pressure
+    keeps its range (a table of 150-200 Nm/rad with a range of 160-165 had been accepted and
+    then failed inside the solve); a map's sweep of the stiffness drops the spread (a map has
+    no use for it, and the range holds the file's k only)."""
+    from inflarm_opt.capability.solve import swept_robot
+    from inflarm_opt.core.errors import TaskError
+
+    table = StiffnessTable(pressure_kPa=(10.0, 40.0), k_Nm_per_rad=((150.0, 150.0),
+                                                                    (200.0, 200.0)))
+    links = (ia.Link(stiffness_table=table), ia.Link(stiffness_table=table))
+    with pytest.raises(TaskError, match="has k = 150 Nm/rad at 10 kPa, outside") as e:
+        ia.Robot(links=links, stiffness_uncertainty=StiffnessUncertainty(
+            range_Nm_per_rad=(160.0, 165.0)))
+    assert e.value.key == "stiffness_uncertainty.range_Nm_per_rad"
+    wide = ia.Robot(links=links, stiffness_uncertainty=StiffnessUncertainty(
+        range_Nm_per_rad=(150.0, 200.0)))
+    for p in (5.0, 25.0, 60.0):  # every pressure's robot keeps the range
+        assert wide.at_pressure(p).stiffness_uncertainty.range_Nm_per_rad == (150.0, 200.0)
+    r = ia.solve_pose(wide, [0.6, 0.3, 0.2], [0.0, 0.0, -15.0])
+    assert r.ok and r.uncertainty is not None
+    spread = ia.Robot(stiffness_uncertainty=StiffnessUncertainty(range_Nm_per_rad=TABLE3_RANGE))
+    assert swept_robot(spread, "spring_stiffness_Nm_per_rad", 60.0).stiffness_uncertainty is None

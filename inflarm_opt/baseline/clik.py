@@ -30,7 +30,6 @@ from .common import (
 )
 from .fixed_point import FixedPointResult, estimate_fixed_point, spring_fixed_point
 
-
 #: Euler steps a CLIK may take on one move of the reference, and after it arrives (the default
 #: run takes 50 and 5,000; a step costs about 0.1 ms, so this is minutes per target).
 MAX_EULER_STEPS = 1_000_000

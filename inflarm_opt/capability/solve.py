@@ -340,9 +340,13 @@ def swept_robot(robot: Robot, key: str, value: float) -> Robot:
         raise TaskError("does not apply to a robot with a stiffness table (the table gives k at"
                         " every pressure); sweep its table, or give the links"
                         " spring_stiffness_Nm_per_rad instead", key=f"task.sweep.{key}")
+    spread = robot.stiffness_uncertainty
+    if field == "stiffness_Nm_per_rad" and spread is not None and \
+            spread.range_Nm_per_rad is not None:
+        spread = None  # a map has no use for the spread, and the range holds the file's k only
     try:
         links = tuple(dataclasses.replace(lk, **{field: value}) for lk in robot.links)
-        return dataclasses.replace(robot, links=links)
+        return dataclasses.replace(robot, links=links, stiffness_uncertainty=spread)
     except TaskError as e:
         raise TaskError(f"{value:g} does not make a robot: {e.reason}",
                         key=f"task.sweep.{key}") from None

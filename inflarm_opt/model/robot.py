@@ -452,15 +452,18 @@ def _check_spread(spread, links, prange, interpolation) -> None:
     from .stiffness import BOX_SIGMAS
 
     if spread.range_Nm_per_rad is not None:  # a range must hold the springs it spreads
-        a, b = spread.range_Nm_per_rad  # (a table's k(p) moves with the pressure: not judged)
-        for i, lk in enumerate(links):
-            k = np.atleast_1d(lk.stiffness_Nm_per_rad).astype(float) \
-                if lk.stiffness_table is None else np.zeros(0)
-            out = k[(k < a) | (k > b)]
-            if out.size:
+        a, b = spread.range_Nm_per_rad
+        for i, lk in enumerate(links):  # a table: k at every row (between and beyond the
+            t = lk.stiffness_table      # rows k(p) stays within theirs, linear or pchip)
+            k = np.atleast_1d(lk.stiffness_Nm_per_rad if t is None else t.k_Nm_per_rad)
+            k = np.asarray(k, float).reshape(-1, 1 if t is None else 2)
+            bad = np.argwhere((k < a) | (k > b))
+            if bad.size:
+                r, c = bad[0]
+                at = "" if t is None else f" at {t.pressure_kPa[r]:g} kPa"
                 raise TaskError(f"must contain every spring's nominal stiffness: link {i + 1}"
-                                f" has k = {out[0]:g} Nm/rad, outside [{a:g}, {b:g}] (the box"
-                                " would never hold the springs the answer is solved for)",
+                                f" has k = {k[r, c]:g} Nm/rad{at}, outside [{a:g}, {b:g}] (the"
+                                " box would never hold the springs the answer is solved for)",
                                 key="stiffness_uncertainty.range_Nm_per_rad")
         return
     lo, hi = prange

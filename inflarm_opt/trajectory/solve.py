@@ -63,32 +63,58 @@ def _rigid_branches(robot, targets, start):
 AXIAL_LOAD_RTOL = 1e-12
 
 
-def leaving_yaw(robot: Robot, targets, loads, start_motor_rad) -> np.ndarray:
-    """Motor angles at sample 0, at the yaw the path leaves the yaw axis with when it starts on
-    the axis under a load along it: the first off-axis sample's rigid branch nearest in the
-    other angles gives the yaw (into the motor limits by whole turns when one fits). The
-    sample's yaw is free there: turning the arm about the axis changes none of its statics
-    (load, weight and floor are symmetric about it), and the pose solve's yaw (0) would make
-    the first step a turn of any size. Otherwise ``start_motor_rad`` unchanged."""
+def _axial(v, rtol=AXIAL_LOAD_RTOL) -> bool:
+    """Whether a vector (3,) lies along the yaw axis (its part across is below ``rtol`` of its
+    size, or of 1)."""
+    v = np.asarray(v, float)
+    return math.hypot(v[0], v[1]) <= rtol * max(1.0, float(np.linalg.norm(v)))
+
+
+def leaving_yaws(robot: Robot, targets, loads, start_motor_rad) -> list:
+    """Motor angles at sample 0, once per yaw the path may leave the yaw axis with, when it
+    starts on the axis under a load along it (and the weight too): there the sample's yaw is
+    free (turning the arm about the axis changes none of its statics; the floor is level),
+    and the pose solve's yaw (0) would make the first step a turn of any size. The yaws are
+    those of the first off-axis sample's rigid branches (reaching out, and over the top: half
+    a turn apart), the one of the branch nearest in the other angles first; each shifted by
+    whole turns into the motor limits, and left out where it does not fit. Otherwise
+    [``start_motor_rad``]."""
     start = np.array(start_motor_rad, float)
     on = kin.on_yaw_axis(targets)
-    f = np.asarray(loads[0], float)
-    if not on[0] or on.all() or not np.all(np.isfinite(start)) or \
-            math.hypot(f[0], f[1]) > AXIAL_LOAD_RTOL * max(1.0, float(np.linalg.norm(f))):
-        return start
+    if not on[0] or on.all() or not np.all(np.isfinite(start)) or not _axial(loads[0]) or \
+            (robot.weighs and not _axial(robot.gravity_m_per_s2)):
+        return [start]
     lead = int(np.argmax(~on))
     branches, ok = kin.rigid_ik_branches(robot, np.asarray(targets[lead], float))
     if not ok:
-        return start
+        return [start]
     d = (np.asarray(branches, float) - start + math.pi) % (2 * math.pi) - math.pi
-    j = int(np.argmin(np.abs(d[:, 1:]).max(axis=1)))
-    out = start.copy()
-    out[0] = start[0] + d[j, 0]
-    if robot.motor_limits_rad is not None:
-        out[0] = into_limits(out, robot.motor_limits_rad)[0]
-        lo, hi = robot.motor_limits_rad[0]
-        if not lo - ATOL_BOUND <= out[0] <= hi + ATOL_BOUND:
-            return start
+    out = []
+    for j in np.argsort(np.abs(d[:, 1:]).max(axis=1), kind="stable"):
+        s = start.copy()
+        s[0] = start[0] + d[j, 0]
+        if robot.motor_limits_rad is not None:
+            s[0] = into_limits(s, robot.motor_limits_rad)[0]
+            lo, hi = robot.motor_limits_rad[0]
+            if not lo - ATOL_BOUND <= s[0] <= hi + ATOL_BOUND:
+                continue
+        if all(abs((s[0] - o[0] + math.pi) % (2 * math.pi) - math.pi) > 1e-9 for o in out):
+            out.append(s)
+    return out or [start]
+
+
+def _leaving_starts(robot, targets, loads, starts, branches):
+    """``starts`` with each one on the axis once per yaw it may leave with
+    (:func:`leaving_yaws`), and ``branches``' kept entries (its first ``len(starts)``, as
+    :func:`_branch_starts` fills it) to match, in place."""
+    out, kept = [], []
+    for i, s in enumerate(starts):
+        for m in leaving_yaws(robot, targets, loads, s):
+            out.append(m)
+            if len(branches) >= len(starts):
+                kept.append((m, branches[i][1]))
+    if len(branches) >= len(starts):
+        branches[:len(starts)] = kept
     return out
 
 
@@ -106,9 +132,10 @@ def path_guess(robot: Robot, targets, loads, safety_factor=1.0, start_motor_rad=
     if comp0 is None:
         first = solve_pose(robot, targets[0], loads[0], safety_factor)
         comp0 = first.motor_angles_rad
+        comp0 = leaving_yaws(robot, targets, loads, comp0)[0]
     if not np.all(np.isfinite(comp0)):
         comp0 = kin.rigid_ik(robot, targets[0])[0][1]
-    comp0 = leaving_yaw(robot, targets, loads, np.asarray(comp0, float))
+    comp0 = np.asarray(comp0, float)
     rigid = _rigid_branches(robot, targets, comp0)
     st = robot.structure
     Q = np.zeros((len(targets), st.n_joints))
@@ -490,6 +517,7 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     branches0 = []  # every stable branch at sample 0 (mirrors too) with its pressure there
     starts = _branch_starts(robot, targets, loads, safety_factor, branches0) \
         if initial_guess is None else []
+    starts = _leaving_starts(robot, targets, loads, starts, branches0)
     if inner and initial_guess is None:  # samples inside the rigid arm's inner radius: no
         # rigid path to start from; the poses continued along the path, as a bent arm reaches
         x0s = [x for x in (continued_guess(robot, targets, loads, safety_factor, s)[0]

@@ -136,12 +136,16 @@ def robust_compensation(robot: Robot, motor_angles_rad, spring_angles_rad, targe
                                k=V.ravel())
     qm = x[nlp.x.slice("motor")]
     qk, q, ok = equilibrium(plain, qm, load, spring_angles_rad)
-    if not ok:  # no equilibrium at the nominal k near the robust angles: keep the nominal
-        qm, qk = qm0, np.asarray(spring_angles_rad, float)
-        q = st.assemble(qm, qk)
     nom = nominal or analyze_pose(robot, qm0, spring_angles_rad, target, load, pressure_kPa)
-    rob = analyze_pose(robot, qm, qk, target, load, pressure_kPa)
     status = str(stats.get("return_status", "unknown"))
+    if not ok:  # no equilibrium at the nominal k near the robust angles: keep the nominal
+        return RobustCompensation(
+            motor_angles_rad=qm0, spring_angles_rad=np.asarray(spring_angles_rad, float),
+            nominal_k_ee_error_m=0.0, worst_case_error_m=nom.worst_case_error_m,
+            nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=len(V),
+            solver_status=f"{status}; the arm has no admissible equilibrium at the nominal k"
+                          " near its angles: the nominal angles are kept", kept_nominal=True)
+    rob = analyze_pose(robot, qm, qk, target, load, pressure_kPa)
     # measured over the whole box; a vertex left without an admissible equilibrium (folded,
     # unstable, through the floor) would make the worst case look smaller than it is
     if not (rob.worst_case_error_m < nom.worst_case_error_m
