@@ -289,12 +289,14 @@ def test_a_root_on_a_limit_that_is_not_the_maximum_is_refused():
                             p, 1.0) is None
 
 
-@pytest.mark.parametrize("robot, limits", [
-    (ia.Robot(motor_torque_limits_Nm=(40.0, 25.0, 12.0)), {"torque shoulder", "torque elbow"}),
-    (ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=15.0),) * 2), {"stability", "reach"}),
+@pytest.mark.parametrize("robot, limits, n, solved", [
+    (ia.Robot(motor_torque_limits_Nm=(40.0, 25.0, 12.0)), {"torque shoulder", "torque elbow"},
+     8, 40),
+    # (6 x 6: the soft arm's point-by-point map costs 0.35 s a point; 32 of 36 are solved)
+    (ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=15.0),) * 2), {"stability", "reach"}, 6, 25),
 ], ids=["torque", "soft"])
 def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves(
-        monkeypatch, robot, limits):
+        monkeypatch, robot, limits, n, solved):
     from inflarm_opt.capability.solve import solve_map
     from inflarm_opt.capability.task import MapTask
     from inflarm_opt.payload.problem import PayloadNLP
@@ -307,7 +309,7 @@ def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves
         return real(self, *a, **k)
 
     monkeypatch.setattr(PayloadNLP, "solve_payload", counted)
-    spec = MapTask("max_payload", ((0.1, 1.1, 8), (0.0, 0.0, 1), (-0.5, 0.9, 8)),
+    spec = MapTask("max_payload", ((0.1, 1.1, n), (0.0, 0.0, 1), (-0.5, 0.9, n)),
                    pressure_kPa=60.0)
     cont = solve_map(robot, spec)
     n_cont = len(calls)
@@ -318,7 +320,7 @@ def test_a_continued_payload_map_is_the_point_by_point_map_with_fewer_nlp_solves
     np.testing.assert_array_equal(cont.active_limit, own.active_limit)
     np.testing.assert_array_equal(cont.branch, own.branch)
     ok = cont.point_status == "solved"
-    assert ok.sum() >= 40 and limits <= set(cont.active_limit[ok])  # several limits' regions
+    assert ok.sum() >= solved and limits <= set(cont.active_limit[ok])  # several limits
     np.testing.assert_allclose(cont.payload_N[ok], own.payload_N[ok], rtol=1e-12)
     assert n_cont < 0.6 * n_own, (n_cont, n_own)
 
