@@ -297,6 +297,8 @@ def test_robust_angles_no_better_over_the_box_are_not_reported():
     r = ia.solve_pose(robot, target, load, robust=True)
     rc = r.robust
     assert r.ok and rc.kept_nominal and "nominal angles are kept" in rc.solver_status
+    # (and the NLP's angles lose a vertex the nominal answer holds: no fair comparison)
+    assert "1 vertex the nominal answer holds has no admissible equilibrium" in rc.solver_status
     np.testing.assert_array_equal(rc.motor_angles_rad, r.motor_angles_rad)
     assert rc.worst_case_error_m == rc.nominal_worst_case_error_m == \
         r.uncertainty.worst_case_error_m

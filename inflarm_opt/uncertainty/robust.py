@@ -98,6 +98,15 @@ def build_scenario_nlp(structure: Structure, n: int) -> ScenarioNLP:
     return ScenarioNLP(structure, n)
 
 
+def _nominal_kept(qm0, qk0, nom, scenarios, status, kept=True) -> RobustCompensation:
+    """The nominal answer's angles as the robust compensation (``status`` says why)."""
+    return RobustCompensation(
+        motor_angles_rad=qm0, spring_angles_rad=np.asarray(qk0, float), nominal_k_ee_error_m=0.0,
+        worst_case_error_m=nom.worst_case_error_m,
+        nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=scenarios,
+        solver_status=status, kept_nominal=kept)
+
+
 def robust_compensation(robot: Robot, motor_angles_rad, spring_angles_rad, target_m, load_N,
                         pressure_kPa: float, nominal=None) -> RobustCompensation:
     """Motor angles minimizing the worst EE error over the box's vertices (the robot's
@@ -112,13 +121,10 @@ def robust_compensation(robot: Robot, motor_angles_rad, spring_angles_rad, targe
     qm0, target, load = (np.asarray(v, float) for v in (motor_angles_rad, target_m, load_N))
     QK, keep = _equilibria(plain, V, qm0, load, spring_angles_rad)
     V, QK = V[keep], QK[keep]
+    nom = nominal or analyze_pose(robot, qm0, spring_angles_rad, target, load, pressure_kPa)
     if not len(V):  # no vertex has an admissible equilibrium: nothing to hold, keep the answer
-        nom = nominal or analyze_pose(robot, qm0, spring_angles_rad, target, load, pressure_kPa)
-        return RobustCompensation(
-            motor_angles_rad=qm0, spring_angles_rad=np.asarray(spring_angles_rad, float),
-            nominal_k_ee_error_m=0.0, worst_case_error_m=nom.worst_case_error_m,
-            nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=0,
-            solver_status="not run: no vertex has an admissible equilibrium")
+        return _nominal_kept(qm0, spring_angles_rad, nom, 0,
+                             "not run: no vertex has an admissible equilibrium", kept=False)
     nlp = build_scenario_nlp(st, len(V))
     lbx, ubx = nlp.bounds()
     iq = nlp.x.slice("qk")
@@ -136,30 +142,25 @@ def robust_compensation(robot: Robot, motor_angles_rad, spring_angles_rad, targe
                                k=V.ravel())
     qm = x[nlp.x.slice("motor")]
     qk, q, ok = equilibrium(plain, qm, load, spring_angles_rad)
-    nom = nominal or analyze_pose(robot, qm0, spring_angles_rad, target, load, pressure_kPa)
     status = str(stats.get("return_status", "unknown"))
     if not ok:  # no equilibrium at the nominal k near the robust angles: keep the nominal
-        return RobustCompensation(
-            motor_angles_rad=qm0, spring_angles_rad=np.asarray(spring_angles_rad, float),
-            nominal_k_ee_error_m=0.0, worst_case_error_m=nom.worst_case_error_m,
-            nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=len(V),
-            solver_status=f"{status}; the arm has no admissible equilibrium at the nominal k"
-                          " near its angles: the nominal angles are kept", kept_nominal=True)
+        return _nominal_kept(qm0, spring_angles_rad, nom, len(V),
+                             f"{status}; the arm has no admissible equilibrium at the nominal k"
+                             " near its angles: the nominal angles are kept")
     rob = analyze_pose(robot, qm, qk, target, load, pressure_kPa)
-    # measured over the whole box; a vertex left without an admissible equilibrium (folded,
-    # unstable, through the floor) would make the worst case look smaller than it is
-    if not (rob.worst_case_error_m < nom.worst_case_error_m
-            and rob.unverified_vertices <= nom.unverified_vertices):
-        return RobustCompensation(
-            motor_angles_rad=qm0, spring_angles_rad=np.asarray(spring_angles_rad, float),
-            nominal_k_ee_error_m=0.0, worst_case_error_m=nom.worst_case_error_m,
-            nominal_worst_case_error_m=nom.worst_case_error_m, scenarios=len(V),
-            solver_status=f"{status}; its angles' worst case over the box,"
-                          f" {rob.worst_case_error_m * 1e3:.2f} mm"
-                          f" ({len(rob.vertex_ee_m) - rob.unverified_vertices} vertices"
-                          " admissible), is no better than the nominal answer's: the nominal"
-                          " angles are kept",
-            kept_nominal=True)
+    # measured over the whole box, and over every vertex the nominal answer holds (a vertex
+    # left without an admissible equilibrium, folded, unstable or through the floor, would
+    # make the worst case look smaller than it is)
+    lost = np.isnan(rob.vertex_ee_m[:, 0]) & ~np.isnan(nom.vertex_ee_m[:, 0])
+    if lost.any() or not rob.worst_case_error_m < nom.worst_case_error_m:
+        n = int(lost.sum())
+        why = f"{n} {'vertex' if n == 1 else 'vertices'} the nominal answer holds" \
+            f" {'has' if n == 1 else 'have'} no admissible equilibrium with its angles" \
+            if n else \
+            f"its angles' worst case over the box, {rob.worst_case_error_m * 1e3:.2f} mm, is no" \
+            " better than the nominal answer's"
+        return _nominal_kept(qm0, spring_angles_rad, nom, len(V),
+                             f"{status}; {why}: the nominal angles are kept")
     if robot.motor_limits_rad is None:  # the same angles, as a reader expects them
         qm = (qm + np.pi) % (2 * np.pi) - np.pi
     return RobustCompensation(
