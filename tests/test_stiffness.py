@@ -427,3 +427,14 @@ def test_a_table_robots_minimum_below_the_range_is_not_clipped():
     np.testing.assert_allclose(sorted(a.min_pressure_kPa for a in r.alternatives),
                                sorted(a.min_pressure_kPa for a in const.alternatives), rtol=1e-6)
     assert r.min_pressure_verification.ok and r.verification.ok
+
+
+def test_a_table_paths_minimum_below_the_range_verifies_at_the_ranges_end():
+    """A light load on Table 3's springs needs 8.55 kPa over the path, below the range's 10:
+    the minimum pressure's angles are checked at k(10 kPa) and 10 kPa, as a pose's (they had
+    been checked at 8.55 kPa itself, outside the range: every sample failed)."""
+    path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 21)
+    r = ia.solve_trajectory(tabled(TABLE3_K), path, [0.0, 2.0, -3.0])
+    assert r.ok and r.min_pressure_kPa < 10.0
+    assert r.min_pressure_kPa == pytest.approx(8.551, abs=1e-3)
+    assert r.min_pressure_verification.ok and r.verification.ok

@@ -685,9 +685,10 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         peak_sample=r.peak_sample, peak_link=r.peak_link, operating_pressure_kPa=p_op,
         min_pressure_motor_angles_rad=r.motor_angles_rad,
         min_pressure_spring_angles_rad=r.spring_angles_rad,
-        min_pressure_verification=TrajectoryVerification(pose_checks(
-            robot.at_pressure(p_min), st.assemble(r.motor_angles_rad, r.spring_angles_rad),
-            p_min, targets, loads, sf)))
+        min_pressure_verification=TrajectoryVerification(pose_checks(  # at max(p_min, lo):
+            robot.at_pressure(max(p_min, lo)), st.assemble(r.motor_angles_rad,  # as a pose's
+                                                           r.spring_angles_rad),
+            max(p_min, lo), targets, loads, sf)))
 
 
 # ---------------------------------------------------------------------------- statuses
