@@ -382,3 +382,19 @@ def test_no_modulus_is_a_failed_status(tmp_path, capsys):
     assert "no_young_modulus" in capsys.readouterr().err
     d = json.loads(out.read_text())  # exit 1 keeps the diagnosis
     assert d["status"] == "no_young_modulus" and d["message"] and d["ok"] is False
+
+
+def test_a_slope_within_its_own_scatter_of_zero_is_refused():
+    """Torques with no relation to the angle (N(0.5, 3) Nm) fitted k = 13.3 +- 23.4 Nm/rad and
+    were written as a robot: a slope within MIN_SLOPE_SIGMAS of its own sigma is refused,
+    naming the pressure; a real spring's scattered data (172.7 Nm/rad, 2 % noise) passes."""
+    from inflarm_opt.characterization.fit import MIN_SLOPE_SIGMAS, CharacterizationError
+
+    rng = np.random.default_rng(1)  # (this draw's slope is positive: 17.7 +- 9.2 Nm/rad)
+    theta = np.linspace(0.005, 0.1, 12)
+    with pytest.raises(CharacterizationError, match="within 3 sigma of zero") as e:
+        characterize(BenchSetup(), [20.0] * 12, theta, rng.normal(0.5, 3.0, 12))
+    assert e.value.key == "pressure 20 kPa" and MIN_SLOPE_SIGMAS == 3.0
+    tau = 172.7 * theta * (1 + 0.02 * rng.standard_normal(12))
+    r = characterize(BenchSetup(), [20.0] * 12, theta, tau)
+    assert r.pressures[0].k_Nm_per_rad == pytest.approx(172.7, rel=0.03)

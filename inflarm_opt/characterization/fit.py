@@ -127,6 +127,11 @@ class BenchSetup:
         }
 
 
+#: A pressure's fitted stiffness must exceed this many of its own standard deviations: a
+#: slope within them of zero is the data's scatter, not a spring.
+MIN_SLOPE_SIGMAS = 3.0
+
+
 def to_angle_torque(displacement_m, force_N, lever_arm_m):
     """Small-angle bench relations: theta = v/(h - l1) [rad], tau = F (h - l1) [Nm]."""
     return (np.asarray(displacement_m, float) / lever_arm_m,
@@ -223,6 +228,12 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm,
         raise CharacterizationError(
             f"the fitted stiffness is {line.slope:.4g} Nm/rad: torque must grow with the angle"
             " (check the signs of displacement and force)", key=f"pressure {pressure_kPa:g} kPa")
+    if math.isfinite(line.sigma_slope) and not line.slope > MIN_SLOPE_SIGMAS * line.sigma_slope:
+        raise CharacterizationError(
+            f"the fitted stiffness {line.slope:.4g} +- {line.sigma_slope:.3g} Nm/rad is within"
+            f" {MIN_SLOPE_SIGMAS:g} sigma of zero: the torque does not grow with the angle beyond"
+            " the data's scatter (check the data, its units and the linear range)",
+            key=f"pressure {pressure_kPa:g} kPa")
     above = np.abs(tau[~below])
     return PressureEntry(
         pressure_kPa=float(pressure_kPa), k_Nm_per_rad=line.slope,
