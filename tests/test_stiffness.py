@@ -438,3 +438,25 @@ def test_a_table_paths_minimum_below_the_range_verifies_at_the_ranges_end():
     assert r.ok and r.min_pressure_kPa < 10.0
     assert r.min_pressure_kPa == pytest.approx(8.551, abs=1e-3)
     assert r.min_pressure_verification.ok and r.verification.ok
+
+
+def test_a_table_too_soft_at_the_ranges_low_end_is_solved_where_it_holds():
+    """k rising from 12 Nm/rad at 10 kPa to 250 at 60: at k(10) every equilibrium on the
+    target is unstable, and the job had said so (unstable_equilibrium) for the whole robot. The
+    search now runs at the first table pressure where it finds an answer, and the coupling
+    looks below it too: the pose needs 37.32 kPa at its own k (the constant-k arm at k(37.32)
+    needs the same), and a path over the same springs is solved as well."""
+    t = StiffnessTable((10.0, 20.0, 30.0, 40.0, 60.0), (12.0, 60.0, 120.0, 180.0, 250.0), None)
+    rising = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2)
+    load = [0.0, 10.0, -15.0]
+    low = ia.solve_pose(rising.at_pressure(10.0), TARGET, load)
+    assert low.status == "unstable_equilibrium"
+    r = ia.solve_pose(rising, TARGET, load)
+    assert r.ok, r.message
+    assert r.min_pressure_kPa == pytest.approx(37.32, abs=0.01)
+    const = ia.solve_pose(rising.at_pressure(r.min_pressure_kPa), TARGET, load)
+    assert const.ok and const.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, rel=1e-6)
+    assert r.min_pressure_verification.ok and r.verification.ok
+    path = ia.solve_trajectory(rising, np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 11), load)
+    assert path.ok, path.message
+    assert path.min_pressure_verification.ok

@@ -35,7 +35,7 @@ MAX_BRACKET_STEPS = 60
 
 
 def lowest_consistent_pressure(required, lo: float, breakpoints, start,
-                               tol: float = PRESSURE_TOL_KPA):
+                               tol: float = PRESSURE_TOL_KPA, lost_below: bool = False):
     """The lowest p >= lo with R(p) <= p (see the module docstring).
 
     Parameters
@@ -46,6 +46,11 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
     lo : the pressure range's lower end, kPa (the answer is never below it).
     breakpoints : the table's pressures, kPa (any order; those at or below lo are skipped).
     start : the state to start the first solve (at lo) from.
+    lost_below : the answer may not exist at the lowest pressures (``start`` was found higher
+        up: a table whose k rises with p leaves the arm unstable at low pressure). An answer
+        lost before the first one found counts as not covered, and each solve starts from
+        ``start`` until one is found; where the first found covers itself, the lowest covered
+        pressure is bisected between it and the lost one below it (to ``tol``).
 
     Returns
     -------
@@ -58,17 +63,25 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
         n = max(1, math.ceil((b - a) / SCAN_STEP_KPA - 1e-9))
         grid += [a + (b - a) * i / n for i in range(1, n)] + [b]
     prev = None  # (p, h, state) of the last grid pressure with h > 0
+    lost = None  # the last grid pressure where the answer was lost, before one was found
     state = start
     for p in grid:
-        need, state = required(p, state)
+        need, got = required(p, state)
         if need is None or not math.isfinite(need):
-            return None, state
+            if lost_below and prev is None:
+                lost = p
+                continue
+            return None, got
+        state = got
         h = max(lo, need) - p
         if h <= 0.0:
-            if prev is None:  # covered at lo already
-                return p, state
+            if prev is None:  # covered where the answer is first found (at lo: covered there)
+                return (p, state) if lost is None else \
+                    _lowest_found(required, lo, lost, (p, state), tol)
             return _bracket(required, lo, prev, (p, h, state), tol)
         prev = (p, h, state)
+    if prev is None:  # (lost_below: no answer at any pressure)
+        return None, state
     # above the last row k is constant: R(p) = R(last row) there, the crossing is R itself
     p_last, h_last, state = prev
     p = p_last + h_last
@@ -76,6 +89,23 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
     if need is None or not math.isfinite(need):
         return None, state
     return max(p, max(lo, need)), state
+
+
+def _lowest_found(required, lo, p_lost, found, tol):
+    """Bisection between ``p_lost`` (no answer) and ``found`` = (p, state) (an answer that
+    covers itself) for the lowest pressure with an answer that covers itself (each solve from
+    the lowest such state found so far); that pressure and its state."""
+    a, (b, sb) = p_lost, found
+    for _ in range(MAX_BRACKET_STEPS):
+        if b - a <= tol:
+            break
+        p = 0.5 * (a + b)
+        need, state = required(p, sb)
+        if need is not None and math.isfinite(need) and max(lo, need) - p <= 0.0:
+            b, sb = p, state
+        else:
+            a = p
+    return b, sb
 
 
 def _bracket(required, lo, a, b, tol):

@@ -329,7 +329,8 @@ def _coupled_pressure(robot: Robot, q, target, load, sf):
         return float(statics.required_pressure_kPa(at, statics.link_moments(at, Q[0]), sf)), Q[0]
 
     p, q = lowest_consistent_pressure(required, robot.pressure_range_kPa[0],
-                                      robot.table_pressures_kPa, np.asarray(q, float))
+                                      robot.table_pressures_kPa, np.asarray(q, float),
+                                      lost_below=True)
     return None if p is None else (p, q)
 
 
@@ -347,6 +348,15 @@ def _coupled_nlp(robot: Robot, q, target, load, sf):
     return (p, qs) if ver.ok else None
 
 
+def search_pressures(robot: Robot) -> list:
+    """The pressures above the range's lower end at which a table robot's search is tried
+    when it finds no answer at k(lo), in increasing order: the table's rows inside the range,
+    then its upper end (a table whose k rises with p can leave the arm unstable at low
+    pressure; the coupling then looks for the lowest consistent pressure below as well)."""
+    lo, hi = robot.pressure_range_kPa
+    return sorted({float(p) for p in robot.table_pressures_kPa if lo < p < hi} | {float(hi)})
+
+
 def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     """:func:`solve_pose` for a robot whose k depends on the pressure.
 
@@ -358,14 +368,22 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     at k(p_op), with the minimum pressure's own angles beside them.
     """
     lo = robot.pressure_range_kPa[0]
+    answered = (Status.SOLVED, Status.PRESSURE_EXCEEDED, Status.TORQUE_LIMIT)
     first = solve_pose(robot.at_pressure(lo), target, load, sf, **kw)
     st = robot.structure
-    if first.status not in (Status.SOLVED, Status.PRESSURE_EXCEEDED, Status.TORQUE_LIMIT):
-        return first
-    at_lo = robot.at_pressure(lo)
+    p_s = lo  # where the search found the branches: lo, else the first table pressure above
+    if first.status not in answered:  # (k rising with p: the arm may be unstable at k(lo))
+        for p in search_pressures(robot):
+            r = solve_pose(robot.at_pressure(p), target, load, sf, **kw)
+            if r.status in answered:
+                first, p_s = r, p
+                break
+        else:
+            return first
+    at_lo, at_s = robot.at_pressure(lo), robot.at_pressure(p_s)
     starts = [(first.branch, st.assemble(first.motor_angles_rad, first.spring_angles_rad))]
     for a in first.alternatives:
-        starts.append((a.branch, equilibrium(at_lo, a.motor_angles_rad, load)[1]))
+        starts.append((a.branch, equilibrium(at_s, a.motor_angles_rad, load)[1]))
     coupled = []
     via_nlp = kw.get("method") == "nlp"
     for name, q0 in starts:
@@ -379,10 +397,10 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
                 p = float(statics.required_pressure_kPa(at_lo, statics.link_moments(at_lo, q),
                                                         sf))
             coupled.append((p, name, q))
-    if not coupled:  # ``first`` holds at k(lo) only: not an answer of this robot
+    if not coupled:  # ``first`` holds at k(p_s) only: not an answer of this robot
         return dataclasses.replace(first, status=Status.NOT_CONVERGED, message=(
             f"no branch found a pressure that covers its own moments at k(p) (the table's"
-            f" stiffness); the angles are the answer at k({lo:g} kPa) only"),
+            f" stiffness); the angles are the answer at k({p_s:g} kPa) only"),
             recommended_pressure_kPa=None)
     # lowest pressure first; ties (a mirror branch needs the same) in the search's order
     coupled = [c for _, c in sorted(enumerate(coupled), key=lambda ic: (

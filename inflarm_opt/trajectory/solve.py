@@ -33,7 +33,7 @@ from ..model import statics
 from ..model.link import recommended_pressure_kPa
 from ..model.robot import Robot
 from ..pose.reach import closest_distance_m
-from ..pose.solve import UNREACHABLE_UNDER_LOAD_M, solve_pose, torque_message
+from ..pose.solve import UNREACHABLE_UNDER_LOAD_M, search_pressures, solve_pose, torque_message
 from .problem import DEFAULT_SMOOTHNESS, build_trajectory_nlp, evaluate, pack, refine_guess, unpack
 from .result import TrajectoryResult, TrajectoryVerification
 
@@ -633,12 +633,17 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         r = warm(p, prev, answered)
         return (r.min_pressure_kPa if r.status in answered else None), r
 
-    first = cold(lo)
-    if first.status not in answered:
-        return first
+    first, p_s = cold(lo), lo
+    if first.status not in answered:  # (k rising with p: the arm may be unstable at k(lo))
+        for p in search_pressures(robot):
+            if cold(p).status in answered:
+                first, p_s = cold(p), p
+                break
+        else:
+            return first
     _, r = lowest_consistent_pressure(
-        lambda p, prev: (first.min_pressure_kPa, first) if p == lo else required(p, prev), lo,
-        robot.table_pressures_kPa, first)
+        lambda p, prev: (first.min_pressure_kPa, first) if p == p_s else required(p, prev), lo,
+        robot.table_pressures_kPa, first, lost_below=True)
     if not r.ok:
         return r
     if kw.get("method") == "nlp":  # the NLP with k(p) inside its constraints, from there:
