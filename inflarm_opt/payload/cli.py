@@ -45,8 +45,20 @@ def summary(r: PayloadResult, robot=None) -> str:
         f"motor load torques [Nm]: {nums(r.motor_torques_Nm)}",
         f"link moments [Nm]:       {nums(r.link_moments_Nm)}   (M_w: "
         f"{nums(r.wrinkling_moments_Nm, precision=2)})",
-        f"1.01-2x the payload:     {'no answer (the maximum)' if r.maximal else 'an answer exists'}",
+        f"beyond it:               {_beyond(r.maximal)}",
     ])
+
+
+def _beyond(maximal) -> str:
+    """The summary's line on the checks beyond the payload (``maximal``)."""
+    from .solve import BEYOND, BEYOND_LADDER
+
+    factors = ", ".join(f"{x:g}" for x in (BEYOND, *BEYOND_LADDER))
+    if maximal is None:
+        return "not checked"
+    return (f"no answer at {factors}x the payload (sampled factors: a load held only between"
+            " them is not seen)") if maximal else \
+        f"an answer at one of {factors}x the payload"
 
 
 def run(args) -> int:

@@ -36,8 +36,9 @@ from ..model import statics
 from ..model.params import Layout, params_from_vector
 from ..model.robot import SPRING_LIMIT_RAD, Robot, Structure
 
-#: Each leading principal minor of H / k_mean must stay above this (so lambda_min(H) stays
-#: above ~1e-6 k_mean: a stability-limited payload is active to 1e-6 relative).
+#: Each leading principal minor of H / k_mean^i must stay above this (lambda_min(H) then
+#: stays above about 1e-5 k_mean where a minor is on its bound, the others' eigenvalues near
+#: k_mean: a stability-limited payload is named by its smallest minor's slack).
 STABILITY_MINOR = 1e-6
 
 

@@ -320,7 +320,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     maximal = None
     # a map skips the 1 % check (a pose solve a point) unless no limit binds: a maximum where
     # none does is the NLP stopped short (or the arm at full reach), worth the check
-    slack = _slack(robot, q, f0 + s * d, p, sf, ver)
+    slack = _slack(robot, q, f0 + s * d, p, sf, ver, d)
     if check_maximal or _active(slack) == "reach":
         at_p = operated_at(robot, p)
         beyond, factor = _held_beyond(at_p, target, f0, d, s, sf)
@@ -341,7 +341,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
                 if not ver2.ok:
                     break
             name, s, q, ver, stats = beyond.branch, s2, q2, ver2, stats2
-            slack = _slack(robot, q, f0 + s * d, p, sf, ver)
+            slack = _slack(robot, q, f0 + s * d, p, sf, ver, d)
             beyond, factor = _held_beyond(at_p, target, f0, d, s, sf)
         maximal = factor is None
     if not check_maximal:
@@ -478,20 +478,32 @@ def _payload_on_branch(robot, q0, target, f0, d, p, sf, previous: BranchAnswer |
     return q, s, ver, stats, n, BranchAnswer(q, s, entry)
 
 
+class Slacks(dict):
+    """:func:`_slack`'s numbers by limit; ``unbound``: the limits on their bound that bind
+    nothing (a motor the target holds on its limit), never named as the payload's limit."""
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.unbound = set()
+
+
 def _active(slack: dict) -> str:
     """The binding limit of :func:`_slack`'s numbers, "reach" when none binds."""
-    return min(slack, key=slack.get) if slack and min(slack.values()) <= ACTIVE_SLACK \
+    free = getattr(slack, "unbound", set())
+    live = {k: v for k, v in slack.items() if k not in free}
+    return min(live, key=live.get) if live and min(live.values()) <= ACTIVE_SLACK \
         else "reach"
 
 
-def _slack(robot, q, f, p, sf, ver) -> dict:
+def _slack(robot, q, f, p, sf, ver, direction=None) -> dict:
     """Every limit's relative slack at the answer: wrinkling per link, torque per motor (with
     limits), the motor limits (per motor, over the limits' span), the floor, stability (the
     smallest stiffness eigenvalue over k_mean). A spring at +-90 deg is the link folding:
     "reach", as when no bound is active."""
     mw = statics.wrinkling_moments(robot, p) / sf
     m = statics.link_moments(robot, q)
-    out = {f"wrinkling link {i + 1}": float((mw[i] - m[i]) / mw[i]) for i in range(len(m))}
+    out = Slacks({f"wrinkling link {i + 1}": float((mw[i] - m[i]) / mw[i])
+                  for i in range(len(m))})
     if robot.motor_torque_limits_Nm is not None:
         tau = np.abs(statics.motor_load_torques(robot, q, f))
         for i, lim in enumerate(robot.motor_torque_limits_Nm):
@@ -499,14 +511,47 @@ def _slack(robot, q, f, p, sf, ver) -> dict:
     st = robot.structure
     if robot.motor_limits_rad is not None:
         qm = statics.motor_angles(q, st)
+        gaps = [float(min(qm[i] - a, b - qm[i]) / (b - a))
+                for i, (a, b) in enumerate(robot.motor_limits_rad)]
+        # on its limit, a motor binds only if more payload pushes it out
+        rate = _motor_rates(robot, q, f, direction) if min(gaps) <= ACTIVE_SLACK else None
         for i, (a, b) in enumerate(robot.motor_limits_rad):
-            out[f"motor limit {MOTOR_NAMES[i]}"] = float(min(qm[i] - a, b - qm[i]) / (b - a))
+            name = f"motor limit {MOTOR_NAMES[i]}"
+            out[name] = gaps[i]
+            if rate is not None and gaps[i] <= ACTIVE_SLACK:
+                out_of = -rate[i] if qm[i] - a <= b - qm[i] else rate[i]
+                if not out_of > MOTOR_RATE_RAD_PER_N:  # (the target fixes it there, or more
+                    out.unbound.add(name)              # payload moves it in)
     clear = _floor_clearance(robot, q)
     if clear is not None:  # relative to the arm's reach
         out["floor"] = float(clear / robot.reach_m)
-    kbar = float(np.mean(robot.params.k))
-    out["stability"] = float(ver.stiffness_margin_Nm_per_rad / kbar - STABILITY_MINOR)
+    # the NLP bounds the stiffness's leading minors over k_mean^i below by STABILITY_MINOR:
+    # its slack is the smallest minor's (the smallest eigenvalue over k_mean is larger, about
+    # 1e-5 where a minor is on its bound, and had named such payloads "reach")
+    out["stability"] = float(np.min(minors(robot, q, f)) - STABILITY_MINOR)
     return out
+
+
+#: A motor on its limit binds the payload only if more payload moves it outward faster than
+#: this, rad/N (a yaw the target fixes at -180 deg, on its limit, binds nothing).
+MOTOR_RATE_RAD_PER_N = 1e-9
+
+
+def _motor_rates(robot, q, f, direction):
+    """d q_m / d s (n_motors,) along the branch at q under load f (the payload s along
+    ``direction``): the square system's implicit derivative, by a Newton solve at s + ds (N)
+    from q; None without a direction or when Newton does not converge there."""
+    from ..pose.search import newton
+
+    if direction is None:
+        return None
+    ds = 1e-6 * max(1.0, float(np.linalg.norm(f)))
+    target = statics.ee_position(robot, q)
+    Q, res = newton(robot, np.asarray(q, float)[None, :], target, f + ds * np.asarray(direction))
+    if not res[0] <= 1e-10:
+        return None
+    st = robot.structure
+    return (statics.motor_angles(Q[0], st) - statics.motor_angles(q, st)) / ds
 
 
 #: A point of the arm this close (m) to the end effector is pinned with it on the target.
