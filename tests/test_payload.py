@@ -529,3 +529,23 @@ def test_the_summary_says_the_checks_beyond_the_payload_are_samples():
                              " (sampled factors: a load held only between them is not seen)")
     assert _beyond(False).startswith("an answer at one of 1.01, 1.05")
     assert _beyond(None) == "not checked"
+
+
+def test_a_preload_outside_the_motor_limits_still_gets_the_payload_that_is_held():
+    """k = 60 Nm/rad, elbow limited to +-140 deg: with no load the pose needs the elbow at
+    -140.9 deg (joint_limits), but a load bends the links so that 5-41 N are held within it;
+    the job had failed with joint_limits. It now bisects the pose job along the direction:
+    41.5 N, set by the elbow's torque limit, and the pose job holds that load."""
+    arm = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=60.0),) * 2,
+                   motor_limits_rad=tuple(np.radians(lim) for lim in ((-100.0, 100.0),
+                                                                      (-60.0, 170.0),
+                                                                      (-140.0, 140.0))),
+                   motor_torque_limits_Nm=(40.0, 25.0, 12.0))
+    target = [0.2667, 0.0, 0.3]
+    assert ia.solve_pose(arm, target, [0.0, 0.0, 0.0]).status == "joint_limits"
+    r = ia.solve_payload(arm, target, pressure_kPa=50.0)
+    assert r.ok, r.message
+    assert r.payload_N == pytest.approx(41.52, abs=0.01) and r.active_limit == "torque elbow"
+    assert "preload alone is not held" in r.message
+    held = ia.solve_pose(arm, target, r.load_N * (1 - 1e-6))
+    assert held.ok and held.min_pressure_kPa <= 50.0 + 1e-9

@@ -279,15 +279,28 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     ``previous``: {branch: BranchAnswer} of a neighbouring grid point, continued where a
     branch has one (a map); ``answers``, a dict to fill with this point's."""
     target, f0 = base.target_m, base.load_N
+    st = robot.structure
+    best, solves, note = None, 0, ""
     if not base.ok:  # the preload alone cannot be held at this pressure
         what = f"the preload cannot be held at {p:g} kPa"  # (the reach is no pressure's)
         if base.status == Status.UNREACHABLE:
             what = "the target is out of reach" + (" under the preload" if np.any(f0) else "")
-        return _failed(robot, target, d, f0, p, sf, base.status, f"{what}: {base.message}",
-                       t0, base)
-    st = robot.structure
-    starts = [(base.branch, st.assemble(base.motor_angles_rad, base.spring_angles_rad))]
-    for a in base.alternatives:
+        failed = _failed(robot, target, d, f0, p, sf, base.status, f"{what}: {base.message}",
+                         t0, base)
+        if base.status != Status.JOINT_LIMITS:
+            return failed
+        # outside the motor limits under the preload alone: the payload bends the links, and
+        # a larger load may need angles within them (an elbow at -140.9 deg for 0 N, within
+        # its 140 deg at 5-41 N): the pose job along the direction, bisected
+        got = _bisected_payload(robot, target, f0, d, p, sf)
+        if got[0] is None:
+            return failed
+        best, solves = got[:-1], got[-1]
+        note = (f"; the preload alone is not held ({base.status}: its angles are outside the"
+                " motor limits): the payload is the pose job's along the direction, bisected")
+    starts = [] if best is not None else \
+        [(base.branch, st.assemble(base.motor_angles_rad, base.spring_angles_rad))]
+    for a in base.alternatives if best is None else ():
         q = equilibrium(robot, a.motor_angles_rad, f0)[1]
         # without motor limits, a branch that is a kept one's mirror image (yaw + pi, shoulder
         # pi - angle, the rest negated: the same links in space) has the same moments,
@@ -297,7 +310,6 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
                           statics.motor_angles(q, st)) <= MIRROR_ATOL_RAD for _, q0 in starts):
             continue
         starts.append((a.branch, q))
-    best, solves = None, 0
     for name, q0 in starts:
         q, s, ver, stats, n, answer = _payload_on_branch(
             robot, q0, target, f0, d, p, sf, None if previous is None else previous.get(name),
@@ -348,7 +360,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         maximal = None
     active = _active(slack)
     msg = (f"the arm holds {s:.4g} N along {np.array2string(d, precision=3)} on the target at"
-           f" {p:g} kPa (branch '{name}'), limited by {active}")
+           f" {p:g} kPa (branch '{name}'), limited by {active}{note}")
     if maximal is False:
         msg += (f"; warning: a pose search at {factor:g}x finds an answer on branch"
                 f" '{beyond.branch}' (the maximum may be larger there)")
