@@ -238,3 +238,15 @@ def test_a_failure_the_search_explains_is_named_without_ipopt(robot, change, loa
     if status == R.PRESSURE_EXCEEDED:
         assert fast.min_pressure_kPa > arm.pressure_range_kPa[1]
         assert fast.min_pressure_kPa == pytest.approx(ref.min_pressure_kPa, rel=1e-9)
+
+
+def test_an_operating_pressure_below_a_constant_k_arms_minimum_is_said(robot):
+    """A table robot raises an operating pressure below the minimum and says so; the constant-k
+    arm (whose angles do not depend on the pressure) said nothing at 30 kPa against 37.36."""
+    r = solve_pose(dataclasses.replace(robot, operating_pressure_kPa=30.0), PAPER_TARGET_M,
+                   ARTICLE_LOAD_N)
+    assert r.ok and r.min_pressure_kPa == pytest.approx(37.36, abs=0.01)
+    assert "operating_pressure_kPa 30 is below this minimum pressure, 37.36 kPa" in r.message
+    above = solve_pose(dataclasses.replace(robot, operating_pressure_kPa=50.0), PAPER_TARGET_M,
+                       ARTICLE_LOAD_N)
+    assert above.ok and "operating_pressure_kPa" not in above.message

@@ -832,6 +832,10 @@ def _solved(robot, target, load, sf, distinct, attempts, build_s, n_starts=None,
         msg = (f"solved on branch '{best.branch}', the lowest pressure of {len(distinct)}"
                f" distinct stable equilibria found on the target ({n_starts} Newton starts)")
         search = (n_starts, search_s)
+    op = robot.operating_pressure_kPa
+    if op is not None and not robot.stiffness_varies and op < best.min_pressure_kPa - ATOL_BOUND:
+        msg += (f" (the robot's operating_pressure_kPa {op:g} is below this minimum pressure,"
+                f" {best.min_pressure_kPa:.4g} kPa: a link would wrinkle there)")
     return _result(robot, target, load, sf, Status.SOLVED, msg, best, distinct[1:], attempts,
                    build_s, search, numbers)
 
