@@ -398,3 +398,25 @@ def test_a_slope_within_its_own_scatter_of_zero_is_refused():
     tau = 172.7 * theta * (1 + 0.02 * rng.standard_normal(12))
     r = characterize(BenchSetup(), [20.0] * 12, theta, tau)
     assert r.pressures[0].k_Nm_per_rad == pytest.approx(172.7, rel=0.03)
+
+
+@pytest.mark.parametrize("extra, robot, key, words", [
+    ("link_length_m: 200\n", False, "link_length_m", "must be between 0.001 and 100 m"),
+    ("link_mass_kg: 1.0e9\n", False, "link_mass_kg", "must be a mass between 0 and"),
+    ("pressure_range_kPa: [30, 50]\n", True, "pressure_range_kPa",
+     "must hold the pressures characterized (10-60 kPa) for --robot, got [30.0, 50.0]"),
+])
+def test_a_setup_value_the_robot_refuses_names_the_setup_key(tmp_path, capsys, extra, robot,
+                                                            key, words):
+    """Set-up values the written robot would refuse are named by the set-up file's own keys
+    (they had been named length_m, mass_kg and tested_pressures_kPa, keys not in the file, and
+    only with --robot: without it a 200 m link passed)."""
+    rows = "".join(f"  - {{pressure_kPa: {p}, k_Nm_per_rad: 170, sigma_k_Nm_per_rad: 2,"
+                   f" M_max_Nm: null}}\n" for p in (10, 60))
+    setup = tmp_path / "s.yaml"
+    setup.write_text(extra + CHARACTERIZE_TABLE_HEAD + rows)
+    args = ["characterize", str(setup)] + (["--robot", str(tmp_path / "r.yaml")] if robot else [])
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{setup}: {key}: {words}" in err, err
+    assert not (tmp_path / "r.yaml").exists()

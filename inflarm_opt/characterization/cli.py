@@ -119,6 +119,11 @@ def _check_link_model(c: Characterization, setup: CharacterizationSetup) -> None
         raise TaskError(e.reason, setup.source, "link_model") from None
 
 
+#: The robot's keys that come from a set-up file's, as the set-up file spells them.
+ROBOT_TO_SETUP_KEYS = {"length_m": "link_length_m", "mass_kg": "link_mass_kg",
+                       "pressure_range_kPa": "pressure_range_kPa"}
+
+
 def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
     """A robot file (``robot:`` block) for ``--robot`` of the pose and other tasks."""
     try:
@@ -126,10 +131,20 @@ def robot_yaml(c: Characterization, setup: CharacterizationSetup) -> str:
                         link_mass_kg=setup.link_mass_kg, table=len(c.pressures) > 1)
     except ValueError as e:  # the robot's own bounds: a fitted k out of them is the data's
         if "stiffness" in str(e):
-            raise TaskError(f"the fitted stiffness makes no robot for --robot: "
+            what = "fitted stiffness" if setup.data_source != setup.source else \
+                "table's stiffness"
+            raise TaskError(f"the {what} makes no robot for --robot: "
                             f"{e}", setup.data_source) from None
-        if isinstance(e, TaskError) and e.key:  # the key at fault, not always the range
-            raise TaskError(e.reason, setup.source, e.key) from None
+        key = (e.key or "").rsplit(".", 1)[-1] if isinstance(e, TaskError) else ""
+        if key == "tested_pressures_kPa":  # the bench's pressures, against the file's range
+            p = c.pressures_kPa
+            raise TaskError(f"must hold the pressures characterized ({min(p):g}-{max(p):g} kPa)"
+                            f" for --robot, got {list(setup.pressure_range_kPa)}", setup.source,
+                            "pressure_range_kPa") from None
+        if key in ROBOT_TO_SETUP_KEYS:  # the key at fault as the set-up file spells it
+            raise TaskError(e.reason, setup.source, ROBOT_TO_SETUP_KEYS[key]) from None
+        if key:
+            raise TaskError(e.reason, setup.source, key) from None
         raise TaskError(str(e), setup.source, "pressure_range_kPa") from None
     spread = "" if c.k_std_Nm_per_rad is None else \
         f", spread (std of the per-pressure k) {c.k_std_Nm_per_rad:.4g} Nm/rad"

@@ -33,7 +33,7 @@ from ..core.errors import TaskError
 from ..core.fields import Section, load_yaml, read_csv
 from ..model.beam import MAX_HINGES
 from ..model.link import SHEAR_COEFFICIENT_THIN_TUBE, STANDARD_GRAVITY_M_PER_S2
-from ..model.robot import LINK_BOUNDS, WRINKLING_COEFFICIENTS
+from ..model.robot import LINK_BOUNDS, MASS_BOUND_KG, WRINKLING_COEFFICIENTS
 from .fit import DEFAULT_POISSON_RATIO, FIT_ORIGIN, FITS, BenchSetup, TableRow, to_angle_torque
 
 HEADERS = {
@@ -167,6 +167,9 @@ def _bench(sec: Section) -> BenchSetup:
 
 def _robot_keys(sec: Section, l1: float):
     L = sec.number("link_length_m", 0.6, positive=True)
+    lo, hi = LINK_BOUNDS["length_m"]  # the robot's own bounds: the file's key names them
+    if not lo <= L <= hi:
+        raise sec.error("link_length_m", f"must be between {lo:g} and {hi:g} m, got {L:g}")
     if not L > l1:
         raise sec.error("link_length_m", f"must exceed hinge_offset_m ({l1} m), got {L}")
     prange = sec.vector("pressure_range_kPa", 2, None, minimum=0)
@@ -197,6 +200,9 @@ def load_setup(path) -> CharacterizationSetup:
                                          f" the link), got {L:g}")
     data = table = None
     mass = sec.number("link_mass_kg", 0.0, minimum=0.0)
+    if not mass <= MASS_BOUND_KG:
+        raise sec.error("link_mass_kg", f"must be a mass between 0 and {MASS_BOUND_KG:g} kg,"
+                                        f" got {mass:g}")
     along = sec.flag("gravity_along_probe", False)
     if along and not mass > 0:
         raise sec.error("gravity_along_probe", "needs link_mass_kg > 0 (the weight it adds to"
