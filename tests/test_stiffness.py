@@ -460,3 +460,27 @@ def test_a_table_too_soft_at_the_ranges_low_end_is_solved_where_it_holds():
     path = ia.solve_trajectory(rising, np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 11), load)
     assert path.ok, path.message
     assert path.min_pressure_verification.ok
+
+
+def test_a_minimum_pressure_set_by_stability_is_the_lowest_stable_one_and_says_so():
+    """The same rising table on tubes of 0.1 m radius: the links need only 6-7 kPa, but below
+    10.5475 kPa the springs are too soft for a stable equilibrium on the target. The minimum is
+    that stability edge, followed down from the first pressure the search holds at (the
+    constant-k arm is unstable 0.01 kPa below it and solved 0.01 above), and the message says
+    that stability sets it; the path's likewise (11.4746 kPa), its p_min the coupling's, not
+    its links' 6.39 kPa (which had been reported, then failed at the operating pressure)."""
+    t = StiffnessTable((10.0, 20.0, 30.0, 40.0, 60.0), (12.0, 60.0, 120.0, 180.0, 250.0), None)
+    rising = ia.Robot(links=(ia.Link(stiffness_table=t, radius_m=0.1),) * 2)
+    load = [0.0, 10.0, -15.0]
+    r = ia.solve_pose(rising, TARGET, load)
+    assert r.ok and r.min_pressure_kPa == pytest.approx(10.5475, abs=1e-3), r.message
+    assert "set by stability" in r.message and r.min_pressure_verification.ok
+    for dp, status in ((-0.01, "unstable_equilibrium"), (0.01, "solved")):
+        assert ia.solve_pose(rising.at_pressure(r.min_pressure_kPa + dp), TARGET,
+                             load).status == status
+    path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 11)
+    p = ia.solve_trajectory(rising, path, load)
+    assert p.ok and p.min_pressure_kPa == pytest.approx(11.4746, abs=1e-3), p.message
+    assert "set by stability" in p.message and p.min_pressure_verification.ok
+    below = ia.solve_trajectory(rising.at_pressure(p.min_pressure_kPa - 0.01), path, load)
+    assert below.status == "unstable_equilibrium"

@@ -49,8 +49,8 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
     lost_below : the answer may not exist at the lowest pressures (``start`` was found higher
         up: a table whose k rises with p leaves the arm unstable at low pressure). An answer
         lost before the first one found counts as not covered, and each solve starts from
-        ``start`` until one is found; where the first found covers itself, the lowest covered
-        pressure is bisected between it and the lost one below it (to ``tol``).
+        ``start`` until one is found; where the first found covers itself, the branch is
+        followed down from it towards the lost one (:func:`_lowest_found`).
 
     Returns
     -------
@@ -77,7 +77,7 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
         if h <= 0.0:
             if prev is None:  # covered where the answer is first found (at lo: covered there)
                 return (p, state) if lost is None else \
-                    _lowest_found(required, lo, lost, (p, state), tol)
+                    _lowest_found(required, lo, (p, state), tol)
             return _bracket(required, lo, prev, (p, h, state), tol)
         prev = (p, h, state)
     if prev is None:  # (lost_below: no answer at any pressure)
@@ -91,17 +91,39 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
     return max(p, max(lo, need)), state
 
 
-def _lowest_found(required, lo, p_lost, found, tol):
-    """Bisection between ``p_lost`` (no answer) and ``found`` = (p, state) (an answer that
-    covers itself) for the lowest pressure with an answer that covers itself (each solve from
-    the lowest such state found so far); that pressure and its state."""
-    a, (b, sb) = p_lost, found
-    for _ in range(MAX_BRACKET_STEPS):
+#: Below the first answer found (``lost_below``), the branch is followed down in steps of this,
+#: kPa, each solve from the one above, before the last step is bisected.
+DOWN_STEP_KPA = 0.5
+
+
+def _lowest_found(required, lo, found, tol):
+    """The lowest pressure >= ``lo`` with an answer that covers itself, from ``found`` =
+    (p, state) (the first answer found, which covers itself; the grid below it lost the
+    answer from the search's far state): the branch followed down in steps of
+    :data:`DOWN_STEP_KPA`, each solve from the one above (the far state can fail where the
+    branch still exists), to the first step that loses it or does not cover itself, then
+    bisected between the two; that pressure and its state."""
+    def ok(p, near):
+        need, state = required(p, near)
+        good = need is not None and math.isfinite(need) and max(lo, need) - p <= 0.0
+        return good, state
+
+    b, sb = found
+    floor = lo  # (the pressures below the first found were lost from the far state only)
+    while b - floor > tol:
+        a = max(floor, b - DOWN_STEP_KPA)
+        good, state = ok(a, sb)
+        if not good:
+            break
+        b, sb = a, state
+    else:
+        return b, sb
+    for _ in range(MAX_BRACKET_STEPS):  # (a, b]: a fails, b holds
         if b - a <= tol:
             break
         p = 0.5 * (a + b)
-        need, state = required(p, sb)
-        if need is not None and math.isfinite(need) and max(lo, need) - p <= 0.0:
+        good, state = ok(p, sb)
+        if good:
             b, sb = p, state
         else:
             a = p

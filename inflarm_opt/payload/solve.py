@@ -292,7 +292,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         # outside the motor limits under the preload alone: the payload bends the links, and
         # a larger load may need angles within them (an elbow at -140.9 deg for 0 N, within
         # its 140 deg at 5-41 N): the pose job along the direction, bisected
-        got = _bisected_payload(robot, target, f0, d, p, sf)
+        got = _bisected_payload(robot, target, f0, d, p, sf, JOINT_LIMIT_HALVINGS)
         if got[0] is None:
             return failed
         best, solves = got[:-1], got[-1]
@@ -386,17 +386,23 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         if np.isfinite(base.min_pressure_kPa) else None)
 
 
+#: A preload outside the motor limits probes a moment's worth of payload (M_w / reach) and at
+#: most this many halvings of it: a small load bends the links too little to bring the angles
+#: into the limits (a map's point that holds nothing costs 4 failing pose solves, not 25).
+JOINT_LIMIT_HALVINGS = 3
+
 #: The pose-job bisection (the NLP's fallback) stops when its bracket is this narrow,
 #: relative.
 BISECTION_RTOL = 1e-7
 
 
-def _bisected_payload(robot, target, f0, d, p, sf):
+def _bisected_payload(robot, target, f0, d, p, sf, halvings=None):
     """(branch, s, q, verification, stats, pose solves) of the largest payload the pose job
     holds along ``d`` (at ``p``), by doubling then bisection from the preload (which holds):
     the fallback where no payload NLP answer verifies (IPOPT stopping short of the stability
     minors' answer). Assumes the payloads held form an interval from 0, as the NLP does not;
-    (None, ..., solves) when not even a first step holds."""
+    (None, ..., solves) when not even a first step holds. ``halvings``: at most this many
+    halvings of a first step that is not held (None: down to 1e-6 N)."""
     rob = operated_at(robot, p)
     solves = 0
 
@@ -410,7 +416,8 @@ def _bisected_payload(robot, target, f0, d, p, sf):
     hi = float(np.max(statics.wrinkling_moments(robot, p))) / robot.reach_m  # a moment's worth
     while (r := held(hi)) is not None and hi < MAX_BISECTION_N:
         lo, r_lo, hi = hi, r, 2.0 * hi
-    while r_lo is None and hi > 1e-6:  # the first step was too big: shrink it
+    smallest = 1e-6 if halvings is None else hi * 0.5 ** halvings
+    while r_lo is None and hi > smallest * (1 + 1e-12):  # the first step too big: shrink it
         hi *= 0.5
         if (r := held(hi)) is not None:
             lo, r_lo = hi, r

@@ -348,6 +348,17 @@ def _coupled_nlp(robot: Robot, q, target, load, sf):
     return (p, qs) if ver.ok else None
 
 
+#: A table robot's minimum pressure this far above its answer's own requirement is set by
+#: stability (below it the softer springs leave no stable equilibrium on the branch), kPa.
+STABILITY_SET_KPA = 1e-6
+
+
+def stability_note(p_min: float, need: float) -> str:
+    """The message's note for a minimum pressure set by stability, not by the wrinkling."""
+    return (f" (set by stability: below {p_min:.6g} kPa the softer springs of the table leave"
+            f" no stable equilibrium on this branch; its links need only {need:.4g} kPa there)")
+
+
 def search_pressures(robot: Robot) -> list:
     """The pressures above the range's lower end at which a table robot's search is tried
     when it finds no answer at k(lo), in increasing order: the table's rows inside the range,
@@ -372,14 +383,14 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     first = solve_pose(robot.at_pressure(lo), target, load, sf, **kw)
     st = robot.structure
     p_s = lo  # where the search found the branches: lo, else the first table pressure above
-    if first.status not in answered:  # (k rising with p: the arm may be unstable at k(lo))
+    if first.status == Status.UNSTABLE_EQUILIBRIUM:  # k rising with p: stable higher up?
         for p in search_pressures(robot):
             r = solve_pose(robot.at_pressure(p), target, load, sf, **kw)
             if r.status in answered:
                 first, p_s = r, p
                 break
-        else:
-            return first
+    if first.status not in answered:
+        return first
     at_lo, at_s = robot.at_pressure(lo), robot.at_pressure(p_s)
     starts = [(first.branch, st.assemble(first.motor_angles_rad, first.spring_angles_rad))]
     for a in first.alternatives:
@@ -420,6 +431,10 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     if not op.ok:
         return op
     note, branch = operating_note(robot, p_min), name
+    need = float(statics.required_pressure_kPa(robot.at_pressure(p_k), statics.link_moments(
+        robot.at_pressure(p_k), q_at_min), sf))
+    if p_min > max(need, lo) + STABILITY_SET_KPA:
+        note += stability_note(p_min, need)
     if op is not at_min:  # the answer at k(p_op) must hold at p_op itself: the requirement
         # need not be monotone in k, so a branch covered at p_min may not be at p_op
         held, other = _held_at(robot.at_pressure(p_op), op, target, load, sf, p_op,

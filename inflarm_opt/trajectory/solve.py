@@ -33,7 +33,14 @@ from ..model import statics
 from ..model.link import recommended_pressure_kPa
 from ..model.robot import Robot
 from ..pose.reach import closest_distance_m
-from ..pose.solve import UNREACHABLE_UNDER_LOAD_M, search_pressures, solve_pose, torque_message
+from ..pose.solve import (
+    STABILITY_SET_KPA,
+    UNREACHABLE_UNDER_LOAD_M,
+    search_pressures,
+    solve_pose,
+    stability_note,
+    torque_message,
+)
 from .problem import DEFAULT_SMOOTHNESS, build_trajectory_nlp, evaluate, pack, refine_guess, unpack
 from .result import TrajectoryResult, TrajectoryVerification
 
@@ -634,14 +641,14 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         return (r.min_pressure_kPa if r.status in answered else None), r
 
     first, p_s = cold(lo), lo
-    if first.status not in answered:  # (k rising with p: the arm may be unstable at k(lo))
+    if first.status == Status.UNSTABLE_EQUILIBRIUM:  # k rising with p: stable higher up?
         for p in search_pressures(robot):
             if cold(p).status in answered:
                 first, p_s = cold(p), p
                 break
-        else:
-            return first
-    _, r = lowest_consistent_pressure(
+    if first.status not in answered:
+        return first
+    p_found, r = lowest_consistent_pressure(
         lambda p, prev: (first.min_pressure_kPa, first) if p == p_s else required(p, prev), lo,
         robot.table_pressures_kPa, first, lost_below=True)
     if not r.ok:
@@ -657,12 +664,18 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
             rc = solve_trajectory(robot.at_pressure(pc), targets, loads, sf,
                                   **{**kw, "initial_guess": Qc})
             r = rc if rc.ok else r
-    p_min = r.min_pressure_kPa
+    # the coupling's pressure: its path's own requirement there, or above it where the path
+    # is first stable (a table whose k rises with p: the requirement is lower there)
+    p_min = r.min_pressure_kPa if p_found is None or p_found <= lo else \
+        max(r.min_pressure_kPa, p_found)
     p_op = max(robot.operating_pressure(p_min), p_min)
     op = warm(p_op, r)
     if not op.ok:
         return op
-    note = operating_note(robot, p_min)
+    note, head = operating_note(robot, p_min), r.message
+    if p_min > max(r.min_pressure_kPa, lo) + STABILITY_SET_KPA:  # (r's own message names the
+        note += stability_note(p_min, r.min_pressure_kPa)       # pressure its links need)
+        head = f"solved: all {len(targets)} samples verified at k({p_min:.6g} kPa)"
 
     def held(x):  # the path at k(p_op) holds at p_op itself (the requirement need not be
         # monotone in k: a path covered at p_min may not be at p_op)
@@ -682,7 +695,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
                     f" are for the minimum pressure {p_min:.6g} kPa)")
             p_op, op = p_min, r  # r: the path at k(p_min)
             ver = held(op)
-    msg = (f"{r.message}; the minimum pressure {p_min:.4g} kPa at its own stiffness, motor"
+    msg = (f"{head}; the minimum pressure {p_min:.4g} kPa at its own stiffness, motor"
            f" angles for the operating pressure {p_op:g} kPa{note}")
     return dataclasses.replace(
         op, message=msg, min_pressure_kPa=p_min, pressure_kPa=p_op, verification=ver,
