@@ -518,6 +518,7 @@ def test_the_named_limit_is_the_one_that_binds(yaw_limit_deg):
     assert over.ok and over.active_limit == "wrinkling link 1", (over.active_limit, over.slack)
     assert over.payload_N == pytest.approx(25.79, abs=0.01)
     assert abs(abs(np.degrees(over.motor_angles_rad[0])) - 180.0) < 1e-6
+    assert over.unbound_limits == (("motor limit yaw",) if yaw_limit_deg == 180.0 else ())
 
 
 def test_the_summary_says_the_checks_beyond_the_payload_are_samples():

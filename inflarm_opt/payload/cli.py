@@ -31,7 +31,8 @@ def register(sub):
 def summary(r: PayloadResult, robot=None) -> str:
     """The printed summary; ``robot`` names the springs (each hinge's, for beam links)."""
     kg = f" ({r.payload_kg:.3f} kg)" if r.payload_kg is not None else ""
-    slack = ", ".join(f"{k} {v:.3g}" for k, v in r.slack.items())
+    slack = ", ".join(f"{k} {v:.3g}" + (" (binds nothing)" if k in r.unbound_limits else "")
+                      for k, v in r.slack.items())
     return "\n".join([
         f"status: {r.status} ({r.message})",
         f"target [m]:              {nums(r.target_m, precision=4)}",

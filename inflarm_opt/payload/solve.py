@@ -383,7 +383,8 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         wrinkling_moments_Nm=statics.wrinkling_moments(robot, p), branch=name,
         maximal=maximal, verification=ver, solver=info,
         preload_min_pressure_kPa=float(base.min_pressure_kPa)
-        if np.isfinite(base.min_pressure_kPa) else None)
+        if np.isfinite(base.min_pressure_kPa) else None,
+        unbound_limits=tuple(sorted(getattr(slack, "unbound", ()))))
 
 
 #: A preload outside the motor limits probes a moment's worth of payload (M_w / reach) and at
