@@ -768,3 +768,24 @@ def test_a_path_is_retried_from_a_cheaper_branch_whose_first_solve_found_no_path
     assert r.max_motor_step_rad <= r.timing_s["max_motor_step_rad"]
     poses = [ia.solve_pose(robot, t, load) for t in path]  # no path below the worst sample
     assert r.min_pressure_kPa >= max(p.min_pressure_kPa for p in poses) - 1e-9
+
+
+def test_a_bent_family_between_two_sweep_planes_is_found_at_every_load():
+    """Springs of 25 / 40 Nm/rad, target [0.65, 0.05, 0.65] m: a family bent 20-25 deg out of
+    its plane (yaw -29.2 deg) lies between two planes of an 8-yaw sweep, and its Newton basin
+    from their seeds is fractal: it was found for 4 of 9 loads within 0.1 % of 27.14 N, and
+    the pose at the payload job's own load reported 51.40 kPa where 45.00 holds (and is what
+    that load needs: the payload job's answer at 45 kPa). With 12 yaws every load finds it,
+    and the minimum pressure is continuous in the load."""
+    robot = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=(25.0, 40.0)),) * 2)
+    target = [0.65, 0.05, 0.65]
+    load = np.array([7.797554428484102, 0.0, -25.99184809494701])
+    pressures = []
+    for scale in np.linspace(0.999, 1.001, 9):
+        r = ia.solve_pose(robot, target, load * scale)
+        assert r.ok, r.message
+        yaws = [r.motor_angles_rad[0]] + [a.motor_angles_rad[0] for a in r.alternatives]
+        assert min(abs(np.degrees(y) + 29.24) for y in yaws) < 0.5
+        pressures.append(r.min_pressure_kPa)
+    assert pressures[4] == pytest.approx(45.0, abs=1e-3)
+    assert np.all(np.diff(pressures) > 0) and np.ptp(pressures) < 0.2  # 44.92-45.09 kPa

@@ -14,6 +14,7 @@ from inflarm_opt.model import kinematics as kin
 from inflarm_opt.model import statics
 from inflarm_opt.model.robot import Link, Robot
 from inflarm_opt.pose.problem import build_pose_nlp
+from inflarm_opt.pose.search import seed_count
 from inflarm_opt.pose.solve import solve_pose
 
 from .reference import (
@@ -231,7 +232,7 @@ def test_a_failure_the_search_explains_is_named_without_ipopt(robot, change, loa
     ref = solve_pose(arm, PAPER_TARGET_M, load, method="nlp")
     assert fast.status == ref.status == status, (fast.message, ref.message)
     assert fast.solver.name.startswith("newton search") and "ipopt" not in fast.solver.name
-    assert fast.solver.solves == 148  # the search's Newton starts: no IPOPT solve
+    assert fast.solver.solves == seed_count()  # the search's Newton starts: no IPOPT
     assert ref.solver.solves >= 8  # IPOPT: each rigid branch, then each relaxed
     assert fast.message == ref.message
     np.testing.assert_allclose(fast.motor_angles_rad, ref.motor_angles_rad, atol=1e-7)

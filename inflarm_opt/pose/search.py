@@ -57,7 +57,10 @@ DEFAULT_EXTRA_SEEDS = 16
 #: Yaw angles of the sweep: at each, the planar two-link IK of the target's projection onto
 #: that vertical plane, elbow up and down (the seeds that find equilibria near the yaw axis,
 #: where out-of-plane bending lets many yaws reach the target).
-YAW_SWEEP = 8
+#: 12 (30 deg apart), not 8: a family bent between two planes 45 deg apart was found for 4 of
+#: 9 loads within 0.1 % of each other (springs of 25 / 40 Nm/rad; its Newton basin from their
+#: seeds is fractal), and for all 9 with 12 (188 starts a search, 148 before).
+YAW_SWEEP = 12
 #: Load fractions of the continuation from the unloaded arm.
 CONTINUATION_STEPS = (0.25, 0.5, 0.75, 1.0)
 #: A seed whose residual (Nm and m) is above this after a round of Newton steps goes on.
