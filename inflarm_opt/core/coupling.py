@@ -50,7 +50,7 @@ def lowest_consistent_pressure(required, lo: float, breakpoints, start,
         up: a table whose k rises with p leaves the arm unstable at low pressure). An answer
         lost before the first one found counts as not covered, and each solve starts from
         ``start`` until one is found; where the first found covers itself, the branch is
-        followed down from it towards the lost one (:func:`_lowest_found`).
+        followed down from it towards ``lo`` (:func:`_lowest_found`).
 
     Returns
     -------
