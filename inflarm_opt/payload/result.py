@@ -21,9 +21,10 @@ class PayloadResult(Result):
     elbow" (a motor angle at the robot's ``motor_limits_deg``), "stability" (the springs'
     stiffness under load at its margin),
     "floor" (the arm touches the robot's floor) or "reach" (no bound active, or a spring at
-    +-90 deg: the branch folds, the loaded arm can no longer stay on the target). ``slack`` gives every limit's relative slack at the answer (0: active,
-    except the limits in ``unbound_limits``: a motor on its limit that more payload does not
-    push outward, e.g. a yaw the target fixes there, binds nothing);
+    +-90 deg: the branch folds, the loaded arm can no longer stay on the target). ``slack``
+    gives every limit's relative slack at the answer (0: active, except the limits in
+    ``unbound_limits``: a motor on its limit that more payload does not push outward, e.g. a
+    yaw the target fixes there, binds nothing);
     ``maximal`` says that the pose job at 1 % more payload, and its search at 1.05-2x, find no
     answer at that pressure
     (None: not checked, or no payload answer). A failed payload keeps the numbers that explain

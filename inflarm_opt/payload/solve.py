@@ -298,18 +298,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         best, solves = got[:-1], got[-1]
         note = (f"; the preload alone is not held ({base.status}: its angles are outside the"
                 " motor limits): the payload is the pose job's along the direction, bisected")
-    starts = [] if best is not None else \
-        [(base.branch, st.assemble(base.motor_angles_rad, base.spring_angles_rad))]
-    for a in base.alternatives if best is None else ():
-        q = equilibrium(robot, a.motor_angles_rad, f0)[1]
-        # without motor limits, a branch that is a kept one's mirror image (yaw + pi, shoulder
-        # pi - angle, the rest negated: the same links in space) has the same moments,
-        # |torques| and stiffness under any load, so the same maximum: it is not solved again
-        if robot.motor_limits_rad is None and any(
-                angle_gap(statics.motor_angles(mirror(st, q0), st),
-                          statics.motor_angles(q, st)) <= MIRROR_ATOL_RAD for _, q0 in starts):
-            continue
-        starts.append((a.branch, q))
+    starts = [] if best is not None else _payload_starts(robot, base)
     for name, q0 in starts:
         q, s, ver, stats, n, answer = _payload_on_branch(
             robot, q0, target, f0, d, p, sf, None if previous is None else previous.get(name),
@@ -332,7 +321,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
     maximal = None
     # a map skips the 1 % check (a pose solve a point) unless no limit binds: a maximum where
     # none does is the NLP stopped short (or the arm at full reach), worth the check
-    slack = _slack(robot, q, f0 + s * d, p, sf, ver, d)
+    slack = _slack(robot, q, f0 + s * d, p, sf, d)
     if check_maximal or _active(slack) == "reach":
         at_p = operated_at(robot, p)
         beyond, factor = _held_beyond(at_p, target, f0, d, s, sf)
@@ -353,7 +342,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
                 if not ver2.ok:
                     break
             name, s, q, ver, stats = beyond.branch, s2, q2, ver2, stats2
-            slack = _slack(robot, q, f0 + s * d, p, sf, ver, d)
+            slack = _slack(robot, q, f0 + s * d, p, sf, d)
             beyond, factor = _held_beyond(at_p, target, f0, d, s, sf)
         maximal = factor is None
     if not check_maximal:
@@ -395,6 +384,24 @@ JOINT_LIMIT_HALVINGS = 3
 #: The pose-job bisection (the NLP's fallback) stops when its bracket is this narrow,
 #: relative.
 BISECTION_RTOL = 1e-7
+
+
+def _payload_starts(robot, base) -> list:
+    """(branch, q) of the preload's pose answer and its alternatives, a kept one's mirror
+    left out."""
+    st, f0 = robot.structure, base.load_N
+    starts = [(base.branch, st.assemble(base.motor_angles_rad, base.spring_angles_rad))]
+    for a in base.alternatives:
+        q = equilibrium(robot, a.motor_angles_rad, f0)[1]
+        # without motor limits, a branch that is a kept one's mirror image (yaw + pi, shoulder
+        # pi - angle, the rest negated: the same links in space) has the same moments,
+        # |torques| and stiffness under any load, so the same maximum: it is not solved again
+        if robot.motor_limits_rad is None and any(
+                angle_gap(statics.motor_angles(mirror(st, q0), st),
+                          statics.motor_angles(q, st)) <= MIRROR_ATOL_RAD for _, q0 in starts):
+            continue
+        starts.append((a.branch, q))
+    return starts
 
 
 def _bisected_payload(robot, target, f0, d, p, sf, halvings=None):
@@ -515,11 +522,12 @@ def _active(slack: dict) -> str:
         else "reach"
 
 
-def _slack(robot, q, f, p, sf, ver, direction=None) -> dict:
+def _slack(robot, q, f, p, sf, direction=None) -> Slacks:
     """Every limit's relative slack at the answer: wrinkling per link, torque per motor (with
-    limits), the motor limits (per motor, over the limits' span), the floor, stability (the
-    smallest stiffness eigenvalue over k_mean). A spring at +-90 deg is the link folding:
-    "reach", as when no bound is active."""
+    limits), the motor limits (per motor, over the limits' span; those on their bound that
+    more payload along ``direction`` does not push out in ``unbound``), the floor, stability
+    (the smallest of the stiffness's leading minors over k_mean^i, above STABILITY_MINOR). A
+    spring at +-90 deg is the link folding: "reach", as when no bound is active."""
     mw = statics.wrinkling_moments(robot, p) / sf
     m = statics.link_moments(robot, q)
     out = Slacks({f"wrinkling link {i + 1}": float((mw[i] - m[i]) / mw[i])
@@ -561,14 +569,14 @@ def _motor_rates(robot, q, f, direction):
     """d q_m / d s (n_motors,) along the branch at q under load f (the payload s along
     ``direction``): the square system's implicit derivative, by a Newton solve at s + ds (N)
     from q; None without a direction or when Newton does not converge there."""
-    from ..pose.search import newton
+    from ..pose.search import CONVERGED_RESIDUAL, newton
 
     if direction is None:
         return None
     ds = 1e-6 * max(1.0, float(np.linalg.norm(f)))
     target = statics.ee_position(robot, q)
     Q, res = newton(robot, np.asarray(q, float)[None, :], target, f + ds * np.asarray(direction))
-    if not res[0] <= 1e-10:
+    if not res[0] <= CONVERGED_RESIDUAL:
         return None
     st = robot.structure
     return (statics.motor_angles(Q[0], st) - statics.motor_angles(q, st)) / ds

@@ -431,8 +431,8 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     if not op.ok:
         return op
     note, branch = operating_note(robot, p_min), name
-    need = float(statics.required_pressure_kPa(robot.at_pressure(p_k), statics.link_moments(
-        robot.at_pressure(p_k), q_at_min), sf))
+    at_k = robot.at_pressure(p_k)
+    need = float(statics.required_pressure_kPa(at_k, statics.link_moments(at_k, q_at_min), sf))
     if p_min > max(need, lo) + STABILITY_SET_KPA:
         note += stability_note(p_min, need)
     if op is not at_min:  # the answer at k(p_op) must hold at p_op itself: the requirement

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import results as R
-from ..core.angles import follow_branch, into_limits, nearest_branches, unwrap_path
+from ..core.angles import follow_branch, into_limits, nearest_branches, unwrap_path, wrap_angle
 from ..core.coupling import lowest_consistent_pressure, operating_note
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
@@ -95,7 +95,7 @@ def leaving_yaws(robot: Robot, targets, loads, start_motor_rad) -> list:
     branches, ok = kin.rigid_ik_branches(robot, np.asarray(targets[lead], float))
     if not ok:
         return [start]
-    d = (np.asarray(branches, float) - start + math.pi) % (2 * math.pi) - math.pi
+    d = wrap_angle(np.asarray(branches, float) - start)
     out = []
     for j in np.argsort(np.abs(d[:, 1:]).max(axis=1), kind="stable"):
         s = start.copy()
@@ -105,7 +105,7 @@ def leaving_yaws(robot: Robot, targets, loads, start_motor_rad) -> list:
             lo, hi = robot.motor_limits_rad[0]
             if not lo - ATOL_BOUND <= s[0] <= hi + ATOL_BOUND:
                 continue
-        if all(abs((s[0] - o[0] + math.pi) % (2 * math.pi) - math.pi) > 1e-9 for o in out):
+        if all(abs(wrap_angle(s[0] - o[0])) > 1e-9 for o in out):
             out.append(s)
     return out or [start]
 
