@@ -550,3 +550,17 @@ def test_a_preload_outside_the_motor_limits_still_gets_the_payload_that_is_held(
     assert "preload alone is not held" in r.message
     held = ia.solve_pose(arm, target, r.load_N * (1 - 1e-6))
     assert held.ok and held.min_pressure_kPa <= 50.0 + 1e-9
+
+
+def test_a_tiny_direction_is_a_direction(tmp_path):
+    """A direction scaled down to 1e-200 is the same direction: its length does not underflow
+    to zero (it was refused as "must be a nonzero direction")."""
+    f = tmp_path / "tiny.yaml"
+    f.write_text("task: {kind: payload, target_m: [0.7, 0.4, 0.5],"
+                 " payload_direction: [0, 3e-200, -4e-200]}\n")
+    assert ia.load_task(f).spec.payload_direction == pytest.approx((0.0, 0.6, -0.8), abs=1e-15)
+    t = np.array([0.7, 0.4, 0.5])
+    tiny = ia.solve_payload(ia.Robot(), t, direction=[0.0, 0.0, -1e-200])
+    unit = ia.solve_payload(ia.Robot(), t, direction=[0.0, 0.0, -1.0])
+    assert tiny.ok and tiny.payload_N == pytest.approx(unit.payload_N, rel=1e-12)
+    np.testing.assert_array_equal(tiny.direction, [0.0, 0.0, -1.0])

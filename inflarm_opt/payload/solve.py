@@ -182,9 +182,10 @@ def payload_inputs(robot, target_m, direction, preload_N, pressure_kPa, safety_f
         raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
     target, f0 = as_vector3(target_m, "target_m"), as_vector3(preload_N, "preload_N")
     d = robot.down if direction is None else as_vector3(direction, "direction")
-    if not np.linalg.norm(d) > 0:
+    n = math.hypot(*d)  # scaled: a tiny direction does not underflow to zero
+    if not n > 0:
         raise TaskError("must be a nonzero direction", key="direction")
-    d = d / np.linalg.norm(d)
+    d = d / n
     sf = as_float(safety_factor, "safety_factor", minimum=1.0)
     hi = robot.pressure_range_kPa[1]
     p = hi if pressure_kPa is None else as_float(pressure_kPa, "pressure_kPa", above=0.0)

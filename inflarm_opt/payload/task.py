@@ -37,7 +37,7 @@ def unit(sec: Section, key: str, default):
     v = sec.vector(key, 3, default)
     if v is None:
         return None
-    n = math.sqrt(sum(x * x for x in v))
+    n = math.hypot(*v)  # scaled: a tiny direction does not underflow to zero
     if not n > 0:
         raise sec.error(key, "must be a nonzero direction")
     return tuple(x / n for x in v)
