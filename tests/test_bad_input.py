@@ -21,6 +21,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import inflarm_opt as ia
 from inflarm_opt.characterization.cli import run_setup
 from inflarm_opt.characterization.fit import BenchSetup, CharacterizationError, characterize
 from inflarm_opt.characterization.task import load_setup
@@ -1517,6 +1518,22 @@ def test_a_file_of_too_many_values_is_refused_before_it_is_parsed(tmp_path, caps
     n = task.read_text().count(",") + task.read_text().count("\n")
     _refused(capsys, ["solve", str(task)], str(task), f"{n:,} commas and lines",
              f"at most {MAX_YAML_SEPARATORS:,}", tmp_path=tmp_path)
+
+
+@pytest.mark.parametrize("call, key", [
+    (lambda: ia.estimate(Robot(), [0.5, 0.5, 1.0], [1e300, 0, 0], 50.0), "motor_torques_Nm"),
+    (lambda: est_solve.estimate_batch(Robot(), [[0.5, 0.5, 1.0], [0.5, 2e12, 1.0]],
+                                      [[1, 0, 0]] * 2, 50.0),
+     "motor_angles_rad"),
+    (lambda: ia.simulate(Robot(), [0.5, 0.5, 1.0], [0, 1e13, 1]), "load_N"),
+    (lambda: solve_pose(Robot(), [0.7, 0.4, 0.5], [0, 0, -1e13]), "load_N"),
+    (lambda: ia.solve_payload(Robot(), [0.7, 0.4, 2e12]), "target_m")])
+def test_the_api_refuses_the_magnitudes_a_task_file_refuses(call, key):
+    """Numbers above 1e12 are a TaskError naming the argument, as in a task file (the API had
+    overflowed to not_converged with numpy's warning, or reported a spring bent 1.6e12 deg)."""
+    with pytest.raises(ia.TaskError, match="must be at most 1e\\+12 in magnitude") as e:
+        call()
+    assert e.value.key == key
 
 
 def test_an_enormous_load_is_unreachable_in_words_not_inf():

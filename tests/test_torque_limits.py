@@ -115,6 +115,26 @@ def test_estimation_flags_readings_above_a_limit_and_keeps_their_numbers():
     assert list(b0.status) == [ia.Status.SOLVED, ia.Status.SOLVED]
 
 
+def test_a_reading_over_a_limit_names_the_motor_and_the_other_roots_it_has():
+    """The message names the motor over its limit, with its torque and limit
+    (``motor_torque_excess_Nm``), and a reading that also fits two stable roots within M_w(p)
+    says so: its candidates are kept (the torque_limit status came first, and the message had
+    named neither)."""
+    link = ia.Link(stiffness_Nm_per_rad=30.0)
+    free = ia.Robot(links=(link, link))
+    qm = np.radians([-89.92014, 103.47815, -41.37898])
+    tau = np.array([-0.2843954971342413, -4.383413696815715, 1.2816901890912344])
+    e0 = ia.estimate(free, qm, tau, 60.0)
+    assert e0.status == "ambiguous" and len(e0.candidates) == 2
+    assert "motor_torque_excess_Nm" not in e0.to_dict()
+    e = ia.estimate(_limited(free, (10.0, 4.0, 10.0)), qm, tau, 60.0)
+    assert e.status == ia.Status.TORQUE_LIMIT
+    np.testing.assert_allclose(e.motor_torque_excess_Nm, np.abs(tau) - [10.0, 4.0, 10.0])
+    assert "shoulder motor's measured torque 4.38 Nm exceeds its limit 4 Nm" in e.message
+    assert "2 stable equilibria within M_w(p)" in e.message and len(e.candidates) == 2
+    np.testing.assert_allclose(e.load_N, e0.load_N, atol=1e-12)
+
+
 def test_a_shared_load_over_a_motor_limit_is_torque_limit_naming_the_motor():
     """A fit whose readings' torques exceed the elbow's limit is flagged like a reading (it
     had been solved, exit 0): the load kept, the worst motor named."""

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+#: Numbers beyond this magnitude are refused, in task files and by the API's vector inputs:
+#: no quantity of this arm is near it, and the maths would overflow (r^3, the DH products,
+#: the load's torques) before it could say why.
+MAX_MAGNITUDE = 1e12
+
 
 class InflarmError(Exception):
     """Base class of every error this package raises on purpose."""
@@ -149,13 +154,26 @@ def as_floats(value, key: str, shape=None, *, finite: bool = True):
 
 
 def as_vector3(value, key: str):
-    """``value`` as three finite floats (3,), or a TaskError naming ``key``."""
+    """``value`` as three finite floats (3,) of magnitude at most :data:`MAX_MAGNITUDE`, or a
+    TaskError naming ``key``."""
     import numpy as np
 
     a = as_floats(value, key, finite=False).ravel()
     if a.shape != (3,) or not np.isfinite(a).all():
         raise TaskError("must be three finite numbers", key=key)
+    check_magnitude(a, key)
     return a
+
+
+def check_magnitude(a, key: str, what: str = "") -> None:
+    """A TaskError naming ``key`` when a number of the array ``a`` is above
+    :data:`MAX_MAGNITUDE` in magnitude (``what``: a prefix such as "reading 3: ")."""
+    import numpy as np
+
+    big = np.flatnonzero(np.abs(np.ravel(a)) > MAX_MAGNITUDE)
+    if big.size:
+        raise TaskError(f"{what}must be at most {MAX_MAGNITUDE:g} in magnitude, got"
+                        f" {float(np.ravel(a)[big[0]]):g}", key=key)
 
 
 def as_float(value, key: str, *, minimum=None, above=None) -> float:

@@ -13,12 +13,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import TaskError, _cap, _short
+from .errors import MAX_MAGNITUDE, TaskError, _cap, _short
 
 MISSING = object()
-#: Numbers beyond this magnitude are refused: no quantity of this arm is near it, and the
-#: maths would overflow (r^3, the DH products) before it could say why.
-MAX_MAGNITUDE = 1e12
 #: Largest task or robot file, bytes: a task file is a few hundred bytes; the cap keeps a
 #: crafted file from exhausting the machine before it is refused.
 MAX_YAML_BYTES = 1 << 20

@@ -12,6 +12,7 @@ from ..core import results as R
 from ..core.results import Result
 from ..core.status import ANSWERED, Status
 from ..core.verify import ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM
+from ..pose.solve import MOTOR_NAMES
 
 SOLVED, NOT_CONVERGED = Status.SOLVED, Status.NOT_CONVERGED
 UNOBSERVABLE = Status.UNOBSERVABLE
@@ -64,6 +65,9 @@ class EstimateBatch:
     #: With the robot's floor: the clearance of the arm's lowest point at the root found, m
     #: (negative: through the floor, not admissible); None without a floor.
     floor_clearance_m: np.ndarray = None
+    #: With the robot's motor_torque_limits_Nm: each reading's |measured torque| - limit per
+    #: motor, Nm (positive: over its limit, ``torque_limit``); None without limits.
+    motor_torque_excess_Nm: np.ndarray = None
 
     def __len__(self) -> int:
         return len(self.status)
@@ -99,16 +103,18 @@ class EstimateBatch:
         return out
 
 
+def _loads(candidates) -> str:
+    return "; ".join(np.array2string(np.asarray(c["load_N"]), precision=2) for c in candidates)
+
+
 def _message(r: dict, limit: float) -> str:
     s = r["status"]
     if s == UNOBSERVABLE:
         return (f"condition number {r['condition_number']:.3g} > {limit:g}: the motor torques"
                 " do not determine the load here (arm nearly stretched or EE near the yaw axis)")
     if s == AMBIGUOUS:
-        loads = "; ".join(np.array2string(np.asarray(c["load_N"]), precision=2)
-                          for c in r["candidates"])
         return (f"{len(r['candidates'])} stable equilibria within M_w(p) explain the same"
-                f" reading (loads {loads} N): the reading does not determine the load; the one"
+                f" reading (loads {_loads(r['candidates'])} N): the reading does not determine the load; the one"
                 " reported is the first (in a log, the one continuous with the previous"
                 " answered reading)")
     if s == UNSTABLE:
@@ -132,10 +138,17 @@ def _message(r: dict, limit: float) -> str:
                     " no admissible equilibrium explains the reading")
         return (f"Newton found no verified root (residuals {r['torque_residual_Nm']:.2g},"
                 f" {r['equilibrium_residual_Nm']:.2g} Nm)")
-    if s == TORQUE_LIMIT:
-        return ("a measured motor torque exceeds the motor's limit (motor_torque_limits_Nm):"
-                " the numbers are the model's, but the motors could not hold this load (check"
-                " the torque sensors and the limits)")
+    if s == TORQUE_LIMIT:  # the motor furthest over its limit, and any other root found
+        over = np.asarray(r["motor_torque_excess_Nm"], float)
+        m = int(np.argmax(over))
+        tau = abs(float(r["motor_torques_Nm"][m]))
+        roots = "" if len(r["candidates"]) < 2 else \
+            (f"; {len(r['candidates'])} stable equilibria within M_w(p) explain it (loads"
+             f" {_loads(r['candidates'])} N), the one reported is the first")
+        return (f"the {MOTOR_NAMES[m]} motor's measured torque {tau:.3g} Nm exceeds its limit"
+                f" {tau - float(over[m]):.3g} Nm (motor_torque_limits_Nm): the numbers are the"
+                " model's, but the motors could not hold this load (check the torque sensors"
+                f" and the limits){roots}")
     if s == OUTSIDE_VALIDITY:  # the link furthest over its own M_w(p)
         m = np.asarray(r["link_moments_Nm"], float)
         mw = np.broadcast_to(np.asarray(r["wrinkling_moments_Nm"], float), m.shape)
@@ -182,6 +195,9 @@ class EstimateResult(Result):
     #: With the robot's floor: the arm's lowest point above it at the root found, m (negative:
     #: through the floor); None without a floor.
     floor_clearance_m: float | None = None
+    #: With the robot's motor_torque_limits_Nm: |measured torque| - limit per motor, Nm
+    #: (positive: over its limit); None without limits.
+    motor_torque_excess_Nm: np.ndarray | None = None
     #: The springs' names, in the order of ``spring_angles_rad`` (link1_out ... for one hinge a
     #: link, link1_h1_out ... for beams), as the CSV's columns; () in a log's readings.
     spring_names: tuple = ()
@@ -200,7 +216,7 @@ class EstimateResult(Result):
     def to_dict(self) -> dict:
         out = {f.name: R.jsonable(getattr(self, f.name)) for f in fields(self)
                if not (f.name in ("weight_motor_torques_Nm", "weight_link_moments_Nm",
-                                  "floor_clearance_m")
+                                  "floor_clearance_m", "motor_torque_excess_Nm")
                        and getattr(self, f.name) is None)
                and not (f.name == "spring_names" and not self.spring_names)}
         out["within_validity"] = self.within_validity if self.status in ANSWERED else None

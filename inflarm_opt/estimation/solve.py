@@ -39,7 +39,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import halton
-from ..core.errors import TaskError, as_floats
+from ..core.errors import MAX_MAGNITUDE, TaskError, as_floats, check_magnitude
 from ..core.nlp import tile_robot
 from ..core.status import Status
 from ..core.verify import (
@@ -107,6 +107,9 @@ def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot=None):
         bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1))
         if bad.size:
             raise TaskError(f"reading {bad[0]} is not finite: {a[bad[0]]}", key=name)
+        big = np.flatnonzero(np.any(np.abs(a) > MAX_MAGNITUDE, axis=1))
+        if big.size:
+            check_magnitude(a[big[0]], name, f"reading {big[0]}: ")
     if qm.shape != tau.shape or not qm.shape[0]:
         raise TaskError(f"{qm.shape[0]} angle rows but {tau.shape[0]} torque rows (at least"
                         " one reading)", key="motor_torques_Nm")
@@ -325,9 +328,10 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
     ambiguous = np.zeros(len(qm), bool) if cands is None else \
         np.array([len(c) > 1 for c in cands], bool)
     over = np.zeros(len(qm), bool)  # the readings' torques above a motor's limit
+    excess = None
     if robot.motor_torque_limits_Nm is not None:
-        over = np.any(np.abs(tau) > np.asarray(robot.motor_torque_limits_Nm) + ATOL_TORQUE_NM,
-                      axis=1)
+        excess = np.abs(tau) - np.asarray(robot.motor_torque_limits_Nm, float)
+        over = np.any(excess > ATOL_TORQUE_NM, axis=1)
     order = np.array([Status(v) for v in (UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, TORQUE_LIMIT,
                                           AMBIGUOUS, OUTSIDE_VALIDITY, SOLVED)], dtype=object)
     status = order[np.select([~observable, ev["unstable"], ~ev["conv"], over, ambiguous,
@@ -348,7 +352,8 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
         observable=observable, condition_number=ev["cond"], within_validity=valid & ans,
         torque_residual_Nm=ev["res"][:, 0], equilibrium_residual_Nm=ev["res"][:, 1],
         stiffness_margin_Nm_per_rad=ev["margin"], candidates=cands,
-        floor_clearance_m=None if robot.floor_z_m is None else ev["floor"])
+        floor_clearance_m=None if robot.floor_z_m is None else ev["floor"],
+        motor_torque_excess_Nm=excess)
 
 
 def _progress(n, enabled):

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import results as R
-from ..core.errors import TaskError, as_float, as_floats
+from ..core.errors import TaskError, as_float, as_floats, check_magnitude
 from ..core.results import Result
 from ..core.status import Status
 from ..core.verify import Verification, verify_equilibria
@@ -116,6 +116,7 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
     for name, v in (("motor_angles_rad", qm), ("load_N", f)):
         if v.shape != (3,) or not np.all(np.isfinite(v)):
             raise TaskError("must be three finite numbers", key=name)
+        check_magnitude(v, name)
     if spring_guess_rad is not None:
         g = as_floats(spring_guess_rad, "spring_guess_rad", finite=False).ravel()
         if g.shape != (st.n_springs,) or not np.all(np.isfinite(g)):
