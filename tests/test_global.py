@@ -378,6 +378,23 @@ def test_search_starts_stopped_at_the_readings_root_lose_no_other_root(random_re
     np.testing.assert_allclose(held[:, done], free[:, done], rtol=0, atol=1e-9)
 
 
+def test_the_search_in_blocks_finds_what_it_finds_at_once(random_readings, monkeypatch):
+    """The ambiguity search runs SEARCH_BLOCK readings at a time (bounded memory): in blocks
+    of 37 readings it lists the same candidates of the same readings as in one block."""
+    from inflarm_opt.estimation import solve as es
+
+    robot, qm, tau, _, log = random_readings
+    monkeypatch.setattr(es, "SEARCH_BLOCK", 37)
+    small = ia.estimate_log(robot, np.arange(len(qm)) * 0.01, qm, tau, 60.0, progress=False)
+    a, b = log.estimates, small.estimates
+    assert list(a.status) == list(b.status)
+    np.testing.assert_array_equal(a.load_N, b.load_N)
+    assert [len(c) for c in a.candidates] == [len(c) for c in b.candidates]
+    for ca, cb in zip(a.candidates, b.candidates):
+        for x, y in zip(ca, cb):
+            np.testing.assert_array_equal(x["load_N"], y["load_N"])
+
+
 def test_unambiguous_readings_recover_the_load(random_readings):
     robot, qm, tau, loads, log = random_readings
     e = log.estimates

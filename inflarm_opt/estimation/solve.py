@@ -395,6 +395,9 @@ AMBIGUITY_SEEDS = 12
 EDGE_OTHER_FRACTION = 1.0 / 3.0
 #: Two roots of one reading closer than this (rad, N) are the same.
 SAME_ROOT = 1e-6
+#: Readings searched at once by the ambiguity search (their starts, roots and checks are held
+#: together: 12 starts of a 65,536-reading log chunk had peaked at 750 MB).
+SEARCH_BLOCK = 4096
 
 
 def _check_seeds(seeds) -> int:
@@ -513,26 +516,28 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
     primary_ok = np.all(ev["moments"] <= mw + ATOL_MOMENT_NM, axis=1)
     if not seeds:
         return cands, X[3:, idx[-1]].copy()
-    rep, Xs = _seeded_roots(problem, robot, qm, tau, idx, seeds, p, X, anchored=True)
-    # a root counts when it differs from the reading's own answer and from the roots kept so
-    # far (a seed back on the answer has its moments: no second root within M_w either way);
-    # only the other finite roots with springs within +-90 deg are checked (most seeds come
-    # back to the answer), and the answer is listed only once there is another
-    fresh = np.flatnonzero(np.all(np.isfinite(Xs), axis=0)
-                           & (np.max(np.abs(Xs - X[:, rep]), axis=0) > SAME_ROOT)
-                           & (np.max(np.abs(Xs[3:]), axis=0) <= SPRING_LIMIT_RAD + ATOL_BOUND))
-    evs = _evaluate(problem, robot, qm[rep[fresh]], tau[rep[fresh]], Xs[:, fresh], verify,
-                    ATOL_TORQUE_NM) if fresh.size else None
-    ok = np.zeros(0, bool) if evs is None else \
-        evs["conv"] & np.all(evs["moments"] <= mw[rep[fresh]] + ATOL_MOMENT_NM, axis=1)
-    for jj in np.flatnonzero(ok):
-        j = fresh[jj]
-        i, x = rep[j], Xs[:, j]
-        if all(np.max(np.abs(x - np.concatenate([c["load_N"], c["spring_angles_rad"]])))
-               > SAME_ROOT for c in cands[i]):
-            if not cands[i] and primary_ok[i]:
-                cands[i].append(_candidate(X[:, i], ev["ee"][i], ev["moments"][i]))
-            cands[i].append(_candidate(x, evs["ee"][jj], evs["moments"][jj]))
+    for blk in np.array_split(idx, -(-idx.size // SEARCH_BLOCK)):  # bounded memory
+        rep, Xs = _seeded_roots(problem, robot, qm, tau, blk, seeds, p, X, anchored=True)
+        # a root counts when it differs from the reading's own answer and from the roots kept
+        # so far (a seed back on the answer has its moments: no second root within M_w either
+        # way); only the other finite roots with springs within +-90 deg are checked (most
+        # seeds come back to the answer), and the answer is listed only once there is another
+        fresh = np.flatnonzero(np.all(np.isfinite(Xs), axis=0)
+                               & (np.max(np.abs(Xs - X[:, rep]), axis=0) > SAME_ROOT)
+                               & (np.max(np.abs(Xs[3:]), axis=0)
+                                  <= SPRING_LIMIT_RAD + ATOL_BOUND))
+        evs = _evaluate(problem, robot, qm[rep[fresh]], tau[rep[fresh]], Xs[:, fresh], verify,
+                        ATOL_TORQUE_NM) if fresh.size else None
+        ok = np.zeros(0, bool) if evs is None else \
+            evs["conv"] & np.all(evs["moments"] <= mw[rep[fresh]] + ATOL_MOMENT_NM, axis=1)
+        for jj in np.flatnonzero(ok):
+            j = fresh[jj]
+            i, x = rep[j], Xs[:, j]
+            if all(np.max(np.abs(x - np.concatenate([c["load_N"], c["spring_angles_rad"]])))
+                   > SAME_ROOT for c in cands[i]):
+                if not cands[i] and primary_ok[i]:
+                    cands[i].append(_candidate(X[:, i], ev["ee"][i], ev["moments"][i]))
+                cands[i].append(_candidate(x, evs["ee"][jj], evs["moments"][jj]))
     for i in idx:
         seen = _candidate_conditions(robot, qm[i], cands[i]) <= limit if cands[i] and \
             not primary_ok[i] else np.zeros(0, bool)
