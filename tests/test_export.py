@@ -297,3 +297,18 @@ def _links_from_cpp(out):
     py = ia.estimate(ia.Robot(), [0.2, 0.5, -1.0], [0.5, -3.0, -1.0], 50.0, ambiguity_seeds=0)
     assert got[0] == "0" and py.ok
     assert float(got[1]) == pytest.approx(py.load_N[2], abs=1e-6)
+
+
+@needs_cc
+@pytest.mark.slow
+def test_a_soft_robots_unstable_readings_are_the_c_codes_too(tmp_path, capsys):
+    """The C restarts rank roots as Python's: an unstable root within +-90 deg replaces a
+    folded one (it had kept the folded root, not_converged or unobservable where Python says
+    unstable, and a soft robot's export failed its own make test at reading 22)."""
+    code, out = _export(tmp_path, "robot:\n  spring_stiffness_Nm_per_rad: [15, 30]\n"
+                        "  pressure_range_kPa: [10, 200]\n", 200)
+    assert code == 0
+    capsys.readouterr()
+    rows = [line.split(",") for line in (out / "golden_estimate.csv").read_text().splitlines()]
+    assert 2 in {int(r[7]) for r in rows[1:]}  # some readings are unstable
+    assert max(_differences(_make_test(out))) <= AGREEMENT

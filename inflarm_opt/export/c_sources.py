@@ -500,7 +500,8 @@ static int estimate_check(const inflarm_robot *robot, const double *par, double 
 /* The restarts of the Python estimation (estimation.solve.RESTARTS) for a reading whose root
  * is no answer, in its order: the rigid arm's load undeflected, its first spring step
  * reversed, the root mirrored (q_k -> -q_k). A stable root replaces anything, an unstable one
- * only no root; they stop at the first answer. */
+ * anything but an unstable one (no root, a folded one, one through the floor), as in Python;
+ * they stop at the first answer. */
 static int estimate_restarts(const inflarm_robot *robot, const double *par, double pressure_kPa,
                              double *x, int flags, inflarm_estimate_result *out) {{
     double starts[2][3 + INFLARM_N_SPRINGS];
@@ -522,7 +523,8 @@ static int estimate_restarts(const inflarm_robot *robot, const double *par, doub
         estimate_newton(par, x0, xb);
         inflarm_estimate_result trial;
         int fb = estimate_check(robot, par, pressure_kPa, xb, &trial);
-        if (fb == ROOT_ANSWER || (fb == (ROOT_EQ | ROOT_ADMISSIBLE) && !(flags & ROOT_EQ))) {{
+        if (fb == ROOT_ANSWER || (fb == (ROOT_EQ | ROOT_ADMISSIBLE)
+                                  && flags != (ROOT_EQ | ROOT_ADMISSIBLE))) {{
             memcpy(x, xb, sizeof(xb));
             *out = trial;
             flags = fb;
