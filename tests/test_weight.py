@@ -201,6 +201,27 @@ def test_a_target_below_the_floor_is_unreachable_and_branches_stay_above_it():
     assert below.status == "unreachable" and "below the floor" in below.message
 
 
+@pytest.mark.parametrize("method", ["auto", "nlp"])
+def test_a_branch_over_a_torque_limit_and_one_through_the_floor_is_torque_limit(method):
+    """One stable branch fails only its elbow's torque limit, another only the floor: the
+    status is torque_limit naming the motor, as diagnose orders them (it had been unreachable,
+    "every equilibrium found on the target passes through the floor")."""
+    robot = parse_robot({"gravity_m_per_s2": [0, 0, -9.81], "link_mass_kg": 0.14,
+                         "elbow_motor_mass_kg": 0.35, "ee_mass_kg": 0.10, "floor_z_m": -0.4,
+                         "motor_torque_limits_Nm": [40, 25, 12]}, "task.yaml")
+    target, load = [-0.347, 0.497, -0.163], [17.42, -8.81, -10.61]
+    no_torque = ia.solve_pose(dataclasses.replace(robot, motor_torque_limits_Nm=None), target,
+                              load, method=method)
+    no_floor = ia.solve_pose(dataclasses.replace(robot, floor_z_m=None), target, load,
+                             method=method)
+    assert no_torque.ok and no_floor.ok and no_torque.branch != no_floor.branch
+    r = ia.solve_pose(robot, target, load, method=method)
+    assert r.status == ia.Status.TORQUE_LIMIT, r.message
+    tau = abs(no_torque.motor_torques_Nm[2])
+    assert tau > 12 and f"needs {tau:.4g} Nm at the elbow motor (limit 12 Nm" in r.message
+    assert "the others pass through the floor (z = -0.4 m)" in r.message
+
+
 def test_the_trajectory_figure_draws_the_floor():
     from inflarm_opt.trajectory.plot import plot_trajectory_arm
 

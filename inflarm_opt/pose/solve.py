@@ -894,6 +894,17 @@ def _named_failure(robot, target, load, sf, searched, good, tried, build_s, sear
             return _solved(robot, target, load, sf, [fixed], tried, build_s)
     floored = [a for a in list(searched) + list(tried)
                if a.verification.ok_but_floor() and not a.verification.ok_but_pressure()]
+    held = [a for a in list(searched) + list(tried)
+            if a.verification.ok_but_torque() and not a.verification.ok_but_pressure()]
+    if held:  # confirmed: equilibria exist, but a motor cannot hold the load at any of them
+        # (torque_limit before unreachable, as diagnose asks; the others through the floor)
+        best = min(held, key=lambda a: a.verification.torque_excess_Nm)
+        what = "every equilibrium found on the target" + (" above the floor" if floored else "")
+        msg = torque_message(robot, best.q, load, what)
+        if floored:
+            msg += f"; the others pass through the floor (z = {robot.floor_z_m:g} m)"
+        status = diagnose(verified=False, needs_more_torque=True)
+        return _failed(robot, target, load, sf, status, msg, tried, build_s, best, search)
     if floored:  # confirmed: equilibria exist, but each passes through the floor
         best = max(floored, key=lambda a: a.verification.floor_clearance_m)
         msg = (f"every equilibrium found on the target passes through the floor (z ="
@@ -901,13 +912,6 @@ def _named_failure(robot, target, load, sf, searched, good, tried, build_s, sear
                f" {-best.verification.floor_clearance_m:.4g} m")
         return _failed(robot, target, load, sf, diagnose(verified=False, unreachable=True), msg,
                        tried, build_s, best, search)
-    held = [a for a in list(searched) + list(tried)
-            if a.verification.ok_but_torque() and not a.verification.ok_but_pressure()]
-    if held:  # confirmed: equilibria exist, but a motor cannot hold the load at any of them
-        best = min(held, key=lambda a: a.verification.torque_excess_Nm)
-        msg = torque_message(robot, best.q, load, "every equilibrium found on the target")
-        status = diagnose(verified=False, needs_more_torque=True)
-        return _failed(robot, target, load, sf, status, msg, tried, build_s, best, search)
     stable_found = any(a.verification.stable and a.verification.position_error_m is not None
                        and a.verification.position_error_m <= 1e-9 for a in searched)
     limited = [a for a in searched if a.verification.stable and not  # (torque aside too)
