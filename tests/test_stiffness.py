@@ -484,3 +484,40 @@ def test_a_minimum_pressure_set_by_stability_is_the_lowest_stable_one_and_says_s
     assert "set by stability" in p.message and p.min_pressure_verification.ok
     below = ia.solve_trajectory(rising.at_pressure(p.min_pressure_kPa - 0.01), path, load)
     assert below.status == "unstable_equilibrium"
+
+
+@pytest.mark.parametrize("method", ["auto", "nlp"])
+def test_a_table_path_couples_every_branch_and_the_lowest_wins(method):
+    """k rising 25 -> 250 Nm/rad over the range: the cheapest path at k(10) (elbow down) is
+    not the cheapest at its own k. The path is coupled from each branch at sample 0 and needs
+    what its worst sample's table pose needs (42.36 kPa; it had reported 42.82, the one branch
+    it coupled); the constant-k arm at k(p_min) needs the same."""
+    t = StiffnessTable((10.0, 20.0, 30.0, 40.0, 50.0, 60.0),
+                       (25.0, 40.0, 60.0, 100.0, 150.0, 250.0), None)
+    rising = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2)
+    path, load = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 11), [0.0, 10.0, -15.0]
+    r = ia.solve_trajectory(rising, path, load, method=method)
+    assert r.ok, r.message
+    worst = max(ia.solve_pose(rising, x, load).min_pressure_kPa for x in path[[0, -1]])
+    assert r.min_pressure_kPa == pytest.approx(worst, abs=1e-3)
+    assert r.min_pressure_kPa == pytest.approx(42.364, abs=1e-3)
+    const = ia.solve_trajectory(rising.at_pressure(r.min_pressure_kPa), path, load)
+    assert const.ok and const.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, rel=1e-6)
+
+
+def test_a_table_whose_low_k_leaves_the_motor_limits_is_solved_where_it_holds():
+    """k rising 40 -> 250 Nm/rad: at k(10) every equilibrium on the target needs motor angles
+    outside the limits, and the job had said joint_limits for the whole robot. The search runs
+    at the table's pressures above, as for an unstable arm: the pose needs 37.28 kPa at its own
+    k (the constant-k arm there needs the same), and a path ending there is solved too."""
+    t = StiffnessTable((10.0, 60.0), (40.0, 250.0), None)
+    lim = np.radians([[-90, 90], [-90, 80], [-150, 0]])
+    robot = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2, motor_limits_rad=lim)
+    load = [0.0, 10.0, -15.0]
+    assert ia.solve_pose(robot.at_pressure(10.0), TARGET, load).status == "joint_limits"
+    r = ia.solve_pose(robot, TARGET, load)
+    assert r.ok and r.min_pressure_kPa == pytest.approx(37.28, abs=0.01), r.message
+    const = ia.solve_pose(robot.at_pressure(r.min_pressure_kPa), TARGET, load)
+    assert const.ok and const.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, rel=1e-6)
+    p = ia.solve_trajectory(robot, np.linspace([0.75, 0.3, 0.45], TARGET, 6), load)
+    assert p.ok and p.min_pressure_kPa == pytest.approx(37.28, abs=0.01), p.message

@@ -359,6 +359,11 @@ def stability_note(p_min: float, need: float) -> str:
             f" no stable equilibrium on this branch; its links need only {need:.4g} kPa there)")
 
 
+#: A table robot's statuses at k(lo) that are tried again at :func:`search_pressures`: with k
+#: rising with p, the arm may be stable, or its equilibria within the motor limits, only higher.
+RETRIED_HIGHER = (Status.UNSTABLE_EQUILIBRIUM, Status.JOINT_LIMITS)
+
+
 def search_pressures(robot: Robot) -> list:
     """The pressures above the range's lower end at which a table robot's search is tried
     when it finds no answer at k(lo), in increasing order: the table's rows inside the range,
@@ -383,7 +388,7 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     first = solve_pose(robot.at_pressure(lo), target, load, sf, **kw)
     st = robot.structure
     p_s = lo  # where the search found the branches: lo, else the first table pressure above
-    if first.status == Status.UNSTABLE_EQUILIBRIUM:  # k rising with p: stable higher up?
+    if first.status in RETRIED_HIGHER:  # k rising with p: stable, or within the limits, higher?
         for p in search_pressures(robot):
             r = solve_pose(robot.at_pressure(p), target, load, sf, **kw)
             if r.status in answered:

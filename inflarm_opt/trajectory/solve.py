@@ -23,7 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core import results as R
-from ..core.angles import follow_branch, into_limits, nearest_branches, unwrap_path, wrap_angle
+from ..core.angles import (
+    angle_gap,
+    follow_branch,
+    into_limits,
+    nearest_branches,
+    unwrap_path,
+    wrap_angle,
+)
 from ..core.coupling import lowest_consistent_pressure, operating_note
 from ..core.errors import TaskError, as_float, as_floats
 from ..core.status import Status, diagnose, over_limit_kPa
@@ -34,6 +41,7 @@ from ..model.link import recommended_pressure_kPa
 from ..model.robot import Robot
 from ..pose.reach import closest_distance_m
 from ..pose.solve import (
+    RETRIED_HIGHER,
     STABILITY_SET_KPA,
     UNREACHABLE_UNDER_LOAD_M,
     search_pressures,
@@ -208,6 +216,9 @@ def _branch_starts(robot, targets, loads, sf, branches=None):
         branches[:0] = list(zip(starts, seen))
     return starts
 
+
+#: Two paths whose motor angles differ by no more than this anywhere are the same, rad.
+SAME_PATH_RAD = 1e-6
 
 #: A path whose pressure exceeds a branch's own at sample 0 by more than this (relative) is
 #: retried from that branch (and its mirror) continued sample by sample.
@@ -640,19 +651,49 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         r = warm(p, prev, answered)
         return (r.min_pressure_kPa if r.status in answered else None), r
 
+    def branch_paths(p, best):
+        """``best`` (the path at k(p) from the whole search) and the other answered paths
+        there, one from each distinct branch at sample 0: the coupled minimum of another
+        branch can be the lower one (k(p) moves each branch's requirement differently)."""
+        at, out = robot.at_pressure(p), [best]
+        rounds = 0 if kw.get("method", "auto") == "auto" else GUESS_ROUNDS
+        for start in _branch_starts(at, targets, loads, sf):
+            if not np.all(np.isfinite(start)):
+                continue
+            x0 = _whole_turns(at, path_guess(at, targets, loads, sf, start, rounds)[0])
+            r = solve_trajectory(at, targets, loads, sf, **{**kw, "initial_guess": x0})
+            if r.status in answered and all(np.max(angle_gap(
+                    r.motor_angles_rad, o.motor_angles_rad)) > SAME_PATH_RAD for o in out):
+                out.append(r)
+        return out
+
+    def coupled(path):
+        """(p_min, p_found, the path at k(p_found)) of the coupling from ``path`` (found at
+        k(p_s)); the path is not ok when the coupling lost it."""
+        p_found, r = lowest_consistent_pressure(
+            lambda p, prev: (path.min_pressure_kPa, path) if p == p_s else required(p, prev),
+            lo, robot.table_pressures_kPa, path, lost_below=True)
+        return p_coupled(r, p_found), p_found, r
+
+    def p_coupled(r, p_found):
+        """The coupling's pressure: its path's own requirement there, or above it where the
+        path is first stable (a table whose k rises with p: the requirement is lower there)."""
+        return r.min_pressure_kPa if p_found is None or p_found <= lo else \
+            max(r.min_pressure_kPa, p_found)
+
     first, p_s = cold(lo), lo
-    if first.status == Status.UNSTABLE_EQUILIBRIUM:  # k rising with p: stable higher up?
+    if first.status in RETRIED_HIGHER:  # k rising with p: stable, or within the limits, higher?
         for p in search_pressures(robot):
             if cold(p).status in answered:
                 first, p_s = cold(p), p
                 break
     if first.status not in answered:
         return first
-    p_found, r = lowest_consistent_pressure(
-        lambda p, prev: (first.min_pressure_kPa, first) if p == p_s else required(p, prev), lo,
-        robot.table_pressures_kPa, first, lost_below=True)
-    if not r.ok:
-        return r
+    found = [coupled(path) for path in branch_paths(p_s, first)]
+    ok = [c for c in found if c[2].ok]
+    if not ok:
+        return found[0][2]
+    p_min, p_found, r = min(ok, key=lambda c: c[0])  # the lowest; ties: the search's first
     if kw.get("method") == "nlp":  # the NLP with k(p) inside its constraints, from there:
         from .problem import solve_coupled  # IPOPT moves the shared p and every sample's angles
 
@@ -664,10 +705,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
             rc = solve_trajectory(robot.at_pressure(pc), targets, loads, sf,
                                   **{**kw, "initial_guess": Qc})
             r = rc if rc.ok else r
-    # the coupling's pressure: its path's own requirement there, or above it where the path
-    # is first stable (a table whose k rises with p: the requirement is lower there)
-    p_min = r.min_pressure_kPa if p_found is None or p_found <= lo else \
-        max(r.min_pressure_kPa, p_found)
+    p_min = p_coupled(r, p_found)
     p_op = max(robot.operating_pressure(p_min), p_min)
     op = warm(p_op, r)
     if not op.ok:
