@@ -564,3 +564,31 @@ def test_a_tiny_direction_is_a_direction(tmp_path):
     unit = ia.solve_payload(ia.Robot(), t, direction=[0.0, 0.0, -1.0])
     assert tiny.ok and tiny.payload_N == pytest.approx(unit.payload_N, rel=1e-12)
     np.testing.assert_array_equal(tiny.direction, [0.0, 0.0, -1.0])
+
+
+def test_a_map_picks_the_payload_jobs_mirror_branch():
+    """With motor limits both branches of a mirror pair are solved, and they hold the same
+    payload up to rounding: the first in the pose's order wins a tie (to 1e-9), so a map's
+    point has the payload job's branch and angles (6 of 24 points had the other mirror)."""
+    from inflarm_opt.capability.solve import solve_map
+    from inflarm_opt.capability.task import MapTask
+
+    robot = ia.Robot(motor_torque_limits_Nm=(30.0, 20.0, 9.0),
+                     motor_limits_rad=tuple(map(tuple, np.radians(
+                         [[-170, 170], [-80, 170], [-140, 140]]))))
+    d, f0 = (0.0, 1.0, -0.5), (1.0, -2.0, -3.0)
+    spec = MapTask("max_payload", ((-0.8, 0.9, 6), (0.5, 0.5, 1), (-0.2, 0.8, 4)),
+                   pressure_kPa=33.0, safety_factor=1.3, payload_direction=d, load_N=f0)
+    m = solve_map(robot, spec, workers=1, progress=False)
+    compared = 0
+    for ix, x in enumerate(m.x_m):
+        for iz, z in enumerate(m.z_m):
+            job = ia.solve_payload(robot, [x, 0.5, z], d, f0, pressure_kPa=33.0,
+                                   safety_factor=1.3)
+            if not job.ok:
+                continue
+            compared += 1
+            assert str(m.branch[ix, 0, iz]) == job.branch, (x, z)
+            np.testing.assert_allclose(m.motor_angles_rad[ix, 0, iz], job.motor_angles_rad,
+                                       atol=1e-6)
+    assert compared >= 20

@@ -58,6 +58,10 @@ BEYOND = 1.01
 BEYOND_LADDER = (1.05, 1.1, 1.2, 1.35, 1.5, 2.0)
 #: A branch whose motor angles are a kept branch's mirror image to this (rad) is not solved.
 MIRROR_ATOL_RAD = 1e-6
+#: Two branches' payloads within this (relative) are a tie, won by the first in the pose's
+#: order: a mirror pair holds the same payload, and the map's continued Newton and the job's
+#: IPOPT round it differently (9.851722994766549 against ...547 N picked the other mirror).
+PAYLOAD_TIE_RTOL = 1e-9
 #: An entry of the limits vector sits on its bound when its slack, over max(1, |bound|), is
 #: below this; the active set is clear (one entry) when every other slack is above
 #: :data:`CLEAR_SLACK`.
@@ -307,8 +311,8 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         solves += n
         if answers is not None and ver.ok:
             answers[name] = answer
-        if ver.ok and (best is None or s > best[1]):
-            best = (name, s, q, ver, stats)
+        if ver.ok and (best is None or s > best[1] * (1.0 + PAYLOAD_TIE_RTOL)):
+            best = (name, s, q, ver, stats)  # (a tie, e.g. a mirror pair: the first branch)
     if best is None:  # the NLP verified nowhere: the pose job along the direction, bisected
         got = _bisected_payload(robot, target, f0, d, p, sf)
         solves += got[-1]
