@@ -253,6 +253,25 @@ def test_compare_pose_measures_both_methods_on_the_model(robot):
     assert nlp.ee_error_m <= 1e-9 and nlp.equilibrium_residual_Nm <= 1e-9
 
 
+def test_a_failed_table_pose_is_compared_at_the_k_of_its_own_answer():
+    """A k(p) robot whose pose is pressure_exceeded has no operating pressure: the rows are
+    measured, and the CLIK run, at the k its answer is in equilibrium at (k(hi) here), not at
+    the table's mean k (the NLP's row had shown a residual of 0.16 Nm and the CLIK had
+    reached another pose)."""
+    from inflarm_opt.model.robot import Link
+    from inflarm_opt.model.stiffness import StiffnessTable
+
+    t = StiffnessTable((10.0, 20.0, 30.0), (60.0, 80.0, 100.0), None)
+    robot = Robot(links=(Link(stiffness_table=t),) * 2, pressure_range_kPa=(10.0, 30.0))
+    task = load_task(PAPER_POSE_FILE).spec
+    c = compare_pose(robot, task.target_m, task.load_N, clik_options=TIGHT, modes=("position",))
+    nlp, pos = c.methods
+    assert nlp.status == "pressure_exceeded" and pos.ok
+    assert nlp.equilibrium_residual_Nm <= 1e-9
+    assert c.agreement[pos.method]["motor_angles_rad"] <= ATOL_MOTOR_RAD
+    assert pos.min_pressure_kPa == pytest.approx(nlp.min_pressure_kPa, rel=1e-5)
+
+
 def test_cli_compare_pose_writes_json_and_plot(tmp_path, capsys):
     out, png = tmp_path / "c.json", tmp_path / "c.png"
     assert main(["compare", str(PAPER_POSE_FILE), "--backend", "casadi", "--json", str(out),

@@ -192,8 +192,7 @@ def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     robot = nominal(robot)
     t0 = time.perf_counter()
     r = solve_pose(robot, target_m, load_N, safety_factor)
-    if r.operating_pressure_kPa is not None:  # k(p): the baseline takes k of the same pressure
-        robot = robot.at_pressure(r.operating_pressure_kPa)
+    robot = _at_answers_k(robot, r, r.load_N)  # k(p): the baseline takes k of the same pressure
     wall = time.perf_counter() - t0 - r.solver.build_time_s
     nlp = _nlp_summary(robot, r, r.load_N, r.target_m, safety_factor, wall)
     near = r.motor_angles_rad if r.ok else None
@@ -204,6 +203,23 @@ def compare_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                                                            r.motor_angles_rad)}
                  for s in rows}
     return Comparison("pose", (nlp,) + rows, agreement, r, runs, _settings(clik_options))
+
+
+def _at_answers_k(robot: Robot, r, loads) -> Robot:
+    """A table robot at the k of the NLP's answer ``r``: its operating pressure's; for an answer
+    without one (a failure: pressure_exceeded at k(hi), a pose at k(lo)), the pressure among
+    its own, its minimum and the range's ends (clipped into the range) at which its angles are
+    in equilibrium (it had kept the table's mean k: a residual of 0.16 Nm in the NLP's row)."""
+    if not robot.stiffness_varies:
+        return robot
+    if r.operating_pressure_kPa is not None:
+        return robot.at_pressure(r.operating_pressure_kPa)
+    lo, hi = robot.pressure_range_kPa
+    ps = [min(max(float(p), lo), hi) for p in (r.pressure_kPa, r.min_pressure_kPa, lo, hi)
+          if p is not None and math.isfinite(p)]
+    res = [measure(robot.at_pressure(p), r.motor_angles_rad, r.spring_angles_rad,
+                   loads)["equilibrium_residual_Nm"] for p in ps]
+    return robot.at_pressure(ps[int(np.argmin(res))])
 
 
 def _nlp_summary(robot, r, loads, targets, safety_factor, wall) -> MethodSummary:
@@ -238,8 +254,7 @@ def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 
     t0 = time.perf_counter()
     r = solve_trajectory(robot, targets_m, loads_N, safety_factor,
                          max_motor_step_rad=max_motor_step_rad)
-    if r.operating_pressure_kPa is not None:  # k(p): the baseline at the same pressure's k
-        robot = robot.at_pressure(r.operating_pressure_kPa)
+    robot = _at_answers_k(robot, r, r.loads_N)  # k(p): the baseline at the same pressure's k
     wall = time.perf_counter() - t0 - r.timing_s.get("build", 0.0)
     nlp = _nlp_summary(robot, r, r.loads_N, r.targets_m, safety_factor, wall)
     near = r.motor_angles_rad[0] if r.ok else None
