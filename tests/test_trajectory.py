@@ -322,6 +322,15 @@ def test_the_link_takes_the_robot_blocks_keyword():
     assert a == ia.Link(stiffness_Nm_per_rad=150.0) and a.spring_stiffness_Nm_per_rad == (150, 150)
     r = ia.Robot(motor_limits_rad=((-1.0, 1.0), (0.0, 2.0), (-2.0, 2.0)))
     assert r.motor_limits_deg[0] == pytest.approx((-57.29577951308232, 57.29577951308232))
+    # the robot block's motor_limits_deg is a keyword too (it had been a TypeError)
+    d = ia.Robot(motor_limits_deg=[[-170, 170], [-80, 170], [-140, 140]])
+    assert d.motor_limits_rad == pytest.approx(
+        tuple(map(tuple, np.radians([[-170, 170], [-80, 170], [-140, 140]]))))
+    assert d.motor_limits_deg[1] == pytest.approx((-80.0, 170.0))
+    with pytest.raises(ia.TaskError, match="motor_limits_deg: must be three"):
+        ia.Robot(motor_limits_deg=[[10, 0], [0, 1], [0, 1]])
+    with pytest.raises(ia.TaskError, match="not both"):
+        ia.Robot(motor_limits_deg=[[0, 1]] * 3, motor_limits_rad=((0, 1),) * 3)
 
 
 @pytest.mark.parametrize("force, status", [(1e4, "unstable_equilibrium"), (2000.0, "unreachable")])

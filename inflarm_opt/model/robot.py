@@ -517,6 +517,9 @@ class Robot:
         that lie inside the pressure range.
     motor_limits_rad : tuple of 3 (lo, hi) pairs, or None
         Joint limits of the three motors (yaw, shoulder, elbow), rad; None means unlimited.
+    motor_limits_deg : 3 (lo, hi) pairs, optional
+        The same in degrees, by the robot block's key (keyword only; give one of the two; the
+        robot keeps them in rad, and ``robot.motor_limits_deg`` reads them back).
     motor_torque_limits_Nm : tuple of 3 positive floats, or None
         The largest load torque each motor (yaw, shoulder, elbow) can hold, Nm (|tau_m| <=
         limit); None means unlimited. Every job checks it (status ``torque_limit``).
@@ -804,6 +807,33 @@ class Robot:
     def reach_m(self) -> float:
         """Largest distance from the shoulder axis to the end effector."""
         return self.links[0].length_m + self.links[1].length_m
+
+
+_dataclass_init = Robot.__init__
+
+
+@functools.wraps(_dataclass_init)
+def _robot_init(self, *args, motor_limits_deg=None, **kw):
+    # motor_limits_deg: the robot block's key, the degrees twin of motor_limits_rad
+    if motor_limits_deg is not None:
+        if kw.get("motor_limits_rad") is not None or len(args) > 3:
+            raise TaskError("give motor_limits_deg or motor_limits_rad, not both",
+                            key="motor_limits_deg")
+        deg = as_floats(motor_limits_deg, "motor_limits_deg")
+        if deg.shape != (3, 2):
+            raise TaskError("must be three [low, high] pairs, low < high, deg",
+                            key="motor_limits_deg")
+        kw["motor_limits_rad"] = tuple(map(tuple, np.radians(deg).tolist()))
+        try:
+            return _dataclass_init(self, *args, **kw)
+        except TaskError as e:  # named by the keyword given
+            if e.key != "motor_limits_rad":
+                raise
+            raise TaskError(e.reason, key="motor_limits_deg") from None
+    _dataclass_init(self, *args, **kw)
+
+
+Robot.__init__ = _robot_init
 
 
 def prototype() -> Robot:
