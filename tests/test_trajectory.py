@@ -324,8 +324,8 @@ def test_the_link_takes_the_robot_blocks_keyword():
     assert r.motor_limits_deg[0] == pytest.approx((-57.29577951308232, 57.29577951308232))
     # the robot block's motor_limits_deg is a keyword too (it had been a TypeError)
     d = ia.Robot(motor_limits_deg=[[-170, 170], [-80, 170], [-140, 140]])
-    assert d.motor_limits_rad == pytest.approx(
-        tuple(map(tuple, np.radians([[-170, 170], [-80, 170], [-140, 140]]))))
+    np.testing.assert_allclose(d.motor_limits_rad,
+                               np.radians([[-170, 170], [-80, 170], [-140, 140]]), rtol=1e-15)
     assert d.motor_limits_deg[1] == pytest.approx((-80.0, 170.0))
     with pytest.raises(ia.TaskError, match="motor_limits_deg: must be three"):
         ia.Robot(motor_limits_deg=[[10, 0], [0, 1], [0, 1]])
