@@ -498,3 +498,29 @@ def test_a_path_leaving_the_axis_tries_both_ways_off_it():
     assert math.degrees(r.max_motor_step_rad) < 3.0
     yaw = math.degrees(r.motor_angles_rad[0, 0])
     assert min(abs((yaw - math.degrees(s[0]) + 180) % 360 - 180) for s in starts) < 0.5
+
+
+def test_the_path_figures_label_varying_loads_once_and_each_links_moment_where_it_is():
+    """Loads that vary along the path draw an arrow at 6 samples and one legend entry (each
+    arrow had its own, 13 legend rows over the arm); a beam link's moment is at its root, the
+    article's link's at its hinge, and the curves say which."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import inflarm_opt as ia
+    from inflarm_opt.trajectory.plot import plot_link_moments, plot_trajectory_arm
+
+    robot = ia.Robot(links=(ia.Link(link_model=ia.BeamLinkModel(hinges=3)), ia.Link()))
+    path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 12)
+    loads = np.column_stack([np.zeros(12), np.linspace(5, 10, 12), np.full(12, -15.0)])
+    r = ia.solve_trajectory(robot, path, loads)
+    assert r.ok, r.message
+    labels = [t.get_text() for t in
+              plot_trajectory_arm(r, robot).axes[0].get_legend().get_texts()]
+    size = np.linalg.norm(loads, axis=1)
+    assert sum(t.startswith("load") for t in labels) == 1
+    assert f"load at 6 samples ({size.min():.1f}-{size.max():.1f} N)" in labels
+    ax = plot_link_moments(r, robot).axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "link 1 (at its root)" in labels and "link 2 (at its hinge)" in labels
+    assert ax.get_ylabel() == "link moment [Nm]"

@@ -60,14 +60,15 @@ def _ticks(c, r):
             for ci in c]
 
 
-def load_arrow(ax, at, load, scale):
-    """The EE load as an arrow of length ``scale`` (m) at ``at``."""
+def load_arrow(ax, at, load, scale, label=True):
+    """The EE load as an arrow of length ``scale`` (m) at ``at``; ``label``: True for "load
+    12.3 N" in the legend, a string for that, None for no legend entry."""
     f = np.asarray(load, float)
     n = np.linalg.norm(f)
     if n > 0:
         d = f / n * scale
         ax.quiver(at[0], at[1], at[2], d[0], d[1], d[2], color="crimson",
-                  label=f"load {n:.1f} N")
+                  label=f"load {n:.1f} N" if label is True else label)
 
 
 def draw_floor(ax, robot: Robot, pts):

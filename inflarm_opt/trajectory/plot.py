@@ -52,9 +52,15 @@ def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
     loads = np.asarray(result.loads_N)
     if np.allclose(loads, loads[0]):
         load_arrow(ax, t[-1], loads[-1], 0.15)
-    else:  # varying loads: an arrow at a few samples
-        for i in np.unique(np.linspace(0, n - 1, 6).round().astype(int)):
-            load_arrow(ax, ee[i], loads[i], 0.12)
+    else:  # varying loads: an arrow at a few samples, one legend entry for them all
+        picked = np.unique(np.linspace(0, n - 1, 6).round().astype(int))
+        size = np.linalg.norm(loads[picked], axis=1)
+        first = True
+        for i in picked:
+            label = (f"load at {len(picked)} samples ({size.min():.1f}-{size.max():.1f} N)"
+                     if first else None)
+            first = first and not np.any(loads[i])  # (a zero load draws no arrow)
+            load_arrow(ax, ee[i], loads[i], 0.12, label)
     pts = np.vstack(every)
     if robot.floor_z_m is not None:  # the floor the path must stay above, as the pose draws it
         pts = np.vstack([pts, [0.0, 0.0, robot.floor_z_m]])
@@ -122,8 +128,10 @@ def plot_link_moments(result, robot: Robot, ax=None):
             plot_error_band(result, bx)
     s = np.arange(result.n_samples)
     colors = ("tab:blue", "tab:orange")
-    for j in range(2):
-        ax.plot(s, result.link_moments_Nm[:, j], color=colors[j], label=f"link {j + 1}")
+    for j in range(2):  # a beam link's moment is at its root, the article's at its hinge
+        where = "root" if robot.links[j].link_model is not None else "hinge"
+        ax.plot(s, result.link_moments_Nm[:, j], color=colors[j],
+                label=f"link {j + 1} (at its {where})")
     sf = result.safety_factor
     lines = [("minimum", result.min_pressure_kPa, ":"),
              ("recommended", result.recommended_pressure_kPa, "--")]
@@ -143,8 +151,7 @@ def plot_link_moments(result, robot: Robot, ax=None):
     ax.set_ylim(0, 1.35 * max([float(np.nanmax(result.link_moments_Nm))] + levels))
     if u is None:
         ax.set_xlabel("sample")
-    ax.set_ylabel("link moment at the root [Nm]" if robot.beam_links else
-                  "moment at the hinge [Nm]")
+    ax.set_ylabel("link moment [Nm]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", ncols=2)
     ax.set_title("link moments along the path")
