@@ -491,12 +491,13 @@ def test_an_unreachable_target_is_named_as_such_not_as_a_preload_that_cannot_be_
     assert not held.ok and "the preload cannot be held at 60 kPa" in held.message
 
 
-def _ground_arm(yaw_limit_deg):
+def _ground_arm(yaw_limit_deg, yaw_high_deg=None):
     return ia.Robot(
         links=(ia.Link(stiffness_Nm_per_rad=(25.0, 40.0), mass_kg=0.14),) * 2,
         gravity_m_per_s2=(0.0, 0.0, -9.81), elbow_motor_mass_kg=0.35, ee_mass_kg=0.10,
         floor_z_m=-0.4, motor_limits_rad=tuple(np.radians(lim) for lim in (
-            (-yaw_limit_deg, yaw_limit_deg), (-90.0, 180.0), (-150.0, 150.0))))
+            (-yaw_limit_deg, yaw_limit_deg if yaw_high_deg is None else yaw_high_deg),
+            (-90.0, 180.0), (-150.0, 150.0))))
 
 
 @pytest.mark.parametrize("yaw_limit_deg", [180.0, 190.0])
@@ -505,8 +506,8 @@ def test_the_named_limit_is_the_one_that_binds(yaw_limit_deg):
     where the stiffness's 4th leading minor meets the NLP's bound (named "reach": the
     smallest eigenvalue over k_mean, about 1e-5 there, was the slack); at [0.6, 0, -0.4] the
     over-the-top branch holds the yaw at -180 deg, on its limit, but the target fixes the yaw
-    there (it was named "motor limit yaw" with the limit at 180 deg and "wrinkling link 1"
-    with it at 190, at the same 25.79 N)."""
+    there (it was named "motor limit yaw" with the limit at -180 deg and "wrinkling link 1"
+    with it at -190, at the same 25.79 N)."""
     from inflarm_opt.payload.problem import STABILITY_MINOR, minors
 
     arm = _ground_arm(yaw_limit_deg)
@@ -514,7 +515,10 @@ def test_the_named_limit_is_the_one_that_binds(yaw_limit_deg):
     assert r.ok and r.active_limit == "stability", (r.active_limit, r.slack)
     q = arm.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
     assert np.min(minors(arm, q, r.load_N)) == pytest.approx(STABILITY_MINOR, abs=1e-8)
-    over = ia.solve_payload(arm, [0.6, 0.0, -0.4], pressure_kPa=45.0)
+    # (the front branch's mirror holds the same payload and wins the tie: the yaw's upper
+    # limit at -170 deg leaves only the over-the-top branch)
+    over = ia.solve_payload(_ground_arm(yaw_limit_deg, -170.0), [0.6, 0.0, -0.4],
+                            pressure_kPa=45.0)
     assert over.ok and over.active_limit == "wrinkling link 1", (over.active_limit, over.slack)
     assert over.payload_N == pytest.approx(25.79, abs=0.01)
     assert abs(abs(np.degrees(over.motor_angles_rad[0])) - 180.0) < 1e-6
