@@ -524,3 +524,16 @@ def test_the_path_figures_label_varying_loads_once_and_each_links_moment_where_i
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "link 1 (at its root)" in labels and "link 2 (at its hinge)" in labels
     assert ax.get_ylabel() == "link moment [Nm]"
+
+
+def test_a_path_that_never_ran_has_no_peak_and_no_solver_in_its_json():
+    """An unreachable path is refused before any solve: its peak sample and link are null and
+    its solver is "none" (they had been -1, 0 and "ipopt", sentinels a reader takes for data)."""
+    import inflarm_opt as ia
+
+    r = ia.solve_trajectory(ia.Robot(), np.linspace([0.9, 0.0, 0.3], [0.9, 0.0, 0.8], 11),
+                            [0, 0, 0])
+    assert r.status == "unreachable"
+    d = r.to_dict()
+    assert d["peak_sample"] is None and d["peak_link"] is None
+    assert d["solver"]["name"] == "none" and d["solver"]["return_status"] == "not run"

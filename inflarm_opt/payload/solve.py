@@ -611,7 +611,7 @@ def _failed(robot, target, d, f0, p, sf, status, msg, t0, base=None) -> PayloadR
     nan3 = np.full(3, np.nan)
     ns = robot.structure.n_springs
     ver = Verification(math.inf, math.inf, math.inf, False, False)
-    info = R.SolverInfo("ipopt", "not run", 0, time.perf_counter() - t0, 0.0, 0)
+    info = R.SolverInfo("none", "not run", 0, time.perf_counter() - t0, 0.0, 0)
     pose = {"load_N": nan3, "motor_angles_rad": nan3, "spring_angles_rad": np.full(ns, np.nan),
             "ee_position_m": nan3, "motor_torques_Nm": nan3,
             "link_moments_Nm": np.full(robot.structure.n_links, np.nan), "branch": "none",

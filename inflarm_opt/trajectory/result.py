@@ -89,8 +89,8 @@ class TrajectoryResult(Result):
     pressure_kPa: float
     recommended_pressure_kPa: float | None
     peak_moment_Nm: float
-    peak_sample: int
-    peak_link: int
+    peak_sample: int | None  # None: no path was solved (nor its peak)
+    peak_link: int | None
     max_motor_step_rad: float
     verification: TrajectoryVerification | None
     solver: SolverInfo

@@ -995,13 +995,13 @@ def _solver_info(run, runs, timing) -> R.SolverInfo:
 def _empty(robot, targets, loads, sf, status, message, timing) -> TrajectoryResult:
     n = len(targets)
     nan = np.full((n, 3), np.nan)
-    info = R.SolverInfo("ipopt", "not run", 0, 0.0, timing.get("build", 0.0), 0)
+    info = R.SolverInfo("none", "not run", 0, 0.0, timing.get("build", 0.0), 0)
     return TrajectoryResult(
         status=status, message=message, targets_m=targets, loads_N=loads, safety_factor=sf,
         motor_angles_rad=nan, rigid_motor_angles_rad=nan, spring_angles_rad=np.full((n, robot.structure.n_springs), np.nan),
         ee_position_m=nan, link_moments_Nm=np.full((n, 2), np.nan), motor_torques_Nm=nan,
         min_pressure_kPa=math.nan, pressure_kPa=math.nan, recommended_pressure_kPa=None,
-        peak_moment_Nm=math.nan, peak_sample=-1, peak_link=0, max_motor_step_rad=math.nan,
+        peak_moment_Nm=math.nan, peak_sample=None, peak_link=None, max_motor_step_rad=math.nan,
         verification=None, solver=info, timing_s=timing,
         spring_names=robot.structure.spring_names,
     )
