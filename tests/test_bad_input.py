@@ -728,6 +728,17 @@ CHARACTERIZE_BAD_SETUPS += [
     ("huge probe", TABLE_HEAD.replace("probe_distance_m: 0.5", "probe_distance_m: 1e9") + _ROW,
      "", "probe_distance_m: must be between 0.001 and 100 m"),
 ]
+# a shear coefficient of 1e-300 had fitted E = 4.8e300 MPa (exit 0), 2 passed without a link
+# model; a beam link whose fitted E is out of bounds named no file and the robot's own key
+CHARACTERIZE_BAD_SETUPS += [
+    ("tiny shear coefficient", GOOD + "shear_coefficient: 1e-300\n", GOOD_CSV,
+     "s.yaml: shear_coefficient: must be at least 0.01, got 1e-300"),
+    ("shear coefficient above 1", GOOD + "shear_coefficient: 2\n", GOOD_CSV,
+     "s.yaml: shear_coefficient: must be at most 1"),
+    ("beam modulus out of bounds", GOOD + "link_model: {hinges: 3}\n",
+     "pressure_kPa,angle_rad,torque_Nm\n10,1e-9,1e-1\n10,2e-9,2e-1\n10,3e-9,3e-1\n",
+     "s.yaml: link_model: the modulus fitted to the k of"),
+]
 
 
 @pytest.mark.parametrize("name, setup, csv, where", CHARACTERIZE_BAD_SETUPS,

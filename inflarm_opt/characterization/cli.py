@@ -12,7 +12,7 @@ from ..core import io
 from ..core.cli import EXIT_OK, show, stdout_taken, write_outputs
 from ..core.errors import TaskError
 from ..core.robot_file import robot_to_dict
-from ..model.robot import BeamLinkModel, Link
+from ..model.robot import YOUNG_MODULUS_BOUNDS_MPA, BeamLinkModel, Link
 from .fit import (
     REFERENCE,
     Characterization,
@@ -59,8 +59,18 @@ def run_setup(setup: CharacterizationSetup) -> Characterization:
         return c
     s = setup.bench
     E, misfit = fit_young_modulus(s, c.pressures_kPa, [e.k_Nm_per_rad for e in c.pressures])
-    model = BeamLinkModel(hinges=setup.link_hinges, young_modulus_MPa=E,
-                          poisson_ratio=s.poisson_ratio, shear_coefficient=s.shear_coefficient)
+    try:
+        model = BeamLinkModel(hinges=setup.link_hinges, young_modulus_MPa=E,
+                              poisson_ratio=s.poisson_ratio,
+                              shear_coefficient=s.shear_coefficient)
+    except TaskError as e:  # named in the set-up's words: the fitted E is the data's
+        if e.key != "young_modulus_MPa":
+            raise TaskError(e.reason, setup.source, e.key) from None
+        lo, hi = YOUNG_MODULUS_BOUNDS_MPA
+        raise TaskError(f"the modulus fitted to the k of {setup.data_source}, {E:.4g} MPa, is"
+                        f" outside {lo:g}-{hi:g} MPa: no {setup.link_hinges}-hinge beam of this"
+                        " tube has that stiffness (check the data's units and the tube's radius"
+                        " and wall)", setup.source, "link_model") from None
     return dataclasses.replace(c, link_model=model, link_model_misfit=misfit)
 
 

@@ -33,7 +33,12 @@ from ..core.errors import TaskError
 from ..core.fields import Section, load_yaml, read_csv
 from ..model.beam import MAX_HINGES
 from ..model.link import SHEAR_COEFFICIENT_THIN_TUBE, STANDARD_GRAVITY_M_PER_S2
-from ..model.robot import LINK_BOUNDS, MASS_BOUND_KG, WRINKLING_COEFFICIENTS
+from ..model.robot import (
+    LINK_BOUNDS,
+    MASS_BOUND_KG,
+    SHEAR_COEFFICIENT_BOUNDS,
+    WRINKLING_COEFFICIENTS,
+)
 from .fit import DEFAULT_POISSON_RATIO, FIT_ORIGIN, FITS, BenchSetup, TableRow, to_angle_torque
 
 HEADERS = {
@@ -159,7 +164,8 @@ def _bench(sec: Section) -> BenchSetup:
         radius_m=radius, wall_thickness_m=wall,
         poisson_ratio=nu,
         shear_coefficient=sec.number("shear_coefficient", SHEAR_COEFFICIENT_THIN_TUBE,
-                                     positive=True),
+                                     minimum=SHEAR_COEFFICIENT_BOUNDS[0],
+                                     maximum=SHEAR_COEFFICIENT_BOUNDS[1]),
         wrinkling_criterion=sec.string("wrinkling_criterion", sorted(WRINKLING_COEFFICIENTS),
                                        "article"),
         fit=sec.string("fit", FITS, FIT_ORIGIN))

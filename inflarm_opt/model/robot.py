@@ -202,6 +202,10 @@ class Structure:
 
 #: Bounds of a beam link model's material numbers (a guard against unit slips).
 YOUNG_MODULUS_BOUNDS_MPA = (1e-3, 1e6)
+#: The shear coefficient j a bench set-up may have: a thin tube's is 0.5, a solid section's
+#: about 0.9; far below, the shear term makes any stiffness mean any modulus (a robot's beam
+#: link takes (0, 1]: its chain of hinges must fit the link, which refuses a j that small).
+SHEAR_COEFFICIENT_BOUNDS = (0.01, 1.0)
 
 
 @dataclass(frozen=True)
