@@ -150,6 +150,13 @@ SOLVE_BROKEN = [
      "robot.stiffness_uncertainty.sigma_Nm_per_rad: k - 3 sigma must stay above 0"),
     ("pressure range beyond the bound", robot_block("pressure_range_kPa: [10, 2e7]"),
      "robot.pressure_range_kPa"),
+    # a value just over its bound is shown as given, not rounded onto the bound ("got 100")
+    ("length just over the bound", robot_block("link_length_m: 100.0001"),
+     "robot.link_length_m: must be between 0.001 and 100 m, got 100.0001"),
+    ("pressure just over the bound", robot_block("pressure_range_kPa: [10, 10000001]"),
+     "must stay below 1e+07 kPa, got 10000001.0"),
+    ("load just over the bound", pose_task(load_N="[0, 1.0000001e12, -15]"),
+     "got 1000000100000.0"),
     ("table pressure beyond the bound",
      robot_block("stiffness_table: [{pressure_kPa: 2e7, k_Nm_per_rad: 100}]"),
      "robot.stiffness_table"),

@@ -80,7 +80,8 @@ def _axis(sec: Section, key: str):
     stop = sec._check_number(v[1], key, 1, False, None, None, False)
     count = sec._check_number(v[2], key, 2, False, 1, MAX_POINTS, True)
     if count == 1 and start != stop:
-        raise sec.error(key, f"one point needs start == stop, got {start:g} and {stop:g}")
+        raise sec.error(key, f"one point needs start == stop, got {float(start)!r} and"
+                             f" {float(stop)!r}")
     return float(start), float(stop), int(count)
 
 
@@ -109,7 +110,7 @@ def parse_map(sec: Section) -> MapTask:
         b = sw._check_number(v[1], key, 1, True, None, None, False)
         n = sw._check_number(v[2], key, 2, False, 1, MAX_SWEEP, True)
         if n == 1 and a != b:  # as a grid axis: a count of 1 would keep the start alone
-            raise sw.error(key, f"one value needs start == stop, got {a:g} and {b:g}")
+            raise sw.error(key, f"one value needs start == stop, got {float(a)!r} and {float(b)!r}")
         sweep = (key, tuple(float(x) for x in np.linspace(a, b, n)))
     return MapTask(
         quantity=quantity, axes=axes, load_N=sec.vector("load_N", 3, (0.0, 0.0, 0.0)),

@@ -322,7 +322,7 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     if np.any(p <= 0):  # (as_floats refused NaN and inf)
         bad = p[p <= 0][0]
         raise CharacterizationError(f"the gauge pressure must be a positive number of kPa,"
-                                    f" got {bad:g}", key="pressure_kPa")
+                                    f" got {float(bad)!r}", key="pressure_kPa")
     entries = [fit_pressure(setup, pk, theta[p == pk], tau[p == pk], weight_torque_Nm)
                for pk in np.unique(p)]
     k_bar, k_std = _k_stats([e.k_Nm_per_rad for e in entries])

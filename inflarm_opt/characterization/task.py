@@ -96,7 +96,7 @@ def read_bench_csv(path, lever_arm_m: float) -> BenchData:
     header, numbers, rows = read_csv(path, tuple(HEADERS))
     for n, row in zip(numbers, rows):
         if not row[0] > 0:
-            raise TaskError(f"column pressure_kPa: must be positive, got {row[0]:g}", source,
+            raise TaskError(f"column pressure_kPa: must be positive, got {float(row[0])!r}", source,
                             f"line {n}")
     a = np.array(rows)
     kind = HEADERS[header]
@@ -142,7 +142,7 @@ def _bench(sec: Section) -> BenchSetup:
         lo, hi = LINK_BOUNDS[bounds]
         v = sec.number(key, positive=True)
         if not lo <= v <= hi:
-            raise sec.error(key, f"must be between {lo:g} and {hi:g} m, got {v:g}")
+            raise sec.error(key, f"must be between {lo:g} and {hi:g} m, got {float(v)!r}")
         return v
 
     h = length("probe_distance_m", "length_m")
@@ -175,7 +175,7 @@ def _robot_keys(sec: Section, l1: float):
     L = sec.number("link_length_m", 0.6, positive=True)
     lo, hi = LINK_BOUNDS["length_m"]  # the robot's own bounds: the file's key names them
     if not lo <= L <= hi:
-        raise sec.error("link_length_m", f"must be between {lo:g} and {hi:g} m, got {L:g}")
+        raise sec.error("link_length_m", f"must be between {lo:g} and {hi:g} m, got {float(L)!r}")
     if not L > l1:
         raise sec.error("link_length_m", f"must exceed hinge_offset_m ({l1} m), got {L}")
     prange = sec.vector("pressure_range_kPa", 2, None, minimum=0)
@@ -203,12 +203,12 @@ def load_setup(path) -> CharacterizationSetup:
     if bench.probe_distance_m > L:  # the probe pushes on the tested link
         raise sec.error("link_length_m", f"must be at least probe_distance_m"
                                          f" ({bench.probe_distance_m:g} m: the probe pushes on"
-                                         f" the link), got {L:g}")
+                                         f" the link), got {float(L)!r}")
     data = table = None
     mass = sec.number("link_mass_kg", 0.0, minimum=0.0)
     if not mass <= MASS_BOUND_KG:
         raise sec.error("link_mass_kg", f"must be a mass between 0 and {MASS_BOUND_KG:g} kg,"
-                                        f" got {mass:g}")
+                                        f" got {float(mass)!r}")
     along = sec.flag("gravity_along_probe", False)
     if along and not mass > 0:
         raise sec.error("gravity_along_probe", "needs link_mass_kg > 0 (the weight it adds to"

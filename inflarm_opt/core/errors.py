@@ -173,7 +173,7 @@ def check_magnitude(a, key: str, what: str = "") -> None:
     big = np.flatnonzero(np.abs(np.ravel(a)) > MAX_MAGNITUDE)
     if big.size:
         raise TaskError(f"{what}must be at most {MAX_MAGNITUDE:g} in magnitude, got"
-                        f" {float(np.ravel(a)[big[0]]):g}", key=key)
+                        f" {float(np.ravel(a)[big[0]])!r}", key=key)
 
 
 def as_float(value, key: str, *, minimum=None, above=None) -> float:

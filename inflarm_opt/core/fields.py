@@ -281,8 +281,8 @@ class Section:
         if not math.isfinite(f):
             raise self.error(key, f"must be finite, got {v if math.isnan(f) else 'inf'}", index)
         if abs(f) > MAX_MAGNITUDE:
-            raise self.error(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude, got {f:g}",
-                             index)
+            raise self.error(key, f"must be at most {MAX_MAGNITUDE:g} in magnitude, got"
+                                  f" {float(f)!r}", index)
         if integer and (float(v) != int(v)):
             raise self.error(key, f"must be a whole number, got {v}", index)
         if positive and not v > 0:

@@ -397,7 +397,7 @@ class Link:
                 raise TaskError(f"must be a positive finite number, got {v!r}", key=name)
             lo, hi = LINK_BOUNDS[name]
             if not lo <= v <= hi:
-                raise TaskError(f"must be between {lo:g} and {hi:g} m, got {v:g}", key=name)
+                raise TaskError(f"must be between {lo:g} and {hi:g} m, got {float(v)!r}", key=name)
             object.__setattr__(self, name, float(v))
         if self.link_model is None and not self.hinge_offset_m < self.length_m:
             raise TaskError("must be inside the link (less than length_m)", key="hinge_offset_m")
@@ -586,7 +586,7 @@ class Robot:
         if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
             raise TaskError("must be [low, high] with 0 <= low < high", key="pressure_range_kPa")
         if hi > PRESSURE_BOUNDS_KPA[1]:
-            raise TaskError(f"must stay below {PRESSURE_BOUNDS_KPA[1]:g} kPa, got {hi:g}",
+            raise TaskError(f"must stay below {PRESSURE_BOUNDS_KPA[1]:g} kPa, got {float(hi)!r}",
                             key="pressure_range_kPa")
         object.__setattr__(self, "pressure_range_kPa", (lo, hi))
         tested = self.tested_pressures_kPa
