@@ -1298,6 +1298,10 @@ def _pose_task(tmp_path):
      "would overwrite the --json output"),
     (lambda d: ["--json", str(d / "missing" / "r.json")], "does not exist"),
     (lambda d: ["--json", str(d)], "is a folder"),
+    # a trailing slash names a folder: the file keep.txt had been replaced, x.json/ made
+    (lambda d: ((d / "keep.txt").write_text("KEEP\n"), ["--json", str(d / "keep.txt") + "/"])[1],
+     "ends with a slash"),
+    (lambda d: ["--json", str(d / "x.json") + "/"], "ends with a slash"),
     (lambda d: ["--plot", str(d / "fig.xyz")], "unsupported figure format"),
     # a hard link to the task file: another name, the same file (it was overwritten)
     (lambda d: (os.link(d / "task.yaml", d / "hard.yaml"), ["--json", str(d / "hard.yaml")])[1],
@@ -1307,6 +1311,9 @@ def test_bad_output_paths_are_refused_before_any_work(tmp_path, capsys, outputs,
     task = _pose_task(tmp_path)
     _refused(capsys, ["solve", str(task), *outputs(tmp_path)], needle, tmp_path=tmp_path)
     assert not (tmp_path / "missing").exists()  # no folder created
+    assert not (tmp_path / "x.json").exists()
+    assert not (tmp_path / "keep.txt").exists() or \
+        (tmp_path / "keep.txt").read_text() == "KEEP\n"
 
 
 @pytest.mark.skipif(not (hasattr(os, "geteuid") and os.geteuid() == 0
