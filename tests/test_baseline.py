@@ -508,3 +508,16 @@ def test_a_clik_step_too_small_for_its_moves_is_bad_input():
         CLIKOptions(max_steps=MAX_EULER_STEPS + 1)
     ok = CLIKOptions(dt_s=0.5 / MAX_EULER_STEPS, max_steps=MAX_EULER_STEPS)
     assert ok.max_steps == MAX_EULER_STEPS
+
+
+@pytest.mark.parametrize("argv, option", [(["--dt", "0"], "--dt"), (["--gain", "0"], "--gain"),
+                                          (["--tolerance", "0"], "--tolerance"),
+                                          (["--max-steps", "2000000"], "--max-steps")])
+def test_a_bad_clik_option_is_named_by_the_option(argv, option, capsys):
+    """The message names the command line's option and points to --help (it had named the
+    CLIKOptions field: dt_s, gain_per_s, position_tolerance_m)."""
+    assert main(["compare", str(PAPER_POSE_FILE), *argv]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert f"command line: {option}: must be" in err and "(see inflarm compare --help)" in err
+    assert "dt_s must" not in err and "gain_per_s" not in err

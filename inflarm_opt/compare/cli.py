@@ -69,8 +69,18 @@ def clik_options(args) -> bl.CLIKOptions:
         return bl.CLIKOptions(gain_per_s=args.gain, dt_s=args.dt,
                               position_tolerance_m=args.tolerance, max_steps=args.max_steps,
                               fixed_point=bl.FixedPointOptions(backend=args.backend))
-    except ValueError as e:
-        raise TaskError(str(e), source="command line") from None
+    except ValueError as e:  # named by the option, as the parser names its own errors
+        text = e.reason if isinstance(e, TaskError) else str(e)
+        for field, option in CLIK_OPTION_NAMES.items():
+            if text.startswith(field + " "):
+                raise TaskError(f"{text[len(field) + 1:]} (see inflarm compare --help)",
+                                source="command line", key=option) from None
+        raise TaskError(text, source="command line") from None
+
+
+#: The CLIKOptions fields the command line sets, by their options.
+CLIK_OPTION_NAMES = {"gain_per_s": "--gain", "dt_s": "--dt",
+                     "position_tolerance_m": "--tolerance", "max_steps": "--max-steps"}
 
 
 def _fmt(v, spec=".1e") -> str:
