@@ -124,8 +124,16 @@ def test_the_exported_code_checks_the_motor_torque_limits(tmp_path, capsys):
 
 @pytest.mark.bad_input
 @pytest.mark.parametrize("kind", ["file", "missing parent", "parent is a file", "empty",
-                                  "cannot create"])
-def test_a_bad_export_folder_is_refused(tmp_path, capsys, kind):
+                                  "cannot create", "dangling link"])
+def test_a_bad_export_folder_is_refused(tmp_path, capsys, kind, monkeypatch):
+    """Refused before any work (the code was generated first, 2.5-4 s, for /proc/x or a
+    dangling link, and the write failed after)."""
+    from inflarm_opt.export import generate
+
+    def never(*a, **k):
+        raise AssertionError("the export ran")
+
+    monkeypatch.setattr(generate, "export", never)
     target = tmp_path / "x"
     if kind == "file":
         target.write_text("keep\n")
@@ -136,6 +144,8 @@ def test_a_bad_export_folder_is_refused(tmp_path, capsys, kind):
         target = tmp_path / "afile" / "x"
     elif kind == "cannot create":
         target = Path("/proc/inflarm-export-test")
+    elif kind == "dangling link":
+        target.symlink_to(tmp_path / "nowhere" / "y")
     code = main(["export", str(PAPER_POSE_FILE), "--out", "" if kind == "empty" else
                  str(target)])
     err = capsys.readouterr().err

@@ -106,7 +106,7 @@ def _checked_output(text: str, figure: bool) -> Path:
     if str(parent) == "/dev" and not target.exists():  # devices live there, not results
         raise TaskError("will not make a new file in /dev (a device there is written as a"
                         " stream)", source=text)
-    if not os.access(parent, os.W_OK) or not _can_create_in(parent):
+    if not os.access(parent, os.W_OK) or not can_create_in(parent):
         raise TaskError(f"cannot write into {parent}", source=text)
     if target.exists() and not os.access(target, os.W_OK):
         raise TaskError("the file exists and is not writable", source=text)
@@ -119,7 +119,7 @@ def _checked_output(text: str, figure: bool) -> Path:
     return path
 
 
-def _can_create_in(folder: Path) -> bool:
+def can_create_in(folder: Path) -> bool:
     """Whether a file can be made in ``folder`` (tried: ``os.access`` says yes to root even
     where nothing can be made, in /proc or /sys)."""
     try:

@@ -57,8 +57,11 @@ def _checked_dir(text: str) -> Path:
                         source=text)
     if not out.parent.is_dir():
         raise TaskError(f"{out.parent} is a file, not a folder", source=text)
-    if not os.access(out if out.exists() else out.parent, os.W_OK):
-        raise TaskError("cannot write there", source=text)
+    if out.is_symlink() and not out.exists():
+        raise TaskError("is a link to nothing (its target does not exist)", source=text)
+    where = out if out.exists() else out.parent  # tried by making a file there: root may
+    if not (os.access(where, os.W_OK) and io.can_create_in(where)):  # write but in /proc
+        raise TaskError(f"cannot write into {where}", source=text)
     return out
 
 
