@@ -420,3 +420,22 @@ def test_a_setup_value_the_robot_refuses_names_the_setup_key(tmp_path, capsys, e
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{setup}: {key}: {words}" in err, err
     assert not (tmp_path / "r.yaml").exists()
+
+
+def test_the_figure_lists_m_max_only_where_a_row_has_one(tmp_path):
+    """A table without any M_max draws no saturation line, so the legend has no M_max entry
+    (it had listed one); with one row's M_max it has."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from inflarm_opt.characterization.plot import plot_characterization
+
+    def labels(m_max):
+        rows = "".join(f"  - {{pressure_kPa: {p}, k_Nm_per_rad: {150 + p}, sigma_k_Nm_per_rad:"
+                       f" 1, M_max_Nm: {m_max if p == 20 else 'null'}}}\n" for p in (10, 20))
+        (tmp_path / "s.yaml").write_text(CHARACTERIZE_TABLE_HEAD + rows)
+        fig = plot_characterization(run_setup(load_setup(tmp_path / "s.yaml")))
+        return fig.axes[0].get_legend_handles_labels()[1]
+
+    assert "M_max (mean torque above M_w)" not in labels("null")
+    assert "M_max (mean torque above M_w)" in labels(9.0)

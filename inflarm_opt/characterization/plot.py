@@ -99,7 +99,8 @@ def plot_characterization(c, ax=None):
                 f" at {', '.join(f'{p:g}' for p in few)} kPa", transform=ax.transAxes,
                 fontsize=7, color="tab:red", va="top")
     # one legend entry each for the saturation and wrinkling marks (colours as above)
-    ax.plot([], [], "--", color="grey", label="M_max (mean torque above M_w)")
+    if any(e.M_max_Nm is not None for e in c.pressures):  # (none drawn: no entry)
+        ax.plot([], [], "--", color="grey", label="M_max (mean torque above M_w)")
     ax.plot([], [], "D", ms=5, mfc="white", color="grey", label="M_w(p) (wrinkling moment)")
     # the sides the bench pushed, every point and knee in view (the torque axis from 0 on a
     # side alone)
