@@ -192,6 +192,33 @@ def test_a_real_signal_to_a_long_run(tmp_path, signum, code):
     _, err = p.communicate(timeout=120)
     assert p.returncode == code, err
     assert out.read_text() == "old\n" and not _leftovers(tmp_path)
+    # one line: CasADi's own warning about the interrupt it caught in IPOPT is not shown
+    assert err.strip().splitlines() == [
+        f"inflarm: interrupted ({signal.Signals(signum).name}): nothing written"], err
+
+
+def test_casadis_line_about_a_caught_interrupt_is_dropped_after_a_signal(monkeypatch):
+    """CasADi writes its warning through sys.stderr in pieces ("CasADi - ", "2026", ...): the
+    line is held to its newline and dropped once a signal arrived; before one, and for every
+    other line (a progress bar's carriage returns too), everything passes."""
+    import io
+
+    from inflarm_opt.core import signals as sg
+
+    out = io.StringIO()
+    quiet = sg._QuietAfterSignal(out)
+    warning = ["CasADi - ", "2026", "-12-21 ", 'WARNING("KeyboardInterruptException")',
+               " [.../ipopt_nlp.cpp:132]", "\n"]
+    for piece in ["50%|###  |\r"] + warning + ["CasADi - other\n"]:
+        quiet.write(piece)
+    assert out.getvalue() == "50%|###  |\r" + "".join(warning) + "CasADi - other\n"
+    monkeypatch.setattr(sg, "_RECEIVED", [signal.SIGINT])
+    out.seek(0)
+    out.truncate()
+    for piece in warning + ["next\n", "CasADi - unfinished"]:
+        quiet.write(piece)
+    quiet.release()
+    assert out.getvalue() == "next\nCasADi - unfinished"
 
 
 def test_a_signal_during_an_export_build_stops_the_compiler_and_says_what_stays(tmp_path):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 
 _RECEIVED: list[int] = []
@@ -66,6 +67,40 @@ def resume() -> None:
         raise Interrupted(late[0])
 
 
+class _QuietAfterSignal:
+    """A text stream that drops CasADi's own line about the KeyboardInterrupt it caught (its
+    IPOPT or rootfinder callback: "CasADi - <time> WARNING("KeyboardInterruptException")
+    [...]"), once a signal arrived: the run's one line says what happened. CasADi writes a
+    message in pieces, so a line that starts with "CasADi - " is held until its newline;
+    everything else passes at once (a progress bar's carriage returns too)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+        self._held = None  # the CasADi line being written, or None
+
+    def write(self, text):
+        if self._held is None and not text.startswith("CasADi - "):
+            return self._stream.write(text)
+        self._held = (self._held or "") + text
+        if "\n" in self._held:
+            line, self._held = self._held, None
+            if not (_RECEIVED and "KeyboardInterruptException" in line):
+                self._stream.write(line)
+        return len(text)
+
+    def release(self):
+        """Write a held line that never ended."""
+        if self._held:
+            self._stream.write(self._held)
+        self._held = None
+
+    def flush(self):
+        self._stream.flush()
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
 @contextlib.contextmanager
 def honoured():
     """SIGINT and SIGTERM raise :class:`Interrupted` inside the block (main thread only)."""
@@ -75,6 +110,8 @@ def honoured():
     _RECEIVED.clear()
     _FINISHING.clear()
     old = {s: signal.signal(s, _handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    stderr = sys.stderr
+    sys.stderr = _QuietAfterSignal(stderr)  # (CasADi writes its messages through sys.stderr)
     try:
         yield
     except Exception as e:
@@ -87,5 +124,8 @@ def honoured():
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+        if isinstance(sys.stderr, _QuietAfterSignal):
+            sys.stderr.release()
+        sys.stderr = stderr
         _RECEIVED.clear()
         _FINISHING.clear()
