@@ -1302,6 +1302,8 @@ def _pose_task(tmp_path):
     (lambda d: ((d / "keep.txt").write_text("KEEP\n"), ["--json", str(d / "keep.txt") + "/"])[1],
      "ends with a slash"),
     (lambda d: ["--json", str(d / "x.json") + "/"], "ends with a slash"),
+    (lambda d: ((d / "keep.txt").write_text("KEEP\n"), ["--json", str(d / "keep.txt") + "/."])[1],
+     "ends with a slash"),
     (lambda d: ["--plot", str(d / "fig.xyz")], "unsupported figure format"),
     # a hard link to the task file: another name, the same file (it was overwritten)
     (lambda d: (os.link(d / "task.yaml", d / "hard.yaml"), ["--json", str(d / "hard.yaml")])[1],
@@ -1552,13 +1554,22 @@ def test_a_file_of_too_many_values_is_refused_before_it_is_parsed(tmp_path, caps
      "motor_angles_rad"),
     (lambda: ia.simulate(Robot(), [0.5, 0.5, 1.0], [0, 1e13, 1]), "load_N"),
     (lambda: solve_pose(Robot(), [0.7, 0.4, 0.5], [0, 0, -1e13]), "load_N"),
-    (lambda: ia.solve_payload(Robot(), [0.7, 0.4, 2e12]), "target_m")])
+    (lambda: ia.solve_payload(Robot(), [0.7, 0.4, 2e12]), "target_m"),
+    (lambda: ia.solve_trajectory(Robot(), [[0.5, 0.3, 0.3], [0.5, 1e300, 0.3]], [0, 0, -1]),
+     "targets_m"),
+    (lambda: ia.solve_trajectory(Robot(), [[0.5, 0.3, 0.3]] * 2, [[0, 0, -1], [0, 0, 1e13]]),
+     "loads_N")])
 def test_the_api_refuses_the_magnitudes_a_task_file_refuses(call, key):
     """Numbers above 1e12 are a TaskError naming the argument, as in a task file (the API had
     overflowed to not_converged with numpy's warning, or reported a spring bent 1.6e12 deg)."""
     with pytest.raises(ia.TaskError, match="must be at most 1e\\+12 in magnitude") as e:
         call()
     assert e.value.key == key
+
+
+def test_a_pressure_just_over_the_range_is_shown_as_given():
+    with pytest.raises(ia.TaskError, match=r"60\.0000001 kPa is outside the robot's pressure"):
+        ia.estimate(Robot(), [0.2, 0.5, -1.0], [0.5, -3.0, -1.0], 60.0000001)
 
 
 def test_an_enormous_load_is_unreachable_in_words_not_inf():

@@ -331,6 +331,8 @@ def test_the_link_takes_the_robot_blocks_keyword():
         ia.Robot(motor_limits_deg=[[10, 0], [0, 1], [0, 1]])
     with pytest.raises(ia.TaskError, match="not both"):
         ia.Robot(motor_limits_deg=[[0, 1]] * 3, motor_limits_rad=((0, 1),) * 3)
+    with pytest.raises(ia.TaskError, match="at most 3600 in magnitude"):  # as the robot block
+        ia.Robot(motor_limits_deg=[[-400, 4000], [0, 1], [0, 1]])
 
 
 @pytest.mark.parametrize("force, status", [(1e4, "unstable_equilibrium"), (2000.0, "unreachable")])
@@ -503,14 +505,15 @@ def test_a_path_leaving_the_axis_tries_both_ways_off_it():
 def test_the_path_figures_label_varying_loads_once_and_each_links_moment_where_it_is():
     """Loads that vary along the path draw an arrow at 6 samples and one legend entry (each
     arrow had its own, 13 legend rows over the arm); a beam link's moment is at its root, the
-    article's link's at its hinge, and the curves say which."""
+    article's link's (and a one-hinge beam's) at its hinge, and the curves say which."""
     import matplotlib
 
     matplotlib.use("Agg")
     import inflarm_opt as ia
     from inflarm_opt.trajectory.plot import plot_link_moments, plot_trajectory_arm
 
-    robot = ia.Robot(links=(ia.Link(link_model=ia.BeamLinkModel(hinges=3)), ia.Link()))
+    robot = ia.Robot(links=(ia.Link(link_model=ia.BeamLinkModel(hinges=3)),
+                            ia.Link(link_model=ia.BeamLinkModel(hinges=1))))
     path = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 12)
     loads = np.column_stack([np.zeros(12), np.linspace(5, 10, 12), np.full(12, -15.0)])
     r = ia.solve_trajectory(robot, path, loads)
@@ -537,3 +540,6 @@ def test_a_path_that_never_ran_has_no_peak_and_no_solver_in_its_json():
     d = r.to_dict()
     assert d["peak_sample"] is None and d["peak_link"] is None
     assert d["solver"]["name"] == "none" and d["solver"]["return_status"] == "not run"
+    pose = ia.solve_pose(ia.Robot(), [2.0, 0.0, 0.0], [0, 0, 0])  # a pose refused likewise
+    assert pose.status == "unreachable"
+    assert (pose.solver.name, pose.solver.solves) == ("none", 0)

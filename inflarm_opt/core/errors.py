@@ -165,6 +165,14 @@ def as_vector3(value, key: str):
     return a
 
 
+def shown(v) -> str:
+    """A number for a message: as :g writes it, unless that rounds it (100.0001 is not "100",
+    10000001 not "1e+07": a value just over a bound must not read as the bound)."""
+    v = float(v)
+    text = f"{v:g}"
+    return text if float(text) == v else repr(v)
+
+
 def check_magnitude(a, key: str, what: str = "") -> None:
     """A TaskError naming ``key`` when a number of the array ``a`` is above
     :data:`MAX_MAGNITUDE` in magnitude (``what``: a prefix such as "reading 3: ")."""

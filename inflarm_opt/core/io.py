@@ -94,9 +94,10 @@ def _checked_output(text: str, figure: bool) -> Path:
     path = Path(text)
     if path.is_dir():
         raise TaskError("is a folder, not a file name", source=text)
-    if text.endswith(os.sep) or (os.altsep and text.endswith(os.altsep)):  # Path() drops it
-        raise TaskError("ends with a slash, which names a folder: give a file name",
-                        source=text)
+    if text.endswith(os.sep) or (os.altsep and text.endswith(os.altsep)) or \
+            os.path.basename(text) in (".", ".."):  # Path() drops a trailing "/" and "/."
+        raise TaskError("ends with a slash (or /. or /..), which names a folder: give a file"
+                        " name", source=text)
     target = Path(os.path.realpath(path))  # write through a link, into its target's folder
     parent = target.parent
     if not parent.exists():

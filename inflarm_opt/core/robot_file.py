@@ -6,7 +6,13 @@ import math
 from pathlib import Path
 
 from ..model.beam import MAX_HINGES
-from ..model.robot import WRINKLING_COEFFICIENTS, BeamLinkModel, Link, Robot
+from ..model.robot import (
+    MOTOR_LIMIT_BOUND_DEG,
+    WRINKLING_COEFFICIENTS,
+    BeamLinkModel,
+    Link,
+    Robot,
+)
 from ..model.stiffness import INTERPOLATIONS, StiffnessTable, StiffnessUncertainty
 from .errors import TaskError, _short
 from .fields import Section, load_yaml
@@ -217,10 +223,11 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
         for i, row in enumerate(rows):
             ok = isinstance(row, list) and len(row) == 2 and all(
                 isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                and abs(v) <= 3600 for v in row)
+                and abs(v) <= MOTOR_LIMIT_BOUND_DEG for v in row)
             if not ok:
                 raise sec.error("motor_limits_deg", "must be a [low, high] pair of finite"
-                                f" numbers in degrees (at most 3600 in magnitude), got"
+                                f" numbers in degrees (at most {MOTOR_LIMIT_BOUND_DEG:g} in"
+                                " magnitude), got"
                                 f" {_short(row)}", i)
             lo, hi = (float(v) for v in row)
             if not lo < hi:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.errors import TaskError, as_floats
+from ..core.errors import TaskError, as_floats, shown
 from .params import ArmParams, Layout, robot_layout
 from .stiffness import (
     INTERPOLATIONS,
@@ -771,7 +771,8 @@ class Robot:
         lo, hi = self.pressure_range_kPa
         if lo <= pressure_kPa <= hi:
             return None
-        return f"{pressure_kPa:g} kPa is outside the robot's pressure range [{lo:g}, {hi:g}] kPa"
+        return (f"{shown(pressure_kPa)} kPa is outside the robot's pressure range [{lo:g},"
+                f" {hi:g}] kPa")
 
     @property
     def down(self) -> np.ndarray:
@@ -813,6 +814,9 @@ class Robot:
         return self.links[0].length_m + self.links[1].length_m
 
 
+#: The largest motor limit in degrees a robot block (and ``motor_limits_deg=``) takes: ten turns.
+MOTOR_LIMIT_BOUND_DEG = 3600.0
+
 _dataclass_init = Robot.__init__
 
 
@@ -824,8 +828,9 @@ def _robot_init(self, *args, motor_limits_deg=None, **kw):
             raise TaskError("give motor_limits_deg or motor_limits_rad, not both",
                             key="motor_limits_deg")
         deg = as_floats(motor_limits_deg, "motor_limits_deg")
-        if deg.shape != (3, 2):
-            raise TaskError("must be three [low, high] pairs, low < high, deg",
+        if deg.shape != (3, 2) or not np.all(np.abs(deg) <= MOTOR_LIMIT_BOUND_DEG):
+            raise TaskError("must be three [low, high] pairs, low < high, of numbers in degrees"
+                            f" (at most {MOTOR_LIMIT_BOUND_DEG:g} in magnitude)",
                             key="motor_limits_deg")
         kw["motor_limits_rad"] = tuple(map(tuple, np.radians(deg).tolist()))
         try:

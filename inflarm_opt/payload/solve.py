@@ -299,7 +299,7 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         # its 140 deg at 5-41 N): the pose job along the direction, bisected
         got = _bisected_payload(robot, target, f0, d, p, sf, JOINT_LIMIT_HALVINGS)
         if got[0] is None:
-            return failed
+            return dataclasses.replace(failed, solver=_ran(failed.solver, got[-1]))
         best, solves = got[:-1], got[-1]
         note = (f"; the preload alone is not held ({base.status}: its angles are outside the"
                 " motor limits): the payload is the pose job's along the direction, bisected")
@@ -319,9 +319,10 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
         if got[0] is not None:
             best = got[:-1]
     if best is None:
-        return _failed(robot, target, d, f0, p, sf, Status.NOT_CONVERGED,
-                       f"no payload NLP answer verified from {len(starts)} branch(es), nor a"
-                       " bisection of the pose job along the direction", t0, base)
+        failed = _failed(robot, target, d, f0, p, sf, Status.NOT_CONVERGED,
+                         f"no payload NLP answer verified from {len(starts)} branch(es), nor a"
+                         " bisection of the pose job along the direction", t0, base)
+        return dataclasses.replace(failed, solver=_ran(failed.solver, solves))
     name, s, q, ver, stats = best
     maximal = None
     # a map skips the 1 % check (a pose solve a point) unless no limit binds: a maximum where
@@ -602,6 +603,15 @@ def _floor_clearance(robot, q) -> float | None:
     ee = statics.ee_position(robot, q)
     free = np.linalg.norm(pts - ee, axis=-1) > PINNED_M
     return float(np.min(pts[free, 2]) - robot.floor_z_m) if free.any() else None
+
+
+def _ran(info: R.SolverInfo, solves: int) -> R.SolverInfo:
+    """A failure's report after ``solves`` solves (payload NLPs, the bisection's poses) that
+    verified nothing."""
+    if not solves:
+        return info
+    return dataclasses.replace(info, name="ipopt", return_status="no verified answer",
+                               solves=int(solves))
 
 
 def _failed(robot, target, d, f0, p, sf, status, msg, t0, base=None) -> PayloadResult:

@@ -738,7 +738,7 @@ def _solver_info(best: _Attempt, attempts, build_s, search=None, robot=None) -> 
 
     starts, search_s = search if search is not None else (0, 0.0)
     ipopt = [a for a in attempts  # the solves with their own wall time (IPOPT, warm Newton)
-             if a.stats.get("return_status") != SEARCH_STATUS]
+             if a.stats.get("return_status") not in (SEARCH_STATUS, "not run")]
     by_newton = best.stats.get("return_status") in (SEARCH_STATUS, NEWTON_STATUS)
     path = f" ({newton_path(robot.structure)})" if robot is not None and (
         by_newton or search is not None) else ""
@@ -748,6 +748,8 @@ def _solver_info(best: _Attempt, attempts, build_s, search=None, robot=None) -> 
         name = f"newton search{path}" + ("" if by_newton else " + ipopt")
     elif by_newton:  # a failure reported from the search's roots (e.g. only unstable ones)
         name = f"newton search{path}"
+    elif best.stats.get("return_status") == "not run" and not ipopt:
+        name = "none"  # refused before any solve (out of reach, below the floor)
     else:
         name = "ipopt"
     return R.SolverInfo(

@@ -129,7 +129,8 @@ def plot_link_moments(result, robot: Robot, ax=None):
     s = np.arange(result.n_samples)
     colors = ("tab:blue", "tab:orange")
     for j in range(2):  # a beam link's moment is at its root, the article's at its hinge
-        where = "root" if robot.links[j].link_model is not None else "hinge"
+        model = robot.links[j].link_model  # (one hinge: its moment is the hinge's)
+        where = "root" if model is not None and model.hinges > 1 else "hinge"
         ax.plot(s, result.link_moments_Nm[:, j], color=colors[j],
                 label=f"link {j + 1} (at its {where})")
     sf = result.safety_factor

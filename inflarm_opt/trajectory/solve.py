@@ -32,7 +32,7 @@ from ..core.angles import (
     wrap_angle,
 )
 from ..core.coupling import lowest_consistent_pressure, operating_note
-from ..core.errors import TaskError, as_float, as_floats
+from ..core.errors import TaskError, as_float, as_floats, check_magnitude
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, ATOL_TORQUE_NM, passed, pose_checks
 from ..model import kinematics as kin
@@ -177,6 +177,7 @@ def _path_arrays(targets_m, loads_N):
     for name, a in (("targets_m", targets), ("loads_N", loads)):
         if not np.all(np.isfinite(a)):
             raise TaskError("must be finite numbers", key=name)
+        check_magnitude(a, name)
     return targets, loads
 
 
