@@ -521,3 +521,22 @@ def test_a_table_whose_low_k_leaves_the_motor_limits_is_solved_where_it_holds():
     assert const.ok and const.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, rel=1e-6)
     p = ia.solve_trajectory(robot, np.linspace([0.75, 0.3, 0.45], TARGET, 6), load)
     assert p.ok and p.min_pressure_kPa == pytest.approx(37.28, abs=0.01), p.message
+
+
+def test_a_table_branch_that_leaves_the_motor_limits_below_a_pressure_starts_there():
+    """The same rising table with the shoulder limited to 74.3 deg: the branch holds its links
+    from 37.31 kPa on, but below 38.90 kPa its softer springs bend the shoulder past its limit.
+    The pose's coupling stops where the branch leaves the limits (it had followed it down to
+    37.28 kPa, outside them, and said joint_limits), as the path's does, and says why."""
+    t = StiffnessTable((10.0, 60.0), (40.0, 250.0), None)
+    lim = np.radians([[-90, 90], [-90, 74.3], [-150, 0]])
+    robot = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2, motor_limits_rad=lim)
+    load = [0.0, 10.0, -15.0]
+    r = ia.solve_pose(robot, TARGET, load)
+    assert r.ok and r.min_pressure_kPa == pytest.approx(38.9018, abs=1e-3), r.message
+    assert "set by stability or the motor limits" in r.message
+    assert ia.solve_pose(robot.at_pressure(r.min_pressure_kPa - 0.05), TARGET,
+                         load).status == "joint_limits"
+    assert ia.solve_pose(robot.at_pressure(r.min_pressure_kPa + 0.05), TARGET, load).ok
+    p = ia.solve_trajectory(robot, np.linspace([0.75, 0.3, 0.45], TARGET, 6), load)
+    assert p.ok and p.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, abs=1e-6)

@@ -315,8 +315,10 @@ def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
 def _coupled_pressure(robot: Robot, q, target, load, sf):
     """(p, q): the lowest p >= the range's lower end that covers the requirement of q's branch
     solved at k(p) (:func:`~inflarm_opt.core.coupling.lowest_consistent_pressure`; Newton from
-    the nearest pressure's root each time), q that root; None where Newton loses the branch."""
+    the nearest pressure's root each time), q that root; None where Newton loses the branch
+    (or it leaves the motor limits: below that pressure the branch is no answer either)."""
     st = robot.structure
+    limits = robot.motor_limits_rad
 
     def required(p, q0):
         at = robot.at_pressure(p)
@@ -324,7 +326,9 @@ def _coupled_pressure(robot: Robot, q, target, load, sf):
         springs = Q[0, list(st.spring_joints)]
         if not (res[0] <= CONVERGED_RESIDUAL  # an admissible root: stable, springs in +-90 deg
                 and np.all(np.abs(springs) <= SPRING_LIMIT_RAD + ATOL_BOUND)
-                and statics.stability_margin(at, Q, np.asarray(load, float))[0] > 0):
+                and statics.stability_margin(at, Q, np.asarray(load, float))[0] > 0
+                and _within_limits(into_limits(statics.motor_angles(Q[0], st), limits),
+                                   limits)):
             return None, q0
         return float(statics.required_pressure_kPa(at, statics.link_moments(at, Q[0]), sf)), Q[0]
 
@@ -332,6 +336,30 @@ def _coupled_pressure(robot: Robot, q, target, load, sf):
                                       robot.table_pressures_kPa, np.asarray(q, float),
                                       lost_below=True)
     return None if p is None else (p, q)
+
+
+def _within_limits(motor_rad, limits) -> bool:
+    return limits is None or all(lo - ATOL_BOUND <= a <= hi + ATOL_BOUND
+                                 for a, (lo, hi) in zip(motor_rad, limits))
+
+
+def first_answered_higher(robot: Robot, solve, answered):
+    """(result, p): ``solve(p)`` at the lowest of :func:`search_pressures` where its status is
+    in ``answered``, or None. The stiffest of them is tried first (where stability and the
+    motor limits are likeliest to hold): with no answer there none is looked for below it, so
+    a task that fails at every k costs one more solve, not one a table row."""
+    ps = search_pressures(robot)
+    stiff = max(ps, key=lambda p: float(np.sum(robot.at_pressure(p).params.k)))
+    top = solve(stiff)
+    if top.status not in answered:
+        return None
+    for p in ps:
+        if p >= stiff:
+            break
+        r = solve(p)
+        if r.status in answered:
+            return r, p
+    return top, stiff
 
 
 def _coupled_nlp(robot: Robot, q, target, load, sf):
@@ -353,8 +381,13 @@ def _coupled_nlp(robot: Robot, q, target, load, sf):
 STABILITY_SET_KPA = 1e-6
 
 
-def stability_note(p_min: float, need: float) -> str:
-    """The message's note for a minimum pressure set by stability, not by the wrinkling."""
+def stability_note(p_min: float, need: float, limited: bool = False) -> str:
+    """The message's note for a minimum pressure set by stability (``limited``: or by the
+    motor limits, which the softer springs' equilibria leave), not by the wrinkling."""
+    if limited:
+        return (f" (set by stability or the motor limits: below {p_min:.6g} kPa the softer"
+                " springs of the table leave no stable equilibrium on this branch within the"
+                f" motor limits; its links need only {need:.4g} kPa there)")
     return (f" (set by stability: below {p_min:.6g} kPa the softer springs of the table leave"
             f" no stable equilibrium on this branch; its links need only {need:.4g} kPa there)")
 
@@ -389,11 +422,10 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     st = robot.structure
     p_s = lo  # where the search found the branches: lo, else the first table pressure above
     if first.status in RETRIED_HIGHER:  # k rising with p: stable, or within the limits, higher?
-        for p in search_pressures(robot):
-            r = solve_pose(robot.at_pressure(p), target, load, sf, **kw)
-            if r.status in answered:
-                first, p_s = r, p
-                break
+        got = first_answered_higher(
+            robot, lambda p: solve_pose(robot.at_pressure(p), target, load, sf, **kw), answered)
+        if got is not None:
+            first, p_s = got
     if first.status not in answered:
         return first
     at_lo, at_s = robot.at_pressure(lo), robot.at_pressure(p_s)
@@ -439,7 +471,7 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     at_k = robot.at_pressure(p_k)
     need = float(statics.required_pressure_kPa(at_k, statics.link_moments(at_k, q_at_min), sf))
     if p_min > max(need, lo) + STABILITY_SET_KPA:
-        note += stability_note(p_min, need)
+        note += stability_note(p_min, need, robot.motor_limits_rad is not None)
     if op is not at_min:  # the answer at k(p_op) must hold at p_op itself: the requirement
         # need not be monotone in k, so a branch covered at p_min may not be at p_op
         held, other = _held_at(robot.at_pressure(p_op), op, target, load, sf, p_op,

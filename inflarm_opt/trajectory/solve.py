@@ -44,7 +44,7 @@ from ..pose.solve import (
     RETRIED_HIGHER,
     STABILITY_SET_KPA,
     UNREACHABLE_UNDER_LOAD_M,
-    search_pressures,
+    first_answered_higher,
     solve_pose,
     stability_note,
     torque_message,
@@ -684,10 +684,9 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
 
     first, p_s = cold(lo), lo
     if first.status in RETRIED_HIGHER:  # k rising with p: stable, or within the limits, higher?
-        for p in search_pressures(robot):
-            if cold(p).status in answered:
-                first, p_s = cold(p), p
-                break
+        got = first_answered_higher(robot, cold, answered)
+        if got is not None:
+            first, p_s = got
     if first.status not in answered:
         return first
     found = [coupled(path) for path in branch_paths(p_s, first)]
@@ -713,7 +712,8 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         return op
     note, head = operating_note(robot, p_min), r.message
     if p_min > max(r.min_pressure_kPa, lo) + STABILITY_SET_KPA:  # (r's own message names the
-        note += stability_note(p_min, r.min_pressure_kPa)       # pressure its links need)
+        note += stability_note(p_min, r.min_pressure_kPa,       # pressure its links need)
+                               robot.motor_limits_rad is not None)
         head = f"solved: all {len(targets)} samples verified at k({p_min:.6g} kPa)"
 
     def held(x):  # the path at k(p_op) holds at p_op itself (the requirement need not be
