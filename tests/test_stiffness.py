@@ -491,11 +491,14 @@ def test_a_table_path_couples_every_branch_and_the_lowest_wins(method):
     """k rising 25 -> 250 Nm/rad over the range: the cheapest path at k(10) (elbow down) is
     not the cheapest at its own k. The path is coupled from each branch at sample 0 and needs
     what its worst sample's table pose needs (42.36 kPa; it had reported 42.82, the one branch
-    it coupled); the constant-k arm at k(p_min) needs the same."""
+    it coupled, and auto and nlp had disagreed); the constant-k arm at k(p_min) needs the
+    same."""
     t = StiffnessTable((10.0, 20.0, 30.0, 40.0, 50.0, 60.0),
                        (25.0, 40.0, 60.0, 100.0, 150.0, 250.0), None)
     rising = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2)
-    path, load = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 11), [0.0, 10.0, -15.0]
+    # 51 samples: at k(10) the winning branch's path jumps 167 deg between two samples, so it
+    # is found at the table's pressures above and coupled from there (11 samples do not jump)
+    path, load = np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 51), [0.0, 10.0, -15.0]
     r = ia.solve_trajectory(rising, path, load, method=method)
     assert r.ok, r.message
     worst = max(ia.solve_pose(rising, x, load).min_pressure_kPa for x in path[[0, -1]])

@@ -220,6 +220,9 @@ def _branch_starts(robot, targets, loads, sf, branches=None):
 
 #: Two paths whose motor angles differ by no more than this anywhere are the same, rad.
 SAME_PATH_RAD = 1e-6
+#: Two paths found at different k whose motor angles differ by no more than this anywhere are
+#: on the same branch, rad (a k(p) table's stiffness moves a branch's angles a little).
+SAME_BRANCH_RAD = 0.1
 
 #: A path whose pressure exceeds a branch's own at sample 0 by more than this (relative) is
 #: retried from that branch (and its mirror) continued sample by sample.
@@ -653,26 +656,40 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         return (r.min_pressure_kPa if r.status in answered else None), r
 
     def branch_paths(p, best):
-        """``best`` (the path at k(p) from the whole search) and the other answered paths
-        there, one from each distinct branch at sample 0: the coupled minimum of another
-        branch can be the lower one (k(p) moves each branch's requirement differently)."""
-        at, out = robot.at_pressure(p), [best]
+        """[(path, its pressure)]: ``best`` (the path at k(p) from the whole search) and the
+        other answered paths, one from each distinct branch at sample 0: the coupled minimum
+        of another branch can be the lower one (k(p) moves each branch's requirement
+        differently). A branch with no answered path at k(p) (softer springs: a 167 deg jump
+        between two samples) is tried at the table's pressures above, stiffest first
+        (:func:`~inflarm_opt.pose.solve.first_answered_higher`), and coupled from there."""
         rounds = 0 if kw.get("method", "auto") == "auto" else GUESS_ROUNDS
-        for start in _branch_starts(at, targets, loads, sf):
+
+        def from_start(pk, start):
+            at = robot.at_pressure(pk)
+            x0 = _whole_turns(at, path_guess(at, targets, loads, sf, start, rounds)[0])
+            return solve_trajectory(at, targets, loads, sf, **{**kw, "initial_guess": x0})
+
+        out = [(best, p)]
+        for start in _branch_starts(robot.at_pressure(p), targets, loads, sf):
             if not np.all(np.isfinite(start)):
                 continue
-            x0 = _whole_turns(at, path_guess(at, targets, loads, sf, start, rounds)[0])
-            r = solve_trajectory(at, targets, loads, sf, **{**kw, "initial_guess": x0})
-            if r.status in answered and all(np.max(angle_gap(
-                    r.motor_angles_rad, o.motor_angles_rad)) > SAME_PATH_RAD for o in out):
-                out.append(r)
+            r, pr = from_start(p, start), p
+            if r.status not in answered:
+                got = first_answered_higher(robot, lambda pk: from_start(pk, start), answered)
+                if got is None:
+                    continue
+                r, pr = got
+            same = SAME_PATH_RAD if pr == p else SAME_BRANCH_RAD  # (another k: other angles)
+            if all(np.max(angle_gap(r.motor_angles_rad, o.motor_angles_rad)) > same
+                   for o, _ in out):
+                out.append((r, pr))
         return out
 
-    def coupled(path):
+    def coupled(path, p_at):
         """(p_min, p_found, the path at k(p_found)) of the coupling from ``path`` (found at
-        k(p_s)); the path is not ok when the coupling lost it."""
+        k(p_at)); the path is not ok when the coupling lost it."""
         p_found, r = lowest_consistent_pressure(
-            lambda p, prev: (path.min_pressure_kPa, path) if p == p_s else required(p, prev),
+            lambda p, prev: (path.min_pressure_kPa, path) if p == p_at else required(p, prev),
             lo, robot.table_pressures_kPa, path, lost_below=True)
         return p_coupled(r, p_found), p_found, r
 
@@ -689,7 +706,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
             first, p_s = got
     if first.status not in answered:
         return first
-    found = [coupled(path) for path in branch_paths(p_s, first)]
+    found = [coupled(path, p_at) for path, p_at in branch_paths(p_s, first)]
     ok = [c for c in found if c[2].ok]
     if not ok:
         return found[0][2]
