@@ -543,3 +543,30 @@ def test_a_table_branch_that_leaves_the_motor_limits_below_a_pressure_starts_the
     assert ia.solve_pose(robot.at_pressure(r.min_pressure_kPa + 0.05), TARGET, load).ok
     p = ia.solve_trajectory(robot, np.linspace([0.75, 0.3, 0.45], TARGET, 6), load)
     assert p.ok and p.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, abs=1e-6)
+
+
+def test_table_retries_and_the_limits_coupling_keep_what_holds():
+    """Three cases of the coupling with motor limits. A branch that leaves the yaw's limit
+    between two scan pressures above its minimum is coupled without the limits and its
+    answer checked (it had been not_converged, "no branch found a pressure"); a yaw window
+    that k(30) meets and k(10) and k(60) miss is found by the scan in increasing order (the
+    stiffest-first retry had given up at k(60)); limits that never bind leave the note's
+    "set by stability" alone."""
+    t = StiffnessTable((10.0, 60.0), (40.0, 250.0), None)
+    load = [0.0, 10.0, -15.0]
+
+    def arm(table, yaw, **kw):
+        return ia.Robot(links=(ia.Link(stiffness_table=table),) * 2,
+                        motor_limits_deg=[yaw, [-90, 90], [-150, 0]], **kw)
+
+    edge = ia.solve_pose(arm(t, [-90, 26.36], operating_pressure_kPa=37.5), TARGET, load)
+    assert edge.ok and edge.min_pressure_kPa == pytest.approx(37.2764, abs=1e-3), edge.message
+    t3 = StiffnessTable((10.0, 30.0, 60.0), (40.0, 124.0, 250.0), None)
+    window = ia.solve_pose(arm(t3, [25, 27]), TARGET, load)
+    assert window.ok and window.min_pressure_kPa == pytest.approx(37.276, abs=1e-3), \
+        window.message
+    wide = StiffnessTable((10.0, 20.0, 30.0, 40.0, 60.0), (12.0, 60.0, 120.0, 180.0, 250.0),
+                          None)
+    r = ia.solve_pose(ia.Robot(links=(ia.Link(stiffness_table=wide, radius_m=0.1),) * 2,
+                               motor_limits_deg=[[-359, 359]] * 3), TARGET, load)
+    assert r.ok and "(set by stability: below" in r.message and "motor limits" not in r.message

@@ -200,6 +200,8 @@ class Structure:
 
 
 
+#: The largest motor limit in degrees a robot block (and ``motor_limits_deg=``) takes: ten turns.
+MOTOR_LIMIT_BOUND_DEG = 3600.0
 #: Bounds of a beam link model's material numbers (a guard against unit slips).
 YOUNG_MODULUS_BOUNDS_MPA = (1e-3, 1e6)
 #: The shear coefficient j a bench set-up may have: a thin tube's is 0.5, a solid section's
@@ -610,6 +612,10 @@ class Robot:
             if arr.shape != (3, 2):
                 raise TaskError("must be three [low, high] pairs, low < high", key="motor_limits_rad")
             lims = tuple((float(a), float(b)) for a, b in arr)
+            if not np.all(np.abs(arr) <= math.radians(MOTOR_LIMIT_BOUND_DEG)):  # the block's
+                raise TaskError(f"must be at most {math.radians(MOTOR_LIMIT_BOUND_DEG):.6g} rad"
+                                f" ({MOTOR_LIMIT_BOUND_DEG:g} deg) in magnitude",
+                                key="motor_limits_rad")
             if any(not a < b for a, b in lims):
                 raise TaskError("must be three [low, high] pairs, low < high", key="motor_limits_rad")
             object.__setattr__(self, "motor_limits_rad", lims)
@@ -771,8 +777,8 @@ class Robot:
         lo, hi = self.pressure_range_kPa
         if lo <= pressure_kPa <= hi:
             return None
-        return (f"{shown(pressure_kPa)} kPa is outside the robot's pressure range [{lo:g},"
-                f" {hi:g}] kPa")
+        return (f"{shown(pressure_kPa)} kPa is outside the robot's pressure range"
+                f" [{shown(lo)}, {shown(hi)}] kPa")
 
     @property
     def down(self) -> np.ndarray:
@@ -813,9 +819,6 @@ class Robot:
         """Largest distance from the shoulder axis to the end effector."""
         return self.links[0].length_m + self.links[1].length_m
 
-
-#: The largest motor limit in degrees a robot block (and ``motor_limits_deg=``) takes: ten turns.
-MOTOR_LIMIT_BOUND_DEG = 3600.0
 
 _dataclass_init = Robot.__init__
 

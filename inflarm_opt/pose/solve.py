@@ -312,13 +312,16 @@ def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                          (stable, unstable, n_starts), t0)
 
 
-def _coupled_pressure(robot: Robot, q, target, load, sf):
+def _coupled_pressure(robot: Robot, q, target, load, sf, limited: bool = True):
     """(p, q): the lowest p >= the range's lower end that covers the requirement of q's branch
     solved at k(p) (:func:`~inflarm_opt.core.coupling.lowest_consistent_pressure`; Newton from
-    the nearest pressure's root each time), q that root; None where Newton loses the branch
-    (or it leaves the motor limits: below that pressure the branch is no answer either)."""
+    the nearest pressure's root each time), q that root; None where Newton loses the branch.
+    ``limited``: a root outside the motor limits counts as lost too (below the pressure where
+    the branch enters them it is no answer); where that loses the branch altogether (it leaves
+    them again higher up, between two of the scan's pressures) the branch is coupled without
+    them, and the answer's own check says whether its pressure is within them."""
     st = robot.structure
-    limits = robot.motor_limits_rad
+    limits = robot.motor_limits_rad if limited else None
 
     def required(p, q0):
         at = robot.at_pressure(p)
@@ -332,10 +335,12 @@ def _coupled_pressure(robot: Robot, q, target, load, sf):
             return None, q0
         return float(statics.required_pressure_kPa(at, statics.link_moments(at, Q[0]), sf)), Q[0]
 
-    p, q = lowest_consistent_pressure(required, robot.pressure_range_kPa[0],
-                                      robot.table_pressures_kPa, np.asarray(q, float),
-                                      lost_below=True)
-    return None if p is None else (p, q)
+    p, q_p = lowest_consistent_pressure(required, robot.pressure_range_kPa[0],
+                                        robot.table_pressures_kPa, np.asarray(q, float),
+                                        lost_below=True)
+    if p is None and limits is not None:
+        return _coupled_pressure(robot, q, target, load, sf, limited=False)
+    return None if p is None else (p, q_p)
 
 
 def _within_limits(motor_rad, limits) -> bool:
@@ -343,23 +348,27 @@ def _within_limits(motor_rad, limits) -> bool:
                                  for a, (lo, hi) in zip(motor_rad, limits))
 
 
-def first_answered_higher(robot: Robot, solve, answered):
+def first_answered_higher(robot: Robot, solve, answered, status):
     """(result, p): ``solve(p)`` at the lowest of :func:`search_pressures` where its status is
-    in ``answered``, or None. The stiffest of them is tried first (where stability and the
-    motor limits are likeliest to hold): with no answer there none is looked for below it, so
-    a task that fails at every k costs one more solve, not one a table row."""
+    in ``answered``, or None; ``status``: the one at k(lo). For an unstable arm the stiffest
+    pressure is tried first: stiffer springs only add stability, so with no answer there none
+    is looked for below it (a task unstable at every k costs one more solve, not one a table
+    row). Motor limits are not monotone in k (a limit may bound a motor on the side stiffer
+    springs move it to): for joint_limits every pressure is tried, in increasing order."""
     ps = search_pressures(robot)
-    stiff = max(ps, key=lambda p: float(np.sum(robot.at_pressure(p).params.k)))
-    top = solve(stiff)
-    if top.status not in answered:
-        return None
+    if status == Status.UNSTABLE_EQUILIBRIUM:
+        stiff = max(ps, key=lambda p: float(np.min(robot.at_pressure(p).params.k)))
+        top = solve(stiff)
+        if top.status not in answered:
+            return None
+        ps = [p for p in ps if p < stiff]
+    else:
+        top, stiff = None, None
     for p in ps:
-        if p >= stiff:
-            break
         r = solve(p)
         if r.status in answered:
             return r, p
-    return top, stiff
+    return None if top is None else (top, stiff)
 
 
 def _coupled_nlp(robot: Robot, q, target, load, sf):
@@ -379,6 +388,9 @@ def _coupled_nlp(robot: Robot, q, target, load, sf):
 #: A table robot's minimum pressure this far above its answer's own requirement is set by
 #: stability (below it the softer springs leave no stable equilibrium on the branch), kPa.
 STABILITY_SET_KPA = 1e-6
+#: How far below such a minimum a table robot is solved again to tell whether the motor limits
+#: (joint_limits there) or stability set it, kPa.
+LIMIT_PROBE_KPA = 0.01
 
 
 def stability_note(p_min: float, need: float, limited: bool = False) -> str:
@@ -423,7 +435,8 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     p_s = lo  # where the search found the branches: lo, else the first table pressure above
     if first.status in RETRIED_HIGHER:  # k rising with p: stable, or within the limits, higher?
         got = first_answered_higher(
-            robot, lambda p: solve_pose(robot.at_pressure(p), target, load, sf, **kw), answered)
+            robot, lambda p: solve_pose(robot.at_pressure(p), target, load, sf, **kw), answered,
+            first.status)
         if got is not None:
             first, p_s = got
     if first.status not in answered:
@@ -471,7 +484,11 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     at_k = robot.at_pressure(p_k)
     need = float(statics.required_pressure_kPa(at_k, statics.link_moments(at_k, q_at_min), sf))
     if p_min > max(need, lo) + STABILITY_SET_KPA:
-        note += stability_note(p_min, need, robot.motor_limits_rad is not None)
+        below = None if robot.motor_limits_rad is None else solve_pose(  # the limits set it?
+            robot.at_pressure(max(lo, p_min - LIMIT_PROBE_KPA)), target, load, sf,
+            initial_guess=q_at_min)
+        note += stability_note(p_min, need, below is not None and
+                               below.status == Status.JOINT_LIMITS)
     if op is not at_min:  # the answer at k(p_op) must hold at p_op itself: the requirement
         # need not be monotone in k, so a branch covered at p_min may not be at p_op
         held, other = _held_at(robot.at_pressure(p_op), op, target, load, sf, p_op,

@@ -41,6 +41,7 @@ from ..model.link import recommended_pressure_kPa
 from ..model.robot import Robot
 from ..pose.reach import closest_distance_m
 from ..pose.solve import (
+    LIMIT_PROBE_KPA,
     RETRIED_HIGHER,
     STABILITY_SET_KPA,
     UNREACHABLE_UNDER_LOAD_M,
@@ -675,7 +676,8 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
                 continue
             r, pr = from_start(p, start), p
             if r.status not in answered:
-                got = first_answered_higher(robot, lambda pk: from_start(pk, start), answered)
+                got = first_answered_higher(robot, lambda pk: from_start(pk, start), answered,
+                                            r.status)
                 if got is None:
                     continue
                 r, pr = got
@@ -701,7 +703,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
 
     first, p_s = cold(lo), lo
     if first.status in RETRIED_HIGHER:  # k rising with p: stable, or within the limits, higher?
-        got = first_answered_higher(robot, cold, answered)
+        got = first_answered_higher(robot, cold, answered, first.status)
         if got is not None:
             first, p_s = got
     if first.status not in answered:
@@ -729,8 +731,11 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         return op
     note, head = operating_note(robot, p_min), r.message
     if p_min > max(r.min_pressure_kPa, lo) + STABILITY_SET_KPA:  # (r's own message names the
+        below = None if robot.motor_limits_rad is None else solve_trajectory(  # the limits?
+            robot.at_pressure(max(lo, p_min - LIMIT_PROBE_KPA)), targets, loads, sf,
+            **{**kw, "initial_guess": st.assemble(r.motor_angles_rad, r.spring_angles_rad)})
         note += stability_note(p_min, r.min_pressure_kPa,       # pressure its links need)
-                               robot.motor_limits_rad is not None)
+                               below is not None and below.status == Status.JOINT_LIMITS)
         head = f"solved: all {len(targets)} samples verified at k({p_min:.6g} kPa)"
 
     def held(x):  # the path at k(p_op) holds at p_op itself (the requirement need not be
