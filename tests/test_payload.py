@@ -199,7 +199,7 @@ def test_the_shipped_payload_task_from_the_command_line(tmp_path):
 
 
 def test_mirror_branches_are_solved_once_and_change_nothing():
-    wide = ia.Robot(motor_limits_rad=((-100, 100), (-100, 100), (-100, 100)))  # every branch
+    wide = ia.Robot(motor_limits_rad=((-60, 60), (-60, 60), (-60, 60)))  # every branch
     rng = np.random.default_rng(0)
     for _ in range(3):
         t = np.array([rng.uniform(0.3, 0.9), rng.uniform(-0.5, 0.5), rng.uniform(-0.2, 0.6)])

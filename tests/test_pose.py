@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+import inflarm_opt as ia
 from inflarm_opt.core import results as R
 from inflarm_opt.core.errors import InfeasibleTask
 from inflarm_opt.core.verify import ATOL_EQUILIBRIUM_NM, ATOL_POSITION_M
@@ -225,15 +226,19 @@ def test_warm_start_stays_on_the_guess_branch(robot):
 def test_a_failure_the_search_explains_is_named_without_ipopt(robot, change, load, status):
     """The global search found stable equilibria on the target and none is admissible: the
     limit to blame is named from them, with no IPOPT solve (the search's starts are the
-    report's solves), and it is the failure the IPOPT path (method "nlp": every rigid branch
-    solved, then re-solved with the pressure range relaxed) names, at the same numbers."""
+    report's solves; joint_limits only after IPOPT within the limits), and it is the failure
+    the IPOPT path (method "nlp": every rigid branch solved, then re-solved with the pressure
+    range relaxed) names, at the same numbers."""
     arm = dataclasses.replace(robot, **change)
     fast = solve_pose(arm, PAPER_TARGET_M, load)
     ref = solve_pose(arm, PAPER_TARGET_M, load, method="nlp")
     assert fast.status == ref.status == status, (fast.message, ref.message)
-    assert fast.solver.name.startswith("newton search") and "ipopt" not in fast.solver.name
-    assert fast.solver.solves == seed_count()  # the search's Newton starts: no IPOPT
     assert ref.solver.solves >= 8  # IPOPT: each rigid branch, then each relaxed
+    if status == R.JOINT_LIMITS:  # IPOPT within the limits runs before they are blamed: it
+        assert fast.solver.solves >= 8  # finds answers the unbounded search can miss
+    else:
+        assert fast.solver.name.startswith("newton search") and "ipopt" not in fast.solver.name
+        assert fast.solver.solves == seed_count()  # the search's Newton starts: no IPOPT
     assert fast.message == ref.message
     np.testing.assert_allclose(fast.motor_angles_rad, ref.motor_angles_rad, atol=1e-7)
     if status == R.PRESSURE_EXCEEDED:
@@ -251,3 +256,42 @@ def test_an_operating_pressure_below_a_constant_k_arms_minimum_is_said(robot):
     above = solve_pose(dataclasses.replace(robot, operating_pressure_kPa=50.0), PAPER_TARGET_M,
                        ARTICLE_LOAD_N)
     assert above.ok and "operating_pressure_kPa" not in above.message
+
+
+def test_joint_limits_is_named_only_after_ipopt_within_the_limits(tmp_path):
+    """A soft arm with off-centre motor limits: the unbounded search finds stable equilibria on
+    the target, none within the limits, but IPOPT with the limits as bounds finds one from the
+    rigid branches (32.72 kPa). auto had named joint_limits from the search alone; it now runs
+    those solves first, and agrees with nlp."""
+    task = tmp_path / "t.yaml"
+    task.write_text(
+        "robot:\n  links:\n"
+        "    - {length_m: 0.5082668264479957, hinge_offset_m: 0.1516523228285573, radius_m:"
+        " 0.06749083070453682, spring_stiffness_Nm_per_rad: [25.689363309607977,"
+        " 31.832812888492583]}\n"
+        "    - {length_m: 0.8775933062532446, hinge_offset_m: 0.15689674079133845, radius_m:"
+        " 0.06228673583733382, spring_stiffness_Nm_per_rad: [35.62880009920633,"
+        " 18.74375408484864]}\n"
+        "  motor_limits_deg: [[-185, -155], [-115, -85], [30, 60]]\n"
+        "task:\n  kind: pose\n"
+        "  target_m: [-0.39905237959015727, 0.9808557344029556, -0.5993859564875959]\n"
+        "  load_N: [-4.905378591623983, 23.485651697488496, 14.29145127501552]\n")
+    t = ia.load_task(task)
+    s = t.spec
+    auto = ia.solve_pose(t.robot, s.target_m, s.load_N)
+    nlp = ia.solve_pose(t.robot, s.target_m, s.load_N, method="nlp")
+    assert auto.ok and nlp.ok, auto.message
+    assert auto.min_pressure_kPa == pytest.approx(32.716, abs=1e-3)
+    assert auto.min_pressure_kPa == pytest.approx(nlp.min_pressure_kPa, abs=1e-6)
+    assert auto.verification.ok and auto.verification.within_motor_limits
+
+
+@pytest.mark.parametrize("load", [[10.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+def test_the_stretched_arm_is_two_equilibria_not_sixteen(load):
+    """At full reach (a singularity) Newton's roots from different starts scatter 1e-5-1e-3
+    rad: they are one answer when they also need the same pressure, so the arm stretched to
+    [1.2, 0, 0] has its two (the yaw and its mirror), not 9-16 "distinct" ones."""
+    r = solve_pose(Robot(), [1.2, 0.0, 0.0], load)
+    assert r.ok and len(r.alternatives) == 1, [a.motor_angles_rad for a in r.alternatives]
+    np.testing.assert_allclose(np.abs(np.degrees(r.alternatives[0].motor_angles_rad)),
+                               [180.0, 180.0, 0.0], atol=0.1)

@@ -42,6 +42,11 @@ from .search import (
 
 #: Two branches are the same answer when their motor angles agree to this (rad, wrapped).
 BRANCH_ATOL_RAD = 1e-6
+#: ... and when they agree to this (rad) at the same pressure (to 1 Pa + 1e-6 of it): at a
+#: singularity (the stretched arm) Newton's 1e-10 residual leaves a root 1e-5-1e-3 rad wide
+#: (16 "distinct" equilibria of the arm at full reach had been listed, two being real).
+SINGULAR_BRANCH_RAD = 1e-3
+SAME_PRESSURE_KPA, SAME_PRESSURE_RTOL = 1e-3, 1e-6
 #: A target the loaded arm misses by more than this (at best) is unreachable, m.
 UNREACHABLE_UNDER_LOAD_M = 1e-6
 #: Upper pressure used to find what an overloaded task would need, kPa.
@@ -126,8 +131,15 @@ def _distinct(attempts):
     out = []
     ranked = sorted(attempts, key=lambda a: (round(a.min_pressure_kPa / PRESSURE_TIE_KPA),
                                              order[id(a)]))
+    def same(a, b):
+        gap = angle_gap(a.motor, b.motor)
+        return gap <= BRANCH_ATOL_RAD or (  # near a singularity (the arm at full reach) one
+            gap <= SINGULAR_BRANCH_RAD and  # root converges to 1e-5-1e-3 rad apart from
+            abs(a.min_pressure_kPa - b.min_pressure_kPa)  # different starts
+            <= SAME_PRESSURE_KPA + SAME_PRESSURE_RTOL * abs(b.min_pressure_kPa))
+
     for a in ranked:
-        if all(angle_gap(a.motor, b.motor) > BRANCH_ATOL_RAD for b in out):
+        if not any(same(a, b) for b in out):
             out.append(a)
     return out
 
@@ -667,8 +679,11 @@ def _after_search(robot, target, load, safety_factor, nlp, guess, method, search
         # would find the same equilibria: the search is the global answer when it solves)
         named = _named_failure(robot, target, load, safety_factor, searched, [], [],
                                nlp.build_s, (n_starts, search_s))
-        if named is not None:
+        if named is not None and named.status != Status.JOINT_LIMITS:
             return named
+        # joint_limits: IPOPT holds the limits as bounds, and from the rigid branches it finds
+        # equilibria within them that the unbounded search can miss (1 in 150-400 random soft
+        # arms with off-centre limits had been called joint_limits while solvable)
     seeds = guess + _branch_seeds(robot, target, load)
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:
