@@ -806,3 +806,25 @@ def test_a_bent_family_between_two_sweep_planes_is_found_at_every_load():
         pressures.append(r.min_pressure_kPa)
     assert pressures[4] == pytest.approx(45.0, abs=1e-3)
     assert np.all(np.diff(pressures) > 0) and np.ptp(pressures) < 0.2  # 44.92-45.09 kPa
+
+
+def test_simulate_loads_the_arm_gradually_where_newton_from_rest_finds_an_unstable_root():
+    """From the unloaded springs Newton landed on an unstable root (-13.1 Nm/rad) of an arm
+    that has two stable ones at these motor angles; the load applied in 20 steps, as on the
+    bench, reaches a stable one, which simulate now reports (1 of about 4,000 round trips)."""
+    robot = ia.Robot(links=(
+        ia.Link(length_m=0.41275682424154886, hinge_offset_m=0.15264582716481762,
+                radius_m=0.03844346827405283,
+                stiffness_Nm_per_rad=(210.10137478434262, 121.62439703233102)),
+        ia.Link(length_m=0.9367433625581554, hinge_offset_m=0.09499947733540579,
+                radius_m=0.05394804910596371,
+                stiffness_Nm_per_rad=(269.0006550693022, 112.73785686483691))),
+        pressure_range_kPa=(0.001, 1e6))
+    f = np.array([57.94144797415362, -3.340984478923776, 57.525078769875])
+    qm = np.radians([-173.91050413, -175.8458361, 135.77599795])
+    sim = ia.simulate(robot, qm, f)
+    assert sim.ok and sim.verification.stiffness_margin_Nm_per_rad > 0, sim.message
+    q = robot.structure.assemble(qm, sim.spring_angles_rad)
+    np.testing.assert_allclose(statics.equilibrium_residual(robot, q, f), 0, atol=1e-9)
+    np.testing.assert_allclose(np.degrees(sim.spring_angles_rad),
+                               [0.602, -30.628, 1.771, -27.864], atol=1e-3)

@@ -52,6 +52,11 @@ class SimulationResult(Result):
     solver: R.SolverInfo | None = None
 
 
+#: Steps of the load continuation simulate falls back on when Newton from the unloaded
+#: springs finds no admissible stable root.
+LOAD_STEPS = 20
+
+
 def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
              pressure_kPa=None) -> SimulationResult:
     """Spring equilibrium and end-effector position for given motor angles and EE load.
@@ -122,10 +127,25 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
         if g.shape != (st.n_springs,) or not np.all(np.isfinite(g)):
             raise TaskError(f"must be {st.n_springs} finite numbers", key="spring_guess_rad")
     qk, q, converged, run = solve_equilibrium(robot, qm, f, spring_guess_rad)
+    ver = verify_equilibria(robot, q[None], f[None])[0]
+    if not ver.ok and spring_guess_rad is None and np.any(f):
+        # from the unloaded springs Newton can land on an unstable root (or none) where the
+        # load, applied gradually as on the bench, bends the arm to a stable one: continued
+        qc, steps = np.zeros(st.n_springs), 0
+        for a in np.linspace(0.0, 1.0, LOAD_STEPS + 1)[1:]:
+            qc, q_c, conv_c, run_c = solve_equilibrium(robot, qm, a * f, qc)
+            steps += run_c["rounds"]
+            if not np.all(np.isfinite(qc)):
+                break
+        else:
+            ver_c = verify_equilibria(robot, q_c[None], f[None])[0]
+            if ver_c.ok:
+                qk, q, converged, ver = qc, q_c, conv_c, ver_c
+                run = {**run_c, "rounds": run["rounds"] + steps,
+                       "seconds": run["seconds"] + run_c["seconds"]}
     verdict = "converged" if converged else "not converged"
     info = R.SolverInfo(f"newton ({run['path']})", f"{verdict} in {run['rounds']} round(s) of"
                         f" {NEWTON_STEPS} steps", -1, run["seconds"])
-    ver = verify_equilibria(robot, q[None], f[None])[0]
     if ver.ok:
         status, msg = Status.SOLVED, "equilibrium found, stable, springs within +-90 deg"
     elif ver.ok_but_torque() and not ver.ok_but_pressure():
