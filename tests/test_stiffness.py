@@ -570,3 +570,37 @@ def test_table_retries_and_the_limits_coupling_keep_what_holds():
     r = ia.solve_pose(ia.Robot(links=(ia.Link(stiffness_table=wide, radius_m=0.1),) * 2,
                                motor_limits_deg=[[-359, 359]] * 3), TARGET, load)
     assert r.ok and "(set by stability: below" in r.message and "motor limits" not in r.message
+
+
+def test_a_table_minimum_holds_on_its_own_branch_within_the_limits():
+    """With the elbow held above -70 deg the elbow-up branch leaves the limits before its
+    links are covered; coupled without them it needs 37.28 kPa, but there it is outside them
+    and the re-solve slips to elbow down: that branch's own minimum, 37.82 kPa, is the answer
+    (it had been reported as 37.28 with elbow-down angles whose links wrinkle there), and the
+    branch that does not hold is not listed."""
+    t = StiffnessTable((10.0, 60.0), (40.0, 250.0), None)
+    robot = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2,
+                     motor_limits_deg=[[-90, 90], [-90, 90], [-70, 90]])
+    load = [0.0, 10.0, -15.0]
+    r = ia.solve_pose(robot, TARGET, load)
+    assert r.ok and r.branch == "shoulder front, elbow down", r.message
+    assert r.min_pressure_kPa == pytest.approx(37.8154, abs=1e-3)
+    assert r.min_pressure_verification.ok and r.alternatives == ()
+    const = ia.solve_pose(robot.at_pressure(r.min_pressure_kPa), TARGET, load)
+    assert const.min_pressure_kPa == pytest.approx(r.min_pressure_kPa, rel=1e-6)
+
+
+def test_the_note_names_the_limits_when_this_branch_leaves_them_below():
+    """The branch that sets the minimum is stable 0.01 kPa below it but outside the yaw limit
+    there: the limits set it, though another branch solves the task at that pressure (the
+    note had said stability, from the task's status there)."""
+    t = StiffnessTable((10.0, 60.0), (40.0, 250.0), None)
+    target, load = [0.5, 0.5, 0.6], [-5.0, 0.0, -15.0]
+    at21 = ia.solve_pose(ia.Robot(links=(ia.Link(stiffness_table=t),) * 2).at_pressure(21.0),
+                         target, load)
+    assert at21.branch == "shoulder front, elbow down"
+    yaw = float(np.degrees(at21.motor_angles_rad[0]))
+    robot = ia.Robot(links=(ia.Link(stiffness_table=t),) * 2,
+                     motor_limits_deg=[[yaw - 0.001, 90], [-180, 180], [-150, 150]])
+    r = ia.solve_pose(robot, target, load)
+    assert r.ok and "set by stability or the motor limits" in r.message, r.message

@@ -135,7 +135,7 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
         for a in np.linspace(0.0, 1.0, LOAD_STEPS + 1)[1:]:
             qc, q_c, conv_c, run_c = solve_equilibrium(robot, qm, a * f, qc)
             steps += run_c["rounds"]
-            if not np.all(np.isfinite(qc)):
+            if not (conv_c and np.all(np.isfinite(qc))):  # lost on the way: no rescue
                 break
         else:
             ver_c = verify_equilibria(robot, q_c[None], f[None])[0]

@@ -355,6 +355,21 @@ def _coupled_pressure(robot: Robot, q, target, load, sf, limited: bool = True):
     return None if p is None else (p, q_p)
 
 
+def _left_limits_below(robot: Robot, q, p: float, target, load) -> bool:
+    """Whether this branch (joints ``q``), solved at k(p) by Newton from q, is a stable
+    admissible root outside the motor limits: then the limits, not stability, end it below."""
+    limits = robot.motor_limits_rad
+    if limits is None:
+        return False
+    st, at = robot.structure, robot.at_pressure(p)
+    Q, res = newton(at, np.asarray(q, float)[None, :], target, load)
+    return bool(res[0] <= CONVERGED_RESIDUAL
+                and np.all(np.abs(Q[0, list(st.spring_joints)]) <= SPRING_LIMIT_RAD + ATOL_BOUND)
+                and statics.stability_margin(at, Q, np.asarray(load, float))[0] > 0
+                and not _within_limits(into_limits(statics.motor_angles(Q[0], st), limits),
+                                       limits))
+
+
 def _within_limits(motor_rad, limits) -> bool:
     return limits is None or all(lo - ATOL_BOUND <= a <= hi + ATOL_BOUND
                                  for a, (lo, hi) in zip(motor_rad, limits))
@@ -397,6 +412,9 @@ def _coupled_nlp(robot: Robot, q, target, load, sf):
     return (p, qs) if ver.ok else None
 
 
+#: The answer solved at a coupled minimum stays on the coupled branch to this (motor angles,
+#: rad); else the branch does not hold there (it left the motor limits) and the next is tried.
+SAME_COUPLED_RAD = 1e-3
 #: A table robot's minimum pressure this far above its answer's own requirement is set by
 #: stability (below it the softer springs leave no stable equilibrium on the branch), kPa.
 STABILITY_SET_KPA = 1e-6
@@ -478,13 +496,28 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     # lowest pressure first; ties (a mirror branch needs the same) in the search's order
     coupled = [c for _, c in sorted(enumerate(coupled), key=lambda ic: (
         round(ic[1][0] / PRESSURE_TIE_KPA), ic[0]))]
-    p_min, name, q_min = coupled[0]
-    p_k = max(p_min, lo)  # where k is taken (and the answer checked): within the range
-    at_min = solve_pose(robot.at_pressure(p_k), target, load, sf, initial_guess=q_min,
-                        extra_seeds=kw.get("extra_seeds", DEFAULT_EXTRA_SEEDS),
-                        method=kw.get("method", "auto"))
-    if not at_min.ok:
-        return at_min
+    at_min, first_try = None, None
+    for i, (p_min, name, q_min) in enumerate(coupled):  # the lowest that holds on its branch
+        p_k = max(p_min, lo)  # where k is taken (and the answer checked): within the range
+        got = solve_pose(robot.at_pressure(p_k), target, load, sf, initial_guess=q_min,
+                         extra_seeds=kw.get("extra_seeds", DEFAULT_EXTRA_SEEDS),
+                         method=kw.get("method", "auto"))
+        q_got = st.assemble(got.motor_angles_rad, got.spring_angles_rad) if got.ok else None
+        if got.ok and angle_gap(got.motor_angles_rad, statics.motor_angles(q_min, st)) <= \
+                SAME_COUPLED_RAD and verify_pose(robot.at_pressure(p_k), q_got, p_k, target,
+                                                 load, sf).ok:
+            at_min, coupled = got, coupled[i:]  # (the ones before do not hold: not listed)
+            break
+        # (a branch coupled without the motor limits may hold at that pressure only
+        # outside them: the solve leaves it; the next branch's minimum is the answer)
+        first_try = first_try or got
+    if at_min is None:
+        if not first_try.ok:
+            return first_try
+        return dataclasses.replace(first, status=Status.NOT_CONVERGED, message=(
+            "no branch holds at the pressure that covers its own moments at k(p) (the"
+            f" table's stiffness) within the motor limits; the angles are the answer at"
+            f" k({p_s:g} kPa) only"), recommended_pressure_kPa=None)
     p_op = max(robot.operating_pressure(p_min), p_k)
     q_at_min = st.assemble(at_min.motor_angles_rad, at_min.spring_angles_rad)
     op = at_min if p_op == p_k else solve_pose(
@@ -496,11 +529,8 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
     at_k = robot.at_pressure(p_k)
     need = float(statics.required_pressure_kPa(at_k, statics.link_moments(at_k, q_at_min), sf))
     if p_min > max(need, lo) + STABILITY_SET_KPA:
-        below = None if robot.motor_limits_rad is None else solve_pose(  # the limits set it?
-            robot.at_pressure(max(lo, p_min - LIMIT_PROBE_KPA)), target, load, sf,
-            initial_guess=q_at_min)
-        note += stability_note(p_min, need, below is not None and
-                               below.status == Status.JOINT_LIMITS)
+        note += stability_note(p_min, need, _left_limits_below(
+            robot, q_at_min, max(lo, p_min - LIMIT_PROBE_KPA), target, load))
     if op is not at_min:  # the answer at k(p_op) must hold at p_op itself: the requirement
         # need not be monotone in k, so a branch covered at p_min may not be at p_op
         held, other = _held_at(robot.at_pressure(p_op), op, target, load, sf, p_op,
@@ -681,9 +711,18 @@ def _after_search(robot, target, load, safety_factor, nlp, guess, method, search
                                nlp.build_s, (n_starts, search_s))
         if named is not None and named.status != Status.JOINT_LIMITS:
             return named
-        # joint_limits: IPOPT holds the limits as bounds, and from the rigid branches it finds
-        # equilibria within them that the unbounded search can miss (1 in 150-400 random soft
-        # arms with off-centre limits had been called joint_limits while solvable)
+        if named is not None:  # joint_limits: IPOPT holds the limits as bounds, and from the
+            # rigid branches it finds equilibria within them that the unbounded search can
+            # miss (1 in 150-400 random soft arms with off-centre limits had been called
+            # joint_limits while solvable); when none verifies, the search's naming stands
+            seeds = guess + _branch_seeds(robot, target, load)
+            attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
+            if good:
+                return _solved(robot, target, load, safety_factor, _distinct(good), attempts,
+                               nlp.build_s)
+            return dataclasses.replace(named, solver=dataclasses.replace(
+                named.solver, name=named.solver.name + " + ipopt",
+                solves=named.solver.solves + len(attempts)))
     seeds = guess + _branch_seeds(robot, target, load)
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:

@@ -661,7 +661,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         other answered paths, one from each distinct branch at sample 0: the coupled minimum
         of another branch can be the lower one (k(p) moves each branch's requirement
         differently). A branch with no answered path at k(p) (softer springs: a 167 deg jump
-        between two samples) is tried at the table's pressures above, stiffest first
+        between two samples) is tried at the table's pressures above, in increasing order
         (:func:`~inflarm_opt.pose.solve.first_answered_higher`), and coupled from there."""
         rounds = 0 if kw.get("method", "auto") == "auto" else GUESS_ROUNDS
 
