@@ -332,20 +332,14 @@ def _coupled_pressure(robot: Robot, q, target, load, sf, limited: bool = True):
     the branch enters them it is no answer); where that loses the branch altogether (it leaves
     them again higher up, between two of the scan's pressures) the branch is coupled without
     them, and the answer's own check says whether its pressure is within them."""
-    st = robot.structure
     limits = robot.motor_limits_rad if limited else None
 
     def required(p, q0):
         at = robot.at_pressure(p)
-        Q, res = newton(at, np.asarray(q0, float)[None, :], target, load)
-        springs = Q[0, list(st.spring_joints)]
-        if not (res[0] <= CONVERGED_RESIDUAL  # an admissible root: stable, springs in +-90 deg
-                and np.all(np.abs(springs) <= SPRING_LIMIT_RAD + ATOL_BOUND)
-                and statics.stability_margin(at, Q, np.asarray(load, float))[0] > 0
-                and _within_limits(into_limits(statics.motor_angles(Q[0], st), limits),
-                                   limits)):
+        q_p, admissible, inside = _branch_root(at, q0, target, load, limits)
+        if not (admissible and inside):
             return None, q0
-        return float(statics.required_pressure_kPa(at, statics.link_moments(at, Q[0]), sf)), Q[0]
+        return float(statics.required_pressure_kPa(at, statics.link_moments(at, q_p), sf)), q_p
 
     p, q_p = lowest_consistent_pressure(required, robot.pressure_range_kPa[0],
                                         robot.table_pressures_kPa, np.asarray(q, float),
@@ -355,19 +349,28 @@ def _coupled_pressure(robot: Robot, q, target, load, sf, limited: bool = True):
     return None if p is None else (p, q_p)
 
 
+def _branch_root(at: Robot, q0, target, load, limits):
+    """(q, admissible, within the limits): Newton on the pose's square system at ``at``'s k
+    from ``q0``; admissible: converged, stable, springs within +-90 deg; ``limits`` None:
+    always within."""
+    st = at.structure
+    Q, res = newton(at, np.asarray(q0, float)[None, :], target, load)
+    admissible = bool(res[0] <= CONVERGED_RESIDUAL
+                      and np.all(np.abs(Q[0, list(st.spring_joints)])
+                                 <= SPRING_LIMIT_RAD + ATOL_BOUND)
+                      and statics.stability_margin(at, Q, np.asarray(load, float))[0] > 0)
+    inside = _within_limits(into_limits(statics.motor_angles(Q[0], st), limits), limits)
+    return Q[0], admissible, inside
+
+
 def _left_limits_below(robot: Robot, q, p: float, target, load) -> bool:
     """Whether this branch (joints ``q``), solved at k(p) by Newton from q, is a stable
     admissible root outside the motor limits: then the limits, not stability, end it below."""
-    limits = robot.motor_limits_rad
-    if limits is None:
+    if robot.motor_limits_rad is None:
         return False
-    st, at = robot.structure, robot.at_pressure(p)
-    Q, res = newton(at, np.asarray(q, float)[None, :], target, load)
-    return bool(res[0] <= CONVERGED_RESIDUAL
-                and np.all(np.abs(Q[0, list(st.spring_joints)]) <= SPRING_LIMIT_RAD + ATOL_BOUND)
-                and statics.stability_margin(at, Q, np.asarray(load, float))[0] > 0
-                and not _within_limits(into_limits(statics.motor_angles(Q[0], st), limits),
-                                       limits))
+    _, admissible, inside = _branch_root(robot.at_pressure(p), q, target, load,
+                                         robot.motor_limits_rad)
+    return admissible and not inside
 
 
 def _within_limits(motor_rad, limits) -> bool:
@@ -703,6 +706,7 @@ def _after_search(robot, target, load, safety_factor, nlp, guess, method, search
         return _solved(robot, target, load, safety_factor, [best] + distinct[1:],
                        [best] + found, nlp.build_s, n_starts, search_s)
     searched = found + _candidate_attempts(robot, unstable, target, load, safety_factor)
+    named = None
     if found and method == "auto":  # stable equilibria on the target, none admissible: the
         # limit to blame is named from them (each is an answer without that limit), with no
         # IPOPT solves (each rigid branch's solve and its relaxed re-solve, 0.5-2 s in all,
@@ -711,22 +715,18 @@ def _after_search(robot, target, load, safety_factor, nlp, guess, method, search
                                nlp.build_s, (n_starts, search_s))
         if named is not None and named.status != Status.JOINT_LIMITS:
             return named
-        if named is not None:  # joint_limits: IPOPT holds the limits as bounds, and from the
-            # rigid branches it finds equilibria within them that the unbounded search can
-            # miss (1 in 150-400 random soft arms with off-centre limits had been called
-            # joint_limits while solvable); when none verifies, the search's naming stands
-            seeds = guess + _branch_seeds(robot, target, load)
-            attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
-            if good:
-                return _solved(robot, target, load, safety_factor, _distinct(good), attempts,
-                               nlp.build_s)
-            return dataclasses.replace(named, solver=dataclasses.replace(
-                named.solver, name=named.solver.name + " + ipopt",
-                solves=named.solver.solves + len(attempts)))
+        # joint_limits: IPOPT holds the limits as bounds, and from the rigid branches it finds
+        # equilibria within them that the unbounded search can miss (1 in 150-400 random soft
+        # arms with off-centre limits had been called joint_limits while solvable); when none
+        # verifies, the search's naming stands (no relaxed re-solves)
     seeds = guess + _branch_seeds(robot, target, load)
     attempts, good = _run(nlp, robot, seeds, target, load, safety_factor)
     if good:
         return _solved(robot, target, load, safety_factor, _distinct(good), attempts, nlp.build_s)
+    if named is not None:
+        return dataclasses.replace(named, solver=dataclasses.replace(
+            named.solver, name=named.solver.name + " + ipopt",
+            solves=named.solver.solves + len(attempts)))
     return _diagnose(nlp, robot, seeds, target, load, safety_factor, attempts, nlp.build_s,
                      searched)
 
