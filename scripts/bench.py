@@ -70,10 +70,16 @@ def machine() -> dict:
             "OS": f"{platform.system()} {platform.release()}"}
 
 
+#: A timing runs at least this long (more calls of a sub-millisecond solve than ``repeat``):
+#: a warm pose's medians of ten calls ranged 0.56-0.74 ms over the eight brackets of one run.
+MIN_TIMING_S = 0.25
+
+
 def timed(fn, repeat):
-    """(median wall time s, last result) over ``repeat`` calls."""
+    """(median wall time s, last result) over ``repeat`` calls, and more while the calls so far
+    took less than :data:`MIN_TIMING_S` in all."""
     times, out = [], None
-    for _ in range(repeat):
+    while len(times) < repeat or sum(times) < MIN_TIMING_S:
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
@@ -385,8 +391,9 @@ def bench_export(quick):
 # ------------------------------------------------------------------------------ report
 
 
-HEADNOTE = ("Made by `python scripts/bench.py`: NLP times are medians taken just before and"
-            " just after each baseline run (the machine is shared), solver builds excluded;"
+HEADNOTE = ("Made by `python scripts/bench.py`: NLP times are medians (of 0.25 s of calls at least)"
+            " taken just before and just after each baseline run (the machine is shared),"
+            " solver builds excluded;"
             " CLIK to 1e-6 m, fixed point to 1e-12 rad; numpy / casadi: how the baseline"
             " evaluates the same model (numpy functions, or the same expressions compiled by"
             " CasADi); tuned: position-only CLIK with K = 200/s (K dt = 2), the reference"
