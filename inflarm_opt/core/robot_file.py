@@ -241,6 +241,10 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
     floor = sec.number("floor_z_m", None)
     weight["stiffness_interpolation"] = sec.string("stiffness_interpolation", INTERPOLATIONS,
                                                    "linear")
+    if weight["stiffness_interpolation"] != "linear" and \
+            all(lk.stiffness_table is None for lk in links):  # it would change nothing
+        raise sec.error("stiffness_interpolation", "interpolates a stiffness_table's rows, and"
+                        " no link has a stiffness_table (give one, or drop this key)")
     weight["operating_pressure_kPa"] = sec.number("operating_pressure_kPa", None, positive=True)
     weight["stiffness_uncertainty"] = _uncertainty(sec, links)
     try:
@@ -346,7 +350,8 @@ def robot_to_dict(robot: Robot) -> dict:
                  **({} if t.sigma_k_Nm_per_rad is None else
                     {"sigma_k_Nm_per_rad": t.sigma_k_Nm_per_rad[i]})}
                 for i, (p, k) in enumerate(zip(t.pressure_kPa, t.k_Nm_per_rad))]
-    if robot.stiffness_interpolation != "linear":
+    if robot.stiffness_interpolation != "linear" and \
+            any(lk.stiffness_table is not None for lk in robot.links):  # else refused on reading
         out["stiffness_interpolation"] = robot.stiffness_interpolation
     if robot.operating_pressure_kPa is not None:
         out["operating_pressure_kPa"] = robot.operating_pressure_kPa
