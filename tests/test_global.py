@@ -828,3 +828,10 @@ def test_simulate_loads_the_arm_gradually_where_newton_from_rest_finds_an_unstab
     np.testing.assert_allclose(statics.equilibrium_residual(robot, q, f), 0, atol=1e-9)
     np.testing.assert_allclose(np.degrees(sim.spring_angles_rad),
                                [0.602, -30.628, 1.771, -27.864], atol=1e-3)
+    assert sim.solver.return_status.endswith("the load applied in 20 steps from rest")
+    # five times the load: unstable from rest and after the continuation, which the solver
+    # line says (it had read "converged in 1 round(s) of 8 steps" alone)
+    worse = ia.simulate(robot, qm, 5 * f)
+    assert worse.status == "unstable"
+    assert worse.solver.return_status.endswith("the load in 20 steps from rest ended on an"
+                                               " equilibrium that fails the checks too")

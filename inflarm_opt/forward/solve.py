@@ -128,6 +128,7 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
             raise TaskError(f"must be {st.n_springs} finite numbers", key="spring_guess_rad")
     qk, q, converged, run = solve_equilibrium(robot, qm, f, spring_guess_rad)
     ver = verify_equilibria(robot, q[None], f[None])[0]
+    continued = ""  # what the load continuation did, when it ran
     if not ver.ok and spring_guess_rad is None and np.any(f):
         # from the unloaded springs Newton can land on an unstable root (or none) where the
         # load, applied gradually as on the bench, bends the arm to a stable one: continued
@@ -136,6 +137,7 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
             qc, q_c, conv_c, run_c = solve_equilibrium(robot, qm, a * f, qc)
             steps += run_c["rounds"]
             if not (conv_c and np.all(np.isfinite(qc))):  # lost on the way: no rescue
+                continued = f"; the load in {LOAD_STEPS} steps from rest lost the equilibrium"
                 break
         else:
             ver_c = verify_equilibria(robot, q_c[None], f[None])[0]
@@ -143,9 +145,13 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
                 qk, q, converged, ver = qc, q_c, conv_c, ver_c
                 run = {**run_c, "rounds": run["rounds"] + steps,
                        "seconds": run["seconds"] + run_c["seconds"]}
+                continued = f", the load applied in {LOAD_STEPS} steps from rest"
+            else:
+                continued = (f"; the load in {LOAD_STEPS} steps from rest ended on an"
+                             " equilibrium that fails the checks too")
     verdict = "converged" if converged else "not converged"
     info = R.SolverInfo(f"newton ({run['path']})", f"{verdict} in {run['rounds']} round(s) of"
-                        f" {NEWTON_STEPS} steps", -1, run["seconds"])
+                        f" {NEWTON_STEPS} steps{continued}", -1, run["seconds"])
     if ver.ok:
         status, msg = Status.SOLVED, "equilibrium found, stable, springs within +-90 deg"
     elif ver.ok_but_torque() and not ver.ok_but_pressure():
