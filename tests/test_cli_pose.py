@@ -2,6 +2,7 @@
 test_bad_input.py)."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -220,3 +221,25 @@ def test_a_figure_to_dev_null_leaves_the_device(tmp_path):
     # (stdout on /dev/null too: two outputs there are no interleaving worth refusing)
     assert run.returncode == 0, run.stderr[-300:]
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+@pytest.mark.parametrize("command, option", [
+    ("solve", "--plot"), ("trajectory", "--csv"), ("compare", "--plot")])
+def test_exit_1_with_an_output_on_stdout_says_why_on_stderr(tmp_path, command, option):
+    """A figure or a CSV on stdout keeps the summary off it, and a failed run writes neither:
+    the diagnosis goes to stderr (exit 1 had come with nothing said anywhere)."""
+    task = tmp_path / "t.yaml"
+    if command == "trajectory":
+        task.write_text("robot: {pressure_range_kPa: [10, 20]}\ntask:\n  kind: trajectory\n"
+                        "  start_m: [0.9, -0.3, 0.3]\n  end_m: [0.8, -0.2, 0.4]\n  samples: 3\n"
+                        "  load_N: [0, 10, -15]\n")
+    else:
+        task.write_text("robot: {pressure_range_kPa: [10, 20]}\ntask:\n  kind: pose\n"
+                        "  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 10, -15]\n")
+    extra = ["--clik-mode", "position"] if command == "compare" else []
+    run = subprocess.run([sys.executable, "-m", "inflarm_opt", command, str(task), option, "-",
+                          *extra], capture_output=True, text=True)
+    assert run.returncode == 1 and run.stdout == ""
+    err = run.stderr.strip().splitlines()
+    assert len(err) == 1 and "status: pressure_exceeded" in err[0], run.stderr
+    assert re.search(r"needs \d+\.\d+ kPa", err[0]), err[0]

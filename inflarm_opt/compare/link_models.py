@@ -162,6 +162,18 @@ class LinkModelComparison:
         return all(a.ok for a in self.answers) and all(
             math.isfinite(v) for v in self.differences.values() if not isinstance(v, bool))
 
+    @property
+    def status(self) -> str:
+        """The first failed answer's status (the first answer's when both hold)."""
+        return next((a.status for a in self.answers if not a.ok), self.answers[0].status)
+
+    @property
+    def message(self) -> str:
+        bad = next((a for a in self.answers if not a.ok), None)
+        if bad is not None:
+            return f"{bad.model}: {bad.message}"
+        return "the two link models' answers could not be compared (a difference is not finite)"
+
     def to_dict(self) -> dict:
         return {"kind": self.kind, "ok": self.ok, "answers": [a.to_dict() for a in self.answers],
                 "differences": jsonable(self.differences)}

@@ -89,6 +89,15 @@ class Comparison:
         """The comparison has a verified NLP answer to compare against."""
         return self.nlp.ok
 
+    @property
+    def status(self) -> str:
+        """The NLP's status (the comparison stands or falls with it)."""
+        return self.nlp.status
+
+    @property
+    def message(self) -> str:
+        return self.nlp.message
+
     def to_dict(self) -> dict:
         """JSON view; the baseline runs keep their error history, not their q_m history."""
         runs = [{k: v for k, v in jsonable(r).items() if k not in HISTORY_NOT_SERIALIZED}

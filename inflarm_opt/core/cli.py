@@ -84,7 +84,9 @@ def write_outputs(args, result, ok: bool, writers) -> None:
         if path and path != "-":  # the diagnosis, kept
             with io.transaction():
                 io.write_json(path, result)
-        return
+        if path != "-" and stdout_taken(args):  # the summary stayed off stdout for an output
+            print(clean(_failure_note(result)), file=sys.stderr)  # that is not written: the
+        return  # diagnosis goes to stderr, so exit 1 never comes with nothing said
     with io.transaction():
         if getattr(args, "json", None) and args.json != "-":
             io.write_json(args.json, result)
@@ -109,6 +111,15 @@ def show(text: str) -> None:
 def failure_summary(result) -> str:
     """Two lines for a result that is not solved: its status and the reason with its number."""
     return f"status: {result.status}\n{result.message}"
+
+
+def _failure_note(result) -> str:
+    """The diagnosis of a failed run whose summary had to stay off stdout (exit 1)."""
+    status, message = getattr(result, "status", None), getattr(result, "message", None)
+    head = "inflarm: nothing written to stdout (the run failed)"
+    if status is None:
+        return head + (f": {message}" if message else "")
+    return f"{head}: status: {status}: {message}" if message else f"{head}: status: {status}"
 
 
 def _num(x, width, precision) -> str:
