@@ -409,6 +409,9 @@ TRAJECTORY_BAD_KEYS = [
       "loads_N: [[0, 0, 0], [0, 0, 1]]"), "task.loads_N"),
     ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.9, -0.3, 0.3]\nsamples: 3\nload_N: [0, 0, 0]",
      "task.end_m"),
+    # a 1 m line in 4,999.5 steps is 5,001 samples: one more than the most (it had been kept)
+    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.9, 0.7, 0.3]\nspeed_m_per_s: 1.0\n"
+      "dt_s: 0.00020002\nload_N: [0, 0, 0]"), "task.dt_s"),
     ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 3\nload: [0, 0, 0]",
      "task.load"),
 ]
@@ -419,6 +422,15 @@ def test_bad_trajectory_keys_are_named(tmp_path, body, key):
     with pytest.raises(TaskError) as e:
         load_task(write_trajectory_task(tmp_path, body))
     assert e.value.key == key, str(e.value)
+
+
+def test_speed_and_time_step_may_give_the_most_samples_and_no_more(tmp_path):
+    body = ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.9, 0.7, 0.3]\nspeed_m_per_s: 1.0\n"
+            "dt_s: {}\nload_N: [0, 0, 0]")
+    task = load_task(write_trajectory_task(tmp_path, body.format(1 / 4999)))
+    assert len(task.spec.targets_m) == 5000
+    with pytest.raises(TaskError, match="more than 5000 samples"):
+        load_task(write_trajectory_task(tmp_path, body.format(1 / 4999.5)))
 
 
 def test_trajectory_cli_bad_key_exit_code(tmp_path, capsys):

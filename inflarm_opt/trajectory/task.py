@@ -105,10 +105,10 @@ def _sample_count(sec: Section, length_m: float) -> tuple[int, float | None]:
         v = sec.number("speed_m_per_s", positive=True)
         dt = sec.number("dt_s", positive=True)
         steps = length_m / (v * dt) if v * dt > 0 else math.inf
-        if not steps < MAX_SAMPLES:
+        n = max(2, math.ceil(steps - 1e-9) + 1) if math.isfinite(steps) else math.inf
+        if not n <= MAX_SAMPLES:  # (4999.5 steps are 5001 samples: the count, not the steps)
             raise sec.error("dt_s", f"speed_m_per_s * dt_s = {v * dt:.3g} m per step gives more"
                                     f" than {MAX_SAMPLES} samples on a {length_m:.4g} m path")
-        n = max(2, math.ceil(steps - 1e-9) + 1)
         return n, dt
     if not sec.has("samples"):
         raise sec.error("samples", "missing: give samples or speed_m_per_s with dt_s")
