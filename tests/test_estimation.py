@@ -527,3 +527,20 @@ def test_one_reading_and_a_shared_load_take_the_verify_option(monkeypatch):
                  lambda: ES.estimate_shared_load(robot, qm, tau, 50, verify="sympy")):
         with pytest.raises(TaskError, match="verify"):
             call()
+
+
+def test_csv_within_validity_is_nan_without_an_answer_as_the_json_is_null():
+    """The shipped log's unobservable readings (the elbow straightens near t = 20 s) have no
+    answer to judge: within_validity is nan in the CSV (it had been 0), null in the JSON."""
+    from inflarm_opt.estimation.cli import CSV_HEADER, csv_lines
+
+    robot = ia.prototype()
+    qm = np.array([[0.5, 0.3, 1.2], [0.2, 0.6, 1e-9]])  # the second: the elbow straight
+    tau = np.array([ia.simulate(robot, qm[0], [0.0, 10.0, -15.0]).motor_torques_Nm,
+                    [0.0, 1.0, 0.0]])
+    batch, _ = E.estimate_batch(robot, qm, tau, 50)
+    col = CSV_HEADER.index("within_validity")
+    rows = [line.rstrip("\n").split(",") for line in csv_lines(batch)]
+    assert str(batch.status[0]) == "solved" and rows[0][col] == "1"
+    assert str(batch.status[1]) not in E.ANSWERED, batch.status[1]
+    assert rows[1][col] == "nan"

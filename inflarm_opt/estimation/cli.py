@@ -129,7 +129,8 @@ def _csv_chunk(batch, times_s, a, b):
         # torque_limit), an ambiguous one lists its roots, any other has none
         n_roots = len(cands) if cands else int(bool(answered[j] and valid[j]))
         yield ",".join([t, str(batch.status[i]), *map(repr, row), str(int(obs[j])),
-                        repr(cond[j]), str(int(valid[j])), repr(res_t[j]), repr(res_e[j]),
+                        repr(cond[j]), str(int(valid[j])) if answered[j] else "nan",  # (as
+                        repr(res_t[j]), repr(res_e[j]),  # the JSON's null: no answer to judge)
                         repr(stiff[j]), str(n_roots), _cell(_candidates_cell(cands))]) + "\n"
 
 
