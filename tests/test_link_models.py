@@ -658,3 +658,29 @@ def test_a_stiff_link_past_the_beams_modulus_bound_names_the_option_and_the_fiel
     assert err.count("\n") == 1
     assert err.startswith(f"inflarm: error: {task}: --link-model: the robot's links[0] as a"
                           " 3-hinge beam: young_modulus_MPa must be a number between")
+
+
+def test_link_model_comparison_of_a_reading_keeps_the_task_settings(tmp_path):
+    """compare --link-model solves an estimate task with the task's own settings
+    (max_condition_number, noise, ambiguity_seeds, true load), as ``inflarm estimate`` does:
+    with max_condition_number 2 the reading is unobservable under both models (it had been
+    solved under both, the task's limit dropped)."""
+    task_file = tmp_path / "est.yaml"
+    task_file.write_text(
+        "task:\n  kind: estimate\n  motor_angles_deg: [30, 30, 60]\n"
+        "  motor_torques_Nm: [3.1932020990486256, -13.40208456916958, -5.390975688216232]\n"
+        "  pressure_kPa: 50\n  max_condition_number: 2\n  true_load_N: [3, 8, -12]\n")
+    task = ia.load_task(task_file)
+    s = task.spec
+    own = ia.estimate(task.robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
+                      max_condition_number=2)
+    assert own.status == "unobservable"
+    c = lm.compare_link_models(task, 3)
+    assert [a.status for a in c.answers] == ["unobservable", "unobservable"]
+    assert not c.ok and c.status == "unobservable" and "condition number" in c.message
+    loose = ia.load_task(task_file.write_text(task_file.read_text().replace(
+        "max_condition_number: 2", "max_condition_number: 1000")) and task_file)
+    c = lm.compare_link_models(loose, 3)
+    assert [a.status for a in c.answers] == ["solved", "solved"]
+    r = c.results[0]  # the task's true load reached the answer
+    assert r.load_error_N == pytest.approx(np.linalg.norm(r.load_N - [3, 8, -12]), abs=1e-12)

@@ -226,7 +226,7 @@ def _solve(task, robot, like=None):
             np.asarray(r.targets_m, float), np.asarray(r.loads_N, float)
     if kind == "estimate" and not s.is_log and not s.shared_load:
         r = estimate(robot, np.ravel(s.motor_angles_rad), np.ravel(s.motor_torques_Nm),
-                     float(np.ravel(s.pressure_kPa)[0]))
+                     float(np.ravel(s.pressure_kPa)[0]), **s.reading_options())
         wall = time.perf_counter() - t0
         return (r, r.min_pressure_kPa, r.load_N, wall), np.atleast_2d(r.motor_angles_rad), \
             np.atleast_2d(r.ee_position_m), None, None

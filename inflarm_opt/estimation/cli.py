@@ -35,7 +35,6 @@ from .solve import (
     ANSWERED,
     VERIFY_MODES,
     EstimateBatch,
-    NoiseModel,
     estimate,
     estimate_log_chunks,
 )
@@ -256,11 +255,6 @@ def _one_row(r) -> EstimateBatch:
                          candidates=cands)
 
 
-def _noise(s):
-    return None if s.torque_sigma_Nm is None else NoiseModel(s.torque_sigma_Nm,
-                                                             s.angle_sigma_rad)
-
-
 def _solve(task, args):
     s, robot = task.spec, task.robot
     opts = {"max_condition_number": s.max_condition_number}
@@ -277,8 +271,7 @@ def _solve(task, args):
                                                                     axis=1))))
         return r
     return estimate(robot, s.motor_angles_rad[0], s.motor_torques_Nm[0], s.pressure_kPa,
-                    noise=_noise(s), true_load_N=s.true_load_N, ambiguity_seeds=s.ambiguity_seeds,
-                    verify=args.verify, **opts)
+                    verify=args.verify, **s.reading_options())
 
 
 def _entry(batch, i, limit, times, truth) -> str:
@@ -334,7 +327,7 @@ def _run_log(args, task) -> int:
                                 n_readings=s.n_readings, on_chunk=on_chunk,
                                 keep=EstimateLogResult.MAX_JSON_READINGS,
                                 progress=not args.no_progress, max_condition_number=limit,
-                                noise=_noise(s), verify=args.verify,
+                                noise=s.noise, verify=args.verify,
                                 ambiguity_seeds=s.ambiguity_seeds,
                                 with_truth=s.truth_csv is not None)
         if not stdout_taken(args):

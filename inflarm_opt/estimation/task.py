@@ -196,6 +196,19 @@ class EstimateTask:
         t = self.readings.all()[3]
         return t[0] if t is not None and not self.is_log else t
 
+    @property
+    def noise(self):
+        """The sensor noise model (:class:`~inflarm_opt.estimation.solve.NoiseModel`), or None
+        without ``torque_sigma_Nm``."""
+        return None if self.torque_sigma_Nm is None else solve.NoiseModel(
+            self.torque_sigma_Nm, self.angle_sigma_rad)
+
+    def reading_options(self) -> dict:
+        """The task's settings as :func:`~inflarm_opt.estimation.solve.estimate` takes them
+        for its one reading: every job that solves it (estimate, compare) uses these."""
+        return {"max_condition_number": self.max_condition_number, "noise": self.noise,
+                "true_load_N": self.true_load_N, "ambiguity_seeds": self.ambiguity_seeds}
+
     def check_robot(self, robot) -> tuple[str, str] | None:
         """(key, reason) when the task does not fit the robot, else None."""
         why = robot.pressure_misfit(self.pressure_kPa)
