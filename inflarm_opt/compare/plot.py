@@ -73,7 +73,7 @@ def plot_compare(comparison, axes=None):
         return plot_estimate_compare(comparison, axes)
     per_sample = comparison.kind == "trajectory"
     if axes is None:
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=not per_sample,
+        fig, axes = plt.subplots(2, 1, figsize=(10, 6.5), sharex=not per_sample,
                                  layout="constrained")
     fig = axes[0].figure
     nlp = comparison.nlp
@@ -95,9 +95,11 @@ def plot_compare(comparison, axes=None):
         axes[1].set_xlabel("CLIK time [s]")
     for ax in axes:
         _log_ticks(ax)
-    axes[0].legend(fontsize=8, loc="upper right")
+    # beside the axes: inside, a fixed corner had covered the last samples' gaps and the
+    # 6-D CLIK's curve
+    axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     if axes[1].lines:
-        axes[1].legend(fontsize=8, loc="upper right")
+        axes[1].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axes[0].set_title(f"{comparison.kind} task: CLIK (article Fig. 6) against one NLP solve")
     return fig
 
