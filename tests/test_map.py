@@ -174,6 +174,21 @@ def test_a_payload_map_point_is_the_payload_jobs_answer_where_a_branch_appears_u
     assert r.payload_N[0, 0, 0] == pytest.approx(32.70, abs=0.01)
 
 
+def test_a_stiff_arm_with_motor_limits_is_mapped_at_the_payload_jobs_answer():
+    """k = 150 Nm/rad bends 0.16 rad at M_w(60 kPa): no far bend, but the elbow's limits make
+    an island. The elbow-down branch reaches its limit at 20.03 N; the elbow-up one holds 35.38
+    N, limited by link 1's wrinkling. The map had checked 1 % more only and said 20.03 N."""
+    robot = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=150.0),) * 2,
+                     motor_limits_deg=((-90, 90), (-180, 180), (-97.15, 102.62)))
+    spec = MapTask("max_payload", ((0.7, 0.7, 1), (0.0, 0.0, 1), (0.3, 0.3, 1)),
+                   pressure_kPa=60.0)
+    r = solve_map(robot, spec, workers=1)
+    single = ia.solve_payload(robot, [0.7, 0.0, 0.3], pressure_kPa=60.0)
+    assert single.ok and single.payload_N == pytest.approx(35.38, abs=0.01)
+    assert r.payload_N[0, 0, 0] == pytest.approx(single.payload_N, rel=1e-9)
+    assert (r.active_limit[0, 0, 0], r.branch[0, 0, 0]) == (single.active_limit, single.branch)
+
+
 def test_the_batched_searches_hold_where_the_pose_job_does(tmp_path):
     """searched_holds (a payload map's 1 % check: every point's search under its own load, in
     one batch) says ok exactly where solve_pose does, on 40 random targets and loads of two
@@ -410,6 +425,41 @@ def test_a_sweep_is_one_map_per_value_and_names_the_first_that_holds(tmp_path):
     data = json.loads(res.stdout)
     assert data["parameter"] == "spring_stiffness_Nm_per_rad" and len(data["values"]) == 2
     assert _cli(task, "--npz", tmp_path / "x.npz").returncode == 2
+
+
+def test_a_sweep_listed_downwards_names_every_value_that_holds_not_a_from(tmp_path):
+    """radius 0.065 down to 0.045: 0.065 and 0.06 hold the 30 N load everywhere, the rest do
+    not. The summary had said "from radius_m = 0.065", as if the smaller radii held too."""
+    task = tmp_path / "s.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [0.3, 0.9, 3], y_m: [0, 0, 1],"
+                    " z_m: [0, 0.6, 3]}, load_N: [0, 0, -30],"
+                    " sweep: {radius_m: [0.065, 0.045, 5]}}\n")
+    res = _cli(task, "--workers", 1, "--no-progress", "--json", tmp_path / "s.json")
+    assert res.returncode == 0, res.stderr
+    data = json.loads((tmp_path / "s.json").read_text())
+    held = [row["value"] for row in data["values"]
+            if row["counts"].get("pressure_exceeded", 0) == 0]
+    assert data["values_holding_everywhere"] == held == pytest.approx([0.065, 0.06])
+    assert data["first_value_holding_everywhere"] == pytest.approx(0.065)
+    assert "at every reachable point at radius_m = 0.065, 0.06 (2 of 5 values)" in res.stdout
+    task.write_text(task.read_text().replace("[0.065, 0.045, 5]", "[0.045, 0.065, 5]"))
+    res = _cli(task, "--workers", 1, "--no-progress")
+    assert "at every reachable point from radius_m = 0.06 on" in res.stdout, res.stdout
+
+
+def test_a_stiffness_sweep_drops_a_sigma_spread_as_it_drops_a_range(tmp_path):
+    """A map never uses the spread: k = 100 with sigma 40 had been refused (k - 3 sigma <= 0)
+    while a range was dropped."""
+    task = tmp_path / "s.yaml"
+    task.write_text("robot: {stiffness_uncertainty: {sigma_Nm_per_rad: 40}}\n"
+                    "task: {kind: map, grid: {x_m: [0.3, 0.6, 2], y_m: [0, 0, 1],"
+                    " z_m: [0.3, 0.3, 1]}, load_N: [0, 0, -5],"
+                    " sweep: {spring_stiffness_Nm_per_rad: [100, 200, 2]}}\n")
+    t = ia.load_task(task)
+    from inflarm_opt.capability.solve import swept_robot
+
+    r = swept_robot(t.robot, "spring_stiffness_Nm_per_rad", 100.0)
+    assert r.stiffness_uncertainty is None and r.links[0].stiffness_Nm_per_rad == (100.0, 100.0)
 
 
 def test_a_payload_sweep_does_not_recommend_a_design_that_leaves_points_out(tmp_path):

@@ -109,9 +109,16 @@ def _run_sweep(args, task, workers) -> int:
         lines.append(f"  {key} = {row['value']:.6g}: {c.get('solved', 0):,} solved{others};"
                      f" {head}")
     if "first_value_holding_everywhere" in out:
-        v = out["first_value_holding_everywhere"]
-        lines.append(f"the load is held at every reachable point from {key} = {v:.6g}"
-                     if v is not None else "no value holds the load at every reachable point")
+        held, values = out["values_holding_everywhere"], [row["value"] for row in out["values"]]
+        if not held:
+            lines.append("no value holds the load at every reachable point")
+        elif held == values[len(values) - len(held):]:  # every value from the first on
+            lines.append(f"the load is held at every reachable point from {key} ="
+                         f" {held[0]:.6g}" + (" on" if len(held) > 1 else ""))
+        else:  # not a tail of the sweep (a sweep listed downwards, or not monotone)
+            lines.append(f"the load is held at every reachable point at {key} = "
+                         + ", ".join(f"{v:.6g}" for v in held)
+                         + f" ({len(held)} of {len(values)} values)")
     if "best_value_for_the_weakest_point" in out:
         v = out["best_value_for_the_weakest_point"]
         n, total = out["best_value_solved_points"], runs[0][1].point_status.size

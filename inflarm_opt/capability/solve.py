@@ -102,12 +102,15 @@ def _chunk(robot: Robot, spec: MapTask, targets) -> list:
             prevs.append(prev)
             previous = answers
         # the payload job's checks beyond the answer (1 % more, and the larger factors on an
-        # arm that bends far), the searches of the chunk's points batched (a point where no
+        # arm that bends far or has motor limits), the searches of the chunk's points batched (a point where no
         # limit binds has had them): where one holds, the payload job's own checks and climbs
         # run, so the point gets that job's number
         check = [i for i, r in enumerate(got) if r.ok and r.active_limit != "reach"]
         if check:
-            ladder = bends_far(robot, p, sf)
+            # (motor limits: a branch outside them at one load may be within them at a
+            # larger one, an island the 1 % check cannot see: 20.03 N had been mapped where
+            # the job holds 35.38 N on the other elbow)
+            ladder = bends_far(robot, p, sf) or robot.motor_limits_rad is not None
             loads = [beyond_loads(f0, d, got[i].payload_N, ladder)[1] for i in check]
             n = len(loads[0])
             held = searched_holds(at_p, [targets[i] for i in check for _ in range(n)],
@@ -341,9 +344,8 @@ def swept_robot(robot: Robot, key: str, value: float) -> Robot:
                         " every pressure); sweep its table, or give the links"
                         " spring_stiffness_Nm_per_rad instead", key=f"task.sweep.{key}")
     spread = robot.stiffness_uncertainty
-    if field == "stiffness_Nm_per_rad" and spread is not None and \
-            spread.range_Nm_per_rad is not None:
-        spread = None  # a map has no use for the spread, and the range holds the file's k only
+    if field == "stiffness_Nm_per_rad":  # a map has no use for the spread, and it was given
+        spread = None  # for the file's k (a range holds it; k - 3 sigma may not be above 0)
     try:
         links = tuple(dataclasses.replace(lk, **{field: value}) for lk in robot.links)
         return dataclasses.replace(robot, links=links, stiffness_uncertainty=spread)
@@ -363,7 +365,7 @@ def solve_sweep(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool
 def sweep_summary(spec: MapTask, runs) -> dict:
     """Per value the map's summary, and the first value (in sweep order) at which every point
     the arm reaches is solved (min_pressure: the load held everywhere within the pressure
-    range), or (max_payload) of the values that solve the most points, the one whose weakest
+    range) with every such value, or (max_payload) of the values that solve the most points, the one whose weakest
     point holds the most (``best_value_solved_points``: how many it solves): a design that
     reaches fewer points does not win by leaving the hard ones out."""
     key, _ = spec.sweep
@@ -375,6 +377,7 @@ def sweep_summary(spec: MapTask, runs) -> dict:
                 row["counts"].get("solved", 0) + row["counts"].get("unreachable", 0)
                 == row["points"]]
         out["first_value_holding_everywhere"] = held[0] if held else None
+        out["values_holding_everywhere"] = held  # (in sweep order: need not be a tail of it)
     else:
         weakest = [(row["counts"].get("solved", 0), row["weakest_point"]["payload_N"],
                     row["value"]) for row in rows if "weakest_point" in row]

@@ -239,7 +239,8 @@ def beyond_loads(f0, d, s: float, ladder: bool = True):
 #: this far (rad, one plane, every hinge of the link at M_w(p) / safety factor): the arms
 #: whose held payloads were found in islands bend 0.46-0.74 rad so; the article's arm 0.14 rad
 #: at 60 kPa, where the ladder changed none of 900 points of a payload plane and doubled its
-#: cost. Elsewhere a map checks 1 % more only (the payload job always checks the ladder).
+#: cost. Elsewhere a map checks 1 % more only, unless the robot has motor limits (the payload
+#: job always checks the ladder).
 LADDER_BEND_RAD = 0.25
 
 
