@@ -110,8 +110,9 @@ def plot_map(r, robot):
         ax.set_ylabel(f"{v} [m]")
         ax.set_title(title)
         fig.colorbar(mesh, ax=ax, label=label, shrink=0.85, extend="both")
-    fig.suptitle(f"{label.split(' [')[0]} over the workspace ({what}, safety factor"
-                 f" {r.safety_factor:g}); dashed: where answers stop")
+    # two lines: one had widened the figure past its panels, the map squeezed in its middle
+    fig.suptitle(f"{label.split(' [')[0]} over the workspace; dashed: where answers stop\n"
+                 f"({what}, safety factor {r.safety_factor:g})", fontsize=10)
     fig.tight_layout()
     return fig
 
