@@ -199,6 +199,9 @@ SOLVE_BROKEN = [
      "robot.stiffness_uncertainty.range_Nm_per_rad: must lie between"),
     ("tested pressure twice", robot_block("tested_pressures_kPa: [10, 30, 20, 30]"),
      "robot.tested_pressures_kPa: lists 30 kPa more than once"),
+    ("table of 201 rows", robot_block("stiffness_table: [" + ", ".join(
+        f"{{pressure_kPa: {10 + 0.25 * i}, k_Nm_per_rad: {100 + i}}}" for i in range(201))
+        + "]"), "robot.stiffness_table: has 201 rows, at most 200"),
     ("smooth interpolation without a table", robot_block("stiffness_interpolation: smooth"),
      "robot.stiffness_interpolation: interpolates a stiffness_table's rows, and no link has"),
 ]

@@ -604,3 +604,20 @@ def test_the_note_names_the_limits_when_this_branch_leaves_them_below():
                      motor_limits_deg=[[yaw - 0.001, 90], [-180, 180], [-150, 150]])
     r = ia.solve_pose(robot, target, load)
     assert r.ok and "set by stability or the motor limits" in r.message, r.message
+
+
+def test_a_table_has_at_most_200_rows_and_reads_them_as_arrays_once():
+    """Every coupling pressure asks k_at: the rows were turned into arrays (and compared for a
+    constant table) at each call, O(rows) each; a 10,000-row table took 3.5 min for one pose.
+    The rows are now bounded (each is a point of the minimum pressure's scan)."""
+    from inflarm_opt.core.errors import TaskError
+    from inflarm_opt.model.stiffness import MAX_TABLE_ROWS, StiffnessTable
+
+    p = tuple(10.0 + 0.25 * i for i in range(MAX_TABLE_ROWS))
+    t = StiffnessTable(p, tuple(100.0 + i for i in range(len(p))))
+    assert t.k_at(10.125).tolist() == [100.5, 100.5] and not t.constant
+    assert t._k is t._k and t._p.shape == (MAX_TABLE_ROWS,)  # built once, kept
+    with pytest.raises(TaskError, match="has 201 rows, at most 200"):
+        StiffnessTable(p + (70.0,), tuple(100.0 + i for i in range(len(p) + 1)))
+    flat = StiffnessTable((10.0, 20.0), (150.0, 150.0))
+    assert flat.constant and flat.k_at(15.0).tolist() == [150.0, 150.0]

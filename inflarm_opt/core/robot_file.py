@@ -13,7 +13,13 @@ from ..model.robot import (
     Link,
     Robot,
 )
-from ..model.stiffness import INTERPOLATIONS, StiffnessTable, StiffnessUncertainty
+from ..model.stiffness import (
+    INTERPOLATIONS,
+    MAX_TABLE_ROWS,
+    StiffnessTable,
+    StiffnessUncertainty,
+    too_many_rows,
+)
 from .errors import TaskError, _short
 from .fields import Section, load_yaml
 
@@ -61,6 +67,8 @@ def _table(sec: Section, key: str, default):
     optional sigma_k_Nm_per_rad (all rows or none)."""
     if not sec.has(key):
         return default
+    if isinstance(sec.data[key], list) and len(sec.data[key]) > MAX_TABLE_ROWS:  # before
+        raise sec.error(key, too_many_rows(len(sec.data[key])))  # reading them all
     rows = sec.sections(key, TABLE_KEYS, {"pressure_kPa", "k_Nm_per_rad"})
     if not rows:
         raise sec.error(key, "must list at least one pressure")

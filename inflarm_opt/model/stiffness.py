@@ -26,6 +26,11 @@ STIFFNESS_BOUNDS_NM_PER_RAD = (1e-3, 1e7)
 
 #: How a table is read between its rows.
 INTERPOLATIONS = ("linear", "smooth")
+#: Rows a table may have: the minimum pressure's scan solves the arm at every row's pressure
+#: (each one a Newton solve of the pose, a path solve of the trajectory), so the rows bound a
+#: job's cost (a fuzzed 10,000-row table had taken 3.5 min for one pose). A bench gives a
+#: handful (the article's: 6).
+MAX_TABLE_ROWS = 200
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,8 @@ class StiffnessTable:
         p = tuple(float(x) for x in self.pressure_kPa)
         if not p:
             raise TaskError("must have at least one row", key="stiffness_table")
+        if len(p) > MAX_TABLE_ROWS:
+            raise TaskError(too_many_rows(len(p)), key="stiffness_table")
         if not all(math.isfinite(x) and x > 0 for x in p):
             raise TaskError("pressures must be positive finite numbers, kPa",
                             key="stiffness_table")
@@ -90,6 +97,10 @@ class StiffnessTable:
                 raise TaskError("needs one sigma_k >= 0 per pressure (or none)",
                                 key="stiffness_table")
             object.__setattr__(self, "sigma_k_Nm_per_rad", s)
+        # the rows as arrays once (k_at runs at every pressure a coupling tries)
+        object.__setattr__(self, "_p", np.array(p))
+        object.__setattr__(self, "_k", np.array(k))
+        object.__setattr__(self, "_constant", len(set(k)) == 1)
 
     @property
     def mean_Nm_per_rad(self) -> tuple[float, float]:
@@ -100,7 +111,7 @@ class StiffnessTable:
     @property
     def constant(self) -> bool:
         """Every row the same k: k(p) does not depend on the pressure."""
-        return len(set(self.k_Nm_per_rad)) == 1
+        return self._constant
 
     def sigma_at(self, pressure_kPa: float) -> float | None:
         """sigma_k at one pressure (linear between rows, constant outside), Nm/rad; None when
@@ -114,8 +125,7 @@ class StiffnessTable:
         if interpolation not in INTERPOLATIONS:
             raise TaskError(f"must be one of {', '.join(INTERPOLATIONS)}, got"
                             f" {interpolation!r}", key="stiffness_interpolation")
-        p = np.asarray(self.pressure_kPa)
-        k = np.asarray(self.k_Nm_per_rad)
+        p, k = self._p, self._k
         x = float(pressure_kPa)
         if len(p) == 1 or self.constant:
             return k[0].copy()
@@ -126,6 +136,11 @@ class StiffnessTable:
         if interpolation == "linear":
             return np.array([np.interp(x, p, k[:, j]) for j in range(2)])
         return np.array([_pchip(p, k[:, j], x) for j in range(2)])
+
+
+def too_many_rows(n: int) -> str:
+    return (f"has {n:,} rows, at most {MAX_TABLE_ROWS} (the minimum pressure is scanned at"
+            " every row's pressure)")
 
 
 #: A sigma's box is the nominal k +- this many sigmas.
