@@ -391,8 +391,8 @@ def bench_export(quick):
 # ------------------------------------------------------------------------------ report
 
 
-HEADNOTE = ("Made by `python scripts/bench.py`: NLP times are medians (of 0.25 s of calls at least)"
-            " taken just before and just after each baseline run (the machine is shared),"
+HEADNOTE = ("Made by `python scripts/bench.py`: NLP times are medians"
+            f" (of {MIN_TIMING_S:g} s of calls at least) taken just before and just after each baseline run (the machine is shared),"
             " solver builds excluded;"
             " CLIK to 1e-6 m, fixed point to 1e-12 rad; numpy / casadi: how the baseline"
             " evaluates the same model (numpy functions, or the same expressions compiled by"

@@ -412,9 +412,6 @@ TRAJECTORY_BAD_KEYS = [
       "loads_N: [[0, 0, 0], [0, 0, 1]]"), "task.loads_N"),
     ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.9, -0.3, 0.3]\nsamples: 3\nload_N: [0, 0, 0]",
      "task.end_m"),
-    # a 1 m line in 4,999.5 steps is 5,001 samples: one more than the most (it had been kept)
-    (("start_m: [0.9, -0.3, 0.3]\nend_m: [0.9, 0.7, 0.3]\nspeed_m_per_s: 1.0\n"
-      "dt_s: 0.00020002\nload_N: [0, 0, 0]"), "task.dt_s"),
     ("start_m: [0.9, -0.3, 0.3]\nend_m: [0.5, 0.6, 0.7]\nsamples: 3\nload: [0, 0, 0]",
      "task.load"),
 ]

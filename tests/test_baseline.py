@@ -521,3 +521,23 @@ def test_a_bad_clik_option_is_named_by_the_option(argv, option, capsys):
     assert len(err.splitlines()) == 1
     assert f"command line: {option}: must be" in err and "(see inflarm compare --help)" in err
     assert "dt_s must" not in err and "gain_per_s" not in err
+
+
+def test_compare_of_an_estimate_task_solves_it_with_the_tasks_settings(tmp_path, monkeypatch):
+    """The NLP side of compare gets the task's ambiguity_seeds and noise, as estimate does
+    (it had run the default 12 starts and no noise model)."""
+    import inflarm_opt.estimation.solve as es
+    from inflarm_opt.compare.solve import compare_estimate_task
+
+    seen, real = [], es.estimate_batch
+    monkeypatch.setattr(es, "estimate_batch", lambda *a, **kw: seen.append(kw) or real(*a, **kw))
+    task = tmp_path / "e.yaml"
+    task.write_text("task: {kind: estimate, motor_angles_deg: [30, 30, 60],"
+                    " motor_torques_Nm: [3.19, -13.40, -5.39], pressure_kPa: 50,"
+                    " ambiguity_seeds: 2, max_condition_number: 50,"
+                    " noise: {torque_sigma_Nm: 0.05}}\n")
+    c = compare_estimate_task(load_task(task))
+    assert c.nlp.ok and len(seen) == 1
+    kw = seen[0]
+    assert kw["ambiguity_seeds"] == 2 and kw["max_condition_number"] == 50
+    assert kw["noise"].torque_sigma_Nm == 0.05

@@ -243,3 +243,33 @@ def test_exit_1_with_an_output_on_stdout_says_why_on_stderr(tmp_path, command, o
     err = run.stderr.strip().splitlines()
     assert len(err) == 1 and "status: pressure_exceeded" in err[0], run.stderr
     assert re.search(r"needs \d+\.\d+ kPa", err[0]), err[0]
+
+
+def test_a_failed_run_with_its_json_on_dev_stdout_says_nothing_more(tmp_path):
+    """--json /dev/stdout holds the diagnosis, as --json - does: no note on stderr (it had said
+    "nothing written to stdout" under the JSON it had just written there)."""
+    task = tmp_path / "t.yaml"
+    task.write_text("robot: {pressure_range_kPa: [10, 20]}\ntask:\n  kind: pose\n"
+                    "  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 10, -15]\n")
+    for where in ("-", "/dev/stdout"):
+        run = subprocess.run([sys.executable, "-m", "inflarm_opt", "solve", str(task), "--json",
+                              where], capture_output=True, text=True)
+        assert run.returncode == 1 and run.stderr == "", (where, run.stderr)
+        assert json.loads(run.stdout)["status"] == "pressure_exceeded"
+
+
+def test_a_failed_log_with_its_csv_on_stdout_says_why_on_stderr_with_all_readings(tmp_path):
+    """The --all-readings JSON wraps the log's result: its status and reason reach the note
+    (it had said only that nothing was written)."""
+    (tmp_path / "log.csv").write_text(
+        "time_s,yaw_deg,shoulder_deg,elbow_deg,yaw_torque_Nm,shoulder_torque_Nm,elbow_torque_Nm\n"
+        "0,30,20,0,0,1,0\n0.1,30,20,0,0,1,0\n")  # the elbow straight: unobservable
+    (tmp_path / "t.yaml").write_text("task: {kind: estimate, log_csv: log.csv,"
+                                     " pressure_kPa: 50}\n")
+    run = subprocess.run([sys.executable, "-m", "inflarm_opt", "estimate",
+                          str(tmp_path / "t.yaml"), "--no-progress", "--csv", "-", "--json",
+                          str(tmp_path / "j.json"), "--all-readings"],
+                         capture_output=True, text=True)
+    assert run.returncode == 1 and run.stdout == ""
+    assert run.stderr.strip().endswith("status: unobservable: no reading solved"
+                                       " (2 unobservable)"), run.stderr

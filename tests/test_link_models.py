@@ -678,6 +678,19 @@ def test_link_model_comparison_of_a_reading_keeps_the_task_settings(tmp_path):
     c = lm.compare_link_models(task, 3)
     assert [a.status for a in c.answers] == ["unobservable", "unobservable"]
     assert not c.ok and c.status == "unobservable" and "condition number" in c.message
+    import inflarm_opt.estimation.solve as es  # the noise and the search's starts reach it
+
+    seen, real = [], es.estimate
+    monkey = pytest.MonkeyPatch()
+    monkey.setattr(es, "estimate", lambda *a, **kw: seen.append(kw) or real(*a, **kw))
+    try:
+        task_file.write_text(task_file.read_text() + "  ambiguity_seeds: 3\n"
+                             "  noise: {torque_sigma_Nm: 0.05}\n")
+        lm.compare_link_models(ia.load_task(task_file), 3)
+    finally:
+        monkey.undo()
+    assert len(seen) == 2 and all(kw["ambiguity_seeds"] == 3 for kw in seen)
+    assert all(kw["noise"].torque_sigma_Nm == 0.05 for kw in seen)
     loose = ia.load_task(task_file.write_text(task_file.read_text().replace(
         "max_condition_number: 2", "max_condition_number: 1000")) and task_file)
     c = lm.compare_link_models(loose, 3)

@@ -445,6 +445,21 @@ def test_a_sweep_listed_downwards_names_every_value_that_holds_not_a_from(tmp_pa
     task.write_text(task.read_text().replace("[0.065, 0.045, 5]", "[0.045, 0.065, 5]"))
     res = _cli(task, "--workers", 1, "--no-progress")
     assert "at every reachable point from radius_m = 0.06 on" in res.stdout, res.stdout
+    task.write_text(task.read_text().replace("[0.045, 0.065, 5]", "[0.055, 0.06, 2]"))
+    res = _cli(task, "--workers", 1, "--no-progress")  # one value holds: no "from"
+    assert "at every reachable point at radius_m = 0.06 (1 of 2 values)" in res.stdout, \
+        res.stdout
+
+
+def test_a_failed_sweep_with_its_figure_on_stdout_says_why_on_stderr(tmp_path):
+    task = tmp_path / "s.yaml"
+    task.write_text("task: {kind: map, grid: {x_m: [3, 3.5, 2], y_m: [0, 0, 1],"
+                    " z_m: [0, 0, 1]}, load_N: [0, 0, -5], sweep: {radius_m: [0.05, 0.06, 2]}}\n")
+    res = _cli(task, "--workers", 1, "--no-progress", "--plot", "-")
+    assert res.returncode == 1 and res.stdout == ""
+    err = res.stderr.strip().splitlines()
+    assert len(err) == 1 and "status: unreachable: no value of radius_m gives an answer" \
+        in err[0] and "radius_m = 0.05: 2 unreachable" in err[0], res.stderr
 
 
 def test_a_stiffness_sweep_drops_a_sigma_spread_as_it_drops_a_range(tmp_path):

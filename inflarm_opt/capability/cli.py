@@ -112,10 +112,12 @@ def _run_sweep(args, task, workers) -> int:
         held, values = out["values_holding_everywhere"], [row["value"] for row in out["values"]]
         if not held:
             lines.append("no value holds the load at every reachable point")
-        elif held == values[len(values) - len(held):]:  # every value from the first on
-            lines.append(f"the load is held at every reachable point from {key} ="
-                         f" {held[0]:.6g}" + (" on" if len(held) > 1 else ""))
-        else:  # not a tail of the sweep (a sweep listed downwards, or not monotone)
+        elif len(held) > 1 and held == values[len(values) - len(held):]:  # every value
+            lines.append(f"the load is held at every reachable point from {key} ="  # from V
+                         f" {held[0]:.6g} on")
+        elif len(values) == 1:
+            lines.append(f"the load is held at every reachable point at {key} = {held[0]:.6g}")
+        else:  # one value, or not a tail of the sweep (listed downwards, or not monotone)
             lines.append(f"the load is held at every reachable point at {key} = "
                          + ", ".join(f"{v:.6g}" for v in held)
                          + f" ({len(held)} of {len(values)} values)")
@@ -160,6 +162,11 @@ def _run_sweep(args, task, workers) -> int:
         fig.tight_layout()
         io.save_figure(fig, args.plot)
 
-    result = {"status": "solved" if ok else "not_converged", **out}
+    result = {"status": "solved" if ok else str(runs[0][1].status), **out}
+    if not ok:  # (the reason, for a failed run's note: the first value's points' statuses)
+        counts = out["values"][0]["counts"]
+        result["message"] = (f"no value of {key} gives an answer at any point; at {key} ="
+                             f" {runs[0][0]:.6g}: " + ", ".join(f"{n:,} {st}" for st, n in
+                                                               counts.items() if n))
     write_outputs(args, result, ok, [plot] if args.plot else [])
     return EXIT_OK if ok else EXIT_FAILED

@@ -22,6 +22,7 @@ import numpy as np
 from ..core.angles import wrap_angle
 from ..core.errors import TaskError
 from ..core.results import jsonable
+from ..core.status import Status
 from ..model.beam import MAX_HINGES
 from ..model.link import probe_stiffness, young_modulus_from_stiffness
 from ..model.robot import BeamLinkModel, Link, Robot
@@ -164,8 +165,13 @@ class LinkModelComparison:
 
     @property
     def status(self) -> str:
-        """The first failed answer's status (the first answer's when both hold)."""
-        return next((a.status for a in self.answers if not a.ok), self.answers[0].status)
+        """The first failed answer's status; ``not_converged`` when both hold but a difference
+        could not be computed (a model's forward statics found no equilibrium); the first
+        answer's when the comparison holds."""
+        bad = next((a.status for a in self.answers if not a.ok), None)
+        if bad is not None:
+            return bad
+        return self.answers[0].status if self.ok else str(Status.NOT_CONVERGED)
 
     @property
     def message(self) -> str:

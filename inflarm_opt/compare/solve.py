@@ -323,7 +323,8 @@ def _status_of(statuses, good) -> tuple[str, str]:
 
 
 def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_kPa, *,
-                     true_load_N=None, max_condition_number=None,
+                     true_load_N=None, max_condition_number=None, noise=None,
+                     ambiguity_seeds=None,
                      fixed_point_options: bl.FixedPointOptions | None = None) -> Comparison:
     """The estimation NLP (Newton on the square system, batched) against the fixed point.
 
@@ -331,6 +332,8 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
     ----------
     motor_angles_rad, motor_torques_Nm : (N, 3) or (3,) readings (rad; load torques, Nm).
     pressure_kPa : float; true_load_N : optional (N, 3) or (3,) truth, N.
+    max_condition_number, noise, ambiguity_seeds : the NLP's, as
+        :func:`~inflarm_opt.estimation.solve.estimate_batch` takes them (None: its defaults).
 
     Each method's load error, residual and minimum pressure are taken over the readings it
     answered (the NLP's "solved"/"outside_validity", the fixed point's "converged"), so a
@@ -343,7 +346,8 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
     tau = np.atleast_2d(np.asarray(motor_torques_Nm, float))
     truth = None if true_load_N is None else np.broadcast_to(
         np.asarray(true_load_N, float), qm.shape)
-    kw = {} if max_condition_number is None else {"max_condition_number": max_condition_number}
+    kw = {k: v for k, v in (("max_condition_number", max_condition_number), ("noise", noise),
+                            ("ambiguity_seeds", ambiguity_seeds)) if v is not None}
     robot = nominal(robot)
     batch, info = est.estimate_batch(robot, qm, tau, pressure_kPa, **kw)
     fopts = fixed_point_options or bl.FixedPointOptions()
@@ -417,9 +421,11 @@ def compare_estimate_task(task, *, fixed_point_options=None) -> Comparison:
     if s.shared_load:
         raise TaskError("compare estimates each reading; the article's fixed point has no"
                         " shared-load (least-squares) form", task.source, "task.shared_load")
+    opts = s.reading_options()  # the task's settings, as estimate takes them
     c = compare_estimate(task.robot, s.motor_angles_rad, s.motor_torques_Nm,
                          s.pressure_kPa, true_load_N=s.true_load_N,
-                         max_condition_number=s.max_condition_number,
+                         max_condition_number=opts["max_condition_number"],
+                         noise=opts["noise"], ambiguity_seeds=opts["ambiguity_seeds"],
                          fixed_point_options=fixed_point_options)
     if s.times_s is not None:  # a log: its readings' times for the figure
         c = dataclasses.replace(c, nlp_result=dataclasses.replace(

@@ -84,9 +84,10 @@ def write_outputs(args, result, ok: bool, writers) -> None:
         if path and path != "-":  # the diagnosis, kept
             with io.transaction():
                 io.write_json(path, result)
-        if path != "-" and stdout_taken(args):  # the summary stayed off stdout for an output
-            print(clean(_failure_note(result)), file=sys.stderr)  # that is not written: the
-        return  # diagnosis goes to stderr, so exit 1 never comes with nothing said
+        if not io.is_stdout(path) and stdout_taken(args):  # the summary stayed off stdout
+            # for an output that is not written: the diagnosis goes to stderr, so exit 1 never
+            print(clean(_failure_note(result)), file=sys.stderr)  # comes with nothing said
+        return
     with io.transaction():
         if getattr(args, "json", None) and args.json != "-":
             io.write_json(args.json, result)
@@ -115,7 +116,8 @@ def failure_summary(result) -> str:
 
 def _failure_note(result) -> str:
     """The diagnosis of a failed run whose summary had to stay off stdout (exit 1)."""
-    status, message = getattr(result, "status", None), getattr(result, "message", None)
+    get = result.get if isinstance(result, dict) else lambda k: getattr(result, k, None)
+    status, message = get("status"), get("message")
     head = "inflarm: nothing written to stdout (the run failed)"
     if status is None:
         return head + (f": {message}" if message else "")

@@ -287,6 +287,14 @@ class _AllReadings:
     def __init__(self, result, spool):
         self.result, self.spool = result, spool
 
+    @property
+    def status(self):
+        return self.result.status
+
+    @property
+    def message(self):
+        return self.result.message
+
     def json_chunks(self):
         head = {**self.result.head_dict(), "readings_listed": self.result.n_readings,
                 "readings": []}
