@@ -808,6 +808,27 @@ def test_a_bent_family_between_two_sweep_planes_is_found_at_every_load():
     assert np.all(np.diff(pressures) > 0) and np.ptp(pressures) < 0.2  # 44.92-45.09 kPa
 
 
+def test_simulate_grows_the_weight_with_the_load_from_rest():
+    """A soft heavy arm under its weight alone: Newton from the unloaded springs had found no
+    stable root (not_converged), and the continuation had run only with an external load, the
+    full weight at every step. Grown with the load from rest, the weight bends it to its stable
+    root (springs 80.58 and 24.62 deg in plane, margin 9.99 Nm/rad; an audit found 6 such arms
+    in 300)."""
+    robot = ia.Robot(links=(ia.Link(mass_kg=1.038, stiffness_Nm_per_rad=17.85),) * 2,
+                     gravity_m_per_s2=(0, 0, -9.81), elbow_motor_mass_kg=1.005,
+                     ee_mass_kg=1.139)
+    qm = [-0.1541, 2.3483, -0.4702]
+    for f, what in (([0.0, 0.0, 0.0], "the weight"), ([0.0, 0.0, -1e-9], "the load and the"
+                                                       " weight")):
+        sim = ia.simulate(robot, qm, f)
+        assert sim.ok and sim.verification.stiffness_margin_Nm_per_rad > 9.9, sim.message
+        np.testing.assert_allclose(np.degrees(sim.spring_angles_rad), [0, 80.58, 0, 24.62],
+                                   atol=0.01)
+        assert sim.solver.return_status.endswith(f"{what} applied in 20 steps from rest")
+        q = robot.structure.assemble(qm, sim.spring_angles_rad)
+        np.testing.assert_allclose(statics.equilibrium_residual(robot, q, f), 0, atol=1e-9)
+
+
 def test_simulate_loads_the_arm_gradually_where_newton_from_rest_finds_an_unstable_root():
     """From the unloaded springs Newton landed on an unstable root (-13.1 Nm/rad) of an arm
     that has two stable ones at these motor angles; the load applied in 20 steps, as on the

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,15 +131,22 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
     qk, q, converged, run = solve_equilibrium(robot, qm, f, spring_guess_rad)
     ver = verify_equilibria(robot, q[None], f[None])[0]
     continued = ""  # what the load continuation did, when it ran
-    if not ver.ok and spring_guess_rad is None and np.any(f):
+    if not ver.ok and spring_guess_rad is None and (np.any(f) or robot.weighs):
         # from the unloaded springs Newton can land on an unstable root (or none) where the
-        # load, applied gradually as on the bench, bends the arm to a stable one: continued
+        # load, applied gradually as on the bench, bends the arm to a stable one: continued,
+        # the weight grown with it (a soft heavy arm under its weight alone had been
+        # not_converged, its stable root at 80.6 deg never reached)
         qc, steps = np.zeros(st.n_springs), 0
+        g = np.asarray(robot.gravity_m_per_s2, float)
+        what = ("the load and the weight" if np.any(f) else "the weight") if robot.weighs \
+            else "the load"
         for a in np.linspace(0.0, 1.0, LOAD_STEPS + 1)[1:]:
-            qc, q_c, conv_c, run_c = solve_equilibrium(robot, qm, a * f, qc)
+            at = dataclasses.replace(robot, gravity_m_per_s2=tuple(a * g)) \
+                if robot.weighs and a < 1.0 else robot
+            qc, q_c, conv_c, run_c = solve_equilibrium(at, qm, a * f, qc)
             steps += run_c["rounds"]
             if not (conv_c and np.all(np.isfinite(qc))):  # lost on the way: no rescue
-                continued = f"; the load in {LOAD_STEPS} steps from rest lost the equilibrium"
+                continued = f"; {what} in {LOAD_STEPS} steps from rest lost the equilibrium"
                 break
         else:
             ver_c = verify_equilibria(robot, q_c[None], f[None])[0]
@@ -145,9 +154,9 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
                 qk, q, converged, ver = qc, q_c, conv_c, ver_c
                 run = {**run_c, "rounds": run["rounds"] + steps,
                        "seconds": run["seconds"] + run_c["seconds"]}
-                continued = f", the load applied in {LOAD_STEPS} steps from rest"
+                continued = f", {what} applied in {LOAD_STEPS} steps from rest"
             else:
-                continued = (f"; the load in {LOAD_STEPS} steps from rest ended on an"
+                continued = (f"; {what} in {LOAD_STEPS} steps from rest ended on an"
                              " equilibrium that fails the checks too")
     verdict = "converged" if converged else "not converged"
     info = R.SolverInfo(f"newton ({run['path']})", f"{verdict} in {run['rounds']} round(s) of"
