@@ -543,3 +543,25 @@ def test_a_path_that_never_ran_has_no_peak_and_no_solver_in_its_json():
     pose = ia.solve_pose(ia.Robot(), [2.0, 0.0, 0.0], [0, 0, 0])  # a pose refused likewise
     assert pose.status == "unreachable"
     assert (pose.solver.name, pose.solver.solves) == ("none", 0)
+
+
+@pytest.mark.parametrize("start, end, n, load", [
+    ([0, 0, 0.530401356479028], [0.07783456368901276, -0.31996775365785785, 0.5315116426688911],
+     15, -21.78927813439045),
+    ([0, 0, 0.6598923271591431], [0.4198313364769346, 0.009895394492747789,
+                                  0.008939001990199369], 8, -13.190293580206824)])
+def test_a_path_from_the_yaw_axis_under_an_axial_load_is_the_same_with_ipopt(start, end, n,
+                                                                             load):
+    """At sample 0 on the yaw axis the yaw is free and IPOPT fails there (restoration,
+    iterations); a failed run that verified had been the answer: a 76 deg first step, 27.23
+    kPa against the path's 27.18, or the other way off the axis at 19 % more pressure. Now the
+    nlp path is auto's: the same pressure, reported at the path's own requirement, and no
+    jump."""
+    T = np.linspace(start, end, n)
+    f = [0.0, 0.0, load]
+    a = solve_trajectory(Robot(), T, f)
+    b = solve_trajectory(Robot(), T, f, method="nlp")
+    assert a.ok and b.ok, (a.message, b.message)
+    assert b.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, rel=1e-9)
+    assert b.pressure_kPa == pytest.approx(max(10.0, b.min_pressure_kPa), abs=1e-12)
+    assert b.max_motor_step_rad <= a.max_motor_step_rad + 1e-9

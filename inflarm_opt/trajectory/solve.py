@@ -326,6 +326,12 @@ def _newton_path(robot, x0, targets, loads, sf):
     return pack(Q, max(float(pmin), robot.pressure_range_kPa[0])), int(steps.max())
 
 
+#: Two verified continuous paths whose minimum pressures agree to this (relative) are a tie,
+#: won by the smaller largest motor step: a path from the yaw axis, where sample 0's yaw is
+#: free, needs the same pressure at any yaw there (IPOPT had kept a 42 deg first step).
+PATH_TIE_RTOL = 1e-9
+
+
 def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") -> _Run:
     t0 = time.perf_counter()
     x, steps = _newton_path(robot, x0, targets, loads, sf) if method == "auto" else (None, 0)
@@ -343,9 +349,13 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") 
         x = _whole_turns(robot, x)
     t1 = time.perf_counter()
     Q, p = unpack(x, robot.structure)
-    ver = TrajectoryVerification(pose_checks(robot, Q, p, targets, loads, sf))
     # the unclipped minimum pressure (the NLP's p stops at the range's lower end)
     pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, Q).max(axis=0), sf)
+    own = max(robot.pressure_range_kPa[0], pmin)
+    if own < p:  # an IPOPT run that stopped above its path's own requirement (it failed, or
+        x, p = pack(Q, own), own  # stopped early): the path runs at what it needs (it had
+        # reported 20.2388 kPa with its minimum pressure 20.2347)
+    ver = TrajectoryVerification(pose_checks(robot, Q, p, targets, loads, sf))
     steps = motor_steps(robot, Q)
     i = int(np.argmax(steps)) if steps.size else -1
     timing["nlp"] = timing.get("nlp", 0.0) + wall
@@ -355,9 +365,10 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") 
 
 
 def _newton_seeded(nlp, robot, x0s, targets, loads, sf, smoothness, timing) -> list[_Run]:
-    """For ``method="nlp"`` when IPOPT verified from none of ``x0s``: IPOPT from each start's
-    Newton path (where Newton converges on every sample), and that path itself when IPOPT
-    does not verify from it either."""
+    """For ``method="nlp"`` when IPOPT succeeded and verified from none of ``x0s``: IPOPT from
+    each start's Newton path (where Newton converges on every sample), and that path itself
+    unless IPOPT succeeds from it and verifies (a failed IPOPT run that verifies may have left
+    the path: from the yaw axis, where sample 0's yaw is free, it had jumped 23-42 deg)."""
     out = []
     for x0 in x0s:
         xn, _ = _newton_path(robot, x0, targets, loads, sf)
@@ -365,7 +376,7 @@ def _newton_seeded(nlp, robot, x0s, targets, loads, sf, smoothness, timing) -> l
             continue
         r = _run(nlp, robot, xn, targets, loads, sf, smoothness, timing, "nlp")
         out.append(r)
-        if r.ok_but_pressure:
+        if r.ok_but_pressure and r.stats.get("success"):
             break  # (below: Newton from its own root, one step, to evaluate that path)
         out.append(_run(nlp, robot, xn, targets, loads, sf, smoothness, timing, "auto"))
     return out
@@ -560,7 +571,14 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     def rank(r):  # continuous verified branches first, then the lowest unclipped pressure
         return (not r.ok_but_pressure, not r.continuous(limit), r.min_pressure_kPa)
 
-    main = min(runs, key=rank)
+    def best(runs):  # rank's first; of runs tied with it in pressure, the smoothest
+        top = min(runs, key=rank)
+        tied = [r for r in runs if rank(r)[:2] == rank(top)[:2] and abs(
+            r.min_pressure_kPa - top.min_pressure_kPa) <= PATH_TIE_RTOL * max(
+                1.0, abs(top.min_pressure_kPa))]
+        return min(tied, key=lambda r: r.max_step_rad)  # (min keeps the first of equals)
+
+    main = best(runs)
     if initial_guess is None and not (main.ok_but_pressure and main.continuous(limit)):
         # retry from per-sample answers continued along the path, from each branch at sample 0
         t0 = time.perf_counter()
@@ -572,7 +590,7 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
                 runs.append(_run(nlp, robot, x0, targets, loads, safety_factor, smoothness,
                                  timing, method))
         timing["continuation"] = time.perf_counter() - t0
-        main = min(runs, key=rank)
+        main = best(runs)
     elif initial_guess is None and len(branches0) > 1 and len(runs) >= len(starts):
         # a continuous path, but a branch at sample 0 needs less than it and its own solve
         # (or, for a mirror the first solves skip, its twin's) gave no continuous path: that
@@ -594,14 +612,16 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
                                  timing, method))
         if cheaper:
             timing["continuation"] = time.perf_counter() - t0
-            main = min(runs, key=rank)
-    if method == "nlp" and not main.ok_but_pressure:
+            main = best(runs)
+    if method == "nlp" and not (main.ok_but_pressure and main.stats.get("success")):
+        # (an IPOPT run that failed yet verifies need not be the minimum, nor continuous: a
+        # path from the yaw axis had kept a 42 deg first step and 19 % more pressure)
         # IPOPT from no start verified: start it from the Newton path of each start too, and
         # keep that path as evidence for the status (a path over a torque limit is
         # torque_limit, as auto says, not not_converged)
         runs += _newton_seeded(nlp, robot, x0s, targets, loads, safety_factor, smoothness,
                                timing)
-        main = min(runs, key=rank)
+        main = best(runs)
     free = None
     if not main.ok_but_pressure and robot.motor_limits_rad is not None:
         unlimited = dataclasses.replace(robot, motor_limits_rad=None)
