@@ -351,8 +351,11 @@ def test_a_path_through_a_pose_no_arm_can_take_has_that_poses_status(force, stat
 
 def test_a_path_over_the_top_without_its_motor_limits_is_pressure_exceeded():
     """Without the motor limits this path needs 73.85 kPa against a 40.46 kPa maximum: the
-    auto path had said joint_limits, "without them it solves", which it does not; both paths
-    now say pressure_exceeded with the path's need."""
+    auto path had said joint_limits, "without them it solves", which it does not. Both paths
+    say pressure_exceeded: within the limits, on a branch whose sample 0 alone needs more than
+    the maximum (which the pose does not list: it is tried once no path verifies), the path
+    needs 89.96 kPa; before that branch was tried, the free path's 73.85 kPa was reported,
+    said to be without the limits."""
     from inflarm_opt.core.robot_file import parse_robot
 
     robot = parse_robot({"links": [
@@ -373,9 +376,9 @@ def test_a_path_over_the_top_without_its_motor_limits_is_pressure_exceeded():
     for method in ("auto", "nlp"):
         r = solve_trajectory(robot, path, load, 1.2761226271305524, method=method)
         assert r.status == Status.PRESSURE_EXCEEDED, (method, r.message)
-        assert r.min_pressure_kPa == pytest.approx(73.85, abs=0.05)
-        if method == "auto":  # the free path's numbers: said so
-            assert "without the motor limits" in r.message
+        assert r.min_pressure_kPa == pytest.approx(89.96, abs=0.05)
+        assert r.verification.ok_but_pressure()  # within the motor limits, every sample
+        assert "without the motor limits" not in r.message
 
 
 # --- method="nlp" names what auto names (found by an audit's random paths) ------------------
@@ -565,3 +568,54 @@ def test_a_path_from_the_yaw_axis_under_an_axial_load_is_the_same_with_ipopt(sta
     assert b.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, rel=1e-9)
     assert b.pressure_kPa == pytest.approx(max(10.0, b.min_pressure_kPa), abs=1e-12)
     assert b.max_motor_step_rad <= a.max_motor_step_rad + 1e-9
+
+
+SOFT_HEAVY_PATH = """\
+robot:
+  gravity_m_per_s2: [0, 0, -9.81]
+  elbow_motor_mass_kg: 0.04575445745294746
+  ee_mass_kg: 0.1776733790242745
+  floor_z_m: -0.4905122612388453
+  links:
+    - {spring_stiffness_Nm_per_rad: [25.309929927479153, 28.021381108379842], mass_kg: 0.03665264498532106}
+    - {spring_stiffness_Nm_per_rad: [30.78542761501646, 43.35991641362962], mass_kg: 0.10377690745032882}
+task:
+  kind: trajectory
+  start_m: [-0.11918079498229761, 0.8149905423320123, 0.7407738906345498]
+  end_m: [0.03717330039881428, 0.6520081194797989, 0.7360939521315211]
+  samples: 12
+  loads_N:
+    - [-19.01888674623872, -0.8078898521999416, -2.990021382953808]
+    - [-14.937417141094736, -5.2320608094404655, -2.399752638124715]
+    - [-19.102479013971422, 0.11073553070668352, -12.107463955293731]
+    - [-14.093933176389044, -2.4717297051692744, -7.373814575355929]
+    - [-15.610066047097403, -6.464017050848598, -13.712996370464413]
+    - [-18.801546470606525, 0.5796008249713589, -7.97994676259539]
+    - [-12.688523800885458, 1.6097944416016987, -3.8333354415654854]
+    - [-19.10914269347297, -5.47705300506494, -12.218261247224664]
+    - [-12.262514551433993, -3.23958652045276, -8.009261137186815]
+    - [-10.555166972494424, -3.15666556925294, -10.751122046950796]
+    - [-19.086390217779357, 0.8816133688939227, -5.834315753608562]
+    - [-15.971173428740867, -3.106492389953685, -9.240439118035987]
+  safety_factor: 1.1507352748503688
+"""
+
+
+@pytest.mark.parametrize("step_deg, status", [(None, Status.DISCONTINUOUS),
+                                              (60.0, Status.PRESSURE_EXCEEDED)])
+def test_a_branch_over_the_maximum_pressure_at_sample_0_still_names_the_failure(
+        tmp_path, step_deg, status):
+    """A soft arm with weight: the branch that holds the whole path stably needs 60.42 kPa at
+    sample 0, over the robot's 60, so the pose lists it not and the path was never started on
+    it: unstable_equilibrium. Along it the path needs 68.25 kPa and jumps 37.4 deg between
+    samples 1 and 2: discontinuous, or pressure_exceeded with a 60 deg step limit."""
+    (tmp_path / "t.yaml").write_text(SOFT_HEAVY_PATH + (
+        "" if step_deg is None else f"  max_motor_step_deg: {step_deg}\n"))
+    task = load_task(tmp_path / "t.yaml")
+    s = task.spec
+    r = solve_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
+                         max_motor_step_rad=None if step_deg is None else math.radians(step_deg))
+    assert r.status == status, r.message
+    assert r.min_pressure_kPa == pytest.approx(68.25, abs=0.01)
+    if status == Status.DISCONTINUOUS:
+        assert math.degrees(r.max_motor_step_rad) == pytest.approx(37.4, abs=0.1)

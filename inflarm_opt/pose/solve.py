@@ -689,6 +689,20 @@ def searched_holds(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0)
     return out
 
 
+def stable_branches(robot: Robot, target, load, safety_factor: float = 1.0,
+                    extra_seeds: int = DEFAULT_EXTRA_SEEDS) -> list:
+    """[(motor angles, minimum pressure)] of every distinct stable equilibrium the global
+    search finds on the target that passes every check but the pressure range's top, lowest
+    pressure first: the pose's answer and alternatives, and the branches that need more than
+    the robot's maximum (which a pose does not list; a trajectory that finds no path from the
+    pose's branches tries them: along one, the path may be what names its failure)."""
+    stable, _, _ = search(robot, np.asarray(target, float), np.asarray(load, float),
+                          int(extra_seeds))
+    found = _candidate_attempts(robot, stable, target, load, safety_factor)
+    return [(a.motor, a.min_pressure_kPa)
+            for a in _distinct([a for a in found if a.verification.ok_but_pressure()])]
+
+
 def _after_search(robot, target, load, safety_factor, nlp, guess, method, searched, t0,
                   found=None):
     """The rest of :func:`solve_pose` once the global search has run (``searched`` = its

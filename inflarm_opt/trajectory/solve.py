@@ -48,6 +48,7 @@ from ..pose.solve import (
     first_answered_higher,
     solve_pose,
     stability_note,
+    stable_branches,
     torque_message,
 )
 from .problem import DEFAULT_SMOOTHNESS, build_trajectory_nlp, evaluate, pack, refine_guess, unpack
@@ -613,6 +614,21 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         if cheaper:
             timing["continuation"] = time.perf_counter() - t0
             main = best(runs)
+    if initial_guess is None and not main.ok_but_pressure and not inner:
+        # no path verifies from the pose's branches at sample 0: a stable branch there that
+        # needs more than the robot's maximum (which the pose leaves out) may still be
+        # continuous along the path, and name the failure (a soft heavy arm had been called
+        # unstable_equilibrium where its path on such a branch is discontinuous)
+        t0 = time.perf_counter()
+        for m, _ in stable_branches(robot, targets[0], loads[0], safety_factor):
+            if all(np.max(angle_gap(m, s_)) > SAME_PATH_RAD for s_ in starts
+                   if np.all(np.isfinite(s_))):
+                x0, _ = continued_guess(robot, targets, loads, safety_factor, m)
+                if x0 is not None:
+                    runs.append(_run(nlp, robot, x0, targets, loads, safety_factor,
+                                     smoothness, timing, method))
+        timing["continuation"] = timing.get("continuation", 0.0) + time.perf_counter() - t0
+        main = best(runs)
     if method == "nlp" and not (main.ok_but_pressure and main.stats.get("success")):
         # (an IPOPT run that failed yet verifies need not be the minimum, nor continuous: a
         # path from the yaw axis had kept a 42 deg first step and 19 % more pressure)
