@@ -102,9 +102,9 @@ def _chunk(robot: Robot, spec: MapTask, targets) -> list:
             prevs.append(prev)
             previous = answers
         # the payload job's checks beyond the answer (1 % more, and the larger factors on an
-        # arm that bends far or has motor limits), the searches of the chunk's points batched (a point where no
-        # limit binds has had them): where one holds, the payload job's own checks and climbs
-        # run, so the point gets that job's number
+        # arm that bends far or has motor limits), the searches of the chunk's points batched
+        # (a point where no limit binds has had them): where one holds, the payload job's own
+        # checks and climbs run, so the point gets that job's number
         check = [i for i, r in enumerate(got) if r.ok and r.active_limit != "reach"]
         if check:
             # (motor limits: a branch outside them at one load may be within them at a
@@ -365,8 +365,8 @@ def solve_sweep(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool
 def sweep_summary(spec: MapTask, runs) -> dict:
     """Per value the map's summary, and the first value (in sweep order) at which every point
     the arm reaches is solved (min_pressure: the load held everywhere within the pressure
-    range) with every such value, or (max_payload) of the values that solve the most points, the one whose weakest
-    point holds the most (``best_value_solved_points``: how many it solves): a design that
+    range) with every such value, or (max_payload) of the values that solve the most points,
+    the one whose weakest point holds the most (``best_value_solved_points``: how many it solves): a design that
     reaches fewer points does not win by leaving the hard ones out."""
     key, _ = spec.sweep
     rows = [{"value": v, **r.summary()} for v, r in runs]

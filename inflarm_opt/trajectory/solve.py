@@ -630,11 +630,11 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         timing["continuation"] = timing.get("continuation", 0.0) + time.perf_counter() - t0
         main = best(runs)
     if method == "nlp" and not (main.ok_but_pressure and main.stats.get("success")):
-        # (an IPOPT run that failed yet verifies need not be the minimum, nor continuous: a
-        # path from the yaw axis had kept a 42 deg first step and 19 % more pressure)
-        # IPOPT from no start verified: start it from the Newton path of each start too, and
-        # keep that path as evidence for the status (a path over a torque limit is
-        # torque_limit, as auto says, not not_converged)
+        # IPOPT from no start succeeded and verified: start it from the Newton path of each
+        # start too, and keep that path as evidence for the status (a path over a torque limit
+        # is torque_limit, as auto says, not not_converged) or as the answer (an IPOPT run that
+        # failed yet verifies need not be the minimum, nor continuous: a path from the yaw
+        # axis had kept a 42 deg first step and 19 % more pressure)
         runs += _newton_seeded(nlp, robot, x0s, targets, loads, safety_factor, smoothness,
                                timing)
         main = best(runs)
