@@ -366,8 +366,8 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") 
 
 
 def _newton_seeded(nlp, robot, x0s, targets, loads, sf, smoothness, timing) -> list[_Run]:
-    """For ``method="nlp"`` when IPOPT succeeded and verified from none of ``x0s``: IPOPT from
-    each start's Newton path (where Newton converges on every sample), and that path itself
+    """For ``method="nlp"`` when no IPOPT run from ``x0s`` both succeeded and verified: IPOPT
+    from each start's Newton path (where Newton converges on every sample), and that path itself
     unless IPOPT succeeds from it and verifies (a failed IPOPT run that verifies may have left
     the path: from the yaw axis, where sample 0's yaw is free, it had jumped 23-42 deg)."""
     out = []
@@ -472,9 +472,11 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         samples in one batched (compiled) call with the shared pressure in closed form,
         verified like every answer; the trajectory NLP (IPOPT) runs only where that does not
         converge or leaves the motor limits. "nlp": every run by IPOPT (the reference path);
-        where IPOPT verifies from no start, it starts from each start's Newton path too, and
-        that path is kept when IPOPT does not verify from it either (the evidence for the
-        status: a path over a torque limit is torque_limit, as with auto).
+        where no IPOPT run both succeeds and verifies, IPOPT starts from each start's Newton
+        path too, and that path is kept unless IPOPT succeeds from it and verifies (the
+        evidence for the status: a path over a torque limit is torque_limit, as with auto; or
+        the answer: verified paths needing the same pressure to 1e-9 are a tie won by the
+        smaller largest motor step, so an answer can be Newton's).
         ``solver.name`` says which produced the answer.
     time_s : (N,) array_like, optional
         Each sample's time from the start, s (not decreasing): carried into the result
@@ -619,10 +621,12 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         # needs more than the robot's maximum (which the pose leaves out) may still be
         # continuous along the path, and name the failure (a soft heavy arm had been called
         # unstable_equilibrium where its path on such a branch is discontinuous)
+        # Only those: the others (mirrors, and an on-axis sample 0's copies at every yaw) are
+        # the pose's branches, tried already; 94 on-axis copies continued had cost 15 s.
         t0 = time.perf_counter()
-        for m, _ in stable_branches(robot, targets[0], loads[0], safety_factor):
-            if all(np.max(angle_gap(m, s_)) > SAME_PATH_RAD for s_ in starts
-                   if np.all(np.isfinite(s_))):
+        top = robot.pressure_range_kPa[1]
+        for m, pm in stable_branches(robot, targets[0], loads[0], safety_factor):
+            if pm > top:
                 x0, _ = continued_guess(robot, targets, loads, safety_factor, m)
                 if x0 is not None:
                     runs.append(_run(nlp, robot, x0, targets, loads, safety_factor,
