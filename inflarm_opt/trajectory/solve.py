@@ -365,14 +365,17 @@ def _run(nlp, robot, x0, targets, loads, sf, smoothness, timing, method="auto") 
                 float(steps[i]) if steps.size else 0.0, i)
 
 
-def _newton_seeded(nlp, robot, x0s, targets, loads, sf, smoothness, timing) -> list[_Run]:
-    """For ``method="nlp"`` when no IPOPT run from ``x0s`` both succeeded and verified: IPOPT
-    from each start's Newton path (where Newton converges on every sample), and that path itself
-    unless IPOPT succeeds from it and verifies (a failed IPOPT run that verifies may have left
-    the path: from the yaw axis, where sample 0's yaw is free, it had jumped 23-42 deg)."""
+def _newton_seeded(nlp, robot, x0s, targets, loads, sf, smoothness, timing,
+                   paths=None) -> list[_Run]:
+    """For ``method="nlp"``: IPOPT from each start's Newton path (where Newton converges on
+    every sample; ``paths``: those paths, computed already), and that path itself unless IPOPT
+    succeeds from it and verifies (a failed IPOPT run that verifies may have left the path: from
+    the yaw axis, where sample 0's yaw is free, it had jumped 23-42 deg). Run when no IPOPT run
+    from ``x0s`` both succeeded and verified, and for the starts whose Newton path needs less
+    pressure than IPOPT's answer (:func:`_cheaper_newton`)."""
     out = []
-    for x0 in x0s:
-        xn, _ = _newton_path(robot, x0, targets, loads, sf)
+    for i, x0 in enumerate(x0s):
+        xn = _newton_path(robot, x0, targets, loads, sf)[0] if paths is None else paths[i]
         if xn is None:
             continue
         r = _run(nlp, robot, xn, targets, loads, sf, smoothness, timing, "nlp")
@@ -381,6 +384,25 @@ def _newton_seeded(nlp, robot, x0s, targets, loads, sf, smoothness, timing) -> l
             break  # (below: Newton from its own root, one step, to evaluate that path)
         out.append(_run(nlp, robot, xn, targets, loads, sf, smoothness, timing, "auto"))
     return out
+
+
+def _cheaper_newton(robot, x0s, targets, loads, sf, p_kPa):
+    """The starts of ``x0s`` whose Newton path converges and needs less than ``p_kPa`` (by more
+    than :data:`CHEAPER_BRANCH_RTOL`), and those paths. IPOPT's answer is a local one: from the
+    yaw axis, where sample 0's yaw is free, it had succeeded on a path needing 15.86 kPa where
+    the Newton path of the same start needs 14.89."""
+    starts, paths = [], []
+    for x0 in x0s:
+        xn, _ = _newton_path(robot, x0, targets, loads, sf)
+        if xn is None:
+            continue
+        Q, _ = unpack(xn, robot.structure)
+        pmin = statics.required_pressure_kPa(robot, statics.link_moments(robot, Q).max(axis=0),
+                                             sf)
+        if pmin < p_kPa * (1 - CHEAPER_BRANCH_RTOL):
+            starts.append(x0)
+            paths.append(xn)
+    return starts, paths
 
 
 class _LazyNLP:
@@ -473,10 +495,12 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         verified like every answer; the trajectory NLP (IPOPT) runs only where that does not
         converge or leaves the motor limits. "nlp": every run by IPOPT (the reference path);
         where no IPOPT run both succeeds and verifies, IPOPT starts from each start's Newton
-        path too, and that path is kept unless IPOPT succeeds from it and verifies (the
-        evidence for the status: a path over a torque limit is torque_limit, as with auto; or
-        the answer: verified paths needing the same pressure to 1e-9 are a tie won by the
-        smaller largest motor step, so an answer can be Newton's).
+        path too (from auto's guesses), and where one does, from the Newton path of each start
+        that needs less than its answer (IPOPT's is a local minimum); such a path is kept
+        unless IPOPT succeeds from it and verifies (the evidence for the status: a path over a
+        torque limit is torque_limit, as with auto; or the answer: verified paths needing the
+        same pressure to 1e-9 are a tie won by the smaller largest motor step, so an answer
+        can be Newton's).
         ``solver.name`` says which produced the answer.
     time_s : (N,) array_like, optional
         Each sample's time from the start, s (not decreasing): carried into the result
@@ -566,6 +590,12 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         x0s = _guesses(robot, targets, loads, safety_factor, initial_guess, starts,
                        0 if method == "auto" else GUESS_ROUNDS)
     timing["guess"] = time.perf_counter() - t0
+
+    def _newton_guesses():  # auto's guesses (IPOPT gets refined ones)
+        if method == "auto" or initial_guess is not None or inner:
+            return x0s
+        return _guesses(robot, targets, loads, safety_factor, None, starts, 0)
+
     runs = [_run(nlp, robot, x0, targets, loads, safety_factor, smoothness, timing, method)
             for x0 in x0s]
     limit = default_step_limit_rad(robot, targets) if max_motor_step_rad is None else \
@@ -639,9 +669,23 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         # is torque_limit, as auto says, not not_converged) or as the answer (an IPOPT run that
         # failed yet verifies need not be the minimum, nor continuous: a path from the yaw
         # axis had kept a 42 deg first step and 19 % more pressure)
-        runs += _newton_seeded(nlp, robot, x0s, targets, loads, safety_factor, smoothness,
-                               timing)
+        # Newton runs from auto's guesses: from IPOPT's refined ones it can land on another
+        # branch at later samples (a path from the yaw axis: a 169 deg step, where auto's
+        # guess gives a continuous path needing 14.89 kPa against IPOPT's 15.86)
+        runs += _newton_seeded(nlp, robot, _newton_guesses(), targets, loads, safety_factor,
+                               smoothness, timing)
         main = best(runs)
+    elif method == "nlp" and main.continuous(limit):
+        # IPOPT succeeded, on a local minimum: a start whose Newton path needs less is solved
+        # from that path too; on most paths this costs one batched Newton solve per start
+        t0 = time.perf_counter()
+        cheap, paths = _cheaper_newton(robot, _newton_guesses(), targets, loads,
+                                       safety_factor, main.min_pressure_kPa)
+        timing["nlp"] = timing.get("nlp", 0.0) + time.perf_counter() - t0
+        if cheap:
+            runs += _newton_seeded(nlp, robot, cheap, targets, loads, safety_factor,
+                                   smoothness, timing, paths)
+            main = best(runs)
     free = None
     if not main.ok_but_pressure and robot.motor_limits_rad is not None:
         unlimited = dataclasses.replace(robot, motor_limits_rad=None)
