@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import math
 
 import numpy as np
 import pytest
@@ -426,7 +427,8 @@ def test_soft_link_estimation_diverges_where_newton_estimates():
     assert r.load_error_N <= ATOL_BASELINE_LOAD_N
     c = compare_estimate(SOFT, qm, tau, 60.0, true_load_N=ARTICLE_LOAD_N)
     nlp, fp = c.methods
-    assert fp.status == bl.DIVERGED and not fp.ok and fp.load_error_N is None
+    assert fp.status == bl.DIVERGED and not fp.ok and fp.load_error_N == math.inf  # "n/a"
+    assert np.all(np.isnan(fp.load_N))  # its last iterate is no estimate
     assert nlp.status == r.status
 
 
@@ -541,3 +543,51 @@ def test_compare_of_an_estimate_task_solves_it_with_the_tasks_settings(tmp_path,
     kw = seen[0]
     assert kw["ambiguity_seeds"] == 2 and kw["max_condition_number"] == 50
     assert kw["noise"].torque_sigma_Nm == 0.05
+
+
+SOFT20 = "robot:\n  spring_stiffness_Nm_per_rad: 20\n  pressure_range_kPa: [10, 200]\n"
+
+
+@pytest.mark.parametrize("task", [
+    "task: {kind: pose, target_m: [0.7, 0.4, 0.5], load_N: [0, 10, -15]}\n",
+    "task: {kind: trajectory, start_m: [0.7, 0.4, 0.5], end_m: [0.7, 0.3, 0.5], samples: 3,"
+    " load_N: [0, 10, -15]}\n"], ids=["pose", "trajectory"])
+def test_compare_draws_a_figure_when_every_clik_fails_at_its_start(task, tmp_path, capsys):
+    """k = 20 Nm/rad: the CLIK's first fixed point stalls (fixed_point_failed), so no CLIK has
+    a history; the figure had failed on an empty log axis (exit 3, nothing written)."""
+    path, png, out = tmp_path / "soft.yaml", tmp_path / "c.png", tmp_path / "c.json"
+    path.write_text(SOFT20 + task)
+    assert main(["compare", str(path), "--plot", str(png), "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["methods"][0]["status"] == "solved"
+    assert all(m["status"] == "fixed_point_failed" for m in data["methods"][1:])
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_fixed_point_that_does_not_converge_gives_no_load(tmp_path, capsys):
+    """At k = 20 and 100 kPa the fixed point stops at its iteration limit on the NLP's own
+    reading: its last iterate (26 N off) had been reported as its load and drawn as one."""
+    path, png, out = tmp_path / "one.yaml", tmp_path / "c.png", tmp_path / "c.json"
+    path.write_text(SOFT20 + "task:\n  kind: estimate\n  pressure_kPa: 100\n"
+                    "  motor_angles_deg: [-39.80720061525545, 94.87411781495395,"
+                    " -69.97753272116618]\n"
+                    "  motor_torques_Nm: [7.000000000000002, -1.0238635286238602,"
+                    " -0.5234056239232885]\n  true_load_N: [0, 10, -15]\n")
+    assert main(["compare", str(path), "--plot", str(png), "--json", str(out)]) == 0
+    nlp, fp = json.loads(out.read_text())["methods"]
+    assert nlp["status"] == "solved" and fp["status"] == bl.MAX_ITERATIONS
+    np.testing.assert_allclose(nlp["load_N"], [0, 10, -15], atol=1e-9)
+    assert fp["load_N"] == [None] * 3 and fp["load_error_N"] is None
+    row = next(line for line in capsys.readouterr().out.splitlines()
+               if line.startswith("fixed point "))
+    assert row.split()[7] == "n/a"  # the load error: no answer (not "-", no such figure)
+
+
+def test_compare_names_a_task_dt_s_the_clik_cannot_step_through(tmp_path, capsys):
+    path = tmp_path / "slow.yaml"
+    path.write_text("task: {kind: trajectory, start_m: [0.9, -0.3, 0.3], end_m: [0.9, -0.29,"
+                    " 0.3], speed_m_per_s: 0.00001, dt_s: 20000, load_N: [0, 10, -15]}\n")
+    assert main(["compare", str(path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert f"{path}: task.dt_s:" in err and "20000 s" in err and "--dt" in err

@@ -94,7 +94,20 @@ def plot_compare(comparison, axes=None):
     else:
         axes[1].set_xlabel("CLIK time [s]")
     for ax in axes:
-        _log_ticks(ax)
+        ax.set_yscale("log")
+        if ax.lines:
+            _log_ticks(ax)
+    if not axes[1].lines:  # every CLIK failed at its start (a soft arm: fixed_point_failed)
+        from matplotlib.ticker import NullLocator
+
+        axes[1].yaxis.set_major_locator(NullLocator())
+        axes[1].yaxis.set_minor_locator(NullLocator())
+        for ax in axes:
+            if not any(len(line.get_xdata()) > 2 for line in ax.lines):  # no time axis
+                ax.set_xlim(0.0, 1.0)
+        axes[1].text(0.5, 0.5, "no CLIK run has a history: "
+                     + ", ".join(f"{m.method} {m.status}" for m in comparison.methods[1:]),
+                     transform=axes[1].transAxes, ha="center", va="center", fontsize=9)
     # beside the axes: inside, a fixed corner had covered the last samples' gaps and the
     # 6-D CLIK's curve
     axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -121,16 +134,26 @@ def plot_estimate_compare(comparison, axes=None):
     x = np.asarray(times, float) if times is not None else np.arange(loads[0].shape[0])
     marker = "o" if x.size <= 20 else None
     truth = comparison.nlp_result.true_load_N
+    missing = [int(np.sum(~np.all(np.isfinite(f), axis=1))) for f in loads]
     for j, c in enumerate("xyz"):
-        for m, f, ls in zip(comparison.methods, loads, ("-", "--")):
+        for m, f, ls, k in zip(comparison.methods, loads, ("-", "--"), missing):
+            none = f" ({k} of {len(f)} without an answer: {m.status})" if k and j == 0 else ""
             axes[0].plot(x, f[:, j], ls=ls, marker=marker, ms=4, lw=1, color=f"C{j}",
-                         label=f"{m.method} f_{c}")
+                         label=f"{m.method} f_{c}{none}")
         if truth is not None:
             axes[0].plot(x, np.atleast_2d(truth)[:, j], color="k", lw=0.6, marker=marker,
                          ms=2, label="truth" if j == 0 else None)
     gap = np.linalg.norm(loads[1] - loads[0], axis=1)
     axes[1].semilogy(x, np.maximum(gap, FLOOR), marker=marker or ".", ms=3, lw=0.5)
-    _log_ticks(axes[1])
+    if np.isfinite(gap).any():
+        _log_ticks(axes[1])
+    else:  # no reading answered by both: nothing to compare
+        from matplotlib.ticker import NullLocator
+
+        axes[1].yaxis.set_major_locator(NullLocator())
+        axes[1].yaxis.set_minor_locator(NullLocator())
+        axes[1].text(0.5, 0.5, "no reading answered by both methods", ha="center",
+                     va="center", transform=axes[1].transAxes, fontsize=9)
     every = np.concatenate([f[np.isfinite(f)] for f in loads])
     if every.size:  # robust limits: a reading far off (a diverged fixed point) stays visible
         lo, hi = np.percentile(every, [1, 99])
@@ -151,7 +174,8 @@ def _estimate_bars(comparison, loads, axes=None):
     else:
         ax = axes[0] if isinstance(axes, (list, tuple, np.ndarray)) else axes
     truth = comparison.nlp_result.true_load_N
-    bars = [(m.method + f" ({m.status})", f[0]) for m, f in zip(comparison.methods, loads)]
+    bars = [(m.method + f" ({m.status}{'' if np.all(np.isfinite(f[0])) else ': no answer'})",
+             f[0]) for m, f in zip(comparison.methods, loads)]
     if truth is not None:
         bars.append(("truth", np.atleast_2d(truth)[0]))
     x, w = np.arange(3), 0.8 / len(bars)

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from .. import baseline as bl
+from ..baseline.clik import MAX_EULER_STEPS
 from ..core.angles import wrap_angle
 from ..core.errors import TaskError
 from ..core.results import jsonable
@@ -283,7 +284,15 @@ def compare_trajectory_task(task, *, clik_options: bl.CLIKOptions | None = None,
     s = task.spec
     opts = clik_options or bl.CLIKOptions()
     if getattr(s, "dt_s", None):
-        opts = dataclasses.replace(opts, sample_time_s=float(s.dt_s))
+        try:
+            opts = dataclasses.replace(opts, sample_time_s=float(s.dt_s))
+        except TaskError:  # the task's time between samples over the CLIK's Euler step
+            n = float(s.dt_s) / opts.dt_s
+            raise TaskError(f"the CLIK spends dt_s / --dt = {n:.3g} Euler steps of"
+                            f" {opts.dt_s:g} s on each sample, over its"
+                            f" {MAX_EULER_STEPS:,}: a smaller task dt_s ({s.dt_s:g} s) or a"
+                            f" larger --dt compares it", getattr(task, "source", None),
+                            "task.dt_s") from None
     step = getattr(s, "max_motor_step_deg", None)
     return compare_trajectory(task.robot, s.targets_m, s.loads_N, s.safety_factor,
                               clik_options=opts, modes=modes,
@@ -291,8 +300,12 @@ def compare_trajectory_task(task, *, clik_options: bl.CLIKOptions | None = None,
 
 
 def _common_load_error(load, truth, mask):
-    if truth is None or not mask.any():
+    """The largest |f - f_true| over the readings ``mask`` answered: None without a truth,
+    inf (shown "n/a") when none was answered."""
+    if truth is None:
         return None
+    if not mask.any():
+        return math.inf
     return float(np.max(np.linalg.norm(load[mask] - truth[mask], axis=1)))
 
 
@@ -357,9 +370,11 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
                             " readings at one pressure", key="pressure_kPa")
         robot = robot.at_pressure(float(np.ravel(pressure_kPa)[0]))
     runs, fp_wall, ev = _fixed_point_all(robot, qm, tau, fopts)
-    fp_load = np.array([r.load_N for r in runs])
-    fp_qk = np.array([r.spring_angles_rad for r in runs])
     fp_ok = np.array([r.ok for r in runs])
+    # a reading the fixed point did not converge on has no answer (nan, null in the JSON,
+    # a gap in the figure), as the NLP's failed ones: its last iterate is no estimate
+    fp_load = np.where(fp_ok[:, None], np.array([r.load_N for r in runs]), math.nan)
+    fp_qk = np.where(fp_ok[:, None], np.array([r.spring_angles_rad for r in runs]), math.nan)
     both = batch.answered & fp_ok
     rows = []
     for name, status, msg, ok, load, qk, wall, its, own in (
