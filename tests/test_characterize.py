@@ -12,10 +12,12 @@ from inflarm_opt.characterization import synthetic as GEN
 from inflarm_opt.characterization.cli import run_setup
 from inflarm_opt.characterization.fit import (
     BenchSetup,
+    CharacterizationError,
     TableRow,
     characterize,
     characterize_table,
     fit_line,
+    fit_pressure,
     to_angle_torque,
 )
 from inflarm_opt.characterization.task import load_setup
@@ -439,3 +441,38 @@ def test_the_figure_lists_m_max_only_where_a_row_has_one(tmp_path):
 
     assert "M_max (mean torque above M_w)" not in labels("null")
     assert "M_max (mean torque above M_w)" in labels(9.0)
+
+
+def _saturating_bench(extra=()):
+    """12 exact points of k = 182.56 at 10 kPa (M_w = 4.105 Nm), 38 saturated at 4.99 Nm."""
+    theta = np.r_[0.002 * np.arange(12), np.linspace(0.03, 0.40, 38)]
+    tau = np.r_[182.56 * theta[:12], np.full(38, 4.99)]
+    for a, t in extra:
+        theta, tau = np.r_[theta, a], np.r_[tau, t]
+    return theta, tau
+
+
+@pytest.mark.parametrize("extra", [(0.4, 4.05), (0.4, 4.10), (0.05, 4.08)])
+def test_a_saturated_point_under_m_w_stays_out_of_the_linear_range(extra):
+    """A saturated point that noise put just under M_w had joined the line fit: at 0.4 rad it
+    made k 12.28 +- 5.53 Nm/rad and the pressure was refused, at 0.05 rad k was 170.53 +- 3.09
+    (-6.6 %) and written into the robot."""
+    s = BenchSetup()
+    assert s.wrinkling_moment_Nm(10.0) == pytest.approx(4.105, abs=1e-3)
+    e = fit_pressure(s, 10.0, *_saturating_bench([extra]))
+    assert e.k_Nm_per_rad == pytest.approx(182.56, rel=1e-9)
+    assert e.n_linear == 12 and e.n_saturated == 39
+    assert e.M_max_Nm == pytest.approx((38 * 4.99 + extra[1]) / 39, rel=1e-12)
+
+
+def test_a_constant_torque_is_no_spring_through_the_origin():
+    """20 points at 2.0 +- 0.01 Nm over 0.01-0.0385 rad: through the origin that had been
+    k = 73.18 +- 5.98 Nm/rad, a robot written."""
+    rng = np.random.default_rng(3)
+    theta = np.linspace(0.01, 0.0385, 20)
+    with pytest.raises(CharacterizationError, match="does not grow with the angle"):
+        fit_pressure(BenchSetup(), 20.0, theta, 2.0 + rng.normal(0, 0.01, 20))
+    with pytest.raises(CharacterizationError, match="same angle"):  # 5 copies of one point
+        fit_pressure(BenchSetup(), 20.0, np.full(5, 0.01), np.full(5, 1.0))
+    noisy = fit_pressure(BenchSetup(), 20.0, theta, 180 * theta + rng.normal(0, 0.3, 20))
+    assert noisy.k_Nm_per_rad == pytest.approx(180, rel=0.1)  # a real spring, noisy: kept

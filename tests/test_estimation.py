@@ -544,3 +544,33 @@ def test_csv_within_validity_is_nan_without_an_answer_as_the_json_is_null():
     assert str(batch.status[0]) == "solved" and rows[0][col] == "1"
     assert str(batch.status[1]) not in E.ANSWERED, batch.status[1]
     assert rows[1][col] == "nan"
+
+
+def test_a_reading_flagged_alone_is_shaded_in_the_log_figure():
+    """A log whose middle reading is unobservable: its band spans halfway to its neighbours
+    (t = 1.5 to 2.5 s); fill_between(step="mid") had drawn nothing for a lone flag."""
+    from matplotlib.collections import PolyCollection
+
+    from inflarm_opt.estimation.plot import plot_estimate_log
+
+    qm = np.radians([[30, 30, 60]] * 5)
+    qm[2] = np.radians([10, 20, 0.2])
+    tau = np.array([[4.857, -13.227, -4.050]] * 5)
+    tau[2] = [1, 2, 0.01]
+    log = E.estimate_log(ia.Robot(), np.arange(5.0), qm, tau, 50.0, progress=False).estimates
+    assert [str(s) for s in log.status].count("unobservable") == 1
+    fig = plot_estimate_log(np.arange(5.0), log)
+    bands = [c for c in fig.axes[0].collections if isinstance(c, PolyCollection)
+             and c.get_label() == "unobservable"]
+    assert len(bands) == 1
+    (box,) = bands[0].get_paths()
+    x = box.vertices[:, 0]
+    assert (x.min(), x.max()) == pytest.approx((1.5, 2.5))
+
+
+@pytest.mark.parametrize("args, key", [((-1.0,), "torque_sigma_Nm"), ((0.0,), "torque_sigma_Nm"),
+                                       ((0.1, -0.01), "angle_sigma_rad"),
+                                       ((True,), "torque_sigma_Nm")])
+def test_the_api_refuses_the_noise_a_task_file_refuses(args, key):
+    with pytest.raises(TaskError, match=key):
+        E.NoiseModel(*args)

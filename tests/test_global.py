@@ -552,6 +552,43 @@ def test_a_log_keeps_an_ambiguous_reading_ambiguous_when_continuity_picks():
     assert log.status[3] == ia.Status.AMBIGUOUS and log.condition_number[3] <= 100
 
 
+AMB_LOG = np.array([  # k = 40: a path whose last reading has 3 stable roots within M_w
+    [3.81, -13.477815713972099, 51.488164512010265, 72.353220275393909, -2.1210885355941387,
+     13.365297227063616, 3.3969857606248537],
+    [3.82, -12.788010318187698, 51.525354859673016, 72.789610768412174, -1.8213330979242388,
+     13.83686090533573, 3.7044706538217476],
+    [3.83, -12.095049672208471, 51.550616748482327, 73.2175472500778, -1.5197668422575901,
+     14.302727436267912, 4.0135380324001071],
+    [3.86, -9.9989496490603518, 51.554751219402114, 74.45012039352595, -0.61129989839368593,
+     15.659509403632578, 4.9418554797127081]])
+
+
+def test_a_reading_whose_newton_root_is_unobservable_is_ambiguous_alone_as_in_a_log():
+    """Newton's root of the last reading has cond 3.83 over the limit 3.5; the search finds two
+    more stable roots within M_w (cond 3.46 and 2.99). In a log the reading was ambiguous,
+    answered by an observable candidate; alone it had been unobservable, with no load."""
+    robot = ia.Robot(links=(ia.Link(stiffness_Nm_per_rad=40.0),) * 2)
+    qm, tau = np.radians(AMB_LOG[:, 1:4]), AMB_LOG[:, 4:]
+    one = ia.estimate(robot, qm[-1], tau[-1], 60.0, max_condition_number=3.5)
+    log = ia.estimate_log(robot, AMB_LOG[:, 0], qm, tau, 60.0, progress=False,
+                          max_condition_number=3.5).estimates
+    assert one.status == log.status[-1] == ia.Status.AMBIGUOUS, one.message
+    assert len(one.candidates) == 3 and one.condition_number <= 3.5
+    assert log.condition_number[-1] <= 3.5
+    truth = [c["load_N"] for c in one.candidates]
+    assert any(np.allclose(one.load_N, f, atol=1e-9) for f in truth)
+    assert any(np.allclose(log.load_N[-1], f, atol=1e-9) for f in truth)
+
+
+def test_an_unstable_root_is_unstable_whatever_its_condition_number():
+    """At motor angles where the rigid arm's cond is 4.5, Newton's only root bends a spring
+    -85.8 deg and is unstable (-2.9e4 Nm/rad), its cond 111: the reading had been called
+    unobservable (arm nearly stretched), as if the torques could not determine a load."""
+    r = ia.estimate(ia.Robot(), np.radians([30, 30, 60]), [500, -900, 300], 60)
+    assert r.status == ia.Status.UNSTABLE, r.message
+    assert r.stiffness_margin_Nm_per_rad < 0 and np.all(np.isnan(r.load_N))
+
+
 def test_ambiguous_log_rows_carry_their_candidates_in_the_csv(random_readings, tmp_path):
     import csv
     import json

@@ -168,7 +168,8 @@ def fit_line(x, y, through_origin: bool = True) -> LineFit:
         raise TaskError(f"{n} point(s), the fit needs at least {need}")
     xc, yc = (x, y) if through_origin else (x - x.mean(), y - y.mean())
     sxx = float(xc @ xc)
-    if not sxx > 0:
+    if not sxx > 0 or np.ptp(x) == 0:  # (through the origin too: one angle repeated is one
+        # point, whose exact line would claim sigma 0)
         raise TaskError("all points have the same angle")
     slope = float(xc @ yc) / sxx
     intercept = 0.0 if through_origin else float(y.mean() - slope * x.mean())
@@ -200,6 +201,34 @@ def _with_modulus(setup: BenchSetup, entries, k_bar: float):
     return tuple(out)
 
 
+#: Rounds of the linear range's fit: each drops the points below M_w that the line puts past it.
+LINEAR_ROUNDS = 10
+
+
+def _check_relation(theta, tau, pressure_kPa):
+    """Through the origin a torque with no relation to the angle still gives a positive
+    slope (a constant 2 Nm: k = 73 +- 6 Nm/rad): refused when a line with an intercept finds
+    no slope beyond the scatter but an intercept beyond it (the data are a constant torque,
+    not a spring)."""
+    if theta.size < 3:
+        return
+    try:
+        free = fit_line(theta, tau, through_origin=False)
+    except ValueError:
+        return
+    x = theta - theta.mean()
+    n = theta.size
+    s = free.sigma_slope * math.sqrt(float(x @ x))  # the residuals' standard deviation
+    sigma_b = s * math.sqrt(1.0 / n + theta.mean() ** 2 / float(x @ x))
+    if not abs(free.slope) > MIN_SLOPE_SIGMAS * free.sigma_slope and \
+            abs(free.intercept) > MIN_SLOPE_SIGMAS * sigma_b:
+        raise CharacterizationError(
+            f"the torque does not grow with the angle: a line with an intercept gives"
+            f" {free.slope:.4g} +- {free.sigma_slope:.3g} Nm/rad and {free.intercept:.4g} Nm at"
+            f" zero angle (a constant torque, not a spring through the origin; check the data,"
+            f" its units and the linear range)", key=f"pressure {pressure_kPa:g} kPa")
+
+
 def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm,
                  weight_torque_Nm: float = 0.0) -> PressureEntry:
     """Table-3 row from the bench points of one pressure (E left NaN: it needs k_bar); the
@@ -214,16 +243,39 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm,
     theta, tau = np.asarray(angle_rad, float), np.asarray(torque_Nm, float)
     M_w = setup.wrinkling_moment_Nm(pressure_kPa)
     below = np.abs(tau) < M_w  # the bench may push either way: the moment is |tau|
-    try:
-        origin = setup.fit == FIT_ORIGIN
-        held = weight_torque_Nm if origin else 0.0  # at the rest angle
-        line = fit_line(theta[below], tau[below] - held, origin)
-        if origin:
-            line = replace(line, intercept=float(weight_torque_Nm))
-    except ValueError as err:
-        raise CharacterizationError(
-            f"{int(below.sum())} of {tau.size} points below M_w = {M_w:.4g} Nm: cannot fit"
-            f" k ({err})", key=f"pressure {pressure_kPa:g} kPa") from None
+    origin = setup.fit == FIT_ORIGIN
+    held = weight_torque_Nm if origin else 0.0  # at the rest angle
+    # the start: per direction, the points at smaller angles than the first that reaches M_w
+    # (the sweep's linear part); then the line decides which points below M_w belong to it
+    first = np.full(theta.shape, np.inf)
+    for side in (theta > 0, theta < 0):
+        hit = side & ~below
+        if hit.any():
+            first[side] = np.min(np.abs(theta[hit]))
+    linear = below & (np.abs(theta) < first)
+    if linear.sum() < (2 if origin else 3):
+        linear = below
+    for _ in range(LINEAR_ROUNDS):
+        try:
+            line = fit_line(theta[linear], tau[linear] - held, origin)
+        except ValueError as err:
+            raise CharacterizationError(
+                f"{int(linear.sum())} of {tau.size} points in the linear range (below M_w ="
+                f" {M_w:.4g} Nm): cannot fit k ({err})",
+                key=f"pressure {pressure_kPa:g} kPa") from None
+        # a point below M_w at an angle where the line is past M_w by more than the scatter is
+        # a saturated one that noise put under M_w: it is not in the linear range (one such
+        # point at 0.4 rad had made k 12.28 +- 5.53 Nm/rad of a 182.56 Nm/rad link)
+        r = tau[linear] - held - line.slope * theta[linear] - (0.0 if origin else line.intercept)
+        scatter = float(np.sqrt(r @ r / max(1, r.size - (1 if origin else 2))))
+        past = np.abs(line.slope * theta + line.intercept + held) > M_w + 3 * scatter
+        keep = below & ~(past & (line.slope > 0))
+        if np.array_equal(keep, linear):
+            break
+        linear = keep
+    if origin:
+        line = replace(line, intercept=float(weight_torque_Nm))
+        _check_relation(theta[linear], tau[linear], pressure_kPa)
     if not line.slope > 0:
         raise CharacterizationError(
             f"the fitted stiffness is {line.slope:.4g} Nm/rad: torque must grow with the angle"
@@ -234,7 +286,7 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm,
             f" {MIN_SLOPE_SIGMAS:g} sigma of zero: the torque does not grow with the angle beyond"
             " the data's scatter (check the data, its units and the linear range)",
             key=f"pressure {pressure_kPa:g} kPa")
-    above = np.abs(tau[~below])
+    above = np.abs(tau[~linear])
     return PressureEntry(
         pressure_kPa=float(pressure_kPa), k_Nm_per_rad=line.slope,
         sigma_k_Nm_per_rad=line.sigma_slope,

@@ -18,9 +18,24 @@ FLAG_STYLE = {UNOBSERVABLE: ("grey", "unobservable"),
 
 
 def _shade(ax, t, mask, color, label):
-    if np.any(mask):
-        ax.fill_between(t, 0, 1, where=mask, transform=ax.get_xaxis_transform(), color=color,
-                        alpha=0.18, lw=0, step="mid", label=label)
+    """A band over each run of flagged readings, each reading's cell reaching halfway to its
+    neighbours (``fill_between(step="mid")`` drew nothing for a reading flagged alone)."""
+    t, mask = np.asarray(t, float), np.asarray(mask, bool)
+    if not mask.any():
+        return
+    from matplotlib.collections import PolyCollection
+
+    if t.size > 1:
+        mid = (t[1:] + t[:-1]) / 2
+        left = np.r_[2 * t[0] - mid[0], mid]
+        right = np.r_[mid, 2 * t[-1] - mid[-1]]
+    else:
+        left, right = t - 0.5, t + 0.5
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
+    a, b = left[edges[::2]], right[edges[1::2] - 1]
+    boxes = [[(x0, 0.0), (x0, 1.0), (x1, 1.0), (x1, 0.0)] for x0, x1 in zip(a, b)]
+    ax.add_collection(PolyCollection(boxes, transform=ax.get_xaxis_transform(), color=color,
+                                     alpha=0.18, lw=0, label=label), autolim=False)
 
 
 def _legend(ax):

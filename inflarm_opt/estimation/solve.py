@@ -332,9 +332,12 @@ def _assemble(problem, robot, qm, tau, p, X, ev, limit, noise, cands=None) -> Es
     if robot.motor_torque_limits_Nm is not None:
         excess = np.abs(tau) - np.asarray(robot.motor_torque_limits_Nm, float)
         over = np.any(excess > ATOL_TORQUE_NM, axis=1)
-    order = np.array([Status(v) for v in (UNOBSERVABLE, UNSTABLE, NOT_CONVERGED, TORQUE_LIMIT,
+    # unstable before unobservable: an unstable root's condition number is that of a pose the
+    # arm cannot rest in (a reading at a rigid cond of 4.5 had been unobservable, cond 111
+    # taken at a root bent -85.8 deg)
+    order = np.array([Status(v) for v in (UNSTABLE, UNOBSERVABLE, NOT_CONVERGED, TORQUE_LIMIT,
                                           AMBIGUOUS, OUTSIDE_VALIDITY, SOLVED)], dtype=object)
-    status = order[np.select([~observable, ev["unstable"], ~ev["conv"], over, ambiguous,
+    status = order[np.select([ev["unstable"], ~observable, ~ev["conv"], over, ambiguous,
                               ~valid], np.arange(6), 6)]
     ans = np.isin(status, ANSWERED)
     blank = np.where(ans[:, None], 1.0, np.nan)
@@ -539,11 +542,14 @@ def _ambiguity(problem, robot, qm, tau, p, X, ev, seeds, verify, prev=None,
                     cands[i].append(_candidate(X[:, i], ev["ee"][i], ev["moments"][i]))
                 cands[i].append(_candidate(x, evs["ee"][jj], evs["moments"][jj]))
     for i in idx:
-        seen = _candidate_conditions(robot, qm[i], cands[i]) <= limit if cands[i] and \
-            not primary_ok[i] else np.zeros(0, bool)
-        if seen.any():  # the answer wrinkles a link, the search found roots within M_w: those
-            # are the candidates, and the first observable one is the answer (an unobservable
-            # one would not determine the load: the answer then stays)
+        swap = cands[i] and (not primary_ok[i] or ev["cond"][i] > limit)
+        seen = _candidate_conditions(robot, qm[i], cands[i]) <= limit if swap else \
+            np.zeros(0, bool)
+        if seen.any():  # the answer wrinkles a link or does not determine the load, and the
+            # search found roots within M_w: those are the candidates, and the first
+            # observable one is the answer (an unobservable one would not determine the load:
+            # the answer then stays), as in a log (a reading that is ambiguous in a log had
+            # been unobservable alone, Newton's root at cond 3.83 over the limit 3.5)
             k = int(np.argmax(seen))
             cands[i].insert(0, cands[i].pop(k))
             X[:, i] = np.concatenate([cands[i][0]["load_N"], cands[i][0]["spring_angles_rad"]])
