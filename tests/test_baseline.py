@@ -591,3 +591,20 @@ def test_compare_names_a_task_dt_s_the_clik_cannot_step_through(tmp_path, capsys
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert f"{path}: task.dt_s:" in err and "20000 s" in err and "--dt" in err
+
+
+def test_a_comparison_is_a_result_with_the_nlps_status():
+    """ia.compare's Comparison had no raise_for_status and no status or message in its
+    to_dict, against the README's "every result derives from ia.Result"."""
+    import inflarm_opt as ia
+
+    c = ia.compare(load_task(PAPER_POSE_FILE))
+    assert isinstance(c, ia.Result) and c.raise_for_status() is c
+    d = c.to_dict()
+    assert d["status"] == "solved" == str(c.status) and d["message"] == c.nlp.message
+    far = load_task(PAPER_POSE_FILE)
+    far = dataclasses.replace(far, spec=dataclasses.replace(far.spec, target_m=(1.5, 0.0, 0.0)))
+    bad = ia.compare(far, modes=("position",))
+    assert bad.status == "unreachable" and not bad.ok
+    with pytest.raises(ia.InfeasibleTask, match="the arm reaches"):
+        bad.raise_for_status()

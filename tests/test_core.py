@@ -487,3 +487,19 @@ def test_reported_pressures_stay_inside_the_range(robot):
         assert r.ok
         lo, hi = robot.pressure_range_kPa
         assert lo <= r.pressure_kPa <= hi
+
+
+@pytest.mark.tier1
+def test_the_nearest_branch_breaks_a_tie_in_the_largest_gap_by_every_angle():
+    """Both rigid branches are 43.5 deg off the answer in yaw, the largest gap of each: the
+    first listed (elbow -19.4 deg against the answer's +21.0) had been taken, though the other
+    is nearer in every other angle."""
+    answer = np.radians([-9.395, -68.201, 21.001])
+    branches = np.radians([[34.077, -54.066, -19.399], [34.077, -78.65, 19.40]])
+    np.testing.assert_allclose(angles.nearest_branch(branches, answer), branches[1], atol=1e-12)
+    np.testing.assert_allclose(angles.nearest_branch(branches[::-1], answer), branches[1],
+                               atol=1e-12)
+    shifted = branches + [[0, 0, 0], [2 * np.pi, 0, -2 * np.pi]]  # whole turns: the same gaps
+    np.testing.assert_allclose(angles.nearest_branch(shifted, answer), branches[1], atol=1e-9)
+    far = np.radians([[90.0, 0, 0], [-9.0, -68.0, 21.0]])  # no tie: the smaller largest gap
+    np.testing.assert_allclose(angles.nearest_branch(far, answer), far[1], atol=1e-12)

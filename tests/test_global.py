@@ -893,3 +893,25 @@ def test_simulate_loads_the_arm_gradually_where_newton_from_rest_finds_an_unstab
     assert worse.status == "unstable"
     assert worse.solver.return_status.endswith("the load in 20 steps from rest ended on an"
                                                " equilibrium that fails the checks too")
+
+
+def test_joint_limits_says_when_the_answer_without_them_also_needs_too_much_pressure():
+    """Every stable equilibrium on the target lies outside the motor limits and needs 71.08
+    kPa or more, over the 66.91 kPa maximum: the message had offered the one without the limits
+    as an answer."""
+    links = (ia.Link(length_m=0.9773271526184233, hinge_offset_m=0.33545162055519023,
+                     radius_m=0.04098815865338422,
+                     stiffness_Nm_per_rad=(146.92474247348235, 71.74689052291549)),
+             ia.Link(length_m=0.7157851945119342, hinge_offset_m=0.14256590728071838,
+                     radius_m=0.0475029007653939,
+                     stiffness_Nm_per_rad=(141.40143112758835, 105.41024974022783)))
+    robot = ia.Robot(links=links, pressure_range_kPa=(3.32, 66.91),
+                     motor_limits_deg=((-149.601, 101.101), (-186.22, -38.24),
+                                       (-83.083, 123.004)),
+                     wrinkling_criterion="collapse")
+    r = ia.solve_pose(robot, [0.35870174652575426, 0.709290938852483, 1.3050551115275846],
+                      [-4.920215386978052, 10.604418315082274, 2.3261822594663593],
+                      1.399543792377495)
+    assert r.status == ia.Status.JOINT_LIMITS
+    assert "also needs more pressure than the maximum (71.08 kPa" in r.message
+    assert "the maximum 66.91 kPa" in r.message

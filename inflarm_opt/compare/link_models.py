@@ -21,7 +21,7 @@ import numpy as np
 
 from ..core.angles import wrap_angle
 from ..core.errors import TaskError
-from ..core.results import jsonable
+from ..core.results import Result, jsonable
 from ..core.status import Status
 from ..model.beam import MAX_HINGES
 from ..model.link import probe_stiffness, young_modulus_from_stiffness
@@ -142,8 +142,10 @@ class ModelAnswer:
 
 
 @dataclass(frozen=True)
-class LinkModelComparison:
-    """The task under two link models.
+class LinkModelComparison(Result):
+    """The task under two link models: a :class:`~inflarm_opt.core.results.Result` (``status``
+    the first failed answer's, ``not_converged`` when both hold but a difference could not be
+    computed, a model's forward statics having found no equilibrium; else the first answer's).
 
     ``answers`` (the task's robot first); ``differences``: ``motor_angles_deg`` the largest
     wrapped motor-angle gap, ``min_pressure_kPa`` the second minus the first, and for pose and
@@ -153,35 +155,41 @@ class LinkModelComparison:
     ``same_branch``, whether the second answer is on the first one's IK branch.
     """
 
+    status: str = field(init=False)
+    message: str = field(init=False)
     kind: str
     answers: tuple[ModelAnswer, ModelAnswer]
     differences: dict
     results: tuple = field(repr=False, default=())
 
-    @property
-    def ok(self) -> bool:
-        return all(a.ok for a in self.answers) and all(
-            math.isfinite(v) for v in self.differences.values() if not isinstance(v, bool))
-
-    @property
-    def status(self) -> str:
-        """The first failed answer's status; ``not_converged`` when both hold but a difference
-        could not be computed (a model's forward statics found no equilibrium); the first
-        answer's when the comparison holds."""
-        bad = next((a.status for a in self.answers if not a.ok), None)
-        if bad is not None:
-            return bad
-        return self.answers[0].status if self.ok else str(Status.NOT_CONVERGED)
-
-    @property
-    def message(self) -> str:
+    def __post_init__(self):
         bad = next((a for a in self.answers if not a.ok), None)
         if bad is not None:
-            return f"{bad.model}: {bad.message}"
-        return "the two link models' answers could not be compared (a difference is not finite)"
+            status, msg = bad.status, f"{bad.model}: {bad.message}"
+        elif not self._comparable:
+            status = str(Status.NOT_CONVERGED)
+            msg = "the two link models' answers could not be compared (a difference is not finite)"
+        else:  # (a held comparison's message had been the not-comparable one)
+            status = self.answers[0].status
+            gaps = ", ".join(f"{k} {v:.4g}" for k, v in self.differences.items()
+                             if not isinstance(v, bool))
+            msg = (f"both link models answer ({self.answers[0].model}, {self.answers[1].model});"
+                   f" the second against the first: {gaps}")
+        object.__setattr__(self, "status", status)
+        object.__setattr__(self, "message", msg)
+
+    @property
+    def _comparable(self) -> bool:
+        return all(math.isfinite(v) for v in self.differences.values()
+                   if not isinstance(v, bool))
+
+    @property
+    def ok(self) -> bool:
+        return all(a.ok for a in self.answers) and self._comparable
 
     def to_dict(self) -> dict:
-        return {"kind": self.kind, "ok": self.ok, "answers": [a.to_dict() for a in self.answers],
+        return {"kind": self.kind, "status": str(self.status), "message": self.message,
+                "ok": self.ok, "answers": [a.to_dict() for a in self.answers],
                 "differences": jsonable(self.differences)}
 
 

@@ -21,7 +21,7 @@ from .. import baseline as bl
 from ..baseline.clik import MAX_EULER_STEPS
 from ..core.angles import wrap_angle
 from ..core.errors import TaskError
-from ..core.results import jsonable
+from ..core.results import Result, jsonable
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.robot import Robot
@@ -62,20 +62,29 @@ class MethodSummary:
 
 
 @dataclass(frozen=True)
-class Comparison:
-    """The NLP (``methods[0]``) against one or more baseline runs on one task.
+class Comparison(Result):
+    """The NLP (``methods[0]``) against one or more baseline runs on one task: a
+    :class:`~inflarm_opt.core.results.Result` whose ``status`` and ``message`` are the NLP's
+    (the comparison stands or falls with it; ``ok``: it has a verified NLP answer to compare
+    against).
 
     ``agreement`` maps each baseline method to its largest wrapped motor-angle difference from
     the NLP (rad) and, for estimation, its largest load difference (N). ``nlp_result`` and
     ``baseline_results`` are the raw results (the CLIK's step history feeds the plot).
     """
 
+    status: str = field(init=False)
+    message: str = field(init=False)
     kind: str
     methods: tuple[MethodSummary, ...]
     agreement: dict
     nlp_result: object = field(repr=False)
     baseline_results: tuple = field(repr=False)
     settings: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "status", self.methods[0].status)
+        object.__setattr__(self, "message", self.methods[0].message)
 
     @property
     def clik_tolerance_m(self) -> float | None:
@@ -90,20 +99,12 @@ class Comparison:
         """The comparison has a verified NLP answer to compare against."""
         return self.nlp.ok
 
-    @property
-    def status(self) -> str:
-        """The NLP's status (the comparison stands or falls with it)."""
-        return self.nlp.status
-
-    @property
-    def message(self) -> str:
-        return self.nlp.message
-
     def to_dict(self) -> dict:
         """JSON view; the baseline runs keep their error history, not their q_m history."""
         runs = [{k: v for k, v in jsonable(r).items() if k not in HISTORY_NOT_SERIALIZED}
                 for r in self.baseline_results]
-        return {"kind": self.kind, "ok": self.ok, "settings": jsonable(self.settings),
+        return {"kind": self.kind, "status": str(self.status), "message": self.message,
+                "ok": self.ok, "settings": jsonable(self.settings),
                 "methods": [m.to_dict() for m in self.methods],
                 "agreement": jsonable(self.agreement), "baseline_runs": runs}
 

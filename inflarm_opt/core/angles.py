@@ -53,14 +53,24 @@ def angle_gap(a, b) -> np.ndarray:
 
 
 def nearest_branch(branches, motor_rad):
-    """The branch (n,) of ``branches`` (k, n) nearest to ``motor_rad`` in wrapped angle,
-    shifted by whole turns next to it; None when there are no branches."""
+    """The branch (n,) of ``branches`` (k, n) nearest to ``motor_rad`` in wrapped angle (the
+    largest angle's gap; of branches tied in it to 1e-9 rad, the nearest in all the angles:
+    when the yaw's gap is the largest, every branch ties in it, and the first listed had been
+    taken, elbow down for an elbow-up answer), shifted by whole turns next to it; None when
+    there are no branches."""
     branches = np.asarray(branches, float)
     if branches.size == 0 or not np.all(np.isfinite(motor_rad)):
         return None
     m = np.asarray(motor_rad, float)
-    b = branches[int(np.argmin(angle_gap(branches, m)))]
+    d = wrap_angle(branches - m)
+    gap = np.abs(d).max(axis=-1)
+    tied = gap <= gap.min() + BRANCH_TIE_RAD
+    b = branches[int(np.argmin(np.where(tied, np.linalg.norm(d, axis=-1), np.inf)))]
     return m + wrap_angle(b - m)
+
+
+#: Branches whose largest angle gap to a point agree to this are tied (nearest_branch), rad.
+BRANCH_TIE_RAD = 1e-9
 
 
 def follow_branch(branches, start_rad, free_first=None) -> np.ndarray:

@@ -1053,13 +1053,20 @@ def _named_failure(robot, target, load, sf, searched, good, tried, build_s, sear
     if limited:  # confirmed: stable equilibria exist, none with a whole-turn shift into limits
         held_too = [a for a in limited if dataclasses.replace(
             a.verification, within_motor_limits=True).ok_but_pressure()]
-        best = min(held_too or limited, key=lambda a: a.min_pressure_kPa)
+        in_range = [a for a in held_too if dataclasses.replace(
+            a.verification, within_motor_limits=True).ok]
+        best = min(in_range or held_too or limited, key=lambda a: a.min_pressure_kPa)
         qm = np.degrees(best.motor)
         msg = ("the motor limits exclude every solution; without them the nearest needs"
                f" motor angles {np.array2string(qm, precision=2)} deg")
         if not held_too:
             msg += (", and every one also needs more motor torque than the limits (by"
                     f" {best.verification.torque_excess_Nm:.3g} Nm at that one)")
+        elif not in_range:  # (both limits stop it: the message had offered an answer that
+            # needs 71.08 kPa of a robot whose maximum is 66.91)
+            msg += (f", and every one also needs more pressure than the maximum"
+                    f" ({best.min_pressure_kPa:.2f} kPa at that one, the maximum"
+                    f" {robot.pressure_range_kPa[1]:g} kPa)")
         status = diagnose(verified=False, solves_without_limits=True)
         return _failed(robot, target, load, sf, status, msg, tried, build_s, best, search)
     return None
