@@ -553,3 +553,31 @@ def test_a_lock_left_by_a_dead_build_is_taken_over(cache):
         live.kill()
         live.wait()
     assert C._claim(cache, "other-key")  # its process ended: taken over
+
+
+def test_a_lock_of_no_build_is_taken_over_after_its_grace(tmp_path):
+    """A lock holding no pid (a run killed between making and writing it), or the pid of a
+    live process that is no build of the library (PID 1: a pid reused after a reboot), had
+    blocked a waiting run for 10 minutes and kept background runs in-process for an hour."""
+    import subprocess
+    import time
+
+    old = time.time() - 2 * C.LOCK_GRACE_S
+    empty, reused = tmp_path / ".lock-lib_a-0123", tmp_path / ".lock-lib_b-0123"
+    empty.write_text("")
+    reused.write_text("1\n")
+    assert not C._stale(empty) and not C._stale(reused)  # young: trusted
+    for lock in (empty, reused):
+        os.utime(lock, (old, old))
+        assert C._stale(lock)
+    build = subprocess.Popen(["/bin/sh", "-c", "sleep 30; : lib_c-0123"])  # a live build
+    # names its key in its command line
+    try:
+        mine = tmp_path / ".lock-lib_c-0123"
+        mine.write_text(f"{build.pid}\n")
+        os.utime(mine, (old, old))
+        assert not C._stale(mine)
+    finally:
+        build.kill()
+        build.wait()
+    assert C._stale(mine)

@@ -503,3 +503,64 @@ def test_the_nearest_branch_breaks_a_tie_in_the_largest_gap_by_every_angle():
     np.testing.assert_allclose(angles.nearest_branch(shifted, answer), branches[1], atol=1e-9)
     far = np.radians([[90.0, 0, 0], [-9.0, -68.0, 21.0]])  # no tie: the smaller largest gap
     np.testing.assert_allclose(angles.nearest_branch(far, answer), far[1], atol=1e-12)
+
+
+@pytest.mark.tier3
+def test_simulate_outside_the_motor_limits_is_joint_limits_with_the_equilibrium_kept():
+    """The shipped pose's motor angles on a robot whose shoulder stops at 70 deg: Newton's
+    root holds (6e-14 Nm) and had been called not_converged after a load continuation."""
+    q = np.radians([26.687, 73.996, -72.732])
+    limited = ia.Robot(motor_limits_deg=[[-180, 180], [-90, 70], [-150, 150]])
+    s = ia.simulate(limited, q, [0, 10, -15])
+    free = ia.simulate(ia.Robot(), q, [0, 10, -15])
+    assert free.ok and s.status == ia.Status.JOINT_LIMITS
+    assert "shoulder 74.00 deg not in [-90.00, 70.00]" in s.message
+    assert "steps from rest" not in s.solver.return_status  # no continuation for it
+    np.testing.assert_allclose(s.spring_angles_rad, free.spring_angles_rad, atol=1e-15)
+    with pytest.raises(ia.InfeasibleTask):
+        s.raise_for_status()
+
+
+@pytest.mark.bad_input
+@pytest.mark.parametrize("call, key", [
+    (lambda: ia.simulate("x", [.1, .2, .3], [0, 0, 0]), "robot"),
+    (lambda: ia.estimate(None, [.5, .5, .5], [1, -1, -1], 50), "robot"),
+    (lambda: ia.estimate_log(None, [0, 1], [[.5, .5, .5]] * 2, [[1, -1, -1]] * 2, 50), "robot"),
+    (lambda: ia.estimate_shared_load(None, [[.5, .5, .5]] * 2, [[1, -1, -1]] * 2, 50), "robot"),
+    (lambda: ia.estimate(ia.Robot(), [.5, .5, .5], [1, -1, -1], 50, noise=0.1), "noise"),
+    (lambda: ia.compare("abc"), "task"),
+    (lambda: ia.Robot(stiffness_uncertainty=5), "stiffness_uncertainty"),
+    (lambda: ia.Structure("ab"), "hinges_per_link"),
+    (lambda: ia.Structure((2.7, 1)), "hinges_per_link"),
+    (lambda: ia.load_robot(5), "path"),
+    (lambda: ia.load_task(None), "path"),
+    (lambda: ia.load_task(PROBLEMS / "paper_pose.yaml", robot_override="x"), "robot_override"),
+    (lambda: ia.Link(stiffness_Nm_per_rad=True), "stiffness_Nm_per_rad"),
+    (lambda: ia.Robot(pressure_range_kPa=(True, 50)), "pressure_range_kPa"),
+    (lambda: ia.Robot(gravity_m_per_s2=(0, 0, True)), "gravity_m_per_s2"),
+    (lambda: ia.Robot(motor_torque_limits_Nm=(True, 1, 1)), "motor_torque_limits_Nm")])
+def test_the_api_refuses_bad_arguments_with_a_task_error_naming_them(call, key):
+    """Each had raised AttributeError, TypeError or a bare ValueError, or taken True as 1."""
+    with pytest.raises(ia.TaskError) as e:
+        call()
+    assert e.value.key == key
+
+
+@pytest.mark.tier1
+def test_the_api_takes_numpy_numbers_where_it_takes_python_ones():
+    """np.float32 and np.int64 had been refused ("must be a positive finite number, got
+    np.float32(0.5)"), np.float64 accepted as a float subclass."""
+    assert ia.Link(length_m=np.float32(0.5)).length_m == pytest.approx(0.5)
+    assert ia.Link(length_m=np.int64(1)).length_m == 1.0
+    assert ia.Link(stiffness_Nm_per_rad=np.int64(150)).stiffness_Nm_per_rad == (150.0, 150.0)
+    assert ia.Robot(operating_pressure_kPa=np.int64(40)).operating_pressure_kPa == 40.0
+    assert ia.Robot(floor_z_m=np.int64(-1)).floor_z_m == -1.0
+    assert ia.Structure((np.int64(2), 1.0)).hinges_per_link == (2, 1)
+
+
+@pytest.mark.bad_input
+def test_a_scalar_where_a_list_goes_reads_plainly(tmp_path, capsys):
+    bad = tmp_path / "r.yaml"
+    bad.write_text("robot:\n  tested_pressures_kPa: 40\n")
+    assert main(["solve", str(PROBLEMS / "paper_pose.yaml"), "--robot", str(bad)]) == 2
+    assert "tested_pressures_kPa: must be a list of numbers, got int" in capsys.readouterr().err

@@ -322,3 +322,42 @@ def test_a_soft_robots_unstable_readings_are_the_c_codes_too(tmp_path, capsys):
     rows = [line.split(",") for line in (out / "golden_estimate.csv").read_text().splitlines()]
     assert 2 in {int(r[7]) for r in rows[1:]}  # some readings are unstable
     assert max(_differences(_make_test(out))) <= AGREEMENT
+
+
+@needs_cc
+def test_golden_poses_check_the_torque_limit_code_where_the_motors_hold_no_pose(tmp_path,
+                                                                               capsys):
+    """Motors of 0.1 Nm hold no pose of the golden path under its 7.2 N: golden_pose.csv had
+    held its header alone, and `make test` passed with "pose: 0 targets". The over-limit poses
+    are now checked as code 5 (torque_limit), numbers and all."""
+    code, out = _export(tmp_path, "robot: {motor_torque_limits_Nm: [0.1, 0.1, 0.1]}\n")
+    assert code == 0
+    rows = [r.split(",") for r in (out / "golden_pose.csv").read_text().splitlines()[1:]]
+    assert len(rows) >= 10 and {int(r[13]) for r in rows} == {5}
+    text = _make_test(out)
+    assert f"pose: {len(rows)} targets" in text and max(_differences(text)) <= AGREEMENT
+
+
+def test_an_export_says_when_no_golden_pose_holds(tmp_path, capsys):
+    """Soft springs (15 Nm/rad) under a 3 kg tool and 1 kg links: no pose of the golden path
+    holds under any golden load, so the C test can check the estimation alone: said, where it
+    had been silent."""
+    code, out = _export(tmp_path, "robot:\n  spring_stiffness_Nm_per_rad: 15\n"
+                                  "  gravity_m_per_s2: [0, 0, -9.81]\n  ee_mass_kg: 3.0\n"
+                                  "  links: [{mass_kg: 1.0}, {mass_kg: 1.0}]\n")
+    assert code == 0
+    assert len((out / "golden_pose.csv").read_text().splitlines()) == 1
+    assert "golden_pose.csv holds no pose" in capsys.readouterr().err
+
+
+@needs_cc
+def test_the_c_refuses_a_struct_whose_hinge_is_at_its_links_end_or_whose_weight_it_ignores(
+        tmp_path, capsys):
+    """A hinge at 0.6 m of a 0.6 m link (Python refuses it) and, in a weightless export,
+    gravity with a tool mass (its model has no weight) had been answered with status 0: the
+    generated test program now checks both are bad input, and passes."""
+    code, out = _export(tmp_path, "robot: {}\n")
+    assert code == 0
+    src = (out / "inflarm.c").read_text()
+    assert "r->hinge[0] < r->length[0]" in src and "r->gravity[2] != 0.0" in src
+    _make_test(out)

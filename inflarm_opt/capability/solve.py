@@ -30,7 +30,7 @@ import numpy as np
 
 from ..core.errors import TaskError
 from ..model.link import recommended_pressure_kPa
-from ..model.robot import Robot
+from ..model.robot import Robot, require_robot
 from .result import MapResult
 from .task import MapTask
 
@@ -228,8 +228,7 @@ def solve_map(robot: Robot, spec: MapTask, *, workers: int = 1, progress: bool =
     MapResult
         Per-point arrays on the grid (shape ``spec.shape``) and a summary.
     """
-    if not isinstance(robot, Robot):
-        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    require_robot(robot)
     check_workers(workers, scheduler)
     points = spec.points()
     size = chunk_size(spec)

@@ -494,6 +494,11 @@ def compare(task, *, clik_options: bl.CLIKOptions | None = None, modes=("6d",)) 
     >>> c.agreement["fixed point"]["load_N"] < 1e-9   # N
     True
     """
+    from ..core.tasks import Task
+
+    if not isinstance(task, Task):
+        raise TaskError(f"must be a Task (from load_task), got {type(task).__name__}",
+                        key="task")
     if task.kind == "pose":
         s = task.spec
         return compare_pose(task.robot, s.target_m, s.load_N, s.safety_factor,

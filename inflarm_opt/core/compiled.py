@@ -338,7 +338,11 @@ def _lock(folder: Path, key: str) -> Path:
 
 def _stale(lock: Path) -> bool:
     """Whether a build lock was left by a build that is gone: its process (the pid inside)
-    has ended, or it is older than :data:`STALE_BUILD_S`."""
+    has ended, or, after :data:`LOCK_GRACE_S`, the lock holds no pid (a run killed between
+    making it and writing it) or a pid whose command line does not name the library (a pid
+    reused by another process, after a reboot or from another PID namespace sharing the cache:
+    the build's shell names its key in its command), or it is older than
+    :data:`STALE_BUILD_S`."""
     try:
         age = time.time() - lock.stat().st_mtime
         text = lock.read_text().strip()
@@ -346,14 +350,27 @@ def _stale(lock: Path) -> bool:
         return True  # removed meanwhile: free
     if age > STALE_BUILD_S:
         return True
-    if text.isdigit():
+    if not text.isdigit():
+        return age > LOCK_GRACE_S
+    try:
+        os.kill(int(text), 0)
+    except ProcessLookupError:
+        return True
+    except OSError:
+        pass
+    if age > LOCK_GRACE_S:
+        key = lock.name[len(".lock-"):]
         try:
-            os.kill(int(text), 0)
-        except ProcessLookupError:
-            return True
+            cmd = Path(f"/proc/{int(text)}/cmdline").read_bytes()
         except OSError:
-            pass
+            return False  # no /proc (another OS), or the process just ended: wait
+        return key.encode() not in cmd
     return False
+
+
+#: A build lock younger than this (s) is trusted whatever it holds: the run that made it may
+#: not have written its pid yet, or not yet started the build that names the library.
+LOCK_GRACE_S = 10.0
 
 
 def _claim(folder: Path, key: str) -> bool:

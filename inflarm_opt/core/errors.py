@@ -142,6 +142,9 @@ def as_floats(value, key: str, shape=None, *, finite: bool = True):
     """
     import numpy as np
 
+    if _has_bool(value):  # as a task file refuses them (True had been read as 1.0)
+        raise TaskError(f"must be numbers, got {_short(value)} (true/false is no number)",
+                        key=key)
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -151,6 +154,20 @@ def as_floats(value, key: str, shape=None, *, finite: bool = True):
     if finite and not np.all(np.isfinite(a)):
         raise TaskError("must be finite numbers", key=key)
     return a
+
+
+def _has_bool(value) -> bool:
+    """Whether ``value`` is or holds a bool (lists and tuples searched; an array by dtype)."""
+    import numpy as np
+
+    if isinstance(value, (bool, np.bool_)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype == bool or (value.dtype == object and any(
+            _has_bool(x) for x in value.ravel()))
+    if isinstance(value, (list, tuple)):
+        return any(_has_bool(x) for x in value)
+    return False
 
 
 def as_vector3(value, key: str):

@@ -205,6 +205,9 @@ _Loader.add_constructor("tag:yaml.org,2002:bool", _construct_bool_12)
 
 def load_yaml(path) -> dict:
     """Read a YAML mapping with the safe loader; TaskError on any problem."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise TaskError(f"must be a file's path (a str or a Path), got {type(path).__name__}",
+                        key="path")
     path = Path(path)
     text = read_text_file(path, "YAML", MAX_YAML_BYTES)
     seps = text.count(",") + text.count("\n")
@@ -311,7 +314,7 @@ class Section:
             return default
         v = self.data[key]
         if not isinstance(v, list):
-            n = f"{length} numbers" if length else "a list of numbers"
+            n = f"{length} numbers" if length else "numbers"
             raise self.error(key, f"must be a list of {n}, got {type(v).__name__}")
         if length is not None and len(v) != length:
             raise self.error(key, f"must have {length} entries, got {len(v):,}")

@@ -36,10 +36,21 @@ class Status(str, Enum):
         angles (forward statics) are unstable.
     NOT_CONVERGED : str
         "not_converged": the solver found no answer that passes the checks.
+    DISCONTINUOUS : str
+        "discontinuous": a trajectory verified sample by sample, but no continuous motion
+        joins them (a motor step above ``max_motor_step_deg``).
     UNOBSERVABLE : str
         "unobservable": the readings do not determine the load (ill-conditioned J_m^T).
     OUTSIDE_VALIDITY : str
         "outside_validity": a model answer, but a link moment exceeds M_w(p).
+    AMBIGUOUS : str
+        "ambiguous": estimation: more than one stable equilibrium within M_w(p) explains the
+        same reading (every candidate is listed).
+    FITTED, REFERENCE : str
+        "fitted", "reference": characterization: fitted to bench points; a published table
+        taken as it is.
+    NO_YOUNG_MODULUS : str
+        "no_young_modulus": characterization: no positive Young's modulus reproduces k_bar.
     TORQUE_LIMIT : str
         "torque_limit": a motor's load torque exceeds its limit (``motor_torque_limits_Nm``).
 

@@ -11,7 +11,7 @@ import functools
 import importlib
 from dataclasses import dataclass
 
-from ..model.robot import Robot
+from ..model.robot import Robot, require_robot
 from .errors import TaskError, _short
 from .fields import Section, load_yaml
 from .robot_file import load_robot_file, parse_robot, robot_to_dict
@@ -92,6 +92,8 @@ def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
     ...     print(e.key, "|", e.reason)
     task.kind | this command takes trajectory tasks, got 'pose'
     """
+    if robot_override is not None:
+        require_robot(robot_override, "robot_override")
     source = str(path)
     kinds_ = registered_kinds()
     top = Section(load_yaml(path), source, "", {"robot", "task"}, {"task"})

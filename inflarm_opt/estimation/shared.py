@@ -16,7 +16,7 @@ from ..core import results as R
 from ..core.errors import TaskError, as_floats
 from ..core.nlp import tile_robot
 from ..core.results import Result
-from ..model.robot import Robot
+from ..model.robot import Robot, require_robot
 from ..pose.solve import MOTOR_NAMES
 from . import problem as nlp
 from .result import TORQUE_LIMIT
@@ -198,6 +198,7 @@ def estimate_shared_load(robot: Robot, motor_angles_rad, motor_torques_Nm, press
     >>> np.allclose(r.load_N, [0, 10, -15]), r.load_std_N.round(3).tolist()
     (True, [0.016, 0.021, 0.031])
     """
+    require_robot(robot)
     _check_options(max_condition_number, verify)
     qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot)
     if robot.stiffness_varies:  # k(p): the readings' springs at their pressure's k

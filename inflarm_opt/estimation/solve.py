@@ -52,7 +52,7 @@ from ..core.verify import (
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.ops import NumpyOps
-from ..model.robot import SPRING_LIMIT_RAD, Robot
+from ..model.robot import SPRING_LIMIT_RAD, Robot, require_robot
 from . import problem as nlp
 from .result import (
     AMBIGUOUS,
@@ -652,7 +652,10 @@ class _Estimator:
     would get whole."""
 
     def __init__(self, robot, limit, noise, verify, seeds):
+        require_robot(robot)
         _check_options(limit, verify)
+        if noise is not None and not isinstance(noise, NoiseModel):
+            raise TaskError(f"must be a NoiseModel, got {type(noise).__name__}", key="noise")
         self.seeds = _check_seeds(seeds)
         self.robot, self.limit, self.noise, self.verify = robot, limit, noise, verify
         t0 = time.perf_counter()

@@ -9,7 +9,7 @@ _FIELD_DOC = {"k": "spring stiffness per spring, Nm/rad ({springs})",
               "radius": "link radii, m",
               "wrinkling": "wrinkling coefficient c of M_w = c p r^3 (dimensionless)",
               "gravity": "gravity vector in the base frame, m/s^2 (used only by a weighing"
-                         " export)",
+                         " export; in a weightless one, gravity with a mass is bad input)",
               "link_mass": "link masses, kg, spread along each link",
               "motor_mass": "elbow motor mass, kg, at the elbow joint",
               "ee_mass": "tool mass, kg, at the end effector"}
@@ -161,7 +161,7 @@ _FIELD_RULE = {"k": "x > 0.0", "length": "x > 0.0", "radius": "x > 0.0", "wrinkl
                "ee_mass": "x >= 0.0"}
 
 
-def _robot_check(lay) -> str:
+def _robot_check(st, lay) -> str:
     """The C of ``robot_ok``: whether the struct's numbers make an arm."""
     lines = []
     for name, size in lay.blocks:
@@ -170,10 +170,24 @@ def _robot_check(lay) -> str:
         lines.append(f"    for (int i = 0; i < {size}; ++i) {{\n"
                      f"        double x = r->{name}[i];\n"
                      f"        if (!({cond})) return 0;\n    }}")
+    for i in range(st.n_links):  # a link's hinges in order along it, before its end (Python
+        hs = st.hinges_of_link(i)  # refuses a hinge at or past the end; the C had taken one)
+        chain = " && ".join([f"r->hinge[{a}] < r->hinge[{b}]" for a, b in zip(hs, hs[1:])]
+                            + [f"r->hinge[{hs[-1]}] < r->length[{i}]"])
+        lines.append(f"    if (!({chain})) return 0;")
+    if not st.weighs:  # the model has no weight: a struct that gives the arm one would be
+        # ignored, its answers wrong with status 0
+        masses = " || ".join(f"r->{name}[{j}] != 0.0" for name, size in lay.blocks
+                             if name in ("link_mass", "motor_mass", "ee_mass")
+                             for j in range(size))
+        lines.append("    if ((r->gravity[0] != 0.0 || r->gravity[1] != 0.0 ||"
+                     " r->gravity[2] != 0.0) &&\n        (" + masses + ")) return 0;")
     body = "\n".join(lines)
     return f"""/* Whether the robot's numbers make an arm: every number finite; stiffness, lengths, radii and
- * the wrinkling coefficient positive; hinge positions and masses not negative; torque limits
- * positive (INFINITY: none); a floor below the shoulder (-INFINITY: none). */
+ * the wrinkling coefficient positive; hinge positions and masses not negative, each link's
+ * hinges in order and before its end; torque limits positive (INFINITY: none); a floor below
+ * the shoulder (-INFINITY: none); {"weight as the export's model has it" if st.weighs else
+    "no weight (gravity and a mass both set) for this weightless export"}. */
 static int robot_ok(const inflarm_robot *r) {{
 {body}
     for (int i = 0; i < 3; ++i)
@@ -195,7 +209,7 @@ def api_source(st, lay, steps, rounds, tol, spring_limit, codes, fields,
         f"{'INFINITY' if torque_limits is None else repr(float(torque_limits[i]))};"
         for i in range(3)) + "\n    robot->floor_z_m = " + \
         ("-INFINITY" if floor_z_m is None else repr(float(floor_z_m))) + ";"
-    robot_check = _robot_check(lay)
+    robot_check = _robot_check(st, lay)
     return f"""/* inflarm: the controller's API around the generated model (inflarm_model.c). */
 #include <math.h>
 #include <string.h>
@@ -558,8 +572,10 @@ int inflarm_estimate(const inflarm_robot *robot, const double motor_angles_rad[3
     int over = 0;  /* a measured torque above its motor's limit */
     for (int i = 0; i < 3; ++i)
         over = over || fabs(motor_torques_Nm[i]) > robot->motor_torque_limits_Nm[i] + TOL;
-    if (!observable) out->status = INFLARM_UNOBSERVABLE;
-    else if (eq && !bent && !stable) out->status = INFLARM_UNSTABLE;
+    /* unstable before unobservable, as the Python: an unstable root's condition number is
+     * that of a pose the arm cannot rest in */
+    if (eq && !bent && !stable) out->status = INFLARM_UNSTABLE;
+    else if (!observable) out->status = INFLARM_UNOBSERVABLE;
     else if (!stable) out->status = INFLARM_NOT_CONVERGED;
     else if (over) out->status = INFLARM_TORQUE_LIMIT;
     else if (out->wrinkling_margin_Nm < -TOL) out->status = INFLARM_OUTSIDE_VALIDITY;
@@ -854,13 +870,16 @@ int main(int argc, char **argv) {{
             fprintf(stderr, "a NaN target: status %d\\n", rp.status);
             ++failures;
         }}
-        /* a robot struct that makes no arm: a NaN or negative radius, a zero stiffness */
+        /* a robot struct that makes no arm: a NaN or negative radius, a zero stiffness, a
+         * hinge at its link's end, {"" if st.weighs else "a weight this weightless export's model ignores, "}*/
         const double good_qm[3] = {{0.2, 0.3, 1.0}}, good_target[3] = {{0.5, 0.2, 0.3}};
-        for (int k = 0; k < 3; ++k) {{
+        for (int k = 0; k < {4 if st.weighs else 5}; ++k) {{
             inflarm_robot bad = robot;
             if (k == 0) bad.radius[0] = NAN;
             else if (k == 1) bad.radius[INFLARM_N_LINKS - 1] = -0.05;
-            else bad.k[0] = 0.0;
+            else if (k == 2) bad.k[0] = 0.0;
+            else if (k == 3) bad.hinge[0] = bad.length[0];
+            else {{ bad.gravity[2] = -9.81; bad.ee_mass[0] = 1.0; }}
             if (inflarm_estimate(&bad, good_qm, tau1, 50.0, 100.0, &r) != INFLARM_BAD_INPUT ||
                 !isnan(r.min_pressure_kPa) ||
                 inflarm_pose(&bad, good_target, load, NULL, &rp) != INFLARM_BAD_INPUT ||

@@ -105,6 +105,11 @@ def run(args) -> int:
         raise TaskError(e.reason, str(reads[-1]) if reads else args.source,
                         f"robot.{e.key}") from None  # the file whose robot: block it is
     print(f"wrote {len(files)} files to {out}: " + ", ".join(f.name for f in files))
+    golden = out / "golden_pose.csv"
+    if golden.exists() and len(golden.read_text().splitlines()) < 2:
+        print("inflarm: note: golden_pose.csv holds no pose: under no golden load does this"
+              " robot hold a pose of the golden path (solved, over the pressure range or the"
+              " torque limits), so `make test` checks the estimation alone", file=sys.stderr)
     if not args.build:
         print(f"build and check: make -C {out} test")
         return EXIT_OK

@@ -245,23 +245,43 @@ def _golden_estimate(robot: Robot, n: int, seed: int):
 def _golden_pose(robot: Robot, n: int, seed: int):
     """Targets along a random smooth path, each warm-started from the previous answer (the
     controller's case), and the Python answers."""
+    from ..core.angles import wrap_angle
     from ..pose.solve import solve_pose
 
     rng = np.random.default_rng(seed)
     q0 = np.array([0.4, 0.9, 1.2])
     path = q0 + np.cumsum(rng.uniform(-0.02, 0.02, (n, 3)), axis=0)
     targets = kin.forward_kinematics(path, kin.rigid_dh(robot))
-    load = np.array([0.0, 4.0, -6.0])
-    first = solve_pose(robot, targets[0], load)
     st = robot.structure
-    q = st.assemble(first.motor_angles_rad, first.spring_angles_rad)
     rows = []
-    for t in targets:
-        r = solve_pose(robot, t, load, initial_guess=q)
-        if r.ok:
-            rows.append((t, load, q, r))
-            q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    for load in GOLDEN_POSE_LOADS_N:  # a lighter load where the arm holds none of the path
+        load = np.asarray(load, float)  # (motors too weak, springs too soft: an empty check)
+        first = solve_pose(robot, targets[0], load)
+        if not np.all(np.isfinite(first.motor_angles_rad)):
+            continue
+        q = st.assemble(first.motor_angles_rad, first.spring_angles_rad)
+        for t in targets:
+            r = solve_pose(robot, t, load, initial_guess=q)
+            code = POSE_CODES.get(str(r.status))
+            qa = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
+            if code is not None and np.all(np.isfinite(qa)) and (  # the C's warm Newton's
+                    r.branch == "initial guess" or  # root: the answer next to the guess (a
+                    np.max(np.abs(wrap_angle(qa - q))) <= GOLDEN_POSE_NEAR_RAD):  # failure's
+                # answer comes from a search, labelled by its branch)
+                rows.append((t, load, q, r, code))
+                q = st.assemble(r.motor_angles_rad, r.spring_angles_rad)
+        if rows:
+            break
     return rows
+
+
+#: A golden pose's answer this near its warm start (rad, every joint) is the C's root too.
+GOLDEN_POSE_NEAR_RAD = 0.3
+#: The golden poses' loads, N: the first under which some pose of the path holds.
+GOLDEN_POSE_LOADS_N = ((0.0, 4.0, -6.0), (0.0, 0.4, -0.6), (0.0, 0.0, 0.0))
+#: The pose statuses the golden file checks, with the C's codes (the C pose takes no pressure
+#: range or motor limits: a pose over the range's top is its solved).
+POSE_CODES = {"solved": 0, "pressure_exceeded": 0, "torque_limit": 5}
 
 
 def _fmt(v) -> str:
@@ -331,8 +351,8 @@ def export(robot: Robot, out_dir, *, golden_readings: int = 400, golden_poses: i
     lines = ["t1,t2,t3,f1,f2,f3," + ",".join(f"w{i}" for i in range(st.n_joints))
              + ",status," + ",".join(f"qm{i}" for i in range(3))
              + "," + ",".join(f"qk{i}" for i in range(st.n_springs)) + ",min_pressure_kPa"]
-    for t, f, q, r in _golden_pose(robot, golden_poses, seed):
-        lines.append(",".join(_fmt(v) for v in [*t, *f, *q]) + ",0," + ",".join(
+    for t, f, q, r, code in _golden_pose(robot, golden_poses, seed):
+        lines.append(",".join(_fmt(v) for v in [*t, *f, *q]) + f",{code}," + ",".join(
             _fmt(v) for v in [*r.motor_angles_rad, *r.spring_angles_rad, r.min_pressure_kPa]))
     files["golden_pose.csv"] = "\n".join(lines) + "\n"
     assert tuple(files) == EXPORTED_FILES, tuple(files)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -11,10 +12,10 @@ from ..core import results as R
 from ..core.errors import TaskError, as_float, as_floats, check_magnitude
 from ..core.results import Result
 from ..core.status import Status
-from ..core.verify import Verification, verify_equilibria
+from ..core.verify import ATOL_BOUND, Verification, verify_equilibria
 from ..model import kinematics as kin
 from ..model import statics
-from ..model.robot import Robot
+from ..model.robot import Robot, require_robot
 from .problem import NEWTON_STEPS, solve_equilibrium
 
 
@@ -56,6 +57,19 @@ class SimulationResult(Result):
 #: Steps of the load continuation simulate falls back on when Newton from the unloaded
 #: springs finds no admissible stable root.
 LOAD_STEPS = 20
+
+
+def _outside_limits(robot: Robot, qm) -> str:
+    """The message of motor angles outside the robot's motor limits (the equilibrium holds)."""
+    from ..pose.solve import MOTOR_NAMES
+
+    parts = [f"{name} {math.degrees(a):.2f} deg not in [{math.degrees(lo):.2f},"
+             f" {math.degrees(hi):.2f}]" for name, a, (lo, hi) in
+             zip(MOTOR_NAMES, qm, robot.motor_limits_rad)
+             if not lo - ATOL_BOUND <= a <= hi + ATOL_BOUND]
+    return ("the motor angles are outside the robot's motor limits (" + "; ".join(parts)
+            + "): the equilibrium there holds (stable, springs within +-90 deg) and is"
+            " reported, flagged")
 
 
 def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
@@ -106,6 +120,7 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
     >>> sim.rigid_ee_position_m.round(3).tolist(), sim.motor_torques_Nm.round(2).tolist()
     ([0.54, 0.295, 0.776], [5.77, -13.77, -4.58])
     """
+    require_robot(robot)
     if robot.stiffness_varies:
         p = robot.operating_pressure_kPa if pressure_kPa is None else \
             as_float(pressure_kPa, "pressure_kPa", above=0.0)
@@ -128,9 +143,15 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
         if g.shape != (st.n_springs,) or not np.all(np.isfinite(g)):
             raise TaskError(f"must be {st.n_springs} finite numbers", key="spring_guess_rad")
     qk, q, converged, run = solve_equilibrium(robot, qm, f, spring_guess_rad)
-    ver = verify_equilibria(robot, q[None], f[None])[0]
+
+    def checked(q):  # the checks, and the same with the motor angles (given, not solved for)
+        # inside their limits: the physics alone decides whether the equilibrium holds
+        v = verify_equilibria(robot, q[None], f[None])[0]
+        return v, dataclasses.replace(v, within_motor_limits=True)
+
+    ver, phys = checked(q)
     continued = ""  # what the load continuation did, when it ran
-    if not ver.ok and spring_guess_rad is None and (np.any(f) or robot.weighs):
+    if not phys.ok and spring_guess_rad is None and (np.any(f) or robot.weighs):
         # from the unloaded springs Newton can land on an unstable root (or none) where the
         # load, applied gradually as on the bench, bends the arm to a stable one: continued,
         # the weight grown with it (a soft heavy arm under its weight alone had been
@@ -148,9 +169,9 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
                 continued = f"; {what} in {LOAD_STEPS} steps from rest lost the equilibrium"
                 break
         else:
-            ver_c = verify_equilibria(robot, q_c[None], f[None])[0]
-            if ver_c.ok:
-                qk, q, converged, ver = qc, q_c, conv_c, ver_c
+            ver_c, phys_c = checked(q_c)
+            if phys_c.ok:
+                qk, q, converged, ver, phys = qc, q_c, conv_c, ver_c, phys_c
                 run = {**run_c, "rounds": run["rounds"] + steps,
                        "seconds": run["seconds"] + run_c["seconds"]}
                 continued = f", {what} applied in {LOAD_STEPS} steps from rest"
@@ -162,11 +183,14 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
                         f" {NEWTON_STEPS} steps{continued}", -1, run["seconds"])
     if ver.ok:
         status, msg = Status.SOLVED, "equilibrium found, stable, springs within +-90 deg"
-    elif ver.ok_but_torque() and not ver.ok_but_pressure():
+    elif phys.ok:  # (a Newton root at 6e-14 Nm had been not_converged, "motor angle outside
+        # its limits", after a load continuation run for nothing)
+        status, msg = Status.JOINT_LIMITS, _outside_limits(robot, qm)
+    elif phys.ok_but_torque() and not phys.ok_but_pressure():
         from ..pose.solve import torque_message
 
         status, msg = Status.TORQUE_LIMIT, torque_message(robot, q, f, "the equilibrium")
-    elif ver.ok_but_stability():
+    elif phys.ok_but_stability():
         status, msg = Status.UNSTABLE, ("the only equilibrium found is unstable (smallest"
                                         f" stiffness eigenvalue"
                                         f" {ver.stiffness_margin_Nm_per_rad:.3g} Nm/rad)")

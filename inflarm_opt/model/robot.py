@@ -82,7 +82,12 @@ class Structure:
     def __post_init__(self):
         if not isinstance(self.weighs, bool):
             raise TaskError("must be true or false", key="weighs")
-        h = tuple(int(x) for x in self.hinges_per_link)
+        hs = self.hinges_per_link
+        if not isinstance(hs, (list, tuple)) or not all(
+                _is_number(x) and float(x).is_integer() for x in hs):
+            raise TaskError(f"must be whole numbers of hinges, one per link, got {hs!r}",
+                            key="hinges_per_link")
+        h = tuple(int(x) for x in hs)
         if not h or any(x < 1 for x in h):
             raise TaskError("every link needs at least one hinge", key="hinges_per_link")
         object.__setattr__(self, "hinges_per_link", h)
@@ -394,8 +399,7 @@ class Link:
             object.__setattr__(self, "stiffness_Nm_per_rad", self.stiffness_table.mean_Nm_per_rad)
         for name in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
-                    math.isfinite(v) and v > 0):
+            if not _is_number(v) or not (math.isfinite(v) and v > 0):
                 raise TaskError(f"must be a positive finite number, got {v!r}", key=name)
             lo, hi = LINK_BOUNDS[name]
             if not lo <= v <= hi:
@@ -407,7 +411,7 @@ class Link:
             raise TaskError(f"must be less than radius_m ({self.radius_m:g} m): a tube's wall is"
                             " thinner than its radius", key="wall_thickness_m")
         k = self.stiffness_Nm_per_rad
-        k = as_floats((k, k) if isinstance(k, (int, float)) else k, "stiffness_Nm_per_rad")
+        k = as_floats((k, k) if _is_number(k) else k, "stiffness_Nm_per_rad")
         if k.shape != (2,) or not all(x > 0 for x in k):
             raise TaskError("must be two positive finite numbers", key="stiffness_Nm_per_rad")
         lo, hi = STIFFNESS_BOUNDS_NM_PER_RAD
@@ -443,9 +447,14 @@ MASS_BOUND_KG = 1e4
 GRAVITY_BOUND = 100.0
 
 
+def _is_number(v) -> bool:
+    """A real number, numpy's too (np.float32, np.int64), not a bool."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and \
+        not isinstance(v, (bool, np.bool_))
+
+
 def _mass(v, key) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or \
-            not (math.isfinite(v) and 0 <= v <= MASS_BOUND_KG):
+    if not _is_number(v) or not (math.isfinite(v) and 0 <= v <= MASS_BOUND_KG):
         raise TaskError(f"must be a mass between 0 and {MASS_BOUND_KG:g} kg, got {v!r}", key=key)
     return float(v)
 
@@ -508,8 +517,10 @@ class Robot:
     """The two-link inflatable arm: its links, pressure range, motor limits, wrinkling law.
 
     The defaults are the article's prototype (:func:`prototype`). Invalid values raise
-    :class:`TaskError` (with the field as ``key``). Solvers are built once per geometry and
-    stiffness; robots that differ only in pressures or motor limits share them.
+    :class:`TaskError` (with the field as ``key``). Solvers are built once per
+    :class:`Structure` (the hinges per link, whether the arm weighs): the robot's numbers
+    (lengths, radii, stiffness, masses, pressures, limits) are their parameters, so robots of
+    one structure share them.
 
     Attributes
     ----------
@@ -637,8 +648,7 @@ class Robot:
                             key="stiffness_interpolation")
         if self.operating_pressure_kPa is not None:
             op = self.operating_pressure_kPa
-            if isinstance(op, bool) or not isinstance(op, (int, float, np.floating)) or \
-                    not lo <= op <= hi:
+            if not _is_number(op) or not lo <= op <= hi:
                 raise TaskError(f"must be a pressure within the range [{lo:g}, {hi:g}] kPa,"
                                 f" got {op!r}", key="operating_pressure_kPa")
             object.__setattr__(self, "operating_pressure_kPa", float(op))
@@ -647,6 +657,10 @@ class Robot:
                             " model's springs all follow its E (give link_model: article)",
                             key="stiffness_uncertainty")
         if self.stiffness_uncertainty is not None:
+            if not isinstance(self.stiffness_uncertainty, StiffnessUncertainty):
+                raise TaskError("must be a StiffnessUncertainty or None, got"
+                                f" {type(self.stiffness_uncertainty).__name__}",
+                                key="stiffness_uncertainty")
             _check_spread(self.stiffness_uncertainty, links, (lo, hi),
                           self.stiffness_interpolation)
         for i, lk in enumerate(links):  # a beam link's fit must exist (a geometry eq. 1
@@ -657,7 +671,7 @@ class Robot:
                     raise TaskError(e.reason, key=f"links[{i}].link_model") from None
         if self.floor_z_m is not None:
             f = self.floor_z_m
-            if isinstance(f, bool) or not isinstance(f, (int, float, np.floating)) or \
+            if not _is_number(f) or \
                     not (math.isfinite(f) and f < 0):
                 raise TaskError(f"must be a height below the shoulder (a negative number of"
                                 f" metres), got {f!r}", key="floor_z_m")
@@ -846,6 +860,14 @@ def _robot_init(self, *args, motor_limits_deg=None, **kw):
 
 
 Robot.__init__ = _robot_init
+
+
+def require_robot(robot, key: str = "robot") -> Robot:
+    """``robot`` when it is a :class:`Robot`; else TaskError naming the argument ``key`` (every
+    job's entry point checks it: a string or None had raised AttributeError deep inside)."""
+    if not isinstance(robot, Robot):
+        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key=key)
+    return robot
 
 
 def prototype() -> Robot:

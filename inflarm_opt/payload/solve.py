@@ -33,7 +33,7 @@ from ..forward.problem import equilibrium
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.link import STANDARD_GRAVITY_M_PER_S2
-from ..model.robot import Robot
+from ..model.robot import Robot, require_robot
 from ..pose.search import mirror
 from ..pose.solve import MOTOR_NAMES, searched_holds, solve_pose
 from .problem import (
@@ -182,8 +182,7 @@ def solve_payload(robot: Robot, target_m, direction=None, preload_N=(0, 0, 0),
 def payload_inputs(robot, target_m, direction, preload_N, pressure_kPa, safety_factor):
     """:func:`solve_payload`'s inputs checked: (target, preload, unit direction, pressure,
     safety factor)."""
-    if not isinstance(robot, Robot):
-        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    require_robot(robot)
     target, f0 = as_vector3(target_m, "target_m"), as_vector3(preload_N, "preload_N")
     d = robot.down if direction is None else as_vector3(direction, "direction")
     n = math.hypot(*d)  # scaled: a tiny direction does not underflow to zero

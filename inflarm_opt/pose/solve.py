@@ -26,7 +26,7 @@ from ..forward.problem import equilibrium
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.link import recommended_pressure_kPa
-from ..model.robot import SPRING_LIMIT_RAD, Robot
+from ..model.robot import SPRING_LIMIT_RAD, Robot, require_robot
 from .problem import DEFAULT_MAX_ITER, build_pose_nlp
 from .reach import closest_distance_m
 from .result import Alternative, PoseResult, RigidComparison
@@ -242,8 +242,7 @@ def solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     >>> near.motor_angles_rad.round(3).tolist()
     [0.459, 1.277, -1.249]
     """
-    if not isinstance(robot, Robot):
-        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    require_robot(robot)
     spread = robot.stiffness_uncertainty
     if not isinstance(robust, bool):
         raise TaskError(f"must be true or false, got {robust!r}", key="robust")
@@ -277,8 +276,7 @@ def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
                 _inside: bool = False) -> PoseResult:
     """:func:`solve_pose` without the stiffness-uncertainty analysis (``_inside``: a target
     inside the rigid arm's inner radius, tried by the bent arm)."""
-    if not isinstance(robot, Robot):
-        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    require_robot(robot)
     target, load = as_vector3(target_m, "target_m"), as_vector3(load_N, "load_N")
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
@@ -608,8 +606,7 @@ def solve_poses(robot: Robot, targets_m, load_N, safety_factor: float = 1.0, *,
     ``searched_out`` (optional list): receives each target's (stable, unstable) search answer,
     None for a target out of the rigid arm's reach.
     """
-    if not isinstance(robot, Robot):
-        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    require_robot(robot)
     load = as_vector3(load_N, "load_N")
     targets = [as_vector3(t, "targets_m") for t in targets_m]
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)

@@ -38,7 +38,7 @@ from ..core.verify import ATOL_BOUND, ATOL_TORQUE_NM, passed, pose_checks
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.link import recommended_pressure_kPa
-from ..model.robot import Robot
+from ..model.robot import Robot, require_robot
 from ..pose.reach import closest_distance_m
 from ..pose.solve import (
     LIMIT_PROBE_KPA,
@@ -558,8 +558,7 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         return dataclasses.replace(r, uncertainty=u)
     t_start = time.perf_counter()
     targets, loads = _path_arrays(targets_m, loads_N)
-    if not isinstance(robot, Robot):
-        raise TaskError(f"must be a Robot, got {type(robot).__name__}", key="robot")
+    require_robot(robot)
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
     smoothness = as_float(smoothness, "smoothness", minimum=0.0)
     if method not in METHODS:
