@@ -570,44 +570,34 @@ def test_a_path_from_the_yaw_axis_under_an_axial_load_is_the_same_with_ipopt(sta
     assert b.max_motor_step_rad <= a.max_motor_step_rad + 1e-9
 
 
-def test_nlp_from_the_yaw_axis_is_solved_at_autos_pressure_on_a_soft_arm():
-    """A soft arm with torque limits, from the yaw axis under an axial load: IPOPT failed from
-    one leaving yaw and succeeded from the other only with a 180 deg first step; the Newton
-    paths of its fallback started from IPOPT's refined guesses, and from those Newton lands on
-    other branches at later samples (169 deg steps), so nlp had answered 15.86 kPa where auto
-    holds the path continuously at 14.89. The fallback now starts Newton from auto's
-    guesses."""
+@pytest.mark.parametrize("robot, start, end, n, load, p_auto", [
+    pytest.param({"spring_stiffness_Nm_per_rad": 28.577296765626116,
+                  "motor_torque_limits_Nm": [50.0, 8.16821820864649, 8.653866679253387]},
+                 [0.0, 0.0, -0.4054424568673811],
+                 [0.15245043603650982, -0.06438227331577527, 0.220062797484833], 8,
+                 -11.421143320516137, 14.8927, id="fallback from auto's guesses"),
+    pytest.param({"spring_stiffness_Nm_per_rad": 21.14950665575438},
+                 [0.0, 0.0, 0.4184231442949798],
+                 [0.5038808466293714, 0.48281044537998874, 0.47132517169187504], 12,
+                 -17.900062424506068, 29.1964, id="a cheaper Newton path")])
+def test_nlp_from_the_yaw_axis_needs_what_auto_needs_on_a_soft_arm(robot, start, end, n, load,
+                                                                   p_auto):
+    """Soft arms from the yaw axis under an axial load. First: IPOPT failed from one leaving
+    yaw and succeeded from the other only with a 180 deg first step; the fallback's Newton
+    paths started from IPOPT's refined guesses, from which Newton lands on other branches at
+    later samples (169 deg steps): nlp had answered 15.86 kPa where auto holds the path at
+    14.89; the fallback now starts Newton from auto's guesses. Second: IPOPT succeeded from
+    both leaving yaws at 30.92 kPa (one with a 175.5 deg first step), while one start's Newton
+    path holds at 29.20: a start whose Newton path needs less than IPOPT's answer is now run
+    from that path."""
     from inflarm_opt.core.robot_file import parse_robot
 
-    robot = parse_robot({"spring_stiffness_Nm_per_rad": 28.577296765626116,
-                         "motor_torque_limits_Nm": [50.0, 8.16821820864649, 8.653866679253387]},
-                        "soft")
-    T = np.linspace([0.0, 0.0, -0.4054424568673811],
-                    [0.15245043603650982, -0.06438227331577527, 0.220062797484833], 8)
-    f = [0.0, 0.0, -11.421143320516137]
-    a = solve_trajectory(robot, T, f)
-    b = solve_trajectory(robot, T, f, method="nlp")
+    arm = parse_robot(robot, "soft")
+    T, f = np.linspace(start, end, n), [0.0, 0.0, load]
+    a = solve_trajectory(arm, T, f)
+    b = solve_trajectory(arm, T, f, method="nlp")
     assert a.ok and b.ok, (a.message, b.message)
-    assert a.min_pressure_kPa == pytest.approx(14.8927, abs=1e-4)
-    assert b.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, rel=1e-9)
-    assert b.max_motor_step_rad <= a.max_motor_step_rad + 1e-9
-
-
-def test_nlp_that_succeeds_on_a_local_minimum_is_run_from_a_cheaper_newton_path():
-    """From the yaw axis IPOPT succeeded from both leaving yaws, at 30.92 kPa (from one of
-    them with a 175.5 deg first step), while the Newton path from one of them holds at 29.20
-    continuously, as auto answers: a start whose Newton path needs less than IPOPT's answer is
-    now run from that path."""
-    from inflarm_opt.core.robot_file import parse_robot
-
-    robot = parse_robot({"spring_stiffness_Nm_per_rad": 21.14950665575438}, "soft")
-    T = np.linspace([0.0, 0.0, 0.4184231442949798],
-                    [0.5038808466293714, 0.48281044537998874, 0.47132517169187504], 12)
-    f = [0.0, 0.0, -17.900062424506068]
-    a = solve_trajectory(robot, T, f)
-    b = solve_trajectory(robot, T, f, method="nlp")
-    assert a.ok and b.ok, (a.message, b.message)
-    assert a.min_pressure_kPa == pytest.approx(29.1964, abs=1e-4)
+    assert a.min_pressure_kPa == pytest.approx(p_auto, abs=1e-4)
     assert b.min_pressure_kPa == pytest.approx(a.min_pressure_kPa, rel=1e-9)
     assert b.max_motor_step_rad <= a.max_motor_step_rad + 1e-9
 
