@@ -89,8 +89,11 @@ def plot_compare(comparison, axes=None):
     axes[0].set_ylabel("CLIK tracking error [m]" if per_sample else "EE distance to target [m]")
     axes[1].set_ylabel("max |q_m - q_m(NLP)| [rad]")
     if per_sample:
+        from matplotlib.ticker import MaxNLocator
+
         axes[0].set_xlabel("CLIK time [s] (held on each sample until reached)")
         axes[1].set_xlabel("sample (the gap when the CLIK leaves it)")
+        axes[1].xaxis.set_major_locator(MaxNLocator(integer=True))  # (it had ticked 2.5)
     else:
         axes[1].set_xlabel("CLIK time [s]")
     for ax in axes:
