@@ -476,3 +476,17 @@ def test_a_constant_torque_is_no_spring_through_the_origin():
         fit_pressure(BenchSetup(), 20.0, np.full(5, 0.01), np.full(5, 1.0))
     noisy = fit_pressure(BenchSetup(), 20.0, theta, 180 * theta + rng.normal(0, 0.3, 20))
     assert noisy.k_Nm_per_rad == pytest.approx(180, rel=0.1)  # a real spring, noisy: kept
+
+
+def test_a_held_weight_torque_is_no_constant_torque():
+    """The same noisy spring with the link's weight held at rest (W = 8 Nm, the line W + k
+    theta): the relation check had been given the hinge's torques with W, read W as a constant
+    torque and refused a 176.3 +- 15.4 Nm/rad spring."""
+    rng = np.random.default_rng(1)
+    theta = np.linspace(0.01, 0.0385, 20)
+    tau = 180 * theta + rng.normal(0, 3.0, 20)
+    bare = fit_pressure(BenchSetup(), 60.0, theta, tau)
+    held = fit_pressure(BenchSetup(), 60.0, theta, tau + 8.0, weight_torque_Nm=8.0)
+    assert held.k_Nm_per_rad == pytest.approx(bare.k_Nm_per_rad, rel=1e-12)
+    assert held.sigma_k_Nm_per_rad == pytest.approx(bare.sigma_k_Nm_per_rad, rel=1e-9)
+    assert bare.k_Nm_per_rad == pytest.approx(176.3, abs=0.1)

@@ -571,7 +571,11 @@ def test_a_lock_of_no_build_is_taken_over_after_its_grace(tmp_path):
         os.utime(lock, (old, old))
         assert C._stale(lock)
     build = subprocess.Popen(["/bin/sh", "-c", "sleep 30; : lib_c-0123"])  # a live build
-    # names its key in its command line
+    # names its key in its command line (once exec'd: /proc shows an empty one before)
+    cmdline = Path(f"/proc/{build.pid}/cmdline")
+    t0 = time.time()
+    while cmdline.exists() and b"lib_c" not in cmdline.read_bytes() and time.time() - t0 < 10:
+        time.sleep(0.01)
     try:
         mine = tmp_path / ".lock-lib_c-0123"
         mine.write_text(f"{build.pid}\n")

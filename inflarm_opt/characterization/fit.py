@@ -3,8 +3,10 @@
 The article's pipeline (sections 3-4; docs/model.md, section 7): a link clamped as a
 cantilever at constant pressure is pushed by a probe at h from the clamp. Small angles give
 theta = v/(h - l1) and tau = F (h - l1). Per pressure, a least-squares line of tau over theta
-on the points with tau < M_w(p) gives k and its standard error sigma_k; the mean torque of
-the points with tau >= M_w gives the saturation torque M_max. The mean stiffness k_bar over the
+on the points of the linear range gives k and its standard error sigma_k (the points with
+|tau| < M_w(p) at smaller angles than the first that reaches it, then those the line does not put
+past M_w by more than 3 times its scatter, in rounds); the mean torque of the other points gives
+the saturation torque M_max. The mean stiffness k_bar over the
 pressures gives the fabric's Young's modulus E(p) through the inflatable-beam law (eq. 1).
 
 The fit goes through the origin by default: the test starts from the rest position, where
@@ -113,7 +115,9 @@ class BenchSetup:
             "small_angle": "theta = v / (h - l1), tau = F (h - l1)",
             "fit": ("tau = k theta (through the origin)" if self.fit == FIT_ORIGIN
                     else "tau = k theta + tau_0 (with intercept)"),
-            "fit_points": "tau < M_w(p) for k; tau >= M_w(p) for M_max (their mean)",
+            "fit_points": "the linear range for k (tau < M_w(p), below the first angle that"
+                          " reaches it, less the points the line puts past M_w); the others"
+                          " for M_max (their mean)",
             "young_modulus": "E(p) such that eq. 1 with x = l = h gives"
                              " (h - l1)^2 F / v(h) = k_bar",
             "second_moment_of_area": "thin wall, I = pi r^3 t, S = 2 pi r t",
@@ -255,14 +259,18 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm,
     linear = below & (np.abs(theta) < first)
     if linear.sum() < (2 if origin else 3):
         linear = below
-    for _ in range(LINEAR_ROUNDS):
+
+    def fit(linear):
         try:
-            line = fit_line(theta[linear], tau[linear] - held, origin)
+            return fit_line(theta[linear], tau[linear] - held, origin)
         except ValueError as err:
             raise CharacterizationError(
                 f"{int(linear.sum())} of {tau.size} points in the linear range (below M_w ="
                 f" {M_w:.4g} Nm): cannot fit k ({err})",
                 key=f"pressure {pressure_kPa:g} kPa") from None
+
+    for _ in range(LINEAR_ROUNDS):
+        line = fit(linear)
         # a point below M_w at an angle where the line is past M_w by more than the scatter is
         # a saturated one that noise put under M_w: it is not in the linear range (one such
         # point at 0.4 rad had made k 12.28 +- 5.53 Nm/rad of a 182.56 Nm/rad link)
@@ -273,9 +281,12 @@ def fit_pressure(setup: BenchSetup, pressure_kPa: float, angle_rad, torque_Nm,
         if np.array_equal(keep, linear):
             break
         linear = keep
+    else:  # (the rounds did not settle: the line of the last set, which the counts describe)
+        line = fit(linear)
     if origin:
         line = replace(line, intercept=float(weight_torque_Nm))
-        _check_relation(theta[linear], tau[linear], pressure_kPa)
+        _check_relation(theta[linear], tau[linear] - held, pressure_kPa)  # (the line is
+        # W + k theta: with the weight's W the intercept had read as a constant torque)
     if not line.slope > 0:
         raise CharacterizationError(
             f"the fitted stiffness is {line.slope:.4g} Nm/rad: torque must grow with the angle"
@@ -300,9 +311,9 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     """Characterize a link from bench points: k, sigma_k, M_max, M_w and E per pressure.
 
     The points may come in any order; the rows of equal pressure form one test. Per pressure
-    a least-squares line of torque over angle on the points below M_w(p) gives k and its
-    standard error sigma_k, the mean torque of the points at or above M_w(p) the saturation
-    torque M_max; the mean k_bar over the pressures gives the fabric's Young's modulus E(p).
+    a least-squares line of torque over angle on the points of the linear range (below M_w(p),
+    as :func:`fit_pressure` selects them) gives k and its standard error sigma_k, the mean
+    torque of the other points the saturation torque M_max; the mean k_bar over the pressures gives the fabric's Young's modulus E(p).
 
     Parameters
     ----------
