@@ -369,3 +369,55 @@ def test_a_range_is_judged_at_every_row_of_a_stiffness_table_and_not_in_a_sweep(
     assert r.ok and r.uncertainty is not None
     spread = ia.Robot(stiffness_uncertainty=StiffnessUncertainty(range_Nm_per_rad=TABLE3_RANGE))
     assert swept_robot(spread, "spring_stiffness_Nm_per_rad", 60.0).stiffness_uncertainty is None
+
+
+def test_a_smooth_table_whose_k_sags_under_its_spread_between_rows_is_refused_when_loaded():
+    """k 100 / 110 / 300 at 10 / 20 / 30 kPa, sigma_k 33.3 / 36.6 / 1: every row keeps
+    k - 3 sigma above zero, but between the first two the smooth k sags under the chord
+    (103.875 at 15 kPa) where sigma (linear) does not (3 sigma = 104.85): every job at 15 kPa
+    had failed with an internal key. The robot is now refused when it is made."""
+    table = StiffnessTable((10.0, 20.0, 30.0), (100.0, 110.0, 300.0), (33.3, 36.6, 1.0))
+    links = (ia.Link(stiffness_table=table),) * 2
+    with pytest.raises(ia.TaskError, match="k - 3 sigma must stay above 0") as e:
+        ia.Robot(links=links, stiffness_interpolation="smooth",
+                 stiffness_uncertainty=StiffnessUncertainty(from_table=True),
+                 operating_pressure_kPa=15.0)
+    assert "stiffness_table" in e.value.key
+    ok = ia.Robot(links=links, stiffness_uncertainty=StiffnessUncertainty(from_table=True),
+                  operating_pressure_kPa=15.0)  # linear: k and sigma along their chords
+    assert ok.at_pressure(15.0).params.k[0] == pytest.approx(105.0)
+
+
+@pytest.mark.parametrize("kw, key", [
+    ({"sigmas_Nm_per_rad": (-5.0,) * 4}, "sigmas_Nm_per_rad"),
+    ({"sigmas_Nm_per_rad": (float("nan"),) * 4}, "sigmas_Nm_per_rad"),
+    ({"sigmas_Nm_per_rad": (5.0, 5.0)}, "sigmas_Nm_per_rad")])
+def test_the_api_refuses_per_spring_sigmas_that_make_no_box(kw, key):
+    """A negative sigma had inverted the box (IPOPT's RuntimeError), two sigmas for four
+    springs had raised a broadcast ValueError, NaN a LinAlgError."""
+    with pytest.raises(ia.TaskError) as e:
+        dataclasses.replace(ia.Robot(), stiffness_uncertainty=StiffnessUncertainty(**kw))
+    assert e.value.key.endswith(key)
+    with pytest.raises(ia.TaskError, match="positive number"):
+        StiffnessTable((10.0, 20.0), (150.0, True))  # True had been k = 1 Nm/rad
+
+
+def test_a_table_robots_spread_says_whose_pressures_it_gives(tmp_path, capsys):
+    """A table whose k falls from 260 to 30 Nm/rad over 33-35 kPa: the spread's robust 33.70
+    kPa is that of the motor angles at the operating pressure (40 kPa, k = 30), below the
+    minimum pressure 34.84 kPa of the minimum pressure's own angles; the summary had shown the
+    two side by side without saying so."""
+    from inflarm_opt.cli import main
+
+    task = tmp_path / "fall.yaml"
+    task.write_text("robot:\n  stiffness_table:\n"
+                    "    - {pressure_kPa: 10, k_Nm_per_rad: 260}\n"
+                    "    - {pressure_kPa: 33, k_Nm_per_rad: 260}\n"
+                    "    - {pressure_kPa: 35, k_Nm_per_rad: 30}\n"
+                    "    - {pressure_kPa: 60, k_Nm_per_rad: 30}\n"
+                    "  stiffness_uncertainty: {sigma_Nm_per_rad: 2}\n"
+                    "task: {kind: pose, target_m: [0.7, 0.4, 0.5], load_N: [0, 10, -15]}\n")
+    assert main(["solve", str(task)]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if "robust minimum" in x)
+    assert "33.70 kPa (nominal 31.57)" in line
+    assert "operating pressure 40 kPa" in line and "34.84 kPa" in line

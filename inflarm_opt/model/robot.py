@@ -460,6 +460,10 @@ def _mass(v, key) -> float:
 
 
 
+#: Pressures per interval of a table's rows at which the spread's box is checked.
+SPREAD_CHECK_POINTS = 33
+
+
 def _check_spread(spread, links, prange, interpolation) -> None:
     """A sigma's box k +- 3 sigma must stay above zero stiffness at every spring, at every
     pressure of the range (a table: at the range's ends and its rows inside it, where k(p) and
@@ -489,6 +493,11 @@ def _check_spread(spread, links, prange, interpolation) -> None:
         if spread.from_table and (t is None or t.sigma_k_Nm_per_rad is None):
             continue  # box() names the missing sigma_k when it is asked for
         ps = [lo] if t is None else sorted({lo, hi, *(p for p in t.pressure_kPa if lo < p < hi)})
+        if t is not None and len(ps) > 1:  # and between them: a smooth k sags below the
+            # chord where sigma (linear) does not (k(15) = 103.875 against 3 sigma = 104.85,
+            # every row passing, had failed every job at 15 kPa with an internal key)
+            ps = np.unique(np.concatenate([np.linspace(a, b, SPREAD_CHECK_POINTS)
+                                           for a, b in zip(ps, ps[1:])])).tolist()
         for p in ps:
             k = np.atleast_1d(lk.stiffness_Nm_per_rad if t is None
                               else t.k_at(p, interpolation)).astype(float)
@@ -496,8 +505,11 @@ def _check_spread(spread, links, prange, interpolation) -> None:
                 sigma, key = np.full(k.shape, float(t.sigma_at(p))), f"links[{i}].stiffness_table"
             elif spread.sigmas_Nm_per_rad is not None:
                 s = np.asarray(spread.sigmas_Nm_per_rad, float)
-                sigma = s[n_before:n_before + len(k)] if s.size >= n_before + len(k) else \
-                    np.full(k.shape, np.nan)
+                n_springs = sum(2 * lk_.n_hinges for lk_ in links)
+                if s.size != n_springs:
+                    raise TaskError(f"must be one sigma per spring ({n_springs}), got {s.size}",
+                                    key="stiffness_uncertainty.sigmas_Nm_per_rad")
+                sigma = s[n_before:n_before + len(k)]
                 key = "stiffness_uncertainty.sigmas_Nm_per_rad"
             else:
                 sigma, key = np.full(k.shape, spread.sigma_Nm_per_rad), \

@@ -33,6 +33,12 @@ INTERPOLATIONS = ("linear", "smooth")
 MAX_TABLE_ROWS = 200
 
 
+def _real(v) -> bool:
+    """A real number (numpy's too), not a bool."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and \
+        not isinstance(v, (bool, np.bool_))
+
+
 @dataclass(frozen=True)
 class StiffnessTable:
     """Measured stiffness of one link at several pressures.
@@ -59,6 +65,9 @@ class StiffnessTable:
     sigma_k_Nm_per_rad: tuple[float, ...] | None = None
 
     def __post_init__(self):
+        if not all(_real(x) for x in self.pressure_kPa):
+            raise TaskError("pressures must be positive finite numbers, kPa",
+                            key="stiffness_table")
         p = tuple(float(x) for x in self.pressure_kPa)
         if not p:
             raise TaskError("must have at least one row", key="stiffness_table")
@@ -76,9 +85,12 @@ class StiffnessTable:
             raise TaskError("pressures must be strictly increasing", key="stiffness_table")
         k = []
         for i, row in enumerate(self.k_Nm_per_rad):
-            pair = (row, row) if isinstance(row, (int, float)) else tuple(row)
-            if len(pair) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v)
-                                         and v > 0 for v in pair):
+            try:
+                pair = (row, row) if _real(row) else tuple(row)
+            except TypeError:  # (a bool, or another thing that is no k)
+                pair = ()
+            if len(pair) != 2 or not all(_real(v) and math.isfinite(v) and v > 0
+                                         for v in pair):
                 raise TaskError("every k must be a positive number (or an [out-of-plane,"
                                 " in-plane] pair), Nm/rad", key="stiffness_table")
             lo, hi = STIFFNESS_BOUNDS_NM_PER_RAD
@@ -92,6 +104,9 @@ class StiffnessTable:
         object.__setattr__(self, "pressure_kPa", p)
         object.__setattr__(self, "k_Nm_per_rad", tuple(k))
         if self.sigma_k_Nm_per_rad is not None:
+            if not all(_real(x) for x in self.sigma_k_Nm_per_rad):
+                raise TaskError("needs one sigma_k >= 0 per pressure (or none)",
+                                key="stiffness_table")
             s = tuple(float(x) for x in self.sigma_k_Nm_per_rad)
             if len(s) != len(p) or not all(math.isfinite(x) and x >= 0 for x in s):
                 raise TaskError("needs one sigma_k >= 0 per pressure (or none)",
@@ -159,8 +174,8 @@ class StiffnessUncertainty:
         The box every spring's k lies in, Nm/rad (its sigma: that of a uniform spread,
         (high - low) / sqrt(12)).
     from_table : bool
-        The links' stiffness tables' sigma_k at the pressure (interpolated like k); the box is
-        k +- 3 sigma.
+        The links' stiffness tables' sigma_k at the pressure (interpolated linearly between
+        the rows, constant outside them, whatever k's interpolation); the box is k +- 3 sigma.
 
     Examples
     --------
@@ -200,6 +215,13 @@ class StiffnessUncertainty:
                 raise TaskError(f"must lie between {lo:g} and {hi:g} Nm/rad, got {list(r)}",
                                 key="stiffness_uncertainty.range_Nm_per_rad")
             object.__setattr__(self, "range_Nm_per_rad", r)
+        if self.sigmas_Nm_per_rad is not None:  # (the API's: a negative one had inverted the
+            v = self.sigmas_Nm_per_rad  # box and crashed IPOPT)
+            if not isinstance(v, (list, tuple, np.ndarray)) or not all(
+                    _real(x) and math.isfinite(x) and x > 0 for x in np.ravel(v)):
+                raise TaskError("must be one positive number per spring, Nm/rad",
+                                key="stiffness_uncertainty.sigmas_Nm_per_rad")
+            object.__setattr__(self, "sigmas_Nm_per_rad", tuple(float(x) for x in np.ravel(v)))
 
     def box(self, k_nominal, sigma_table=None):
         """(low (n,), high (n,), sigma (n,)) of each spring's k around ``k_nominal`` (n,),

@@ -21,6 +21,16 @@ from .result import PoseResult
 from .solve import solve_pose
 
 
+def _coupled_note(r, u) -> str:
+    """With k(p): which answer the spread's pressures are of (the operating one, at k(p_op),
+    not the minimum pressure's own angles: a falling table had shown a robust 33.70 under the
+    minimum 34.84 kPa without saying so)."""
+    if r.operating_pressure_kPa is None:
+        return ""
+    return (f"; of the motor angles at the operating pressure {r.operating_pressure_kPa:g} kPa,"
+            f" its k held (the minimum pressure {r.min_pressure_kPa:.2f} kPa is that of the"
+            " minimum pressure's own angles)")
+
 def register(sub):
     p = sub.add_parser("solve", help="motor angles and minimum pressure for one pose",
                        description="Solve a pose task: the motor angles that put the end"
@@ -78,7 +88,7 @@ def summary(r: PoseResult, robot=None) -> str:
             f" {nums(u.worst_case_k_Nm_per_rad, precision=2).strip()})",
             f"  1-sigma EE error:          {u.sigma_error_m * 1e3:.2f} mm (linearized)",
             f"  robust minimum pressure:   {u.robust_min_pressure_kPa:.2f} kPa (nominal"
-            f" {u.nominal_min_pressure_kPa:.2f})"]
+            f" {u.nominal_min_pressure_kPa:.2f})" + _coupled_note(r, u)]
         if u.unverified_vertices:
             lines.append(f"  warning: {u.unverified_vertices} of {len(u.vertex_ee_m)} vertices"
                          " of the box have no admissible equilibrium near the answer (the arm"

@@ -84,7 +84,10 @@ def _spread(r: TrajectoryResult) -> list[str]:
         return []
     out = [f"stiffness spread:         worst-case EE error {u.worst_case_error_m * 1e3:.2f} mm"
            f" (sample {u.worst_sample}), 1-sigma up to {np.max(u.sigma_error_m) * 1e3:.2f} mm,"
-           f" robust minimum pressure {u.robust_min_pressure_kPa:.2f} kPa"]
+           f" robust minimum pressure {u.robust_min_pressure_kPa:.2f} kPa"
+           + ("" if r.operating_pressure_kPa is None else
+              f" (of the motor angles at the operating pressure {r.operating_pressure_kPa:g}"
+              f" kPa, its k held; nominal {u.nominal_min_pressure_kPa:.2f})")]
     if u.unverified_vertices:
         out.append(f"  warning: {u.unverified_vertices} (vertex, sample) pairs of the box have no"
                    " admissible equilibrium near the answer (the arm may fold, buckle or"
