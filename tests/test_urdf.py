@@ -103,6 +103,21 @@ def test_every_inertia_meets_the_triangle_inequality(tmp_path):
         assert iyy == pytest.approx(m * (6 * r**2 + L**2) / 12, rel=1e-5)
 
 
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+@pytest.mark.parametrize("rigid", [False, True])
+def test_every_link_has_a_clearly_positive_inertia(tmp_path, name, rigid):
+    """MuJoCo refused every file written: the massless links' 1e-15 kg m^2 and a massless
+    segment's exact 0 are not positive enough for it. Every principal inertia is now at least
+    MIN_INERTIA_M2 (1e-9 kg m^2)."""
+    from inflarm_opt.urdf.build import MIN_INERTIA_M2
+
+    u = _load(tmp_path, to_urdf(ROBOTS[name], rigid=rigid))
+    links = [lk for lk in u.robot.links if lk.inertial is not None]
+    assert len(links) == len(u.robot.links)
+    for lk in links:
+        assert np.linalg.eigvalsh(np.asarray(lk.inertial.inertia)).min() >= MIN_INERTIA_M2
+
+
 def test_urdf_to_stdout_is_the_urdf_alone():
     """--out /dev/stdout (a pipe here) had the summary line appended after </robot>."""
     for out in ("-", "/dev/stdout"):

@@ -38,8 +38,15 @@ def _f(x: float) -> str:
     return repr(float(x)) if x else "0"
 
 
+#: The smallest principal inertia written, kg m^2: MuJoCo refuses a link whose inertia's
+#: eigenvalues are not clearly positive (1e-15, and exactly 0 for a massless segment, had made
+#: it refuse every file written); far below any real segment's (a 10 g tube: ~1e-5).
+MIN_INERTIA_M2 = 1e-9
+
+
 def _inertial(m: float, com, ixx: float, iyy: float, izz: float) -> str:
     m = max(float(m), MASSLESS_KG)
+    ixx, iyy, izz = (max(float(v), MIN_INERTIA_M2) for v in (ixx, iyy, izz))
     return (f'    <inertial>\n      <origin xyz="{" ".join(_f(v) for v in com)}" rpy="0 0 0"/>\n'
             f'      <mass value="{_f(m)}"/>\n'
             f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0"'
