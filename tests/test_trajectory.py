@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+import inflarm_opt as ia
 from inflarm_opt.cli import main
 from inflarm_opt.core import results as R
 from inflarm_opt.core.errors import InfeasibleTask
@@ -651,3 +652,42 @@ def test_a_branch_over_the_maximum_pressure_at_sample_0_still_names_the_failure(
     assert r.min_pressure_kPa == pytest.approx(68.25, abs=0.01)
     if status == Status.DISCONTINUOUS:
         assert math.degrees(r.max_motor_step_rad) == pytest.approx(37.4, abs=0.1)
+
+
+def test_a_path_leaving_the_yaw_axis_keeps_the_default_step_limit_of_its_motion():
+    """From [0, 0, 0.8] on the yaw axis the rigid branch's yaw there is a placeholder: the
+    first step's yaw (80 deg) had made the default limit 176 deg, and a path that jumps 156.5
+    deg between samples 47 and 48 was solved. The leg through the axis alone is discontinuous
+    (39.4 deg against 15); with the axis start it is now too."""
+    wp = np.array([[0, 0, 0.8], [0.02, -0.3, 0.8], [0.3, 0.0, 0.8], [-0.3, 0.0, 0.8]])
+    T = resample_polyline(wp, 61)
+    r = solve_trajectory(prototype(), T, [0, 10, -15])
+    assert r.status == Status.DISCONTINUOUS, r.message
+    assert math.degrees(r.timing_s["max_motor_step_rad"]) < 30.0
+
+
+def test_a_path_whose_first_sample_is_over_the_maximum_follows_every_branch_there():
+    """Sample 0 alone needs more than the 21.767 kPa maximum, and its cheapest branch had been
+    the only one followed: the path was said to need 56.59 kPa, where another branch at
+    sample 0 holds it at 52.11 (as the same path with a wide range is solved)."""
+    from inflarm_opt.core.robot_file import parse_robot
+
+    def robot(top):
+        return parse_robot({"spring_stiffness_Nm_per_rad": 124.1,
+                            "pressure_range_kPa": [1, top], "tested_pressures_kPa": [1]}, "r")
+
+    T = np.linspace([-0.644, 0.01, -0.384], [0.137, 0.448, -0.871], 21)
+    f = [24.241, -12.777, 4.474]
+    wide = solve_trajectory(robot(1000), T, f)
+    assert wide.ok and wide.min_pressure_kPa == pytest.approx(52.11, abs=0.01)
+    for method in ("auto", "nlp"):
+        r = solve_trajectory(robot(21.767), T, f, method=method)
+        assert r.status == Status.PRESSURE_EXCEEDED
+        assert r.min_pressure_kPa == pytest.approx(wide.min_pressure_kPa, rel=1e-6), method
+
+
+@pytest.mark.parametrize("targets, key", [("abc", "targets_m"), ([[1, 2]], "targets_m")])
+def test_malformed_targets_with_times_name_the_targets(targets, key):
+    with pytest.raises(ia.TaskError) as e:
+        solve_trajectory(prototype(), targets, [0, 10, -15], time_s=[0, 1])
+    assert e.value.key == key

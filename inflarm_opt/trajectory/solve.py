@@ -204,6 +204,13 @@ def _branch_starts(robot, targets, loads, sf, branches=None):
     pressure at sample 0): the returned ones first, in their order, then the mirrors left
     out."""
     first = solve_pose(robot, targets[0], loads[0], sf)
+    if first.status == Status.PRESSURE_EXCEEDED:  # sample 0 alone needs more than the maximum:
+        # every branch there, as without the maximum (its cheapest alone had been followed,
+        # and a path needing 56.59 kPa reported where another branch's needs 52.11)
+        lo = robot.pressure_range_kPa[0]
+        wide = solve_pose(robot.with_pressures(pressure_range_kPa=(
+            lo, CONTINUATION_PRESSURE_KPA)), targets[0], loads[0], sf)
+        first = wide if wide.ok else first
     starts, seen = [first.motor_angles_rad], [first.min_pressure_kPa]
     if not first.ok:
         return starts
@@ -442,10 +449,17 @@ STEP_LIMIT_MARGIN_DEG = 90.0
 def default_step_limit_rad(robot: Robot, targets) -> float:
     """The default ``max_motor_step``: 3x the rigid arm's largest step along its branch nearest
     to "shoulder front, elbow up" (continued sample to sample), at most 90 deg more than that
-    step, at least 15 deg."""
+    step, at least 15 deg. A step to or from a sample on the yaw axis counts without its yaw
+    (any yaw reaches such a sample: the rigid branch's there is a placeholder, and a path
+    leaving the axis had been given a limit of 176 deg, which let a 156.5 deg jump pass)."""
     branches = kin.rigid_ik(robot, targets[0])
     rigid = _rigid_branches(robot, targets, branches[0][1]) if branches else None
-    base = float(np.max(np.abs(np.diff(rigid, axis=0)))) if rigid is not None else 0.0
+    base = 0.0
+    if rigid is not None and len(rigid) > 1:
+        steps = np.abs(np.diff(rigid, axis=0))
+        on = kin.on_yaw_axis(targets)
+        steps[on[:-1] | on[1:], 0] = 0.0
+        base = float(np.max(steps))
     return max(math.radians(MIN_STEP_LIMIT_DEG),
                min(STEP_LIMIT_FACTOR * base, base + math.radians(STEP_LIMIT_MARGIN_DEG)))
 
@@ -537,7 +551,8 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
     """
     if time_s is not None:  # the samples' times ride along: the solve does not use them
         t = as_floats(time_s, "time_s").ravel()
-        n = len(np.atleast_2d(np.asarray(targets_m, float)))
+        n = len(_path_arrays(targets_m, loads_N)[0])  # (the targets checked first: "abc" had
+        # raised numpy's ValueError, [[1, 2]] a time_s error)
         if t.shape != (n,) or np.any(np.diff(t) < 0):
             raise TaskError(f"must be {n} times, one per sample, not decreasing", key="time_s")
         r = solve_trajectory(robot, targets_m, loads_N, safety_factor,
