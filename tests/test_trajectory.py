@@ -531,6 +531,10 @@ def test_the_path_figures_label_varying_loads_once_and_each_links_moment_where_i
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "link 1 (at its root)" in labels and "link 2 (at its hinge)" in labels
     assert ax.get_ylabel() == "link moment [Nm]"
+    # the legend beside the axes: inside, links of two radii had put a link's M_w line
+    # behind it for 90 % of the width
+    ax.figure.canvas.draw()
+    assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
 
 
 def test_a_path_that_never_ran_has_no_peak_and_no_solver_in_its_json():

@@ -19,7 +19,7 @@ from inflarm_opt.model import kinematics as kin
 from inflarm_opt.model import statics
 from inflarm_opt.model.params import params_from_vector
 
-from .reference import ARTICLE_LOAD_N, PROBLEMS
+from .reference import ARTICLE_LOAD_N, PAPER_TARGET_M, PROBLEMS
 
 pytestmark = pytest.mark.tier3
 
@@ -233,6 +233,30 @@ def test_the_trajectory_figure_draws_the_floor():
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert "floor z = -0.4 m, base post" in labels
     assert fig.axes[0].get_zlim()[0] <= -0.4
+
+
+def test_a_floor_far_below_the_arm_is_named_not_fitted_into_the_view():
+    """A floor 3 m under the shoulder had been fitted into both pose panels: a 3.3 m cube with
+    the 1.2 m arm in a corner. It is named in the legend now, and the view is the arm's."""
+    from inflarm_opt.pose.plot import plot_pose
+    from inflarm_opt.trajectory.plot import plot_trajectory_arm
+
+    robot = heavy(floor_z_m=-3.0)
+    r = ia.solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
+    assert r.ok
+    fig = plot_pose(r, robot)
+    for ax in fig.axes[:2]:
+        lo, hi = ax.get_zlim()
+        assert hi - lo < 1.5 and lo > -1.0
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert "floor z = -3 m (below the view), base post" in labels
+    path = ia.solve_trajectory(robot, np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 6),
+                               ARTICLE_LOAD_N)
+    ax = plot_trajectory_arm(path, robot).axes[0]
+    assert ax.get_zlim()[1] - ax.get_zlim()[0] < 1.5
+    near = heavy(floor_z_m=-0.4)  # a floor near the arm is drawn in the view, as before
+    ax = plot_pose(ia.solve_pose(near, PAPER_TARGET_M, ARTICLE_LOAD_N), near).axes[1]
+    assert ax.get_zlim()[0] <= -0.4
 
 
 def test_a_path_below_the_floor_is_unreachable_naming_the_sample():

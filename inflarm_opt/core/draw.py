@@ -71,12 +71,37 @@ def load_arrow(ax, at, load, scale, label=True):
                   label=f"load {n:.1f} N" if label is True else label)
 
 
+#: A floor farther below the arm's lowest point than this share of the arm's extent (and more
+#: than FLOOR_VIEW_MIN_M) is named, not drawn: fitted into the view, a floor 3 m down had
+#: shrunk a 1.2 m arm into a corner of a 3.3 m cube.
+FLOOR_VIEW_SHARE = 1.0
+FLOOR_VIEW_MIN_M = 0.5
+
+
+def with_floor(robot: Robot, pts) -> np.ndarray:
+    """``pts`` (n, 3), and the floor's point under the base when the floor is near enough to
+    be drawn in the view (:func:`draw_floor` names a farther one)."""
+    pts = np.asarray(pts, float)
+    if robot.floor_z_m is None:
+        return pts
+    extent = max(float(np.ptp(pts, axis=0).max()), 0.1)
+    if pts[:, 2].min() - robot.floor_z_m <= max(FLOOR_VIEW_MIN_M, FLOOR_VIEW_SHARE * extent):
+        return np.vstack([pts, [0.0, 0.0, robot.floor_z_m]])
+    return pts
+
+
 def draw_floor(ax, robot: Robot, pts):
     """The robot's floor (if it has one) as a translucent plane under the points ``pts``
-    (n, 3), with the base's post down to it."""
+    (n, 3), with the base's post down to it; after :func:`equal_axes`: a floor below the view
+    is named in the legend, the post drawn to the view's bottom."""
     if robot.floor_z_m is None:
         return
     z = robot.floor_z_m
+    bottom = ax.get_zlim()[0]
+    if z < bottom:
+        ax.plot([0, 0], [0, 0], [bottom, 0], color="k", lw=3,
+                label=f"floor z = {z:g} m (below the view), base post")
+        return
     lo, hi = pts[:, :2].min(0) - 0.1, pts[:, :2].max(0) + 0.1
     X, Y = np.meshgrid([lo[0], hi[0]], [lo[1], hi[1]])
     ax.plot_surface(X, Y, np.full_like(X, z), color="tan", alpha=0.25, linewidth=0)

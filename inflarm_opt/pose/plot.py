@@ -5,7 +5,15 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..core.draw import draw_arm, draw_floor, draw_masses, equal_axes, joint_points, load_arrow
+from ..core.draw import (
+    draw_arm,
+    draw_floor,
+    draw_masses,
+    equal_axes,
+    joint_points,
+    load_arrow,
+    with_floor,
+)
 from ..model.robot import Robot
 
 
@@ -61,12 +69,10 @@ def plot_pose(result, robot: Robot, axes=None):
         err = np.linalg.norm(ee - target) * 1e3
         ax.set_title(f"{title}\nEE error {err:.1f} mm")
         ax.legend(loc="upper left", fontsize=7)
-    pts = np.vstack(every)
-    if robot.floor_z_m is not None:
-        pts = np.vstack([pts, [0.0, 0.0, robot.floor_z_m]])
+    pts = with_floor(robot, np.vstack(every))
     for ax in axes:
-        draw_floor(ax, robot, pts)
         equal_axes(ax, pts)
+        draw_floor(ax, robot, pts)
         if robot.floor_z_m is not None:
             ax.legend(loc="upper left", fontsize=7)
     rec = result.recommended_pressure_kPa

@@ -5,8 +5,16 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
-from ..core.draw import draw_arm, draw_floor, equal_axes, joint_points, load_arrow
+from ..core.draw import (
+    draw_arm,
+    draw_floor,
+    equal_axes,
+    joint_points,
+    load_arrow,
+    with_floor,
+)
 from ..model import kinematics as kin
 from ..model.robot import Robot
 from ..model.statics import wrinkling_moments
@@ -61,11 +69,9 @@ def plot_trajectory_arm(result, robot: Robot, ax=None, configurations: int = 8):
                      if first else None)
             first = first and not np.any(loads[i])  # (a zero load draws no arrow)
             load_arrow(ax, ee[i], loads[i], 0.12, label)
-    pts = np.vstack(every)
-    if robot.floor_z_m is not None:  # the floor the path must stay above, as the pose draws it
-        pts = np.vstack([pts, [0.0, 0.0, robot.floor_z_m]])
-        draw_floor(ax, robot, pts)
-    equal_axes(ax, pts)
+    pts = with_floor(robot, np.vstack(every))  # the floor the path stays above, as the pose
+    equal_axes(ax, pts)  # draws it (named, not drawn, when far below the arm)
+    draw_floor(ax, robot, pts)
     rec = result.recommended_pressure_kPa
     ax.set_title(f"compensated configurations along the path ({n} samples)\nmin pressure"
                  f" {result.min_pressure_kPa:.2f} kPa (safety factor {result.safety_factor:g}),"
@@ -120,10 +126,11 @@ def plot_link_moments(result, robot: Robot, ax=None):
     recommended pressures (divided by the safety factor, so that a curve below a line is safe)."""
     u = getattr(result, "uncertainty", None)
     if ax is None:
-        if u is None:
-            _, ax = plt.subplots(figsize=(7, 4))
+        if u is None:  # (the legends beside the axes: inside, a link's M_w line had run
+            # behind them for 90 % of the width)
+            _, ax = plt.subplots(figsize=(9.5, 4), layout="constrained")
         else:  # the stiffness spread's EE error band below the moments
-            _, (ax, bx) = plt.subplots(2, 1, figsize=(7, 7), sharex=True,
+            _, (ax, bx) = plt.subplots(2, 1, figsize=(9.5, 7), sharex=True, layout="constrained",
                                        gridspec_kw={"height_ratios": (3, 2)})
             plot_error_band(result, bx)
     s = np.arange(result.n_samples)
@@ -149,12 +156,13 @@ def plot_link_moments(result, robot: Robot, ax=None):
                        label=f"M_w{who} at {name} {p:.2f} kPa" + (f" / {sf:g}" if sf != 1 else ""))
     ax.plot(result.peak_sample, result.peak_moment_Nm, "rv",
             label=f"peak {result.peak_moment_Nm:.2f} Nm (link {result.peak_link})")
-    ax.set_ylim(0, 1.35 * max([float(np.nanmax(result.link_moments_Nm))] + levels))
+    ax.set_ylim(0, 1.1 * max([float(np.nanmax(result.link_moments_Nm))] + levels))
     if u is None:
         ax.set_xlabel("sample")
     ax.set_ylabel("link moment [Nm]")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", ncols=2)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # samples are whole
     ax.set_title("link moments along the path")
     return ax.figure
 
@@ -175,5 +183,5 @@ def plot_error_band(result, ax):
     ax.set_ylabel("EE error [mm]")
     ax.set_ylim(0, None)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title("EE error from the stiffness spread, motor angles fixed")
