@@ -259,6 +259,23 @@ def test_a_floor_far_below_the_arm_is_named_not_fitted_into_the_view():
     assert ax.get_zlim()[0] <= -0.4
 
 
+def test_a_paths_json_gives_its_lowest_floor_clearance():
+    """Pose, payload and estimate JSON had floor_clearance_m; a trajectory's had none."""
+    from inflarm_opt.model import statics
+
+    robot = heavy(floor_z_m=-0.4)
+    r = ia.solve_trajectory(robot, np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 6),
+                            ARTICLE_LOAD_N)
+    assert r.ok
+    Q = robot.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    lowest = float(np.min(statics.floor_heights(robot, Q)) - robot.floor_z_m)
+    got = r.to_dict()["verification"]["min_floor_clearance_m"]
+    assert got == pytest.approx(lowest, abs=1e-12) and got > 0
+    free = ia.solve_trajectory(ia.Robot(), np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 6),
+                               ARTICLE_LOAD_N)
+    assert free.to_dict()["verification"]["min_floor_clearance_m"] is None
+
+
 def test_a_path_below_the_floor_is_unreachable_naming_the_sample():
     """As for a pose: a trajectory whose samples go below the floor is unreachable, naming
     the first such sample (it was not_converged from the solver's failure)."""

@@ -55,7 +55,20 @@ class TrajectoryVerification:
             "max_position_error_m": jsonable(self.worst("position_error_m")),
             "max_equilibrium_residual_Nm": jsonable(self.worst("equilibrium_residual_Nm")),
             "max_wrinkling_excess_Nm": jsonable(self.worst("wrinkling_excess_Nm")),
+            # with the robot's floor: the lowest point's height above it over the path, m (as
+            # a pose's verification has it; null without a floor)
+            "min_floor_clearance_m": jsonable(self.min_floor_clearance_m),
         }
+
+    @property
+    def min_floor_clearance_m(self) -> float | None:
+        """The lowest clearance above the robot's floor over every sample, m (None: no
+        floor)."""
+        c = self.checks.get("floor_clearance_m")
+        if c is None:
+            return None
+        c = np.asarray(c, float)
+        return float(np.min(c)) if c.size and np.all(np.isfinite(c)) else None
 
 
 #: (JSON key, TrajectoryResult attribute) of the per-sample entries.
