@@ -513,6 +513,7 @@ def test_a_payload_sweep_does_not_recommend_a_design_that_leaves_points_out(tmp_
     ("{radius_m: [-0.04, 0.07, 3]}", "positive"),
     ("{hinge_offset_m: [0.3, 0.9, 3]}", "does not make a robot"),
     ("{radius_m: [0.045, 0.065, 1]}", "one value needs start == stop, got 0.045 and 0.065"),
+    ("{radius_m: [0.05, 0.05, 3]}", "3 values need start != stop, got 0.05 twice"),
 ])
 def test_bad_sweeps_name_the_key(tmp_path, sweep, words):
     task = tmp_path / "s.yaml"
@@ -588,3 +589,34 @@ def test_more_workers_than_the_machine_runs_are_refused_and_none_idle(tmp_path):
     spec = MapTask("min_pressure", ((0.4, 0.8, 2), (0, 0, 1), (0.5, 0.5, 1)), (0, 0, -5))
     r = solve_map(ia.Robot(), spec, workers=max_workers())
     assert r.ok and r.workers == 1  # two points: one chunk, one process
+
+
+def test_a_grid_axis_of_several_points_needs_two_ends(tmp_path):
+    """x_m: [0.5, 0.5, 3] had solved every point three times and drawn an empty figure."""
+    task = tmp_path / "dup.yaml"
+    task.write_text("task: {kind: map, load_N: [0, 10, -15], grid: {x_m: [0.5, 0.5, 3],"
+                    " y_m: [-0.5, 0.5, 5], z_m: [0.5, 0.5, 1]}}\n")
+    out = _cli(task, "--workers", 1, "--no-progress")
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.strip() == (f"inflarm: error: {task}: task.grid.x_m: 3 points need"
+                                  " start != stop, got 0.5 twice (give a count of 1 for one"
+                                  " value)")
+
+
+def test_the_map_figure_dashes_the_reach_and_greys_in_reach_failures():
+    """Torque limits [8, 12, 6] Nm: a ring of torque_limit points inside the reach had been
+    drawn white like the unreachable ones, and the dashed line, taken for the reach, ran
+    around it. The points in reach without an answer are grey now, named in the title."""
+    from inflarm_opt.capability.plot import plot_map
+
+    robot = ia.Robot(motor_torque_limits_Nm=(8.0, 12.0, 6.0))
+    spec = MapTask("min_pressure", ((-1.1, 1.1, 12), (-1.1, 1.1, 12), (0.5, 0.5, 1)),
+                   (0.0, 10.0, -15.0))
+    r = solve_map(robot, spec, workers=1)
+    st = r.point_status
+    assert (st == "torque_limit").sum() > 10 and (st == "unreachable").sum() > 10
+    fig = plot_map(r, robot)
+    assert "grey: in reach, no answer (torque_limit)" in fig._suptitle.get_text()
+    ax = fig.axes[0]
+    grey = ax.collections[1].get_array()  # the grey layer over the heat map
+    assert int(np.isfinite(np.ma.filled(grey, np.nan)).sum()) == int((st == "torque_limit").sum())

@@ -58,7 +58,8 @@ def _round_levels(lo, hi, n=3):
 def plot_map(r, robot):
     """One heat map per slice: the quantity (colour, with its unit), contour lines at the
     robot's tested pressures (min_pressure maps), the reach boundary (dashed: where points stop
-    having an answer), equal axes."""
+    being reachable), the points in reach without an answer in grey (their statuses in the
+    title), equal axes."""
     import matplotlib.pyplot as plt
 
     panels = _slices(r)
@@ -73,6 +74,9 @@ def plot_map(r, robot):
         shown = st == Status.SOLVED.value
         values, label, cmap = np.where(shown, r.payload_N, np.nan), "maximum payload [N]", \
             "magma"
+    reach = st != Status.UNREACHABLE.value  # the dashed boundary: the reach, as the README
+    failed = reach & ~shown  # says (it had followed the answers: a torque-limited ring was
+    # drawn as the reach, its points white like the unreachable ones); these are grey
     finite = values[np.isfinite(values)]
     # robust colour limits: the 1st to 99th percentile (beyond them the colours saturate)
     vmin, vmax = (float(np.percentile(finite, 1)), float(np.percentile(finite, 99))) \
@@ -90,6 +94,12 @@ def plot_map(r, robot):
         if "xyz".index(h) < "xyz".index(v):
             img = img.T  # rows: the vertical axis
         mesh = ax.pcolormesh(H, V, img, shading="nearest", cmap=cmap, vmin=vmin, vmax=vmax)
+        grey = np.where(failed[ix], 1.0, np.nan)
+        grey = grey.T if "xyz".index(h) < "xyz".index(v) else grey
+        if np.isfinite(grey).any():
+            from matplotlib.colors import ListedColormap
+
+            ax.pcolormesh(H, V, grey, shading="nearest", cmap=ListedColormap(["0.72"]))
         if len(H) > 1 and len(V) > 1:
             if np.isfinite(img).sum() > 3:
                 if pressure:  # the tested pressures
@@ -100,7 +110,7 @@ def plot_map(r, robot):
                 if levels:
                     cs = ax.contour(H, V, img, levels=levels, colors="white", linewidths=0.8)
                     _label_once(ax, cs, fmt)
-            mask = shown[ix].astype(float)
+            mask = reach[ix].astype(float)
             mask = mask.T if "xyz".index(h) < "xyz".index(v) else mask
             if 0 < mask.mean() < 1:
                 ax.contour(H, V, mask, levels=[0.5], colors="black", linestyles="--",
@@ -111,8 +121,10 @@ def plot_map(r, robot):
         ax.set_title(title)
         fig.colorbar(mesh, ax=ax, label=label, shrink=0.85, extend="both")
     # two lines: one had widened the figure past its panels, the map squeezed in its middle
-    fig.suptitle(f"{label.split(' [')[0]} over the workspace; dashed: where answers stop\n"
-                 f"({what}, safety factor {r.safety_factor:g})", fontsize=10)
+    kinds = sorted({str(x) for x in st[failed]})
+    grey_note = f"; grey: in reach, no answer ({', '.join(kinds)})" if kinds else ""
+    fig.suptitle(f"{label.split(' [')[0]} over the workspace; dashed: the reach"
+                 f"{grey_note}\n({what}, safety factor {r.safety_factor:g})", fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -82,6 +82,9 @@ def _axis(sec: Section, key: str):
     if count == 1 and start != stop:
         raise sec.error(key, f"one point needs start == stop, got {float(start)!r} and"
                              f" {float(stop)!r}")
+    if count > 1 and start == stop:  # (every point solved count times, the figure empty)
+        raise sec.error(key, f"{int(count)} points need start != stop, got {float(start)!r}"
+                             " twice (give a count of 1 for one value)")
     return float(start), float(stop), int(count)
 
 
@@ -111,6 +114,8 @@ def parse_map(sec: Section) -> MapTask:
         n = sw._check_number(v[2], key, 2, False, 1, MAX_SWEEP, True)
         if n == 1 and a != b:  # as a grid axis: a count of 1 would keep the start alone
             raise sw.error(key, f"one value needs start == stop, got {float(a)!r} and {float(b)!r}")
+        if n > 1 and a == b:  # (the same map made n times)
+            raise sw.error(key, f"{int(n)} values need start != stop, got {float(a)!r} twice")
         sweep = (key, tuple(float(x) for x in np.linspace(a, b, n)))
     return MapTask(
         quantity=quantity, axes=axes, load_N=sec.vector("load_N", 3, (0.0, 0.0, 0.0)),
