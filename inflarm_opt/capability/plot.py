@@ -32,14 +32,39 @@ def _slices(r):
             (f"x = {r.x_m[i]:.3g} m", "y", "z", (i, slice(None), slice(None)))]
 
 
+#: Contour labels closer than this (a share of the axes' size) to another are moved along
+#: their line, or left out.
+MIN_LABEL_GAP = 0.12
+#: ... and kept this share of the axes' size inside its edges.
+LABEL_MARGIN = 0.06
+
+
 def _label_once(ax, cs, fmt):
-    """One label per contour level, at the middle of its longest line (matplotlib labels
-    every piece, and where the lines crowd the labels overlap)."""
+    """One label per contour level (matplotlib labels every piece, and where the lines crowd
+    the labels overlap): at the point of its lines nearest the middle of its longest line that
+    lies inside the axes (LABEL_MARGIN) and MIN_LABEL_GAP away from the labels placed; left out
+    when there is none (the payload map's 80 N and 100 N labels had been printed over each
+    other)."""
+    lo = np.array([min(ax.get_xlim()), min(ax.get_ylim())], float)
+    scale = np.array([np.ptp(ax.get_xlim()), np.ptp(ax.get_ylim())], float)
+    scale[~(scale > 0)] = 1.0
     spots = []
     for segs in cs.allsegs:
-        longest = max(segs, key=len, default=None)
-        if longest is not None and len(longest) >= 2:
-            spots.append(tuple(longest[len(longest) // 2]))
+        lines = [np.asarray(g, float) for g in segs if len(g) >= 2]
+        if not lines:
+            continue
+        longest = max(lines, key=len)
+        middle = longest[len(longest) // 2]
+        pts = np.vstack(lines)
+        rel = (pts - lo) / scale  # inside the axes' inner part: a label at an edge is cut
+        ok = np.all((rel > LABEL_MARGIN) & (rel < 1 - LABEL_MARGIN), axis=1)
+        if spots:
+            gap = np.min(np.linalg.norm((pts[:, None, :] - np.array(spots)[None]) / scale,
+                                        axis=2), axis=1)
+            ok &= gap >= MIN_LABEL_GAP
+        if ok.any():  # the candidate nearest the middle of the longest line
+            near = np.linalg.norm((pts - middle) / scale, axis=1)
+            spots.append(tuple(pts[int(np.argmin(np.where(ok, near, np.inf)))]))
     if spots:
         ax.clabel(cs, fmt=fmt, fontsize=7, manual=spots)
 
