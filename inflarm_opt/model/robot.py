@@ -493,9 +493,10 @@ def _check_spread(spread, links, prange, interpolation) -> None:
         if spread.from_table and (t is None or t.sigma_k_Nm_per_rad is None):
             continue  # box() names the missing sigma_k when it is asked for
         ps = [lo] if t is None else sorted({lo, hi, *(p for p in t.pressure_kPa if lo < p < hi)})
-        if t is not None and len(ps) > 1:  # and between them: a smooth k sags below the
-            # chord where sigma (linear) does not (k(15) = 103.875 against 3 sigma = 104.85,
-            # every row passing, had failed every job at 15 kPa with an internal key)
+        if t is not None and len(ps) > 1 and interpolation != "linear":  # and between them:
+            # a smooth k sags below the chord where sigma (linear) does not (k(15) = 103.875
+            # against 3 sigma = 104.85, every row passing, had failed every job at 15 kPa with
+            # an internal key); linear, k - 3 sigma is linear between the rows
             ps = np.unique(np.concatenate([np.linspace(a, b, SPREAD_CHECK_POINTS)
                                            for a, b in zip(ps, ps[1:])])).tolist()
         for p in ps:
