@@ -695,3 +695,22 @@ def test_malformed_targets_with_times_name_the_targets(targets, key):
     with pytest.raises(ia.TaskError) as e:
         solve_trajectory(prototype(), targets, [0, 10, -15], time_s=[0, 1])
     assert e.value.key == key
+
+
+def test_a_sample_on_the_yaw_axis_mid_path_keeps_its_turn_in_the_step_limit():
+    """Through the axis at [0, 0, 0.8] mid-path: that sample keeps the yaw before it, so the
+    step out of it is the path's own 90 deg turn; the first version of the on-axis rule had
+    dropped it, and the path was discontinuous, where 1 um off the axis it is solved."""
+    for eps in (0.0, 1e-6):
+        T = resample_polyline(np.array([[0.3, 0, 0.8], [eps, eps, 0.8], [0, 0.3, 0.8]]), 41)
+        r = solve_trajectory(prototype(), T, [0, 0, -15])
+        assert r.status == Status.SOLVED, (eps, r.message)
+
+
+def test_a_turn_leaving_the_yaw_axis_under_a_sideways_load_says_what_allows_it():
+    """On the axis a sideways load sets the yaw, and the arm turns 34.7 deg as it leaves: more
+    samples do not shrink that turn, so the message says a larger limit allows it."""
+    r = solve_trajectory(Robot(pressure_range_kPa=(10, 12)),
+                         np.linspace([0, 0, 0.8], [0.5, 0.3, 0.5], 31), [0, 10, -15])
+    assert r.status == Status.DISCONTINUOUS
+    assert "as it leaves the yaw axis" in r.message and "more samples do not" in r.message

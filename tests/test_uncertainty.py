@@ -390,6 +390,7 @@ def test_a_smooth_table_whose_k_sags_under_its_spread_between_rows_is_refused_wh
 
 @pytest.mark.parametrize("kw, key", [
     ({"sigmas_Nm_per_rad": (-5.0,) * 4}, "sigmas_Nm_per_rad"),
+    ({"sigmas_Nm_per_rad": (5.0, 5.0, 5.0, "x")}, "sigmas_Nm_per_rad"),
     ({"sigmas_Nm_per_rad": (float("nan"),) * 4}, "sigmas_Nm_per_rad"),
     ({"sigmas_Nm_per_rad": (5.0, 5.0)}, "sigmas_Nm_per_rad")])
 def test_the_api_refuses_per_spring_sigmas_that_make_no_box(kw, key):
@@ -421,3 +422,16 @@ def test_a_table_robots_spread_says_whose_pressures_it_gives(tmp_path, capsys):
     line = next(x for x in capsys.readouterr().out.splitlines() if "robust minimum" in x)
     assert "33.70 kPa (nominal 31.57)" in line
     assert "operating pressure 40 kPa" in line and "34.84 kPa" in line
+
+
+def test_a_table_row_with_no_spread_is_an_exact_k():
+    """sigma_k 0 at a row (noise-free bench data): the spread had been refused in every job
+    with an internal key (per-spring sigmas had to be positive); a zero-width box there."""
+    table = StiffnessTable((10.0, 40.0), (182.56, 187.30), (3.37, 0.0))
+    robot = ia.Robot(links=(ia.Link(stiffness_table=table),) * 2, operating_pressure_kPa=40.0,
+                     stiffness_uncertainty=StiffnessUncertainty(from_table=True))
+    r = ia.solve_pose(robot, [0.7, 0.4, 0.5], ARTICLE_LOAD_N)
+    assert r.ok, r.message
+    u = r.uncertainty
+    np.testing.assert_allclose(u.k_low_Nm_per_rad, u.k_high_Nm_per_rad)  # sigma 0 at 40 kPa
+    assert u.worst_case_error_m == pytest.approx(0.0, abs=1e-9)

@@ -461,13 +461,14 @@ def _mass(v, key) -> float:
 
 
 #: Pressures per interval of a table's rows at which the spread's box is checked.
-SPREAD_CHECK_POINTS = 33
+SPREAD_CHECK_POINTS = 9
 
 
 def _check_spread(spread, links, prange, interpolation) -> None:
     """A sigma's box k +- 3 sigma must stay above zero stiffness at every spring, at every
     pressure of the range (a table: at the range's ends and its rows inside it, where k(p) and
-    sigma_k(p) turn): an arm whose springs may not hold has no answer to spread around."""
+    sigma_k(p) turn, and, for a smooth table's own sigma_k, at SPREAD_CHECK_POINTS between each
+    two): an arm whose springs may not hold has no answer to spread around."""
     from .stiffness import BOX_SIGMAS
 
     if spread.range_Nm_per_rad is not None:  # a range must hold the springs it spreads
@@ -493,10 +494,12 @@ def _check_spread(spread, links, prange, interpolation) -> None:
         if spread.from_table and (t is None or t.sigma_k_Nm_per_rad is None):
             continue  # box() names the missing sigma_k when it is asked for
         ps = [lo] if t is None else sorted({lo, hi, *(p for p in t.pressure_kPa if lo < p < hi)})
-        if t is not None and len(ps) > 1 and interpolation != "linear":  # and between them:
-            # a smooth k sags below the chord where sigma (linear) does not (k(15) = 103.875
-            # against 3 sigma = 104.85, every row passing, had failed every job at 15 kPa with
-            # an internal key); linear, k - 3 sigma is linear between the rows
+        if t is not None and len(ps) > 1 and interpolation != "linear" and \
+                spread.from_table:  # and between them: a smooth k sags below the chord where
+            # its sigma_k (linear) does not (k(15) = 103.875 against 3 sigma = 104.85, every
+            # row passing, had failed every job at 15 kPa with an internal key); with linear k,
+            # or one sigma for every pressure, the rows decide (a monotone cubic stays between
+            # its rows' values)
             ps = np.unique(np.concatenate([np.linspace(a, b, SPREAD_CHECK_POINTS)
                                            for a, b in zip(ps, ps[1:])])).tolist()
         for p in ps:

@@ -116,6 +116,9 @@ class StiffnessTable:
         object.__setattr__(self, "_p", np.array(p))
         object.__setattr__(self, "_k", np.array(k))
         object.__setattr__(self, "_constant", len(set(k)) == 1)
+        object.__setattr__(self, "_m", np.column_stack([  # the smooth interpolant's slopes,
+            pchip_slopes(self._p, self._k[:, j]) for j in range(2)])  # once (a 200-row
+            if len(p) > 1 else np.zeros((1, 2)))  # table's spread check had taken 7.6 s)
 
     @property
     def mean_Nm_per_rad(self) -> tuple[float, float]:
@@ -150,7 +153,7 @@ class StiffnessTable:
             return k[-1].copy()
         if interpolation == "linear":
             return np.array([np.interp(x, p, k[:, j]) for j in range(2)])
-        return np.array([_pchip(p, k[:, j], x) for j in range(2)])
+        return np.array([_pchip(p, k[:, j], x, self._m[:, j]) for j in range(2)])
 
 
 def too_many_rows(n: int) -> str:
@@ -218,8 +221,9 @@ class StiffnessUncertainty:
         if self.sigmas_Nm_per_rad is not None:  # (the API's: a negative one had inverted the
             v = self.sigmas_Nm_per_rad  # box and crashed IPOPT)
             if not isinstance(v, (list, tuple, np.ndarray)) or not all(
-                    _real(x) and math.isfinite(x) and x > 0 for x in np.ravel(v)):
-                raise TaskError("must be one positive number per spring, Nm/rad",
+                    _real(x) and math.isfinite(x) and x >= 0 for x in np.ravel(v)):
+                raise TaskError("must be one number >= 0 per spring, Nm/rad (a table's"
+                                " sigma_k at a pressure: 0 where it is exact)",
                                 key="stiffness_uncertainty.sigmas_Nm_per_rad")
             object.__setattr__(self, "sigmas_Nm_per_rad", tuple(float(x) for x in np.ravel(v)))
 
@@ -260,13 +264,14 @@ def pchip_slopes(x, y) -> np.ndarray:
     return m
 
 
-def _pchip(x, y, t: float) -> float:
-    """Monotone piecewise cubic Hermite interpolation (Fritsch-Carlson) at t, x[0] < t < x[-1]."""
+def _pchip(x, y, t: float, m=None) -> float:
+    """Monotone piecewise cubic Hermite interpolation (Fritsch-Carlson) at t, x[0] < t < x[-1]
+    (``m``: the slopes at the rows, computed when not given)."""
     x, y = np.asarray(x, float), np.asarray(y, float)
-    h = np.diff(x)
-    m = pchip_slopes(x, y)
+    m = pchip_slopes(x, y) if m is None else m
     n = len(x)
     i = int(np.clip(np.searchsorted(x, t) - 1, 0, n - 2))
+    h = x[1:] - x[:-1]
     s = (t - x[i]) / h[i]
     h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
     h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2

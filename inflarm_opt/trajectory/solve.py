@@ -449,19 +449,26 @@ STEP_LIMIT_MARGIN_DEG = 90.0
 def default_step_limit_rad(robot: Robot, targets) -> float:
     """The default ``max_motor_step``: 3x the rigid arm's largest step along its branch nearest
     to "shoulder front, elbow up" (continued sample to sample), at most 90 deg more than that
-    step, at least 15 deg. A step to or from a sample on the yaw axis counts without its yaw
-    (any yaw reaches such a sample: the rigid branch's there is a placeholder, and a path
-    leaving the axis had been given a limit of 176 deg, which let a 156.5 deg jump pass)."""
+    step, at least 15 deg. The steps out of the samples the path starts with on the yaw axis
+    count without their yaw (any yaw reaches such a sample: the rigid branch's yaw there is a
+    placeholder, and a path leaving the axis had been given a limit of 176 deg, which let a
+    156.5 deg jump pass; an on-axis sample later on keeps the yaw before it, so the step out of
+    it is the path's own turn, and counts)."""
     branches = kin.rigid_ik(robot, targets[0])
     rigid = _rigid_branches(robot, targets, branches[0][1]) if branches else None
     base = 0.0
     if rigid is not None and len(rigid) > 1:
         steps = np.abs(np.diff(rigid, axis=0))
-        on = kin.on_yaw_axis(targets)
-        steps[on[:-1] | on[1:], 0] = 0.0
+        steps[:_leading_on_axis(targets), 0] = 0.0
         base = float(np.max(steps))
     return max(math.radians(MIN_STEP_LIMIT_DEG),
                min(STEP_LIMIT_FACTOR * base, base + math.radians(STEP_LIMIT_MARGIN_DEG)))
+
+
+def _leading_on_axis(targets) -> int:
+    """How many samples the path starts with on the yaw axis (all of them: their count)."""
+    on = kin.on_yaw_axis(targets)
+    return int(on.size if on.all() else np.argmax(~on))
 
 
 #: How solve_trajectory may answer (as :data:`inflarm_opt.pose.solve.METHODS`).
@@ -996,12 +1003,17 @@ def _message(status, robot, run, summary) -> str:
         hi = robot.pressure_range_kPa[1]
         over = "" if summary["min_pressure"] <= hi + ATOL_BOUND else \
             f" (above the robot's maximum, {hi:g} kPa)"
-        return (f"no continuous motion: every sample verifies at {summary['pressure']:.2f}"
+        head = (f"no continuous motion: every sample verifies at {summary['pressure']:.2f}"
                 f" kPa{over}, but the motors jump by {math.degrees(run.max_step_rad):.1f} deg"
                 f" between samples {i} and {i + 1} (limit {math.degrees(summary['limit']):.1f}"
-                " deg, max_motor_step_deg): no branch found turns slower than that there (a"
-                " branch lost, or one turning faster than the limit: more samples, or a larger"
-                " max_motor_step_deg, tell which)")
+                " deg, max_motor_step_deg)")
+        if i < _leading_on_axis(summary["targets"]):  # leaving the axis: the load sets the yaw
+            return (head + ": the arm turns there as it leaves the yaw axis, from the yaw the"
+                    " load sets on the axis (more samples do not shrink that turn; a larger"
+                    " max_motor_step_deg allows it)")
+        return (head + ": no branch found turns slower than that there (a branch lost, or one"
+                " turning faster than the limit: more samples, or a larger max_motor_step_deg,"
+                " tell which)")
     if status == Status.PRESSURE_EXCEEDED:
         need = over_limit_kPa(summary["min_pressure"], robot.pressure_range_kPa[1])
         return (f"the path needs {need} kPa (peak moment"
@@ -1078,7 +1090,7 @@ def _result(robot, targets, loads, sf, status, run, runs, timing) -> TrajectoryR
     step, jump = _jump(motor)
     summary = {"pressure": p, "min_pressure": pmin, "peak": moments[i, j - 1], "sample": i,
                "link": j, "jump": jump, "limit": timing.get("max_motor_step_rad", math.inf),
-               "loads": loads}
+               "loads": loads, "targets": targets}
     lo = robot.pressure_range_kPa[0]
     rec = recommended_pressure_kPa(max(pmin, lo), robot.tested_pressures_kPa)
     return TrajectoryResult(
