@@ -620,3 +620,10 @@ def test_the_map_figure_dashes_the_reach_and_greys_in_reach_failures():
     ax = fig.axes[0]
     grey = ax.collections[1].get_array()  # the grey layer over the heat map
     assert int(np.isfinite(np.ma.filled(grey, np.nan)).sum()) == int((st == "torque_limit").sum())
+
+
+@pytest.mark.parametrize("axes", [((0.5, 0.5, 3), (0, 0, 1), (0.5, 0.5, 1)),
+                                  ((0.4, 0.6, 1), (0, 0, 1), (0.5, 0.5, 1))])
+def test_the_api_refuses_the_grids_a_task_file_refuses(axes):
+    with pytest.raises(ia.TaskError, match="grid.x_m"):
+        MapTask("min_pressure", axes)

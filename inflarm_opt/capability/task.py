@@ -41,6 +41,19 @@ class MapTask:
     sweep: tuple | None = None
     continuation: bool = True
 
+    def __post_init__(self):  # the API's grid, as a task file's (an axis of equal ends and
+        # several points had solved every point that many times)
+        from ..core.errors import TaskError
+
+        for name, axis in zip(AXES, self.axes):
+            a, b, n = axis
+            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+                raise TaskError(f"the count must be a whole number >= 1, got {n!r}",
+                                key=f"grid.{name}")
+            if (n == 1) != (a == b):
+                raise TaskError(f"{int(n)} point(s) need start {'==' if n == 1 else '!='} stop,"
+                                f" got {float(a)!r} and {float(b)!r}", key=f"grid.{name}")
+
     def check_robot(self, robot):
         """(key, reason) when the task does not fit the robot, else None: the pressure, and
         every robot of the sweep (built now, before any map runs)."""

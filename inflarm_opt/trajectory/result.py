@@ -62,13 +62,13 @@ class TrajectoryVerification:
 
     @property
     def min_floor_clearance_m(self) -> float | None:
-        """The lowest clearance above the robot's floor over every sample, m (None: no
-        floor)."""
+        """The lowest clearance above the robot's floor over every sample, m (None: no floor;
+        NaN, null in the JSON, when a sample has none to give)."""
         c = self.checks.get("floor_clearance_m")
         if c is None:
             return None
         c = np.asarray(c, float)
-        return float(np.min(c)) if c.size and np.all(np.isfinite(c)) else None
+        return float(np.min(c)) if c.size else None
 
 
 #: (JSON key, TrajectoryResult attribute) of the per-sample entries.
