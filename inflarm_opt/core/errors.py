@@ -156,6 +156,14 @@ def as_floats(value, key: str, shape=None, *, finite: bool = True):
     return a
 
 
+def is_real(v) -> bool:
+    """Whether ``v`` is one real number, numpy's too (np.float32, np.int64), not a bool."""
+    import numpy as np
+
+    return isinstance(v, (int, float, np.integer, np.floating)) and \
+        not isinstance(v, (bool, np.bool_))
+
+
 def _has_bool(value) -> bool:
     """Whether ``value`` is or holds a bool (lists and tuples searched; an array by dtype)."""
     import numpy as np

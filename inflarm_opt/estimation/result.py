@@ -9,7 +9,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..core import results as R
-from ..core.errors import TaskError
+from ..core.errors import TaskError, is_real
 from ..core.results import Result
 from ..core.status import ANSWERED, Status
 from ..core.verify import ATOL_EQUILIBRIUM_NM, ATOL_TORQUE_NM
@@ -37,9 +37,7 @@ class NoiseModel:
     def __post_init__(self):  # as a task file's noise: torque sigma > 0, angle sigma >= 0
         for name, low, above in (("torque_sigma_Nm", 0.0, True), ("angle_sigma_rad", 0.0, False)):
             v = getattr(self, name)
-            ok = isinstance(v, (int, float, np.integer, np.floating)) and \
-                not isinstance(v, (bool, np.bool_)) and math.isfinite(v) and \
-                (v > low if above else v >= low)
+            ok = is_real(v) and math.isfinite(v) and (v > low if above else v >= low)
             if not ok:
                 raise TaskError(f"must be a finite number {'>' if above else '>='} 0, got {v!r}",
                                 key=f"noise.{name}")

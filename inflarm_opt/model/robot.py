@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..core.errors import TaskError, as_floats, shown
+from ..core.errors import TaskError, as_floats, is_real, shown
 from .params import ArmParams, Layout, robot_layout
 from .stiffness import (
     INTERPOLATIONS,
@@ -84,7 +84,7 @@ class Structure:
             raise TaskError("must be true or false", key="weighs")
         hs = self.hinges_per_link
         if not isinstance(hs, (list, tuple)) or not all(
-                _is_number(x) and float(x).is_integer() for x in hs):
+                is_real(x) and float(x).is_integer() for x in hs):
             raise TaskError(f"must be whole numbers of hinges, one per link, got {hs!r}",
                             key="hinges_per_link")
         h = tuple(int(x) for x in hs)
@@ -399,7 +399,7 @@ class Link:
             object.__setattr__(self, "stiffness_Nm_per_rad", self.stiffness_table.mean_Nm_per_rad)
         for name in ("length_m", "hinge_offset_m", "radius_m", "wall_thickness_m"):
             v = getattr(self, name)
-            if not _is_number(v) or not (math.isfinite(v) and v > 0):
+            if not is_real(v) or not (math.isfinite(v) and v > 0):
                 raise TaskError(f"must be a positive finite number, got {v!r}", key=name)
             lo, hi = LINK_BOUNDS[name]
             if not lo <= v <= hi:
@@ -411,7 +411,7 @@ class Link:
             raise TaskError(f"must be less than radius_m ({self.radius_m:g} m): a tube's wall is"
                             " thinner than its radius", key="wall_thickness_m")
         k = self.stiffness_Nm_per_rad
-        k = as_floats((k, k) if _is_number(k) else k, "stiffness_Nm_per_rad")
+        k = as_floats((k, k) if is_real(k) else k, "stiffness_Nm_per_rad")
         if k.shape != (2,) or not all(x > 0 for x in k):
             raise TaskError("must be two positive finite numbers", key="stiffness_Nm_per_rad")
         lo, hi = STIFFNESS_BOUNDS_NM_PER_RAD
@@ -447,14 +447,8 @@ MASS_BOUND_KG = 1e4
 GRAVITY_BOUND = 100.0
 
 
-def _is_number(v) -> bool:
-    """A real number, numpy's too (np.float32, np.int64), not a bool."""
-    return isinstance(v, (int, float, np.integer, np.floating)) and \
-        not isinstance(v, (bool, np.bool_))
-
-
 def _mass(v, key) -> float:
-    if not _is_number(v) or not (math.isfinite(v) and 0 <= v <= MASS_BOUND_KG):
+    if not is_real(v) or not (math.isfinite(v) and 0 <= v <= MASS_BOUND_KG):
         raise TaskError(f"must be a mass between 0 and {MASS_BOUND_KG:g} kg, got {v!r}", key=key)
     return float(v)
 
@@ -664,7 +658,7 @@ class Robot:
                             key="stiffness_interpolation")
         if self.operating_pressure_kPa is not None:
             op = self.operating_pressure_kPa
-            if not _is_number(op) or not lo <= op <= hi:
+            if not is_real(op) or not lo <= op <= hi:
                 raise TaskError(f"must be a pressure within the range [{lo:g}, {hi:g}] kPa,"
                                 f" got {op!r}", key="operating_pressure_kPa")
             object.__setattr__(self, "operating_pressure_kPa", float(op))
@@ -687,7 +681,7 @@ class Robot:
                     raise TaskError(e.reason, key=f"links[{i}].link_model") from None
         if self.floor_z_m is not None:
             f = self.floor_z_m
-            if not _is_number(f) or \
+            if not is_real(f) or \
                     not (math.isfinite(f) and f < 0):
                 raise TaskError(f"must be a height below the shoulder (a negative number of"
                                 f" metres), got {f!r}", key="floor_z_m")

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.errors import TaskError
+from ..core.errors import TaskError, is_real
 
 #: Plausible spring stiffness, Nm/rad (a spring's k, a table's rows, a spread's range).
 STIFFNESS_BOUNDS_NM_PER_RAD = (1e-3, 1e7)
@@ -31,12 +31,6 @@ INTERPOLATIONS = ("linear", "smooth")
 #: job's cost (a fuzzed 10,000-row table had taken 3.5 min for one pose). A bench gives a
 #: handful (the article's: 6).
 MAX_TABLE_ROWS = 200
-
-
-def _real(v) -> bool:
-    """A real number (numpy's too), not a bool."""
-    return isinstance(v, (int, float, np.integer, np.floating)) and \
-        not isinstance(v, (bool, np.bool_))
 
 
 @dataclass(frozen=True)
@@ -65,7 +59,7 @@ class StiffnessTable:
     sigma_k_Nm_per_rad: tuple[float, ...] | None = None
 
     def __post_init__(self):
-        if not all(_real(x) for x in self.pressure_kPa):
+        if not all(is_real(x) for x in self.pressure_kPa):
             raise TaskError("pressures must be positive finite numbers, kPa",
                             key="stiffness_table")
         p = tuple(float(x) for x in self.pressure_kPa)
@@ -86,10 +80,10 @@ class StiffnessTable:
         k = []
         for i, row in enumerate(self.k_Nm_per_rad):
             try:
-                pair = (row, row) if _real(row) else tuple(row)
+                pair = (row, row) if is_real(row) else tuple(row)
             except TypeError:  # (a bool, or another thing that is no k)
                 pair = ()
-            if len(pair) != 2 or not all(_real(v) and math.isfinite(v) and v > 0
+            if len(pair) != 2 or not all(is_real(v) and math.isfinite(v) and v > 0
                                          for v in pair):
                 raise TaskError("every k must be a positive number (or an [out-of-plane,"
                                 " in-plane] pair), Nm/rad", key="stiffness_table")
@@ -104,7 +98,7 @@ class StiffnessTable:
         object.__setattr__(self, "pressure_kPa", p)
         object.__setattr__(self, "k_Nm_per_rad", tuple(k))
         if self.sigma_k_Nm_per_rad is not None:
-            if not all(_real(x) for x in self.sigma_k_Nm_per_rad):
+            if not all(is_real(x) for x in self.sigma_k_Nm_per_rad):
                 raise TaskError("needs one sigma_k >= 0 per pressure (or none)",
                                 key="stiffness_table")
             s = tuple(float(x) for x in self.sigma_k_Nm_per_rad)
@@ -221,7 +215,7 @@ class StiffnessUncertainty:
         if self.sigmas_Nm_per_rad is not None:  # (the API's: a negative one had inverted the
             v = self.sigmas_Nm_per_rad  # box and crashed IPOPT)
             if not isinstance(v, (list, tuple, np.ndarray)) or not all(
-                    _real(x) and math.isfinite(x) and x >= 0 for x in np.ravel(v)):
+                    is_real(x) and math.isfinite(x) and x >= 0 for x in np.ravel(v)):
                 raise TaskError("must be one number >= 0 per spring, Nm/rad (a table's"
                                 " sigma_k at a pressure: 0 where it is exact)",
                                 key="stiffness_uncertainty.sigmas_Nm_per_rad")
