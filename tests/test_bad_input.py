@@ -148,6 +148,17 @@ SOLVE_BROKEN = [
      "robot.link_model: no chain of 3 hinges within this 0.6 m link"),
     ("spread reaching zero stiffness", robot_block("stiffness_uncertainty: {sigma_Nm_per_rad: 60}"),
      "robot.stiffness_uncertainty.sigma_Nm_per_rad: k - 3 sigma must stay above 0"),
+    # a table given once for both links is named as given, not as links[0]'s
+    ("the shared table's spread reaching zero stiffness",
+     robot_block("stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad: 30, sigma_k_Nm_per_rad: 11},"
+                 " {pressure_kPa: 60, k_Nm_per_rad: 150, sigma_k_Nm_per_rad: 5}]\n"
+                 "stiffness_uncertainty: {from_table: true}"),
+     "robot.stiffness_table: k - 3 sigma must stay above 0"),
+    ("one link's table spread reaching zero stiffness",
+     robot_block("stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad: 90, sigma_k_Nm_per_rad: 5}]\n"
+                 "links:\n  - {}\n  - {stiffness_table: [{pressure_kPa: 10, k_Nm_per_rad: 30,"
+                 " sigma_k_Nm_per_rad: 11}]}\nstiffness_uncertainty: {from_table: true}"),
+     "robot.links[1].stiffness_table: k - 3 sigma must stay above 0"),
     ("pressure range beyond the bound", robot_block("pressure_range_kPa: [10, 2e7]"),
      "robot.pressure_range_kPa"),
     # a value just over its bound is shown as given, not rounded onto the bound ("got 100")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 from ..model.beam import MAX_HINGES
@@ -263,14 +264,23 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
                      floor_z_m=floor, **weight)
     except TaskError as e:  # name the file and the key (the file's name for it)
         if e.source is None and e.key:
-            key = {"motor_limits_rad": "motor_limits_deg"}.get(e.key, e.key)
-            i = next((j for j in range(len(links)) if key == f"links[{j}].link_model"), None)
-            if i is not None and not (sec.has("links") and isinstance(sec.data["links"], list)
-                                      and isinstance(sec.data["links"][i], dict)
-                                      and "link_model" in sec.data["links"][i]):
-                key = "link_model"  # the shared one, given once for both links
-            raise sec.error(key, e.reason) from None
+            raise sec.error(_file_key(sec, e.key), e.reason) from None
         raise
+
+
+def _file_key(sec: Section, key: str) -> str:
+    """The file's name for a Robot error's key: ``links[i].<field>`` is the shared block's key
+    (``link_model``, ``stiffness_table``, ``link_length_m``...) where link i does not give its
+    own (the key was given once for both links)."""
+    key = {"motor_limits_rad": "motor_limits_deg"}.get(key, key)
+    m = re.fullmatch(r"links\[(\d+)\]\.(\w+)(.*)", key)
+    if m is None or m.group(2) not in LINK_KEYS:
+        return key
+    i, field, rest = int(m.group(1)), m.group(2), m.group(3)
+    rows = sec.data.get("links") if sec.has("links") else None
+    own = isinstance(rows, list) and i < len(rows) and isinstance(rows[i], dict) \
+        and field in rows[i]
+    return key if own else LINK_KEYS[field] + rest
 
 
 def load_robot_file(path, _seen=()) -> Robot:
