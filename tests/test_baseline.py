@@ -36,6 +36,7 @@ from .reference import (
     PAPER_POSE_FILE,
     PAPER_TARGET_M,
     PAPER_TRAJECTORY_FILE,
+    PROBLEMS,
     WIDE_PRESSURE_RANGE_KPA,
     equilibrium_reading,
     robot_with_k,
@@ -252,6 +253,38 @@ def test_compare_pose_measures_both_methods_on_the_model(robot):
         assert m.min_pressure_kPa == pytest.approx(nlp.min_pressure_kPa, rel=1e-5)
         assert m.jacobian_evaluations > m.iterations > 0
     assert nlp.ee_error_m <= 1e-9 and nlp.equilibrium_residual_Nm <= 1e-9
+
+
+def test_every_row_measures_the_floor_and_a_baseline_under_it_says_so():
+    """The article's loops do not know the floor: each row gives its lowest clearance, and a
+    CLIK that converges with the elbow under the floor keeps its status, its message saying
+    by how much (it had read "reached" beside an NLP that refused that pose)."""
+    from inflarm_opt.compare.solve import _clik_summary
+
+    ground = load_task(PROBLEMS / "ground_pose.yaml").robot
+    target, load = [0.3, 0.1, 0.4], [0.0, 0.0, -5.0]
+    c = compare_pose(ground, target, load, modes=("position",))
+    nlp, clik = c.methods
+    assert nlp.ok and clik.ok
+    assert nlp.floor_clearance_m == pytest.approx(c.nlp_result.verification.floor_clearance_m,
+                                                  abs=1e-12)
+    assert clik.floor_clearance_m == pytest.approx(nlp.floor_clearance_m, abs=1e-5)
+    assert "floor" not in clik.message
+    assert json.loads(to_json(c))["methods"][1]["floor_clearance_m"] == clik.floor_clearance_m
+    # the elbow-down branch, its elbow 0.137 m under the shoulder, with the floor at -0.1 m
+    (_, down), = [(n, q) for n, q in kin.rigid_ik(ground, target) if n.endswith("elbow down")
+                  and n.startswith("shoulder front")]
+    run = bl.clik_pose(ground, target, load, bl.CLIKOptions(mode="position"), near_rad=down)
+    assert run.ok
+    q = ground.structure.assemble(run.motor_angles_rad[0], run.spring_angles_rad[0])
+    low = float(np.min(kin.frame_array(q, kin.flexible_dh(ground))[2:, 2, 3]))
+    assert low < -0.13
+    m = _clik_summary(dataclasses.replace(ground, floor_z_m=-0.1), run, 1.0, True)
+    assert m.status == run.status and m.floor_clearance_m == pytest.approx(low + 0.1, abs=1e-12)
+    assert f"passes {-(low + 0.1):.3g} m through the floor" in m.message
+    bare = compare_pose(dataclasses.replace(ground, floor_z_m=None), target, load,
+                        modes=("position",))
+    assert all(r.floor_clearance_m is None for r in bare.methods)
 
 
 def test_a_failed_table_pose_is_compared_at_the_k_of_its_own_answer():

@@ -22,6 +22,7 @@ from ..baseline.clik import MAX_EULER_STEPS
 from ..core.angles import wrap_angle
 from ..core.errors import TaskError
 from ..core.results import Result, jsonable
+from ..core.verify import ATOL_BOUND
 from ..model import kinematics as kin
 from ..model import statics
 from ..model.robot import Robot
@@ -39,7 +40,10 @@ class MethodSummary:
     (estimation, when the truth is known); ``equilibrium_residual_Nm`` the largest
     |k q_k - J_k^T f|; ``min_pressure_kPa`` the lowest pressure keeping every link below M_w
     (max over samples); ``wall_time_s`` without one-time solver builds; ``iterations`` IPOPT
-    iterations, or CLIK steps / fixed-point passes; ``jacobian_evaluations`` (baseline only).
+    iterations, or CLIK steps / fixed-point passes; ``jacobian_evaluations`` (baseline only);
+    ``floor_clearance_m`` the lowest height above the robot's floor of the points it holds
+    (min over samples; None: no floor). The article's loops do not know the floor: a baseline
+    row below it keeps its own status, and its message says how far through the floor it is.
     """
 
     method: str
@@ -56,6 +60,7 @@ class MethodSummary:
     iterations: int | None
     inner_iterations: int | None = None
     jacobian_evaluations: int | None = None
+    floor_clearance_m: float | None = None
 
     def to_dict(self) -> dict:
         return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}
@@ -127,13 +132,14 @@ def measure(robot: Robot, motor_angles_rad, spring_angles_rad, load_N, targets_m
     """Numpy figures of merit for N configurations (rows) under their loads.
 
     Returns a dict with ``ee_error_m`` (None without targets), ``equilibrium_residual_Nm`` and
-    ``min_pressure_kPa`` (max over rows; inf when a row is missing).
+    ``min_pressure_kPa`` (max over rows; inf when a row is missing) and
+    ``floor_clearance_m`` (min over the rows answered; None without a floor or an answer).
     """
     qm = np.atleast_2d(np.asarray(motor_angles_rad, float))
     qk = np.atleast_2d(np.asarray(spring_angles_rad, float))
     f = np.broadcast_to(np.asarray(load_N, float), qm.shape)
     table = kin.flexible_dh(robot)
-    ee, res, pmin = [], [], []
+    ee, res, pmin, low = [], [], [], []
     for m, k, fi in zip(qm, qk, f):
         row = (np.full(3, np.nan), math.inf, math.inf)  # a missing answer
         if np.all(np.isfinite(m)) and np.all(np.isfinite(k)) and np.all(np.isfinite(fi)):
@@ -142,13 +148,25 @@ def measure(robot: Robot, motor_angles_rad, spring_angles_rad, load_N, targets_m
                    _max_abs(statics.equilibrium_residual(robot, q, fi)),
                    statics.required_pressure_kPa(robot, statics.link_moments(robot, q),
                                                  safety_factor))
+            if robot.floor_z_m is not None:
+                low.append(float(np.min(statics.floor_heights(robot, q))) - robot.floor_z_m)
         for out, v in zip((ee, res, pmin), row):
             out.append(v)
     err = None
     if targets_m is not None:
         d = np.linalg.norm(np.asarray(ee) - np.atleast_2d(np.asarray(targets_m, float)), axis=1)
         err = float(np.max(d)) if np.all(np.isfinite(d)) else math.inf
-    return {"ee_error_m": err, "equilibrium_residual_Nm": max(res), "min_pressure_kPa": max(pmin)}
+    return {"ee_error_m": err, "equilibrium_residual_Nm": max(res), "min_pressure_kPa": max(pmin),
+            "floor_clearance_m": min(low) if low else None}
+
+
+def _floor_note(message: str, clearance: float | None) -> str:
+    """A baseline's message, with how far it passes through the floor (its loops do not know
+    the floor; the NLP's checks refuse such an answer)."""
+    if clearance is None or clearance >= -ATOL_BOUND:
+        return message
+    return f"{message}; passes {-clearance:.3g} m through the floor (the article's loop does" \
+           " not know the floor)"
 
 
 def _angle_gap(a, b) -> float:
@@ -159,7 +177,9 @@ def _clik_summary(robot, c: bl.CLIKResult, sf, squeeze) -> MethodSummary:
     m = measure(robot, c.motor_angles_rad, c.spring_angles_rad, c.load_N, c.targets_m, sf)
     qm = c.motor_angles_rad[0] if squeeze else c.motor_angles_rad
     return MethodSummary(
-        method=f"CLIK {c.mode}", status=c.status, ok=c.ok, message=c.message,
+        method=f"CLIK {c.mode}", status=c.status, ok=c.ok,
+        message=_floor_note(c.message, m["floor_clearance_m"]),
+        floor_clearance_m=m["floor_clearance_m"],
         motor_angles_rad=qm, ee_error_m=m["ee_error_m"], load_N=None, load_error_N=None,
         equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
         min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=c.wall_time_s, iterations=c.steps,
@@ -242,7 +262,8 @@ def _nlp_summary(robot, r, loads, targets, safety_factor, wall) -> MethodSummary
         motor_angles_rad=r.motor_angles_rad, ee_error_m=m["ee_error_m"], load_N=None,
         load_error_N=None, equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
         min_pressure_kPa=m["min_pressure_kPa"], wall_time_s=wall,
-        iterations=r.solver.iterations, inner_iterations=r.solver.solves)
+        iterations=r.solver.iterations, inner_iterations=r.solver.solves,
+        floor_clearance_m=m["floor_clearance_m"])
 
 
 def compare_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.0, *,
@@ -385,9 +406,13 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
              bool(fp_ok.all()), fp_load, fp_qk, fp_wall, sum(r.iterations for r in runs),
              fp_ok)):
         m = measure(robot, qm[own], qk[own], load[own], None) if own.any() else {
-            "equilibrium_residual_Nm": math.inf, "min_pressure_kPa": math.inf}
+            "equilibrium_residual_Nm": math.inf, "min_pressure_kPa": math.inf,
+            "floor_clearance_m": None}
+        if own is not batch.answered:  # the baseline's: the NLP's message names its own
+            msg = _floor_note(msg, m["floor_clearance_m"])
         rows.append(MethodSummary(
             method=name, status=status, ok=ok, message=msg, motor_angles_rad=_squeeze(qm),
+            floor_clearance_m=m["floor_clearance_m"],
             ee_error_m=None, load_N=_squeeze(load),
             load_error_N=_common_load_error(load, truth, own),
             equilibrium_residual_Nm=m["equilibrium_residual_Nm"],
