@@ -913,5 +913,7 @@ def test_joint_limits_says_when_the_answer_without_them_also_needs_too_much_pres
                       [-4.920215386978052, 10.604418315082274, 2.3261822594663593],
                       1.399543792377495)
     assert r.status == ia.Status.JOINT_LIMITS
-    assert "also needs more pressure than the maximum (71.08 kPa" in r.message
+    # the answer nearest the limits (its pressure the message's), every one at 71.08 or more
+    assert f"also needs more pressure than the maximum ({r.min_pressure_kPa:.2f} kPa at that" \
+        " one" in r.message and r.min_pressure_kPa >= 71.08 - 0.005
     assert "the maximum 66.91 kPa" in r.message

@@ -118,6 +118,36 @@ def test_joint_limits_that_exclude_every_branch(robot):
     assert r.status == R.JOINT_LIMITS, r.message
 
 
+@pytest.mark.parametrize("limits_deg", [((-10, 10), (-180, 180), (-180, 180)),
+                                        ((0, 20), (-180, 180), (-180, 180)),
+                                        ((-180, 180), (-90, 180), (-150, -75))])
+def test_joint_limits_names_the_answer_nearest_to_the_limits(robot, limits_deg):
+    """The failure names, of the stable answers without the limits, the one whose largest gap
+    past a limit is smallest, its angles shifted by whole turns towards the limits (the
+    cheapest had been named: yaw limits of [-10, 10] deg gave [-153.31 106. 72.73], a whole
+    branch away, where [26.45 -1.51 77.48] is 16.5 deg past)."""
+    lim = tuple((math.radians(a), math.radians(b)) for a, b in limits_deg)
+    r = solve_pose(dataclasses.replace(robot, motor_limits_rad=lim), PAPER_TARGET_M,
+                   ARTICLE_LOAD_N)
+    assert r.status == R.JOINT_LIMITS, r.message
+    lo, hi = np.array(lim).T
+
+    def gap(qm):  # past the limits, each motor at its best whole-turn shift (own numpy)
+        shifts = np.asarray(qm)[:, None] + 2 * np.pi * np.arange(-2, 3)
+        return np.max(np.min(np.maximum(lo[:, None] - shifts, 0)
+                             + np.maximum(shifts - hi[:, None], 0), axis=1))
+
+    free = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
+    answers = [free.motor_angles_rad] + [a.motor_angles_rad for a in free.alternatives]
+    assert len(answers) >= 4
+    assert gap(r.motor_angles_rad) == pytest.approx(min(gap(a) for a in answers), abs=1e-3)
+    # the angles the message gives are the result's, each within a whole turn's shift
+    assert np.array2string(np.degrees(r.motor_angles_rad), precision=2) in r.message
+    assert np.all(np.minimum(r.motor_angles_rad - lo, hi - r.motor_angles_rad)
+                  >= -gap(r.motor_angles_rad) - 1e-12)
+    assert f"({np.degrees(gap(r.motor_angles_rad)):.3g} deg past the limits)" in r.message
+
+
 def test_joint_limits_select_a_branch(robot):
     free = solve_pose(robot, PAPER_TARGET_M, ARTICLE_LOAD_N)
     # forbid an elbow above 0: only the elbow-down branches remain

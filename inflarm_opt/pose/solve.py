@@ -988,6 +988,16 @@ def _failed(robot, target, load, sf, status, message, attempts, build_s, best=No
     return dataclasses.replace(res, recommended_pressure_kPa=None)
 
 
+def _limit_gap_rad(robot: Robot, motor) -> float:
+    """How far (rad, the largest over the motors) angles are outside the robot's motor limits,
+    each shifted by whole turns nearest to them (0: within)."""
+    if robot.motor_limits_rad is None:
+        return 0.0
+    q = into_limits(motor, robot.motor_limits_rad)
+    lo, hi = np.asarray(robot.motor_limits_rad, float).T
+    return float(np.max(np.maximum(lo - q, 0) + np.maximum(q - hi, 0)))
+
+
 def _named_failure(robot, target, load, sf, searched, good, tried, build_s, search=None):
     """The failure confirmed by an equilibrium on the target without one limit, in the order
     of :func:`~inflarm_opt.core.status.diagnose` (None when none is): ``searched`` the global
@@ -1052,10 +1062,16 @@ def _named_failure(robot, target, load, sf, searched, good, tried, build_s, sear
             a.verification, within_motor_limits=True).ok_but_pressure()]
         in_range = [a for a in held_too if dataclasses.replace(
             a.verification, within_motor_limits=True).ok]
-        best = min(in_range or held_too or limited, key=lambda a: a.min_pressure_kPa)
+        best = min(in_range or held_too or limited,
+                   key=lambda a: (_limit_gap_rad(robot, a.motor), a.min_pressure_kPa))
+        x = best.x.copy()  # its motor angles by whole turns nearest the limits, as the
+        m = list(robot.structure.motor_joints)  # message gives them
+        x[m] = into_limits(best.motor, robot.motor_limits_rad)
+        best = dataclasses.replace(best, x=x)
         qm = np.degrees(best.motor)
         msg = ("the motor limits exclude every solution; without them the nearest needs"
-               f" motor angles {np.array2string(qm, precision=2)} deg")
+               f" motor angles {np.array2string(qm, precision=2)} deg"
+               f" ({np.degrees(_limit_gap_rad(robot, best.motor)):.3g} deg past the limits)")
         if not held_too:
             msg += (", and every one also needs more motor torque than the limits (by"
                     f" {best.verification.torque_excess_Nm:.3g} Nm at that one)")
