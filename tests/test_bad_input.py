@@ -215,6 +215,8 @@ SOLVE_BROKEN = [
         + "]"), "robot.stiffness_table: has 201 rows, at most 200"),
     ("smooth interpolation without a table", robot_block("stiffness_interpolation: smooth"),
      "robot.stiffness_interpolation: interpolates a stiffness_table's rows, and no link has"),
+    ("linear interpolation without a table", robot_block("stiffness_interpolation: linear"),
+     "robot.stiffness_interpolation: interpolates a stiffness_table's rows, and no link has"),
 ]
 
 

@@ -250,7 +250,7 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
     floor = sec.number("floor_z_m", None)
     weight["stiffness_interpolation"] = sec.string("stiffness_interpolation", INTERPOLATIONS,
                                                    "linear")
-    if weight["stiffness_interpolation"] != "linear" and \
+    if sec.has("stiffness_interpolation") and \
             all(lk.stiffness_table is None for lk in links):  # it would change nothing
         raise sec.error("stiffness_interpolation", "interpolates a stiffness_table's rows, and"
                         " no link has a stiffness_table (give one, or drop this key)")
