@@ -714,3 +714,16 @@ def test_a_turn_leaving_the_yaw_axis_under_a_sideways_load_says_what_allows_it()
                          np.linspace([0, 0, 0.8], [0.5, 0.3, 0.5], 31), [0, 10, -15])
     assert r.status == Status.DISCONTINUOUS
     assert "as it leaves the yaw axis" in r.message and "more samples do not" in r.message
+
+
+def test_an_operating_pressure_below_a_constant_k_paths_minimum_is_said(paper_run):
+    """As the pose's: a constant-k robot's operating_pressure_kPa below the path's minimum
+    pressure is named (the trajectory had said nothing where the pose did); above it, not."""
+    targets, base = paper_run
+    p = base.min_pressure_kPa
+    below = solve_trajectory(Robot(operating_pressure_kPa=p - 5), targets, ARTICLE_LOAD_N)
+    assert below.ok and below.min_pressure_kPa == pytest.approx(p, abs=1e-9)
+    assert f"operating_pressure_kPa {p - 5:g} is below this minimum pressure, {p:.4g} kPa" \
+        in below.message
+    above = solve_trajectory(Robot(operating_pressure_kPa=p + 5), targets, ARTICLE_LOAD_N)
+    assert above.ok and "operating_pressure_kPa" not in above.message

@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import math
 
+from .verify import ATOL_BOUND
+
 #: The crossing is located to this, kPa.
 PRESSURE_TOL_KPA = 1e-10
 #: Between two table rows h is evaluated at most this far apart, kPa.
@@ -169,5 +171,16 @@ def operating_note(robot, p_min: float) -> str:
             f" would wrinkle there, so the angles are for {p_min:.6g} kPa)")
 
 
-__all__ = ["MAX_BRACKET_STEPS", "PRESSURE_TOL_KPA", "SCAN_STEP_KPA", "lowest_consistent_pressure",
+def below_operating_note(robot, p_min: float) -> str:
+    """The message's note when a constant-k robot's ``operating_pressure_kPa`` is below the
+    minimum pressure ``p_min`` of its answer (the angles hold at any pressure; the links wrinkle
+    below p_min), else "" (a k(p) robot's answer is for p_min then: :func:`operating_note`)."""
+    op = robot.operating_pressure_kPa
+    if op is None or robot.stiffness_varies or op >= p_min - ATOL_BOUND:
+        return ""
+    return (f" (the robot's operating_pressure_kPa {op:g} is below this minimum pressure,"
+            f" {p_min:.4g} kPa: a link would wrinkle there)")
+
+
+__all__ = ["MAX_BRACKET_STEPS", "below_operating_note", "PRESSURE_TOL_KPA", "SCAN_STEP_KPA", "lowest_consistent_pressure",
            "operating_note"]

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
-from ..core.coupling import lowest_consistent_pressure, operating_note
+from ..core.coupling import below_operating_note, lowest_consistent_pressure, operating_note
 from ..core.errors import TaskError, as_float, as_floats, as_vector3
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, Verification, verify_pose, verify_poses
@@ -968,10 +968,7 @@ def _solved(robot, target, load, sf, distinct, attempts, build_s, n_starts=None,
         msg = (f"solved on branch '{best.branch}', the lowest pressure of {len(distinct)}"
                f" distinct stable equilibria found on the target ({n_starts} Newton starts)")
         search = (n_starts, search_s)
-    op = robot.operating_pressure_kPa
-    if op is not None and not robot.stiffness_varies and op < best.min_pressure_kPa - ATOL_BOUND:
-        msg += (f" (the robot's operating_pressure_kPa {op:g} is below this minimum pressure,"
-                f" {best.min_pressure_kPa:.4g} kPa: a link would wrinkle there)")
+    msg += below_operating_note(robot, best.min_pressure_kPa)
     return _result(robot, target, load, sf, Status.SOLVED, msg, best, distinct[1:], attempts,
                    build_s, search, numbers)
 

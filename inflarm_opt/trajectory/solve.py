@@ -31,7 +31,7 @@ from ..core.angles import (
     unwrap_path,
     wrap_angle,
 )
-from ..core.coupling import lowest_consistent_pressure, operating_note
+from ..core.coupling import below_operating_note, lowest_consistent_pressure, operating_note
 from ..core.errors import TaskError, as_float, as_floats, check_magnitude
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, ATOL_TORQUE_NM, passed, pose_checks
@@ -737,13 +737,16 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     at k(p_op), with the minimum pressure's own angles beside them."""
     lo = robot.pressure_range_kPa[0]
     st = robot.structure
+    # the solves at k(p) are of a constant-k robot without the operating pressure: this path's
+    # message speaks of it (operating_note), theirs would again
+    inner = dataclasses.replace(robot, operating_pressure_kPa=None)
 
     answered = (Status.SOLVED, Status.PRESSURE_EXCEEDED)
 
     @functools.lru_cache(maxsize=None)
     def cold(p):
         """The path at k(p) from the whole search (once per pressure)."""
-        return solve_trajectory(robot.at_pressure(p), targets, loads, sf, **kw)
+        return solve_trajectory(inner.at_pressure(p), targets, loads, sf, **kw)
 
     def warm(p, prev, statuses=(Status.SOLVED,)):
         """The path at k(p) from ``prev``'s angles; from the whole search when that start
@@ -751,7 +754,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         if prev is None:
             return cold(p)
         Q = st.assemble(prev.motor_angles_rad, prev.spring_angles_rad)
-        r = solve_trajectory(robot.at_pressure(p), targets, loads, sf,
+        r = solve_trajectory(inner.at_pressure(p), targets, loads, sf,
                              **{**kw, "initial_guess": Q})
         if r.status in statuses:
             return r
@@ -771,12 +774,12 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         rounds = 0 if kw.get("method", "auto") == "auto" else GUESS_ROUNDS
 
         def from_start(pk, start):
-            at = robot.at_pressure(pk)
+            at = inner.at_pressure(pk)
             x0 = _whole_turns(at, path_guess(at, targets, loads, sf, start, rounds)[0])
             return solve_trajectory(at, targets, loads, sf, **{**kw, "initial_guess": x0})
 
         out = [(best, p)]
-        for start in _branch_starts(robot.at_pressure(p), targets, loads, sf):
+        for start in _branch_starts(inner.at_pressure(p), targets, loads, sf):
             if not np.all(np.isfinite(start)):
                 continue
             r, pr = from_start(p, start), p
@@ -825,8 +828,8 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         x, _ = solve_coupled(robot, pack(Q, max(lo, r.min_pressure_kPa)), targets, loads, sf,
                              kw.get("smoothness", DEFAULT_SMOOTHNESS))
         Qc, pc = unpack(x, st)
-        if passed(pose_checks(robot.at_pressure(pc), Qc, pc, targets, loads, sf)).all():
-            rc = solve_trajectory(robot.at_pressure(pc), targets, loads, sf,
+        if passed(pose_checks(inner.at_pressure(pc), Qc, pc, targets, loads, sf)).all():
+            rc = solve_trajectory(inner.at_pressure(pc), targets, loads, sf,
                                   **{**kw, "initial_guess": Qc})
             r = rc if rc.ok else r
     p_min = p_coupled(r, p_found)
@@ -837,7 +840,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     note, head = operating_note(robot, p_min), r.message
     if p_min > max(r.min_pressure_kPa, lo) + STABILITY_SET_KPA:  # (r's own message names the
         below = None if robot.motor_limits_rad is None else solve_trajectory(  # the limits?
-            robot.at_pressure(max(lo, p_min - LIMIT_PROBE_KPA)), targets, loads, sf,
+            inner.at_pressure(max(lo, p_min - LIMIT_PROBE_KPA)), targets, loads, sf,
             **{**kw, "initial_guess": st.assemble(r.motor_angles_rad, r.spring_angles_rad)})
         note += stability_note(p_min, r.min_pressure_kPa,       # pressure its links need)
                                below is not None and below.status == Status.JOINT_LIMITS)
@@ -846,7 +849,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     def held(x):  # the path at k(p_op) holds at p_op itself (the requirement need not be
         # monotone in k: a path covered at p_min may not be at p_op)
         Q = st.assemble(x.motor_angles_rad, x.spring_angles_rad)
-        return TrajectoryVerification(pose_checks(robot.at_pressure(p_op), Q, p_op, targets,
+        return TrajectoryVerification(pose_checks(inner.at_pressure(p_op), Q, p_op, targets,
                                                   loads, sf))
 
     ver = held(op)
@@ -870,7 +873,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         min_pressure_motor_angles_rad=r.motor_angles_rad,
         min_pressure_spring_angles_rad=r.spring_angles_rad,
         min_pressure_verification=TrajectoryVerification(pose_checks(  # at max(p_min, lo):
-            robot.at_pressure(max(p_min, lo)), st.assemble(r.motor_angles_rad,  # as a pose's
+            inner.at_pressure(max(p_min, lo)), st.assemble(r.motor_angles_rad,  # as a pose's
                                                            r.spring_angles_rad),
             max(p_min, lo), targets, loads, sf)))
 
@@ -996,7 +999,8 @@ def _message(status, robot, run, summary) -> str:
     ver = run.verification
     if status == Status.SOLVED:
         return (f"solved: all {len(ver.passed)} samples verified at the shared pressure"
-                f" {summary['pressure']:.2f} kPa{summary['jump']}")
+                f" {summary['pressure']:.2f} kPa{summary['jump']}"
+                f"{below_operating_note(robot, summary['min_pressure'])}")
     where = f"sample {summary['sample']}, link {summary['link']}"
     if status == Status.DISCONTINUOUS:
         i = run.step_sample
