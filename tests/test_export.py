@@ -361,3 +361,55 @@ def test_the_c_refuses_a_struct_whose_hinge_is_at_its_links_end_or_whose_weight_
     src = (out / "inflarm.c").read_text()
     assert "r->hinge[0] < r->length[0]" in src and "r->gravity[2] != 0.0" in src
     _make_test(out)
+
+
+def test_a_signal_during_the_build_removes_only_what_the_build_made(tmp_path, capsys,
+                                                                    monkeypatch):
+    """Stopped while make runs, the export removes the build's products (a half-written object
+    make would take as up to date, ar's temporary file) and keeps the sources and every file of
+    the user's in the folder (every file but the sources had been removed: a user's notes and
+    the task file itself)."""
+    import os
+    import signal
+    import time
+
+    from inflarm_opt.export import cli as export_cli
+
+    out = tmp_path / "out"
+    out.mkdir()
+    mine = {"notes.txt": "notes\n", "measurements.csv": "t,q\n0,1\n"}
+    for name, text in mine.items():
+        (out / name).write_text(text)
+    task = out / "my_task.yaml"
+    task.write_text(PAPER_POSE_FILE.read_text())
+    real_popen = subprocess.Popen
+
+    class Make:  # make "running": it writes an object and ar's temporary, then the signal lands
+        def __new__(cls, args, **kw):
+            if args[0] != "make":  # (the module is subprocess itself: every other Popen)
+                return real_popen(args, **kw)
+            return super().__new__(cls)
+
+        def __init__(self, args, **kw):
+            self._p = real_popen(["sleep", "30"], start_new_session=True)
+            self.pid = self._p.pid
+
+        def communicate(self):
+            (out / "inflarm.o").write_text("half an object")
+            (out / "stXa81b2").write_text("ar's temporary")
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+
+        def wait(self):
+            return self._p.wait()
+
+    monkeypatch.setattr(export_cli.subprocess, "Popen", Make)
+    code = main(["export", str(task), "--out", str(out), "--build", "--readings", "10"])
+    err = capsys.readouterr().err
+    assert code == 143 and err.count("\n") == 1 and "its files removed" in err, err
+    names = {f.name for f in out.iterdir()}
+    assert "inflarm.o" not in names and "stXa81b2" not in names
+    for name, text in mine.items():
+        assert (out / name).read_text() == text
+    assert task.read_text() == PAPER_POSE_FILE.read_text()
+    assert {"Makefile", "inflarm.c", "inflarm.h", "golden_pose.csv"} <= names

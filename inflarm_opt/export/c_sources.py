@@ -936,6 +936,9 @@ int main(int argc, char **argv) {{
 """
 
 
+#: What the Makefile's build writes into the folder (its ``clean`` removes them).
+BUILD_PRODUCTS = ("inflarm_model.o", "inflarm.o", "libinflarm.a", "test_inflarm")
+
 MAKEFILE = """# Builds the exported inflarm code with any C99 compiler (no CasADi needed).
 CC ?= cc
 CFLAGS ?= -O3 -fno-math-errno

@@ -16,6 +16,7 @@ from ..core.cli import EXIT_FAILED, EXIT_OK, note_one_hinge_links
 from ..core.errors import TaskError
 from ..core.fields import recording_reads
 from ..core.tasks import robot_of
+from .c_sources import BUILD_PRODUCTS
 
 
 def register(sub):
@@ -131,10 +132,13 @@ def run(args) -> int:
 
 def _make_test(out: Path, files) -> tuple[str, str, int]:
     """``make -C out test`` in its own process group. Stopped (a signal, an error), the whole
-    group is killed (the compiler too, not only make) and every file but the generated
-    sources is removed (a half-written object the killed compiler was rewriting too, which
-    make would otherwise take as up to date): the sources stay, complete, and the message
-    says so."""
+    group is killed (the compiler too, not only make) and the build's products are removed
+    (:data:`~inflarm_opt.export.c_sources.BUILD_PRODUCTS`, a half-written object the killed
+    compiler was rewriting too, which make would otherwise take as up to date, and any file
+    that appeared during the build, as ``ar``'s temporary one): the sources stay, complete,
+    and the message says so; nothing else in the folder is touched (every other file had
+    been removed, a user's notes and task file too)."""
+    before = {f.name for f in out.iterdir()}
     proc = subprocess.Popen(["make", "-C", str(out), "test"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
@@ -143,9 +147,10 @@ def _make_test(out: Path, files) -> tuple[str, str, int]:
         with contextlib.suppress(ProcessLookupError, PermissionError):
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-        keep = {Path(f).name for f in files}  # the generated sources; the rest is the build's
+        keep = {Path(f).name for f in files}  # the generated sources
         for f in out.iterdir():
-            if f.name not in keep and f.is_file():
+            made = f.name in BUILD_PRODUCTS or f.name not in before
+            if made and f.name not in keep and f.is_file() and not f.is_symlink():
                 with contextlib.suppress(OSError):
                     f.unlink()
         if isinstance(e, signals.Interrupted):
