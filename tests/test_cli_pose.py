@@ -273,3 +273,27 @@ def test_a_failed_log_with_its_csv_on_stdout_says_why_on_stderr_with_all_reading
     assert run.returncode == 1 and run.stdout == ""
     assert run.stderr.strip().endswith("status: unobservable: no reading solved"
                                        " (2 unobservable)"), run.stderr
+
+
+def test_a_descriptor_name_redirected_to_a_file_is_written_where_the_shell_put_it(tmp_path):
+    """``--json /dev/stdout >> log`` (or ``/dev/fd/3 3>> log``) appends to the log, as ``-``
+    does: the name resolved to a regular file, which was replaced (a new inode, the log's old
+    lines lost)."""
+    import os
+    import shlex
+
+    from .reference import ROOT
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    log = tmp_path / "app.log"
+    cmd = f"{shlex.quote(sys.executable)} -m inflarm_opt solve {shlex.quote(str(PAPER_POSE_FILE))}"
+    for redirect in (f"--json /dev/stdout >> {shlex.quote(str(log))}",
+                     f"--json /dev/fd/3 3>> {shlex.quote(str(log))} > /dev/null"):
+        log.write_text("PREVIOUS LINE\n")
+        inode = log.stat().st_ino
+        run = subprocess.run(["sh", "-c", f"{cmd} {redirect}"], stderr=subprocess.PIPE,
+                             env=env, cwd=tmp_path)
+        assert run.returncode == 0, run.stderr[-300:]
+        assert log.stat().st_ino == inode
+        head, body = log.read_text().split("\n", 1)
+        assert head == "PREVIOUS LINE" and json.loads(body)["status"] == "solved"

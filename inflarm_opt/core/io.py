@@ -12,6 +12,7 @@ import csv
 import io as _stdio
 import json
 import os
+import re
 import shutil
 import stat
 import sys
@@ -39,11 +40,59 @@ def _figure_formats() -> tuple[str, ...]:
     return tuple(sorted(FigureCanvasAgg(Figure()).get_supported_filetypes()))
 
 
+#: The names of this process's standard descriptors.
+_FD_NAMES = {"/dev/stdin": 0, "/dev/stdout": 1, "/dev/stderr": 2}
+
+
+def _fd_of(path) -> int | None:
+    """The descriptor a path names (``/dev/stdout``, ``/dev/fd/3``, ``/proc/self/fd/1``, or a
+    link to one), None for any other path: such a name is the stream the shell redirected, to
+    be written where the descriptor stands, never replaced (a ``>> log`` through
+    ``/dev/stdout`` had been renamed over, the log's old lines lost)."""
+    p = os.path.abspath(str(path))
+    own = re.compile(rf"/dev/fd/(\d+)|/proc/(?:self|thread-self|{os.getpid()})/fd/(\d+)")
+    for _ in range(40):  # the links a name goes through (the kernel's own limit)
+        if p in _FD_NAMES:
+            return _FD_NAMES[p]
+        m = own.fullmatch(p)
+        if m:
+            return int(m.group(1) or m.group(2))
+        try:
+            if not os.path.islink(p):
+                return None
+            p = os.path.normpath(os.path.join(os.path.dirname(p), os.readlink(p)))
+        except (OSError, ValueError):
+            return None
+    return None
+
+
+def _open_stream(path, mode: str, **kw):
+    """The stream ``path`` opened for writing: a descriptor it names (:func:`_fd_of`) is
+    duplicated and written at its own position (appending where the shell appends), after
+    Python's own buffered stdout and stderr are flushed; any other stream (a pipe, a device)
+    is opened by name."""
+    fd = _fd_of(path)
+    if fd is None:
+        return open(path, mode, **kw)  # noqa: SIM115
+    for f in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            f.flush()
+    return os.fdopen(os.dup(fd), mode, **kw)
+
+
 def is_stream(path) -> bool:
-    """``-``, or an existing target that is not a regular file (``/dev/stdout``, a pipe):
-    written to directly, never replaced."""
+    """``-``, a name of one of this process's descriptors (``/dev/stdout``, ``/dev/fd/3``,
+    whatever it is redirected to), or an existing target that is not a regular file (a pipe,
+    a device): written to directly, never replaced."""
     if str(path) == "-":
         return True
+    fd = _fd_of(path)
+    if fd is not None:
+        try:
+            os.fstat(fd)
+            return True
+        except OSError:  # not open: the name leads nowhere
+            return False
     try:
         st = os.stat(path)
     except (OSError, ValueError):
@@ -209,7 +258,7 @@ def _copy_to_stream(tmp: Path, path) -> None:
                         return
                     raise
             else:
-                with _named_write_errors(path), open(path, "wb") as dst:
+                with _named_write_errors(path), _open_stream(path, "wb") as dst:
                     shutil.copyfileobj(src, dst)
     except OSError as e:
         raise TaskError(f"cannot write: {e.strerror or e}", source=str(path)) from None
@@ -332,7 +381,7 @@ class Spool:
                     sys.stdout.write(block)
             else:  # a stream: a full device named as any write error (it was an internal one)
                 with _named_write_errors(self.path), \
-                        open(self.path, "w", encoding="utf-8", newline="") as out:
+                        _open_stream(self.path, "w", encoding="utf-8", newline="") as out:
                     for block in self.chunks():
                         out.write(block)
         finally:
@@ -415,7 +464,7 @@ def write_text(path, text: str) -> None:
         sys.stdout.write(text)
         return
     if is_stream(path):
-        with _named_write_errors(path), open(path, "w", encoding="utf-8") as f:
+        with _named_write_errors(path), _open_stream(path, "w", encoding="utf-8") as f:
             f.write(text)
         return
     with atomic_path(path) as tmp:
@@ -446,7 +495,7 @@ def write_text_chunks(path, chunks) -> None:
             sys.stdout.write(c)
         return
     if is_stream(path):
-        with _named_write_errors(path), open(path, "w", encoding="utf-8") as f:
+        with _named_write_errors(path), _open_stream(path, "w", encoding="utf-8") as f:
             for c in chunks:
                 f.write(c)
         return
@@ -473,7 +522,7 @@ def write_csv(path, header, rows) -> None:
         _csv_lines(sys.stdout, header, rows)
         return
     if is_stream(path):
-        with _named_write_errors(path), open(path, "w", encoding="utf-8", newline="") as f:
+        with _named_write_errors(path), _open_stream(path, "w", encoding="utf-8", newline="") as f:
             _csv_lines(f, header, rows)
         return
     with atomic_path(path) as tmp:
