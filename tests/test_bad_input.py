@@ -217,6 +217,19 @@ SOLVE_BROKEN = [
      "robot.stiffness_interpolation: interpolates a stiffness_table's rows, and no link has"),
     ("linear interpolation without a table", robot_block("stiffness_interpolation: linear"),
      "robot.stiffness_interpolation: interpolates a stiffness_table's rows, and no link has"),
+    # whole numbers Python cannot print, floats past the largest, control characters: one
+    # line naming where (each had been an internal error, exit 3, or "invalid YAML")
+    ("a 4,000-digit hex number", pose_task(load_N="[0x" + "f" * 4000 + ", 10, -15]"),
+     "a whole number of 4,002 digits (far beyond any value here)"),
+    ("a 5,000-digit octal key", GOOD_TASK + "? 0o" + "7" * 5000 + "\n: 1\n",
+     "a whole number of 5,002 digits"),
+    ("a float past the largest", pose_task(safety_factor="!!float 0x" + "f" * 300),
+     "a number beyond the largest float"),
+    ("motor limits of 310 digits",
+     robot_block("motor_limits_deg: [[-180, 1" + "0" * 309 + "], [-90, 180], [-150, 150]]"),
+     "robot.motor_limits_deg[0]: must be a [low, high] pair of finite numbers"),
+    ("a control character", "# a BEL \x07 in a comment\n" + GOOD_TASK,
+     "YAML syntax error at line 1, column 9: the character #x0007 (special characters are"),
 ]
 
 

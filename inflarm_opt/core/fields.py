@@ -139,7 +139,12 @@ def _core_scalar(loader, node, pattern, what):
 def _construct_float_12(loader, node):
     text = _core_scalar(loader, node, _NUMBER_12, "number")
     if text.startswith(("0o", "0x")):
-        return float(_construct_int_12(loader, node))
+        try:
+            return float(_construct_int_12(loader, node))
+        except OverflowError:  # (!!float 0xfff...: past the largest float)
+            raise yaml.constructor.ConstructorError(
+                None, None, "a number beyond the largest float (about 1.8e308)",
+                node.start_mark) from None
     if text.lstrip("+-").lower() in (".inf", ".nan"):  # YAML's spelling of Python's inf, nan
         text = text.replace(".", "", 1)
     return float(text)
@@ -149,8 +154,18 @@ def _construct_bool_12(loader, node):
     return _core_scalar(loader, node, _BOOL_12, "boolean").lower() == "true"
 
 
+#: A whole number of more digits than this (any base) is refused while the file is read: no
+#: value here comes near (the largest float has 309), and Python cannot print an int of more
+#: than 4,300 decimal digits (a 4,000-digit hex number had been an internal error).
+MAX_INT_DIGITS = 1000
+
+
 def _construct_int_12(loader, node):
     text = _core_scalar(loader, node, _INT_12, "whole number")
+    if len(text) > MAX_INT_DIGITS:
+        raise yaml.constructor.ConstructorError(
+            None, None, f"a whole number of {len(text):,} digits (far beyond any value here)",
+            node.start_mark)
     try:
         if text.startswith("0o"):
             return int(text[2:], 8)
@@ -221,6 +236,13 @@ def load_yaml(path) -> dict:
         mark = getattr(e, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(e, "problem", None) or "invalid YAML"
+        if isinstance(e, yaml.reader.ReaderError) and isinstance(e.position, int):
+            # a character YAML does not take (a control character): where, and which
+            at = min(max(e.position, 0), len(text))
+            line = text.count("\n", 0, at) + 1
+            where = f" at line {line}, column {at - (text.rfind(chr(10), 0, at) + 1) + 1}"
+            problem = f"the character #x{e.character:04x} ({e.reason})" \
+                if isinstance(e.character, int) else e.reason or problem
         raise TaskError(f"YAML syntax error{where}: {problem}", source=str(path)) from None
     except RecursionError:
         raise TaskError("YAML nested too deeply", source=str(path)) from None

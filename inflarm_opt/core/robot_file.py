@@ -230,9 +230,9 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
             raise sec.error("motor_limits_deg", "must be three [low, high] pairs in degrees")
         limits = []
         for i, row in enumerate(rows):
-            ok = isinstance(row, list) and len(row) == 2 and all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                and abs(v) <= MOTOR_LIMIT_BOUND_DEG for v in row)
+            ok = isinstance(row, list) and len(row) == 2 and all(  # (the bound before
+                isinstance(v, (int, float)) and not isinstance(v, bool)  # isfinite: an int
+                and abs(v) <= MOTOR_LIMIT_BOUND_DEG and math.isfinite(v) for v in row)  # >1e308)
             if not ok:
                 raise sec.error("motor_limits_deg", "must be a [low, high] pair of finite"
                                 f" numbers in degrees (at most {MOTOR_LIMIT_BOUND_DEG:g} in"
