@@ -523,6 +523,14 @@ ESTIMATE_BROKEN = [
     case("noise negative sigma", E, {TY: est(noise="{torque_sigma_Nm: -0.02}")}, TY,
          "task.noise.torque_sigma_Nm"),
     case("truth_csv for one reading", E, {TY: est(truth_csv="truth.csv")}, TY, "task.truth_csv"),
+    # a file name with newlines or of 200 characters: one line, the name cut (it had been
+    # echoed raw: three lines, or all 200 characters)
+    case("log name with newlines", E, {TY: est_log(log_csv='"a\\nfake line\\n.csv"')}, TY,
+         "task.log_csv: file not found: '", "/a\\nfake"),
+    case("log name of 200 characters", E, {TY: est_log(log_csv="x" * 200 + ".csv")}, TY,
+         "task.log_csv: file not found: '", "xxx..."),
+    case("a 200-character number cell", E, {TY: est_log(), CSV: log("0," + "9" * 200 + ",1,1,1,1,1")},
+         CSV, "got 99999999", "..."),
     case("true_load_N with a log", E, {TY: est_log(true_load_N="[0, 10, -15]"), CSV: log(row(0))},
          TY, "task.true_load_N"),
     case("unknown key", E, {TY: est(presure_kPa="50")}, TY, "task.presure_kPa"),

@@ -232,8 +232,20 @@ def _short(value, limit: int = 80) -> str:
     """``repr(value)``, at most ``limit`` characters (an ellipsis marks a cut)."""
     if isinstance(value, (list, tuple, dict)) and len(value) > limit:
         return f"<{type(value).__name__} of {len(value)} items>"
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an int past Python's 4,300 printable digits
+        digits = int(value.bit_length() * 0.30103) + 1 if isinstance(value, int) else None
+        return f"<a whole number of about {digits:,} digits>" if digits else \
+            f"<{type(value).__name__}>"
     return _cap(text, limit)
+
+
+def path_text(path, limit: int = 80) -> str:
+    """A path for a message: as it is when printable and at most ``limit`` characters, else
+    its repr cut to ``limit`` (a newline in a file name had split the one-line error)."""
+    text = str(path)
+    return text if text.isprintable() and len(text) <= limit else _short(text, limit)
 
 
 def _cap(text, limit: int) -> str:

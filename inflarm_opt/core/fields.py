@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .errors import MAX_MAGNITUDE, TaskError, _cap, _short
+from .errors import MAX_MAGNITUDE, TaskError, _cap, _short, path_text
 
 MISSING = object()
 #: Largest task or robot file, bytes: a task file is a few hundred bytes; the cap keeps a
@@ -402,17 +402,19 @@ class Section:
         """A path relative to the task file's folder, which must exist."""
         rel = self.string(key)
         p = (Path(self.source).parent / rel) if not Path(rel).is_absolute() else Path(rel)
+        name = path_text(p)
         try:
             mode = os.stat(p).st_mode
         except (FileNotFoundError, NotADirectoryError):
-            raise self.error(key, f"file not found: {p}") from None
+            raise self.error(key, f"file not found: {name}") from None
         except (OSError, ValueError) as e:
-            raise self.error(key, f"cannot read {p}: {e}") from None
+            raise self.error(key, f"cannot read {name}: {getattr(e, 'strerror', None) or e}") \
+                from None
         if stat.S_ISDIR(mode):
-            raise self.error(key, f"is a folder, not a file: {p}")
+            raise self.error(key, f"is a folder, not a file: {name}")
         for test, what in _KINDS_OF_FILE:
             if test(mode):
-                raise self.error(key, f"is {what}, not a regular file: {p}")
+                raise self.error(key, f"is {what}, not a regular file: {name}")
         return p
 
 
@@ -423,7 +425,7 @@ def _csv_number(text: str, source: str, line: int, column: str) -> float:
     v = float(text)
     if not math.isfinite(v) or abs(v) > MAX_MAGNITUDE:
         raise TaskError(f"column {column}: must be finite and at most {MAX_MAGNITUDE:g} in"
-                        f" magnitude, got {text}", source, f"line {line}")
+                        f" magnitude, got {_cap(text.strip(), 80)}", source, f"line {line}")
     return v
 
 
