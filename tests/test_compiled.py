@@ -152,6 +152,28 @@ def test_a_failing_compiler_is_a_notice_not_an_error(cache, monkeypatch, capsys)
     assert not list(cache.glob("*.so"))
 
 
+def test_a_full_disk_while_the_source_is_written_leaves_nothing_and_names_the_folder(
+        cache, monkeypatch, capsys):
+    """The generated C could not be written (a full disk): the notice names the cache folder
+    and the build folder goes with its partial source (it had stayed an hour, the lock
+    released), the answers in-process."""
+    real = Path.write_text
+
+    def full(self, text, *a, **kw):
+        if self.suffix == ".c" and self.parent.name.startswith(".build-"):
+            real(self, text[: len(text) // 2], *a, **kw)  # half written, then the disk is full
+            raise OSError(28, "No space left on device")
+        return real(self, text, *a, **kw)
+
+    monkeypatch.setattr(Path, "write_text", full)
+    c = C.compiled(C.newton_steps("full_newton", _square_root(), 3), "wait")
+    err = capsys.readouterr().err
+    assert c.path == "in-process" and err.count("\n") == 1, err
+    assert f"in {cache} failed (No space left on device)" in err
+    assert not list(cache.glob(".build-*")) and not list(cache.glob(".lock-*"))
+    np.testing.assert_allclose(np.asarray(c([3.0], [9.0])[0]).ravel(), 3.0, atol=1e-6)
+
+
 def test_a_compiler_that_fails_with_several_lines_is_a_one_line_notice(cache, monkeypatch,
                                                                         capsys, tmp_path):
     """The compiler's stderr went into the notice as it was: three lines of it made a

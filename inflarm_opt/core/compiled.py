@@ -411,6 +411,7 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
     """
     target = folder / f"{key}.so"
     lock = _lock(folder, key)
+    tmp = proc = None
     try:
         folder.mkdir(parents=True, exist_ok=True)
         if not _claim(folder, key):
@@ -438,12 +439,19 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
             if lock.exists():
                 lock.write_text(f"{proc.pid}\n")
         return proc
-    except BaseException as e:  # the lock is this process's: released (a signal too)
-        with contextlib.suppress(OSError):
-            lock.unlink()
+    except BaseException as e:  # the lock is this process's: released (a signal too), and
+        # the build folder with what was written of the source (a full disk had left a
+        # partial .c behind for an hour), unless the build runs (it removes its own)
+        if proc is None:
+            with contextlib.suppress(OSError):
+                lock.unlink()
+            if tmp is not None:
+                shutil.rmtree(tmp, ignore_errors=True)
         if not isinstance(e, (OSError, subprocess.SubprocessError)):
             raise
-        _notice("build", f"compiling {key} failed ({e}); using CasADi's in-process evaluation")
+        why = getattr(e, "strerror", None) or e
+        _notice("build", f"compiling {key} in {folder} failed ({why}); using CasADi's"
+                         " in-process evaluation")
         return None
 
 
