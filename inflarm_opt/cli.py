@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import importlib
 import os
+import re
 import signal
 import sys
 import warnings
@@ -42,12 +43,31 @@ def _command_modules():
     return [importlib.import_module(name) for name in COMMANDS]
 
 
+#: A word of a command-line error longer than this (an argument echoed back) is cut.
+MAX_ECHO = 80
+
+
+def _cut_words(message: str) -> str:
+    """``message`` with every run of more than :data:`MAX_ECHO` non-blank characters cut (a
+    5,000-character argument had been echoed whole)."""
+    return re.sub(rf"\S{{{MAX_ECHO + 1},}}", lambda m: m.group(0)[:MAX_ECHO - 3] + "...",
+                  message)
+
+
+def _from_command_line(e: TaskError) -> bool:
+    """An error about an option (its key an option's name, or its source the command line)."""
+    return e.source == "command line" or (e.source is None and bool(e.key)
+                                          and str(e.key).startswith("--"))
+
+
 class _OneLineParser(argparse.ArgumentParser):
     """Command-line errors as one line, as every other bad input (argparse prints its usage
-    block first); the subcommands' parsers are of this class too."""
+    block first), the arguments they echo cut (:func:`_cut_words`); the subcommands' parsers
+    are of this class too."""
 
     def error(self, message):
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(EXIT_BAD_INPUT,
+                  f"{self.prog}: error: {_cut_words(message)} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -133,7 +153,12 @@ def _run(args) -> int:
         print(f"inflarm: interrupted ({e}): {e.written or 'nothing written'}", file=sys.stderr)
         return e.exit_code
     except TaskError as e:
-        print(f"inflarm: error: {e}", file=sys.stderr)
+        text = str(e)
+        if _from_command_line(e):  # as the parser's own errors
+            text = _cut_words(text)
+            if "--help)" not in text:
+                text += f" (see inflarm {args.command} --help)"
+        print(f"inflarm: error: {text}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except SolverFailure as e:
         print(f"inflarm: {e.status}: {e}", file=sys.stderr)

@@ -1024,6 +1024,32 @@ def test_usage_errors_exit_2_with_one_line(argv, words, capsys):
     assert err.count("\n") == 1 and words in err and "--help)" in err
 
 
+@pytest.mark.parametrize("argv, words", [
+    (["map", str(PROBLEMS / "map_pressure.yaml"), "--workers", "100000"],
+     "inflarm: error: --workers: at most 16 local processes"),
+    (["export", str(PAPER_POSE_FILE), "--out", "never", "--readings", "0"],
+     "inflarm: error: --readings: must be between 10 and 10,000, got 0"),
+    (["compare", str(PAPER_POSE_FILE), "--link-model", "x"],
+     "--link-model must be article or a hinge count from 1 to 12, got 'x'"),
+    (["map", str(PROBLEMS / "map_pressure.yaml"), "--workers", "9" * 3000], "got 99999999"),
+    (["solve", str(PAPER_POSE_FILE), "--method", "a" * 3000], "invalid choice: 'aaaa"),
+    (["solve", str(PAPER_POSE_FILE), "--" + "a" * 3000], "unrecognized arguments: --aaaa")])
+def test_option_errors_name_the_commands_help_and_cut_what_they_echo(argv, words, capsys,
+                                                                     tmp_path, monkeypatch):
+    """An option a command refuses after parsing is one line naming its --help too, as the
+    parser's own errors (three had not); an argument echoed back is cut (5,000 characters had
+    been)."""
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(argv)
+    except SystemExit as e:
+        code = e.code
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and words in err, err
+    assert f"(see inflarm {argv[0]} --help)" in err and len(err) < 400, err
+    assert not list(tmp_path.iterdir())
+
+
 # --- the Python API: every public entry point refuses bad input with a TaskError -------------
 
 def _api_cases():

@@ -582,7 +582,8 @@ def test_more_workers_than_the_machine_runs_are_refused_and_none_idle(tmp_path):
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert res.stderr.strip() == (f"inflarm: error: --workers: at most {max_workers()} local"
                                   f" processes on this machine ({MAX_WORKERS_PER_CORE} per core),"
-                                  f" got {too_many}; a cluster is --scheduler's"), res.stderr
+                                  f" got {too_many}; a cluster is --scheduler's (see inflarm map"
+                                  " --help)"), res.stderr
     with pytest.raises(ia.TaskError, match="at most"):
         solve_map(ia.Robot(), MapTask("min_pressure", ((0.4, 0.8, 2), (0, 0, 1), (0.5, 0.5, 1)),
                                       (0, 0, -5)), workers=too_many)
