@@ -1592,8 +1592,16 @@ def test_a_long_chain_of_robot_files_is_named_where_it_goes_too_far(tmp_path, ca
     err = _refused(capsys, ["solve", str(task)], str(last), f"more than {MAX_ROBOT_CHAIN}",
                    tmp_path=tmp_path, max_read=2 * MAX_ROBOT_CHAIN * 40)
     assert f"r{MAX_ROBOT_CHAIN}.yaml" in err
+    # the same chain from --robot: the same limit (one file more had passed)
+    (tmp_path / "bare.yaml").write_text(POSE_TASK)
+    _refused(capsys, ["solve", str(tmp_path / "bare.yaml"), "--robot", str(tmp_path / "r0.yaml")],
+             str(last), f"more than {MAX_ROBOT_CHAIN}", tmp_path=tmp_path,
+             max_read=2 * MAX_ROBOT_CHAIN * 40)
     (tmp_path / f"r{MAX_ROBOT_CHAIN - 1}.yaml").write_text("robot: {link_length_m: 0.6}\n")
     assert load_task(task).robot.links[0].length_m == 0.6  # the longest chain allowed
+    from inflarm_opt.core.robot_file import load_robot_file
+
+    assert load_robot_file(tmp_path / "r0.yaml").links[0].length_m == 0.6
 
 
 @pytest.mark.parametrize("n", [MAX_LIST + 1, 30_000])

@@ -176,7 +176,7 @@ def _link(sec: Section, names: dict, base: Link) -> Link:
         raise sec.error(key, e.reason) from None
 
 
-def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
+def parse_robot(data, source: str, path: str = "robot", _seen=(), _depth: int = 0) -> Robot:
     """A Robot from a task file's ``robot:`` value (a mapping, or a path to a robot file).
 
     Omitted keys take the article's prototype values. Shorthand keys (``link_length_m``...)
@@ -186,7 +186,8 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
         raise TaskError("has no value: give a mapping or a robot file's path (omit the key"
                         " for the article's prototype)", source, path)
     if isinstance(data, str):
-        if len(set(_seen) | {source}) > MAX_ROBOT_CHAIN:  # the files so far, this one too
+        if _depth + 1 > MAX_ROBOT_CHAIN:  # the robot files so far, the one named too (a task
+            # file is none: the chain had been a file longer from --robot than from a task)
             raise TaskError(f"refers to {_short(data)}: a chain of more than {MAX_ROBOT_CHAIN}"
                             " robot files (a file that names another, which names another...)",
                             source, path)
@@ -201,7 +202,7 @@ def parse_robot(data, source: str, path: str = "robot", _seen=()) -> Robot:
                             path) from None
         if not found:
             raise TaskError(f"robot file not found: {_short(str(target))}", source, path)
-        return load_robot_file(target, _seen + (source,))
+        return load_robot_file(target, _seen + (source,), _depth)
     sec = Section(data, source, path, ROBOT_KEYS)
     shared = _link(sec, LINK_KEYS, Link())
     links = (shared, shared)
@@ -283,7 +284,7 @@ def _file_key(sec: Section, key: str) -> str:
     return key if own else LINK_KEYS[field] + rest
 
 
-def load_robot_file(path, _seen=()) -> Robot:
+def load_robot_file(path, _seen=(), _depth: int = 0) -> Robot:
     """Read a robot file: a YAML mapping with one key, ``robot:``.
 
     The ``robot:`` value is a block like a task file's (omitted keys take the article's
@@ -327,7 +328,7 @@ def load_robot_file(path, _seen=()) -> Robot:
     if data["robot"] is None:  # (a task may omit it; a robot file is nothing else)
         raise TaskError("has no value: give a mapping or another robot file's path",
                         str(path), "robot")
-    return parse_robot(data["robot"], str(path), _seen=_seen + (str(path),))
+    return parse_robot(data["robot"], str(path), _seen=_seen + (str(path),), _depth=_depth + 1)
 
 
 def robot_to_dict(robot: Robot) -> dict:
