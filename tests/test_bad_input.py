@@ -529,6 +529,8 @@ ESTIMATE_BROKEN = [
          "task.log_csv: file not found: '", "/a\\nfake"),
     case("log name of 200 characters", E, {TY: est_log(log_csv="x" * 200 + ".csv")}, TY,
          "task.log_csv: file not found: '", "xxx..."),
+    case("a line of 2 MB", E, {TY: est_log(), CSV: log(row(0), "0," + " " * (2 << 20) + LOG_ROW)},
+         CSV, "line 4: longer than 1,048,576 bytes"),
     case("a 200-character number cell", E, {TY: est_log(), CSV: log("0," + "9" * 200 + ",1,1,1,1,1")},
          CSV, "got 99999999", "..."),
     case("true_load_N with a log", E, {TY: est_log(true_load_N="[0, 10, -15]"), CSV: log(row(0))},

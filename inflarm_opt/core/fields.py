@@ -429,6 +429,9 @@ def _csv_number(text: str, source: str, line: int, column: str) -> float:
     return v
 
 
+#: A CSV line longer than this is refused (its row is read a line at a time: a 600 MB line
+#: had taken 1.8 GB).
+MAX_CSV_LINE_BYTES = 1 << 20
 #: Data rows per chunk of :func:`iter_csv`.
 CSV_CHUNK_ROWS = 65_536
 _CELL = (rb"[ \t]*[-+]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
@@ -496,7 +499,12 @@ def iter_csv(path, headers, chunk_rows: int = CSV_CHUNK_ROWS):
         raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
                         source=source) from None
     with f:
-        for n, raw in enumerate(f, start=1):  # binary lines end at b"\n" only
+        for n, raw in enumerate(iter(lambda: f.readline(MAX_CSV_LINE_BYTES + 1), b""), start=1):
+            # binary lines end at b"\n" only; a line is read at most its limit at a time
+            if len(raw) > MAX_CSV_LINE_BYTES:
+                raise TaskError(f"longer than {MAX_CSV_LINE_BYTES:,} bytes, far more than any"
+                                " row, header or comment here: refused unread", source,
+                                f"line {n}")
             total += len(raw)
             _BYTES_READ[0] += len(raw)
             if total > MAX_CSV_BYTES:
