@@ -152,6 +152,20 @@ def test_a_failing_compiler_is_a_notice_not_an_error(cache, monkeypatch, capsys)
     assert not list(cache.glob("*.so"))
 
 
+@pytest.mark.skipif(C.compiler() is None, reason="needs a C compiler")
+def test_a_build_with_an_absolute_compiler_and_a_bare_path_lands(cache, monkeypatch, tmp_path,
+                                                                 capsys):
+    """CC given by its path and a PATH without the system's tools: the build script's rm, mv
+    and cat are found after the user's PATH (every build had failed half done, its folder and
+    lock left)."""
+    monkeypatch.setenv("CC", C.compiler())
+    monkeypatch.setenv("PATH", str(tmp_path))
+    c = C.compiled(C.newton_steps("bare_path_newton", _square_root(), 3), "wait")
+    assert c.path == "compiled C", capsys.readouterr().err
+    assert not list(cache.glob(".build-*")) and not list(cache.glob(".lock-*"))
+    np.testing.assert_allclose(np.asarray(c([3.0], [9.0])[0]).ravel(), 3.0, atol=1e-6)
+
+
 def test_a_full_disk_while_the_source_is_written_leaves_nothing_and_names_the_folder(
         cache, monkeypatch, capsys):
     """The generated C could not be written (a full disk): the notice names the cache folder

@@ -400,6 +400,17 @@ def _claim(folder: Path, key: str) -> bool:
 BUSY = "busy"
 
 
+#: Where the build script's own tools (rm, mv, cat, sha256sum) are, after the user's PATH: a
+#: PATH without them (an absolute CC) had left every build half done.
+SYSTEM_PATH = ("/usr/bin", "/bin")
+
+
+def _build_env() -> dict:
+    path = os.environ.get("PATH", "")
+    extra = [d for d in SYSTEM_PATH if d not in path.split(os.pathsep)]
+    return {**os.environ, "PATH": os.pathsep.join([p for p in [path] if p] + extra)}
+
+
 def _spawn(key: str, src: str, cc: str, folder: Path):
     """Start compiling ``src`` into ``folder/key.so``; the compiler process, or None when it
     could not start (a notice says why).
@@ -434,7 +445,7 @@ def _spawn(key: str, src: str, cc: str, folder: Path):
                   f" {shlex.quote(str(lock))}; exit $status")
         proc = subprocess.Popen(["/bin/sh", "-c", script], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                start_new_session=True)
+                                start_new_session=True, env=_build_env())
         with contextlib.suppress(OSError):  # the build's process: a lock it outlives is stale
             if lock.exists():
                 lock.write_text(f"{proc.pid}\n")
