@@ -360,6 +360,9 @@ def test_the_c_refuses_a_struct_whose_hinge_is_at_its_links_end_or_whose_weight_
     assert code == 0
     src = (out / "inflarm.c").read_text()
     assert "r->hinge[0] < r->length[0]" in src and "r->gravity[2] != 0.0" in src
+    # a hinge at its joint too (Python refuses one closer than 1e-5 m; the C had taken 0)
+    assert "double x = r->hinge[i];\n        if (!(isfinite(x) && x > 0.0))" in src
+    assert "bad.hinge[0] = 0.0;" in (out / "test_inflarm.c").read_text()
     _make_test(out)
 
 

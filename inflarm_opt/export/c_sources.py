@@ -157,7 +157,7 @@ def _pack(lay) -> str:
 #: first): a struct a controller filled wrongly is bad input, not an answer (a NaN radius came
 #: back "solved" at 0 kPa).
 _FIELD_RULE = {"k": "x > 0.0", "length": "x > 0.0", "radius": "x > 0.0", "wrinkling": "x > 0.0",
-               "hinge": "x >= 0.0", "link_mass": "x >= 0.0", "motor_mass": "x >= 0.0",
+               "hinge": "x > 0.0", "link_mass": "x >= 0.0", "motor_mass": "x >= 0.0",
                "ee_mass": "x >= 0.0"}
 
 
@@ -184,7 +184,7 @@ def _robot_check(st, lay) -> str:
                      " r->gravity[2] != 0.0) &&\n        (" + masses + ")) return 0;")
     body = "\n".join(lines)
     return f"""/* Whether the robot's numbers make an arm: every number finite; stiffness, lengths, radii and
- * the wrinkling coefficient positive; hinge positions and masses not negative, each link's
+ * the wrinkling coefficient positive; hinge positions positive, masses not negative, each link's
  * hinges in order and before its end; torque limits positive (INFINITY: none); a floor below
  * the shoulder (-INFINITY: none); {"weight as the export's model has it" if st.weighs else
     "no weight (gravity and a mass both set) for this weightless export"}. */
@@ -871,14 +871,15 @@ int main(int argc, char **argv) {{
             ++failures;
         }}
         /* a robot struct that makes no arm: a NaN or negative radius, a zero stiffness, a
-         * hinge at its link's end, {"" if st.weighs else "a weight this weightless export's model ignores, "}*/
+         * hinge at its link's end or at its joint, {"" if st.weighs else "a weight this weightless export's model ignores, "}*/
         const double good_qm[3] = {{0.2, 0.3, 1.0}}, good_target[3] = {{0.5, 0.2, 0.3}};
-        for (int k = 0; k < {4 if st.weighs else 5}; ++k) {{
+        for (int k = 0; k < {5 if st.weighs else 6}; ++k) {{
             inflarm_robot bad = robot;
             if (k == 0) bad.radius[0] = NAN;
             else if (k == 1) bad.radius[INFLARM_N_LINKS - 1] = -0.05;
             else if (k == 2) bad.k[0] = 0.0;
             else if (k == 3) bad.hinge[0] = bad.length[0];
+            else if (k == 4) bad.hinge[0] = 0.0;
             else {{ bad.gravity[2] = -9.81; bad.ee_mass[0] = 1.0; }}
             if (inflarm_estimate(&bad, good_qm, tau1, 50.0, 100.0, &r) != INFLARM_BAD_INPUT ||
                 !isnan(r.min_pressure_kPa) ||
