@@ -727,3 +727,25 @@ def test_an_operating_pressure_below_a_constant_k_paths_minimum_is_said(paper_ru
         in below.message
     above = solve_trajectory(Robot(operating_pressure_kPa=p + 5), targets, ARTICLE_LOAD_N)
     assert above.ok and "operating_pressure_kPa" not in above.message
+
+
+def test_a_table_and_beam_robots_path_holds_at_its_operating_pressure():
+    """One link from a stiffness table, the other a beam link model, an operating pressure:
+    the path at k(p_op) is in equilibrium with the robot's own springs there (the solves at
+    k(p) had dropped the operating pressure, which sets the beam's hinges: 175.17 against
+    173.34 Nm/rad, a residual of 0.09 Nm passed as verified)."""
+    from inflarm_opt.core.robot_file import parse_robot
+    from inflarm_opt.model import statics
+
+    robot = parse_robot({"pressure_range_kPa": [10, 60], "operating_pressure_kPa": 50,
+                         "links": [{"stiffness_table": [
+                             {"pressure_kPa": 10, "k_Nm_per_rad": 120},
+                             {"pressure_kPa": 60, "k_Nm_per_rad": 250}]},
+                             {"link_model": {"hinges": 3, "young_modulus_MPa": 136}}]}, "mixed")
+    load = [0.0, 10.0, -15.0]
+    r = solve_trajectory(robot, np.linspace([0.9, -0.3, 0.3], [0.5, 0.6, 0.7], 11), load)
+    assert r.ok and r.pressure_kPa == pytest.approx(50.0)
+    at = robot.at_pressure(r.pressure_kPa)
+    Q = at.structure.assemble(r.motor_angles_rad, r.spring_angles_rad)
+    assert max(np.max(np.abs(statics.equilibrium_residual(at, q, load))) for q in Q) \
+        <= ATOL_EQUILIBRIUM_NM

@@ -737,16 +737,13 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     at k(p_op), with the minimum pressure's own angles beside them."""
     lo = robot.pressure_range_kPa[0]
     st = robot.structure
-    # the solves at k(p) are of a constant-k robot without the operating pressure: this path's
-    # message speaks of it (operating_note), theirs would again
-    inner = dataclasses.replace(robot, operating_pressure_kPa=None)
 
     answered = (Status.SOLVED, Status.PRESSURE_EXCEEDED)
 
     @functools.lru_cache(maxsize=None)
     def cold(p):
         """The path at k(p) from the whole search (once per pressure)."""
-        return solve_trajectory(inner.at_pressure(p), targets, loads, sf, **kw)
+        return solve_trajectory(robot.at_pressure(p), targets, loads, sf, **kw)
 
     def warm(p, prev, statuses=(Status.SOLVED,)):
         """The path at k(p) from ``prev``'s angles; from the whole search when that start
@@ -754,7 +751,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         if prev is None:
             return cold(p)
         Q = st.assemble(prev.motor_angles_rad, prev.spring_angles_rad)
-        r = solve_trajectory(inner.at_pressure(p), targets, loads, sf,
+        r = solve_trajectory(robot.at_pressure(p), targets, loads, sf,
                              **{**kw, "initial_guess": Q})
         if r.status in statuses:
             return r
@@ -774,12 +771,12 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         rounds = 0 if kw.get("method", "auto") == "auto" else GUESS_ROUNDS
 
         def from_start(pk, start):
-            at = inner.at_pressure(pk)
+            at = robot.at_pressure(pk)
             x0 = _whole_turns(at, path_guess(at, targets, loads, sf, start, rounds)[0])
             return solve_trajectory(at, targets, loads, sf, **{**kw, "initial_guess": x0})
 
         out = [(best, p)]
-        for start in _branch_starts(inner.at_pressure(p), targets, loads, sf):
+        for start in _branch_starts(robot.at_pressure(p), targets, loads, sf):
             if not np.all(np.isfinite(start)):
                 continue
             r, pr = from_start(p, start), p
@@ -828,8 +825,8 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         x, _ = solve_coupled(robot, pack(Q, max(lo, r.min_pressure_kPa)), targets, loads, sf,
                              kw.get("smoothness", DEFAULT_SMOOTHNESS))
         Qc, pc = unpack(x, st)
-        if passed(pose_checks(inner.at_pressure(pc), Qc, pc, targets, loads, sf)).all():
-            rc = solve_trajectory(inner.at_pressure(pc), targets, loads, sf,
+        if passed(pose_checks(robot.at_pressure(pc), Qc, pc, targets, loads, sf)).all():
+            rc = solve_trajectory(robot.at_pressure(pc), targets, loads, sf,
                                   **{**kw, "initial_guess": Qc})
             r = rc if rc.ok else r
     p_min = p_coupled(r, p_found)
@@ -837,10 +834,13 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     op = warm(p_op, r)
     if not op.ok:
         return op
-    note, head = operating_note(robot, p_min), r.message
+    # r is a path of a constant-k robot at k(p), the operating pressure kept (a beam link's
+    # hinges depend on it): its note on that pressure goes, this message's operating_note says it
+    head = r.message.replace(below_operating_note(robot.at_pressure(lo), r.min_pressure_kPa), "")
+    note = operating_note(robot, p_min)
     if p_min > max(r.min_pressure_kPa, lo) + STABILITY_SET_KPA:  # (r's own message names the
         below = None if robot.motor_limits_rad is None else solve_trajectory(  # the limits?
-            inner.at_pressure(max(lo, p_min - LIMIT_PROBE_KPA)), targets, loads, sf,
+            robot.at_pressure(max(lo, p_min - LIMIT_PROBE_KPA)), targets, loads, sf,
             **{**kw, "initial_guess": st.assemble(r.motor_angles_rad, r.spring_angles_rad)})
         note += stability_note(p_min, r.min_pressure_kPa,       # pressure its links need)
                                below is not None and below.status == Status.JOINT_LIMITS)
@@ -849,7 +849,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
     def held(x):  # the path at k(p_op) holds at p_op itself (the requirement need not be
         # monotone in k: a path covered at p_min may not be at p_op)
         Q = st.assemble(x.motor_angles_rad, x.spring_angles_rad)
-        return TrajectoryVerification(pose_checks(inner.at_pressure(p_op), Q, p_op, targets,
+        return TrajectoryVerification(pose_checks(robot.at_pressure(p_op), Q, p_op, targets,
                                                   loads, sf))
 
     ver = held(op)
@@ -873,7 +873,7 @@ def _with_table(robot: Robot, targets, loads, sf, **kw) -> TrajectoryResult:
         min_pressure_motor_angles_rad=r.motor_angles_rad,
         min_pressure_spring_angles_rad=r.spring_angles_rad,
         min_pressure_verification=TrajectoryVerification(pose_checks(  # at max(p_min, lo):
-            inner.at_pressure(max(p_min, lo)), st.assemble(r.motor_angles_rad,  # as a pose's
+            robot.at_pressure(max(p_min, lo)), st.assemble(r.motor_angles_rad,  # as a pose's
                                                            r.spring_angles_rad),
             max(p_min, lo), targets, loads, sf)))
 
