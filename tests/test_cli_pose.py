@@ -297,3 +297,52 @@ def test_a_descriptor_name_redirected_to_a_file_is_written_where_the_shell_put_i
         assert log.stat().st_ino == inode
         head, body = log.read_text().split("\n", 1)
         assert head == "PREVIOUS LINE" and json.loads(body)["status"] == "solved"
+
+
+@pytest.mark.parametrize("shell, words", [
+    ("--json /dev/stdout >> {task}", "/dev/stdout: --json would overwrite the task file"),
+    ("--json /dev/fd/3 --plot {dir}/out.png 3> {dir}/out.png",
+     "--plot would overwrite the --json output"),
+    ("--json /dev/fd/3 --plot /dev/fd/3 3> {dir}/both", "--plot would overwrite the --json"),
+    ("--json /dev/fd/99999999999999999999", "cannot write into /proc/"),
+    ("--json /dev/fd/3 3< {dir}", "descriptor 3 is a folder, not a file"),
+    ("--json /dev/stdin < {task}", "descriptor 0 is open for reading only"),
+    ("--json /dev/fd/7", "descriptor 7 is not open")])
+def test_a_descriptor_name_is_checked_before_any_work_as_a_file_name_is(tmp_path, shell, words):
+    """A descriptor's name is checked as a file's before the solve: the file it is redirected
+    to may be an input or another output (the task file had been appended to, a JSON renamed
+    over), and a folder, a read-only or a closed descriptor, or one too large, is one line."""
+    import os
+    import shlex
+
+    from .reference import ROOT
+
+    task = tmp_path / "task.yaml"
+    task.write_text(PAPER_POSE_FILE.read_text())
+    cmd = (f"{shlex.quote(sys.executable)} -m inflarm_opt solve {shlex.quote(str(task))} "
+           + shell.format(task=shlex.quote(str(task)), dir=shlex.quote(str(tmp_path))))
+    run = subprocess.run(["sh", "-c", cmd], capture_output=True, text=True, cwd=tmp_path,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert run.returncode == 2 and words in run.stderr, run.stderr
+    assert run.stderr.count("\n") == 1 and "status:" not in run.stdout  # before the solve
+    assert task.read_text() == PAPER_POSE_FILE.read_text()
+
+
+def test_a_descriptor_reached_through_a_linked_folder_is_written_where_it_stands(tmp_path):
+    """``fds/1`` with ``fds`` a link to /proc/self/fd appends as /dev/stdout does (only the
+    name's last part had been followed: the log was replaced)."""
+    import os
+    import shlex
+
+    from .reference import ROOT
+
+    (tmp_path / "fds").symlink_to("/proc/self/fd")
+    log = tmp_path / "l.log"
+    log.write_text("OLD\n")
+    inode = log.stat().st_ino
+    cmd = (f"{shlex.quote(sys.executable)} -m inflarm_opt solve"
+           f" {shlex.quote(str(PAPER_POSE_FILE))} --json fds/1 >> l.log")
+    run = subprocess.run(["sh", "-c", cmd], capture_output=True, text=True, cwd=tmp_path,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert run.returncode == 0, run.stderr
+    assert log.stat().st_ino == inode and log.read_text().startswith("OLD\n{")

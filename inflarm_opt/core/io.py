@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import fcntl
 import io as _stdio
 import json
 import os
@@ -49,20 +50,43 @@ def _fd_of(path) -> int | None:
     link to one), None for any other path: such a name is the stream the shell redirected, to
     be written where the descriptor stands, never replaced (a ``>> log`` through
     ``/dev/stdout`` had been renamed over, the log's old lines lost)."""
-    p = os.path.abspath(str(path))
     own = re.compile(rf"/dev/fd/(\d+)|/proc/(?:self|thread-self|{os.getpid()})/fd/(\d+)")
-    for _ in range(40):  # the links a name goes through (the kernel's own limit)
-        if p in _FD_NAMES:
-            return _FD_NAMES[p]
-        m = own.fullmatch(p)
-        if m:
-            return int(m.group(1) or m.group(2))
-        try:
+    try:
+        p = os.path.abspath(str(path))
+        for _ in range(40):  # the links a name goes through (the kernel's own limit)
+            # its folders resolved (a link to /proc/self/fd is /proc/<pid>/fd), not its last
+            # part: /proc/self/fd/1 itself is a link to the file the descriptor is
+            p = os.path.join(os.path.realpath(os.path.dirname(p)), os.path.basename(p))
+            if p in _FD_NAMES:
+                return _FD_NAMES[p]
+            m = own.fullmatch(p)
+            if m:
+                fd = int(m.group(1) or m.group(2))
+                return fd if fd <= MAX_FD else None
             if not os.path.islink(p):
                 return None
             p = os.path.normpath(os.path.join(os.path.dirname(p), os.readlink(p)))
-        except (OSError, ValueError):
-            return None
+    except (OSError, ValueError):
+        return None
+    return None
+
+
+#: Larger descriptor numbers name none (the C int they are).
+MAX_FD = 2**31 - 1
+
+
+def _fd_problem(fd: int) -> str | None:
+    """Why an output cannot be written to the descriptor ``fd`` (not open, a folder, open for
+    reading only), None when it can: said before any work, as for a file name."""
+    try:
+        st = os.fstat(fd)
+        mode = fcntl.fcntl(fd, fcntl.F_GETFL) & os.O_ACCMODE
+    except OSError:
+        return f"descriptor {fd} is not open"
+    if stat.S_ISDIR(st.st_mode):
+        return f"descriptor {fd} is a folder, not a file"
+    if mode == os.O_RDONLY:
+        return f"descriptor {fd} is open for reading only"
     return None
 
 
@@ -91,7 +115,7 @@ def is_stream(path) -> bool:
         try:
             os.fstat(fd)
             return True
-        except OSError:  # not open: the name leads nowhere
+        except (OSError, OverflowError):  # not open: the name leads nowhere
             return False
     try:
         st = os.stat(path)
@@ -131,6 +155,9 @@ def check_output_path(path, *, figure: bool = False) -> Path:
         raise TaskError("the path contains a NUL byte", source=text.replace("\x00", "\\0"))
     if not text:
         raise TaskError("an empty output path: give a file name", source="''")
+    fd = _fd_of(text)
+    if fd is not None and (why := _fd_problem(fd)):
+        raise TaskError(why, source=text)
     if is_stream(text):
         return Path(text)
     try:
@@ -214,7 +241,17 @@ def check_outputs(outputs, inputs=()) -> None:
                 raise TaskError(f"{option} and {on_stdout} would both write to standard"
                                 " output (one of them to a file)", source=str(path))
             on_stdout = option
-        if path is None or is_stream(path):
+        if path is None:
+            continue
+        fd = _fd_of(path)
+        if fd is not None:  # a descriptor: checked as one, and by the file it may be
+            check_output_path(path, figure=figure)  # redirected to (an input, an output)
+            if (fid := file_id(path)) is not None and stat.S_ISREG(os.stat(path).st_mode):
+                if same := ids.get(fid):
+                    raise TaskError(f"{option} would overwrite {same}", source=str(path))
+                ids[fid] = f"the {option} output"
+            continue
+        if is_stream(path):
             continue
         check_output_path(path, figure=figure)
         real = os.path.realpath(path)
