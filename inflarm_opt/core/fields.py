@@ -430,8 +430,10 @@ def _csv_number(text: str, source: str, line: int, column: str) -> float:
 
 
 #: A CSV line longer than this is refused (its row is read a line at a time: a 600 MB line
-#: had taken 1.8 GB).
+#: had taken 1.8 GB), and a data row longer than MAX_CSV_ROW_BYTES (a chunk's rows are held
+#: together: 300 rows padded to 1 MiB each had taken 949 MB; a chunk is now at most 64 MiB).
 MAX_CSV_LINE_BYTES = 1 << 20
+MAX_CSV_ROW_BYTES = 1 << 10
 #: Data rows per chunk of :func:`iter_csv`.
 CSV_CHUNK_ROWS = 65_536
 _CELL = (rb"[ \t]*[-+]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
@@ -499,9 +501,9 @@ def iter_csv(path, headers, chunk_rows: int = CSV_CHUNK_ROWS):
         raise TaskError(f"cannot read file ({e.strerror or e.__class__.__name__})",
                         source=source) from None
     with f:
-        for n, raw in enumerate(iter(lambda: f.readline(MAX_CSV_LINE_BYTES + 1), b""), start=1):
+        for n, raw in enumerate(iter(lambda: f.readline(MAX_CSV_LINE_BYTES + 3), b""), start=1):
             # binary lines end at b"\n" only; a line is read at most its limit at a time
-            if len(raw) > MAX_CSV_LINE_BYTES:
+            if len(raw.rstrip(b"\r\n")) > MAX_CSV_LINE_BYTES:
                 raise TaskError(f"longer than {MAX_CSV_LINE_BYTES:,} bytes, far more than any"
                                 " row, header or comment here: refused unread", source,
                                 f"line {n}")
@@ -517,6 +519,9 @@ def iter_csv(path, headers, chunk_rows: int = CSV_CHUNK_ROWS):
             text = text.strip(b" \t")
             if not text or text.startswith(b"#"):
                 continue
+            if header is not None and len(text) > MAX_CSV_ROW_BYTES:
+                raise TaskError(f"a row of {len(text):,} bytes, more than {MAX_CSV_ROW_BYTES:,}:"
+                                " a row of numbers is far shorter", source, f"line {n}")
             if header is not None and row_rx.match(text):
                 rows.append(text)
                 numbers.append(n)
