@@ -220,9 +220,9 @@ SOLVE_BROKEN = [
     # whole numbers Python cannot print, floats past the largest, control characters: one
     # line naming where (each had been an internal error, exit 3, or "invalid YAML")
     ("a 4,000-digit hex number", pose_task(load_N="[0x" + "f" * 4000 + ", 10, -15]"),
-     "a whole number of 4,002 digits (far beyond any value here)"),
+     "a whole number of 4,000 digits (far beyond any value here)"),
     ("a 5,000-digit octal key", GOOD_TASK + "? 0o" + "7" * 5000 + "\n: 1\n",
-     "a whole number of 5,002 digits"),
+     "a whole number of 5,000 digits"),
     ("a float past the largest", pose_task(safety_factor="!!float 0x" + "f" * 300),
      "a number beyond the largest float"),
     ("motor limits of 310 digits",
@@ -526,9 +526,12 @@ ESTIMATE_BROKEN = [
     # a file name with newlines or of 200 characters: one line, the name cut (it had been
     # echoed raw: three lines, or all 200 characters)
     case("log name with newlines", E, {TY: est_log(log_csv='"a\\nfake line\\n.csv"')}, TY,
-         "task.log_csv: file not found: '", "/a\\nfake"),
+         "task.log_csv: file not found: ", "/a\\nfake line\\n.csv'"),
     case("log name of 200 characters", E, {TY: est_log(log_csv="x" * 200 + ".csv")}, TY,
-         "task.log_csv: file not found: '", "xxx..."),
+         "task.log_csv: file not found: ...xxx", "xxx.csv"),
+    case("log of a long name in a folder", E,  # the cut keeps the name the task gave
+         {TY: est_log(log_csv="logs/run03_estimate.csv")}, TY,
+         "file not found: ", "logs/run03_estimate.csv"),
     case("a line of 2 MB", E, {TY: est_log(), CSV: log(row(0), "0," + " " * (2 << 20) + LOG_ROW)},
          CSV, "line 4: longer than 1,048,576 bytes"),
     case("a row of 2 KiB", E, {TY: est_log(), CSV: log(row(0), "1," + " " * 2048 + LOG_ROW)},

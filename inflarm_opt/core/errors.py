@@ -242,10 +242,14 @@ def _short(value, limit: int = 80) -> str:
 
 
 def path_text(path, limit: int = 80) -> str:
-    """A path for a message: as it is when printable and at most ``limit`` characters, else
-    its repr cut to ``limit`` (a newline in a file name had split the one-line error)."""
+    """A path for a message: as it is when printable and at most ``limit`` characters; else
+    its repr (non-printable characters escaped: a newline in a file name had split the
+    one-line error), cut at the front so the file's own name stays ("..." marks the cut)."""
     text = str(path)
-    return text if text.isprintable() and len(text) <= limit else _short(text, limit)
+    if text.isprintable() and len(text) <= limit:
+        return text
+    shown = text if text.isprintable() else repr(text)
+    return shown if len(shown) <= limit else "..." + shown[len(shown) - (limit - 3):]
 
 
 def _cap(text, limit: int) -> str:

@@ -162,9 +162,10 @@ MAX_INT_DIGITS = 1000
 
 def _construct_int_12(loader, node):
     text = _core_scalar(loader, node, _INT_12, "whole number")
-    if len(text) > MAX_INT_DIGITS:
+    digits = len(text.lstrip("+-").removeprefix("0o").removeprefix("0x"))
+    if digits > MAX_INT_DIGITS:
         raise yaml.constructor.ConstructorError(
-            None, None, f"a whole number of {len(text):,} digits (far beyond any value here)",
+            None, None, f"a whole number of {digits:,} digits (far beyond any value here)",
             node.start_mark)
     try:
         if text.startswith("0o"):

@@ -21,7 +21,7 @@ from ..model.stiffness import (
     StiffnessUncertainty,
     too_many_rows,
 )
-from .errors import TaskError, _short
+from .errors import TaskError, _short, path_text
 from .fields import Section, load_yaml
 
 LINK_KEYS = {
@@ -198,10 +198,10 @@ def parse_robot(data, source: str, path: str = "robot", _seen=(), _depth: int = 
         try:
             found = target.exists() or target.is_symlink()
         except OSError as e:  # a name too long for the file system, a loop
-            raise TaskError(f"cannot read {_short(str(target))}: {e.strerror or e}", source,
+            raise TaskError(f"cannot read {path_text(target)}: {e.strerror or e}", source,
                             path) from None
         if not found:
-            raise TaskError(f"robot file not found: {_short(str(target))}", source, path)
+            raise TaskError(f"robot file not found: {path_text(target)}", source, path)
         return load_robot_file(target, _seen + (source,), _depth)
     sec = Section(data, source, path, ROBOT_KEYS)
     shared = _link(sec, LINK_KEYS, Link())
