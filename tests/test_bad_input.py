@@ -1125,6 +1125,74 @@ def _api_cases():
             BenchSetup(), [20] * 3, [0.01, 0.02], [1, 2]), "angles"),
         ("characterize nan angle", lambda: ia.characterize(
             BenchSetup(), [20] * 3, [0.01, np.nan, 0.03], [1, 2, 3]), "angle_rad"),
+        # what a task file refuses, the API refuses too (an audit's list): ints no float
+        # holds, text, a (1, 3) target, magnitudes over 1e12, unbounded counts, numpy bools,
+        # 2-D pressures, chunks unchecked, wrong argument types
+        ("pose target of 10**400", lambda: ia.solve_pose(r, [10**400, 0, 0], f3), "target_m"),
+        ("pose safety factor 10**400", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3, 10**400),
+         "safety_factor"),
+        ("link length 10**400", lambda: ia.Link(length_m=10**400), "length_m"),
+        ("pose target of text numbers", lambda: ia.solve_pose(r, ["0.7", "0.4", "0.5"], f3),
+         "target_m: must be numbers"),
+        ("pose safety factor text number", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3, "1.2"),
+         "safety_factor: must be a number"),
+        ("pose target (1, 3)", lambda: ia.solve_pose(r, [[0.7, 0.4, 0.5]], f3), "target_m"),
+        ("pose safety factor 1e13", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3, 1e13),
+         "safety_factor: must be at most 1e"),
+        ("pose safety factor np.True_", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3, np.True_),
+         "safety_factor"),
+        ("pose max_iter 2**31", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3, method="nlp",
+                                                      max_iter=2**31), "max_iter"),
+        ("pose extra_seeds 10**12", lambda: ia.solve_pose(r, [0.7, 0.4, 0.5], f3,
+                                                          extra_seeds=10**12), "extra_seeds"),
+        ("estimate ambiguity_seeds 10**9", lambda: ia.estimate(
+            r, q3, [5.77, -13.77, -4.58], 50, ambiguity_seeds=10**9), "ambiguity_seeds"),
+        ("estimate condition limit True", lambda: ia.estimate(
+            r, q3, [5.77, -13.77, -4.58], 50, max_condition_number=True), "max_condition_number"),
+        ("estimate log pressure (1, N)", lambda: ia.estimate_log(
+            r, [0, 1, 2], [q3] * 3, [f3] * 3, [[50, 50, 50]], progress=False), "pressure_kPa"),
+        ("estimate log NaN truth", lambda: ia.estimate_log(
+            r, [0, 1], [q3] * 2, [f3] * 2, 50, true_load_N=[[0, 0, np.nan], [0, 0, 0]],
+            progress=False), "true_load_N"),
+        ("log chunks going back", lambda: ia.estimate_log_chunks(
+            r, [([0, 0.2, 0.1], [q3] * 3, [f3] * 3, None)], 50, progress=False),
+         "times_s: goes back at reading 2"),
+        ("log chunks going back across chunks", lambda: ia.estimate_log_chunks(
+            r, [([0, 0.2], [q3] * 2, [f3] * 2, None), ([0.1], [q3], [f3], None)], 50,
+            progress=False), "times_s: goes back at reading 2"),
+        ("log chunk of one time for three", lambda: ia.estimate_log_chunks(
+            r, [([0], [q3] * 3, [f3] * 3, None)], 50, progress=False), "times_s"),
+        ("log chunks without the truth asked for", lambda: ia.estimate_log_chunks(
+            r, [([0, 1], [q3] * 2, [f3] * 2, None)], 50, progress=False, with_truth=True),
+         "true_load_N"),
+        ("log chunks keep 0", lambda: ia.estimate_log_chunks(
+            r, [([0], [q3], [f3], None)], 50, progress=False, keep=0), "keep"),
+        ("log chunks None", lambda: ia.estimate_log_chunks(r, None, 50, progress=False),
+         "chunks"),
+        ("log chunk of three parts", lambda: ia.estimate_log_chunks(
+            r, [([0], [q3], [f3])], 50, progress=False), "chunks"),
+        ("log chunks on_chunk text", lambda: ia.estimate_log_chunks(
+            r, [([0], [q3], [f3], None)], 50, progress=False, on_chunk="x"), "on_chunk"),
+        ("log chunks with_truth text", lambda: ia.estimate_log_chunks(
+            r, [([0], [q3], [f3], None)], 50, progress=False, with_truth="no"), "with_truth"),
+        ("shared load pressure (1, N)", lambda: ia.estimate_shared_load(
+            r, [q3] * 3, [f3] * 3, [[50, 50, 50]]), "pressure_kPa"),
+        ("simulate guess (4, 1)", lambda: ia.simulate(r, q3, f3, np.zeros((4, 1))),
+         "spring_guess_rad"),
+        ("characterize setup None", lambda: ia.characterize(None, [20], [0.01], [1]), "setup"),
+        ("characterize weight torque text", lambda: ia.characterize(
+            BenchSetup(), [20] * 3, [0.01, 0.02, 0.03], [1, 2, 3], weight_torque_Nm="0.1"),
+         "weight_torque_Nm"),
+        ("characterize weight torque NaN", lambda: ia.characterize(
+            BenchSetup(), [20] * 3, [0.01, 0.02, 0.03], [1, 2, 3], weight_torque_Nm=np.nan),
+         "weight_torque_Nm"),
+        ("load_task kinds one string of another kind", lambda: ia.load_task(
+            PAPER_POSE_FILE, kinds="trajectory"), "this command takes trajectory tasks"),
+        ("load_task kinds a number", lambda: ia.load_task(PAPER_POSE_FILE, kinds=5), "kinds"),
+        ("compare modes None", lambda: ia.compare(ia.load_task(PAPER_POSE_FILE), modes=None),
+         "modes"),
+        ("compare options text", lambda: ia.compare(ia.load_task(PAPER_POSE_FILE),
+                                                    clik_options="x"), "clik_options"),
     ]
 
 
@@ -1136,6 +1204,51 @@ def test_python_api_refuses_bad_input_with_task_error(case):
     _, call, fragment = _api_cases()[case]
     with pytest.raises(ia.TaskError, match=fragment):
         call()
+
+
+def test_results_keep_their_own_numbers_and_robots_their_own():
+    """A result copies what it was given (the caller's target array, edited after the solve,
+    had changed a frozen, solved result's target), and a robot's parameter vector is
+    read-only (an edit had changed every later solve of a robot that still compared equal to
+    the prototype)."""
+    import inflarm_opt as ia
+
+    t, f = np.array([0.7, 0.4, 0.5]), np.array([0.0, 10.0, -15.0])
+    r = ia.solve_pose(ia.prototype(), t, f)
+    t[:], f[:] = 9.0, 0.0
+    assert r.target_m.tolist() == [0.7, 0.4, 0.5] and r.load_N.tolist() == [0.0, 10.0, -15.0]
+    qm, tau = np.array([0.5, 0.3, 1.2]), np.array([5.77, -13.77, -4.58])
+    e = ia.estimate(ia.prototype(), qm, tau, 50.0)
+    qm[:] = 0.0
+    assert e.motor_angles_rad.tolist() == [0.5, 0.3, 1.2]
+    robot = ia.prototype()
+    with pytest.raises(ValueError, match="read-only"):
+        robot.vector[0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        robot.params.k[0] = 1.0
+    assert ia.solve_pose(robot, [0.7, 0.4, 0.5], [0, 10, -15]).min_pressure_kPa == \
+        pytest.approx(r.min_pressure_kPa, rel=1e-12)
+
+
+def test_every_results_dict_says_ok():
+    """``to_dict()`` has ``ok`` for every result, as the Result docstring says (six of them had
+    left it out)."""
+    import inflarm_opt as ia
+    from inflarm_opt.characterization.fit import BenchSetup
+
+    robot, t, f = ia.prototype(), [0.7, 0.4, 0.5], [0, 10, -15]
+    q3, tau = [0.5, 0.3, 1.2], [5.77, -13.77, -4.58]
+    theta = np.linspace(0.005, 0.03, 6)
+    results = [ia.solve_pose(robot, t, f), ia.solve_pose(robot, [1.3, 0, 0], f),
+               ia.solve_trajectory(robot, [[0.9, -0.3, 0.3], [0.8, -0.2, 0.4]], f),
+               ia.estimate(robot, q3, tau, 50.0),
+               ia.estimate_log(robot, [0, 1], [q3] * 2, [tau] * 2, 50.0, progress=False),
+               ia.estimate_shared_load(robot, [q3] * 2, [tau] * 2, 50.0),
+               ia.simulate(robot, q3, f),
+               ia.characterize(BenchSetup(), [20.0] * 6, theta, 180 * theta)]
+    for r in results:
+        d = r.to_dict()
+        assert d["ok"] is r.ok, type(r).__name__
 
 
 # --- hardening (issue 12): bounded inputs, non-regular files, YAML 1.2, honest numbers ---------

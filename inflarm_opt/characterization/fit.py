@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.errors import InfeasibleTask, TaskError, as_floats
+from ..core.errors import InfeasibleTask, TaskError, as_float, as_floats
 from ..core.status import Status
 from ..model.link import (
     SHEAR_COEFFICIENT_THIN_TUBE,
@@ -374,6 +374,9 @@ def characterize(setup: BenchSetup, pressure_kPa, angle_rad, torque_Nm, source: 
     >>> [round(e.E_MPa, 1) for e in c.pressures]
     [136.7, 135.3]
     """
+    if not isinstance(setup, BenchSetup):
+        raise TaskError(f"must be a BenchSetup, got {type(setup).__name__}", key="setup")
+    weight_torque_Nm = as_float(weight_torque_Nm, "weight_torque_Nm")
     p = as_floats(pressure_kPa, "pressure_kPa").ravel()
     theta = as_floats(angle_rad, "angle_rad").ravel()
     tau = as_floats(torque_Nm, "torque_Nm").ravel()

@@ -76,7 +76,8 @@ class Characterization(Result):
 
     def to_dict(self) -> dict:
         return {
-            "status": jsonable(self.status), "message": self.message, "source": self.source, "description": self.description,
+            "status": jsonable(self.status), "message": self.message, "ok": self.ok,
+            "source": self.source, "description": self.description,
             "k_bar_Nm_per_rad": jsonable(self.k_bar_Nm_per_rad),
             "k_std_Nm_per_rad": jsonable(self.k_std_Nm_per_rad),
             "E_range_MPa": jsonable(self.E_range_MPa),

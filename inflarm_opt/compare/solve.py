@@ -187,11 +187,17 @@ def _clik_summary(robot, c: bl.CLIKResult, sf, squeeze) -> MethodSummary:
 
 
 def _modes(modes):
-    modes = (modes,) if isinstance(modes, str) else tuple(modes)
-    bad = [m for m in modes if m not in bl.MODES]
-    if bad or not modes:
-        raise TaskError(f"CLIK modes must be among {bl.MODES}, got {modes!r}")
-    return modes
+    modes = (modes,) if isinstance(modes, str) else modes
+    if not isinstance(modes, (tuple, list)) or not modes or \
+            any(m not in bl.MODES for m in modes):
+        raise TaskError(f"must be CLIK modes among {bl.MODES}, got {modes!r}", key="modes")
+    return tuple(modes)
+
+
+def _check_clik_options(options) -> None:
+    if options is not None and not isinstance(options, bl.CLIKOptions):
+        raise TaskError(f"must be a CLIKOptions or None, got {type(options).__name__}",
+                        key="clik_options")
 
 
 def _settings(options: bl.CLIKOptions | None) -> dict:
@@ -521,6 +527,8 @@ def compare(task, *, clik_options: bl.CLIKOptions | None = None, modes=("6d",)) 
     """
     from ..core.tasks import Task
 
+    _check_clik_options(clik_options)
+    _modes(modes)
     if not isinstance(task, Task):
         raise TaskError(f"must be a Task (from load_task), got {type(task).__name__}",
                         key="task")

@@ -145,9 +145,11 @@ def as_floats(value, key: str, shape=None, *, finite: bool = True):
     if _has_bool(value):  # as a task file refuses them (True had been read as 1.0)
         raise TaskError(f"must be numbers, got {_short(value)} (true/false is no number)",
                         key=key)
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    if _has_text(value):  # as a task file refuses them ("0.7" had been read as 0.7)
+        raise TaskError(f"must be numbers, got {_short(value)} (text is no number)", key=key)
+    try:  # a copy: a result keeps its own numbers (the caller's array, edited, had changed a
+        a = np.array(value, dtype=float)  # frozen result's target)
+    except (TypeError, ValueError, OverflowError):  # (10**400: no float)
         raise TaskError(f"must be numbers, got {_short(value)}", key=key) from None
     if shape is not None and a.shape != tuple(shape):
         raise TaskError(f"must have shape {tuple(shape)}, got {a.shape}", key=key)
@@ -157,11 +159,16 @@ def as_floats(value, key: str, shape=None, *, finite: bool = True):
 
 
 def is_real(v) -> bool:
-    """Whether ``v`` is one real number, numpy's too (np.float32, np.int64), not a bool."""
+    """Whether ``v`` is one real number a float holds, numpy's too (np.float32, np.int64), not
+    a bool."""
     import numpy as np
 
-    return isinstance(v, (int, float, np.integer, np.floating)) and \
-        not isinstance(v, (bool, np.bool_))
+    if not isinstance(v, (int, float, np.integer, np.floating)) or \
+            isinstance(v, (bool, np.bool_)):
+        return False
+    if isinstance(v, int) and v.bit_length() > 1023:  # no float holds it (10**400): the
+        return False  # checks' isfinite had raised OverflowError
+    return True
 
 
 def _has_bool(value) -> bool:
@@ -178,13 +185,28 @@ def _has_bool(value) -> bool:
     return False
 
 
+def _has_text(value) -> bool:
+    """Whether ``value`` is or holds a str or bytes (lists and tuples searched; an array by
+    dtype)."""
+    import numpy as np
+
+    if isinstance(value, (str, bytes)):
+        return True
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "SU" or (value.dtype == object and any(
+            _has_text(x) for x in value.ravel()))
+    if isinstance(value, (list, tuple)):
+        return any(_has_text(x) for x in value)
+    return False
+
+
 def as_vector3(value, key: str):
     """``value`` as three finite floats (3,) of magnitude at most :data:`MAX_MAGNITUDE`, or a
     TaskError naming ``key``."""
     import numpy as np
 
-    a = as_floats(value, key, finite=False).ravel()
-    if a.shape != (3,) or not np.isfinite(a).all():
+    a = as_floats(value, key, finite=False)
+    if a.shape != (3,) or not np.isfinite(a).all():  # ((1, 3): refused, as a file does)
         raise TaskError("must be three finite numbers", key=key)
     check_magnitude(a, key)
     return a
@@ -213,19 +235,46 @@ def as_float(value, key: str, *, minimum=None, above=None) -> float:
     """``value`` as one finite float (>= ``minimum``, > ``above``), or a TaskError."""
     import math
 
-    if isinstance(value, bool):
-        raise TaskError(f"must be a number, got {value!r}", key=key)
+    if not is_real(value):  # a bool (numpy's too), text ("1.2"), a container: no number
+        import numpy as np  # (a 0-d array of a number is one)
+
+        if not (isinstance(value, np.ndarray) and value.shape == () and is_real(value[()])):
+            raise TaskError(f"must be a number, got {_short(value)}", key=key)
     try:
         v = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):  # (10**400: no float)
         raise TaskError(f"must be a number, got {_short(value)}", key=key) from None
     if not math.isfinite(v):
         raise TaskError(f"must be a finite number, got {v!r}", key=key)
+    if abs(v) > MAX_MAGNITUDE:  # as a task file refuses it
+        raise TaskError(f"must be at most {MAX_MAGNITUDE:g} in magnitude, got {v!r}", key=key)
     if minimum is not None and not v >= minimum:
         raise TaskError(f"must be a number >= {minimum:g}, got {v!r}", key=key)
     if above is not None and not v > above:
         raise TaskError(f"must be a number > {above:g}, got {v!r}", key=key)
     return v
+
+
+def as_flag(value, key: str) -> bool:
+    """``value`` as a bool (numpy's too), or a TaskError naming ``key`` ("no" had run as true)."""
+    import numpy as np
+
+    if not isinstance(value, (bool, np.bool_)):
+        raise TaskError(f"must be True or False, got {_short(value)}", key=key)
+    return bool(value)
+
+
+def as_count(value, key: str, minimum: int, maximum: int) -> int:
+    """``value`` as a whole number in [minimum, maximum] (numpy's integers too; not a bool, not
+    a float), or a TaskError naming ``key`` (10**12 starts had been a MemoryError; a count
+    CasADi cannot take had printed IPOPT's whole option list)."""
+    import numpy as np
+
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or \
+            not minimum <= value <= maximum:
+        raise TaskError(f"must be a whole number from {minimum:,} to {maximum:,}, got"
+                        f" {_short(value)}", key=key)
+    return int(value)
 
 
 def _short(value, limit: int = 80) -> str:

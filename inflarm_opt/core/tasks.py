@@ -96,6 +96,12 @@ def load_task(path, robot_override: Robot | None = None, kinds=None) -> Task:
         require_robot(robot_override, "robot_override")
     source = str(path)
     kinds_ = registered_kinds()
+    if kinds is not None:  # a tuple of kind names ("trajectory" alone had been its letters)
+        kinds = (kinds,) if isinstance(kinds, str) else kinds
+        if not (isinstance(kinds, (tuple, list, set, frozenset)) and kinds
+                and all(isinstance(k, str) and k in kinds_ for k in kinds)):
+            raise TaskError(f"must be task kinds among {', '.join(sorted(kinds_))}, got"
+                            f" {_short(kinds)}", key="kinds")
     top = Section(load_yaml(path), source, "", {"robot", "task"}, {"task"})
     robot = parse_robot(top.data["robot"], source) if "robot" in top.data else Robot()
     if robot_override is not None:

@@ -231,6 +231,7 @@ class EstimateResult(Result):
         out["within_validity"] = self.within_validity if self.status in ANSWERED else None
         out["ee_deflection_m"] = R.jsonable(self.ee_deflection_m)
         out["load_error_N"] = R.jsonable(self.load_error_N)
+        out["ok"] = self.ok  # (as every result's to_dict has it)
         return out
 
 
@@ -399,7 +400,7 @@ class EstimateLogResult(Result):
 
     def head_dict(self) -> dict:
         """Everything of :meth:`to_dict` but the readings."""
-        return {"status": self.status, "message": self.message, **self.summary(),
+        return {"status": self.status, "message": self.message, "ok": self.ok, **self.summary(),
                 "max_condition_number": self.max_condition_number,
                 "verification": self.verification, "solver": self.solver}
 

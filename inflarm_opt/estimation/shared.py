@@ -78,6 +78,7 @@ class SharedLoadResult(Result):
             self.estimates, i, math.inf, time_s=None if t is None else float(t[i]),
             true_load_N=None if truth is None else truth[i]).to_dict()
             for i in range(len(self.estimates))]
+        out["ok"] = self.ok  # (as every result's to_dict has it)
         return out
 
 

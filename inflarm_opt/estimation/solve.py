@@ -39,7 +39,16 @@ import numpy as np
 
 from ..core import results as R
 from ..core.angles import halton
-from ..core.errors import MAX_MAGNITUDE, TaskError, as_floats, check_magnitude
+from ..core.errors import (
+    MAX_MAGNITUDE,
+    TaskError,
+    _short,
+    as_count,
+    as_flag,
+    as_floats,
+    check_magnitude,
+    is_real,
+)
 from ..core.nlp import tile_robot
 from ..core.status import Status
 from ..core.verify import (
@@ -115,7 +124,7 @@ def _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot=None):
                         " one reading)", key="motor_torques_Nm")
     pk = as_floats(pressure_kPa, "pressure_kPa", finite=False)
     p = np.broadcast_to(pk, (qm.shape[0],)).copy() \
-        if pk.ndim == 0 or pk.size == qm.shape[0] else None
+        if pk.ndim == 0 or pk.shape == (qm.shape[0],) else None  # ((1, N): refused)
     if p is None or not np.all(np.isfinite(p) & (p > 0)):
         raise TaskError("must be a positive number (or one per reading)", key="pressure_kPa")
     if robot is not None:
@@ -403,10 +412,12 @@ SAME_ROOT = 1e-6
 SEARCH_BLOCK = 4096
 
 
+#: Most starts per reading of the ambiguity search (a task file's bound too).
+MAX_AMBIGUITY_SEEDS = 1000
+
+
 def _check_seeds(seeds) -> int:
-    if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)) or seeds < 0:
-        raise TaskError(f"must be a whole number >= 0, got {seeds!r}", key="ambiguity_seeds")
-    return int(seeds)
+    return as_count(seeds, "ambiguity_seeds", 0, MAX_AMBIGUITY_SEEDS)
 
 
 def _candidate(x, ee, moments) -> dict:
@@ -598,7 +609,7 @@ def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev=None,
 
 
 def _check_options(limit, verify):
-    if not (isinstance(limit, (int, float)) and limit >= 1):
+    if not (is_real(limit) and 1 <= limit <= MAX_MAGNITUDE):  # (np.int64 too; not True)
         raise TaskError(f"must be a number >= 1, got {limit!r}", key="max_condition_number")
     if verify not in VERIFY_MODES:
         raise TaskError(f"must be one of {', '.join(VERIFY_MODES)}, got {verify!r}",
@@ -871,19 +882,7 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
     solved 0.0 [-0.03, 12.52, -10.51]
     """
     qm, tau, p = _as_readings(motor_angles_rad, motor_torques_Nm, pressure_kPa, robot)
-    t = as_floats(times_s, "times_s", finite=False).ravel()
-    if t.shape[0] != qm.shape[0] or not np.all(np.isfinite(t)):
-        raise TaskError("must be N finite times, one per reading", key="times_s")
-    back = np.flatnonzero(np.diff(t) < 0)
-    if back.size:  # as a log file's reader refuses it
-        i = int(back[0]) + 1
-        raise TaskError(f"goes back at reading {i} ({t[i]:g} after {t[i - 1]:g})",
-                        key="times_s")
-    truth = None
-    if true_load_N is not None:
-        truth = as_floats(true_load_N, "true_load_N", finite=False)
-        if truth.shape != qm.shape:
-            raise TaskError(f"must be ({len(qm)}, 3), got {truth.shape}", key="true_load_N")
+    t, truth = _chunk_times_truth(times_s, true_load_N, len(qm), None, true_load_N is not None)
     chunks = ((t[a:a + LOG_CHUNK], qm[a:a + LOG_CHUNK], tau[a:a + LOG_CHUNK],
                None if truth is None else truth[a:a + LOG_CHUNK])
               for a in range(0, len(qm), LOG_CHUNK))
@@ -891,6 +890,34 @@ def estimate_log(robot: Robot, times_s, motor_angles_rad, motor_torques_Nm, pres
                                progress=progress, max_condition_number=max_condition_number,
                                noise=noise, verify=verify, ambiguity_seeds=ambiguity_seeds,
                                with_truth=truth is not None)
+
+
+def _chunk_times_truth(times_s, true_load_N, m: int, last, with_truth: bool, offset: int = 0):
+    """A log's (or a chunk's) times, (m,) finite, never going back (from ``last``, the previous
+    chunk's last time), and its truth, (m, 3) finite, required ``with_truth`` (None without),
+    or a TaskError naming them (chunks had been taken unchecked: times going back, a NaN time,
+    1 time for 3 readings, a missing truth read as a perfect score)."""
+    t = as_floats(times_s, "times_s", finite=False)
+    if t.shape != (m,) or not np.all(np.isfinite(t)):
+        raise TaskError(f"must be {m} finite times, one per reading, got shape {t.shape}",
+                        key="times_s")
+    check_magnitude(t, "times_s")
+    prev = np.concatenate([[t[0] if last is None else last], t[:-1]])
+    back = np.flatnonzero(t < prev)
+    if back.size:  # as a log file's reader refuses it
+        i = int(back[0])
+        raise TaskError(f"goes back at reading {offset + i} ({t[i]:g} after {prev[i]:g})",
+                        key="times_s")
+    if not with_truth:
+        return t, None
+    if true_load_N is None:
+        raise TaskError(f"readings {offset} to {offset + m - 1} have no true load, and"
+                        " with_truth is set", key="true_load_N")
+    truth = as_floats(true_load_N, "true_load_N")
+    if truth.shape != (m, 3):
+        raise TaskError(f"must be ({m}, 3), got {truth.shape}", key="true_load_N")
+    check_magnitude(truth, "true_load_N")
+    return t, truth
 
 
 #: Readings estimated at a time along a log (in memory or read from its file).
@@ -993,19 +1020,41 @@ def estimate_log_chunks(robot: Robot, chunks, pressure_kPa, *, n_readings: int |
     >>> log.sample.stride, len(log.sample.times_s)   # every reading fits a figure
     (1, 3000)
     """
+    with_truth, progress = as_flag(with_truth, "with_truth"), as_flag(progress, "progress")
+    if keep is not None:
+        keep = as_count(keep, "keep", 1, 10**15)
+    if on_chunk is not None and not callable(on_chunk):
+        raise TaskError(f"must be a function or None, got {_short(on_chunk)}", key="on_chunk")
+    try:
+        chunks = iter(chunks)
+    except TypeError:
+        raise TaskError(f"must be an iterable of chunks, got {_short(chunks)}",
+                        key="chunks") from None
     est = _Estimator(robot, max_condition_number, noise, verify, ambiguity_seeds)
     totals = LogTotals(with_truth)
     kept, sampler, offset = [], _Sampler(PLOT_READINGS), 0
     bar = _progress(n_readings or 0, progress)
-    pk = np.asarray(pressure_kPa, float)
+    pk = as_floats(pressure_kPa, "pressure_kPa", finite=False)
+    if pk.ndim > 1:
+        raise TaskError(f"must be a number or one per reading (N,), got shape {pk.shape}",
+                        key="pressure_kPa")
     # every pressure is known now: refused before any chunk is solved (the chunks name a
     # pressure that is not a positive number)
     _check_range(robot, pk, pk.ndim > 0)
+    last = None
     try:
-        for times, qm, tau, truth in chunks:
-            m = len(qm)
+        for chunk in chunks:
+            if not (isinstance(chunk, (tuple, list)) and len(chunk) == 4):
+                raise TaskError("each chunk must be (times_s, motor_angles_rad,"
+                                f" motor_torques_Nm, true_load_N or None), got {_short(chunk)}",
+                                key="chunks")
+            times, qm, tau, truth = chunk
+            m = len(qm) if hasattr(qm, "__len__") else 0
             p_chunk = pk if pk.ndim == 0 else pk[offset:offset + m]
             qm, tau, p = _as_readings(qm, tau, p_chunk)  # (the range checked above)
+            m = len(qm)
+            times, truth = _chunk_times_truth(times, truth, m, last, with_truth, offset)
+            last = float(times[-1])
             batch = est(qm, tau, p, bar)
             totals.add(batch, times, truth)
             if on_chunk is not None:

@@ -132,16 +132,18 @@ def simulate(robot: Robot, motor_angles_rad, load_N, spring_guess_rad=None, *,
             raise TaskError(robot.pressure_misfit(p), key="pressure_kPa")
         robot = robot.at_pressure(p)
     st = robot.structure
-    qm = as_floats(motor_angles_rad, "motor_angles_rad", finite=False).ravel()
-    f = as_floats(load_N, "load_N", finite=False).ravel()
+    qm = as_floats(motor_angles_rad, "motor_angles_rad", finite=False)
+    f = as_floats(load_N, "load_N", finite=False)
     for name, v in (("motor_angles_rad", qm), ("load_N", f)):
         if v.shape != (3,) or not np.all(np.isfinite(v)):
             raise TaskError("must be three finite numbers", key=name)
         check_magnitude(v, name)
     if spring_guess_rad is not None:
-        g = as_floats(spring_guess_rad, "spring_guess_rad", finite=False).ravel()
-        if g.shape != (st.n_springs,) or not np.all(np.isfinite(g)):
+        spring_guess_rad = as_floats(spring_guess_rad, "spring_guess_rad", finite=False)
+        if spring_guess_rad.shape != (st.n_springs,) or \
+                not np.all(np.isfinite(spring_guess_rad)):  # ((4, 1) had reached numpy)
             raise TaskError(f"must be {st.n_springs} finite numbers", key="spring_guess_rad")
+        check_magnitude(spring_guess_rad, "spring_guess_rad")
     qk, q, converged, run = solve_equilibrium(robot, qm, f, spring_guess_rad)
 
     def checked(q):  # the checks, and the same with the motor angles (given, not solved for)

@@ -259,8 +259,7 @@ class BeamLinkModel:
 
         pk = self.pressure_kPa
         if pk is not None:
-            if isinstance(pk, bool) or not isinstance(pk, (int, float, np.floating)) or \
-                    not (math.isfinite(pk) and 0 <= pk <= PRESSURE_BOUNDS_KPA[1]):
+            if not is_real(pk) or not (math.isfinite(pk) and 0 <= pk <= PRESSURE_BOUNDS_KPA[1]):
                 raise TaskError(f"must be a pressure >= 0 in kPa, got {pk!r}", key="pressure_kPa")
             object.__setattr__(self, "pressure_kPa", float(pk))
 
@@ -276,8 +275,7 @@ class BeamLinkModel:
                   ("shear_coefficient", lambda v: 0 < v <= 1, "in (0, 1]"))
         for key, ok, what in checks:
             v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or \
-                    not math.isfinite(v) or not ok(v):
+            if not is_real(v) or not math.isfinite(v) or not ok(v):
                 raise TaskError(f"must be a number {what}, got {v!r}", key=key)
             object.__setattr__(self, key, float(v))
 
@@ -709,7 +707,7 @@ class Robot:
         """This robot's numbers as one flat parameter vector (``structure.parameters``)."""
         p = self.beam_pressure_kPa
         hinges = [lk.hinges_at(p) for lk in self.links]
-        return self.structure.parameters.pack(
+        v = self.structure.parameters.pack(
             k=[k for _, ks in hinges for k in ks],
             length=[lk.length_m for lk in self.links],
             hinge=[x for xs, _ in hinges for x in xs],
@@ -718,6 +716,8 @@ class Robot:
             link_mass=[lk.mass_kg for lk in self.links],
             motor_mass=[self.elbow_motor_mass_kg] * (len(self.links) - 1),
             ee_mass=[self.ee_mass_kg])
+        v.setflags(write=False)  # a frozen robot's numbers (an edit had changed every later
+        return v  # solve of a robot that still compared equal to the prototype)
 
     @property
     def beam_pressure_kPa(self) -> float:

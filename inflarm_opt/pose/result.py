@@ -101,6 +101,7 @@ class PoseResult(Result):
                 out[f.name] = jsonable(getattr(self, f.name))
         out["rigid_error_m"] = jsonable(self.rigid_error_m)
         out.update(jsonable(self.extra))
+        out["ok"] = self.ok  # (as every result's to_dict has it)
         return out
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from ..core import results as R
 from ..core.angles import angle_gap, into_limits, nearest_branch, wrap_angle
 from ..core.coupling import below_operating_note, lowest_consistent_pressure, operating_note
-from ..core.errors import TaskError, as_float, as_floats, as_vector3
+from ..core.errors import TaskError, as_count, as_float, as_floats, as_vector3
 from ..core.status import Status, diagnose, over_limit_kPa
 from ..core.verify import ATOL_BOUND, Verification, verify_pose, verify_poses
 from ..forward.problem import equilibrium
@@ -51,6 +51,10 @@ SAME_PRESSURE_KPA, SAME_PRESSURE_RTOL = 1e-3, 1e-6
 UNREACHABLE_UNDER_LOAD_M = 1e-6
 #: Upper pressure used to find what an overloaded task would need, kPa.
 RELAXED_PRESSURE_KPA = 1e7
+#: Bounds of a pose solve's counts: IPOPT iterations (CasADi takes an int; 2**31 printed IPOPT's
+#: whole option list) and extra search starts (10**12 had been a 21.8 TiB allocation).
+MAX_ITER_BOUND = 100_000
+MAX_EXTRA_SEEDS = 100_000
 
 
 @dataclass(frozen=True)
@@ -279,11 +283,8 @@ def _solve_pose(robot: Robot, target_m, load_N, safety_factor: float = 1.0, *,
     require_robot(robot)
     target, load = as_vector3(target_m, "target_m"), as_vector3(load_N, "load_N")
     safety_factor = as_float(safety_factor, "safety_factor", minimum=1.0)
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise TaskError(f"must be a whole number >= 1, got {max_iter!r}", key="max_iter")
-    if isinstance(extra_seeds, bool) or not isinstance(extra_seeds, (int, np.integer)) or \
-            extra_seeds < 0:
-        raise TaskError(f"must be a whole number >= 0, got {extra_seeds!r}", key="extra_seeds")
+    max_iter = as_count(max_iter, "max_iter", 1, MAX_ITER_BOUND)
+    extra_seeds = as_count(extra_seeds, "extra_seeds", 0, MAX_EXTRA_SEEDS)
     if method not in METHODS:
         raise TaskError(f"must be one of {', '.join(METHODS)}, got {method!r}", key="method")
     if robot.stiffness_varies:  # k(p): the pressure moves the angles

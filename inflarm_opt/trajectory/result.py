@@ -169,4 +169,5 @@ class TrajectoryResult(Result):
         if self.spring_names:
             out["spring_names"] = list(self.spring_names)
         out["samples"] = [self.sample_dict(i) for i in range(self.n_samples)]
+        out["ok"] = self.ok  # (as every result's to_dict has it)
         return out
