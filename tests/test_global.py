@@ -917,3 +917,24 @@ def test_joint_limits_says_when_the_answer_without_them_also_needs_too_much_pres
     assert f"also needs more pressure than the maximum ({r.min_pressure_kPa:.2f} kPa at that" \
         " one" in r.message and r.min_pressure_kPa >= 71.08 - 0.005
     assert "the maximum 66.91 kPa" in r.message
+
+
+def test_a_path_follows_the_poses_cheapest_branch_even_a_strongly_bent_one():
+    """The pose's cheapest equilibrium at sample 0 is a strongly bent family (yaw 83 deg where
+    the rigid IK's is 3): from its motor angles with the springs undeflected, Newton lands on
+    the elbow-down family, and that path (76.48 kPa) had stood for the branch. The branch's
+    own joint angles, springs too, continued along the path hold it: the pose's 74.45 kPa."""
+    links = (ia.Link(length_m=0.35, hinge_offset_m=0.02, radius_m=0.05, wall_thickness_m=5e-4,
+                     stiffness_Nm_per_rad=45.0),
+             ia.Link(length_m=0.9, hinge_offset_m=0.06, radius_m=0.05, wall_thickness_m=5e-4,
+                     stiffness_Nm_per_rad=45.0))
+    robot = ia.Robot(links=links, pressure_range_kPa=(5, 100),
+                     tested_pressures_kPa=(5, 25, 50, 100))
+    target, load = np.array([0.0799, 0.0036, -0.5458]), [0.614, -27.998, -3.287]
+    pose = ia.solve_pose(robot, target, load)
+    assert pose.ok and pose.min_pressure_kPa == pytest.approx(74.45, abs=0.01)
+    for method in ("auto", "nlp"):
+        path = ia.solve_trajectory(robot, [target, target + [1e-7, 0, 0]], load, method=method)
+        assert path.ok, path.message
+        assert path.min_pressure_kPa == pytest.approx(pose.min_pressure_kPa, rel=1e-6), method
+        assert np.max(np.abs(path.motor_angles_rad[0] - pose.motor_angles_rad)) < 1e-5

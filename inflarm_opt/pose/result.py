@@ -11,11 +11,13 @@ from ..core.results import Result, SolverInfo, jsonable
 
 @dataclass(frozen=True)
 class Alternative:
-    """Another inverse-kinematics branch that reaches the target."""
+    """Another inverse-kinematics branch that reaches the target: its motor angles, minimum
+    pressure and spring angles there (rad)."""
 
     branch: str
     motor_angles_rad: np.ndarray
     min_pressure_kPa: float
+    spring_angles_rad: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         return {f.name: jsonable(getattr(self, f.name)) for f in fields(self)}

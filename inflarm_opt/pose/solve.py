@@ -547,7 +547,8 @@ def _solve_with_table(robot: Robot, target, load, sf, **kw) -> PoseResult:
             op, branch = held, other
             note += (" (the minimum pressure's equilibrium does not hold at the operating"
                      f" pressure: the angles there are another stable one's, branch '{other}')")
-    others = tuple(Alternative(n, statics.motor_angles(q, st), p) for p, n, q in coupled[1:])
+    others = tuple(Alternative(n, statics.motor_angles(q, st), p, statics.spring_angles(q, st))
+                   for p, n, q in coupled[1:])
     k_min = robot.at_pressure(p_k).params.k
     k_op = robot.at_pressure(p_op).params.k
     msg = (f"solved on branch '{name}': the minimum pressure {p_min:.4g} kPa at its own"
@@ -950,7 +951,8 @@ def _result(robot, target, load, sf, status, message, best: _Attempt, alternativ
         recommended_pressure_kPa=rec if status == Status.SOLVED else None,
         rigid=RigidComparison(rigid),
         branch=best.branch,
-        alternatives=tuple(Alternative(a.branch, a.motor, a.min_pressure_kPa)
+        alternatives=tuple(Alternative(a.branch, a.motor, a.min_pressure_kPa,
+                                       statics.spring_angles(a.q, st))
                            for a in alternatives),
         verification=best.verification,
         solver=_solver_info(best, attempts, build_s, search, robot),

@@ -128,8 +128,9 @@ def _leaving_starts(robot, targets, loads, starts, branches):
     for i, s in enumerate(starts):
         for m in leaving_yaws(robot, targets, loads, s):
             out.append(m)
-            if len(branches) >= len(starts):
-                kept.append((m, branches[i][1]))
+            if len(branches) >= len(starts):  # (the joint angles only for the yaw they are)
+                same = np.array_equal(m, branches[i][0])
+                kept.append((m, branches[i][1], branches[i][2] if same else None))
     if len(branches) >= len(starts):
         branches[:len(starts)] = kept
     return out
@@ -201,8 +202,8 @@ MIRROR_TIE_KPA = 1e-7
 def _branch_starts(robot, targets, loads, sf, branches=None):
     """Compensated motor angles at sample 0 of each distinct branch, lowest pressure first;
     ``branches`` (a list) receives every stable branch there as (motor angles, minimum
-    pressure at sample 0): the returned ones first, in their order, then the mirrors left
-    out."""
+    pressure at sample 0, joint angles): the returned ones first, in their order, then the
+    mirrors left out."""
     first = solve_pose(robot, targets[0], loads[0], sf)
     if first.status == Status.PRESSURE_EXCEEDED:  # sample 0 alone needs more than the maximum:
         # every branch there, as without the maximum (its cheapest alone had been followed,
@@ -211,19 +212,23 @@ def _branch_starts(robot, targets, loads, sf, branches=None):
         wide = solve_pose(robot.with_pressures(pressure_range_kPa=(
             lo, CONTINUATION_PRESSURE_KPA)), targets[0], loads[0], sf)
         first = wide if wide.ok else first
+    st = robot.structure
     starts, seen = [first.motor_angles_rad], [first.min_pressure_kPa]
+    joints = [st.assemble(first.motor_angles_rad, first.spring_angles_rad)]
     if not first.ok:
         return starts
     for a in first.alternatives:
+        q = st.assemble(a.motor_angles_rad, a.spring_angles_rad)
         mirror = any(abs(a.min_pressure_kPa - p) <= MIRROR_TIE_KPA * max(1.0, p) for p in seen)
         if mirror and robot.motor_limits_rad is None:
             if branches is not None:
-                branches.append((a.motor_angles_rad, a.min_pressure_kPa))
+                branches.append((a.motor_angles_rad, a.min_pressure_kPa, q))
             continue
         starts.append(a.motor_angles_rad)
         seen.append(a.min_pressure_kPa)
+        joints.append(q)
     if branches is not None:  # the kept branches first (the cheaper-branch retry pairs them)
-        branches[:0] = list(zip(starts, seen))
+        branches[:0] = list(zip(starts, seen, joints))
     return starts
 
 
@@ -243,14 +248,16 @@ CONTINUATION_PRESSURE_KPA = 1e7
 
 
 def continued_guess(robot, targets, loads, sf, start_motor_rad):
-    """Joint angles (N, n) continued sample by sample from ``start_motor_rad`` at sample 0:
-    each sample's pose warm-started from the previous answer (it stays on that branch when it
-    verifies). Returns (decision vector or None, the sample where the branch was lost or -1).
+    """Joint angles (N, n) continued sample by sample from ``start_motor_rad`` at sample 0
+    (motor angles, the springs undeflected; or every joint angle): each sample's pose
+    warm-started from the previous answer (it stays on that branch when it verifies).
+    Returns (decision vector or None, the sample where the branch was lost or -1).
     """
     st = robot.structure
     lo = robot.pressure_range_kPa[0]
     wide = robot.with_pressures(pressure_range_kPa=(lo, CONTINUATION_PRESSURE_KPA))
-    q = st.assemble(np.asarray(start_motor_rad, float), np.zeros(st.n_springs))
+    start = np.asarray(start_motor_rad, float)
+    q = start if start.shape == (st.n_joints,) else st.assemble(start, np.zeros(st.n_springs))
     Q = []
     for i, (t, f) in enumerate(zip(targets, loads)):
         r = solve_pose(wide, t, f, sf, initial_guess=q)
@@ -649,17 +656,23 @@ def solve_trajectory(robot: Robot, targets_m, loads_N, safety_factor: float = 1.
         # a continuous path, but a branch at sample 0 needs less than it and its own solve
         # (or, for a mirror the first solves skip, its twin's) gave no continuous path: that
         # branch continued sample by sample may hold all the way
-        held = [r.ok_but_pressure and r.continuous(limit) for r in runs[:len(starts)]]
+        # a start's path holds its branch when it is continuous, verified and still on that
+        # branch at sample 0 (from a branch's motor angles with the springs undeflected,
+        # Newton can land on another family: a path at 76.48 kPa had stood for a branch whose
+        # own path needs 74.45)
         kept = branches0[:len(starts)]
+        held = [r.ok_but_pressure and r.continuous(limit) and angle_gap(
+            unpack(r.x, robot.structure)[0][0, list(robot.structure.motor_joints)], mk)
+            <= SAME_BRANCH_RAD for r, (mk, _, _) in zip(runs, kept)]
 
         def failed(p):  # the kept branch of this pressure (a mirror's twin) found no path
             return not any(h and abs(p - pk) <= MIRROR_TIE_KPA * max(1.0, pk)
-                           for h, (_, pk) in zip(held, kept))
+                           for h, (_, pk, _) in zip(held, kept))
 
-        cheaper = [m for m, p in branches0
+        cheaper = [(q if q is not None else m) for m, p, q in branches0
                    if p < main.min_pressure_kPa * (1 - CHEAPER_BRANCH_RTOL) and failed(p)]
         t0 = time.perf_counter()
-        for m in cheaper:
+        for m in cheaper:  # from the branch's joint angles at sample 0, springs too
             x0, _ = continued_guess(robot, targets, loads, safety_factor, m)
             if x0 is not None:
                 runs.append(_run(nlp, robot, x0, targets, loads, safety_factor, smoothness,
