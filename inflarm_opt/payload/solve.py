@@ -223,8 +223,9 @@ def operated_at(robot: Robot, p: float) -> Robot:
         tested_pressures_kPa=tuple(x for x in robot.tested_pressures_kPa if x <= p), **op)
 
 
-#: At most this many climbs from a pose that holds more than the payload NLP's answer.
-MAX_CLIMBS = 3
+#: At most this many climbs from a pose that holds more than the payload NLP's answer (each at
+#: most doubles it: 3 had ended at 1.636 N where 22.98 N are held).
+MAX_CLIMBS = 30
 
 
 def beyond_loads(f0, d, s: float, ladder: bool = True):
