@@ -1251,6 +1251,18 @@ def test_every_results_dict_says_ok():
         assert d["ok"] is r.ok, type(r).__name__
 
 
+def test_an_infinite_condition_limit_is_no_limit():
+    """``max_condition_number=inf`` asks for no observability limit (the C's ">= 1" takes it
+    too); the first version of the stricter check had refused it."""
+    import math
+
+    import inflarm_opt as ia
+
+    r = ia.estimate(ia.prototype(), [0.5, 0.5, 1.0], [4.857, -13.2266, -4.05], 50.0,
+                    max_condition_number=math.inf)
+    assert r.status == "solved"
+
+
 # --- hardening (issue 12): bounded inputs, non-regular files, YAML 1.2, honest numbers ---------
 
 POSE_TASK = "task:\n  kind: pose\n  target_m: [0.7, 0.4, 0.5]\n  load_N: [0, 10, -15]\n"

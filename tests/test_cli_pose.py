@@ -288,6 +288,7 @@ def test_a_descriptor_name_redirected_to_a_file_is_written_where_the_shell_put_i
     log = tmp_path / "app.log"
     cmd = f"{shlex.quote(sys.executable)} -m inflarm_opt solve {shlex.quote(str(PAPER_POSE_FILE))}"
     for redirect in (f"--json /dev/stdout >> {shlex.quote(str(log))}",
+                     f"--json /proc/thread-self/fd/1 >> {shlex.quote(str(log))}",
                      f"--json /dev/fd/3 3>> {shlex.quote(str(log))} > /dev/null"):
         log.write_text("PREVIOUS LINE\n")
         inode = log.stat().st_ino

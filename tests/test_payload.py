@@ -598,19 +598,26 @@ def test_a_map_picks_the_payload_jobs_mirror_branch():
     assert compared >= 20
 
 
-def test_a_payload_stopped_far_short_by_a_motor_limit_climbs_to_what_the_pose_holds():
-    """Motor and torque limits, a target near the yaw axis: the payload NLP stopped at 0.094 N
+@pytest.mark.parametrize("target, direction, held_N, p", [
+    ([-0.0326, -0.0157, -0.5578], [-3.131, -22.677, 1.778], 22.961, 22.6),
+    ([-0.0194, 0.0135, 1.2044], [-0.108, 2.446, 0.219], 15.0, 40.82),
+    ([-0.1133, 0.0401, -1.3715], [-0.331, 1.335, -0.308], 15.0, 36.81)])
+def test_a_payload_stopped_far_short_by_a_motor_limit_climbs_to_what_the_pose_holds(
+        target, direction, held_N, p):
+    """Motor and torque limits, targets near the yaw axis: the payload NLP stopped at 0.094 N
     with the yaw on its limit, and three climbs (each at most doubling) ended at 1.636 N,
-    'maximal: false', where the pose job holds 22.96 N at 22.58 kPa. The climbs go on while
-    each holds more: the payload at 22.6 kPa is at least that pose's load, and maximal."""
+    'maximal: false', where the pose job holds 22.96 N at 22.58 kPa; elsewhere each climb
+    gained 1 % (0.956 N where 15 N are held at 32.59 kPa). The climbs go on, then the pose
+    job's bisection: the payload is at least what the pose holds below its pressure, and
+    maximal."""
     links = (ia.Link(length_m=0.8, hinge_offset_m=0.05, radius_m=0.06, wall_thickness_m=6e-4,
                      stiffness_Nm_per_rad=(90.0, 150.0)),) * 2
     robot = ia.Robot(links=links, pressure_range_kPa=(5, 70), tested_pressures_kPa=(5, 35, 70),
                      motor_limits_deg=((-170, 170), (-80, 170), (-145, 145)),
                      motor_torque_limits_Nm=(35, 40, 20))
-    target, load = [-0.0326, -0.0157, -0.5578], np.array([-3.131, -22.677, 1.778])
-    pose = ia.solve_pose(robot, target, load)
-    assert pose.ok and pose.min_pressure_kPa < 22.6
-    r = ia.solve_payload(robot, target, direction=load, pressure_kPa=22.6)
+    d = np.asarray(direction) / np.linalg.norm(direction)
+    pose = ia.solve_pose(robot, target, held_N * d)
+    assert pose.ok and pose.min_pressure_kPa < p
+    r = ia.solve_payload(robot, target, direction=direction, pressure_kPa=p)
     assert r.ok and r.maximal, r.message
-    assert r.payload_N >= np.linalg.norm(load) - 1e-9
+    assert r.payload_N >= held_N - 1e-9

@@ -142,11 +142,9 @@ def as_floats(value, key: str, shape=None, *, finite: bool = True):
     """
     import numpy as np
 
-    if _has_bool(value):  # as a task file refuses them (True had been read as 1.0)
-        raise TaskError(f"must be numbers, got {_short(value)} (true/false is no number)",
-                        key=key)
-    if _has_text(value):  # as a task file refuses them ("0.7" had been read as 0.7)
-        raise TaskError(f"must be numbers, got {_short(value)} (text is no number)", key=key)
+    kind = _no_number(value)  # as a task file refuses them (True had been read as 1.0,
+    if kind:  # "0.7" as 0.7)
+        raise TaskError(f"must be numbers, got {_short(value)} ({kind} is no number)", key=key)
     try:  # a copy: a result keeps its own numbers (the caller's array, edited, had changed a
         a = np.array(value, dtype=float)  # frozen result's target)
     except (TypeError, ValueError, OverflowError):  # (10**400: no float)
@@ -171,33 +169,34 @@ def is_real(v) -> bool:
     return True
 
 
+def _no_number(value) -> str | None:
+    """"true/false" or "text" when ``value`` is or holds a bool or a string (lists and tuples
+    searched in one pass; an array by its dtype), else None."""
+    import numpy as np
+
+    bools, texts = (bool, np.bool_), (str, bytes, np.str_, np.bytes_)
+    stack = [value]
+    while stack:
+        v = stack.pop()
+        if isinstance(v, bools):
+            return "true/false"
+        if isinstance(v, texts):
+            return "text"
+        if isinstance(v, np.ndarray):
+            if v.dtype == bool:
+                return "true/false"
+            if v.dtype.kind in "SU":
+                return "text"
+            if v.dtype == object:
+                stack.extend(v.ravel().tolist())
+        elif isinstance(v, (list, tuple)):
+            stack.extend(v)
+    return None
+
+
 def _has_bool(value) -> bool:
     """Whether ``value`` is or holds a bool (lists and tuples searched; an array by dtype)."""
-    import numpy as np
-
-    if isinstance(value, (bool, np.bool_)):
-        return True
-    if isinstance(value, np.ndarray):
-        return value.dtype == bool or (value.dtype == object and any(
-            _has_bool(x) for x in value.ravel()))
-    if isinstance(value, (list, tuple)):
-        return any(_has_bool(x) for x in value)
-    return False
-
-
-def _has_text(value) -> bool:
-    """Whether ``value`` is or holds a str or bytes (lists and tuples searched; an array by
-    dtype)."""
-    import numpy as np
-
-    if isinstance(value, (str, bytes)):
-        return True
-    if isinstance(value, np.ndarray):
-        return value.dtype.kind in "SU" or (value.dtype == object and any(
-            _has_text(x) for x in value.ravel()))
-    if isinstance(value, (list, tuple)):
-        return any(_has_text(x) for x in value)
-    return False
+    return _no_number(value) == "true/false"
 
 
 def as_vector3(value, key: str):

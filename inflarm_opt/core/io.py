@@ -50,18 +50,25 @@ def _fd_of(path) -> int | None:
     link to one), None for any other path: such a name is the stream the shell redirected, to
     be written where the descriptor stands, never replaced (a ``>> log`` through
     ``/dev/stdout`` had been renamed over, the log's old lines lost)."""
-    own = re.compile(rf"/dev/fd/(\d+)|/proc/(?:self|thread-self|{os.getpid()})/fd/(\d+)")
+    pid = os.getpid()
+    own = re.compile(rf"/dev/fd/(\d+)|/proc/(?:self|thread-self|{pid}|{pid}/task/\d+)/fd/(\d+)")
+
+    def named(p):  # the descriptor a path's own spelling names, else None
+        if p in _FD_NAMES:
+            return _FD_NAMES[p]
+        m = own.fullmatch(p)
+        return None if m is None else int(m.group(1) or m.group(2))
+
     try:
         p = os.path.abspath(str(path))
         for _ in range(40):  # the links a name goes through (the kernel's own limit)
-            # its folders resolved (a link to /proc/self/fd is /proc/<pid>/fd), not its last
-            # part: /proc/self/fd/1 itself is a link to the file the descriptor is
-            p = os.path.join(os.path.realpath(os.path.dirname(p)), os.path.basename(p))
-            if p in _FD_NAMES:
-                return _FD_NAMES[p]
-            m = own.fullmatch(p)
-            if m:
-                fd = int(m.group(1) or m.group(2))
+            fd = named(p)  # as spelt first (/proc/self resolves to the host's pid in a PID
+            if fd is None:  # namespace without its own /proc), then with its folders
+                # resolved (a link to /proc/self/fd is /proc/<pid>/fd), not its last part:
+                # /proc/self/fd/1 itself is a link to the file the descriptor is
+                p = os.path.join(os.path.realpath(os.path.dirname(p)), os.path.basename(p))
+                fd = named(p)
+            if fd is not None:
                 return fd if fd <= MAX_FD else None
             if not os.path.islink(p):
                 return None

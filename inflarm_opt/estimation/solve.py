@@ -609,7 +609,7 @@ def _prefer_continuity(problem, robot, qm, tau, X, ev, cands, verify, prev=None,
 
 
 def _check_options(limit, verify):
-    if not (is_real(limit) and 1 <= limit <= MAX_MAGNITUDE):  # (np.int64 too; not True)
+    if not (is_real(limit) and limit >= 1):  # (np.int64 too, and inf: no limit; not True)
         raise TaskError(f"must be a number >= 1, got {limit!r}", key="max_condition_number")
     if verify not in VERIFY_MODES:
         raise TaskError(f"must be one of {', '.join(VERIFY_MODES)}, got {verify!r}",

@@ -224,8 +224,10 @@ def operated_at(robot: Robot, p: float) -> Robot:
 
 
 #: At most this many climbs from a pose that holds more than the payload NLP's answer (each at
-#: most doubles it: 3 had ended at 1.636 N where 22.98 N are held).
-MAX_CLIMBS = 30
+#: most doubles it: 3 had ended at 1.636 N where 22.98 N are held); climbs that still end below
+#: a held load (1 % a climb where the NLP from the pose gains nothing) give way to the pose
+#: job's bisection along the direction.
+MAX_CLIMBS = 8
 
 
 def beyond_loads(f0, d, s: float, ladder: bool = True):
@@ -351,6 +353,15 @@ def payload_from_pose(robot: Robot, base, d, p: float, sf: float, t0: float, *,
             name, s, q, ver, stats = beyond.branch, s2, q2, ver2, stats2
             slack = _slack(robot, q, f0 + s * d, p, sf, d)
             beyond, factor = _held_beyond(at_p, target, f0, d, s, sf)
+        if factor is not None:  # the climbs crept (1 % a climb where the NLP from the pose
+            # gains nothing: 0.956 N after 30, where about 18 N are held): the pose job along
+            # the direction, bisected, when it holds more
+            got = _bisected_payload(robot, target, f0, d, p, sf)
+            solves += got[-1]
+            if got[0] is not None and got[1] > s:
+                name, s, q, ver, stats = got[:-1]
+                slack = _slack(robot, q, f0 + s * d, p, sf, d)
+                beyond, factor = _held_beyond(at_p, target, f0, d, s, sf)
         maximal = factor is None
     if not check_maximal:
         maximal = None
