@@ -414,7 +414,7 @@ def compare_estimate(robot: Robot, motor_angles_rad, motor_torques_Nm, pressure_
         m = measure(robot, qm[own], qk[own], load[own], None) if own.any() else {
             "equilibrium_residual_Nm": math.inf, "min_pressure_kPa": math.inf,
             "floor_clearance_m": None}
-        if name != "NLP (Newton)":  # the baseline's: the NLP's message names its own
+        if own is fp_ok:  # the baseline's row: the NLP's message names its own
             msg = _floor_note(msg, m["floor_clearance_m"])
         rows.append(MethodSummary(
             method=name, status=status, ok=ok, message=msg, motor_angles_rad=_squeeze(qm),

@@ -194,11 +194,6 @@ def _no_number(value) -> str | None:
     return None
 
 
-def _has_bool(value) -> bool:
-    """Whether ``value`` is or holds a bool (lists and tuples searched; an array by dtype)."""
-    return _no_number(value) == "true/false"
-
-
 def as_vector3(value, key: str):
     """``value`` as three finite floats (3,) of magnitude at most :data:`MAX_MAGNITUDE`, or a
     TaskError naming ``key``."""
